@@ -1,0 +1,444 @@
+"""Linear time-invariant building blocks: plants, frequency responses, ZPETC, Butterworth.
+
+Discrete-time systems are rational functions of ``z`` with polynomial
+coefficients in *descending* powers of ``z`` (the convention of
+:func:`numpy.polyval`, :func:`scipy.signal.freqz_zpk` and python-control).
+Frequency responses are evaluated on grids: ``omega`` in rad/sample for
+discrete time, ``omega_rad_s`` for continuous time.
+
+Long delays never appear here as polynomials (python-control issue #344:
+``z^-N`` transfer functions with large ``N`` hang or lose accuracy).  On a
+grid a delay of ``N`` samples is the factor ``exp(-1j * omega * N)``, see
+:func:`delay_response`; in time it is a ring buffer (:mod:`synth.harness`).
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass, field
+
+import numpy as np
+from scipy import signal
+
+from .errors import ProblemError
+
+__all__ = [
+    "DiscreteTF",
+    "ContinuousTF",
+    "ZPETC",
+    "as_system",
+    "butterworth",
+    "delay_response",
+    "feedback",
+    "pi_controller",
+    "require_stable_loop",
+    "zpetc",
+]
+
+
+def _poly(c, name: str) -> np.ndarray:
+    arr = np.atleast_1d(np.asarray(c, dtype=float))
+    if arr.ndim != 1 or arr.size == 0:
+        raise ValueError(f"{name}: expected a non-empty 1-D coefficient list, got shape {arr.shape}")
+    if not np.all(np.isfinite(arr)):
+        raise ValueError(f"{name}: expected finite coefficients, got {arr.tolist()}")
+    nz = np.flatnonzero(arr)
+    if nz.size == 0:
+        if name == "den":
+            raise ValueError("den: expected a non-zero polynomial, got all zeros")
+        return np.zeros(1)
+    return arr[nz[0]:]
+
+
+def delay_response(omega, n) -> np.ndarray:
+    """Frequency response of a delay of ``n`` samples, ``exp(-1j*omega*n)``.
+
+    ``n`` may be fractional (the ideal fractional delay of seed 000 eq. 1).
+
+    Examples
+    --------
+    >>> import numpy as np
+    >>> np.round(delay_response(np.array([0.0, np.pi]), 3), 12)
+    array([ 1.+0.j, -1.-0.j])
+    """
+    return np.exp(-1j * np.asarray(omega, dtype=float) * n)
+
+
+@dataclass(frozen=True)
+class DiscreteTF:
+    """Discrete-time SISO transfer function ``num(z)/den(z)``.
+
+    Parameters
+    ----------
+    num, den : array_like
+        Coefficients in descending powers of ``z``.
+    fs_hz : float
+        Sampling rate.
+
+    Examples
+    --------
+    Seed 001's PI, ``C(z) = Kp + Ki Ts / (z - 1)`` with Kp = 0.1, Ki = 6000 at 50 kHz:
+
+    >>> c = pi_controller(0.1, 6000.0, 50e3)
+    >>> c.num, c.den
+    (array([ 0.1 , -0.02]), array([ 1., -1.]))
+    """
+
+    num: np.ndarray
+    den: np.ndarray
+    fs_hz: float
+
+    def __post_init__(self):
+        object.__setattr__(self, "num", _poly(self.num, "num"))
+        object.__setattr__(self, "den", _poly(self.den, "den"))
+        if not (np.isfinite(self.fs_hz) and self.fs_hz > 0):
+            raise ValueError(f"fs_hz: expected a positive sampling rate, got {self.fs_hz}")
+
+    @classmethod
+    def from_factors(cls, gain, num_factors, den_factors, fs_hz, delay: int = 0) -> DiscreteTF:
+        """Build ``gain * z^-delay * prod(num_factors) / prod(den_factors)`` (seed 000 eq. 26)."""
+        num = np.array([float(gain)])
+        for f in num_factors:
+            num = np.polymul(num, np.asarray(f, dtype=float))
+        den = np.array([1.0])
+        for f in den_factors:
+            den = np.polymul(den, np.asarray(f, dtype=float))
+        if delay:
+            den = np.concatenate([den, np.zeros(int(delay))])
+        return cls(num, den, fs_hz)
+
+    @property
+    def ts(self) -> float:
+        """Sampling period in seconds."""
+        return 1.0 / self.fs_hz
+
+    @property
+    def relative_degree(self) -> int:
+        """``deg(den) - deg(num)``; >= 0 for a causal system."""
+        return len(self.den) - len(self.num)
+
+    def poles(self) -> np.ndarray:
+        return np.roots(self.den)
+
+    def zeros(self) -> np.ndarray:
+        return np.roots(self.num)
+
+    def is_stable(self) -> bool:
+        """All poles strictly inside the unit circle."""
+        p = self.poles()
+        return bool(p.size == 0 or np.max(np.abs(p)) < 1.0)
+
+    def freqresp(self, omega) -> np.ndarray:
+        """Complex response at ``z = exp(1j*omega)``, ``omega`` in rad/sample."""
+        z = np.exp(1j * np.asarray(omega, dtype=float))
+        return np.polyval(self.num, z) / np.polyval(self.den, z)
+
+    def dcgain(self) -> float:
+        return float(np.polyval(self.num, 1.0) / np.polyval(self.den, 1.0))
+
+    def __mul__(self, other: DiscreteTF) -> DiscreteTF:
+        _same_rate(self, other)
+        return DiscreteTF(np.polymul(self.num, other.num), np.polymul(self.den, other.den), self.fs_hz)
+
+    def filter_coefficients(self) -> tuple[np.ndarray, np.ndarray, int]:
+        """Causal ``(b, a, delay)`` in powers of ``z^-1`` with ``a[0] = 1``.
+
+        ``H(z) = z^-delay * (b0 + b1 z^-1 + ...) / (1 + a1 z^-1 + ...)``; ``delay``
+        is the relative degree.  Raises ``ValueError`` for an improper system.
+        """
+        if self.relative_degree < 0:
+            raise ValueError(f"system is improper (relative degree {self.relative_degree})")
+        a0 = self.den[0]
+        return self.num / a0, self.den / a0, self.relative_degree
+
+    def to_ss(self):
+        """State-space matrices ``(A, B, C, D)`` (controllable canonical form)."""
+        b, a, d = self.filter_coefficients()
+        num = np.concatenate([np.zeros(d), b])
+        return signal.tf2ss(num, a)
+
+    def to_control(self):
+        """The python-control ``TransferFunction`` (for plotting and interop only)."""
+        import control
+
+        return control.tf(self.num, self.den, self.ts)
+
+
+@dataclass(frozen=True)
+class ContinuousTF:
+    """Continuous-time SISO transfer function ``num(s)/den(s)`` (descending powers of s).
+
+    Examples
+    --------
+    Seed 003's plant (Table 1), ``G(s) = b0 / (s^2 + a1 s + a0)``:
+
+    >>> g = ContinuousTF([2.17e6], [1.0, 144.0, 1.96e7])
+    >>> round(g.dcgain(), 4)
+    0.1107
+    """
+
+    num: np.ndarray
+    den: np.ndarray
+
+    def __post_init__(self):
+        object.__setattr__(self, "num", _poly(self.num, "num"))
+        object.__setattr__(self, "den", _poly(self.den, "den"))
+
+    @property
+    def relative_degree(self) -> int:
+        return len(self.den) - len(self.num)
+
+    def poles(self) -> np.ndarray:
+        return np.roots(self.den)
+
+    def is_stable(self) -> bool:
+        p = self.poles()
+        return bool(p.size == 0 or np.max(p.real) < 0.0)
+
+    def freqresp(self, omega_rad_s) -> np.ndarray:
+        s = 1j * np.asarray(omega_rad_s, dtype=float)
+        return np.polyval(self.num, s) / np.polyval(self.den, s)
+
+    def dcgain(self) -> float:
+        return float(self.num[-1] / self.den[-1]) if self.den[-1] != 0 else float("inf")
+
+    def __mul__(self, other: ContinuousTF) -> ContinuousTF:
+        return ContinuousTF(np.polymul(self.num, other.num), np.polymul(self.den, other.den))
+
+    def discretize(self, fs_hz: float, method: str = "zoh") -> DiscreteTF:
+        """Discretise at ``fs_hz`` (``method``: any of :func:`scipy.signal.cont2discrete`)."""
+        num, den, _ = signal.cont2discrete((self.num, self.den), 1.0 / fs_hz, method=method)
+        return DiscreteTF(np.ravel(num), np.ravel(den), fs_hz)
+
+    def to_control(self):
+        import control
+
+        return control.tf(self.num, self.den)
+
+
+def _same_rate(a: DiscreteTF, b: DiscreteTF) -> None:
+    if not np.isclose(a.fs_hz, b.fs_hz):
+        raise ValueError(f"sampling rates differ: {a.fs_hz} Hz and {b.fs_hz} Hz")
+
+
+def as_system(obj, *, fs_hz: float | None = None) -> DiscreteTF | ContinuousTF:
+    """Accept a synth system or a python-control ``TransferFunction``.
+
+    Examples
+    --------
+    >>> import control
+    >>> as_system(control.tf([1.0], [1.0, -0.5], 1e-3)).fs_hz
+    1000.0
+    """
+    if isinstance(obj, DiscreteTF | ContinuousTF):
+        return obj
+    try:
+        import control
+    except ImportError:  # pragma: no cover - control is a dependency
+        control = None
+    if control is not None and isinstance(obj, control.TransferFunction):
+        if obj.ninputs != 1 or obj.noutputs != 1:
+            raise ValueError(f"expected a SISO system, got {obj.noutputs}x{obj.ninputs}")
+        num = np.asarray(obj.num[0][0], dtype=float)
+        den = np.asarray(obj.den[0][0], dtype=float)
+        if obj.dt in (None, 0):
+            return ContinuousTF(num, den)
+        dt = float(obj.dt) if obj.dt is not True else None
+        if dt is None:
+            if fs_hz is None:
+                raise ValueError("a discrete TransferFunction with dt=True needs fs_hz")
+            return DiscreteTF(num, den, fs_hz)
+        return DiscreteTF(num, den, 1.0 / dt)
+    raise TypeError(
+        f"expected a DiscreteTF, ContinuousTF or control.TransferFunction, got {type(obj).__name__}"
+    )
+
+
+def pi_controller(kp: float, ki: float, fs_hz: float) -> DiscreteTF:
+    """``C(z) = kp + ki*Ts/(z - 1)`` (seed 000 Fig. 1 / Table I; seed 001 Sec. III-C)."""
+    ts = 1.0 / fs_hz
+    return DiscreteTF([kp, ki * ts - kp], [1.0, -1.0], fs_hz)
+
+
+def feedback(plant: DiscreteTF, controller: DiscreteTF) -> DiscreteTF:
+    """Closed loop ``T = P C / (1 + P C)`` of a unity-feedback loop.
+
+    Examples
+    --------
+    >>> p = DiscreteTF([0.5], [1.0, 0.0], 1.0)
+    >>> feedback(p, DiscreteTF([1.0], [1.0], 1.0)).den
+    array([1. , 0.5])
+    """
+    _same_rate(plant, controller)
+    num = np.polymul(plant.num, controller.num)
+    den = np.polyadd(np.polymul(plant.den, controller.den), num)
+    return DiscreteTF(num, den, plant.fs_hz)
+
+
+def require_stable_loop(plant: DiscreteTF, controller: DiscreteTF, *, what: str = "baseline loop"):
+    """Raise :class:`ProblemError` unless the unity-feedback loop is stable.
+
+    Theorem 1 of seeds 000 and 001 assumes a stable baseline loop before any
+    RC is plugged in; this is checked before every design.
+
+    Returns
+    -------
+    float
+        The largest closed-loop pole modulus (< 1).
+    """
+    t = feedback(plant, controller)
+    rho = float(np.max(np.abs(t.poles())))
+    if not rho < 1.0:
+        raise ProblemError(
+            f"the {what} is unstable: largest closed-loop pole modulus {rho:.6g} >= 1; "
+            "RC can only be plugged into a stable loop (seed 000/001 Theorem 1)"
+        )
+    return rho
+
+
+@dataclass(frozen=True)
+class ZPETC:
+    """Zero-phase-error tracking (stable, causal) inverse of a discrete system.
+
+    For ``H(z) = B_s(z) B_u(z) / A(z)`` with the unstable zeros in ``B_u``
+    (order ``n_u``) and relative degree ``r``, the inverse is (seed 000
+    eq. 18, seed 001 eq. 5)::
+
+        C_i(z) = z^-(n_c + n_u) B_f(z) A_s(z) / (B_s(z) * scale),  A_s = A / z^r
+
+    with ``B_f`` the coefficient-flipped ``B_u``, ``n_c = n_u`` the delays that
+    make it causal, and the phase lead ``m = n_u + r`` (seed 000: ``m = n_c + r``;
+    seed 001 eq. 6: ``m = d + n_u``).  Then ``z^m C_i H = B_u(z^-1) B_u(z) / scale``
+    is real and non-negative on the unit circle.
+
+    Attributes
+    ----------
+    b, a : ndarray
+        Causal filter coefficients of ``C_i`` in powers of ``z^-1`` (``a[0] = 1``).
+    n_u, n_c, r, m : int
+    b_u, b_s : ndarray
+        Unstable (monic) and stable factors of the numerator (``b_s`` carries the gain).
+    scale : float
+        ``beta^2`` with ``beta = sum |coefficients of B_u|`` (``normalisation="beta"``,
+        seed 000 eq. 18) or ``B_u(1)^2`` (``"dc"``, seed 001 eq. 5).
+    """
+
+    b: np.ndarray
+    a: np.ndarray
+    n_u: int
+    n_c: int
+    r: int
+    m: int
+    b_u: np.ndarray
+    b_s: np.ndarray
+    scale: float
+    normalisation: str
+    fs_hz: float = field(default=1.0)
+
+    @property
+    def beta(self) -> float:
+        """``sqrt(scale)``: the ``beta`` of seed 000 eq. 18 (or ``|B_u(1)|``)."""
+        return float(np.sqrt(self.scale))
+
+    def freqresp(self, omega) -> np.ndarray:
+        """Response of the causal ``C_i(e^{j omega})``."""
+        zi = np.exp(-1j * np.asarray(omega, dtype=float))
+        return np.polyval(self.b[::-1], zi) / np.polyval(self.a[::-1], zi)
+
+    def led_response(self, omega) -> np.ndarray:
+        """Response of ``z^m C_i``: the phase-led inverse used inside RC."""
+        return self.freqresp(omega) * np.exp(1j * np.asarray(omega, dtype=float) * self.m)
+
+    def product_response(self, omega) -> np.ndarray:
+        """``B_u(e^{-j w}) B_u(e^{j w}) / scale``, equal to ``z^m C_i H`` on the unit circle."""
+        z = np.exp(1j * np.asarray(omega, dtype=float))
+        return (np.polyval(self.b_u, z) * np.polyval(self.b_u, 1.0 / z)).real / self.scale
+
+
+def zpetc(system: DiscreteTF, *, normalisation: str = "beta", tol: float = 1e-9) -> ZPETC:
+    """Stable causal inverse of ``system`` by ZPETC (Tomizuka).
+
+    Parameters
+    ----------
+    system : DiscreteTF
+        The system to invert: the baseline closed loop ``T`` (seed 000 eq. 17)
+        or the plant ``P`` (seed 001 eq. 4).
+    normalisation : {"beta", "dc"}
+        ``"beta"``: divide by ``beta^2``, ``beta = sum |beta_i|`` of ``B_u`` (seed 000
+        eq. 18; then ``|z^m C_i T| <= 1``).  ``"dc"``: divide by ``B_u(1)^2`` (seed 001
+        eq. 5; unity DC gain of ``z^m C_i P``).
+    tol : float
+        Zeros with ``|z| >= 1 - tol`` count as unstable (on or outside the unit circle).
+
+    Returns
+    -------
+    ZPETC
+
+    Examples
+    --------
+    Seed 001's plant, eq. (22): four unstable zeros, relative degree 1, so m = 5:
+
+    >>> p = DiscreteTF.from_factors(0.0094, [[1, 0.5351, 2.561], [1, -4.552, 8.908]],
+    ...                             [[1, -0.8756, 0.2821], [1, 0.208, 0.8655]], 50e3, delay=1)
+    >>> inv = zpetc(p, normalisation="dc")
+    >>> inv.n_u, inv.r, inv.m
+    (4, 1, 5)
+    """
+    if normalisation not in ("beta", "dc"):
+        raise ValueError(f"normalisation: expected 'beta' or 'dc', got {normalisation!r}")
+    r = system.relative_degree
+    if r < 0:
+        raise ValueError(f"cannot invert an improper system (relative degree {r})")
+    zeros = system.zeros() if system.num.size > 1 else np.zeros(0)
+    unstable = zeros[np.abs(zeros) >= 1.0 - tol]
+    stable = zeros[np.abs(zeros) < 1.0 - tol]
+    b_u = np.real_if_close(np.poly(unstable)).real if unstable.size else np.array([1.0])
+    gain = system.num[0]
+    b_s = gain * (np.real_if_close(np.poly(stable)).real if stable.size else np.array([1.0]))
+    n_u = len(b_u) - 1
+    if normalisation == "beta":
+        scale = float(np.sum(np.abs(b_u))) ** 2
+    else:
+        dc = float(np.polyval(b_u, 1.0))
+        if abs(dc) < 1e-12:
+            raise ValueError("normalisation='dc' needs B_u(1) != 0 (a zero at z = 1)")
+        scale = dc**2
+    b_f = b_u[::-1]
+    # A_s = A / z^r has deg(A) - r = deg(B_s) + n_u; C_i in powers of z^-1:
+    # b = coefficients of B_f * A (descending in z read as ascending in z^-1),
+    # a = B_s; the overall delay n_c + n_u is then implicit (n_c = n_u).
+    b = np.polymul(b_f, system.den) / scale
+    a = b_s.copy()
+    b = b / a[0]
+    a = a / a[0]
+    return ZPETC(
+        b=b, a=a, n_u=n_u, n_c=n_u, r=r, m=n_u + r, b_u=b_u, b_s=b_s,
+        scale=scale, normalisation=normalisation, fs_hz=system.fs_hz,
+    )
+
+
+def butterworth(order: int, cutoff_rad_s: float, *, dc_gain: float = 1.0) -> ContinuousTF:
+    """Analog Butterworth low-pass of any order with a given DC gain.
+
+    Parameters
+    ----------
+    order : int
+        Filter order (>= 1).
+    cutoff_rad_s : float
+        -3 dB frequency in rad/s.
+    dc_gain : float, optional
+        Gain at s = 0 (seed 003 eq. 11: ``W_T`` has DC gain ``1/k_T``).
+
+    Examples
+    --------
+    >>> import numpy as np
+    >>> w = butterworth(2, 2 * np.pi * 1000)
+    >>> round(float(abs(w.freqresp([2 * np.pi * 1000])[0])), 4)
+    0.7071
+    """
+    if int(order) != order or order < 1:
+        raise ValueError(f"order: expected an integer >= 1, got {order!r}")
+    if not (np.isfinite(cutoff_rad_s) and cutoff_rad_s > 0):
+        raise ValueError(f"cutoff_rad_s: expected a positive frequency, got {cutoff_rad_s!r}")
+    b, a = signal.butter(int(order), cutoff_rad_s, analog=True)
+    b = np.atleast_1d(b) * (dc_gain * a[-1] / b[-1])
+    return ContinuousTF(b, a)

@@ -1,0 +1,141 @@
+"""The one place that calls ``cvxpy.Problem.solve``.
+
+Failure policy (as cvxpy's ``Problem.unpack_results``):
+
+* infeasible / unbounded -> a status, not an exception;
+* ``optimal_inaccurate`` -> a :class:`SolverInaccurateWarning` naming another solver to try;
+* a solver crash -> :class:`~synth.errors.SynthesisError` naming the solver and suggesting another.
+
+Every solve is timed: wall time around ``solve`` and the solver's own time.
+"""
+
+from __future__ import annotations
+
+import time
+import warnings
+from dataclasses import dataclass
+
+import cvxpy as cp
+
+from .errors import SynthesisError
+
+__all__ = ["SolveResult", "SolverInaccurateWarning", "solve", "check_solver", "ALTERNATIVES"]
+
+#: Solver to suggest when one fails.
+ALTERNATIVES = {"CLARABEL": "SCS", "SCS": "CLARABEL", "OSQP": "CLARABEL", "ECOS": "CLARABEL",
+                "HIGHS": "CLARABEL"}
+
+_STATUS_MAP = {
+    cp.OPTIMAL: "optimal",
+    cp.OPTIMAL_INACCURATE: "optimal_inaccurate",
+    cp.INFEASIBLE: "infeasible",
+    cp.INFEASIBLE_INACCURATE: "infeasible",
+    cp.UNBOUNDED: "unbounded",
+    cp.UNBOUNDED_INACCURATE: "unbounded",
+}
+
+
+class SolverInaccurateWarning(UserWarning):
+    """The solver returned ``optimal_inaccurate``."""
+
+
+@dataclass(frozen=True)
+class SolveResult:
+    """Outcome of one solve.
+
+    Attributes
+    ----------
+    status : str
+        ``optimal``, ``optimal_inaccurate``, ``infeasible``, ``unbounded`` or ``solver_error``.
+    objective : float or None
+    seconds : float
+        Wall time of ``Problem.solve`` (compilation included).
+    solver_seconds : float or None
+        The solver's own reported solve time.
+    solver : str
+    """
+
+    status: str
+    objective: float | None
+    seconds: float
+    solver_seconds: float | None
+    solver: str
+
+    @property
+    def success(self) -> bool:
+        return self.status in ("optimal", "optimal_inaccurate")
+
+
+def check_solver(solver: str) -> str:
+    """Normalise and validate a solver name against the installed solvers."""
+    if not isinstance(solver, str):
+        raise TypeError(f"solver: expected a string such as 'CLARABEL', got {type(solver).__name__}")
+    name = solver.upper()
+    installed = cp.installed_solvers()
+    if name not in installed:
+        raise ValueError(f"solver: {solver!r} is not installed; installed: {', '.join(installed)}")
+    return name
+
+
+def solve(problem: cp.Problem, *, solver: str = "CLARABEL", solver_options: dict | None = None,
+          context: str = "") -> SolveResult:
+    """Solve ``problem`` under the project's status policy.
+
+    Parameters
+    ----------
+    problem : cvxpy.Problem
+    solver : str
+        A cvxpy solver name (default ``"CLARABEL"``).
+    solver_options : dict, optional
+        Passed straight to ``Problem.solve`` as keyword arguments.
+    context : str
+        What is being solved, for messages.
+
+    Returns
+    -------
+    SolveResult
+
+    Raises
+    ------
+    SynthesisError
+        When the solver fails (``SolverError`` or a status with no solution).
+
+    Examples
+    --------
+    >>> import cvxpy as cp
+    >>> x = cp.Variable()
+    >>> solve(cp.Problem(cp.Minimize(x), [x >= 1, x <= 0])).status
+    'infeasible'
+    >>> r = solve(cp.Problem(cp.Minimize(cp.square(x - 2))))
+    >>> r.status, round(r.objective, 6)
+    ('optimal', 0.0)
+    """
+    name = check_solver(solver)
+    opts = dict(solver_options or {})
+    what = f" ({context})" if context else ""
+    alt = ALTERNATIVES.get(name, "CLARABEL")
+    t0 = time.perf_counter()
+    try:
+        problem.solve(solver=name, **opts)
+    except cp.error.SolverError as exc:
+        raise SynthesisError(
+            f"solver {name} failed{what}: {exc}. Try solver='{alt}' or check the problem scaling."
+        ) from exc
+    seconds = time.perf_counter() - t0
+    status = _STATUS_MAP.get(problem.status)
+    if status is None:
+        raise SynthesisError(
+            f"solver {name} returned status {problem.status!r}{what}. Try solver='{alt}'."
+        )
+    if status == "optimal_inaccurate":
+        warnings.warn(
+            f"solver {name} returned optimal_inaccurate{what}; try solver='{alt}' or tighter "
+            "tolerances in solver_options",
+            SolverInaccurateWarning,
+            stacklevel=2,
+        )
+    stats = problem.solver_stats
+    solver_seconds = getattr(stats, "solve_time", None) if stats is not None else None
+    objective = float(problem.value) if status in ("optimal", "optimal_inaccurate") else None
+    return SolveResult(status=status, objective=objective, seconds=seconds,
+                       solver_seconds=solver_seconds, solver=name)

@@ -1,0 +1,54 @@
+"""The entry point :func:`synthesize`."""
+
+from __future__ import annotations
+
+from .problem import load_problem
+from .result import Design
+from .solve import check_solver
+from .tasks import get_task
+
+__all__ = ["synthesize"]
+
+
+def synthesize(problem, *, method: str = "cvxpy", solver: str = "CLARABEL",
+               solver_options: dict | None = None, evaluate: bool = True, **options) -> Design:
+    """Design, certify and (optionally) evaluate the filters of one problem.
+
+    Parameters
+    ----------
+    problem : str, pathlib.Path, dict or Problem
+        A problem file, its table, or a loaded :class:`~synth.problem.Problem`.
+    method : str
+        ``"cvxpy"`` (default: the convex program, solved through :mod:`synth.solve`),
+        ``"closed_form"`` (the numerically sound baseline), or a task-specific
+        extra the task documents (e.g. ``"paper"``).
+    solver : str
+        cvxpy solver name for ``method="cvxpy"`` (default ``"CLARABEL"``).
+    solver_options : dict, optional
+        Passed straight to ``cvxpy.Problem.solve``.
+    evaluate : bool
+        Also compute the evaluation (closed-loop responses, simulation).
+    **options
+        Task options (documented by each task); unknown ones raise ``TypeError``.
+
+    Returns
+    -------
+    Design
+
+    Raises
+    ------
+    ProblemError
+        Invalid problem, or an unstable baseline loop.
+    SynthesisError
+        The solver crashed.
+    ValueError
+        Unknown ``method`` or solver not installed.
+    """
+    p = load_problem(problem)
+    task = get_task(p.task)
+    if method not in task.METHODS:
+        raise ValueError(f"method: expected one of {', '.join(task.METHODS)} for task "
+                         f"{p.task!r}, got {method!r}")
+    solver = check_solver(solver)
+    return task.design(p, method=method, solver=solver, solver_options=solver_options,
+                       evaluate=evaluate, **options)
