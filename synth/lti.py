@@ -38,7 +38,8 @@ __all__ = [
 def _poly(c, name: str) -> np.ndarray:
     arr = np.atleast_1d(np.asarray(c, dtype=float))
     if arr.ndim != 1 or arr.size == 0:
-        raise ValueError(f"{name}: expected a non-empty 1-D coefficient list, got shape {arr.shape}")
+        raise ValueError(f"{name}: expected a non-empty 1-D coefficient list, "
+                         f"got shape {arr.shape}")
     if not np.all(np.isfinite(arr)):
         raise ValueError(f"{name}: expected finite coefficients, got {arr.tolist()}")
     nz = np.flatnonzero(arr)
@@ -137,7 +138,8 @@ class DiscreteTF:
 
     def __mul__(self, other: DiscreteTF) -> DiscreteTF:
         _same_rate(self, other)
-        return DiscreteTF(np.polymul(self.num, other.num), np.polymul(self.den, other.den), self.fs_hz)
+        return DiscreteTF(np.polymul(self.num, other.num), np.polymul(self.den, other.den),
+                          self.fs_hz)
 
     def filter_coefficients(self) -> tuple[np.ndarray, np.ndarray, int]:
         """Causal ``(b, a, delay)`` in powers of ``z^-1`` with ``a[0] = 1``.

@@ -322,7 +322,8 @@ def load_problem(problem, *, source: str | None = None) -> Problem:
         raw = copy.deepcopy(problem)
         src = source or "<dict>"
     else:
-        raise TypeError(f"problem: expected a path, a dict or a Problem, got {type(problem).__name__}")
+        raise TypeError("problem: expected a path, a dict or a Problem, "
+                        f"got {type(problem).__name__}")
     r = Reader(raw, src)
     task = r.str("task", choices=available_tasks())
     name = r.str("name")
@@ -383,7 +384,7 @@ def parse_plant(r: Reader, *, fs_hz: float | None = None) -> DiscreteTF | Contin
 
 
 def parse_pi(r: Reader) -> tuple[float, float]:
-    """``kp`` and ``ki`` of ``C(z) = kp + ki Ts/(z - 1)`` (seed 000 Table I, seed 001 Sec. III-C)."""
+    """``kp``, ``ki`` of ``C(z) = kp + ki Ts/(z - 1)`` (seed 000 Table I, seed 001 Sec. III-C)."""
     kp = r.float("kp")
     ki = r.float("ki", nonneg=True)
     return kp, ki

@@ -69,7 +69,8 @@ class SolveResult:
 def check_solver(solver: str) -> str:
     """Normalise and validate a solver name against the installed solvers."""
     if not isinstance(solver, str):
-        raise TypeError(f"solver: expected a string such as 'CLARABEL', got {type(solver).__name__}")
+        raise TypeError("solver: expected a string such as 'CLARABEL', "
+                        f"got {type(solver).__name__}")
     name = solver.upper()
     installed = cp.installed_solvers()
     if name not in installed:

@@ -44,7 +44,7 @@ def verification_grid(n_design: int, *, factor: int = DENSITY, lo: float = 0.0,
 
 def verification_grid_log(lo: float, hi: float, n_design: int, *,
                           factor: int = DENSITY) -> np.ndarray:
-    """Logarithmic grid on ``[lo, hi]`` (e.g. rad/s), ``factor`` x denser than ``n_design`` points."""
+    """Log-spaced grid on ``[lo, hi]`` (e.g. rad/s), ``factor`` x denser than ``n_design``."""
     if not (0 < lo < hi):
         raise ValueError(f"expected 0 < lo < hi, got lo={lo}, hi={hi}")
     return np.geomspace(lo, hi, refine_count(n_design, factor))

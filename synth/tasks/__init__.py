@@ -40,7 +40,8 @@ def available_tasks() -> tuple[str, ...]:
     >>> isinstance(available_tasks(), tuple)
     True
     """
-    return tuple(sorted(m.name for m in pkgutil.iter_modules(__path__) if not m.name.startswith("_")))
+    names = (m.name for m in pkgutil.iter_modules(__path__) if not m.name.startswith("_"))
+    return tuple(sorted(names))
 
 
 def get_task(name: str) -> ModuleType:
