@@ -117,7 +117,10 @@ def solve(problem: cp.Problem, *, solver: str = "CLARABEL", solver_options: dict
     alt = ALTERNATIVES.get(name, "CLARABEL")
     t0 = time.perf_counter()
     try:
-        problem.solve(solver=name, **opts)
+        with warnings.catch_warnings():
+            # cvxpy's own generic message is replaced by ours below, which names a solver.
+            warnings.filterwarnings("ignore", message="Solution may be inaccurate")
+            problem.solve(solver=name, **opts)
     except cp.error.SolverError as exc:
         raise SynthesisError(
             f"solver {name} failed{what}: {exc}. Try solver='{alt}' or check the problem scaling."

@@ -1,0 +1,124 @@
+"""LTI core: ZPETC against hand-derived cases, Butterworth, stability, interop."""
+
+from __future__ import annotations
+
+import control
+import numpy as np
+import pytest
+
+from synth.errors import ProblemError
+from synth.lti import (
+    ContinuousTF,
+    DiscreteTF,
+    as_system,
+    butterworth,
+    delay_response,
+    feedback,
+    pi_controller,
+    require_stable_loop,
+    zpetc,
+)
+
+W = np.linspace(0.0, np.pi, 4001)
+
+
+def test_zpetc_seed000_closed_loop(plant000, pi_seed):
+    # Seed 000 Sec. III-B: "n_u and n_c both have a value of 5, and r = 1 ... the order of the
+    # phase compensator is 6" (eq. 18, m = n_c + r).
+    t = feedback(plant000, pi_seed)
+    inv = zpetc(t, normalisation="beta")
+    assert (inv.n_u, inv.n_c, inv.r, inv.m) == (5, 5, 1, 6)
+    # Seed 000 eq. (21)-(22): z^m C_i T = B_u B_f / beta^2, so |.| = |B_u|^2/beta^2 <= 1.
+    prod = inv.led_response(W) * t.freqresp(W)
+    np.testing.assert_allclose(prod, inv.product_response(W), atol=1e-9)
+    assert np.max(np.abs(prod.imag)) < 1e-9          # zero phase
+    assert np.max(np.abs(prod)) <= 1.0 + 1e-12        # beta = sum |beta_i| bounds it
+    assert inv.product_response(W).min() >= 0.0
+    # the inverse itself is causal and stable
+    assert np.max(np.abs(np.roots(inv.a))) < 1.0
+
+
+def test_zpetc_seed001_plant(plant001):
+    # Seed 001 eq. (5)-(6): n_u = 4 (both quadratics of eq. 22 have |roots|^2 > 1), d = 1, m = 5.
+    inv = zpetc(plant001, normalisation="dc")
+    assert (inv.n_u, inv.r, inv.m) == (4, 1, 5)
+    # B_u(1)^2 normalisation: unity DC gain of z^m P_ZPET P (eq. 5).
+    assert abs(inv.led_response([0.0])[0] * plant001.freqresp([0.0])[0] - 1.0) < 1e-12
+
+
+def test_zpetc_minimum_phase_is_exact_inverse():
+    # No unstable zeros: ZPETC reduces to z^-r times the exact inverse (invariant).
+    p = DiscreteTF([1.0, -0.5], [1.0, -0.2, 0.1, 0.0], 1e3)
+    inv = zpetc(p, normalisation="dc")
+    assert inv.n_u == 0 and inv.m == p.relative_degree
+    np.testing.assert_allclose(inv.led_response(W) * p.freqresp(W), 1.0, atol=1e-12)
+
+
+def test_zpetc_bad_args(plant001):
+    with pytest.raises(ValueError, match="normalisation"):
+        zpetc(plant001, normalisation="unit")
+    with pytest.raises(ValueError, match="improper"):
+        zpetc(DiscreteTF([1.0, 0.0, 1.0], [1.0, 0.5], 1.0))
+
+
+def test_baseline_stability(plant000, pi_seed):
+    rho = require_stable_loop(plant000, pi_seed)
+    assert 0.9 < rho < 1.0
+    with pytest.raises(ProblemError, match="unstable"):
+        require_stable_loop(plant000, pi_controller(-50.0, 6000.0, 50e3))
+
+
+@pytest.mark.parametrize("order", [1, 2, 5, 6])
+def test_butterworth_any_order(order):
+    wc = 2 * np.pi * 580.0
+    w = butterworth(order, wc, dc_gain=1 / 0.41)  # W_T of seed 003 Table 3 (k_T = 0.41)
+    assert w.dcgain() == pytest.approx(1 / 0.41, rel=1e-12)
+    assert abs(w.freqresp([wc])[0]) == pytest.approx(np.sqrt(0.5) / 0.41, rel=1e-9)
+    assert w.is_stable() and w.relative_degree == order
+    # maximally flat: |W|^2 = g^2 / (1 + (w/wc)^(2n))
+    x = np.geomspace(1, 1e5, 50)
+    np.testing.assert_allclose(np.abs(w.freqresp(x)) ** 2,
+                               (1 / 0.41) ** 2 / (1 + (x / wc) ** (2 * order)), rtol=1e-8)
+
+
+def test_butterworth_bad_args():
+    with pytest.raises(ValueError, match="order"):
+        butterworth(0, 1.0)
+    with pytest.raises(ValueError, match="cutoff_rad_s"):
+        butterworth(2, -1.0)
+
+
+def test_freqresp_matches_python_control(plant000):
+    ref = control.frequency_response(plant000.to_control(), W[1:-1] * plant000.fs_hz)
+    np.testing.assert_allclose(plant000.freqresp(W[1:-1]), ref.complex, rtol=1e-9)
+
+
+def test_as_system_accepts_control_tf():
+    d = as_system(control.tf([1.0], [1.0, -0.5], 1e-3))
+    assert isinstance(d, DiscreteTF) and d.fs_hz == 1000.0
+    c = as_system(control.tf([2.17e6], [1, 144, 1.96e7]))
+    assert isinstance(c, ContinuousTF) and c.is_stable()
+    with pytest.raises(TypeError, match="expected a DiscreteTF"):
+        as_system([1, 2])
+
+
+def test_discretize_zoh_keeps_dc_gain():
+    g = ContinuousTF([2.17e6], [1.0, 144.0, 1.96e7])  # seed 003 Table 1
+    gd = g.discretize(100e3)
+    assert gd.dcgain() == pytest.approx(g.dcgain(), rel=1e-9)
+    assert gd.is_stable() and gd.relative_degree == 1
+
+
+def test_delay_response_is_unimodular():
+    d = delay_response(W, 45.45)  # seed 000 Fig. 6: N = 45.45 at 1100 Hz
+    np.testing.assert_allclose(np.abs(d), 1.0)
+    np.testing.assert_allclose(np.angle(d[1]), -W[1] * 45.45)
+
+
+def test_bad_polynomials():
+    with pytest.raises(ValueError, match="den"):
+        DiscreteTF([1.0], [0.0, 0.0], 1.0)
+    with pytest.raises(ValueError, match="finite"):
+        DiscreteTF([np.nan], [1.0], 1.0)
+    with pytest.raises(ValueError, match="fs_hz"):
+        DiscreteTF([1.0], [1.0], 0.0)

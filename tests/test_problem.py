@@ -1,0 +1,117 @@
+"""Problem files: every kind of mistake is a ProblemError naming file, key and expectation."""
+
+from __future__ import annotations
+
+import numpy as np
+import pytest
+
+from synth.errors import ProblemError
+from synth.lti import ContinuousTF, DiscreteTF
+from synth.problem import Reader, digest_of, load_problem, parse_plant, read_toml
+
+PLANT000 = """
+kind = "discrete"
+fs_hz = 50e3
+gain = -1.3906e-4
+delay = 1
+num_factors = [[1, 2.1708, 2.196], [1, 3.0375, 31.9162], [1, -11.4914]]
+den_factors = [[1, -0.2944, 0.2061], [1, 0.3720, 0.8702], [1, -0.4428]]
+"""
+
+# (file text, where it fails, message pattern): files that fail before any task parses them.
+BAD_FILES = [
+    ("task = 'vfd'\nname = ", "syntax", r"invalid TOML"),
+    ("name = 'x'", "no task", r"task: missing required key"),
+    ("task = 'no_such'\nname = 'x'", "unknown task", r"task: expected one of"),
+    ("task = 42\nname = 'x'", "task type", r"task: expected a string, got the number 42"),
+]
+
+# (plant table, message pattern): plants as a problem file's [plant] section.
+BAD_PLANTS = [
+    (PLANT000.replace("fs_hz = 50e3", "fs_hz = -50e3"), r"plant\.fs_hz: expected a positive"),
+    (PLANT000.replace("fs_hz = 50e3", "fs_hz = nan"), r"plant\.fs_hz: expected a finite"),
+    (PLANT000.replace("fs_hz = 50e3", "fs_hz = '50k'"),
+     r"plant\.fs_hz: expected a number, got the str"),
+    (PLANT000.replace('kind = "discrete"', 'kind = "hybrid"'), r"plant\.kind: expected one of"),
+    (PLANT000.replace("delay = 1", "delay = 1.5"), r"plant\.delay: expected an integer"),
+    (PLANT000.replace("delay = 1", "delay = -1"), r"plant\.delay: expected an integer >= 0"),
+    (PLANT000 + "\nnum = [1.0]\n", r"plant: give either gain/num_factors/den_factors or num/den"),
+    (PLANT000 + "\ncolour = 'red'\n", r"plant\.colour: unknown key"),
+    (PLANT000.replace("[1, -11.4914]]", "[1, 'a']]"), r"plant\.num_factors\[2\]\.row: .*item 1"),
+    ('kind = "discrete"\nfs_hz = 1e3\nnum = [1, 2, 3]\nden = [1, 2]\n', r"improper plant"),
+    ('kind = "continuous"\nnum = [1, 2, 3]\nden = [1, 2]\n', r"plant\.num: improper plant"),
+    ('kind = "continuous"\nnum = [1]\nden = [0, 0]\n', r"plant\.den: expected a non-zero"),
+    ('kind = "discrete"\nfs_hz = 1e3\nnum = [1]\n', r"plant\.den: missing required key"),
+    ('kind = "discrete"\nfs_hz = 1e3\nnum = 1\nden = [1]\n', r"plant\.num: expected a list"),
+]
+
+
+@pytest.mark.parametrize(("text", "what", "match"), BAD_FILES, ids=[c[1] for c in BAD_FILES])
+def test_bad_problem_files(tmp_path, text, what, match):
+    f = tmp_path / "bad.toml"
+    f.write_text(text)
+    with pytest.raises(ProblemError, match=match) as info:
+        load_problem(f)
+    assert str(f) in str(info.value)  # the message names the file
+
+
+@pytest.mark.parametrize(("text", "match"), BAD_PLANTS)
+def test_bad_plant_sections(tmp_path, text, match):
+    f = tmp_path / "plant.toml"
+    f.write_text("[plant]\n" + text)
+    r = Reader(read_toml(f), str(f))
+    with pytest.raises(ProblemError, match=match) as info:
+        parse_plant(r.section("plant"))
+    assert str(info.value).startswith(str(f))
+
+
+def test_missing_file(tmp_path):
+    with pytest.raises(ProblemError, match="no such problem file"):
+        load_problem(tmp_path / "nope.toml")
+
+
+def test_problem_argument_type():
+    with pytest.raises(TypeError, match="expected a path, a dict or a Problem"):
+        load_problem(3.5)
+
+
+def test_factored_plant_matches_seed_000(tmp_path):
+    f = tmp_path / "p.toml"
+    f.write_text("[plant]\n" + PLANT000)
+    p = parse_plant(Reader(read_toml(f), str(f)).section("plant"))
+    assert isinstance(p, DiscreteTF) and p.fs_hz == 50e3
+    # seed 000 eq. (26): 5 zeros, 5 poles plus z^-1 -> relative degree 1
+    assert p.relative_degree == 1
+    np.testing.assert_allclose(sorted(np.abs(p.zeros())),
+                               sorted([np.sqrt(2.196)] * 2 + [np.sqrt(31.9162)] * 2 + [11.4914]),
+                               rtol=1e-9)
+
+
+def test_flat_and_continuous_plants():
+    r = Reader({"plant": {"kind": "discrete", "fs_hz": 1e3, "num": [0.5], "den": [1, -0.5],
+                          "delay": 2}}, "<dict>")
+    p = parse_plant(r.section("plant"))
+    assert p.relative_degree == 3
+    c = parse_plant(Reader({"kind": "continuous", "num": [2.17e6], "den": [1, 144, 1.96e7]},
+                           "<dict>"))
+    assert isinstance(c, ContinuousTF)
+
+
+def test_reader_checks():
+    r = Reader({"n": 3, "x": [1.0, 2.0], "flag": True, "s": "a"}, "f.toml", "sec")
+    assert r.int("n", min=1) == 3
+    assert r.bool("flag") is True
+    np.testing.assert_array_equal(r.floats("x", length=2, increasing=True), [1.0, 2.0])
+    with pytest.raises(ProblemError, match=r"f\.toml: sec\.s: expected one of 'b', got 'a'"):
+        r.str("s", choices=("b",))
+    with pytest.raises(ProblemError, match=r"sec\.x: expected 3 numbers, got 2"):
+        r.floats("x", length=3)
+    with pytest.raises(ProblemError, match=r"sec\.n: expected an integer <= 2, got 3"):
+        r.int("n", max=2)
+    with pytest.raises(ProblemError, match=r"sec\.flag: expected a number, got a boolean"):
+        r.float("flag")
+
+
+def test_digest_is_order_independent():
+    assert digest_of({"a": 1, "b": [1, 2]}) == digest_of({"b": [1, 2], "a": 1})
+    assert digest_of({"a": 1}) != digest_of({"a": 2})
