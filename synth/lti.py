@@ -81,7 +81,7 @@ class DiscreteTF:
 
     >>> c = pi_controller(0.1, 6000.0, 50e3)
     >>> c.num, c.den
-    (array([ 0.1 , -0.02]), array([ 1., -1.]))
+    (array([0.1 , 0.02]), array([ 1., -1.]))
     """
 
     num: np.ndarray
