@@ -95,7 +95,8 @@ def format_table(rows: list[dict]) -> str:
     return "\n".join(out)
 
 
-def _design_one(path: str, out_dir: str, method: str, solver: str, plots: bool) -> tuple:
+def _design_one(path: str, out_dir: str, method: str, solver: str, plots: bool,
+                evaluate: bool = True) -> tuple:
     """Worker: design one problem file and store its JSON. Returns (kind, payload)."""
     import matplotlib
 
@@ -110,7 +111,7 @@ def _design_one(path: str, out_dir: str, method: str, solver: str, plots: bool) 
     except ProblemError as exc:
         return "bad_input", {"problem": stem, "error": str(exc)}
     try:
-        design = synthesize(problem, method=method, solver=solver)
+        design = synthesize(problem, method=method, solver=solver, evaluate=evaluate)
     except (SynthesisError, ProblemError, ValueError, TypeError) as exc:
         return "error", {"problem": stem, "task": problem.task, "error": str(exc)}
     d = design.to_dict()
@@ -127,8 +128,11 @@ def _design_one(path: str, out_dir: str, method: str, solver: str, plots: bool) 
     return "done", _row(stem, d, time.perf_counter() - t0)
 
 
-def _cached(path: Path, out: Path, method: str, solver: str) -> dict | None:
-    """The stored result if it matches the current problem file, method, solver and version."""
+def _cached(path: Path, out: Path, method: str, solver: str, evaluate: bool) -> dict | None:
+    """The stored result if it matches the current problem file, method, solver and version.
+
+    A stored result without an evaluation does not satisfy a request for one.
+    """
     from . import __version__
     from .problem import digest_of, read_toml
 
@@ -143,7 +147,8 @@ def _cached(path: Path, out: Path, method: str, solver: str) -> dict | None:
     if (stored.get("synth_version") == __version__
             and stored.get("problem", {}).get("digest") == digest_of(raw)
             and stored.get("method") == method
-            and (stored.get("solver") or solver) == solver):
+            and (stored.get("solver") or solver) == solver
+            and (bool(stored.get("evaluation")) or not evaluate)):
         return stored
     return None
 
@@ -210,8 +215,9 @@ def design(file, method, solver, as_json, plot_path, no_evaluate):
 @click.option("--solver", default="CLARABEL", show_default=True)
 @click.option("--plots", is_flag=True, help="Also write <problem>.png beside each JSON.")
 @click.option("--force", is_flag=True, help="Redesign even when a stored result matches.")
+@click.option("--no-evaluate", is_flag=True, help="Skip the evaluation (simulation).")
 @click.option("--quiet", is_flag=True, help="No progress bar.")
-def batch(paths, out_dir, workers, method, solver, plots, force, quiet):
+def batch(paths, out_dir, workers, method, solver, plots, force, no_evaluate, quiet):
     """Redesign every problem file found in PATHS; store results in --out."""
     from tqdm import tqdm
 
@@ -220,7 +226,7 @@ def batch(paths, out_dir, workers, method, solver, plots, force, quiet):
     out.mkdir(parents=True, exist_ok=True)
     rows, bad, todo = [], [], []
     for f in files:
-        stored = None if force else _cached(f, out, method, solver)
+        stored = None if force else _cached(f, out, method, solver, not no_evaluate)
         if stored is not None:
             rows.append(_row(f.stem, stored, 0.0, note="cached"))
         else:
@@ -244,12 +250,12 @@ def batch(paths, out_dir, workers, method, solver, plots, force, quiet):
         if workers == 1 or len(todo) <= 1:
             for f in todo:
                 bar.set_postfix_str(f.stem)
-                record(*_design_one(str(f), str(out), method, solver, plots))
+                record(*_design_one(str(f), str(out), method, solver, plots, not no_evaluate))
                 bar.update()
         else:
             with ProcessPoolExecutor(max_workers=workers) as pool:
-                futs = {pool.submit(_design_one, str(f), str(out), method, solver, plots): f
-                        for f in todo}
+                futs = {pool.submit(_design_one, str(f), str(out), method, solver, plots,
+                                    not no_evaluate): f for f in todo}
                 for fut in as_completed(futs):
                     try:
                         record(*fut.result())
