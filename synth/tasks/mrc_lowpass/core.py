@@ -1,0 +1,231 @@
+"""Design and certificate of the MRC low-pass filter (seed 001 eq. 12, 18, 21).
+
+How each constraint of eq. (21) enters the convex programs
+---------------------------------------------------------
+* Stability, eq. (12): ``|q| < |L_s|`` -- a bound on the real ``q(omega)``.
+* Robust stability, eq. (18): ``|Delta_p| < 1/|T|`` where ``T`` (eq. 13) depends on
+  ``q``, the period ``N`` and ``beta``.  Taking the supremum of ``|T|`` over the
+  phase of ``z^-N`` (exact, :func:`~.bounds.worst_phase_T`) makes the condition
+  hold for every scan frequency; at each frequency it is then *exactly* the
+  interval ``|q(omega)| < R(omega)`` (:func:`~.bounds.robust_bound`), valid for every
+  ``beta`` in ``[0, 1)``.  So the robust bound is an exact convex (linear) form.
+* Roll-off: ``|q(omega_h)| <= lambda``.
+
+All bounds are tightened by the factor ``1 - margin`` on the design grid; the
+certificate re-evaluates the untightened conditions on a grid 8x denser.
+"""
+
+from __future__ import annotations
+
+import time
+from dataclasses import dataclass
+
+import numpy as np
+
+from ...harness.certify import check_from_values, refine_count
+from ...lti import pi_controller, require_stable_loop, zpetc
+from ...result import Certificate, Check
+from .bounds import LoopResponses, Uncertainty, robust_bound, worst_phase_T
+from .lowpass import (
+    FamilyLP,
+    design_fir,
+    family_closed_form,
+    family_cutoff,
+    family_response,
+    fir_cutoff,
+    fir_response,
+)
+
+__all__ = ["Setup", "setup", "design_values", "certificate", "q_of_values", "fir_of_values"]
+
+
+@dataclass(frozen=True)
+class Setup:
+    """Everything derived from the problem before the filter design."""
+
+    spec: object
+    controller: object
+    inverse: object
+    uncertainty: Uncertainty
+    baseline_pole_modulus: float
+
+    @property
+    def fs_hz(self) -> float:
+        return self.spec.fs_hz
+
+    @property
+    def m(self) -> int:
+        return self.inverse.m
+
+    def omega_h(self) -> float:
+        return 2.0 * np.pi * self.spec.rolloff_hz / self.fs_hz
+
+    def hz(self, omega):
+        return np.asarray(omega) * self.fs_hz / (2.0 * np.pi)
+
+
+def setup(spec) -> Setup:
+    """PI, baseline stability (Theorem 1's assumption), ``P_ZPET`` (eq. 5) and ``m`` (eq. 6)."""
+    ctrl = pi_controller(spec.kp, spec.ki, spec.fs_hz)
+    rho = require_stable_loop(spec.plant, ctrl, what="PI baseline loop of seed 001")
+    inv = zpetc(spec.plant, normalisation="dc")
+    unc = Uncertainty(spec.r0, spec.r_inf, spec.unity_hz, spec.fs_hz)
+    return Setup(spec=spec, controller=ctrl, inverse=inv, uncertainty=unc,
+                 baseline_pole_modulus=rho)
+
+
+def _bounds(st: Setup, omega):
+    resp = LoopResponses(st.spec.plant, st.controller, st.inverse, omega)
+    dp = st.uncertainty.magnitude(omega)
+    r = robust_bound(resp, dp)
+    return resp, dp, r
+
+
+def design_values(st: Setup, *, method: str, solver: str, solver_options=None) -> tuple:
+    """Run the per-``i`` designs and the general FIR; returns ``(values, status, seconds)``."""
+    sp = st.spec
+    omega = np.linspace(0.0, np.pi, sp.grid_points)[1:]  # q(0) = 1 always; L_s = inf there
+    resp, dp, r = _bounds(st, omega)
+    shrink = 1.0 - sp.margin
+    bound = r * shrink
+    lam = sp.rolloff_lambda * shrink
+    omega_h = st.omega_h()
+    t0 = time.perf_counter()
+    lp = FamilyLP(omega, omega_h) if method == "cvxpy" else None
+    rows, statuses = [], []
+    for i in range(1, sp.i_max + 1):
+        cf = family_closed_form(bound, omega, i, lam, omega_h)
+        if lp is not None:
+            res, a = lp.solve(bound, i, lam, solver=solver, solver_options=solver_options)
+            statuses.append(res.status)
+            feasible = res.success
+        else:
+            a, feasible = (cf["a"] if cf["feasible"] else None), cf["feasible"]
+            statuses.append("optimal" if feasible else "infeasible")
+        wc = family_cutoff(a, i, sp.cutoff_gain) if feasible else float("nan")
+        if cf["binding"] == "rolloff":
+            binding, binding_hz = "rolloff", sp.rolloff_hz
+        else:
+            k = cf["binding"]
+            binding = "robust" if r[k] < resp.ls[k] * (1.0 - 1e-9) else "stability"
+            binding_hz = float(st.hz(omega[k]))
+        rows.append({"i": i, "a": a if feasible else None,
+                     "b": (1.0 - 2.0 * a) if feasible else None,
+                     "cutoff_hz": float(st.hz(wc)) if np.isfinite(wc) else None,
+                     "feasible": bool(feasible), "binding": binding,
+                     "binding_hz": binding_hz,
+                     "a_closed_form": cf["a"] if cf["feasible"] else None})
+    ok = [row for row in rows if row["feasible"] and row["cutoff_hz"] is not None]
+    if not ok:
+        status = "infeasible" if all(s == "infeasible" for s in statuses) else statuses[0]
+        values = {"a": None, "b": None, "i": None, "cutoff_hz": None, "per_order": rows,
+                  "fir": {"taps": None, "cutoff_hz": None}, **_common(st, sp)}
+        return values, status, time.perf_counter() - t0
+    best = max(ok, key=lambda row: row["cutoff_hz"])
+    status = "optimal_inaccurate" if "optimal_inaccurate" in statuses else "optimal"
+    # general FIR, started from the family's optimum (feasible for it when i <= M)
+    start = 2 * np.pi * best["cutoff_hz"] / st.fs_hz if best["i"] <= sp.fir_half_length else 0.0
+    fir = design_fir(bound, omega, sp.fir_half_length, lam=lam, omega_h=omega_h,
+                     gain=sp.cutoff_gain, max_gain=sp.fir_max_gain, start=start,
+                     tol=2 * np.pi * sp.fir_tol_hz / st.fs_hz, solver=solver,
+                     solver_options=solver_options)
+    if fir["half_taps"] is not None:
+        half = np.asarray(fir["half_taps"], dtype=float)
+        taps = np.concatenate([half[:0:-1], half])
+        dense = np.linspace(0.0, np.pi, refine_count(sp.grid_points))
+        fir_values = {"taps": taps.tolist(), "half_length": sp.fir_half_length,
+                      "cutoff_hz": float(st.hz(fir_cutoff(half, dense, sp.cutoff_gain))),
+                      "bisection_cutoff_hz": float(st.hz(fir["omega_c"])),
+                      "solves": fir["solves"], "status": fir["status"]}
+    else:
+        fir_values = {"taps": None, "half_length": sp.fir_half_length, "cutoff_hz": None,
+                      "status": fir["status"], "solves": fir["solves"]}
+    i = best["i"]
+    a = best["a"]
+    values = {"a": a, "b": 1.0 - 2.0 * a, "i": i, "cutoff_hz": best["cutoff_hz"],
+              "n_q": i, "q_taps": family_taps(a, i).tolist(), "per_order": rows,
+              "fir": fir_values, **_common(st, sp)}
+    return values, status, time.perf_counter() - t0
+
+
+def _common(st: Setup, sp) -> dict:
+    inv = st.inverse
+    return {"m": inv.m, "n_u": inv.n_u, "d": inv.r, "beta": sp.beta,
+            "schedule_cycles": list(sp.schedule_cycles),
+            "p_zpet": {"b": inv.b.tolist(), "a": inv.a.tolist()},
+            "grid_points": sp.grid_points,
+            "baseline_pole_modulus": st.baseline_pole_modulus}
+
+
+def family_taps(a: float, i: int) -> np.ndarray:
+    """Causal taps of ``z^-i (a z^-1 + b + a z)^i`` (length ``2i + 1``, symmetric).
+
+    Examples
+    --------
+    >>> family_taps(0.25, 2).tolist()
+    [0.0625, 0.25, 0.375, 0.25, 0.0625]
+    """
+    base = np.array([a, 1.0 - 2.0 * a, a])
+    out = np.array([1.0])
+    for _ in range(i):
+        out = np.convolve(out, base)
+    return out
+
+
+def q_of_values(values: dict):
+    """``(q(omega) callable, n_q)`` of the stored family design."""
+    a, i = values["a"], values["i"]
+    return (lambda w: family_response(a, i, w)), i
+
+
+def fir_of_values(values: dict):
+    """``(q(omega) callable, M)`` of the stored general FIR (``None`` when absent)."""
+    taps = (values.get("fir") or {}).get("taps")
+    if taps is None:
+        return None
+    taps = np.asarray(taps, dtype=float)
+    m_half = (taps.size - 1) // 2
+    half = taps[m_half:]
+    return (lambda w: fir_response(half, w)), m_half
+
+
+def _filter_checks(st: Setup, qfun, label: str, omega, resp, dp) -> list[Check]:
+    sp = st.spec
+    f = st.hz(omega)
+    q = qfun(omega)
+    stab = resp.stability_ratio(q)
+    rob = dp * worst_phase_T(resp.pc, resp.g, q, 0.0)
+    qh = abs(float(qfun(np.array([st.omega_h()]))[0]))
+    return [
+        check_from_values(f"{label}stability_eq12", stab, bound=1.0, frequency_hz=f,
+                          description="|q| |P P_ZPET - z^-m| / |1 + P C| < 1: seed 001 eq. (12), "
+                                      "(15)-(17)"),
+        check_from_values(f"{label}robust_stability_eq18", rob, bound=1.0, frequency_hz=f,
+                          description="|Delta_p| sup_N |T| < 1 at beta = 0 (covers every beta "
+                                      "in [0, 1)): seed 001 eq. (13), (18)"),
+        Check(name=f"{label}rolloff_eq21", value=qh, bound=sp.rolloff_lambda,
+              worst_frequency_hz=float(sp.rolloff_hz), grid_points=1,
+              description="|q(omega_h)| <= lambda: seed 001 eq. (21)"),
+    ]
+
+
+def certificate(st: Setup, values: dict) -> Certificate:
+    """Checks of eq. (12), (18) and the roll-off for the family optimum and the general FIR,
+    on a verification grid 8x denser than the design grid (DC excluded: ``q(0) = 1`` and the
+    PI integrator make ``L_s`` infinite there)."""
+    sp = st.spec
+    omega = np.linspace(0.0, np.pi, refine_count(sp.grid_points))[1:]
+    resp = LoopResponses(sp.plant, st.controller, st.inverse, omega)
+    dp = st.uncertainty.magnitude(omega)
+    checks = [Check(name="baseline_stability", value=st.baseline_pole_modulus, bound=1.0,
+                    worst_frequency_hz=None, grid_points=0,
+                    description="largest pole modulus of 1 + P C (seed 001 Theorem 1 "
+                                "assumption)")]
+    if values.get("a") is None:
+        return Certificate(tuple(checks))
+    qfun, _ = q_of_values(values)
+    checks += _filter_checks(st, qfun, "", omega, resp, dp)
+    fir = fir_of_values(values)
+    if fir is not None:
+        checks += _filter_checks(st, fir[0], "fir_", omega, resp, dp)
+    return Certificate(tuple(checks))

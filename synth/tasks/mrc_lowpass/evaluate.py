@@ -1,0 +1,213 @@
+"""Closed-loop simulation of PI, CRC and MRC (seed 001 Sec. IV) on the shared harness.
+
+Mapping of seed 001 Fig. 2 onto :class:`synth.harness.PluginLoop` (plant-input injection)::
+
+    u_t = C e + u_rc,   u_rc = Q (P_ZPET e + z^-m u_t)
+    E = [filter P_ZPET]                       (eq. 5, causal FIR of 2 n_u + 1 taps)
+    M = [filter z^-m]                         (eq. 6)
+    L = Q = [filter z^-(N-m-n_q) q_c, gain 1 - beta(k)] + [loop z^-N, gain beta(k)]
+
+with ``q_c = z^-n_q q`` causal (eq. 11).  The loop stage computes
+``v(k) = x(k) + beta(k) v(k - N)`` after the filter has scaled its input by
+``1 - beta(k)``, i.e. ``v(k) = beta(k) v(k-N) + (1 - beta(k)) (z^-(N-m-n_q) q_c x)(k)``: eq. (7)
+for constant beta, a convex combination of the past period and the new
+correction under the schedule of Sec. III-C.  This reproduces eq. (8) and (13)
+exactly (:meth:`PluginLoop.sensitivity`).  CRC is the same loop with ``beta = 0``
+(``1 - z^-m Q = 1 - z^-N q``); PI has no RC path.  The hysteresis operator sits
+between the plant input and the linear plant (Fig. 1), the ambient noise and the
+output impulse are output disturbances, the input impulse a plant-input disturbance.
+"""
+
+from __future__ import annotations
+
+import numpy as np
+from scipy import signal
+
+from ...harness import ColemanHodgdon, PluginLoop, Stage, simulate
+from .spec import beta_schedule
+
+__all__ = ["triangle", "ambient_noise", "build_loop", "evaluate", "SCHEMES"]
+
+SCHEMES = ("PI", "CRC", "MRC")
+
+
+def triangle(scan_hz: float, amplitude: float, n: int, fs_hz: float, harmonics: int = 7):
+    """Triangle of peak ``amplitude`` from its first ``harmonics`` odd harmonics (Sec. IV-B).
+
+    ``r(t) = (8A/pi^2) sum_j (-1)^j sin((2j+1) w t) / (2j+1)^2``.
+
+    Returns
+    -------
+    r : ndarray
+    components : list of (omega, complex amplitude)
+        For the frequency-domain prediction of the steady-state error.
+
+    Examples
+    --------
+    >>> r, _ = triangle(50.0, 1.0, 1000, 50e3, harmonics=200)
+    >>> round(float(r.max()), 3)
+    1.0
+    """
+    t = np.arange(n) / fs_hz
+    r = np.zeros(n)
+    comps = []
+    for j in range(harmonics):
+        k = 2 * j + 1
+        amp = 8.0 * amplitude / np.pi**2 * (-1) ** j / k**2
+        r += amp * np.sin(2 * np.pi * k * scan_hz * t)
+        comps.append((2 * np.pi * k * scan_hz / fs_hz, amp))
+    return r, comps
+
+
+def ambient_noise(n: int, *, rms: float, band_hz: float, fs_hz: float, order: int, seed: int):
+    """Band-limited Gaussian noise, 0 to ``band_hz`` (Butterworth), scaled to ``rms`` (Sec. IV-C).
+
+    Examples
+    --------
+    >>> x = ambient_noise(20000, rms=3e-3, band_hz=800.0, fs_hz=50e3, order=4, seed=1)
+    >>> round(float(np.sqrt(np.mean(x ** 2))), 6)
+    0.003
+    """
+    if rms == 0.0:
+        return np.zeros(n)
+    rng = np.random.default_rng(seed)
+    sos = signal.butter(order, band_hz, fs=fs_hz, output="sos")
+    warm = 4 * int(fs_hz / band_hz)
+    x = signal.sosfilt(sos, rng.standard_normal(n + warm))[warm:]
+    return x * (rms / np.sqrt(np.mean(x**2)))
+
+
+def build_loop(plant, controller, inverse, q_taps, n_q: int, period: int, scheme: str,
+               beta=0.0) -> PluginLoop:
+    """The PI, CRC or MRC loop of Fig. 2 as a :class:`PluginLoop` (see the module docstring).
+
+    Parameters
+    ----------
+    plant, controller : synth.lti.DiscreteTF
+    inverse : synth.lti.ZPETC
+    q_taps : array_like
+        Causal taps of ``z^-n_q q``.
+    n_q : int
+    period : int
+        ``N`` samples per reference period.
+    scheme : {"PI", "CRC", "MRC"}
+    beta : float or array_like
+        MRC's beta (constant or per-sample schedule); ignored for PI and CRC.
+    """
+    fs = plant.fs_hz
+    if scheme == "PI":
+        return PluginLoop(plant, controller, fs_hz=fs)
+    m = inverse.m
+    d_q = period - m - n_q
+    if d_q < 0:
+        raise ValueError(f"period: N = {period} is shorter than m + n_q = {m + n_q}")
+    e_chain = [Stage.filter(inverse.b, inverse.a)]
+    m_chain = [Stage.filter(delay=m)]
+    if scheme == "CRC":
+        rc = [Stage.filter(q_taps, delay=d_q)]
+    elif scheme == "MRC":
+        b = np.asarray(beta, dtype=float)
+        rc = [Stage.filter(q_taps, delay=d_q, gain=1.0 - b),
+              Stage.loop(delay=period, gain=b)]
+    else:
+        raise ValueError(f"scheme: expected one of {SCHEMES}, got {scheme!r}")
+    return PluginLoop(plant, controller, rc, inject="plant_input", rc_input=e_chain,
+                      rc_feedback=m_chain, fs_hz=fs)
+
+
+def _metrics(e, period, steady):
+    tail = e[-steady * period:]
+    return {"e_max_nm": float(np.max(np.abs(tail)) * 1e3),
+            "e_rms_nm": float(np.sqrt(np.mean(tail**2)) * 1e3)}
+
+
+def _recovery(e, period, at, after, factor):
+    per = np.abs(e[: (at + after) * period]).reshape(-1, period).max(axis=1)
+    ss = float(per[at - 5:at].max())
+    post = per[at:]
+    bad = np.flatnonzero(post > factor * ss)
+    return (int(bad.max()) + 1 if bad.size else 0), ss, per
+
+
+def evaluate(st, values: dict, *, q_taps=None, n_q=None) -> tuple[dict, dict]:
+    """Tracking (Table I), the 50 Hz error spectrum (Fig. 11) and impulse recovery (Fig. 12).
+
+    Returns ``(evaluation, artifacts)``; ``evaluation`` is JSON-able.
+    """
+    sp = st.spec
+    ev = sp.evaluation
+    if ev is None or values.get("a") is None:
+        return {}, {}
+    fs = sp.fs_hz
+    q_taps = np.asarray(values["q_taps"] if q_taps is None else q_taps, dtype=float)
+    n_q = values["n_q"] if n_q is None else n_q
+    dc = abs(sp.plant.dcgain())
+    hyst = ColemanHodgdon(alpha=ev["hyst_alpha_x"] / (ev["amplitude_um"] / dc), b=ev["hyst_b"])
+    amp = ev["amplitude_um"]
+    tracking, arts = {}, {"traces": {}, "spectra": {}}
+    for s_i, scan in enumerate(ev["scan_hz"]):
+        period = int(round(fs / scan))
+        n = period * ev["periods"]
+        r, _ = triangle(scan, amp, n, fs, ev["harmonics"])
+        noise = ambient_noise(n, rms=ev["noise_rms_nm"] * 1e-3, band_hz=ev["noise_band_hz"],
+                              fs_hz=fs, order=ev["noise_order"], seed=ev["seed"] + s_i)
+        out = {}
+        for scheme in SCHEMES:
+            beta = beta_schedule(n, period, sp.beta, sp.schedule_cycles)
+            loop = build_loop(sp.plant, st.controller, st.inverse, q_taps, n_q, period, scheme,
+                              beta)
+            res = simulate(loop, r, d_out=noise, hysteresis=hyst)
+            out[scheme] = _metrics(res.e, period, ev["steady_periods"])
+            arts["traces"][(scan, scheme)] = res.e
+            if scheme != "PI":
+                tail = res.e[-ev["steady_periods"] * period:]
+                spec_ = np.abs(np.fft.rfft(tail)) * 2.0 / tail.size
+                arts["spectra"][(scan, scheme)] = (np.fft.rfftfreq(tail.size, 1.0 / fs), spec_)
+        tracking[f"{scan:g}"] = out
+    evaluation = {"tracking": tracking,
+                  "nonperiodic_error_rms_nm": _nonperiodic(arts, ev),
+                  "recovery_periods": {}, "recovery_steady_state_nm": {}}
+    # impulses (Fig. 12)
+    scan = ev["impulse_scan_hz"]
+    period = int(round(fs / scan))
+    at, after = ev["impulse_at_period"], ev["impulse_periods_after"]
+    n = period * (at + after)
+    r, _ = triangle(scan, amp, n, fs, ev["harmonics"])
+    noise = ambient_noise(n, rms=ev["noise_rms_nm"] * 1e-3, band_hz=ev["noise_band_hz"],
+                          fs_hz=fs, order=ev["noise_order"], seed=ev["seed"] + 100)
+    k0 = at * period + period // 4
+    w = ev["impulse_samples"]
+    pulse = np.zeros(n)
+    pulse[k0:k0 + w] = 1.0
+    for scheme in SCHEMES:
+        beta = beta_schedule(n, period, sp.beta, sp.schedule_cycles)
+        loop = build_loop(sp.plant, st.controller, st.inverse, q_taps, n_q, period, scheme, beta)
+        rec, ssv = {}, {}
+        for kind in ("input", "output"):
+            if kind == "input":
+                res = simulate(loop, r, d_in=ev["impulse_input"] * pulse, d_out=noise,
+                               hysteresis=hyst)
+            else:
+                res = simulate(loop, r, d_out=noise + ev["impulse_output_um"] * pulse,
+                               hysteresis=hyst)
+            k, ss, per = _recovery(res.e, period, at, after, ev["recovery_factor"])
+            rec[kind] = k
+            ssv[kind] = ss * 1e3
+            arts["traces"][("impulse", kind, scheme)] = res.e
+        evaluation["recovery_periods"][scheme] = rec
+        evaluation["recovery_steady_state_nm"][scheme] = ssv
+    evaluation["impulse"] = {"scan_hz": scan, "at_sample": int(k0), "period": period}
+    return evaluation, arts
+
+
+def _nonperiodic(arts, ev) -> dict:
+    """RMS (nm) of the steady error spectrum in the noise band, off the harmonics (Fig. 11)."""
+    out = {}
+    for (scan, scheme), (f, mag) in arts["spectra"].items():
+        if scan != ev["scan_hz"][0]:
+            continue
+        band = (f > 0) & (f <= ev["noise_band_hz"])
+        harm = np.abs(f / scan - np.round(f / scan)) < 1e-9
+        sel = band & ~harm
+        out[scheme] = float(np.sqrt(np.sum((mag[sel] ** 2) / 2.0)) * 1e3)
+    return {f"{ev['scan_hz'][0]:g}": out}

@@ -1,0 +1,240 @@
+"""The zero-phase low-pass ``q(z, z^-1)`` of seed 001: the (a z^-1 + b + a z)^i family and a
+general symmetric FIR, both with the largest cutoff under a frequency-wise bound ``|q| < B``.
+
+For the family (eq. 10, 2a + b = 1) ``q(e^{j omega}) = s^i`` with
+``s = 1 - 2a (1 - cos omega)`` affine in ``a``; ``|s^i| <= B`` is
+``-B^{1/i} <= s <= B^{1/i}`` (the same interval for even and odd ``i``), so every
+constraint of eq. (21) is linear in ``a`` for fixed ``i``.  The cutoff solves
+``s(omega_c) = g^{1/i}`` (``g = 0.707``): ``cos omega_c = 1 - (1 - g^{1/i})/(2a)``,
+decreasing in ``a`` -- maximising ``omega_c`` is minimising ``a``: one LP per ``i``,
+whose solution is also the closed-form interval end
+``a = max_omega (1 - B^{1/i}) / (2 (1 - cos omega))``.
+"""
+
+from __future__ import annotations
+
+import cvxpy as cp
+import numpy as np
+
+from ...solve import solve
+
+__all__ = ["family_response", "family_cutoff", "family_closed_form", "FamilyLP",
+           "fir_response", "fir_cutoff", "design_fir"]
+
+
+def family_response(a: float, i: int, omega) -> np.ndarray:
+    """``q(e^{j omega}) = (b + 2a cos omega)^i`` with ``b = 1 - 2a`` (seed 001 eq. 10), real.
+
+    Examples
+    --------
+    >>> float(family_response(0.25, 1, np.array([np.pi]))[0])
+    0.0
+    """
+    return (1.0 - 2.0 * a * (1.0 - np.cos(np.asarray(omega, dtype=float)))) ** i
+
+
+def family_cutoff(a: float, i: int, gain: float = 0.707) -> float:
+    """Cutoff ``omega_c`` (rad/sample) where ``|q| = gain``; ``nan`` when ``|q|`` never falls there.
+
+    Examples
+    --------
+    ``q = (z^-1 + 2 + z)/4 = cos^2(omega/2)``: the cutoff of seed 001 Sec. III-C is 9.1 kHz.
+
+    >>> round(family_cutoff(0.25, 1) * 50e3 / (2 * np.pi), 1)
+    9077.6
+    """
+    if a <= 0:
+        return float("nan")
+    c = 1.0 - (1.0 - gain ** (1.0 / i)) / (2.0 * a)
+    return float(np.arccos(c)) if -1.0 <= c <= 1.0 else float("nan")
+
+
+def _limits(bound, omega, i, lam, omega_h):
+    c = 1.0 - np.cos(omega)
+    r = np.asarray(bound, dtype=float) ** (1.0 / i)
+    ch = 1.0 - np.cos(omega_h)
+    rl = lam ** (1.0 / i)
+    lower = np.concatenate([(1.0 - r) / (2.0 * c), [(1.0 - rl) / (2.0 * ch)]])
+    upper = np.concatenate([(1.0 + r) / (2.0 * c), [(1.0 + rl) / (2.0 * ch)]])
+    return lower, upper
+
+
+def family_closed_form(bound, omega, i: int, lam: float, omega_h: float) -> dict:
+    """Smallest ``a`` with ``|q| <= bound`` on the grid and ``|q(omega_h)| <= lam``.
+
+    Parameters
+    ----------
+    bound : array_like
+        ``B(omega) > 0`` on ``omega`` (rad/sample, excluding 0).
+    omega : array_like
+    i : int
+    lam, omega_h : float
+        Roll-off: ``|q(omega_h)| <= lam`` (seed 001 eq. 21).
+
+    Returns
+    -------
+    dict
+        ``a`` (the interval's lower end), ``a_max`` (its upper end), ``feasible``,
+        ``binding`` (``"rolloff"`` or the index of the binding grid point).
+
+    Examples
+    --------
+    Only the roll-off: ``|1 - 4a| <= 0`` at Nyquist gives ``a = 1/4``:
+
+    >>> w = np.linspace(0.1, np.pi, 50)
+    >>> family_closed_form(np.full(50, 10.0), w, 1, 0.0, np.pi)["a"]
+    0.25
+    """
+    omega = np.asarray(omega, dtype=float)
+    lower, upper = _limits(bound, omega, i, lam, omega_h)
+    k = int(np.argmax(lower))
+    a, a_max = float(max(lower[k], 0.0)), float(np.min(upper))
+    binding = "rolloff" if k == omega.size else int(k)
+    return {"a": a, "a_max": a_max, "feasible": bool(a <= a_max), "binding": binding}
+
+
+class FamilyLP:
+    """The per-``i`` linear program ``min a`` s.t. eq. (21)'s bounds, built once (DPP).
+
+    ``r = B^{1/i}`` and the roll-off limit are :class:`cvxpy.Parameter` s, so the
+    problem is compiled once and re-solved for each ``i``.
+
+    Parameters
+    ----------
+    omega : array_like
+        Design grid (rad/sample, excluding 0).
+    omega_h : float
+        Roll-off frequency.
+    """
+
+    def __init__(self, omega, omega_h: float):
+        c = 1.0 - np.cos(np.asarray(omega, dtype=float))
+        ch = float(1.0 - np.cos(omega_h))
+        self.a = cp.Variable(name="a")
+        self.r = cp.Parameter(c.size, nonneg=True, name="r")
+        self.rl = cp.Parameter(nonneg=True, name="r_rolloff")
+        s = 1.0 - 2.0 * c * self.a
+        sh = 1.0 - 2.0 * ch * self.a
+        cons = [s <= self.r, s >= -self.r, sh <= self.rl, sh >= -self.rl, self.a >= 0]
+        self.problem = cp.Problem(cp.Minimize(self.a), cons)
+        if not self.problem.is_dpp():  # a developer error
+            raise RuntimeError("FamilyLP: the problem is not DPP")
+
+    def solve(self, bound, i: int, lam: float, *, solver: str, solver_options=None):
+        """Solve for exponent ``i``; returns ``(SolveResult, a or None)``."""
+        self.r.value = np.asarray(bound, dtype=float) ** (1.0 / i)
+        self.rl.value = lam ** (1.0 / i)
+        res = solve(self.problem, solver=solver, solver_options=solver_options,
+                    context=f"mrc_lowpass family LP, i = {i}")
+        return res, (float(self.a.value) if res.success else None)
+
+
+# --------------------------------------------------------------------------------------------
+# general zero-phase FIR
+# --------------------------------------------------------------------------------------------
+
+
+def _cos_matrix(omega, m_half: int) -> np.ndarray:
+    k = np.arange(1, m_half + 1)
+    omega = np.asarray(omega, dtype=float)
+    return np.hstack([np.ones((omega.size, 1)), 2.0 * np.cos(np.outer(omega, k))])
+
+
+def fir_response(half_taps, omega) -> np.ndarray:
+    """``q(e^{j omega}) = h0 + 2 sum_k h_k cos(k omega)`` for ``half_taps = [h0, h1, ..., hM]``."""
+    h = np.asarray(half_taps, dtype=float)
+    return _cos_matrix(omega, h.size - 1) @ h
+
+
+def fir_cutoff(half_taps, omega, gain: float = 0.707) -> float:
+    """First ``omega`` (rad/sample, interpolated on the grid) where ``|q|`` falls to ``gain``."""
+    omega = np.asarray(omega, dtype=float)
+    mag = np.abs(fir_response(half_taps, omega))
+    below = np.flatnonzero(mag < gain)
+    if below.size == 0:
+        return float("nan")
+    k = int(below[0])
+    if k == 0:
+        return 0.0
+    t = (mag[k - 1] - gain) / (mag[k - 1] - mag[k])
+    return float(omega[k - 1] + t * (omega[k] - omega[k - 1]))
+
+
+def design_fir(bound, omega, m_half: int, *, lam: float, omega_h: float, gain: float,
+               max_gain: float, start: float, tol: float, solver: str, solver_options=None):
+    """Largest-cutoff zero-phase FIR of length ``2M + 1`` by bisection on ``omega_c``.
+
+    For fixed ``omega_c`` the conditions ``q(0) = 1``, ``|q| <= min(bound, max_gain)``,
+    ``|q(omega_h)| <= lam`` and ``q >= gain`` on ``[0, omega_c]`` are linear in the taps:
+    a feasibility LP whose feasible set shrinks as ``omega_c`` grows, so the cutoff
+    maximisation is quasiconvex and bisection finds it to ``tol``.  The bracket is
+    ``[start, first grid frequency where min(bound, max_gain) < gain]``.
+
+    Parameters
+    ----------
+    bound, omega : array_like
+        ``B(omega)`` on the design grid (rad/sample, excluding 0).
+    m_half : int
+        ``M``.
+    lam, omega_h, gain, max_gain : float
+    start : float
+        A cutoff known to be feasible (the family's optimum), or 0.
+    tol : float
+        Bisection tolerance in rad/sample.
+    solver, solver_options
+        Passed to :func:`synth.solve.solve`.
+
+    Returns
+    -------
+    dict
+        ``half_taps`` (``[h0 .. hM]`` or ``None``), ``omega_c`` (bisection bound),
+        ``status``, ``solves``, ``seconds``.
+    """
+    omega = np.asarray(omega, dtype=float)
+    cm = _cos_matrix(omega, m_half)
+    h = cp.Variable(m_half + 1, name="h")
+    mask = cp.Parameter(omega.size, nonneg=True, name="passband")
+    lim = np.minimum(np.asarray(bound, dtype=float), max_gain)
+    q = cm @ h
+    qh = _cos_matrix([omega_h], m_half)[0] @ h
+    cons = [cp.sum(cp.multiply(np.r_[1.0, 2.0 * np.ones(m_half)], h)) == 1.0,
+            q <= lim, q >= -lim, qh <= lam, qh >= -lam,
+            q >= -lim + cp.multiply(gain + lim, mask)]
+    prob = cp.Problem(cp.Minimize(0), cons)
+    seconds = 0.0
+    solves = 0
+
+    def feasible(wc):
+        nonlocal seconds, solves
+        mask.value = (omega <= wc).astype(float)
+        res = solve(prob, solver=solver, solver_options=solver_options,
+                    context=f"mrc_lowpass FIR feasibility, omega_c = {wc:.6f}")
+        seconds += res.seconds
+        solves += 1
+        return res.status in ("optimal", "optimal_inaccurate"), h.value
+
+    # upper bound: q >= gain on [0, omega_c] and |q| <= lim force lim >= gain there
+    short = np.flatnonzero(lim < gain)
+    lo, hi = float(start), float(omega[short[0]]) if short.size else float(np.pi)
+    if lo > hi:  # only possible through rounding of the start value
+        lo = 0.0
+    best = None
+    ok, val = feasible(lo)
+    if ok:
+        best = np.array(val)
+    else:
+        lo = 0.0
+        ok, val = feasible(lo)
+        if not ok:
+            return {"half_taps": None, "omega_c": float("nan"), "status": "infeasible",
+                    "solves": solves, "seconds": seconds}
+        best = np.array(val)
+    while hi - lo > tol:
+        mid = 0.5 * (lo + hi)
+        ok, val = feasible(mid)
+        if ok:
+            lo, best = mid, np.array(val)
+        else:
+            hi = mid
+    return {"half_taps": best, "omega_c": lo, "status": "optimal", "solves": solves,
+            "seconds": seconds}

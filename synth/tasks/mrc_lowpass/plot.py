@@ -1,0 +1,64 @@
+"""Figures of the ``mrc_lowpass`` task: bounds and filters (eq. 12, 18), sensitivity (Fig. 7),
+error spectra (Fig. 11) and impulse responses (Fig. 12)."""
+
+from __future__ import annotations
+
+import numpy as np
+
+from .bounds import LoopResponses, robust_bound
+from .core import fir_of_values, q_of_values, setup
+from .evaluate import build_loop
+
+__all__ = ["plot"]
+
+
+def plot(design, **kwargs):
+    """Draw the design's figures; returns a matplotlib ``Figure``."""
+    import matplotlib.pyplot as plt
+
+    st = design.artifacts.get("setup") or setup(design.problem.spec)
+    v = design.values
+    fig, axes = plt.subplots(2, 2, figsize=kwargs.get("figsize", (11, 8)))
+    omega = np.linspace(0, np.pi, 2049)[1:]
+    f = st.hz(omega) / 1e3
+    resp = LoopResponses(st.spec.plant, st.controller, st.inverse, omega)
+    dp = st.uncertainty.magnitude(omega)
+    r = robust_bound(resp, dp)
+    ax = axes[0, 0]
+    ax.semilogy(f, resp.ls, label="|L_s| (eq. 12)")
+    ax.semilogy(f, r, label="robust bound R (eq. 18)")
+    if v.get("a") is not None:
+        qf, _ = q_of_values(v)
+        ax.semilogy(f, np.abs(qf(omega)) + 1e-6,
+                    label=f"q family i={v['i']} ({v['cutoff_hz'] / 1e3:.2f} kHz)")
+        fir = fir_of_values(v)
+        if fir is not None:
+            ax.semilogy(f, np.abs(fir[0](omega)) + 1e-6,
+                        label=f"FIR M={fir[1]} ({v['fir']['cutoff_hz'] / 1e3:.2f} kHz)")
+    ax.set(xlabel="kHz", ylabel="magnitude", title="bounds and low-pass filters", ylim=(1e-3, 1e2))
+    ax.legend(fontsize=8)
+    ax = axes[0, 1]
+    rows = [row for row in v.get("per_order", []) if row["cutoff_hz"] is not None]
+    ax.plot([row["i"] for row in rows], [row["cutoff_hz"] / 1e3 for row in rows], "o-")
+    ax.set(xlabel="i", ylabel="cutoff (kHz)", title="eq. (21) optimum per exponent i")
+    ax = axes[1, 0]
+    if v.get("a") is not None:
+        period = 100
+        wf = np.linspace(1e-4, np.pi, 20000)
+        for scheme, beta in (("PI", 0.0), ("CRC", 0.0), ("MRC", st.spec.beta)):
+            loop = build_loop(st.spec.plant, st.controller, st.inverse, v["q_taps"], v["n_q"],
+                              period, scheme, beta)
+            ax.semilogx(st.hz(wf), 20 * np.log10(np.abs(loop.sensitivity(wf))), label=scheme)
+        ax.set(xlabel="Hz", ylabel="|S| (dB)", title="sensitivity, N = 100 (Fig. 7)")
+        ax.legend(fontsize=8)
+    ax = axes[1, 1]
+    spectra = design.artifacts.get("spectra", {})
+    for (scan, scheme), (fr, mag) in spectra.items():
+        if scan == st.spec.evaluation["scan_hz"][0]:
+            sel = fr <= 2000
+            ax.semilogy(fr[sel], mag[sel] * 1e3 + 1e-6, label=scheme, lw=0.8)
+    ax.set(xlabel="Hz", ylabel="nm", title="steady error spectrum (Fig. 11)")
+    if spectra:
+        ax.legend(fontsize=8)
+    fig.tight_layout()
+    return fig
