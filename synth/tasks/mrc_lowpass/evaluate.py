@@ -44,9 +44,11 @@ def triangle(scan_hz: float, amplitude: float, n: int, fs_hz: float, harmonics: 
 
     Examples
     --------
-    >>> r, _ = triangle(50.0, 1.0, 1000, 50e3, harmonics=200)
+    The seven-harmonic triangle of seed 001 reaches 97.1 % of its nominal peak:
+
+    >>> r, _ = triangle(50.0, 1.0, 1000, 50e3)
     >>> round(float(r.max()), 3)
-    1.0
+    0.971
     """
     t = np.arange(n) / fs_hz
     r = np.zeros(n)
@@ -132,7 +134,16 @@ def _recovery(e, period, at, after, factor):
 def evaluate(st, values: dict, *, q_taps=None, n_q=None) -> tuple[dict, dict]:
     """Tracking (Table I), the 50 Hz error spectrum (Fig. 11) and impulse recovery (Fig. 12).
 
-    Returns ``(evaluation, artifacts)``; ``evaluation`` is JSON-able.
+    Returns ``(evaluation, artifacts)``; ``evaluation`` is JSON-able:
+
+    * ``tracking[scan][scheme] = {e_max_nm, e_rms_nm}`` over the last ``steady_periods``;
+    * ``nonperiodic_error_rms_nm``: steady error in the noise band off the harmonics at the
+      first scan frequency (the quantity Fig. 11 compares);
+    * ``recovery_periods[scheme][input|output]``: periods, counted from the one holding the
+      impulse, until the per-period ``e_max`` stays within ``recovery_factor`` times its level
+      over the five periods before the impulse (0: never left);
+    * ``recovery_peak_nm``: the largest per-period ``e_max`` after the impulse period (the
+      "several large error peaks" of CRC in Fig. 12).
     """
     sp = st.spec
     ev = sp.evaluation
@@ -166,7 +177,8 @@ def evaluate(st, values: dict, *, q_taps=None, n_q=None) -> tuple[dict, dict]:
         tracking[f"{scan:g}"] = out
     evaluation = {"tracking": tracking,
                   "nonperiodic_error_rms_nm": _nonperiodic(arts, ev),
-                  "recovery_periods": {}, "recovery_steady_state_nm": {}}
+                  "recovery_periods": {}, "recovery_steady_state_nm": {},
+                  "recovery_peak_nm": {}}
     # impulses (Fig. 12)
     scan = ev["impulse_scan_hz"]
     period = int(round(fs / scan))
@@ -182,7 +194,7 @@ def evaluate(st, values: dict, *, q_taps=None, n_q=None) -> tuple[dict, dict]:
     for scheme in SCHEMES:
         beta = beta_schedule(n, period, sp.beta, sp.schedule_cycles)
         loop = build_loop(sp.plant, st.controller, st.inverse, q_taps, n_q, period, scheme, beta)
-        rec, ssv = {}, {}
+        rec, ssv, peak = {}, {}, {}
         for kind in ("input", "output"):
             if kind == "input":
                 res = simulate(loop, r, d_in=ev["impulse_input"] * pulse, d_out=noise,
@@ -193,9 +205,11 @@ def evaluate(st, values: dict, *, q_taps=None, n_q=None) -> tuple[dict, dict]:
             k, ss, per = _recovery(res.e, period, at, after, ev["recovery_factor"])
             rec[kind] = k
             ssv[kind] = ss * 1e3
+            peak[kind] = float(per[at + 1:].max() * 1e3)
             arts["traces"][("impulse", kind, scheme)] = res.e
         evaluation["recovery_periods"][scheme] = rec
         evaluation["recovery_steady_state_nm"][scheme] = ssv
+        evaluation["recovery_peak_nm"][scheme] = peak
     evaluation["impulse"] = {"scan_hz": scan, "at_sample": int(k0), "period": period}
     return evaluation, arts
 

@@ -41,7 +41,7 @@ def family_cutoff(a: float, i: int, gain: float = 0.707) -> float:
     ``q = (z^-1 + 2 + z)/4 = cos^2(omega/2)``: the cutoff of seed 001 Sec. III-C is 9.1 kHz.
 
     >>> round(family_cutoff(0.25, 1) * 50e3 / (2 * np.pi), 1)
-    9077.6
+    9103.3
     """
     if a <= 0:
         return float("nan")
