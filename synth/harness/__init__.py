@@ -20,18 +20,50 @@ from .loops import (
     two_degree_of_freedom,
     unity_feedback,
 )
+from .metrics import (
+    TrackingErrors,
+    periodic_spectrum,
+    predicted_steady_state_error,
+    predicted_steady_state_rms,
+    steady_state_window,
+    tracking_errors,
+)
+from .signals import (
+    Harmonics,
+    band_limited_noise,
+    impulses,
+    modified_triangle,
+    schedule,
+    triangle,
+    triangle_from_harmonics,
+    triangle_harmonics,
+)
 from .simulate import SimResult, simulate
 
 __all__ = [
     "ColemanHodgdon",
+    "Harmonics",
     "PluginLoop",
     "SimResult",
     "Stage",
     "StateSpace",
+    "TrackingErrors",
     "as_state_space",
+    "band_limited_noise",
     "chain_response",
+    "impulses",
+    "modified_triangle",
+    "periodic_spectrum",
     "pi_state_space",
+    "predicted_steady_state_error",
+    "predicted_steady_state_rms",
+    "schedule",
     "simulate",
+    "steady_state_window",
+    "tracking_errors",
+    "triangle",
+    "triangle_from_harmonics",
+    "triangle_harmonics",
     "two_degree_of_freedom",
     "unity_feedback",
 ]
