@@ -186,6 +186,10 @@ def test_general_fir_beats_the_family(designed):
     half = taps[8:]
     w = np.linspace(0, 2 * np.pi * fir["cutoff_hz"] / 50e3, 2000)
     assert np.all(fir_response(half, w) >= 0.707 - 1e-4)
+    # dominate_family = true: at least the family's gain below the family's cutoff (design
+    # grid; 1e-4 covers the interpolation between grid points of a degree-8 cosine series)
+    w = np.linspace(0, 2 * np.pi * v["cutoff_hz"] / 50e3, 4000)
+    assert np.all(fir_response(half, w) >= family_response(v["a"], v["i"], w) - 1e-4)
 
 
 def test_closed_form_method_matches(raw):

@@ -81,3 +81,22 @@ def test_recovery_after_impulses(designed):
     peak = ev["recovery_peak_nm"]
     for kind in ("input", "output"):
         assert peak["MRC"][kind] < 0.5 * peak["CRC"][kind]
+
+
+def test_general_fir_tracks_fast_scans_better(designed):
+    # beyond the seed: the FIR (cutoff 17 kHz, q >= q_family below 9.7 kHz) leaves less of the
+    # 500 / 1000 Hz harmonics in the error than the seed's family optimum (9.7 kHz)
+    fam = designed.evaluation["tracking"]
+    fir = designed.evaluation["tracking_fir"]
+    for scan in ("500", "1000"):
+        assert fir[scan]["MRC"]["e_rms_nm"] < fam[scan]["MRC"]["e_rms_nm"]
+
+
+def test_hysteresis_operator_width(designed):
+    # seed 001 Fig. 8 (open-loop h/H 10-15 % at 1 kHz in the reading): the operator's own
+    # loop is 12.5 % (problem file: alpha A = 2, b = 0.707); the model's open-loop y-vs-v loop is
+    # wider because eq. (22) lags 34 degrees at 1 kHz -- reported, not matched
+    h = designed.evaluation["hysteresis"]
+    assert 0.10 <= h["operator_width_ratio"] <= 0.15
+    ol = h["open_loop_width_ratio"]
+    assert ol["50"] < ol["500"] < ol["1000"]  # Fig. 8: h/H grows with the input frequency

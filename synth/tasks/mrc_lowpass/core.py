@@ -87,6 +87,7 @@ def design_values(st: Setup, *, method: str, solver: str, solver_options=None) -
     omega = np.linspace(0.0, np.pi, sp.grid_points)[1:]  # q(0) = 1 always; L_s = inf there
     resp, dp, r = _bounds(st, omega)
     shrink = 1.0 - sp.margin
+    ls_cap = np.where(np.isfinite(resp.ls), resp.ls, 1e12)
     bound = r * shrink
     lam = sp.rolloff_lambda * shrink
     omega_h = st.omega_h()
@@ -109,12 +110,19 @@ def design_values(st: Setup, *, method: str, solver: str, solver_options=None) -
             k = cf["binding"]
             binding = "robust" if r[k] < resp.ls[k] * (1.0 - 1e-9) else "stability"
             binding_hz = float(st.hz(omega[k]))
+        c = 1.0 - np.cos(omega)
+        a_min_by = {
+            "stability": float(np.max((1 - (ls_cap * shrink) ** (1.0 / i)) / (2 * c))),
+            "robust": float(np.max((1 - bound ** (1.0 / i)) / (2 * c))),
+            "rolloff": float((1 - lam ** (1.0 / i)) / (2 * (1 - np.cos(omega_h)))),
+        }
         rows.append({"i": i, "a": a if feasible else None,
                      "b": (1.0 - 2.0 * a) if feasible else None,
                      "cutoff_hz": float(st.hz(wc)) if np.isfinite(wc) else None,
                      "feasible": bool(feasible), "binding": binding,
                      "binding_hz": binding_hz,
-                     "a_closed_form": cf["a"] if cf["feasible"] else None})
+                     "a_closed_form": cf["a"] if cf["feasible"] else None,
+                     "a_min_by": a_min_by})
     ok = [row for row in rows if row["feasible"] and row["cutoff_hz"] is not None]
     if not ok:
         status = "infeasible" if all(s == "infeasible" for s in statuses) else statuses[0]
@@ -124,11 +132,17 @@ def design_values(st: Setup, *, method: str, solver: str, solver_options=None) -
     best = max(ok, key=lambda row: row["cutoff_hz"])
     status = "optimal_inaccurate" if "optimal_inaccurate" in statuses else "optimal"
     # general FIR, started from the family's optimum (feasible for it when i <= M)
-    start = 2 * np.pi * best["cutoff_hz"] / st.fs_hz if best["i"] <= sp.fir_half_length else 0.0
+    contains = best["i"] <= sp.fir_half_length
+    start = 2 * np.pi * best["cutoff_hz"] / st.fs_hz if contains else 0.0
+    floor = None
+    if sp.fir_dominate_family and contains:
+        wc_best = 2 * np.pi * best["cutoff_hz"] / st.fs_hz
+        floor = np.where(omega <= wc_best, family_response(best["a"], best["i"], omega)
+                         - 1e-9, -np.inf)
     fir = design_fir(bound, omega, sp.fir_half_length, lam=lam, omega_h=omega_h,
                      gain=sp.cutoff_gain, max_gain=sp.fir_max_gain, start=start,
                      tol=2 * np.pi * sp.fir_tol_hz / st.fs_hz, solver=solver,
-                     solver_options=solver_options)
+                     solver_options=solver_options, floor=floor)
     if fir["half_taps"] is not None:
         half = np.asarray(fir["half_taps"], dtype=float)
         taps = np.concatenate([half[:0:-1], half])
@@ -228,4 +242,41 @@ def certificate(st: Setup, values: dict) -> Certificate:
     fir = fir_of_values(values)
     if fir is not None:
         checks += _filter_checks(st, fir[0], "fir_", omega, resp, dp)
+    checks += _pole_checks(st, values)
     return Certificate(tuple(checks))
+
+
+#: Periods up to which the full closed loop's poles are computed (a shift register per sample
+#: of delay: the eigenvalue problem of N = 1000 takes tens of seconds; the small-gain checks
+#: above already cover every N).
+POLE_CHECK_MAX_PERIOD = 200
+
+
+def _pole_checks(st: Setup, values: dict) -> list[Check]:
+    """A-posteriori exact check: the poles of the LTI loop at the scan periods ``N <= 200``."""
+    from .evaluate import build_loop
+
+    ev = st.spec.evaluation
+    if ev is None:
+        return []
+    out = []
+    fir = values.get("fir") or {}
+    filters = [("", values["q_taps"], values["n_q"])]
+    if fir.get("taps") is not None:
+        filters.append(("fir_", fir["taps"], fir["half_length"]))
+    for scan in ev["scan_hz"]:
+        n = int(round(st.fs_hz / scan))
+        if n > POLE_CHECK_MAX_PERIOD:
+            continue
+        for label, taps, n_q in filters:
+            for scheme, beta in (("CRC", 0.0), ("MRC", st.spec.beta)):
+                loop = build_loop(st.spec.plant, st.controller, st.inverse, taps, n_q, n,
+                                  scheme, beta)
+                poles = loop.poles()
+                out.append(Check(
+                    name=f"{label}closed_loop_poles_{scheme}_N{n}",
+                    value=float(np.max(np.abs(poles))), bound=1.0, worst_frequency_hz=None,
+                    grid_points=int(poles.size), where={"N": n, "beta": beta},
+                    description="largest pole modulus of the full LTI loop (Fig. 2) at this "
+                                "period: direct confirmation of Theorem 1"))
+    return out

@@ -155,7 +155,8 @@ def evaluate(st, values: dict, *, q_taps=None, n_q=None) -> tuple[dict, dict]:
     dc = abs(sp.plant.dcgain())
     hyst = ColemanHodgdon(alpha=ev["hyst_alpha_x"] / (ev["amplitude_um"] / dc), b=ev["hyst_b"])
     amp = ev["amplitude_um"]
-    tracking, arts = {}, {"traces": {}, "spectra": {}}
+    tracking, tracking_fir, open_loop = {}, {}, {}
+    arts = {"traces": {}, "spectra": {}}
     for s_i, scan in enumerate(ev["scan_hz"]):
         period = int(round(fs / scan))
         n = period * ev["periods"]
@@ -175,7 +176,18 @@ def evaluate(st, values: dict, *, q_taps=None, n_q=None) -> tuple[dict, dict]:
                 spec_ = np.abs(np.fft.rfft(tail)) * 2.0 / tail.size
                 arts["spectra"][(scan, scheme)] = (np.fft.rfftfreq(tail.size, 1.0 / fs), spec_)
         tracking[f"{scan:g}"] = out
+        fir = values.get("fir") or {}
+        if fir.get("taps") is not None:
+            beta = beta_schedule(n, period, sp.beta, sp.schedule_cycles)
+            loop = build_loop(sp.plant, st.controller, st.inverse, fir["taps"],
+                              fir["half_length"], period, "MRC", beta)
+            res = simulate(loop, r, d_out=noise, hysteresis=hyst)
+            tracking_fir[f"{scan:g}"] = {"MRC": _metrics(res.e, period, ev["steady_periods"])}
+        open_loop[f"{scan:g}"] = _open_loop_width(sp.plant, hyst, scan, amp / dc, fs)
     evaluation = {"tracking": tracking,
+                  "tracking_fir": tracking_fir,
+                  "hysteresis": {"operator_width_ratio": hyst.width_ratio(amp / dc),
+                                 "open_loop_width_ratio": open_loop},
                   "nonperiodic_error_rms_nm": _nonperiodic(arts, ev),
                   "recovery_periods": {}, "recovery_steady_state_nm": {},
                   "recovery_peak_nm": {}}
@@ -225,3 +237,27 @@ def _nonperiodic(arts, ev) -> dict:
         sel = band & ~harm
         out[scheme] = float(np.sqrt(np.sum((mag[sel] ** 2) / 2.0)) * 1e3)
     return {f"{ev['scan_hz'][0]:g}": out}
+
+
+def _open_loop_width(plant, hyst, scan_hz, input_amplitude, fs_hz) -> float:
+    """Open-loop loop width ``h/H`` of ``y`` against the input ``v`` (seed 001 Fig. 8).
+
+    The input is the seven-harmonic triangle of half-range ``input_amplitude``; ``h`` is the
+    largest vertical distance between the rising and falling branches at equal ``v`` and
+    ``H`` the output range, over the fifth period.  It includes the phase lag of eq. (22),
+    not only the hysteresis operator.
+    """
+    period = int(round(fs_hz / scan_hz))
+    v, _ = triangle(scan_hz, input_amplitude, 5 * period, fs_hz)
+    b, a, d = plant.filter_coefficients()
+    y = signal.lfilter(np.concatenate([np.zeros(d), b]), a, hyst.apply(v))
+    vv, yy = v[-period:], y[-period:]
+    k0 = int(np.argmin(vv))
+    vv, yy = np.roll(vv, -k0), np.roll(yy, -k0)
+    k1 = int(np.argmax(vv))
+    up_v, up_y = vv[:k1 + 1], yy[:k1 + 1]
+    dn_v, dn_y = vv[k1:][::-1], yy[k1:][::-1]
+    grid = np.linspace(vv.min(), vv.max(), 401)[4:-4]
+    iu, idn = np.argsort(up_v), np.argsort(dn_v)
+    h = np.max(np.abs(np.interp(grid, up_v[iu], up_y[iu]) - np.interp(grid, dn_v[idn], dn_y[idn])))
+    return float(h / (yy.max() - yy.min()))

@@ -161,7 +161,8 @@ def fir_cutoff(half_taps, omega, gain: float = 0.707) -> float:
 
 
 def design_fir(bound, omega, m_half: int, *, lam: float, omega_h: float, gain: float,
-               max_gain: float, start: float, tol: float, solver: str, solver_options=None):
+               max_gain: float, start: float, tol: float, solver: str, solver_options=None,
+               floor=None):
     """Largest-cutoff zero-phase FIR of length ``2M + 1`` by bisection on ``omega_c``.
 
     For fixed ``omega_c`` the conditions ``q(0) = 1``, ``|q| <= min(bound, max_gain)``,
@@ -179,6 +180,9 @@ def design_fir(bound, omega, m_half: int, *, lam: float, omega_h: float, gain: f
     lam, omega_h, gain, max_gain : float
     start : float
         A cutoff known to be feasible (the family's optimum), or 0.
+    floor : array_like, optional
+        ``q(omega) >= floor(omega)`` on the grid (e.g. the family optimum below its cutoff,
+        so the FIR tracks every harmonic there at least as well; ``-inf`` where unused).
     tol : float
         Bisection tolerance in rad/sample.
     solver, solver_options
@@ -200,6 +204,11 @@ def design_fir(bound, omega, m_half: int, *, lam: float, omega_h: float, gain: f
     cons = [cp.sum(cp.multiply(np.r_[1.0, 2.0 * np.ones(m_half)], h)) == 1.0,
             q <= lim, q >= -lim, qh <= lam, qh >= -lam,
             q >= -lim + cp.multiply(gain + lim, mask)]
+    if floor is not None:
+        fl = np.asarray(floor, dtype=float)
+        sel = np.isfinite(fl)
+        if np.any(sel):
+            cons.append(q[np.flatnonzero(sel)] >= fl[sel])
     prob = cp.Problem(cp.Minimize(0), cons)
     seconds = 0.0
     solves = 0

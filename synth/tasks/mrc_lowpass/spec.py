@@ -41,6 +41,9 @@ class MRCSpec:
         ``|q| <= fir_max_gain`` for the general FIR.
     fir_tol_hz : float
         Bisection tolerance on its cutoff.
+    fir_dominate_family : bool
+        Also require ``q_fir >= q_family`` below the family's cutoff (the family optimum
+        meets it, so the FIR's cutoff is still >= the family's).
     beta : float
         Final MRC ``beta`` (Sec. III-C: 0.9).
     schedule_cycles : tuple(float, float)
@@ -64,6 +67,7 @@ class MRCSpec:
     fir_half_length: int
     fir_max_gain: float
     fir_tol_hz: float
+    fir_dominate_family: bool
     beta: float
     schedule_cycles: tuple
     evaluation: dict | None
@@ -143,6 +147,7 @@ def parse_spec(r: Reader) -> MRCSpec:
     m_half = f.int("half_length", 8, min=1, max=64)
     max_gain = f.float("max_gain", 1.0, min=cutoff_gain)
     tol_hz = f.float("tol_hz", 1.0, positive=True)
+    dominate = f.bool("dominate_family", True)
     f.finish()
     mr = r.section("mrc")
     beta = mr.float("beta", nonneg=True, below=1.0)
@@ -157,6 +162,7 @@ def parse_spec(r: Reader) -> MRCSpec:
                    i_max=i_max, cutoff_gain=cutoff_gain, rolloff_lambda=lam,
                    rolloff_hz=rolloff_hz, margin=margin, grid_points=grid,
                    fir_half_length=m_half, fir_max_gain=max_gain, fir_tol_hz=tol_hz,
+                   fir_dominate_family=dominate,
                    beta=beta, schedule_cycles=(float(cyc[0]), float(cyc[1])), evaluation=ev)
 
 
