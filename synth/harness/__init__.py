@@ -38,7 +38,7 @@ from .signals import (
     triangle_from_harmonics,
     triangle_harmonics,
 )
-from .simulate import SimResult, simulate
+from .simulate import SimResult, filter_chain, simulate
 
 __all__ = [
     "ColemanHodgdon",
@@ -51,6 +51,7 @@ __all__ = [
     "as_state_space",
     "band_limited_noise",
     "chain_response",
+    "filter_chain",
     "impulses",
     "modified_triangle",
     "periodic_spectrum",

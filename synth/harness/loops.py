@@ -764,72 +764,94 @@ class PluginLoop:
         return self.state_space().poles()
 
     def state_space(self) -> StateSpace:
-        """The full linear closed loop (final gains): input ``r``, outputs ``[e, u_t]``."""
+        """The full linear closed loop at the stages' final gains (hysteresis = identity).
+
+        Inputs ``[r, d_in, noise]``, outputs ``[e, u_t]`` (``e = r - y``, the true
+        error); states ``[x_P, x_K, x_RC]``.  Its ``e/r`` response equals
+        :meth:`sensitivity`.
+        """
         p, k = self.plant, self.controller
-        lss = _chain_state_space(self.rc)
+        lss = _chain_state_space(self.rc) if self.has_rc else StateSpace(
+            np.zeros((0, 0)), np.zeros((0, 1)), np.zeros((1, 0)), [[0.0]])
         ess = _chain_state_space(self.rc_input)
         mss = (None if self.rc_feedback is None else _chain_state_space(self.rc_feedback))
-        # RC block R: inputs [e, u_t] -> u_rc = L (E e + M u_t)
         if mss is None:
             mss = StateSpace(np.zeros((0, 0)), np.zeros((0, 1)), np.zeros((1, 0)), [[0.0]])
-        em = _append(ess, mss)
+        em = _append(ess, mss)  # [e_m, u_t] -> [E e_m, M u_t]
         em = StateSpace(em.A, em.B, em.C.sum(axis=0, keepdims=True),
                         em.D.sum(axis=0, keepdims=True))
-        rcb = _series(em, lss)
-        # Static interconnection.  Signals: y = C_P x_P (no feedthrough).
-        #   e   = r - y
-        #   u_rc = C_R x_R + D_Re e + D_Ru u_t
-        #   r_c = r + rho u_rc ; u = C_K x_K + d_r r_c + d_y y ; u_t = u + pi u_rc
-        # Since M is strictly causal, D_Ru = 0.
-        rho = 1.0 if self.inject == "reference" else 0.0
-        pi_ = 1.0 - rho
-        np_, nk, nr = p.A.shape[0], k.A.shape[0], rcb.A.shape[0]
-        cp = p.C  # (1, np)
-        dre = rcb.D[0, 0]
-        if abs(rcb.D[0, 1]) > 0:
+        rcb = _series(em, lss)  # RC block: [e_m, u_t] -> u_rc
+        if rcb.D[0, 1] != 0.0:
             raise ValueError("rc_feedback: the RC path has a direct feedthrough from u_t")
-        dr, dy = k.D[0, 0], k.D[0, 1]
+        rho = 1.0 if self.inject == "reference" else 0.0
+        np_, nk, nr = p.A.shape[0], k.A.shape[0], rcb.A.shape[0]
         n = np_ + nk + nr
-        # express e, u_rc, r_c, u_t as (row over states, coefficient of r)
         ix_p, ix_k, ix_r = slice(0, np_), slice(np_, np_ + nk), slice(np_ + nk, n)
-        e_x = np.zeros(n)
-        e_x[ix_p] = -cp[0]
-        e_r = 1.0
-        y_x = np.zeros(n)
-        y_x[ix_p] = cp[0]
-        urc_x = dre * e_x
+
+        # every signal is (coefficients on the states, coefficients on [r, d_in, noise])
+        def sig():
+            return np.zeros(n), np.zeros(3)
+
+        y_x, y_i = sig()
+        y_x[ix_p] = p.C[0]
+        ym_x, ym_i = y_x.copy(), y_i + np.array([0.0, 0.0, 1.0])
+        em_x, em_i = -ym_x, np.array([1.0, 0.0, 0.0]) - ym_i
+        e_x, e_i = -y_x, np.array([1.0, 0.0, 0.0])
+        urc_x, urc_i = rcb.D[0, 0] * em_x, rcb.D[0, 0] * em_i
         urc_x[ix_r] += rcb.C[0]
-        urc_r = dre * e_r
-        rc_x, rc_r = rho * urc_x, 1.0 + rho * urc_r
-        u_x = dr * rc_x + dy * y_x
+        rc_x, rc_i = rho * urc_x, np.array([1.0, 0.0, 0.0]) + rho * urc_i
+        dr, dy = k.D[0, 0], k.D[0, 1]
+        u_x, u_i = dr * rc_x + dy * ym_x, dr * rc_i + dy * ym_i
         u_x[ix_k] += k.C[0]
-        u_r = dr * rc_r
-        ut_x, ut_r = u_x + pi_ * urc_x, u_r + pi_ * urc_r
+        ut_x, ut_i = u_x + (1 - rho) * urc_x, u_i + (1 - rho) * urc_i
+        v_x, v_i = ut_x, ut_i + np.array([0.0, 1.0, 0.0])
         a = np.zeros((n, n))
-        b = np.zeros((n, 1))
-        # plant
+        b = np.zeros((n, 3))
         a[ix_p, ix_p] += p.A
-        a[ix_p] += np.outer(p.B[:, 0], ut_x)
-        b[ix_p, 0] += p.B[:, 0] * ut_r
-        # controller, inputs [r_c, y]
+        a[ix_p] += np.outer(p.B[:, 0], v_x)
+        b[ix_p] += np.outer(p.B[:, 0], v_i)
         a[ix_k, ix_k] += k.A
-        a[ix_k] += np.outer(k.B[:, 0], rc_x) + np.outer(k.B[:, 1], y_x)
-        b[ix_k, 0] += k.B[:, 0] * rc_r
-        # RC block, inputs [e, u_t]
+        a[ix_k] += np.outer(k.B[:, 0], rc_x) + np.outer(k.B[:, 1], ym_x)
+        b[ix_k] += np.outer(k.B[:, 0], rc_i) + np.outer(k.B[:, 1], ym_i)
         a[ix_r, ix_r] += rcb.A
-        a[ix_r] += np.outer(rcb.B[:, 0], e_x) + np.outer(rcb.B[:, 1], ut_x)
-        b[ix_r, 0] += rcb.B[:, 0] * e_r + rcb.B[:, 1] * ut_r
-        c = np.vstack([e_x, ut_x])
-        d = np.array([[e_r], [ut_r]])
-        return StateSpace(a, b, c, d)
+        a[ix_r] += np.outer(rcb.B[:, 0], em_x) + np.outer(rcb.B[:, 1], ut_x)
+        b[ix_r] += np.outer(rcb.B[:, 0], em_i) + np.outer(rcb.B[:, 1], ut_i)
+        return StateSpace(a, b, np.vstack([e_x, ut_x]), np.vstack([e_i, ut_i]))
 
     def is_stable(self, *, include_rc: bool = False, tol: float = 1e-9) -> bool:
         """All closed-loop poles strictly inside the unit circle (``|z| < 1 - tol``).
 
         ``include_rc=False`` checks the baseline loop (the assumption of seed 000
-        and seed 001 Theorem 1); ``include_rc=True`` the full loop at final gains.
+        and seed 001 Theorem 1); ``include_rc=True`` the full loop at final gains
+        (:meth:`state_space`).
+
+        Notes
+        -----
+        With ``include_rc=True`` a pole on or outside the circle is ignored when
+        it is a *hidden* mode (PBH test: uncontrollable from ``[r, d_in, noise]``
+        or unobservable in ``[e, u_t]``).  Typical case: the controller's
+        integrator and an internal model with unit DC gain both integrate the
+        same error at plant-input injection, so one combination of the two sits
+        at ``z = 1`` for ever without being excited or seen.
         """
-        poles = self.poles() if include_rc else self.baseline_poles()
-        return bool(poles.size == 0 or np.max(np.abs(poles)) < 1.0 - tol)
+        if not include_rc or not self.has_rc:
+            poles = self.baseline_poles()
+            return bool(poles.size == 0 or np.max(np.abs(poles)) < 1.0 - tol)
+        return not self.unstable_modes(tol=tol).size
+
+    def unstable_modes(self, *, tol: float = 1e-9) -> np.ndarray:
+        """Poles of the full loop with ``|z| >= 1 - tol`` that are not hidden modes."""
+        ss = self.state_space()
+        poles = ss.poles()
+        bad = []
+        n = ss.A.shape[0]
+        scale = max(1.0, np.linalg.norm(ss.A, 2))
+        for lam in poles[np.abs(poles) >= 1.0 - tol]:
+            ai = ss.A - lam * np.eye(n)
+            s_c = np.linalg.svd(np.hstack([ai, ss.B]), compute_uv=False)[-1]
+            s_o = np.linalg.svd(np.vstack([ai, ss.C]), compute_uv=False)[-1]
+            if min(s_c, s_o) > 1e-8 * scale:
+                bad.append(lam)
+        return np.array(bad, dtype=complex)
 
     stable = is_stable

@@ -97,24 +97,59 @@ class Harmonics:
         return 2.0 * np.pi * self.orders * scan_hz / fs_hz
 
 
-def triangle_harmonics(range_: float, n_odd: int) -> Harmonics:
+def triangle_harmonics(range_: float, n_odd: int, *, period_samples: int | None = None
+                       ) -> Harmonics:
     """The first ``n_odd`` odd harmonics of a triangle of peak-to-peak ``range_``.
 
-    ``a_k = (8 A / (pi^2 k^2)) (-1)^((k-1)/2)``, ``A = range_/2``, ``k = 1, 3, 5, ...``
-    (seed 001 Sec. IV-B builds its triangles from the first seven).
+    Continuous time (default): ``a_k = (8 A / (pi^2 k^2)) (-1)^((k-1)/2)``,
+    ``A = range_/2``, ``k = 1, 3, 5, ...`` (seed 001 Sec. IV-B builds its triangles
+    from the first seven).
+
+    Sampled (``period_samples = N``, even): the harmonics of the *sampled*
+    triangle :func:`triangle`, whose bin ``k`` collects the aliases ``k + m N``:
+    ``a_k = 8 A (-1)^((k-1)/2) / (N^2 sin^2(pi k/N))`` for ``N = 0 mod 4`` and
+    the same times ``cos(pi k/N)`` for ``N = 2 mod 4`` (from
+    ``sum_m 1/(x+m)^2 = pi^2/sin^2(pi x)`` and its alternating form).  Only
+    ``k < N/2`` is returned.  The steady-state error of a loop whose ``S`` stays
+    near 1 up to Nyquist (an RC loop) is dominated by those high harmonics, where
+    aliasing is not negligible.
+
+    Parameters
+    ----------
+    range_ : float
+    n_odd : int
+        Number of odd harmonics (fewer when ``period_samples`` caps them).
+    period_samples : int, optional
+        Even number of samples per period.
 
     Examples
     --------
     >>> h = triangle_harmonics(2.0, 3)
     >>> h.orders.tolist(), [round(float(a), 6) for a in h.amplitudes]
     ([1, 3, 5], [0.810569, -0.090063, 0.032423])
+    >>> hs = triangle_harmonics(2.0, 3, period_samples=8)   # [0, .5, 1, .5, 0, -.5, -1, -.5]
+    >>> [round(float(a), 6) for a in hs.amplitudes]
+    [0.853553, -0.146447]
     """
     range_ = _positive(range_, "range_")
     if isinstance(n_odd, bool) or not isinstance(n_odd, int | np.integer) or n_odd < 1:
         raise ValueError(f"n_odd: expected a positive integer, got {n_odd!r}")
     k = 2 * np.arange(int(n_odd)) + 1
     sign = np.where(((k - 1) // 2) % 2 == 0, 1.0, -1.0)
-    return Harmonics(k, sign * 8.0 * (range_ / 2.0) / (np.pi ** 2 * k ** 2))
+    a = range_ / 2.0
+    if period_samples is None:
+        return Harmonics(k, sign * 8.0 * a / (np.pi ** 2 * k ** 2))
+    n = period_samples
+    if isinstance(n, bool) or not isinstance(n, int | np.integer) or n < 4 or n % 2:
+        raise ValueError(f"period_samples: expected an even integer >= 4 (use periodic_spectrum "
+                         f"for other periods), got {n!r}")
+    k = k[k < n / 2]
+    sign = sign[: k.size]
+    x = np.pi * k / n
+    amp = 8.0 * a * sign / (n ** 2 * np.sin(x) ** 2)
+    if n % 4 == 2:
+        amp = amp * np.cos(x)
+    return Harmonics(k, amp)
 
 
 def triangle_from_harmonics(range_: float, scan_hz: float, fs_hz: float, n_periods: float,

@@ -27,9 +27,9 @@ import numpy as np
 from numba import njit
 
 from .hysteresis import ColemanHodgdon, coleman_hodgdon_step
-from .loops import PluginLoop
+from .loops import PluginLoop, StateSpace, _as_chain
 
-__all__ = ["SimResult", "simulate"]
+__all__ = ["SimResult", "filter_chain", "simulate"]
 
 _FILTER, _LOOP = 0, 1
 
@@ -336,3 +336,27 @@ def simulate(loop: PluginLoop, r, *, d_in=None, d_out=None, noise=None,
             pk.buf_off, pk.buf_len, pk.vh_off, pk.gain_const, pk.gain_row, pk.sched, pk.buf_size,
             pk.vh_size, *hyst, *outs)
     return SimResult(*outs)
+
+
+
+def filter_chain(stages, x) -> np.ndarray:
+    """Run a chain of :class:`~synth.harness.loops.Stage` open loop on ``x``.
+
+    Uses the closed-loop kernel itself (a plant with zero output and a
+    controller with zero output), so it exercises exactly the ring buffers and
+    gain schedules of :func:`simulate`.
+
+    Examples
+    --------
+    >>> import numpy as np
+    >>> from synth.harness.loops import Stage
+    >>> filter_chain([Stage.filter(delay=2)], [1.0, 0.0, 0.0, 0.0]).tolist()
+    [0.0, 0.0, 1.0, 0.0]
+    """
+    chain = _as_chain(stages, "stages")
+    if not chain:
+        raise ValueError("stages: expected at least one Stage")
+    zero_plant = StateSpace([[0.0]], [[0.0]], [[0.0]], [[0.0]])
+    zero_ctrl = StateSpace(np.zeros((0, 0)), np.zeros((0, 2)), np.zeros((1, 0)), [[0.0, 0.0]])
+    loop = PluginLoop(zero_plant, zero_ctrl, rc=chain, inject="plant_input")
+    return simulate(loop, x).u_rc
