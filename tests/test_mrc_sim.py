@@ -7,7 +7,9 @@ import pytest
 from test_mrc_lowpass import paper_design
 
 from synth.harness import simulate
-from synth.tasks.mrc_lowpass.evaluate import build_loop, triangle
+from synth.harness.metrics import predicted_steady_state_rms
+from synth.harness.signals import triangle_from_harmonics, triangle_harmonics
+from synth.tasks.mrc_lowpass.evaluate import build_loop
 
 
 @pytest.fixture(scope="module")
@@ -24,14 +26,14 @@ def test_time_simulation_matches_frequency_prediction(designed, scheme):
     v = designed.values
     n_per, fs = 50, 50e3
     n = 150 * n_per
-    r, comps = triangle(1000.0, 1.0, n, fs)
+    r = triangle_from_harmonics(2.0, 1000.0, fs, 150, 7)
     beta = np.where(np.arange(n) / n_per < 2.5, 0.0, 0.9)
     loop = build_loop(st.spec.plant, st.controller, st.inverse, v["q_taps"], v["n_q"], n_per,
                       scheme, beta)
     e = simulate(loop, r).e[-5 * n_per:]
-    w = np.array([c[0] for c in comps])
-    amp = np.array([c[1] for c in comps])
-    predicted = np.sqrt(np.sum(np.abs(loop.sensitivity(w)) ** 2 * amp**2) / 2)
+    h = triangle_harmonics(2.0, 7)
+    predicted = predicted_steady_state_rms(loop.sensitivity, h.magnitudes,
+                                           omega=h.omega(1000.0, fs))
     assert np.sqrt(np.mean(e**2)) == pytest.approx(predicted, rel=0.01)
 
 

@@ -15,7 +15,8 @@ correction under the schedule of Sec. III-C.  This reproduces eq. (8) and (13)
 exactly (:meth:`PluginLoop.sensitivity`).  CRC is the same loop with ``beta = 0``
 (``1 - z^-m Q = 1 - z^-N q``); PI has no RC path.  The hysteresis operator sits
 between the plant input and the linear plant (Fig. 1), the ambient noise and the
-output impulse are output disturbances, the input impulse a plant-input disturbance.
+output impulse are output disturbances, the input impulse a plant-input disturbance.  References and
+noise come from :mod:`synth.harness.signals` (seven-harmonic triangles, ideal-band noise).
 """
 
 from __future__ import annotations
@@ -24,59 +25,12 @@ import numpy as np
 from scipy import signal
 
 from ...harness import ColemanHodgdon, PluginLoop, Stage, simulate
+from ...harness.signals import band_limited_noise, triangle_from_harmonics
 from .spec import beta_schedule
 
-__all__ = ["triangle", "ambient_noise", "build_loop", "evaluate", "SCHEMES"]
+__all__ = ["build_loop", "evaluate", "SCHEMES"]
 
 SCHEMES = ("PI", "CRC", "MRC")
-
-
-def triangle(scan_hz: float, amplitude: float, n: int, fs_hz: float, harmonics: int = 7):
-    """Triangle of peak ``amplitude`` from its first ``harmonics`` odd harmonics (Sec. IV-B).
-
-    ``r(t) = (8A/pi^2) sum_j (-1)^j sin((2j+1) w t) / (2j+1)^2``.
-
-    Returns
-    -------
-    r : ndarray
-    components : list of (omega, complex amplitude)
-        For the frequency-domain prediction of the steady-state error.
-
-    Examples
-    --------
-    The seven-harmonic triangle of seed 001 reaches 97.1 % of its nominal peak:
-
-    >>> r, _ = triangle(50.0, 1.0, 1000, 50e3)
-    >>> round(float(r.max()), 3)
-    0.971
-    """
-    t = np.arange(n) / fs_hz
-    r = np.zeros(n)
-    comps = []
-    for j in range(harmonics):
-        k = 2 * j + 1
-        amp = 8.0 * amplitude / np.pi**2 * (-1) ** j / k**2
-        r += amp * np.sin(2 * np.pi * k * scan_hz * t)
-        comps.append((2 * np.pi * k * scan_hz / fs_hz, amp))
-    return r, comps
-
-
-def ambient_noise(n: int, *, rms: float, band_hz: float, fs_hz: float, order: int, seed: int):
-    """Band-limited Gaussian noise, 0 to ``band_hz`` (Butterworth), scaled to ``rms`` (Sec. IV-C).
-
-    Examples
-    --------
-    >>> x = ambient_noise(20000, rms=3e-3, band_hz=800.0, fs_hz=50e3, order=4, seed=1)
-    >>> round(float(np.sqrt(np.mean(x ** 2))), 6)
-    0.003
-    """
-    if rms == 0.0:
-        return np.zeros(n)
-    rng = np.random.default_rng(seed)
-    sos = signal.butter(order, band_hz, fs=fs_hz, output="sos")
-    warm = 4 * int(fs_hz / band_hz)
-    x = signal.sosfilt(sos, rng.standard_normal(n + warm))[warm:]
-    return x * (rms / np.sqrt(np.mean(x**2)))
 
 
 def build_loop(plant, controller, inverse, q_taps, n_q: int, period: int, scheme: str,
@@ -160,9 +114,9 @@ def evaluate(st, values: dict, *, q_taps=None, n_q=None) -> tuple[dict, dict]:
     for s_i, scan in enumerate(ev["scan_hz"]):
         period = int(round(fs / scan))
         n = period * ev["periods"]
-        r, _ = triangle(scan, amp, n, fs, ev["harmonics"])
-        noise = ambient_noise(n, rms=ev["noise_rms_nm"] * 1e-3, band_hz=ev["noise_band_hz"],
-                              fs_hz=fs, order=ev["noise_order"], seed=ev["seed"] + s_i)
+        r = triangle_from_harmonics(2 * amp, scan, fs, ev["periods"], ev["harmonics"])
+        noise = band_limited_noise(n, fs, cutoff_hz=ev["noise_band_hz"],
+                                   rms=ev["noise_rms_nm"] * 1e-3, rng=ev["seed"] + s_i)
         out = {}
         for scheme in SCHEMES:
             beta = beta_schedule(n, period, sp.beta, sp.schedule_cycles)
@@ -196,9 +150,9 @@ def evaluate(st, values: dict, *, q_taps=None, n_q=None) -> tuple[dict, dict]:
     period = int(round(fs / scan))
     at, after = ev["impulse_at_period"], ev["impulse_periods_after"]
     n = period * (at + after)
-    r, _ = triangle(scan, amp, n, fs, ev["harmonics"])
-    noise = ambient_noise(n, rms=ev["noise_rms_nm"] * 1e-3, band_hz=ev["noise_band_hz"],
-                          fs_hz=fs, order=ev["noise_order"], seed=ev["seed"] + 100)
+    r = triangle_from_harmonics(2 * amp, scan, fs, at + after, ev["harmonics"])
+    noise = band_limited_noise(n, fs, cutoff_hz=ev["noise_band_hz"],
+                               rms=ev["noise_rms_nm"] * 1e-3, rng=ev["seed"] + 100)
     k0 = at * period + period // 4
     w = ev["impulse_samples"]
     pulse = np.zeros(n)
@@ -248,7 +202,7 @@ def _open_loop_width(plant, hyst, scan_hz, input_amplitude, fs_hz) -> float:
     not only the hysteresis operator.
     """
     period = int(round(fs_hz / scan_hz))
-    v, _ = triangle(scan_hz, input_amplitude, 5 * period, fs_hz)
+    v = triangle_from_harmonics(2 * input_amplitude, scan_hz, fs_hz, 5)
     b, a, d = plant.filter_coefficients()
     y = signal.lfilter(np.concatenate([np.zeros(d), b]), a, hyst.apply(v))
     vv, yy = v[-period:], y[-period:]

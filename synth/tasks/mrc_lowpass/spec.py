@@ -6,6 +6,7 @@ from dataclasses import dataclass
 
 import numpy as np
 
+from ...harness.signals import schedule
 from ...lti import DiscreteTF
 from ...problem import Reader, parse_pi, parse_plant
 
@@ -95,7 +96,6 @@ def _parse_evaluation(r: Reader, fs_hz: float) -> dict:
     n = r.section("noise")
     ev["noise_rms_nm"] = n.float("rms_nm", nonneg=True)
     ev["noise_band_hz"] = n.float("band_hz", positive=True, below=fs_hz / 2)
-    ev["noise_order"] = n.int("order", 4, min=1, max=12)
     ev["seed"] = n.int("seed", 0, min=0)
     n.finish()
     h = r.section("hysteresis")
@@ -170,16 +170,13 @@ def beta_schedule(n: int, period: int, beta: float, cycles) -> np.ndarray:
     """Per-sample ``beta(k)``: 0 until ``cycles[0]`` periods, linear to ``beta`` at ``cycles[1]``.
 
     Seed 001 Sec. III-C (Fig. 6): 0 for the first 2.5 cycles, linear to 0.9 over
-    cycles 2.5-4.5, then 0.9.
+    cycles 2.5-4.5, then 0.9 (:func:`synth.harness.signals.schedule`).
 
     Examples
     --------
     >>> b = beta_schedule(600, 100, 0.9, (2.5, 4.5))
-    >>> float(b[249]), float(b[350]), float(b[599])
+    >>> float(b[249]), round(float(b[350]), 12), float(b[599])
     (0.0, 0.45, 0.9)
     """
-    c = np.arange(n) / period
     start, end = cycles
-    if end <= start:
-        return np.where(c >= start, beta, 0.0)
-    return beta * np.clip((c - start) / (end - start), 0.0, 1.0)
+    return schedule(n, [start * period, end * period], [0.0, beta])
