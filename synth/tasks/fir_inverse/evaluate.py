@@ -1,0 +1,145 @@
+"""Evaluation on the *true* stand-in plant (not only its estimate).
+
+* :func:`product_metrics` -- ``T = G F e^{j w q}`` against ``I`` on a grid: the
+  worst diagonal error in dB over the band, and the reduction of each
+  off-diagonal element at the first resonance relative to the open-loop
+  cross-coupling ``|G_ij| / |(G F)_ij|`` (seed 004 Sec. V-B: 50-100 dB, 70 dB for
+  ``G_zy``).  The plant is in units of the nominal range, so both are on one scale.
+* :func:`tracking` -- a triangle on each input independently, open loop
+  (``u = r``) against feedforward (``u = F r``, output compared with ``r`` delayed
+  by ``q``): ``e_max`` and ``e_rms`` in % of the range (Table I), and the
+  cross-coupling into the other axes (Fig. 6).
+"""
+
+from __future__ import annotations
+
+import numpy as np
+from scipy import signal as sps
+
+from .fit import fir_response
+
+__all__ = ["first_resonance", "product_metrics", "product_response", "tracking"]
+
+
+def product_response(plant, taps, q: int, n_grid: int):
+    """``omega``, ``G``, ``T = G F e^{j omega q}`` on ``n_grid`` points of ``[0, pi]``."""
+    omega = np.linspace(0.0, np.pi, n_grid)
+    G = plant.frequency_response(omega)
+    T = (G @ fir_response(taps, n_grid)) * np.exp(1j * omega * q)[:, None, None]
+    return omega, G, T
+
+
+def first_resonance(omega, G) -> int:
+    """Index of the first resonance: the lowest local maximum of ``s_max(G)`` that
+    stands 6 dB above its DC value (the lowest lightly damped mode)."""
+    s = np.linalg.svd(G, compute_uv=False)[:, 0]
+    peaks = np.flatnonzero((s[1:-1] > s[:-2]) & (s[1:-1] >= s[2:]) & (s[1:-1] > 2 * s[0])) + 1
+    return int(peaks[0]) if peaks.size else int(np.argmax(s))
+
+
+def product_metrics(plant, taps, q: int, band_hz, n_grid: int) -> dict:
+    """Diagonal error, off-diagonal reduction and product error of ``taps`` on ``plant``.
+
+    Returns
+    -------
+    dict
+        ``diag_error_db`` (worst ``|20 log10 |T_ii||`` over the band),
+        ``diag_error_frequency_hz``, ``cross_coupling_reduction_db`` (the smallest over
+        the off-diagonal pairs, at the first resonance), ``reduction_db_pairs``
+        (``"out<-in"`` -> dB), ``first_resonance_hz``, ``product_error_rms_band``
+        (RMS over the band of ``||T - I||_F``), ``product_error_max_band``
+        (largest ``s_max(T - I)`` over the band), ``product_error_max_frequency_hz``
+        and ``grid_points``.
+    """
+    omega, G, T = product_response(plant, taps, q, n_grid)
+    f = omega * plant.fs_hz / (2 * np.pi)
+    inb = (f >= band_hz[0]) & (f <= band_hz[1])
+    n = G.shape[1]
+    with np.errstate(divide="ignore"):
+        d = np.abs(20 * np.log10(np.abs(np.diagonal(T, axis1=1, axis2=2))))
+    kb = np.flatnonzero(inb)
+    worst = kb[np.argmax(d[inb].max(axis=1))]
+    k1 = first_resonance(omega, G)
+    GF = T * np.exp(-1j * omega[k1] * q)
+    pairs = {}
+    for i in range(n):
+        for j in range(n):
+            if i != j:
+                name = f"{plant.outputs[i]}<-{plant.inputs[j]}"
+                pairs[name] = float(20 * np.log10(abs(G[k1, i, j]) / abs(GF[k1, i, j])))
+    E = T - np.eye(n)[None]
+    smax = np.linalg.norm(E[inb], ord=2, axis=(1, 2))
+    return {
+        "diag_error_db": float(d[worst].max()),
+        "diag_error_frequency_hz": float(f[worst]),
+        "cross_coupling_reduction_db": min(pairs.values()),
+        "reduction_db_pairs": pairs,
+        "first_resonance_hz": float(f[k1]),
+        "product_error_rms_band": float(np.sqrt(np.mean(np.sum(np.abs(E[inb]) ** 2,
+                                                               axis=(1, 2))))),
+        "product_error_max_band": float(smax.max()),
+        "product_error_max_frequency_hz": float(f[kb[np.argmax(smax)]]),
+        "grid_points": int(n_grid),
+    }
+
+
+def _fir_filter(taps, r):
+    """``u_i = sum_j a_ij * r_j`` (causal FIR matrix on signals of shape (n, m))."""
+    n_out, n_in, _ = taps.shape
+    u = np.zeros((r.shape[0], n_out))
+    for j in range(n_in):
+        if np.any(r[:, j]):
+            for i in range(n_out):
+                u[:, i] += sps.lfilter(taps[i, j], [1.0], r[:, j])
+    return u
+
+
+def tracking(plant, taps, q: int, *, triangle_hz: float, amplitude: float, periods: int):
+    """Table I / Fig. 6 of seed 004: a triangle on each input, open loop vs feedforward.
+
+    The last full period of ``periods`` is the steady state.  Errors are in % of the
+    reference's range (``2 amplitude``): ``e = r - y`` open loop (``u = r``), and
+    ``e = r(n - q) - y`` with feedforward (``u = F r``; ``G F ~ I z^-q``).
+
+    Returns
+    -------
+    dict
+        Per input axis name: ``{ol_e_max_pct, ol_e_rms_pct, ff_e_max_pct, ff_e_rms_pct,
+        ol_coupling_pct, ff_coupling_pct}`` where the coupling entries are
+        ``{other output: max |y| in % of range}``.
+    signals : dict
+        Time series for plotting: ``t_s``, and per axis ``r``, ``y_ol``, ``y_ff``.
+    """
+    fs = plant.fs_hz
+    per = int(round(fs / triangle_hz))
+    n = per * periods
+    t = np.arange(n) / fs
+    tri = amplitude * sps.sawtooth(2 * np.pi * triangle_hz * t + np.pi / 2, width=0.5)
+    rng = 2 * amplitude
+    ss = slice(n - per, n)
+    out, sig = {}, {"t_s": t[ss] - t[ss][0]}
+    _, m = plant.shape
+    for j in range(m):
+        r = np.zeros((n, m))
+        r[:, j] = tri
+        y_ol = plant.simulate(r)
+        y_ff = plant.simulate(_fir_filter(taps, r))
+        r_del = np.zeros(n)
+        r_del[q:] = tri[: n - q]
+        e_ol = (tri - y_ol[:, j])[ss]
+        e_ff = (r_del - y_ff[:, j])[ss]
+        others = [i for i in range(plant.shape[0]) if i != j]
+        out[plant.inputs[j]] = {
+            "output": plant.outputs[j],
+            "ol_e_max_pct": float(100 * np.max(np.abs(e_ol)) / rng),
+            "ol_e_rms_pct": float(100 * np.sqrt(np.mean(e_ol**2)) / rng),
+            "ff_e_max_pct": float(100 * np.max(np.abs(e_ff)) / rng),
+            "ff_e_rms_pct": float(100 * np.sqrt(np.mean(e_ff**2)) / rng),
+            "ol_coupling_pct": {plant.outputs[i]: float(100 * np.max(np.abs(y_ol[ss, i])) / rng)
+                                for i in others},
+            "ff_coupling_pct": {plant.outputs[i]: float(100 * np.max(np.abs(y_ff[ss, i])) / rng)
+                                for i in others},
+        }
+        sig[plant.inputs[j]] = {"r": r_del[ss], "r_ol": tri[ss], "y_ol": y_ol[ss],
+                                "y_ff": y_ff[ss]}
+    return out, sig

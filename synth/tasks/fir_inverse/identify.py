@@ -1,0 +1,249 @@
+"""Identification (seed 004 Sec. IV): white-noise experiments, ETFE, per-frequency inverse.
+
+* :func:`run_experiments` -- one experiment per input: white Gaussian noise on
+  that input, all outputs recorded, measurement noise at a set SNR.
+* :func:`etfe` -- the empirical transfer-function estimate (eq. 4-6) with
+  Welch sectioning and averaging (seed ref. [19]), as the H1 estimator
+  ``G_ij = S_{u_j y_i} / S_{u_j u_j}`` (``scipy.signal.csd`` / ``welch``).
+* :func:`inverse` -- the per-frequency inverse (eq. 7) with the condition
+  number of ``G(k)``; above ``cond_max`` a Tikhonov-regularised inverse.
+"""
+
+from __future__ import annotations
+
+import warnings
+from dataclasses import dataclass
+
+import numpy as np
+from scipy import signal
+
+from ...errors import ProblemError
+
+__all__ = ["Estimate", "IllConditionedWarning", "etfe", "inverse", "run_experiments"]
+
+
+class IllConditionedWarning(UserWarning):
+    """``G(k)`` is ill-conditioned at some frequencies; a regularised inverse is used there."""
+
+
+@dataclass(frozen=True)
+class Estimate:
+    """An ETFE of a square plant on a uniform one-sided grid.
+
+    Attributes
+    ----------
+    frequency_hz : ndarray, shape (M,)
+        ``k fs / (2 (M - 1))``, ``k = 0..M-1``.
+    omega : ndarray, shape (M,)
+        The same grid in rad/sample, ``pi k / (M - 1)``.
+    G : ndarray, shape (M, l, m)
+        The estimate ``G_hat(k)`` (outputs x inputs).
+    fs_hz : float
+    segments : int
+        Welch segments averaged per estimate.
+    """
+
+    frequency_hz: np.ndarray
+    omega: np.ndarray
+    G: np.ndarray
+    fs_hz: float
+    segments: int
+
+
+def _multisine(period: int, rng) -> np.ndarray:
+    """One period of a random-phase multisine with a flat spectrum, unit RMS."""
+    spec = np.exp(2j * np.pi * rng.random(period // 2 + 1))
+    spec[0] = 1.0
+    spec[-1] = 1.0 if period % 2 == 0 else spec[-1]
+    x = np.fft.irfft(spec, n=period)
+    return x / np.std(x)
+
+
+def run_experiments(plant, *, record_samples: int, snr_db: float, seed: int = 0,
+                    period: int | None = None):
+    """Simulate one white-noise experiment per input on ``plant``.
+
+    Parameters
+    ----------
+    plant : ModalPlant
+    record_samples : int
+        Length of each record.
+    snr_db : float
+        Measurement SNR of each output: the noise on output ``i`` has the RMS of
+        the direct response of output ``i`` in experiment ``i`` divided by
+        ``10^(snr_db/20)``; it is the same (a sensor property) in every experiment.
+    seed : int
+        Seed of :func:`numpy.random.default_rng`.
+    period : int, optional
+        Beyond the seed's white Gaussian noise: a random-phase multisine of ``period``
+        samples with a flat amplitude spectrum on every bin, repeated (Pintelon and
+        Schoukens, *System Identification: A Frequency Domain Approach*, ch. 2): with
+        whole-period segments its ETFE has no leakage.  The first period (the
+        transient) is simulated and dropped, so the records keep ``record_samples``.
+
+    Returns
+    -------
+    u : ndarray, shape (m, record_samples, m)
+        Inputs of experiment ``j`` (only column ``j`` is non-zero).
+    y : ndarray, shape (m, record_samples, l)
+        Measured outputs.
+    """
+    rng = np.random.default_rng(seed)
+    n_out, m = plant.shape
+    skip = 0 if period is None else period
+    u = np.zeros((m, record_samples, m))
+    y = np.zeros((m, record_samples, n_out))
+    for j in range(m):
+        if period is None:
+            x = rng.standard_normal(record_samples)
+        else:
+            x = np.resize(_multisine(period, rng), record_samples + skip)
+        uj = np.zeros((x.size, m))
+        uj[:, j] = x
+        u[j] = uj[skip:]
+        y[j] = plant.simulate(uj)[skip:]
+    sigma = np.array([np.std(y[min(i, m - 1), :, i]) for i in range(n_out)]) / 10 ** (snr_db / 20)
+    y += rng.standard_normal(y.shape) * sigma[None, None, :]
+    return u, y
+
+
+def etfe(u, y, *, fs_hz: float, frequency_samples: int = 4001, window: str = "hann",
+         overlap: float = 0.5) -> Estimate:
+    """Empirical transfer-function estimate with Welch averaging (seed 004 eq. 4-6).
+
+    Parameters
+    ----------
+    u : array_like, shape (m, n, m)
+        Inputs of the ``m`` experiments (experiment ``j`` excites input ``j``).
+    y : array_like, shape (m, n, l)
+        Outputs of the experiments.
+    fs_hz : float
+    frequency_samples : int
+        ``M``: the one-sided grid has ``M`` points from 0 to ``fs/2`` (segments
+        of ``2 (M - 1)`` samples; seed 004 Sec. III uses 4001).
+    window : str
+        Welch segment window.
+    overlap : float
+        Segment overlap in ``[0, 1)``.
+
+    Returns
+    -------
+    Estimate
+
+    Raises
+    ------
+    ProblemError
+        Non-finite data, inconsistent shapes, or records shorter than one segment.
+
+    Examples
+    --------
+    >>> rng = np.random.default_rng(0)
+    >>> u = rng.standard_normal((1, 4000, 1))
+    >>> est = etfe(u, 0.5 * u, fs_hz=1000.0, frequency_samples=101)
+    >>> est.G.shape, bool(np.allclose(est.G, 0.5))
+    ((101, 1, 1), True)
+    """
+    u = np.asarray(u, dtype=float)
+    y = np.asarray(y, dtype=float)
+    if u.ndim != 3 or y.ndim != 3 or u.shape[:2] != y.shape[:2]:
+        raise ProblemError(f"measured data: expected u of shape (m, n, m) and y of shape "
+                           f"(m, n, n_out) with the same m and n, got {u.shape} and {y.shape}")
+    m_exp, n, m = u.shape
+    n_out = y.shape[2]
+    if m_exp != m:
+        raise ProblemError(f"measured data: expected one experiment per input ({m}), "
+                           f"got {m_exp}")
+    if n_out != m:
+        raise ProblemError(f"measured data: expected a square plant (outputs == inputs), "
+                           f"got {n_out} outputs and {m} inputs")
+    for name, arr in (("u", u), ("y", y)):
+        bad = ~np.isfinite(arr)
+        if bad.any():
+            e, k, c = np.argwhere(bad)[0]
+            raise ProblemError(f"measured data: {name} has {int(bad.sum())} non-finite "
+                               f"values (first: experiment {e}, sample {k}, channel {c}); "
+                               "expected finite numbers")
+    nperseg = 2 * (frequency_samples - 1)
+    if n < nperseg:
+        raise ProblemError(f"measured data: records of {n} samples are shorter than one "
+                           f"Welch segment of 2*(frequency_samples-1) = {nperseg} samples")
+    noverlap = int(round(overlap * nperseg))
+    G = np.zeros((frequency_samples, n_out, m), dtype=complex)
+    for j in range(m):
+        # one cross-spectral call per experiment: [u_j, y_0, ..., y_{l-1}] against u_j
+        sig = np.column_stack([u[j, :, j], y[j]])
+        f, p = signal.csd(u[j, :, j][:, None], sig, fs=fs_hz, window=window, nperseg=nperseg,
+                          noverlap=noverlap, axis=0)
+        puu = p[:, 0].real
+        if np.any(puu <= 0):
+            raise ProblemError(f"measured data: input {j} has no power at "
+                               f"{f[puu <= 0][0]:g} Hz in experiment {j}")
+        G[:, :, j] = p[:, 1:] / puu[:, None]
+    segments = 1 + (n - nperseg) // (nperseg - noverlap)
+    omega = np.pi * np.arange(frequency_samples) / (frequency_samples - 1)
+    return Estimate(frequency_hz=f, omega=omega, G=G, fs_hz=float(fs_hz), segments=segments)
+
+
+def inverse(G, *, cond_max: float, frequency_hz=None):
+    """Per-frequency inverse ``H(k) = G(k)^-1`` (seed 004 eq. 7) with condition numbers.
+
+    Where ``cond(G(k)) > cond_max`` the Tikhonov-regularised inverse
+    ``H = V diag(s / (s^2 + lam^2)) U^H`` with ``lam = s_max / cond_max`` is used
+    (``G = U diag(s) V^H``): it keeps the gain of ``H`` below ``cond_max / (2 s_max)``
+    in the weak directions instead of ``1 / s_min``, and an
+    :class:`IllConditionedWarning` names how many frequencies, the worst condition
+    number and where.
+
+    Parameters
+    ----------
+    G : ndarray, shape (M, n, n)
+    cond_max : float
+    frequency_hz : ndarray, optional
+        For the warning message.
+
+    Returns
+    -------
+    H : ndarray, shape (M, n, n)
+    cond : ndarray, shape (M,)
+        ``s_max / s_min`` (``inf`` where ``G(k)`` is singular).
+    regularised : ndarray of bool, shape (M,)
+
+    Raises
+    ------
+    ProblemError
+        A non-square ``G``, non-finite values, or ``G(k) = 0`` at some frequency.
+
+    Examples
+    --------
+    >>> G = np.array([[[2.0, 0.0], [0.0, 1.0]]])
+    >>> H, cond, reg = inverse(G, cond_max=1e3)
+    >>> H[0].real.tolist(), cond.tolist(), reg.tolist()
+    ([[0.5, 0.0], [0.0, 1.0]], [2.0], [False])
+    """
+    G = np.asarray(G, dtype=complex)
+    if G.ndim != 3 or G.shape[1] != G.shape[2]:
+        raise ProblemError(f"inverse: expected a square plant response of shape (M, n, n), "
+                           f"got {G.shape}")
+    if not np.all(np.isfinite(G)):
+        raise ProblemError("inverse: the plant estimate has non-finite values")
+    U, s, Vh = np.linalg.svd(G)
+    smax, smin = s[:, 0], s[:, -1]
+    if np.any(smax == 0):
+        k = int(np.flatnonzero(smax == 0)[0])
+        raise ProblemError(f"inverse: the plant estimate is zero at frequency sample {k}")
+    with np.errstate(divide="ignore"):
+        cond = np.where(smin > 0, smax / np.where(smin > 0, smin, 1.0), np.inf)
+    reg = cond > cond_max
+    lam = smax / cond_max
+    gain = np.where(reg[:, None], s / (s**2 + (lam**2)[:, None]),
+                    1.0 / np.where(s > 0, s, 1.0))
+    H = np.einsum("kji,kj,kpj->kip", Vh.conj(), gain, U.conj())
+    if reg.any():
+        k = int(np.argmax(cond))
+        where = f" (at {frequency_hz[k]:g} Hz)" if frequency_hz is not None else ""
+        warnings.warn(
+            f"G(k) is ill-conditioned at {int(reg.sum())} of {reg.size} frequencies: "
+            f"condition number up to {cond[k]:.3g}{where} > cond_max = {cond_max:g}; "
+            "the Tikhonov-regularised inverse (lam = s_max/cond_max) is used there",
+            IllConditionedWarning, stacklevel=2)
+    return H, cond, reg

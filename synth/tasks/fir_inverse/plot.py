@@ -1,0 +1,80 @@
+"""Figures of task ``fir_inverse``: seed 004 Fig. 4 (responses) and Fig. 6 (tracking)."""
+
+from __future__ import annotations
+
+import numpy as np
+
+from .evaluate import product_response
+from .fit import fir_response
+
+__all__ = ["plot"]
+
+
+def _db(x):
+    return 20 * np.log10(np.maximum(np.abs(x), 1e-12))
+
+
+def plot(design, **kwargs):
+    """Fig. 4 (3x3 magnitudes: ETFE, FIR inverse unwindowed / windowed, product on the
+    true plant) and Fig. 6 (feedforward vs open-loop error of each axis) of seed 004.
+
+    Returns
+    -------
+    matplotlib.figure.Figure
+    """
+    import matplotlib.pyplot as plt
+
+    if kwargs:
+        raise TypeError(f"fir_inverse plot: unexpected option(s) {', '.join(sorted(kwargs))}")
+    a = design.artifacts
+    spec, est = a["spec"], a["estimate"]
+    v = design.values
+    taps, q = np.asarray(v["taps"], dtype=float), v["delay"]
+    n = taps.shape[0]
+    M = est.G.shape[0]
+    f = est.frequency_hz
+    plant = spec.plant
+    fig, axes = plt.subplots(n + 1, n, figsize=(12, 12), constrained_layout=True)
+    Fw = fir_response(taps, M)
+    Fu = fir_response(a.get("unwindowed_taps", taps), M)
+    _, _, T = product_response(plant, taps, q, M)
+    for i in range(n):
+        for j in range(n):
+            ax = axes[i, j]
+            ax.semilogx(f[1:], _db(est.G[1:, i, j]), lw=1, label="measured G (ETFE)")
+            ax.semilogx(f[1:], _db(Fu[1:, i, j]), lw=0.8, label="FIR inverse, no window")
+            ax.semilogx(f[1:], _db(Fw[1:, i, j]), lw=0.8, label=f"FIR inverse, {v['window']}")
+            ax.semilogx(f[1:], _db(T[1:, i, j]), lw=1, label="product G F (true plant)")
+            ax.set_title(f"{plant.outputs[i]} <- {plant.inputs[j]}", fontsize=9)
+            ax.set_ylim(-160, 60)
+            ax.grid(True, which="both", lw=0.3)
+            if i == n - 1:
+                ax.set_xlabel("frequency (Hz)")
+            if j == 0:
+                ax.set_ylabel("magnitude (dB)")
+    axes[0, 0].legend(fontsize=7)
+    sig = a.get("signals")
+    for j in range(n):
+        ax = axes[n, j]
+        name = plant.inputs[j]
+        if sig is None:
+            ax.set_axis_off()
+            continue
+        s = sig[name]
+        t_ms = 1e3 * sig["t_s"]
+        rng = spec.output_range[j]
+        unit = spec.output_units[j]
+        ax.plot(t_ms, rng * s["r_ol"] / 2, "k:", lw=0.8, label="reference")
+        ax.plot(t_ms, rng * s["y_ol"][:, j] / 2, lw=0.8, label="open loop")
+        ax.plot(t_ms, rng * s["y_ff"][:, j] / 2, lw=0.8, label="feedforward (shifted by q)")
+        for i in range(n):
+            if i != j:
+                ax.plot(t_ms, rng * s["y_ff"][:, i] / 2, lw=0.6, ls="--",
+                        label=f"FF coupling into {plant.outputs[i]}")
+        ax.set_title(f"{spec.evaluation.triangle_hz:g} Hz triangle on {name}", fontsize=9)
+        ax.set_xlabel("time (ms)")
+        ax.set_ylabel(f"{plant.outputs[j]} ({unit})" if unit else plant.outputs[j])
+        ax.legend(fontsize=6)
+    fig.suptitle(f"{design.problem.name}: {v['fit']} fit, p = {v['taps_count']}, q = {q}, "
+                 f"window {v['window']}")
+    return fig

@@ -1,0 +1,235 @@
+"""Problem-file sections of task ``fir_inverse`` and their validation.
+
+::
+
+    [plant]            # the documented stand-in (seed 004 publishes no model)
+    kind = "modal"; fs_hz = 20000.0; delay = 1; amplifier_hz = 9000.0
+    outputs = ["d_z", "theta_x", "theta_y"]; inputs = ["u_z", "u_theta_x", "u_theta_y"]
+    output_range = [26.5, 600.0, 884.0]; output_units = ["um", "mdeg", "mdeg"]
+    mode_hz = [...]; damping = [...]
+    output_shapes = [[...], ...]   # outputs x modes
+    input_shapes = [[...], ...]    # modes x inputs
+
+    [identification]   # Sec. IV: one white-noise experiment per input, ETFE (eq. 4-6)
+    record_s = 40.0; snr_db = 60.0; frequency_samples = 4001
+    segment_window = "hann"; overlap = 0.5; seed = 4; cond_max = 1e4
+    excitation = "random"   # or "multisine": a flat-spectrum random-phase multisine of
+                            # 2 (M - 1) samples repeated, ETFE over whole periods, boxcar
+
+    [filter]           # eq. (8)-(16)
+    taps = 400; delay = "eq9"; window = "hann"; fit = "elementwise"; tap_energy = 0.0
+
+    [evaluation]
+    band_hz = [0.0, 1500.0]; diag_tolerance_db = 1.0; min_reduction_db = 50.0
+    triangle_hz = 20.0; amplitude = 1.0; periods = 4
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+
+import numpy as np
+from scipy import signal as sps
+
+from ...problem import Reader
+from .fit import eq9_delay
+from .plant import ModalPlant
+
+__all__ = ["FIRSpec", "FilterSpec", "IdentificationSpec", "EvaluationSpec", "parse_spec",
+           "parse_window", "FITS", "EXCITATIONS"]
+
+FITS = ("elementwise", "joint")
+EXCITATIONS = ("random", "multisine")
+
+
+@dataclass(frozen=True)
+class IdentificationSpec:
+    """Sec. IV: experiments, ETFE and inverse (see :mod:`.identify`)."""
+
+    record_s: float
+    snr_db: float
+    frequency_samples: int
+    segment_window: str
+    overlap: float
+    seed: int
+    cond_max: float
+    excitation: str = "random"
+
+    @property
+    def nperseg(self) -> int:
+        return 2 * (self.frequency_samples - 1)
+
+
+@dataclass(frozen=True)
+class FilterSpec:
+    """Eq. (8)-(16): taps ``p``, delay ``q``, window, fit and regulariser."""
+
+    taps: int
+    delay: int
+    window: object  # None, a name, or a (name, parameter...) tuple for scipy
+    fit: str
+    tap_energy: float
+
+
+@dataclass(frozen=True)
+class EvaluationSpec:
+    """Where and how the design is judged (on the true stand-in plant)."""
+
+    band_hz: tuple[float, float]
+    diag_tolerance_db: float
+    min_reduction_db: float
+    triangle_hz: float
+    amplitude: float
+    periods: int
+
+
+@dataclass(frozen=True)
+class FIRSpec:
+    """The parsed problem of task ``fir_inverse``."""
+
+    plant: ModalPlant
+    identification: IdentificationSpec
+    filter: FilterSpec
+    evaluation: EvaluationSpec
+    output_range: tuple
+    output_units: tuple
+
+    @property
+    def fs_hz(self) -> float:
+        return self.plant.fs_hz
+
+
+def parse_window(value, r: Reader | None = None, key: str = "window"):
+    """``"none"`` -> ``None``; a scipy window name (optionally with parameters) as is.
+
+    Raises :class:`~synth.errors.ProblemError` (through ``r``) or ``ValueError`` for a
+    name :func:`scipy.signal.get_window` does not know.
+    """
+    if value in (None, "none"):
+        return None
+    try:
+        sps.get_window(value, 9, fftbins=False)
+    except (ValueError, TypeError) as exc:
+        msg = (f"expected 'none' or a scipy.signal.get_window window (e.g. 'hann', "
+               f"'blackman'), got {value!r}: {exc}")
+        if r is not None:
+            raise r.error(key, msg) from None
+        raise ValueError(f"{key}: {msg}") from None
+    return value
+
+
+def _parse_plant(r: Reader) -> tuple[ModalPlant, tuple, tuple]:
+    r.str("kind", choices=("modal",))
+    fs = r.float("fs_hz", positive=True)
+    delay = r.int("delay", 0, min=0)
+    amp = r.float("amplifier_hz", None, positive=True)
+    if amp is not None and not amp < fs / 2:
+        raise r.error("amplifier_hz", f"expected a corner below fs/2 = {fs / 2:g} Hz, "
+                                      f"got {amp:g}")
+    mode_hz = r.floats("mode_hz", positive=True)
+    if np.any(mode_hz >= fs / 2):
+        raise r.error("mode_hz", f"expected modes below fs/2 = {fs / 2:g} Hz, "
+                                 f"got {mode_hz.tolist()}")
+    damping = r.floats("damping", length=mode_hz.size, positive=True)
+    if np.any(damping >= 1):
+        raise r.error("damping", f"expected lightly damped modes (0 < zeta < 1), "
+                                 f"got {damping.tolist()}")
+    out_shapes = np.array(r.matrix("output_shapes"))
+    in_shapes = np.array(r.matrix("input_shapes"))
+    if out_shapes.shape[1] != mode_hz.size:
+        raise r.error("output_shapes", f"expected {mode_hz.size} columns (one per mode), "
+                                       f"got {out_shapes.shape[1]}")
+    if in_shapes.shape[0] != mode_hz.size:
+        raise r.error("input_shapes", f"expected {mode_hz.size} rows (one per mode), "
+                                      f"got {in_shapes.shape[0]}")
+    n_out, m = out_shapes.shape[0], in_shapes.shape[1]
+    if n_out != m:
+        raise r.error("output_shapes", f"expected a square plant (outputs == inputs) for a "
+                                       f"MIMO inverse (seed 004 eq. 7), got {n_out} outputs "
+                                       f"and {m} inputs")
+    names = {}
+    for key, count, default in (("outputs", n_out, "y"), ("inputs", m, "u")):
+        v = r._get(key, None)
+        if v is None:
+            names[key] = tuple(f"{default}{i}" for i in range(count))
+            continue
+        if not isinstance(v, list) or not all(isinstance(s, str) for s in v) or len(v) != count:
+            raise r.error(key, f"expected a list of {count} names, got {v!r}")
+        names[key] = tuple(v)
+    rng = r.floats("output_range", None, length=n_out, positive=True)
+    units = r._get("output_units", None)
+    if units is not None and (not isinstance(units, list) or len(units) != n_out
+                              or not all(isinstance(s, str) for s in units)):
+        raise r.error("output_units", f"expected a list of {n_out} unit names, got {units!r}")
+    r.finish()
+    plant = ModalPlant(fs, mode_hz, damping, out_shapes, in_shapes, amplifier_hz=amp,
+                       delay=delay, outputs=names["outputs"], inputs=names["inputs"])
+    return (plant, tuple(rng.tolist()) if rng is not None else (1.0,) * n_out,
+            tuple(units) if units is not None else ("",) * n_out)
+
+
+def parse_spec(r: Reader) -> FIRSpec:
+    """Read the ``plant``, ``identification``, ``filter`` and ``evaluation`` sections."""
+    plant, out_range, units = _parse_plant(r.section("plant"))
+    fs = plant.fs_hz
+
+    ri = r.section("identification")
+    m_grid = ri.int("frequency_samples", 4001, min=3)
+    ident = IdentificationSpec(
+        record_s=ri.float("record_s", positive=True),
+        snr_db=ri.float("snr_db"),
+        frequency_samples=m_grid,
+        segment_window=ri.str("segment_window", "hann"),
+        overlap=ri.float("overlap", 0.5, min=0.0, below=1.0),
+        seed=ri.int("seed", 0, min=0),
+        cond_max=ri.float("cond_max", 1e4, min=1.0),
+        excitation=ri.str("excitation", "random", choices=EXCITATIONS),
+    )
+    parse_window(ident.segment_window, ri, "segment_window")
+    if ident.record_s * fs < ident.nperseg:
+        raise ri.error("record_s", f"expected a record of at least one Welch segment "
+                                   f"({ident.nperseg} samples = {ident.nperseg / fs:g} s), "
+                                   f"got {ident.record_s:g} s")
+    ri.finish()
+
+    rf = r.section("filter")
+    p = rf.int("taps", 400, min=1)
+    if p > m_grid:
+        raise rf.error("taps", f"expected at most identification.frequency_samples = {m_grid} "
+                               f"taps (eq. 11 needs at least as many frequency samples as "
+                               f"unknowns), got {p}")
+    d = rf._get("delay", "eq9")
+    if d == "eq9":
+        q = eq9_delay(p)
+    elif isinstance(d, int) and not isinstance(d, bool) and 0 <= d < p:
+        q = int(d)
+    else:
+        raise rf.error("delay", f"expected 'eq9' or an integer in [0, {p - 1}], got {d!r}")
+    wparam = rf.floats("window_parameters", None)
+    wname = rf.str("window", "hann")
+    window = parse_window(wname if wparam is None else (wname, *wparam.tolist()), rf, "window")
+    filt = FilterSpec(taps=p, delay=q, window=window, fit=rf.str("fit", "elementwise",
+                                                                  choices=FITS),
+                      tap_energy=rf.float("tap_energy", 0.0, nonneg=True))
+    rf.finish()
+
+    re_ = r.section("evaluation")
+    band = re_.floats("band_hz", length=2, nonneg=True, increasing=True)
+    if band[1] > fs / 2:
+        raise re_.error("band_hz", f"expected a band within [0, fs/2 = {fs / 2:g}] Hz, "
+                                   f"got {band.tolist()}")
+    tri = re_.float("triangle_hz", 20.0, positive=True)
+    ev = EvaluationSpec(
+        band_hz=(float(band[0]), float(band[1])),
+        diag_tolerance_db=re_.float("diag_tolerance_db", 1.0, positive=True),
+        min_reduction_db=re_.float("min_reduction_db", 50.0),
+        triangle_hz=tri,
+        amplitude=re_.float("amplitude", 1.0, positive=True),
+        periods=re_.int("periods", 4, min=2),
+    )
+    if not (fs / tri).is_integer():
+        raise re_.error("triangle_hz", f"expected fs/triangle_hz to be a whole number of "
+                                       f"samples, got {fs / tri:g}")
+    re_.finish()
+    return FIRSpec(plant=plant, identification=ident, filter=filt, evaluation=ev,
+                   output_range=out_range, output_units=units)
