@@ -228,3 +228,27 @@ def test_bad_problem_files(raw, section, key, value, match):
     bad[section][key] = value
     with pytest.raises(synth.ProblemError, match=match):
         synth.load_problem(bad)
+
+
+def test_certify_from_stored_json(designed):
+    # `synth check` path: the certificate recomputed from the JSON design values is the same
+    import json
+
+    from synth.tasks import mrc_lowpass
+
+    stored = json.loads(json.dumps(designed.to_dict()))
+    cert = mrc_lowpass.certify(designed.problem, stored["design"])
+    assert cert.passed
+    for c in designed.certificate.checks:
+        assert cert[c.name].value == pytest.approx(c.value, rel=1e-9, abs=1e-12)
+    tables, meta = mrc_lowpass.export_tables(stored)
+    assert tables["q_taps"].size == 2 * stored["design"]["i"] + 1
+    assert meta["m"] == 5 and meta["fs_hz"] == 50e3
+
+
+def test_plot(designed):
+    import matplotlib.pyplot as plt
+
+    fig = designed.plot()
+    assert len(fig.axes) == 4
+    plt.close(fig)
