@@ -151,6 +151,15 @@ def test_paper_filter_cutoff_is_9_1_khz():
     assert family_cutoff(0.25, 1) * 50e3 / (2 * np.pi) == pytest.approx(9100.0, abs=50.0)
 
 
+def test_paper_filter_meets_the_bounds(designed):
+    # the seed's q (a = 1/4, b = 1/2, i = 1) lies inside the feasible interval of eq. (21) under
+    # the problem file's bounds, 560 Hz below the optimum the roll-off lambda = 0.1 allows
+    p = designed.values["paper_filter"]
+    assert p["feasible"]
+    assert p["cutoff_hz"] == pytest.approx(9103.3, abs=0.05)
+    assert designed.values["cutoff_hz"] > p["cutoff_hz"]
+
+
 def test_certificate_on_dense_grid(designed):
     cert = designed.certificate
     assert cert.passed

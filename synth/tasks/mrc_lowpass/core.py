@@ -156,9 +156,14 @@ def design_values(st: Setup, *, method: str, solver: str, solver_options=None) -
                       "status": fir["status"], "solves": fir["solves"]}
     i = best["i"]
     a = best["a"]
+    # the filter behind the seed's "9.1 kHz" (Sec. III-C): (z^-1 + 2 + z)/4, a zero at Nyquist
+    cf1 = family_closed_form(bound, omega, 1, lam, omega_h)
+    paper = {"a": 0.25, "b": 0.5, "i": 1,
+             "cutoff_hz": float(st.hz(family_cutoff(0.25, 1, sp.cutoff_gain))),
+             "feasible": bool(cf1["a"] <= 0.25 <= cf1["a_max"])}
     values = {"a": a, "b": 1.0 - 2.0 * a, "i": i, "cutoff_hz": best["cutoff_hz"],
               "n_q": i, "q_taps": family_taps(a, i).tolist(), "per_order": rows,
-              "fir": fir_values, **_common(st, sp)}
+              "fir": fir_values, "paper_filter": paper, **_common(st, sp)}
     return values, status, time.perf_counter() - t0
 
 
