@@ -202,8 +202,9 @@ def test_general_fir_beats_the_family(designed):
 
 
 def test_closed_form_method_matches(raw):
-    d = synth.synthesize(raw, method="closed_form", evaluate=False)
+    d = synth.synthesize(raw, method="closed_form", evaluate=False, fir=False)
     v = d.values
+    assert v["fir"]["taps"] is None and v["fir"]["status"] == "skipped"
     assert d.status == "optimal" and d.certificate.passed
     assert v["a"] == pytest.approx(0.225025, abs=1e-9)
 
@@ -211,9 +212,31 @@ def test_closed_form_method_matches(raw):
 def test_infeasible_bounds_give_a_status(raw):
     bad = copy.deepcopy(raw)
     bad["uncertainty"]["unity_hz"] = 800.0  # 100 % uncertainty already at 800 Hz
-    d = synth.synthesize(bad, evaluate=False)
+    d = synth.synthesize(bad, evaluate=False, fir=False)
     assert d.status == "infeasible"
     assert d.values["a"] is None and not any(r["feasible"] for r in d.values["per_order"])
+
+
+def test_without_rolloff_the_robust_bound_binds(raw):
+    # lambda = 1 switches the roll-off off: for i = 1 the robust bound (18) takes over, at the
+    # a_min_by["robust"] of the paper-size table (0.22181, i.e. |1 - 4a| = R(Nyquist) = 0.113)
+    loose = copy.deepcopy(raw)
+    loose["lowpass"]["lambda"] = 1.0
+    d = synth.synthesize(loose, method="closed_form", evaluate=False, fir=False)
+    row = d.values["per_order"][0]
+    assert row["binding"] == "robust" and row["binding_hz"] == pytest.approx(25000.0)
+    assert row["a"] == pytest.approx(0.22181, abs=1e-5)
+    assert d.values["i"] == 1 and d.certificate.passed
+
+
+def test_loose_bounds_give_no_cutoff():
+    # B >= 1 everywhere and no roll-off: a = 0 (q = 1) is optimal and has no cutoff (the
+    # design reports status "unbounded"); eq. (12) on eq. (22) never allows this (|L_s| < 1
+    # near Nyquist)
+    w = np.linspace(0.01, np.pi, 100)
+    cf = family_closed_form(np.full(100, 2.0), w, 1, 1.0, np.pi)
+    assert cf["feasible"] and cf["a"] == 0.0
+    assert np.isnan(family_cutoff(cf["a"], 1))
 
 
 def test_unknown_option_raises(raw):

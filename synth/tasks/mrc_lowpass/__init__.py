@@ -21,6 +21,8 @@ feasibility LPs (it has no closed form).
 Options
 -------
 ``evaluate`` (bool) -- run the simulations (``synthesize(..., evaluate=False)`` skips them).
+``fir`` (bool, default True) -- also design the general FIR (``fir=False`` skips its
+bisection; ``design.fir`` then holds ``taps = None`` and ``status = "skipped"``).
 """
 
 from __future__ import annotations
@@ -42,7 +44,7 @@ __all__ = ["TASK", "METHODS", "MRCSpec", "parse_spec", "design", "certify", "plo
 
 
 def design(problem, *, method: str = "cvxpy", solver: str = "CLARABEL", solver_options=None,
-           evaluate: bool = True, **options) -> Design:
+           evaluate: bool = True, fir: bool = True, **options) -> Design:
     """Design the MRC low-pass filter of ``problem`` (see the module docstring).
 
     Parameters
@@ -54,6 +56,8 @@ def design(problem, *, method: str = "cvxpy", solver: str = "CLARABEL", solver_o
     solver_options : dict, optional
     evaluate : bool
         Also simulate PI / CRC / MRC (needs an ``[evaluation]`` section).
+    fir : bool
+        Also design the general zero-phase FIR (beyond the seed).
 
     Returns
     -------
@@ -74,14 +78,15 @@ def design(problem, *, method: str = "cvxpy", solver: str = "CLARABEL", solver_o
         raise ValueError(f"method: expected one of {', '.join(METHODS)}, got {method!r}")
     st = setup(problem.spec)
     values, status, seconds = design_values(st, method=method, solver=solver,
-                                            solver_options=solver_options)
+                                            solver_options=solver_options, fir=bool(fir))
     cert = _certificate(st, values)
     evaluation, artifacts = ({}, {})
     if evaluate and values.get("a") is not None:
         evaluation, artifacts = _evaluate(st, values)
     artifacts["setup"] = st
-    msg = "" if values.get("a") is not None else \
-        "no exponent i in 1..i_max satisfies the bounds of eq. (21)"
+    msg = {"infeasible": "no exponent i in 1..i_max satisfies the bounds of eq. (21)",
+           "unbounded": "the bounds never force |q| down to cutoff_gain: no finite cutoff "
+                        "(tighten lambda)"}.get(status, "")
     return Design(task=TASK, method=method, solver=solver if method == "cvxpy" else None,
                   status=status, objective=values.get("cutoff_hz"), solve_seconds=seconds,
                   values=values, certificate=cert, problem=problem, evaluation=evaluation,

@@ -81,7 +81,8 @@ def _bounds(st: Setup, omega):
     return resp, dp, r
 
 
-def design_values(st: Setup, *, method: str, solver: str, solver_options=None) -> tuple:
+def design_values(st: Setup, *, method: str, solver: str, solver_options=None,
+                  fir: bool = True) -> tuple:
     """Run the per-``i`` designs and the general FIR; returns ``(values, status, seconds)``."""
     sp = st.spec
     omega = np.linspace(0.0, np.pi, sp.grid_points)[1:]  # q(0) = 1 always; L_s = inf there
@@ -125,7 +126,8 @@ def design_values(st: Setup, *, method: str, solver: str, solver_options=None) -
                      "a_min_by": a_min_by})
     ok = [row for row in rows if row["feasible"] and row["cutoff_hz"] is not None]
     if not ok:
-        status = "infeasible" if all(s == "infeasible" for s in statuses) else statuses[0]
+        # feasible rows without a cutoff have |q| > gain everywhere: the objective is unbounded
+        status = "infeasible" if all(s == "infeasible" for s in statuses) else "unbounded"
         values = {"a": None, "b": None, "i": None, "cutoff_hz": None, "per_order": rows,
                   "fir": {"taps": None, "cutoff_hz": None}, **_common(st, sp)}
         return values, status, time.perf_counter() - t0
@@ -139,10 +141,13 @@ def design_values(st: Setup, *, method: str, solver: str, solver_options=None) -
         wc_best = 2 * np.pi * best["cutoff_hz"] / st.fs_hz
         floor = np.where(omega <= wc_best, family_response(best["a"], best["i"], omega)
                          - 1e-9, -np.inf)
-    fir = design_fir(bound, omega, sp.fir_half_length, lam=lam, omega_h=omega_h,
-                     gain=sp.cutoff_gain, max_gain=sp.fir_max_gain, start=start,
-                     tol=2 * np.pi * sp.fir_tol_hz / st.fs_hz, solver=solver,
-                     solver_options=solver_options, floor=floor)
+    if not fir:
+        fir = {"half_taps": None, "status": "skipped", "solves": 0}
+    else:
+        fir = design_fir(bound, omega, sp.fir_half_length, lam=lam, omega_h=omega_h,
+                         gain=sp.cutoff_gain, max_gain=sp.fir_max_gain, start=start,
+                         tol=2 * np.pi * sp.fir_tol_hz / st.fs_hz, solver=solver,
+                         solver_options=solver_options, floor=floor)
     if fir["half_taps"] is not None:
         half = np.asarray(fir["half_taps"], dtype=float)
         taps = np.concatenate([half[:0:-1], half])
