@@ -126,6 +126,11 @@ def etfe(u, y, *, fs_hz: float, frequency_samples: int = 4001, window: str = "ha
     overlap : float
         Segment overlap in ``[0, 1)``.
 
+    Notes
+    -----
+    Segments are not detrended (scipy's default removes each segment's mean, which
+    would erase the DC bin the fit needs).
+
     Returns
     -------
     Estimate
@@ -173,7 +178,7 @@ def etfe(u, y, *, fs_hz: float, frequency_samples: int = 4001, window: str = "ha
         # one cross-spectral call per experiment: [u_j, y_0, ..., y_{l-1}] against u_j
         sig = np.column_stack([u[j, :, j], y[j]])
         f, p = signal.csd(u[j, :, j][:, None], sig, fs=fs_hz, window=window, nperseg=nperseg,
-                          noverlap=noverlap, axis=0)
+                          noverlap=noverlap, detrend=False, axis=0)
         puu = p[:, 0].real
         if np.any(puu <= 0):
             raise ProblemError(f"measured data: input {j} has no power at "

@@ -1,0 +1,385 @@
+"""Task fir_inverse (seed 004): paper-size acceptance tests and invariants.
+
+The paper-size designs (3x3, p = 400, 4001 frequency samples, seed 004 Sec. III)
+share one identification (module-scope fixtures).
+"""
+
+from __future__ import annotations
+
+import tomllib
+from pathlib import Path
+
+import numpy as np
+import pytest
+
+import synth
+from synth.tasks.fir_inverse import fit as F
+from synth.tasks.fir_inverse.identify import etfe, run_experiments
+from synth.tasks.fir_inverse.plant import ModalPlant
+
+PROBLEM = Path(__file__).resolve().parents[1] / "problems" / "mimo_fir_inverse.toml"
+
+
+def raw_problem() -> dict:
+    with open(PROBLEM, "rb") as fh:
+        return tomllib.load(fh)
+
+
+@pytest.fixture(scope="module")
+def paper():
+    """The seed-004 set-up as shipped: element-wise LS (eq. 11), Hann window."""
+    return synth.synthesize(PROBLEM, method="closed_form")
+
+
+@pytest.fixture(scope="module")
+def estimate(paper):
+    return paper.artifacts["estimate"]
+
+
+@pytest.fixture(scope="module")
+def paper_cvxpy(estimate):
+    return synth.synthesize(PROBLEM, method="cvxpy", estimate=estimate)
+
+
+@pytest.fixture(scope="module")
+def paper_unwindowed(estimate):
+    return synth.synthesize(PROBLEM, method="closed_form", window="none", estimate=estimate)
+
+
+@pytest.fixture(scope="module")
+def paper_joint(estimate):
+    """Beyond the seed: the joint fit of the product G F (no window: it is the LS optimum)."""
+    return synth.synthesize(PROBLEM, method="closed_form", fit="joint", window="none",
+                            estimate=estimate)
+
+
+# ------------------------------------------------------------------ acceptance (paper size)
+
+
+def test_cvxpy_agrees_with_closed_form_at_paper_size(paper, paper_cvxpy):
+    # Issue acceptance: 1e-6 relative in objective at 3x3, p = 400, 4001 samples.
+    assert paper.values["taps_count"] == 400
+    assert paper.values["identification"]["frequency_samples"] == 4001
+    assert np.asarray(paper.values["taps"]).shape == (3, 3, 400)
+    assert paper_cvxpy.status == "optimal"
+    rel = abs(paper_cvxpy.objective - paper.objective) / paper.objective
+    assert rel < 1e-6
+    # The same taps, and eq. (11) evaluated directly at the CVXPY taps is no better than at
+    # the closed form's (the closed form is the minimiser; 1e-9 relative allows rounding).
+    a_cf, a_cv = paper.artifacts["fit"].taps, paper_cvxpy.artifacts["fit"].taps
+    assert np.linalg.norm(a_cv - a_cf) / np.linalg.norm(a_cf) < 1e-6
+    est = paper.artifacts["estimate"]
+    H = np.linalg.inv(est.G)
+    j_cf = F.elementwise_objective(est.omega, H, a_cf, 200)
+    j_cv = F.elementwise_objective(est.omega, H, a_cv, 200)
+    assert j_cv >= j_cf * (1 - 1e-9)
+    assert j_cf == pytest.approx(paper.objective, rel=1e-9)
+
+
+def test_delay_by_eq9_and_output_keys(paper):
+    d = paper.to_dict()
+    assert d["design"]["delay"] == 200  # eq. (9): p/2 for p = 400
+    assert np.asarray(d["design"]["taps"]).shape == (3, 3, 400)  # [outputs][inputs][p]
+    ev = d["evaluation"]
+    assert set(ev["tracking"]) == {"u_z", "u_theta_x", "u_theta_y"}
+    for axis in ev["tracking"].values():
+        assert {"ol_e_max_pct", "ol_e_rms_pct", "ff_e_max_pct", "ff_e_rms_pct"} <= set(axis)
+    assert isinstance(ev["cross_coupling_reduction_db"], float)
+    assert isinstance(ev["diag_error_db"], float)
+
+
+def test_cross_coupling_reduction_and_unity_diagonal(paper):
+    # Seed 004 Sec. V-B: 50-100 dB cross-coupling reduction at the first resonance; Fig. 4:
+    # unity diagonal.  Bounds as the issue states them (>= 50 dB every pair, 1 dB in band).
+    ev = paper.evaluation
+    assert len(ev["reduction_db_pairs"]) == 6
+    assert min(ev["reduction_db_pairs"].values()) >= 50.0
+    assert ev["cross_coupling_reduction_db"] == min(ev["reduction_db_pairs"].values())
+    assert ev["diag_error_db"] <= 1.0
+    # The first resonance is the stand-in's lowest mode (1200 Hz, within one 0.3 Hz bin of
+    # the damped peak of a zeta = 0.015 mode).
+    assert ev["first_resonance_hz"] == pytest.approx(1200.0, abs=2.0)
+    assert paper.certificate.passed
+
+
+def test_feedforward_beats_open_loop_table1(paper):
+    # Seed 004 Table I layout: e_rms (and e_max) of FF below OL on every axis; Fig. 6: the
+    # coupling into the other axes shrinks too.
+    for name, axis in paper.evaluation["tracking"].items():
+        assert axis["ff_e_rms_pct"] < axis["ol_e_rms_pct"], name
+        assert axis["ff_e_max_pct"] < axis["ol_e_max_pct"], name
+        for other, ol in axis["ol_coupling_pct"].items():
+            assert axis["ff_coupling_pct"][other] < ol, (name, other)
+
+
+def test_hann_window_reduces_product_error(paper, paper_unwindowed):
+    # Seed 004 Fig. 4 / Sec. V-A: the Hann window counteracts the truncation distortion.
+    h, n = paper.evaluation, paper_unwindowed.evaluation
+    assert h["product_objective_true"] < n["product_objective_true"]
+    assert h["product_error_rms_band"] < n["product_error_rms_band"]
+    # The windowed and unwindowed designs share one LS fit.
+    assert np.allclose(paper.artifacts["unwindowed_taps"], paper_unwindowed.values["taps"])
+
+
+def test_joint_fit_no_worse_than_elementwise(paper, paper_unwindowed, paper_joint):
+    # Invariant: on the estimate the joint fit minimises the product error, so no
+    # element-wise filter (windowed or not) can beat it (1e-9 relative for rounding).
+    j = paper_joint.evaluation["product_objective_estimate"]
+    for d in (paper, paper_unwindowed):
+        assert j <= d.evaluation["product_objective_estimate"] * (1 + 1e-9)
+    # Measured on the true plant too (README: element-wise vs joint).
+    assert paper_joint.evaluation["product_objective_true"] <= \
+        paper.evaluation["product_objective_true"]
+    assert paper_joint.evaluation["product_error_rms_band"] <= \
+        paper.evaluation["product_error_rms_band"]
+    assert paper_joint.values["identification"]["regularised_frequencies"] == 0
+
+
+def test_certify_round_trip(paper):
+    d = paper.to_dict()
+    problem = synth.load_problem(d["problem"]["raw"])
+    cert = synth.tasks.get_task("fir_inverse").certify(problem, d["design"])
+    for c in cert.checks:
+        stored = paper.certificate[c.name]
+        assert c.value == pytest.approx(stored.value, rel=1e-9, abs=1e-12)
+        # Verification grid 8x denser than the 4001-point fit grid (DESIGN.md).
+        if c.name != "residual_coupling_db":
+            assert c.grid_points == 8 * 4000 + 1
+
+
+def test_export_tables(paper):
+    tables, meta = synth.tasks.get_task("fir_inverse").export_tables(paper.to_dict())
+    assert sorted(tables) == [f"f_{i}_{j}" for i in range(3) for j in range(3)]
+    assert all(t.shape == (400,) for t in tables.values())
+    assert meta["delay"] == 200 and meta["fs_hz"] == 20000.0
+
+
+def test_plot(paper):
+    import matplotlib.pyplot as plt
+
+    fig = paper.plot()
+    assert len(fig.axes) == 12  # 3x3 responses (Fig. 4) + 3 tracking panels (Fig. 6)
+    plt.close(fig)
+
+
+# ------------------------------------------------------------------ invariants (small sizes)
+
+
+def small_problem(**changes) -> dict:
+    raw = raw_problem()
+    raw["identification"].update(frequency_samples=257, record_s=1.0)
+    raw["filter"]["taps"] = 64
+    for section, values in changes.items():
+        raw[section].update(values)
+    return raw
+
+
+def test_stand_in_features():
+    # Issue: lightly damped modes, cross-coupling in every pair, an NMP zero in at least
+    # one element -- checked on the plant the problem file defines.
+    spec = synth.load_problem(PROBLEM).spec
+    g = spec.plant
+    assert np.all(g.damping <= 0.05)
+    zeros = g.element_zeros()
+    assert any(np.any(np.abs(z) > 1) for z in zeros.values())
+    assert np.any(np.abs(g.transmission_zeros()) > 1)  # the MIMO plant is NMP too
+    w1 = 2 * np.pi * g.mode_hz[0] / g.fs_hz
+    G1 = g.frequency_response(np.array([w1]))[0]
+    off = np.abs(G1[~np.eye(3, dtype=bool)])
+    assert np.all(off > 0.05 * np.abs(np.diag(G1)).max())  # coupling >= -26 dB everywhere
+
+
+def test_plant_impulse_response_matches_frequency_response():
+    # Time/frequency agreement: the DFT of the simulated impulse response (8000 samples;
+    # the slowest mode decays by e^-45 in that time) equals G on the 4001-point grid.
+    g = synth.load_problem(PROBLEM).spec.plant
+    n = 8000
+    u = np.zeros((n, 3))
+    u[0, 1] = 1.0
+    h = g.simulate(u)
+    G = g.frequency_response(np.pi * np.arange(4001) / 4000)
+    assert np.allclose(np.fft.rfft(h, axis=0), G[:, :, 1], atol=1e-9)
+
+
+def test_multisine_etfe_is_leakage_free():
+    # With whole periods of a flat multisine and no measurement noise, the ETFE is exact:
+    # no leakage, no noise (1e-8 relative: rounding in lfilter and the FFTs; the dropped
+    # first period of 8000 samples lets the slowest mode, tau = 133 samples, settle).
+    g = ModalPlant(20e3, [1200.0, 2100.0], [0.02, 0.02], [[1.0, 0.3], [0.2, 1.0]],
+                   [[1.0, 0.1], [0.4, 0.9]], amplifier_hz=9000.0, delay=1)
+    u, y = run_experiments(g, record_samples=3 * 8000, snr_db=300.0, seed=1, period=8000)
+    est = etfe(u, y, fs_hz=20e3, frequency_samples=4001, window="boxcar", overlap=0.0)
+    G = g.frequency_response(est.omega)
+    assert np.max(np.abs(est.G - G)) < 1e-8 * np.max(np.abs(G))
+
+
+def test_random_noise_etfe_accuracy(estimate):
+    # Welch-averaged H1 estimate from 40 s records at 60 dB SNR (the problem file): median
+    # relative error well below 1 % (measured 0.2 %; 0.5 % leaves room for the seed).
+    spec = synth.load_problem(PROBLEM).spec
+    G = spec.plant.frequency_response(estimate.omega)
+    assert np.median(np.abs(estimate.G - G) / np.abs(G)) < 5e-3
+    assert estimate.segments == 199  # 800000 samples, 8000-sample segments, 50 % overlap
+
+
+def _stacked_joint(omega, G, p, q):
+    """The joint LS written out densely (reference for the structured solver)."""
+    M, n, _ = G.shape
+    E = np.exp(-1j * np.outer(omega, np.arange(p)))
+    rows, rhs = [], []
+    for j in range(n):
+        A = np.zeros((M * n, n * p), complex)
+        b = np.zeros(M * n, complex)
+        for i in range(n):
+            for lcol in range(n):
+                A[i::n, lcol * p:(lcol + 1) * p] = G[:, i, lcol][:, None] * E
+            if i == j:
+                b[i::n] = np.exp(-1j * omega * q)
+        rows.append(np.vstack([A.real, A.imag]))
+        rhs.append(np.concatenate([b.real, b.imag]))
+    return rows, rhs
+
+
+def test_joint_fit_matches_dense_lstsq_and_cvxpy():
+    rng = np.random.default_rng(3)
+    M, n, p, q = 65, 2, 8, 4
+    omega = np.linspace(0, np.pi, M)
+    G = rng.standard_normal((M, n, n)) + 1j * rng.standard_normal((M, n, n))
+    G[0].imag = 0
+    G[-1].imag = 0  # a real plant is real at DC and Nyquist
+    fit = F.fit_joint(omega, G, p, q)
+    rows, rhs = _stacked_joint(omega, G, p, q)
+    obj = 0.0
+    for j in range(n):
+        x, res, *_ = np.linalg.lstsq(rows[j], rhs[j], rcond=None)
+        assert np.allclose(fit.taps[:, j, :].reshape(-1), x, rtol=1e-9, atol=1e-11)
+        obj += float(np.sum((rows[j] @ x - rhs[j]) ** 2))
+    assert fit.objective == pytest.approx(obj, rel=1e-9)
+    assert F.product_objective(omega, G, fit.taps, q) == pytest.approx(obj, rel=1e-9)
+    cv = F.fit_joint_cvxpy(omega, G, p, q)
+    assert cv.status == "optimal"
+    assert cv.objective == pytest.approx(obj, rel=1e-6)  # the issue's 1e-6 in objective
+
+
+def test_elementwise_fit_matches_lstsq():
+    rng = np.random.default_rng(5)
+    M, p, q = 129, 16, 8
+    omega = np.linspace(0, np.pi, M)
+    H = rng.standard_normal((M, 2, 2)) + 1j * rng.standard_normal((M, 2, 2))
+    fit = F.fit_elementwise(omega, H, p, q)
+    E = np.exp(-1j * np.outer(omega, np.arange(p) - q))  # eq. (10), centred basis
+    A = np.vstack([E.real, E.imag])
+    for i in range(2):
+        for j in range(2):
+            b = np.concatenate([H[:, i, j].real, H[:, i, j].imag])
+            x = np.linalg.lstsq(A, b, rcond=None)[0]
+            assert np.allclose(fit.taps[i, j], x, rtol=1e-10, atol=1e-12)
+
+
+def test_tap_energy_regulariser_cvxpy_and_monotone():
+    rng = np.random.default_rng(7)
+    M, p, q = 129, 16, 8
+    omega = np.linspace(0, np.pi, M)
+    H = rng.standard_normal((M, 2, 2)) + 1j * rng.standard_normal((M, 2, 2))
+    energies = []
+    for lam in (0.0, 10.0, 100.0):
+        cf = F.fit_elementwise(omega, H, p, q, tap_energy=lam)
+        energies.append(float(np.sum(cf.taps**2)))
+        if lam > 0:  # CVXPY sees the regulariser explicitly: a non-trivial check
+            cv = F.fit_elementwise_cvxpy(omega, H, p, q, tap_energy=lam)
+            assert cv.objective == pytest.approx(cf.objective, rel=1e-6)
+            assert cf.objective == pytest.approx(
+                F.elementwise_objective(omega, H, cf.taps, q, tap_energy=lam), rel=1e-9)
+    assert energies[0] > energies[1] > energies[2]  # more weight, less tap energy
+
+
+def test_window_centred_on_delay():
+    g = F.window_values(400, 200, "hann")
+    assert g[200] == 1.0
+    assert np.allclose(g[200 - np.arange(1, 200)], g[200 + np.arange(1, 200)])
+    assert np.array_equal(F.window_values(10, 5, "none"), np.ones(10))
+    k = F.window_values(11, 6, ("kaiser", 8.0))  # eq. (9) for odd p: q = (p + 1)/2
+    assert k[6] == 1.0 and F.eq9_delay(11) == 6
+
+
+def test_small_design_methods_and_options():
+    p = synth.load_problem(small_problem())
+    d = synth.synthesize(p, method="closed_form")
+    assert np.asarray(d.values["taps"]).shape == (3, 3, 64) and d.values["delay"] == 32
+    d2 = synth.synthesize(p, method="closed_form", taps=33, estimate=d.artifacts["estimate"])
+    assert d2.values["delay"] == 17  # eq. (9), odd p
+    with pytest.raises(TypeError, match="unexpected option"):
+        synth.synthesize(p, method="closed_form", windw="hann")
+
+
+# ------------------------------------------------------------------ bad input
+
+
+def _singular_plant_problem():
+    raw = small_problem()
+    shapes = raw["plant"]["input_shapes"]
+    for row in shapes:
+        row[2] = row[1]  # u_theta_y acts exactly as u_theta_x: G(k) singular everywhere
+    return raw
+
+
+BAD = [
+    ("non-square plant", {"plant": {"input_shapes": [[0.9, 0.3], [0.2, 0.9], [0.1, 0.2],
+                                                     [0.06, -0.05], [0.02, 0.03]]}},
+     "square plant"),
+    ("p above the frequency samples", {"filter": {"taps": 300}},
+     r"at most identification.frequency_samples = 257"),
+    ("unknown window", {"filter": {"window": "no_such_window"}}, "get_window"),
+    ("mode above Nyquist", {"plant": {"mode_hz": [1200.0, 1900.0, 2100.0, 4200.0, 12000.0]}},
+     "below fs/2"),
+    ("overdamped", {"plant": {"damping": [0.015, 0.02, 0.02, 0.03, 1.5]}}, "lightly damped"),
+    ("band beyond Nyquist", {"evaluation": {"band_hz": [0.0, 12000.0]}}, "within"),
+    ("bad delay", {"filter": {"delay": 64}}, r"'eq9' or an integer in \[0, 63\]"),
+    ("unknown key", {"filter": {"tapz": 4}}, "unknown key"),
+    ("bad fit", {"filter": {"fit": "magic"}}, "expected one of"),
+    ("short record", {"identification": {"record_s": 0.01}}, "at least one Welch segment"),
+    ("triangle period", {"evaluation": {"triangle_hz": 30.0}}, "whole number of samples"),
+]
+
+
+@pytest.mark.parametrize("case, changes, match", BAD, ids=[b[0] for b in BAD])
+def test_bad_problem(case, changes, match):
+    with pytest.raises(synth.ProblemError, match=match):
+        synth.load_problem(small_problem(**changes))
+
+
+def test_taps_option_above_frequency_samples():
+    p = synth.load_problem(small_problem())
+    with pytest.raises(synth.ProblemError, match="frequency_samples = 257"):
+        synth.synthesize(p, method="closed_form", taps=258)
+
+
+def test_nan_in_measured_data():
+    u = np.random.default_rng(0).standard_normal((2, 1024, 2))
+    y = u.copy()
+    y[1, 17, 0] = np.nan
+    with pytest.raises(synth.ProblemError, match=r"y has 1 non-finite.*experiment 1, sample 17"):
+        etfe(u, y, fs_hz=1e3, frequency_samples=65)
+    with pytest.raises(synth.ProblemError, match="square plant"):
+        etfe(u, u[:, :, :1], fs_hz=1e3, frequency_samples=65)
+
+
+def test_ill_conditioned_plant_warns_and_regularises():
+    from synth.tasks.fir_inverse import IllConditionedWarning
+
+    p = synth.load_problem(_singular_plant_problem())
+    with pytest.warns(IllConditionedWarning, match="ill-conditioned at .* cond_max = 10000"):
+        d = synth.synthesize(p, method="closed_form", evaluate=False)
+    info = d.values["identification"]
+    assert info["regularised_frequencies"] > 0 and info["cond_max"] > 1e4
+    assert np.all(np.isfinite(d.values["taps"]))
+    # The regularised inverse keeps |H| below cond_max / (2 s_max) in the weak direction.
+    from synth.tasks.fir_inverse.identify import inverse
+
+    G = d.artifacts["estimate"].G
+    with pytest.warns(IllConditionedWarning):
+        H, cond, reg = inverse(G, cond_max=1e4)
+    smax = np.linalg.svd(G, compute_uv=False)[:, 0]
+    hmax = np.linalg.svd(H, compute_uv=False)[:, 0]
+    assert np.all(hmax[reg] <= 1e4 / (2 * smax[reg]) * (1 + 1e-9))
+
