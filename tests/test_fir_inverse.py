@@ -383,3 +383,43 @@ def test_ill_conditioned_plant_warns_and_regularises():
     hmax = np.linalg.svd(H, compute_uv=False)[:, 0]
     assert np.all(hmax[reg] <= 1e4 / (2 * smax[reg]) * (1 + 1e-9))
 
+
+
+def _records_problem(tmp_path, u, y):
+    path = tmp_path / "records.npz"
+    np.savez(path, u=u, y=y)
+    raw = small_problem()
+    ident = raw["identification"]
+    for key in ("record_s", "snr_db", "seed"):
+        ident.pop(key)
+    ident["data"] = str(path)
+    return raw
+
+
+def test_measured_records_give_the_simulated_design(tmp_path):
+    # Invariant: records saved to a file and read back through identification.data give
+    # the same ETFE (and taps) as the simulated experiments they came from.
+    sim = synth.load_problem(small_problem())
+    idn = sim.spec.identification
+    u, y = run_experiments(sim.spec.plant, record_samples=int(idn.record_s * 20e3),
+                           snr_db=idn.snr_db, seed=idn.seed)
+    d_sim = synth.synthesize(sim, method="closed_form", evaluate=False)
+    d_file = synth.synthesize(_records_problem(tmp_path, u, y), method="closed_form",
+                              evaluate=False)
+    assert np.array_equal(d_file.artifacts["estimate"].G, d_sim.artifacts["estimate"].G)
+    assert np.array_equal(np.asarray(d_file.values["taps"]), np.asarray(d_sim.values["taps"]))
+
+
+def test_nan_in_measured_file(tmp_path):
+    u = np.random.default_rng(0).standard_normal((3, 600, 3))
+    y = u.copy()
+    y[2, 5, 1] = np.nan
+    with pytest.raises(synth.ProblemError,
+                       match=r"identification\.data: measured data: y has 1 non-finite"):
+        synth.load_problem(_records_problem(tmp_path, u, y))
+    with pytest.raises(synth.ProblemError, match=r"identification\.data: .*square plant"):
+        synth.load_problem(_records_problem(tmp_path, u, u[:, :, :2]))
+    with pytest.raises(synth.ProblemError, match=r"identification\.data: no such file"):
+        raw = _records_problem(tmp_path, u, u)
+        raw["identification"]["data"] = str(tmp_path / "missing.npz")
+        synth.load_problem(raw)

@@ -75,10 +75,16 @@ def apply_options(spec: FIRSpec, options: dict) -> tuple[FIRSpec, Estimate | Non
 def identify(spec: FIRSpec) -> Estimate:
     """Run the experiments of ``[identification]`` on the stand-in and form the ETFE.
 
+    With ``data`` (measured records), the ETFE is formed from them instead.
+
     ``excitation = "multisine"`` uses whole periods of ``2 (M - 1)`` samples with a boxcar
     window and no overlap (``segment_window`` and ``overlap`` do not apply).
     """
     idn = spec.identification
+    if idn.data is not None:
+        u, y = idn.data
+        return etfe(u, y, fs_hz=spec.fs_hz, frequency_samples=idn.frequency_samples,
+                    window=idn.segment_window, overlap=idn.overlap)
     n = int(round(idn.record_s * spec.fs_hz))
     if idn.excitation == "multisine":
         n = (n // idn.nperseg) * idn.nperseg  # whole periods

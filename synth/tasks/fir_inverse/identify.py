@@ -19,7 +19,8 @@ from scipy import signal
 
 from ...errors import ProblemError
 
-__all__ = ["Estimate", "IllConditionedWarning", "etfe", "inverse", "run_experiments"]
+__all__ = ["Estimate", "IllConditionedWarning", "check_records", "etfe", "inverse",
+           "run_experiments"]
 
 
 class IllConditionedWarning(UserWarning):
@@ -107,6 +108,37 @@ def run_experiments(plant, *, record_samples: int, snr_db: float, seed: int = 0,
     return u, y
 
 
+def check_records(u, y):
+    """Validate experiment records (shapes, square plant, finiteness); return float arrays.
+
+    Raises
+    ------
+    ProblemError
+        Naming what was expected and what came.
+    """
+    u = np.asarray(u, dtype=float)
+    y = np.asarray(y, dtype=float)
+    if u.ndim != 3 or y.ndim != 3 or u.shape[:2] != y.shape[:2]:
+        raise ProblemError(f"measured data: expected u of shape (m, n, m) and y of shape "
+                           f"(m, n, n_out) with the same m and n, got {u.shape} and {y.shape}")
+    m_exp, n, m = u.shape
+    n_out = y.shape[2]
+    if m_exp != m:
+        raise ProblemError(f"measured data: expected one experiment per input ({m}), "
+                           f"got {m_exp}")
+    if n_out != m:
+        raise ProblemError(f"measured data: expected a square plant (outputs == inputs), "
+                           f"got {n_out} outputs and {m} inputs")
+    for name, arr in (("u", u), ("y", y)):
+        bad = ~np.isfinite(arr)
+        if bad.any():
+            e, k, c = np.argwhere(bad)[0]
+            raise ProblemError(f"measured data: {name} has {int(bad.sum())} non-finite "
+                               f"values (first: experiment {e}, sample {k}, channel {c}); "
+                               "expected finite numbers")
+    return u, y
+
+
 def etfe(u, y, *, fs_hz: float, frequency_samples: int = 4001, window: str = "hann",
          overlap: float = 0.5) -> Estimate:
     """Empirical transfer-function estimate with Welch averaging (seed 004 eq. 4-6).
@@ -148,26 +180,9 @@ def etfe(u, y, *, fs_hz: float, frequency_samples: int = 4001, window: str = "ha
     >>> est.G.shape, bool(np.allclose(est.G, 0.5))
     ((101, 1, 1), True)
     """
-    u = np.asarray(u, dtype=float)
-    y = np.asarray(y, dtype=float)
-    if u.ndim != 3 or y.ndim != 3 or u.shape[:2] != y.shape[:2]:
-        raise ProblemError(f"measured data: expected u of shape (m, n, m) and y of shape "
-                           f"(m, n, n_out) with the same m and n, got {u.shape} and {y.shape}")
-    m_exp, n, m = u.shape
+    u, y = check_records(u, y)
+    _, n, m = u.shape
     n_out = y.shape[2]
-    if m_exp != m:
-        raise ProblemError(f"measured data: expected one experiment per input ({m}), "
-                           f"got {m_exp}")
-    if n_out != m:
-        raise ProblemError(f"measured data: expected a square plant (outputs == inputs), "
-                           f"got {n_out} outputs and {m} inputs")
-    for name, arr in (("u", u), ("y", y)):
-        bad = ~np.isfinite(arr)
-        if bad.any():
-            e, k, c = np.argwhere(bad)[0]
-            raise ProblemError(f"measured data: {name} has {int(bad.sum())} non-finite "
-                               f"values (first: experiment {e}, sample {k}, channel {c}); "
-                               "expected finite numbers")
     nperseg = 2 * (frequency_samples - 1)
     if n < nperseg:
         raise ProblemError(f"measured data: records of {n} samples are shorter than one "

@@ -13,6 +13,7 @@
     [identification]   # Sec. IV: one white-noise experiment per input, ETFE (eq. 4-6)
     record_s = 40.0; snr_db = 60.0; frequency_samples = 4001
     segment_window = "hann"; overlap = 0.5; seed = 4; cond_max = 1e4
+    # data = "records.npz"  # measured u (m, n, m) and y (m, n, l) instead of simulating
     excitation = "random"   # or "multisine": a flat-spectrum random-phase multisine of
                             # 2 (M - 1) samples repeated, ETFE over whole periods, boxcar
 
@@ -26,17 +27,21 @@
 
 from __future__ import annotations
 
+import dataclasses
 from dataclasses import dataclass
+from pathlib import Path
 
 import numpy as np
 from scipy import signal as sps
 
+from ...errors import ProblemError
 from ...problem import Reader
 from .fit import eq9_delay
+from .identify import check_records as etfe_check
 from .plant import ModalPlant
 
 __all__ = ["FIRSpec", "FilterSpec", "IdentificationSpec", "EvaluationSpec", "parse_spec",
-           "parse_window", "FITS", "EXCITATIONS"]
+           "parse_window", "load_records", "FITS", "EXCITATIONS"]
 
 FITS = ("elementwise", "joint")
 EXCITATIONS = ("random", "multisine")
@@ -54,6 +59,8 @@ class IdentificationSpec:
     seed: int
     cond_max: float
     excitation: str = "random"
+    data: tuple | None = None  # measured (u, y) records loaded from ``data`` (see load_records)
+    data_path: str | None = None
 
     @property
     def nperseg(self) -> int:
@@ -168,6 +175,39 @@ def _parse_plant(r: Reader) -> tuple[ModalPlant, tuple, tuple]:
             tuple(units) if units is not None else ("",) * n_out)
 
 
+def load_records(path: str, r: Reader, plant: ModalPlant) -> tuple[np.ndarray, np.ndarray]:
+    """Measured records from an ``.npz`` file with arrays ``u`` (m, n, m) and ``y`` (m, n, l).
+
+    Experiment ``j`` excites input ``j`` (seed 004 Sec. IV).  A relative ``path`` is taken
+    from the problem file's directory.  Missing arrays, wrong shapes (including a
+    non-square plant) and non-finite samples raise :class:`~synth.errors.ProblemError`
+    naming ``identification.data``.
+    """
+    p = Path(path)
+    if not p.is_absolute() and r.source not in ("<dict>", ""):
+        p = Path(r.source).parent / p
+    try:
+        with np.load(p) as z:
+            missing = [k for k in ("u", "y") if k not in z.files]
+            if missing:
+                raise r.error("data", f"expected arrays 'u' and 'y' in {p}, "
+                                      f"got {sorted(z.files)}")
+            u, y = np.asarray(z["u"], dtype=float), np.asarray(z["y"], dtype=float)
+    except FileNotFoundError:
+        raise r.error("data", f"no such file {str(p)!r}") from None
+    except (OSError, ValueError) as exc:
+        raise r.error("data", f"expected an .npz file with arrays u and y, got {exc}") from None
+    try:
+        etfe_check(u, y)
+    except ProblemError as exc:
+        raise r.error("data", exc.detail) from None
+    n_out, m = plant.shape
+    if u.shape[2] != m or y.shape[2] != n_out:
+        raise r.error("data", f"expected records of {m} inputs and {n_out} outputs (the "
+                              f"[plant] section), got {u.shape[2]} and {y.shape[2]}")
+    return u, y
+
+
 def parse_spec(r: Reader) -> FIRSpec:
     """Read the ``plant``, ``identification``, ``filter`` and ``evaluation`` sections."""
     plant, out_range, units = _parse_plant(r.section("plant"))
@@ -175,9 +215,12 @@ def parse_spec(r: Reader) -> FIRSpec:
 
     ri = r.section("identification")
     m_grid = ri.int("frequency_samples", 4001, min=3)
+    data_path = ri.str("data", None)
+    measured = data_path is not None
     ident = IdentificationSpec(
-        record_s=ri.float("record_s", positive=True),
-        snr_db=ri.float("snr_db"),
+        record_s=(ri.float("record_s", None, positive=True) if measured
+                  else ri.float("record_s", positive=True)),
+        snr_db=ri.float("snr_db", None) if measured else ri.float("snr_db"),
         frequency_samples=m_grid,
         segment_window=ri.str("segment_window", "hann"),
         overlap=ri.float("overlap", 0.5, min=0.0, below=1.0),
@@ -186,7 +229,13 @@ def parse_spec(r: Reader) -> FIRSpec:
         excitation=ri.str("excitation", "random", choices=EXCITATIONS),
     )
     parse_window(ident.segment_window, ri, "segment_window")
-    if ident.record_s * fs < ident.nperseg:
+    if measured:
+        u, y = load_records(data_path, ri, plant)
+        if u.shape[1] < ident.nperseg:
+            raise ri.error("data", f"expected records of at least one Welch segment "
+                                   f"({ident.nperseg} samples), got {u.shape[1]}")
+        ident = dataclasses.replace(ident, data=(u, y), data_path=data_path)
+    elif ident.record_s * fs < ident.nperseg:
         raise ri.error("record_s", f"expected a record of at least one Welch segment "
                                    f"({ident.nperseg} samples = {ident.nperseg / fs:g} s), "
                                    f"got {ident.record_s:g} s")
