@@ -1,0 +1,118 @@
+"""Task ``continuous_rc``: low-order continuous-time robust plug-in RC (seed 003).
+
+Eielsen, Gravdahl, Leang, "Low-order continuous-time robust repetitive control:
+application in nanopositioning".  Steps:
+
+1. the damping and tracking law (I or PI with two low-pass filters, eq. 17-19)
+   tuned by ``min J_C = ||1 - |T-bar|||_2`` (eq. 20) -- exhaustive grid (Fig. 9)
+   refined by Nelder-Mead (not convex: the same in every method);
+2. ``Q`` (Butterworth, order ``n_r``, ``omega_Q``) and ``W_T`` (Butterworth,
+   DC gain ``1/k_T``, cutoff ``omega_T``), ``R = W_T^-1 Q`` (eq. 11), minimising
+   ``J_T`` (eq. 22) with ``w_T = |S-bar w_G|`` (eq. 16);
+3. beyond the seed, a richer ``R(s)`` (free numerator over the poles of ``Q``);
+4. the delay offset ``delta*`` (Sec. 4.2.2, Table 4);
+5. the digital implementation at ``fs`` on the shared harness (Sec. 5, Table 5)
+   and the BBD clock of the analog one (eq. 27).
+
+Methods
+-------
+``"cvxpy"``
+    Inner problem of step 2 (fixed ``omega_T``) as an SOCP epigraph (DPP, built
+    once, Clarabel by default) through :func:`synth.solve.solve`; outer 1-D search.
+``"closed_form"``
+    The exhaustive ``(k_T, omega_T)`` grid of Fig. 11, refined by Brent.
+
+Certificate
+-----------
+``damping_stability``, ``damping_robust_stability`` (eq. 21), ``rc_stability``
+(eq. 10), ``rc_robust_stability`` (eq. 14), and ``rich_rc_robust_stability``, on
+a log grid 8x denser than the design grid.
+"""
+
+from __future__ import annotations
+
+import numpy as np
+
+from ...result import Design
+from .core import certificate as _certificate
+from .core import design_values
+from .evaluate import evaluate as _evaluate
+from .plot import plot
+from .spec import CRCSpec, parse_spec
+
+TASK = "continuous_rc"
+METHODS = ("cvxpy", "closed_form")
+
+__all__ = ["TASK", "METHODS", "CRCSpec", "parse_spec", "design", "certify", "plot",
+           "export_tables"]
+
+
+def design(problem, *, method: str = "cvxpy", solver: str = "CLARABEL", solver_options=None,
+           evaluate: bool = True, **options) -> Design:
+    """Design the control law and RC filters of ``problem`` (see the module docstring).
+
+    Parameters
+    ----------
+    problem : synth.problem.Problem
+        A loaded ``continuous_rc`` problem.
+    method : {"cvxpy", "closed_form"}
+    solver : str
+    solver_options : dict, optional
+    evaluate : bool
+        Also simulate (needs an ``[evaluation]`` section).
+
+    Returns
+    -------
+    Design
+        ``values`` holds ``k_i, omega_c_rad_s, k_T, omega_T_rad_s, J_T, delta_s, ...``;
+        ``evaluation`` holds ``tracking`` (Table 5) and ``bbd`` (eq. 27).
+
+    Raises
+    ------
+    TypeError
+        Unknown options.
+    """
+    if options:
+        raise TypeError(f"continuous_rc design: unexpected option(s) {', '.join(sorted(options))}")
+    if method not in METHODS:
+        raise ValueError(f"method: expected one of {', '.join(METHODS)}, got {method!r}")
+    spec = problem.spec
+    values, status, seconds, artifacts = design_values(spec, method=method, solver=solver,
+                                                       solver_options=solver_options)
+    cert = _certificate(spec, values)
+    evaluation = {}
+    if evaluate and values.get("k_T") is not None:
+        evaluation, extra = _evaluate(spec, values)
+        artifacts.update(extra)
+    msg = "" if values.get("k_T") is not None else "the J_T fit (eq. 22) found no solution"
+    return Design(task=TASK, method=method, solver=solver if method == "cvxpy" else None,
+                  status=status, objective=values.get("J_T"), solve_seconds=seconds,
+                  values=values, certificate=cert, problem=problem, evaluation=evaluation,
+                  message=msg, artifacts=artifacts)
+
+
+def certify(problem, values: dict):
+    """Re-evaluate the certificate of stored design ``values`` (``synth check``)."""
+    return _certificate(problem.spec, values)
+
+
+def export_tables(design_dict: dict):
+    """Coefficient tables of ``Q``, ``R``, ``W_T`` (continuous, descending powers of s)
+    and the delay offsets; metadata names the law parameters."""
+    v = design_dict["design"]
+    tables = {}
+    for name in ("Q", "R", "W_T"):
+        if v.get(name):
+            tables[f"{name}_num"] = np.asarray(v[name]["num"], dtype=float)
+            tables[f"{name}_den"] = np.asarray(v[name]["den"], dtype=float)
+    if v.get("rich_R"):
+        tables["rich_R_num"] = np.asarray(v["rich_R"]["num"], dtype=float)
+        tables["rich_R_den"] = np.asarray(v["rich_R"]["den"], dtype=float)
+    tables["delta_s"] = np.array([[d["f_p_hz"], d["delta_s"]] for d in v["delta_s"]])
+    ev = design_dict.get("evaluation") or {}
+    meta = {"law": v["law"], "kp": v["kp"], "k_i": v["k_i"],
+            "omega_c_rad_s": v["omega_c_rad_s"], "k_T": v["k_T"],
+            "omega_T_rad_s": v["omega_T_rad_s"], "fs_hz": ev.get("fs_hz"),
+            "note": "continuous-time filters in s (seed 003 eq. 11, 17-18); "
+                    "delta_s rows: [f_p_hz, delta_s] (Sec. 4.2.2)"}
+    return tables, meta

@@ -1,0 +1,140 @@
+"""Orchestration of the ``continuous_rc`` design: tuning, W_T fit, rich R, delay, certificate."""
+
+from __future__ import annotations
+
+import time
+
+import numpy as np
+
+from ...harness.certify import check_from_values, refine_count, verification_grid_log
+from ...lti import ContinuousTF, butterworth
+from ...result import Certificate, Check
+from .damping import closed_loop_poles, filter_tf, loop_responses, tune_law
+from .delay import optimal_delta
+from .rcfit import RCGrid, dense_scalar_kT, fit_wt, r_tf, rich_r_socp
+from .spec import CRCSpec
+
+__all__ = ["certificate", "design_values", "g_bar", "rc_grid"]
+
+
+def g_bar(spec: CRCSpec, omega_c_rad_s: float) -> ContinuousTF:
+    """``G-bar = W_r G W_a`` (eq. 6)."""
+    w = filter_tf(spec.filter_order, omega_c_rad_s)
+    return w * spec.plant * w
+
+
+def rc_grid(spec: CRCSpec, k_i: float, omega_c_rad_s: float, omega_rad_s,
+            omega_Q_rad_s: float | None = None) -> RCGrid:
+    """Responses of eq. (22) on ``omega_rad_s`` for the tuned law."""
+    t, s = loop_responses(spec.plant, spec.law, spec.kp, k_i, spec.filter_order,
+                          omega_c_rad_s, omega_rad_s)
+    wq = 2 * np.pi * spec.q_cutoff_hz if omega_Q_rad_s is None else omega_Q_rad_s
+    return RCGrid.build(omega_rad_s, t, s, spec.uncertainty.response(omega_rad_s),
+                        spec.q_order, wq)
+
+
+def design_grid(spec: CRCSpec) -> np.ndarray:
+    lo, hi = spec.band_hz
+    return 2 * np.pi * np.geomspace(lo, hi, spec.design_points)
+
+
+def _tf_dict(tf: ContinuousTF) -> dict:
+    return {"num": tf.num, "den": tf.den}
+
+
+def design_values(spec: CRCSpec, *, method: str, solver: str, solver_options=None):
+    """Run every design step; returns ``(values, status, seconds, artifacts)``."""
+    t0 = time.perf_counter()
+    tun = tune_law(spec.plant, spec.law, spec.kp, spec.filter_order, ki_range=spec.ki_range,
+                   cutoff_range_hz=spec.cutoff_range_hz, grid=spec.tuning_grid,
+                   l2_max_hz=spec.l2_max_hz, l2_points=spec.l2_points)
+    w = design_grid(spec)
+    grid = rc_grid(spec, tun.ki, tun.omega_c_rad_s, w)
+    fit = fit_wt(grid, omega_T_range_hz=spec.omega_T_range_hz, k_T_range=spec.k_T_range,
+                 omega_T_points=spec.omega_T_grid, method=method, k_T_points=spec.k_T_grid,
+                 solver=solver, solver_options=solver_options)
+    wq = 2 * np.pi * spec.q_cutoff_hz
+    values = {
+        "law": spec.law, "filter_order": spec.filter_order, "kp": spec.kp,
+        "k_i": tun.ki, "omega_c_rad_s": tun.omega_c_rad_s, "J_C": tun.J_C,
+        "tuning_grid_optimum": {"k_i": tun.grid_ki, "omega_c_rad_s": tun.grid_omega_c_rad_s,
+                                "J_C": tun.grid_J_C},
+        "closed_loop_max_pole_real": tun.max_pole_real,
+        "n_r": spec.q_order, "omega_Q_rad_s": wq,
+        "k_T": fit.k_T, "omega_T_rad_s": fit.omega_T_rad_s, "J_T": fit.J_T,
+        "w_G": _tf_dict(spec.uncertainty.transfer_function()),
+    }
+    artifacts = {"tuning": tun, "fit": fit, "grid": grid}
+    status = fit.status if fit.k_T is None or fit.status != "optimal" else "optimal"
+    if fit.k_T is not None:
+        # the other inner method at the same omega_T (CVXPY vs dense search, issue 6)
+        other_k, other_j = dense_scalar_kT(grid, fit.omega_T_rad_s, spec.k_T_range,
+                                           points=spec.k_T_grid)
+        values["dense_search_at_omega_T"] = {"k_T": other_k, "J_T": other_j}
+        q = butterworth(spec.q_order, wq)
+        r = r_tf(fit.k_T, fit.omega_T_rad_s, spec.q_order, wq)
+        wt = butterworth(spec.q_order, fit.omega_T_rad_s, dc_gain=1.0 / fit.k_T)
+        values.update({"Q": _tf_dict(q), "R": _tf_dict(r), "W_T": _tf_dict(wt)})
+    values["rich_R"] = None
+    values["q_cutoff_sweep"] = []
+    if spec.rich_R and fit.k_T is not None:
+        rich, j_rich, res = rich_r_socp(grid, solver=solver, solver_options=solver_options)
+        values["rich_R"] = None if rich is None else {**_tf_dict(rich), "J_T": j_rich,
+                                                      "status": res.status}
+        for fq in spec.q_cutoff_sweep_hz:
+            g2 = rc_grid(spec, tun.ki, tun.omega_c_rad_s, w, 2 * np.pi * fq)
+            f2 = fit_wt(g2, omega_T_range_hz=spec.omega_T_range_hz, k_T_range=spec.k_T_range,
+                        omega_T_points=spec.omega_T_grid, method=method,
+                        k_T_points=spec.k_T_grid, solver=solver, solver_options=solver_options)
+            _, j2, _ = rich_r_socp(g2, solver=solver, solver_options=solver_options)
+            values["q_cutoff_sweep"].append({"q_cutoff_hz": fq, "J_T_butterworth": f2.J_T,
+                                             "k_T": f2.k_T, "omega_T_rad_s": f2.omega_T_rad_s,
+                                             "J_T_rich": j2})
+    values["delta_s"] = [
+        {"f_p_hz": f, "delta_s": optimal_delta(f, spec.q_order, wq,
+                                               linear_range_um=spec.delay_linear_range_um,
+                                               h=spec.delay_h)}
+        for f in spec.delay_scan_hz]
+    values["design_grid_points"] = int(w.size)
+    return values, status, time.perf_counter() - t0, artifacts
+
+
+def certificate(spec: CRCSpec, values: dict) -> Certificate:
+    """Checks of eq. (10), (14) and (21) on a log grid 8x denser than the design grid.
+
+    Also the closed-loop stability of ``T-bar`` (the constraint of eq. 20) as
+    ``damping_stability``: largest real part of its poles (rad/s), bound 0.
+    """
+    lo, hi = spec.band_hz
+    w = verification_grid_log(2 * np.pi * lo, 2 * np.pi * hi, spec.design_points)
+    assert w.size == refine_count(spec.design_points)
+    f = w / (2 * np.pi)
+    ki, wc = float(values["k_i"]), float(values["omega_c_rad_s"])
+    grid = rc_grid(spec, ki, wc, w, float(values["omega_Q_rad_s"]))
+    poles = closed_loop_poles(spec.plant, spec.law, spec.kp, ki, spec.filter_order, wc)
+    checks = [
+        Check("damping_stability", float(np.max(poles.real)), 0.0, None, int(poles.size),
+              "max Re(lambda) of the closed loop T-bar < 0 (seed 003 eq. 20 constraint), rad/s"),
+        check_from_values("damping_robust_stability", np.abs(grid.w_G * grid.T), bound=1.0,
+                          frequency_hz=f,
+                          description="|w_G T-bar| < 1 (seed 003 eq. 21)"),
+    ]
+    if values.get("k_T") is not None:
+        r = r_tf(float(values["k_T"]), float(values["omega_T_rad_s"]), spec.q_order,
+                 float(values["omega_Q_rad_s"])).freqresp(w)
+        a, b = grid.terms(r)
+        checks += [
+            check_from_values("rc_stability", a, bound=1.0, frequency_hz=f,
+                              description="|Q - T-bar R| < 1 (seed 003 eq. 10)"),
+            check_from_values("rc_robust_stability", a + b, bound=1.0, frequency_hz=f,
+                              description="|Q - T-bar R| + |T-bar w_T R| < 1 (seed 003 eq. 14,"
+                                          " w_T = |S-bar w_G| by eq. 16)"),
+        ]
+    rich = values.get("rich_R")
+    if rich:
+        rr = ContinuousTF(rich["num"], rich["den"]).freqresp(w)
+        a, b = grid.terms(rr)
+        checks.append(check_from_values(
+            "rich_rc_robust_stability", a + b, bound=1.0, frequency_hz=f,
+            description="eq. (14) for the richer R(s) (free numerator over the poles of Q)"))
+    return Certificate(tuple(checks))

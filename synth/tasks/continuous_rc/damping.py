@@ -1,0 +1,161 @@
+"""The damping and tracking control law of seed 003 (Sec. 3.2, 4.1): responses and J_C tuning.
+
+``C(s) = k_i/s`` (I) or ``(k_p s + k_i)/s`` (PI), reconstruction and anti-aliasing
+filters ``W_a = W_r`` (second-order Butterworth, eq. 17, or first-order, eq. 18),
+``G-bar = W_r G W_a`` and ``T-bar = C G-bar/(1 + C G-bar)``, ``S-bar = 1 - T-bar``
+(eq. 8).  ``(k_i, omega_c)`` minimise ``J_C = || 1 - |T-bar| ||_2`` (eq. 20) subject
+to closed-loop stability.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+
+import numpy as np
+from scipy import optimize
+
+from ...lti import ContinuousTF, butterworth
+
+__all__ = ["LawTuning", "closed_loop_poles", "filter_tf", "law_tf", "loop_responses",
+           "jc_cost", "tune_law"]
+
+
+def filter_tf(order: int, cutoff_rad_s: float) -> ContinuousTF:
+    """``W_a = W_r``: unity-gain Butterworth of order 2 (eq. 17) or first-order low-pass (eq. 18).
+
+    Examples
+    --------
+    >>> filter_tf(1, 100.0).den.tolist()
+    [1.0, 100.0]
+    """
+    return butterworth(order, cutoff_rad_s)
+
+
+def law_tf(law: str, kp: float, ki: float) -> ContinuousTF:
+    """``C(s) = k_i/s`` (``"I"``) or ``(k_p s + k_i)/s`` (``"PI"``), Sec. 3.2."""
+    if law == "I":
+        return ContinuousTF([ki], [1.0, 0.0])
+    if law == "PI":
+        return ContinuousTF([kp, ki], [1.0, 0.0])
+    raise ValueError(f"law: expected 'PI' or 'I', got {law!r}")
+
+
+def _open_loop(plant: ContinuousTF, law: str, kp: float, ki: float, order: int,
+               cutoff_rad_s: float) -> ContinuousTF:
+    w = filter_tf(order, cutoff_rad_s)
+    return law_tf(law, kp, ki) * w * plant * w
+
+
+def closed_loop_poles(plant, law, kp, ki, order, cutoff_rad_s) -> np.ndarray:
+    """Poles of ``T-bar``: roots of ``den(L) + num(L)`` with ``L = C W_r G W_a``."""
+    ol = _open_loop(plant, law, kp, ki, order, cutoff_rad_s)
+    return np.roots(np.polyadd(ol.den, ol.num))
+
+
+def loop_responses(plant, law, kp, ki, order, cutoff_rad_s, omega_rad_s):
+    """``(T-bar, S-bar)`` on a grid (rad/s), eq. (8).
+
+    Examples
+    --------
+    Seed 003 Table 1 / Table 2 (PI): ``T-bar`` has unity DC gain (integral action):
+
+    >>> import numpy as np
+    >>> g = ContinuousTF([2.17e6], [1.0, 144.0, 1.96e7])
+    >>> t, s = loop_responses(g, "PI", 1.0, 8380.0, 2, 2 * np.pi * 744, np.array([1e-3]))
+    >>> round(float(abs(t[0])), 6), round(float(abs(s[0])), 6)
+    (1.0, 0.0)
+    """
+    w = np.asarray(omega_rad_s, dtype=float)
+    ol = _open_loop(plant, law, kp, ki, order, cutoff_rad_s).freqresp(w)
+    return ol / (1.0 + ol), 1.0 / (1.0 + ol)
+
+
+def jc_cost(plant, law, kp, ki, order, cutoff_rad_s, omega_rad_s) -> float:
+    """``J_C`` of eq. (20): ``sqrt(int (1 - |T-bar|)^2 d omega)`` (trapezoid, rad/s measure).
+
+    ``inf`` when the closed loop is unstable or a gain is not positive (the
+    constraints of the arg min below eq. 20).
+    """
+    if not (ki > 0 and cutoff_rad_s > 0):
+        return np.inf
+    if np.max(closed_loop_poles(plant, law, kp, ki, order, cutoff_rad_s).real) >= 0:
+        return np.inf
+    t, _ = loop_responses(plant, law, kp, ki, order, cutoff_rad_s, omega_rad_s)
+    return float(np.sqrt(np.trapezoid((1.0 - np.abs(t)) ** 2, omega_rad_s)))
+
+
+@dataclass(frozen=True)
+class LawTuning:
+    """Result of the J_C tuning.
+
+    Attributes
+    ----------
+    ki, omega_c_rad_s : float
+        The refined optimum (Table 2).
+    J_C : float
+    grid_ki, grid_omega_c_rad_s : float
+        Best point of the exhaustive grid (the baseline; Fig. 9).
+    grid_J_C : float
+    surface : ndarray
+        ``J_C`` on the grid, shape ``(n_ki, n_omega_c)`` (``inf`` where unstable).
+    ki_axis, omega_c_axis_rad_s : ndarray
+    max_pole_real : float
+        Largest real part of the closed-loop poles at the optimum (< 0).
+    """
+
+    ki: float
+    omega_c_rad_s: float
+    J_C: float
+    grid_ki: float
+    grid_omega_c_rad_s: float
+    grid_J_C: float
+    surface: np.ndarray
+    ki_axis: np.ndarray
+    omega_c_axis_rad_s: np.ndarray
+    max_pole_real: float
+
+
+def tune_law(plant, law, kp, order, *, ki_range, cutoff_range_hz, grid=(31, 31),
+             l2_max_hz=10e3, l2_points=4000) -> LawTuning:
+    """Minimise ``J_C(k_i, omega_c)`` (eq. 20): exhaustive grid, then Nelder-Mead.
+
+    Parameters
+    ----------
+    plant : ContinuousTF
+    law : {"PI", "I"}
+    kp : float
+    order : int
+        Filter order (2: eq. 17; 1: eq. 18).
+    ki_range, cutoff_range_hz : (float, float)
+        Grid box.
+    grid : (int, int)
+    l2_max_hz, l2_points : float, int
+        The L2 norm is truncated to ``[0, 2 pi l2_max_hz]``, uniform grid.
+
+    Returns
+    -------
+    LawTuning
+
+    Notes
+    -----
+    Not convex.  The grid is the baseline (Fig. 9); Nelder-Mead on
+    ``(k_i, omega_c)`` scaled by the grid optimum refines it.  The L2 norm is in
+    the rad/s measure ``d omega``; its optimum is insensitive to the truncation
+    above ~2 kHz (the integrand tends to 1 and its dependence on the parameters
+    vanishes), see the task README section.
+    """
+    w = np.linspace(0.0, 2 * np.pi * l2_max_hz, int(l2_points))[1:]  # omega = 0: integrand 0
+    kis = np.linspace(*ki_range, int(grid[0]))
+    wcs = 2 * np.pi * np.linspace(*cutoff_range_hz, int(grid[1]))
+    surf = np.array([[jc_cost(plant, law, kp, k, order, c, w) for c in wcs] for k in kis])
+    i, j = np.unravel_index(int(np.argmin(surf)), surf.shape)
+    k0, c0 = float(kis[i]), float(wcs[j])
+    res = optimize.minimize(
+        lambda x: jc_cost(plant, law, kp, x[0] * k0, order, x[1] * c0, w), [1.0, 1.0],
+        method="Nelder-Mead", options={"xatol": 1e-7, "fatol": 1e-12, "maxiter": 2000})
+    ki, wc = float(res.x[0] * k0), float(res.x[1] * c0)
+    jc = jc_cost(plant, law, kp, ki, order, wc, w)
+    poles = closed_loop_poles(plant, law, kp, ki, order, wc)
+    return LawTuning(ki=ki, omega_c_rad_s=wc, J_C=jc, grid_ki=k0, grid_omega_c_rad_s=c0,
+                     grid_J_C=float(surf[i, j]), surface=surf, ki_axis=kis,
+                     omega_c_axis_rad_s=wcs, max_pole_real=float(np.max(poles.real)))

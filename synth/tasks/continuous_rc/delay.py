@@ -1,0 +1,94 @@
+"""Delay offset ``delta`` of seed 003 Sec. 4.2.2 (Table 4) and the BBD clock (eq. 27).
+
+With ``tilde_tau_p = tau_p - delta`` the numerator of the sensitivity (eq. 9)
+contains ``Z(s) = 1 - Q(s) e^{-tilde_tau_p s}``; in steady state ``Z r`` is
+``r(t) - (q * r)(t + delta)``.  ``delta*`` minimises the L2 norm of ``Z r`` over
+one period.  For a ``tau_p``-periodic ``r`` with Fourier coefficients ``c_k``
+this is exactly (Parseval)
+
+    J(delta)^2 = tau_p * sum_k |1 - Q(j k w_p) e^{j k w_p delta}|^2 |c_k|^2 ,
+
+evaluated here with the harmonics of the sampled modified triangle.
+"""
+
+from __future__ import annotations
+
+import numpy as np
+from scipy import optimize
+
+from ...harness.signals import modified_triangle
+from ...lti import butterworth
+
+__all__ = ["bbd_clock_hz", "delay_cost", "optimal_delta"]
+
+
+def _spectrum(scan_hz: float, linear_range_um: float, h: float, points: int):
+    """One-sided harmonics ``c_k`` (k = 0..points/2) of one period of the modified triangle."""
+    # fs chosen so that one period is exactly `points` samples
+    r = modified_triangle(linear_range_um / h, scan_hz, scan_hz * points, h, n_periods=1)
+    c = np.fft.rfft(r) / r.size
+    weight = np.full(c.size, 2.0)
+    weight[0] = 1.0
+    if r.size % 2 == 0:
+        weight[-1] = 1.0
+    return np.arange(c.size), np.abs(c) ** 2 * weight
+
+
+def delay_cost(delta_s, scan_hz, q, *, linear_range_um=27.0, h=0.9, points=8192):
+    """``J(delta)`` (Sec. 4.2.2) as an rms over one period (um).
+
+    Parameters
+    ----------
+    delta_s : float or array_like
+    scan_hz : float
+        Fundamental ``f_p``.
+    q : ContinuousTF
+        The filter ``Q(s)``.
+    linear_range_um, h : float
+        The modified triangle (Sec. 5.2): ``2 lambda`` and ``h = lambda/alpha``.
+    points : int
+        Samples per period used for the harmonics.
+    """
+    k, p = _spectrum(scan_hz, linear_range_um, h, points)
+    wk = 2 * np.pi * scan_hz * k
+    qk = q.freqresp(wk)
+    d = np.atleast_1d(np.asarray(delta_s, dtype=float))
+    z = 1.0 - qk[None, :] * np.exp(1j * wk[None, :] * d[:, None])
+    out = np.sqrt(np.sum(np.abs(z) ** 2 * p[None, :], axis=1))
+    return out if np.ndim(delta_s) else float(out[0])
+
+
+def optimal_delta(scan_hz, order, omega_Q_rad_s, *, linear_range_um=27.0, h=0.9,
+                  points=8192) -> float:
+    """``delta*`` minimising ``J(delta)`` for a Butterworth ``Q`` (Table 4).
+
+    Starts from the DC group delay of ``Q`` and refines by Brent in
+    ``[0.5, 1.5]`` times it (``delta in (0, tau_p)`` as the seed requires).
+
+    Examples
+    --------
+    Seed 003 Table 4, 25 Hz: 3.07709e-4 s for the 6th-order Q at 2 pi 2000 rad/s:
+
+    >>> d = optimal_delta(25.0, 6, 2 * np.pi * 2000)
+    >>> abs(d / 3.07709e-4 - 1) < 0.015
+    True
+    """
+    q = butterworth(order, omega_Q_rad_s)
+    # group delay at DC: -d(phase)/d(omega) = a1/a0 - b1/b0 for the monic den, constant num
+    gd0 = float(q.den[-2] / q.den[-1])
+    lo, hi = 0.5 * gd0, min(1.5 * gd0, 0.999 / scan_hz)
+    res = optimize.minimize_scalar(
+        lambda d: delay_cost(d, scan_hz, q, linear_range_um=linear_range_um, h=h, points=points),
+        bounds=(lo, hi), method="bounded", options={"xatol": 1e-13})
+    return float(res.x)
+
+
+def bbd_clock_hz(total_delay_s, stages: int = 1024) -> float:
+    """Clock of an ``N``-stage bucket-brigade device giving ``tau = N/(2 f_cp)`` (eq. 27).
+
+    Examples
+    --------
+    >>> bbd_clock_hz(0.04, 1024)       # 25 Hz period, no offset
+    12800.0
+    """
+    return float(stages / (2.0 * total_delay_s))

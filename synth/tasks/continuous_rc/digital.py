@@ -1,0 +1,153 @@
+"""Digital implementation of seed 003's scheme (Sec. 5.2) on the shared harness.
+
+The analog chain between the DAC and the ADC -- reconstruction filter ``W_r``,
+plant ``G``, anti-aliasing filter ``W_a`` -- is sampled exactly (ZOH) as one
+plant ``G-bar = W_r G W_a`` (Fig. 5a): the DSP sees ``y_m = W_a y`` and forms the
+measured error ``e = r - y_m`` that Table 5 reports.  The PI runs in the DSP
+(``C(z) = k_p + k_i T_s/(z - 1)``), the plug-in RC adds ``w = Gamma e`` to the
+reference (reference injection; ``u = C(e + w)``, eq. 6).
+
+``Gamma = R e^{-tilde_tau s}/(1 - Q e^{-tilde_tau s})`` (eq. 5) maps onto the
+harness chain as two stages sharing the delay ``tilde_tau fs = D + d``
+(integer ``D`` in a ring buffer, fractional remainder ``d`` by a Thiran allpass
+``A_d(z)``, ref. 45)::
+
+    v = e + z^-D (Q_d A_d) v        Stage.loop(Q_d A_d, delay=D)
+    w = z^-D (R_d A_d) v            Stage.filter(R_d A_d, delay=D)
+
+``Q_d``, ``R_d`` are bilinear (Tustin) images of ``Q(s)`` and ``R(s)``: at
+``fs = 100 kHz`` their phase at the harmonics (<= 2 kHz) matches the analog
+filters that ``delta*`` was tuned for.
+"""
+
+from __future__ import annotations
+
+from math import comb
+
+import control
+import numpy as np
+from scipy import signal
+
+from ...harness.loops import PluginLoop, Stage, StateSpace, pi_state_space
+from ...harness.metrics import steady_state_window
+from ...harness.signals import modified_triangle
+from ...harness.simulate import simulate
+from ...lti import ContinuousTF
+
+__all__ = ["build_loop", "delay_split", "run_scan", "thiran", "zoh_plant"]
+
+
+def thiran(d: float, order: int) -> tuple[np.ndarray, np.ndarray]:
+    """Thiran all-pass fractional delay of ``d`` samples, order ``N`` (ref. 45).
+
+    ``H(z) = z^-N A(z^-1)/A(z)``, ``a_k = (-1)^k C(N,k) prod_n (d-N+n)/(d-N+k+n)``;
+    maximally flat group delay ``d`` at DC, stable for ``d > N - 1``.
+
+    Returns
+    -------
+    (b, a) : ndarray
+        Coefficients in powers of ``z^-1``.
+
+    Examples
+    --------
+    >>> b, a = thiran(1.5, 1)
+    >>> np.round(a, 6).tolist(), np.round(b, 6).tolist()
+    ([1.0, -0.2], [-0.2, 1.0])
+    """
+    n = int(order)
+    if n < 1:
+        raise ValueError(f"order: expected >= 1, got {order}")
+    if not d > n - 1:
+        raise ValueError(f"d: a Thiran filter of order {n} needs d > {n - 1}, got {d}")
+    a = np.array([(-1) ** k * comb(n, k) * np.prod([(d - n + i) / (d - n + k + i)
+                                                    for i in range(n + 1)])
+                  for k in range(n + 1)])
+    return a[::-1].copy(), a
+
+
+def delay_split(total_samples: float, order: int) -> tuple[int, float]:
+    """Split ``total = D + d`` with integer ``D`` and Thiran delay ``d`` in ``[N - 1/2, N + 1/2)``.
+
+    Examples
+    --------
+    >>> delay_split(3969.2291, 2)
+    (3967, 2.2291...)
+    """
+    n = int(order)
+    big = int(np.floor(total_samples - (n - 0.5)))
+    return big, float(total_samples - big)
+
+
+def zoh_plant(g_bar: ContinuousTF, fs_hz: float) -> StateSpace:
+    """Exact (ZOH) sampling of ``G-bar = W_r G W_a`` as a state space (D = 0)."""
+    ss = control.tf2ss(control.tf(g_bar.num, g_bar.den))
+    d = control.c2d(ss, 1.0 / fs_hz, method="zoh")
+    return StateSpace(np.asarray(d.A), np.asarray(d.B), np.asarray(d.C), np.zeros((1, 1)))
+
+
+def _tustin(tf: ContinuousTF, fs_hz: float) -> tuple[np.ndarray, np.ndarray]:
+    b, a = signal.bilinear(tf.num, tf.den, fs=fs_hz)
+    b = np.atleast_1d(b) / a[0]
+    a = np.atleast_1d(a) / a[0]
+    n = max(b.size, a.size)  # equal length: z and z^-1 conventions coincide
+    return np.pad(b, (n - b.size, 0)), np.pad(a, (n - a.size, 0))
+
+
+def build_loop(g_bar: ContinuousTF, kp: float, ki: float, fs_hz: float, *, q=None, r=None,
+               total_delay_s: float | None = None, thiran_order: int = 2) -> PluginLoop:
+    """The sampled loop of Fig. 5a, with the RC of eq. (5) when ``q``, ``r`` are given.
+
+    Parameters
+    ----------
+    g_bar : ContinuousTF
+        ``W_r G W_a`` (sampled by ZOH).
+    kp, ki : float
+        ``C(z) = kp + ki Ts/(z - 1)`` (``kp = 0``: the I law).
+    fs_hz : float
+    q, r : ContinuousTF, optional
+        ``Q(s)``, ``R(s)`` (Tustin-discretised); without them the PI loop alone.
+    total_delay_s : float, optional
+        ``tilde_tau_p = tau_p - delta`` (needed with ``q``, ``r``).
+    thiran_order : int
+    """
+    plant = zoh_plant(g_bar, fs_hz)
+    ctrl = pi_state_space(kp, ki, fs_hz)
+    if q is None:
+        return PluginLoop(plant, ctrl, fs_hz=fs_hz)
+    if r is None or total_delay_s is None:
+        raise ValueError("r, total_delay_s: expected both with q")
+    big, frac = delay_split(total_delay_s * fs_hz, thiran_order)
+    tb, ta = thiran(frac, thiran_order)
+    qb, qa = _tustin(q, fs_hz)
+    rb, ra = _tustin(r, fs_hz)
+    stages = [Stage.loop(np.convolve(qb, tb), np.convolve(qa, ta), delay=big),
+              Stage.filter(np.convolve(rb, tb), np.convolve(ra, ta), delay=big)]
+    return PluginLoop(plant, ctrl, stages, inject="reference", fs_hz=fs_hz)
+
+
+def run_scan(loop: PluginLoop, scan_hz: float, linear_range_um: float, h: float, *,
+             periods: int, window_periods: int) -> dict:
+    """Simulate one modified-triangle scan; Table 5 norms of the steady-state measured error.
+
+    ``ME rel.`` is relative to the maximum of the reference and ``RMSE rel.`` to its
+    rms (Sec. 5.4).
+
+    Returns
+    -------
+    dict
+        ``me_um, rmse_um, me_rel_pct, rmse_rel_pct`` and ``samples``.
+    """
+    fs = loop.fs_hz
+    ref = modified_triangle(linear_range_um / h, scan_hz, fs, h, n_periods=periods)
+    res = simulate(loop, ref)
+    if not np.all(np.isfinite(res.e)):
+        return {"me_um": None, "rmse_um": None, "me_rel_pct": None, "rmse_rel_pct": None,
+                "samples": int(ref.size), "diverged": True}
+    w = steady_state_window(ref.size, fs / scan_hz, window_periods)
+    e, rw = res.e[w], ref[w]
+    me = float(np.max(np.abs(e)))
+    rmse = float(np.sqrt(np.mean(e ** 2)))
+    return {"me_um": me, "rmse_um": rmse,
+            "me_rel_pct": 100.0 * me / float(np.max(np.abs(rw))),
+            "rmse_rel_pct": 100.0 * rmse / float(np.sqrt(np.mean(rw ** 2))),
+            "samples": int(ref.size), "diverged": False}

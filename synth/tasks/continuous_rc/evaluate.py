@@ -1,0 +1,63 @@
+"""Evaluation of a ``continuous_rc`` design: Table 5 simulations and the BBD clock (eq. 27)."""
+
+from __future__ import annotations
+
+import numpy as np
+
+from ...lti import butterworth
+from .core import g_bar
+from .delay import bbd_clock_hz, optimal_delta
+from .digital import build_loop, run_scan
+from .rcfit import r_tf
+from .spec import CRCSpec
+
+__all__ = ["evaluate"]
+
+_KEYS = ("me_um", "rmse_um", "me_rel_pct", "rmse_rel_pct")
+
+
+def evaluate(spec: CRCSpec, values: dict) -> tuple[dict, dict]:
+    """Simulate PI alone and PI + RC for every scan (Table 5 layout).
+
+    Returns ``(evaluation, artifacts)``; ``evaluation["tracking"]`` is a list of
+    ``{f_p_hz, linear_range_um, k_T, me_um, rmse_um, me_rel_pct, rmse_rel_pct,
+    pi_only: {...}, rmse_improvement}``; ``evaluation["bbd"]`` the clock frequency an
+    ``N``-stage BBD needs for ``tilde_tau_p = tau_p - delta`` (eq. 27).
+    """
+    ev = spec.evaluation
+    if ev is None or values.get("k_T") is None:
+        return {}, {}
+    fs = ev["fs_hz"]
+    gb = g_bar(spec, float(values["omega_c_rad_s"]))
+    kp, ki = spec.kp, float(values["k_i"])
+    wq = float(values["omega_Q_rad_s"])
+    q = butterworth(spec.q_order, wq)
+    r = r_tf(float(values["k_T"]), float(values["omega_T_rad_s"]), spec.q_order, wq)
+    base = build_loop(gb, kp, ki, fs)
+    runs = [(f, ev["linear_range_um"]) for f in ev["scan_hz"]]
+    runs += [(x["scan_hz"], x["linear_range_um"]) for x in ev["extra"]]
+    tracking, bbd, loops = [], [], {}
+    for f_p, lin in runs:
+        delta = optimal_delta(f_p, spec.q_order, wq, linear_range_um=lin, h=ev["h"])
+        tau = 1.0 / f_p - delta
+        loop = build_loop(gb, kp, ki, fs, q=q, r=r, total_delay_s=tau,
+                          thiran_order=ev["thiran_order"])
+        periods = max(ev["window_periods"] + 1, int(np.ceil(ev["duration_s"] * f_p)))
+        rc = run_scan(loop, f_p, lin, ev["h"], periods=periods,
+                      window_periods=ev["window_periods"])
+        pi = run_scan(base, f_p, lin, ev["h"], periods=periods,
+                      window_periods=ev["window_periods"])
+        row = {"f_p_hz": f_p, "linear_range_um": lin, "k_T": float(values["k_T"]),
+               "f_Q_khz": wq / 2 / np.pi / 1e3, "delta_s": delta, "periods": periods,
+               **{k: rc[k] for k in _KEYS}, "diverged": rc["diverged"],
+               "pi_only": {k: pi[k] for k in _KEYS}}
+        row["rmse_improvement"] = (pi["rmse_um"] / rc["rmse_um"]
+                                   if rc["rmse_um"] and pi["rmse_um"] else None)
+        tracking.append(row)
+        bbd.append({"f_p_hz": f_p, "tilde_tau_p_s": tau,
+                    "f_cp_hz": bbd_clock_hz(tau, ev["bbd_stages"]),
+                    "f_cp_no_offset_hz": bbd_clock_hz(1.0 / f_p, ev["bbd_stages"])})
+        loops[(f_p, lin)] = loop
+    evaluation = {"implementation": ev["implementation"], "fs_hz": fs, "tracking": tracking,
+                  "bbd": bbd, "bbd_stages": ev["bbd_stages"]}
+    return evaluation, {"loops": loops, "baseline_loop": base}

@@ -1,0 +1,245 @@
+"""Problem-file sections of the ``continuous_rc`` task (seed 003) and their typed form."""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+
+import numpy as np
+
+from ...lti import ContinuousTF
+from ...problem import Reader, parse_plant
+
+__all__ = ["CRCSpec", "Uncertainty", "parse_spec"]
+
+LAWS = ("PI", "I")
+
+
+@dataclass(frozen=True)
+class Uncertainty:
+    """The over-bounding open-loop uncertainty weight ``w_G(s)`` of seed 003 eq. (4).
+
+    The seed only plots ``w_G`` (Fig. 4); its text fixes the shape, and this is
+    an over-bound built from it::
+
+        w_G(s) = low_gain / (1 + s/w_l) + floor + (s/w_h)^2 / (1 + s/w_cap)^2
+
+    * ``low_gain``: the low-frequency gain change of Fig. 3 ("up to 80 % ~ -2 dB"
+      at 100 V; taken as ``|w_G(0)| ~ 0.8 + floor``, the conservative reading);
+    * ``low_corner_hz``: the gain uncertainty "diminishes when approaching the
+      first resonance from below" (704 Hz), so it rolls off from here;
+    * ``floor``: residual model error of eq. (3) up to ~2 kHz (Fig. 2);
+    * ``high_corner_hz``: above it the unmodelled vibration modes (Fig. 2) make
+      the relative error grow at 40 dB/decade, reaching 0 dB at ``high_corner_hz``;
+    * ``high_cap_hz``: where that growth stops (keeps ``w_G`` proper).
+    """
+
+    low_gain: float
+    low_corner_hz: float
+    floor: float
+    high_corner_hz: float
+    high_cap_hz: float
+
+    def response(self, omega_rad_s) -> np.ndarray:
+        """``w_G(j omega)`` on a grid (rad/s)."""
+        s = 1j * np.asarray(omega_rad_s, dtype=float)
+        wl = 2 * np.pi * self.low_corner_hz
+        wh = 2 * np.pi * self.high_corner_hz
+        wc = 2 * np.pi * self.high_cap_hz
+        return self.low_gain / (1 + s / wl) + self.floor + (s / wh) ** 2 / (1 + s / wc) ** 2
+
+    def transfer_function(self) -> ContinuousTF:
+        """``w_G(s)`` as one rational function (the sum of the three terms)."""
+        wl = 2 * np.pi * self.low_corner_hz
+        wh = 2 * np.pi * self.high_corner_hz
+        wc = 2 * np.pi * self.high_cap_hz
+        lo = (np.array([self.low_gain]), np.array([1 / wl, 1.0]))
+        fl = (np.array([self.floor]), np.array([1.0]))
+        hi = (np.array([1 / wh**2, 0.0, 0.0]), np.polymul([1 / wc, 1.0], [1 / wc, 1.0]))
+        num, den = np.array([0.0]), np.array([1.0])
+        for n, d in (lo, fl, hi):
+            num = np.polyadd(np.polymul(num, d), np.polymul(n, den))
+            den = np.polymul(den, d)
+        return ContinuousTF(num, den)
+
+
+@dataclass(frozen=True)
+class CRCSpec:
+    """Typed content of a ``continuous_rc`` problem file (seed 003).
+
+    Attributes
+    ----------
+    plant : ContinuousTF
+        ``G(s) = b0/(s^2 + a1 s + a0)`` (eq. 3, Table 1).
+    uncertainty : Uncertainty
+        ``w_G`` (eq. 4, Fig. 4).
+    law : {"PI", "I"}
+        Damping and tracking law (Sec. 3.2); ``filter_order`` 2 (eq. 17) or 1 (eq. 18).
+    kp : float
+        Fixed proportional gain of the PI (1 V/um, Sec. 4.1).
+    ki_range, cutoff_range_hz : tuple
+        Box of the exhaustive J_C grid (Fig. 9) and of the local refinement.
+    tuning_grid : tuple(int, int)
+        Points of that grid in ``k_i`` and ``omega_c``.
+    l2_max_hz, l2_points : float, int
+        Truncation of the L2 norm of eq. (20): ``J_C^2 = int_0^{w_max} (1-|T|)^2 d omega``
+        on a uniform grid.
+    q_order, q_cutoff_hz : int, float
+        ``Q(s)``: unity-gain Butterworth of order ``n_r`` at ``omega_Q`` (Sec. 4.2.1).
+    omega_T_range_hz, k_T_range : tuple
+        Search box of ``(omega_T, k_T)`` (Fig. 11).
+    k_T_grid, omega_T_grid : int
+        Points of the exhaustive baseline grid (Fig. 11).
+    band_hz : tuple
+        Log-spaced design grid of eq. (22) ``[f_lo, f_hi]``.
+    design_points : int
+        Points of that grid (the certificate uses 8x more).
+    rich_R : bool
+        Also fit the richer ``R(s)`` (free numerator over the poles of ``Q``).
+    q_cutoff_sweep_hz : tuple
+        ``omega_Q`` values (Hz) of the Butterworth-vs-rich sweep (may be empty).
+    delay_scan_hz, delay_h, delay_linear_range_um : tuple, float, float
+        Reference of the delay offset (Sec. 4.2.2, Table 4; modified triangle Sec. 5.2).
+    evaluation : dict or None
+        Simulation set-up (Sec. 5, Table 5), ``None`` when absent.
+    """
+
+    plant: ContinuousTF
+    uncertainty: Uncertainty
+    law: str
+    kp: float
+    filter_order: int
+    ki_range: tuple
+    cutoff_range_hz: tuple
+    tuning_grid: tuple
+    l2_max_hz: float
+    l2_points: int
+    q_order: int
+    q_cutoff_hz: float
+    omega_T_range_hz: tuple
+    k_T_range: tuple
+    k_T_grid: int
+    omega_T_grid: int
+    band_hz: tuple
+    design_points: int
+    rich_R: bool
+    q_cutoff_sweep_hz: tuple
+    delay_scan_hz: tuple
+    delay_h: float
+    delay_linear_range_um: float
+    evaluation: dict | None
+
+
+def _pair(r: Reader, name: str, *, positive: bool = True, nonneg: bool = False) -> tuple:
+    v = r.floats(name, length=2)
+    if positive and not np.all(v > 0):
+        raise r.error(name, f"expected two positive numbers, got {v.tolist()}")
+    if nonneg and not np.all(v >= 0):
+        raise r.error(name, f"expected two non-negative numbers, got {v.tolist()}")
+    if not v[0] < v[1]:
+        raise r.error(name, f"expected [low, high] with low < high, got {v.tolist()}")
+    return float(v[0]), float(v[1])
+
+
+def _scan(r: Reader, name: str) -> tuple:
+    v = r.floats(name)
+    if not np.all(v > 0):
+        raise r.error(name, f"expected positive frequencies, got {v.tolist()}")
+    return tuple(float(x) for x in v)
+
+
+def _parse_evaluation(r: Reader) -> dict:
+    ev = {
+        "implementation": r.str("implementation", choices=("digital", "analog")),
+        "fs_hz": r.float("fs_hz", positive=True),
+        "scan_hz": _scan(r, "scan_hz"),
+        "linear_range_um": r.float("linear_range_um", positive=True),
+        "h": r.float("h", 0.9, positive=True, max=1.0),
+        "duration_s": r.float("duration_s", positive=True),
+        "window_periods": r.int("window_periods", 2, min=1),
+        "thiran_order": r.int("thiran_order", 2, min=1, max=8),
+        "bbd_stages": r.int("bbd_stages", 1024, min=1),
+        "extra": [],
+    }
+    for x in r.sections("extra", []):
+        ev["extra"].append({"scan_hz": x.float("scan_hz", positive=True),
+                            "linear_range_um": x.float("linear_range_um", positive=True)})
+        x.finish()
+    r.finish()
+    return ev
+
+
+def parse_spec(r: Reader) -> CRCSpec:
+    """Read the ``continuous_rc`` sections of a problem file.
+
+    Sections: ``[plant]`` (continuous), ``[uncertainty]``, ``[control_law]``,
+    ``[tuning]``, ``[rc]``, ``[delay]``, optional ``[evaluation]``.
+
+    Examples
+    --------
+    >>> from synth.problem import load_problem
+    >>> from pathlib import Path
+    >>> import synth
+    >>> root = Path(synth.__file__).resolve().parents[1]
+    >>> p = load_problem(root / "problems" / "continuous_rc.toml")
+    >>> p.spec.law, p.spec.q_order
+    ('PI', 6)
+    """
+    plant = parse_plant(r.section("plant"))
+    if not isinstance(plant, ContinuousTF):
+        raise r.error("plant.kind", "expected a continuous-time plant (seed 003 eq. 3), got "
+                                    "a discrete one")
+    u = r.section("uncertainty")
+    unc = Uncertainty(
+        low_gain=u.float("low_gain", nonneg=True),
+        low_corner_hz=u.float("low_corner_hz", positive=True),
+        floor=u.float("floor", nonneg=True),
+        high_corner_hz=u.float("high_corner_hz", positive=True),
+        high_cap_hz=u.float("high_cap_hz", positive=True),
+    )
+    if unc.high_cap_hz <= unc.high_corner_hz:
+        raise u.error("high_cap_hz", f"expected above high_corner_hz = {unc.high_corner_hz:g}, "
+                                     f"got {unc.high_cap_hz:g}")
+    u.finish()
+    c = r.section("control_law")
+    law = c.str("law", choices=LAWS)
+    kp = c.float("kp", 1.0, nonneg=True) if law == "PI" else 0.0
+    order = c.int("filter_order", min=1, max=2)
+    c.finish()
+    t = r.section("tuning")
+    ki_range = _pair(t, "ki_range")
+    cut_range = _pair(t, "cutoff_range_hz")
+    grid = t.floats("grid", length=2)
+    if not np.all((grid >= 3) & (grid == np.round(grid))):
+        raise t.error("grid", f"expected two integers >= 3, got {grid.tolist()}")
+    l2_max = t.float("l2_max_hz", positive=True)
+    l2_points = t.int("l2_points", min=100)
+    t.finish()
+    rc = r.section("rc")
+    q_order = rc.int("q_order", min=1, max=12)
+    q_cut = rc.float("q_cutoff_hz", positive=True)
+    wt_range = _pair(rc, "omega_T_range_hz")
+    kt_range = _pair(rc, "k_T_range", positive=False, nonneg=True)
+    band = _pair(rc, "band_hz")
+    sweep = tuple(float(x) for x in rc.floats("q_cutoff_sweep_hz", []))
+    if any(x <= 0 for x in sweep):
+        raise rc.error("q_cutoff_sweep_hz", f"expected positive frequencies, got {list(sweep)}")
+    rich = rc.bool("rich_R", True)
+    k_grid = rc.int("k_T_grid", min=3)
+    w_grid = rc.int("omega_T_grid", min=3)
+    points = rc.int("design_points", min=50)
+    rc.finish()
+    d = r.section("delay")
+    scan = _scan(d, "scan_hz")
+    h = d.float("h", positive=True, max=1.0)
+    lin = d.float("linear_range_um", positive=True)
+    d.finish()
+    ev_r = r.optional_section("evaluation")
+    ev = _parse_evaluation(ev_r) if ev_r is not None else None
+    return CRCSpec(
+        plant=plant, uncertainty=unc, law=law, kp=kp, filter_order=order,
+        ki_range=ki_range, cutoff_range_hz=cut_range, tuning_grid=(int(grid[0]), int(grid[1])),
+        l2_max_hz=l2_max, l2_points=l2_points, q_order=q_order, q_cutoff_hz=q_cut,
+        omega_T_range_hz=wt_range, k_T_range=kt_range, k_T_grid=k_grid, omega_T_grid=w_grid,
+        band_hz=band, design_points=points, rich_R=rich, q_cutoff_sweep_hz=sweep,
+        delay_scan_hz=scan, delay_h=h, delay_linear_range_um=lin, evaluation=ev,
+    )
