@@ -127,14 +127,23 @@ class _Packed:
 # --------------------------------------------------------------------------------------------
 
 
-@njit(cache=True)
+# Reassociation and contraction (FMA) only: no "nnan"/"ninf", so a diverging loop still
+# produces inf/nan instead of undefined behaviour.
+_FASTMATH = {"reassoc", "contract"}
+
+
+@njit(cache=True, fastmath=_FASTMATH)
 def _kernel(r, d_in, d_out, noise, ap, bp, cp, ak, bk, ck, dk, inject_ref, n_m, n_e, kind, delay,
             nb, na, b_off, a_off, coef, buf_off, buf_len, vh_off, gain_const, gain_row, sched,
             buf_size, vh_size, has_hyst, h_alpha, h_b, h_k, h_v0, h_d0,
             out_e, out_y, out_u, out_urc, out_v, out_em):
     # Stages are packed in the order M, E, L (the feedback chain first: its output at k
-    # needs only u_t up to k-1).  The stage code is written out here rather than in a
-    # helper: passing ~20 arrays to a helper costs reference-count traffic per call.
+    # needs only u_t up to k-1).  Each sample runs in two passes over the stages:
+    #   1. "past" accumulators, from the ring buffers only (independent of this sample's
+    #      signals, so the CPU overlaps them with the plant output);
+    #   2. along the chain, adding the current input where a stage has one (filter, D = 0).
+    # The stage code is written out here rather than in a helper: passing ~20 arrays to a
+    # helper costs reference-count traffic per call (measured: 10x slower).
     n = r.size
     n_p = ap.shape[0]
     n_k = ak.shape[0]
@@ -145,6 +154,7 @@ def _kernel(r, d_in, d_out, noise, ap, bp, cp, ak, bk, ck, dk, inject_ref, n_m, 
     ns = kind.size
     buf = np.zeros(buf_size)
     vh = np.zeros(vh_size)
+    past = np.zeros(ns)
     head = np.zeros(ns, dtype=np.int64)
     start_l = n_m + n_e
     has_rc = ns > start_l
@@ -153,12 +163,37 @@ def _kernel(r, d_in, d_out, noise, ap, bp, cp, ak, bk, ck, dk, inject_ref, n_m, 
     v_prev = h_v0
     d_h = h_d0
     for k in range(n):
+        # pass 1: what every stage owes to its past
+        for s in range(ns):
+            off = buf_off[s]
+            ln = buf_len[s]
+            d_s = delay[s]
+            acc = 0.0
+            i0 = 1 if d_s == 0 else 0  # the lag-0 tap of a D = 0 filter waits for pass 2
+            idx = head[s] - d_s - i0
+            if idx < 0:
+                idx += ln
+            bo = b_off[s]
+            for i in range(i0, nb[s]):
+                acc += coef[bo + i] * buf[off + idx]
+                idx -= 1
+                if idx < 0:
+                    idx += ln
+            n_a = na[s]
+            if n_a > 1:
+                ao = a_off[s]
+                vo = vh_off[s]
+                for j in range(1, n_a):
+                    acc -= coef[ao + j] * vh[vo + j - 1]
+            past[s] = acc
+        # plant output and error
         y = 0.0
         for i in range(n_p):
             y += cp[i] * xp[i]
         y_out = y + d_out[k]
         y_m = y_out + noise[k]
         e_m = r[k] - y_m
+        # pass 2: the RC chains
         w = 0.0
         if has_rc:
             m = 0.0
@@ -170,38 +205,30 @@ def _kernel(r, d_in, d_out, noise, ap, bp, cp, ak, bk, ck, dk, inject_ref, n_m, 
                 if s == start_l:
                     val = val + m
                 off = buf_off[s]
-                ln = buf_len[s]
                 h = head[s]
-                is_filter = kind[s] == _FILTER
-                # the first M stage (a filter with delay >= 1) gets u_t(k) written later
-                if is_filter and (s != 0 or n_m == 0):
+                acc = past[s]
+                if kind[s] == _FILTER:
+                    if delay[s] == 0:
+                        acc += coef[b_off[s]] * val
+                    # the first M stage (delay >= 1) gets u_t(k) written below
+                    if s != 0 or n_m == 0:
+                        buf[off + h] = val
+                    out = acc
+                else:
+                    out = val  # loop: y = x + g v, v from the past only (D >= 1)
+                row = gain_row[s]
+                g = gain_const[s] if row < 0 else sched[row, k]
+                if kind[s] == _FILTER:
+                    val = g * out
+                else:
+                    val = out + g * acc
                     buf[off + h] = val
-                acc = 0.0
-                idx = h - delay[s]
-                if idx < 0:
-                    idx += ln
-                bo = b_off[s]
-                for i in range(nb[s]):
-                    acc += coef[bo + i] * buf[off + idx]
-                    idx -= 1
-                    if idx < 0:
-                        idx += ln
                 n_a = na[s]
                 if n_a > 1:
-                    ao = a_off[s]
                     vo = vh_off[s]
-                    for j in range(1, n_a):
-                        acc -= coef[ao + j] * vh[vo + j - 1]
                     for j in range(n_a - 2, 0, -1):
                         vh[vo + j] = vh[vo + j - 1]
                     vh[vo] = acc
-                row = gain_row[s]
-                g = gain_const[s] if row < 0 else sched[row, k]
-                if is_filter:
-                    val = g * acc
-                else:
-                    val = val + g * acc
-                    buf[off + h] = val
             w = val
         if inject_ref:
             r_c = r[k] + w
@@ -222,21 +249,19 @@ def _kernel(r, d_in, d_out, noise, ap, bp, cp, ak, bk, ck, dk, inject_ref, n_m, 
             v_prev = vin
         else:
             v = vin
-        # state updates
+        # state updates (the A x part first: off the critical path through v)
         for i in range(n_p):
-            acc = bp[i] * v
+            acc = 0.0
             for j in range(n_p):
                 acc += ap[i, j] * xp[j]
-            xp_new[i] = acc
+            xp_new[i] = acc + bp[i] * v
         for i in range(n_k):
-            acc = bk[i, 0] * r_c + bk[i, 1] * y_m
+            acc = 0.0
             for j in range(n_k):
                 acc += ak[i, j] * xk[j]
-            xk_new[i] = acc
-        for i in range(n_p):
-            xp[i] = xp_new[i]
-        for i in range(n_k):
-            xk[i] = xk_new[i]
+            xk_new[i] = acc + bk[i, 0] * r_c + bk[i, 1] * y_m
+        xp, xp_new = xp_new, xp
+        xk, xk_new = xk_new, xk
         for s in range(ns):
             hs = head[s] + 1
             if hs == buf_len[s]:
