@@ -18,7 +18,7 @@ from scipy import signal as sps
 
 from .fit import fir_response
 
-__all__ = ["first_resonance", "product_metrics", "product_response", "tracking"]
+__all__ = ["first_resonance", "product_metrics", "product_response", "table1", "tracking"]
 
 
 def product_response(plant, taps, q: int, n_grid: int):
@@ -143,3 +143,25 @@ def tracking(plant, taps, q: int, *, triangle_hz: float, amplitude: float, perio
         sig[plant.inputs[j]] = {"r": r_del[ss], "r_ol": tri[ss], "y_ol": y_ol[ss],
                                 "y_ff": y_ff[ss]}
     return out, sig
+
+
+def table1(tracking_result: dict) -> str:
+    """Format :func:`tracking` output in the layout of seed 004 Table I (OL vs FF rows).
+
+    Examples
+    --------
+    >>> row = {"ol_e_max_pct": 7.8, "ol_e_rms_pct": 4.5, "ff_e_max_pct": 2.8, "ff_e_rms_pct": 1.8}
+    >>> print(table1({"u_z": {"output": "d_z", **row}}))  # doctest: +NORMALIZE_WHITESPACE
+                d_z
+          e_max(%)  e_rms(%)
+    OL        7.80      4.50
+    FF        2.80      1.80
+    """
+    axes = list(tracking_result.values())
+    head1 = "    " + "".join(f"{a['output']:^20}" for a in axes).rstrip()
+    head2 = "    " + "".join(f"{'e_max(%)':>10}{'e_rms(%)':>10}" for _ in axes)
+    rows = [head1, head2]
+    for tag in ("ol", "ff"):
+        rows.append(f"{tag.upper():<4}" + "".join(
+            f"{a[tag + '_e_max_pct']:>10.2f}{a[tag + '_e_rms_pct']:>10.2f}" for a in axes))
+    return "\n".join(rows)
