@@ -423,3 +423,21 @@ def test_nan_in_measured_file(tmp_path):
         raw = _records_problem(tmp_path, u, u)
         raw["identification"]["data"] = str(tmp_path / "missing.npz")
         synth.load_problem(raw)
+
+
+def test_electrode_map_eq1_eq2():
+    from synth.tasks.fir_inverse.jacobian import J_EQ1_AS_PRINTED, J
+
+    # Seed 004 eq. (2) rows 1-6 (where eq. 1 and eq. 2 agree): v = J u term by term.
+    ux, uy, uz, utx, uty = np.eye(5)
+    eq2 = [ux + uz + uty, ux - uz - uty, -ux + uz - uty, -ux - uz + uty,
+           uy + uz + utx, uy - uz - utx]
+    assert np.array_equal(J[:6], np.array(eq2))
+    # Invariant of the consistent reading: each input drives its own orthogonal pattern.
+    assert np.array_equal(J.T @ J, np.diag([4.0, 4.0, 8.0, 4.0, 4.0]))
+    # Eq. (1) as printed couples u_theta_y into the y electrodes (off-diagonal Gram).
+    gram = J_EQ1_AS_PRINTED.T @ J_EQ1_AS_PRINTED
+    assert np.count_nonzero(gram - np.diag(np.diag(gram))) > 0
+    # Translations: '+' electrodes one sign, '-' electrodes the other (Sec. II).
+    assert np.array_equal(J[:, 0], [1, 1, -1, -1, 0, 0, 0, 0])
+    assert np.array_equal(J[:, 1], [0, 0, 0, 0, 1, 1, -1, -1])
