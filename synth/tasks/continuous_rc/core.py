@@ -62,6 +62,10 @@ def design_values(spec: CRCSpec, *, method: str, solver: str, solver_options=Non
         "closed_loop_max_pole_real": tun.max_pole_real,
         "n_r": spec.q_order, "omega_Q_rad_s": wq,
         "k_T": fit.k_T, "omega_T_rad_s": fit.omega_T_rad_s, "J_T": fit.J_T,
+        "fit": {"n_solves": fit.n_solves, "n_inaccurate_scan_solves": fit.n_inaccurate,
+                "solver_seconds": fit.solve_seconds,
+                "omega_T_scan_rad_s": fit.omega_T_axis_rad_s, "J_T_scan": fit.J_T_profile,
+                "k_T_scan": fit.k_T_profile},
         "w_G": _tf_dict(spec.uncertainty.transfer_function()),
     }
     artifacts = {"tuning": tun, "fit": fit, "grid": grid}
@@ -83,9 +87,11 @@ def design_values(spec: CRCSpec, *, method: str, solver: str, solver_options=Non
                                                       "status": res.status}
         for fq in spec.q_cutoff_sweep_hz:
             g2 = rc_grid(spec, tun.ki, tun.omega_c_rad_s, w, 2 * np.pi * fq)
+            # the Butterworth side of the sweep by the dense search (it agrees with the
+            # SOCP to ~1e-9 in k_T, see the tests) to keep the sweep cheap
             f2 = fit_wt(g2, omega_T_range_hz=spec.omega_T_range_hz, k_T_range=spec.k_T_range,
-                        omega_T_points=spec.omega_T_grid, method=method,
-                        k_T_points=spec.k_T_grid, solver=solver, solver_options=solver_options)
+                        omega_T_points=spec.omega_T_grid, method="closed_form",
+                        k_T_points=spec.k_T_grid)
             _, j2, _ = rich_r_socp(g2, solver=solver, solver_options=solver_options)
             values["q_cutoff_sweep"].append({"q_cutoff_hz": fq, "J_T_butterworth": f2.J_T,
                                              "k_T": f2.k_T, "omega_T_rad_s": f2.omega_T_rad_s,

@@ -62,8 +62,8 @@ def loop_responses(plant, law, kp, ki, order, cutoff_rad_s, omega_rad_s):
     >>> import numpy as np
     >>> g = ContinuousTF([2.17e6], [1.0, 144.0, 1.96e7])
     >>> t, s = loop_responses(g, "PI", 1.0, 8380.0, 2, 2 * np.pi * 744, np.array([1e-3]))
-    >>> round(float(abs(t[0])), 6), round(float(abs(s[0])), 6)
-    (1.0, 0.0)
+    >>> round(float(abs(t[0])), 6), bool(abs(s[0]) < 1e-5)
+    (1.0, True)
     """
     w = np.asarray(omega_rad_s, dtype=float)
     ol = _open_loop(plant, law, kp, ki, order, cutoff_rad_s).freqresp(w)

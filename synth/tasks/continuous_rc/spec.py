@@ -220,7 +220,7 @@ def parse_spec(r: Reader) -> CRCSpec:
     wt_range = _pair(rc, "omega_T_range_hz")
     kt_range = _pair(rc, "k_T_range", positive=False, nonneg=True)
     band = _pair(rc, "band_hz")
-    sweep = tuple(float(x) for x in rc.floats("q_cutoff_sweep_hz", []))
+    sweep = tuple(float(x) for x in rc.floats("q_cutoff_sweep_hz", [], min_length=0))
     if any(x <= 0 for x in sweep):
         raise rc.error("q_cutoff_sweep_hz", f"expected positive frequencies, got {list(sweep)}")
     rich = rc.bool("rich_R", True)

@@ -1,0 +1,305 @@
+"""Task continuous_rc (seed 003: /work/shared/seeds/003_d173d64bc321ab6e.txt).
+
+The PI-digital problem file is designed once per session with its evaluation (the
+paper's set-up: fs = 100 kHz, modified triangles at 25..400 Hz, Table 5).
+"""
+
+from __future__ import annotations
+
+import copy
+import functools
+import json
+import tomllib
+from pathlib import Path
+
+import numpy as np
+import pytest
+
+import synth
+from synth.harness.metrics import periodic_spectrum, predicted_steady_state_rms
+from synth.harness.signals import modified_triangle
+from synth.problem import load_problem
+from synth.tasks.continuous_rc import core
+from synth.tasks.continuous_rc.damping import tune_law
+from synth.tasks.continuous_rc.delay import bbd_clock_hz, optimal_delta
+from synth.tasks.continuous_rc.digital import delay_split, thiran
+from synth.tasks.continuous_rc.rcfit import dense_scalar_kT, inner_socp, jt_curve
+
+ROOT = Path(__file__).resolve().parents[1] / "problems"
+PI_FILE = ROOT / "continuous_rc.toml"
+I_FILE = ROOT / "continuous_rc_analog.toml"
+
+
+@functools.cache
+def pi_design():
+    return synth.synthesize(PI_FILE)
+
+
+@functools.cache
+def i_design():
+    return synth.synthesize(I_FILE, evaluate=False)
+
+
+@pytest.fixture(scope="module")
+def pi():
+    return pi_design()
+
+
+def _tuning(path):
+    s = load_problem(path).spec
+    return tune_law(s.plant, s.law, s.kp, s.filter_order, ki_range=s.ki_range,
+                    cutoff_range_hz=s.cutoff_range_hz, grid=s.tuning_grid,
+                    l2_max_hz=s.l2_max_hz, l2_points=s.l2_points)
+
+
+# --- damping and tracking law (Sec. 4.1) ----------------------------------------------------
+
+@pytest.mark.parametrize("path, ki_ref, fc_ref", [
+    (PI_FILE, 8380.0, 744.0),   # seed 003 Table 2, PI control law (digital impl.)
+    (I_FILE, 11700.0, 495.0),   # seed 003 Table 2, I control law (analog impl.)
+])
+def test_jc_tuning_reproduces_table2(path, ki_ref, fc_ref):
+    t = _tuning(path)
+    # 1 %: the acceptance tolerance of issue 6 (Table 2 prints 3 significant digits)
+    assert t.ki == pytest.approx(ki_ref, rel=0.01)
+    assert t.omega_c_rad_s == pytest.approx(2 * np.pi * fc_ref, rel=0.01)
+    assert t.max_pole_real < 0                       # the constraint of eq. (20)
+    assert t.J_C <= t.grid_J_C                       # refinement never worse than the grid
+
+
+def test_jc_truncation_insensitive_above_2khz():
+    # Documented truncation: the optimum moves < 0.1 % between 5 and 10 kHz upper limits
+    s = load_problem(PI_FILE).spec
+    a = tune_law(s.plant, "PI", 1.0, 2, ki_range=s.ki_range, cutoff_range_hz=s.cutoff_range_hz,
+                 grid=(11, 11), l2_max_hz=5e3, l2_points=2000)
+    b = tune_law(s.plant, "PI", 1.0, 2, ki_range=s.ki_range, cutoff_range_hz=s.cutoff_range_hz,
+                 grid=(11, 11), l2_max_hz=10e3, l2_points=4000)
+    assert a.ki == pytest.approx(b.ki, rel=1e-3)
+    assert a.omega_c_rad_s == pytest.approx(b.omega_c_rad_s, rel=1e-3)
+
+
+# --- W_T fit (Sec. 4.2.1) -------------------------------------------------------------------
+
+def test_json_interface(pi):
+    d = json.loads(json.dumps(pi.to_dict()))
+    v = d["design"]
+    for key in ("k_i", "omega_c_rad_s", "k_T", "omega_T_rad_s", "J_T"):
+        assert isinstance(v[key], float)
+    assert [x["f_p_hz"] for x in v["delta_s"]] == [25.0, 50.0, 100.0, 200.0, 400.0]
+    names = {c["name"] for c in d["certificate"]["checks"]}
+    assert {"rc_stability", "rc_robust_stability", "damping_robust_stability"} <= names
+    row = d["evaluation"]["tracking"][0]
+    assert {"f_p_hz", "me_um", "rmse_um", "me_rel_pct", "rmse_rel_pct"} <= set(row)
+
+
+def test_certificate_passes_and_jt_below_one(pi):
+    assert pi.status == "optimal"
+    # eq. (22): J_T* < 1 is required for robust stability
+    assert pi.values["J_T"] < 1.0
+    c = pi.certificate
+    assert c.passed
+    for name in ("rc_stability", "rc_robust_stability", "damping_robust_stability"):
+        assert c[name].margin > 0
+    s = pi.problem.spec
+    assert c["rc_robust_stability"].grid_points == 8 * (s.design_points - 1) + 1
+    # the dense certificate grid agrees with the design-grid optimum to 1e-3
+    assert c["rc_robust_stability"].value == pytest.approx(pi.values["J_T"], abs=1e-3)
+
+
+@pytest.mark.parametrize("f_T_hz", [530.0, 551.7, 620.0])  # interior optima (k_T > 0)
+def test_cvxpy_inner_matches_dense_search(pi, f_T_hz):
+    grid = pi.artifacts["grid"]
+    s = pi.problem.spec
+    k_cvx, j_cvx, res = inner_socp(grid, 2 * np.pi * f_T_hz, s.k_T_range)
+    k_dense, j_dense = dense_scalar_kT(grid, 2 * np.pi * f_T_hz, s.k_T_range, points=2001)
+    assert res.status == "optimal" and k_dense > 0.05
+    # issue 6: CVXPY and a dense scalar search agree on k_T to 1e-4 relative
+    assert k_cvx == pytest.approx(k_dense, rel=1e-4)
+    assert j_cvx == pytest.approx(j_dense, rel=1e-7)
+
+
+def test_optimum_is_a_minimum_of_the_grid_surface(pi):
+    # Fig. 11: no point of an exhaustive (k_T, omega_T) grid beats the optimum
+    grid = pi.artifacts["grid"]
+    ks = np.linspace(0.0, 1.0, 101)
+    best = min(jt_curve(grid, ks, 2 * np.pi * f).min() for f in np.linspace(300, 1000, 36))
+    assert pi.values["J_T"] <= best + 1e-9
+
+
+def test_closed_form_method_agrees():
+    d = synth.synthesize(PI_FILE, method="closed_form", evaluate=False)
+    p = pi_design()
+    assert d.certificate.passed
+    assert d.values["J_T"] == pytest.approx(p.values["J_T"], rel=1e-6)
+    assert d.values["omega_T_rad_s"] == pytest.approx(p.values["omega_T_rad_s"], rel=1e-3)
+    assert d.values["k_T"] == pytest.approx(p.values["k_T"], rel=1e-3)
+
+
+@pytest.mark.parametrize("which, k_ref, f_ref", [
+    ("PI", 0.41, 580.0),   # seed 003 Table 3, PI control law (digital impl.)
+    ("I", 0.24, 530.0),    # seed 003 Table 3, I control law (analog impl.)
+])
+def test_table3_comparison(which, k_ref, f_ref):
+    d = pi_design() if which == "PI" else i_design()
+    # Table 3 depends on the unpublished measured w_G (Fig. 4); with our documented
+    # over-bound k_T lands within 15 % and omega_T within 10 % (see README)
+    assert d.values["k_T"] == pytest.approx(k_ref, rel=0.15)
+    assert d.values["omega_T_rad_s"] == pytest.approx(2 * np.pi * f_ref, rel=0.10)
+    assert d.certificate.passed
+
+
+def test_rich_r_beats_butterworth(pi):
+    v = pi.values
+    rich = v["rich_R"]
+    assert rich["status"] == "optimal"
+    # the Butterworth W_T family is a special case of the rich R: never worse, here clearly
+    assert rich["J_T"] < v["J_T"] - 0.1
+    # a wider omega_Q at the Butterworth design's own robustness level
+    wider = [s for s in v["q_cutoff_sweep"] if s["J_T_rich"] <= v["J_T"]]
+    assert max(s["q_cutoff_hz"] for s in wider) >= 2200.0
+    for s in v["q_cutoff_sweep"]:
+        assert s["J_T_rich"] <= s["J_T_butterworth"] + 1e-6
+    assert pi.certificate["rich_rc_robust_stability"].margin > 0
+
+
+def test_certify_round_trip(pi):
+    d = json.loads(json.dumps(pi.to_dict()))
+    again = synth.tasks.get_task("continuous_rc").certify(pi.problem, d["design"])
+    for c in pi.certificate.checks:
+        assert again[c.name].value == pytest.approx(c.value, rel=1e-9)
+
+
+# --- delay offset (Sec. 4.2.2) --------------------------------------------------------------
+
+@pytest.mark.parametrize("f_p, delta_ref", [
+    (25.0, 3.07709e-4), (50.0, 3.08076e-4), (100.0, 3.08384e-4),
+    (200.0, 3.08982e-4), (400.0, 3.09129e-4),   # seed 003 Table 4
+])
+def test_delta_reproduces_table4(pi, f_p, delta_ref):
+    got = {x["f_p_hz"]: x["delta_s"] for x in pi.values["delta_s"]}[f_p]
+    # 1.5 %: the acceptance tolerance of issue 6 (the paper's spline details are not given)
+    assert got == pytest.approx(delta_ref, rel=0.015)
+
+
+def test_delta_near_group_delay_at_low_frequency():
+    # invariant: for slow scans delta* tends to the DC group delay of Q (3.8637/omega_Q for
+    # the 6th-order Butterworth)
+    d = optimal_delta(5.0, 6, 2 * np.pi * 2000)
+    assert d == pytest.approx(3.8637033 / (2 * np.pi * 2000), rel=2e-3)
+
+
+def test_bbd_clock_eq27():
+    # eq. (27): tau_p = N / (2 f_cp); N = 1024 (MN3007)
+    assert bbd_clock_hz(1 / 50.0, 1024) == pytest.approx(25600.0)
+
+
+# --- digital implementation (Sec. 5) --------------------------------------------------------
+
+def test_thiran_allpass_and_group_delay():
+    for order, d in [(1, 1.3), (2, 2.2291), (3, 2.7)]:
+        b, a = thiran(d, order)
+        w = np.linspace(1e-4, 0.5, 50)
+        zi = np.exp(-1j * w)
+        h = np.polyval(b[::-1], zi) / np.polyval(a[::-1], zi)
+        assert np.allclose(np.abs(h), 1.0, atol=1e-12)
+        gd = -np.gradient(np.unwrap(np.angle(h)), w)
+        assert gd[0] == pytest.approx(d, rel=1e-4)
+        assert np.all(np.abs(np.roots(a)) < 1)
+    with pytest.raises(ValueError, match="d > 1"):
+        thiran(0.9, 2)
+    big, frac = delay_split(3969.2291, 2)
+    assert big + frac == pytest.approx(3969.2291) and 1.5 <= frac < 2.5
+
+
+def _row(pi, f_p, lin=27.0):
+    return next(r for r in pi.evaluation["tracking"]
+                if r["f_p_hz"] == f_p and r["linear_range_um"] == lin)
+
+
+def test_tracking_acceptance(pi):
+    r25, r200 = _row(pi, 25.0), _row(pi, 200.0)
+    # issue 6 acceptance: steady-state relative RMSE at 25 Hz below 0.1 %
+    assert r25["rmse_rel_pct"] < 0.1
+    # RC improves on PI alone >= 100x at 25 Hz and >= 10x at 200 Hz (Table 5: ~1000x, ~200x)
+    assert r25["pi_only"]["rmse_um"] / r25["rmse_um"] >= 100
+    assert r200["pi_only"]["rmse_um"] / r200["rmse_um"] >= 10
+    assert not any(r["diverged"] for r in pi.evaluation["tracking"])
+
+
+def test_pi_alone_matches_table5(pi):
+    r = _row(pi, 25.0)["pi_only"]
+    # seed 003 Table 5, PI without RC at 25 Hz, 27 um: ME 1.7 um (12 %); 10 %: a measured
+    # value from hardware against a linear model
+    assert r["me_um"] == pytest.approx(1.7, rel=0.10)
+    assert r["me_rel_pct"] == pytest.approx(12.0, rel=0.10)
+
+
+def test_simulation_matches_frequency_prediction(pi):
+    # DESIGN.md: the time simulation and sum_k |S(e^{jw_k})|^2 |R_k|^2 / 2 must agree
+    loop = pi.artifacts["loops"][(200.0, 27.0)]
+    one = modified_triangle(27.0 / 0.9, 200.0, 1e5, 0.9, n_periods=1)
+    om, c = periodic_spectrum(one)
+    pred = predicted_steady_state_rms(loop.sensitivity, c, omega=om)
+    assert _row(pi, 200.0)["rmse_um"] == pytest.approx(pred, rel=1e-3)
+
+
+def test_bbd_clock_in_evaluation(pi):
+    b = {x["f_p_hz"]: x for x in pi.evaluation["bbd"]}
+    d = {x["f_p_hz"]: x["delta_s"] for x in pi.values["delta_s"]}
+    assert b[25.0]["f_cp_hz"] == pytest.approx(1024 / (2 * (1 / 25.0 - d[25.0])))
+
+
+def test_plot_and_export(pi):
+    fig = pi.plot()
+    assert len(fig.axes) >= 4
+    tables, meta = synth.tasks.get_task("continuous_rc").export_tables(pi.to_dict())
+    assert tables["Q_den"].size == 7 and meta["k_T"] == pi.values["k_T"]
+
+
+# --- bad input ------------------------------------------------------------------------------
+
+def _raw():
+    with open(PI_FILE, "rb") as fh:
+        return tomllib.load(fh)
+
+
+def _set(raw, path, value):
+    keys = path.split(".")
+    t = raw
+    for k in keys[:-1]:
+        t = t[k]
+    if value is None:
+        del t[keys[-1]]
+    else:
+        t[keys[-1]] = value
+    return raw
+
+
+@pytest.mark.parametrize("path, value, match", [
+    ("plant", {"kind": "discrete", "fs_hz": 1e5, "num": [1.0], "den": [1.0, -0.5]},
+     "expected a continuous-time plant"),
+    ("control_law.law", "PID", "control_law.law: expected one of"),
+    ("control_law.filter_order", 3, "filter_order: expected a number <= 2|filter_order"),
+    ("uncertainty.high_cap_hz", 1000.0, "high_cap_hz: expected above high_corner_hz"),
+    ("tuning.ki_range", [5000.0, 1000.0], "ki_range: expected \\[low, high\\]"),
+    ("rc.q_order", None, "rc.q_order: missing required key"),
+    ("rc.bogus", 1, "rc.bogus: unknown key"),
+    ("delay.scan_hz", [25.0, -1.0], "delay.scan_hz: expected positive"),
+    ("evaluation.implementation", "fpga", "implementation: expected one of"),
+    ("tuning.grid", [2, 5], "tuning.grid: expected two integers >= 3"),
+])
+def test_bad_problem_files(path, value, match):
+    raw = _set(copy.deepcopy(_raw()), path, value)
+    with pytest.raises(synth.ProblemError, match=match):
+        load_problem(raw)
+
+
+def test_unknown_option():
+    with pytest.raises(TypeError, match="unexpected option"):
+        synth.synthesize(PI_FILE, evaluate=False, bogus=1)
+
+
+def test_core_grid_is_log_spaced():
+    s = load_problem(PI_FILE).spec
+    w = core.design_grid(s)
+    assert w.size == s.design_points and np.allclose(np.diff(np.log(w)), np.log(w[1] / w[0]))
