@@ -37,6 +37,7 @@ from __future__ import annotations
 import numpy as np
 
 from ...harness.certify import refine_count
+from ...harness.hysteresis import ColemanHodgdon
 from ...result import Design
 from .core import apply_options, certificate, fit_filter, identify
 from .evaluate import product_metrics, tracking
@@ -75,7 +76,9 @@ def design(problem, *, method: str = "cvxpy", solver: str = "CLARABEL", solver_o
         ``q``, ``fit``, ``window``, ``fs_hz``, ``identification`` summary.
         ``evaluation``: ``cross_coupling_reduction_db``, ``diag_error_db``,
         ``tracking`` (per axis ``ol_e_max_pct, ol_e_rms_pct, ff_e_max_pct,
-        ff_e_rms_pct``), and the product errors.
+        ff_e_rms_pct``), the product errors, and with ``evaluation.hysteresis = true``
+        ``tracking_hysteresis`` (the same with seed 001's Coleman-Hodgdon operator,
+        12.5 % loop width, on every input; identification stays linear).
 
     Raises
     ------
@@ -129,6 +132,13 @@ def design(problem, *, method: str = "cvxpy", solver: str = "CLARABEL", solver_o
                                                                    fit.taps, q),
             "etfe_median_relative_error": float(np.median(rel)),
         }
+        if ev.hysteresis:
+            h = ColemanHodgdon.default(input_amplitude=ev.amplitude)
+            evaluation["tracking_hysteresis"], artifacts["signals_hysteresis"] = tracking(
+                plant, taps, q, triangle_hz=ev.triangle_hz, amplitude=ev.amplitude,
+                periods=ev.periods, hysteresis=h)
+            evaluation["hysteresis"] = {"alpha": h.alpha, "b": h.b, "k": h.k,
+                                        "width_ratio": h.width_ratio(ev.amplitude)}
         artifacts["signals"] = signals
         artifacts["unwindowed_taps"] = fit.taps
     cert = certificate(spec, taps, q, metrics)

@@ -94,12 +94,16 @@ def _fir_filter(taps, r):
     return u
 
 
-def tracking(plant, taps, q: int, *, triangle_hz: float, amplitude: float, periods: int):
+def tracking(plant, taps, q: int, *, triangle_hz: float, amplitude: float, periods: int,
+             hysteresis=None):
     """Table I / Fig. 6 of seed 004: a triangle on each input, open loop vs feedforward.
 
-    The last full period of ``periods`` is the steady state.  Errors are in % of the
-    reference's range (``2 amplitude``): ``e = r - y`` open loop (``u = r``), and
-    ``e = r(n - q) - y`` with feedforward (``u = F r``; ``G F ~ I z^-q``).
+    The last full period of ``periods`` is the steady state.  With ``hysteresis`` (a
+    :class:`~synth.harness.hysteresis.ColemanHodgdon`), every input channel passes
+    through its own copy of the operator before the linear plant -- the piezo
+    nonlinearity the seed's Table I includes and a linear FIR inverse cannot undo.
+    Errors are in % of the reference's range (``2 amplitude``): ``e = r - y`` open loop
+    (``u = r``), and ``e = r(n - q) - y`` with feedforward (``u = F r``; ``G F ~ I z^-q``).
 
     Returns
     -------
@@ -119,11 +123,16 @@ def tracking(plant, taps, q: int, *, triangle_hz: float, amplitude: float, perio
     ss = slice(n - per, n)
     out, sig = {}, {"t_s": t[ss] - t[ss][0]}
     _, m = plant.shape
+    def run(u):
+        if hysteresis is not None:
+            u = np.column_stack([hysteresis.apply(u[:, i]) for i in range(m)])
+        return plant.simulate(u)
+
     for j in range(m):
         r = np.zeros((n, m))
         r[:, j] = tri
-        y_ol = plant.simulate(r)
-        y_ff = plant.simulate(_fir_filter(taps, r))
+        y_ol = run(r)
+        y_ff = run(_fir_filter(taps, r))
         r_del = np.zeros(n)
         r_del[q:] = tri[: n - q]
         e_ol = (tri - y_ol[:, j])[ss]

@@ -23,6 +23,7 @@
     [evaluation]
     band_hz = [0.0, 1500.0]; diag_tolerance_db = 1.0; min_reduction_db = 50.0
     triangle_hz = 20.0; amplitude = 1.0; periods = 4
+    hysteresis = true   # also track with a Coleman-Hodgdon operator on every input
 """
 
 from __future__ import annotations
@@ -88,6 +89,7 @@ class EvaluationSpec:
     triangle_hz: float
     amplitude: float
     periods: int
+    hysteresis: bool = False
 
 
 @dataclass(frozen=True)
@@ -275,6 +277,7 @@ def parse_spec(r: Reader) -> FIRSpec:
         triangle_hz=tri,
         amplitude=re_.float("amplitude", 1.0, positive=True),
         periods=re_.int("periods", 4, min=2),
+        hysteresis=re_.bool("hysteresis", False),
     )
     if not (fs / tri).is_integer():
         raise re_.error("triangle_hz", f"expected fs/triangle_hz to be a whole number of "
