@@ -96,8 +96,8 @@ def test_cross_coupling_reduction_and_unity_diagonal(paper):
     assert min(ev["reduction_db_pairs"].values()) >= 50.0
     assert ev["cross_coupling_reduction_db"] == min(ev["reduction_db_pairs"].values())
     assert ev["diag_error_db"] <= 1.0
-    # The first resonance is the stand-in's lowest mode (1200 Hz, within one 0.3 Hz bin of
-    # the damped peak of a zeta = 0.015 mode).
+    # The first resonance is the stand-in's lowest mode: 1200 Hz, zeta = 0.015, whose peak
+    # sits ~0.3 Hz lower; 2 Hz allows for the 0.31 Hz grid and the neighbouring modes.
     assert ev["first_resonance_hz"] == pytest.approx(1200.0, abs=2.0)
     assert paper.certificate.passed
 
@@ -215,7 +215,7 @@ def test_multisine_etfe_is_leakage_free():
 
 def test_random_noise_etfe_accuracy(estimate):
     # Welch-averaged H1 estimate from 40 s records at 60 dB SNR (the problem file): median
-    # relative error well below 1 % (measured 0.2 %; 0.5 % leaves room for the seed).
+    # relative error well below 1 % (measured 0.2 %; 0.5 % allows another noise realisation).
     spec = synth.load_problem(PROBLEM).spec
     G = spec.plant.frequency_response(estimate.omega)
     assert np.median(np.abs(estimate.G - G) / np.abs(G)) < 5e-3

@@ -183,7 +183,8 @@ def load_records(path: str, r: Reader, plant: ModalPlant) -> tuple[np.ndarray, n
     Experiment ``j`` excites input ``j`` (seed 004 Sec. IV).  A relative ``path`` is taken
     from the problem file's directory.  Missing arrays, wrong shapes (including a
     non-square plant) and non-finite samples raise :class:`~synth.errors.ProblemError`
-    naming ``identification.data``.
+    naming ``identification.data``.  The problem digest covers the path, not the file's
+    content: ``synth batch`` does not notice a file rewritten in place (rename it).
     """
     p = Path(path)
     if not p.is_absolute() and r.source not in ("<dict>", ""):
