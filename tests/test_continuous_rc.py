@@ -211,9 +211,10 @@ def test_thiran_allpass_and_group_delay():
     assert big + frac == pytest.approx(3969.2291) and 1.5 <= frac < 2.5
 
 
-def _row(pi, f_p, lin=27.0):
+def _row(pi, f_p, lin=27.0, k_T=None):
+    k_T = pi.values["k_T"] if k_T is None else k_T
     return next(r for r in pi.evaluation["tracking"]
-                if r["f_p_hz"] == f_p and r["linear_range_um"] == lin)
+                if r["f_p_hz"] == f_p and r["linear_range_um"] == lin and r["k_T"] == k_T)
 
 
 def test_tracking_acceptance(pi):
@@ -236,7 +237,7 @@ def test_pi_alone_matches_table5(pi):
 
 def test_simulation_matches_frequency_prediction(pi):
     # DESIGN.md: the time simulation and sum_k |S(e^{jw_k})|^2 |R_k|^2 / 2 must agree
-    loop = pi.artifacts["loops"][(200.0, 27.0)]
+    loop = pi.artifacts["loops"][(200.0, 27.0, pi.values["k_T"])]
     one = modified_triangle(27.0 / 0.9, 200.0, 1e5, 0.9, n_periods=1)
     om, c = periodic_spectrum(one)
     pred = predicted_steady_state_rms(loop.sensitivity, c, omega=om)

@@ -33,9 +33,11 @@ from __future__ import annotations
 
 import numpy as np
 
+from ...lti import ContinuousTF
 from ...result import Design
 from .core import certificate as _certificate
 from .core import design_values
+from .digital import _tustin
 from .evaluate import evaluate as _evaluate
 from .plot import plot
 from .spec import CRCSpec, parse_spec
@@ -110,9 +112,15 @@ def export_tables(design_dict: dict):
         tables["rich_R_den"] = np.asarray(v["rich_R"]["den"], dtype=float)
     tables["delta_s"] = np.array([[d["f_p_hz"], d["delta_s"]] for d in v["delta_s"]])
     ev = design_dict.get("evaluation") or {}
+    if ev.get("fs_hz") and v.get("Q") and v.get("R"):
+        # the DSP's filters: Tustin images at fs, powers of z^-1 (as the harness runs them)
+        for name in ("Q", "R"):
+            b, a = _tustin(ContinuousTF(v[name]["num"], v[name]["den"]), ev["fs_hz"])
+            tables[f"{name}d_b"], tables[f"{name}d_a"] = b, a
     meta = {"law": v["law"], "kp": v["kp"], "k_i": v["k_i"],
             "omega_c_rad_s": v["omega_c_rad_s"], "k_T": v["k_T"],
             "omega_T_rad_s": v["omega_T_rad_s"], "fs_hz": ev.get("fs_hz"),
-            "note": "continuous-time filters in s (seed 003 eq. 11, 17-18); "
-                    "delta_s rows: [f_p_hz, delta_s] (Sec. 4.2.2)"}
+            "note": "X_num/X_den: continuous-time filters in s (seed 003 eq. 11); Xd_b/Xd_a: "
+                    "their Tustin images at fs_hz in powers of z^-1; delta_s rows: "
+                    "[f_p_hz, delta_s] (Sec. 4.2.2); RC delay tau_p - delta"}
     return tables, meta

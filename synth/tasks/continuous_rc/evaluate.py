@@ -5,10 +5,10 @@ from __future__ import annotations
 import numpy as np
 
 from ...lti import butterworth
-from .core import g_bar
+from .core import design_grid, g_bar, rc_grid
 from .delay import bbd_clock_hz, optimal_delta
 from .digital import build_loop, run_scan
-from .rcfit import r_tf
+from .rcfit import jt_curve, r_tf
 from .spec import CRCSpec
 
 __all__ = ["evaluate"]
@@ -20,9 +20,11 @@ def evaluate(spec: CRCSpec, values: dict) -> tuple[dict, dict]:
     """Simulate PI alone and PI + RC for every scan (Table 5 layout).
 
     Returns ``(evaluation, artifacts)``; ``evaluation["tracking"]`` is a list of
-    ``{f_p_hz, linear_range_um, k_T, me_um, rmse_um, me_rel_pct, rmse_rel_pct,
-    pi_only: {...}, rmse_improvement}``; ``evaluation["bbd"]`` the clock frequency an
-    ``N``-stage BBD needs for ``tilde_tau_p = tau_p - delta`` (eq. 27).
+    ``{f_p_hz, linear_range_um, k_T, J_T, me_um, rmse_um, me_rel_pct, rmse_rel_pct,
+    pi_only: {...}, rmse_improvement}`` -- the scans at the designed ``k_T``, then the
+    ``[[evaluation.extra]]`` rows (Table 5's ``k_T = 0.35/0.45`` when given);
+    ``evaluation["bbd"]`` the clock frequency an ``N``-stage BBD needs for
+    ``tilde_tau_p = tau_p - delta`` (eq. 27).
     """
     ev = spec.evaluation
     if ev is None or values.get("k_T") is None:
@@ -34,10 +36,14 @@ def evaluate(spec: CRCSpec, values: dict) -> tuple[dict, dict]:
     q = butterworth(spec.q_order, wq)
     r = r_tf(float(values["k_T"]), float(values["omega_T_rad_s"]), spec.q_order, wq)
     base = build_loop(gb, kp, ki, fs)
-    runs = [(f, ev["linear_range_um"]) for f in ev["scan_hz"]]
-    runs += [(x["scan_hz"], x["linear_range_um"]) for x in ev["extra"]]
+    k_design = float(values["k_T"])
+    runs = [(f, ev["linear_range_um"], None) for f in ev["scan_hz"]]
+    runs += [(x["scan_hz"], x["linear_range_um"], x["k_T"]) for x in ev["extra"]]
+    grid = rc_grid(spec, ki, float(values["omega_c_rad_s"]), design_grid(spec), wq)
     tracking, bbd, loops = [], [], {}
-    for f_p, lin in runs:
+    for f_p, lin, k_over in runs:
+        k_T = k_design if k_over is None else k_over
+        r = r_tf(k_T, float(values["omega_T_rad_s"]), spec.q_order, wq)
         delta = optimal_delta(f_p, spec.q_order, wq, linear_range_um=lin, h=ev["h"])
         tau = 1.0 / f_p - delta
         loop = build_loop(gb, kp, ki, fs, q=q, r=r, total_delay_s=tau,
@@ -47,7 +53,9 @@ def evaluate(spec: CRCSpec, values: dict) -> tuple[dict, dict]:
                       window_periods=ev["window_periods"])
         pi = run_scan(base, f_p, lin, ev["h"], periods=periods,
                       window_periods=ev["window_periods"])
-        row = {"f_p_hz": f_p, "linear_range_um": lin, "k_T": float(values["k_T"]),
+        row = {"f_p_hz": f_p, "linear_range_um": lin, "k_T": k_T,
+               "k_T_source": "design" if k_over is None else "problem file (Table 5)",
+               "J_T": float(jt_curve(grid, k_T, float(values["omega_T_rad_s"]))[0]),
                "f_Q_khz": wq / 2 / np.pi / 1e3, "delta_s": delta, "periods": periods,
                **{k: rc[k] for k in _KEYS}, "diverged": rc["diverged"],
                "pi_only": {k: pi[k] for k in _KEYS}}
@@ -57,7 +65,7 @@ def evaluate(spec: CRCSpec, values: dict) -> tuple[dict, dict]:
         bbd.append({"f_p_hz": f_p, "tilde_tau_p_s": tau,
                     "f_cp_hz": bbd_clock_hz(tau, ev["bbd_stages"]),
                     "f_cp_no_offset_hz": bbd_clock_hz(1.0 / f_p, ev["bbd_stages"])})
-        loops[(f_p, lin)] = loop
+        loops[(f_p, lin, k_T)] = loop
     evaluation = {"implementation": ev["implementation"], "fs_hz": fs, "tracking": tracking,
                   "bbd": bbd, "bbd_stages": ev["bbd_stages"]}
     return evaluation, {"loops": loops, "baseline_loop": base}

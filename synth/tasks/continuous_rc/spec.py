@@ -18,22 +18,33 @@ LAWS = ("PI", "I")
 class Uncertainty:
     """The over-bounding open-loop uncertainty weight ``w_G(s)`` of seed 003 eq. (4).
 
-    The seed only plots ``w_G`` (Fig. 4); its text fixes the shape, and this is
-    an over-bound built from it::
+    The seed only plots ``w_G`` (Fig. 4); its text (Sec. 2.2) fixes the shape, and
+    this is an over-bound built from it::
 
-        w_G(s) = low_gain / (1 + s/w_l) + floor + (s/w_h)^2 / (1 + s/w_cap)^2
+        w_G(s) = (dc_gain - floor) / (1 + s/w_l) + floor + (s/w_h)^2 / (1 + s/w_cap)^2
 
-    * ``low_gain``: the low-frequency gain change of Fig. 3 ("up to 80 % ~ -2 dB"
-      at 100 V; taken as ``|w_G(0)| ~ 0.8 + floor``, the conservative reading);
+    * ``dc_gain = |w_G(0)|``: the low-frequency gain change of Fig. 3, "up to 80 %
+      (~ -2 dB)" at 100 V.  Read as a relative deviation of 0.8 -- the
+      conservative reading (the alternative, a gain ratio of 0.8, is a 0.2
+      deviation, which this weight over-bounds);
     * ``low_corner_hz``: the gain uncertainty "diminishes when approaching the
       first resonance from below" (704 Hz), so it rolls off from here;
     * ``floor``: residual model error of eq. (3) up to ~2 kHz (Fig. 2);
     * ``high_corner_hz``: above it the unmodelled vibration modes (Fig. 2) make
       the relative error grow at 40 dB/decade, reaching 0 dB at ``high_corner_hz``;
     * ``high_cap_hz``: where that growth stops (keeps ``w_G`` proper).
+
+    Examples
+    --------
+    >>> u = Uncertainty(0.8, 150.0, 0.1, 2000.0, 50e3)
+    >>> round(float(abs(u.response([0.0])[0])), 12)
+    0.8
+    >>> w = np.array([10.0, 3000.0])
+    >>> bool(np.allclose(u.transfer_function().freqresp(w), u.response(w)))
+    True
     """
 
-    low_gain: float
+    dc_gain: float
     low_corner_hz: float
     floor: float
     high_corner_hz: float
@@ -45,14 +56,15 @@ class Uncertainty:
         wl = 2 * np.pi * self.low_corner_hz
         wh = 2 * np.pi * self.high_corner_hz
         wc = 2 * np.pi * self.high_cap_hz
-        return self.low_gain / (1 + s / wl) + self.floor + (s / wh) ** 2 / (1 + s / wc) ** 2
+        low = (self.dc_gain - self.floor) / (1 + s / wl)
+        return low + self.floor + (s / wh) ** 2 / (1 + s / wc) ** 2
 
     def transfer_function(self) -> ContinuousTF:
         """``w_G(s)`` as one rational function (the sum of the three terms)."""
         wl = 2 * np.pi * self.low_corner_hz
         wh = 2 * np.pi * self.high_corner_hz
         wc = 2 * np.pi * self.high_cap_hz
-        lo = (np.array([self.low_gain]), np.array([1 / wl, 1.0]))
+        lo = (np.array([self.dc_gain - self.floor]), np.array([1 / wl, 1.0]))
         fl = (np.array([self.floor]), np.array([1.0]))
         hi = (np.array([1 / wh**2, 0.0, 0.0]), np.polymul([1 / wc, 1.0], [1 / wc, 1.0]))
         num, den = np.array([0.0]), np.array([1.0])
@@ -162,7 +174,8 @@ def _parse_evaluation(r: Reader) -> dict:
     }
     for x in r.sections("extra", []):
         ev["extra"].append({"scan_hz": x.float("scan_hz", positive=True),
-                            "linear_range_um": x.float("linear_range_um", positive=True)})
+                            "linear_range_um": x.float("linear_range_um", positive=True),
+                            "k_T": x.float("k_T", None, positive=True)})
         x.finish()
     r.finish()
     return ev
@@ -190,12 +203,14 @@ def parse_spec(r: Reader) -> CRCSpec:
                                     "a discrete one")
     u = r.section("uncertainty")
     unc = Uncertainty(
-        low_gain=u.float("low_gain", nonneg=True),
+        dc_gain=u.float("dc_gain", nonneg=True),
         low_corner_hz=u.float("low_corner_hz", positive=True),
         floor=u.float("floor", nonneg=True),
         high_corner_hz=u.float("high_corner_hz", positive=True),
         high_cap_hz=u.float("high_cap_hz", positive=True),
     )
+    if unc.floor > unc.dc_gain:
+        raise u.error("floor", f"expected <= dc_gain = {unc.dc_gain:g}, got {unc.floor:g}")
     if unc.high_cap_hz <= unc.high_corner_hz:
         raise u.error("high_cap_hz", f"expected above high_corner_hz = {unc.high_corner_hz:g}, "
                                      f"got {unc.high_cap_hz:g}")
