@@ -441,3 +441,33 @@ def test_electrode_map_eq1_eq2():
     # Translations: '+' electrodes one sign, '-' electrodes the other (Sec. II).
     assert np.array_equal(J[:, 0], [1, 1, -1, -1, 0, 0, 0, 0])
     assert np.array_equal(J[:, 1], [0, 0, 0, 0, 1, 1, -1, -1])
+
+
+def test_tracking_time_simulation_matches_frequency_prediction(paper):
+    # DESIGN.md: a triangle is broadband; the steady-state error is the sum over its
+    # harmonics of |T_jj - 1|^2 |R_k|^2 (and |T_ij|^2 |R_k|^2 off the diagonal), with
+    # T = G F z^q on the true plant.  Time simulation and this prediction must agree
+    # (1e-6 relative: the 4-period simulation has settled to ~e^-20 of the slowest mode).
+    spec = paper.artifacts["spec"]
+    g, ev = spec.plant, spec.evaluation
+    taps, q = np.asarray(paper.values["taps"]), paper.values["delay"]
+    per = int(g.fs_hz / ev.triangle_hz)
+    omega = 2 * np.pi * np.arange(per // 2 + 1) / per
+    n = np.arange(taps.shape[-1])
+    Fk = np.einsum("kt,ijt->kij", np.exp(-1j * np.outer(omega, n)), taps)
+    T = (g.frequency_response(omega) @ Fk) * np.exp(1j * omega * q)[:, None, None]
+    t = np.arange(per) / g.fs_hz
+    from scipy.signal import sawtooth
+
+    r = ev.amplitude * sawtooth(2 * np.pi * ev.triangle_hz * t + np.pi / 2, width=0.5)
+    R = np.fft.rfft(r)
+    for j, name in enumerate(g.inputs):
+        e = np.fft.irfft((T[:, j, j] - 1) * R, n=per)
+        pred = 100 * np.sqrt(np.mean(e**2)) / (2 * ev.amplitude)
+        assert paper.evaluation["tracking"][name]["ff_e_rms_pct"] == pytest.approx(pred, rel=1e-6)
+        for i in range(3):
+            if i != j:
+                y = np.fft.irfft(T[:, i, j] * R, n=per)
+                pred = 100 * np.max(np.abs(y)) / (2 * ev.amplitude)
+                got = paper.evaluation["tracking"][name]["ff_coupling_pct"][g.outputs[i]]
+                assert got == pytest.approx(pred, rel=1e-6)
