@@ -304,3 +304,32 @@ def test_core_grid_is_log_spaced():
     s = load_problem(PI_FILE).spec
     w = core.design_grid(s)
     assert w.size == s.design_points and np.allclose(np.diff(np.log(w)), np.log(w[1] / w[0]))
+
+
+def test_tustin_filters_match_analog(pi):
+    # the DSP filters (Tustin at 100 kHz) follow Q(s), R(s): relative error < 1 % up to
+    # omega_Q (bilinear warping, ~(pi f/fs)^2/3 per pole), Q within 1e-2 absolute to 5 kHz
+    # (it enters eq. 10 additively; the sampled-loop check below bounds the effect)
+    from synth.lti import ContinuousTF
+    from synth.tasks.continuous_rc.digital import _tustin
+
+    def both(name, f):
+        tf = ContinuousTF(pi.values[name]["num"], pi.values[name]["den"])
+        b, a = _tustin(tf, 1e5)
+        zi = np.exp(-2j * np.pi * f / 1e5)
+        return np.polyval(b[::-1], zi) / np.polyval(a[::-1], zi), tf.freqresp(2 * np.pi * f)
+
+    f = np.linspace(10.0, 2000.0, 200)
+    for name in ("Q", "R"):
+        hd, hc = both(name, f)
+        assert np.max(np.abs(hd - hc) / np.abs(hc)) < 1e-2
+    hd, hc = both("Q", np.linspace(10.0, 5000.0, 200))
+    assert np.max(np.abs(hd - hc)) < 1e-2
+
+
+def test_digital_loop_keeps_rc_stability(pi):
+    # eq. (10) on the sampled loop (ZOH plant, Tustin Q/R) stays below 1, close to the
+    # continuous-time value of the certificate
+    d = pi.evaluation["digital_rc_stability"]
+    assert d["value"] < 1.0
+    assert d["value"] == pytest.approx(pi.certificate["rc_stability"].value, abs=0.05)

@@ -4,10 +4,11 @@ from __future__ import annotations
 
 import numpy as np
 
+from ...harness.certify import verification_grid
 from ...lti import butterworth
 from .core import design_grid, g_bar, rc_grid
 from .delay import bbd_clock_hz, optimal_delta
-from .digital import build_loop, run_scan
+from .digital import _tustin, build_loop, run_scan
 from .rcfit import jt_curve, r_tf
 from .spec import CRCSpec
 
@@ -67,5 +68,29 @@ def evaluate(spec: CRCSpec, values: dict) -> tuple[dict, dict]:
                     "f_cp_no_offset_hz": bbd_clock_hz(1.0 / f_p, ev["bbd_stages"])})
         loops[(f_p, lin, k_T)] = loop
     evaluation = {"implementation": ev["implementation"], "fs_hz": fs, "tracking": tracking,
-                  "bbd": bbd, "bbd_stages": ev["bbd_stages"]}
+                  "bbd": bbd, "bbd_stages": ev["bbd_stages"],
+                  "digital_rc_stability": digital_rc_stability(base, q, r_tf(
+                      k_design, float(values["omega_T_rad_s"]), spec.q_order, wq), fs,
+                      spec.design_points)}
     return evaluation, {"loops": loops, "baseline_loop": base}
+
+
+def digital_rc_stability(base, q, r, fs_hz: float, n_design: int) -> dict:
+    """Eq. (10) for the sampled loop: ``max |Q_d - T0 R_d|`` on ``[0, pi]`` (8x the design grid).
+
+    ``T0`` is the harness's baseline complementary sensitivity of the ZOH loop and
+    ``Q_d``, ``R_d`` the Tustin filters; the Thiran all-pass has unit modulus and
+    drops out.  Worst value and where, as a certificate check reports it.
+    """
+    w = verification_grid(n_design)
+    t0 = base.baseline_complementary(w)
+    zi = np.exp(-1j * w)
+    resp = {}
+    for name, tf in (("q", q), ("r", r)):
+        b, a = _tustin(tf, fs_hz)
+        resp[name] = np.polyval(b[::-1], zi) / np.polyval(a[::-1], zi)
+    val = np.abs(resp["q"] - t0 * resp["r"])
+    i = int(np.argmax(val))
+    return {"value": float(val[i]), "bound": 1.0, "worst_frequency_hz": float(w[i] * fs_hz / 2
+                                                                              / np.pi),
+            "grid_points": int(w.size)}
