@@ -112,7 +112,8 @@ def tracking(plant, taps, q: int, *, triangle_hz: float, amplitude: float, perio
         ol_coupling_pct, ff_coupling_pct}`` where the coupling entries are
         ``{other output: max |y| in % of range}``.
     signals : dict
-        Time series for plotting: ``t_s``, and per axis ``r``, ``y_ol``, ``y_ff``.
+        Time series of the last period for plotting: ``t_s``, and per axis ``r``,
+        ``y_ol`` and ``y_ff`` (advanced by ``q`` so it lines up with ``r``).
     """
     fs = plant.fs_hz
     per = int(round(fs / triangle_hz))
@@ -149,8 +150,9 @@ def tracking(plant, taps, q: int, *, triangle_hz: float, amplitude: float, perio
             "ff_coupling_pct": {plant.outputs[i]: float(100 * np.max(np.abs(y_ff[ss, i])) / rng)
                                 for i in others},
         }
-        sig[plant.inputs[j]] = {"r": r_del[ss], "r_ol": tri[ss], "y_ol": y_ol[ss],
-                                "y_ff": y_ff[ss]}
+        # the steady state is periodic, so advancing by q is a roll within the period
+        sig[plant.inputs[j]] = {"r": tri[ss], "y_ol": y_ol[ss],
+                                "y_ff": np.roll(y_ff[ss], -q, axis=0)}
     return out, sig
 
 

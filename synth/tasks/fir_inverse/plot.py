@@ -64,9 +64,9 @@ def plot(design, **kwargs):
         t_ms = 1e3 * sig["t_s"]
         rng = spec.output_range[j]
         unit = spec.output_units[j]
-        ax.plot(t_ms, rng * s["r_ol"] / 2, "k:", lw=0.8, label="reference")
+        ax.plot(t_ms, rng * s["r"] / 2, "k:", lw=0.8, label="reference")
         ax.plot(t_ms, rng * s["y_ol"][:, j] / 2, lw=0.8, label="open loop")
-        ax.plot(t_ms, rng * s["y_ff"][:, j] / 2, lw=0.8, label="feedforward (shifted by q)")
+        ax.plot(t_ms, rng * s["y_ff"][:, j] / 2, lw=0.8, label="feedforward (advanced by q)")
         for i in range(n):
             if i != j:
                 ax.plot(t_ms, rng * s["y_ff"][:, i] / 2, lw=0.6, ls="--",
