@@ -112,8 +112,9 @@ def tracking(plant, taps, q: int, *, triangle_hz: float, amplitude: float, perio
         ol_coupling_pct, ff_coupling_pct}`` where the coupling entries are
         ``{other output: max |y| in % of range}``.
     signals : dict
-        Time series of the last period for plotting: ``t_s``, and per axis ``r``,
-        ``y_ol`` and ``y_ff`` (advanced by ``q`` so it lines up with ``r``).
+        Time series of the last period for plotting: ``t_s``, and per axis ``r``
+        (= ``r_ol``, the reference), ``y_ol`` and ``y_ff`` (advanced by ``q`` so it lines
+        up with ``r``: ``r - y_ff`` is the feedforward error).
     """
     fs = plant.fs_hz
     per = int(round(fs / triangle_hz))
@@ -151,7 +152,7 @@ def tracking(plant, taps, q: int, *, triangle_hz: float, amplitude: float, perio
                                 for i in others},
         }
         # the steady state is periodic, so advancing by q is a roll within the period
-        sig[plant.inputs[j]] = {"r": tri[ss], "y_ol": y_ol[ss],
+        sig[plant.inputs[j]] = {"r": tri[ss], "r_ol": tri[ss], "y_ol": y_ol[ss],
                                 "y_ff": np.roll(y_ff[ss], -q, axis=0)}
     return out, sig
 
