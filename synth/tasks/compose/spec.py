@@ -1,0 +1,253 @@
+"""Problem-file specification of the ``compose`` task: component names and parameters.
+
+A problem names a shared stage (``[plant]``, ``[controller]``, ``[scan]``) and one or more
+``[[scheme]]`` tables, each a combination of interchangeable parts of a plug-in RC loop::
+
+    [[scheme]]
+    name = "FIRinv+F(z,d)"
+    inject = "reference"                 # or "plant_input" (seed 001 Fig. 2)
+    periods = 1                          # internal-model period = periods * fs/f_d
+    [scheme.internal_model]  kind = "rc" (kc) | "mrc" (kc, beta, schedule_cycles)
+    [scheme.delay]           kind = "round" | "lagrange" (order) | "vfd" (F(z,d)) | "thiran" (order)
+    [scheme.lowpass]         kind = "none" | "family" (a, i) | "fir" (half_taps)
+                                    | "butterworth" (order, cutoff_hz)
+    [scheme.learning]        kind = "zpetc" (normalisation) | "fir_inverse" (taps, delay, ...)
+
+The first scheme is the design; the others are evaluated beside it.  Every key is
+validated by :class:`synth.problem.Reader`; a bad combination is a
+:class:`~synth.errors.ProblemError` naming the key.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass, field
+
+import numpy as np
+
+from ...problem import Reader, parse_pi, parse_plant
+
+__all__ = ["ComposeSpec", "SchemeSpec", "VFDSpec", "parse_spec", "INJECT", "INTERNAL_MODELS",
+           "DELAYS", "LOWPASSES", "LEARNING"]
+
+INJECT = ("reference", "plant_input")
+INTERNAL_MODELS = ("rc", "mrc")
+DELAYS = ("round", "lagrange", "vfd", "thiran")
+LOWPASSES = ("none", "family", "fir", "butterworth")
+LEARNING = ("zpetc", "fir_inverse")
+_DESIRED = ("one", "zero", "cos2")
+
+
+@dataclass(frozen=True)
+class VFDSpec:
+    """F(z,d) of seed 000 eq. (2)-(4): length ``L = N2 - N1 + 1``, ``K``, grids, bands.
+
+    ``design = "wls"``: seed 000 eq. (6)-(16) (the ``vfd`` task's solver);
+    ``design = "combined"``: the same weighted least squares toward ``A e^{-j omega d}``
+    with the small-gain condition of the *combined* loop, ``|F| |1 - N_f Gamma / h| <=
+    small_gain_bound`` on the design grid, as a constraint (a CVXPY problem).
+    """
+
+    design: str
+    length: int
+    n1: int
+    k: int
+    s_omega: int
+    s_d: int
+    band_edges: tuple
+    weights: tuple
+    desired: tuple
+    small_gain_bound: float
+
+
+@dataclass(frozen=True)
+class SchemeSpec:
+    name: str
+    inject: str
+    periods: int
+    internal_model: dict
+    delay: dict
+    lowpass: dict
+    learning: dict
+    vfd: VFDSpec | None = None
+
+
+@dataclass(frozen=True)
+class ComposeSpec:
+    plant: object
+    kp: float
+    ki: float
+    scan_hz: tuple
+    schemes: tuple
+    evaluation: dict
+    certificate: dict
+    fs_hz: float = field(default=0.0)
+
+
+def _vfd(r: Reader) -> VFDSpec:
+    design = r.str("design", "wls", choices=("wls", "combined"))
+    length = r.int("length", 6, min=2)
+    n1 = r.int("n1", -1, max=0)
+    k = r.int("k", 10, min=0)
+    s_omega = r.int("s_omega", 100, min=4)
+    s_d = r.int("s_d", 100, min=1)
+    if k >= s_d:
+        raise r.error("k", f"expected K < S_d = {s_d} (D^T D is singular otherwise, seed 000 "
+                           f"Appendix B), got K = {k}")
+    edges = r.floats("band_edges", [0.32, 0.99], increasing=True)
+    if np.any(edges <= 0) or np.any(edges >= 1):
+        raise r.error("band_edges", f"expected fractions of pi strictly inside (0, 1), got "
+                                    f"{edges.tolist()}")
+    nb = edges.size + 1
+    weights = r.floats("weights", [100.0**2, 1.0, 50.0**2], nonneg=True)
+    if weights.size != nb:
+        raise r.error("weights", f"expected {nb} weights (one per band), got {weights.size}")
+    default_desired = ["one", "cos2", "zero"] if nb == 3 else ["one"] + ["zero"] * (nb - 1)
+    desired = r._get("desired", default_desired)
+    if not isinstance(desired, list) or len(desired) != nb:
+        raise r.error("desired", f"expected a list of {nb} entries (one per band), got "
+                                 f"{desired!r}")
+    for i, v in enumerate(desired):
+        ok = (isinstance(v, str) and v in _DESIRED) or (
+            isinstance(v, int | float) and not isinstance(v, bool))
+        if not ok:
+            raise r.error("desired", f"item {i}: expected a number or one of {_DESIRED}, "
+                                     f"got {v!r}")
+    bound = r.float("small_gain_bound", 0.95, positive=True, max=1.0)
+    return VFDSpec(design=design, length=length, n1=n1, k=k, s_omega=s_omega, s_d=s_d,
+                   band_edges=tuple(edges.tolist()), weights=tuple(weights.tolist()),
+                   desired=tuple(desired), small_gain_bound=bound)
+
+
+def _scheme(r: Reader) -> SchemeSpec:
+    name = r.str("name")
+    inject = r.str("inject", "reference", choices=INJECT)
+    periods = r.int("periods", 1, min=1)
+    im = r.section("internal_model")
+    kind = im.str("kind", choices=INTERNAL_MODELS)
+    internal = {"kind": kind, "kc": im.float("kc", 1.0, positive=True, below=2.0)}
+    if kind == "mrc":
+        if inject != "plant_input":
+            raise im.error("kind", "'mrc' (seed 001 eq. 7) needs inject = 'plant_input', got "
+                                   f"inject = {inject!r}")
+        internal["beta"] = im.float("beta", 0.9, nonneg=True, below=1.0)
+        cyc = im.floats("schedule_cycles", [2.5, 4.5], length=2, nonneg=True)
+        if cyc[1] < cyc[0]:
+            raise im.error("schedule_cycles", f"expected start <= end, got {cyc.tolist()}")
+        internal["schedule_cycles"] = tuple(cyc.tolist())
+    im.finish()
+
+    dl = r.section("delay")
+    dkind = dl.str("kind", choices=DELAYS)
+    delay = {"kind": dkind}
+    vfd = None
+    if dkind == "lagrange":
+        delay["order"] = dl.int("order", 3, min=1, max=8)
+    elif dkind == "thiran":
+        delay["order"] = dl.int("order", 2, min=1, max=6)
+    elif dkind == "vfd":
+        vfd = _vfd(dl)
+    dl.finish()
+
+    lp = r.section("lowpass")
+    lkind = lp.str("kind", choices=LOWPASSES)
+    low = {"kind": lkind}
+    if lkind == "family":
+        low["a"] = lp.float("a", min=0.0, max=0.5)
+        low["i"] = lp.int("i", min=1, max=20)
+    elif lkind == "fir":
+        half = lp.floats("half_taps", min_length=1)
+        low["half_taps"] = tuple(half.tolist())
+    elif lkind == "butterworth":
+        low["order"] = lp.int("order", min=1, max=10)
+        low["cutoff_hz"] = lp.float("cutoff_hz", positive=True)
+    lp.finish()
+
+    le = r.section("learning")
+    lk = le.str("kind", choices=LEARNING)
+    learn = {"kind": lk}
+    if lk == "zpetc":
+        default = "beta" if inject == "reference" else "dc"
+        learn["normalisation"] = le.str("normalisation", default, choices=("beta", "dc"))
+    else:
+        learn["taps"] = le.int("taps", 40, min=2)
+        learn["delay"] = le.int("delay", learn["taps"] // 2, min=0)
+        if learn["delay"] >= learn["taps"]:
+            raise le.error("delay", f"expected a delay below taps = {learn['taps']}, got "
+                                    f"{learn['delay']}")
+        learn["record_samples"] = le.int("record_samples", 2**17, min=64)
+        learn["frequency_samples"] = le.int("frequency_samples", 513, min=3)
+        if learn["record_samples"] < 2 * (learn["frequency_samples"] - 1):
+            raise le.error("record_samples", "expected at least one Welch segment of "
+                           f"2 (frequency_samples - 1) = {2 * (learn['frequency_samples'] - 1)} "
+                           f"samples, got {learn['record_samples']}")
+        if learn["taps"] > learn["frequency_samples"]:
+            raise le.error("taps", f"expected taps <= frequency_samples = "
+                                   f"{learn['frequency_samples']}, got {learn['taps']}")
+        learn["snr_db"] = le.float("snr_db", 60.0)
+        learn["seed"] = le.int("seed", 0, min=0)
+        learn["fit"] = le.str("fit", "joint", choices=("joint", "elementwise"))
+        learn["window"] = le.str("window", "none")
+    le.finish()
+    r.finish()
+    if lkind == "butterworth" and dkind == "vfd":
+        pass  # allowed: the IIR low-pass cascades with F(z,d)
+    return SchemeSpec(name=name, inject=inject, periods=periods, internal_model=internal,
+                      delay=delay, lowpass=low, learning=learn, vfd=vfd)
+
+
+def parse_spec(r: Reader) -> ComposeSpec:
+    """Read a ``compose`` problem (see the module docstring).
+
+    Examples
+    --------
+    >>> from synth.problem import load_problem
+    >>> p = load_problem({"task": "compose", "name": "x",
+    ...     "plant": {"kind": "discrete", "fs_hz": 50e3, "num": [0.5], "den": [1, -0.5]},
+    ...     "controller": {"kp": 0.1, "ki": 6000.0}, "scan": {"scan_hz": [1100.0]},
+    ...     "scheme": [{"name": "RC", "internal_model": {"kind": "rc"},
+    ...                 "delay": {"kind": "round"}, "lowpass": {"kind": "family", "a": 0.25,
+    ...                 "i": 1}, "learning": {"kind": "zpetc"}}]})
+    >>> p.spec.schemes[0].delay["kind"], p.spec.scan_hz
+    ('round', (1100.0,))
+    """
+    plant = parse_plant(r.section("plant"))
+    if not hasattr(plant, "fs_hz"):
+        raise r.error("plant", "expected a discrete-time plant (kind = 'discrete')")
+    kp, ki = parse_pi(c := r.section("controller"))
+    c.finish()
+    sc = r.section("scan")
+    scans = sc.floats("scan_hz", positive=True)
+    if np.any(scans >= plant.fs_hz / 2):
+        raise sc.error("scan_hz", f"expected scan frequencies below fs/2 = {plant.fs_hz / 2:g} "
+                                  f"Hz, got {scans.tolist()}")
+    sc.finish()
+    schemes = tuple(_scheme(s) for s in r.sections("scheme"))
+    if not schemes:
+        raise r.error("scheme", "expected at least one [[scheme]] table")
+    names = [s.name for s in schemes]
+    if len(set(names)) != len(names):
+        raise r.error("scheme", f"expected distinct scheme names, got {names}")
+    ev = r.optional_section("evaluation")
+    evaluation = {}
+    if ev is not None:
+        evaluation = {
+            "range_um": ev.float("range_um", 2.5, positive=True),
+            "periods": ev.int("periods", 80, min=12),
+            "steady_periods": ev.int("steady_periods", 10, min=1),
+            "reference": ev.str("reference", "sampled", choices=("sampled", "harmonics")),
+        }
+        if evaluation["steady_periods"] >= evaluation["periods"]:
+            raise ev.error("steady_periods", f"expected fewer than periods = "
+                                             f"{evaluation['periods']}, got "
+                                             f"{evaluation['steady_periods']}")
+        ev.finish()
+    ce = r.optional_section("certificate")
+    certificate = {"grid_points": 1025, "d_points": 101, "pole_check_max_states": 400}
+    if ce is not None:
+        certificate = {"grid_points": ce.int("grid_points", 1025, min=17),
+                       "d_points": ce.int("d_points", 101, min=2),
+                       "pole_check_max_states": ce.int("pole_check_max_states", 400, min=0)}
+        ce.finish()
+    return ComposeSpec(plant=plant, kp=kp, ki=ki, scan_hz=tuple(scans.tolist()),
+                       schemes=schemes, evaluation=evaluation, certificate=certificate,
+                       fs_hz=float(plant.fs_hz))
