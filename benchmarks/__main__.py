@@ -1,0 +1,85 @@
+"""``python -m benchmarks [--quick] [--only NAME ...] [--out FILE] [--list]``.
+
+Runs the selected cases (all by default), each in its own child process, prints the
+table and writes the whole run as JSON (default ``benchmarks/results.json``, git-ignored).
+"""
+
+from __future__ import annotations
+
+import argparse
+import json
+import os
+import platform
+import sys
+import time
+from datetime import UTC, datetime
+from pathlib import Path
+
+from . import cases as registry
+from .report import format_report
+from .runner import run_case
+from .targets import evaluate
+
+DEFAULT_OUT = Path(__file__).resolve().parent / "results.json"
+
+
+def _versions() -> dict:
+    from importlib.metadata import PackageNotFoundError, version
+
+    out = {"python": platform.python_version()}
+    for pkg in ("synth", "numpy", "scipy", "cvxpy", "clarabel", "numba"):
+        try:
+            out[pkg] = version(pkg)
+        except PackageNotFoundError:
+            out[pkg] = None
+    return out
+
+
+def main(argv=None) -> int:
+    ap = argparse.ArgumentParser(prog="python -m benchmarks", description=__doc__.split("\n")[0])
+    ap.add_argument("--quick", action="store_true",
+                    help="small sizes (for the smoke test); numbers are not the paper size")
+    ap.add_argument("--only", action="append", default=[], metavar="NAME",
+                    help="a case, group (baseline/solver/simulation/batch) or task; repeatable")
+    ap.add_argument("--out", type=Path, default=DEFAULT_OUT, help="JSON output path")
+    ap.add_argument("--list", action="store_true", help="list the cases and exit")
+    args = ap.parse_args(argv)
+    try:
+        selected = registry.select(args.only)
+    except ValueError as exc:
+        print(f"error: {exc}", file=sys.stderr)
+        return 2
+    if args.list:
+        for c in selected:
+            print(f"{c.name:32s} {c.group:11s} {c.task}")
+        return 0
+    meta = {"started": datetime.now(UTC).isoformat(timespec="seconds"),
+            "quick": args.quick, "only": args.only, "host": platform.node(),
+            "cpus": os.cpu_count(), "loadavg_start": list(os.getloadavg()),
+            "versions": _versions(),
+            "note": "shared machine: absolute times are noisy; ratios measured back to back "
+                    "in one process are less so"}
+    results = {}
+    t0 = time.perf_counter()
+    for c in selected:
+        print(f"[{time.perf_counter() - t0:7.1f} s] {c.name} ...", file=sys.stderr, flush=True)
+        results[c.name] = run_case(c.name, quick=args.quick, timeout_s=c.timeout_s)
+        if "error" in results[c.name]:
+            last = results[c.name]["error"].strip().splitlines()[-1]
+            print(f"    error: {last}", file=sys.stderr, flush=True)
+    meta["loadavg_end"] = list(os.getloadavg())
+    meta["seconds"] = time.perf_counter() - t0
+    run = {"meta": meta, "cases": results, "targets": evaluate(results)}
+    text = format_report(run)
+    print(text)
+    run["table"] = text
+    args.out.parent.mkdir(parents=True, exist_ok=True)
+    tmp = args.out.with_name(args.out.name + ".tmp")
+    tmp.write_text(json.dumps(run, indent=2, allow_nan=False))
+    os.replace(tmp, args.out)
+    print(f"\nwritten: {args.out}", file=sys.stderr)
+    return 1 if any("error" in r for r in results.values()) else 0
+
+
+if __name__ == "__main__":
+    raise SystemExit(main())

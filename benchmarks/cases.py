@@ -1,0 +1,136 @@
+"""The registry of benchmark cases: ``CASES[name] = Case(...)``, in run order.
+
+A case is selected by ``--only`` through its name, its group (``solver``, ``simulation``,
+``batch``, ``baseline``) or its task (``mrc_lowpass``, ...).  Tasks not present in this
+checkout (``synth.tasks.available_tasks()``) contribute no cases.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass, field
+from functools import partial
+
+__all__ = ["BATCH_ITEMS", "CASES", "Case", "select"]
+
+#: Items of the perturbed-plant batches (full, quick).
+BATCH_ITEMS = (100, 1)
+
+
+@dataclass(frozen=True)
+class Case:
+    name: str
+    group: str
+    task: str
+    fn: object = field(repr=False)
+    timeout_s: float = 1800.0
+    description: str = ""
+
+    def run(self, *, quick: bool) -> dict:
+        out = self.fn(quick=quick)
+        out.setdefault("task", self.task)
+        out.setdefault("description", self.description)
+        return out
+
+
+def _imports(quick: bool = False) -> dict:
+    """The interpreter with synth, cvxpy, Clarabel, numba and the harness imported."""
+    import time
+
+    t0 = time.perf_counter()
+    import clarabel  # noqa: F401
+    import cvxpy  # noqa: F401
+
+    import synth  # noqa: F401
+    import synth.harness  # noqa: F401
+    import synth.tasks
+
+    for name in synth.tasks.available_tasks():
+        synth.tasks.get_task(name)
+    return {"kind": "baseline", "import_s": time.perf_counter() - t0}
+
+
+def _solver(name: str, quick: bool = False) -> dict:
+    from . import solver
+
+    return getattr(solver, name)(quick)
+
+
+def _sim(builder: str, hysteresis: bool, quick: bool = False) -> dict:
+    from . import simulation
+
+    return simulation.throughput(getattr(simulation, builder), hysteresis=hysteresis,
+                                 quick=quick)
+
+
+def _crc_core(raw):
+    """A redesign of the seed's method: the beyond-seed rich R and omega_Q sweep left out."""
+    raw["rc"]["rich_R"] = False
+    raw["rc"]["q_cutoff_sweep_hz"] = []
+
+
+def _perturbed(task_file: str, workers: int, edit=None, quick: bool = False) -> dict:
+    from .batch import perturbed_plants, run_batch
+
+    n = BATCH_ITEMS[1] if quick else BATCH_ITEMS[0]
+    tables = perturbed_plants(task_file, n, edit=edit)
+    out = run_batch(tables, workers=workers, evaluate=False, stem=task_file.split(".")[0])
+    out["sweep"] = (f"{n} perturbed plants (gain +-3 %, poles +-2-3 %), one redesign each "
+                    "(--no-evaluate)")
+    if edit is _crc_core:
+        out["sweep"] += "; rich_R = false, no q_cutoff sweep (the beyond-seed extras)"
+    return out
+
+
+def _available() -> tuple[str, ...]:
+    from synth.tasks import available_tasks
+
+    return available_tasks()
+
+
+def _build() -> dict[str, Case]:
+    tasks = _available()
+    cases = [Case("baseline_imports", "baseline", "-", _imports, 300,
+                  "python + synth, cvxpy, clarabel, numba, every task module imported")]
+    for task in ("mrc_lowpass", "fir_inverse", "continuous_rc"):
+        if task in tasks:
+            cases.append(Case(f"solver_{task}", "solver", task, partial(_solver, task), 1200))
+    sims = [("seed001", "mrc_lowpass", "seed001_loop"),
+            ("seed003", "continuous_rc", "seed003_loop")]
+    for seed, task, builder in sims:
+        if task in tasks:
+            for hyst in (False, True):
+                path = "hysteresis" if hyst else "lti"
+                cases.append(Case(f"sim_{seed}_{path}", "simulation", task,
+                                  partial(_sim, builder, hyst), 600))
+    batches = [("mrc_lowpass", "mrc_lowpass.toml", None),
+               ("continuous_rc", "continuous_rc.toml", _crc_core)]
+    for task, file, edit in batches:
+        if task in tasks:
+            for w in (1, 2):
+                cases.append(Case(f"batch_{task}_w{w}", "batch", task,
+                                  partial(_perturbed, file, w, edit), 3600))
+    return {c.name: c for c in cases}
+
+
+CASES = _build()
+
+
+def select(only) -> list[Case]:
+    """Cases whose name, group or task is in ``only`` (all when ``only`` is empty).
+
+    Raises
+    ------
+    ValueError
+        A name that selects nothing.
+    """
+    if not only:
+        return list(CASES.values())
+    out = []
+    for key in only:
+        hit = [c for c in CASES.values() if key in (c.name, c.group, c.task)]
+        if not hit:
+            names = ", ".join(CASES)
+            raise ValueError(f"--only: {key!r} selects no case; cases: {names}; or a group "
+                             "(baseline, solver, simulation, batch) or a task name")
+        out += [c for c in hit if c not in out]
+    return [c for c in CASES.values() if c in out]

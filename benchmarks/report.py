@@ -1,0 +1,132 @@
+"""The printed table of a benchmark run."""
+
+from __future__ import annotations
+
+__all__ = ["format_report", "table"]
+
+
+def _f(x, spec=".3g", none="-") -> str:
+    if x is None:
+        return none
+    if isinstance(x, bool):
+        return "yes" if x else "no"
+    if isinstance(x, int | float):
+        return format(x, spec)
+    return str(x)
+
+
+def _mib(res: dict) -> str:
+    kib = res.get("peak_rss_kib")
+    return "-" if kib is None else f"{kib / 1024:.0f}"
+
+
+def table(head, rows) -> str:
+    """Left-aligned columns separated by two spaces.
+
+    Examples
+    --------
+    >>> print(table(("a", "bb"), [("1", "2"), ("333", "4")]))
+    a    bb
+    ---  --
+    1    2
+    333  4
+    """
+    rows = [tuple(str(c) for c in r) for r in rows]
+    widths = [max([len(h)] + [len(r[i]) for r in rows]) for i, h in enumerate(head)]
+    lines = ["  ".join(h.ljust(w) for h, w in zip(head, widths, strict=True)).rstrip(),
+             "  ".join("-" * w for w in widths)]
+    lines += ["  ".join(c.ljust(w) for c, w in zip(r, widths, strict=True)).rstrip()
+              for r in rows]
+    return "\n".join(lines)
+
+
+def _error_rows(results, kind):
+    return [(name, "ERROR: " + r["error"].strip().splitlines()[-1][:100])
+            for name, r in results.items()
+            if "error" in r and name.startswith(kind)]
+
+
+def format_report(run: dict) -> str:
+    """The whole report: header, one table per group, the targets."""
+    meta, results = run["meta"], run["cases"]
+    out = [f"synth benchmarks ({'quick' if meta['quick'] else 'full'} run), {meta['started']}, "
+           f"{meta['cpus']} CPUs, load average {meta['loadavg_start'][0]:.1f} at start, "
+           f"{meta['loadavg_end'][0]:.1f} at end",
+           "The machine is shared: absolute times are noisy (min of N repeats shown); ratios of "
+           "times measured back to back in one process are less so.",
+           "Peak RSS: of the case's own child process (os.wait4 ru_maxrss); for batches, the "
+           "largest single process (batch parent or one worker), not their sum."]
+    if meta["quick"]:
+        out.append("QUICK RUN: reduced sizes (not the paper's); the targets below are shown "
+                   "for the machinery only.")
+    out.append("")
+    solver = [(n, r) for n, r in results.items() if r.get("kind") == "solver"]
+    if solver:
+        out.append("Solver vs closed form (seconds, min of repeats; ratios of minima)")
+        rows = []
+        for _n, r in solver:
+            rows.append((r["task"], _f(r["closed_form"]["min_s"]), _f(r["cold"]["min_s"]),
+                         _f(r["warm"]["min_s"]), _f(r["solver_only_s"]),
+                         _f(r["ratio_cold"], ".3g"), _f(r["ratio_warm"], ".3g"),
+                         _f(r["ratio_solver_only"], ".3g"), _f(r["is_dpp"]), _mib(r)))
+        out.append(table(("task", "closed form", "cvxpy cold", "cvxpy warm", "clarabel solve",
+                          "cold/cf", "warm/cf", "solve/cf", "DPP", "peak MiB"), rows))
+        for _n, r in solver:
+            agree = ", ".join(f"{k} = {v:.2g}" for k, v in r["agreement"].items())
+            out.append(f"  {r['task']}: {r['unit']}; {r['size']}; agreement: {agree}")
+            if "fit_wt" in r:
+                fw = r["fit_wt"]
+                out.append(f"    whole outer search fit_wt: closed form "
+                           f"{fw['closed_form']['seconds']:.3g} s, cvxpy "
+                           f"{fw['cvxpy']['seconds']:.3g} s (ratio {fw['ratio']:.3g})")
+            if "design_s" in r:
+                ds = r["design_s"]
+                out.append(f"    identification {r['identification_s']:.3g} s (common); "
+                           f"closed form with cached QR {r['closed_form_qr_cached']['min_s']:.3g}"
+                           f" s; whole design without evaluation: closed form "
+                           f"{ds['closed_form']['seconds']:.3g} s, cvxpy "
+                           f"{ds['cvxpy']['seconds']:.3g} s")
+            for key in ("notes",):
+                for note in r.get(key, []):
+                    out.append(f"    note: {note}")
+    out += [f"  {n}: {e}" for n, e in _error_rows(results, "solver_")]
+    batch = [(n, r) for n, r in results.items() if r.get("kind") == "batch"]
+    if batch:
+        out += ["", "synth batch (wall seconds of the whole command, start-up included)"]
+        rows = []
+        for n, r in batch:
+            base = results.get(n.rsplit("_w", 1)[0] + "_w1", {})
+            speed = (base["total_s"] / r["total_s"] if r["workers"] != 1 and "total_s" in base
+                     else None)
+            rows.append((n, r["items"], r["workers"], _f(r["total_s"]), _f(r["per_item_s"]),
+                         f"{r['optimal_and_certified']}/{r['stored']}", _f(speed), _mib(r)))
+        out.append(table(("case", "items", "workers", "total s", "per item s",
+                          "ok/stored", "speed-up vs w1", "peak MiB"), rows))
+        seen = set()
+        for n, r in batch:
+            if r["sweep"] not in seen:
+                seen.add(r["sweep"])
+                out.append(f"  {n.rsplit('_w', 1)[0]}: {r['sweep']}")
+            for note in r.get("notes", []):
+                out.append(f"    note: {note}")
+    out += [f"  {n}: {e}" for n, e in _error_rows(results, "batch_")]
+    sims = [(n, r) for n, r in results.items() if r.get("kind") == "simulation"]
+    if sims:
+        out += ["", "Simulation throughput (synth.harness.simulate, warm: after numba compile)"]
+        rows = [(n, r["path"], r["samples"], _f(r["samples_per_s"], ".3g"),
+                 _f(r["timing"]["min_s"]), _f(r["finite"]), _mib(r)) for n, r in sims]
+        out.append(table(("case", "path", "samples", "samples/s", "seconds", "finite",
+                          "peak MiB"), rows))
+        seen = set()
+        for _n, r in sims:
+            if r["loop"] not in seen:
+                seen.add(r["loop"])
+                out.append(f"  {r['loop']}")
+    out += [f"  {n}: {e}" for n, e in _error_rows(results, "sim_")]
+    base = results.get("baseline_imports")
+    if base and "error" not in base:
+        out += ["", f"Baseline: interpreter with every module imported: peak {_mib(base)} MiB, "
+                    f"imports {base['import_s']:.2f} s"]
+    out += ["", "Targets of issue 8"]
+    out.append(table(("target", "result"), [(t["target"], t["text"]) for t in run["targets"]]))
+    return "\n".join(out)
