@@ -471,3 +471,34 @@ def test_tracking_time_simulation_matches_frequency_prediction(paper):
                 pred = 100 * np.max(np.abs(y)) / (2 * ev.amplitude)
                 got = paper.evaluation["tracking"][name]["ff_coupling_pct"][g.outputs[i]]
                 assert got == pytest.approx(pred, rel=1e-6)
+
+
+def test_weight_trades_error_between_bands():
+    # Two-objective LS invariant: raising W(k) on a band cannot raise that band's residual
+    # (the trade-off curve of ||e_A||^2 + w ||e_B||^2 is monotone in w).
+    rng = np.random.default_rng(11)
+    M, p, q = 129, 16, 8
+    omega = np.linspace(0, np.pi, M)
+    H = rng.standard_normal((M, 2, 2)) + 1j * rng.standard_normal((M, 2, 2))
+    band = omega < 1.0
+    errs = []
+    for w_band in (1.0, 10.0, 100.0):
+        w = np.where(band, w_band, 1.0)
+        f = F.fit_elementwise(omega, H, p, q, weight=w)
+        E = F.fir_response(f.taps, M) - H * np.exp(-1j * omega * q)[:, None, None]
+        errs.append(float(np.sum(np.abs(E[band]) ** 2)))
+        cv = F.fit_elementwise_cvxpy(omega, H, p, q, weight=w)
+        assert cv.objective == pytest.approx(f.objective, rel=1e-6)
+    assert errs[0] >= errs[1] >= errs[2]
+
+
+def test_weight_bands_in_problem():
+    p = synth.load_problem(small_problem(filter={"weight_bands": [[0.0, 1500.0, 10.0]]}))
+    w = p.spec.filter.weight(np.array([0.0, 1500.0, 1600.0]))
+    assert w.tolist() == [10.0, 10.0, 1.0]
+    d = synth.synthesize(p, method="closed_form", evaluate=False)
+    assert d.status == "optimal"
+    with pytest.raises(synth.ProblemError, match=r"weight_bands\[0\]: expected \[lo_hz"):
+        synth.load_problem(small_problem(filter={"weight_bands": [[0.0, 1500.0]]}))
+    with pytest.raises(synth.ProblemError, match="W\\(k\\) > 0 on at least taps = 64"):
+        synth.load_problem(small_problem(filter={"weight_bands": [[100.0, 10000.0, 0.0]]}))

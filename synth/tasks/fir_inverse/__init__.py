@@ -10,7 +10,8 @@ of a monolithic nanopositioning stage with FIR filter inversion".  The pipeline:
    regularised above ``identification.cond_max`` (with a warning);
 3. the least-squares FIR fit of each element, ``p`` taps, delay ``q`` by eq. (9),
    ``W(k) = 1`` (eq. 8-11), or -- beyond the seed -- the joint fit of the product
-   ``sum_k ||G_hat(k) F(k) - I e^{-j w_k q}||_F^2``; optional tap-energy regulariser;
+   ``sum_k ||G_hat(k) F(k) - I e^{-j w_k q}||_F^2``; optional tap-energy regulariser
+   and piecewise-constant weights ``W(k)`` (``filter.weight_bands``);
 4. windowing (eq. 12-16): Hann by default, ``"none"``, or any scipy window;
 5. evaluation on the true stand-in plant: diagonal error and cross-coupling
    reduction of ``G F``, and 20 Hz triangle tracking open loop vs feedforward
@@ -104,6 +105,7 @@ def design(problem, *, method: str = "cvxpy", solver: str = "CLARABEL", solver_o
         "fit": f.fit,
         "window": "none" if f.window is None else f.window,
         "tap_energy": f.tap_energy,
+        "weight_bands": [list(b) for b in f.weight_bands],
         "fs_hz": spec.fs_hz,
         "outputs": list(plant.outputs),
         "inputs": list(plant.inputs),

@@ -101,6 +101,7 @@ def fit_filter(spec: FIRSpec, est: Estimate, *, method: str, solver: str, solver
     """Fit (eq. 11 per element, or jointly) and window; returns ``(fit, taps, info)``."""
     f = spec.filter
     p, q = f.taps, f.delay
+    w = f.weight(est.frequency_hz)
     t0 = time.perf_counter()
     info = {}
     if f.fit == "elementwise":
@@ -108,9 +109,10 @@ def fit_filter(spec: FIRSpec, est: Estimate, *, method: str, solver: str, solver
                                frequency_hz=est.frequency_hz)
         info["regularised_frequencies"] = int(reg.sum())
         if method == "closed_form":
-            fit = fit_elementwise(est.omega, H, p, q, tap_energy=f.tap_energy)
+            fit = fit_elementwise(est.omega, H, p, q, weight=w, tap_energy=f.tap_energy)
         else:
-            fit = fit_elementwise_cvxpy(est.omega, H, p, q, tap_energy=f.tap_energy,
+            fit = fit_elementwise_cvxpy(est.omega, H, p, q, weight=w,
+                                        tap_energy=f.tap_energy,
                                         solver=solver, solver_options=solver_options)
     else:
         s = np.linalg.svd(est.G, compute_uv=False)
@@ -118,9 +120,9 @@ def fit_filter(spec: FIRSpec, est: Estimate, *, method: str, solver: str, solver
             cond = s[:, 0] / s[:, -1]
         info["regularised_frequencies"] = 0  # the joint fit inverts no G(k)
         if method == "closed_form":
-            fit = fit_joint(est.omega, est.G, p, q, tap_energy=f.tap_energy)
+            fit = fit_joint(est.omega, est.G, p, q, weight=w, tap_energy=f.tap_energy)
         else:
-            fit = fit_joint_cvxpy(est.omega, est.G, p, q, tap_energy=f.tap_energy,
+            fit = fit_joint_cvxpy(est.omega, est.G, p, q, weight=w, tap_energy=f.tap_energy,
                                   solver=solver, solver_options=solver_options)
     k = int(np.argmax(cond))
     info.update(cond_max=float(cond[k]), cond_max_frequency_hz=float(est.frequency_hz[k]),

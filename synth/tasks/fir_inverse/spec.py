@@ -19,6 +19,7 @@
 
     [filter]           # eq. (8)-(16)
     taps = 400; delay = "eq9"; window = "hann"; fit = "elementwise"; tap_energy = 0.0
+    weight_bands = [[0.0, 1500.0, 10.0]]   # optional W(k) (eq. 11): [lo_hz, hi_hz, weight]
 
     [evaluation]
     band_hz = [0.0, 1500.0]; diag_tolerance_db = 1.0; min_reduction_db = 50.0
@@ -77,6 +78,16 @@ class FilterSpec:
     window: object  # None, a name, or a (name, parameter...) tuple for scipy
     fit: str
     tap_energy: float
+    weight_bands: tuple = ()  # ((lo_hz, hi_hz, w), ...): W(k) = w inside, 1 elsewhere
+
+    def weight(self, frequency_hz) -> np.ndarray | None:
+        """``W(k)`` on a grid (``None`` for the seed's ``W(k) = 1``); later bands win."""
+        if not self.weight_bands:
+            return None
+        w = np.ones(len(frequency_hz))
+        for lo, hi, val in self.weight_bands:
+            w[(frequency_hz >= lo) & (frequency_hz <= hi)] = val
+        return w
 
 
 @dataclass(frozen=True)
@@ -260,9 +271,29 @@ def parse_spec(r: Reader) -> FIRSpec:
     wparam = rf.floats("window_parameters", None)
     wname = rf.str("window", "hann")
     window = parse_window(wname if wparam is None else (wname, *wparam.tolist()), rf, "window")
+    bands = []
+    for i, row in enumerate(rf.matrix("weight_bands", [])):
+        key = f"weight_bands[{i}]"
+        if row.size != 3:
+            raise rf.error(key, f"expected [lo_hz, hi_hz, weight], got {row.size} numbers")
+        lo, hi, val = (float(x) for x in row)
+        if not 0 <= lo < hi <= fs / 2:
+            raise rf.error(key, f"expected 0 <= lo_hz < hi_hz <= fs/2 = {fs / 2:g}, "
+                                f"got [{lo:g}, {hi:g}]")
+        if val < 0:
+            raise rf.error(key, f"expected a non-negative weight, got {val:g}")
+        bands.append((lo, hi, val))
+    if bands:
+        grid_hz = np.arange(m_grid) * fs / (2 * (m_grid - 1))
+        positive = int(np.count_nonzero(FilterSpec(p, q, None, "elementwise", 0.0,
+                                                   tuple(bands)).weight(grid_hz) > 0))
+        if positive < p:
+            raise rf.error("weight_bands", f"expected W(k) > 0 on at least taps = {p} of the "
+                                           f"{m_grid} frequency samples, got {positive}")
     filt = FilterSpec(taps=p, delay=q, window=window, fit=rf.str("fit", "elementwise",
                                                                   choices=FITS),
-                      tap_energy=rf.float("tap_energy", 0.0, nonneg=True))
+                      tap_energy=rf.float("tap_energy", 0.0, nonneg=True),
+                      weight_bands=tuple(bands))
     rf.finish()
 
     re_ = r.section("evaluation")
