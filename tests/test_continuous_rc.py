@@ -23,7 +23,7 @@ from synth.tasks.continuous_rc import core
 from synth.tasks.continuous_rc.damping import tune_law
 from synth.tasks.continuous_rc.delay import bbd_clock_hz, optimal_delta
 from synth.tasks.continuous_rc.digital import delay_split, thiran
-from synth.tasks.continuous_rc.rcfit import dense_scalar_kT, inner_socp, jt_curve
+from synth.tasks.continuous_rc.rcfit import dense_scalar_kT, fit_wt, inner_socp, jt_curve
 
 ROOT = Path(__file__).resolve().parents[1] / "problems"
 PI_FILE = ROOT / "continuous_rc.toml"
@@ -37,7 +37,8 @@ def pi_design():
 
 @functools.cache
 def i_design():
-    return synth.synthesize(I_FILE, evaluate=False)
+    # the closed-form method end to end (the dense (k_T, omega_T) search of Fig. 11)
+    return synth.synthesize(I_FILE, method="closed_form", evaluate=False)
 
 
 @pytest.fixture(scope="module")
@@ -122,17 +123,20 @@ def test_optimum_is_a_minimum_of_the_grid_surface(pi):
     # Fig. 11: no point of an exhaustive (k_T, omega_T) grid beats the optimum
     grid = pi.artifacts["grid"]
     ks = np.linspace(0.0, 1.0, 101)
-    best = min(jt_curve(grid, ks, 2 * np.pi * f).min() for f in np.linspace(300, 1000, 36))
+    best = min(jt_curve(grid, ks, 2 * np.pi * f).min() for f in np.linspace(300, 1000, 71))
     assert pi.values["J_T"] <= best + 1e-9
 
 
-def test_closed_form_method_agrees():
-    d = synth.synthesize(PI_FILE, method="closed_form", evaluate=False)
-    p = pi_design()
-    assert d.certificate.passed
-    assert d.values["J_T"] == pytest.approx(p.values["J_T"], rel=1e-6)
-    assert d.values["omega_T_rad_s"] == pytest.approx(p.values["omega_T_rad_s"], rel=1e-3)
-    assert d.values["k_T"] == pytest.approx(p.values["k_T"], rel=1e-3)
+def test_closed_form_method_agrees(pi):
+    # the dense (k_T, omega_T) search and the SOCP + outer search find the same optimum
+    s = pi.problem.spec
+    d = fit_wt(pi.artifacts["grid"], omega_T_range_hz=s.omega_T_range_hz, k_T_range=s.k_T_range,
+               omega_T_points=s.omega_T_grid, method="closed_form", k_T_points=s.k_T_grid)
+    assert d.J_T == pytest.approx(pi.values["J_T"], rel=1e-6)
+    assert d.omega_T_rad_s == pytest.approx(pi.values["omega_T_rad_s"], rel=1e-3)
+    assert d.k_T == pytest.approx(pi.values["k_T"], rel=1e-3)
+    i = i_design()
+    assert i.method == "closed_form" and i.status == "optimal" and i.certificate.passed
 
 
 @pytest.mark.parametrize("which, k_ref, f_ref", [

@@ -41,7 +41,7 @@ def evaluate(spec: CRCSpec, values: dict) -> tuple[dict, dict]:
     runs = [(f, ev["linear_range_um"], None) for f in ev["scan_hz"]]
     runs += [(x["scan_hz"], x["linear_range_um"], x["k_T"]) for x in ev["extra"]]
     grid = rc_grid(spec, ki, float(values["omega_c_rad_s"]), design_grid(spec), wq)
-    tracking, bbd, loops = [], [], {}
+    tracking, bbd, loops, pi_runs = [], [], {}, {}
     for f_p, lin, k_over in runs:
         k_T = k_design if k_over is None else k_over
         r = r_tf(k_T, float(values["omega_T_rad_s"]), spec.q_order, wq)
@@ -52,8 +52,10 @@ def evaluate(spec: CRCSpec, values: dict) -> tuple[dict, dict]:
         periods = max(ev["window_periods"] + 1, int(np.ceil(ev["duration_s"] * f_p)))
         rc = run_scan(loop, f_p, lin, ev["h"], periods=periods,
                       window_periods=ev["window_periods"])
-        pi = run_scan(base, f_p, lin, ev["h"], periods=periods,
-                      window_periods=ev["window_periods"])
+        if (f_p, lin) not in pi_runs:  # PI alone does not depend on k_T
+            pi_runs[(f_p, lin)] = run_scan(base, f_p, lin, ev["h"], periods=periods,
+                                           window_periods=ev["window_periods"])
+        pi = pi_runs[(f_p, lin)]
         row = {"f_p_hz": f_p, "linear_range_um": lin, "k_T": k_T,
                "k_T_source": "design" if k_over is None else "problem file (Table 5)",
                "J_T": float(jt_curve(grid, k_T, float(values["omega_T_rad_s"]))[0]),
