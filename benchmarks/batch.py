@@ -17,6 +17,7 @@ from __future__ import annotations
 
 import json
 import os
+import resource
 import subprocess
 import sys
 import tempfile
@@ -123,10 +124,12 @@ def run_batch(tables, *, workers: int, evaluate: bool, stem: str, method: str = 
                "--workers", str(workers), "--force", "--quiet", "--method", method]
         if not evaluate:
             cmd.append("--no-evaluate")
+        before = resource.getrusage(resource.RUSAGE_CHILDREN)
         t0 = time.perf_counter()
         proc = subprocess.run(cmd, capture_output=True, text=True, timeout=timeout_s,
                               env={**os.environ, "PYTHONWARNINGS": "ignore"})
         total = time.perf_counter() - t0
+        after = resource.getrusage(resource.RUSAGE_CHILDREN)
         stored = sorted(out.glob("*.json"))
         ok = 0
         seconds = []
@@ -140,5 +143,6 @@ def run_batch(tables, *, workers: int, evaluate: bool, stem: str, method: str = 
             "evaluate": evaluate, "total_s": total, "per_item_s": total / n,
             "stored": len(stored), "optimal_and_certified": int(ok),
             "design_seconds_sum": float(np.sum(seconds)) if seconds else None,
+            "cpu_s": (after.ru_utime + after.ru_stime) - (before.ru_utime + before.ru_stime),
             "exit_code": proc.returncode,
             "stderr_tail": proc.stderr[-600:] if proc.returncode not in (0, 1) else ""}

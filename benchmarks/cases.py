@@ -44,9 +44,14 @@ def _imports(quick: bool = False) -> dict:
     import synth.harness  # noqa: F401
     import synth.tasks
 
+    failed = {}
     for name in synth.tasks.available_tasks():
-        synth.tasks.get_task(name)
-    return {"kind": "baseline", "import_s": time.perf_counter() - t0}
+        try:
+            synth.tasks.get_task(name)
+        except Exception as exc:  # a task being written by someone else: report, go on
+            failed[name] = f"{type(exc).__name__}: {exc}"
+    return {"kind": "baseline", "import_s": time.perf_counter() - t0,
+            "tasks": list(synth.tasks.available_tasks()), "import_failures": failed}
 
 
 def _solver(name: str, quick: bool = False) -> dict:

@@ -53,7 +53,8 @@ def format_report(run: dict) -> str:
            f"{meta['cpus']} CPUs, load average {meta['loadavg_start'][0]:.1f} at start, "
            f"{meta['loadavg_end'][0]:.1f} at end",
            "The machine is shared: absolute times are noisy (min of N repeats shown); ratios of "
-           "times measured back to back in one process are less so.",
+           "times measured back to back in one process are less so.  (cpu): the same from "
+           "process CPU time, which waiting for a core does not inflate.",
            "Peak RSS: of the case's own child process (os.wait4 ru_maxrss); for batches, the "
            "largest single process (batch parent or one worker), not their sum."]
     if meta["quick"]:
@@ -67,10 +68,12 @@ def format_report(run: dict) -> str:
         for _n, r in solver:
             rows.append((r["task"], _f(r["closed_form"]["min_s"]), _f(r["cold"]["min_s"]),
                          _f(r["warm"]["min_s"]), _f(r["solver_only_s"]),
-                         _f(r["ratio_cold"], ".3g"), _f(r["ratio_warm"], ".3g"),
-                         _f(r["ratio_solver_only"], ".3g"), _f(r["is_dpp"]), _mib(r)))
+                         f"{_f(r['ratio_cold'])} ({_f(r.get('ratio_cold_cpu'))})",
+                         f"{_f(r['ratio_warm'])} ({_f(r.get('ratio_warm_cpu'))})",
+                         _f(r["ratio_solver_only"]), _f(r["is_dpp"]), _mib(r)))
         out.append(table(("task", "closed form", "cvxpy cold", "cvxpy warm", "clarabel solve",
-                          "cold/cf", "warm/cf", "solve/cf", "DPP", "peak MiB"), rows))
+                          "cold/cf (cpu)", "warm/cf (cpu)", "solve/cf", "DPP", "peak MiB"),
+                         rows))
         for _n, r in solver:
             agree = ", ".join(f"{k} = {v:.2g}" for k, v in r["agreement"].items())
             out.append(f"  {r['task']}: {r['unit']}; {r['size']}; agreement: {agree}")
@@ -99,8 +102,9 @@ def format_report(run: dict) -> str:
             speed = (base["total_s"] / r["total_s"] if r["workers"] != 1 and "total_s" in base
                      else None)
             rows.append((n, r["items"], r["workers"], _f(r["total_s"]), _f(r["per_item_s"]),
-                         f"{r['optimal_and_certified']}/{r['stored']}", _f(speed), _mib(r)))
-        out.append(table(("case", "items", "workers", "total s", "per item s",
+                         _f(r.get("cpu_s")), f"{r['optimal_and_certified']}/{r['stored']}",
+                         _f(speed), _mib(r)))
+        out.append(table(("case", "items", "workers", "total s", "per item s", "cpu s",
                           "ok/stored", "speed-up vs w1", "peak MiB"), rows))
         seen = set()
         for n, r in batch:
@@ -113,10 +117,11 @@ def format_report(run: dict) -> str:
     sims = [(n, r) for n, r in results.items() if r.get("kind") == "simulation"]
     if sims:
         out += ["", "Simulation throughput (synth.harness.simulate, warm: after numba compile)"]
-        rows = [(n, r["path"], r["samples"], _f(r["samples_per_s"], ".3g"),
-                 _f(r["timing"]["min_s"]), _f(r["finite"]), _mib(r)) for n, r in sims]
-        out.append(table(("case", "path", "samples", "samples/s", "seconds", "finite",
-                          "peak MiB"), rows))
+        rows = [(n, r["path"], r["samples"], _f(r["samples_per_s"]),
+                 _f(r.get("samples_per_cpu_s")), _f(r["timing"]["min_s"]), _f(r["finite"]),
+                 _mib(r)) for n, r in sims]
+        out.append(table(("case", "path", "samples", "samples/s (wall)", "per cpu s",
+                          "seconds", "finite", "peak MiB"), rows))
         seen = set()
         for _n, r in sims:
             if r["loop"] not in seen:

@@ -24,7 +24,8 @@ ROOT = Path(__file__).resolve().parent.parent
 
 def run_case(name: str, *, quick: bool, timeout_s: float) -> dict:
     """Run case ``name`` in a fresh interpreter; returns its result plus ``peak_rss_kib``,
-    ``wall_s`` and ``returncode`` (``error`` when it failed or timed out)."""
+    ``wall_s``, ``cpu_s`` (user + system, the child and its waited-for children) and
+    ``returncode`` (``error`` when it failed or timed out)."""
     fd, result_path = tempfile.mkstemp(prefix=f"bench-{name}-", suffix=".json")
     os.close(fd)
     cmd = [sys.executable, "-m", "benchmarks.child", name, "--result", result_path]
@@ -57,5 +58,6 @@ def run_case(name: str, *, quick: bool, timeout_s: float) -> dict:
         result = {"error": f"timed out after {timeout_s:g} s"}
     elif proc.returncode != 0 and "error" not in result:
         result["error"] = f"exit code {proc.returncode}"
-    result.update(peak_rss_kib=int(usage.ru_maxrss), wall_s=wall, returncode=proc.returncode)
+    result.update(peak_rss_kib=int(usage.ru_maxrss), wall_s=wall,
+                  cpu_s=usage.ru_utime + usage.ru_stime, returncode=proc.returncode)
     return result

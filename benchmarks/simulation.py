@@ -99,5 +99,6 @@ def throughput(builder, *, hysteresis: bool, quick: bool = False) -> dict:
             "path": "hysteresis" if hysteresis else "LTI",
             "samples": n, "timing": dict(t),
             "samples_per_s": n / t["min_s"],
+            "samples_per_cpu_s": n / t["min_cpu_s"] if t["min_cpu_s"] > 0 else None,
             "finite": bool(np.all(np.isfinite(e))),
             "max_abs_error": float(np.max(np.abs(e)))}

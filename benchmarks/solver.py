@@ -42,9 +42,14 @@ def _load(name: str, edit=None):
     return load_problem(raw, source=str(PROBLEMS / name))
 
 
+def _ratio(a, b):
+    return a / b if b > 0 else None
+
+
 def solver_summary(closed, cold, warm, solver_seconds, *, unit: str, size: str,
                    agreement: dict, extra: dict | None = None, dpp: bool) -> dict:
-    """The common result layout of a solver case (times in seconds, ratios of minima)."""
+    """The common result layout of a solver case (times in seconds, ratios of minima; the
+    ``*_cpu`` ratios use process CPU time instead of wall time)."""
     cf = closed["min_s"]
     return {
         "kind": "solver",
@@ -58,6 +63,8 @@ def solver_summary(closed, cold, warm, solver_seconds, *, unit: str, size: str,
         "ratio_cold": cold["min_s"] / cf,
         "ratio_warm": warm["min_s"] / cf,
         "ratio_solver_only": solver_seconds / cf if solver_seconds is not None else None,
+        "ratio_cold_cpu": _ratio(cold["min_cpu_s"], closed["min_cpu_s"]),
+        "ratio_warm_cpu": _ratio(warm["min_cpu_s"], closed["min_cpu_s"]),
         "agreement": agreement,
         **(extra or {}),
     }

@@ -20,6 +20,7 @@ import benchmarks.timing
 import benchmarks.tomlwrite
 from benchmarks.batch import perturbed_plants
 from benchmarks.cases import BATCH_ITEMS, CASES, select
+from benchmarks.simulation import seed001_loop, throughput
 from benchmarks.targets import TARGETS, Target, evaluate
 from benchmarks.tomlwrite import dumps
 from synth import load_problem
@@ -31,7 +32,7 @@ ROOT = Path(__file__).resolve().parent.parent
 def quick_run(tmp_path_factory):
     out = tmp_path_factory.mktemp("bench") / "results.json"
     cmd = [sys.executable, "-m", "benchmarks", "--quick", "--only", "solver_mrc_lowpass",
-           "--only", "sim_seed001_lti", "--only", "batch_mrc_lowpass_w1", "--out", str(out)]
+           "--only", "batch_mrc_lowpass_w1", "--out", str(out)]
     proc = subprocess.run(cmd, cwd=ROOT, capture_output=True, text=True, timeout=600)
     assert proc.returncode == 0, proc.stderr[-2000:]
     return proc, json.loads(out.read_text())
@@ -39,7 +40,7 @@ def quick_run(tmp_path_factory):
 
 def test_quick_run_writes_json_and_table(quick_run):
     proc, run = quick_run
-    assert set(run["cases"]) == {"solver_mrc_lowpass", "sim_seed001_lti", "batch_mrc_lowpass_w1"}
+    assert set(run["cases"]) == {"solver_mrc_lowpass", "batch_mrc_lowpass_w1"}
     assert run["meta"]["quick"] is True
     assert "Targets of issue 8" in proc.stdout and proc.stdout.strip() in run["table"] + "\n"
     for name, res in run["cases"].items():
@@ -62,10 +63,13 @@ def test_quick_solver_case(quick_run):
     assert res["agreement"]["max_abs_a_difference"] < 1e-6
 
 
-def test_quick_simulation_case(quick_run):
-    res = quick_run[1]["cases"]["sim_seed001_lti"]
-    assert res["finite"] is True and res["path"] == "LTI"
+@pytest.mark.parametrize("hysteresis", [False, True])
+def test_quick_simulation_case(hysteresis):
+    # in this process (the numba kernel is cached): the machinery, not the speed
+    res = throughput(seed001_loop, hysteresis=hysteresis, quick=True)
+    assert res["finite"] is True and res["path"] == ("hysteresis" if hysteresis else "LTI")
     assert res["samples_per_s"] == pytest.approx(res["samples"] / res["timing"]["min_s"])
+    json.dumps(res, allow_nan=False)
 
 
 def test_quick_batch_case(quick_run):
@@ -80,8 +84,9 @@ def test_quick_targets_cover_every_target(quick_run):
     rows = quick_run[1]["targets"]
     assert [r["target"] for r in rows] == [t.name for t in TARGETS]
     assert {r["status"] for r in rows} <= {"met", "missed", "not measured"}
-    sim = next(r for r in rows if r["case"] == "sim_seed001_lti")
-    assert sim["value"] == quick_run[1]["cases"]["sim_seed001_lti"]["samples_per_s"]
+    run = quick_run[1]["cases"]
+    for r in rows:  # the two cases run are named by no target: each says why it is missing
+        assert r["case"] not in run and r["text"] == "not measured (case not run)"
 
 
 @pytest.mark.parametrize(("op", "value", "status", "factor"), [
