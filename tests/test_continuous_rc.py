@@ -166,6 +166,23 @@ def test_rich_r_beats_butterworth(pi):
     assert pi.certificate["rich_rc_robust_stability"].margin > 0
 
 
+def test_rich_r_wider_q_tracks_better(pi):
+    # beyond the seed: the rich R keeps J_T <= J_T*(Butterworth, 2 kHz) at a wider omega_Q,
+    # and the wider Q lowers the steady-state error of every scan (here >= 1.5x)
+    wide = pi.values["rich_wider_q"]
+    assert wide["q_cutoff_hz"] > pi.problem.spec.q_cutoff_hz
+    assert pi.certificate["rich_wide_q_rc_robust_stability"].value <= pi.values["J_T"] + 1e-3
+    rows = pi.evaluation["rich_wider_q_tracking"]
+    assert rows and all(r["rmse_vs_butterworth"] >= 1.5 for r in rows)
+
+
+def test_paper_k_T_rows_report_J_T(pi):
+    # Table 5 used k_T = 0.45 and 0.35; under this file's (conservative) w_G, k_T = 0.45 at
+    # the designed omega_T gives J_T > 1 (not certified robust) and 0.35 gives J_T < 1
+    j = {r["k_T"]: r["J_T"] for r in pi.evaluation["tracking"] if r["k_T_source"] != "design"}
+    assert j[0.45] > 1.0 > j[0.35]
+
+
 def test_certify_round_trip(pi):
     d = json.loads(json.dumps(pi.to_dict()))
     again = synth.tasks.get_task("continuous_rc").certify(pi.problem, d["design"])

@@ -81,6 +81,7 @@ def design_values(spec: CRCSpec, *, method: str, solver: str, solver_options=Non
         values.update({"Q": _tf_dict(q), "R": _tf_dict(r), "W_T": _tf_dict(wt)})
     values["rich_R"] = None
     values["q_cutoff_sweep"] = []
+    values["rich_wider_q"] = None
     if spec.rich_R and fit.k_T is not None:
         rich, j_rich, res = rich_r_socp(grid, solver=solver, solver_options=solver_options)
         values["rich_R"] = None if rich is None else {**_tf_dict(rich), "J_T": j_rich,
@@ -92,10 +93,15 @@ def design_values(spec: CRCSpec, *, method: str, solver: str, solver_options=Non
             f2 = fit_wt(g2, omega_T_range_hz=spec.omega_T_range_hz, k_T_range=spec.k_T_range,
                         omega_T_points=spec.omega_T_grid, method="closed_form",
                         k_T_points=spec.k_T_grid)
-            _, j2, _ = rich_r_socp(g2, solver=solver, solver_options=solver_options)
+            r2, j2, _ = rich_r_socp(g2, solver=solver, solver_options=solver_options)
             values["q_cutoff_sweep"].append({"q_cutoff_hz": fq, "J_T_butterworth": f2.J_T,
                                              "k_T": f2.k_T, "omega_T_rad_s": f2.omega_T_rad_s,
-                                             "J_T_rich": j2})
+                                             "J_T_rich": j2,
+                                             "rich_R": None if r2 is None else _tf_dict(r2)})
+        # the widest omega_Q at which the rich R keeps the Butterworth design's J_T*
+        ok = [x for x in values["q_cutoff_sweep"]
+              if x["J_T_rich"] is not None and x["J_T_rich"] <= fit.J_T]
+        values["rich_wider_q"] = max(ok, key=lambda x: x["q_cutoff_hz"]) if ok else None
     values["delta_s"] = [
         {"f_p_hz": f, "delta_s": optimal_delta(f, spec.q_order, wq,
                                                linear_range_um=spec.delay_linear_range_um,
@@ -143,4 +149,12 @@ def certificate(spec: CRCSpec, values: dict) -> Certificate:
         checks.append(check_from_values(
             "rich_rc_robust_stability", a + b, bound=1.0, frequency_hz=f,
             description="eq. (14) for the richer R(s) (free numerator over the poles of Q)"))
+    wide = values.get("rich_wider_q")
+    if wide and wide.get("rich_R"):
+        g2 = rc_grid(spec, ki, wc, w, 2 * np.pi * float(wide["q_cutoff_hz"]))
+        a, b = g2.terms(ContinuousTF(wide["rich_R"]["num"], wide["rich_R"]["den"]).freqresp(w))
+        checks.append(check_from_values(
+            "rich_wide_q_rc_robust_stability", a + b, bound=1.0, frequency_hz=f,
+            description=f"eq. (14) for the richer R(s) with omega_Q = 2 pi "
+                        f"{float(wide['q_cutoff_hz']):g} rad/s"))
     return Certificate(tuple(checks))

@@ -5,7 +5,7 @@ from __future__ import annotations
 import numpy as np
 
 from ...harness.certify import verification_grid
-from ...lti import butterworth
+from ...lti import ContinuousTF, butterworth
 from .core import design_grid, g_bar, rc_grid
 from .delay import bbd_clock_hz, optimal_delta
 from .digital import _tustin, build_loop, run_scan
@@ -69,7 +69,30 @@ def evaluate(spec: CRCSpec, values: dict) -> tuple[dict, dict]:
                     "f_cp_hz": bbd_clock_hz(tau, ev["bbd_stages"]),
                     "f_cp_no_offset_hz": bbd_clock_hz(1.0 / f_p, ev["bbd_stages"])})
         loops[(f_p, lin, k_T)] = loop
+    wide = values.get("rich_wider_q")
+    rich_tracking = []
+    if wide and wide.get("rich_R"):
+        # beyond the seed: the rich R at the wider omega_Q, same scans (27 um), same law
+        wq2 = 2 * np.pi * float(wide["q_cutoff_hz"])
+        q2 = butterworth(spec.q_order, wq2)
+        r2 = ContinuousTF(wide["rich_R"]["num"], wide["rich_R"]["den"])
+        for f_p in ev["scan_hz"]:
+            lin = ev["linear_range_um"]
+            delta = optimal_delta(f_p, spec.q_order, wq2, linear_range_um=lin, h=ev["h"])
+            loop = build_loop(gb, kp, ki, fs, q=q2, r=r2, total_delay_s=1.0 / f_p - delta,
+                              thiran_order=ev["thiran_order"])
+            periods = max(ev["window_periods"] + 1, int(np.ceil(ev["duration_s"] * f_p)))
+            rc = run_scan(loop, f_p, lin, ev["h"], periods=periods,
+                          window_periods=ev["window_periods"])
+            base_row = next(t for t in tracking if t["f_p_hz"] == f_p
+                            and t["linear_range_um"] == lin and t["k_T_source"] == "design")
+            rich_tracking.append({"f_p_hz": f_p, "linear_range_um": lin,
+                                  "f_Q_khz": wq2 / 2 / np.pi / 1e3, "delta_s": delta,
+                                  **{k: rc[k] for k in _KEYS}, "diverged": rc["diverged"],
+                                  "rmse_vs_butterworth": (base_row["rmse_um"] / rc["rmse_um"]
+                                                          if rc["rmse_um"] else None)})
     evaluation = {"implementation": ev["implementation"], "fs_hz": fs, "tracking": tracking,
+                  "rich_wider_q_tracking": rich_tracking,
                   "bbd": bbd, "bbd_stages": ev["bbd_stages"],
                   "digital_rc_stability": digital_rc_stability(base, q, r_tf(
                       k_design, float(values["omega_T_rad_s"]), spec.q_order, wq), fs,
