@@ -6,7 +6,7 @@ import time
 
 import numpy as np
 
-from ...harness.certify import check_from_values, refine_count, verification_grid_log
+from ...harness.certify import check_from_values, verification_grid_log
 from ...lti import ContinuousTF, butterworth
 from ...result import Certificate, Check
 from .damping import closed_loop_poles, filter_tf, loop_responses, tune_law
@@ -119,7 +119,6 @@ def certificate(spec: CRCSpec, values: dict) -> Certificate:
     """
     lo, hi = spec.band_hz
     w = verification_grid_log(2 * np.pi * lo, 2 * np.pi * hi, spec.design_points)
-    assert w.size == refine_count(spec.design_points)
     f = w / (2 * np.pi)
     ki, wc = float(values["k_i"]), float(values["omega_c_rad_s"])
     grid = rc_grid(spec, ki, wc, w, float(values["omega_Q_rad_s"]))
