@@ -154,14 +154,6 @@ def test_export_tables(paper):
     assert meta["delay"] == 200 and meta["fs_hz"] == 20000.0
 
 
-def test_plot(paper):
-    import matplotlib.pyplot as plt
-
-    fig = paper.plot()
-    assert len(fig.axes) == 12  # 3x3 responses (Fig. 4) + 3 tracking panels (Fig. 6)
-    plt.close(fig)
-
-
 # ------------------------------------------------------------------ invariants (small sizes)
 
 
@@ -172,6 +164,14 @@ def small_problem(**changes) -> dict:
     for section, values in changes.items():
         raw[section].update(values)
     return raw
+
+
+def test_plot():
+    import matplotlib.pyplot as plt
+
+    fig = synth.synthesize(small_problem(), method="closed_form").plot()
+    assert len(fig.axes) == 12  # 3x3 responses (Fig. 4) + 3 tracking panels (Fig. 6)
+    plt.close(fig)
 
 
 def test_stand_in_features():

@@ -29,10 +29,16 @@ def product_response(plant, taps, q: int, n_grid: int):
     return omega, G, T
 
 
+def _smax(M) -> np.ndarray:
+    """Largest singular value of each matrix of a stack, via ``eigvalsh(M^H M)``."""
+    gram = np.conj(np.swapaxes(M, -1, -2)) @ M
+    return np.sqrt(np.maximum(np.linalg.eigvalsh(gram)[..., -1], 0.0))
+
+
 def first_resonance(omega, G) -> int:
     """Index of the first resonance: the lowest local maximum of ``s_max(G)`` that
     stands 6 dB above its DC value (the lowest lightly damped mode)."""
-    s = np.linalg.svd(G, compute_uv=False)[:, 0]
+    s = _smax(G)
     peaks = np.flatnonzero((s[1:-1] > s[:-2]) & (s[1:-1] >= s[2:]) & (s[1:-1] > 2 * s[0])) + 1
     return int(peaks[0]) if peaks.size else int(np.argmax(s))
 
@@ -68,7 +74,7 @@ def product_metrics(plant, taps, q: int, band_hz, n_grid: int) -> dict:
                 name = f"{plant.outputs[i]}<-{plant.inputs[j]}"
                 pairs[name] = float(20 * np.log10(abs(G[k1, i, j]) / abs(GF[k1, i, j])))
     E = T - np.eye(n)[None]
-    smax = np.linalg.norm(E[inb], ord=2, axis=(1, 2))
+    smax = _smax(E[inb])
     return {
         "diag_error_db": float(d[worst].max()),
         "diag_error_frequency_hz": float(f[worst]),
