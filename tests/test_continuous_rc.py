@@ -68,7 +68,7 @@ def test_jc_tuning_reproduces_table2(path, ki_ref, fc_ref):
     assert t.J_C <= t.grid_J_C                       # refinement never worse than the grid
 
 
-def test_jc_truncation_insensitive_above_2khz():
+def test_jc_truncation_insensitive_between_5_and_10khz():
     # Documented truncation: the optimum moves < 0.1 % between 5 and 10 kHz upper limits
     s = load_problem(PI_FILE).spec
     a = tune_law(s.plant, "PI", 1.0, 2, ki_range=s.ki_range, cutoff_range_hz=s.cutoff_range_hz,
