@@ -502,3 +502,21 @@ def test_weight_bands_in_problem():
         synth.load_problem(small_problem(filter={"weight_bands": [[0.0, 1500.0]]}))
     with pytest.raises(synth.ProblemError, match="W\\(k\\) > 0 on at least taps = 64"):
         synth.load_problem(small_problem(filter={"weight_bands": [[100.0, 10000.0, 0.0]]}))
+
+
+def test_fits_on_the_exact_response_bound_what_identification_can_give():
+    # README claim: on the exact plant response (no ETFE error) the Hann-windowed
+    # element-wise fit is limited by the window's taper bias (~54 dB, ~0.46 dB at p = 400),
+    # while the joint fit reaches ~76 dB and ~0.01 dB.  Bounds leave ~1 dB either side.
+    from synth.tasks.fir_inverse.evaluate import product_metrics
+
+    g = synth.load_problem(PROBLEM).spec.plant
+    omega = np.pi * np.arange(4001) / 4000
+    G = g.frequency_response(omega)
+    elem = F.fit_elementwise(omega, np.linalg.inv(G), 400, 200)
+    m_h = product_metrics(g, F.window_taps(elem.taps, 200, "hann"), 200, (0, 1500), 32001)
+    assert 53.0 < m_h["cross_coupling_reduction_db"] < 55.0
+    assert 0.4 < m_h["diag_error_db"] < 0.5
+    m_j = product_metrics(g, F.fit_joint(omega, G, 400, 200).taps, 200, (0, 1500), 32001)
+    assert m_j["cross_coupling_reduction_db"] > 74.0
+    assert m_j["diag_error_db"] < 0.02
