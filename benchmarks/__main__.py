@@ -1,4 +1,4 @@
-"""``python -m benchmarks [--quick] [--only NAME ...] [--out FILE] [--list]``.
+"""``python -m benchmarks [--quick] [--only NAME ...] [--out FILE] [--merge FILE] [--list]``.
 
 Runs the selected cases (all by default), each in its own child process, prints the
 table and writes the whole run as JSON (default ``benchmarks/results.json``, git-ignored).
@@ -42,6 +42,9 @@ def main(argv=None) -> int:
     ap.add_argument("--only", action="append", default=[], metavar="NAME",
                     help="a case, group (baseline/solver/simulation/batch) or task; repeatable")
     ap.add_argument("--out", type=Path, default=DEFAULT_OUT, help="JSON output path")
+    ap.add_argument("--merge", type=Path, default=None, metavar="FILE",
+                    help="an earlier results JSON: its cases not run now are carried over "
+                         "(marked with that run's start time; targets see both)")
     ap.add_argument("--list", action="store_true", help="list the cases and exit")
     args = ap.parse_args(argv)
     try:
@@ -69,6 +72,20 @@ def main(argv=None) -> int:
             print(f"    error: {last}", file=sys.stderr, flush=True)
     meta["loadavg_end"] = list(os.getloadavg())
     meta["seconds"] = time.perf_counter() - t0
+    if args.merge is not None:
+        prev = json.loads(args.merge.read_text())
+        if prev["meta"].get("quick") != args.quick:
+            print("error: --merge: the earlier run was "
+                  f"{'quick' if prev['meta'].get('quick') else 'full'}", file=sys.stderr)
+            return 2
+        carried = {n: {**r, "from_run": prev["meta"]["started"]}
+                   for n, r in prev["cases"].items() if n not in results}
+        meta["merged_from"] = {"file": str(args.merge), "started": prev["meta"]["started"],
+                               "cases": list(carried)}
+        results = {**carried, **results}
+        order = list(registry.CASES)
+        results = dict(sorted(results.items(),
+                              key=lambda kv: order.index(kv[0]) if kv[0] in order else 999))
     run = {"meta": meta, "cases": results, "targets": evaluate(results)}
     text = format_report(run)
     print(text)

@@ -57,6 +57,11 @@ def format_report(run: dict) -> str:
            "process CPU time, which waiting for a core does not inflate.",
            "Peak RSS: of the case's own child process (os.wait4 ru_maxrss); for batches, the "
            "largest single process (batch parent or one worker), not their sum."]
+    if meta.get("merged_from"):
+        m = meta["merged_from"]
+        out.append(f"Cases carried over from the run of {m['started']}: "
+                   f"{', '.join(m['cases']) or 'none'} (each ratio is still of one run's "
+                   "numbers).")
     if meta["quick"]:
         out.append("QUICK RUN: reduced sizes (not the paper's); the targets below are shown "
                    "for the machinery only.")
