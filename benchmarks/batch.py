@@ -31,7 +31,7 @@ from .solver import PROBLEMS
 from .tomlwrite import dumps
 
 __all__ = ["perturb_continuous", "perturb_discrete", "perturbed_plants", "run_batch",
-           "write_sweep"]
+           "scan_sweep", "write_sweep"]
 
 
 def _perturb_factor(coef, rng, radius_pct: float, angle_pct: float):
@@ -110,6 +110,24 @@ def perturbed_plants(task_file: str, count: int, *, seed: int = 8, edit=None) ->
     for k in range(count):
         t = perturb(raw, rng)
         t["name"] = f"{raw['name']}-perturbed-{k}"
+        tables.append(t)
+    return tables
+
+
+def scan_sweep(task_file: str, scans_hz, *, one_file: bool = False) -> list[dict]:
+    """Copies of ``problems/<task_file>`` that differ only in ``evaluation.scan_hz``: one
+    file per scan frequency, or (``one_file``) a single file holding all of them."""
+    raw = tomllib.loads((PROBLEMS / task_file).read_text())
+    scans = [float(f) for f in scans_hz]
+    if one_file:
+        t = json.loads(json.dumps(raw))
+        t["evaluation"]["scan_hz"] = scans
+        return [t]
+    tables = []
+    for k, f in enumerate(scans):
+        t = json.loads(json.dumps(raw))
+        t["evaluation"]["scan_hz"] = [f]
+        t["name"] = f"{raw['name']}-scan-{k}"
         tables.append(t)
     return tables
 

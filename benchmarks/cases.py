@@ -14,6 +14,10 @@ __all__ = ["BATCH_ITEMS", "CASES", "Case", "select"]
 
 #: Items of the perturbed-plant batches (full, quick).
 BATCH_ITEMS = (100, 1)
+#: Scan frequencies of the fractional-RC sweep (full, quick), and their range (Hz): seed 000
+#: Table II spans 100 - 1587.3 Hz.
+VFD_SCANS = (1000, 2)
+VFD_SCAN_RANGE_HZ = (100.0, 1587.3)
 
 
 @dataclass(frozen=True)
@@ -86,6 +90,27 @@ def _perturbed(task_file: str, workers: int, edit=None, quick: bool = False) -> 
     return out
 
 
+def _scans(workers: int, one_file: bool = False, quick: bool = False) -> dict:
+    import numpy as np
+
+    from .batch import run_batch, scan_sweep
+
+    n = VFD_SCANS[1] if quick else VFD_SCANS[0]
+    scans = np.geomspace(*VFD_SCAN_RANGE_HZ, n)
+    tables = scan_sweep("fractional_rc.toml", scans, one_file=one_file)
+    out = run_batch(tables, workers=workers, evaluate=True, stem="fractional_rc")
+    lo, hi = VFD_SCAN_RANGE_HZ
+    if one_file:
+        out["sweep"] = (f"one problem file holding {n} scan frequencies ({lo:g}-{hi:g} Hz, "
+                        "geometric): design once, certify, evaluate each")
+        out["scans"] = n
+        out["per_scan_s"] = out["total_s"] / n
+    else:
+        out["sweep"] = (f"{n} problem files differing only in the scan frequency ({lo:g}-{hi:g} "
+                        "Hz, geometric), evaluated")
+    return out
+
+
 def _available() -> tuple[str, ...]:
     from synth.tasks import available_tasks
 
@@ -96,10 +121,10 @@ def _build() -> dict[str, Case]:
     tasks = _available()
     cases = [Case("baseline_imports", "baseline", "-", _imports, 300,
                   "python + synth, cvxpy, clarabel, numba, every task module imported")]
-    for task in ("mrc_lowpass", "fir_inverse", "continuous_rc"):
+    for task in ("vfd", "mrc_lowpass", "fir_inverse", "continuous_rc"):
         if task in tasks:
             cases.append(Case(f"solver_{task}", "solver", task, partial(_solver, task), 1200))
-    sims = [("seed001", "mrc_lowpass", "seed001_loop"),
+    sims = [("seed000", "vfd", "seed000_loop"), ("seed001", "mrc_lowpass", "seed001_loop"),
             ("seed003", "continuous_rc", "seed003_loop")]
     for seed, task, builder in sims:
         if task in tasks:
@@ -114,6 +139,11 @@ def _build() -> dict[str, Case]:
             for w in (1, 2):
                 cases.append(Case(f"batch_{task}_w{w}", "batch", task,
                                   partial(_perturbed, file, w, edit), 3600))
+    if "vfd" in tasks:
+        for w in (1, 2):
+            cases.append(Case(f"batch_vfd_scans_w{w}", "batch", "vfd", partial(_scans, w),
+                              3600))
+        cases.append(Case("batch_vfd_onefile", "batch", "vfd", partial(_scans, 1, True), 1800))
     return {c.name: c for c in cases}
 
 

@@ -14,7 +14,7 @@ import numpy as np
 from .solver import _load
 from .timing import best_of
 
-__all__ = ["seed001_loop", "seed003_loop", "throughput"]
+__all__ = ["seed000_loop", "seed001_loop", "seed003_loop", "throughput"]
 
 
 def seed001_loop(quick: bool = False):
@@ -42,6 +42,32 @@ def seed001_loop(quick: bool = False):
     n_states = loop.plant.A.shape[0] + loop.controller.A.shape[0]
     return loop, ref, hyst, (f"seed 001 MRC, fs = {sp.fs_hz:g} Hz, N = {period}, "
                              f"{n_states} states, q = (z^-1 + 2 + z)/4")
+
+
+def seed000_loop(quick: bool = False):
+    """Seed 000 FDFRC loop (Fig. 1) at 50 kHz, 1100 Hz scan (N = 45.45: floor 45 delay
+    points and F(z, d = 0.45) from the closed-form WLS design), with the task's loop builder;
+    the Coleman-Hodgdon operator for the 2.5 um range (12.5 % width, seed 001 Fig. 8).
+    """
+    from synth.harness import ColemanHodgdon
+    from synth.harness.signals import triangle
+    from synth.tasks.vfd import wls
+    from synth.tasks.vfd.schemes import LoopSetup, scheme_filter
+
+    spec = _load("fractional_rc.toml").spec
+    st = LoopSetup(spec)
+    G = wls.g_closed_form(spec.filter)
+    scan = 1100.0
+    n_period = spec.fs_hz / scan
+    filt = scheme_filter("FDFRC", n_period, q_taps=spec.q_taps, G=G, n1_vfd=spec.filter.n1,
+                         lagrange_order=spec.lagrange_order)
+    loop = st.plugin_loop(filt)
+    rng = spec.evaluation["range_um"] if spec.evaluation else 2.5
+    ref = triangle(rng, scan, spec.fs_hz, 11)  # 11 periods of 45.45 samples: 500 samples
+    hyst = ColemanHodgdon.default(input_amplitude=0.5 * rng / abs(spec.plant.dcgain()))
+    n_states = loop.plant.A.shape[0] + loop.controller.A.shape[0]
+    return loop, ref, hyst, (f"seed 000 FDFRC, fs = {spec.fs_hz:g} Hz, N = {n_period:.2f} "
+                             f"(delay {filt.delay}, d = {filt.d:.2f}), {n_states} states")
 
 
 def seed003_loop(quick: bool = False):

@@ -7,8 +7,9 @@ For each task the measured *unit* is the part of the design where the two method
 * ``cold`` -- build the CVXPY problem, compile it (``Problem.solve`` canonicalises) and
   solve it, from nothing (a new ``cp.Problem`` each time);
 * ``warm`` -- re-solve a problem built once with ``cp.Parameter`` s (``is_dpp()`` checked):
-  new parameter values, ``Problem.solve`` again (cvxpy re-applies the cached
-  parametrised canonicalisation);
+  assign the parameter values of the instance (prepared beforehand, untimed; where that
+  preparation is not trivial its cost is reported apart) and call ``Problem.solve`` again
+  (cvxpy re-applies its cached parametrised canonicalisation, Clarabel solves from scratch);
 * ``solver_only`` -- what Clarabel itself reports (``problem.solver_stats.solve_time``)
   for the warm solves.
 
@@ -27,7 +28,7 @@ import numpy as np
 
 from .timing import best_of
 
-__all__ = ["PROBLEMS", "continuous_rc", "fir_inverse", "mrc_lowpass", "solver_summary"]
+__all__ = ["PROBLEMS", "continuous_rc", "fir_inverse", "mrc_lowpass", "solver_summary", "vfd"]
 
 PROBLEMS = Path(__file__).resolve().parent.parent / "problems"
 SOLVER = "CLARABEL"
@@ -138,6 +139,97 @@ def mrc_lowpass(quick: bool = False) -> dict:
 
 
 # --------------------------------------------------------------------------------------------
+# vfd (seed 000): the WLS design of F(z, d), eq. (6-16)
+# --------------------------------------------------------------------------------------------
+
+
+def _vfd_quick(raw):
+    raw["filter"]["s_omega"] = 40
+    raw["filter"]["s_d"] = 40
+
+
+def vfd(quick: bool = False) -> dict:
+    """The WLS ``G`` of seed 000 (L = 6, K = 10, S_omega = S_d = 100).
+
+    Closed form: the task's ``g_closed_form`` (QR of ``D``, lstsq).  Cold: the task's
+    ``g_cvxpy`` (reduction, 66 x 66 QR compression, problem, solve, error evaluation).
+    Warm: the same 66-unknown compressed problem built once with its right-hand side ``c``
+    as a parameter; the reduction that produces ``c`` for an instance is reported apart
+    (``warm_data``: it is the closed form's own work).
+    """
+    from scipy.linalg import solve_triangular
+
+    from synth.solve import solve
+    from synth.tasks.vfd import wls
+
+    problem = _load("fractional_rc.toml", _vfd_quick if quick else None)
+    spec = problem.spec.filter
+    repeats = 3 if quick else 7
+
+    def closed():
+        return wls.g_closed_form(spec)
+
+    def cold():
+        return wls.g_cvxpy(spec, solver=SOLVER)
+
+    cold()  # untimed: first-call costs
+
+    def data():
+        a, b, qd, rd, const = wls._reduced(spec)
+        k1 = spec.k + 1
+        qm, rm = np.linalg.qr(np.kron(a, np.eye(k1)))
+        target = b.reshape(-1)
+        c = qm.T @ target
+        return rm, c, rd, const + float(np.sum(target ** 2) - np.sum(c ** 2))
+
+    t_data = best_of(data, repeats)
+    rm, c, rd, const_ls = t_data.value
+    h = cp.Variable(rm.shape[1])
+    cpar = cp.Parameter(c.size)
+    prob = cp.Problem(cp.Minimize(cp.sum_squares(rm @ h - cpar) / max(const_ls, 1e-300)))
+    dpp = prob.is_dpp()
+    solver_seconds = []
+
+    def warm():
+        cpar.value = c
+        res = solve(prob, solver=SOLVER, context="bench vfd warm WLS")
+        solver_seconds.append(res.solver_seconds)
+        return solve_triangular(rd, h.value.reshape(spec.length, spec.k + 1).T, lower=False).T
+
+    cpar.value = 1.001 * c
+    solve(prob, solver=SOLVER, context="bench vfd compile")
+
+    def cold_problem():  # the cvxpy part of cold alone: build, compile, solve on given data
+        hh = cp.Variable(rm.shape[1])
+        pr = cp.Problem(cp.Minimize(cp.sum_squares(rm @ hh - c) / max(const_ls, 1e-300)))
+        return solve(pr, solver=SOLVER, context="bench vfd cold problem")
+
+    t_cold_problem = best_of(cold_problem, repeats)
+    t_cf = best_of(closed, repeats * 3)
+    t_cold = best_of(cold, repeats)
+    t_warm = best_of(warm, repeats)
+    g_cf = t_cf.value
+    e_cf = wls.wls_error(g_cf, spec)
+    e_cold = t_cold.value.objective
+    e_warm = wls.wls_error(t_warm.value, spec)
+    return solver_summary(
+        t_cf, t_cold, t_warm, min(solver_seconds),
+        unit="WLS F(z, d) coefficients G, eq. (6-16)",
+        size=f"L = {spec.length}, K = {spec.k}, S_omega = {spec.s_omega}, S_d = {spec.s_d} "
+             f"({(spec.s_omega + 1) * (spec.s_d + 1)} grid points, "
+             f"{spec.length * (spec.k + 1)} unknowns)",
+        agreement={"relative_objective_cold": abs(e_cold - e_cf) / e_cf,
+                   "relative_objective_warm": abs(e_warm - e_cf) / e_cf},
+        dpp=dpp,
+        extra={"warm_data": dict(t_data), "cold_status": t_cold.value.status,
+               "cold_problem_only": dict(t_cold_problem),
+               "notes": [f"cold = data ({t_data['min_s']:.3g} s: reduction + 66-column QR) "
+                         f"+ cvxpy build/compile/solve on those data "
+                         f"({t_cold_problem['min_s']:.3g} s) + the task's verification-grid "
+                         "set-up and error evaluation"]})
+
+
+# --------------------------------------------------------------------------------------------
 # fir_inverse (seed 004): the element-wise least-squares FIR fit, eq. (11)
 # --------------------------------------------------------------------------------------------
 
@@ -153,9 +245,10 @@ def fir_inverse(quick: bool = False) -> dict:
 
     Both cold paths start without the task's cached QR factorisation of the basis (cleared
     before each repeat), so each factorises the ``2M x p`` basis once.  Warm re-solves a
-    problem built once with the compressed right-hand side ``C = Q_1^T B`` as a parameter,
-    as a redesign from new measurements on the same grid would (the rotation of the new
-    ``B`` by the cached reflectors is timed with it).
+    problem built once with the compressed right-hand side ``C = Q_1^T B`` as a parameter
+    (what a redesign from new measurements on the same grid changes); the data of the new
+    instance are prepared untimed, and their cost (the rotation ``Q^T B`` with the cached
+    reflectors) is reported apart as ``warm_data``.
     """
     import time
 
@@ -195,14 +288,15 @@ def fir_inverse(quick: bool = False) -> dict:
     solver_seconds = []
 
     def warm():
-        _, C_new, rest_new = fitmod._compressed(omega, H, p, q, np.ones(omega.size), 0.0)
-        Cp.value = C_new
+        Cp.value = C  # new parameter values (assigned again: a new problem instance to cvxpy)
         res = solve(prob, solver=SOLVER, context="bench fir_inverse warm LS")
         solver_seconds.append(res.solver_seconds)
         return np.asarray(T.value).T.reshape(fitmod_shape)
 
-    Cp.value = C
+    Cp.value = 1.001 * C
     solve(prob, solver=SOLVER, context="bench fir_inverse compile")  # compile once
+    t_data = best_of(lambda: fitmod._compressed(omega, H, p, q, np.ones(omega.size), 0.0),
+                     repeats)
     t_cf = best_of(closed, repeats, setup=clear)
     t_cached = best_of(closed, repeats)
     t_cold = best_of(cold, repeats, setup=clear)
@@ -227,7 +321,7 @@ def fir_inverse(quick: bool = False) -> dict:
                    / scale,
                    "relative_taps_warm": float(np.linalg.norm(t_warm.value - taps_cf)) / scale},
         dpp=dpp,
-        extra={"closed_form_qr_cached": dict(t_cached),
+        extra={"closed_form_qr_cached": dict(t_cached), "warm_data": dict(t_data),
                "identification_s": t_ident,
                "design_s": design})
 
