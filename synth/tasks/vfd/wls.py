@@ -1,0 +1,296 @@
+"""The LP FIR variable-fractional-delay filter ``F(z, d)`` (seed 000 eq. 1-16) and its designs.
+
+``F(z, d) = sum_{n=N1}^{N2} sum_{k=0}^{K} g(n, k) d^k z^-n`` approximates
+``H(omega, d) = A(omega) e^{-j omega d}`` on ``omega_i = i pi/S_omega``, ``d_j = j/S_d``.
+With ``R, I, P, Q`` of eq. (9-12) and ``D = [d_j^k]`` the weighted least-squares error is
+(eq. 13-14)
+
+.. math::  E(G) = \\|R - P G D^T\\|_F^2 + \\|I - Q G D^T\\|_F^2 .
+
+Three solutions of the same problem:
+
+* :func:`g_paper` -- eq. (16) as printed, with the explicit inverses of ``P^T P + Q^T Q``
+  and ``D^T D`` (``cond(D^T D) ~ 4.5e14`` for K = 10, S_d = 100: it lands above the optimum);
+* :func:`g_closed_form` -- QR of ``D = Q_d R_d``: with ``H = G R_d^T`` the problem splits
+  into ``min ||[P; Q] H - [R; I] Q_d||`` (lstsq), then ``G = H R_d^{-T}`` (triangular solve);
+* :func:`g_cvxpy` -- the same reduced objective in CVXPY, plus what only the convex form
+  gives: ``|F| <= b(omega)`` (``max_gain``, or the small-gain condition (21) as a bound)
+  enforced on the verification grid by an exact active-set refinement, and the minimax
+  (weighted Chebyshev) objective.
+"""
+
+from __future__ import annotations
+
+import time
+from dataclasses import dataclass
+
+import cvxpy as cp
+import numpy as np
+from scipy.linalg import solve_triangular
+
+from ...harness.certify import refine_count
+from ...solve import solve
+from .spec import FilterSpec
+
+__all__ = ["design_grid", "verification_grids", "desired_magnitude", "wls_matrices",
+           "wls_error", "minimax_error", "g_paper", "g_closed_form", "g_cvxpy", "vfd_taps",
+           "vfd_response", "CvxResult", "D_FACTOR"]
+
+#: Verification grid density in d (the omega factor is the harness's DENSITY = 8).
+D_FACTOR = 4
+
+
+def design_grid(spec: FilterSpec) -> tuple[np.ndarray, np.ndarray]:
+    """``omega_i = i pi / S_omega`` and ``d_j = j / S_d`` (seed 000 eq. 6)."""
+    return (np.arange(spec.s_omega + 1) * np.pi / spec.s_omega,
+            np.arange(spec.s_d + 1) / spec.s_d)
+
+
+def verification_grids(spec: FilterSpec) -> tuple[np.ndarray, np.ndarray]:
+    """8x denser in omega and 4x in d than :func:`design_grid` (same end points)."""
+    return (np.linspace(0.0, np.pi, refine_count(spec.s_omega + 1)),
+            np.linspace(0.0, 1.0, refine_count(spec.s_d + 1, D_FACTOR)))
+
+
+def desired_magnitude(spec: FilterSpec, omega) -> tuple[np.ndarray, np.ndarray]:
+    """``A(omega)`` and ``W(omega)`` per band (Sec. II-D).
+
+    A band is ``[edge_{b-1}, edge_b)`` in fractions of ``pi`` (the last one closed).
+    ``"q"`` is ``|q(e^{j omega})| = cos^2(omega/2)`` of ``q(z) = 0.25 z^-1 + 0.5 + 0.25 z``.
+
+    Examples
+    --------
+    >>> from synth.tasks.vfd.spec import FilterSpec
+    >>> s = FilterSpec(6, -1, 10, 100, 100, (0.32, 0.99), (1e4, 1.0, 2500.0),
+    ...                ("unity", "q", "zero"))
+    >>> a, w = desired_magnitude(s, np.pi * np.array([0.0, 0.5, 1.0]))
+    >>> a.round(6).tolist(), w.tolist()
+    [[1.0, 0.5, 0.0], [10000.0, 1.0, 2500.0]]
+    """
+    omega = np.asarray(omega, dtype=float)
+    band = np.searchsorted(np.asarray(spec.band_edges) - 1e-12, omega / np.pi, side="right")
+    a = np.empty(omega.shape)
+    for b, kind in enumerate(spec.desired):
+        m = band == b
+        if kind == "unity":
+            a[m] = 1.0
+        elif kind == "zero":
+            a[m] = 0.0
+        elif kind == "q":
+            a[m] = np.cos(omega[m] / 2) ** 2
+        else:
+            a[m] = float(kind)
+    return a, np.asarray(spec.weights, dtype=float)[band]
+
+
+def wls_matrices(spec: FilterSpec):
+    """``R, I, P, Q, D`` of seed 000 eq. (9-12)."""
+    om, d = design_grid(spec)
+    a, w = desired_magnitude(spec, om)
+    sw = np.sqrt(w)
+    n = np.arange(spec.n1, spec.n2 + 1)
+    R = (sw * a)[:, None] * np.cos(np.outer(om, d))
+    I = (sw * a)[:, None] * np.sin(np.outer(om, d))  # noqa: E741 (the seed's name)
+    P = sw[:, None] * np.cos(np.outer(om, n))
+    Q = sw[:, None] * np.sin(np.outer(om, n))
+    D = d[:, None] ** np.arange(spec.k + 1)
+    return R, I, P, Q, D
+
+
+def vfd_taps(G, d: float) -> np.ndarray:
+    """``f_n(d) = sum_k g(n, k) d^k``, ``n = N1..N2`` (seed 000 eq. 3).
+
+    Examples
+    --------
+    >>> vfd_taps(np.array([[0.0, 1.0], [1.0, -1.0]]), 0.25).tolist()   # 0.25 z + 0.75
+    [0.25, 0.75]
+    """
+    G = np.asarray(G, dtype=float)
+    return G @ (float(d) ** np.arange(G.shape[1]))
+
+
+def vfd_response(G, n1: int, omega, d) -> np.ndarray:
+    """``F(e^{j omega}, d)`` on a grid, shape ``(len(omega), len(d))`` (seed 000 eq. 4).
+
+    Examples
+    --------
+    >>> G = np.array([[0.0, 1.0], [1.0, -1.0]])          # F = d z + (1 - d): linear interp.
+    >>> bool(np.allclose(vfd_response(G, -1, [0.0], [0.3]), 1.0))
+    True
+    """
+    G = np.asarray(G, dtype=float)
+    omega = np.atleast_1d(np.asarray(omega, dtype=float))
+    d = np.atleast_1d(np.asarray(d, dtype=float))
+    n = np.arange(n1, n1 + G.shape[0])
+    return np.exp(-1j * np.outer(omega, n)) @ G @ (d[None, :] ** np.arange(G.shape[1])[:, None])
+
+
+def _errors(G, spec: FilterSpec) -> np.ndarray:
+    om, d = design_grid(spec)
+    a, w = desired_magnitude(spec, om)
+    h = a[:, None] * np.exp(-1j * np.outer(om, d))
+    return np.sqrt(w)[:, None] * (vfd_response(G, spec.n1, om, d) - h)
+
+
+def wls_error(G, spec: FilterSpec) -> float:
+    """``E(G)`` of seed 000 eq. (6), evaluated from ``F`` directly on the design grid."""
+    return float(np.sum(np.abs(_errors(G, spec)) ** 2))
+
+
+def minimax_error(G, spec: FilterSpec) -> float:
+    """``max_{i,j} W^{1/2}(omega_i) |F(e^{j omega_i}, d_j) - H(omega_i, d_j)|``."""
+    return float(np.max(np.abs(_errors(G, spec))))
+
+
+def g_paper(spec: FilterSpec) -> np.ndarray:
+    """Eq. (16) exactly as printed: ``(P^T P + Q^T Q)^-1 (P^T R + Q^T I) D (D^T D)^-1``."""
+    R, I, P, Q, D = wls_matrices(spec)  # noqa: E741
+    return np.linalg.inv(P.T @ P + Q.T @ Q) @ (P.T @ R + Q.T @ I) @ D @ np.linalg.inv(D.T @ D)
+
+
+def _reduced(spec: FilterSpec):
+    """``[P; Q]``, ``[R; I] Q_d``, ``Q_d``, ``R_d`` and ``||[R; I](1 - Q_d Q_d^T)||^2``."""
+    R, I, P, Q, D = wls_matrices(spec)  # noqa: E741
+    qd, rd = np.linalg.qr(D)
+    a = np.vstack([P, Q])
+    rhs = np.vstack([R, I])
+    b = rhs @ qd
+    const = float(np.sum(rhs ** 2) - np.sum(b ** 2))
+    return a, b, qd, rd, const
+
+
+def g_closed_form(spec: FilterSpec) -> np.ndarray:
+    """The WLS optimum by QR of ``D`` and least squares (numerically sound form of eq. 16)."""
+    a, b, _, rd, _ = _reduced(spec)
+    h = np.linalg.lstsq(a, b, rcond=None)[0]
+    return solve_triangular(rd, h.T, lower=False).T
+
+
+@dataclass
+class CvxResult:
+    """Outcome of :func:`g_cvxpy`: ``G`` (None unless solved), status, objective, timing."""
+
+    G: np.ndarray | None
+    status: str
+    objective: float | None
+    seconds: float
+    solver_seconds: float
+    iterations: int
+    constraint_points: int
+    max_violation: float | None
+
+
+def _rows(omega, n, q, iw, jd):
+    c = np.cos(np.outer(omega[iw], n))
+    s = np.sin(np.outer(omega[iw], n))
+    qq = q[jd]
+    return ((c[:, :, None] * qq[:, None, :]).reshape(iw.size, -1),
+            -(s[:, :, None] * qq[:, None, :]).reshape(iw.size, -1))
+
+
+def g_cvxpy(spec: FilterSpec, *, solver: str = "CLARABEL", solver_options=None,
+            objective: str = "wls", bound=None, tol: float = 1e-9,
+            max_iterations: int = 30) -> CvxResult:
+    """WLS or minimax design of ``G`` in CVXPY, optionally with ``|F| <= bound(omega)``.
+
+    Parameters
+    ----------
+    spec : FilterSpec
+    solver, solver_options
+        Passed to :func:`synth.solve.solve`.
+    objective : {"wls", "minimax"}
+    bound : callable, optional
+        ``omega -> b(omega)``; the constraint ``|F(e^{j omega}, d)| <= b(omega)`` is imposed
+        at the verification-grid points where it is violated (local maxima in omega for each
+        d), re-solved until the worst violation is ``<= tol`` (an exact active-set refinement
+        on the grid the certificate uses).
+    tol : float
+    max_iterations : int
+
+    Returns
+    -------
+    CvxResult
+
+    Notes
+    -----
+    With ``D = Q_d R_d`` and ``H = G R_d^T``, ``F(e^{j omega}, d) = e(omega)^T H q(d)`` with
+    ``q(d) = R_d^{-T} [d^k]`` (the rows of ``Q_d`` on the design grid), and eq. (13-14)
+    become ``||P H - R Q_d||^2 + ||Q H - I Q_d||^2 + const`` (DESIGN.md): 66 unknowns, solved
+    to ``optimal`` by Clarabel where the literal ``sum_squares(R - P @ G @ D.T)`` fails.
+    """
+    t_all = time.perf_counter()
+    a, b, qd, rd, const = _reduced(spec)
+    L, k1 = spec.length, spec.k + 1
+    n = np.arange(spec.n1, spec.n2 + 1)
+    # least-squares rows in vec(H) (C order: H[n, k]); further QR-reduced to 66 x 66
+    big = np.kron(a, np.eye(k1))
+    target = b.reshape(-1)
+    qm, rm = np.linalg.qr(big)
+    c = qm.T @ target
+    const_ls = const + float(np.sum(target ** 2) - np.sum(c ** 2))
+    h_ls = solve_triangular(rm, c)
+    e0 = max(const_ls, 1e-300)
+    h = cp.Variable(L * k1)
+    cons = []
+    if objective == "wls":
+        obj = cp.sum_squares(rm @ h - c) / e0
+    elif objective == "minimax":
+        om, d = design_grid(spec)
+        a_des, w = desired_magnitude(spec, om)
+        iw, jd = (x.ravel() for x in np.meshgrid(np.arange(om.size), np.arange(d.size),
+                                                 indexing="ij"))
+        ar, ai = _rows(om, n, qd, iw, jd)
+        sw = np.sqrt(w)[iw]
+        tr = sw * a_des[iw] * np.cos(om[iw] * d[jd])
+        ti = -sw * a_des[iw] * np.sin(om[iw] * d[jd])
+        t = cp.Variable()
+        obj = t
+        cons.append(cp.SOC(t * np.ones(iw.size),
+                           cp.vstack([sw[:, None] * ar @ h - tr, sw[:, None] * ai @ h - ti]),
+                           axis=0))
+    else:
+        raise ValueError(f"objective: expected 'wls' or 'minimax', got {objective!r}")
+    omv, dv = verification_grids(spec)
+    qv = solve_triangular(rd, (dv[:, None] ** np.arange(k1)).T, trans="T", lower=False).T
+    cv, sv = np.cos(np.outer(omv, n)), np.sin(np.outer(omv, n))
+
+    def fabs(hv):
+        hm = hv.reshape(L, k1)
+        return np.hypot(cv @ hm @ qv.T, sv @ hm @ qv.T)
+
+    bv = None if bound is None else np.asarray(bound(omv), dtype=float)[:, None]
+    active = np.zeros((omv.size, dv.size), bool)
+    hv = h_ls
+    it, solver_s, viol_max, res = 0, 0.0, None, None
+    while True:
+        extra = []
+        if bv is not None:
+            v = fabs(hv) - bv
+            viol_max = float(v.max())
+            if res is not None and (viol_max <= tol or it >= max_iterations):
+                break
+            lm = np.zeros_like(active)
+            lm[1:-1] = (v[1:-1] >= v[:-2]) & (v[1:-1] >= v[2:])
+            lm[0], lm[-1] = v[0] >= v[1], v[-1] >= v[-2]
+            new = lm & (v > 0)
+            if res is not None and not np.any(new & ~active):
+                break
+            active |= new
+            iw, jd = np.nonzero(active)
+            if iw.size:
+                br, bi = _rows(omv, n, qv, iw, jd)
+                extra = [cp.SOC(bv[iw, 0], cp.vstack([br @ h, bi @ h]), axis=0)]
+        elif res is not None:
+            break
+        res = solve(cp.Problem(cp.Minimize(obj), cons + extra), solver=solver,
+                    solver_options=solver_options, context="vfd F(z,d) design")
+        solver_s += res.solver_seconds or 0.0
+        it += 1
+        if not res.success:
+            return CvxResult(None, res.status, None, time.perf_counter() - t_all, solver_s, it,
+                             int(active.sum()), viol_max)
+        hv = h.value
+    G = solve_triangular(rd, hv.reshape(L, k1).T, lower=False).T
+    value = wls_error(G, spec) if objective == "wls" else minimax_error(G, spec)
+    return CvxResult(G, res.status, value, time.perf_counter() - t_all, solver_s, it,
+                     int(active.sum()), viol_max)
