@@ -101,11 +101,11 @@ def _weights(weight, m_grid: int) -> np.ndarray:
     return w
 
 
-def _elementwise_system(omega, H, p, q, weight):
-    """Real-stacked, weighted eq. (10)-(11): ``A`` (2M x p) and ``B`` (2M x n^2)."""
+def _elementwise_rhs(omega, H, q, weight):
+    """Real-stacked, weighted right-hand sides of eq. (10)-(11): ``B`` (2M x n^2)."""
     sw = np.sqrt(weight)[:, None]
     b = sw * (H.reshape(len(omega), -1) * np.exp(-1j * omega * q)[:, None])
-    return _stacked_basis(omega, p, weight), np.vstack([b.real, b.imag])
+    return np.vstack([b.real, b.imag])
 
 
 def _stacked_basis(omega, p, weight):
@@ -115,6 +115,7 @@ def _stacked_basis(omega, p, weight):
 
 
 _QR_CACHE: dict = {}
+_QR_CACHE_BYTES = 200e6  # least recently used factorisations are dropped beyond this
 
 
 def _qr(omega, p, weight, tap_energy):
@@ -124,14 +125,16 @@ def _qr(omega, p, weight, tap_energy):
     window, another plant estimate) reuse the factorisation.
     """
     key = (len(omega), float(omega[-1]), p, hash(weight.tobytes()), float(tap_energy))
-    if key not in _QR_CACHE:
-        A = _stacked_basis(omega, p, weight)
-        if tap_energy > 0:
-            A = np.vstack([A, np.sqrt(tap_energy) * np.eye(p)])
-        (qr, tau), r = linalg.qr(A, mode="raw", check_finite=False)
-        if len(_QR_CACHE) >= 4:
-            _QR_CACHE.pop(next(iter(_QR_CACHE)))
-        _QR_CACHE[key] = (qr, tau, np.triu(r[:p, :p]))
+    if key in _QR_CACHE:
+        _QR_CACHE[key] = _QR_CACHE.pop(key)  # most recently used last
+        return _QR_CACHE[key]
+    A = _stacked_basis(omega, p, weight)
+    if tap_energy > 0:
+        A = np.vstack([A, np.sqrt(tap_energy) * np.eye(p)])
+    (qr, tau), r = linalg.qr(A, mode="raw", check_finite=False)
+    _QR_CACHE[key] = (qr, tau, np.triu(r[:p, :p]))
+    while len(_QR_CACHE) > 1 and sum(v[0].nbytes for v in _QR_CACHE.values()) > _QR_CACHE_BYTES:
+        _QR_CACHE.pop(next(iter(_QR_CACHE)))
     return _QR_CACHE[key]
 
 
@@ -147,7 +150,7 @@ def _apply_qt(qr, tau, B):
 
 def _compressed(omega, H, p, q, weight, tap_energy):
     """``R`` (p x p), ``C = (Q^T B)[:p]`` and the residual rows ``(Q^T B)[p:]``."""
-    _, B = _elementwise_system(omega, H, p, q, weight)
+    B = _elementwise_rhs(omega, H, q, weight)
     if tap_energy > 0:
         B = np.vstack([B, np.zeros((p, B.shape[1]))])
     qr, tau, R = _qr(omega, p, weight, tap_energy)
