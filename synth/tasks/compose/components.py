@@ -354,7 +354,7 @@ def _vfd_filter(spec, scheme, learning, baseline, period, factor_fn, solver, sol
             raise ProblemError(f"the combined F(z,d) design is {res['status']}: no filter of "
                                f"length {v.length} meets small_gain_bound = "
                                f"{v.small_gain_bound}", key=f"scheme[{scheme.name}].delay")
-        out = (res["G"], {k: res[k] for k in ("status", "objective", "rounds",
+        out = (res["G"], {k: res[k] for k in ("status", "objective", "rounds", "converged",
                                                "constrained_points", "worst", "seconds")}
                | {"design": "combined"})
     if cache is not None:

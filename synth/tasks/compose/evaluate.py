@@ -2,7 +2,8 @@
 
 The reference is seed 000's triangle of ``range_um`` peak to peak, sampled
 (``reference = "sampled"``, :func:`synth.harness.triangle`) or built from its odd harmonics
-below Nyquist (``"harmonics"``).  The steady-state error of the simulation over the last
+below Nyquist (``"harmonics"``; the first ``harmonics`` of them when given -- seed 001 Sec.
+IV-B uses seven).  The steady-state error of the simulation over the last
 ``steady_periods`` is reported beside its prediction
 
 .. math::  e_{rms}^2 = \\sum_k |S(e^{j\\omega_k})|^2 |R_k|^2 / 2 ,
@@ -29,8 +30,14 @@ def reference(ev: dict, scan_hz: float, fs_hz: float, periods: int) -> np.ndarra
     """The evaluation reference over ``periods`` periods."""
     if ev["reference"] == "sampled":
         return triangle(ev["range_um"], scan_hz, fs_hz, periods)
-    n_odd = int((fs_hz / 2 / scan_hz + 1) // 2)
-    return triangle_from_harmonics(ev["range_um"], scan_hz, fs_hz, periods, max(n_odd, 1))
+    return triangle_from_harmonics(ev["range_um"], scan_hz, fs_hz, periods,
+                                   _n_odd(ev, scan_hz, fs_hz))
+
+
+def _n_odd(ev, scan_hz, fs_hz) -> int:
+    """Odd harmonics of the ``"harmonics"`` reference: ``ev["harmonics"]`` or all below fs/2."""
+    below = max(int((fs_hz / 2 / scan_hz + 1) // 2), 1)
+    return min(ev.get("harmonics") or below, below)
 
 
 def harmonic_breakdown(loop: PluginLoop, ev: dict, scan_hz: float, fs_hz: float) -> dict:
@@ -50,7 +57,7 @@ def harmonic_breakdown(loop: PluginLoop, ev: dict, scan_hz: float, fs_hz: float)
     if ev["reference"] == "sampled":
         k = 2 * np.arange(_N_CONT) + 1
     else:
-        k = 2 * np.arange(int((fs_hz / 2 / scan_hz + 1) // 2)) + 1
+        k = 2 * np.arange(_n_odd(ev, scan_hz, fs_hz)) + 1
     amp = 8.0 * a / (np.pi**2 * k**2) * np.where(((k - 1) // 2) % 2 == 0, 1.0, -1.0)
     w = np.mod(2 * np.pi * k * scan_hz / fs_hz, 2 * np.pi)
     mirrored = w > np.pi

@@ -13,9 +13,11 @@ as a second-order-cone constraint, where ``g(omega) = |h - N_f Gamma| / |F|`` is
 the small-gain function that does not depend on ``F`` (for seed 000's loop
 ``g = |1 - k_c z^m L T|``, eq. 21; see :mod:`.certify`).  With ``D = Q_d R_d`` (QR) and
 ``G = H R_d^{-T}`` the objective is a small least squares in ``H`` (DESIGN.md: the literal
-transcription with ``cond(D^T D) ~ 4.5e14`` fails in Clarabel).  The constraint is imposed
-on the design grid, then on every point of the verification grid (8x in omega, 4x in d)
-where it is violated, until none is (an exact active-set refinement).
+transcription with ``cond(D^T D) ~ 4.5e14`` fails in Clarabel).  The first solve is the
+unconstrained WLS; then, round by round, the constraint is added at the worst ``d`` of every
+frequency of the verification grid (8x in omega, 4x in d) where it is violated, until none
+is (an active set: the final filter satisfies the constraint on the whole verification
+grid, which is what the certificate checks).
 """
 
 from __future__ import annotations
@@ -62,7 +64,8 @@ def desired(omega, vfd) -> tuple[np.ndarray, np.ndarray]:
     """``(A(omega), W(omega))`` of the bands of ``vfd`` (edges as fractions of pi).
 
     ``"one"`` = 1, ``"zero"`` = 0, ``"cos2"`` = ``cos^2(omega/2)`` (the magnitude of seed
-    000's ``q(z) = 0.25 z^-1 + 0.5 + 0.25 z``), or a constant.
+    000's ``q(z) = 0.25 z^-1 + 0.5 + 0.25 z``), or a constant; ``W`` carries the
+    spectral factor of ``weight_exponent`` (see :class:`.spec.VFDSpec`).
     """
     omega = np.asarray(omega, dtype=float)
     band = np.searchsorted(np.asarray(vfd.band_edges) * np.pi, omega, side="right")
@@ -78,6 +81,10 @@ def desired(omega, vfd) -> tuple[np.ndarray, np.ndarray]:
         else:
             a[sel] = float(kind)
     w = np.asarray(vfd.weights, dtype=float)[band]
+    p = getattr(vfd, "weight_exponent", 0.0)
+    if p:
+        w1 = np.pi / vfd.s_omega
+        w = w * (w1 / np.maximum(omega, w1)) ** p
     return a, w
 
 
@@ -106,8 +113,8 @@ def design_combined(vfd, factor, *, solver: str = "CLARABEL", solver_options=Non
     -------
     dict
         ``G`` (L x (K+1)), ``status``, ``objective`` (eq. 6 value), ``rounds``,
-        ``constrained_points``, ``worst`` (max of ``|F| g`` on the verification grid),
-        ``seconds``.
+        ``converged`` (no violated point left), ``constrained_points``, ``worst`` (max of
+        ``|F| g`` on the verification grid), ``seconds``.
 
     Examples
     --------
@@ -145,34 +152,37 @@ def design_combined(vfd, factor, *, solver: str = "CLARABEL", solver_options=Non
 
     bound_v = np.repeat(vfd.small_gain_bound / np.maximum(np.asarray(factor(omv), float),
                                                           1e-12), dv.size)
-    # start from the design-grid points where the unconstrained optimum comes close
-    h0 = np.linalg.lstsq(P, rhs, rcond=None)[0]
-    fv = fabs(h0)
-    active = fv > 0.9 * bound_v
-    rounds, status, res = 0, "optimal", None
+    # round 0: the unconstrained optimum (the seed's WLS problem); then the violated points
+    # of the verification grid, the worst d of each omega row per round (an active set)
+    active = np.zeros(omv.size * dv.size, dtype=bool)
+    rounds, status, res, hv, converged = 0, "optimal", None, None, False
     while True:
         cons = []
         if active.any():
             rows = _rows(ev, qv, np.flatnonzero(active))
-            cons = [cp.SOC(bound_v[active], cp.vstack([rows.real @ cp.vec(h, order="C"),
-                                                       rows.imag @ cp.vec(h, order="C")]),
-                           axis=0)]
+            hv_ = cp.vec(h, order="C")
+            cons = [cp.SOC(bound_v[active] * (1 - 1e-6),
+                           cp.vstack([rows.real @ hv_, rows.imag @ hv_]), axis=0)]
         res = solve(cp.Problem(objective, cons), solver=solver, solver_options=solver_options,
                     context="compose F(z,d) under the combined small-gain constraint")
         status = res.status
         if not res.success:
             break
         hv = np.asarray(h.value)
-        fv = fabs(hv)
-        viol = fv > bound_v * (1 + 1e-9)
+        ratio = (fabs(hv) / bound_v).reshape(omv.size, dv.size)
         rounds += 1
-        if not viol.any() or rounds >= max_rounds:
+        worst_d = np.argmax(ratio, axis=1)
+        rows_bad = np.flatnonzero(ratio[np.arange(omv.size), worst_d] > 1 + 1e-9)
+        converged = rows_bad.size == 0
+        if converged or rounds >= max_rounds:
             break
-        active |= fv > bound_v * (1 - 1e-3)
-    out = {"status": status, "rounds": rounds, "constrained_points": int(active.sum()),
+        active[rows_bad * dv.size + worst_d[rows_bad]] = True
+    out = {"status": status, "rounds": rounds, "converged": converged,
+           "constrained_points": int(active.sum()),
            "seconds": time.perf_counter() - t0, "G": None, "objective": None, "worst": None}
     if res is not None and res.success:
         G = solve_triangular(rd, hv.T, lower=False).T
         fac = np.repeat(np.asarray(factor(omv), float), dv.size)
-        out.update(G=G, objective=float(res.objective + const), worst=float(np.max(fv * fac)))
+        out.update(G=G, objective=float(res.objective + const),
+                   worst=float(np.max(fabs(hv) * fac)))
     return out

@@ -43,8 +43,11 @@ class VFDSpec:
 
     ``design = "wls"``: seed 000 eq. (6)-(16) (the ``vfd`` task's solver);
     ``design = "combined"``: the same weighted least squares toward ``A e^{-j omega d}``
-    with the small-gain condition of the *combined* loop, ``|F| |1 - N_f Gamma / h| <=
-    small_gain_bound`` on the design grid, as a constraint (a CVXPY problem).
+    with the small-gain condition of the *combined* loop, ``|F| g <= small_gain_bound``
+    (:mod:`.certify`), as a constraint (a CVXPY problem).  ``weight_exponent = p``
+    multiplies the band weights by ``(omega_1 / max(omega, omega_1))^p``, ``omega_1 =
+    pi/S_omega``: ``p = 4`` weights the fractional-delay error like the squared harmonic
+    amplitudes of a triangle (``a_k ~ 1/k^2``), i.e. like its share of ``e_rms``.
     """
 
     design: str
@@ -57,6 +60,7 @@ class VFDSpec:
     weights: tuple
     desired: tuple
     small_gain_bound: float
+    weight_exponent: float = 0.0
 
 
 @dataclass(frozen=True)
@@ -113,9 +117,13 @@ def _vfd(r: Reader) -> VFDSpec:
             raise r.error("desired", f"item {i}: expected a number or one of {_DESIRED}, "
                                      f"got {v!r}")
     bound = r.float("small_gain_bound", 0.95, positive=True, max=1.0)
+    expo = r.float("weight_exponent", 0.0, nonneg=True)
+    if design == "wls" and expo != 0.0:
+        raise r.error("weight_exponent", "expected 0 for design = 'wls' (seed 000 eq. 6 has "
+                                         f"band weights only), got {expo:g}")
     return VFDSpec(design=design, length=length, n1=n1, k=k, s_omega=s_omega, s_d=s_d,
                    band_edges=tuple(edges.tolist()), weights=tuple(weights.tolist()),
-                   desired=tuple(desired), small_gain_bound=bound)
+                   desired=tuple(desired), small_gain_bound=bound, weight_exponent=expo)
 
 
 def _scheme(r: Reader) -> SchemeSpec:
@@ -235,7 +243,11 @@ def parse_spec(r: Reader) -> ComposeSpec:
             "periods": ev.int("periods", 80, min=12),
             "steady_periods": ev.int("steady_periods", 10, min=1),
             "reference": ev.str("reference", "sampled", choices=("sampled", "harmonics")),
+            "harmonics": ev.int("harmonics", 0, min=0),
         }
+        if evaluation["harmonics"] and evaluation["reference"] != "harmonics":
+            raise ev.error("harmonics", "expected only with reference = 'harmonics', got "
+                                        f"reference = {evaluation['reference']!r}")
         if evaluation["steady_periods"] >= evaluation["periods"]:
             raise ev.error("steady_periods", f"expected fewer than periods = "
                                              f"{evaluation['periods']}, got "
