@@ -21,6 +21,7 @@ Methods
 
 from __future__ import annotations
 
+import re
 import time
 
 import numpy as np
@@ -191,7 +192,9 @@ def export_tables(design_dict: dict):
     v = design_dict["design"]
     tables, meta = {}, {"fs_hz": v["fs_hz"]}
     for s in v["schemes"]:
-        key = s["name"].replace(" ", "_")
+        key = re.sub(r"\W", "_", s["name"])
+        if key[:1].isdigit():
+            key = "s_" + key
         for j, (b, a) in enumerate(s["learning"]["stages"]):
             tables[f"{key}_learning{j}_b"] = np.asarray(b, float)
             tables[f"{key}_learning{j}_a"] = np.asarray(a, float)

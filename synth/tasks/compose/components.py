@@ -194,7 +194,7 @@ def lowpass_filter(scheme, fs_hz: float) -> Filter:
         return Filter(np.concatenate([half[:0:-1], half]), np.ones(1), half.size - 1, "q_fir")
     if lp["cutoff_hz"] >= fs_hz / 2:
         raise ProblemError(f"expected a cutoff below fs/2 = {fs_hz / 2:g} Hz, got "
-                           f"{lp['cutoff_hz']:g}", key=f"scheme[{scheme.name}].lowpass.cutoff_hz")
+                           f"{lp['cutoff_hz']:g}", key=f"{scheme.key}.lowpass.cutoff_hz")
     b, a = signal.butter(lp["order"], lp["cutoff_hz"], fs=fs_hz)
     return Filter(b, a, 0, f"Butterworth{lp['order']}")
 
@@ -239,7 +239,7 @@ def _stage_defs(c: Composition, beta):
         raise ProblemError(
             f"the period N~ = {c.n_int} samples at {c.scan_hz:g} Hz is shorter than the lead "
             f"m = {m} plus the filter advance {h.advance}: lower the learning delay or the "
-            "filter length", key=f"scheme[{sch.name}].learning")
+            "filter length", key=f"{sch.key}.learning.delay")
     has_f = sch.delay["kind"] == "vfd"
     defs = []
     if sch.inject == "reference":
@@ -256,7 +256,7 @@ def _stage_defs(c: Composition, beta):
     return defs
 
 
-def _make(defs, f_taps=None):
+def _make(defs, f_taps=None, key="scheme"):
     """Stages; with ``f_taps`` given, the F factor is divided out of the stages that hold it."""
     out = []
     for kind, fil, delay, gain, has_f in defs:
@@ -270,7 +270,7 @@ def _make(defs, f_taps=None):
                 raise RuntimeError("F(z,d) does not divide the stage numerator")
         if kind == "loop" and delay < 1:
             raise ProblemError(f"the internal-model delay is {delay} < 1 sample",
-                               key="scheme.delay")
+                               key=f"{key}.delay")
         out.append(Stage(kind, b, fil.a, delay=int(delay), gain=gain))
     return out
 
@@ -283,7 +283,7 @@ def _assemble(c: Composition, n: int | None = None) -> PluginLoop:
         per = int(round(c.period))
         beta = beta_schedule(n, per, beta, im["schedule_cycles"])
     defs = _stage_defs(c, beta)
-    rc = _make(defs)
+    rc = _make(defs, key=sch.key)
     base = dict(fs_hz=c.parts["fs_hz"])
     if sch.inject == "reference":
         return PluginLoop(c.parts["plant"], c.parts["controller"], rc, **base)
@@ -300,7 +300,7 @@ def compose(spec, scheme, scan_hz: float, *, baseline: PluginLoop, learning: Lea
     period = scheme.periods * fs / scan_hz
     if scheme.inject == "plant_input" and learning.m < 1:
         raise ProblemError("plant-input injection needs a lead m >= 1 (M = z^-m is strictly "
-                           f"causal), got m = {learning.m}", key=f"scheme[{scheme.name}].learning")
+                           f"causal), got m = {learning.m}", key=f"{scheme.key}.learning")
     G, vdesign, n1 = None, None, -1
     if scheme.delay["kind"] == "vfd":
         from .certify import f_independent_factor
@@ -353,7 +353,7 @@ def _vfd_filter(spec, scheme, learning, baseline, period, factor_fn, solver, sol
         if res["G"] is None:
             raise ProblemError(f"the combined F(z,d) design is {res['status']}: no filter of "
                                f"length {v.length} meets small_gain_bound = "
-                               f"{v.small_gain_bound}", key=f"scheme[{scheme.name}].delay")
+                               f"{v.small_gain_bound}", key=f"{scheme.key}.delay")
         out = (res["G"], {k: res[k] for k in ("status", "objective", "rounds", "converged",
                                                "constrained_points", "worst", "seconds")}
                | {"design": "combined"})

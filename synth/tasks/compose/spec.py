@@ -73,6 +73,12 @@ class SchemeSpec:
     lowpass: dict
     learning: dict
     vfd: VFDSpec | None = None
+    index: int = 0
+
+    @property
+    def key(self) -> str:
+        """Key path of this scheme in the problem file (for error messages)."""
+        return f"scheme[{self.index}]"
 
 
 @dataclass(frozen=True)
@@ -126,7 +132,7 @@ def _vfd(r: Reader) -> VFDSpec:
                    desired=tuple(desired), small_gain_bound=bound, weight_exponent=expo)
 
 
-def _scheme(r: Reader) -> SchemeSpec:
+def _scheme(r: Reader, index: int) -> SchemeSpec:
     name = r.str("name")
     inject = r.str("inject", "reference", choices=INJECT)
     periods = r.int("periods", 1, min=1)
@@ -197,10 +203,8 @@ def _scheme(r: Reader) -> SchemeSpec:
         learn["window"] = le.str("window", "none")
     le.finish()
     r.finish()
-    if lkind == "butterworth" and dkind == "vfd":
-        pass  # allowed: the IIR low-pass cascades with F(z,d)
     return SchemeSpec(name=name, inject=inject, periods=periods, internal_model=internal,
-                      delay=delay, lowpass=low, learning=learn, vfd=vfd)
+                      delay=delay, lowpass=low, learning=learn, vfd=vfd, index=index)
 
 
 def parse_spec(r: Reader) -> ComposeSpec:
@@ -229,7 +233,7 @@ def parse_spec(r: Reader) -> ComposeSpec:
         raise sc.error("scan_hz", f"expected scan frequencies below fs/2 = {plant.fs_hz / 2:g} "
                                   f"Hz, got {scans.tolist()}")
     sc.finish()
-    schemes = tuple(_scheme(s) for s in r.sections("scheme"))
+    schemes = tuple(_scheme(s, i) for i, s in enumerate(r.sections("scheme")))
     if not schemes:
         raise r.error("scheme", "expected at least one [[scheme]] table")
     names = [s.name for s in schemes]
