@@ -1,0 +1,317 @@
+"""Task compose (issue 9): components of seeds 000, 001, 003 and 004 in one harness loop.
+
+Seeds: 000 = /work/shared/seeds/000_c35434631976fc44.txt (FDFRC, eq. 17-23, 26, Table II),
+001 = 001_323f1adb8d0f3a9b.txt (MRC, eq. 5-13, 22), 003 = 003_d173d64bc321ab6e.txt (Q(s),
+Thiran), 004 = 004_1343a14cfcdc7e52.txt (model-less FIR inverse, eq. 4-11).  The small
+loops here use short grids; the two acceptance tests at the end run the problem files at
+their own (paper) sizes.
+"""
+
+from __future__ import annotations
+
+import copy
+import functools
+from pathlib import Path
+
+import numpy as np
+import pytest
+
+import synth
+from synth.errors import ProblemError
+from synth.lti import DiscreteTF, feedback, pi_controller, zpetc
+from synth.tasks.compose import build
+from synth.tasks.compose.certify import small_gain
+from synth.tasks.compose.components import lagrange_taps
+from synth.tasks.compose.fractional import design_combined, vfd_response
+from synth.tasks.compose.spec import VFDSpec
+from synth.tasks.mrc_lowpass.evaluate import build_loop as mrc_build_loop
+from synth.tasks.mrc_lowpass.lowpass import family_response
+
+
+ROOT = Path(__file__).resolve().parents[1] / "problems"
+FS = 50e3
+SEED000_PLANT = {"kind": "discrete", "fs_hz": FS, "gain": -1.3906e-4, "delay": 1,
+                 "num_factors": [[1.0, 2.1708, 2.196], [1.0, 3.0375, 31.9162],
+                                 [1.0, -11.4914]],
+                 "den_factors": [[1.0, -0.2944, 0.2061], [1.0, 0.3720, 0.8702],
+                                 [1.0, -0.4428]]}
+SEED001_PLANT = {"kind": "discrete", "fs_hz": FS, "gain": 0.0094, "delay": 1,
+                 "num_factors": [[1.0, 0.5351, 2.561], [1.0, -4.552, 8.908]],
+                 "den_factors": [[1.0, -0.8756, 0.2821], [1.0, 0.208, 0.8655]]}
+SMALL_VFD = {"kind": "vfd", "design": "combined", "length": 6, "n1": -1, "k": 4,
+             "s_omega": 32, "s_d": 16, "band_edges": [0.32, 0.99],
+             "weights": [10000.0, 1.0, 2500.0], "desired": ["one", "cos2", "zero"],
+             "small_gain_bound": 0.95}
+FIRINV = {"kind": "fir_inverse", "taps": 40, "delay": 16, "record_samples": 16384,
+          "frequency_samples": 257, "snr_db": 60.0, "seed": 0}
+
+
+def seed000_plant():
+    """Seed 000 eq. (26)."""
+    p = SEED000_PLANT
+    return DiscreteTF.from_factors(p["gain"], p["num_factors"], p["den_factors"], FS, delay=1)
+
+
+def seed001_plant():
+    """Seed 001 eq. (22)."""
+    p = SEED001_PLANT
+    return DiscreteTF.from_factors(p["gain"], p["num_factors"], p["den_factors"], FS, delay=1)
+
+
+def problem(schemes, *, plant=SEED000_PLANT, scan=(1587.3,), evaluation=None):
+    raw = {"task": "compose", "name": "t", "plant": plant,
+           "controller": {"kp": 0.1, "ki": 6000.0}, "scan": {"scan_hz": list(scan)},
+           "certificate": {"grid_points": 257, "d_points": 17}, "scheme": schemes}
+    if evaluation is not None:
+        raw["evaluation"] = evaluation
+    return raw
+
+
+def scheme(name="s", *, inject="reference", im=None, delay=None, lowpass=None, learning=None,
+           **extra):
+    return {"name": name, "inject": inject, "internal_model": im or {"kind": "rc"},
+            "delay": delay or {"kind": "round"}, "lowpass": lowpass or {"kind": "none"},
+            "learning": learning or {"kind": "zpetc"}, **extra}
+
+
+@functools.cache
+def small_fdfrc():
+    """Seed 000's FDFRC structure (ZPETC, eq. 18, beta normalisation) with a small F(z,d)."""
+    return build(synth.load_problem(problem([scheme("FDFRC", delay=dict(SMALL_VFD))])))
+
+
+# --- the certificate is the seeds' condition in each special case ----------------------------
+
+
+def test_small_gain_is_seed000_eq21():
+    # seed 000 eq. (21)-(22): |F z^-N (1 - kc z^m C_i T)| = |F| |1 - kc B_u B_f / beta^2|
+    _, _, comps = small_fdfrc()
+    c = comps["FDFRC"][1587.3]
+    w = np.linspace(0.0, np.pi, 513)
+    inv = zpetc(feedback(seed000_plant(), pi_controller(0.1, 6000.0, FS)),
+                normalisation="beta")
+    f = vfd_response(c.G, -1, w, [c.d])[:, 0]
+    expected = np.abs(f) * np.abs(1.0 - inv.product_response(w))
+    np.testing.assert_allclose(small_gain(c.loop, w), expected, rtol=1e-7, atol=1e-10)
+
+
+def test_small_gain_is_seed001_eq12_and_mrc_loop_is_seed001():
+    # seed 001 Fig. 2 / eq. (7), (11): the rounded MRC built from components is the loop of
+    # task mrc_lowpass exactly (same S on a grid), and at beta = 0 (CRC) the small-gain
+    # function is eq. (12): |q| |P P_ZPET - z^-m| / |1 + P C|.
+    a, i = 0.225025, 1  # mrc_lowpass's optimum for seed 001 (problems/mrc_lowpass.toml)
+    lp = {"kind": "family", "a": a, "i": i}
+    p = problem([scheme("MRC", inject="plant_input", lowpass=lp,
+                        im={"kind": "mrc", "beta": 0.9},
+                        learning={"kind": "zpetc", "normalisation": "dc"}),
+                 scheme("CRC", inject="plant_input", lowpass=lp,
+                        learning={"kind": "zpetc", "normalisation": "dc"})],
+                plant=SEED001_PLANT, scan=(1000.0,))
+    _, _, comps = build(synth.load_problem(p))
+    plant, ctrl = seed001_plant(), pi_controller(0.1, 6000.0, FS)
+    inv = zpetc(plant, normalisation="dc")
+    from synth.tasks.mrc_lowpass.core import family_taps
+
+    ref = mrc_build_loop(plant, ctrl, inv, family_taps(a, i), i, 50, "MRC", 0.9)
+    w = np.linspace(0.01, np.pi, 777)
+    np.testing.assert_allclose(comps["MRC"][1000.0].loop.sensitivity(w), ref.sensitivity(w),
+                               rtol=1e-9, atol=1e-12)
+    pw, cw = plant.freqresp(w), ctrl.freqresp(w)
+    eq12 = (np.abs(family_response(a, i, w)) * np.abs(pw * inv.freqresp(w) - np.exp(-1j * w * 5))
+            / np.abs(1 + pw * cw))
+    np.testing.assert_allclose(small_gain(comps["CRC"][1000.0].loop, w), eq12, rtol=1e-8)
+
+
+def test_all_d_check_matches_actual_d_and_bounds_it():
+    # the F-independent factor g times |F(., d)| at the loop's own d is the loop's rho
+    # (certify module docstring); the all-d check is >= the actual-d one (it contains it)
+    design = synth.synthesize(problem([scheme("FDFRC", delay=dict(SMALL_VFD))]),
+                              evaluate=False)
+    actual = design.certificate["small_gain[FDFRC@1587.3Hz]"].value
+    all_d = design.certificate["small_gain_all_d[FDFRC@1587.3Hz]"]
+    assert all_d.value >= actual - 1e-12
+    assert all_d.grid_points == (8 * 256 + 1) * (4 * 16 + 1)  # 8x omega, 4x d (DESIGN.md)
+
+
+def test_small_gain_pass_means_stable_poles():
+    # small gain (< 1) is sufficient for the full loop's stability (PluginLoop poles,
+    # hidden modes excluded): every passing small-gain check has its pole check passing
+    design = synth.synthesize(problem([
+        scheme("FDFRC", delay=dict(SMALL_VFD)),
+        scheme("LIFRC", delay={"kind": "lagrange", "order": 3},
+               lowpass={"kind": "family", "a": 0.25, "i": 1}),
+        scheme("RC", lowpass={"kind": "family", "a": 0.25, "i": 1}),
+        scheme("Thiran+Butterworth", delay={"kind": "thiran", "order": 2},
+               lowpass={"kind": "butterworth", "order": 2, "cutoff_hz": 8000.0})],
+        scan=(1100.0,)), evaluate=False)
+    names = [c.name for c in design.certificate.checks if c.name.startswith("small_gain[")]
+    assert len(names) == 4
+    for n in names:
+        tag = n[len("small_gain"):]
+        if design.certificate[n].passed:
+            assert design.certificate[f"closed_loop_poles{tag}"].passed, tag
+
+
+# --- components ----------------------------------------------------------------------------
+
+
+def test_lagrange_is_exact_for_cubics():
+    # seed 000 eq. (24)-(25): order-M Lagrange interpolation reproduces polynomials of degree M
+    d = 1.37
+    taps = lagrange_taps(d, 3)
+    x = np.arange(4.0)
+    for poly in ([1.0], [1.0, 0.0], [0.3, -1.0, 2.0, 0.5]):
+        vals = np.polyval(poly, -x)  # samples at delays 0..3: f(-n)
+        assert abs(taps @ vals - np.polyval(poly, -d)) < 1e-12
+
+
+def test_combined_design_meets_binding_bound():
+    # the constraint binds (unconstrained worst 0.88 for seed 000's ZPETC factor):
+    # after the active set, max |F| g <= bound on the verification grid (8x, 4x) and the
+    # objective is no lower than the unconstrained WLS optimum
+    _, _, comps = small_fdfrc()
+    from synth.tasks.compose.certify import f_independent_factor
+
+    c = comps["FDFRC"][1587.3]
+    sp = synth.load_problem(problem([scheme("FDFRC", delay=dict(SMALL_VFD))])).spec
+    g = f_independent_factor(sp, sp.schemes[0], c.learning)
+    free = design_combined(VFDSpec(**{**vars(sp.schemes[0].vfd), "small_gain_bound": 1.0}), g)
+    tight = design_combined(VFDSpec(**{**vars(sp.schemes[0].vfd), "small_gain_bound": 0.8}), g)
+    assert free["worst"] > 0.8 and free["constrained_points"] == 0
+    assert tight["converged"] and tight["status"] == "optimal"
+    assert tight["worst"] <= 0.8 * (1 + 1e-9)
+    assert tight["objective"] >= free["objective"] * (1 - 1e-9)
+
+
+def test_fir_inverse_learning_inverts_closed_loop():
+    # seed 004 eq. (4)-(11) on seed 000's PI loop: the identified 40-tap FIR makes
+    # |1 - z^q L T| small over the whole band (it is the small-gain factor g), and the
+    # combined loop's rho is far below seed 000's ZPETC-based 0.75 at the same F
+    p = problem([scheme("FIRinv", delay=dict(SMALL_VFD), learning=dict(FIRINV)),
+                 scheme("FDFRC", delay=dict(SMALL_VFD))])
+    design = synth.synthesize(p, evaluate=False)
+    rho_fir = design.certificate["small_gain[FIRinv@1587.3Hz]"].value
+    rho_zp = design.certificate["small_gain[FDFRC@1587.3Hz]"].value
+    assert rho_fir < 0.1 < rho_zp  # measured 0.02 vs 0.75 (16384-sample record, 60 dB SNR)
+    assert design.certificate.passed
+
+
+# --- evaluation ----------------------------------------------------------------------------
+
+
+def test_simulation_matches_prediction_with_aliases():
+    # DESIGN.md: time simulation and the harmonic prediction agree; for the sampled
+    # triangle at N = 31.5 the aliases are counted where they fold.  Measured agreement
+    # 1e-5 relative; 1 % allows the transient still decaying after 40 periods.
+    ev = {"range_um": 2.5, "periods": 40, "steady_periods": 10, "reference": "sampled"}
+    d = synth.synthesize(problem([scheme("FIRinv", delay=dict(SMALL_VFD),
+                                         learning=dict(FIRINV))], evaluation=ev))
+    r = d.evaluation["scans"][0]["schemes"]["FIRinv"]
+    assert r["e_rms_pct"] == pytest.approx(r["predicted"]["e_rms_pct"], rel=0.01)
+    assert r["predicted"]["aliased_pct"] > 0.0
+
+
+# --- bad input ---------------------------------------------------------------------------------
+
+
+BAD = [
+    (scheme(im={"kind": "mrc"}), r"scheme\[0\]\.internal_model\.kind: 'mrc'"),
+    (scheme(im={"kind": "rc", "kc": 2.5}), r"scheme\[0\]\.internal_model\.kc"),
+    (scheme(delay={**SMALL_VFD, "k": 16}), r"scheme\[0\]\.delay\.k: expected K < S_d"),
+    (scheme(delay={**SMALL_VFD, "weights": [1.0, 2.0]}), r"scheme\[0\]\.delay\.weights"),
+    (scheme(delay={"kind": "vfd", "design": "wls", "weight_exponent": 4.0}),
+     r"scheme\[0\]\.delay\.weight_exponent"),
+    (scheme(delay={"kind": "sinc"}), r"scheme\[0\]\.delay\.kind"),
+    (scheme(lowpass={"kind": "family", "a": 0.25}), r"scheme\[0\]\.lowpass\.i: missing"),
+    (scheme(learning={"kind": "fir_inverse", "taps": 10, "delay": 12}),
+     r"scheme\[0\]\.learning\.delay"),
+    (scheme(learning={"kind": "zpetc", "taps": 10}), r"scheme\[0\]\.learning\.taps: unknown"),
+    (scheme(extra_key=1), r"scheme\[0\]\.extra_key: unknown key"),
+]
+
+
+@pytest.mark.parametrize(("bad", "match"), BAD)
+def test_bad_combinations_name_the_key(bad, match):
+    with pytest.raises(ProblemError, match=match):
+        synth.load_problem(problem([bad]))
+
+
+def test_period_too_short_names_the_learning_delay():
+    # N~ = 31 at 1587.3 Hz cannot hold a lead m = 30 plus F's advance of 11 samples
+    s = scheme(delay={**SMALL_VFD, "length": 24, "n1": -11},
+               learning={**FIRINV, "delay": 30})
+    with pytest.raises(ProblemError, match=r"scheme\[0\]\.learning\.delay"):
+        synth.synthesize(problem([s]), evaluate=False)
+
+
+def test_method_and_options():
+    p = problem([scheme(delay=dict(SMALL_VFD))])
+    with pytest.raises(ProblemError, match=r"scheme\[0\]\.delay\.design"):
+        synth.synthesize(p, method="closed_form", evaluate=False)
+    with pytest.raises(TypeError, match="unexpected option"):
+        synth.synthesize(p, evaluate=False, bogus=1)
+
+
+def test_stored_values_recertify_and_plot():
+    # `synth check`: the certificate from stored JSON values equals the design's
+    d = synth.synthesize(problem([scheme(delay=dict(SMALL_VFD))]), evaluate=False)
+    import json
+
+    stored = json.loads(json.dumps(d.to_dict()))
+    task = synth.tasks.get_task("compose")
+    again = task.certify(d.problem, stored["design"])
+    for a, b in zip(d.certificate.checks, again.checks, strict=True):
+        assert a.name == b.name and a.value == pytest.approx(b.value, rel=1e-9)
+    tables, meta = task.export_tables(stored)
+    assert tables["s_G"].shape == (6, 5) and meta["s_m"] == 6
+    fig = d.plot()
+    assert len(fig.axes) == 2
+
+
+# --- acceptance: the problem files (paper sizes) -----------------------------------------------
+
+
+@functools.cache
+def fir_inverse_design():
+    return synth.synthesize(ROOT / "compose_fractional_fir_inverse.toml")
+
+
+def test_acceptance_fractional_fir_inverse():
+    d = fir_inverse_design()
+    assert d.certificate.passed
+    row = d.evaluation["scans"][0]
+    assert row["scan_hz"] == 1587.3
+    s = row["schemes"]
+    ours, two, fdfrc = s["FIRinv+F(z,d)"], s["FIRinv+F(z,d), 2 periods"], s["FDFRC (seed 000)"]
+    # seed 000's FDFRC on the model: the issue quotes "about 0.40 %" (Table II measured
+    # 0.505 % on hardware); measured here 0.457 %: 25 % tolerance for the reference details
+    assert fdfrc["e_rms_pct"] == pytest.approx(0.40, rel=0.25)
+    for r in (ours, two):
+        assert r["small_gain_max"] <= 0.95
+    # target e_rms <= 0.10 %: met by the harmonics below Nyquist (in-band 0.033 %) and by
+    # the two-period internal model (8e-5 %), but not by the sampled triangle with a
+    # one-period model: its aliases (harmonics k >= 17 folded to half-integer multiples of
+    # f_d, where |1 - h| ~ 2) carry 0.336 % -- the bound the issue asks to show
+    assert ours["predicted"]["in_band_pct"] <= 0.10
+    assert two["e_rms_pct"] <= 0.10
+    assert ours["e_rms_pct"] > 0.10
+    assert ours["predicted"]["aliased_pct"] >= 0.95 * ours["e_rms_pct"]
+    assert all(t["aliased"] for t in ours["predicted"]["top"][:3])
+    assert ours["e_rms_pct"] < fdfrc["e_rms_pct"]
+
+
+def test_acceptance_mrc_fractional():
+    d = synth.synthesize(ROOT / "compose_mrc_fractional.toml")
+    assert d.certificate.passed
+    row = d.evaluation["scans"][0]
+    assert row["N"] == pytest.approx(45.4545, abs=1e-4)  # fs/f_d not an integer
+    s = row["schemes"]
+    # F(z,d) in seed 001's MRC: 0.47 % vs 17.7 % with N rounded to 45 (beta = 0.9 makes
+    # the internal-model peaks narrow, so the 0.45-sample rounding misses them); the
+    # factor 10 is far inside the measured factor 37
+    assert s["MRC+F(z,d)"]["e_rms_pct"] * 10 < s["MRC rounded"]["e_rms_pct"]
+    assert s["MRC+F(z,d)"]["e_rms_pct"] < s["MRC+Lagrange"]["e_rms_pct"]
+    assert s["MRC+F(z,d)"]["small_gain_max"] <= 0.95
+    v = d.values["schemes"][0]
+    assert v["per_scan"][0]["n_int"] == 45 and v["per_scan"][0]["d"] == pytest.approx(
+        0.4545, abs=1e-4)
