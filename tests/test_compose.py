@@ -9,7 +9,6 @@ their own (paper) sizes.
 
 from __future__ import annotations
 
-import copy
 import functools
 from pathlib import Path
 
@@ -26,7 +25,6 @@ from synth.tasks.compose.fractional import design_combined, vfd_response
 from synth.tasks.compose.spec import VFDSpec
 from synth.tasks.mrc_lowpass.evaluate import build_loop as mrc_build_loop
 from synth.tasks.mrc_lowpass.lowpass import family_response
-
 
 ROOT = Path(__file__).resolve().parents[1] / "problems"
 FS = 50e3
