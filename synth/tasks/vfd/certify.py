@@ -13,7 +13,7 @@ from .wls import verification_grids, vfd_response
 
 __all__ = ["certificate", "fdfrc_small_gain", "GAIN_TOL"]
 
-#: Slack on a bound the design imposed (the active-set refinement stops at 1e-9).
+#: Slack on a bound the design imposed (the active-set refinement stops at 1e-7).
 GAIN_TOL = 1e-6
 
 

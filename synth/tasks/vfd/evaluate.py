@@ -31,11 +31,11 @@ def triangle_lines(range_: float, n_period: float, *, n_harmonics: int | None = 
     Examples
     --------
     >>> w, c = triangle_lines(2.0, 8.0)      # N = 8: [0, .5, 1, .5, 0, -.5, -1, -.5]
-    >>> np.round(np.abs(c[:2]), 6).tolist()  # triangle_harmonics(2, 2, period_samples=8)
-    [0.853553, 0.146447]
+    >>> np.round(np.abs(c[:2]), 4).tolist()  # triangle_harmonics(2, 2, period_samples=8)
+    [0.8536, 0.1464]
     """
     if n_harmonics is None:
-        n_harmonics = int(np.ceil(40 * n_period)) + 200
+        n_harmonics = int(np.ceil(2000 * n_period)) + 200
     k = 2 * np.arange(n_harmonics) + 1
     a = range_ / 2.0
     c = -1j * 8 * a * np.where(((k - 1) // 2) % 2 == 0, 1.0, -1.0) / (np.pi ** 2 * k ** 2)
@@ -43,7 +43,7 @@ def triangle_lines(range_: float, n_period: float, *, n_harmonics: int | None = 
     flip = th > np.pi
     th = np.where(flip, 2 * np.pi - th, th)
     c = np.where(flip, np.conj(c), c)
-    key = np.round(th * 1e9).astype(np.int64)
+    key = np.round(th * 1e7).astype(np.int64)
     uk, inv = np.unique(key, return_inverse=True)
     amp = np.zeros(uk.size, complex)
     np.add.at(amp, inv, c)

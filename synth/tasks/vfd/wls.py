@@ -189,7 +189,7 @@ def _rows(omega, n, q, iw, jd):
 
 
 def g_cvxpy(spec: FilterSpec, *, solver: str = "CLARABEL", solver_options=None,
-            objective: str = "wls", bound=None, tol: float = 1e-9,
+            objective: str = "wls", bound=None, tol: float = 1e-7,
             max_iterations: int = 30) -> CvxResult:
     """WLS or minimax design of ``G`` in CVXPY, optionally with ``|F| <= bound(omega)``.
 

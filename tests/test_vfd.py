@@ -1,0 +1,239 @@
+"""Task ``vfd`` (seed 000): F(z,d) designs, the four schemes, Table II, certificates.
+
+Reference values come from /work/shared/seeds/000_c35434631976fc44.txt (Fig. 6, Table II,
+eq. 16-25); tolerances say why they are that wide.
+"""
+
+from __future__ import annotations
+
+import copy
+from pathlib import Path
+
+import cvxpy as cp
+import numpy as np
+import pytest
+
+from synth import ProblemError, load_problem, synthesize
+from synth.problem import read_toml
+from synth.tasks import vfd
+from synth.tasks.vfd import schemes, wls
+from synth.tasks.vfd.evaluate import predicted_rms, triangle_lines
+
+ROOT = Path(__file__).resolve().parents[1]
+PAPER = ROOT / "problems" / "fractional_rc.toml"
+WIDE = ROOT / "problems" / "fractional_rc_wideband.toml"
+HIGH = [1100.0, 1200.0, 1300.0, 1400.0, 1500.0, 50e3 / 32.5, 50e3 / 31.5]
+# Seed 000 Table II, e_rms (%) of PI+RC, PI+LIFRC, PI+FDFRC (hardware measurements).
+TABLE2 = {1100.0: (2.241, 0.444, 0.226), 1200.0: (1.845, 0.522, 0.350),
+          1300.0: (2.709, 0.582, 0.328), 1400.0: (1.999, 0.722, 0.510),
+          1500.0: (2.375, 0.789, 0.536), 50e3 / 32.5: (3.585, 0.815, 0.495),
+          50e3 / 31.5: (3.754, 0.847, 0.505)}
+
+
+@pytest.fixture(scope="module")
+def problem():
+    return load_problem(PAPER)
+
+
+@pytest.fixture(scope="module")
+def sweep(problem):
+    """The paper design simulated over Table II's fractional-N frequencies."""
+    return synthesize(problem, scans=HIGH)
+
+
+def _by_hz(design):
+    return {round(s["scan_hz"], 6): s for s in design.evaluation["scans"]}
+
+
+# -- the WLS problem: one checker, parametrised by solver --------------------------------------
+
+# Tolerance of each solver's objective against closed_form: Clarabel 1e-6 (the issue); SCS and
+# OSQP are first-order methods with default eps ~1e-4..1e-5 on a problem scaled to O(1).
+SOLVERS = [("CLARABEL", 1e-6), ("SCS", 1e-4), ("OSQP", 1e-4)]
+
+
+@pytest.mark.parametrize("solver, rtol", SOLVERS)
+def test_wls_objective_agrees_with_closed_form(problem, solver, rtol):
+    if solver not in cp.installed_solvers():
+        pytest.skip(f"{solver} not installed")
+    fs = problem.spec.filter
+    ref = wls.wls_error(wls.g_closed_form(fs), fs)
+    res = wls.g_cvxpy(fs, solver=solver)
+    assert res.status == "optimal"
+    assert abs(res.objective - ref) <= rtol * ref
+    if solver == "CLARABEL":
+        # Eq. (16) with explicit inverses (cond(D^T D) ~ 4.5e14) is no better than the optimum.
+        assert res.objective <= wls.wls_error(wls.g_paper(fs), fs) * (1 + 1e-12)
+
+
+def test_literal_transcription_is_what_fails(problem):
+    # DESIGN.md: the literal sum_squares(R - P G D^T) (cond(D^T D) ~ 4.5e14) is ill-posed for
+    # Clarabel, which is why the task solves the QR-reduced form.
+    R, I, P, Q, D = wls.wls_matrices(problem.spec.filter)  # noqa: E741
+    assert np.linalg.cond(D.T @ D) > 1e14
+    g = cp.Variable((P.shape[1], D.shape[1]))
+    pr = cp.Problem(cp.Minimize(cp.sum_squares(R - P @ g @ D.T) + cp.sum_squares(I - Q @ g @ D.T)))
+    with pytest.raises(cp.error.SolverError):
+        pr.solve(solver="CLARABEL")
+
+
+def test_design_methods_and_json_keys(problem):
+    d = synthesize(problem, evaluate=False)
+    v = d.to_dict()["design"]
+    assert d.status == "optimal" and d.certificate.passed
+    assert len(v["G"]) == 6 and all(len(row) == 11 for row in v["G"])  # L x (K + 1)
+    assert v["n1"] == -1 and v["max_gain"] > 1.0  # plain WLS does not ensure |F| <= 1
+    for method in ("closed_form", "paper"):
+        other = synthesize(problem, method=method, evaluate=False)
+        assert other.status == "optimal" and other.certificate.passed
+        assert other.objective >= d.objective * (1 - 1e-9)
+    assert vfd.certify(problem, v).passed  # `synth check` on the stored values
+
+
+def test_vfd_invariants(problem):
+    G = wls.g_closed_form(problem.spec.filter)
+    d = np.linspace(0, 1, 11)
+    # Unity DC gain (A(0) = 1 with weight 1e4): the WLS passband ripple at DC is 0.41 % at
+    # d = 0 (measured); 0.5 % bounds it.
+    assert np.max(np.abs(wls.vfd_response(G, -1, [0.0], d) - 1.0)) < 5e-3
+    # Phase delay ~ d at low frequency (eq. 1: H = A e^{-j omega d}); 1e-2 sample at 0.05 pi.
+    w = 0.05 * np.pi
+    delay = -np.angle(wls.vfd_response(G, -1, [w], d)[0]) / w
+    assert np.max(np.abs(delay - d)) < 1e-2
+    # Lagrange interpolation (eq. 25) is exact on a cubic.
+    for frac in (1.0, 1.3, 1.5):
+        taps = schemes.lagrange_taps(frac)
+        assert np.isclose(taps @ (3.0 - np.arange(4)) ** 3, (3.0 - frac) ** 3)
+
+
+def test_harness_loop_is_eq_19(problem):
+    # The Stage chain must give S = S0 (1 - F z^-N) / (1 - F z^-N (1 - kc B_u B_f / beta^2))
+    # (seed 000 eq. 19 with eq. 22), to round-off.
+    st = schemes.LoopSetup(problem.spec)
+    G = wls.g_closed_form(problem.spec.filter)
+    w = np.linspace(0.01, 3.1, 400)
+    s0 = st.plugin_loop(None).sensitivity(w)
+    for name in ("RC", "LIFRC", "FDFRC"):
+        f = schemes.scheme_filter(name, 50e3 / 1100, q_taps=problem.spec.q_taps, G=G)
+        x = f.response(w) * np.exp(-1j * w * f.delay)
+        ref = s0 * (1 - x) / (1 - x * (1 - st.kc * st.h0(w)))
+        assert np.allclose(st.plugin_loop(f).sensitivity(w), ref, rtol=1e-8, atol=1e-12)
+
+
+# -- Fig. 6 and Table II -----------------------------------------------------------------------
+
+@pytest.mark.parametrize("scheme, db", [("RC", -22.0), ("LIFRC", -45.0), ("FDFRC", -60.0)])
+def test_fig6_sensitivity_at_1100_hz(sweep, scheme, db):
+    # Seed 000 Fig. 6 / Sec. III-B: |S| at the 1100 Hz fundamental (N = 45.45) is -22, -45 and
+    # -60 dB; read off a plot, so 3 dB.
+    s = _by_hz(sweep)[1100.0]["schemes"][scheme]["sensitivity_db"]
+    assert abs(s - db) <= 3.0
+
+
+def test_table2_ordering_and_values(sweep):
+    # Seed 000 Table II: FDFRC < LIFRC < RC at every fractional-N frequency; each within 40 %
+    # of the measured value (hardware with hysteresis and noise vs the linear model).
+    rows = _by_hz(sweep)
+    for f, ref in TABLE2.items():
+        sc = rows[round(f, 6)]["schemes"]
+        got = [sc[k]["e_rms_pct"] for k in ("RC", "LIFRC", "FDFRC")]
+        assert got[2] < got[1] < got[0]
+        for g, r in zip(got, ref, strict=True):
+            assert abs(g - r) <= 0.4 * r, (f, got, ref)
+
+
+def test_simulation_agrees_with_prediction(sweep):
+    # DESIGN.md: steady-state error = sum over harmonics of |S|^2 |R_k|^2.  The ring-buffer
+    # simulation over 10 periods agrees within 2 % (exactly for N = 31.5, 32.5: the window is
+    # whole periods of the sampled signal; up to 1.9 % otherwise, from the window).
+    for row in sweep.evaluation["scans"]:
+        for name, v in row["schemes"].items():
+            assert abs(v["e_rms_pct"] / v["e_rms_pct_predicted"] - 1) < 0.02, (row["N"], name)
+
+
+def test_triangle_lines_fold_aliases():
+    # N = 8 (even): the folded lines equal the closed form of the sampled triangle
+    # (harness triangle_harmonics, period_samples = 8): 0.853553, 0.146447 for range 2;
+    # 2e-5: the aliases beyond the 16200 harmonics kept (~ 0.81 / (8 * 16200) = 6e-6).
+    w, c = triangle_lines(2.0, 8.0)
+    assert np.allclose(np.abs(c[:2]), [0.853553, 0.146447], atol=2e-5)
+    # Parseval: the lines carry the power of the sampled triangle (range^2/12 for N = 4 k).
+    assert np.isclose(predicted_rms(lambda om: np.ones_like(om), 2.0, 8.0) ** 2,
+                      np.mean(np.array([0, .5, 1, .5, 0, -.5, -1, -.5]) ** 2), rtol=1e-4)
+
+
+# -- constrained and beyond-the-paper designs --------------------------------------------------
+
+def test_max_gain_constraint(problem):
+    # Theorem 1 assumes |F| <= 1: with max_gain = 1 the bound holds on the verification grid
+    # (801 x 401 points) to 1e-6.
+    with _maybe_inaccurate():
+        d = synthesize(problem, max_gain=1.0, evaluate=False)
+    assert d.values["max_gain"] <= 1.0 + 1e-6
+    assert d.certificate.passed and d.certificate["max_gain"].grid_points == 801 * 401
+    assert d.objective > wls.wls_error(wls.g_closed_form(problem.spec.filter),
+                                       problem.spec.filter)
+
+
+def _maybe_inaccurate():
+    """The |F| <= 1 problem is degenerate (|H| = 1 on the passband): Clarabel may stop at
+    optimal_inaccurate; the bound itself is checked on the verification grid."""
+    import warnings
+    from contextlib import contextmanager
+
+    from synth.solve import SolverInaccurateWarning
+
+    @contextmanager
+    def ctx():
+        with warnings.catch_warnings():
+            warnings.simplefilter("ignore", SolverInaccurateWarning)
+            yield
+    return ctx()
+
+
+def test_beyond_paper_wideband_lowers_error(sweep):
+    # Same L = 6 and the paper design's small-gain margin (0.12): passband to 0.40 pi.
+    f = round(50e3 / 31.5, 6)
+    wide = synthesize(WIDE, scans=[50e3 / 31.5])
+    assert wide.status == "optimal" and wide.certificate.passed
+    assert wide.certificate["small_gain_margin"].value <= 0.88 + 1e-6
+    ours = _by_hz(wide)[f]["schemes"]["FDFRC"]["e_rms_pct"]
+    paper = _by_hz(sweep)[f]["schemes"]["FDFRC"]["e_rms_pct"]
+    assert ours < 0.97 * paper, (ours, paper)  # measured 0.432 vs 0.457 (-5 %)
+
+
+# -- bad input ---------------------------------------------------------------------------------
+
+def _raw(**filter_changes):
+    raw = read_toml(PAPER)
+    raw = copy.deepcopy(raw)
+    raw["filter"].update(filter_changes)
+    return raw
+
+
+@pytest.mark.parametrize("changes, match", [
+    ({"K": 100}, r"filter\.K: expected K < s_d = 100"),
+    ({"weights": [1.0, 2.0]}, r"filter\.weights: expected 3 numbers"),
+    ({"band_edges": [0.5, 0.3]}, r"filter\.band_edges: expected strictly increasing"),
+    ({"band_edges": [0.0, 0.99]}, r"filter\.band_edges: expected fractions of pi"),
+    ({"desired": ["unity", "cubic", "zero"]}, r"filter\.desired: item 1"),
+    ({"objective": "l1"}, r"filter\.objective: expected one of"),
+    ({"colour": "red"}, r"filter\.colour: unknown key"),
+])
+def test_bad_filter_tables(changes, match):
+    with pytest.raises(ProblemError, match=match):
+        load_problem(_raw(**changes))
+
+
+def test_bad_options(problem):
+    with pytest.raises(TypeError, match="unexpected option"):
+        synthesize(problem, evaluate=False, wieght=3)
+    with pytest.raises(ValueError, match="need method='cvxpy'"):
+        synthesize(problem, method="closed_form", max_gain=1.0, evaluate=False)
+
+
+def test_unstable_baseline_is_a_problem_error():
+    raw = read_toml(PAPER)
+    raw["controller"]["ki"] = 6e6   # far past the PI loop's stability limit
+    with pytest.raises(ProblemError, match="unstable"):
+        synthesize(raw, evaluate=False)
