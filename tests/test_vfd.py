@@ -237,3 +237,13 @@ def test_unstable_baseline_is_a_problem_error():
     raw["controller"]["ki"] = 6e6   # far past the PI loop's stability limit
     with pytest.raises(ProblemError, match="unstable"):
         synthesize(raw, evaluate=False)
+
+
+def test_plot_and_export(sweep):
+    import matplotlib.pyplot as plt
+
+    fig = sweep.plot()
+    assert len(fig.axes) == 4 and fig.axes[3].lines  # Table II panel drawn from the sweep
+    plt.close(fig)
+    tables, meta = vfd.export_tables(sweep.to_dict())
+    assert tables["G"].shape == (6, 11) and meta["m"] == 6  # eq. (18): m = n_c + r = 6

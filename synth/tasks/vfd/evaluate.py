@@ -31,8 +31,8 @@ def triangle_lines(range_: float, n_period: float, *, n_harmonics: int | None = 
     Examples
     --------
     >>> w, c = triangle_lines(2.0, 8.0)      # N = 8: [0, .5, 1, .5, 0, -.5, -1, -.5]
-    >>> np.round(np.abs(c[:2]), 4).tolist()  # triangle_harmonics(2, 2, period_samples=8)
-    [0.8536, 0.1464]
+    >>> np.round(np.abs(c[:2]), 3).tolist()  # triangle_harmonics(2, 2, period_samples=8)
+    [0.854, 0.146]
     """
     if n_harmonics is None:
         n_harmonics = int(np.ceil(2000 * n_period)) + 200

@@ -44,7 +44,7 @@ def lagrange_taps(d: float, order: int = 3) -> np.ndarray:
 
     Examples
     --------
-    >>> lagrange_taps(1.0).tolist()       # an integer delay is exact
+    >>> (lagrange_taps(1.0) + 0.0).tolist()   # an integer delay is exact
     [0.0, 1.0, 0.0, 0.0]
     >>> float(lagrange_taps(1.5).sum())   # unity DC gain
     1.0

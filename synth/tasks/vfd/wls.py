@@ -65,7 +65,7 @@ def desired_magnitude(spec: FilterSpec, omega) -> tuple[np.ndarray, np.ndarray]:
     ...                ("unity", "q", "zero"))
     >>> a, w = desired_magnitude(s, np.pi * np.array([0.0, 0.5, 1.0]))
     >>> a.round(6).tolist(), w.tolist()
-    [[1.0, 0.5, 0.0], [10000.0, 1.0, 2500.0]]
+    ([1.0, 0.5, 0.0], [10000.0, 1.0, 2500.0])
     """
     omega = np.asarray(omega, dtype=float)
     band = np.searchsorted(np.asarray(spec.band_edges) - 1e-12, omega / np.pi, side="right")
