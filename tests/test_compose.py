@@ -20,7 +20,6 @@ from synth.errors import ProblemError
 from synth.lti import DiscreteTF, feedback, pi_controller, zpetc
 from synth.tasks.compose import build
 from synth.tasks.compose.certify import small_gain
-from synth.tasks.compose.components import lagrange_taps
 from synth.tasks.compose.fractional import design_combined, vfd_response
 from synth.tasks.compose.spec import VFDSpec
 from synth.tasks.mrc_lowpass.evaluate import build_loop as mrc_build_loop
@@ -151,16 +150,6 @@ def test_small_gain_pass_means_stable_poles():
 
 
 # --- components ----------------------------------------------------------------------------
-
-
-def test_lagrange_is_exact_for_cubics():
-    # seed 000 eq. (24)-(25): order-M Lagrange interpolation reproduces polynomials of degree M
-    d = 1.37
-    taps = lagrange_taps(d, 3)
-    x = np.arange(4.0)
-    for poly in ([1.0], [1.0, 0.0], [0.3, -1.0, 2.0, 0.5]):
-        vals = np.polyval(poly, -x)  # samples at delays 0..3: f(-n)
-        assert abs(taps @ vals - np.polyval(poly, -d)) < 1e-12
 
 
 def test_combined_design_meets_binding_bound():

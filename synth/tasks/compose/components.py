@@ -10,7 +10,8 @@ Four kinds of part, each interchangeable (issue 9):
   and the phase lead ``m`` of ``z^m C_i``.
 * **delay** (the fractional part of the period ``N = periods fs/f_d``) -- ``round``
   (``N~ = round(N)``), ``lagrange`` (eq. 24-25, ``N~ = floor(N) - floor((M-1)/2)``),
-  ``vfd`` (F(z,d), ``N~ = floor(N)``), ``thiran`` (all-pass, seed 003 Sec. 4.2.2 / ref. 45).
+  ``vfd`` (F(z,d) of the ``vfd`` task, ``N~ = floor(N)``), ``thiran`` (all-pass, seed 003
+  Sec. 4.2.2 / ref. 45).
 * **low-pass** -- ``none``, ``family`` (``(a z^-1 + b + a z)^i``, seed 001 eq. 10),
   ``fir`` (zero-phase, mrc_lowpass's general FIR), ``butterworth`` (seed 003's ``Q(s)``,
   digital by the bilinear transform with prewarping at its cutoff).
@@ -45,10 +46,11 @@ from ..fir_inverse.fit import fir_response, fit_elementwise, fit_joint, window_t
 from ..fir_inverse.identify import etfe
 from ..mrc_lowpass.core import family_taps
 from ..mrc_lowpass.spec import beta_schedule
-from .fractional import design_combined, vfd_taps
+from ..vfd.schemes import lagrange_taps
+from .fractional import design_combined, design_wls, vfd_taps
 
 __all__ = ["Learning", "Filter", "Composition", "learning_filter", "delay_filter",
-           "lowpass_filter", "compose", "lagrange_taps"]
+           "lowpass_filter", "compose"]
 
 
 @dataclass(frozen=True)
@@ -143,22 +145,6 @@ def _pi(spec):
 
 
 # -- delay and low-pass ----------------------------------------------------------------------
-def lagrange_taps(d: float, order: int) -> np.ndarray:
-    """Lagrange fractional-delay taps ``A_k = prod_{i != k} (d - i)/(k - i)`` (seed 000 eq. 25).
-
-    Examples
-    --------
-    >>> (lagrange_taps(1.0, 3) + 0.0).tolist()     # an integer delay is exact
-    [0.0, 1.0, 0.0, 0.0]
-    """
-    a = np.ones(order + 1)
-    for k in range(order + 1):
-        for i in range(order + 1):
-            if i != k:
-                a[k] *= (d - i) / (k - i)
-    return a
-
-
 def delay_filter(scheme, period: float, G=None, n1: int = -1) -> tuple[int, float, Filter]:
     """``(N~, d, D)``: the integer delay, the fractional delay and its filter."""
     kind = scheme.delay["kind"]
@@ -343,9 +329,7 @@ def _vfd_filter(spec, scheme, learning, baseline, period, factor_fn, solver, sol
     if cache is not None and key in cache:
         return cache[key]
     if v.design == "wls":
-        from .vfd_link import paper_wls
-
-        G = paper_wls(v)
+        G = design_wls(v)
         out = (G, {"design": "wls", "status": "optimal"})
     else:
         fac = factor_fn(spec, scheme, learning, baseline)
