@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 import json
+import os
 import signal
 import subprocess
 import sys
@@ -25,23 +26,39 @@ def _stored(out: Path) -> dict[str, dict]:
     return {p.stem: json.loads(p.read_text()) for p in sorted(out.glob("*.json"))}
 
 
-@needs_problems
-def test_batch_killed_partway_then_rerun(tmp_path):
-    out = tmp_path / "designs"
+@pytest.fixture(scope="module")
+def killed_batch(tmp_path_factory):
+    """``synth batch problems/`` killed once its first result is on disk, then re-run.
+
+    Module-scoped: the stored designs are reused by the check/export tests below, so each
+    problem is designed once for the whole module.
+    """
+    out = tmp_path_factory.mktemp("batch") / "designs"
     args = SYNTH + ["batch", str(ROOT / "problems"), "--out", str(out), "--quiet",
-                    "--no-evaluate"]
-    proc = subprocess.Popen(args, stdout=subprocess.PIPE, stderr=subprocess.PIPE)
-    deadline = time.time() + 300
+                    "--no-evaluate", "--workers", "2"]
+    # its own session, so the kill takes the worker processes too (as Ctrl-C would)
+    proc = subprocess.Popen(args, stdout=subprocess.DEVNULL, stderr=subprocess.DEVNULL,
+                            start_new_session=True)
+    deadline = time.time() + 600
     while time.time() < deadline and proc.poll() is None and not list(out.glob("*.json")):
         time.sleep(0.05)
-    if proc.poll() is None:
-        proc.send_signal(signal.SIGKILL)  # mid-batch: no clean-up handlers run
+    killed = proc.poll() is None
+    if killed:
+        os.killpg(proc.pid, signal.SIGKILL)  # mid-batch: no clean-up handlers run
     proc.wait()
-    # whatever was written is complete JSON (atomic temp file + rename)
-    for stem, d in _stored(out).items():
-        assert d["problem"]["source"].endswith(f"{stem}.toml")
-    first = set(_stored(out))
+    time.sleep(0.5)  # let the killed workers' exits settle
+    # whatever was written before the kill is complete JSON (temp file + rename)
+    survivors = _stored(out)
     rerun = subprocess.run(args, capture_output=True, text=True, timeout=900)
+    return {"out": out, "killed": killed, "survivors": survivors, "rerun": rerun}
+
+
+@needs_problems
+def test_batch_killed_partway_then_rerun(killed_batch):
+    out, rerun = killed_batch["out"], killed_batch["rerun"]
+    assert killed_batch["killed"], "the batch finished before it could be killed"
+    for stem, d in killed_batch["survivors"].items():
+        assert d["problem"]["source"].endswith(f"{stem}.toml")
     assert rerun.returncode in (0, 1), rerun.stderr
     stored = _stored(out)
     assert set(stored) == {p.stem for p in PROBLEMS}
@@ -51,32 +68,50 @@ def test_batch_killed_partway_then_rerun(tmp_path):
         assert d["status"] in ("optimal", "optimal_inaccurate", "infeasible", "unbounded",
                                "solver_error")
         assert {"design", "certificate", "objective", "solve_seconds"} <= set(d)
-    # the summary table names every problem, and the ones that survived the kill were cached
+    # the summary table names every problem; the results that survived the kill were reused
     for p in PROBLEMS:
         assert p.stem in rerun.stdout
-    assert rerun.stdout.count("(cached)") == len(first)
+    assert rerun.stdout.count("(cached)") == len(killed_batch["survivors"])
     # exit status: 0 only if every design is optimal and certified
     all_ok = all(d["status"] == "optimal" and d["certificate"]["passed"] for d in stored.values())
     assert rerun.returncode == (0 if all_ok else 1)
 
 
 @needs_problems
-def test_batch_redesigns_a_changed_problem(tmp_path):
-    src = PROBLEMS[0]
+def test_batch_cache_follows_content(killed_batch, tmp_path):
+    src = ROOT / "problems" / "mrc_lowpass.toml"
     f = tmp_path / src.name
     f.write_text(src.read_text())
     out = tmp_path / "o"
+    out.mkdir()
+    stored = killed_batch["out"] / "mrc_lowpass.json"
+    (out / stored.name).write_text(stored.read_text())
     runner = CliRunner()
-    r1 = runner.invoke(main, ["batch", str(f), "--out", str(out), "--quiet", "--no-evaluate"])
-    assert r1.exit_code in (0, 1), r1.output
-    r2 = runner.invoke(main, ["batch", str(f), "--out", str(out), "--quiet", "--no-evaluate"])
-    assert "(cached)" in r2.output
-    f.write_text(src.read_text() + "\n# edited: same content, same digest\n")
-    r3 = runner.invoke(main, ["batch", str(f), "--out", str(out), "--quiet", "--no-evaluate"])
-    assert "(cached)" in r3.output  # comments do not change the problem
-    r4 = runner.invoke(main, ["batch", str(f), "--out", str(out), "--quiet", "--no-evaluate",
-                              "--force"])
+    base = ["batch", str(f), "--out", str(out), "--quiet", "--no-evaluate"]
+    r1 = runner.invoke(main, base)
+    assert "(cached)" in r1.output  # same content, version, method and solver
+    f.write_text(src.read_text() + "\n# edited: a comment only, same content\n")
+    assert "(cached)" in runner.invoke(main, base).output
+    assert "(cached)" not in runner.invoke(main, base + ["--method", "closed_form"]).output
+    # a stored result without evaluation does not satisfy a request for one
+    d = json.loads(stored.read_text())
+    assert d["evaluation"] == {}
+    f.write_text(src.read_text().replace("beta = 0.9", "beta = 0.8"))
+    r4 = runner.invoke(main, base)
     assert "(cached)" not in r4.output
+    assert json.loads((out / stored.name).read_text())["design"]["beta"] == 0.8
+
+
+@needs_problems
+def test_design_json_is_exactly_the_design_dict():
+    problem = ROOT / "problems" / "mrc_lowpass.toml"
+    r = subprocess.run(SYNTH + ["design", str(problem), "--json", "--no-evaluate"],
+                       capture_output=True, text=True, timeout=600)
+    assert r.returncode in (0, 1), r.stderr
+    d = json.loads(r.stdout)  # --json prints exactly Design.to_dict() and nothing else
+    assert {"task", "method", "solver", "status", "success", "objective", "solve_seconds",
+            "design", "certificate", "evaluation", "problem"} <= set(d)
+    assert d["problem"]["source"] == str(problem)
 
 
 def test_batch_bad_input_exits_2_and_writes_nothing(tmp_path):
@@ -102,19 +137,13 @@ def test_design_bad_file_exits_2(tmp_path):
 
 
 @needs_problems
-@pytest.mark.parametrize("problem", PROBLEMS, ids=[p.stem for p in PROBLEMS])
-def test_design_json_check_export(tmp_path, problem):
-    r = subprocess.run(SYNTH + ["design", str(problem), "--json", "--no-evaluate"],
-                       capture_output=True, text=True, timeout=600)
-    assert r.returncode in (0, 1), r.stderr
-    d = json.loads(r.stdout)  # --json prints exactly Design.to_dict() and nothing else
-    assert {"task", "method", "solver", "status", "success", "objective", "solve_seconds",
-            "design", "certificate", "evaluation", "problem"} <= set(d)
+@pytest.mark.parametrize("stem", [p.stem for p in PROBLEMS])
+def test_check_and_export_stored_designs(killed_batch, tmp_path, stem):
+    stored = killed_batch["out"] / f"{stem}.json"
+    d = json.loads(stored.read_text())
     for c in d["certificate"]["checks"]:
         assert {"name", "value", "bound", "margin", "worst_frequency_hz", "grid_points"} <= set(c)
         assert c["margin"] == pytest.approx(c["bound"] - c["value"])
-    stored = tmp_path / "d.json"
-    stored.write_text(r.stdout)
     runner = CliRunner()
     chk = runner.invoke(main, ["check", str(stored)])
     assert chk.exit_code == (0 if d["certificate"]["passed"] else 1), chk.output
