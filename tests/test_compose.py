@@ -302,3 +302,28 @@ def test_acceptance_mrc_fractional():
     v = d.values["schemes"][0]
     assert v["per_scan"][0]["n_int"] == 45 and v["per_scan"][0]["d"] == pytest.approx(
         0.4545, abs=1e-4)
+
+
+def test_seed000_schemes_built_from_components_are_the_vfd_tasks_loops():
+    # seed 000 Fig. 1 / Table I: RC (q, round(N)), LIFRC (Lagrange M = 3 with q,
+    # floor(N) - 1) and FDFRC (F(z,d), floor(N)) assembled from named components give the
+    # same sensitivity as the vfd task's loops at 1100 Hz (N = 45.45)
+    from synth.harness import PluginLoop, pi_state_space
+    from synth.tasks.vfd.schemes import rc_stages, scheme_filter
+
+    paper_f = {"kind": "vfd", "design": "wls"}  # L = 6, N1 = -1, K = 10, 100/100, eq. (16)
+    q = {"kind": "family", "a": 0.25, "i": 1}   # q(z) = 0.25 z^-1 + 0.5 + 0.25 z
+    p = problem([scheme("RC", lowpass=q), scheme("LIFRC", lowpass=q,
+                                                 delay={"kind": "lagrange", "order": 3}),
+                 scheme("FDFRC", delay=paper_f)], scan=(1100.0,))
+    _, _, comps = build(synth.load_problem(p))
+    plant = seed000_plant()
+    inv = zpetc(feedback(plant, pi_controller(0.1, 6000.0, FS)), normalisation="beta")
+    G = comps["FDFRC"][1100.0].G
+    w = np.linspace(0.01, np.pi, 911)
+    for name in ("RC", "LIFRC", "FDFRC"):
+        filt = scheme_filter(name, FS / 1100.0, q_taps=[0.25, 0.5, 0.25], G=G)
+        ref = PluginLoop(plant, pi_state_space(0.1, 6000.0, FS), rc=rc_stages(filt, inv, 1.0),
+                         fs_hz=FS)
+        np.testing.assert_allclose(comps[name][1100.0].loop.sensitivity(w), ref.sensitivity(w),
+                                   rtol=1e-8, atol=1e-12, err_msg=name)
