@@ -26,6 +26,7 @@ import copy
 import hashlib
 import json
 import math
+import re
 import tomllib
 from dataclasses import dataclass, field
 from pathlib import Path
@@ -39,6 +40,8 @@ from .lti import ContinuousTF, DiscreteTF
 __all__ = ["Problem", "Reader", "load_problem", "parse_plant", "parse_pi"]
 
 _MISSING = object()
+#: Logged as the default of a key that must be given.
+REQUIRED = "required"
 
 
 def _typename(v) -> str:
@@ -66,9 +69,12 @@ class Reader:
         File name (or ``"<dict>"``) for error messages.
     path : str
         Dotted key path of this table (``""`` at top level).
+    log : list, optional
+        When given, every key read is appended as ``(path, kind, default, constraint)``:
+        the problem-file reference of the README is generated from it.
     """
 
-    def __init__(self, table: dict, source: str, path: str = ""):
+    def __init__(self, table: dict, source: str, path: str = "", log: list | None = None):
         if not isinstance(table, dict):
             raise ProblemError(f"expected a table, got {_typename(table)}", source=source,
                                key=path or None)
@@ -76,6 +82,21 @@ class Reader:
         self.source = source
         self.path = path
         self._seen: set[str] = set()
+        self.log = log
+
+    def _note(self, name: str, kind: str, default, **c) -> None:
+        if self.log is None:
+            return
+        words = {"positive": "> 0", "nonneg": ">= 0", "increasing": "increasing"}
+        parts = [words[k] for k in ("positive", "nonneg", "increasing") if c.get(k)]
+        parts += [f"{op} {c[k]:g}" for k, op in (("min", ">="), ("max", "<="), ("below", "<"))
+                  if c.get(k) is not None]
+        if c.get("length") is not None:
+            parts.append(f"{c['length']} values")
+        if c.get("choices"):
+            parts.append("one of " + ", ".join(map(repr, c["choices"])))
+        self.log.append((re.sub(r"\[\d+\]", "[]", self.key(name)), kind,
+                         REQUIRED if default is _MISSING else default, "; ".join(parts)))
 
     # -- helpers ---------------------------------------------------------
     def key(self, name: str) -> str:
@@ -103,6 +124,8 @@ class Reader:
               nonneg: bool = False, min: float | None = None, max: float | None = None,
               below: float | None = None) -> float:
         """A finite real number (TOML integers are accepted)."""
+        self._note(name, "float", default, positive=positive, nonneg=nonneg, min=min, max=max,
+                   below=below)
         v = self._get(name, default)
         if v is default and default is not _MISSING:
             return v
@@ -126,6 +149,7 @@ class Reader:
     def int(self, name: str, default=_MISSING, *, min: int | None = None,
             max: int | None = None) -> int:
         """An integer."""
+        self._note(name, "int", default, min=min, max=max)
         v = self._get(name, default)
         if v is default and default is not _MISSING:
             return v
@@ -138,6 +162,7 @@ class Reader:
         return int(v)
 
     def bool(self, name: str, default=_MISSING) -> bool:
+        self._note(name, "bool", default)
         v = self._get(name, default)
         if v is default and default is not _MISSING:
             return v
@@ -146,6 +171,7 @@ class Reader:
         return v
 
     def str(self, name: str, default=_MISSING, *, choices=None) -> str:
+        self._note(name, "str", default, choices=choices)
         v = self._get(name, default)
         if v is default and default is not _MISSING:
             return v
@@ -160,6 +186,8 @@ class Reader:
                min_length: int = 1, positive: bool = False, nonneg: bool = False,
                increasing: bool = False) -> np.ndarray:
         """A 1-D list of finite numbers as a float array."""
+        self._note(name, "list[float]", default, length=length, positive=positive,
+                   nonneg=nonneg, increasing=increasing)
         v = self._get(name, default)
         if v is default and default is not _MISSING:
             return None if v is None else np.asarray(v, dtype=float)
@@ -185,6 +213,7 @@ class Reader:
 
     def matrix(self, name: str, default=_MISSING, *, ragged: bool = False) -> list[np.ndarray]:
         """A list of lists of numbers (rows may differ in length when ``ragged``)."""
+        self._note(name, "list[list[float]]", default)
         v = self._get(name, default)
         if v is default and default is not _MISSING:
             return v
@@ -192,7 +221,7 @@ class Reader:
             raise self.error(name, f"expected a list of lists of numbers, got {_typename(v)}")
         rows = []
         for i, row in enumerate(v):
-            sub = Reader({"row": row}, self.source, self.key(f"{name}[{i}]"))
+            sub = Reader({"row": row}, self.source, self.key(f"{name}[{i}]"))  # not logged
             rows.append(sub.floats("row"))
         if not ragged and len({r.size for r in rows}) > 1:
             raise self.error(name, f"expected rows of equal length, got {[r.size for r in rows]}")
@@ -204,7 +233,7 @@ class Reader:
         v = self._get(name, _MISSING)
         if not isinstance(v, dict):
             raise self.error(name, f"expected a table [{self.key(name)}], got {_typename(v)}")
-        return Reader(v, self.source, self.key(name))
+        return Reader(v, self.source, self.key(name), self.log)
 
     def optional_section(self, name: str) -> Reader | None:
         """A sub-table, or ``None`` when absent."""
@@ -221,7 +250,8 @@ class Reader:
         if not isinstance(v, list) or not all(isinstance(t, dict) for t in v):
             raise self.error(name, f"expected an array of tables [[{self.key(name)}]], "
                                    f"got {_typename(v)}")
-        return [Reader(t, self.source, self.key(f"{name}[{i}]")) for i, t in enumerate(v)]
+        return [Reader(t, self.source, self.key(f"{name}[{i}]"), self.log)
+                for i, t in enumerate(v)]
 
     def finish(self) -> None:
         """Raise :class:`ProblemError` for any key that was not read."""
@@ -285,7 +315,7 @@ def read_toml(path: str | Path) -> dict:
         raise ProblemError(f"invalid TOML: {exc}", source=str(p)) from None
 
 
-def load_problem(problem, *, source: str | None = None) -> Problem:
+def load_problem(problem, *, source: str | None = None, log: list | None = None) -> Problem:
     """Load and validate a problem from a path, a dict, or a :class:`Problem`.
 
     Parameters
@@ -294,6 +324,8 @@ def load_problem(problem, *, source: str | None = None) -> Problem:
         A TOML file, its already-parsed table, or a loaded problem (returned as is).
     source : str, optional
         Name used in error messages for a dict (default ``"<dict>"``).
+    log : list, optional
+        Collects every key read, see :class:`Reader`.
 
     Returns
     -------
@@ -324,7 +356,7 @@ def load_problem(problem, *, source: str | None = None) -> Problem:
     else:
         raise TypeError("problem: expected a path, a dict or a Problem, "
                         f"got {type(problem).__name__}")
-    r = Reader(raw, src)
+    r = Reader(raw, src, log=log)
     task = r.str("task", choices=available_tasks())
     name = r.str("name")
     r.str("description", "")
