@@ -43,8 +43,9 @@ def certificate(st: LoopSetup, values: dict) -> Certificate:
     nq = -(q.size - 1) // 2
     lf = st.loop_factor(omv)
     d_lag = 1.0 + dv
-    lag = np.stack([np.abs(fir_response(np.convolve(lagrange_taps(d, spec.lagrange_order), q),
-                                        nq, omv)) for d in d_lag], axis=1)
+    taps = np.stack([np.convolve(lagrange_taps(d, spec.lagrange_order), q) for d in d_lag],
+                    axis=1)
+    lag = np.abs(np.exp(-1j * np.outer(omv, np.arange(nq, nq + taps.shape[0]))) @ taps)
     checks.append(check_from_values("small_gain_LIFRC", lag * lf[:, None], bound=1.0,
                                     frequency_hz=f_hz, description="LIFRC, d in [1, 2]: " + desc,
                                     other_axes={"d": d_lag}))

@@ -222,12 +222,12 @@ def g_cvxpy(spec: FilterSpec, *, solver: str = "CLARABEL", solver_options=None,
     a, b, qd, rd, const = _reduced(spec)
     L, k1 = spec.length, spec.k + 1
     n = np.arange(spec.n1, spec.n2 + 1)
-    # least-squares rows in vec(H) (C order: H[n, k]); further QR-reduced to 66 x 66
-    big = np.kron(a, np.eye(k1))
-    target = b.reshape(-1)
-    qm, rm = np.linalg.qr(big)
-    c = qm.T @ target
-    const_ls = const + float(np.sum(target ** 2) - np.sum(c ** 2))
+    # least-squares rows in vec(H) (C order: H[n, k])
+    # QR of kron(A, I) is kron(Q_a, I) kron(R_a, I): reduce ||A H - B|| to 66 rows directly
+    qa, ra = np.linalg.qr(a)
+    rm = np.kron(ra, np.eye(k1))
+    c = (qa.T @ b).reshape(-1)
+    const_ls = const + float(np.sum(b ** 2) - np.sum(c ** 2))
     h_ls = solve_triangular(rm, c)
     e0 = max(const_ls, 1e-300)
     h = cp.Variable(L * k1)
