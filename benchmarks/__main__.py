@@ -45,6 +45,15 @@ def main(argv=None) -> int:
     ap.add_argument("--merge", type=Path, default=None, metavar="FILE",
                     help="an earlier results JSON: its cases not run now are carried over "
                          "(marked with that run's start time; targets see both)")
+    ap.add_argument("--batch-items", type=int, default=None, metavar="N",
+                    help=f"perturbed plants per batch (default {registry.BATCH_ITEMS[0]})")
+    ap.add_argument("--vfd-scans", type=int, default=None, metavar="N",
+                    help=f"scan frequencies of the fractional-RC batch (default "
+                         f"{registry.VFD_SCANS[0]}; fewer: the 1000-scan target is "
+                         "extrapolated linearly and says so)")
+    ap.add_argument("--blas-threads", type=int, default=None, metavar="N",
+                    help="set OPENBLAS/OMP/MKL_NUM_THREADS=N for the case processes (default: "
+                         "the libraries' own choice, one thread per core)")
     ap.add_argument("--list", action="store_true", help="list the cases and exit")
     args = ap.parse_args(argv)
     try:
@@ -56,10 +65,21 @@ def main(argv=None) -> int:
         for c in selected:
             print(f"{c.name:32s} {c.group:11s} {c.task}")
         return 0
+    for env, n in ((registry.ENV_BATCH_ITEMS, args.batch_items),
+                   (registry.ENV_VFD_SCANS, args.vfd_scans)):
+        if n is not None:
+            if n < 1:
+                print(f"error: expected a positive count, got {n}", file=sys.stderr)
+                return 2
+            os.environ[env] = str(n)  # inherited by the case processes
+    if args.blas_threads is not None:
+        for var in ("OPENBLAS_NUM_THREADS", "OMP_NUM_THREADS", "MKL_NUM_THREADS"):
+            os.environ[var] = str(args.blas_threads)
     meta = {"started": datetime.now(UTC).isoformat(timespec="seconds"),
             "quick": args.quick, "only": args.only, "host": platform.node(),
             "cpus": os.cpu_count(), "loadavg_start": list(os.getloadavg()),
-            "versions": _versions(),
+            "versions": _versions(), "batch_items": args.batch_items,
+            "vfd_scans": args.vfd_scans, "blas_threads": args.blas_threads,
             "note": "shared machine: absolute times are noisy; ratios measured back to back "
                     "in one process are less so"}
     results = {}

@@ -7,10 +7,11 @@ checkout (``synth.tasks.available_tasks()``) contribute no cases.
 
 from __future__ import annotations
 
+import os
 from dataclasses import dataclass, field
 from functools import partial
 
-__all__ = ["BATCH_ITEMS", "CASES", "Case", "select"]
+__all__ = ["BATCH_ITEMS", "CASES", "Case", "VFD_SCANS", "select"]
 
 #: Items of the perturbed-plant batches (full, quick).
 BATCH_ITEMS = (100, 1)
@@ -18,6 +19,9 @@ BATCH_ITEMS = (100, 1)
 #: Table II spans 100 - 1587.3 Hz.
 VFD_SCANS = (1000, 2)
 VFD_SCAN_RANGE_HZ = (100.0, 1587.3)
+#: Environment variables through which ``python -m benchmarks`` passes smaller sizes to the
+#: child processes.
+ENV_BATCH_ITEMS, ENV_VFD_SCANS = "SYNTH_BENCH_BATCH_ITEMS", "SYNTH_BENCH_VFD_SCANS"
 
 
 @dataclass(frozen=True)
@@ -80,7 +84,7 @@ def _crc_core(raw):
 def _perturbed(task_file: str, workers: int, edit=None, quick: bool = False) -> dict:
     from .batch import perturbed_plants, run_batch
 
-    n = BATCH_ITEMS[1] if quick else BATCH_ITEMS[0]
+    n = _count(ENV_BATCH_ITEMS, BATCH_ITEMS, quick)
     tables = perturbed_plants(task_file, n, edit=edit)
     out = run_batch(tables, workers=workers, evaluate=False, stem=task_file.split(".")[0])
     out["sweep"] = (f"{n} perturbed plants (gain +-3 %, poles +-2-3 %), one redesign each "
@@ -90,12 +94,20 @@ def _perturbed(task_file: str, workers: int, edit=None, quick: bool = False) -> 
     return out
 
 
+def _count(env: str, sizes, quick: bool) -> int:
+    """``sizes[1]`` when quick, else ``$env`` if set (``--vfd-scans`` / ``--batch-items``),
+    else ``sizes[0]``."""
+    if quick:
+        return sizes[1]
+    return int(os.environ.get(env, sizes[0]))
+
+
 def _scans(workers: int, one_file: bool = False, quick: bool = False) -> dict:
     import numpy as np
 
     from .batch import run_batch, scan_sweep
 
-    n = VFD_SCANS[1] if quick else VFD_SCANS[0]
+    n = _count(ENV_VFD_SCANS, VFD_SCANS, quick)
     scans = np.geomspace(*VFD_SCAN_RANGE_HZ, n)
     tables = scan_sweep("fractional_rc.toml", scans, one_file=one_file)
     out = run_batch(tables, workers=workers, evaluate=True, stem="fractional_rc")
@@ -108,6 +120,11 @@ def _scans(workers: int, one_file: bool = False, quick: bool = False) -> dict:
     else:
         out["sweep"] = (f"{n} problem files differing only in the scan frequency ({lo:g}-{hi:g} "
                         "Hz, geometric), evaluated")
+    target = VFD_SCANS[0]
+    out["total_for_target_s"] = out["total_s"] * target / n
+    if n != target:
+        # linear in the items: the batch's one-off start-up is scaled too (an upper bound)
+        out["extrapolated_from"] = n
     return out
 
 

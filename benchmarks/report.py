@@ -57,6 +57,9 @@ def format_report(run: dict) -> str:
            "process CPU time, which waiting for a core does not inflate.",
            "Peak RSS: of the case's own child process (os.wait4 ru_maxrss); for batches, the "
            "largest single process (batch parent or one worker), not their sum."]
+    if meta.get("blas_threads") is not None:
+        out.append(f"BLAS threads: OPENBLAS/OMP/MKL_NUM_THREADS = {meta['blas_threads']} in every "
+                   "case process.")
     if meta.get("merged_from"):
         m = meta["merged_from"]
         out.append(f"Cases carried over from the run of {m['started']}: "
@@ -116,6 +119,12 @@ def format_report(run: dict) -> str:
             if r["sweep"] not in seen:
                 seen.add(r["sweep"])
                 out.append(f"  {n.rsplit('_w', 1)[0]}: {r['sweep']}")
+            if r.get("scans"):
+                out.append(f"    {n}: {r['scans']} scans in {r['total_s']:.3g} s, "
+                           f"{r['per_scan_s']:.3g} s per scan")
+            if r.get("extrapolated_from"):
+                out.append(f"    {n}: 1000 items extrapolated linearly: "
+                           f"{r['total_for_target_s']:.3g} s")
             for note in r.get("notes", []):
                 out.append(f"    note: {note}")
     out += [f"  {n}: {e}" for n, e in _error_rows(results, "batch_")]

@@ -29,8 +29,8 @@ TARGETS = (
            10.0, "x"),
     Target("fir_inverse: closed form", "solver_fir_inverse", "closed_form.min_s", "<=", 2.0,
            "s"),
-    Target("batch: 1000 fractional-RC scans, 2 workers", "batch_vfd_scans_w2", "total_s", "<=",
-           10.0, "s"),
+    Target("batch: 1000 fractional-RC scans, 2 workers", "batch_vfd_scans_w2",
+           "total_for_target_s", "<=", 10.0, "s"),
     Target("simulation LTI, seed 001 loop", "sim_seed001_lti", "samples_per_s", ">=", 5e6,
            "samples/s"),
     Target("simulation LTI, seed 000 loop", "sim_seed000_lti", "samples_per_s", ">=", 5e6,
@@ -99,6 +99,10 @@ def evaluate(results: dict, targets=TARGETS) -> list[dict]:
                 text = f"met ({vs} {'<=' if t.op == '<=' else '>='} {bs})"
             else:
                 text = f"missed by {factor:.2g}x ({vs} {sym} {bs})"
+            if res.get("extrapolated_from"):
+                text += f", extrapolated linearly from {res['extrapolated_from']} items"
+            if res.get("from_run"):
+                text += f" [run of {res['from_run']}]"
             row.update(status="met" if ok else "missed", factor=factor, text=text)
         rows.append(row)
     return rows
