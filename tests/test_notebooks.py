@@ -39,9 +39,10 @@ def kernel_name(tmp_path_factory):
 
 
 def test_notebooks_exist():
-    """One notebook per task (issue 7): at least the completed ones are there."""
+    """One notebook per seed task (issue 7), named after the task."""
     names = {p.stem for p in NOTEBOOKS}
-    assert "mrc_lowpass" in names, sorted(names)
+    missing = {"vfd", "mrc_lowpass", "fir_inverse", "continuous_rc"} - names
+    assert not missing, f"no notebook for {sorted(missing)} in {NOTEBOOK_DIR}"
 
 
 @pytest.mark.parametrize("path", NOTEBOOKS, ids=[p.stem for p in NOTEBOOKS])
