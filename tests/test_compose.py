@@ -214,6 +214,9 @@ BAD = [
      r"scheme\[0\]\.learning\.delay"),
     (scheme(learning={"kind": "zpetc", "taps": 10}), r"scheme\[0\]\.learning\.taps: unknown"),
     (scheme(extra_key=1), r"scheme\[0\]\.extra_key: unknown key"),
+    (scheme(inject="plant_input", im={"kind": "mrc"},
+            lowpass={"kind": "butterworth", "order": 2, "cutoff_hz": 9e3,
+                     "delay_offset": "group_delay"}), r"scheme\[0\]\.lowpass\.delay_offset"),
 ]
 
 
@@ -327,3 +330,20 @@ def test_seed000_schemes_built_from_components_are_the_vfd_tasks_loops():
                          fs_hz=FS)
         np.testing.assert_allclose(comps[name][1100.0].loop.sensitivity(w), ref.sensitivity(w),
                                    rtol=1e-8, atol=1e-12, err_msg=name)
+
+
+def test_butterworth_delay_offset_seed003():
+    # seed 003 Sec. 4.2.2: a causal Q in the delay loop needs the delay shortened by its phase
+    # lag (tau_p - delta).  With delta = Q's DC group delay the Thiran + Butterworth RC on
+    # seed 000's stage tracks 10x better than without (measured 0.32 % vs 3.7 % at 1100 Hz);
+    # both certified (the FIR inverse keeps rho ~ 0.02)
+    ev = {"range_um": 2.5, "periods": 40, "steady_periods": 10, "reference": "harmonics"}
+    bw = {"kind": "butterworth", "order": 2, "cutoff_hz": 12000.0}
+    th = {"kind": "thiran", "order": 2}
+    d = synth.synthesize(problem(
+        [scheme("offset", delay=th, lowpass=bw, learning=dict(FIRINV)),
+         scheme("none", delay=th, lowpass={**bw, "delay_offset": "none"},
+                learning=dict(FIRINV))], scan=(1100.0,), evaluation=ev))
+    r = d.evaluation["scans"][0]["schemes"]
+    assert d.certificate.passed
+    assert 10 * r["offset"]["e_rms_pct"] < r["none"]["e_rms_pct"]

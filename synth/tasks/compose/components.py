@@ -14,7 +14,9 @@ Four kinds of part, each interchangeable (issue 9):
   Sec. 4.2.2 / ref. 45).
 * **low-pass** -- ``none``, ``family`` (``(a z^-1 + b + a z)^i``, seed 001 eq. 10),
   ``fir`` (zero-phase, mrc_lowpass's general FIR), ``butterworth`` (seed 003's ``Q(s)``,
-  digital by the bilinear transform with prewarping at its cutoff).
+  digital by the bilinear transform with prewarping at its cutoff; with ``delay_offset =
+  "group_delay"`` the delay line is shortened by its DC group delay ``delta``, seed 003
+  Sec. 4.2.2's ``tau_p - delta``, and the delay part splits ``N - delta``).
 * **internal model** -- ``rc`` and ``mrc``.
 
 With ``H = delay x low-pass`` (causal taps ``b_H / a_H`` advanced by ``n_H`` samples) the
@@ -185,6 +187,18 @@ def lowpass_filter(scheme, fs_hz: float) -> Filter:
     return Filter(b, a, 0, f"Butterworth{lp['order']}")
 
 
+def dc_group_delay(fil: Filter) -> float:
+    """``-d phase/d omega`` at DC of ``b/a`` in samples: ``sum n b_n/sum b_n - sum n a_n/sum a_n``.
+
+    Examples
+    --------
+    >>> dc_group_delay(Filter(np.array([0.5, 0.5]), np.ones(1), 0, "avg"))
+    0.5
+    """
+    n_b, n_a = np.arange(fil.b.size), np.arange(fil.a.size)
+    return float(n_b @ fil.b / fil.b.sum() - n_a @ fil.a / fil.a.sum())
+
+
 # -- the loop ----------------------------------------------------------------------------------
 @dataclass
 class Composition:
@@ -294,12 +308,14 @@ def compose(spec, scheme, scan_hz: float, *, baseline: PluginLoop, learning: Lea
         n1 = scheme.vfd.n1
         G, vdesign = _vfd_filter(spec, scheme, learning, baseline, period,
                                  f_independent_factor, solver, solver_options, vfd_cache)
-    n_int, d, dfil = delay_filter(scheme, period, G, n1)
-    h = dfil.cascade(lowpass_filter(scheme, fs))
+    lp = lowpass_filter(scheme, fs)
+    offset = dc_group_delay(lp) if scheme.lowpass.get("delay_offset") == "group_delay" else 0.0
+    n_int, d, dfil = delay_filter(scheme, period - offset, G, n1)
+    h = dfil.cascade(lp)
     c = Composition(scheme=scheme, scan_hz=float(scan_hz), period=period, n_int=n_int, d=d,
                     learning=learning, h=h, loop=None,
                     parts={"plant": spec.plant, "controller": _pi(spec), "delay_filter": dfil,
-                           "lowpass": lowpass_filter(scheme, fs), "fs_hz": fs},
+                           "lowpass": lp, "fs_hz": fs, "delay_offset": offset},
                     G=G, vfd_design=vdesign)
     c.loop = _assemble(c)
     return c

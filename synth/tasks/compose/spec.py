@@ -10,7 +10,7 @@ A problem names a shared stage (``[plant]``, ``[controller]``, ``[scan]``) and o
     [scheme.internal_model]  kind = "rc" (kc) | "mrc" (kc, beta, schedule_cycles)
     [scheme.delay]           kind = "round" | "lagrange" (order) | "vfd" (F(z,d)) | "thiran" (order)
     [scheme.lowpass]         kind = "none" | "family" (a, i) | "fir" (half_taps)
-                                    | "butterworth" (order, cutoff_hz)
+                                    | "butterworth" (order, cutoff_hz, delay_offset)
     [scheme.learning]        kind = "zpetc" (normalisation) | "fir_inverse" (taps, delay, ...)
 
 The first scheme is the design; the others are evaluated beside it.  Every key is
@@ -174,6 +174,12 @@ def _scheme(r: Reader, index: int) -> SchemeSpec:
     elif lkind == "butterworth":
         low["order"] = lp.int("order", min=1, max=10)
         low["cutoff_hz"] = lp.float("cutoff_hz", positive=True)
+        default = "group_delay" if kind == "rc" else "none"
+        low["delay_offset"] = lp.str("delay_offset", default, choices=("group_delay", "none"))
+        if kind == "mrc" and low["delay_offset"] != "none":
+            raise lp.error("delay_offset", "expected 'none' with internal_model.kind = 'mrc' "
+                                           "(its loop holds the delay part only), got "
+                                           f"{low['delay_offset']!r}")
     lp.finish()
 
     le = r.section("learning")
