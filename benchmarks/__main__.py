@@ -42,9 +42,11 @@ def main(argv=None) -> int:
     ap.add_argument("--only", action="append", default=[], metavar="NAME",
                     help="a case, group (baseline/solver/simulation/batch) or task; repeatable")
     ap.add_argument("--out", type=Path, default=DEFAULT_OUT, help="JSON output path")
-    ap.add_argument("--merge", type=Path, default=None, metavar="FILE",
-                    help="an earlier results JSON: its cases not run now are carried over "
-                         "(marked with that run's start time; targets see both)")
+    ap.add_argument("--merge", type=Path, action="append", default=[], metavar="FILE",
+                    help="an earlier results JSON (repeatable): its cases not run now are "
+                         "carried over (marked with that run's start time; targets see all)")
+    ap.add_argument("--no-run", action="store_true",
+                    help="run no case: only report the --merge files together")
     ap.add_argument("--batch-items", type=int, default=None, metavar="N",
                     help=f"perturbed plants per batch (default {registry.BATCH_ITEMS[0]})")
     ap.add_argument("--vfd-scans", type=int, default=None, metavar="N",
@@ -84,7 +86,7 @@ def main(argv=None) -> int:
                     "in one process are less so"}
     results = {}
     t0 = time.perf_counter()
-    for c in selected:
+    for c in ([] if args.no_run else selected):
         print(f"[{time.perf_counter() - t0:7.1f} s] {c.name} ...", file=sys.stderr, flush=True)
         results[c.name] = run_case(c.name, quick=args.quick, timeout_s=c.timeout_s)
         if "error" in results[c.name]:
@@ -92,17 +94,22 @@ def main(argv=None) -> int:
             print(f"    error: {last}", file=sys.stderr, flush=True)
     meta["loadavg_end"] = list(os.getloadavg())
     meta["seconds"] = time.perf_counter() - t0
-    if args.merge is not None:
-        prev = json.loads(args.merge.read_text())
+    merged = []
+    for path in args.merge:
+        prev = json.loads(path.read_text())
         if prev["meta"].get("quick") != args.quick:
-            print("error: --merge: the earlier run was "
+            print(f"error: --merge {path}: that run was "
                   f"{'quick' if prev['meta'].get('quick') else 'full'}", file=sys.stderr)
             return 2
-        carried = {n: {**r, "from_run": prev["meta"]["started"]}
+        carried = {n: {**r, "from_run": r.get("from_run", prev["meta"]["started"])}
                    for n, r in prev["cases"].items() if n not in results}
-        meta["merged_from"] = {"file": str(args.merge), "started": prev["meta"]["started"],
-                               "cases": list(carried)}
+        merged.append({"file": str(path), "started": prev["meta"]["started"],
+                       "cases": list(carried), "loadavg_start": prev["meta"]["loadavg_start"],
+                       "loadavg_end": prev["meta"]["loadavg_end"]})
         results = {**carried, **results}
+    if merged:
+        meta["merged_from"] = merged
+    if merged:
         order = list(registry.CASES)
         results = dict(sorted(results.items(),
                               key=lambda kv: order.index(kv[0]) if kv[0] in order else 999))

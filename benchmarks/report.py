@@ -60,11 +60,10 @@ def format_report(run: dict) -> str:
     if meta.get("blas_threads") is not None:
         out.append(f"BLAS threads: OPENBLAS/OMP/MKL_NUM_THREADS = {meta['blas_threads']} in every "
                    "case process.")
-    if meta.get("merged_from"):
-        m = meta["merged_from"]
-        out.append(f"Cases carried over from the run of {m['started']}: "
-                   f"{', '.join(m['cases']) or 'none'} (each ratio is still of one run's "
-                   "numbers).")
+    for m in meta.get("merged_from", []):
+        out.append(f"Carried over from the run of {m['started']} (load average "
+                   f"{m['loadavg_start'][0]:.1f} -> {m['loadavg_end'][0]:.1f}): "
+                   f"{', '.join(m['cases']) or 'none'}; each ratio is of one run's numbers.")
     if meta["quick"]:
         out.append("QUICK RUN: reduced sizes (not the paper's); the targets below are shown "
                    "for the machinery only.")

@@ -144,3 +144,33 @@ def test_select():
 def test_docstring_examples(module):
     failed, _ = doctest.testmod(module, optionflags=doctest.ELLIPSIS)
     assert failed == 0
+
+
+def _fake_run(path, started, cases, *, quick=False):
+    meta = {"started": started, "quick": quick, "cpus": 2, "loadavg_start": [1.0, 1, 1],
+            "loadavg_end": [2.0, 2, 2]}
+    path.write_text(json.dumps({"meta": meta, "cases": cases}))
+    return path
+
+
+def test_merge_without_running(tmp_path, capsys):
+    from benchmarks.__main__ import main
+
+    sim = {"kind": "simulation", "loop": "l", "path": "LTI", "samples": 10,
+           "samples_per_s": 6e6, "samples_per_cpu_s": 6e6, "timing": {"min_s": 1e-6},
+           "finite": True, "peak_rss_kib": 1024}
+    base = {"kind": "baseline", "import_s": 1.0, "peak_rss_kib": 2048}
+    a = _fake_run(tmp_path / "a.json", "A", {"sim_seed001_lti": sim})
+    b = _fake_run(tmp_path / "b.json", "B", {"baseline_imports": base,
+                                            "sim_seed001_lti": {**sim, "samples_per_s": 1.0}})
+    out = tmp_path / "m.json"
+    assert main(["--no-run", "--merge", str(a), "--merge", str(b), "--out", str(out)]) == 0
+    run = json.loads(out.read_text())
+    # the first file wins for a case both hold; every carried case names its run
+    assert run["cases"]["sim_seed001_lti"]["from_run"] == "A"
+    assert run["cases"]["baseline_imports"]["from_run"] == "B"
+    row = next(r for r in run["targets"] if r["case"] == "sim_seed001_lti")
+    assert row["status"] == "met" and "[run of A]" in row["text"]
+    assert "Carried over from the run of A" in capsys.readouterr().out
+    q = _fake_run(tmp_path / "q.json", "Q", {}, quick=True)
+    assert main(["--no-run", "--merge", str(q), "--out", str(out)]) == 2
