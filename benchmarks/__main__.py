@@ -35,6 +35,15 @@ def _versions() -> dict:
     return out
 
 
+def _write(path: Path, run: dict) -> None:
+    """Atomically (temp file + rename); after every case, so an interrupted run keeps what
+    it measured (``meta.partial``)."""
+    path.parent.mkdir(parents=True, exist_ok=True)
+    tmp = path.with_name(path.name + ".tmp")
+    tmp.write_text(json.dumps(run, indent=2, allow_nan=False))
+    os.replace(tmp, path)
+
+
 def main(argv=None) -> int:
     ap = argparse.ArgumentParser(prog="python -m benchmarks", description=__doc__.split("\n")[0])
     ap.add_argument("--quick", action="store_true",
@@ -92,6 +101,7 @@ def main(argv=None) -> int:
         if "error" in results[c.name]:
             last = results[c.name]["error"].strip().splitlines()[-1]
             print(f"    error: {last}", file=sys.stderr, flush=True)
+        _write(args.out, {"meta": {**meta, "partial": True}, "cases": results})
     meta["loadavg_end"] = list(os.getloadavg())
     meta["seconds"] = time.perf_counter() - t0
     merged = []
@@ -117,10 +127,7 @@ def main(argv=None) -> int:
     text = format_report(run)
     print(text)
     run["table"] = text
-    args.out.parent.mkdir(parents=True, exist_ok=True)
-    tmp = args.out.with_name(args.out.name + ".tmp")
-    tmp.write_text(json.dumps(run, indent=2, allow_nan=False))
-    os.replace(tmp, args.out)
+    _write(args.out, run)
     print(f"\nwritten: {args.out}", file=sys.stderr)
     return 1 if any("error" in r for r in results.values()) else 0
 
