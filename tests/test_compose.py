@@ -302,6 +302,9 @@ def test_acceptance_mrc_fractional():
     assert s["MRC+F(z,d)"]["e_rms_pct"] * 10 < s["MRC rounded"]["e_rms_pct"]
     assert s["MRC+F(z,d)"]["e_rms_pct"] < s["MRC+Lagrange"]["e_rms_pct"]
     assert s["MRC+F(z,d)"]["small_gain_max"] <= 0.95
+    # plant-input FIR inverse (seed 004 on P, identified in the PI loop) in the same MRC:
+    # certified and as good as P_ZPET within 20 % (measured 0.42 % vs 0.47 %)
+    assert s["MRC FIRinv(P)+F(z,d)"]["e_rms_pct"] < 1.2 * s["MRC+F(z,d)"]["e_rms_pct"]
     v = d.values["schemes"][0]
     assert v["per_scan"][0]["n_int"] == 45 and v["per_scan"][0]["d"] == pytest.approx(
         0.4545, abs=1e-4)
