@@ -350,3 +350,16 @@ def test_butterworth_delay_offset_seed003():
     r = d.evaluation["scans"][0]["schemes"]
     assert d.certificate.passed
     assert 10 * r["offset"]["e_rms_pct"] < r["none"]["e_rms_pct"]
+
+
+def test_fir_fit_cvxpy_matches_closed_form():
+    # seed 004 eq. (11) / the joint LS: the CVXPY fit (Clarabel) and the Cholesky closed form
+    # of the fir_inverse task give the same 40 taps (1e-6 of the largest: solver tolerance)
+    p = problem([scheme(lowpass={"kind": "family", "a": 0.25, "i": 1},
+                        learning=dict(FIRINV))])
+    a = synth.synthesize(p, method="cvxpy", evaluate=False)
+    b = synth.synthesize(p, method="closed_form", evaluate=False)
+    ta = np.asarray(a.values["schemes"][0]["learning"]["stages"][0][0])
+    tb = np.asarray(b.values["schemes"][0]["learning"]["stages"][0][0])
+    assert ta.size == 40
+    np.testing.assert_allclose(ta, tb, rtol=0, atol=1e-6 * np.max(np.abs(tb)))

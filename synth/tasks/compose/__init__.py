@@ -13,10 +13,12 @@ Methods
 -------
 ``"cvxpy"``
     F(z,d) with ``design = "combined"`` is the CVXPY program of
-    :func:`.fractional.design_combined` (through :func:`synth.solve.solve`).
+    :func:`.fractional.design_combined`, the FIR-inverse fit seed 004's least squares in
+    CVXPY (both through :func:`synth.solve.solve`).
 ``"closed_form"``
-    The same problem; there is no closed form of the constrained design, so this method
+    The FIR fit by QR / Cholesky; the constrained F(z,d) has no closed form, so this method
     accepts only schemes without a combined F(z,d) (a ProblemError names the key).
+    ``design = "wls"`` is seed 000's eq. (16) by QR in both methods.
 """
 
 from __future__ import annotations
@@ -61,7 +63,8 @@ def _learning_values(lf: Learning) -> dict:
             "info": {k: v for k, v in lf.info.items() if k not in ("taps", "b", "a")}}
 
 
-def build(problem, *, solver: str = "CLARABEL", solver_options=None, values: dict | None = None):
+def build(problem, *, method: str = "cvxpy", solver: str = "CLARABEL", solver_options=None,
+          values: dict | None = None):
     """All compositions of ``problem``: ``(baseline, rho, {scheme: {scan: Composition}})``.
 
     With ``values`` (a stored design), the learning filters and F(z,d) are taken from it
@@ -73,7 +76,8 @@ def build(problem, *, solver: str = "CLARABEL", solver_options=None, values: dic
     for i, sch in enumerate(spec.schemes):
         stored = (values or {}).get("schemes", [None] * len(spec.schemes))[i] if values else None
         lf = (_learning_from_values(stored["learning"]) if stored
-              else learning_filter(spec, sch, baseline))
+              else learning_filter(spec, sch, baseline, method=method, solver=solver,
+                                   solver_options=solver_options))
         cache = {}
         if stored and stored.get("G") is not None:
             cache[(sch.name, sch.vfd)] = (np.asarray(stored["G"], float),
@@ -146,7 +150,8 @@ def design(problem, *, method: str = "cvxpy", solver: str = "CLARABEL", solver_o
                 raise ProblemError("the combined F(z,d) design has no closed form; use "
                                    "method='cvxpy'", key=f"scheme[{i}].delay.design")
     t0 = time.perf_counter()
-    baseline, rho, comps = build(problem, solver=solver, solver_options=solver_options)
+    baseline, rho, comps = build(problem, method=method, solver=solver,
+                                 solver_options=solver_options)
     seconds = time.perf_counter() - t0
     values = _values(spec, comps, rho)
     cert = _certificate(spec, comps, rho)

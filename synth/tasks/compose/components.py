@@ -44,7 +44,14 @@ from ...errors import ProblemError
 from ...harness import PluginLoop, Stage, simulate
 from ...lti import feedback, zpetc
 from ..continuous_rc.digital import delay_split, thiran
-from ..fir_inverse.fit import fir_response, fit_elementwise, fit_joint, window_taps
+from ..fir_inverse.fit import (
+    fir_response,
+    fit_elementwise,
+    fit_elementwise_cvxpy,
+    fit_joint,
+    fit_joint_cvxpy,
+    window_taps,
+)
 from ..fir_inverse.identify import etfe
 from ..mrc_lowpass.core import family_taps
 from ..mrc_lowpass.spec import beta_schedule
@@ -115,8 +122,13 @@ def _identify(loop: PluginLoop, learn: dict, inverts: str):
     return ey.omega, ey.G[:, 0, 0] / eu.G[:, 0, 0]
 
 
-def learning_filter(spec, scheme, baseline: PluginLoop) -> Learning:
-    """The learning filter of ``scheme`` (see the module docstring)."""
+def learning_filter(spec, scheme, baseline: PluginLoop, *, method: str = "cvxpy",
+                    solver: str = "CLARABEL", solver_options=None) -> Learning:
+    """The learning filter of ``scheme`` (see the module docstring).
+
+    The FIR fit is seed 004's least squares through CVXPY (``method="cvxpy"``) or its QR /
+    Cholesky closed form (``"closed_form"``) -- the ``fir_inverse`` task's functions.
+    """
     learn = scheme.learning
     inverts = "T" if scheme.inject == "reference" else "P"
     if learn["kind"] == "zpetc":
@@ -128,10 +140,16 @@ def learning_filter(spec, scheme, baseline: PluginLoop) -> Learning:
                          "b": inv.b.tolist(), "a": inv.a.tolist()})
     omega, g = _identify(baseline, learn, inverts)
     p, q = learn["taps"], learn["delay"]
+    cvx = dict(solver=solver, solver_options=solver_options)
     if learn["fit"] == "joint":
-        fit = fit_joint(omega, g[:, None, None], p, q)
+        fit = (fit_joint_cvxpy(omega, g[:, None, None], p, q, **cvx) if method == "cvxpy"
+               else fit_joint(omega, g[:, None, None], p, q))
     else:
-        fit = fit_elementwise(omega, (1.0 / g)[:, None, None], p, q)
+        h = (1.0 / g)[:, None, None]
+        fit = (fit_elementwise_cvxpy(omega, h, p, q, **cvx) if method == "cvxpy"
+               else fit_elementwise(omega, h, p, q))
+    if fit.taps is None:
+        raise ProblemError(f"the FIR fit returned {fit.status}", key=f"{scheme.key}.learning")
     taps = window_taps(fit.taps[0, 0], q, learn["window"])
     resid = np.abs(1.0 - np.exp(1j * omega * q) * fir_response(taps, omega.size) * g)
     return Learning("fir_inverse", (Stage.filter(taps),), q, inverts,
