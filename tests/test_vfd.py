@@ -176,7 +176,7 @@ def test_max_gain_constraint(problem):
 
 
 def _maybe_inaccurate():
-    """The |F| <= 1 problem is degenerate (|H| = 1 on the passband): Clarabel may stop at
+    """|F| <= 1 (|H| = 1 on the passband) and minimax are degenerate: Clarabel may stop at
     optimal_inaccurate; the bound itself is checked on the verification grid."""
     import warnings
     from contextlib import contextmanager
@@ -247,3 +247,14 @@ def test_plot_and_export(sweep):
     plt.close(fig)
     tables, meta = vfd.export_tables(sweep.to_dict())
     assert tables["G"].shape == (6, 11) and meta["m"] == 6  # eq. (18): m = n_c + r = 6
+
+
+def test_minimax_beats_wls_on_its_own_objective(problem):
+    # Invariant: the weighted Chebyshev optimum has a max error no larger than the WLS
+    # optimum's (measured 1.122 vs 1.685), and the WLS optimum a smaller E(G).
+    fs = vfd.filter_spec_with(problem.spec.filter, objective="minimax")
+    with _maybe_inaccurate():
+        res = wls.g_cvxpy(fs, objective="minimax")
+    g_ls = wls.g_closed_form(fs)
+    assert res.objective <= wls.minimax_error(g_ls, fs) * (1 - 0.1)
+    assert wls.wls_error(g_ls, fs) <= wls.wls_error(res.G, fs)

@@ -235,19 +235,18 @@ def g_cvxpy(spec: FilterSpec, *, solver: str = "CLARABEL", solver_options=None,
     if objective == "wls":
         obj = cp.sum_squares(rm @ h - c) / e0
     elif objective == "minimax":
+        # weighted Chebyshev error on the design grid, by exchange: the SOC epigraph is
+        # imposed where the error has local maxima above t, re-solved until none is
         om, d = design_grid(spec)
         a_des, w = desired_magnitude(spec, om)
-        iw, jd = (x.ravel() for x in np.meshgrid(np.arange(om.size), np.arange(d.size),
-                                                 indexing="ij"))
-        ar, ai = _rows(om, n, qd, iw, jd)
-        sw = np.sqrt(w)[iw]
-        tr = sw * a_des[iw] * np.cos(om[iw] * d[jd])
-        ti = -sw * a_des[iw] * np.sin(om[iw] * d[jd])
+        sw = np.sqrt(w)
+        mr = sw[:, None] * np.cos(np.outer(om, n))      # (n_omega, L)
+        mi = -sw[:, None] * np.sin(np.outer(om, n))
+        tgt = (sw * a_des)[:, None] * np.exp(-1j * np.outer(om, d))
         t = cp.Variable()
         obj = t
-        cons.append(cp.SOC(t * np.ones(iw.size),
-                           cp.vstack([sw[:, None] * ar @ h - tr, sw[:, None] * ai @ h - ti]),
-                           axis=0))
+        mm_active = np.zeros((om.size, d.size), bool)
+        mm_active[::5, ::5] = True
     else:
         raise ValueError(f"objective: expected 'wls' or 'minimax', got {objective!r}")
     omv, dv = verification_grids(spec)
@@ -258,29 +257,41 @@ def g_cvxpy(spec: FilterSpec, *, solver: str = "CLARABEL", solver_options=None,
         hm = hv.reshape(L, k1)
         return np.hypot(cv @ hm @ qv.T, sv @ hm @ qv.T)
 
+    def local_max(v):
+        lm = np.zeros(v.shape, bool)
+        lm[1:-1] = (v[1:-1] >= v[:-2]) & (v[1:-1] >= v[2:])
+        lm[0], lm[-1] = v[0] >= v[1], v[-1] >= v[-2]
+        return lm
+
     bv = None if bound is None else np.asarray(bound(omv), dtype=float)[:, None]
     active = np.zeros((omv.size, dv.size), bool)
     hv = h_ls
     it, solver_s, viol_max, res = 0, 0.0, None, None
     while True:
-        extra = []
+        extra, grew = [], res is None
         if bv is not None:
             v = fabs(hv) - bv
             viol_max = float(v.max())
-            if res is not None and (viol_max <= tol or it >= max_iterations):
-                break
-            lm = np.zeros_like(active)
-            lm[1:-1] = (v[1:-1] >= v[:-2]) & (v[1:-1] >= v[2:])
-            lm[0], lm[-1] = v[0] >= v[1], v[-1] >= v[-2]
-            new = lm & (v > 0)
-            if res is not None and not np.any(new & ~active):
-                break
+            new = local_max(v) & (v > 0) & (res is None or viol_max > tol)
+            grew |= bool(np.any(new & ~active))
             active |= new
             iw, jd = np.nonzero(active)
             if iw.size:
                 br, bi = _rows(omv, n, qv, iw, jd)
-                extra = [cp.SOC(bv[iw, 0], cp.vstack([br @ h, bi @ h]), axis=0)]
-        elif res is not None:
+                extra.append(cp.SOC(bv[iw, 0], cp.vstack([br @ h, bi @ h]), axis=0))
+        if objective == "minimax":
+            hm = hv.reshape(L, k1)
+            err = np.abs(mr @ hm @ qd.T + 1j * (mi @ hm @ qd.T) - tgt)
+            if res is not None:
+                new = local_max(err) & (err > float(t.value) * (1 + 1e-7) + 1e-12)
+                grew |= bool(np.any(new & ~mm_active))
+                mm_active |= new
+            iw, jd = np.nonzero(mm_active)
+            ar, ai = _rows(om, n, qd, iw, jd)
+            extra.append(cp.SOC(t * np.ones(iw.size), cp.vstack(
+                [sw[iw, None] * ar @ h - tgt[iw, jd].real,
+                 sw[iw, None] * ai @ h - tgt[iw, jd].imag]), axis=0))
+        if not grew or it > max_iterations:
             break
         res = solve(cp.Problem(cp.Minimize(obj), cons + extra), solver=solver,
                     solver_options=solver_options, context="vfd F(z,d) design")
