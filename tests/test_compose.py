@@ -287,6 +287,11 @@ def test_acceptance_fractional_fir_inverse():
     assert ours["e_rms_pct"] > 0.10
     assert ours["predicted"]["aliased_pct"] >= 0.95 * ours["e_rms_pct"]
     assert all(t["aliased"] for t in ours["predicted"]["top"][:3])
+    # ... there h = F z^-N~ ~ -1 (F ~ e^{-j w d} is short, it cannot flip sign between
+    # harmonics), so |S| ~ 2 |S_0|: the aliased error is about twice the PI loop's own
+    # (measured 0.336 % vs 0.183 %, ratio 1.83)
+    ratio = ours["predicted"]["aliased_pct"] / ours["predicted"]["aliased_pi_pct"]
+    assert 1.5 < ratio < 2.1
     assert ours["e_rms_pct"] < fdfrc["e_rms_pct"]
 
 

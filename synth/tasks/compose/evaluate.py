@@ -48,7 +48,8 @@ def harmonic_breakdown(loop: PluginLoop, ev: dict, scan_hz: float, fs_hz: float)
     land in the same DFT bin of the steady-state window (``steady_periods`` periods) add
     coherently over it and are summed before ``S`` (at the lowest-order one) weights them.
 
-    Returns ``{"e_rms_pct", "in_band_pct", "aliased_pct", "top": [...]}``; ``top`` lists
+    Returns ``{"e_rms_pct", "in_band_pct", "aliased_pct", "aliased_pi_pct", "top": [...]}``
+    (``aliased_pi_pct``: the aliases through the PI loop alone, ``|S_0|``); ``top`` lists
     the harmonics carrying the most error (order, folded frequency, ``|S|``, share in %);
     ``in_band_pct`` / ``aliased_pct`` split the error by whether the first continuous
     harmonic on a folded frequency lies below Nyquist.
@@ -81,9 +82,12 @@ def harmonic_breakdown(loop: PluginLoop, ev: dict, scan_hz: float, fs_hz: float)
     top = [{"k": int(k[first[i]]), "folded_hz": float(uniq[i] * fs_hz / (2 * np.pi)),
             "aliased": bool(alias[i]), "abs_S": float(s[i]),
             "share_pct": float(100 * p[i] / total) if total > 0 else 0.0} for i in order]
+    s0 = np.abs(loop.baseline_sensitivity(uniq[alias]))
+    p0 = s0**2 * c[alias] ** 2 * 0.5
     return {"e_rms_pct": float(np.sqrt(total) / rng * 100),
             "in_band_pct": float(np.sqrt(p[~alias].sum()) / rng * 100),
-            "aliased_pct": float(np.sqrt(p[alias].sum()) / rng * 100), "top": top}
+            "aliased_pct": float(np.sqrt(p[alias].sum()) / rng * 100),
+            "aliased_pi_pct": float(np.sqrt(p0.sum()) / rng * 100), "top": top}
 
 
 def evaluate_composition(comp, ev: dict, fs_hz: float) -> tuple[dict, np.ndarray]:
