@@ -174,13 +174,12 @@ def vfd(quick: bool = False) -> dict:
 
     cold()  # untimed: first-call costs
 
-    def data():
+    def data():  # as g_cvxpy reduces it: QR of A, R_m = kron(R_a, I), c = vec(Q_a^T B)
         a, b, qd, rd, const = wls._reduced(spec)
-        k1 = spec.k + 1
-        qm, rm = np.linalg.qr(np.kron(a, np.eye(k1)))
-        target = b.reshape(-1)
-        c = qm.T @ target
-        return rm, c, rd, const + float(np.sum(target ** 2) - np.sum(c ** 2))
+        qa, ra = np.linalg.qr(a)
+        rm = np.kron(ra, np.eye(spec.k + 1))
+        c = (qa.T @ b).reshape(-1)
+        return rm, c, rd, const + float(np.sum(b ** 2) - np.sum(c ** 2))
 
     t_data = best_of(data, repeats)
     rm, c, rd, const_ls = t_data.value
@@ -223,7 +222,7 @@ def vfd(quick: bool = False) -> dict:
         dpp=dpp,
         extra={"warm_data": dict(t_data), "cold_status": t_cold.value.status,
                "cold_problem_only": dict(t_cold_problem),
-               "notes": [f"cold = data ({t_data['min_s']:.3g} s: reduction + 66-column QR) "
+               "notes": [f"cold = data ({t_data['min_s']:.3g} s: reduction and QR of A) "
                          f"+ cvxpy build/compile/solve on those data "
                          f"({t_cold_problem['min_s']:.3g} s) + the task's verification-grid "
                          "set-up and error evaluation"]})
