@@ -251,7 +251,7 @@ def test_plot_and_export(sweep):
 
 def test_minimax_beats_wls_on_its_own_objective(problem):
     # Invariant: the weighted Chebyshev optimum has a max error no larger than the WLS
-    # optimum's (measured 1.122 vs 1.685), and the WLS optimum a smaller E(G).
+    # optimum's (measured 1.122 vs 1.657), and the WLS optimum a smaller E(G).
     fs = vfd.filter_spec_with(problem.spec.filter, objective="minimax")
     with _maybe_inaccurate():
         res = wls.g_cvxpy(fs, objective="minimax")
