@@ -58,7 +58,7 @@ def seed001_plant():
 def problem(schemes, *, plant=SEED000_PLANT, scan=(1587.3,), evaluation=None):
     raw = {"task": "compose", "name": "t", "plant": plant,
            "controller": {"kp": 0.1, "ki": 6000.0}, "scan": {"scan_hz": list(scan)},
-           "certificate": {"grid_points": 257, "d_points": 17}, "scheme": schemes}
+           "certificate": {"grid_points": 257}, "scheme": schemes}
     if evaluation is not None:
         raw["evaluation"] = evaluation
     return raw
@@ -214,6 +214,9 @@ BAD = [
      r"scheme\[0\]\.learning\.delay"),
     (scheme(learning={"kind": "zpetc", "taps": 10}), r"scheme\[0\]\.learning\.taps: unknown"),
     (scheme(extra_key=1), r"scheme\[0\]\.extra_key: unknown key"),
+    (scheme(learning={**FIRINV, "window": "hanm"}), r"scheme\[0\]\.learning\.window"),
+    (scheme(delay={**SMALL_VFD, "desired": ["one", "cos3", "zero"]}),
+     r"scheme\[0\]\.delay\.desired: item 1"),
     (scheme(inject="plant_input", im={"kind": "mrc"},
             lowpass={"kind": "butterworth", "order": 2, "cutoff_hz": 9e3,
                      "delay_offset": "group_delay"}), r"scheme\[0\]\.lowpass\.delay_offset"),

@@ -25,6 +25,7 @@ from dataclasses import dataclass, field
 import numpy as np
 
 from ...problem import Reader, parse_pi, parse_plant
+from ..fir_inverse.spec import parse_window
 
 __all__ = ["ComposeSpec", "SchemeSpec", "VFDSpec", "parse_spec", "INJECT", "INTERNAL_MODELS",
            "DELAYS", "LOWPASSES", "LEARNING"]
@@ -113,6 +114,8 @@ def _vfd(r: Reader) -> VFDSpec:
         raise r.error("weights", f"expected {nb} weights (one per band), got {weights.size}")
     default_desired = ["one", "cos2", "zero"] if nb == 3 else ["one"] + ["zero"] * (nb - 1)
     desired = r._get("desired", default_desired)
+    r._note("desired", "list[str|float]", default_desired,
+            choices=(*_DESIRED, "a number"))
     if not isinstance(desired, list) or len(desired) != nb:
         raise r.error("desired", f"expected a list of {nb} entries (one per band), got "
                                  f"{desired!r}")
@@ -207,6 +210,7 @@ def _scheme(r: Reader, index: int) -> SchemeSpec:
         learn["seed"] = le.int("seed", 0, min=0)
         learn["fit"] = le.str("fit", "joint", choices=("joint", "elementwise"))
         learn["window"] = le.str("window", "none")
+        parse_window(learn["window"], le, "window")
     le.finish()
     r.finish()
     return SchemeSpec(name=name, inject=inject, periods=periods, internal_model=internal,
@@ -264,10 +268,9 @@ def parse_spec(r: Reader) -> ComposeSpec:
                                              f"{evaluation['steady_periods']}")
         ev.finish()
     ce = r.optional_section("certificate")
-    certificate = {"grid_points": 1025, "d_points": 101, "pole_check_max_states": 400}
+    certificate = {"grid_points": 1025, "pole_check_max_states": 400}
     if ce is not None:
         certificate = {"grid_points": ce.int("grid_points", 1025, min=17),
-                       "d_points": ce.int("d_points", 101, min=2),
                        "pole_check_max_states": ce.int("pole_check_max_states", 400, min=0)}
         ce.finish()
     return ComposeSpec(plant=plant, kp=kp, ki=ki, scan_hz=tuple(scans.tolist()),
