@@ -192,14 +192,15 @@ def _maybe_inaccurate():
 
 
 def test_beyond_paper_wideband_lowers_error(sweep):
-    # Same L = 6 and the paper design's small-gain margin (0.12): passband to 0.40 pi.
+    # Same L = 6 and the paper design's small-gain margin (0.12): passband to 0.40 pi, weight
+    # 1e7.  Simulated e_rms at 1587.3 Hz (N = 31.5): measured 0.403 % vs 0.457 % (-12 %).
     f = round(50e3 / 31.5, 6)
     wide = synthesize(WIDE, scans=[50e3 / 31.5])
     assert wide.status == "optimal" and wide.certificate.passed
     assert wide.certificate["small_gain_margin"].value <= 0.88 + 1e-6
     ours = _by_hz(wide)[f]["schemes"]["FDFRC"]["e_rms_pct"]
     paper = _by_hz(sweep)[f]["schemes"]["FDFRC"]["e_rms_pct"]
-    assert ours < 0.97 * paper, (ours, paper)  # measured 0.432 vs 0.457 (-5 %)
+    assert ours < 0.92 * paper, (ours, paper)
 
 
 # -- bad input ---------------------------------------------------------------------------------
