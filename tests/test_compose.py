@@ -295,6 +295,16 @@ def test_acceptance_fractional_fir_inverse():
     # (measured 0.336 % vs 0.183 %, ratio 1.83)
     ratio = ours["predicted"]["aliased_pct"] / ours["predicted"]["aliased_pi_pct"]
     assert 1.5 < ratio < 2.1
+    # a lower learning gain trades in-band for aliased error (S = 2 S_0/(2 - kc z^m L T)
+    # there), but no one-period scheme gets below the PI loop's own aliased error, 0.17 %
+    # (measured: kc = 0.25 gives 0.208 %, FDFRC 0.457 %) -- above the 0.10 % target
+    low = s["FIRinv+F(z,d), kc = 0.25"]
+    assert low["e_rms_pct"] < ours["e_rms_pct"]
+    floor = ours["predicted"]["aliased_pi_pct"]
+    assert floor > 0.10
+    for name, r in s.items():
+        if "2 periods" not in name:
+            assert r["e_rms_pct"] >= floor, name
     assert ours["e_rms_pct"] < fdfrc["e_rms_pct"]
 
 
