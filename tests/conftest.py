@@ -2,6 +2,14 @@
 
 from __future__ import annotations
 
+import json
+import os
+import signal
+import subprocess
+import sys
+import time
+from pathlib import Path
+
 import matplotlib
 import pytest
 
@@ -42,3 +50,39 @@ def plant001():
 def pi_seed():
     """Kp = 0.1, Ki = 6000 (seed 000 Table I; seed 001 Sec. III-C)."""
     return pi_controller(0.1, 6000.0, FS_HZ)
+
+
+ROOT = Path(__file__).resolve().parents[1]
+SYNTH = [sys.executable, "-m", "synth.cli"]
+
+
+def stored_designs(out: Path) -> dict[str, dict]:
+    """``{stem: design dict}`` of the JSON files in a batch output directory."""
+    return {p.stem: json.loads(p.read_text()) for p in sorted(out.glob("*.json"))}
+
+
+@pytest.fixture(scope="session")
+def killed_batch(tmp_path_factory):
+    """``synth batch problems/`` killed once its first result is on disk, then re-run.
+
+    Session-scoped, with evaluation: the stored designs are reused by the check/export tests
+    and the README's paper-vs-synth table, so each shipped problem is designed once.
+    """
+    out = tmp_path_factory.mktemp("batch") / "designs"
+    args = SYNTH + ["batch", str(ROOT / "problems"), "--out", str(out), "--quiet",
+                    "--workers", "2"]
+    # its own session, so the kill takes the worker processes too (as Ctrl-C would)
+    proc = subprocess.Popen(args, stdout=subprocess.DEVNULL, stderr=subprocess.DEVNULL,
+                            start_new_session=True)
+    deadline = time.time() + 600
+    while time.time() < deadline and proc.poll() is None and not list(out.glob("*.json")):
+        time.sleep(0.05)
+    killed = proc.poll() is None
+    if killed:
+        os.killpg(proc.pid, signal.SIGKILL)  # mid-batch: no clean-up handlers run
+    proc.wait()
+    time.sleep(0.5)  # let the killed workers' exits settle
+    # whatever was written before the kill is complete JSON (temp file + rename)
+    survivors = stored_designs(out)
+    rerun = subprocess.run(args, capture_output=True, text=True, timeout=900)
+    return {"out": out, "killed": killed, "survivors": survivors, "rerun": rerun}

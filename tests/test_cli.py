@@ -3,15 +3,13 @@
 from __future__ import annotations
 
 import json
-import os
-import signal
 import subprocess
 import sys
-import time
 from pathlib import Path
 
 import pytest
 from click.testing import CliRunner
+from conftest import stored_designs
 
 from synth import __version__
 from synth.cli import format_table, main
@@ -22,35 +20,6 @@ SYNTH = [sys.executable, "-m", "synth.cli"]
 needs_problems = pytest.mark.skipif(not PROBLEMS, reason="no problem files shipped yet")
 
 
-def _stored(out: Path) -> dict[str, dict]:
-    return {p.stem: json.loads(p.read_text()) for p in sorted(out.glob("*.json"))}
-
-
-@pytest.fixture(scope="module")
-def killed_batch(tmp_path_factory):
-    """``synth batch problems/`` killed once its first result is on disk, then re-run.
-
-    Module-scoped: the stored designs are reused by the check/export tests below, so each
-    problem is designed once for the whole module.
-    """
-    out = tmp_path_factory.mktemp("batch") / "designs"
-    args = SYNTH + ["batch", str(ROOT / "problems"), "--out", str(out), "--quiet",
-                    "--no-evaluate", "--workers", "2"]
-    # its own session, so the kill takes the worker processes too (as Ctrl-C would)
-    proc = subprocess.Popen(args, stdout=subprocess.DEVNULL, stderr=subprocess.DEVNULL,
-                            start_new_session=True)
-    deadline = time.time() + 600
-    while time.time() < deadline and proc.poll() is None and not list(out.glob("*.json")):
-        time.sleep(0.05)
-    killed = proc.poll() is None
-    if killed:
-        os.killpg(proc.pid, signal.SIGKILL)  # mid-batch: no clean-up handlers run
-    proc.wait()
-    time.sleep(0.5)  # let the killed workers' exits settle
-    # whatever was written before the kill is complete JSON (temp file + rename)
-    survivors = _stored(out)
-    rerun = subprocess.run(args, capture_output=True, text=True, timeout=900)
-    return {"out": out, "killed": killed, "survivors": survivors, "rerun": rerun}
 
 
 @needs_problems
@@ -60,7 +29,7 @@ def test_batch_killed_partway_then_rerun(killed_batch):
     for stem, d in killed_batch["survivors"].items():
         assert d["problem"]["source"].endswith(f"{stem}.toml")
     assert rerun.returncode in (0, 1), rerun.stderr
-    stored = _stored(out)
+    stored = stored_designs(out)
     assert set(stored) == {p.stem for p in PROBLEMS}
     assert not [p for p in out.iterdir() if p.name.startswith(".")]  # no temp files left
     for d in stored.values():
@@ -94,8 +63,12 @@ def test_batch_cache_follows_content(killed_batch, tmp_path):
     assert "(cached)" in runner.invoke(main, base).output
     assert "(cached)" not in runner.invoke(main, base + ["--method", "closed_form"]).output
     # a stored result without evaluation does not satisfy a request for one
-    d = json.loads(stored.read_text())
-    assert d["evaluation"] == {}
+    assert json.loads(stored.read_text())["evaluation"]  # the shared batch evaluated it
+    lean = json.loads(stored.read_text())
+    lean["evaluation"] = {}
+    (out / stored.name).write_text(json.dumps(lean))
+    assert "(cached)" in runner.invoke(main, base).output  # base has --no-evaluate
+    assert "(cached)" not in runner.invoke(main, base[:-1]).output  # evaluation requested
     f.write_text(src.read_text().replace("beta = 0.9", "beta = 0.8"))
     r4 = runner.invoke(main, base)
     assert "(cached)" not in r4.output
