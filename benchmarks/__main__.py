@@ -115,7 +115,9 @@ def main(argv=None) -> int:
                    for n, r in prev["cases"].items() if n not in results}
         merged.append({"file": str(path), "started": prev["meta"]["started"],
                        "cases": list(carried), "loadavg_start": prev["meta"]["loadavg_start"],
-                       "loadavg_end": prev["meta"]["loadavg_end"]})
+                       "loadavg_end": prev["meta"].get("loadavg_end",
+                                                       prev["meta"]["loadavg_start"]),
+                       "partial": bool(prev["meta"].get("partial"))})
         results = {**carried, **results}
     if merged:
         meta["merged_from"] = merged

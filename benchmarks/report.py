@@ -63,7 +63,8 @@ def format_report(run: dict) -> str:
     for m in meta.get("merged_from", []):
         out.append(f"Carried over from the run of {m['started']} (load average "
                    f"{m['loadavg_start'][0]:.1f} -> {m['loadavg_end'][0]:.1f}): "
-                   f"{', '.join(m['cases']) or 'none'}; each ratio is of one run's numbers.")
+                   f"{', '.join(m['cases']) or 'none'}; each ratio is of one run's numbers"
+                   + (" (that run was interrupted)." if m.get("partial") else "."))
     if meta["quick"]:
         out.append("QUICK RUN: reduced sizes (not the paper's); the targets below are shown "
                    "for the machinery only.")
