@@ -72,12 +72,17 @@ def build(problem, *, method: str = "cvxpy", solver: str = "CLARABEL", solver_op
     """
     spec = problem.spec
     baseline, rho = _baseline(spec)
-    comps = {}
+    comps, learned = {}, {}
     for i, sch in enumerate(spec.schemes):
         stored = (values or {}).get("schemes", [None] * len(spec.schemes))[i] if values else None
-        lf = (_learning_from_values(stored["learning"]) if stored
-              else learning_filter(spec, sch, baseline, method=method, solver=solver,
-                                   solver_options=solver_options))
+        key = (sch.inject, tuple(sorted(sch.learning.items())))  # same experiment, same filter
+        if stored:
+            lf = _learning_from_values(stored["learning"])
+        elif key in learned:
+            lf = learned[key]
+        else:
+            lf = learned[key] = learning_filter(spec, sch, baseline, method=method,
+                                                solver=solver, solver_options=solver_options)
         cache = {}
         if stored and stored.get("G") is not None:
             cache[(sch.name, sch.vfd)] = (np.asarray(stored["G"], float),
