@@ -121,7 +121,7 @@ def _certificate(spec, comps, rho) -> Certificate:
                                            "of seeds 000/001 assumes it stable)")]
     for per in comps.values():
         for c in per.values():
-            cs += _checks(spec, c, baseline_rho=rho)
+            cs += _checks(spec, c)
     return Certificate(tuple(cs))
 
 

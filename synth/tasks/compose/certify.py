@@ -67,7 +67,7 @@ def small_gain(loop: PluginLoop, omega) -> np.ndarray:
     return np.abs(h - nf * gamma)
 
 
-def f_independent_factor(spec, scheme, learning, baseline=None):
+def f_independent_factor(spec, scheme, learning):
     """``g(omega)``: the small-gain function of the loop with F(z,d) replaced by 1."""
     from .components import unit_f_loop
 
@@ -89,7 +89,7 @@ def _hz(omega, fs):
     return np.asarray(omega) * fs / (2 * np.pi)
 
 
-def checks(spec, comp, *, baseline_rho: float) -> list[Check]:
+def checks(spec, comp) -> list[Check]:
     """Certificate checks of one composition (one scheme at one scan frequency)."""
     fs = spec.fs_hz
     sch = comp.scheme

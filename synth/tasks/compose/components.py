@@ -222,9 +222,10 @@ def dc_group_delay(fil: Filter) -> float:
 class Composition:
     """One scheme at one scan frequency: the loop and the pieces its certificate needs.
 
-    ``parts`` describes the RC chain with the F(z,d) factor taken out: ``loop`` (the loop
-    stage without F, or None), ``numerator`` (the filter stages without F), ``f_in_loop``,
-    ``f_in_numerator`` (whether the causal F taps multiply them).
+    ``parts`` holds what the loop is rebuilt from: ``plant``, ``controller``, the delay
+    filter ``delay_filter`` (alone: the MRC loop stage), ``lowpass``, ``fs_hz`` and the
+    low-pass ``delay_offset`` (samples); ``h`` is their cascade ``H``, ``n_int`` and ``d`` the
+    integer and fractional delays of the period ``N = periods fs/f_d``.
     """
 
     scheme: object
@@ -274,18 +275,14 @@ def _stage_defs(c: Composition, beta):
     return defs
 
 
-def _make(defs, f_taps=None, key="scheme"):
-    """Stages; with ``f_taps`` given, the F factor is divided out of the stages that hold it."""
+def _make(defs, key="scheme"):
+    """Harness stages of the definitions of :func:`_stage_defs`."""
     out = []
-    for kind, fil, delay, gain, has_f in defs:
+    for kind, fil, delay, gain, _has_f in defs:
         if kind == "raw":
             out.append(fil)
             continue
         b = fil.b
-        if f_taps is not None and has_f:
-            b, rem = signal.deconvolve(fil.b, f_taps)
-            if np.max(np.abs(rem)) > 1e-9 * max(1.0, np.max(np.abs(fil.b))):
-                raise RuntimeError("F(z,d) does not divide the stage numerator")
         if kind == "loop" and delay < 1:
             raise ProblemError(f"the internal-model delay is {delay} < 1 sample",
                                key=f"{key}.delay")
@@ -366,7 +363,7 @@ def _vfd_filter(spec, scheme, learning, baseline, period, factor_fn, solver, sol
         G = design_wls(v)
         out = (G, {"design": "wls", "status": "optimal"})
     else:
-        fac = factor_fn(spec, scheme, learning, baseline)
+        fac = factor_fn(spec, scheme, learning)
         res = design_combined(v, fac, solver=solver, solver_options=solver_options)
         if res["G"] is None:
             raise ProblemError(f"the combined F(z,d) design is {res['status']}: no filter of "
