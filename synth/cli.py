@@ -92,7 +92,7 @@ def format_table(rows: list[dict]) -> str:
     sep = "  ".join("-" * w for w in widths)
     out = [line, sep] + ["  ".join(c.ljust(w) for c, w in zip(b, widths, strict=True))
                          for b in body]
-    return "\n".join(out)
+    return "\n".join(x.rstrip() for x in out)
 
 
 def _design_one(path: str, out_dir: str, method: str, solver: str, plots: bool,
