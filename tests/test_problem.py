@@ -2,6 +2,8 @@
 
 from __future__ import annotations
 
+from pathlib import Path
+
 import numpy as np
 import pytest
 
@@ -115,3 +117,38 @@ def test_reader_checks():
 def test_digest_is_order_independent():
     assert digest_of({"a": 1, "b": [1, 2]}) == digest_of({"b": [1, 2], "a": 1})
     assert digest_of({"a": 1}) != digest_of({"a": 2})
+
+
+# Whole problem files: the shipped set-ups with one mistake each, loaded through load_problem.
+SHIPPED = Path(__file__).resolve().parents[1] / "problems"
+BAD_SHIPPED = [
+    ("fractional_rc.toml", "fs_hz = 50000.0", "fs_hz = 0.0", r"plant\.fs_hz: expected a positive"),
+    # K >= S_d: D^T D singular (seed 000 Appendix B)
+    ("fractional_rc.toml", "\nK = 10\n", "\nK = 100\n", r"filter\.K: expected K < s_d"),
+    ("fractional_rc.toml", "weights = [10000.0, 1.0, 2500.0]", "weights = [10000.0, 1.0]",
+     r"filter\.weights"),  # 2 band edges -> 3 bands -> 3 weights
+    ("fractional_rc.toml", "kp = 0.1", "kp = 0.1\ngain = 2.0", r"controller\.gain: unknown key"),
+    ("fractional_rc.toml", "range_um = 2.5", "range_um = inf", r"evaluation\.range_um"),
+    ("mrc_lowpass.toml", "ki = 6000.0", "ki = 'six thousand'",
+     r"controller\.ki: expected a number"),
+    ("mrc_lowpass.toml", "beta = 0.9", "beta = 1.0", r"mrc\.beta"),
+    ("mrc_lowpass.toml", 'task = "mrc_lowpass"', 'task = "mrc"', r"task: expected one of"),
+]
+
+
+@pytest.mark.parametrize(("stem", "old", "new", "match"), BAD_SHIPPED,
+                         ids=[f"{c[0]}:{c[2].strip()[:18]}" for c in BAD_SHIPPED])
+def test_bad_shipped_problem_files(tmp_path, stem, old, new, match):
+    text = (SHIPPED / stem).read_text()
+    assert old in text, f"{stem} no longer contains {old!r}: update the test"
+    f = tmp_path / stem
+    f.write_text(text.replace(old, new, 1))
+    with pytest.raises(ProblemError, match=match) as info:
+        load_problem(f)
+    assert str(info.value).startswith(str(f))
+
+
+def test_shipped_problem_files_load():
+    for f in sorted(SHIPPED.glob("*.toml")):
+        p = load_problem(f)
+        assert p.name and p.task and len(p.digest) == 64
