@@ -35,7 +35,7 @@ from typing import Any
 import numpy as np
 
 from .errors import ProblemError
-from .lti import ContinuousTF, DiscreteTF
+from .lti import ContinuousTF, DiscreteTF, as_system
 
 __all__ = ["Problem", "Reader", "load_problem", "parse_plant", "parse_pi"]
 
@@ -315,6 +315,31 @@ def read_toml(path: str | Path) -> dict:
         raise ProblemError(f"invalid TOML: {exc}", source=str(p)) from None
 
 
+def _plants_to_tables(obj):
+    """Deep copy of a problem dict with every transfer-function value turned into a plant table.
+
+    From Python a python-control ``TransferFunction`` (or a synth ``DiscreteTF`` /
+    ``ContinuousTF``) is accepted wherever a plant table is; it is stored as the flat
+    ``num``/``den`` form so the problem stays plain TOML/JSON data.
+    """
+    if isinstance(obj, dict):
+        return {k: _plants_to_tables(v) for k, v in obj.items()}
+    if isinstance(obj, list):
+        return [_plants_to_tables(v) for v in obj]
+    if isinstance(obj, str | int | float | bool) or obj is None:
+        return copy.deepcopy(obj)
+    try:
+        sys_ = as_system(obj)
+    except TypeError:
+        return copy.deepcopy(obj)
+    if isinstance(sys_, ContinuousTF):
+        return {"kind": "continuous", "num": sys_.num.tolist(), "den": sys_.den.tolist()}
+    # fs_hz = 1/dt: drop the round-off of the division (1/2e-5 = 49999.99999999999)
+    fs_hz = float(np.round(sys_.fs_hz, 6))
+    return {"kind": "discrete", "fs_hz": fs_hz, "num": sys_.num.tolist(),
+            "den": sys_.den.tolist()}
+
+
 def load_problem(problem, *, source: str | None = None, log: list | None = None) -> Problem:
     """Load and validate a problem from a path, a dict, or a :class:`Problem`.
 
@@ -351,7 +376,7 @@ def load_problem(problem, *, source: str | None = None, log: list | None = None)
         raw = read_toml(problem)
         src = str(problem)
     elif isinstance(problem, dict):
-        raw = copy.deepcopy(problem)
+        raw = _plants_to_tables(problem)
         src = source or "<dict>"
     else:
         raise TypeError("problem: expected a path, a dict or a Problem, "

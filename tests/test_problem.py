@@ -152,3 +152,20 @@ def test_shipped_problem_files_load():
     for f in sorted(SHIPPED.glob("*.toml")):
         p = load_problem(f)
         assert p.name and p.task and len(p.digest) == 64
+
+
+def test_python_control_transfer_function_is_accepted_as_a_plant():
+    import control
+    from conftest import seed001_plant
+
+    from synth.problem import read_toml
+
+    raw = read_toml(SHIPPED / "mrc_lowpass.toml")
+    p = seed001_plant()
+    raw["plant"] = control.tf(p.num, p.den, 1.0 / p.fs_hz)  # seed 001 eq. (22)
+    prob = load_problem(raw)
+    assert prob.raw["plant"]["kind"] == "discrete" and prob.raw["plant"]["fs_hz"] == 50e3
+    ref = load_problem(SHIPPED / "mrc_lowpass.toml")
+    w = np.linspace(0.01, 3.1, 50)
+    np.testing.assert_allclose(prob.spec.plant.freqresp(w), ref.spec.plant.freqresp(w),
+                               rtol=1e-12)
