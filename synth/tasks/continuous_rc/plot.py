@@ -5,24 +5,44 @@ from __future__ import annotations
 import numpy as np
 
 from ...lti import ContinuousTF
+from ...plotting import certificate_panel, mark_harmonics, mark_not_evaluated, task_figure
 from .core import design_grid, rc_grid
 from .rcfit import r_tf
 
 __all__ = ["plot"]
 
 
-def plot(design, **kwargs):
-    """T-bar/S-bar (Fig. 7), eq. (10)/(14) (Fig. 13), J_C surface (Fig. 9), J_T profile (Fig. 11).
+def plot(design, *, figsize=(11, 8), harmonics: int = 10):
+    """T-bar/S-bar (Fig. 7) with the scan harmonics, eq. (10)/(14) (Fig. 13), J_C surface
+    (Fig. 9), J_T profile (Fig. 11), the simulated tracking error (Table 5) and the
+    certificate checks against their bounds.
+
+    Parameters
+    ----------
+    design : Design
+        A ``continuous_rc`` design.
+    figsize : tuple of float
+        Size of the 2 x 2 paper panels; the third row (tracking error, certificate) adds
+        60 % of a row.
+    harmonics : int
+        Number of harmonics of the first scan frequency marked on the T-bar/S-bar panel.
 
     Returns
     -------
     matplotlib.figure.Figure
-    """
-    import matplotlib.pyplot as plt
+        The paper panels; the rmse of PI + RC and PI alone per scan
+        (``evaluation["tracking"]``, or "not evaluated (evaluate=False)"); the certificate
+        panel (:func:`synth.plotting.certificate_panel`); the J_C colour bar.
 
+    Notes
+    -----
+    The marked harmonics ``k f_p`` are where the RC internal model ``e^{-s tau_p}``
+    (seed 003 eq. 3) puts the notches of the sensitivity.
+    """
     spec = design.problem.spec
     v = design.values
-    fig, ax = plt.subplots(2, 2, figsize=kwargs.pop("figsize", (11, 8)))
+    fig, grid, _ = task_figure(3, 2, certificate=False, figsize=(figsize[0], figsize[1] * 1.3))
+    ax = grid[:2]
     w = design_grid(spec)
     f = w / 2 / np.pi
     g = rc_grid(spec, v["k_i"], v["omega_c_rad_s"], w, v["omega_Q_rad_s"])
@@ -31,6 +51,10 @@ def plot(design, **kwargs):
     a0.semilogx(f, db(g.T), label="|T-bar|")
     a0.semilogx(f, db(g.S), label="|S-bar|")
     a0.semilogx(f, db(g.w_G * g.T), "--", label="|w_G T-bar| (eq. 21)")
+    scans = tuple(spec.evaluation["scan_hz"]) if spec.evaluation else tuple(spec.delay_scan_hz)
+    if scans:
+        fs_hz = spec.evaluation["fs_hz"] if spec.evaluation else 2 * f[-1]
+        mark_harmonics(a0, scans[0], min(fs_hz, 2 * f[-1]), harmonics)
     a0.set(xlabel="Hz", ylabel="dB", title=f"{spec.law} law (Fig. 7/8, 10)", ylim=(-80, 20))
     a0.legend()
     a1 = ax[0, 1]
@@ -61,5 +85,26 @@ def plot(design, **kwargs):
             ax[1, 1].plot(fit.omega_T_rad_s / 2 / np.pi, fit.J_T, "r*", ms=12, label="optimum")
         ax[1, 1].legend()
     ax[1, 1].set(xlabel="omega_T / 2 pi (Hz)", ylabel="J_T", title="J_T (Fig. 11)")
+    _tracking_panel(grid[2, 0], design)
+    certificate_panel(grid[2, 1], design)
     fig.tight_layout()
     return fig
+
+
+def _tracking_panel(ax, design):
+    """RMSE of PI + RC and PI alone over the scans at the designed ``k_T`` (Table 5)."""
+    rows = [t for t in (design.evaluation or {}).get("tracking", [])
+            if t.get("k_T_source") == "design"]
+    ax.set(xlabel="scan frequency f_p (Hz)", ylabel="steady rmse (um)",
+           title="simulated tracking error (Table 5)")
+    if not rows:
+        mark_not_evaluated(ax)
+        return
+    f = [t["f_p_hz"] for t in rows]
+    nan = float("nan")
+    ax.loglog(f, [t["pi_only"]["rmse_um"] or nan for t in rows], "s--", label="PI alone")
+    ax.loglog(f, [t["rmse_um"] or nan for t in rows], "o-", label="PI + RC")
+    ax.set_xticks(f, [f"{x:g}" for x in f], minor=False)
+    ax.xaxis.set_minor_formatter("")
+    ax.legend(fontsize=8)
+    ax.grid(True, which="both", alpha=0.3)
