@@ -5,20 +5,46 @@ from __future__ import annotations
 
 import numpy as np
 
+from ...plotting import certificate_panel, mark_harmonics, mark_not_evaluated, task_figure
 from .schemes import SCHEMES, LoopSetup, scheme_filter
 from .wls import vfd_response
 
 __all__ = ["plot"]
 
 
-def plot(design, *, scan_hz: float = 1100.0, figsize=(11, 8)):
-    """Draw |F| and phase delay (d = 0.1, 0.5), |S| of the four schemes at ``scan_hz``, and
-    e_rms over the sweep; returns a matplotlib ``Figure``."""
-    import matplotlib.pyplot as plt
+def plot(design, *, scan_hz: float = 1100.0, figsize=(11, 8), harmonics: int = 20,
+         certificate: bool = False):
+    """Draw |F| and phase delay (d = 0.1, 0.5), |S| of the four schemes at ``scan_hz`` with
+    its harmonics marked, e_rms over the sweep, and optionally the certificate checks.
 
+    Parameters
+    ----------
+    design : Design
+        A ``vfd`` design.
+    scan_hz : float
+        Scan frequency of the sensitivity panel (seed 000 Fig. 6 uses 1100 Hz).
+    figsize : tuple of float
+        Size of the 2 x 2 panels.
+    harmonics : int
+        Number of harmonics ``k * scan_hz`` marked on the sensitivity panel.
+    certificate : bool
+        Add a full-width last row with every certificate check against its bound
+        (:func:`synth.plotting.certificate_panel`).
+
+    Returns
+    -------
+    matplotlib.figure.Figure
+        Axes 0-3: magnitude, phase delay, sensitivity, e_rms sweep (Table II; "not
+        evaluated (evaluate=False)" without the sweep); 4: the certificate panel.
+
+    Notes
+    -----
+    The notches of |S| sit at ``k * scan_hz`` when the fractional delay ``F(z, d)`` matches
+    the non-integer period ``N = fs_hz / scan_hz`` (seed 000 eq. 8, Fig. 6).
+    """
     st: LoopSetup = design.artifacts.get("setup") or LoopSetup(design.problem.spec)
     v = design.values
-    fig, ax = plt.subplots(2, 2, figsize=figsize)
+    fig, ax, cert_ax = task_figure(2, 2, certificate=certificate, figsize=figsize)
     w = np.linspace(1e-3, np.pi, 600)
     q = st.spec.q_taps
     qr = np.exp(-1j * np.outer(w, np.arange(-(q.size - 1) // 2, (q.size + 1) // 2))) @ q
@@ -41,6 +67,7 @@ def plot(design, *, scan_hz: float = 1100.0, figsize=(11, 8)):
             lagrange_order=st.spec.lagrange_order)
         s = st.plugin_loop(filt).sensitivity(2 * np.pi * f_hz / st.fs_hz)
         ax[1, 0].semilogx(f_hz, 20 * np.log10(np.abs(s) + 1e-300), label=name)
+    mark_harmonics(ax[1, 0], scan_hz, st.fs_hz, harmonics)
     ax[1, 0].set(xlabel="Hz", ylabel="|S| (dB)", title=f"sensitivity at {scan_hz:g} Hz (Fig. 6)",
                  ylim=(-100, 20))
     scans = (design.evaluation or {}).get("scans") or []
@@ -50,9 +77,14 @@ def plot(design, *, scan_hz: float = 1100.0, figsize=(11, 8)):
             ax[1, 1].semilogy(f, [s["schemes"][name]["e_rms_pct"] for s in scans], "o-",
                               label=name)
         ax[1, 1].set(xlabel="scan Hz", ylabel="e_rms (%)", title="Table II")
+    else:
+        ax[1, 1].set(title="Table II (simulated e_rms)")
+        mark_not_evaluated(ax[1, 1])
     for a in ax.ravel():
         if a.lines:
             a.legend(fontsize=8)
         a.grid(True, alpha=0.3)
+    if cert_ax is not None:
+        certificate_panel(cert_ax, design)
     fig.tight_layout()
     return fig
