@@ -5,6 +5,7 @@ from __future__ import annotations
 
 import numpy as np
 
+from ...plotting import certificate_panel, mark_harmonics, mark_not_evaluated, task_figure
 from .bounds import LoopResponses, robust_bound
 from .core import fir_of_values, q_of_values, setup
 from .evaluate import build_loop
@@ -12,13 +13,38 @@ from .evaluate import build_loop
 __all__ = ["plot"]
 
 
-def plot(design, **kwargs):
-    """Draw the design's figures; returns a matplotlib ``Figure``."""
-    import matplotlib.pyplot as plt
+def plot(design, *, figsize=(11, 8), harmonics: int = 20, certificate: bool = False):
+    """Draw the bounds and filters, the eq. (21) optimum per exponent, the sensitivity with
+    the harmonics of the scan frequency, the steady error spectrum, and optionally the
+    certificate checks.
 
+    Parameters
+    ----------
+    design : Design
+        An ``mrc_lowpass`` design.
+    figsize : tuple of float
+        Size of the 2 x 2 panels.
+    harmonics : int
+        Number of harmonics ``k fs / N`` marked on the sensitivity panel (``N = 100``).
+    certificate : bool
+        Add a full-width last row with every certificate check against its bound
+        (:func:`synth.plotting.certificate_panel`).
+
+    Returns
+    -------
+    matplotlib.figure.Figure
+        Axes 0-3: bounds and low-pass filters (eq. 12, 18), cutoff per exponent (eq. 21),
+        |S| for N = 100 (Fig. 7), steady error spectrum (Fig. 11; "not evaluated
+        (evaluate=False)" without the simulation); 4: the certificate panel.
+
+    Notes
+    -----
+    The RC/MRC notches of |S| sit at the harmonics ``k fs / N`` of the scan
+    (seed 001 Fig. 7); the modified RC (``beta``) narrows them.
+    """
     st = design.artifacts.get("setup") or setup(design.problem.spec)
     v = design.values
-    fig, axes = plt.subplots(2, 2, figsize=kwargs.get("figsize", (11, 8)))
+    fig, axes, cert_ax = task_figure(2, 2, certificate=certificate, figsize=figsize)
     omega = np.linspace(0, np.pi, 2049)[1:]
     f = st.hz(omega) / 1e3
     resp = LoopResponses(st.spec.plant, st.controller, st.inverse, omega)
@@ -49,6 +75,8 @@ def plot(design, **kwargs):
             loop = build_loop(st.spec.plant, st.controller, st.inverse, v["q_taps"], v["n_q"],
                               period, scheme, beta)
             ax.semilogx(st.hz(wf), 20 * np.log10(np.abs(loop.sensitivity(wf))), label=scheme)
+        fs_hz = 2 * float(st.hz(np.pi))
+        mark_harmonics(ax, fs_hz / period, fs_hz, harmonics)
         ax.set(xlabel="Hz", ylabel="|S| (dB)", title="sensitivity, N = 100 (Fig. 7)")
         ax.legend(fontsize=8)
     ax = axes[1, 1]
@@ -60,5 +88,9 @@ def plot(design, **kwargs):
     ax.set(xlabel="Hz", ylabel="nm", title="steady error spectrum (Fig. 11)")
     if spectra:
         ax.legend(fontsize=8)
+    elif not design.evaluation:
+        mark_not_evaluated(ax)
+    if cert_ax is not None:
+        certificate_panel(cert_ax, design)
     fig.tight_layout()
     return fig
