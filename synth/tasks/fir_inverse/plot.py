@@ -4,6 +4,7 @@ from __future__ import annotations
 
 import numpy as np
 
+from ...plotting import certificate_panel, mark_harmonics, mark_not_evaluated, task_figure
 from .evaluate import product_response
 from .fit import fir_response
 
@@ -14,18 +15,33 @@ def _db(x):
     return 20 * np.log10(np.maximum(np.abs(x), 1e-12))
 
 
-def plot(design, **kwargs):
+def plot(design, *, harmonics: int = 10, certificate: bool = False):
     """Fig. 4 (3x3 magnitudes: ETFE, FIR inverse unwindowed / windowed, product on the
     true plant) and Fig. 6 (feedforward vs open-loop error of each axis) of seed 004.
+
+    Parameters
+    ----------
+    design : Design
+        A ``fir_inverse`` design.
+    harmonics : int
+        Number of harmonics of the triangle (scan) frequency marked on the diagonal
+        response panels.
+    certificate : bool
+        Add a full-width last row with every certificate check against its bound
+        (:func:`synth.plotting.certificate_panel`).
 
     Returns
     -------
     matplotlib.figure.Figure
-    """
-    import matplotlib.pyplot as plt
+        ``n x n`` response panels, then ``n`` tracking panels ("not evaluated
+        (evaluate=False)" without the simulation), then the certificate panel.
 
-    if kwargs:
-        raise TypeError(f"fir_inverse plot: unexpected option(s) {', '.join(sorted(kwargs))}")
+    Notes
+    -----
+    A triangle of frequency ``f`` has its energy at the odd harmonics ``(2k - 1) f`` (the
+    marks are at every ``k f``); the product ``G F`` must be flat (0 dB, delay ``q``) over
+    the harmonics that carry the reference.
+    """
     a = design.artifacts
     spec, est = a["spec"], a["estimate"]
     v = design.values
@@ -34,7 +50,9 @@ def plot(design, **kwargs):
     M = est.G.shape[0]
     f = est.frequency_hz
     plant = spec.plant
-    fig, axes = plt.subplots(n + 1, n, figsize=(12, 12), constrained_layout=True)
+    fig, axes, cert_ax = task_figure(n + 1, n, certificate=certificate, figsize=(12, 12),
+                                     cert_height=0.5, constrained_layout=True)
+    scan_hz = spec.evaluation.triangle_hz if spec.evaluation is not None else None
     Fw = fir_response(taps, M)
     Fu = fir_response(a.get("unwindowed_taps", taps), M)
     _, _, T = product_response(plant, taps, q, M)
@@ -52,13 +70,16 @@ def plot(design, **kwargs):
                 ax.set_xlabel("frequency (Hz)")
             if j == 0:
                 ax.set_ylabel("magnitude (dB)")
+            if i == j and scan_hz:
+                mark_harmonics(ax, scan_hz, 2 * f[-1], harmonics)
     axes[0, 0].legend(fontsize=7)
     sig = a.get("signals")
     for j in range(n):
         ax = axes[n, j]
         name = plant.inputs[j]
         if sig is None:
-            ax.set_axis_off()
+            ax.set(xticks=[], yticks=[], title=f"tracking, {name}")
+            mark_not_evaluated(ax)
             continue
         s = sig[name]
         t_ms = 1e3 * sig["t_s"]
@@ -75,6 +96,8 @@ def plot(design, **kwargs):
         ax.set_xlabel("time (ms)")
         ax.set_ylabel(f"{plant.outputs[j]} ({unit})" if unit else plant.outputs[j])
         ax.legend(fontsize=6)
+    if cert_ax is not None:
+        certificate_panel(cert_ax, design)
     fig.suptitle(f"{design.problem.name}: {v['fit']} fit, p = {v['taps_count']}, q = {q}, "
                  f"window {v['window']}")
     return fig
