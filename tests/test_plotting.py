@@ -112,3 +112,18 @@ def test_continuous_rc_plot_not_evaluated_says_so():
     cax = certificate_axes(fig)
     assert len(cax.patches) == n and len(cax.get_yticklabels()) == n
     plt.close(fig)
+
+
+def test_vfd_plot_harmonics_certificate_row_and_notice():
+    # The opt-in certificate row of a pinned-layout task (vfd): one bar per check; the
+    # sensitivity panel marks k * 1100 Hz; the Table II panel of a non-evaluated design says so.
+    import synth
+
+    d = synth.synthesize("problems/fractional_rc.toml", evaluate=False)
+    fig = d.plot(certificate=True, harmonics=5)
+    assert len(fig.axes) == 5 and fig.axes[4] is certificate_axes(fig)
+    assert len(fig.axes[4].patches) == len(d.certificate.checks)
+    marks = [ln.get_xdata()[0] for ln in fig.axes[2].lines if ln.get_linestyle() == ":"]
+    np.testing.assert_allclose(marks, 1100.0 * np.arange(1, 6))
+    assert [t.get_text() for t in fig.axes[3].texts] == [NOT_EVALUATED]
+    plt.close(fig)
