@@ -258,7 +258,7 @@ def test_stored_values_recertify_and_plot():
     tables, meta = task.export_tables(stored)
     assert tables["s_G"].shape == (6, 5) and meta["s_m"] == 6
     fig = d.plot()
-    assert len(fig.axes) == 2
+    assert len(fig.axes) == 3  # |S|, small gain vs its bound, certificate checks
 
 
 # --- acceptance: the problem files (paper sizes) -----------------------------------------------

@@ -170,7 +170,8 @@ def test_plot():
     import matplotlib.pyplot as plt
 
     fig = synth.synthesize(small_problem(), method="closed_form").plot()
-    assert len(fig.axes) == 12  # 3x3 responses (Fig. 4) + 3 tracking panels (Fig. 6)
+    # 3x3 responses (Fig. 4) + 3 tracking panels (Fig. 6) + the certificate checks
+    assert len(fig.axes) == 13
     plt.close(fig)
 
 

@@ -282,5 +282,5 @@ def test_plot(designed):
     import matplotlib.pyplot as plt
 
     fig = designed.plot()
-    assert len(fig.axes) == 4
+    assert len(fig.axes) == 5  # four seed figures + the certificate checks
     plt.close(fig)

@@ -115,7 +115,7 @@ def test_continuous_rc_plot_not_evaluated_says_so():
 
 
 def test_vfd_plot_harmonics_certificate_row_and_notice():
-    # The opt-in certificate row of a pinned-layout task (vfd): one bar per check; the
+    # The certificate row of vfd (on by default): one bar per check; the
     # sensitivity panel marks k * 1100 Hz; the Table II panel of a non-evaluated design says so.
     import synth
 

@@ -244,7 +244,8 @@ def test_plot_and_export(sweep):
     import matplotlib.pyplot as plt
 
     fig = sweep.plot()
-    assert len(fig.axes) == 4 and fig.axes[3].lines  # Table II panel drawn from the sweep
+    # Table II panel drawn from the sweep; the certificate checks follow it
+    assert len(fig.axes) == 5 and fig.axes[3].lines
     plt.close(fig)
     tables, meta = vfd.export_tables(sweep.to_dict())
     assert tables["G"].shape == (6, 11) and meta["m"] == 6  # eq. (18): m = n_c + r = 6

@@ -11,7 +11,7 @@ __all__ = ["plot"]
 
 
 def plot(design, *, scan_hz: float | None = None, harmonics: int = 20,
-         tracking: bool = False, certificate: bool = False, **kwargs):
+         tracking: bool = False, certificate: bool = True, **kwargs):
     """Sensitivity magnitude (harmonics of the scan frequency marked) and combined-loop
     small-gain function against its bound 1 at one scan frequency; optionally the simulated
     tracking error and the certificate checks.
@@ -27,7 +27,7 @@ def plot(design, *, scan_hz: float | None = None, harmonics: int = 20,
     tracking : bool
         Add a panel of the simulated e_rms per scheme over the scans
         (``evaluation["scans"]``; "not evaluated (evaluate=False)" without them).
-    certificate : bool
+    certificate : bool, default True
         Add a last panel with every certificate check against its bound
         (:func:`synth.plotting.certificate_panel`).
     **kwargs

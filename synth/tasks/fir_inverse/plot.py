@@ -15,7 +15,7 @@ def _db(x):
     return 20 * np.log10(np.maximum(np.abs(x), 1e-12))
 
 
-def plot(design, *, harmonics: int = 10, certificate: bool = False):
+def plot(design, *, harmonics: int = 10, certificate: bool = True):
     """Fig. 4 (3x3 magnitudes: ETFE, FIR inverse unwindowed / windowed, product on the
     true plant) and Fig. 6 (feedforward vs open-loop error of each axis) of seed 004.
 
@@ -26,7 +26,7 @@ def plot(design, *, harmonics: int = 10, certificate: bool = False):
     harmonics : int
         Number of harmonics of the triangle (scan) frequency marked on the diagonal
         response panels.
-    certificate : bool
+    certificate : bool, default True
         Add a full-width last row with every certificate check against its bound
         (:func:`synth.plotting.certificate_panel`).
 

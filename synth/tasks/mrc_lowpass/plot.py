@@ -13,7 +13,7 @@ from .evaluate import build_loop
 __all__ = ["plot"]
 
 
-def plot(design, *, figsize=(11, 8), harmonics: int = 20, certificate: bool = False):
+def plot(design, *, figsize=(11, 8), harmonics: int = 20, certificate: bool = True):
     """Draw the bounds and filters, the eq. (21) optimum per exponent, the sensitivity with
     the harmonics of the scan frequency, the steady error spectrum, and optionally the
     certificate checks.
@@ -26,7 +26,7 @@ def plot(design, *, figsize=(11, 8), harmonics: int = 20, certificate: bool = Fa
         Size of the 2 x 2 panels.
     harmonics : int
         Number of harmonics ``k fs / N`` marked on the sensitivity panel (``N = 100``).
-    certificate : bool
+    certificate : bool, default True
         Add a full-width last row with every certificate check against its bound
         (:func:`synth.plotting.certificate_panel`).
 

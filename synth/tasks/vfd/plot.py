@@ -13,7 +13,7 @@ __all__ = ["plot"]
 
 
 def plot(design, *, scan_hz: float = 1100.0, figsize=(11, 8), harmonics: int = 20,
-         certificate: bool = False):
+         certificate: bool = True):
     """Draw |F| and phase delay (d = 0.1, 0.5), |S| of the four schemes at ``scan_hz`` with
     its harmonics marked, e_rms over the sweep, and optionally the certificate checks.
 
@@ -27,7 +27,7 @@ def plot(design, *, scan_hz: float = 1100.0, figsize=(11, 8), harmonics: int = 2
         Size of the 2 x 2 panels.
     harmonics : int
         Number of harmonics ``k * scan_hz`` marked on the sensitivity panel.
-    certificate : bool
+    certificate : bool, default True
         Add a full-width last row with every certificate check against its bound
         (:func:`synth.plotting.certificate_panel`).
 
