@@ -3,6 +3,8 @@
 
 from __future__ import annotations
 
+from functools import lru_cache
+
 import numpy as np
 
 from ...harness.metrics import tracking_errors
@@ -13,6 +15,7 @@ from .schemes import SCHEMES, LoopSetup, scheme_filter
 __all__ = ["triangle_lines", "predicted_rms", "evaluate_scan", "evaluate"]
 
 
+@lru_cache(maxsize=64)
 def triangle_lines(range_: float, n_period: float, *, n_harmonics: int | None = None):
     """Spectral lines of the *sampled* triangle of :func:`synth.harness.signals.triangle`.
 
@@ -26,7 +29,8 @@ def triangle_lines(range_: float, n_period: float, *, n_harmonics: int | None = 
     -------
     omega, amplitude : ndarray
         Folded frequencies (rad/sample) and complex amplitudes ``c`` with
-        ``r(n) = Re sum c e^{j omega n}``.
+        ``r(n) = Re sum c e^{j omega n}`` (read-only: results are cached per arguments, as
+        every scheme of a scan needs the same lines).
 
     Examples
     --------
@@ -49,6 +53,9 @@ def triangle_lines(range_: float, n_period: float, *, n_harmonics: int | None = 
     np.add.at(amp, inv, c)
     omega = np.zeros(uk.size)
     omega[inv] = th
+    # cached (every scheme of a scan asks for the same lines): hand out read-only arrays
+    omega.setflags(write=False)
+    amp.setflags(write=False)
     return omega, amp
 
 
