@@ -1,4 +1,7 @@
-"""PluginLoop / Stage frequency-domain identities and validation (synth.harness.loops)."""
+"""PluginLoop / Stage frequency-domain identities and validation.
+
+Covers synth.harness.plugin_loop, synth.harness.stages and synth.harness.statespace.
+"""
 
 from __future__ import annotations
 

@@ -1,7 +1,10 @@
 """The shared closed-loop harness: plug-in RC loops, time simulation, signals, metrics.
 
-* :mod:`~synth.harness.loops` -- :class:`PluginLoop`, :class:`Stage` and the
+* :mod:`~synth.harness.plugin_loop` -- :class:`PluginLoop` and the
   frequency-domain functions (``S``, ``T``, ``L``) of the loop.
+* :mod:`~synth.harness.stages` -- :class:`Stage`, the RC stages and chains.
+* :mod:`~synth.harness.statespace` -- :class:`StateSpace` and the controller
+  constructors (:func:`pi_state_space`, :func:`unity_feedback`, ...).
 * :mod:`~synth.harness.simulate` -- :func:`simulate`, a numba ring-buffer kernel.
 * :mod:`~synth.harness.signals` -- triangles, modified triangle, noise, impulses.
 * :mod:`~synth.harness.metrics` -- steady-state ``e_max`` / ``e_rms`` and their
@@ -10,16 +13,6 @@
 """
 
 from .hysteresis import ColemanHodgdon
-from .loops import (
-    PluginLoop,
-    Stage,
-    StateSpace,
-    as_state_space,
-    chain_response,
-    pi_state_space,
-    two_degree_of_freedom,
-    unity_feedback,
-)
 from .metrics import (
     TrackingErrors,
     periodic_spectrum,
@@ -28,6 +21,7 @@ from .metrics import (
     steady_state_window,
     tracking_errors,
 )
+from .plugin_loop import PluginLoop
 from .signals import (
     Harmonics,
     band_limited_noise,
@@ -39,6 +33,14 @@ from .signals import (
     triangle_harmonics,
 )
 from .simulate import SimResult, filter_chain, simulate
+from .stages import Stage, chain_response
+from .statespace import (
+    StateSpace,
+    as_state_space,
+    pi_state_space,
+    two_degree_of_freedom,
+    unity_feedback,
+)
 
 __all__ = [
     "ColemanHodgdon",

@@ -1,4 +1,4 @@
-"""Closed-loop time simulation of a :class:`~synth.harness.loops.PluginLoop`.
+"""Closed-loop time simulation of a :class:`~synth.harness.plugin_loop.PluginLoop`.
 
 A per-sample kernel compiled with numba (``@njit(cache=True)``).  Every delay
 is a ring buffer: a stage with delay ``D`` and numerator length ``n_b`` keeps
@@ -27,7 +27,9 @@ import numpy as np
 from numba import njit
 
 from .hysteresis import ColemanHodgdon, coleman_hodgdon_step
-from .loops import PluginLoop, StateSpace, _as_chain
+from .plugin_loop import PluginLoop
+from .stages import _as_chain
+from .statespace import StateSpace
 
 __all__ = ["SimResult", "filter_chain", "simulate"]
 
@@ -322,7 +324,7 @@ def simulate(loop: PluginLoop, r, *, d_in=None, d_out=None, noise=None,
     Examples
     --------
     >>> import numpy as np
-    >>> from synth.harness.loops import PluginLoop, Stage, pi_state_space
+    >>> from synth.harness import PluginLoop, Stage, pi_state_space
     >>> loop = PluginLoop(([0.5], [1.0, -0.5]), pi_state_space(0.1, 6000.0, 50e3))
     >>> res = simulate(loop, np.ones(2000))
     >>> bool(abs(res.e[-1]) < 1e-6)      # integral action: zero step error
@@ -365,7 +367,7 @@ def simulate(loop: PluginLoop, r, *, d_in=None, d_out=None, noise=None,
 
 
 def filter_chain(stages, x) -> np.ndarray:
-    """Run a chain of :class:`~synth.harness.loops.Stage` open loop on ``x``.
+    """Run a chain of :class:`~synth.harness.stages.Stage` open loop on ``x``.
 
     Uses the closed-loop kernel itself (a plant with zero output and a
     controller with zero output), so it exercises exactly the ring buffers and
@@ -374,7 +376,7 @@ def filter_chain(stages, x) -> np.ndarray:
     Examples
     --------
     >>> import numpy as np
-    >>> from synth.harness.loops import Stage
+    >>> from synth.harness import Stage
     >>> filter_chain([Stage.filter(delay=2)], [1.0, 0.0, 0.0, 0.0]).tolist()
     [0.0, 0.0, 1.0, 0.0]
     """

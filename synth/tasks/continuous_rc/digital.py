@@ -28,10 +28,12 @@ import control
 import numpy as np
 from scipy import signal
 
-from ...harness.loops import PluginLoop, Stage, StateSpace, pi_state_space
 from ...harness.metrics import steady_state_window
+from ...harness.plugin_loop import PluginLoop
 from ...harness.signals import modified_triangle
 from ...harness.simulate import simulate
+from ...harness.stages import Stage
+from ...harness.statespace import StateSpace, pi_state_space
 from ...lti import ContinuousTF
 
 __all__ = ["build_loop", "delay_split", "run_scan", "thiran", "zoh_plant"]

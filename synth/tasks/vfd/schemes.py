@@ -28,7 +28,9 @@ from functools import cached_property
 import numpy as np
 
 from ...errors import ProblemError
-from ...harness.loops import PluginLoop, Stage, pi_state_space
+from ...harness.plugin_loop import PluginLoop
+from ...harness.stages import Stage
+from ...harness.statespace import pi_state_space
 from ...lti import ZPETC, feedback, pi_controller, require_stable_loop, zpetc
 from .spec import VFDSpec
 from .wls import vfd_taps
