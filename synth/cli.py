@@ -290,11 +290,12 @@ def check(design_json):
     """Re-evaluate the certificate of a stored DESIGN_JSON."""
     from .problem import load_problem
     from .tasks import get_task
+    from .tasks.contract import recertify
 
     try:
         d = _read_design(design_json)
         problem = load_problem(d["problem"]["raw"], source=d["problem"].get("source"))
-        cert = get_task(d["task"]).certify(problem, d["design"])
+        cert = recertify(get_task(d["task"]), problem, d["design"])
     except click.ClickException as exc:
         click.echo(f"error: {exc.message}", err=True)
         sys.exit(EXIT_BAD_INPUT)

@@ -128,7 +128,12 @@ class DiscreteTF:
         p = self.poles()
         return bool(p.size == 0 or np.max(np.abs(p)) < 1.0)
 
-    def freqresp(self, omega) -> np.ndarray:
+    @property
+    def model(self) -> DiscreteTF:
+        """The parametric model of this plant: itself (:class:`synth.plant.Plant`)."""
+        return self
+
+    def frequency_response(self, omega) -> np.ndarray:
         """Complex response at ``z = exp(1j*omega)``, ``omega`` in rad/sample."""
         z = np.exp(1j * np.asarray(omega, dtype=float))
         return np.polyval(self.num, z) / np.polyval(self.den, z)
@@ -196,7 +201,18 @@ class ContinuousTF:
         p = self.poles()
         return bool(p.size == 0 or np.max(p.real) < 0.0)
 
-    def freqresp(self, omega_rad_s) -> np.ndarray:
+    @property
+    def fs_hz(self) -> None:
+        """``None``: a continuous-time system (:class:`synth.plant.Plant`)."""
+        return None
+
+    @property
+    def model(self) -> ContinuousTF:
+        """The parametric model of this plant: itself (:class:`synth.plant.Plant`)."""
+        return self
+
+    def frequency_response(self, omega_rad_s) -> np.ndarray:
+        """Complex response at ``s = 1j*omega_rad_s``."""
         s = 1j * np.asarray(omega_rad_s, dtype=float)
         return np.polyval(self.num, s) / np.polyval(self.den, s)
 
@@ -341,14 +357,14 @@ class ZPETC:
         """``sqrt(scale)``: the ``beta`` of seed 000 eq. 18 (or ``|B_u(1)|``)."""
         return float(np.sqrt(self.scale))
 
-    def freqresp(self, omega) -> np.ndarray:
+    def frequency_response(self, omega) -> np.ndarray:
         """Response of the causal ``C_i(e^{j omega})``."""
         zi = np.exp(-1j * np.asarray(omega, dtype=float))
         return np.polyval(self.b[::-1], zi) / np.polyval(self.a[::-1], zi)
 
     def led_response(self, omega) -> np.ndarray:
         """Response of ``z^m C_i``: the phase-led inverse used inside RC."""
-        return self.freqresp(omega) * np.exp(1j * np.asarray(omega, dtype=float) * self.m)
+        return self.frequency_response(omega) * np.exp(1j * np.asarray(omega, dtype=float) * self.m)
 
     def product_response(self, omega) -> np.ndarray:
         """``B_u(e^{-j w}) B_u(e^{j w}) / scale``, equal to ``z^m C_i H`` on the unit circle."""
@@ -434,7 +450,7 @@ def butterworth(order: int, cutoff_rad_s: float, *, dc_gain: float = 1.0) -> Con
     --------
     >>> import numpy as np
     >>> w = butterworth(2, 2 * np.pi * 1000)
-    >>> round(float(abs(w.freqresp([2 * np.pi * 1000])[0])), 4)
+    >>> round(float(abs(w.frequency_response([2 * np.pi * 1000])[0])), 4)
     0.7071
     """
     if int(order) != order or order < 1:

@@ -6,6 +6,7 @@ from .problem import load_problem
 from .result import Design
 from .solve import check_solver
 from .tasks import get_task
+from .tasks.contract import run
 
 __all__ = ["synthesize"]
 
@@ -29,7 +30,8 @@ def synthesize(problem, *, method: str = "cvxpy", solver: str = "CLARABEL",
     evaluate : bool
         Also compute the evaluation (closed-loop responses, simulation).
     **options
-        Task options (documented by each task); unknown ones raise ``TypeError``.
+        Task options (each task's ``OPTIONS`` lists and documents them); unknown ones
+        raise ``TypeError``.
 
     Returns
     -------
@@ -45,10 +47,6 @@ def synthesize(problem, *, method: str = "cvxpy", solver: str = "CLARABEL",
         Unknown ``method`` or solver not installed.
     """
     p = load_problem(problem)
-    task = get_task(p.task)
-    if method not in task.METHODS:
-        raise ValueError(f"method: expected one of {', '.join(task.METHODS)} for task "
-                         f"{p.task!r}, got {method!r}")
     solver = check_solver(solver)
-    return task.design(p, method=method, solver=solver, solver_options=solver_options,
-                       evaluate=evaluate, **options)
+    return run(get_task(p.task), p, method=method, solver=solver,
+               solver_options=solver_options, evaluate=evaluate, options=options)

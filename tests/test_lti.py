@@ -29,7 +29,7 @@ def test_zpetc_seed000_closed_loop(plant000, pi_seed):
     inv = zpetc(t, normalisation="beta")
     assert (inv.n_u, inv.n_c, inv.r, inv.m) == (5, 5, 1, 6)
     # Seed 000 eq. (21)-(22): z^m C_i T = B_u B_f / beta^2, so |.| = |B_u|^2/beta^2 <= 1.
-    prod = inv.led_response(W) * t.freqresp(W)
+    prod = inv.led_response(W) * t.frequency_response(W)
     np.testing.assert_allclose(prod, inv.product_response(W), atol=1e-9)
     assert np.max(np.abs(prod.imag)) < 1e-9          # zero phase
     assert np.max(np.abs(prod)) <= 1.0 + 1e-12        # beta = sum |beta_i| bounds it
@@ -43,7 +43,7 @@ def test_zpetc_seed001_plant(plant001):
     inv = zpetc(plant001, normalisation="dc")
     assert (inv.n_u, inv.r, inv.m) == (4, 1, 5)
     # B_u(1)^2 normalisation: unity DC gain of z^m P_ZPET P (eq. 5).
-    assert abs(inv.led_response([0.0])[0] * plant001.freqresp([0.0])[0] - 1.0) < 1e-12
+    assert abs(inv.led_response([0.0])[0] * plant001.frequency_response([0.0])[0] - 1.0) < 1e-12
 
 
 def test_zpetc_minimum_phase_is_exact_inverse():
@@ -51,7 +51,7 @@ def test_zpetc_minimum_phase_is_exact_inverse():
     p = DiscreteTF([1.0, -0.5], [1.0, -0.2, 0.1, 0.0], 1e3)
     inv = zpetc(p, normalisation="dc")
     assert inv.n_u == 0 and inv.m == p.relative_degree
-    np.testing.assert_allclose(inv.led_response(W) * p.freqresp(W), 1.0, atol=1e-12)
+    np.testing.assert_allclose(inv.led_response(W) * p.frequency_response(W), 1.0, atol=1e-12)
 
 
 def test_zpetc_bad_args(plant001):
@@ -73,11 +73,11 @@ def test_butterworth_any_order(order):
     wc = 2 * np.pi * 580.0
     w = butterworth(order, wc, dc_gain=1 / 0.41)  # W_T of seed 003 Table 3 (k_T = 0.41)
     assert w.dcgain() == pytest.approx(1 / 0.41, rel=1e-12)
-    assert abs(w.freqresp([wc])[0]) == pytest.approx(np.sqrt(0.5) / 0.41, rel=1e-9)
+    assert abs(w.frequency_response([wc])[0]) == pytest.approx(np.sqrt(0.5) / 0.41, rel=1e-9)
     assert w.is_stable() and w.relative_degree == order
     # maximally flat: |W|^2 = g^2 / (1 + (w/wc)^(2n))
     x = np.geomspace(1, 1e5, 50)
-    np.testing.assert_allclose(np.abs(w.freqresp(x)) ** 2,
+    np.testing.assert_allclose(np.abs(w.frequency_response(x)) ** 2,
                                (1 / 0.41) ** 2 / (1 + (x / wc) ** (2 * order)), rtol=1e-8)
 
 
@@ -88,9 +88,9 @@ def test_butterworth_bad_args():
         butterworth(2, -1.0)
 
 
-def test_freqresp_matches_python_control(plant000):
+def test_frequency_response_matches_python_control(plant000):
     ref = control.frequency_response(plant000.to_control(), W[1:-1] * plant000.fs_hz)
-    np.testing.assert_allclose(plant000.freqresp(W[1:-1]), ref.complex, rtol=1e-9)
+    np.testing.assert_allclose(plant000.frequency_response(W[1:-1]), ref.complex, rtol=1e-9)
 
 
 def test_as_system_accepts_control_tf():

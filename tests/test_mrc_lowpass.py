@@ -60,7 +60,7 @@ def test_phase_lead_and_zpet(st):
     assert (st.inverse.n_u, st.inverse.r, st.inverse.m) == (4, 1, 5)
     # eq. (5) with B_u(1)^2: P P_ZPET = z^-m |B_u|^2 / B_u(1)^2 has unity DC gain
     w = np.array([0.0, 0.3, 1.7])
-    pp = st.spec.plant.freqresp(w) * st.inverse.freqresp(w) * np.exp(1j * w * st.m)
+    pp = st.spec.plant.frequency_response(w) * st.inverse.frequency_response(w) * np.exp(1j * w * st.m)
     assert np.allclose(pp.imag, 0.0, atol=1e-9)
     assert pp.real[0] == pytest.approx(1.0, abs=1e-12)
 
@@ -84,11 +84,11 @@ def test_harness_sensitivity_is_eq8(st, designed):
     w = np.linspace(1e-3, np.pi, 3001)
     loop = build_loop(st.spec.plant, st.controller, st.inverse, v["q_taps"], v["n_q"], n,
                       "MRC", beta)
-    p = st.spec.plant.freqresp(w)
-    pc = p * st.controller.freqresp(w)
+    p = st.spec.plant.frequency_response(w)
+    pc = p * st.controller.frequency_response(w)
     q = family_response(v["a"], v["i"], w)
     zq = (1 - beta) * np.exp(-1j * w * (n - st.m)) * q / (1 - beta * np.exp(-1j * w * n))
-    s = (1 - np.exp(-1j * w * st.m) * zq) / (1 + pc + (p * st.inverse.freqresp(w)
+    s = (1 - np.exp(-1j * w * st.m) * zq) / (1 + pc + (p * st.inverse.frequency_response(w)
                                                        - np.exp(-1j * w * st.m)) * zq)
     assert np.allclose(loop.sensitivity(w), s, rtol=1e-9, atol=1e-12)
 

@@ -154,6 +154,25 @@ class PluginLoop:
         """The baseline loop (same plant and controller, no RC path)."""
         return PluginLoop(self.plant, self.controller, fs_hz=self.fs_hz)
 
+    def with_rc(self, rc, *, inject: str = "reference", rc_input=(), rc_feedback=None
+                ) -> PluginLoop:
+        """This loop's plant and controller with the RC path ``rc`` plugged in.
+
+        Every RC scheme of a task is built from the one baseline loop of
+        :func:`synth.tasks.contract.baseline_loop` this way; the arguments are those of
+        :class:`PluginLoop`.
+
+        Examples
+        --------
+        >>> from synth.harness import Stage, pi_state_space
+        >>> base = PluginLoop(([0.5], [1.0, -0.5]), pi_state_space(0.1, 6000.0, 50e3),
+        ...                   fs_hz=50e3)
+        >>> base.with_rc([Stage.loop(delay=50)]).has_rc, base.has_rc
+        (True, False)
+        """
+        return PluginLoop(self.plant, self.controller, rc, inject=inject, rc_input=rc_input,
+                          rc_feedback=rc_feedback, fs_hz=self.fs_hz)
+
     def omega(self, f_hz) -> np.ndarray:
         """``2 pi f / fs`` in rad/sample (needs ``fs_hz``)."""
         if self.fs_hz is None:

@@ -233,7 +233,7 @@ def parse_spec(r: Reader) -> ComposeSpec:
     ('round', (1100.0,))
     """
     plant = parse_plant(r.section("plant"))
-    if not hasattr(plant, "fs_hz"):
+    if plant.fs_hz is None:
         raise r.error("plant", "expected a discrete-time plant (kind = 'discrete')")
     kp, ki = parse_pi(c := r.section("controller"))
     c.finish()

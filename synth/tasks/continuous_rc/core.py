@@ -132,7 +132,7 @@ def certificate(spec: CRCSpec, values: dict) -> Certificate:
     ]
     if values.get("k_T") is not None:
         r = r_tf(float(values["k_T"]), float(values["omega_T_rad_s"]), spec.q_order,
-                 float(values["omega_Q_rad_s"])).freqresp(w)
+                 float(values["omega_Q_rad_s"])).frequency_response(w)
         a, b = grid.terms(r)
         checks += [
             check_from_values("rc_stability", a, bound=1.0, frequency_hz=f,
@@ -143,7 +143,7 @@ def certificate(spec: CRCSpec, values: dict) -> Certificate:
         ]
     rich = values.get("rich_R")
     if rich:
-        rr = ContinuousTF(rich["num"], rich["den"]).freqresp(w)
+        rr = ContinuousTF(rich["num"], rich["den"]).frequency_response(w)
         a, b = grid.terms(rr)
         checks.append(check_from_values(
             "rich_rc_robust_stability", a + b, bound=1.0, frequency_hz=f,
@@ -151,7 +151,7 @@ def certificate(spec: CRCSpec, values: dict) -> Certificate:
     wide = values.get("rich_wider_q")
     if wide and wide.get("rich_R"):
         g2 = rc_grid(spec, ki, wc, w, 2 * np.pi * float(wide["q_cutoff_hz"]))
-        a, b = g2.terms(ContinuousTF(wide["rich_R"]["num"], wide["rich_R"]["den"]).freqresp(w))
+        a, b = g2.terms(ContinuousTF(wide["rich_R"]["num"], wide["rich_R"]["den"]).frequency_response(w))
         checks.append(check_from_values(
             "rich_wide_q_rc_robust_stability", a + b, bound=1.0, frequency_hz=f,
             description=f"eq. (14) for the richer R(s) with omega_Q = 2 pi "

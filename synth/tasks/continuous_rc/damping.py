@@ -66,7 +66,7 @@ def loop_responses(plant, law, kp, ki, order, cutoff_rad_s, omega_rad_s):
     (1.0, True)
     """
     w = np.asarray(omega_rad_s, dtype=float)
-    ol = _open_loop(plant, law, kp, ki, order, cutoff_rad_s).freqresp(w)
+    ol = _open_loop(plant, law, kp, ki, order, cutoff_rad_s).frequency_response(w)
     return ol / (1.0 + ol), 1.0 / (1.0 + ol)
 
 

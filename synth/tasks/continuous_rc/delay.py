@@ -51,7 +51,7 @@ def delay_cost(delta_s, scan_hz, q, *, linear_range_um=27.0, h=0.9, points=8192)
     """
     k, p = _spectrum(scan_hz, linear_range_um, h, points)
     wk = 2 * np.pi * scan_hz * k
-    qk = q.freqresp(wk)
+    qk = q.frequency_response(wk)
     d = np.atleast_1d(np.asarray(delta_s, dtype=float))
     z = 1.0 - qk[None, :] * np.exp(1j * wk[None, :] * d[:, None])
     out = np.sqrt(np.sum(np.abs(z) ** 2 * p[None, :], axis=1))

@@ -59,12 +59,12 @@ def plot(design, *, figsize=(11, 8), harmonics: int = 10):
     a0.legend()
     a1 = ax[0, 1]
     if v.get("k_T") is not None:
-        r = r_tf(v["k_T"], v["omega_T_rad_s"], spec.q_order, v["omega_Q_rad_s"]).freqresp(w)
+        r = r_tf(v["k_T"], v["omega_T_rad_s"], spec.q_order, v["omega_Q_rad_s"]).frequency_response(w)
         a, b = g.terms(r)
         a1.semilogx(f, db(a), label="|Q - T R| (eq. 10)")
         a1.semilogx(f, db(a + b), label="eq. (14) left + robust term")
         if v.get("rich_R"):
-            rr = ContinuousTF(v["rich_R"]["num"], v["rich_R"]["den"]).freqresp(w)
+            rr = ContinuousTF(v["rich_R"]["num"], v["rich_R"]["den"]).frequency_response(w)
             a2, b2 = g.terms(rr)
             a1.semilogx(f, db(a2 + b2), ":", label="eq. (14), rich R")
     a1.axhline(0.0, color="k", lw=0.5)

@@ -73,7 +73,7 @@ class RCGrid:
     @classmethod
     def build(cls, omega_rad_s, T, S, w_G, order, omega_Q_rad_s) -> RCGrid:
         w = np.asarray(omega_rad_s, dtype=float)
-        q = butterworth(order, omega_Q_rad_s).freqresp(w)
+        q = butterworth(order, omega_Q_rad_s).frequency_response(w)
         return cls(w, T, S, w_G, np.abs(S * w_G), q, int(order), float(omega_Q_rad_s))
 
     def r_hat(self, omega_T_rad_s: float) -> np.ndarray:
@@ -319,5 +319,5 @@ def rich_r_socp(grid: RCGrid, *, solver="CLARABEL", solver_options=None):
     # N(s) = sum_i c_i (s/wq)^i * wq^n  -> descending powers of s
     num = np.array([coef[i] * wq ** (n - i) for i in range(n, -1, -1)])
     R = ContinuousTF(num, dq)
-    a, b = grid.terms(R.freqresp(grid.omega_rad_s))
+    a, b = grid.terms(R.frequency_response(grid.omega_rad_s))
     return R, float(np.max(a + b)), res

@@ -40,7 +40,7 @@ class Uncertainty:
     >>> round(float(abs(u.response([0.0])[0])), 12)
     0.8
     >>> w = np.array([10.0, 3000.0])
-    >>> bool(np.allclose(u.transfer_function().freqresp(w), u.response(w)))
+    >>> bool(np.allclose(u.transfer_function().frequency_response(w), u.response(w)))
     True
     """
 

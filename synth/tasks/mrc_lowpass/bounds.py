@@ -85,7 +85,7 @@ class LoopResponses:
 
     def __init__(self, plant, controller, inverse, omega):
         self.omega = np.asarray(omega, dtype=float)
-        self.pc = plant.freqresp(self.omega) * controller.freqresp(self.omega)
+        self.pc = plant.frequency_response(self.omega) * controller.frequency_response(self.omega)
         self.g = inverse.product_response(self.omega)
         with np.errstate(divide="ignore"):
             self.ls = np.abs(1.0 + self.pc) / np.abs(self.g - 1.0)

@@ -1,0 +1,249 @@
+"""The task contract: what a design task provides, and the steps every task shares.
+
+A task is a module (or package) ``synth.tasks.<name>`` -- or one found on
+``SYNTH_TASK_PATH`` (:mod:`synth.tasks`) -- that satisfies :class:`Task`.  The flow
+problem -> design -> certificate -> evaluation is run by :func:`run` for every task alike:
+
+1. :func:`check_method` and :func:`check_options` validate the call (one message each);
+2. ``task.setup(problem.spec, **options)`` derives what the design needs from the
+   specification (plant, baseline loop and its stability :class:`~synth.result.Check`
+   from :func:`baseline_loop`, inverses, grids) -- bad input fails here, before a solve;
+3. ``task.design(setup, method=, solver=, solver_options=)`` returns a :class:`Solution`:
+   the designed values, a status of :data:`~synth.result.STATUSES`, the objective;
+4. ``task.certificate(setup, values)`` evaluates the paper's conditions on the
+   verification grids (also from stored JSON values: ``synth check``);
+5. ``task.evaluate(setup, values)`` (when asked, and only for a successful design)
+   returns ``(evaluation, artifacts)``;
+6. :func:`assemble` builds the :class:`~synth.result.Design`.
+
+Adding a task is described in docs/tasks/adding-a-task.md.
+"""
+
+from __future__ import annotations
+
+import time
+from collections.abc import Callable, Mapping
+from dataclasses import dataclass, field
+from types import ModuleType
+from typing import Any, Protocol, runtime_checkable
+
+from ..errors import ProblemError
+from ..harness import PluginLoop
+from ..lti import require_stable_loop
+from ..plant import require_model
+from ..result import STATUSES, SUCCESS, Certificate, Check, Design
+
+__all__ = ["Task", "Solution", "assemble", "baseline_loop", "check_method", "check_options",
+           "recertify", "run", "REQUIRED"]
+
+#: The attributes :func:`synth.tasks.get_task` requires of a task module.
+REQUIRED = ("TASK", "METHODS", "OPTIONS", "parse_spec", "setup", "design", "certificate",
+            "evaluate", "plot", "export_tables")
+
+
+@dataclass
+class Solution:
+    """What a task's ``design`` step returns.
+
+    Attributes
+    ----------
+    values : dict
+        The designed values (the ``design`` section of the JSON); what ``certificate``
+        and ``evaluate`` read.
+    status : str
+        One of :data:`~synth.result.STATUSES`.
+    objective : float or None
+        The task's objective at the optimum (``None`` when there is none).
+    message : str
+        Explanation of a non-optimal status, or notes.
+    artifacts : dict
+        Non-JSON objects for plots and further analysis.
+    """
+
+    values: dict
+    status: str
+    objective: float | None = None
+    message: str = ""
+    artifacts: dict = field(default_factory=dict)
+
+    def __post_init__(self):
+        if self.status not in STATUSES:
+            raise ValueError(f"status: expected one of {STATUSES}, got {self.status!r}")
+
+    @property
+    def success(self) -> bool:
+        return self.status in SUCCESS
+
+
+@runtime_checkable
+class Task(Protocol):
+    """The attributes of a task module (see the module docstring for the flow).
+
+    ``METHODS`` lists the accepted ``method`` strings, ``"cvxpy"`` first (the default);
+    ``OPTIONS`` maps every accepted keyword option to a one-line description;
+    ``SOLVER_METHODS`` (optional, default ``("cvxpy",)``) names the methods that call a
+    solver, so the :class:`~synth.result.Design` records ``solver`` only for them.
+    """
+
+    TASK: str
+    METHODS: tuple[str, ...]
+    OPTIONS: Mapping[str, str]
+
+    def parse_spec(self, reader) -> Any: ...
+
+    def setup(self, spec, **options) -> Any: ...
+
+    def design(self, setup, *, method: str, solver: str, solver_options: dict | None
+               ) -> Solution: ...
+
+    def certificate(self, setup, values: dict) -> Certificate: ...
+
+    def evaluate(self, setup, values: dict) -> tuple[dict, dict]: ...
+
+    def plot(self, design: Design, **kwargs): ...
+
+    def export_tables(self, design_dict: dict) -> tuple[dict, dict]: ...
+
+
+def check_method(task: ModuleType, method: str) -> str:
+    """``method`` if ``task`` accepts it, else ``ValueError`` listing the accepted ones.
+
+    Examples
+    --------
+    >>> from synth.tasks import get_task
+    >>> check_method(get_task("vfd"), "simplex")
+    Traceback (most recent call last):
+    ...
+    ValueError: method: expected one of cvxpy, closed_form, paper for task 'vfd', got 'simplex'
+    """
+    if method not in task.METHODS:
+        raise ValueError(f"method: expected one of {', '.join(task.METHODS)} for task "
+                         f"{task.TASK!r}, got {method!r}")
+    return method
+
+
+def check_options(task: ModuleType, options: Mapping[str, Any]) -> dict:
+    """``options`` as a dict if every name is one of ``task.OPTIONS``, else ``TypeError``.
+
+    Examples
+    --------
+    >>> from synth.tasks import get_task
+    >>> check_options(get_task("mrc_lowpass"), {"speed": 2})
+    Traceback (most recent call last):
+    ...
+    TypeError: mrc_lowpass: unexpected option(s) speed; accepted: fir
+    """
+    unknown = sorted(set(options) - set(task.OPTIONS))
+    if unknown:
+        accepted = ", ".join(task.OPTIONS) or "none"
+        raise TypeError(f"{task.TASK}: unexpected option(s) {', '.join(unknown)}; "
+                        f"accepted: {accepted}")
+    return dict(options)
+
+
+def baseline_loop(plant, controller, *, what: str = "PI baseline loop"):
+    """The loop RC plugs into, and the :class:`~synth.result.Check` that it is stable.
+
+    Theorem 1 of seeds 000 and 001 (and the compose task's loops) assume the baseline
+    feedback loop stable before any RC is plugged in; this is checked before every
+    design, and the largest closed-loop pole modulus enters the certificate.
+
+    Parameters
+    ----------
+    plant : synth.plant.Plant
+        A discrete plant with a model (the pole check needs one).
+    controller : synth.lti.DiscreteTF
+        The unity-feedback controller ``C(z)``.
+    what : str
+        Name of the loop in the error message.
+
+    Returns
+    -------
+    loop : synth.harness.PluginLoop
+        The baseline loop (no RC path); RC loops are built from it with
+        :meth:`~synth.harness.PluginLoop.with_rc`.
+    check : synth.result.Check
+        ``baseline_stability``: the largest pole modulus against the bound 1.
+
+    Raises
+    ------
+    synth.ProblemError
+        The baseline loop is unstable.
+
+    Examples
+    --------
+    >>> from synth.lti import DiscreteTF, pi_controller
+    >>> loop, check = baseline_loop(DiscreteTF([0.5], [1.0, -0.5], 50e3),
+    ...                             pi_controller(0.1, 6000.0, 50e3))
+    >>> check.name, check.passed, check.grid_points
+    ('baseline_stability', True, 0)
+    """
+    model = require_model(plant, needed_for=f"the pole check of the {what}")
+    rho = require_stable_loop(model, controller, what=what)
+    check = Check(name="baseline_stability", value=rho, bound=1.0, worst_frequency_hz=None,
+                  grid_points=0, description=f"largest closed-loop pole modulus of the {what} "
+                                             "(RC plugs into a stable loop: seeds 000/001 "
+                                             "Theorem 1)")
+    return PluginLoop(model, controller, fs_hz=model.fs_hz), check
+
+
+def assemble(task: ModuleType, problem, *, method: str, solver: str | None, solution: Solution,
+             seconds: float, certificate: Certificate, evaluation: dict | None = None,
+             artifacts: dict | None = None) -> Design:
+    """The :class:`~synth.result.Design` of one run (the only place a Design is built)."""
+    solver_methods = getattr(task, "SOLVER_METHODS", ("cvxpy",))
+    return Design(task=task.TASK, method=method,
+                  solver=solver if method in solver_methods else None,
+                  status=solution.status, objective=solution.objective, solve_seconds=seconds,
+                  values=solution.values, certificate=certificate, problem=problem,
+                  evaluation=evaluation or {}, message=solution.message,
+                  artifacts={**solution.artifacts, **(artifacts or {})})
+
+
+def run(task: ModuleType, problem, *, method: str, solver: str, solver_options: dict | None,
+        evaluate: bool, options: Mapping[str, Any],
+        clock: Callable[[], float] = time.perf_counter) -> Design:
+    """Run one task on one loaded problem: the flow of the module docstring.
+
+    Raises
+    ------
+    TypeError
+        Unknown options.
+    ValueError
+        Unknown method.
+    synth.ProblemError
+        Bad input found while setting up (e.g. an unstable baseline loop).
+    """
+    check_method(task, method)
+    st = task.setup(problem.spec, **check_options(task, options))
+    t0 = clock()
+    solution = task.design(st, method=method, solver=solver, solver_options=solver_options)
+    seconds = clock() - t0
+    if not isinstance(solution, Solution):  # a developer error, not a user one
+        raise TypeError(f"{task.TASK}.design must return a Solution, got "
+                        f"{type(solution).__name__}")
+    cert = task.certificate(st, solution.values)
+    evaluation, artifacts = {}, {}
+    if evaluate and solution.success:
+        evaluation, artifacts = task.evaluate(st, solution.values)
+    artifacts.setdefault("setup", st)
+    return assemble(task, problem, method=method, solver=solver, solution=solution,
+                    seconds=seconds, certificate=cert, evaluation=evaluation,
+                    artifacts=artifacts)
+
+
+def recertify(task: ModuleType, problem, values: dict, *, options: Mapping[str, Any] = ()
+              ) -> Certificate:
+    """The certificate of stored design ``values`` (plain JSON types), as ``synth check`` needs.
+
+    Raises
+    ------
+    synth.ProblemError
+        ``values`` do not belong to this problem (missing keys).
+    """
+    st = task.setup(problem.spec, **check_options(task, dict(options)))
+    try:
+        return task.certificate(st, values)
+    except KeyError as exc:
+        raise ProblemError(f"stored design lacks the value {exc.args[0]!r}: it was not made "
+                           f"by task {task.TASK!r} of this version", key="design") from None
