@@ -114,7 +114,8 @@ def test_small_gain_is_seed001_eq12_and_mrc_loop_is_seed001():
     np.testing.assert_allclose(comps["MRC"][1000.0].loop.sensitivity(w), ref.sensitivity(w),
                                rtol=1e-9, atol=1e-12)
     pw, cw = plant.frequency_response(w), ctrl.frequency_response(w)
-    eq12 = (np.abs(family_response(a, i, w)) * np.abs(pw * inv.frequency_response(w) - np.exp(-1j * w * 5))
+    eq12 = (np.abs(family_response(a, i, w))
+            * np.abs(pw * inv.frequency_response(w) - np.exp(-1j * w * 5))
             / np.abs(1 + pw * cw))
     np.testing.assert_allclose(small_gain(comps["CRC"][1000.0].loop, w), eq12, rtol=1e-8)
 

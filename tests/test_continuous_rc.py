@@ -338,7 +338,8 @@ def test_tustin_filters_match_analog(pi):
         tf = ContinuousTF(pi.values[name]["num"], pi.values[name]["den"])
         b, a = _tustin(tf, 1e5)
         zi = np.exp(-2j * np.pi * f / 1e5)
-        return np.polyval(b[::-1], zi) / np.polyval(a[::-1], zi), tf.frequency_response(2 * np.pi * f)
+        return (np.polyval(b[::-1], zi) / np.polyval(a[::-1], zi),
+                tf.frequency_response(2 * np.pi * f))
 
     f = np.linspace(10.0, 2000.0, 200)
     for name in ("Q", "R"):

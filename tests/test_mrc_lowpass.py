@@ -60,7 +60,8 @@ def test_phase_lead_and_zpet(st):
     assert (st.inverse.n_u, st.inverse.r, st.inverse.m) == (4, 1, 5)
     # eq. (5) with B_u(1)^2: P P_ZPET = z^-m |B_u|^2 / B_u(1)^2 has unity DC gain
     w = np.array([0.0, 0.3, 1.7])
-    pp = st.spec.plant.frequency_response(w) * st.inverse.frequency_response(w) * np.exp(1j * w * st.m)
+    pp = (st.spec.plant.frequency_response(w) * st.inverse.frequency_response(w)
+          * np.exp(1j * w * st.m))
     assert np.allclose(pp.imag, 0.0, atol=1e-9)
     assert pp.real[0] == pytest.approx(1.0, abs=1e-12)
 

@@ -167,5 +167,6 @@ def test_python_control_transfer_function_is_accepted_as_a_plant():
     assert prob.raw["plant"]["kind"] == "discrete" and prob.raw["plant"]["fs_hz"] == 50e3
     ref = load_problem(SHIPPED / "mrc_lowpass.toml")
     w = np.linspace(0.01, 3.1, 50)
-    np.testing.assert_allclose(prob.spec.plant.frequency_response(w), ref.spec.plant.frequency_response(w),
+    np.testing.assert_allclose(prob.spec.plant.frequency_response(w),
+                               ref.spec.plant.frequency_response(w),
                                rtol=1e-12)

@@ -151,7 +151,8 @@ def certificate(spec: CRCSpec, values: dict) -> Certificate:
     wide = values.get("rich_wider_q")
     if wide and wide.get("rich_R"):
         g2 = rc_grid(spec, ki, wc, w, 2 * np.pi * float(wide["q_cutoff_hz"]))
-        a, b = g2.terms(ContinuousTF(wide["rich_R"]["num"], wide["rich_R"]["den"]).frequency_response(w))
+        rich = ContinuousTF(wide["rich_R"]["num"], wide["rich_R"]["den"])
+        a, b = g2.terms(rich.frequency_response(w))
         checks.append(check_from_values(
             "rich_wide_q_rc_robust_stability", a + b, bound=1.0, frequency_hz=f,
             description=f"eq. (14) for the richer R(s) with omega_Q = 2 pi "

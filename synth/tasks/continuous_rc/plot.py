@@ -59,7 +59,8 @@ def plot(design, *, figsize=(11, 8), harmonics: int = 10):
     a0.legend()
     a1 = ax[0, 1]
     if v.get("k_T") is not None:
-        r = r_tf(v["k_T"], v["omega_T_rad_s"], spec.q_order, v["omega_Q_rad_s"]).frequency_response(w)
+        r_sys = r_tf(v["k_T"], v["omega_T_rad_s"], spec.q_order, v["omega_Q_rad_s"])
+        r = r_sys.frequency_response(w)
         a, b = g.terms(r)
         a1.semilogx(f, db(a), label="|Q - T R| (eq. 10)")
         a1.semilogx(f, db(a + b), label="eq. (14) left + robust term")
