@@ -9,7 +9,9 @@ import pytest
 
 from synth.errors import ProblemError
 from synth.lti import ContinuousTF, DiscreteTF
-from synth.problem import Reader, digest_of, load_problem, parse_plant, read_toml
+from synth.problem import digest_of, load_problem, read_toml
+from synth.reader import Reader
+from synth.sections import parse_plant
 
 PLANT000 = """
 kind = "discrete"

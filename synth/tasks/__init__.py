@@ -7,7 +7,7 @@ A task module ``synth.tasks.<name>`` defines:
 ``METHODS``
     the accepted ``method`` strings (``"cvxpy"`` first: the default);
 ``parse_spec(reader) -> spec``
-    reads the task's sections of a problem file (see :class:`synth.problem.Reader`);
+    reads the task's sections of a problem file (see :class:`synth.reader.Reader`);
 ``design(problem, *, method, solver, solver_options, evaluate, **options) -> Design``
     the synthesis; unknown options raise ``TypeError``;
 ``certify(problem, values) -> Certificate``

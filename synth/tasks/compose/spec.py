@@ -14,7 +14,7 @@ A problem names a shared stage (``[plant]``, ``[controller]``, ``[scan]``) and o
     [scheme.learning]        kind = "zpetc" (normalisation) | "fir_inverse" (taps, delay, ...)
 
 The first scheme is the design; the others are evaluated beside it.  Every key is
-validated by :class:`synth.problem.Reader`; a bad combination is a
+validated by :class:`synth.reader.Reader`; a bad combination is a
 :class:`~synth.errors.ProblemError` naming the key.
 """
 
@@ -24,7 +24,8 @@ from dataclasses import dataclass, field
 
 import numpy as np
 
-from ...problem import Reader, parse_pi, parse_plant
+from ...reader import Reader
+from ...sections import parse_pi, parse_plant
 from ..fir_inverse.spec import parse_window
 
 __all__ = ["ComposeSpec", "SchemeSpec", "VFDSpec", "parse_spec", "INJECT", "INTERNAL_MODELS",

@@ -7,7 +7,8 @@ from dataclasses import dataclass
 import numpy as np
 
 from ...lti import ContinuousTF
-from ...problem import Reader, parse_plant
+from ...reader import Reader
+from ...sections import parse_plant
 
 __all__ = ["CRCSpec", "Uncertainty", "parse_spec"]
 

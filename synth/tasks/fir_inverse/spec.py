@@ -37,7 +37,7 @@ import numpy as np
 from scipy import signal as sps
 
 from ...errors import ProblemError
-from ...problem import Reader
+from ...reader import Reader
 from .fit import eq9_delay
 from .identify import check_records as etfe_check
 from .plant import ModalPlant

@@ -8,7 +8,8 @@ import numpy as np
 
 from ...harness.signals import schedule
 from ...lti import DiscreteTF
-from ...problem import Reader, parse_pi, parse_plant
+from ...reader import Reader
+from ...sections import parse_pi, parse_plant
 
 __all__ = ["MRCSpec", "parse_spec"]
 

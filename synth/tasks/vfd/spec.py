@@ -7,7 +7,8 @@ from dataclasses import dataclass
 import numpy as np
 
 from ...lti import DiscreteTF
-from ...problem import Reader, parse_pi, parse_plant
+from ...reader import Reader
+from ...sections import parse_pi, parse_plant
 
 __all__ = ["FilterSpec", "VFDSpec", "parse_spec", "parse_filter", "DESIRED_KINDS", "OBJECTIVES"]
 
