@@ -86,6 +86,8 @@ class Reader:
             parts.append(f"{c['length']} values")
         if c.get("choices"):
             parts.append("one of " + ", ".join(map(repr, c["choices"])))
+        if c.get("doc"):
+            parts.append(c["doc"])
         self.log.append((re.sub(r"\[\d+\]", "[]", self.key(name)), kind,
                          REQUIRED if default is _MISSING else default, "; ".join(parts)))
 
@@ -109,6 +111,54 @@ class Reader:
         if default is _MISSING:
             raise self.error(name, "missing required key")
         return default
+
+    def value(self, name: str, default=_MISSING, *, kind: str = "any", choices=None,
+              doc: str = ""):
+        """The raw, unchecked value of key ``name``, for a caller that validates it itself.
+
+        Use it for values no typed getter covers (a list mixing names and numbers, a
+        string-or-integer); the key is marked as read and logged like every typed getter.
+
+        Parameters
+        ----------
+        name : str
+            Key inside this table.
+        default : object, optional
+            Returned as is when the key is absent; without it the key is required.
+        kind : str, optional
+            Type shown in the key reference, e.g. ``"list[str]"`` or ``"str or int"``.
+        choices : sequence, optional
+            Allowed names, shown in the key reference as ``one of ...`` (not checked).
+        doc : str, optional
+            Further constraint text for the key reference (not checked).
+
+        Returns
+        -------
+        object
+            The TOML value (or ``default``), unconverted.
+
+        Raises
+        ------
+        ProblemError
+            When the key is required and absent.
+
+        Examples
+        --------
+        >>> log = []
+        >>> r = Reader({"desired": ["unity", 0.5]}, "<dict>", "filter", log)
+        >>> r.value("desired", ["unity"], kind="list[str or float]", doc="one per band")
+        ['unity', 0.5]
+        >>> r.value("delay", "eq9", kind="str or int")
+        'eq9'
+        >>> log[0]
+        ('filter.desired', 'list[str or float]', ['unity'], 'one per band')
+        >>> r.value("taps")
+        Traceback (most recent call last):
+        ...
+        synth.errors.ProblemError: <dict>: filter.taps: missing required key
+        """
+        self._note(name, kind, default, choices=choices, doc=doc)
+        return self._get(name, default)
 
     # -- scalars ---------------------------------------------------------
     def float(self, name: str, default=_MISSING, *, positive: bool = False,

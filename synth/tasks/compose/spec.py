@@ -114,9 +114,8 @@ def _vfd(r: Reader) -> VFDSpec:
     if weights.size != nb:
         raise r.error("weights", f"expected {nb} weights (one per band), got {weights.size}")
     default_desired = ["one", "cos2", "zero"] if nb == 3 else ["one"] + ["zero"] * (nb - 1)
-    desired = r._get("desired", default_desired)
-    r._note("desired", "list[str|float]", default_desired,
-            choices=(*_DESIRED, "a number"))
+    desired = r.value("desired", default_desired, kind="list[str or float]",
+                      choices=(*_DESIRED, "a number"))
     if not isinstance(desired, list) or len(desired) != nb:
         raise r.error("desired", f"expected a list of {nb} entries (one per band), got "
                                  f"{desired!r}")

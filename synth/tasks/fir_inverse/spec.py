@@ -169,7 +169,8 @@ def _parse_plant(r: Reader) -> tuple[ModalPlant, tuple, tuple]:
                                        f"and {m} inputs")
     names = {}
     for key, count, default in (("outputs", n_out, "y"), ("inputs", m, "u")):
-        v = r._get(key, None)
+        v = r.value(key, None, kind="list[str]",
+                    doc=f"one name per {key[:-1]} (default {default}0, {default}1, ...)")
         if v is None:
             names[key] = tuple(f"{default}{i}" for i in range(count))
             continue
@@ -177,7 +178,7 @@ def _parse_plant(r: Reader) -> tuple[ModalPlant, tuple, tuple]:
             raise r.error(key, f"expected a list of {count} names, got {v!r}")
         names[key] = tuple(v)
     rng = r.floats("output_range", None, length=n_out, positive=True)
-    units = r._get("output_units", None)
+    units = r.value("output_units", None, kind="list[str]", doc="one unit name per output")
     if units is not None and (not isinstance(units, list) or len(units) != n_out
                               or not all(isinstance(s, str) for s in units)):
         raise r.error("output_units", f"expected a list of {n_out} unit names, got {units!r}")
@@ -261,7 +262,7 @@ def parse_spec(r: Reader) -> FIRSpec:
         raise rf.error("taps", f"expected at most identification.frequency_samples = {m_grid} "
                                f"taps (eq. 11 needs at least as many frequency samples as "
                                f"unknowns), got {p}")
-    d = rf._get("delay", "eq9")
+    d = rf.value("delay", "eq9", kind="str or int", doc="'eq9' or 0 <= delay < taps")
     if d == "eq9":
         q = eq9_delay(p)
     elif isinstance(d, int) and not isinstance(d, bool) and 0 <= d < p:

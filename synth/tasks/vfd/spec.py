@@ -121,7 +121,9 @@ def parse_filter(r: Reader) -> FilterSpec:
                                     f"{edges.tolist()}")
     nb = edges.size + 1
     weights = r.floats("weights", length=nb, positive=True)
-    raw = r._get("desired", ["unity"] + ["q"] * (nb - 2) + ["zero"] if nb > 1 else ["unity"])
+    raw = r.value("desired", ["unity"] + ["q"] * (nb - 2) + ["zero"] if nb > 1 else ["unity"],
+                  kind="list[str or float]", choices=DESIRED_KINDS,
+                  doc="or a number >= 0; one entry per band")
     if not isinstance(raw, list) or len(raw) != nb:
         raise r.error("desired", f"expected a list of {nb} entries (one per band), got {raw!r}")
     desired = []
