@@ -14,7 +14,7 @@ A problem names a shared stage (``[plant]``, ``[controller]``, ``[scan]``) and o
     [scheme.learning]        kind = "zpetc" (normalisation) | "fir_inverse" (taps, delay, ...)
 
 The first scheme is the design; the others are evaluated beside it.  Every key is
-validated by :class:`synth.problem.Reader`; a bad combination is a
+validated by :class:`synth.reader.Reader`; a bad combination is a
 :class:`~synth.errors.ProblemError` naming the key.
 """
 
@@ -24,7 +24,8 @@ from dataclasses import dataclass, field
 
 import numpy as np
 
-from ...problem import Reader, parse_pi, parse_plant
+from ...reader import Reader
+from ...sections import parse_pi, parse_plant
 from ..fir_inverse.spec import parse_window
 
 __all__ = ["ComposeSpec", "SchemeSpec", "VFDSpec", "parse_spec", "INJECT", "INTERNAL_MODELS",
@@ -113,9 +114,8 @@ def _vfd(r: Reader) -> VFDSpec:
     if weights.size != nb:
         raise r.error("weights", f"expected {nb} weights (one per band), got {weights.size}")
     default_desired = ["one", "cos2", "zero"] if nb == 3 else ["one"] + ["zero"] * (nb - 1)
-    desired = r._get("desired", default_desired)
-    r._note("desired", "list[str|float]", default_desired,
-            choices=(*_DESIRED, "a number"))
+    desired = r.value("desired", default_desired, kind="list[str or float]",
+                      choices=(*_DESIRED, "a number"))
     if not isinstance(desired, list) or len(desired) != nb:
         raise r.error("desired", f"expected a list of {nb} entries (one per band), got "
                                  f"{desired!r}")
