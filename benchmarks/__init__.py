@@ -1,4 +1,4 @@
-"""Benchmarks of ``synth`` (issue 8): solver against closed form, batch redesign,
+"""Benchmarks of ``synth``: solver against closed form, batch redesign,
 simulation throughput and peak memory.
 
 Run with ``make bench`` (``python -m benchmarks``).  Every case runs in its own child
@@ -14,6 +14,6 @@ Modules
 ``simulation``  samples per second of :func:`synth.harness.simulate`, LTI and hysteresis paths
 ``cases``       the registry of cases (name -> function)
 ``runner``      one child process per case, peak RSS by ``os.wait4``
-``targets``     the targets of issue 8, met / missed by how much
+``targets``     the speed and memory targets, met / missed by how much
 ``report``      the table
 """

@@ -146,6 +146,6 @@ def format_report(run: dict) -> str:
     if base and "error" not in base:
         out += ["", f"Baseline: interpreter with every module imported: peak {_mib(base)} MiB, "
                     f"imports {base['import_s']:.2f} s"]
-    out += ["", "Targets of issue 8"]
+    out += ["", "Speed and memory targets"]
     out.append(table(("target", "result"), [(t["target"], t["text"]) for t in run["targets"]]))
     return "\n".join(out)

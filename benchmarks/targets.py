@@ -1,4 +1,4 @@
-"""The targets of issue 8 on this 2-core machine, and whether a run met them.
+"""The speed and memory targets on this 2-core machine, and whether a run met them.
 
 Each target names a case and a number in its result; ``evaluate`` says ``met`` or
 ``missed`` and by how much: the factor the measured number would have to improve by

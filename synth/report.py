@@ -184,22 +184,22 @@ for _axis, _out, (_ol, _ff) in (("u_z", "z", (4.5, 1.8)), ("u_theta_x", "θ_x", 
             lambda ds, a=_axis, k=_kind: ds["mimo_fir_inverse"]["evaluation"][
                 "tracking_hysteresis"][a][f"{k}_e_rms_pct"],
             "×2 (stand-in plant)", factor(2.0)))
-# -- compose (issue 9: parts of every seed in one loop) -----------------------------------
+# -- compose (the compose task: parts of every seed in one loop) ------------------------
 _CF = "compose_fractional_fir_inverse"
 _CM = "compose_mrc_fractional"
-ROWS.append(Row((_CF,), "seed 000 Table II / issue 9",
+ROWS.append(Row((_CF,), "seed 000 Table II / beyond the paper",
                 "FIR inverse + combined F(z,d), e_rms at 1587.3 Hz (%)", 0.505,
                 _vfd(1587.3, "FIRinv+F(z,d)", "e_rms_pct", _CF),
                 "target <= 0.10 % (folded harmonics above fs/2 bound a one-period RC)",
                 lambda p, o, _: o <= 0.10))
-ROWS.append(Row((_CF,), "issue 9", "same, worst combined-loop small gain", None,
+ROWS.append(Row((_CF,), "beyond the paper", "same, worst combined-loop small gain", None,
                 _vfd(1587.3, "FIRinv+F(z,d)", "small_gain_max", _CF), "<= 0.95",
                 lambda p, o, _: o <= 0.95))
-ROWS.append(Row((_CF,), "seed 000 Table II / issue 9",
+ROWS.append(Row((_CF,), "seed 000 Table II / beyond the paper",
                 "FIR inverse + F(z,d), two-period internal model, e_rms at 1587.3 Hz (%)", 0.505,
                 _vfd(1587.3, "FIRinv+F(z,d), 2 periods", "e_rms_pct", _CF), "target <= 0.10 %",
                 lambda p, o, _: o <= 0.10))
-ROWS.append(Row((_CM,), "seed 001 at 1100 Hz / issue 9",
+ROWS.append(Row((_CM,), "seed 001 at 1100 Hz / beyond the paper",
                 "MRC with F(z,d) supplying the fractional delay, e_rms (%)", None,
                 _vfd(1100.0, "MRC+F(z,d)", "e_rms_pct", _CM), "below MRC with N rounded",
                 lambda p, o, ds: o < _vfd(1100.0, "MRC rounded", "e_rms_pct", _CM)(ds)))

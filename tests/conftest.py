@@ -17,7 +17,7 @@ from synth.lti import DiscreteTF, pi_controller
 
 matplotlib.use("Agg")
 
-FS_HZ = 50e3  # seed 000's N column and seed 001 both mean fs = 50 kHz (DESIGN.md)
+FS_HZ = 50e3  # seed 000's N column and seed 001 both mean fs = 50 kHz (design notes, sampling)
 
 
 def seed000_plant() -> DiscreteTF:

@@ -1,4 +1,4 @@
-"""Smoke tests of the benchmark suite (issue 8): the machinery runs on tiny cases and writes
+"""Smoke tests of the benchmark suite: the machinery runs on tiny cases and writes
 valid JSON.  No wall-clock threshold anywhere: times are only checked for consistency
 (ratios are the quotients of the times reported beside them)."""
 
@@ -42,7 +42,7 @@ def test_quick_run_writes_json_and_table(quick_run):
     proc, run = quick_run
     assert set(run["cases"]) == {"solver_mrc_lowpass", "batch_mrc_lowpass_w1"}
     assert run["meta"]["quick"] is True
-    assert "Targets of issue 8" in proc.stdout and proc.stdout.strip() in run["table"] + "\n"
+    assert "Speed and memory targets" in proc.stdout and proc.stdout.strip() in run["table"] + "\n"
     for name, res in run["cases"].items():
         assert "error" not in res, (name, res.get("error"))
         assert res["returncode"] == 0
@@ -59,7 +59,7 @@ def test_quick_solver_case(quick_run):
     assert res["ratio_cold"] == pytest.approx(res["cold"]["min_s"] / res["closed_form"]["min_s"])
     assert res["ratio_warm"] == pytest.approx(res["warm"]["min_s"] / res["closed_form"]["min_s"])
     assert 0 < res["solver_only_s"]
-    # the LP and its closed form solve the same problem: issue 4 asks agreement on a to 1e-6
+    # the LP and its closed form solve the same problem: they must agree on a to 1e-6
     assert res["agreement"]["max_abs_a_difference"] < 1e-6
 
 

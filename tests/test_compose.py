@@ -1,8 +1,7 @@
-"""Task compose (issue 9): components of seeds 000, 001, 003 and 004 in one harness loop.
+"""Task compose: components of seeds 000, 001, 003 and 004 in one harness loop.
 
-Seeds: 000 = /work/shared/seeds/000_c35434631976fc44.txt (FDFRC, eq. 17-23, 26, Table II),
-001 = 001_323f1adb8d0f3a9b.txt (MRC, eq. 5-13, 22), 003 = 003_d173d64bc321ab6e.txt (Q(s),
-Thiran), 004 = 004_1343a14cfcdc7e52.txt (model-less FIR inverse, eq. 4-11).  The small
+Seeds (citations in docs/references.md): 000 (FDFRC, eq. 17-23, 26, Table II), 001 (MRC,
+eq. 5-13, 22), 003 (Q(s), Thiran), 004 (model-less FIR inverse, eq. 4-11).  The small
 loops here use short grids; the two acceptance tests at the end run the problem files at
 their own (paper) sizes.
 """
@@ -127,7 +126,7 @@ def test_all_d_check_matches_actual_d_and_bounds_it():
     actual = design.certificate["small_gain[FDFRC@1587.3Hz]"].value
     all_d = design.certificate["small_gain_all_d[FDFRC@1587.3Hz]"]
     assert all_d.value >= actual - 1e-12
-    assert all_d.grid_points == (8 * 256 + 1) * (4 * 16 + 1)  # 8x omega, 4x d (DESIGN.md)
+    assert all_d.grid_points == (8 * 256 + 1) * (4 * 16 + 1)  # 8x omega, 4x d (design notes)
 
 
 def test_small_gain_pass_means_stable_poles():
@@ -187,9 +186,10 @@ def test_fir_inverse_learning_inverts_closed_loop():
 
 
 def test_simulation_matches_prediction_with_aliases():
-    # DESIGN.md: time simulation and the harmonic prediction agree; for the sampled
-    # triangle at N = 31.5 the aliases are counted where they fold.  Measured agreement
-    # 1e-5 relative; 1 % allows the transient still decaying after 40 periods.
+    # docs/design-notes.md, "The triangle's steady state": time simulation and the harmonic
+    # prediction agree; for the sampled triangle at N = 31.5 the aliases are counted where
+    # they fold.  Measured agreement 1e-5 relative; 1 % allows the transient still decaying
+    # after 40 periods.
     ev = {"range_um": 2.5, "periods": 40, "steady_periods": 10, "reference": "sampled"}
     d = synth.synthesize(problem([scheme("FIRinv", delay=dict(SMALL_VFD),
                                          learning=dict(FIRINV))], evaluation=ev))
@@ -276,15 +276,16 @@ def test_acceptance_fractional_fir_inverse():
     assert row["scan_hz"] == 1587.3
     s = row["schemes"]
     ours, two, fdfrc = s["FIRinv+F(z,d)"], s["FIRinv+F(z,d), 2 periods"], s["FDFRC (seed 000)"]
-    # seed 000's FDFRC on the model: the issue quotes "about 0.40 %" (Table II measured
-    # 0.505 % on hardware); measured here 0.457 %: 25 % tolerance for the reference details
+    # seed 000's FDFRC on the model: the compose task's brief quotes "about 0.40 %" (Table II
+    # measured 0.505 % on hardware); measured here 0.457 %: 25 % tolerance for the reference
+    # details
     assert fdfrc["e_rms_pct"] == pytest.approx(0.40, rel=0.25)
     for r in (ours, two):
         assert r["small_gain_max"] <= 0.95
     # target e_rms <= 0.10 %: met by the harmonics below Nyquist (in-band 0.033 %) and by
     # the two-period internal model (8e-5 %), but not by the sampled triangle with a
     # one-period model: its aliases (harmonics k >= 17 folded to half-integer multiples of
-    # f_d, where |1 - h| ~ 2) carry 0.336 % -- the bound the issue asks to show
+    # f_d, where |1 - h| ~ 2) carry 0.336 % -- the bound this test shows
     assert ours["predicted"]["in_band_pct"] <= 0.10
     assert two["e_rms_pct"] <= 0.10
     assert ours["e_rms_pct"] > 0.10

@@ -1,4 +1,4 @@
-"""Task continuous_rc (seed 003: /work/shared/seeds/003_d173d64bc321ab6e.txt).
+"""Task continuous_rc (seed 003: Eielsen, Gravdahl, Leang; docs/references.md).
 
 The PI-digital problem file is designed once per session with its evaluation (the
 paper's set-up: fs = 100 kHz, modified triangles at 25..400 Hz, Table 5).
@@ -61,7 +61,7 @@ def _tuning(path):
 ])
 def test_jc_tuning_reproduces_table2(path, ki_ref, fc_ref):
     t = _tuning(path)
-    # 1 %: the acceptance tolerance of issue 6 (Table 2 prints 3 significant digits)
+    # 1 %: the acceptance tolerance we set for Table 2 (it prints 3 significant digits)
     assert t.ki == pytest.approx(ki_ref, rel=0.01)
     assert t.omega_c_rad_s == pytest.approx(2 * np.pi * fc_ref, rel=0.01)
     assert t.max_pole_real < 0                       # the constraint of eq. (20)
@@ -114,7 +114,7 @@ def test_cvxpy_inner_matches_dense_search(pi, f_T_hz):
     k_cvx, j_cvx, res = inner_socp(grid, 2 * np.pi * f_T_hz, s.k_T_range)
     k_dense, j_dense = dense_scalar_kT(grid, 2 * np.pi * f_T_hz, s.k_T_range, points=2001)
     assert res.status == "optimal" and k_dense > 0.05
-    # issue 6: CVXPY and a dense scalar search agree on k_T to 1e-4 relative
+    # acceptance: CVXPY and a dense scalar search agree on k_T to 1e-4 relative
     assert k_cvx == pytest.approx(k_dense, rel=1e-4)
     assert j_cvx == pytest.approx(j_dense, rel=1e-7)
 
@@ -198,7 +198,8 @@ def test_certify_round_trip(pi):
 ])
 def test_delta_reproduces_table4(pi, f_p, delta_ref):
     got = {x["f_p_hz"]: x["delta_s"] for x in pi.values["delta_s"]}[f_p]
-    # 1.5 %: the acceptance tolerance of issue 6 (the paper's spline details are not given)
+    # 1.5 %: the acceptance tolerance we set for Table 4 (the paper's spline details are not
+    # given)
     assert got == pytest.approx(delta_ref, rel=0.015)
 
 
@@ -240,7 +241,7 @@ def _row(pi, f_p, lin=27.0, k_T=None):
 
 def test_tracking_acceptance(pi):
     r25, r200 = _row(pi, 25.0), _row(pi, 200.0)
-    # issue 6 acceptance: steady-state relative RMSE at 25 Hz below 0.1 %
+    # acceptance (Table 5): steady-state relative RMSE at 25 Hz below 0.1 %
     assert r25["rmse_rel_pct"] < 0.1
     # RC improves on PI alone >= 100x at 25 Hz and >= 10x at 200 Hz (Table 5: ~1000x, ~200x)
     assert r25["pi_only"]["rmse_um"] / r25["rmse_um"] >= 100
@@ -257,7 +258,8 @@ def test_pi_alone_matches_table5(pi):
 
 
 def test_simulation_matches_frequency_prediction(pi):
-    # DESIGN.md: the time simulation and sum_k |S(e^{jw_k})|^2 |R_k|^2 / 2 must agree
+    # design notes (the triangle's steady state): the time simulation and
+    # sum_k |S(e^{jw_k})|^2 |R_k|^2 / 2 must agree
     loop = pi.artifacts["loops"][(200.0, 27.0, pi.values["k_T"])]
     one = modified_triangle(27.0 / 0.9, 200.0, 1e5, 0.9, n_periods=1)
     om, c = periodic_spectrum(one)

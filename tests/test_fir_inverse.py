@@ -57,7 +57,7 @@ def paper_joint(estimate):
 
 
 def test_cvxpy_agrees_with_closed_form_at_paper_size(paper, paper_cvxpy):
-    # Issue acceptance: 1e-6 relative in objective at 3x3, p = 400, 4001 samples.
+    # Acceptance: 1e-6 relative in objective at 3x3, p = 400, 4001 samples.
     assert paper.values["taps_count"] == 400
     assert paper.values["identification"]["frequency_samples"] == 4001
     assert np.asarray(paper.values["taps"]).shape == (3, 3, 400)
@@ -90,7 +90,7 @@ def test_delay_by_eq9_and_output_keys(paper):
 
 def test_cross_coupling_reduction_and_unity_diagonal(paper):
     # Seed 004 Sec. V-B: 50-100 dB cross-coupling reduction at the first resonance; Fig. 4:
-    # unity diagonal.  Bounds as the issue states them (>= 50 dB every pair, 1 dB in band).
+    # unity diagonal.  Our acceptance bounds: >= 50 dB every pair, 1 dB in band.
     ev = paper.evaluation
     assert len(ev["reduction_db_pairs"]) == 6
     assert min(ev["reduction_db_pairs"].values()) >= 50.0
@@ -142,7 +142,8 @@ def test_certify_round_trip(paper):
     for c in cert.checks:
         stored = paper.certificate[c.name]
         assert c.value == pytest.approx(stored.value, rel=1e-9, abs=1e-12)
-        # Verification grid 8x denser than the 4001-point fit grid (DESIGN.md).
+        # Verification grid 8x denser than the 4001-point fit grid (design notes, certificate
+        # grids).
         if c.name != "residual_coupling_db":
             assert c.grid_points == 8 * 4000 + 1
 
@@ -176,8 +177,8 @@ def test_plot():
 
 
 def test_stand_in_features():
-    # Issue: lightly damped modes, cross-coupling in every pair, an NMP zero in at least
-    # one element -- checked on the plant the problem file defines.
+    # Stand-in plant requirements: lightly damped modes, cross-coupling in every pair, an NMP
+    # zero in at least one element -- checked on the plant the problem file defines.
     spec = synth.load_problem(PROBLEM).spec
     g = spec.plant
     assert np.all(g.damping <= 0.05)
@@ -259,7 +260,7 @@ def test_joint_fit_matches_dense_lstsq_and_cvxpy():
     assert F.product_objective(omega, G, fit.taps, q) == pytest.approx(obj, rel=1e-9)
     cv = F.fit_joint_cvxpy(omega, G, p, q)
     assert cv.status == "optimal"
-    assert cv.objective == pytest.approx(obj, rel=1e-6)  # the issue's 1e-6 in objective
+    assert cv.objective == pytest.approx(obj, rel=1e-6)  # the acceptance: 1e-6 in objective
 
 
 def test_elementwise_fit_matches_lstsq():
@@ -445,9 +446,10 @@ def test_electrode_map_eq1_eq2():
 
 
 def test_tracking_time_simulation_matches_frequency_prediction(paper):
-    # DESIGN.md: a triangle is broadband; the steady-state error is the sum over its
-    # harmonics of |T_jj - 1|^2 |R_k|^2 (and |T_ij|^2 |R_k|^2 off the diagonal), with
-    # T = G F z^q on the true plant.  Time simulation and this prediction must agree
+    # design notes (the triangle's steady state): a triangle is broadband; the steady-state
+    # error is the sum over its harmonics of |T_jj - 1|^2 |R_k|^2 (and |T_ij|^2 |R_k|^2 off
+    # the diagonal), with T = G F z^q on the true plant.  Time simulation and this
+    # prediction must agree
     # (1e-6 relative: the 4-period simulation has settled to ~e^-20 of the slowest mode).
     spec = paper.artifacts["spec"]
     g, ev = spec.plant, spec.evaluation

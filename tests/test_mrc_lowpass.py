@@ -1,4 +1,4 @@
-"""Task mrc_lowpass (seed 001: /work/shared/seeds/001_323f1adb8d0f3a9b.txt).
+"""Task mrc_lowpass (seed 001: Li, Gu, Yang, Zhu, IEEE T-ASE 2015; docs/references.md).
 
 The paper-size design (2049-point design grid, i = 1..12, M = 8) runs once per
 module; the simulations are the problem file's (Table I / Fig. 11 / Fig. 12 set-up).

@@ -19,7 +19,7 @@ def designed():
 
 @pytest.mark.parametrize("scheme", ["PI", "CRC", "MRC"])
 def test_time_simulation_matches_frequency_prediction(designed, scheme):
-    # DESIGN.md: the steady error of a triangle is sum_k |S(w_k)|^2 |R_k|^2 / 2 (linear loop,
+    # design notes: the steady error of a triangle is sum_k |S(w_k)|^2 |R_k|^2 / 2 (linear loop,
     # no hysteresis, no noise); 1000 Hz, 150 periods, last 5 measured.  Tolerance 1 %: the
     # remaining transient of MRC's beta = 0.9 memory after the schedule.
     st = designed.artifacts["setup"]
@@ -95,7 +95,7 @@ def test_general_fir_tracks_fast_scans_better(designed):
 
 
 def test_hysteresis_operator_width(designed):
-    # seed 001 Fig. 8 (open-loop h/H 10-15 % at 1 kHz in the reading): the operator's own
+    # seed 001 Fig. 8 (open-loop h/H 10-15 % at 1 kHz as we read it): the operator's own
     # loop is 12.5 % (problem file: alpha A = 2, b = 0.707); the model's open-loop y-vs-v loop is
     # wider because eq. (22) lags 34 degrees at 1 kHz -- reported, not matched
     h = designed.evaluation["hysteresis"]

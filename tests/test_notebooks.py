@@ -39,7 +39,7 @@ def kernel_name(tmp_path_factory):
 
 
 def test_notebooks_exist():
-    """One notebook per seed task (issue 7), named after the task."""
+    """One notebook per seed task, named after the task."""
     names = {p.stem for p in NOTEBOOKS}
     missing = {"vfd", "mrc_lowpass", "fir_inverse", "continuous_rc"} - names
     assert not missing, f"no notebook for {sorted(missing)} in {NOTEBOOK_DIR}"

@@ -51,7 +51,7 @@ def test_to_jsonable_round_trips_through_json():
 
 
 def test_verification_grid_density():
-    # DESIGN.md: at least 8x denser in omega than any design grid.
+    # design notes, certificate grids: at least 8x denser in omega than any design grid.
     w = verification_grid(101)
     assert w.size == 801 and np.isclose(np.diff(w).max() * 8, np.pi / 100)
     assert refine_count(101, 4) == 401

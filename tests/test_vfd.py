@@ -1,7 +1,7 @@
 """Task ``vfd`` (seed 000): F(z,d) designs, the four schemes, Table II, certificates.
 
-Reference values come from /work/shared/seeds/000_c35434631976fc44.txt (Fig. 6, Table II,
-eq. 16-25); tolerances say why they are that wide.
+Reference values come from seed 000 (Li, Chen, Aphale, Zhu; docs/references.md): Fig. 6,
+Table II, eq. 16-25; tolerances say why they are that wide.
 """
 
 from __future__ import annotations
@@ -47,7 +47,7 @@ def _by_hz(design):
 
 # -- the WLS problem: one checker, parametrised by solver --------------------------------------
 
-# Tolerance of each solver's objective against closed_form: Clarabel 1e-6 (the issue); SCS and
+# Tolerance of each solver's objective against closed_form: Clarabel 1e-6 (our acceptance); SCS and
 # OSQP are first-order methods with default eps ~1e-4..1e-5 on a problem scaled to O(1).
 SOLVERS = [("CLARABEL", 1e-6), ("SCS", 1e-4), ("OSQP", 1e-4)]
 
@@ -67,8 +67,9 @@ def test_wls_objective_agrees_with_closed_form(problem, solver, rtol):
 
 
 def test_literal_transcription_is_what_fails(problem):
-    # DESIGN.md: the literal sum_squares(R - P G D^T) (cond(D^T D) ~ 4.5e14) is ill-posed for
-    # Clarabel, which is why the task solves the QR-reduced form.
+    # docs/design-notes.md, "VFD: the QR-reduced WLS": the literal sum_squares(R - P G D^T)
+    # (cond(D^T D) ~ 4.5e14) is ill-posed for Clarabel, which is why the task solves the
+    # QR-reduced form.
     R, I, P, Q, D = wls.wls_matrices(problem.spec.filter)  # noqa: E741
     assert np.linalg.cond(D.T @ D) > 1e14
     g = cp.Variable((P.shape[1], D.shape[1]))
@@ -143,7 +144,7 @@ def test_table2_ordering_and_values(sweep):
 
 
 def test_simulation_agrees_with_prediction(sweep):
-    # DESIGN.md: steady-state error = sum over harmonics of |S|^2 |R_k|^2.  The ring-buffer
+    # design notes: steady-state error = sum over harmonics of |S|^2 |R_k|^2.  The ring-buffer
     # simulation over 10 periods agrees within 2 % (exactly for N = 31.5, 32.5: the window is
     # whole periods of the sampled signal; up to 1.9 % otherwise, from the window).
     for row in sweep.evaluation["scans"]:

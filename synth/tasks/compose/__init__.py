@@ -1,4 +1,4 @@
-"""Task ``compose``: plug-in RC loops assembled from the parts of every seed (issue 9).
+"""Task ``compose``: plug-in RC loops assembled from the parts of every seed.
 
 A problem names the stage (plant, PI) and one or more ``[[scheme]]`` combinations of an
 internal model (``rc``, ``mrc``), a fractional-delay part (``round``, ``lagrange``,

@@ -1,6 +1,6 @@
 """Builders that turn named components into harness :class:`~synth.harness.Stage` chains.
 
-Four kinds of part, each interchangeable (issue 9):
+Four kinds of part, each interchangeable:
 
 * **learning filter** -- ``zpetc`` (seed 000 eq. 17-18 on the closed loop ``T`` with the
   ``beta`` normalisation, seed 001 eq. 5 on the plant ``P`` with the ``B_u(1)^2`` one) or

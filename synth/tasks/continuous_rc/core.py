@@ -71,7 +71,7 @@ def design_values(spec: CRCSpec, *, method: str, solver: str, solver_options=Non
     artifacts = {"tuning": tun, "fit": fit, "grid": grid}
     status = fit.status if fit.k_T is None or fit.status != "optimal" else "optimal"
     if fit.k_T is not None:
-        # the other inner method at the same omega_T (CVXPY vs dense search, issue 6)
+        # the other inner method at the same omega_T (CVXPY vs dense search, a cross-check)
         other_k, other_j = dense_scalar_kT(grid, fit.omega_T_rad_s, spec.k_T_range,
                                            points=spec.k_T_grid)
         values["dense_search_at_omega_T"] = {"k_T": other_k, "J_T": other_j}

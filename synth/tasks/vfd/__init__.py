@@ -9,7 +9,7 @@ plant of eq. (26): sensitivity (Fig. 6) and steady-state triangle tracking (Tabl
 Methods
 -------
 ``"cvxpy"`` (default)
-    The WLS objective in the QR-reduced form (DESIGN.md), solved by Clarabel through
+    The WLS objective in the QR-reduced form (docs/design-notes.md), solved by Clarabel through
     :func:`synth.solve.solve`; the only method that takes ``max_gain``,
     ``small_gain_margin`` and ``objective = "minimax"``.
 ``"closed_form"``

@@ -215,8 +215,8 @@ def g_cvxpy(spec: FilterSpec, *, solver: str = "CLARABEL", solver_options=None,
     -----
     With ``D = Q_d R_d`` and ``H = G R_d^T``, ``F(e^{j omega}, d) = e(omega)^T H q(d)`` with
     ``q(d) = R_d^{-T} [d^k]`` (the rows of ``Q_d`` on the design grid), and eq. (13-14)
-    become ``||P H - R Q_d||^2 + ||Q H - I Q_d||^2 + const`` (DESIGN.md): 66 unknowns, solved
-    to ``optimal`` by Clarabel where the literal ``sum_squares(R - P @ G @ D.T)`` fails.
+    become ``||P H - R Q_d||^2 + ||Q H - I Q_d||^2 + const`` (docs/design-notes.md): 66 unknowns,
+    solved to ``optimal`` by Clarabel where the literal ``sum_squares(R - P @ G @ D.T)`` fails.
     """
     t_all = time.perf_counter()
     a, b, qd, rd, const = _reduced(spec)
