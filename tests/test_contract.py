@@ -1,0 +1,155 @@
+"""The task contract (synth.tasks.contract), held against every discovered task.
+
+Tasks are discovered in synth.tasks and on SYNTH_TASK_PATH; this suite puts
+``tests/tasks`` on that path, so a task kept there (its package and its
+``problem.toml``) is checked here without any other file naming it.  Each task is run
+on one problem file of its own (the first of ``problems/*.toml`` and
+``tests/tasks/*/problem.toml`` naming the task) without evaluation, then re-certified
+from its JSON, plotted, and exported.
+"""
+
+from __future__ import annotations
+
+import json
+import math
+import os
+import tomllib
+from collections.abc import Mapping
+from pathlib import Path
+
+import numpy as np
+import pytest
+
+import synth
+from synth.result import STATUSES, Certificate
+from synth.tasks import TASK_PATH_VARIABLE, available_tasks, get_task
+from synth.tasks.contract import REQUIRED, Solution, recertify
+
+ROOT = Path(__file__).resolve().parents[1]
+TEST_TASKS = ROOT / "tests" / "tasks"
+
+# the suite's own task directory, before anything asks for the tasks
+_paths = [p for p in os.environ.get(TASK_PATH_VARIABLE, "").split(os.pathsep) if p]
+if str(TEST_TASKS) not in _paths:
+    os.environ[TASK_PATH_VARIABLE] = os.pathsep.join([*_paths, str(TEST_TASKS)])
+
+
+def _problem_files() -> dict[str, Path]:
+    files = sorted(ROOT.glob("problems/*.toml")) + sorted(TEST_TASKS.glob("*/problem.toml"))
+    found: dict[str, Path] = {}
+    for f in files:
+        with open(f, "rb") as fh:
+            found.setdefault(tomllib.load(fh).get("task"), f)
+    return found
+
+
+PROBLEMS = _problem_files()
+TASKS = available_tasks()
+
+
+def test_every_task_has_a_problem_file():
+    # the contract is only checked on a task that something exercises
+    assert set(TASKS) <= set(PROBLEMS), sorted(set(TASKS) - set(PROBLEMS))
+    assert {"vfd", "mrc_lowpass", "fir_inverse", "continuous_rc", "compose"} <= set(TASKS)
+
+
+@pytest.fixture(scope="module")
+def designs():
+    cache: dict[str, synth.Design] = {}
+
+    def get(name):
+        if name not in cache:
+            cache[name] = synth.synthesize(PROBLEMS[name], evaluate=False)
+        return cache[name]
+
+    return get
+
+
+@pytest.mark.parametrize("name", TASKS)
+def test_module_attributes(name):
+    task = get_task(name)
+    for attr in REQUIRED:
+        assert hasattr(task, attr), attr
+    assert task.TASK == name
+    assert task.METHODS[0] == "cvxpy" and len(set(task.METHODS)) == len(task.METHODS)
+    assert isinstance(task.OPTIONS, Mapping)
+    assert all(isinstance(k, str) and isinstance(v, str) and v for k, v in task.OPTIONS.items())
+
+
+@pytest.mark.parametrize("name", TASKS)
+def test_bad_calls(name):
+    with pytest.raises(ValueError, match="method: expected one of"):
+        synth.synthesize(PROBLEMS[name], method="no_such_method")
+    with pytest.raises(TypeError, match="unexpected option"):
+        synth.synthesize(PROBLEMS[name], no_such_option=1)
+
+
+@pytest.mark.parametrize("name", TASKS)
+def test_design_result(name, designs):
+    d = designs(name)
+    assert d.task == name and d.method == "cvxpy" and d.solver == "CLARABEL"
+    assert d.status in STATUSES and d.success, (d.status, d.message)
+    assert d.evaluation == {}  # evaluate=False
+    assert d.certificate.checks, "a certificate has at least one check"
+    for c in d.certificate.checks:
+        assert c.name and c.description
+        assert isinstance(c.grid_points, int) and c.grid_points >= 0
+        assert math.isfinite(c.bound)
+        assert c.worst_frequency_hz is None or math.isfinite(c.worst_frequency_hz)
+    names = [c.name for c in d.certificate.checks]
+    assert len(names) == len(set(names)), "check names are unique"
+    assert d.certificate.passed, [c.name for c in d.certificate.checks if not c.passed]
+
+
+@pytest.mark.parametrize("name", TASKS)
+def test_json_round_trip_and_recertify(name, designs):
+    d = designs(name)
+    out = d.to_dict()
+    back = json.loads(json.dumps(out, allow_nan=False))
+    assert back == out
+    assert Certificate.from_dict(back["certificate"]).to_dict() == back["certificate"]
+    # synth check: the stored values, as JSON, give the same certificate
+    problem = synth.load_problem(back["problem"]["raw"], source=back["problem"]["source"])
+    cert = recertify(get_task(name), problem, back["design"])
+    assert [c.name for c in cert.checks] == [c.name for c in d.certificate.checks]
+    for new, old in zip(cert.checks, d.certificate.checks, strict=True):
+        # JSON keeps 17 significant digits: the re-evaluation repeats the arithmetic
+        assert new.value == pytest.approx(old.value, rel=1e-9, abs=1e-12), new.name
+        assert new.bound == old.bound and new.grid_points == old.grid_points
+
+
+@pytest.mark.parametrize("name", TASKS)
+def test_plot_and_export(name, designs):
+    import matplotlib
+
+    matplotlib.use("Agg")
+    import matplotlib.pyplot as plt
+
+    d = designs(name)
+    fig = d.plot()
+    try:
+        assert fig.axes, "the figure has axes"
+        fig.canvas.draw()
+    finally:
+        plt.close(fig)
+    tables, meta = get_task(name).export_tables(json.loads(json.dumps(d.to_dict())))
+    assert tables and isinstance(meta, dict)
+    for key, arr in tables.items():
+        a = np.asarray(arr)
+        assert a.ndim in (1, 2) and a.size and np.all(np.isfinite(a)), key
+
+
+def test_solution_rejects_unknown_status():
+    with pytest.raises(ValueError, match="status: expected one of"):
+        Solution(values={}, status="almost")
+
+
+def test_task_path_errors(tmp_path, monkeypatch):
+    monkeypatch.setenv(TASK_PATH_VARIABLE, str(tmp_path / "missing"))
+    with pytest.raises(ValueError, match="expected directories"):
+        available_tasks()
+    (tmp_path / "vfd").mkdir()
+    (tmp_path / "vfd" / "__init__.py").write_text("")
+    monkeypatch.setenv(TASK_PATH_VARIABLE, str(tmp_path))
+    with pytest.raises(ValueError, match="task 'vfd' .* already defined in synth.tasks"):
+        available_tasks()
