@@ -39,6 +39,7 @@ from .signals import (
     triangle_harmonics,
 )
 from .simulate import SimResult, filter_chain, simulate
+from .small_gain import small_gain
 
 __all__ = [
     "ColemanHodgdon",
@@ -67,4 +68,5 @@ __all__ = [
     "triangle_harmonics",
     "two_degree_of_freedom",
     "unity_feedback",
+    "small_gain",
 ]
