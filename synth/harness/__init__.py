@@ -21,10 +21,13 @@ from .loops import (
     unity_feedback,
 )
 from .metrics import (
+    SteadyState,
     TrackingErrors,
     periodic_spectrum,
+    periodic_steady_state,
     predicted_steady_state_error,
     predicted_steady_state_rms,
+    sample_period,
     steady_state_window,
     tracking_errors,
 )
@@ -69,4 +72,7 @@ __all__ = [
     "two_degree_of_freedom",
     "unity_feedback",
     "small_gain",
+    "SteadyState",
+    "periodic_steady_state",
+    "sample_period",
 ]
