@@ -14,10 +14,13 @@
 
 from .hysteresis import ColemanHodgdon
 from .metrics import (
+    SteadyState,
     TrackingErrors,
     periodic_spectrum,
+    periodic_steady_state,
     predicted_steady_state_error,
     predicted_steady_state_rms,
+    sample_period,
     steady_state_window,
     tracking_errors,
 )
@@ -33,6 +36,7 @@ from .signals import (
     triangle_harmonics,
 )
 from .simulate import SimResult, filter_chain, simulate
+from .small_gain import small_gain
 from .stages import Stage, chain_response
 from .statespace import (
     StateSpace,
@@ -69,4 +73,8 @@ __all__ = [
     "triangle_harmonics",
     "two_degree_of_freedom",
     "unity_feedback",
+    "small_gain",
+    "SteadyState",
+    "periodic_steady_state",
+    "sample_period",
 ]
