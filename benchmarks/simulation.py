@@ -26,14 +26,14 @@ def seed001_loop(quick: bool = False):
     from synth.harness import ColemanHodgdon
     from synth.harness.signals import triangle_from_harmonics
     from synth.tasks.mrc_lowpass.core import family_taps, setup
-    from synth.tasks.mrc_lowpass.evaluate import build_loop
+    from synth.tasks.mrc_lowpass.evaluate import mrc_loop
 
     st = setup(_load("mrc_lowpass.toml").spec)
     sp = st.spec
     ev = sp.evaluation
     scan = 500.0
     period = int(round(sp.fs_hz / scan))
-    loop = build_loop(sp.plant, st.controller, st.inverse, family_taps(0.25, 1), 1, period,
+    loop = mrc_loop(sp.plant, st.controller, st.inverse, family_taps(0.25, 1), 1, period,
                       "MRC", sp.beta)
     amp = ev["amplitude_um"]
     dc = abs(sp.plant.dcgain())
@@ -80,7 +80,7 @@ def seed003_loop(quick: bool = False):
     from synth.lti import butterworth
     from synth.tasks.continuous_rc.core import design_values, g_bar
     from synth.tasks.continuous_rc.delay import optimal_delta
-    from synth.tasks.continuous_rc.digital import build_loop
+    from synth.tasks.continuous_rc.digital import digital_loop
     from synth.tasks.continuous_rc.rcfit import r_tf
 
     def edit(raw):
@@ -100,7 +100,7 @@ def seed003_loop(quick: bool = False):
     r = r_tf(float(values["k_T"]), float(values["omega_T_rad_s"]), spec.q_order, wq)
     delta = optimal_delta(f_p, spec.q_order, wq, linear_range_um=lin, h=h)
     gb = g_bar(spec, float(values["omega_c_rad_s"]))
-    loop = build_loop(gb, spec.kp, float(values["k_i"]), fs, q=q, r=r,
+    loop = digital_loop(gb, spec.kp, float(values["k_i"]), fs, q=q, r=r,
                       total_delay_s=1.0 / f_p - delta, thiran_order=ev["thiran_order"])
     ref = modified_triangle(lin / h, f_p, fs, h, n_periods=1)
     amp = 0.5 * (lin / h) / abs(gb.dcgain())

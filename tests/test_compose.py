@@ -20,8 +20,8 @@ from synth.lti import DiscreteTF, feedback, pi_controller, zpetc
 from synth.tasks.compose import build
 from synth.tasks.compose.certify import small_gain
 from synth.tasks.compose.fractional import design_combined, vfd_response
-from synth.tasks.compose.spec import VFDSpec
-from synth.tasks.mrc_lowpass.evaluate import build_loop as mrc_build_loop
+from synth.tasks.compose.spec import CombinedDelaySpec
+from synth.tasks.mrc_lowpass.evaluate import mrc_loop as mrc_build_loop
 from synth.tasks.mrc_lowpass.lowpass import family_response
 
 ROOT = Path(__file__).resolve().parents[1] / "problems"
@@ -162,8 +162,8 @@ def test_combined_design_meets_binding_bound():
     c = comps["FDFRC"][1587.3]
     sp = synth.load_problem(problem([scheme("FDFRC", delay=dict(SMALL_VFD))])).spec
     g = f_independent_factor(sp, sp.schemes[0], c.learning)
-    free = design_combined(VFDSpec(**{**vars(sp.schemes[0].vfd), "small_gain_bound": 1.0}), g)
-    tight = design_combined(VFDSpec(**{**vars(sp.schemes[0].vfd), "small_gain_bound": 0.8}), g)
+    free = design_combined(CombinedDelaySpec(**{**vars(sp.schemes[0].vfd), "small_gain_bound": 1.0}), g)
+    tight = design_combined(CombinedDelaySpec(**{**vars(sp.schemes[0].vfd), "small_gain_bound": 0.8}), g)
     assert free["worst"] > 0.8 and free["constrained_points"] == 0
     assert tight["converged"] and tight["status"] == "optimal"
     assert tight["worst"] <= 0.8 * (1 + 1e-9)

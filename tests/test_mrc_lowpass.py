@@ -18,7 +18,7 @@ import synth
 from synth.harness.certify import refine_count
 from synth.tasks.mrc_lowpass import core
 from synth.tasks.mrc_lowpass.bounds import LoopResponses, worst_phase_T
-from synth.tasks.mrc_lowpass.evaluate import build_loop
+from synth.tasks.mrc_lowpass.evaluate import mrc_loop
 from synth.tasks.mrc_lowpass.lowpass import (
     FamilyLP,
     family_closed_form,
@@ -71,7 +71,7 @@ def test_max_numerator_is_2_over_1_plus_beta(st, beta, expected):
     # seed 001 eq. (9), Fig. 3(b), Sec. II-B: max |1 - z^-m Q| = 2/(1 + beta), 2 at beta = 0 and
     # "only 1.053" at beta = 0.9 (N = 500, m = 5, q = 1).  1.053 is printed to 3 decimals.
     n = 500
-    loop = build_loop(st.spec.plant, st.controller, st.inverse, [1.0], 0, n, "MRC", beta)
+    loop = mrc_loop(st.spec.plant, st.controller, st.inverse, [1.0], 0, n, "MRC", beta)
     w = np.linspace(0.0, np.pi, 64 * n + 1)  # contains the peaks at odd multiples of pi/N
     num = 1.0 - loop.rc_response(w) * np.exp(-1j * w * st.m)
     assert np.max(np.abs(num)) == pytest.approx(2.0 / (1.0 + beta), rel=1e-12)
@@ -83,7 +83,7 @@ def test_harness_sensitivity_is_eq8(st, designed):
     v = designed.values
     n, beta = 100, 0.9
     w = np.linspace(1e-3, np.pi, 3001)
-    loop = build_loop(st.spec.plant, st.controller, st.inverse, v["q_taps"], v["n_q"], n,
+    loop = mrc_loop(st.spec.plant, st.controller, st.inverse, v["q_taps"], v["n_q"], n,
                       "MRC", beta)
     p = st.spec.plant.frequency_response(w)
     pc = p * st.controller.frequency_response(w)

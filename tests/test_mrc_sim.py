@@ -9,7 +9,7 @@ from test_mrc_lowpass import paper_design
 from synth.harness import simulate
 from synth.harness.metrics import predicted_steady_state_rms
 from synth.harness.signals import triangle_from_harmonics, triangle_harmonics
-from synth.tasks.mrc_lowpass.evaluate import build_loop
+from synth.tasks.mrc_lowpass.evaluate import mrc_loop
 
 
 @pytest.fixture(scope="module")
@@ -28,7 +28,7 @@ def test_time_simulation_matches_frequency_prediction(designed, scheme):
     n = 150 * n_per
     r = triangle_from_harmonics(2.0, 1000.0, fs, 150, 7)
     beta = np.where(np.arange(n) / n_per < 2.5, 0.0, 0.9)
-    loop = build_loop(st.spec.plant, st.controller, st.inverse, v["q_taps"], v["n_q"], n_per,
+    loop = mrc_loop(st.spec.plant, st.controller, st.inverse, v["q_taps"], v["n_q"], n_per,
                       scheme, beta)
     e = simulate(loop, r).e[-5 * n_per:]
     h = triangle_harmonics(2.0, 7)

@@ -22,7 +22,7 @@ from __future__ import annotations
 
 import numpy as np
 
-from ..vfd.spec import FilterSpec
+from ..vfd.spec import VFDFilterSpec
 from ..vfd.wls import D_FACTOR, g_closed_form, g_cvxpy, verification_grids, vfd_response, vfd_taps
 
 __all__ = ["filter_spec", "design_combined", "design_wls", "d_grid", "vfd_response",
@@ -31,13 +31,13 @@ __all__ = ["filter_spec", "design_combined", "design_wls", "d_grid", "vfd_respon
 _DESIRED = {"one": "unity", "cos2": "q", "zero": "zero"}
 
 
-def filter_spec(v) -> FilterSpec:
-    """The ``vfd`` task's :class:`~synth.tasks.vfd.spec.FilterSpec` of a compose ``VFDSpec``.
+def filter_spec(v) -> VFDFilterSpec:
+    """The ``vfd`` task's :class:`~synth.tasks.vfd.spec.VFDFilterSpec` of a compose ``CombinedDelaySpec``.
 
     Examples
     --------
-    >>> from synth.tasks.compose.spec import VFDSpec
-    >>> v = VFDSpec("combined", 6, -1, 4, 8, 4, (0.5,), (1.0, 0.0), ("one", "zero"), 0.95, 4.0)
+    >>> from synth.tasks.compose.spec import CombinedDelaySpec
+    >>> v = CombinedDelaySpec("combined", 6, -1, 4, 8, 4, (0.5,), (1.0, 0.0), ("one", "zero"), 0.95, 4.0)
     >>> fs = filter_spec(v)
     >>> len(fs.band_edges), fs.weights[0], round(fs.weights[3], 6), fs.desired[:2]
     (8, 1.0, 0.012346, ('unity', 'unity'))
@@ -54,7 +54,7 @@ def filter_spec(v) -> FilterSpec:
         edges = tuple(((np.arange(v.s_omega) + 0.5) / v.s_omega).tolist())
         desired = tuple(desired[b] for b in band)
         weights = tuple(w.tolist())
-    return FilterSpec(length=v.length, n1=v.n1, k=v.k, s_omega=v.s_omega, s_d=v.s_d,
+    return VFDFilterSpec(length=v.length, n1=v.n1, k=v.k, s_omega=v.s_omega, s_d=v.s_d,
                       band_edges=edges, weights=weights, desired=desired)
 
 
@@ -73,7 +73,7 @@ def design_combined(v, factor, *, solver: str = "CLARABEL", solver_options=None)
 
     Parameters
     ----------
-    v : VFDSpec
+    v : CombinedDelaySpec
         Length, ``N1``, ``K``, ``S_omega``, ``S_d``, bands and ``small_gain_bound``.
     factor : callable
         ``omega -> g(omega) >= 0``, the F-independent part of the small-gain function.
@@ -89,8 +89,8 @@ def design_combined(v, factor, *, solver: str = "CLARABEL", solver_options=None)
 
     Examples
     --------
-    >>> from synth.tasks.compose.spec import VFDSpec
-    >>> v = VFDSpec("combined", 4, -1, 3, 16, 8, (0.5,), (1.0, 0.01), ("one", "zero"), 0.95)
+    >>> from synth.tasks.compose.spec import CombinedDelaySpec
+    >>> v = CombinedDelaySpec("combined", 4, -1, 3, 16, 8, (0.5,), (1.0, 0.01), ("one", "zero"), 0.95)
     >>> out = design_combined(v, lambda w: np.ones_like(w))
     >>> out["status"], bool(out["worst"] <= 0.95 + 1e-6)
     ('optimal', True)

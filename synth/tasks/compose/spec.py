@@ -28,7 +28,7 @@ from ...reader import Reader
 from ...sections import parse_pi, parse_plant
 from ..fir_inverse.spec import parse_window
 
-__all__ = ["ComposeSpec", "SchemeSpec", "VFDSpec", "parse_spec", "INJECT", "INTERNAL_MODELS",
+__all__ = ["ComposeSpec", "SchemeSpec", "CombinedDelaySpec", "parse_spec", "INJECT", "INTERNAL_MODELS",
            "DELAYS", "LOWPASSES", "LEARNING"]
 
 INJECT = ("reference", "plant_input")
@@ -40,7 +40,7 @@ _DESIRED = ("one", "zero", "cos2")
 
 
 @dataclass(frozen=True)
-class VFDSpec:
+class CombinedDelaySpec:
     """F(z,d) of seed 000 eq. (2)-(4): length ``L = N2 - N1 + 1``, ``K``, grids, bands.
 
     ``design = "wls"``: seed 000 eq. (6)-(16) (the ``vfd`` task's solver);
@@ -74,7 +74,7 @@ class SchemeSpec:
     delay: dict
     lowpass: dict
     learning: dict
-    vfd: VFDSpec | None = None
+    vfd: CombinedDelaySpec | None = None
     index: int = 0
 
     @property
@@ -95,7 +95,7 @@ class ComposeSpec:
     fs_hz: float = field(default=0.0)
 
 
-def _vfd(r: Reader) -> VFDSpec:
+def _vfd(r: Reader) -> CombinedDelaySpec:
     design = r.str("design", "wls", choices=("wls", "combined"))
     length = r.int("length", 6, min=2)
     n1 = r.int("n1", -1, max=0)
@@ -130,7 +130,7 @@ def _vfd(r: Reader) -> VFDSpec:
     if design == "wls" and expo != 0.0:
         raise r.error("weight_exponent", "expected 0 for design = 'wls' (seed 000 eq. 6 has "
                                          f"band weights only), got {expo:g}")
-    return VFDSpec(design=design, length=length, n1=n1, k=k, s_omega=s_omega, s_d=s_d,
+    return CombinedDelaySpec(design=design, length=length, n1=n1, k=k, s_omega=s_omega, s_d=s_d,
                    band_edges=tuple(edges.tolist()), weights=tuple(weights.tolist()),
                    desired=tuple(desired), small_gain_bound=bound, weight_exponent=expo)
 

@@ -36,7 +36,7 @@ from ...harness.stages import Stage
 from ...harness.statespace import StateSpace, pi_state_space
 from ...lti import ContinuousTF
 
-__all__ = ["build_loop", "delay_split", "run_scan", "thiran", "zoh_plant"]
+__all__ = ["digital_loop", "delay_split", "run_scan", "thiran", "zoh_plant"]
 
 
 def thiran(d: float, order: int) -> tuple[np.ndarray, np.ndarray]:
@@ -95,7 +95,7 @@ def _tustin(tf: ContinuousTF, fs_hz: float) -> tuple[np.ndarray, np.ndarray]:
     return np.pad(b, (n - b.size, 0)), np.pad(a, (n - a.size, 0))
 
 
-def build_loop(g_bar: ContinuousTF, kp: float, ki: float, fs_hz: float, *, q=None, r=None,
+def digital_loop(g_bar: ContinuousTF, kp: float, ki: float, fs_hz: float, *, q=None, r=None,
                total_delay_s: float | None = None, thiran_order: int = 2) -> PluginLoop:
     """The sampled loop of Fig. 5a, with the RC of eq. (5) when ``q``, ``r`` are given.
 

@@ -8,7 +8,7 @@ from ...harness.certify import verification_grid
 from ...lti import ContinuousTF, butterworth
 from .core import design_grid, g_bar, rc_grid
 from .delay import bbd_clock_hz, optimal_delta
-from .digital import _tustin, build_loop, run_scan
+from .digital import _tustin, digital_loop, run_scan
 from .rcfit import jt_curve, r_tf
 from .spec import CRCSpec
 
@@ -36,7 +36,7 @@ def evaluate(spec: CRCSpec, values: dict) -> tuple[dict, dict]:
     wq = float(values["omega_Q_rad_s"])
     q = butterworth(spec.q_order, wq)
     r = r_tf(float(values["k_T"]), float(values["omega_T_rad_s"]), spec.q_order, wq)
-    base = build_loop(gb, kp, ki, fs)
+    base = digital_loop(gb, kp, ki, fs)
     k_design = float(values["k_T"])
     runs = [(f, ev["linear_range_um"], None) for f in ev["scan_hz"]]
     runs += [(x["scan_hz"], x["linear_range_um"], x["k_T"]) for x in ev["extra"]]
@@ -47,7 +47,7 @@ def evaluate(spec: CRCSpec, values: dict) -> tuple[dict, dict]:
         r = r_tf(k_T, float(values["omega_T_rad_s"]), spec.q_order, wq)
         delta = optimal_delta(f_p, spec.q_order, wq, linear_range_um=lin, h=ev["h"])
         tau = 1.0 / f_p - delta
-        loop = build_loop(gb, kp, ki, fs, q=q, r=r, total_delay_s=tau,
+        loop = digital_loop(gb, kp, ki, fs, q=q, r=r, total_delay_s=tau,
                           thiran_order=ev["thiran_order"])
         periods = max(ev["window_periods"] + 1, int(np.ceil(ev["duration_s"] * f_p)))
         rc = run_scan(loop, f_p, lin, ev["h"], periods=periods,
@@ -79,7 +79,7 @@ def evaluate(spec: CRCSpec, values: dict) -> tuple[dict, dict]:
         for f_p in ev["scan_hz"]:
             lin = ev["linear_range_um"]
             delta = optimal_delta(f_p, spec.q_order, wq2, linear_range_um=lin, h=ev["h"])
-            loop = build_loop(gb, kp, ki, fs, q=q2, r=r2, total_delay_s=1.0 / f_p - delta,
+            loop = digital_loop(gb, kp, ki, fs, q=q2, r=r2, total_delay_s=1.0 / f_p - delta,
                               thiran_order=ev["thiran_order"])
             periods = max(ev["window_periods"] + 1, int(np.ceil(ev["duration_s"] * f_p)))
             rc = run_scan(loop, f_p, lin, ev["h"], periods=periods,

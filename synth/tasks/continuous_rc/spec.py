@@ -10,13 +10,13 @@ from ...lti import ContinuousTF
 from ...reader import Reader
 from ...sections import parse_plant
 
-__all__ = ["CRCSpec", "Uncertainty", "parse_spec"]
+__all__ = ["CRCSpec", "OpenLoopUncertainty", "parse_spec"]
 
 LAWS = ("PI", "I")
 
 
 @dataclass(frozen=True)
-class Uncertainty:
+class OpenLoopUncertainty:
     """The over-bounding open-loop uncertainty weight ``w_G(s)`` of seed 003 eq. (4).
 
     The seed only plots ``w_G`` (Fig. 4); its text (Sec. 2.2) fixes the shape, and
@@ -37,7 +37,7 @@ class Uncertainty:
 
     Examples
     --------
-    >>> u = Uncertainty(0.8, 150.0, 0.1, 2000.0, 50e3)
+    >>> u = OpenLoopUncertainty(0.8, 150.0, 0.1, 2000.0, 50e3)
     >>> round(float(abs(u.response([0.0])[0])), 12)
     0.8
     >>> w = np.array([10.0, 3000.0])
@@ -83,7 +83,7 @@ class CRCSpec:
     ----------
     plant : ContinuousTF
         ``G(s) = b0/(s^2 + a1 s + a0)`` (eq. 3, Table 1).
-    uncertainty : Uncertainty
+    uncertainty : OpenLoopUncertainty
         ``w_G`` (eq. 4, Fig. 4).
     law : {"PI", "I"}
         Damping and tracking law (Sec. 3.2); ``filter_order`` 2 (eq. 17) or 1 (eq. 18).
@@ -117,7 +117,7 @@ class CRCSpec:
     """
 
     plant: ContinuousTF
-    uncertainty: Uncertainty
+    uncertainty: OpenLoopUncertainty
     law: str
     kp: float
     filter_order: int
@@ -203,7 +203,7 @@ def parse_spec(r: Reader) -> CRCSpec:
         raise r.error("plant.kind", "expected a continuous-time plant (seed 003 eq. 3), got "
                                     "a discrete one")
     u = r.section("uncertainty")
-    unc = Uncertainty(
+    unc = OpenLoopUncertainty(
         dc_gain=u.float("dc_gain", nonneg=True),
         low_corner_hz=u.float("low_corner_hz", positive=True),
         floor=u.float("floor", nonneg=True),

@@ -42,7 +42,7 @@ from .fit import eq9_delay
 from .identify import check_records as etfe_check
 from .plant import ModalPlant
 
-__all__ = ["FIRSpec", "FilterSpec", "IdentificationSpec", "EvaluationSpec", "parse_spec",
+__all__ = ["FIRSpec", "FIRFitSpec", "IdentificationSpec", "EvaluationSpec", "parse_spec",
            "parse_window", "load_records", "FITS", "EXCITATIONS"]
 
 FITS = ("elementwise", "joint")
@@ -70,7 +70,7 @@ class IdentificationSpec:
 
 
 @dataclass(frozen=True)
-class FilterSpec:
+class FIRFitSpec:
     """Eq. (8)-(16): taps ``p``, delay ``q``, window, fit and regulariser."""
 
     taps: int
@@ -109,7 +109,7 @@ class FIRSpec:
 
     plant: ModalPlant
     identification: IdentificationSpec
-    filter: FilterSpec
+    filter: FIRFitSpec
     evaluation: EvaluationSpec
     output_range: tuple
     output_units: tuple
@@ -286,12 +286,12 @@ def parse_spec(r: Reader) -> FIRSpec:
         bands.append((lo, hi, val))
     if bands:
         grid_hz = np.arange(m_grid) * fs / (2 * (m_grid - 1))
-        positive = int(np.count_nonzero(FilterSpec(p, q, None, "elementwise", 0.0,
+        positive = int(np.count_nonzero(FIRFitSpec(p, q, None, "elementwise", 0.0,
                                                    tuple(bands)).weight(grid_hz) > 0))
         if positive < p:
             raise rf.error("weight_bands", f"expected W(k) > 0 on at least taps = {p} of the "
                                            f"{m_grid} frequency samples, got {positive}")
-    filt = FilterSpec(taps=p, delay=q, window=window, fit=rf.str("fit", "elementwise",
+    filt = FIRFitSpec(taps=p, delay=q, window=window, fit=rf.str("fit", "elementwise",
                                                                   choices=FITS),
                       tap_energy=rf.float("tap_energy", 0.0, nonneg=True),
                       weight_bands=tuple(bands))

@@ -16,10 +16,10 @@ from __future__ import annotations
 
 import numpy as np
 
-__all__ = ["Uncertainty", "LoopResponses", "worst_phase_T", "robust_bound"]
+__all__ = ["MultiplicativeUncertainty", "LoopResponses", "worst_phase_T", "robust_bound"]
 
 
-class Uncertainty:
+class MultiplicativeUncertainty:
     """Multiplicative uncertainty weight ``|Delta_p|`` (seed 001 Theorem 2).
 
     ``|Delta_p(e^{j omega})| = |W(j omega fs)|`` with the first-order weight
@@ -40,7 +40,7 @@ class Uncertainty:
 
     Examples
     --------
-    >>> w = Uncertainty(0.1, 2.0, 13600.0, 50e3)
+    >>> w = MultiplicativeUncertainty(0.1, 2.0, 13600.0, 50e3)
     >>> round(float(w.magnitude(np.array([2 * np.pi * 13600.0 / 50e3]))[0]), 12)
     1.0
     """

@@ -25,7 +25,7 @@ import numpy as np
 from ...harness.certify import check_from_values, refine_count
 from ...lti import pi_controller, require_stable_loop, zpetc
 from ...result import Certificate, Check
-from .bounds import LoopResponses, Uncertainty, robust_bound, worst_phase_T
+from .bounds import LoopResponses, MultiplicativeUncertainty, robust_bound, worst_phase_T
 from .lowpass import (
     FamilyLP,
     design_fir,
@@ -46,7 +46,7 @@ class Setup:
     spec: object
     controller: object
     inverse: object
-    uncertainty: Uncertainty
+    uncertainty: MultiplicativeUncertainty
     baseline_pole_modulus: float
 
     @property
@@ -69,7 +69,7 @@ def setup(spec) -> Setup:
     ctrl = pi_controller(spec.kp, spec.ki, spec.fs_hz)
     rho = require_stable_loop(spec.plant, ctrl, what="PI baseline loop of seed 001")
     inv = zpetc(spec.plant, normalisation="dc")
-    unc = Uncertainty(spec.r0, spec.r_inf, spec.unity_hz, spec.fs_hz)
+    unc = MultiplicativeUncertainty(spec.r0, spec.r_inf, spec.unity_hz, spec.fs_hz)
     return Setup(spec=spec, controller=ctrl, inverse=inv, uncertainty=unc,
                  baseline_pole_modulus=rho)
 
@@ -264,7 +264,7 @@ POLE_CHECK_MAX_PERIOD = 200
 
 def _pole_checks(st: Setup, values: dict) -> list[Check]:
     """A-posteriori exact check: the poles of the LTI loop at the scan periods ``N <= 200``."""
-    from .evaluate import build_loop
+    from .evaluate import mrc_loop
 
     ev = st.spec.evaluation
     if ev is None:
@@ -280,7 +280,7 @@ def _pole_checks(st: Setup, values: dict) -> list[Check]:
             continue
         for label, taps, n_q in filters:
             for scheme, beta in (("CRC", 0.0), ("MRC", st.spec.beta)):
-                loop = build_loop(st.spec.plant, st.controller, st.inverse, taps, n_q, n,
+                loop = mrc_loop(st.spec.plant, st.controller, st.inverse, taps, n_q, n,
                                   scheme, beta)
                 poles = loop.poles()
                 out.append(Check(

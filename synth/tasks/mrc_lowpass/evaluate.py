@@ -28,12 +28,12 @@ from ...harness import ColemanHodgdon, PluginLoop, Stage, simulate
 from ...harness.signals import band_limited_noise, triangle_from_harmonics
 from .spec import beta_schedule
 
-__all__ = ["build_loop", "evaluate", "SCHEMES"]
+__all__ = ["mrc_loop", "evaluate", "MRC_SCHEMES"]
 
-SCHEMES = ("PI", "CRC", "MRC")
+MRC_SCHEMES = ("PI", "CRC", "MRC")
 
 
-def build_loop(plant, controller, inverse, q_taps, n_q: int, period: int, scheme: str,
+def mrc_loop(plant, controller, inverse, q_taps, n_q: int, period: int, scheme: str,
                beta=0.0) -> PluginLoop:
     """The PI, CRC or MRC loop of Fig. 2 as a :class:`PluginLoop` (see the module docstring).
 
@@ -66,7 +66,7 @@ def build_loop(plant, controller, inverse, q_taps, n_q: int, period: int, scheme
         rc = [Stage.filter(q_taps, delay=d_q, gain=1.0 - b),
               Stage.loop(delay=period, gain=b)]
     else:
-        raise ValueError(f"scheme: expected one of {SCHEMES}, got {scheme!r}")
+        raise ValueError(f"scheme: expected one of {MRC_SCHEMES}, got {scheme!r}")
     return PluginLoop(plant, controller, rc, inject="plant_input", rc_input=e_chain,
                       rc_feedback=m_chain, fs_hz=fs)
 
@@ -118,9 +118,9 @@ def evaluate(st, values: dict, *, q_taps=None, n_q=None) -> tuple[dict, dict]:
         noise = band_limited_noise(n, fs, cutoff_hz=ev["noise_band_hz"],
                                    rms=ev["noise_rms_nm"] * 1e-3, rng=ev["seed"] + s_i)
         out = {}
-        for scheme in SCHEMES:
+        for scheme in MRC_SCHEMES:
             beta = beta_schedule(n, period, sp.beta, sp.schedule_cycles)
-            loop = build_loop(sp.plant, st.controller, st.inverse, q_taps, n_q, period, scheme,
+            loop = mrc_loop(sp.plant, st.controller, st.inverse, q_taps, n_q, period, scheme,
                               beta)
             res = simulate(loop, r, d_out=noise, hysteresis=hyst)
             out[scheme] = _metrics(res.e, period, ev["steady_periods"])
@@ -133,7 +133,7 @@ def evaluate(st, values: dict, *, q_taps=None, n_q=None) -> tuple[dict, dict]:
         fir = values.get("fir") or {}
         if fir.get("taps") is not None:
             beta = beta_schedule(n, period, sp.beta, sp.schedule_cycles)
-            loop = build_loop(sp.plant, st.controller, st.inverse, fir["taps"],
+            loop = mrc_loop(sp.plant, st.controller, st.inverse, fir["taps"],
                               fir["half_length"], period, "MRC", beta)
             res = simulate(loop, r, d_out=noise, hysteresis=hyst)
             tracking_fir[f"{scan:g}"] = {"MRC": _metrics(res.e, period, ev["steady_periods"])}
@@ -157,9 +157,9 @@ def evaluate(st, values: dict, *, q_taps=None, n_q=None) -> tuple[dict, dict]:
     w = ev["impulse_samples"]
     pulse = np.zeros(n)
     pulse[k0:k0 + w] = 1.0
-    for scheme in SCHEMES:
+    for scheme in MRC_SCHEMES:
         beta = beta_schedule(n, period, sp.beta, sp.schedule_cycles)
-        loop = build_loop(sp.plant, st.controller, st.inverse, q_taps, n_q, period, scheme, beta)
+        loop = mrc_loop(sp.plant, st.controller, st.inverse, q_taps, n_q, period, scheme, beta)
         rec, ssv, peak = {}, {}, {}
         for kind in ("input", "output"):
             if kind == "input":

@@ -8,7 +8,7 @@ import numpy as np
 from ...plotting import certificate_panel, mark_harmonics, mark_not_evaluated, task_figure
 from .bounds import LoopResponses, robust_bound
 from .core import fir_of_values, q_of_values, setup
-from .evaluate import build_loop
+from .evaluate import mrc_loop
 
 __all__ = ["plot"]
 
@@ -72,7 +72,7 @@ def plot(design, *, figsize=(11, 8), harmonics: int = 20, certificate: bool = Tr
         period = 100
         wf = np.linspace(1e-4, np.pi, 20000)
         for scheme, beta in (("PI", 0.0), ("CRC", 0.0), ("MRC", st.spec.beta)):
-            loop = build_loop(st.spec.plant, st.controller, st.inverse, v["q_taps"], v["n_q"],
+            loop = mrc_loop(st.spec.plant, st.controller, st.inverse, v["q_taps"], v["n_q"],
                               period, scheme, beta)
             ax.semilogx(st.hz(wf), 20 * np.log10(np.abs(loop.sensitivity(wf))), label=scheme)
         fs_hz = 2 * float(st.hz(np.pi))

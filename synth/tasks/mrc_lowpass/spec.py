@@ -25,7 +25,7 @@ class MRCSpec:
     kp, ki : float
         PI gains, ``C(z) = kp + ki Ts/(z - 1)`` (Sec. III-C).
     r0, r_inf, unity_hz : float
-        Uncertainty weight (see :class:`~.bounds.Uncertainty`).
+        MultiplicativeUncertainty weight (see :class:`~.bounds.MultiplicativeUncertainty`).
     i_max : int
         Largest exponent ``i`` of ``q = (a z^-1 + b + a z)^i`` tried (eq. 10, 21).
     cutoff_gain : float

@@ -38,19 +38,19 @@ from .certify import certificate, fdfrc_small_gain
 from .evaluate import evaluate as _evaluate
 from .plot import plot
 from .schemes import LoopSetup
-from .spec import OBJECTIVES, FilterSpec, VFDSpec, parse_spec
+from .spec import OBJECTIVES, VFDFilterSpec, VFDSpec, parse_spec
 from .wls import g_closed_form, g_cvxpy, g_paper, minimax_error, wls_error
 
 TASK = "vfd"
 METHODS = ("cvxpy", "closed_form", "paper")
 
-__all__ = ["TASK", "METHODS", "VFDSpec", "FilterSpec", "parse_spec", "design", "certify",
+__all__ = ["TASK", "METHODS", "VFDSpec", "VFDFilterSpec", "parse_spec", "design", "certify",
            "plot", "export_tables", "filter_spec_with"]
 
 _OPTIONS = ("max_gain", "small_gain_margin", "objective", "simulate", "scans")
 
 
-def filter_spec_with(spec: FilterSpec, **changes) -> FilterSpec:
+def filter_spec_with(spec: VFDFilterSpec, **changes) -> VFDFilterSpec:
     """``spec`` with the given fields replaced (validated)."""
     if "objective" in changes and changes["objective"] not in OBJECTIVES:
         raise ValueError(f"objective: expected one of {OBJECTIVES}, got {changes['objective']!r}")
@@ -62,7 +62,7 @@ def filter_spec_with(spec: FilterSpec, **changes) -> FilterSpec:
     return dataclasses.replace(spec, **changes)
 
 
-def _bound(st: LoopSetup, fs: FilterSpec):
+def _bound(st: LoopSetup, fs: VFDFilterSpec):
     if fs.max_gain is None and fs.small_gain_margin is None:
         return None
 

@@ -10,7 +10,7 @@ import numpy as np
 from ...harness.metrics import tracking_errors
 from ...harness.signals import triangle
 from ...harness.simulate import simulate
-from .schemes import SCHEMES, LoopSetup, scheme_filter
+from .schemes import FRACTIONAL_SCHEMES, LoopSetup, scheme_filter
 
 __all__ = ["triangle_lines", "predicted_rms", "evaluate_scan", "evaluate"]
 
@@ -72,7 +72,7 @@ def predicted_rms(sensitivity, range_: float, n_period: float) -> float:
 
 
 def evaluate_scan(st: LoopSetup, G, scan_hz: float, ev: dict, *, simulate_time: bool = True,
-                  omega_check=None, schemes=SCHEMES) -> dict:
+                  omega_check=None, schemes=FRACTIONAL_SCHEMES) -> dict:
     """One row of Table II for every scheme."""
     spec = st.spec
     n_period = st.fs_hz / scan_hz

@@ -6,7 +6,7 @@ from __future__ import annotations
 import numpy as np
 
 from ...plotting import certificate_panel, mark_harmonics, mark_not_evaluated, task_figure
-from .schemes import SCHEMES, LoopSetup, scheme_filter
+from .schemes import FRACTIONAL_SCHEMES, LoopSetup, scheme_filter
 from .wls import vfd_response
 
 __all__ = ["plot"]
@@ -59,7 +59,7 @@ def plot(design, *, scan_hz: float = 1100.0, figsize=(11, 8), harmonics: int = 2
     ax[0, 1].set(xlabel="omega / pi", ylabel="phase delay (samples)", ylim=(-1, 2))
     n_period = st.fs_hz / scan_hz
     f_hz = np.linspace(10.0, st.fs_hz / 2, 4000)
-    for name in SCHEMES:
+    for name in FRACTIONAL_SCHEMES:
         if name == "FDFRC" and v.get("G") is None:
             continue
         filt = None if name == "PI" else scheme_filter(
@@ -73,7 +73,7 @@ def plot(design, *, scan_hz: float = 1100.0, figsize=(11, 8), harmonics: int = 2
     scans = (design.evaluation or {}).get("scans") or []
     if scans:
         f = [s["scan_hz"] for s in scans]
-        for name in SCHEMES:
+        for name in FRACTIONAL_SCHEMES:
             ax[1, 1].semilogy(f, [s["schemes"][name]["e_rms_pct"] for s in scans], "o-",
                               label=name)
         ax[1, 1].set(xlabel="scan Hz", ylabel="e_rms (%)", title="Table II")

@@ -35,10 +35,10 @@ from ...lti import ZPETC, feedback, pi_controller, require_stable_loop, zpetc
 from .spec import VFDSpec
 from .wls import vfd_taps
 
-__all__ = ["SCHEMES", "LoopSetup", "SchemeFilter", "lagrange_taps", "scheme_filter",
+__all__ = ["FRACTIONAL_SCHEMES", "LoopSetup", "SchemeFilter", "lagrange_taps", "scheme_filter",
            "rc_stages", "fir_response"]
 
-SCHEMES = ("PI", "RC", "LIFRC", "FDFRC")
+FRACTIONAL_SCHEMES = ("PI", "RC", "LIFRC", "FDFRC")
 
 
 def lagrange_taps(d: float, order: int = 3) -> np.ndarray:

@@ -10,7 +10,7 @@ from ...lti import DiscreteTF
 from ...reader import Reader
 from ...sections import parse_pi, parse_plant
 
-__all__ = ["FilterSpec", "VFDSpec", "parse_spec", "parse_filter", "DESIRED_KINDS", "OBJECTIVES"]
+__all__ = ["VFDFilterSpec", "VFDSpec", "parse_spec", "parse_filter", "DESIRED_KINDS", "OBJECTIVES"]
 
 #: Named desired magnitudes per band (a number is a constant magnitude).
 DESIRED_KINDS = ("unity", "q", "zero")
@@ -19,7 +19,7 @@ OBJECTIVES = ("wls", "minimax")
 
 
 @dataclass(frozen=True)
-class FilterSpec:
+class VFDFilterSpec:
     """The LP FIR-VFDF specification (seed 000 eq. 2-14, Sec. II-D).
 
     Attributes
@@ -83,7 +83,7 @@ class VFDSpec:
         (Sec. II-D: 0.25, 0.5, 0.25).
     lagrange_order : int
         ``M`` of the Lagrange fractional delay of LIFRC (eq. 24-25; 3).
-    filter : FilterSpec
+    filter : VFDFilterSpec
     evaluation : dict or None
         ``scan_hz``, ``range_um``, ``periods``, ``steady_periods``, ``simulate``.
     """
@@ -94,7 +94,7 @@ class VFDSpec:
     kc: float
     q_taps: np.ndarray
     lagrange_order: int
-    filter: FilterSpec
+    filter: VFDFilterSpec
     evaluation: dict | None
 
     @property
@@ -102,8 +102,8 @@ class VFDSpec:
         return self.plant.fs_hz
 
 
-def parse_filter(r: Reader) -> FilterSpec:
-    """Read a ``[filter]`` table (see :class:`FilterSpec`)."""
+def parse_filter(r: Reader) -> VFDFilterSpec:
+    """Read a ``[filter]`` table (see :class:`VFDFilterSpec`)."""
     length = r.int("length", min=1)
     n1 = r.int("n1")
     k = r.int("K", min=0)
@@ -143,7 +143,7 @@ def parse_filter(r: Reader) -> FilterSpec:
     max_gain = r.float("max_gain", None, positive=True)
     margin = r.float("small_gain_margin", None, min=0.0, below=1.0)
     r.finish()
-    return FilterSpec(length, n1, k, s_omega, s_d, tuple(edges.tolist()),
+    return VFDFilterSpec(length, n1, k, s_omega, s_d, tuple(edges.tolist()),
                       tuple(weights.tolist()), tuple(desired), objective, max_gain, margin)
 
 

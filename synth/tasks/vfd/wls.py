@@ -30,7 +30,7 @@ from scipy.linalg import solve_triangular
 
 from ...harness.certify import refine_count
 from ...solve import solve
-from .spec import FilterSpec
+from .spec import VFDFilterSpec
 
 __all__ = ["design_grid", "verification_grids", "desired_magnitude", "wls_matrices",
            "wls_error", "minimax_error", "g_paper", "g_closed_form", "g_cvxpy", "vfd_taps",
@@ -40,19 +40,19 @@ __all__ = ["design_grid", "verification_grids", "desired_magnitude", "wls_matric
 D_FACTOR = 4
 
 
-def design_grid(spec: FilterSpec) -> tuple[np.ndarray, np.ndarray]:
+def design_grid(spec: VFDFilterSpec) -> tuple[np.ndarray, np.ndarray]:
     """``omega_i = i pi / S_omega`` and ``d_j = j / S_d`` (seed 000 eq. 6)."""
     return (np.arange(spec.s_omega + 1) * np.pi / spec.s_omega,
             np.arange(spec.s_d + 1) / spec.s_d)
 
 
-def verification_grids(spec: FilterSpec) -> tuple[np.ndarray, np.ndarray]:
+def verification_grids(spec: VFDFilterSpec) -> tuple[np.ndarray, np.ndarray]:
     """8x denser in omega and 4x in d than :func:`design_grid` (same end points)."""
     return (np.linspace(0.0, np.pi, refine_count(spec.s_omega + 1)),
             np.linspace(0.0, 1.0, refine_count(spec.s_d + 1, D_FACTOR)))
 
 
-def desired_magnitude(spec: FilterSpec, omega) -> tuple[np.ndarray, np.ndarray]:
+def desired_magnitude(spec: VFDFilterSpec, omega) -> tuple[np.ndarray, np.ndarray]:
     """``A(omega)`` and ``W(omega)`` per band (Sec. II-D).
 
     A band is ``[edge_{b-1}, edge_b)`` in fractions of ``pi`` (the last one closed).
@@ -60,8 +60,8 @@ def desired_magnitude(spec: FilterSpec, omega) -> tuple[np.ndarray, np.ndarray]:
 
     Examples
     --------
-    >>> from synth.tasks.vfd.spec import FilterSpec
-    >>> s = FilterSpec(6, -1, 10, 100, 100, (0.32, 0.99), (1e4, 1.0, 2500.0),
+    >>> from synth.tasks.vfd.spec import VFDFilterSpec
+    >>> s = VFDFilterSpec(6, -1, 10, 100, 100, (0.32, 0.99), (1e4, 1.0, 2500.0),
     ...                ("unity", "q", "zero"))
     >>> a, w = desired_magnitude(s, np.pi * np.array([0.0, 0.5, 1.0]))
     >>> a.round(6).tolist(), w.tolist()
@@ -83,7 +83,7 @@ def desired_magnitude(spec: FilterSpec, omega) -> tuple[np.ndarray, np.ndarray]:
     return a, np.asarray(spec.weights, dtype=float)[band]
 
 
-def wls_matrices(spec: FilterSpec):
+def wls_matrices(spec: VFDFilterSpec):
     """``R, I, P, Q, D`` of seed 000 eq. (9-12)."""
     om, d = design_grid(spec)
     a, w = desired_magnitude(spec, om)
@@ -125,30 +125,30 @@ def vfd_response(G, n1: int, omega, d) -> np.ndarray:
     return np.exp(-1j * np.outer(omega, n)) @ G @ (d[None, :] ** np.arange(G.shape[1])[:, None])
 
 
-def _errors(G, spec: FilterSpec) -> np.ndarray:
+def _errors(G, spec: VFDFilterSpec) -> np.ndarray:
     om, d = design_grid(spec)
     a, w = desired_magnitude(spec, om)
     h = a[:, None] * np.exp(-1j * np.outer(om, d))
     return np.sqrt(w)[:, None] * (vfd_response(G, spec.n1, om, d) - h)
 
 
-def wls_error(G, spec: FilterSpec) -> float:
+def wls_error(G, spec: VFDFilterSpec) -> float:
     """``E(G)`` of seed 000 eq. (6), evaluated from ``F`` directly on the design grid."""
     return float(np.sum(np.abs(_errors(G, spec)) ** 2))
 
 
-def minimax_error(G, spec: FilterSpec) -> float:
+def minimax_error(G, spec: VFDFilterSpec) -> float:
     """``max_{i,j} W^{1/2}(omega_i) |F(e^{j omega_i}, d_j) - H(omega_i, d_j)|``."""
     return float(np.max(np.abs(_errors(G, spec))))
 
 
-def g_paper(spec: FilterSpec) -> np.ndarray:
+def g_paper(spec: VFDFilterSpec) -> np.ndarray:
     """Eq. (16) exactly as printed: ``(P^T P + Q^T Q)^-1 (P^T R + Q^T I) D (D^T D)^-1``."""
     R, I, P, Q, D = wls_matrices(spec)  # noqa: E741
     return np.linalg.inv(P.T @ P + Q.T @ Q) @ (P.T @ R + Q.T @ I) @ D @ np.linalg.inv(D.T @ D)
 
 
-def _reduced(spec: FilterSpec):
+def _reduced(spec: VFDFilterSpec):
     """``[P; Q]``, ``[R; I] Q_d``, ``Q_d``, ``R_d`` and ``||[R; I](1 - Q_d Q_d^T)||^2``."""
     R, I, P, Q, D = wls_matrices(spec)  # noqa: E741
     qd, rd = np.linalg.qr(D)
@@ -159,7 +159,7 @@ def _reduced(spec: FilterSpec):
     return a, b, qd, rd, const
 
 
-def g_closed_form(spec: FilterSpec) -> np.ndarray:
+def g_closed_form(spec: VFDFilterSpec) -> np.ndarray:
     """The WLS optimum by QR of ``D`` and least squares (numerically sound form of eq. 16)."""
     a, b, _, rd, _ = _reduced(spec)
     h = np.linalg.lstsq(a, b, rcond=None)[0]
@@ -188,14 +188,14 @@ def _rows(omega, n, q, iw, jd):
             -(s[:, :, None] * qq[:, None, :]).reshape(iw.size, -1))
 
 
-def g_cvxpy(spec: FilterSpec, *, solver: str = "CLARABEL", solver_options=None,
+def g_cvxpy(spec: VFDFilterSpec, *, solver: str = "CLARABEL", solver_options=None,
             objective: str = "wls", bound=None, tol: float = 1e-7,
             max_iterations: int = 30) -> CvxResult:
     """WLS or minimax design of ``G`` in CVXPY, optionally with ``|F| <= bound(omega)``.
 
     Parameters
     ----------
-    spec : FilterSpec
+    spec : VFDFilterSpec
     solver, solver_options
         Passed to :func:`synth.solve.solve`.
     objective : {"wls", "minimax"}
