@@ -1,0 +1,111 @@
+"""Task ``toy_gain``: the largest learning gain of a plain RC loop under small gain (a toy).
+
+The test suite's sixth task: it shows that a task needs nothing outside its own package
+(docs/tasks/adding-a-task.md).  The loop is seed 000's RC without a learning filter,
+``L = kc q z^-N / (1 - q z^-N)`` with reference injection, so the small gain of the
+harness (:func:`synth.harness.small_gain`) is ``rho = |q| |1 - kc T|`` (seed 000
+eq. 21 with ``F = q``, ``C_i = 1``).  The design is the largest ``kc`` with
+``rho <= 1 - margin`` on the design grid (an SOCP; in closed form the intersection of
+the per-frequency intervals of a quadratic in ``kc``); the certificate checks
+``rho < 1`` on a grid 8x denser.
+"""
+
+import cvxpy as cp
+import numpy as np
+
+from synth.harness import Stage, periodic_steady_state, sample_period, small_gain, triangle
+from synth.harness.certify import check_from_values, verification_grid
+from synth.lti import fir_response, pi_controller
+from synth.result import Certificate
+from synth.sections import parse_pi, parse_plant
+from synth.solve import solve
+from synth.tasks.contract import Solution, baseline_loop
+
+TASK = "toy_gain"
+METHODS = ("cvxpy", "closed_form")
+OPTIONS = {}
+
+
+def parse_spec(r):
+    plant = parse_plant(r.section("plant"))
+    kp, ki = parse_pi(c := r.section("controller"))
+    c.finish()
+    d = r.section("design")
+    spec = {"plant": plant, "kp": kp, "ki": ki, "q": d.floats("lowpass"),
+            "grid_points": d.int("grid_points", min=2), "margin": d.float("margin", 0.05, min=0.0,
+                                                                          below=1.0),
+            "scan_hz": d.float("scan_hz", positive=True),
+            "range_um": d.float("range_um", positive=True)}
+    d.finish()
+    return spec
+
+
+def setup(spec):
+    loop, check = baseline_loop(spec["plant"], pi_controller(spec["kp"], spec["ki"],
+                                                             spec["plant"].fs_hz))
+    return {"spec": spec, "loop": loop, "baseline": check}
+
+
+def _rc_loop(st, kc):
+    q, fs = st["spec"]["q"], st["loop"].fs_hz
+    n = int(round(fs / st["spec"]["scan_hz"]))
+    nq = (q.size - 1) // 2
+    return st["loop"].with_rc([Stage.loop(q, delay=n - nq), Stage.filter(q, delay=n - nq,
+                                                                         gain=kc)])
+
+
+def design(st, *, method, solver, solver_options):
+    sp = st["spec"]
+    w = np.linspace(0.0, np.pi, sp["grid_points"])
+    q = np.abs(fir_response(sp["q"], w, first_index=-(sp["q"].size // 2)))
+    t, b = st["loop"].baseline_complementary(w), 1.0 - sp["margin"]
+    if method == "cvxpy":
+        kc = cp.Variable()
+        prob = cp.Problem(cp.Maximize(kc), [cp.multiply(q, cp.abs(1 - kc * t)) <= b])
+        res = solve(prob, solver=solver, solver_options=solver_options, context="toy kc")
+        return Solution({"kc": res.objective}, res.status, res.objective)
+    # |t|^2 k^2 - 2 Re(t) k + 1 - (b/q)^2 <= 0: an interval [lo, hi] of k at each frequency
+    with np.errstate(divide="ignore"):
+        c = 1.0 - (b / q) ** 2
+    disc = t.real ** 2 - np.abs(t) ** 2 * c
+    lo = (t.real - np.sqrt(np.maximum(disc, 0))) / np.abs(t) ** 2
+    hi = (t.real + np.sqrt(np.maximum(disc, 0))) / np.abs(t) ** 2
+    if np.any(disc < 0) or lo.max() > hi.min():
+        return Solution({"kc": None}, "infeasible", None, "no kc meets the margin")
+    return Solution({"kc": float(hi.min())}, "optimal", float(hi.min()))
+
+
+def certificate(st, values):
+    if values.get("kc") is None:
+        return Certificate((st["baseline"],))
+    w = verification_grid(st["spec"]["grid_points"])
+    rho = small_gain(_rc_loop(st, values["kc"]), w)
+    return Certificate((st["baseline"], check_from_values(
+        "small_gain", rho, bound=1.0, frequency_hz=w * st["loop"].fs_hz / (2 * np.pi),
+        description="|q| |1 - kc T| < 1 (seed 000 eq. 21 with F = q, C_i = 1)")))
+
+
+def evaluate(st, values):
+    sp, fs = st["spec"], st["loop"].fs_hz
+    p, q = sample_period(fs, sp["scan_hz"])
+    r = triangle(sp["range_um"], sp["scan_hz"], fs, q)
+    rc = periodic_steady_state(_rc_loop(st, values["kc"]).sensitivity, r, fs_hz=fs,
+                               scan_hz=sp["scan_hz"])
+    pi = periodic_steady_state(st["loop"].sensitivity, r, fs_hz=fs, scan_hz=sp["scan_hz"])
+    return {"e_rms_pct": rc.e_rms_pct, "pi_e_rms_pct": pi.e_rms_pct}, {}
+
+
+def plot(design):
+    import matplotlib.pyplot as plt
+
+    fig, ax = plt.subplots()
+    w = np.linspace(1e-3, np.pi, 512)
+    ax.semilogx(w, 20 * np.log10(np.abs(_rc_loop(design.artifacts["setup"],
+                                                 design.values["kc"]).sensitivity(w))))
+    ax.set(xlabel="omega (rad/sample)", ylabel="|S| (dB)", title="toy_gain")
+    return fig
+
+
+def export_tables(d):
+    return {"q_taps": np.asarray(d["problem"]["raw"]["design"]["lowpass"], float)}, {
+        "kc": d["design"]["kc"]}
