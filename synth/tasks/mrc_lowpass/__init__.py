@@ -20,82 +20,32 @@ feasibility LPs (it has no closed form).
 
 Options
 -------
-``evaluate`` (bool) -- run the simulations (``synthesize(..., evaluate=False)`` skips them).
 ``fir`` (bool, default True) -- also design the general FIR (``fir=False`` skips its
 bisection; ``design.fir`` then holds ``taps = None`` and ``status = "skipped"``).
+``synthesize(..., evaluate=False)`` skips the simulations.
+
+The flow (:mod:`synth.tasks.contract`): :func:`setup` (PI baseline loop and its stability
+check, ``P_ZPET``), :func:`design` (a :class:`~synth.tasks.contract.Solution`),
+:func:`certificate` (eq. 12, 18, roll-off, closed-loop poles; from stored values too),
+:func:`evaluate` (Table I, Fig. 11, Fig. 12).
 """
 
 from __future__ import annotations
 
 import numpy as np
 
-from ...result import Design
-from .core import certificate as _certificate
-from .core import design_values, setup
-from .evaluate import evaluate as _evaluate
+from .core import certificate, design, setup
+from .evaluate import evaluate
 from .plot import plot
 from .spec import MRCSpec, parse_spec
 
 TASK = "mrc_lowpass"
 METHODS = ("cvxpy", "closed_form")
+OPTIONS = {"fir": "also design the general zero-phase FIR of length 2M + 1 (default True; "
+                  "False skips its bisection)"}
 
-__all__ = ["TASK", "METHODS", "MRCSpec", "parse_spec", "design", "certify", "plot",
-           "export_tables"]
-
-
-def design(problem, *, method: str = "cvxpy", solver: str = "CLARABEL", solver_options=None,
-           evaluate: bool = True, fir: bool = True, **options) -> Design:
-    """Design the MRC low-pass filter of ``problem`` (see the module docstring).
-
-    Parameters
-    ----------
-    problem : synth.problem.Problem
-        A loaded ``mrc_lowpass`` problem.
-    method : {"cvxpy", "closed_form"}
-    solver : str
-    solver_options : dict, optional
-    evaluate : bool
-        Also simulate PI / CRC / MRC (needs an ``[evaluation]`` section).
-    fir : bool
-        Also design the general zero-phase FIR (beyond the seed).
-
-    Returns
-    -------
-    Design
-        ``values`` holds ``a, b, i, cutoff_hz, per_order, fir``; ``evaluation`` holds
-        ``tracking`` and ``recovery_periods``.
-
-    Raises
-    ------
-    TypeError
-        Unknown options.
-    synth.ProblemError
-        Unstable PI baseline loop.
-    """
-    if options:
-        raise TypeError(f"mrc_lowpass design: unexpected option(s) {', '.join(sorted(options))}")
-    if method not in METHODS:
-        raise ValueError(f"method: expected one of {', '.join(METHODS)}, got {method!r}")
-    st = setup(problem.spec)
-    values, status, seconds = design_values(st, method=method, solver=solver,
-                                            solver_options=solver_options, fir=bool(fir))
-    cert = _certificate(st, values)
-    evaluation, artifacts = ({}, {})
-    if evaluate and values.get("a") is not None:
-        evaluation, artifacts = _evaluate(st, values)
-    artifacts["setup"] = st
-    msg = {"infeasible": "no exponent i in 1..i_max satisfies the bounds of eq. (21)",
-           "unbounded": "the bounds never force |q| down to cutoff_gain: no finite cutoff "
-                        "(tighten lambda)"}.get(status, "")
-    return Design(task=TASK, method=method, solver=solver if method == "cvxpy" else None,
-                  status=status, objective=values.get("cutoff_hz"), solve_seconds=seconds,
-                  values=values, certificate=cert, problem=problem, evaluation=evaluation,
-                  message=msg, artifacts=artifacts)
-
-
-def certify(problem, values: dict):
-    """Re-evaluate the certificate of stored design ``values`` (``synth check``)."""
-    return _certificate(setup(problem.spec), values)
+__all__ = ["TASK", "METHODS", "OPTIONS", "MRCSpec", "parse_spec", "setup", "design",
+           "certificate", "evaluate", "plot", "export_tables"]
 
 
 def export_tables(design_dict: dict):

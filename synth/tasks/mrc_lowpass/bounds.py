@@ -81,6 +81,18 @@ class LoopResponses:
     ls : ndarray
         ``|L_s| = |1 + P C| / |P P_ZPET - z^-m| = |1 + P C| / |G - 1|`` (eq. 12); ``inf``
         where ``G = 1`` (at DC).
+
+    Notes
+    -----
+    ``L_s`` and :meth:`stability_ratio` are the closed forms of the small-gain function
+    :func:`synth.harness.small_gain` of the CRC loop of Fig. 2 (plant-input injection,
+    ``h = 0``, ``N_f = z^-(N-m) q``, ``Gamma = (P P_ZPET - z^-m)/(1 + P C)``):
+    ``rho = |q| |G - 1| / |1 + P C| = |q| / |L_s|``, independent of ``N``, so eq. (12) is
+    the bound ``|q| < |L_s|`` on the real ``q(omega)`` that the LPs of eq. (21) need.  The
+    MRC loop (``h = beta z^-N``, ``N_f = (1 - beta) z^-(N-m) q``) has
+    ``rho = |beta - (1 - beta) z^m q Gamma| <= beta + (1 - beta) |q| / |L_s|``, below 1
+    whenever eq. (12) holds: the one check covers every ``beta`` in ``[0, 1)`` (eq. 17).
+    tests/test_harness_small_gain.py proves both special cases.
     """
 
     def __init__(self, plant, controller, inverse, omega):
@@ -91,7 +103,11 @@ class LoopResponses:
             self.ls = np.abs(1.0 + self.pc) / np.abs(self.g - 1.0)
 
     def stability_ratio(self, q) -> np.ndarray:
-        """``|q| |P P_ZPET - z^-m| / |1 + P C|``: eq. (15) with ``|Q| <= |q|`` (eq. 17); < 1."""
+        """``|q| |P P_ZPET - z^-m| / |1 + P C|``: eq. (15) with ``|Q| <= |q|`` (eq. 17); < 1.
+
+        The small gain of the CRC loop, :func:`synth.harness.small_gain` in closed form
+        (class Notes).
+        """
         return np.abs(q) * np.abs(self.g - 1.0) / np.abs(1.0 + self.pc)
 
 

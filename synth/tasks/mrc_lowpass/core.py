@@ -17,37 +17,65 @@ certificate re-evaluates the untightened conditions on a grid 8x denser.
 
 from __future__ import annotations
 
-import time
 from dataclasses import dataclass
 
 import numpy as np
 
+from ...harness import PluginLoop
 from ...harness.certify import check_from_values, refine_count
-from ...lti import pi_controller, require_stable_loop, zpetc
+from ...lti import ZPETC, DiscreteTF, pi_controller, zero_phase_taps, zpetc
+from ...plant import require_model
 from ...result import Certificate, Check
+from ..contract import Solution, baseline_loop
 from .bounds import LoopResponses, MultiplicativeUncertainty, robust_bound, worst_phase_T
 from .lowpass import (
     FamilyLP,
     design_fir,
     family_closed_form,
     family_cutoff,
+    family_limits,
     family_response,
     fir_cutoff,
     fir_response,
 )
+from .spec import MRCSpec
 
-__all__ = ["Setup", "setup", "design_values", "certificate", "q_of_values", "fir_of_values"]
+__all__ = ["Setup", "setup", "design", "certificate", "family_taps", "q_of_values",
+           "fir_of_values"]
 
 
 @dataclass(frozen=True)
 class Setup:
-    """Everything derived from the problem before the filter design."""
+    """Everything derived from the problem before the filter design.
 
-    spec: object
-    controller: object
-    inverse: object
+    Attributes
+    ----------
+    spec : MRCSpec
+    model : synth.lti.DiscreteTF
+        The plant's parametric model (:func:`synth.plant.require_model`): the ZPETC
+        inverse and the time simulations need it.
+    controller : synth.lti.DiscreteTF
+        The PI ``C(z) = kp + ki Ts/(z - 1)`` (Sec. III-C).
+    loop : synth.harness.PluginLoop
+        The PI baseline loop (no RC); the CRC and MRC loops are built from it
+        (:func:`~.evaluate.mrc_loop`).
+    baseline_check : synth.result.Check
+        ``baseline_stability`` of :func:`synth.tasks.contract.baseline_loop`.
+    inverse : synth.lti.ZPETC
+        ``P_ZPET`` of eq. (5) (``B_u(1)^2`` normalisation), ``m = r + n_u`` (eq. 6).
+    uncertainty : MultiplicativeUncertainty
+    fir : bool
+        The option ``fir``: also design the general zero-phase FIR.
+    """
+
+    spec: MRCSpec
+    model: DiscreteTF
+    controller: DiscreteTF
+    loop: PluginLoop
+    baseline_check: Check
+    inverse: ZPETC
     uncertainty: MultiplicativeUncertainty
-    baseline_pole_modulus: float
+    fir: bool = True
 
     @property
     def fs_hz(self) -> float:
@@ -64,14 +92,28 @@ class Setup:
         return np.asarray(omega) * self.fs_hz / (2.0 * np.pi)
 
 
-def setup(spec) -> Setup:
-    """PI, baseline stability (Theorem 1's assumption), ``P_ZPET`` (eq. 5) and ``m`` (eq. 6)."""
+def setup(spec: MRCSpec, *, fir: bool = True) -> Setup:
+    """PI, its baseline loop and stability check (Theorem 1's assumption), ``P_ZPET``
+    (eq. 5) and ``m`` (eq. 6).
+
+    Parameters
+    ----------
+    spec : MRCSpec
+    fir : bool, default True
+        Also design the general zero-phase FIR (``False`` skips its bisection).
+
+    Raises
+    ------
+    synth.ProblemError
+        The PI baseline loop is unstable, or the plant has no parametric model.
+    """
     ctrl = pi_controller(spec.kp, spec.ki, spec.fs_hz)
-    rho = require_stable_loop(spec.plant, ctrl, what="PI baseline loop of seed 001")
-    inv = zpetc(spec.plant, normalisation="dc")
+    loop, check = baseline_loop(spec.plant, ctrl, what="PI baseline loop of seed 001")
+    model = require_model(spec.plant, needed_for="the ZPETC inverse P_ZPET of seed 001 eq. 5")
+    inv = zpetc(model, normalisation="dc")
     unc = MultiplicativeUncertainty(spec.r0, spec.r_inf, spec.unity_hz, spec.fs_hz)
-    return Setup(spec=spec, controller=ctrl, inverse=inv, uncertainty=unc,
-                 baseline_pole_modulus=rho)
+    return Setup(spec=spec, model=model, controller=ctrl, loop=loop, baseline_check=check,
+                 inverse=inv, uncertainty=unc, fir=bool(fir))
 
 
 def _bounds(st: Setup, omega):
@@ -81,9 +123,32 @@ def _bounds(st: Setup, omega):
     return resp, dp, r
 
 
-def design_values(st: Setup, *, method: str, solver: str, solver_options=None,
-                  fir: bool = True) -> tuple:
-    """Run the per-``i`` designs and the general FIR; returns ``(values, status, seconds)``."""
+#: ``Solution.message`` of the statuses without a design.
+MESSAGES = {"infeasible": "no exponent i in 1..i_max satisfies the bounds of eq. (21)",
+            "unbounded": "the bounds never force |q| down to cutoff_gain: no finite cutoff "
+                         "(tighten lambda)"}
+
+
+def design(st: Setup, *, method: str, solver: str, solver_options=None) -> Solution:
+    """Run the per-``i`` designs of eq. (21) and (option ``fir``) the general FIR.
+
+    Parameters
+    ----------
+    st : Setup
+    method : {"cvxpy", "closed_form"}
+        One LP per ``i``, or its closed-form interval end (the FIR bisection solves LPs
+        with ``solver`` in both).
+    solver : str
+    solver_options : dict, optional
+
+    Returns
+    -------
+    synth.tasks.contract.Solution
+        ``values`` holds ``a, b, i, cutoff_hz, n_q, q_taps, per_order, fir, paper_filter``
+        and the loop data (``m, n_u, r, beta, p_zpet``, ...); the objective is the cutoff
+        (Hz).  ``infeasible``: no ``i`` meets the bounds; ``unbounded``: ``|q|`` never falls
+        to ``cutoff_gain``.
+    """
     sp = st.spec
     omega = np.linspace(0.0, np.pi, sp.grid_points)[1:]  # q(0) = 1 always; L_s = inf there
     resp, dp, r = _bounds(st, omega)
@@ -92,7 +157,6 @@ def design_values(st: Setup, *, method: str, solver: str, solver_options=None,
     bound = r * shrink
     lam = sp.rolloff_lambda * shrink
     omega_h = st.omega_h()
-    t0 = time.perf_counter()
     lp = FamilyLP(omega, omega_h) if method == "cvxpy" else None
     rows, statuses = [], []
     for i in range(1, sp.i_max + 1):
@@ -111,12 +175,10 @@ def design_values(st: Setup, *, method: str, solver: str, solver_options=None,
             k = cf["binding"]
             binding = "robust" if r[k] < resp.ls[k] * (1.0 - 1e-9) else "stability"
             binding_hz = float(st.hz(omega[k]))
-        c = 1.0 - np.cos(omega)
-        a_min_by = {
-            "stability": float(np.max((1 - (ls_cap * shrink) ** (1.0 / i)) / (2 * c))),
-            "robust": float(np.max((1 - bound ** (1.0 / i)) / (2 * c))),
-            "rolloff": float((1 - lam ** (1.0 / i)) / (2 * (1 - np.cos(omega_h)))),
-        }
+        by_stability = family_limits(ls_cap * shrink, omega, i, lam, omega_h)[0]
+        by_robust = family_limits(bound, omega, i, lam, omega_h)[0]
+        a_min_by = {"stability": float(np.max(by_stability[:-1])),
+                    "robust": float(np.max(by_robust[:-1])), "rolloff": float(by_robust[-1])}
         rows.append({"i": i, "a": a if feasible else None,
                      "b": (1.0 - 2.0 * a) if feasible else None,
                      "cutoff_hz": float(st.hz(wc)) if np.isfinite(wc) else None,
@@ -130,7 +192,8 @@ def design_values(st: Setup, *, method: str, solver: str, solver_options=None,
         status = "infeasible" if all(s == "infeasible" for s in statuses) else "unbounded"
         values = {"a": None, "b": None, "i": None, "cutoff_hz": None, "per_order": rows,
                   "fir": {"taps": None, "cutoff_hz": None}, **_common(st, sp)}
-        return values, status, time.perf_counter() - t0
+        return Solution(values=values, status=status, objective=None,
+                        message=MESSAGES[status])
     best = max(ok, key=lambda row: row["cutoff_hz"])
     status = "optimal_inaccurate" if "optimal_inaccurate" in statuses else "optimal"
     # general FIR, started from the family's optimum (feasible for it when i <= M)
@@ -141,7 +204,7 @@ def design_values(st: Setup, *, method: str, solver: str, solver_options=None,
         wc_best = 2 * np.pi * best["cutoff_hz"] / st.fs_hz
         floor = np.where(omega <= wc_best, family_response(best["a"], best["i"], omega)
                          - 1e-9, -np.inf)
-    if not fir:
+    if not st.fir:
         fir = {"half_taps": None, "status": "skipped", "solves": 0}
     else:
         fir = design_fir(bound, omega, sp.fir_half_length, lam=lam, omega_h=omega_h,
@@ -150,7 +213,7 @@ def design_values(st: Setup, *, method: str, solver: str, solver_options=None,
                          solver_options=solver_options, floor=floor)
     if fir["half_taps"] is not None:
         half = np.asarray(fir["half_taps"], dtype=float)
-        taps = np.concatenate([half[:0:-1], half])
+        taps = zero_phase_taps(half)
         dense = np.linspace(0.0, np.pi, refine_count(sp.grid_points))
         fir_values = {"taps": taps.tolist(), "half_length": sp.fir_half_length,
                       "cutoff_hz": float(st.hz(fir_cutoff(half, dense, sp.cutoff_gain))),
@@ -169,16 +232,18 @@ def design_values(st: Setup, *, method: str, solver: str, solver_options=None,
     values = {"a": a, "b": 1.0 - 2.0 * a, "i": i, "cutoff_hz": best["cutoff_hz"],
               "n_q": i, "q_taps": family_taps(a, i).tolist(), "per_order": rows,
               "fir": fir_values, "paper_filter": paper, **_common(st, sp)}
-    return values, status, time.perf_counter() - t0
+    return Solution(values=values, status=status, objective=best["cutoff_hz"])
 
 
 def _common(st: Setup, sp) -> dict:
+    """The loop data of every design: ``r`` is the relative degree of eq. (22) (the seed's
+    ``d`` of eq. 6, ``m = r + n_u``)."""
     inv = st.inverse
-    return {"m": inv.m, "n_u": inv.n_u, "d": inv.r, "beta": sp.beta,
+    return {"m": inv.m, "n_u": inv.n_u, "r": inv.r, "beta": sp.beta,
             "schedule_cycles": list(sp.schedule_cycles),
             "p_zpet": {"b": inv.b.tolist(), "a": inv.a.tolist()},
             "grid_points": sp.grid_points,
-            "baseline_pole_modulus": st.baseline_pole_modulus}
+            "baseline_pole_modulus": st.baseline_check.value}
 
 
 def family_taps(a: float, i: int) -> np.ndarray:
@@ -241,10 +306,7 @@ def certificate(st: Setup, values: dict) -> Certificate:
     omega = np.linspace(0.0, np.pi, refine_count(sp.grid_points))[1:]
     resp = LoopResponses(sp.plant, st.controller, st.inverse, omega)
     dp = st.uncertainty.magnitude(omega)
-    checks = [Check(name="baseline_stability", value=st.baseline_pole_modulus, bound=1.0,
-                    worst_frequency_hz=None, grid_points=0,
-                    description="largest pole modulus of 1 + P C (seed 001 Theorem 1 "
-                                "assumption)")]
+    checks = [st.baseline_check]
     if values.get("a") is None:
         return Certificate(tuple(checks))
     qfun, _ = q_of_values(values)
@@ -280,8 +342,7 @@ def _pole_checks(st: Setup, values: dict) -> list[Check]:
             continue
         for label, taps, n_q in filters:
             for scheme, beta in (("CRC", 0.0), ("MRC", st.spec.beta)):
-                loop = mrc_loop(st.spec.plant, st.controller, st.inverse, taps, n_q, n,
-                                  scheme, beta)
+                loop = mrc_loop(st.loop, st.inverse, taps, n_q, n, scheme, beta)
                 poles = loop.poles()
                 out.append(Check(
                     name=f"{label}closed_loop_poles_{scheme}_N{n}",

@@ -25,6 +25,7 @@ import numpy as np
 from scipy import signal
 
 from ...harness import ColemanHodgdon, PluginLoop, Stage, simulate
+from ...harness.metrics import tracking_errors
 from ...harness.signals import band_limited_noise, triangle_from_harmonics
 from .spec import beta_schedule
 
@@ -33,14 +34,16 @@ __all__ = ["mrc_loop", "evaluate", "MRC_SCHEMES"]
 MRC_SCHEMES = ("PI", "CRC", "MRC")
 
 
-def mrc_loop(plant, controller, inverse, q_taps, n_q: int, period: int, scheme: str,
-               beta=0.0) -> PluginLoop:
-    """The PI, CRC or MRC loop of Fig. 2 as a :class:`PluginLoop` (see the module docstring).
+def mrc_loop(baseline: PluginLoop, inverse, q_taps, n_q: int, period: int, scheme: str,
+             beta=0.0) -> PluginLoop:
+    """The PI, CRC or MRC loop of Fig. 2 built from the PI baseline loop (module docstring).
 
     Parameters
     ----------
-    plant, controller : synth.lti.DiscreteTF
+    baseline : synth.harness.PluginLoop
+        The PI loop without RC (``Setup.loop``, :func:`synth.tasks.contract.baseline_loop`).
     inverse : synth.lti.ZPETC
+        ``P_ZPET`` of eq. (5).
     q_taps : array_like
         Causal taps of ``z^-n_q q``.
     n_q : int
@@ -49,10 +52,27 @@ def mrc_loop(plant, controller, inverse, q_taps, n_q: int, period: int, scheme: 
     scheme : {"PI", "CRC", "MRC"}
     beta : float or array_like
         MRC's beta (constant or per-sample schedule); ignored for PI and CRC.
+
+    Returns
+    -------
+    synth.harness.PluginLoop
+        ``baseline`` itself for PI, else ``baseline.with_rc(...)`` at plant-input injection.
+
+    Examples
+    --------
+    >>> from synth.harness import PluginLoop, pi_state_space
+    >>> from synth.lti import DiscreteTF, zpetc
+    >>> plant = DiscreteTF([0.5], [1.0, -0.5], 50e3)
+    >>> base = PluginLoop(plant, pi_state_space(0.1, 6000.0, 50e3), fs_hz=50e3)
+    >>> loop = mrc_loop(base, zpetc(plant, normalisation="dc"), [0.25, 0.5, 0.25], 1, 100,
+    ...                 "MRC", 0.9)
+    >>> loop.inject, [s.kind for s in loop.rc], loop.is_stable(include_rc=True)
+    ('plant_input', ['filter', 'loop'], True)
     """
-    fs = plant.fs_hz
+    if baseline.has_rc:
+        raise ValueError("baseline: expected the loop without RC (Setup.loop)")
     if scheme == "PI":
-        return PluginLoop(plant, controller, fs_hz=fs)
+        return baseline
     m = inverse.m
     d_q = period - m - n_q
     if d_q < 0:
@@ -67,14 +87,13 @@ def mrc_loop(plant, controller, inverse, q_taps, n_q: int, period: int, scheme: 
               Stage.loop(delay=period, gain=b)]
     else:
         raise ValueError(f"scheme: expected one of {MRC_SCHEMES}, got {scheme!r}")
-    return PluginLoop(plant, controller, rc, inject="plant_input", rc_input=e_chain,
-                      rc_feedback=m_chain, fs_hz=fs)
+    return baseline.with_rc(rc, inject="plant_input", rc_input=e_chain, rc_feedback=m_chain)
 
 
-def _metrics(e, period, steady):
-    tail = e[-steady * period:]
-    return {"e_max_nm": float(np.max(np.abs(tail)) * 1e3),
-            "e_rms_nm": float(np.sqrt(np.mean(tail**2)) * 1e3)}
+def _metrics(e, r, period, steady):
+    """Table I's ``e_max`` / ``e_rms`` (nm) over the last ``steady`` periods."""
+    m = tracking_errors(e, r, period_samples=period, n_periods=steady)
+    return {"e_max_nm": m.e_max * 1e3, "e_rms_nm": m.e_rms * 1e3}
 
 
 def _recovery(e, period, at, after, factor):
@@ -85,7 +104,7 @@ def _recovery(e, period, at, after, factor):
     return (int(bad.max()) + 1 if bad.size else 0), ss, per
 
 
-def evaluate(st, values: dict, *, q_taps=None, n_q=None) -> tuple[dict, dict]:
+def evaluate(st, values: dict) -> tuple[dict, dict]:
     """Tracking (Table I), the 50 Hz error spectrum (Fig. 11) and impulse recovery (Fig. 12).
 
     Returns ``(evaluation, artifacts)``; ``evaluation`` is JSON-able:
@@ -104,9 +123,9 @@ def evaluate(st, values: dict, *, q_taps=None, n_q=None) -> tuple[dict, dict]:
     if ev is None or values.get("a") is None:
         return {}, {}
     fs = sp.fs_hz
-    q_taps = np.asarray(values["q_taps"] if q_taps is None else q_taps, dtype=float)
-    n_q = values["n_q"] if n_q is None else n_q
-    dc = abs(sp.plant.dcgain())
+    q_taps = np.asarray(values["q_taps"], dtype=float)
+    n_q = values["n_q"]
+    dc = abs(st.model.dcgain())
     hyst = ColemanHodgdon(alpha=ev["hyst_alpha_x"] / (ev["amplitude_um"] / dc), b=ev["hyst_b"])
     amp = ev["amplitude_um"]
     tracking, tracking_fir, open_loop = {}, {}, {}
@@ -120,10 +139,9 @@ def evaluate(st, values: dict, *, q_taps=None, n_q=None) -> tuple[dict, dict]:
         out = {}
         for scheme in MRC_SCHEMES:
             beta = beta_schedule(n, period, sp.beta, sp.schedule_cycles)
-            loop = mrc_loop(sp.plant, st.controller, st.inverse, q_taps, n_q, period, scheme,
-                              beta)
+            loop = mrc_loop(st.loop, st.inverse, q_taps, n_q, period, scheme, beta)
             res = simulate(loop, r, d_out=noise, hysteresis=hyst)
-            out[scheme] = _metrics(res.e, period, ev["steady_periods"])
+            out[scheme] = _metrics(res.e, r, period, ev["steady_periods"])
             arts["traces"][(scan, scheme)] = res.e
             if scheme != "PI":
                 tail = res.e[-ev["steady_periods"] * period:]
@@ -133,11 +151,12 @@ def evaluate(st, values: dict, *, q_taps=None, n_q=None) -> tuple[dict, dict]:
         fir = values.get("fir") or {}
         if fir.get("taps") is not None:
             beta = beta_schedule(n, period, sp.beta, sp.schedule_cycles)
-            loop = mrc_loop(sp.plant, st.controller, st.inverse, fir["taps"],
-                              fir["half_length"], period, "MRC", beta)
+            loop = mrc_loop(st.loop, st.inverse, fir["taps"], fir["half_length"], period,
+                            "MRC", beta)
             res = simulate(loop, r, d_out=noise, hysteresis=hyst)
-            tracking_fir[f"{scan:g}"] = {"MRC": _metrics(res.e, period, ev["steady_periods"])}
-        open_loop[f"{scan:g}"] = _open_loop_width(sp.plant, hyst, scan, amp / dc, fs)
+            tracking_fir[f"{scan:g}"] = {"MRC": _metrics(res.e, r, period,
+                                                         ev["steady_periods"])}
+        open_loop[f"{scan:g}"] = _open_loop_width(st.model, hyst, scan, amp / dc, fs)
     evaluation = {"tracking": tracking,
                   "tracking_fir": tracking_fir,
                   "hysteresis": {"operator_width_ratio": hyst.width_ratio(amp / dc),
@@ -159,7 +178,7 @@ def evaluate(st, values: dict, *, q_taps=None, n_q=None) -> tuple[dict, dict]:
     pulse[k0:k0 + w] = 1.0
     for scheme in MRC_SCHEMES:
         beta = beta_schedule(n, period, sp.beta, sp.schedule_cycles)
-        loop = mrc_loop(sp.plant, st.controller, st.inverse, q_taps, n_q, period, scheme, beta)
+        loop = mrc_loop(st.loop, st.inverse, q_taps, n_q, period, scheme, beta)
         rec, ssv, peak = {}, {}, {}
         for kind in ("input", "output"):
             if kind == "input":
@@ -193,7 +212,7 @@ def _nonperiodic(arts, ev) -> dict:
     return {f"{ev['scan_hz'][0]:g}": out}
 
 
-def _open_loop_width(plant, hyst, scan_hz, input_amplitude, fs_hz) -> float:
+def _open_loop_width(model, hyst, scan_hz, input_amplitude, fs_hz) -> float:
     """Open-loop loop width ``h/H`` of ``y`` against the input ``v`` (seed 001 Fig. 8).
 
     The input is the seven-harmonic triangle of half-range ``input_amplitude``; ``h`` is the
@@ -203,7 +222,7 @@ def _open_loop_width(plant, hyst, scan_hz, input_amplitude, fs_hz) -> float:
     """
     period = int(round(fs_hz / scan_hz))
     v = triangle_from_harmonics(2 * input_amplitude, scan_hz, fs_hz, 5)
-    b, a, d = plant.filter_coefficients()
+    b, a, d = model.filter_coefficients()
     y = signal.lfilter(np.concatenate([np.zeros(d), b]), a, hyst.apply(v))
     vv, yy = v[-period:], y[-period:]
     k0 = int(np.argmin(vv))

@@ -16,9 +16,10 @@ from __future__ import annotations
 import cvxpy as cp
 import numpy as np
 
+from ... import lti
 from ...solve import solve
 
-__all__ = ["family_response", "family_cutoff", "family_closed_form", "FamilyLP",
+__all__ = ["family_response", "family_cutoff", "family_limits", "family_closed_form", "FamilyLP",
            "fir_response", "fir_cutoff", "design_fir"]
 
 
@@ -49,7 +50,19 @@ def family_cutoff(a: float, i: int, gain: float = 0.707) -> float:
     return float(np.arccos(c)) if -1.0 <= c <= 1.0 else float("nan")
 
 
-def _limits(bound, omega, i, lam, omega_h):
+def family_limits(bound, omega, i: int, lam: float, omega_h: float):
+    """``(lower, upper)``: the interval of ``a`` each bound allows, grid points then roll-off.
+
+    ``|q| <= B`` at ``omega`` is ``(1 - B^{1/i}) / (2 (1 - cos omega)) <= a <=
+    (1 + B^{1/i}) / (2 (1 - cos omega))``; the last entry is ``|q(omega_h)| <= lam``.
+
+    Examples
+    --------
+    >>> lo, hi = family_limits([1.0], [np.pi], 1, 0.0, np.pi)
+    >>> lo.tolist(), hi.tolist()
+    [[0.0, 0.25], [0.5, 0.25]]
+    """
+    omega = np.asarray(omega, dtype=float)
     c = 1.0 - np.cos(omega)
     r = np.asarray(bound, dtype=float) ** (1.0 / i)
     ch = 1.0 - np.cos(omega_h)
@@ -86,7 +99,7 @@ def family_closed_form(bound, omega, i: int, lam: float, omega_h: float) -> dict
     0.25
     """
     omega = np.asarray(omega, dtype=float)
-    lower, upper = _limits(bound, omega, i, lam, omega_h)
+    lower, upper = family_limits(bound, omega, i, lam, omega_h)
     k = int(np.argmax(lower))
     a, a_max = float(max(lower[k], 0.0)), float(np.min(upper))
     binding = "rolloff" if k == omega.size else int(k)
@@ -134,16 +147,25 @@ class FamilyLP:
 # --------------------------------------------------------------------------------------------
 
 
-def _cos_matrix(omega, m_half: int) -> np.ndarray:
-    k = np.arange(1, m_half + 1)
-    omega = np.asarray(omega, dtype=float)
-    return np.hstack([np.ones((omega.size, 1)), 2.0 * np.cos(np.outer(omega, k))])
-
-
 def fir_response(half_taps, omega) -> np.ndarray:
-    """``q(e^{j omega}) = h0 + 2 sum_k h_k cos(k omega)`` for ``half_taps = [h0, h1, ..., hM]``."""
+    """``q(e^{j omega}) = h0 + 2 sum_k h_k cos(k omega)`` for ``half_taps = [h0, h1, ..., hM]``.
+
+    The zero-phase FIR ``[h_M .. h_1, h_0, h_1 .. h_M]`` centred on ``n = 0`` through
+    :func:`synth.lti.fir_response` (``first_index = -M``); its response is real, so the
+    real part is returned.  A 2-D ``half_taps`` (one filter per row) gives one column per
+    filter: the identity gives the matrix of the LP in :func:`design_fir`.
+
+    Examples
+    --------
+    ``q = (z^-1 + 2 + z)/4 = cos^2(omega/2)`` (seed 001 Sec. III-C):
+
+    >>> np.round(fir_response([0.5, 0.25], [0.0, np.pi / 2, np.pi]), 12) + 0.0
+    array([1. , 0.5, 0. ])
+    >>> fir_response(np.eye(3), [0.0, np.pi]).round(12).tolist()  # columns 1, 2cos w, 2cos 2w
+    [[1.0, 2.0, 2.0], [1.0, -2.0, 2.0]]
+    """
     h = np.asarray(half_taps, dtype=float)
-    return _cos_matrix(omega, h.size - 1) @ h
+    return lti.fir_response(lti.zero_phase_taps(h), omega, first_index=-(h.shape[-1] - 1)).real
 
 
 def fir_cutoff(half_taps, omega, gain: float = 0.707) -> float:
@@ -195,12 +217,13 @@ def design_fir(bound, omega, m_half: int, *, lam: float, omega_h: float, gain: f
         ``status``, ``solves``, ``seconds``.
     """
     omega = np.asarray(omega, dtype=float)
-    cm = _cos_matrix(omega, m_half)
+    basis = np.eye(m_half + 1)  # q = fir_response(h) is linear in h: its matrix
+    cm = fir_response(basis, omega)
     h = cp.Variable(m_half + 1, name="h")
     mask = cp.Parameter(omega.size, nonneg=True, name="passband")
     lim = np.minimum(np.asarray(bound, dtype=float), max_gain)
     q = cm @ h
-    qh = _cos_matrix([omega_h], m_half)[0] @ h
+    qh = fir_response(basis, [omega_h])[0] @ h
     cons = [cp.sum(cp.multiply(np.r_[1.0, 2.0 * np.ones(m_half)], h)) == 1.0,
             q <= lim, q >= -lim, qh <= lam, qh >= -lam,
             q >= -lim + cp.multiply(gain + lim, mask)]

@@ -72,8 +72,7 @@ def plot(design, *, figsize=(11, 8), harmonics: int = 20, certificate: bool = Tr
         period = 100
         wf = np.linspace(1e-4, np.pi, 20000)
         for scheme, beta in (("PI", 0.0), ("CRC", 0.0), ("MRC", st.spec.beta)):
-            loop = mrc_loop(st.spec.plant, st.controller, st.inverse, v["q_taps"], v["n_q"],
-                              period, scheme, beta)
+            loop = mrc_loop(st.loop, st.inverse, v["q_taps"], v["n_q"], period, scheme, beta)
             ax.semilogx(st.hz(wf), 20 * np.log10(np.abs(loop.sensitivity(wf))), label=scheme)
         fs_hz = 2 * float(st.hz(np.pi))
         mark_harmonics(ax, fs_hz / period, fs_hz, harmonics)

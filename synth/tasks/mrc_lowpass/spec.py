@@ -7,7 +7,7 @@ from dataclasses import dataclass
 import numpy as np
 
 from ...harness.signals import schedule
-from ...lti import DiscreteTF
+from ...plant import Plant
 from ...reader import Reader
 from ...sections import parse_pi, parse_plant
 
@@ -20,8 +20,8 @@ class MRCSpec:
 
     Attributes
     ----------
-    plant : DiscreteTF
-        Seed 001 eq. (22).
+    plant : synth.plant.Plant
+        Seed 001 eq. (22): discrete (``fs_hz`` set); read through the plant interface.
     kp, ki : float
         PI gains, ``C(z) = kp + ki Ts/(z - 1)`` (Sec. III-C).
     r0, r_inf, unity_hz : float
@@ -54,7 +54,7 @@ class MRCSpec:
         Simulation settings (see the problem file), ``None`` when absent.
     """
 
-    plant: DiscreteTF
+    plant: Plant
     kp: float
     ki: float
     r0: float
@@ -123,7 +123,7 @@ def parse_spec(r: Reader) -> MRCSpec:
     """Read the ``plant``, ``controller``, ``uncertainty``, ``lowpass``, ``fir``, ``mrc``
     and optional ``evaluation`` sections (see ``problems/mrc_lowpass.toml``)."""
     plant = parse_plant(r.section("plant"))
-    if not isinstance(plant, DiscreteTF):
+    if plant.fs_hz is None:
         raise r.error("plant.kind", "expected a discrete-time plant (seed 001 eq. 22), "
                                     "got a continuous one")
     c = r.section("controller")
