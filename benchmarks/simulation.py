@@ -33,10 +33,9 @@ def seed001_loop(quick: bool = False):
     ev = sp.evaluation
     scan = 500.0
     period = int(round(sp.fs_hz / scan))
-    loop = mrc_loop(sp.plant, st.controller, st.inverse, family_taps(0.25, 1), 1, period,
-                      "MRC", sp.beta)
+    loop = mrc_loop(st.loop, st.inverse, family_taps(0.25, 1), 1, period, "MRC", sp.beta)
     amp = ev["amplitude_um"]
-    dc = abs(sp.plant.dcgain())
+    dc = abs(st.model.dcgain())
     hyst = ColemanHodgdon(alpha=ev["hyst_alpha_x"] / (amp / dc), b=ev["hyst_b"])
     ref = triangle_from_harmonics(2 * amp, scan, sp.fs_hz, 1, ev["harmonics"])
     n_states = loop.plant.A.shape[0] + loop.controller.A.shape[0]

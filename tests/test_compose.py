@@ -106,9 +106,11 @@ def test_small_gain_is_seed001_eq12_and_mrc_loop_is_seed001():
     _, _, comps = build(synth.load_problem(p))
     plant, ctrl = seed001_plant(), pi_controller(0.1, 6000.0, FS)
     inv = zpetc(plant, normalisation="dc")
+    from synth.tasks.contract import baseline_loop
     from synth.tasks.mrc_lowpass.core import family_taps
 
-    ref = mrc_build_loop(plant, ctrl, inv, family_taps(a, i), i, 50, "MRC", 0.9)
+    ref = mrc_build_loop(baseline_loop(plant, ctrl)[0], inv, family_taps(a, i), i, 50, "MRC",
+                         0.9)
     w = np.linspace(0.01, np.pi, 777)
     np.testing.assert_allclose(comps["MRC"][1000.0].loop.sensitivity(w), ref.sensitivity(w),
                                rtol=1e-9, atol=1e-12)

@@ -69,7 +69,7 @@ def _q_family(a, i):
 def test_seed001_crc_eq12(mrc_setup, period, a, i):
     st = mrc_setup
     taps, q = _q_family(a, i)
-    loop = mrc_loop(st.spec.plant, st.controller, st.inverse, taps, i, period, "CRC")
+    loop = mrc_loop(st.loop, st.inverse, taps, i, period, "CRC")
     resp = LoopResponses(st.spec.plant, st.controller, st.inverse, W)
     np.testing.assert_allclose(small_gain(loop, W), resp.stability_ratio(q), rtol=0, atol=1e-9)
 
@@ -78,7 +78,7 @@ def test_seed001_crc_eq12(mrc_setup, period, a, i):
 def test_seed001_mrc(mrc_setup, beta):
     st = mrc_setup
     taps, q = _q_family(0.25, 1)
-    loop = mrc_loop(st.spec.plant, st.controller, st.inverse, taps, 1, 100, "MRC", beta)
+    loop = mrc_loop(st.loop, st.inverse, taps, 1, 100, "MRC", beta)
     resp = LoopResponses(st.spec.plant, st.controller, st.inverse, W)
     # z^m Gamma = z^m (P P_ZPET - z^-m)/(1 + PC) = (G - 1)/(1 + PC), G = e^{jwm} P P_ZPET real
     expected = np.abs(beta - (1.0 - beta) * q * (resp.g - 1.0) / (1.0 + resp.pc))
@@ -96,7 +96,7 @@ def test_zero_phase_general_fir_crc(mrc_setup):
     half = np.array([0.3, 0.22, 0.1, 0.03, -0.01, -0.02, -0.005, 0.002, 0.001])
     half[0] = 1.0 - 2.0 * half[1:].sum()  # unity DC gain, q(0) = 1
     taps = zero_phase_taps(half)
-    loop = mrc_loop(st.spec.plant, st.controller, st.inverse, taps, 8, 100, "CRC")
+    loop = mrc_loop(st.loop, st.inverse, taps, 8, 100, "CRC")
     resp = LoopResponses(st.spec.plant, st.controller, st.inverse, W)
     q = fir_response(taps, W, first_index=-8).real
     np.testing.assert_allclose(small_gain(loop, W), resp.stability_ratio(q), rtol=0, atol=1e-9)

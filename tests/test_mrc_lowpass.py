@@ -56,7 +56,8 @@ def st(designed):
 
 
 def test_phase_lead_and_zpet(st):
-    # seed 001 eq. (6): the four zeros of eq. (22) are all unstable, d = 1, so m = d + n_u = 5
+    # seed 001 eq. (6): the four zeros of eq. (22) are all unstable, relative degree 1 (the
+    # seed's d), so m = d + n_u = 5
     assert (st.inverse.n_u, st.inverse.r, st.inverse.m) == (4, 1, 5)
     # eq. (5) with B_u(1)^2: P P_ZPET = z^-m |B_u|^2 / B_u(1)^2 has unity DC gain
     w = np.array([0.0, 0.3, 1.7])
@@ -71,7 +72,7 @@ def test_max_numerator_is_2_over_1_plus_beta(st, beta, expected):
     # seed 001 eq. (9), Fig. 3(b), Sec. II-B: max |1 - z^-m Q| = 2/(1 + beta), 2 at beta = 0 and
     # "only 1.053" at beta = 0.9 (N = 500, m = 5, q = 1).  1.053 is printed to 3 decimals.
     n = 500
-    loop = mrc_loop(st.spec.plant, st.controller, st.inverse, [1.0], 0, n, "MRC", beta)
+    loop = mrc_loop(st.loop, st.inverse, [1.0], 0, n, "MRC", beta)
     w = np.linspace(0.0, np.pi, 64 * n + 1)  # contains the peaks at odd multiples of pi/N
     num = 1.0 - loop.rc_response(w) * np.exp(-1j * w * st.m)
     assert np.max(np.abs(num)) == pytest.approx(2.0 / (1.0 + beta), rel=1e-12)
@@ -83,8 +84,7 @@ def test_harness_sensitivity_is_eq8(st, designed):
     v = designed.values
     n, beta = 100, 0.9
     w = np.linspace(1e-3, np.pi, 3001)
-    loop = mrc_loop(st.spec.plant, st.controller, st.inverse, v["q_taps"], v["n_q"], n,
-                      "MRC", beta)
+    loop = mrc_loop(st.loop, st.inverse, v["q_taps"], v["n_q"], n, "MRC", beta)
     p = st.spec.plant.frequency_response(w)
     pc = p * st.controller.frequency_response(w)
     q = family_response(v["a"], v["i"], w)
@@ -216,6 +216,63 @@ def test_infeasible_bounds_give_a_status(raw):
     d = synth.synthesize(bad, evaluate=False, fir=False)
     assert d.status == "infeasible"
     assert d.values["a"] is None and not any(r["feasible"] for r in d.values["per_order"])
+    assert d.message == core.MESSAGES["infeasible"] and d.objective is None
+    # a failed design is still certified as far as it goes: the baseline loop (Theorem 1),
+    # also from its JSON values (synth check)
+    assert [c.name for c in d.certificate.checks] == ["baseline_stability"]
+    import json
+
+    from synth.tasks import mrc_lowpass
+    from synth.tasks.contract import recertify
+
+    stored = json.loads(json.dumps(d.to_dict()))["design"]
+    assert [c.name for c in recertify(mrc_lowpass, d.problem, stored).checks] == \
+        ["baseline_stability"]
+
+
+def test_unstable_baseline_is_a_problem_error(raw):
+    # seed 001 Theorem 1 assumes a stable PI loop: kp = 50 on eq. (22) is not, and the
+    # setup stops before any solve (contract.baseline_loop)
+    bad = copy.deepcopy(raw)
+    bad["controller"]["kp"] = 50.0
+    with pytest.raises(synth.ProblemError, match="PI baseline loop of seed 001 is unstable"):
+        synth.synthesize(bad, evaluate=False)
+
+
+def test_setup_design_solution(raw):
+    # the contract's steps by hand: setup(spec, fir=False) -> design -> Solution; the cutoff
+    # 9663.36 Hz of the closed-form optimum (problem file's lambda and margin) is the objective
+    from synth.tasks.contract import Solution
+
+    st = core.setup(synth.load_problem(raw).spec, fir=False)
+    assert st.baseline_check.name == "baseline_stability" and st.baseline_check.passed
+    assert st.model is st.spec.plant  # a DiscreteTF is its own model (synth.plant)
+    sol = core.design(st, method="closed_form", solver="CLARABEL", solver_options=None)
+    assert isinstance(sol, Solution) and sol.status == "optimal" and sol.message == ""
+    assert sol.objective == sol.values["cutoff_hz"] == pytest.approx(9663.36, abs=0.05)
+    assert sol.values["fir"]["status"] == "skipped"
+    cert = core.certificate(st, sol.values)
+    assert cert.passed and cert["baseline_stability"] == st.baseline_check
+
+
+def test_relative_degree_is_stored_as_r(designed):
+    # seed 001 eq. (6): m = d + n_u with the seed's d the relative degree of eq. (22); stored as
+    # "r" (the toolkit's d is the fractional delay of seed 000)
+    v = designed.values
+    assert (v["r"], v["n_u"], v["m"]) == (1, 4, 5) and "d" not in v
+
+
+def test_mrc_loop_is_built_from_the_baseline(st):
+    # Fig. 2: PI is the baseline loop itself; CRC / MRC plug Q in at the plant input of the
+    # same plant and PI
+    assert mrc_loop(st.loop, st.inverse, [1.0], 0, 100, "PI") is st.loop
+    crc = mrc_loop(st.loop, st.inverse, [0.25, 0.5, 0.25], 1, 100, "CRC")
+    assert crc.plant is st.loop.plant and crc.controller is st.loop.controller
+    assert crc.inject == "plant_input" and not st.loop.has_rc
+    with pytest.raises(ValueError, match="expected the loop without RC"):
+        mrc_loop(crc, st.inverse, [1.0], 0, 100, "CRC")
+    with pytest.raises(ValueError, match="shorter than m \\+ n_q"):
+        mrc_loop(st.loop, st.inverse, [1.0], 0, 4, "CRC")
 
 
 def test_without_rolloff_the_robust_bound_binds(raw):
@@ -268,9 +325,10 @@ def test_certify_from_stored_json(designed):
     import json
 
     from synth.tasks import mrc_lowpass
+    from synth.tasks.contract import recertify
 
     stored = json.loads(json.dumps(designed.to_dict()))
-    cert = mrc_lowpass.certify(designed.problem, stored["design"])
+    cert = recertify(mrc_lowpass, designed.problem, stored["design"])
     assert cert.passed
     for c in designed.certificate.checks:
         assert cert[c.name].value == pytest.approx(c.value, rel=1e-9, abs=1e-12)
@@ -285,3 +343,15 @@ def test_plot(designed):
     fig = designed.plot()
     assert len(fig.axes) == 5  # four seed figures + the certificate checks
     plt.close(fig)
+
+
+def test_eq12_check_is_the_small_gain_of_the_crc_loop(st, designed):
+    # seed 001 eq. (12) is synth.harness.small_gain of the CRC loop (any N): the certificate's
+    # closed form reaches the harness function's maximum on the verification grid
+    from synth.harness import small_gain
+
+    v = designed.values
+    omega = np.linspace(0.0, np.pi, refine_count(v["grid_points"]))[1:]
+    loop = mrc_loop(st.loop, st.inverse, v["q_taps"], v["n_q"], 100, "CRC")
+    rho = small_gain(loop, omega)
+    assert designed.certificate["stability_eq12"].value == pytest.approx(np.max(rho), abs=1e-9)

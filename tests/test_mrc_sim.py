@@ -28,8 +28,7 @@ def test_time_simulation_matches_frequency_prediction(designed, scheme):
     n = 150 * n_per
     r = triangle_from_harmonics(2.0, 1000.0, fs, 150, 7)
     beta = np.where(np.arange(n) / n_per < 2.5, 0.0, 0.9)
-    loop = mrc_loop(st.spec.plant, st.controller, st.inverse, v["q_taps"], v["n_q"], n_per,
-                      scheme, beta)
+    loop = mrc_loop(st.loop, st.inverse, v["q_taps"], v["n_q"], n_per, scheme, beta)
     e = simulate(loop, r).e[-5 * n_per:]
     h = triangle_harmonics(2.0, 7)
     predicted = predicted_steady_state_rms(loop.sensitivity, h.magnitudes,
@@ -102,3 +101,16 @@ def test_hysteresis_operator_width(designed):
     assert 0.10 <= h["operator_width_ratio"] <= 0.15
     ol = h["open_loop_width_ratio"]
     assert ol["50"] < ol["500"] < ol["1000"]  # Fig. 8: h/H grows with the input frequency
+
+
+def test_table1_metrics_are_the_last_periods_of_the_traces(designed):
+    # seed 001 Table I (seed 000 eq. 27-28 without the range): e_max and e_rms of the recorded
+    # error over the last steady_periods periods, recomputed here from the trace
+    ev = designed.artifacts["setup"].spec.evaluation
+    for scan in ev["scan_hz"]:
+        period = int(round(50e3 / scan))
+        for scheme in ("PI", "CRC", "MRC"):
+            tail = designed.artifacts["traces"][(scan, scheme)][-ev["steady_periods"] * period:]
+            got = designed.evaluation["tracking"][f"{scan:g}"][scheme]
+            assert got["e_max_nm"] == pytest.approx(np.max(np.abs(tail)) * 1e3, rel=1e-12)
+            assert got["e_rms_nm"] == pytest.approx(np.sqrt(np.mean(tail ** 2)) * 1e3, rel=1e-12)

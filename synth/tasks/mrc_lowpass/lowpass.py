@@ -60,7 +60,7 @@ def family_limits(bound, omega, i: int, lam: float, omega_h: float):
     --------
     >>> lo, hi = family_limits([1.0], [np.pi], 1, 0.0, np.pi)
     >>> lo.tolist(), hi.tolist()
-    [[0.0, 0.25], [0.5, 0.25]]
+    ([0.0, 0.25], [0.5, 0.25])
     """
     omega = np.asarray(omega, dtype=float)
     c = 1.0 - np.cos(omega)
