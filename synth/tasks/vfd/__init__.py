@@ -17,25 +17,31 @@ Methods
 ``"paper"``
     Eq. (16) as printed, with explicit inverses (kept for comparison).
 
-Options (override the ``[filter]`` keys of the problem file)
--------------------------------------------------------------
+Options (``OPTIONS``; the first three override the ``[filter]`` keys of the problem file)
+--------------------------------------------------------------------------------------
 ``max_gain`` (float) -- ``|F| <= max_gain`` on the verification grid.
 ``small_gain_margin`` (float) -- eq. (21) as a constraint with margin ``eps``.
 ``objective`` ({"wls", "minimax"}).
 ``simulate`` (bool) -- run the time simulations of the sweep (default: the problem file).
 ``scans`` (list of float) -- evaluate only these scan frequencies (Hz).
+
+Flow (:mod:`synth.tasks.contract`): :func:`setup` applies the options and builds the
+:class:`~synth.tasks.vfd.schemes.LoopSetup`; :func:`design` solves for ``G``;
+:func:`certificate` checks eq. (21) and (23) and the bounds stored in the values;
+:func:`evaluate` runs the Table II sweep.
 """
 
 from __future__ import annotations
 
 import dataclasses
-import time
+import sys
 
 import numpy as np
 
-from ...result import Design
+from ...harness.metrics import sample_period
+from ..contract import Solution, check_options
 from .certify import certificate, fdfrc_small_gain
-from .evaluate import evaluate as _evaluate
+from .evaluate import evaluate
 from .plot import plot
 from .schemes import LoopSetup
 from .spec import OBJECTIVES, VFDFilterSpec, VFDSpec, parse_spec
@@ -43,23 +49,98 @@ from .wls import g_closed_form, g_cvxpy, g_paper, minimax_error, wls_error
 
 TASK = "vfd"
 METHODS = ("cvxpy", "closed_form", "paper")
+OPTIONS = {
+    "max_gain": "|F(e^jw, d)| <= max_gain on the verification grid (method 'cvxpy' only)",
+    "small_gain_margin": "eq. (21) as a constraint, |F (1 - kc z^m C_i T)| <= 1 - eps, "
+                         "eps in [0, 1) (method 'cvxpy' only)",
+    "objective": "'wls' (eq. 6) or 'minimax' (weighted Chebyshev; method 'cvxpy' only)",
+    "simulate": "run the time simulations of the sweep (bool; default [evaluation] simulate)",
+    "scans": "evaluate only these scan frequencies (list of Hz below Nyquist)",
+}
 
-__all__ = ["TASK", "METHODS", "VFDSpec", "VFDFilterSpec", "parse_spec", "design", "certify",
-           "plot", "export_tables", "filter_spec_with"]
+__all__ = ["TASK", "METHODS", "OPTIONS", "VFDSpec", "VFDFilterSpec", "parse_spec", "setup",
+           "design", "certificate", "evaluate", "plot", "export_tables", "filter_spec_with"]
 
-_OPTIONS = ("max_gain", "small_gain_margin", "objective", "simulate", "scans")
+#: The options that override ``[filter]`` keys.
+_FILTER_OPTIONS = ("max_gain", "small_gain_margin", "objective")
 
 
 def filter_spec_with(spec: VFDFilterSpec, **changes) -> VFDFilterSpec:
-    """``spec`` with the given fields replaced (validated)."""
+    """``spec`` with the given fields replaced (validated).
+
+    Examples
+    --------
+    >>> fs = VFDFilterSpec(6, -1, 10, 100, 100, (0.32, 0.99), (1e4, 1.0, 2500.0),
+    ...                    ("unity", "q", "zero"))
+    >>> filter_spec_with(fs, max_gain=1.0).max_gain
+    1.0
+    >>> filter_spec_with(fs, small_gain_margin=1.5)
+    Traceback (most recent call last):
+    ...
+    ValueError: small_gain_margin: expected a number in [0, 1), got 1.5
+    """
     if "objective" in changes and changes["objective"] not in OBJECTIVES:
         raise ValueError(f"objective: expected one of {OBJECTIVES}, got {changes['objective']!r}")
-    if changes.get("max_gain") is not None and not changes["max_gain"] > 0:
-        raise ValueError(f"max_gain: expected a positive number, got {changes['max_gain']!r}")
+    g = changes.get("max_gain")
+    if g is not None and (isinstance(g, bool) or not isinstance(g, int | float)
+                          or not np.isfinite(g) or not g > 0):
+        raise ValueError(f"max_gain: expected a positive number, got {g!r}")
     eps = changes.get("small_gain_margin")
-    if eps is not None and not 0 <= eps < 1:
+    if eps is not None and (isinstance(eps, bool) or not isinstance(eps, int | float)
+                            or not 0 <= eps < 1):
         raise ValueError(f"small_gain_margin: expected a number in [0, 1), got {eps!r}")
     return dataclasses.replace(spec, **changes)
+
+
+def _scans(scans, fs_hz: float):
+    """The ``scans`` option validated: positive scan rates below Nyquist (Hz)."""
+    if scans is None:
+        return None
+    try:
+        f = np.asarray(scans, dtype=float).ravel()
+    except (TypeError, ValueError):
+        f = None
+    if f is None or np.ndim(scans) != 1 or f.size == 0 or not np.all(np.isfinite(f)) \
+            or np.any(f <= 0) or np.any(f >= fs_hz / 2):
+        raise ValueError(f"scans: expected a non-empty list of scan frequencies in (0, "
+                         f"{fs_hz / 2:g}) Hz, got {scans!r}")
+    for x in f:
+        try:
+            sample_period(fs_hz, float(x))
+        except ValueError as exc:  # the exact steady state needs a finite sample period
+            raise ValueError(f"scans: {x!r} Hz: {exc}") from None
+    return f.tolist()
+
+
+def setup(spec: VFDSpec, **options) -> LoopSetup:
+    """The :class:`~synth.tasks.vfd.schemes.LoopSetup` of ``spec`` with ``options`` applied.
+
+    Parameters
+    ----------
+    spec : VFDSpec
+    **options
+        See :data:`OPTIONS`; ``max_gain``, ``small_gain_margin`` and ``objective`` replace
+        the ``[filter]`` keys when given (None removes a bound), ``simulate`` and ``scans``
+        the ``[evaluation]`` ones.
+
+    Raises
+    ------
+    TypeError
+        An unknown option.
+    ValueError
+        An option out of range (the message names it).
+    synth.ProblemError
+        Unstable PI loop, or a plant without a model.
+    """
+    check_options(sys.modules[__name__], options)
+    fs = filter_spec_with(spec.filter, **{k: options[k] for k in _FILTER_OPTIONS
+                                          if k in options})
+    sim = options.get("simulate")
+    if sim is not None and not isinstance(sim, bool | np.bool_):
+        raise ValueError(f"simulate: expected a bool, got {sim!r}")
+    return LoopSetup(dataclasses.replace(spec, filter=fs),
+                     simulate=None if sim is None else bool(sim),
+                     scans=_scans(options.get("scans"), spec.fs_hz))
 
 
 def _bound(st: LoopSetup, fs: VFDFilterSpec):
@@ -78,56 +159,37 @@ def _bound(st: LoopSetup, fs: VFDFilterSpec):
     return bound
 
 
-def design(problem, *, method: str = "cvxpy", solver: str = "CLARABEL", solver_options=None,
-           evaluate: bool = True, **options) -> Design:
-    """Design ``G`` of ``F(z, d)`` for ``problem`` (see the module docstring).
+def design(st: LoopSetup, *, method: str = "cvxpy", solver: str = "CLARABEL",
+           solver_options=None) -> Solution:
+    """Design ``G`` of ``F(z, d)`` (see the module docstring).
 
     Parameters
     ----------
-    problem : synth.problem.Problem
-        A loaded ``vfd`` problem.
+    st : LoopSetup
+        From :func:`setup`.
     method : {"cvxpy", "closed_form", "paper"}
     solver : str
     solver_options : dict, optional
-    evaluate : bool
-        Also run the sweep of ``[evaluation]``.
-    **options
-        ``max_gain``, ``small_gain_margin``, ``objective``, ``simulate``, ``scans``.
 
     Returns
     -------
-    Design
-        ``values``: ``G`` (rows n = N1..N2, columns k = 0..K, monomial basis in d), ``n1``,
-        ``max_gain`` (max |F| on the verification grid), ``wls_error``, ...;
-        ``evaluation``: ``scans`` (Table II / Fig. 6).
+    Solution
+        ``values``: ``G`` (rows n = N1..N2, columns k = 0..K, monomial basis in d; None when
+        the solve failed), ``n1``, the bounds asked for (``max_gain_bound``,
+        ``small_gain_margin``), ``max_gain`` (max |F| on the verification grid),
+        ``wls_error``, ...; ``objective``: the WLS or minimax error.
 
     Raises
     ------
-    TypeError
-        Unknown options.
     ValueError
         Constraints or minimax with a method other than ``"cvxpy"``.
-    synth.ProblemError
-        Unstable PI loop.
     """
-    unknown = sorted(set(options) - set(_OPTIONS))
-    if unknown:
-        raise TypeError(f"vfd design: unexpected option(s) {', '.join(unknown)}; "
-                        f"accepted: {', '.join(_OPTIONS)}")
-    if method not in METHODS:
-        raise ValueError(f"method: expected one of {', '.join(METHODS)}, got {method!r}")
-    spec: VFDSpec = problem.spec
-    fs = filter_spec_with(spec.filter, **{k: options[k] for k in
-                                          ("max_gain", "small_gain_margin", "objective")
-                                          if k in options})
-    spec = dataclasses.replace(spec, filter=fs)
-    st = LoopSetup(spec)
+    spec, fs = st.spec, st.spec.filter
     constrained = fs.max_gain is not None or fs.small_gain_margin is not None
     if method != "cvxpy" and (constrained or fs.objective != "wls"):
         raise ValueError(f"method {method!r} solves the unconstrained WLS problem only; "
                          "max_gain, small_gain_margin and objective='minimax' need "
                          "method='cvxpy'")
-    t0 = time.perf_counter()
     extra = {}
     if method == "paper":
         G, status = g_paper(fs), "optimal"
@@ -139,7 +201,6 @@ def design(problem, *, method: str = "cvxpy", solver: str = "CLARABEL", solver_o
         G, status = res.G, res.status
         extra = {"iterations": res.iterations, "constraint_points": res.constraint_points,
                  "solver_seconds": res.solver_seconds}
-    seconds = time.perf_counter() - t0
     values = {"G": None, "n1": fs.n1, "n2": fs.n2, "K": fs.k, "length": fs.length,
               "objective_kind": fs.objective, "max_gain_bound": fs.max_gain,
               "small_gain_margin": fs.small_gain_margin, "kc": spec.kc,
@@ -157,25 +218,9 @@ def design(problem, *, method: str = "cvxpy", solver: str = "CLARABEL", solver_o
             "small_gain_max": float(sg.max()),
             "wls_error": wls_error(G, fs), "minimax_error": minimax_error(G, fs)})
         objective = values["wls_error"] if fs.objective == "wls" else values["minimax_error"]
-    cert = certificate(st, values)
-    evaluation = {}
-    if evaluate and G is not None and spec.evaluation is not None:
-        evaluation = _evaluate(st, G, omega_check=np.linspace(0, np.pi, 801),
-                               scans=options.get("scans"), simulate_time=options.get("simulate"))
     msg = {"infeasible": "no F(z,d) of this length meets the bounds on the verification grid "
                          "(lower small_gain_margin or raise max_gain)"}.get(status, "")
-    return Design(task=TASK, method=method, solver=solver if method == "cvxpy" else None,
-                  status=status, objective=objective, solve_seconds=seconds, values=values,
-                  certificate=cert, problem=problem, evaluation=evaluation, message=msg,
-                  artifacts={"setup": st})
-
-
-def certify(problem, values: dict):
-    """Re-evaluate the certificate of stored design ``values`` (``synth check``)."""
-    spec = problem.spec
-    fs = filter_spec_with(spec.filter, max_gain=values.get("max_gain_bound"),
-                          small_gain_margin=values.get("small_gain_margin"))
-    return certificate(LoopSetup(dataclasses.replace(spec, filter=fs)), values)
+    return Solution(values=values, status=status, objective=objective, message=msg)
 
 
 def export_tables(design_dict: dict):

@@ -1,14 +1,21 @@
 """Certificate of a ``vfd`` design: the small-gain condition (21) of every scheme on the
 verification grid (8x denser in omega, 4x in d than the design grid), eq. (23), and the
-bounds a constrained design promised."""
+bounds a constrained design promised.
+
+Everything that depends on the design -- ``G``, ``n1`` and the bounds ``max_gain_bound`` and
+``small_gain_margin`` the design was asked to meet -- is read from the stored ``values``, so
+``synth check`` (:func:`synth.tasks.contract.recertify`, a setup without options) repeats the
+same checks.
+"""
 
 from __future__ import annotations
 
 import numpy as np
 
 from ...harness.certify import check_from_values
+from ...lti import fir_response
 from ...result import Certificate, Check
-from .schemes import LoopSetup, fir_response, lagrange_taps
+from .schemes import LoopSetup, lagrange_taps
 from .wls import verification_grids, vfd_response
 
 __all__ = ["certificate", "fdfrc_small_gain", "GAIN_TOL"]
@@ -16,43 +23,68 @@ __all__ = ["certificate", "fdfrc_small_gain", "GAIN_TOL"]
 #: Slack on a bound the design imposed (the active-set refinement stops at 1e-7).
 GAIN_TOL = 1e-6
 
+_EQ21 = "|F z^-N (1 - kc z^m C_i T)| < 1 for all omega and d (seed 000 eq. 21)"
+
 
 def fdfrc_small_gain(st: LoopSetup, G, n1: int):
-    """``|F(e^{j omega}, d)| |1 - kc z^m C_i T|`` and ``|F|`` on the verification grid."""
+    """``|F(e^{j omega}, d)| |1 - kc z^m C_i T|`` and ``|F|`` on the verification grid.
+
+    :meth:`LoopSetup.small_gain` (eq. 21, the closed-form special case of
+    :func:`synth.harness.small_gain`) over every ``d`` at once.
+    """
     omv, dv = verification_grids(st.spec.filter)
     fabs = np.abs(vfd_response(G, n1, omv, dv))
     return omv, dv, fabs * st.loop_factor(omv)[:, None], fabs
 
 
-def certificate(st: LoopSetup, values: dict) -> Certificate:
-    """Checks of eq. (21) for FDFRC (all d), LIFRC (all d in [1, 2]) and RC, and eq. (23)."""
+def _fixed_filter_checks(st: LoopSetup, omv) -> list[Check]:
+    """Eq. (21) for LIFRC (every ``d`` in ``[1, 2]``) and RC: they do not depend on ``G``."""
     spec = st.spec
-    if values.get("G") is None:
-        return Certificate(())
-    G = np.asarray(values["G"], dtype=float)
-    omv, dv, sg, fabs = fdfrc_small_gain(st, G, int(values["n1"]))
-    f_hz = st.hz(omv)
-    desc = "|F z^-N (1 - kc z^m C_i T)| < 1 for all omega and d (seed 000 eq. 21)"
-    checks = [
-        Check("baseline_stability", st.rho, 1.0, None, 1,
-              "largest pole modulus of the PI loop < 1 (seed 000 Theorem 1)"),
-        check_from_values("small_gain_FDFRC", sg, bound=1.0, frequency_hz=f_hz,
-                          description="FDFRC: " + desc, other_axes={"d": dv}),
-    ]
     q = spec.q_taps
     nq = -(q.size - 1) // 2
     lf = st.loop_factor(omv)
-    d_lag = 1.0 + dv
-    taps = np.stack([np.convolve(lagrange_taps(d, spec.lagrange_order), q) for d in d_lag],
-                    axis=1)
-    lag = np.abs(np.exp(-1j * np.outer(omv, np.arange(nq, nq + taps.shape[0]))) @ taps)
-    checks.append(check_from_values("small_gain_LIFRC", lag * lf[:, None], bound=1.0,
-                                    frequency_hz=f_hz, description="LIFRC, d in [1, 2]: " + desc,
-                                    other_axes={"d": d_lag}))
-    checks.append(check_from_values("small_gain_RC", np.abs(fir_response(q, nq, omv)) * lf,
-                                    bound=1.0, frequency_hz=f_hz, description="RC: " + desc))
+    f_hz = st.hz(omv)
+    d_lag = 1.0 + verification_grids(spec.filter)[1]
+    taps = np.stack([np.convolve(lagrange_taps(d, spec.lagrange_order), q) for d in d_lag])
+    lag = np.abs(fir_response(taps, omv, first_index=nq))
+    return [check_from_values("small_gain_LIFRC", lag * lf[:, None], bound=1.0,
+                              frequency_hz=f_hz, description="LIFRC, d in [1, 2]: " + _EQ21,
+                              other_axes={"d": d_lag}),
+            check_from_values("small_gain_RC", np.abs(fir_response(q, omv, first_index=nq)) * lf,
+                              bound=1.0, frequency_hz=f_hz, description="RC: " + _EQ21)]
+
+
+def certificate(st: LoopSetup, values: dict) -> Certificate:
+    """Checks of eq. (21) for FDFRC (all d), LIFRC (all d in [1, 2]) and RC, and eq. (23).
+
+    Parameters
+    ----------
+    st : LoopSetup
+    values : dict
+        The design's values (arrays or, from JSON, lists): ``G`` (None when the design
+        failed: the checks that do not need it remain), ``n1``, ``max_gain_bound`` and
+        ``small_gain_margin`` (None when not imposed).
+
+    Returns
+    -------
+    Certificate
+        ``baseline_stability``, ``small_gain_FDFRC`` (with ``G``), ``small_gain_LIFRC``,
+        ``small_gain_RC``, ``kc_range``, then ``max_gain`` and ``small_gain_margin`` when the
+        design imposed them (with ``G``).
+    """
+    omv, dv = verification_grids(st.spec.filter)
+    f_hz = st.hz(omv)
+    g = values.get("G")
+    checks = [st.baseline_check]
+    if g is not None:
+        _, _, sg, fabs = fdfrc_small_gain(st, np.asarray(g, dtype=float), int(values["n1"]))
+        checks.append(check_from_values("small_gain_FDFRC", sg, bound=1.0, frequency_hz=f_hz,
+                                        description="FDFRC: " + _EQ21, other_axes={"d": dv}))
+    checks += _fixed_filter_checks(st, omv)
     checks.append(Check("kc_range", abs(st.kc - 1.0), 1.0, None, 1,
                         "0 < kc < 2, i.e. |kc - 1| < 1 (seed 000 eq. 23)"))
+    if g is None:
+        return Certificate(tuple(checks))
     if values.get("max_gain_bound") is not None:
         checks.append(check_from_values(
             "max_gain", fabs, bound=float(values["max_gain_bound"]) + GAIN_TOL,

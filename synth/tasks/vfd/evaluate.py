@@ -1,83 +1,47 @@
 """The Table II sweep: sensitivity at the fundamental, small-gain values, and steady-state
-``e_max`` / ``e_rms`` (seed 000 eq. 27-28), predicted harmonic by harmonic and simulated."""
+``e_max`` / ``e_rms`` (seed 000 eq. 27-28), predicted exactly and simulated.
+
+The prediction is :func:`synth.harness.metrics.periodic_steady_state`: the sampled triangle
+over its whole sample period (``p`` samples holding ``q`` scan periods, ``fs/f = p/q``;
+:func:`~synth.harness.metrics.sample_period`) through the scheme loop's sensitivity on the
+``p`` DFT bins -- every alias of the sampled triangle included, nothing truncated.  The
+simulated errors are :func:`~synth.harness.metrics.tracking_errors` of the ring-buffer
+simulation over the last ``steady_periods`` periods.
+"""
 
 from __future__ import annotations
 
-from functools import lru_cache
-
 import numpy as np
 
-from ...harness.metrics import tracking_errors
+from ...harness.metrics import periodic_steady_state, sample_period, tracking_errors
 from ...harness.signals import triangle
 from ...harness.simulate import simulate
 from .schemes import FRACTIONAL_SCHEMES, LoopSetup, scheme_filter
 
-__all__ = ["triangle_lines", "predicted_rms", "evaluate_scan", "evaluate"]
+__all__ = ["evaluate", "evaluate_scan", "OMEGA_CHECK"]
 
-
-@lru_cache(maxsize=64)
-def triangle_lines(range_: float, n_period: float, *, n_harmonics: int | None = None):
-    """Spectral lines of the *sampled* triangle of :func:`synth.harness.signals.triangle`.
-
-    ``r(n) = sum_k a_k sin(k w0 n)``, ``a_k = 8 A (-1)^((k-1)/2) / (pi^2 k^2)``, ``A = range/2``,
-    ``w0 = 2 pi / N``, odd ``k``.  Sampled, harmonic ``k`` sits at ``k w0`` folded into
-    ``[0, pi]``; for a fractional ``N`` (e.g. 31.5) the folded high harmonics fall *between*
-    the harmonics of ``w0``, where an RC loop amplifies.  Lines that fold onto the same
-    frequency (rational ``N``) are added as complex amplitudes.
-
-    Returns
-    -------
-    omega, amplitude : ndarray
-        Folded frequencies (rad/sample) and complex amplitudes ``c`` with
-        ``r(n) = Re sum c e^{j omega n}`` (read-only: results are cached per arguments, as
-        every scheme of a scan needs the same lines).
-
-    Examples
-    --------
-    >>> w, c = triangle_lines(2.0, 8.0)      # N = 8: [0, .5, 1, .5, 0, -.5, -1, -.5]
-    >>> np.round(np.abs(c[:2]), 3).tolist()  # triangle_harmonics(2, 2, period_samples=8)
-    [0.854, 0.146]
-    """
-    if n_harmonics is None:
-        n_harmonics = int(np.ceil(2000 * n_period)) + 200
-    k = 2 * np.arange(n_harmonics) + 1
-    a = range_ / 2.0
-    c = -1j * 8 * a * np.where(((k - 1) // 2) % 2 == 0, 1.0, -1.0) / (np.pi ** 2 * k ** 2)
-    th = np.mod(k * 2 * np.pi / n_period, 2 * np.pi)
-    flip = th > np.pi
-    th = np.where(flip, 2 * np.pi - th, th)
-    c = np.where(flip, np.conj(c), c)
-    key = np.round(th * 1e7).astype(np.int64)
-    uk, inv = np.unique(key, return_inverse=True)
-    amp = np.zeros(uk.size, complex)
-    np.add.at(amp, inv, c)
-    omega = np.zeros(uk.size)
-    omega[inv] = th
-    # cached (every scheme of a scan asks for the same lines): hand out read-only arrays
-    omega.setflags(write=False)
-    amp.setflags(write=False)
-    return omega, amp
-
-
-def predicted_rms(sensitivity, range_: float, n_period: float) -> float:
-    """Steady-state rms error ``sqrt(sum |S|^2 |c|^2 / 2)`` for the sampled triangle.
-
-    DC and Nyquist lines count ``Re(S c)^2`` (a constant / alternating sequence).
-    """
-    om, c = triangle_lines(range_, n_period)
-    e = np.asarray(sensitivity(om)) * c
-    edge = np.isclose(om, 0.0, atol=1e-12) | np.isclose(om, np.pi, atol=1e-12)
-    power = np.where(edge, e.real ** 2, np.abs(e) ** 2 / 2)
-    return float(np.sqrt(np.sum(power)))
+#: Grid of the per-scan small-gain value ``small_gain_max`` (rad/sample).
+OMEGA_CHECK = np.linspace(0, np.pi, 801)
 
 
 def evaluate_scan(st: LoopSetup, G, scan_hz: float, ev: dict, *, simulate_time: bool = True,
-                  omega_check=None, schemes=FRACTIONAL_SCHEMES) -> dict:
-    """One row of Table II for every scheme."""
+                  omega_check=OMEGA_CHECK, schemes=FRACTIONAL_SCHEMES) -> dict:
+    """One row of Table II for every scheme.
+
+    Returns
+    -------
+    dict
+        ``scan_hz``, ``N`` and per scheme ``sensitivity_db`` (|S| at the fundamental),
+        ``e_rms_pct_predicted`` (the exact periodic steady state), ``small_gain_max`` (eq. 21
+        on ``omega_check``), ``delay``, ``d``, ``e_rms_pct`` and ``e_max_pct`` (simulated;
+        without simulation the prediction and None).
+    """
     spec = st.spec
     n_period = st.fs_hz / scan_hz
     w0 = 2 * np.pi / n_period
     rng = ev["range_um"]
+    _, q = sample_period(st.fs_hz, scan_hz)
+    r_period = triangle(rng, scan_hz, st.fs_hz, q)  # one sample period: p samples
     out = {"scan_hz": scan_hz, "N": n_period, "schemes": {}}
     r = triangle(rng, scan_hz, st.fs_hz, ev["periods"]) if simulate_time else None
     for name in schemes:
@@ -86,7 +50,8 @@ def evaluate_scan(st: LoopSetup, G, scan_hz: float, ev: dict, *, simulate_time: 
             lagrange_order=spec.lagrange_order)
         loop = st.plugin_loop(filt)
         s1 = abs(loop.sensitivity(np.array([w0]))[0])
-        pred = 100.0 * predicted_rms(loop.sensitivity, rng, n_period) / rng
+        pred = periodic_steady_state(loop.sensitivity, r_period, fs_hz=st.fs_hz,
+                                     scan_hz=scan_hz, range_=rng).e_rms_pct
         row = {"sensitivity_db": 20 * np.log10(s1), "e_rms_pct_predicted": pred,
                "small_gain_max": None, "delay": None, "d": None}
         if filt is not None:
@@ -103,15 +68,31 @@ def evaluate_scan(st: LoopSetup, G, scan_hz: float, ev: dict, *, simulate_time: 
     return out
 
 
-def evaluate(st: LoopSetup, G, *, omega_check, scans=None, simulate_time=None) -> dict:
-    """The sweep of ``[evaluation]`` (or ``scans``): ``{"scans": [...], ...}``."""
+def evaluate(st: LoopSetup, values: dict) -> tuple[dict, dict]:
+    """The sweep of ``[evaluation]`` (or of the ``scans`` option) for the designed ``G``.
+
+    Parameters
+    ----------
+    st : LoopSetup
+        Its ``scans`` and ``simulate`` (the options) override ``[evaluation]``.
+    values : dict
+        The design's values (``G``).
+
+    Returns
+    -------
+    evaluation : dict
+        ``{"scans": [...], "range_um", "periods", "steady_periods", "simulated",
+        "e_rms_source"}`` (empty without an ``[evaluation]`` section).
+    artifacts : dict
+        Empty (the loops are rebuilt from the setup on demand).
+    """
     ev = st.spec.evaluation
     if ev is None:
-        return {}
-    scans = ev["scan_hz"] if scans is None else scans
-    sim = ev["simulate"] if simulate_time is None else simulate_time
-    rows = [evaluate_scan(st, G, float(f), ev, simulate_time=sim, omega_check=omega_check)
-            for f in scans]
-    return {"scans": rows, "range_um": ev["range_um"], "periods": ev["periods"],
-            "steady_periods": ev["steady_periods"], "simulated": bool(sim),
-            "e_rms_source": "simulation" if sim else "frequency-domain prediction"}
+        return {}, {}
+    G = np.asarray(values["G"], dtype=float)
+    scans = ev["scan_hz"] if st.scans is None else st.scans
+    sim = ev["simulate"] if st.simulate is None else st.simulate
+    rows = [evaluate_scan(st, G, float(f), ev, simulate_time=sim) for f in scans]
+    return ({"scans": rows, "range_um": ev["range_um"], "periods": ev["periods"],
+             "steady_periods": ev["steady_periods"], "simulated": bool(sim),
+             "e_rms_source": "simulation" if sim else "frequency-domain prediction"}, {})

@@ -5,6 +5,7 @@ from __future__ import annotations
 
 import numpy as np
 
+from ...lti import fir_response
 from ...plotting import certificate_panel, mark_harmonics, mark_not_evaluated, task_figure
 from .schemes import FRACTIONAL_SCHEMES, LoopSetup, scheme_filter
 from .wls import vfd_response
@@ -47,7 +48,7 @@ def plot(design, *, scan_hz: float = 1100.0, figsize=(11, 8), harmonics: int = 2
     fig, ax, cert_ax = task_figure(2, 2, certificate=certificate, figsize=figsize)
     w = np.linspace(1e-3, np.pi, 600)
     q = st.spec.q_taps
-    qr = np.exp(-1j * np.outer(w, np.arange(-(q.size - 1) // 2, (q.size + 1) // 2))) @ q
+    qr = fir_response(q, w, first_index=-(q.size - 1) // 2)
     ax[0, 0].plot(w / np.pi, np.abs(qr), "k", label="q(z)")
     if v.get("G") is not None:
         G = np.asarray(v["G"])

@@ -23,20 +23,20 @@ eq. 24-25, order M), ``N = floor(N) - 1``, ``d = N - floor(N) + 1 in [1, 2)``; `
 from __future__ import annotations
 
 from dataclasses import dataclass
-from functools import cached_property
 
 import numpy as np
 
 from ...errors import ProblemError
 from ...harness.plugin_loop import PluginLoop
 from ...harness.stages import Stage
-from ...harness.statespace import pi_state_space
-from ...lti import ZPETC, feedback, pi_controller, require_stable_loop, zpetc
+from ...lti import ZPETC, feedback, fir_response, pi_controller, zpetc
+from ...plant import require_model
+from ..contract import baseline_loop
 from .spec import VFDSpec
 from .wls import vfd_taps
 
 __all__ = ["FRACTIONAL_SCHEMES", "LoopSetup", "SchemeFilter", "lagrange_taps", "scheme_filter",
-           "rc_stages", "fir_response"]
+           "rc_stages"]
 
 FRACTIONAL_SCHEMES = ("PI", "RC", "LIFRC", "FDFRC")
 
@@ -57,13 +57,6 @@ def lagrange_taps(d: float, order: int = 3) -> np.ndarray:
             if i != k:
                 a[k] *= (d - i) / (k - i)
     return a
-
-
-def fir_response(taps, n1: int, omega) -> np.ndarray:
-    """``sum_n f_n e^{-j omega n}``, ``n = n1 .. n1 + len(taps) - 1``."""
-    omega = np.atleast_1d(np.asarray(omega, dtype=float))
-    n = np.arange(n1, n1 + len(taps))
-    return np.exp(-1j * np.outer(omega, n)) @ np.asarray(taps, dtype=float)
 
 
 @dataclass(frozen=True)
@@ -89,7 +82,8 @@ class SchemeFilter:
     d: float | None
 
     def response(self, omega) -> np.ndarray:
-        return fir_response(self.taps, self.n1, omega)
+        """``sum_n f_n e^{-j omega n}``, ``n = n1 ..`` (:func:`synth.lti.fir_response`)."""
+        return fir_response(self.taps, omega, first_index=self.n1)
 
 
 def scheme_filter(scheme: str, n_period: float, *, q_taps, G=None, n1_vfd: int = -1,
@@ -126,23 +120,59 @@ def rc_stages(filt: SchemeFilter, inverse: ZPETC, kc: float) -> list[Stage]:
 
 
 class LoopSetup:
-    """Plant, baseline PI loop, its ZPETC inverse and the frequency functions of eq. (19-22).
+    """What every ``vfd`` step needs: the baseline PI loop, its ZPETC inverse, the scheme loops
+    and the frequency functions of eq. (19-22); the ``setup`` of the task contract.
+
+    Parameters
+    ----------
+    spec : VFDSpec
+        The problem (its ``filter`` with the design options applied, see ``vfd.setup``).
+    simulate : bool, optional
+        Run the time simulations of the sweep (None: ``[evaluation] simulate``).
+    scans : sequence of float, optional
+        Scan frequencies of the sweep in Hz (None: ``[evaluation] scan_hz``).
+
+    Attributes
+    ----------
+    baseline : synth.harness.PluginLoop
+        The PI loop without RC (:func:`synth.tasks.contract.baseline_loop`); every scheme loop
+        is built from it (:meth:`plugin_loop`).
+    baseline_check : synth.result.Check
+        ``baseline_stability`` (Theorem 1 assumes the PI loop stable).
+    closed_loop : synth.lti.DiscreteTF
+        ``T = P C_f / (1 + P C_f)``.
+    inverse : synth.lti.ZPETC
+        ``C_i``, the ZPETC inverse of ``T`` with phase lead ``z^m`` (eq. 17-18).
 
     Raises
     ------
     ProblemError
-        When the baseline PI loop is unstable (Theorem 1 assumes it stable).
+        When the baseline PI loop is unstable, or the plant has no parametric model (the
+        ZPETC inverse needs its polynomials).
+
+    Examples
+    --------
+    >>> from pathlib import Path
+    >>> import synth
+    >>> from synth import load_problem
+    >>> root = Path(synth.__file__).resolve().parents[1]
+    >>> st = LoopSetup(load_problem(root / "problems" / "fractional_rc.toml").spec)
+    >>> st.baseline_check.passed, st.inverse.m   # eq. (18): m = n_c + r = 6
+    (True, 6)
     """
 
-    def __init__(self, spec: VFDSpec):
+    def __init__(self, spec: VFDSpec, *, simulate: bool | None = None, scans=None):
         self.spec = spec
         self.fs_hz = spec.fs_hz
-        self.controller_tf = pi_controller(spec.kp, spec.ki, spec.fs_hz)
-        self.rho = require_stable_loop(spec.plant, self.controller_tf,
-                                       what="baseline PI loop (seed 000 Theorem 1)")
-        self.closed_loop = feedback(spec.plant, self.controller_tf)
-        self.inverse = zpetc(self.closed_loop, normalisation="beta")
         self.kc = spec.kc
+        self.simulate = simulate
+        self.scans = None if scans is None else tuple(float(f) for f in scans)
+        self.controller_tf = pi_controller(spec.kp, spec.ki, spec.fs_hz)
+        self.baseline, self.baseline_check = baseline_loop(spec.plant, self.controller_tf)
+        model = require_model(spec.plant,
+                              needed_for="the ZPETC inverse of the closed loop (seed 000 eq. 17-18)")
+        self.closed_loop = feedback(model, self.controller_tf)
+        self.inverse = zpetc(self.closed_loop, normalisation="beta")
 
     def hz(self, omega):
         return np.asarray(omega) * self.fs_hz / (2 * np.pi)
@@ -155,16 +185,20 @@ class LoopSetup:
         """``|1 - kc z^m C_i T|``: the part of eq. (21) that does not depend on ``F``."""
         return np.abs(1.0 - self.kc * self.h0(omega))
 
-    @cached_property
-    def controller_ss(self):
-        return pi_state_space(self.spec.kp, self.spec.ki, self.fs_hz)
-
     def plugin_loop(self, filt: SchemeFilter | None) -> PluginLoop:
-        """The harness loop of one scheme (``None``: PI alone)."""
-        rc = () if filt is None else rc_stages(filt, self.inverse, self.kc)
-        return PluginLoop(self.spec.plant, self.controller_ss, rc=rc, inject="reference",
-                          fs_hz=self.fs_hz)
+        """The harness loop of one scheme (``None``: PI alone, the baseline loop)."""
+        if filt is None:
+            return self.baseline
+        return self.baseline.with_rc(rc_stages(filt, self.inverse, self.kc))
 
     def small_gain(self, filt: SchemeFilter, omega) -> np.ndarray:
-        """``|F z^-N (1 - kc z^m C_i T)| = |F| |1 - kc B_u B_f/beta^2|`` (eq. 21)."""
+        """``|F z^-N (1 - kc z^m C_i T)| = |F| |1 - kc B_u B_f/beta^2|`` (eq. 21).
+
+        The closed-form special case of :func:`synth.harness.small_gain` of
+        ``self.plugin_loop(filt)`` (reference injection, ``h = F z^-N~``,
+        ``N_f = kc z^m C_i h``, ``Gamma = T``; tests/test_harness_small_gain.py checks that
+        they agree).  Factorised as ``|F|`` times :meth:`loop_factor`, which depends on
+        neither ``d`` nor the period: the certificate evaluates it over every ``d`` of the
+        verification grid at the cost of one FIR response per ``d``.
+        """
         return np.abs(filt.response(omega)) * self.loop_factor(omega)

@@ -6,6 +6,7 @@ from dataclasses import dataclass
 
 import numpy as np
 
+from ...harness.metrics import sample_period
 from ...lti import DiscreteTF
 from ...reader import Reader
 from ...sections import parse_pi, parse_plant
@@ -180,5 +181,10 @@ def parse_spec(r: Reader) -> VFDSpec:
         bad = [f for f in evaluation["scan_hz"] if f >= nyq]
         if bad:
             raise ev.error("scan_hz", f"expected frequencies below Nyquist {nyq:g} Hz, got {bad}")
+        for f in evaluation["scan_hz"]:
+            try:
+                sample_period(plant.fs_hz, f)  # the exact steady state needs one
+            except ValueError as exc:
+                raise ev.error("scan_hz", f"{f!r} Hz: {exc}") from None
         ev.finish()
     return VFDSpec(plant, kp, ki, kc, q, m_lag, filt, evaluation)
