@@ -25,7 +25,6 @@ from synth.harness import (
 )
 from synth.harness.metrics import predicted_steady_state_error
 from synth.tasks.vfd import wls
-from synth.tasks.vfd.evaluate import predicted_rms
 from synth.tasks.vfd.schemes import LoopSetup, scheme_filter
 
 ROOT = Path(__file__).resolve().parents[1]
@@ -132,9 +131,27 @@ def test_prediction_matches_simulation(vfd, scheme, scan):
     assert pred.e_rms_pct == pytest.approx(100 * pred.e_rms / RANGE, rel=1e-15)
 
 
+def _old_vfd_series_rms(sensitivity, range_, n_period):
+    """The prediction vfd used before the exact steady state (its former ``predicted_rms``):
+    the continuous triangle's first 2000 N + 200 odd harmonics folded into [0, pi], lines on
+    the same frequency added, sqrt(sum |S c|^2 / 2) (DC and Nyquist: Re(S c)^2)."""
+    k = 2 * np.arange(int(np.ceil(2000 * n_period)) + 200) + 1
+    c = -1j * 8 * (range_ / 2) * np.where(((k - 1) // 2) % 2 == 0, 1.0, -1.0) / (np.pi * k) ** 2
+    th = np.mod(k * 2 * np.pi / n_period, 2 * np.pi)
+    flip = th > np.pi
+    th, c = np.where(flip, 2 * np.pi - th, th), np.where(flip, np.conj(c), c)
+    uk, inv = np.unique(np.round(th * 1e7).astype(np.int64), return_inverse=True)
+    amp, om = np.zeros(uk.size, complex), np.zeros(uk.size)
+    np.add.at(amp, inv, c)
+    om[inv] = th
+    e = np.asarray(sensitivity(om)) * amp
+    edge = np.isclose(om, 0.0, atol=1e-12) | np.isclose(om, np.pi, atol=1e-12)
+    return float(np.sqrt(np.sum(np.where(edge, e.real ** 2, np.abs(e) ** 2 / 2))))
+
+
 @pytest.mark.parametrize("scan, tol", [(1100.0, 2e-5), (1587.3, 1e-8)])
 def test_old_vfd_prediction_is_truncated_alias_series(vfd, scan, tol):
-    # vfd.evaluate.predicted_rms sums the continuous triangle's first 2000 N + 200 odd
+    # vfd's former predicted_rms (above) sums the continuous triangle's first 2000 N + 200 odd
     # harmonics folded into [0, pi].  At N = 500/11 the aliases of each of the 125 bins are
     # coherent and their truncated tail is O(1/K) of a high bin's amplitude: the old value is
     # 1.2e-5 (FDFRC) / 3e-7 (RC) low, shrinking 10x for 10x more harmonics.  At N = 500000/15873
@@ -143,7 +160,7 @@ def test_old_vfd_prediction_is_truncated_alias_series(vfd, scan, tol):
     p, q = sample_period(FS, scan)
     new = periodic_steady_state(loop.sensitivity, triangle(RANGE, scan, FS, q), fs_hz=FS,
                                 scan_hz=scan, range_=RANGE)
-    old = 100 * predicted_rms(loop.sensitivity, RANGE, FS / scan) / RANGE
+    old = 100 * _old_vfd_series_rms(loop.sensitivity, RANGE, FS / scan) / RANGE
     assert abs(old / new.e_rms_pct - 1.0) < tol
     assert old <= new.e_rms_pct  # truncation only removes alias content here
 

@@ -26,7 +26,8 @@ def test_agrees_with_vfd_fir_response(n1):
     # N = 45.45 at 1100 Hz) convolved with a 3-tap q, and random taps
     lif = np.convolve(vfd_schemes.lagrange_taps(0.45, 3), [0.25, 0.5, 0.25])
     for taps in (lif, RNG.standard_normal(31)):
-        old = vfd_schemes.fir_response(taps, n1, W)
+        # the former vfd.schemes.fir_response(taps, n1, omega), now removed
+        old = np.exp(-1j * np.outer(W, np.arange(n1, n1 + taps.size))) @ taps
         new = fir_response(taps, W, first_index=n1)
         assert new.shape == old.shape == (W.size,)
         np.testing.assert_allclose(new, old, rtol=0, atol=1e-12)

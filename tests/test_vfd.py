@@ -14,10 +14,13 @@ import numpy as np
 import pytest
 
 from synth import ProblemError, load_problem, synthesize
+from synth.harness import periodic_steady_state, sample_period, small_gain, triangle
+from synth.harness.signals import triangle_harmonics
 from synth.problem import read_toml
 from synth.tasks import vfd
+from synth.tasks.contract import recertify
 from synth.tasks.vfd import schemes, wls
-from synth.tasks.vfd.evaluate import predicted_rms, triangle_lines
+from synth.tasks.vfd.evaluate import evaluate_scan
 
 ROOT = Path(__file__).resolve().parents[1]
 PAPER = ROOT / "problems" / "fractional_rc.toml"
@@ -88,7 +91,7 @@ def test_design_methods_and_json_keys(problem):
         other = synthesize(problem, method=method, evaluate=False)
         assert other.status == "optimal" and other.certificate.passed
         assert other.objective >= d.objective * (1 - 1e-9)
-    assert vfd.certify(problem, v).passed  # `synth check` on the stored values
+    assert recertify(vfd, problem, v).passed  # `synth check` on the stored values
 
 
 def test_vfd_invariants(problem):
@@ -152,15 +155,55 @@ def test_simulation_agrees_with_prediction(sweep):
             assert abs(v["e_rms_pct"] / v["e_rms_pct_predicted"] - 1) < 0.02, (row["N"], name)
 
 
-def test_triangle_lines_fold_aliases():
-    # N = 8 (even): the folded lines equal the closed form of the sampled triangle
-    # (harness triangle_harmonics, period_samples = 8): 0.853553, 0.146447 for range 2;
-    # 2e-5: the aliases beyond the 16200 harmonics kept (~ 0.81 / (8 * 16200) = 6e-6).
-    w, c = triangle_lines(2.0, 8.0)
-    assert np.allclose(np.abs(c[:2]), [0.853553, 0.146447], atol=2e-5)
-    # Parseval: the lines carry the power of the sampled triangle (range^2/12 for N = 4 k).
-    assert np.isclose(predicted_rms(lambda om: np.ones_like(om), 2.0, 8.0) ** 2,
-                      np.mean(np.array([0, .5, 1, .5, 0, -.5, -1, -.5]) ** 2), rtol=1e-4)
+def test_prediction_is_the_sampled_triangle_through_s(problem):
+    # N = 8 (6250 Hz at 50 kHz): the sampled triangle [0, .5, 1, .5, 0, -.5, -1, -.5] (range 2)
+    # has two lines, 0.853553 and 0.146447 at w0 and 3 w0 (harness triangle_harmonics,
+    # period_samples = 8: 8A/(N^2 sin^2(pi k/N))), so the exact steady state of every scheme is
+    # sqrt(sum |S|^2 |c_k|^2 / 2) (seed 000 eq. 28); 1e-10: FFT round-off against e_rms ~ 1e-3
+    st = vfd.setup(problem.spec)
+    G = wls.g_closed_form(problem.spec.filter)
+    ev = {"range_um": 2.0, "periods": 20, "steady_periods": 10}
+    row = evaluate_scan(st, G, 6250.0, ev, simulate_time=False)
+    c = triangle_harmonics(2.0, 2, period_samples=8).magnitudes
+    assert np.allclose(c, [0.853553, 0.146447], atol=1e-6)
+    for name, v in row["schemes"].items():
+        filt = None if name == "PI" else schemes.scheme_filter(
+            name, 8.0, q_taps=problem.spec.q_taps, G=G, lagrange_order=3)
+        s = np.abs(st.plugin_loop(filt).sensitivity(2 * np.pi / 8 * np.array([1.0, 3.0])))
+        expected = 100 * np.sqrt(np.sum((s * c) ** 2) / 2) / 2.0
+        assert v["e_rms_pct_predicted"] == pytest.approx(expected, rel=1e-10), name
+        assert v["e_rms_pct"] == v["e_rms_pct_predicted"] and v["e_max_pct"] is None
+
+
+def test_prediction_is_periodic_steady_state(sweep, problem):
+    # The Table II prediction is harness.periodic_steady_state over the whole sample period
+    # (1100 Hz: N = 500/11, p = 500 samples, q = 11 periods), S the scheme loop's sensitivity.
+    st = sweep.artifacts["setup"]
+    p, q = sample_period(50e3, 1100.0)
+    assert (p, q) == (500, 11)
+    r = triangle(2.5, 1100.0, 50e3, q)
+    filt = schemes.scheme_filter("FDFRC", 50e3 / 1100.0, q_taps=problem.spec.q_taps,
+                                 G=sweep.values["G"])
+    ss = periodic_steady_state(st.plugin_loop(filt).sensitivity, r, fs_hz=50e3, scan_hz=1100.0,
+                               range_=2.5)
+    got = _by_hz(sweep)[1100.0]["schemes"]["FDFRC"]["e_rms_pct_predicted"]
+    assert got == ss.e_rms_pct
+    # the exact value (the truncated series of the former prediction gave 0.274419)
+    assert got == pytest.approx(0.274422, abs=1e-6)
+
+
+def test_small_gain_is_the_harness_special_case(sweep, problem):
+    # LoopSetup.small_gain = |F| |1 - kc z^m C_i T| (eq. 21) is harness.small_gain of the
+    # scheme loop; the per-scan small_gain_max of the sweep is its maximum on 801 points.
+    st = sweep.artifacts["setup"]
+    w = np.linspace(0, np.pi, 801)
+    for name in ("RC", "LIFRC", "FDFRC"):
+        filt = schemes.scheme_filter(name, 50e3 / 1100.0, q_taps=problem.spec.q_taps,
+                                     G=sweep.values["G"])
+        np.testing.assert_allclose(st.small_gain(filt, w), small_gain(st.plugin_loop(filt), w),
+                                   rtol=0, atol=1e-9)
+        assert _by_hz(sweep)[1100.0]["schemes"][name]["small_gain_max"] == \
+            float(np.max(st.small_gain(filt, w)))
 
 
 # -- constrained and beyond-the-paper designs --------------------------------------------------
@@ -227,11 +270,73 @@ def test_bad_filter_tables(changes, match):
         load_problem(_raw(**changes))
 
 
+def test_scan_without_a_sample_period_is_a_problem_error():
+    # the exact steady state runs over the sample period p of fs/f = p/q (harness
+    # sample_period): a rate whose p exceeds 2**22 samples is refused when the file is read
+    raw = copy.deepcopy(read_toml(PAPER))
+    raw["evaluation"]["scan_hz"] = [1100.0, 1234.5678901]
+    with pytest.raises(ProblemError, match=r"evaluation\.scan_hz: 1234\.5678901 Hz has no "
+                                           r"sample period"):
+        load_problem(raw)
+
+
 def test_bad_options(problem):
     with pytest.raises(TypeError, match="unexpected option"):
         synthesize(problem, evaluate=False, wieght=3)
     with pytest.raises(ValueError, match="need method='cvxpy'"):
         synthesize(problem, method="closed_form", max_gain=1.0, evaluate=False)
+
+
+@pytest.mark.parametrize("options, match", [
+    ({"max_gain": 0.0}, r"max_gain: expected a positive number, got 0\.0"),
+    ({"max_gain": "1"}, r"max_gain: expected a positive number"),
+    ({"small_gain_margin": 1.0}, r"small_gain_margin: expected a number in \[0, 1\)"),
+    ({"objective": "l1"}, r"objective: expected one of \('wls', 'minimax'\)"),
+    ({"simulate": "yes"}, r"simulate: expected a bool"),
+    ({"scans": []}, r"scans: expected a non-empty list"),
+    ({"scans": [30e3]}, r"scans: expected .* in \(0, 25000\) Hz"),
+    ({"scans": [1234.5678901]}, r"scans: 1234\.5678901 Hz has no sample period .*max_samples"),
+])
+def test_setup_validates_options(problem, options, match):
+    # every option is checked before a solve, and the message names it
+    with pytest.raises(ValueError, match=match):
+        vfd.setup(problem.spec, **options)
+
+
+def test_setup_applies_options(problem):
+    st = vfd.setup(problem.spec, max_gain=1.0, objective="minimax", simulate=False,
+                   scans=[1100.0])
+    assert st.spec.filter.max_gain == 1.0 and st.spec.filter.objective == "minimax"
+    assert st.simulate is False and st.scans == (1100.0,)
+    base = vfd.setup(problem.spec)
+    assert base.spec.filter == problem.spec.filter and base.simulate is None
+    # the baseline check comes from contract.baseline_loop: a pole check, no grid
+    assert base.baseline_check.name == "baseline_stability"
+    assert base.baseline_check.grid_points == 0 and base.baseline_check.passed
+
+
+def test_certificate_reads_bounds_from_values(problem):
+    # `synth check` builds the setup without options: the bounds a constrained design promised
+    # come from its stored values.  The WLS design has max |F| = 1.019 (design notes), so a
+    # stored bound of 1.1 passes and one of 1.0 fails.
+    v = synthesize(problem, evaluate=False).to_dict()["design"]
+    plain = recertify(vfd, problem, v)
+    assert "max_gain" not in [c.name for c in plain.checks]
+    for bound, passed in ((1.1, True), (1.0, False)):
+        cert = recertify(vfd, problem, {**v, "max_gain_bound": bound, "small_gain_margin": 0.1})
+        assert cert["max_gain"].passed is passed
+        assert cert["max_gain"].bound == pytest.approx(bound + 1e-6, rel=1e-15)
+        # eq. (21) of the paper design is 0.880 <= 1 - 0.1
+        assert cert["small_gain_margin"].passed
+
+
+def test_certificate_of_a_failed_design(problem):
+    # values without G (a failed solve): the checks that do not need G remain
+    v = synthesize(problem, evaluate=False).to_dict()["design"]
+    cert = vfd.certificate(vfd.setup(problem.spec), {**v, "G": None, "max_gain_bound": 1.0})
+    assert [c.name for c in cert.checks] == ["baseline_stability", "small_gain_LIFRC",
+                                             "small_gain_RC", "kc_range"]
+    assert cert.passed
 
 
 def test_unstable_baseline_is_a_problem_error():

@@ -104,11 +104,12 @@ def _scans(scans, fs_hz: float):
             or np.any(f <= 0) or np.any(f >= fs_hz / 2):
         raise ValueError(f"scans: expected a non-empty list of scan frequencies in (0, "
                          f"{fs_hz / 2:g}) Hz, got {scans!r}")
-    for x in f:
+    for x in f.tolist():
         try:
-            sample_period(fs_hz, float(x))
+            sample_period(fs_hz, x)
         except ValueError as exc:  # the exact steady state needs a finite sample period
-            raise ValueError(f"scans: {x!r} Hz: {exc}") from None
+            raise ValueError(f"scans: {x!r} Hz has no sample period for the exact steady "
+                             f"state ({exc})") from None
     return f.tolist()
 
 

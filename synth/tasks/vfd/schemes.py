@@ -169,8 +169,8 @@ class LoopSetup:
         self.scans = None if scans is None else tuple(float(f) for f in scans)
         self.controller_tf = pi_controller(spec.kp, spec.ki, spec.fs_hz)
         self.baseline, self.baseline_check = baseline_loop(spec.plant, self.controller_tf)
-        model = require_model(spec.plant,
-                              needed_for="the ZPETC inverse of the closed loop (seed 000 eq. 17-18)")
+        model = require_model(
+            spec.plant, needed_for="the ZPETC inverse of the closed loop (seed 000 eq. 17-18)")
         self.closed_loop = feedback(model, self.controller_tf)
         self.inverse = zpetc(self.closed_loop, normalisation="beta")
 

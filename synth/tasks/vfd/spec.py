@@ -185,6 +185,7 @@ def parse_spec(r: Reader) -> VFDSpec:
             try:
                 sample_period(plant.fs_hz, f)  # the exact steady state needs one
             except ValueError as exc:
-                raise ev.error("scan_hz", f"{f!r} Hz: {exc}") from None
+                raise ev.error("scan_hz", f"{f!r} Hz has no sample period for the exact "
+                                          f"steady state ({exc})") from None
         ev.finish()
     return VFDSpec(plant, kp, ki, kc, q, m_lag, filt, evaluation)
