@@ -17,8 +17,11 @@ Methods
 ``"paper"``
     Eq. (16) as printed, with explicit inverses (kept for comparison).
 
-Options (``OPTIONS``; the first three override the ``[filter]`` keys of the problem file)
---------------------------------------------------------------------------------------
+Options
+-------
+:data:`OPTIONS`, passed to :func:`setup`; the first three override the ``[filter]`` keys of
+the problem file, the last two its ``[evaluation]`` keys.
+
 ``max_gain`` (float) -- ``|F| <= max_gain`` on the verification grid.
 ``small_gain_margin`` (float) -- eq. (21) as a constraint with margin ``eps``.
 ``objective`` ({"wls", "minimax"}).
