@@ -16,14 +16,26 @@ import numpy as np
 import pytest
 
 import synth
-from synth.harness.metrics import periodic_spectrum, predicted_steady_state_rms
+from synth.harness import PluginLoop
+from synth.harness.metrics import periodic_steady_state, sample_period
 from synth.harness.signals import modified_triangle
+from synth.harness.stages import Stage
+from synth.harness.statespace import pi_state_space
+from synth.lti import ContinuousTF
 from synth.problem import load_problem
 from synth.tasks.continuous_rc import core
 from synth.tasks.continuous_rc.damping import tune_law
 from synth.tasks.continuous_rc.delay import bbd_clock_hz, optimal_delta
-from synth.tasks.continuous_rc.digital import delay_split, thiran
+from synth.tasks.continuous_rc.digital import (
+    analog_chain,
+    delay_split,
+    digital_loop,
+    dsp_plant,
+    thiran,
+    tustin,
+)
 from synth.tasks.continuous_rc.rcfit import dense_scalar_kT, fit_wt, inner_socp, jt_curve
+from synth.tasks.contract import recertify
 
 ROOT = Path(__file__).resolve().parents[1] / "problems"
 PI_FILE = ROOT / "continuous_rc.toml"
@@ -185,7 +197,7 @@ def test_paper_k_T_rows_report_J_T(pi):
 
 def test_certify_round_trip(pi):
     d = json.loads(json.dumps(pi.to_dict()))
-    again = synth.tasks.get_task("continuous_rc").certify(pi.problem, d["design"])
+    again = recertify(synth.tasks.get_task("continuous_rc"), pi.problem, d["design"])
     for c in pi.certificate.checks:
         assert again[c.name].value == pytest.approx(c.value, rel=1e-9)
 
@@ -221,8 +233,7 @@ def test_thiran_allpass_and_group_delay():
     for order, d in [(1, 1.3), (2, 2.2291), (3, 2.7)]:
         b, a = thiran(d, order)
         w = np.linspace(1e-4, 0.5, 50)
-        zi = np.exp(-1j * w)
-        h = np.polyval(b[::-1], zi) / np.polyval(a[::-1], zi)
+        h = Stage.filter(b, a).frequency_response(w)
         assert np.allclose(np.abs(h), 1.0, atol=1e-12)
         gd = -np.gradient(np.unwrap(np.angle(h)), w)
         assert gd[0] == pytest.approx(d, rel=1e-4)
@@ -258,13 +269,16 @@ def test_pi_alone_matches_table5(pi):
 
 
 def test_simulation_matches_frequency_prediction(pi):
-    # design notes (the triangle's steady state): the time simulation and
-    # sum_k |S(e^{jw_k})|^2 |R_k|^2 / 2 must agree
+    # design notes (the triangle's steady state): the time simulation and the exact
+    # periodic steady state of the sampled loop (S on the DFT bins of one sample period)
+    # must agree
     loop = pi.artifacts["loops"][(200.0, 27.0, pi.values["k_T"])]
-    one = modified_triangle(27.0 / 0.9, 200.0, 1e5, 0.9, n_periods=1)
-    om, c = periodic_spectrum(one)
-    pred = predicted_steady_state_rms(loop.sensitivity, c, omega=om)
-    assert _row(pi, 200.0)["rmse_um"] == pytest.approx(pred, rel=1e-3)
+    p, q = sample_period(1e5, 200.0)
+    one = modified_triangle(27.0 / 0.9, 200.0, 1e5, 0.9, n_periods=q)
+    pred = periodic_steady_state(loop.sensitivity, one, fs_hz=1e5, scan_hz=200.0)
+    row = _row(pi, 200.0)
+    assert row["rmse_um"] == pytest.approx(pred.e_rms, rel=1e-3)
+    assert row["me_um"] == pytest.approx(pred.e_max, rel=1e-3)
 
 
 def test_bbd_clock_in_evaluation(pi):
@@ -333,14 +347,9 @@ def test_tustin_filters_match_analog(pi):
     # the DSP filters (Tustin at 100 kHz) follow Q(s), R(s): relative error < 1 % up to
     # omega_Q (bilinear warping, ~(pi f/fs)^2/3 per pole), Q within 1e-2 absolute to 5 kHz
     # (it enters eq. 10 additively; the sampled-loop check below bounds the effect)
-    from synth.lti import ContinuousTF
-    from synth.tasks.continuous_rc.digital import _tustin
-
     def both(name, f):
         tf = ContinuousTF(pi.values[name]["num"], pi.values[name]["den"])
-        b, a = _tustin(tf, 1e5)
-        zi = np.exp(-2j * np.pi * f / 1e5)
-        return (np.polyval(b[::-1], zi) / np.polyval(a[::-1], zi),
+        return (Stage.filter(*tustin(tf, 1e5)).frequency_response(2 * np.pi * f / 1e5),
                 tf.frequency_response(2 * np.pi * f))
 
     f = np.linspace(10.0, 2000.0, 200)
@@ -357,3 +366,52 @@ def test_digital_loop_keeps_rc_stability(pi):
     d = pi.evaluation["digital_rc_stability"]
     assert d["value"] < 1.0
     assert d["value"] == pytest.approx(pi.certificate["rc_stability"].value, abs=0.05)
+
+
+# --- the discrete plant the DSP sees (Sec. 5.2, Fig. 5a) -------------------------------------
+
+def test_dsp_plant_follows_the_continuous_plant(pi):
+    # dsp_plant = ZOH sampling of W_r G W_a at fs (seed 003 Fig. 5a, Table 2 filters)
+    s, fs = pi.problem.spec, 1e5
+    wc = pi.values["omega_c_rad_s"]
+    p = dsp_plant(s.plant, filter_order=s.filter_order, omega_c_rad_s=wc, fs_hz=fs)
+    f = np.linspace(1.0, 20.0, 20)
+    ratio = p.frequency_response(2 * np.pi * f / fs)[:, 0, 0] / s.plant.frequency_response(
+        2 * np.pi * f)
+    # at low frequency the filters (unity DC gain) and the ZOH vanish: the plant G itself,
+    # in modulus, and in phase up to the delay of W_r W_a (2 sqrt(2)/omega_c, eq. 17) and of
+    # the ZOH (T/2)
+    assert np.max(np.abs(np.abs(ratio) - 1)) < 1e-3
+    lag = 2 * np.pi * f * (2 * np.sqrt(2) / wc + 0.5 / fs)
+    assert np.allclose(-np.angle(ratio), lag, rtol=1e-2)
+    assert abs(ratio[0] - 1) < 1e-2
+    # exact sampling of the analog chain: G-bar times the ZOH's half-sample delay, to
+    # O((omega T)^2), well below the harmonics' band (2 kHz)
+    f = np.linspace(1.0, 2000.0, 100)
+    hd = p.frequency_response(2 * np.pi * f / fs)[:, 0, 0]
+    hc = analog_chain(s.plant, s.filter_order, wc).frequency_response(2 * np.pi * f)
+    assert np.max(np.abs(hd / (hc * np.exp(-1j * np.pi * f / fs)) - 1)) < 1e-3
+
+
+def test_dsp_plant_loop_is_the_digital_loop(pi):
+    s, fs = pi.problem.spec, 1e5
+    wc, ki = pi.values["omega_c_rad_s"], pi.values["k_i"]
+    own = PluginLoop(dsp_plant(s.plant, filter_order=s.filter_order, omega_c_rad_s=wc,
+                               fs_hz=fs), pi_state_space(s.kp, ki, fs), fs_hz=fs)
+    ref = digital_loop(analog_chain(s.plant, s.filter_order, wc), s.kp, ki, fs)
+    w = np.linspace(1e-4, np.pi, 300)
+    assert np.allclose(own.sensitivity(w), ref.sensitivity(w), rtol=1e-12, atol=0)
+    assert ref.sensitivity(np.array([1e-6]))[0] == pytest.approx(0.0, abs=1e-3)  # integral
+
+
+def test_measured_plant_is_refused_for_the_time_simulation(pi):
+    # a plant without a model (measured frequency response only) cannot be ZOH-sampled
+    class Measured:
+        fs_hz = None
+        model = None
+
+        def frequency_response(self, omega):
+            return pi.problem.spec.plant.frequency_response(omega)
+
+    with pytest.raises(synth.ProblemError, match="needs a parametric model"):
+        dsp_plant(Measured(), filter_order=2, omega_c_rad_s=1e4, fs_hz=1e5)

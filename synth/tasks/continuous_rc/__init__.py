@@ -22,6 +22,13 @@ Methods
 ``"closed_form"``
     The exhaustive ``(k_T, omega_T)`` grid of Fig. 11, refined by Brent.
 
+Contract
+--------
+``setup(spec)`` (no options) gives the grids (:class:`~.core.CRCSetup`);
+``design(setup, method=, solver=, solver_options=)`` runs steps 1-4 (message
+"the J_T fit (eq. 22) found no solution" when step 2 fails); ``certificate(setup,
+values)``; ``evaluate(setup, values)`` runs step 5 (needs ``[evaluation]``).
+
 Certificate
 -----------
 ``damping_stability``, ``damping_robust_stability`` (eq. 21), ``rc_stability``
@@ -34,68 +41,19 @@ from __future__ import annotations
 import numpy as np
 
 from ...lti import ContinuousTF
-from ...result import Design
-from .core import certificate as _certificate
-from .core import design_values
-from .digital import _tustin
-from .evaluate import evaluate as _evaluate
+from .core import CRCSetup, certificate, design, setup
+from .digital import tustin
+from .evaluate import evaluate
 from .plot import plot
 from .spec import CRCSpec, parse_spec
 
 TASK = "continuous_rc"
 METHODS = ("cvxpy", "closed_form")
+#: The task has no keyword options.
+OPTIONS: dict[str, str] = {}
 
-__all__ = ["TASK", "METHODS", "CRCSpec", "parse_spec", "design", "certify", "plot",
-           "export_tables"]
-
-
-def design(problem, *, method: str = "cvxpy", solver: str = "CLARABEL", solver_options=None,
-           evaluate: bool = True, **options) -> Design:
-    """Design the control law and RC filters of ``problem`` (see the module docstring).
-
-    Parameters
-    ----------
-    problem : synth.problem.Problem
-        A loaded ``continuous_rc`` problem.
-    method : {"cvxpy", "closed_form"}
-    solver : str
-    solver_options : dict, optional
-    evaluate : bool
-        Also simulate (needs an ``[evaluation]`` section).
-
-    Returns
-    -------
-    Design
-        ``values`` holds ``k_i, omega_c_rad_s, k_T, omega_T_rad_s, J_T, delta_s, ...``;
-        ``evaluation`` holds ``tracking`` (Table 5) and ``bbd`` (eq. 27).
-
-    Raises
-    ------
-    TypeError
-        Unknown options.
-    """
-    if options:
-        raise TypeError(f"continuous_rc design: unexpected option(s) {', '.join(sorted(options))}")
-    if method not in METHODS:
-        raise ValueError(f"method: expected one of {', '.join(METHODS)}, got {method!r}")
-    spec = problem.spec
-    values, status, seconds, artifacts = design_values(spec, method=method, solver=solver,
-                                                       solver_options=solver_options)
-    cert = _certificate(spec, values)
-    evaluation = {}
-    if evaluate and values.get("k_T") is not None:
-        evaluation, extra = _evaluate(spec, values)
-        artifacts.update(extra)
-    msg = "" if values.get("k_T") is not None else "the J_T fit (eq. 22) found no solution"
-    return Design(task=TASK, method=method, solver=solver if method == "cvxpy" else None,
-                  status=status, objective=values.get("J_T"), solve_seconds=seconds,
-                  values=values, certificate=cert, problem=problem, evaluation=evaluation,
-                  message=msg, artifacts=artifacts)
-
-
-def certify(problem, values: dict):
-    """Re-evaluate the certificate of stored design ``values`` (``synth check``)."""
-    return _certificate(problem.spec, values)
+__all__ = ["TASK", "METHODS", "OPTIONS", "CRCSetup", "CRCSpec", "parse_spec", "setup",
+           "design", "certificate", "evaluate", "plot", "export_tables"]
 
 
 def export_tables(design_dict: dict):
@@ -115,7 +73,7 @@ def export_tables(design_dict: dict):
     if ev.get("fs_hz") and v.get("Q") and v.get("R"):
         # the DSP's filters: Tustin images at fs, powers of z^-1 (as the harness runs them)
         for name in ("Q", "R"):
-            b, a = _tustin(ContinuousTF(v[name]["num"], v[name]["den"]), ev["fs_hz"])
+            b, a = tustin(ContinuousTF(v[name]["num"], v[name]["den"]), ev["fs_hz"])
             tables[f"{name}d_b"], tables[f"{name}d_a"] = b, a
     meta = {"law": v["law"], "kp": v["kp"], "k_i": v["k_i"],
             "omega_c_rad_s": v["omega_c_rad_s"], "k_T": v["k_T"],

@@ -1,26 +1,75 @@
-"""Orchestration of the ``continuous_rc`` design: tuning, W_T fit, rich R, delay, certificate."""
+"""The steps of the ``continuous_rc`` contract: setup, design (tuning, W_T fit, rich R,
+delay), certificate."""
 
 from __future__ import annotations
 
-import time
+from dataclasses import dataclass
 
 import numpy as np
 
 from ...harness.certify import check_from_values, verification_grid_log
 from ...lti import ContinuousTF, butterworth
 from ...result import Certificate, Check
-from .damping import closed_loop_poles, filter_tf, loop_responses, tune_law
+from ..contract import Solution
+from .damping import closed_loop_poles, loop_responses, tune_law
 from .delay import optimal_delta
+from .digital import analog_chain
 from .rcfit import RCGrid, dense_scalar_kT, fit_wt, r_tf, rich_r_socp
 from .spec import CRCSpec
 
-__all__ = ["certificate", "design_values", "g_bar", "rc_grid"]
+__all__ = ["CRCSetup", "certificate", "design", "design_grid", "g_bar", "rc_grid", "setup"]
+
+#: :attr:`Solution.message` when the J_T fit fails.
+NO_FIT = "the J_T fit (eq. 22) found no solution"
+
+
+@dataclass(frozen=True)
+class CRCSetup:
+    """What the design and the certificate of a ``continuous_rc`` problem start from.
+
+    The law ``(k_i, omega_c)`` is itself designed (eq. 20), so there is no fixed baseline
+    loop to check here: its stability is the ``damping_stability`` check.
+
+    Attributes
+    ----------
+    spec : CRCSpec
+    design_omega_rad_s : ndarray
+        The log grid of eq. (22) (``band_hz``, ``design_points``).
+    verification_omega_rad_s : ndarray
+        The certificate's grid, 8x denser.
+    """
+
+    spec: CRCSpec
+    design_omega_rad_s: np.ndarray
+    verification_omega_rad_s: np.ndarray
+
+    @property
+    def plant(self):
+        """The continuous stage ``G(s)`` (:class:`synth.plant.Plant`)."""
+        return self.spec.plant
+
+
+def setup(spec: CRCSpec) -> CRCSetup:
+    """The grids of ``spec`` (the task has no options; bad input fails in ``parse_spec``).
+
+    Examples
+    --------
+    >>> from synth.problem import load_problem
+    >>> from pathlib import Path
+    >>> import synth
+    >>> root = Path(synth.__file__).resolve().parents[1]
+    >>> st = setup(load_problem(root / "problems" / "continuous_rc.toml").spec)
+    >>> st.verification_omega_rad_s.size == 8 * (st.design_omega_rad_s.size - 1) + 1
+    True
+    """
+    lo, hi = spec.band_hz
+    return CRCSetup(spec, design_grid(spec),
+                    verification_grid_log(2 * np.pi * lo, 2 * np.pi * hi, spec.design_points))
 
 
 def g_bar(spec: CRCSpec, omega_c_rad_s: float) -> ContinuousTF:
-    """``G-bar = W_r G W_a`` (eq. 6)."""
-    w = filter_tf(spec.filter_order, omega_c_rad_s)
-    return w * spec.plant * w
+    """``G-bar = W_r G W_a`` (eq. 6) of ``spec``'s plant and filters (:func:`.analog_chain`)."""
+    return analog_chain(spec.plant, spec.filter_order, omega_c_rad_s)
 
 
 def rc_grid(spec: CRCSpec, k_i: float, omega_c_rad_s: float, omega_rad_s,
@@ -42,13 +91,30 @@ def _tf_dict(tf: ContinuousTF) -> dict:
     return {"num": tf.num, "den": tf.den}
 
 
-def design_values(spec: CRCSpec, *, method: str, solver: str, solver_options=None):
-    """Run every design step; returns ``(values, status, seconds, artifacts)``."""
-    t0 = time.perf_counter()
+def design(setup: CRCSetup, *, method: str = "cvxpy", solver: str = "CLARABEL",
+           solver_options=None) -> Solution:
+    """Run every design step of the module docstring of :mod:`synth.tasks.continuous_rc`.
+
+    Parameters
+    ----------
+    setup : CRCSetup
+    method : {"cvxpy", "closed_form"}
+        The inner problem of the ``W_T`` fit (eq. 22): SOCP or dense search.
+    solver : str
+    solver_options : dict, optional
+
+    Returns
+    -------
+    Solution
+        ``values`` holds ``k_i, omega_c_rad_s, k_T, omega_T_rad_s, J_T, Q, R, W_T,
+        delta_s, ...`` (``k_T`` and the filters ``None`` when the fit failed); the
+        objective is ``J_T``; ``artifacts`` ``tuning``, ``fit``, ``grid``.
+    """
+    spec = setup.spec
     tun = tune_law(spec.plant, spec.law, spec.kp, spec.filter_order, ki_range=spec.ki_range,
                    cutoff_range_hz=spec.cutoff_range_hz, grid=spec.tuning_grid,
                    l2_max_hz=spec.l2_max_hz, l2_points=spec.l2_points)
-    w = design_grid(spec)
+    w = setup.design_omega_rad_s
     grid = rc_grid(spec, tun.ki, tun.omega_c_rad_s, w)
     fit = fit_wt(grid, omega_T_range_hz=spec.omega_T_range_hz, k_T_range=spec.k_T_range,
                  omega_T_points=spec.omega_T_grid, method=method, k_T_points=spec.k_T_grid,
@@ -108,17 +174,21 @@ def design_values(spec: CRCSpec, *, method: str, solver: str, solver_options=Non
                                                h=spec.delay_h)}
         for f in spec.delay_scan_hz]
     values["design_grid_points"] = int(w.size)
-    return values, status, time.perf_counter() - t0, artifacts
+    return Solution(values=values, status=status, objective=values.get("J_T"),
+                    message="" if values.get("k_T") is not None else NO_FIT,
+                    artifacts=artifacts)
 
 
-def certificate(spec: CRCSpec, values: dict) -> Certificate:
+def certificate(setup: CRCSetup, values: dict) -> Certificate:
     """Checks of eq. (10), (14) and (21) on a log grid 8x denser than the design grid.
 
     Also the closed-loop stability of ``T-bar`` (the constraint of eq. 20) as
-    ``damping_stability``: largest real part of its poles (rad/s), bound 0.
+    ``damping_stability``: largest real part of its poles (rad/s), bound 0.  Everything
+    designed is read from ``values`` (plain JSON types are fine); without a ``k_T`` (a
+    failed fit) only the checks of the law are made.
     """
-    lo, hi = spec.band_hz
-    w = verification_grid_log(2 * np.pi * lo, 2 * np.pi * hi, spec.design_points)
+    spec = setup.spec
+    w = setup.verification_omega_rad_s
     f = w / (2 * np.pi)
     ki, wc = float(values["k_i"]), float(values["omega_c_rad_s"])
     grid = rc_grid(spec, ki, wc, w, float(values["omega_Q_rad_s"]))

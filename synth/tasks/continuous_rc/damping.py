@@ -5,6 +5,10 @@ filters ``W_a = W_r`` (second-order Butterworth, eq. 17, or first-order, eq. 18)
 ``G-bar = W_r G W_a`` and ``T-bar = C G-bar/(1 + C G-bar)``, ``S-bar = 1 - T-bar``
 (eq. 8).  ``(k_i, omega_c)`` minimise ``J_C = || 1 - |T-bar| ||_2`` (eq. 20) subject
 to closed-loop stability.
+
+The plant is read through its frequency response (:mod:`synth.plant`); only the
+closed-loop poles (the stability constraint of eq. 20) need its polynomials, asked for
+through :func:`synth.plant.require_model`.
 """
 
 from __future__ import annotations
@@ -15,6 +19,7 @@ import numpy as np
 from scipy import optimize
 
 from ...lti import ContinuousTF, butterworth
+from ...plant import require_model
 
 __all__ = ["LawTuning", "closed_loop_poles", "filter_tf", "law_tf", "loop_responses",
            "jc_cost", "tune_law"]
@@ -40,20 +45,20 @@ def law_tf(law: str, kp: float, ki: float) -> ContinuousTF:
     raise ValueError(f"law: expected 'PI' or 'I', got {law!r}")
 
 
-def _open_loop(plant: ContinuousTF, law: str, kp: float, ki: float, order: int,
-               cutoff_rad_s: float) -> ContinuousTF:
-    w = filter_tf(order, cutoff_rad_s)
-    return law_tf(law, kp, ki) * w * plant * w
-
-
 def closed_loop_poles(plant, law, kp, ki, order, cutoff_rad_s) -> np.ndarray:
-    """Poles of ``T-bar``: roots of ``den(L) + num(L)`` with ``L = C W_r G W_a``."""
-    ol = _open_loop(plant, law, kp, ki, order, cutoff_rad_s)
+    """Poles of ``T-bar``: roots of ``den(L) + num(L)`` with ``L = C W_r G W_a``.
+
+    Needs the plant's model (:func:`synth.plant.require_model`).
+    """
+    model = require_model(plant, needed_for="the closed-loop poles of T-bar (the stability "
+                                            "constraint of seed 003 eq. 20)")
+    w = filter_tf(order, cutoff_rad_s)
+    ol = law_tf(law, kp, ki) * w * model * w
     return np.roots(np.polyadd(ol.den, ol.num))
 
 
 def loop_responses(plant, law, kp, ki, order, cutoff_rad_s, omega_rad_s):
-    """``(T-bar, S-bar)`` on a grid (rad/s), eq. (8).
+    """``(T-bar, S-bar)`` on a grid (rad/s), eq. (8), from ``plant.frequency_response``.
 
     Examples
     --------
@@ -66,7 +71,8 @@ def loop_responses(plant, law, kp, ki, order, cutoff_rad_s, omega_rad_s):
     (1.0, True)
     """
     w = np.asarray(omega_rad_s, dtype=float)
-    ol = _open_loop(plant, law, kp, ki, order, cutoff_rad_s).frequency_response(w)
+    wf = filter_tf(order, cutoff_rad_s).frequency_response(w)
+    ol = law_tf(law, kp, ki).frequency_response(w) * wf * plant.frequency_response(w) * wf
     return ol / (1.0 + ol), 1.0 / (1.0 + ol)
 
 
@@ -121,7 +127,8 @@ def tune_law(plant, law, kp, order, *, ki_range, cutoff_range_hz, grid=(31, 31),
 
     Parameters
     ----------
-    plant : ContinuousTF
+    plant : synth.plant.Plant
+        Continuous; its model is required (the closed-loop poles).
     law : {"PI", "I"}
     kp : float
     order : int

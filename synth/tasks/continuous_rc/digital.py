@@ -15,9 +15,16 @@ harness chain as two stages sharing the delay ``tilde_tau fs = D + d``
     v = e + z^-D (Q_d A_d) v        Stage.loop(Q_d A_d, delay=D)
     w = z^-D (R_d A_d) v            Stage.filter(R_d A_d, delay=D)
 
-``Q_d``, ``R_d`` are bilinear (Tustin) images of ``Q(s)`` and ``R(s)``: at
-``fs = 100 kHz`` their phase at the harmonics (<= 2 kHz) matches the analog
-filters that ``delta*`` was tuned for.
+``Q_d``, ``R_d`` are bilinear (Tustin) images of ``Q(s)`` and ``R(s)``
+(:func:`tustin`): at ``fs = 100 kHz`` their phase at the harmonics (<= 2 kHz) matches
+the analog filters that ``delta*`` was tuned for.
+
+Entry points for another task (e.g. ``compose``) with a continuous plant:
+:func:`analog_chain` (``G-bar`` from the plant and its filters), :func:`dsp_plant` (the
+discrete plant the DSP sees at ``fs``), :func:`digital_loop` (the sampled loop with the
+RC of eq. 5), :func:`tustin`, :func:`thiran` and :func:`delay_split`.  The plant's
+polynomials are needed only here (the ZOH sampling of the time simulation), so they are
+asked for through :func:`synth.plant.require_model`.
 """
 
 from __future__ import annotations
@@ -28,15 +35,18 @@ import control
 import numpy as np
 from scipy import signal
 
-from ...harness.metrics import steady_state_window
+from ...harness.metrics import tracking_errors
 from ...harness.plugin_loop import PluginLoop
 from ...harness.signals import modified_triangle
 from ...harness.simulate import simulate
 from ...harness.stages import Stage
 from ...harness.statespace import StateSpace, pi_state_space
 from ...lti import ContinuousTF
+from ...plant import require_model
+from .damping import filter_tf
 
-__all__ = ["digital_loop", "delay_split", "run_scan", "thiran", "zoh_plant"]
+__all__ = ["analog_chain", "digital_loop", "delay_split", "dsp_plant", "run_scan", "thiran",
+           "tustin", "zoh_plant"]
 
 
 def thiran(d: float, order: int) -> tuple[np.ndarray, np.ndarray]:
@@ -80,29 +90,119 @@ def delay_split(total_samples: float, order: int) -> tuple[int, float]:
     return big, float(total_samples - big)
 
 
-def zoh_plant(g_bar: ContinuousTF, fs_hz: float) -> StateSpace:
-    """Exact (ZOH) sampling of ``G-bar = W_r G W_a`` as a state space (D = 0)."""
-    ss = control.tf2ss(control.tf(g_bar.num, g_bar.den))
+def analog_chain(plant, filter_order: int, omega_c_rad_s: float) -> ContinuousTF:
+    """``G-bar = W_r G W_a`` (eq. 6): the plant between its reconstruction and
+    anti-aliasing filters (``W_a = W_r``, :func:`~.damping.filter_tf`), as polynomials.
+
+    Parameters
+    ----------
+    plant : synth.plant.Plant
+        The continuous stage ``G(s)``; its model is required (polynomials).
+    filter_order : int
+        2 (eq. 17) or 1 (eq. 18).
+    omega_c_rad_s : float
+        Cutoff of both filters.
+
+    Examples
+    --------
+    >>> g = ContinuousTF([2.17e6], [1.0, 144.0, 1.96e7])     # seed 003 Table 1
+    >>> gb = analog_chain(g, 1, 2 * np.pi * 495.0)
+    >>> gb.relative_degree, round(gb.dcgain() / g.dcgain(), 12)
+    (4, 1.0)
+    """
+    model = require_model(plant, needed_for="the sampled analog chain W_r G W_a of the digital "
+                                            "implementation (seed 003 Sec. 5.2)")
+    w = filter_tf(filter_order, omega_c_rad_s)
+    return w * model * w
+
+
+def zoh_plant(g_bar, fs_hz: float) -> StateSpace:
+    """Exact (ZOH) sampling of ``G-bar = W_r G W_a`` as a state space (D = 0).
+
+    Parameters
+    ----------
+    g_bar : synth.plant.Plant
+        The continuous analog chain (:func:`analog_chain`); its model is required.
+    fs_hz : float
+    """
+    model = require_model(g_bar, needed_for="the ZOH sampling of the digital implementation "
+                                            "(seed 003 Sec. 5.2)", key="plant")
+    ss = control.tf2ss(control.tf(model.num, model.den))
     d = control.c2d(ss, 1.0 / fs_hz, method="zoh")
     return StateSpace(np.asarray(d.A), np.asarray(d.B), np.asarray(d.C), np.zeros((1, 1)))
 
 
-def _tustin(tf: ContinuousTF, fs_hz: float) -> tuple[np.ndarray, np.ndarray]:
-    b, a = signal.bilinear(tf.num, tf.den, fs=fs_hz)
+def dsp_plant(plant, *, filter_order: int, omega_c_rad_s: float, fs_hz: float) -> StateSpace:
+    """The discrete plant the DSP sees at ``fs``: ``W_r G W_a`` sampled by ZOH (Fig. 5a).
+
+    From the DAC sample ``u[k]`` (held) to the ADC sample ``y_m[k] = (W_a y)(k T_s)``.
+
+    Parameters
+    ----------
+    plant : synth.plant.Plant
+        The continuous stage ``G(s)`` (its model is required).
+    filter_order : int
+        Order of ``W_a = W_r`` (2: eq. 17, 1: eq. 18).
+    omega_c_rad_s : float
+        Their cutoff (the tuned ``omega_c``, Table 2).
+    fs_hz : float
+
+    Returns
+    -------
+    synth.harness.statespace.StateSpace
+        Discrete, ``D = 0``; its frequency response is in rad/sample.
+
+    Examples
+    --------
+    Well below the filters' cutoff it follows ``G`` (seed 003 Table 1, PI filters of
+    Table 2), here at 0.1 Hz:
+
+    >>> g = ContinuousTF([2.17e6], [1.0, 144.0, 1.96e7])
+    >>> p = dsp_plant(g, filter_order=2, omega_c_rad_s=2 * np.pi * 744.0, fs_hz=1e5)
+    >>> h = p.frequency_response([2 * np.pi * 0.1 / 1e5])[0, 0, 0]
+    >>> bool(abs(h / g.frequency_response(2 * np.pi * 0.1) - 1) < 1e-3)
+    True
+    """
+    return zoh_plant(analog_chain(plant, filter_order, omega_c_rad_s), fs_hz)
+
+
+def tustin(system, fs_hz: float) -> tuple[np.ndarray, np.ndarray]:
+    """The bilinear (Tustin) image of a continuous filter at ``fs_hz``.
+
+    Parameters
+    ----------
+    system : ContinuousTF
+        A proper filter designed by the task (``Q``, ``R``, ``W_T``).
+    fs_hz : float
+
+    Returns
+    -------
+    (b, a) : ndarray
+        Equal-length coefficients in powers of ``z^-1`` with ``a[0] = 1`` (as
+        :class:`~synth.harness.stages.Stage` runs them).
+
+    Examples
+    --------
+    >>> b, a = tustin(ContinuousTF([1.0], [1.0, 1.0]), 2.0)     # 1/(s+1), s = 4 (z-1)/(z+1)
+    >>> b.tolist(), a.tolist()
+    ([0.2, 0.2], [1.0, -0.6])
+    """
+    b, a = signal.bilinear(system.num, system.den, fs=fs_hz)
     b = np.atleast_1d(b) / a[0]
     a = np.atleast_1d(a) / a[0]
     n = max(b.size, a.size)  # equal length: z and z^-1 conventions coincide
     return np.pad(b, (n - b.size, 0)), np.pad(a, (n - a.size, 0))
 
 
-def digital_loop(g_bar: ContinuousTF, kp: float, ki: float, fs_hz: float, *, q=None, r=None,
-               total_delay_s: float | None = None, thiran_order: int = 2) -> PluginLoop:
+def digital_loop(g_bar, kp: float, ki: float, fs_hz: float, *, q=None, r=None,
+                 total_delay_s: float | None = None, thiran_order: int = 2) -> PluginLoop:
     """The sampled loop of Fig. 5a, with the RC of eq. (5) when ``q``, ``r`` are given.
 
     Parameters
     ----------
     g_bar : ContinuousTF
-        ``W_r G W_a`` (sampled by ZOH).
+        ``W_r G W_a`` (:func:`analog_chain`), sampled by ZOH (:func:`zoh_plant`; the
+        plant of the loop is :func:`dsp_plant`).
     kp, ki : float
         ``C(z) = kp + ki Ts/(z - 1)`` (``kp = 0``: the I law).
     fs_hz : float
@@ -111,6 +211,12 @@ def digital_loop(g_bar: ContinuousTF, kp: float, ki: float, fs_hz: float, *, q=N
     total_delay_s : float, optional
         ``tilde_tau_p = tau_p - delta`` (needed with ``q``, ``r``).
     thiran_order : int
+        Order of the Thiran all-pass of the fractional delay (:func:`thiran`).
+
+    Returns
+    -------
+    synth.harness.PluginLoop
+        Sampled at ``fs_hz``; the RC (when given) injected at the reference.
     """
     plant = zoh_plant(g_bar, fs_hz)
     ctrl = pi_state_space(kp, ki, fs_hz)
@@ -120,8 +226,8 @@ def digital_loop(g_bar: ContinuousTF, kp: float, ki: float, fs_hz: float, *, q=N
         raise ValueError("r, total_delay_s: expected both with q")
     big, frac = delay_split(total_delay_s * fs_hz, thiran_order)
     tb, ta = thiran(frac, thiran_order)
-    qb, qa = _tustin(q, fs_hz)
-    rb, ra = _tustin(r, fs_hz)
+    qb, qa = tustin(q, fs_hz)
+    rb, ra = tustin(r, fs_hz)
     stages = [Stage.loop(np.convolve(qb, tb), np.convolve(qa, ta), delay=big),
               Stage.filter(np.convolve(rb, tb), np.convolve(ra, ta), delay=big)]
     return PluginLoop(plant, ctrl, stages, inject="reference", fs_hz=fs_hz)
@@ -145,11 +251,9 @@ def run_scan(loop: PluginLoop, scan_hz: float, linear_range_um: float, h: float,
     if not np.all(np.isfinite(res.e)):
         return {"me_um": None, "rmse_um": None, "me_rel_pct": None, "rmse_rel_pct": None,
                 "samples": int(ref.size), "diverged": True}
-    w = steady_state_window(ref.size, fs / scan_hz, window_periods)
-    e, rw = res.e[w], ref[w]
-    me = float(np.max(np.abs(e)))
-    rmse = float(np.sqrt(np.mean(e ** 2)))
-    return {"me_um": me, "rmse_um": rmse,
-            "me_rel_pct": 100.0 * me / float(np.max(np.abs(rw))),
-            "rmse_rel_pct": 100.0 * rmse / float(np.sqrt(np.mean(rw ** 2))),
+    m = tracking_errors(res.e, ref, period_samples=fs / scan_hz, n_periods=window_periods)
+    rw = ref[m.window]
+    return {"me_um": m.e_max, "rmse_um": m.e_rms,
+            "me_rel_pct": 100.0 * m.e_max / float(np.max(np.abs(rw))),
+            "rmse_rel_pct": 100.0 * m.e_rms / float(np.sqrt(np.mean(rw ** 2))),
             "samples": int(ref.size), "diverged": False}

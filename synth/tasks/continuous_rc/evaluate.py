@@ -5,19 +5,19 @@ from __future__ import annotations
 import numpy as np
 
 from ...harness.certify import verification_grid
+from ...harness.stages import Stage
 from ...lti import ContinuousTF, butterworth
-from .core import design_grid, g_bar, rc_grid
+from .core import CRCSetup, g_bar, rc_grid
 from .delay import bbd_clock_hz, optimal_delta
-from .digital import _tustin, digital_loop, run_scan
+from .digital import digital_loop, run_scan, tustin
 from .rcfit import jt_curve, r_tf
-from .spec import CRCSpec
 
 __all__ = ["evaluate"]
 
 _KEYS = ("me_um", "rmse_um", "me_rel_pct", "rmse_rel_pct")
 
 
-def evaluate(spec: CRCSpec, values: dict) -> tuple[dict, dict]:
+def evaluate(setup: CRCSetup, values: dict) -> tuple[dict, dict]:
     """Simulate PI alone and PI + RC for every scan (Table 5 layout).
 
     Returns ``(evaluation, artifacts)``; ``evaluation["tracking"]`` is a list of
@@ -27,6 +27,7 @@ def evaluate(spec: CRCSpec, values: dict) -> tuple[dict, dict]:
     ``evaluation["bbd"]`` the clock frequency an ``N``-stage BBD needs for
     ``tilde_tau_p = tau_p - delta`` (eq. 27).
     """
+    spec = setup.spec
     ev = spec.evaluation
     if ev is None or values.get("k_T") is None:
         return {}, {}
@@ -40,7 +41,7 @@ def evaluate(spec: CRCSpec, values: dict) -> tuple[dict, dict]:
     k_design = float(values["k_T"])
     runs = [(f, ev["linear_range_um"], None) for f in ev["scan_hz"]]
     runs += [(x["scan_hz"], x["linear_range_um"], x["k_T"]) for x in ev["extra"]]
-    grid = rc_grid(spec, ki, float(values["omega_c_rad_s"]), design_grid(spec), wq)
+    grid = rc_grid(spec, ki, float(values["omega_c_rad_s"]), setup.design_omega_rad_s, wq)
     tracking, bbd, loops, pi_runs = [], [], {}, {}
     for f_p, lin, k_over in runs:
         k_T = k_design if k_over is None else k_over
@@ -109,12 +110,8 @@ def digital_rc_stability(base, q, r, fs_hz: float, n_design: int) -> dict:
     """
     w = verification_grid(n_design)
     t0 = base.baseline_complementary(w)
-    zi = np.exp(-1j * w)
-    resp = {}
-    for name, tf in (("q", q), ("r", r)):
-        b, a = _tustin(tf, fs_hz)
-        resp[name] = np.polyval(b[::-1], zi) / np.polyval(a[::-1], zi)
-    val = np.abs(resp["q"] - t0 * resp["r"])
+    qd, rd = (Stage.filter(*tustin(tf, fs_hz)).frequency_response(w) for tf in (q, r))
+    val = np.abs(qd - t0 * rd)
     i = int(np.argmax(val))
     return {"value": float(val[i]), "bound": 1.0, "worst_frequency_hz": float(w[i] * fs_hz / 2
                                                                               / np.pi),
