@@ -78,7 +78,7 @@ def seed003_loop(quick: bool = False):
     from synth.harness import ColemanHodgdon
     from synth.harness.signals import modified_triangle
     from synth.lti import butterworth
-    from synth.tasks.continuous_rc.core import design_values, g_bar
+    from synth.tasks.continuous_rc.core import design, g_bar, setup
     from synth.tasks.continuous_rc.delay import optimal_delta
     from synth.tasks.continuous_rc.digital import digital_loop
     from synth.tasks.continuous_rc.rcfit import r_tf
@@ -91,7 +91,7 @@ def seed003_loop(quick: bool = False):
             raw["rc"]["design_points"] = 200
 
     spec = _load("continuous_rc.toml", edit).spec
-    values, _, _, _ = design_values(spec, method="closed_form", solver="CLARABEL")
+    values = design(setup(spec), method="closed_form", solver="CLARABEL").values
     ev = spec.evaluation
     fs = ev["fs_hz"]
     f_p, lin, h = 25.0, ev["linear_range_um"], ev["h"]
@@ -101,7 +101,7 @@ def seed003_loop(quick: bool = False):
     delta = optimal_delta(f_p, spec.q_order, wq, linear_range_um=lin, h=h)
     gb = g_bar(spec, float(values["omega_c_rad_s"]))
     loop = digital_loop(gb, spec.kp, float(values["k_i"]), fs, q=q, r=r,
-                      total_delay_s=1.0 / f_p - delta, thiran_order=ev["thiran_order"])
+                        total_delay_s=1.0 / f_p - delta, thiran_order=ev["thiran_order"])
     ref = modified_triangle(lin / h, f_p, fs, h, n_periods=1)
     amp = 0.5 * (lin / h) / abs(gb.dcgain())
     hyst = ColemanHodgdon.default(input_amplitude=amp)

@@ -49,7 +49,7 @@ def evaluate(setup: CRCSetup, values: dict) -> tuple[dict, dict]:
         delta = optimal_delta(f_p, spec.q_order, wq, linear_range_um=lin, h=ev["h"])
         tau = 1.0 / f_p - delta
         loop = digital_loop(gb, kp, ki, fs, q=q, r=r, total_delay_s=tau,
-                          thiran_order=ev["thiran_order"])
+                            thiran_order=ev["thiran_order"])
         periods = max(ev["window_periods"] + 1, int(np.ceil(ev["duration_s"] * f_p)))
         rc = run_scan(loop, f_p, lin, ev["h"], periods=periods,
                       window_periods=ev["window_periods"])
@@ -81,7 +81,7 @@ def evaluate(setup: CRCSetup, values: dict) -> tuple[dict, dict]:
             lin = ev["linear_range_um"]
             delta = optimal_delta(f_p, spec.q_order, wq2, linear_range_um=lin, h=ev["h"])
             loop = digital_loop(gb, kp, ki, fs, q=q2, r=r2, total_delay_s=1.0 / f_p - delta,
-                              thiran_order=ev["thiran_order"])
+                                thiran_order=ev["thiran_order"])
             periods = max(ev["window_periods"] + 1, int(np.ceil(ev["duration_s"] * f_p)))
             rc = run_scan(loop, f_p, lin, ev["h"], periods=periods,
                           window_periods=ev["window_periods"])
