@@ -222,6 +222,24 @@ def test_delta_near_group_delay_at_low_frequency():
     assert d == pytest.approx(3.8637033 / (2 * np.pi * 2000), rel=2e-3)
 
 
+def test_delay_cost_is_the_parseval_sum():
+    # Sec. 4.2.2: J(delta)^2 = tau_p sum_k |1 - Q(j k w_p) e^{j k w_p delta}|^2 |c_k|^2 (as an
+    # rms over one period); the shared exact steady state gives the same number
+    from synth.lti import butterworth
+    from synth.tasks.continuous_rc.delay import delay_cost
+
+    q, f_p, n = butterworth(6, 2 * np.pi * 2000), 100.0, 1024
+    r = modified_triangle(27.0 / 0.9, f_p, f_p * n, 0.9)
+    c = np.fft.rfft(r) / n
+    wgt = np.r_[1.0, np.full(c.size - 2, 2.0), 1.0]
+    wk = 2 * np.pi * f_p * np.arange(c.size)
+    for d in (0.0, 3.0e-4, 3.1e-4):
+        z = 1 - q.frequency_response(wk) * np.exp(1j * wk * d)
+        series = np.sqrt(np.sum(np.abs(z) ** 2 * np.abs(c) ** 2 * wgt))
+        assert delay_cost(d, f_p, q, points=n) == pytest.approx(series, rel=1e-9)
+    assert delay_cost([0.0, 3.0e-4], f_p, q, points=n).shape == (2,)
+
+
 def test_bbd_clock_eq27():
     # eq. (27): tau_p = N / (2 f_cp); N = 1024 (MN3007)
     assert bbd_clock_hz(1 / 50.0, 1024) == pytest.approx(25600.0)

@@ -8,7 +8,9 @@ this is exactly (Parseval)
 
     J(delta)^2 = tau_p * sum_k |1 - Q(j k w_p) e^{j k w_p delta}|^2 |c_k|^2 ,
 
-evaluated here with the harmonics of the sampled modified triangle.
+evaluated here as the exact periodic steady state of ``Z`` on the modified triangle
+sampled with ``points`` samples per period
+(:func:`synth.harness.metrics.periodic_steady_state`, the shared one).
 """
 
 from __future__ import annotations
@@ -16,26 +18,20 @@ from __future__ import annotations
 import numpy as np
 from scipy import optimize
 
+from ...harness.metrics import periodic_steady_state
 from ...harness.signals import modified_triangle
 from ...lti import butterworth
 
 __all__ = ["bbd_clock_hz", "delay_cost", "optimal_delta"]
 
 
-def _spectrum(scan_hz: float, linear_range_um: float, h: float, points: int):
-    """One-sided harmonics ``c_k`` (k = 0..points/2) of one period of the modified triangle."""
-    # fs chosen so that one period is exactly `points` samples
-    r = modified_triangle(linear_range_um / h, scan_hz, scan_hz * points, h, n_periods=1)
-    c = np.fft.rfft(r) / r.size
-    weight = np.full(c.size, 2.0)
-    weight[0] = 1.0
-    if r.size % 2 == 0:
-        weight[-1] = 1.0
-    return np.arange(c.size), np.abs(c) ** 2 * weight
-
-
 def delay_cost(delta_s, scan_hz, q, *, linear_range_um=27.0, h=0.9, points=8192):
     """``J(delta)`` (Sec. 4.2.2) as an rms over one period (um).
+
+    The rms of ``Z r`` in steady state, ``Z(s) = 1 - Q(s) e^{delta s}`` (the advance
+    ``delta`` of the module docstring), for the modified triangle sampled at
+    ``points`` samples per period: :func:`~synth.harness.metrics.periodic_steady_state`
+    with ``Z`` on the bins ``k w_p``.
 
     Parameters
     ----------
@@ -48,13 +44,28 @@ def delay_cost(delta_s, scan_hz, q, *, linear_range_um=27.0, h=0.9, points=8192)
         The modified triangle (Sec. 5.2): ``2 lambda`` and ``h = lambda/alpha``.
     points : int
         Samples per period used for the harmonics.
+
+    Examples
+    --------
+    Without a delay offset, ``Q = 1`` leaves nothing; ``Q = 0`` leaves the reference:
+
+    >>> from synth.lti import ContinuousTF
+    >>> delay_cost(0.0, 25.0, ContinuousTF([1.0], [1.0]), points=64)
+    0.0
+    >>> r = modified_triangle(30.0, 25.0, 25.0 * 64, 0.9)
+    >>> bool(np.isclose(delay_cost(0.0, 25.0, ContinuousTF([0.0], [1.0]), points=64),
+    ...                 np.sqrt(np.mean(r ** 2))))
+    True
     """
-    k, p = _spectrum(scan_hz, linear_range_um, h, points)
-    wk = 2 * np.pi * scan_hz * k
-    qk = q.frequency_response(wk)
+    fs = float(scan_hz) * int(points)
+    r = modified_triangle(linear_range_um / h, scan_hz, fs, h, n_periods=1)
+
+    def z(d):
+        return lambda w: 1.0 - q.frequency_response(w * fs) * np.exp(1j * w * fs * d)
+
     d = np.atleast_1d(np.asarray(delta_s, dtype=float))
-    z = 1.0 - qk[None, :] * np.exp(1j * wk[None, :] * d[:, None])
-    out = np.sqrt(np.sum(np.abs(z) ** 2 * p[None, :], axis=1))
+    out = np.array([periodic_steady_state(z(x), r, fs_hz=fs, scan_hz=scan_hz).e_rms
+                    for x in d])
     return out if np.ndim(delta_s) else float(out[0])
 
 
