@@ -202,6 +202,18 @@ def test_certify_round_trip(pi):
         assert again[c.name].value == pytest.approx(c.value, rel=1e-9)
 
 
+def test_certificate_of_a_failed_fit(pi):
+    # recertify contract: a design whose J_T fit failed (k_T and filters None, as JSON
+    # stores them) still gets the checks of the law (eq. 20 constraint, eq. 21)
+    d = json.loads(json.dumps(pi.to_dict()))["design"]
+    for key in ("k_T", "omega_T_rad_s", "J_T", "Q", "R", "W_T", "rich_R", "rich_wider_q"):
+        d[key] = None
+    cert = recertify(synth.tasks.get_task("continuous_rc"), pi.problem, d)
+    assert [c.name for c in cert.checks] == ["damping_stability", "damping_robust_stability"]
+    assert cert["damping_robust_stability"].value == pytest.approx(
+        pi.certificate["damping_robust_stability"].value, rel=1e-12)
+
+
 # --- delay offset (Sec. 4.2.2) --------------------------------------------------------------
 
 @pytest.mark.parametrize("f_p, delta_ref", [
