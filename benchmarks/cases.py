@@ -68,6 +68,12 @@ def _solver(name: str, quick: bool = False) -> dict:
     return getattr(solver, name)(quick)
 
 
+def _methods(task: str, quick: bool = False) -> dict:
+    from .methods import task_methods
+
+    return task_methods(task, quick)
+
+
 def _sim(builder: str, hysteresis: bool, quick: bool = False) -> dict:
     from . import simulation
 
@@ -138,9 +144,14 @@ def _build() -> dict[str, Case]:
     tasks = _available()
     cases = [Case("baseline_imports", "baseline", "-", _imports, 300,
                   "python + synth, cvxpy, clarabel, numba, every task module imported")]
-    for task in ("vfd", "mrc_lowpass", "fir_inverse", "continuous_rc"):
-        if task in tasks:
+    from . import solver
+
+    for task in tasks:  # a dedicated solver case where one is written, else every method
+        if hasattr(solver, task):
             cases.append(Case(f"solver_{task}", "solver", task, partial(_solver, task), 1200))
+        else:
+            cases.append(Case(f"methods_{task}", "solver", task, partial(_methods, task), 1200,
+                              "every method end to end (no dedicated solver case)"))
     sims = [("seed000", "vfd", "seed000_loop"), ("seed001", "mrc_lowpass", "seed001_loop"),
             ("seed003", "continuous_rc", "seed003_loop")]
     for seed, task, builder in sims:

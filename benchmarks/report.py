@@ -101,6 +101,17 @@ def format_report(run: dict) -> str:
                 for note in r.get(key, []):
                     out.append(f"    note: {note}")
     out += [f"  {n}: {e}" for n, e in _error_rows(results, "solver_")]
+    methods = [(n, r) for n, r in results.items() if r.get("kind") == "methods"]
+    if methods:
+        out.append("Every method end to end, synthesize(evaluate=False) (tasks without a "
+                   "dedicated solver case)")
+        rows = []
+        for _n, r in methods:
+            for m, t in r["methods"].items():
+                rows.append((r["task"], m, _f(t.get("min_s")), t.get("status", "-"),
+                             _f(t.get("objective")), t.get("error", "")[:60]))
+        out.append(table(("task", "method", "seconds", "status", "objective", "error"), rows))
+    out += [f"  {n}: {e}" for n, e in _error_rows(results, "methods_")]
     batch = [(n, r) for n, r in results.items() if r.get("kind") == "batch"]
     if batch:
         out += ["", "synth batch (wall seconds of the whole command, start-up included)"]

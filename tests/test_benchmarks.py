@@ -174,3 +174,24 @@ def test_merge_without_running(tmp_path, capsys):
     assert "Carried over from the run of A" in capsys.readouterr().out
     q = _fake_run(tmp_path / "q.json", "Q", {}, quick=True)
     assert main(["--no-run", "--merge", str(q), "--out", str(out)]) == 2
+
+
+def test_every_task_gets_a_solver_case():
+    # discovered, not listed: a task without a dedicated case is measured method by method
+    from benchmarks.cases import _build
+    from synth.tasks import available_tasks
+
+    solver_cases = {c.task for c in _build().values() if c.group == "solver"}
+    assert set(available_tasks()) <= solver_cases
+
+
+def test_methods_case_times_every_method():
+    from benchmarks.methods import task_methods
+
+    res = task_methods("mrc_lowpass", quick=True)
+    assert res["problem"] == "mrc_lowpass.toml" and set(res["methods"]) == {"cvxpy",
+                                                                           "closed_form"}
+    cv, cf = res["methods"]["cvxpy"], res["methods"]["closed_form"]
+    assert cv["status"] == cf["status"] == "optimal" and cv["min_s"] > 0 and cf["min_s"] > 0
+    # seed 001 eq. (21): the LP and its closed form give the same cutoff (README: 1e-6 in a)
+    assert cv["objective"] == pytest.approx(cf["objective"], rel=1e-6)
