@@ -11,20 +11,15 @@ See :func:`synthesize` for the entry point.
 
 from __future__ import annotations
 
-from importlib.metadata import PackageNotFoundError, version
-
+from ._version import __version__
 from .errors import ProblemError, SynthesisError
 from .problem import Problem, load_problem
 from .result import Certificate, Check, Design
 from .synthesize import synthesize
 from .tasks import available_tasks
 
-try:
-    __version__ = version("synth")
-except PackageNotFoundError:  # pragma: no cover - running from a source tree
-    __version__ = "0.0.0+unknown"
-
 __all__ = [
+    "__version__",
     "Certificate",
     "Check",
     "Design",

@@ -10,10 +10,13 @@ it is the stable interface of ``synth design --json`` and ``synth batch``.
 from __future__ import annotations
 
 import math
+from collections.abc import Callable
 from dataclasses import dataclass, field
 from typing import Any
 
 import numpy as np
+
+from ._version import __version__
 
 __all__ = ["STATUSES", "Check", "Certificate", "Design", "to_jsonable"]
 
@@ -162,6 +165,8 @@ class Design:
         Explanation of a non-optimal status, or notes.
     artifacts : dict
         Non-JSON objects kept for plotting and further analysis (arrays, filters).
+    plotter : callable, optional
+        The task's ``plot(design, **kwargs)``, set by :func:`synth.tasks.contract.assemble`.
     """
 
     task: str
@@ -176,6 +181,7 @@ class Design:
     evaluation: dict = field(default_factory=dict)
     message: str = ""
     artifacts: dict = field(default_factory=dict, repr=False)
+    plotter: Callable | None = field(default=None, repr=False, compare=False)
 
     def __post_init__(self):
         if self.status not in STATUSES:
@@ -188,8 +194,6 @@ class Design:
 
     def to_dict(self) -> dict:
         """Plain-JSON view: the stable output interface."""
-        from . import __version__
-
         p = self.problem
         return to_jsonable({
             "synth_version": __version__,
@@ -210,6 +214,7 @@ class Design:
 
     def plot(self, **kwargs):
         """Draw the task's figures; returns the matplotlib ``Figure``."""
-        from .tasks import get_task
-
-        return get_task(self.task).plot(self, **kwargs)
+        if self.plotter is None:
+            raise ValueError(f"this Design of task {self.task!r} was built without its task's "
+                             "plot function (plotter); build it through synth.synthesize")
+        return self.plotter(self, **kwargs)

@@ -197,7 +197,7 @@ def assemble(task: ModuleType, problem, *, method: str, solver: str | None, solu
                   status=solution.status, objective=solution.objective, solve_seconds=seconds,
                   values=solution.values, certificate=certificate, problem=problem,
                   evaluation=evaluation or {}, message=solution.message,
-                  artifacts={**solution.artifacts, **(artifacts or {})})
+                  artifacts={**solution.artifacts, **(artifacts or {})}, plotter=task.plot)
 
 
 def run(task: ModuleType, problem, *, method: str, solver: str, solver_options: dict | None,
