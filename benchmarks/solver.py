@@ -253,7 +253,7 @@ def fir_inverse(quick: bool = False) -> dict:
 
     from synth.solve import solve
     from synth.tasks.fir_inverse import fit as fitmod
-    from synth.tasks.fir_inverse.core import identify
+    from synth.tasks.fir_inverse.experiment import identify
     from synth.tasks.fir_inverse.identify import inverse
 
     problem = _load("mimo_fir_inverse.toml", _fir_quick if quick else None)

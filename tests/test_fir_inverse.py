@@ -13,8 +13,11 @@ import numpy as np
 import pytest
 
 import synth
+from synth.lti import fir_response
+from synth.tasks.contract import recertify
 from synth.tasks.fir_inverse import fit as F
-from synth.tasks.fir_inverse.identify import etfe, run_experiments
+from synth.tasks.fir_inverse.experiment import run_experiments
+from synth.tasks.fir_inverse.identify import etfe
 from synth.tasks.fir_inverse.plant import ModalPlant
 
 PROBLEM = Path(__file__).resolve().parents[1] / "problems" / "mimo_fir_inverse.toml"
@@ -138,7 +141,7 @@ def test_joint_fit_no_worse_than_elementwise(paper, paper_unwindowed, paper_join
 def test_certify_round_trip(paper):
     d = paper.to_dict()
     problem = synth.load_problem(d["problem"]["raw"])
-    cert = synth.tasks.get_task("fir_inverse").certify(problem, d["design"])
+    cert = recertify(synth.tasks.get_task("fir_inverse"), problem, d["design"])
     for c in cert.checks:
         stored = paper.certificate[c.name]
         assert c.value == pytest.approx(stored.value, rel=1e-9, abs=1e-12)
@@ -456,9 +459,8 @@ def test_tracking_time_simulation_matches_frequency_prediction(paper):
     taps, q = np.asarray(paper.values["taps"]), paper.values["delay"]
     per = int(g.fs_hz / ev.triangle_hz)
     omega = 2 * np.pi * np.arange(per // 2 + 1) / per
-    n = np.arange(taps.shape[-1])
-    Fk = np.einsum("kt,ijt->kij", np.exp(-1j * np.outer(omega, n)), taps)
-    T = (g.frequency_response(omega) @ Fk) * np.exp(1j * omega * q)[:, None, None]
+    T = ((g.frequency_response(omega) @ fir_response(taps, omega))
+         * np.exp(1j * omega * q)[:, None, None])
     t = np.arange(per) / g.fs_hz
     from scipy.signal import sawtooth
 
@@ -488,7 +490,7 @@ def test_weight_trades_error_between_bands():
     for w_band in (1.0, 10.0, 100.0):
         w = np.where(band, w_band, 1.0)
         f = F.fit_elementwise(omega, H, p, q, weight=w)
-        E = F.fir_response(f.taps, M) - H * np.exp(-1j * omega * q)[:, None, None]
+        E = fir_response(f.taps, omega) - H * np.exp(-1j * omega * q)[:, None, None]
         errs.append(float(np.sum(np.abs(E[band]) ** 2)))
         cv = F.fit_elementwise_cvxpy(omega, H, p, q, weight=w)
         assert cv.objective == pytest.approx(f.objective, rel=1e-6)
@@ -523,3 +525,67 @@ def test_fits_on_the_exact_response_bound_what_identification_can_give():
     m_j = product_metrics(g, F.fit_joint(omega, G, 400, 200).taps, 200, (0, 1500), 32001)
     assert m_j["cross_coupling_reduction_db"] > 74.0
     assert m_j["diag_error_db"] < 0.02
+
+
+# ------------------------------------------------------------------ contract and plant interface
+
+
+class _MeasuredOnly:
+    """The stand-in's frequency response without its model: what a measured plant offers."""
+
+    def __init__(self, plant):
+        self._plant, self.fs_hz, self.model = plant, plant.fs_hz, None
+        self.outputs, self.inputs = plant.outputs, plant.inputs
+
+    def frequency_response(self, omega):
+        return self._plant.frequency_response(omega)
+
+
+def test_stand_in_implements_the_plant_interface():
+    # synth.plant: frequency_response of shape (n, out, in), fs_hz, model (the stand-in's
+    # known polynomials: itself)
+    from synth.plant import Plant
+
+    g = synth.load_problem(PROBLEM).spec.plant
+    assert isinstance(g, Plant) and g.model is g and g.fs_hz == 20000.0
+    assert g.frequency_response(np.linspace(0, np.pi, 7)).shape == (7, 3, 3)
+    # the experiments are a time simulation: without a model they ask for one
+    with pytest.raises(synth.ProblemError, match="identification experiments.*parametric"):
+        run_experiments(_MeasuredOnly(g), record_samples=100, snr_db=60.0)
+
+
+def test_design_reads_only_the_estimate():
+    # Seed 004 is model-less: with the estimate given, the design step gives the same taps
+    # when the plant offers no model (nothing in the design path reads its polynomials).
+    import dataclasses
+
+    task = synth.tasks.get_task("fir_inverse")
+    p = synth.load_problem(small_problem())
+    st = task.setup(p.spec)
+    blind = dataclasses.replace(st, spec=dataclasses.replace(
+        st.spec, plant=_MeasuredOnly(st.spec.plant)))
+    kw = dict(method="closed_form", solver="CLARABEL", solver_options=None)
+    a, b = task.design(st, **kw), task.design(blind, **kw)
+    assert np.array_equal(a.values["taps"], b.values["taps"])
+    # the certificate needs the frequency response only
+    assert task.certificate(blind, a.values).checks == task.certificate(st, a.values).checks
+    with pytest.raises(TypeError, match="estimate: expected an Estimate"):
+        task.setup(p.spec, estimate="records.npz")
+
+
+def test_certificate_does_not_depend_on_evaluate():
+    # The certificate is computed from the values on the verification grid, whether or not
+    # the evaluation ran, and again from JSON values (synth check).
+    p = synth.load_problem(small_problem())
+    d = synth.synthesize(p, method="closed_form")
+    d0 = synth.synthesize(p, method="closed_form", evaluate=False,
+                          estimate=d.artifacts["estimate"])
+    assert d0.evaluation == {} and d0.certificate.checks == d.certificate.checks
+    assert d.certificate["small_gain_band"].value == d.evaluation["product_error_max_band"]
+
+
+def test_unwindowed_objective_from_values(paper, paper_unwindowed):
+    # evaluate() refits the unwindowed LS from the values alone: the same filter as the
+    # window="none" design (closed form both; 1e-9 relative allows rounding)
+    assert paper.evaluation["product_objective_true_unwindowed"] == pytest.approx(
+        paper_unwindowed.evaluation["product_objective_true"], rel=1e-9)

@@ -11,7 +11,6 @@ import numpy as np
 import pytest
 
 from synth.lti import fir_response, zero_phase_taps
-from synth.tasks.fir_inverse import fit as fir_inverse_fit
 from synth.tasks.mrc_lowpass import lowpass as mrc_lowpass
 from synth.tasks.mrc_lowpass.core import family_taps
 from synth.tasks.vfd import schemes as vfd_schemes
@@ -46,11 +45,12 @@ def test_agrees_with_mrc_lowpass_zero_phase(half):
 
 def test_agrees_with_fir_inverse_on_fft_grid_mimo():
     # fir_inverse's taps [out][in][p] on omega = pi k/(n_grid - 1): 3x3 MIMO, 400 taps,
-    # 4001 points (the size the issue names)
+    # 4001 points (the size the issue names); the task's old response was this zero-padded
+    # real FFT of length 2 (n_grid - 1)
     taps = RNG.standard_normal((3, 3, 400)) / 20
     n_grid = 4001
     omega = np.pi * np.arange(n_grid) / (n_grid - 1)
-    old = fir_inverse_fit.fir_response(taps, n_grid)
+    old = np.moveaxis(np.fft.rfft(taps, n=2 * (n_grid - 1), axis=-1), -1, 0)
     new = fir_response(taps, omega)
     assert new.shape == old.shape == (n_grid, 3, 3)
     np.testing.assert_allclose(new, old, rtol=0, atol=1e-12)

@@ -42,10 +42,9 @@ from scipy import signal
 
 from ...errors import ProblemError
 from ...harness import PluginLoop, Stage, simulate
-from ...lti import feedback, zpetc
+from ...lti import feedback, fir_response, zpetc
 from ..continuous_rc.digital import delay_split, thiran
 from ..fir_inverse.fit import (
-    fir_response,
     fit_elementwise,
     fit_elementwise_cvxpy,
     fit_joint,
@@ -151,7 +150,7 @@ def learning_filter(spec, scheme, baseline: PluginLoop, *, method: str = "cvxpy"
     if fit.taps is None:
         raise ProblemError(f"the FIR fit returned {fit.status}", key=f"{scheme.key}.learning")
     taps = window_taps(fit.taps[0, 0], q, learn["window"])
-    resid = np.abs(1.0 - np.exp(1j * omega * q) * fir_response(taps, omega.size) * g)
+    resid = np.abs(1.0 - np.exp(1j * omega * q) * fir_response(taps, omega) * g)
     return Learning("fir_inverse", (Stage.filter(taps),), q, inverts,
                     {"taps": taps.tolist(), "delay": q, "fit": learn["fit"],
                      "window": learn["window"], "etfe_points": int(omega.size),

@@ -3,9 +3,10 @@
 Omidbeike, Eielsen, Yong, Fleming, "Multivariable model-less feedforward control
 of a monolithic nanopositioning stage with FIR filter inversion".  The pipeline:
 
-1. identification (Sec. IV): one white-noise experiment per input on the
-   documented 3x3 stand-in plant (:mod:`.plant`; the seed publishes no model),
-   ETFE with Welch averaging on 4001 frequency samples (eq. 4-6);
+1. identification (Sec. IV, :func:`setup`): one white-noise experiment per input
+   simulated on the documented 3x3 stand-in plant (:mod:`.plant`, :mod:`.experiment`;
+   the seed publishes no model) or measured records, ETFE with Welch averaging on 4001
+   frequency samples (eq. 4-6, :func:`.identify.etfe`, which reads records only);
 2. per-frequency inverse ``H(k) = G_hat(k)^-1`` (eq. 7) with condition numbers,
    regularised above ``identification.cond_max`` (with a warning);
 3. the least-squares FIR fit of each element, ``p`` taps, delay ``q`` by eq. (9),
@@ -26,23 +27,23 @@ Methods
     Householder QR of the stacked system (element-wise), or Cholesky with one
     refinement step on the true residual (joint).
 
-Options (keyword-only, override ``[filter]``)
----------------------------------------------
+Options (:data:`OPTIONS`, keyword-only, passed to :func:`setup`)
+---------------------------------------------------------------
 ``fit`` (``"elementwise"`` | ``"joint"``), ``window`` (``"none"`` or a scipy window),
-``taps`` (``p``; the delay follows eq. 9), ``tap_energy`` (float >= 0), ``estimate``
-(an :class:`~.identify.Estimate` to reuse, e.g. ``design.artifacts["estimate"]``).
+``taps`` (``p``; the delay follows eq. 9), ``tap_energy`` (float >= 0) override
+``[filter]``; ``estimate`` (an :class:`~.identify.Estimate` to reuse, e.g.
+``design.artifacts["estimate"]``) skips the identification.
+
+The design (steps 2-4) reads the estimate only, never the stand-in's polynomials; the
+certificate and the evaluation (step 5) read the stand-in through the plant interface
+of :mod:`synth.plant` (its frequency response; its ``model`` for the time simulation).
 """
 
 from __future__ import annotations
 
 import numpy as np
 
-from ...harness.certify import refine_count
-from ...harness.hysteresis import ColemanHodgdon
-from ...result import Design
-from .core import apply_options, certificate, fit_filter, identify
-from .evaluate import product_metrics, tracking
-from .fit import product_objective
+from .core import OPTIONS, FIRSetup, certificate, design, evaluate, setup
 from .identify import Estimate, IllConditionedWarning
 from .plot import plot
 from .spec import FIRSpec, parse_spec
@@ -50,112 +51,9 @@ from .spec import FIRSpec, parse_spec
 TASK = "fir_inverse"
 METHODS = ("cvxpy", "closed_form")
 
-__all__ = ["TASK", "METHODS", "Estimate", "FIRSpec", "IllConditionedWarning", "parse_spec",
-           "design", "certify", "plot", "export_tables"]
-
-
-def design(problem, *, method: str = "cvxpy", solver: str = "CLARABEL", solver_options=None,
-           evaluate: bool = True, **options) -> Design:
-    """Identify, invert and fit the MIMO FIR feedforward of ``problem``.
-
-    Parameters
-    ----------
-    problem : synth.problem.Problem
-        A loaded ``fir_inverse`` problem.
-    method : {"cvxpy", "closed_form"}
-    solver : str
-    solver_options : dict, optional
-    evaluate : bool
-        Also evaluate on the true stand-in plant (product metrics, tracking).
-    **options
-        ``fit``, ``window``, ``taps``, ``tap_energy``, ``estimate`` (module docstring).
-
-    Returns
-    -------
-    Design
-        ``values``: ``taps`` as ``[outputs][inputs][p]`` (causal, windowed), ``delay``
-        ``q``, ``fit``, ``window``, ``fs_hz``, ``identification`` summary.
-        ``evaluation``: ``cross_coupling_reduction_db``, ``diag_error_db``,
-        ``tracking`` (per axis ``ol_e_max_pct, ol_e_rms_pct, ff_e_max_pct,
-        ff_e_rms_pct``), the product errors, and with ``evaluation.hysteresis = true``
-        ``tracking_hysteresis`` (the same with seed 001's Coleman-Hodgdon operator,
-        12.5 % loop width, on every input; identification stays linear).
-
-    Raises
-    ------
-    TypeError
-        Unknown options.
-    synth.ProblemError
-        Bad measured data or ``taps`` above the number of frequency samples.
-    """
-    if method not in METHODS:
-        raise ValueError(f"method: expected one of {', '.join(METHODS)}, got {method!r}")
-    spec, est = apply_options(problem.spec, options)
-    if est is None:
-        est = identify(spec)
-    fit, taps, info, seconds = fit_filter(spec, est, method=method, solver=solver,
-                                          solver_options=solver_options)
-    f = spec.filter
-    q = fit.delay
-    plant = spec.plant
-    values = {
-        "taps": None if taps is None else taps,
-        "delay": q,
-        "taps_count": f.taps,
-        "fit": f.fit,
-        "window": "none" if f.window is None else f.window,
-        "tap_energy": f.tap_energy,
-        "weight_bands": [list(b) for b in f.weight_bands],
-        "fs_hz": spec.fs_hz,
-        "outputs": list(plant.outputs),
-        "inputs": list(plant.inputs),
-        "identification": {
-            "frequency_samples": int(est.G.shape[0]),
-            "welch_segments": est.segments,
-            **info,
-        },
-    }
-    evaluation, artifacts = {}, {"estimate": est, "fit": fit, "spec": spec}
-    metrics = None
-    if taps is not None and evaluate:
-        ev = spec.evaluation
-        metrics = product_metrics(plant, taps, q, ev.band_hz,
-                                  refine_count(spec.identification.frequency_samples))
-        trk, signals = tracking(plant, taps, q, triangle_hz=ev.triangle_hz,
-                                amplitude=ev.amplitude, periods=ev.periods)
-        G_true = plant.frequency_response(est.omega)
-        rel = np.abs(est.G - G_true) / np.abs(G_true)
-        evaluation = {
-            **metrics,
-            "tracking": trk,
-            "product_objective_estimate": product_objective(est.omega, est.G, taps, q),
-            "product_objective_true": product_objective(est.omega, G_true, taps, q),
-            "product_objective_true_unwindowed": product_objective(est.omega, G_true,
-                                                                   fit.taps, q),
-            "etfe_median_relative_error": float(np.median(rel)),
-        }
-        if ev.hysteresis:
-            h = ColemanHodgdon.default(input_amplitude=ev.amplitude)
-            evaluation["tracking_hysteresis"], artifacts["signals_hysteresis"] = tracking(
-                plant, taps, q, triangle_hz=ev.triangle_hz, amplitude=ev.amplitude,
-                periods=ev.periods, hysteresis=h)
-            evaluation["hysteresis"] = {"alpha": h.alpha, "b": h.b, "k": h.k,
-                                        "width_ratio": h.width_ratio(ev.amplitude)}
-        artifacts["signals"] = signals
-        artifacts["unwindowed_taps"] = fit.taps
-    cert = certificate(spec, taps, q, metrics)
-    msg = "" if taps is not None else f"the least-squares fit ended with status {fit.status}"
-    return Design(task=TASK, method=method, solver=solver if method == "cvxpy" else None,
-                  status=fit.status, objective=fit.objective, solve_seconds=seconds,
-                  values=values, certificate=cert, problem=problem, evaluation=evaluation,
-                  message=msg, artifacts=artifacts)
-
-
-def certify(problem, values: dict):
-    """Re-evaluate the certificate of stored design ``values`` (``synth check``)."""
-    taps = values.get("taps")
-    return certificate(problem.spec, None if taps is None else np.asarray(taps, dtype=float),
-                       int(values["delay"]))
+__all__ = ["TASK", "METHODS", "OPTIONS", "Estimate", "FIRSetup", "FIRSpec",
+           "IllConditionedWarning", "parse_spec", "setup", "design", "certificate", "evaluate",
+           "plot", "export_tables"]
 
 
 def export_tables(design_dict: dict):

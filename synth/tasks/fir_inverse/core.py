@@ -1,44 +1,75 @@
-"""The pipeline of task ``fir_inverse``: identify, invert, fit, window, certify."""
+"""The contract steps of task ``fir_inverse``: setup, design, certificate, evaluate.
+
+* :func:`setup` applies the options to ``[filter]`` and runs the identification (or
+  reuses an ``estimate``): the design sees the :class:`~.identify.Estimate` only, never
+  the stand-in's polynomials (seed 004 is model-less);
+* :func:`design` inverts the estimate, fits the FIR matrix and windows it;
+* :func:`certificate` and :func:`evaluate` judge the stored taps on the *true* stand-in
+  (:mod:`.evaluate`), from the JSON values alone.
+"""
 
 from __future__ import annotations
 
 import dataclasses
-import time
+import warnings
+from dataclasses import dataclass
 
 import numpy as np
 
 from ...errors import ProblemError
 from ...harness.certify import refine_count
+from ...harness.hysteresis import ColemanHodgdon
 from ...result import Certificate, Check
-from .evaluate import product_metrics
+from ..contract import Solution
+from .evaluate import product_metrics, tracking
+from .experiment import identify
 from .fit import (
     eq9_delay,
     fit_elementwise,
     fit_elementwise_cvxpy,
     fit_joint,
     fit_joint_cvxpy,
+    product_objective,
     window_taps,
 )
-from .identify import Estimate, etfe, inverse, run_experiments
-from .spec import FITS, FIRSpec, parse_window
+from .identify import Estimate, IllConditionedWarning, inverse
+from .spec import FITS, FIRFitSpec, FIRSpec, parse_window
 
-__all__ = ["apply_options", "certificate", "fit_filter", "identify"]
+__all__ = ["FIRSetup", "OPTIONS", "certificate", "design", "evaluate", "fit_filter", "setup"]
 
-_OPTIONS = ("fit", "window", "taps", "tap_energy", "estimate")
+#: The keyword options of ``synthesize(...)`` for this task (they override ``[filter]``).
+OPTIONS = {
+    "fit": "'elementwise' (seed 004 eq. 11, per element of G^-1) or 'joint' (the product "
+           "G F, beyond the seed); overrides filter.fit",
+    "window": "'none' or a scipy.signal.get_window window, centred on the delay (eq. 12-16); "
+              "overrides filter.window",
+    "taps": "p, the number of taps (1 <= p <= frequency_samples); the delay follows eq. (9)",
+    "tap_energy": "weight >= 0 of the tap-energy regulariser lambda ||a||^2; overrides "
+                  "filter.tap_energy",
+    "estimate": "an Estimate to reuse (e.g. design.artifacts['estimate']): skips the "
+                "identification",
+}
 
 
-def apply_options(spec: FIRSpec, options: dict) -> tuple[FIRSpec, Estimate | None]:
-    """Override ``[filter]`` entries from keyword options; return the spec and an estimate.
+@dataclass(frozen=True)
+class FIRSetup:
+    """What the design of a ``fir_inverse`` problem starts from.
 
-    Options: ``fit`` (``"elementwise"``/``"joint"``), ``window`` (``"none"`` or a scipy
-    window), ``taps`` (``p``; the delay follows eq. 9), ``tap_energy``, and ``estimate``
-    (an :class:`~.identify.Estimate` to reuse instead of running the experiments).
-    Unknown options raise ``TypeError``.
+    Attributes
+    ----------
+    spec : FIRSpec
+        The problem with the options applied to ``[filter]``.
+    estimate : Estimate
+        The ETFE of the identification (what the design reads; the certificate and the
+        evaluation read ``spec.plant``, the true stand-in).
     """
-    unknown = sorted(set(options) - set(_OPTIONS))
-    if unknown:
-        raise TypeError(f"fir_inverse design: unexpected option(s) {', '.join(unknown)}; "
-                        f"accepted: {', '.join(_OPTIONS)}")
+
+    spec: FIRSpec
+    estimate: Estimate
+
+
+def _apply_options(spec: FIRSpec, options: dict) -> FIRSpec:
+    """``spec`` with the ``[filter]`` entries of ``options`` (:data:`OPTIONS`) overridden."""
     f = spec.filter
     changes = {}
     if "fit" in options:
@@ -61,52 +92,52 @@ def apply_options(spec: FIRSpec, options: dict) -> tuple[FIRSpec, Estimate | Non
         if not (np.isfinite(lam) and lam >= 0):
             raise ValueError(f"tap_energy: expected a finite non-negative number, got {lam}")
         changes["tap_energy"] = lam
-    est = options.get("estimate")
-    if est is not None and not isinstance(est, Estimate):
-        raise TypeError(f"estimate: expected an Estimate, got {type(est).__name__}")
-    if est is not None and est.G.shape[0] != spec.identification.frequency_samples:
-        raise ProblemError(f"estimate: expected {spec.identification.frequency_samples} "
-                           f"frequency samples, got {est.G.shape[0]}")
     if changes:
         spec = dataclasses.replace(spec, filter=dataclasses.replace(f, **changes))
-    return spec, est
+    return spec
 
 
-def identify(spec: FIRSpec) -> Estimate:
-    """Run the experiments of ``[identification]`` on the stand-in and form the ETFE.
+def setup(spec: FIRSpec, **options) -> FIRSetup:
+    """Apply the options (:data:`OPTIONS`) and run (or reuse) the identification.
 
-    With ``data`` (measured records), the ETFE is formed from them instead.
-
-    ``excitation = "multisine"`` uses whole periods of ``2 (M - 1)`` samples with a boxcar
-    window and no overlap (``segment_window`` and ``overlap`` do not apply).
+    Raises
+    ------
+    TypeError
+        ``estimate`` is not an :class:`~.identify.Estimate`.
+    ValueError
+        A bad ``fit`` or ``tap_energy``, an unknown ``window``.
+    synth.ProblemError
+        ``taps`` above the frequency samples, an estimate on another grid, or bad
+        measured records.
     """
-    idn = spec.identification
-    if idn.data is not None:
-        u, y = idn.data
-        return etfe(u, y, fs_hz=spec.fs_hz, frequency_samples=idn.frequency_samples,
-                    window=idn.segment_window, overlap=idn.overlap)
-    n = int(round(idn.record_s * spec.fs_hz))
-    if idn.excitation == "multisine":
-        n = (n // idn.nperseg) * idn.nperseg  # whole periods
-        u, y = run_experiments(spec.plant, record_samples=n, snr_db=idn.snr_db, seed=idn.seed,
-                               period=idn.nperseg)
-        return etfe(u, y, fs_hz=spec.fs_hz, frequency_samples=idn.frequency_samples,
-                    window="boxcar", overlap=0.0)
-    u, y = run_experiments(spec.plant, record_samples=n, snr_db=idn.snr_db, seed=idn.seed)
-    return etfe(u, y, fs_hz=spec.fs_hz, frequency_samples=idn.frequency_samples,
-                window=idn.segment_window, overlap=idn.overlap)
+    spec = _apply_options(spec, options)
+    est = options.get("estimate")
+    if est is None:
+        return FIRSetup(spec, identify(spec))
+    if not isinstance(est, Estimate):
+        raise TypeError(f"estimate: expected an Estimate, got {type(est).__name__}")
+    if est.G.shape[0] != spec.identification.frequency_samples:
+        raise ProblemError(f"estimate: expected {spec.identification.frequency_samples} "
+                           f"frequency samples, got {est.G.shape[0]}")
+    return FIRSetup(spec, est)
 
 
-def fit_filter(spec: FIRSpec, est: Estimate, *, method: str, solver: str, solver_options):
-    """Fit (eq. 11 per element, or jointly) and window; returns ``(fit, taps, info)``."""
-    f = spec.filter
+def fit_filter(f: FIRFitSpec, est: Estimate, *, cond_max: float, method: str,
+               solver: str = "CLARABEL", solver_options=None):
+    """The unwindowed least-squares fit of ``f`` to ``est`` (eq. 11 per element, or joint).
+
+    Returns
+    -------
+    fit : Fit
+    info : dict
+        ``regularised_frequencies`` (eq. 7 above ``cond_max``), ``cond_max``,
+        ``cond_max_frequency_hz``, ``cond_median`` of ``G_hat(k)``.
+    """
     p, q = f.taps, f.delay
     w = f.weight(est.frequency_hz)
-    t0 = time.perf_counter()
     info = {}
     if f.fit == "elementwise":
-        H, cond, reg = inverse(est.G, cond_max=spec.identification.cond_max,
-                               frequency_hz=est.frequency_hz)
+        H, cond, reg = inverse(est.G, cond_max=cond_max, frequency_hz=est.frequency_hz)
         info["regularised_frequencies"] = int(reg.sum())
         if method == "closed_form":
             fit = fit_elementwise(est.omega, H, p, q, weight=w, tap_energy=f.tap_energy)
@@ -127,12 +158,53 @@ def fit_filter(spec: FIRSpec, est: Estimate, *, method: str, solver: str, solver
     k = int(np.argmax(cond))
     info.update(cond_max=float(cond[k]), cond_max_frequency_hz=float(est.frequency_hz[k]),
                 cond_median=float(np.median(cond)))
-    seconds = time.perf_counter() - t0
-    taps = None if fit.taps is None else window_taps(fit.taps, q, f.window)
-    return fit, taps, info, seconds
+    return fit, info
 
 
-def certificate(spec: FIRSpec, taps, q: int, metrics: dict | None = None) -> Certificate:
+def design(st: FIRSetup, *, method: str, solver: str, solver_options) -> Solution:
+    """Invert and fit the estimate of ``st`` (eq. 7-11), then window the taps (eq. 12-16).
+
+    Returns
+    -------
+    Solution
+        ``values``: ``taps`` as ``[outputs][inputs][p]`` (causal, windowed; ``None`` when
+        the fit failed), ``delay`` ``q``, ``taps_count``, ``fit``, ``window``,
+        ``tap_energy``, ``weight_bands``, ``fs_hz``, ``outputs``, ``inputs`` and the
+        ``identification`` summary.  ``artifacts``: ``estimate``, ``fit`` (the
+        unwindowed :class:`~.fit.Fit`), ``unwindowed_taps`` and ``spec``.
+    """
+    spec, est = st.spec, st.estimate
+    f = spec.filter
+    fit, info = fit_filter(f, est, cond_max=spec.identification.cond_max, method=method,
+                           solver=solver, solver_options=solver_options)
+    taps = None if fit.taps is None else window_taps(fit.taps, f.delay, f.window)
+    values = {
+        "taps": taps,
+        "delay": f.delay,
+        "taps_count": f.taps,
+        "fit": f.fit,
+        "window": "none" if f.window is None else f.window,
+        "tap_energy": f.tap_energy,
+        "weight_bands": [list(b) for b in f.weight_bands],
+        "fs_hz": spec.fs_hz,
+        "outputs": list(spec.plant.outputs),
+        "inputs": list(spec.plant.inputs),
+        "identification": {"frequency_samples": int(est.G.shape[0]),
+                           "welch_segments": est.segments, **info},
+    }
+    msg = "" if taps is not None else f"the least-squares fit ended with status {fit.status}"
+    return Solution(values, fit.status, fit.objective, msg,
+                    {"estimate": est, "fit": fit, "unwindowed_taps": fit.taps, "spec": spec})
+
+
+def _metrics(spec: FIRSpec, taps, q: int) -> dict:
+    """:func:`~.evaluate.product_metrics` on the verification grid (8x the fit grid)."""
+    return product_metrics(spec.plant, np.asarray(taps, dtype=float), int(q),
+                           spec.evaluation.band_hz,
+                           refine_count(spec.identification.frequency_samples))
+
+
+def certificate(st: FIRSetup, values: dict) -> Certificate:
     """The checks of a feedforward inverse, on the true plant, on a grid 8x the fit grid.
 
     * ``small_gain_band`` -- ``max_band s_max(I - G F z^q) < 1``: the convergence
@@ -143,14 +215,16 @@ def certificate(spec: FIRSpec, taps, q: int, metrics: dict | None = None) -> Cer
     * ``residual_coupling_db`` -- largest ``20 log10 |(G F)_ij| / |G_ij|`` at the first
       resonance below ``-evaluation.min_reduction_db`` (Sec. V-B: 50-100 dB reduction).
 
-    An FIR filter is BIBO-stable by construction, so no stability check is needed.
+    Only ``values["taps"]`` and ``values["delay"]`` are read; without taps (a failed
+    fit) there is nothing to check.  An FIR filter is BIBO-stable by construction, so no
+    stability check is needed.
     """
-    if taps is None:
+    if values.get("taps") is None:
         return Certificate(())
+    spec = st.spec
     ev = spec.evaluation
-    n_grid = refine_count(spec.identification.frequency_samples)
-    met = metrics or product_metrics(spec.plant, np.asarray(taps, dtype=float), q, ev.band_hz,
-                                     n_grid)
+    met = _metrics(spec, values["taps"], values["delay"])
+    n_grid = met["grid_points"]
     worst_pair = min(met["reduction_db_pairs"], key=met["reduction_db_pairs"].get)
     band = f"[{ev.band_hz[0]:g}, {ev.band_hz[1]:g}] Hz"
     checks = (
@@ -168,3 +242,61 @@ def certificate(spec: FIRSpec, taps, q: int, metrics: dict | None = None) -> Cer
               where={"pair": worst_pair}),
     )
     return Certificate(checks)
+
+
+def _unwindowed_taps(st: FIRSetup, values: dict, taps: np.ndarray) -> np.ndarray:
+    """The least-squares taps before the window, from ``values`` (the windowed ones when
+    ``window`` is ``"none"``): the closed form of the fit ``values`` describe, on the
+    estimate (``method="cvxpy"`` solves the same least squares)."""
+    if values["window"] == "none":
+        return taps
+    f = FIRFitSpec(taps=int(values["taps_count"]), delay=int(values["delay"]), window=None,
+                   fit=values["fit"], tap_energy=float(values["tap_energy"]),
+                   weight_bands=tuple(tuple(b) for b in values["weight_bands"]))
+    with warnings.catch_warnings():  # the design has reported an ill-conditioned G(k)
+        warnings.simplefilter("ignore", IllConditionedWarning)
+        fit, _ = fit_filter(f, st.estimate, cond_max=st.spec.identification.cond_max,
+                            method="closed_form")
+    return fit.taps
+
+
+def evaluate(st: FIRSetup, values: dict) -> tuple[dict, dict]:
+    """The product metrics and the tracking of seed 004 Table I / Fig. 6 on the true plant.
+
+    Returns
+    -------
+    evaluation : dict
+        :func:`~.evaluate.product_metrics` (verification grid), ``tracking`` (per axis
+        ``ol_e_max_pct, ol_e_rms_pct, ff_e_max_pct, ff_e_rms_pct`` and the coupling),
+        ``product_objective_estimate`` / ``_true`` / ``_true_unwindowed`` (on the fit
+        grid), ``etfe_median_relative_error``, and with ``evaluation.hysteresis = true``
+        ``tracking_hysteresis`` (seed 001's Coleman-Hodgdon operator, 12.5 % loop width,
+        on every input; the identification stays linear) and ``hysteresis``.
+    artifacts : dict
+        ``signals`` (and ``signals_hysteresis``): the last period of every run.
+    """
+    spec, est = st.spec, st.estimate
+    plant, ev = spec.plant, spec.evaluation
+    taps, q = np.asarray(values["taps"], dtype=float), int(values["delay"])
+    trk, signals = tracking(plant, taps, q, triangle_hz=ev.triangle_hz, amplitude=ev.amplitude,
+                            periods=ev.periods)
+    G_true = plant.frequency_response(est.omega)
+    evaluation = {
+        **_metrics(spec, taps, q),
+        "tracking": trk,
+        "product_objective_estimate": product_objective(est.omega, est.G, taps, q),
+        "product_objective_true": product_objective(est.omega, G_true, taps, q),
+        "product_objective_true_unwindowed": product_objective(
+            est.omega, G_true, _unwindowed_taps(st, values, taps), q),
+        "etfe_median_relative_error": float(np.median(np.abs(est.G - G_true)
+                                                      / np.abs(G_true))),
+    }
+    artifacts = {"signals": signals}
+    if ev.hysteresis:
+        h = ColemanHodgdon.default(input_amplitude=ev.amplitude)
+        evaluation["tracking_hysteresis"], artifacts["signals_hysteresis"] = tracking(
+            plant, taps, q, triangle_hz=ev.triangle_hz, amplitude=ev.amplitude,
+            periods=ev.periods, hysteresis=h)
+        evaluation["hysteresis"] = {"alpha": h.alpha, "b": h.b, "k": h.k,
+                                    "width_ratio": h.width_ratio(ev.amplitude)}
+    return evaluation, artifacts

@@ -16,7 +16,9 @@ from __future__ import annotations
 import numpy as np
 from scipy import signal as sps
 
-from .fit import fir_response
+from ...harness.metrics import tracking_errors
+from ...lti import fir_response
+from ...plant import require_model
 
 __all__ = ["first_resonance", "product_metrics", "product_response", "table1", "tracking"]
 
@@ -25,7 +27,7 @@ def product_response(plant, taps, q: int, n_grid: int):
     """``omega``, ``G``, ``T = G F e^{j omega q}`` on ``n_grid`` points of ``[0, pi]``."""
     omega = np.linspace(0.0, np.pi, n_grid)
     G = plant.frequency_response(omega)
-    T = (G @ fir_response(taps, n_grid)) * np.exp(1j * omega * q)[:, None, None]
+    T = (G @ fir_response(taps, omega)) * np.exp(1j * omega * q)[:, None, None]
     return omega, G, T
 
 
@@ -122,19 +124,25 @@ def tracking(plant, taps, q: int, *, triangle_hz: float, amplitude: float, perio
         (= ``r_ol``, the reference), ``y_ol`` and ``y_ff`` (advanced by ``q`` so it lines
         up with ``r``: ``r - y_ff`` is the feedforward error).
     """
+    model = require_model(plant, needed_for="the time simulation of the triangle tracking "
+                                            "(seed 004 Table I)")
     fs = plant.fs_hz
     per = int(round(fs / triangle_hz))
     n = per * periods
     t = np.arange(n) / fs
     tri = amplitude * sps.sawtooth(2 * np.pi * triangle_hz * t + np.pi / 2, width=0.5)
-    rng = 2 * amplitude
     ss = slice(n - per, n)
     out, sig = {}, {"t_s": t[ss] - t[ss][0]}
-    _, m = plant.shape
+    n_out, m = model.shape
+
     def run(u):
         if hysteresis is not None:
             u = np.column_stack([hysteresis.apply(u[:, i]) for i in range(m)])
-        return plant.simulate(u)
+        return model.simulate(u)
+
+    def pct(e, r):
+        """The last period's errors in % of the reference's range ``2 amplitude``."""
+        return tracking_errors(e, r, period_samples=per, n_periods=1, range_=2 * amplitude)
 
     for j in range(m):
         r = np.zeros((n, m))
@@ -143,18 +151,18 @@ def tracking(plant, taps, q: int, *, triangle_hz: float, amplitude: float, perio
         y_ff = run(_fir_filter(taps, r))
         r_del = np.zeros(n)
         r_del[q:] = tri[: n - q]
-        e_ol = (tri - y_ol[:, j])[ss]
-        e_ff = (r_del - y_ff[:, j])[ss]
-        others = [i for i in range(plant.shape[0]) if i != j]
+        ol, ff = pct(tri - y_ol[:, j], tri), pct(r_del - y_ff[:, j], r_del)
+        others = [i for i in range(n_out) if i != j]
         out[plant.inputs[j]] = {
             "output": plant.outputs[j],
-            "ol_e_max_pct": float(100 * np.max(np.abs(e_ol)) / rng),
-            "ol_e_rms_pct": float(100 * np.sqrt(np.mean(e_ol**2)) / rng),
-            "ff_e_max_pct": float(100 * np.max(np.abs(e_ff)) / rng),
-            "ff_e_rms_pct": float(100 * np.sqrt(np.mean(e_ff**2)) / rng),
-            "ol_coupling_pct": {plant.outputs[i]: float(100 * np.max(np.abs(y_ol[ss, i])) / rng)
+            "ol_e_max_pct": ol.e_max_pct,
+            "ol_e_rms_pct": ol.e_rms_pct,
+            "ff_e_max_pct": ff.e_max_pct,
+            "ff_e_rms_pct": ff.e_rms_pct,
+            # the coupling into output i: its error against a zero reference
+            "ol_coupling_pct": {plant.outputs[i]: pct(y_ol[:, i], tri).e_max_pct
                                 for i in others},
-            "ff_coupling_pct": {plant.outputs[i]: float(100 * np.max(np.abs(y_ff[ss, i])) / rng)
+            "ff_coupling_pct": {plant.outputs[i]: pct(y_ff[:, i], tri).e_max_pct
                                 for i in others},
         }
         # the steady state is periodic, so advancing by q is a roll within the period

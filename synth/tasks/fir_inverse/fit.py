@@ -30,9 +30,10 @@ import numpy as np
 from scipy import linalg
 from scipy import signal as sps
 
+from ...lti import fir_response
 from ...solve import solve
 
-__all__ = ["Fit", "elementwise_objective", "eq9_delay", "fir_response", "fit_elementwise",
+__all__ = ["Fit", "elementwise_objective", "eq9_delay", "fit_elementwise",
            "fit_elementwise_cvxpy", "fit_joint", "fit_joint_cvxpy", "product_objective",
            "window_taps", "window_values"]
 
@@ -73,24 +74,6 @@ def eq9_delay(p: int) -> int:
     (200, 4)
     """
     return p // 2 if p % 2 == 0 else (p + 1) // 2
-
-
-def fir_response(taps, n_grid: int) -> np.ndarray:
-    """``sum_n a_n e^{-j omega n}`` on ``omega = pi k/(n_grid-1)``: shape ``(n_grid, ...)``.
-
-    Computed by a zero-padded real FFT of length ``2 (n_grid - 1)``.
-
-    Examples
-    --------
-    >>> np.round(fir_response(np.array([0.5, 0.5]), 3), 12)
-    array([1. +0.j , 0.5-0.5j, 0. +0.j ])
-    """
-    taps = np.asarray(taps, dtype=float)
-    nfft = 2 * (n_grid - 1)
-    if taps.shape[-1] > nfft:
-        raise ValueError(f"taps: {taps.shape[-1]} taps need a grid of at least "
-                         f"{taps.shape[-1] // 2 + 1} points, got {n_grid}")
-    return np.moveaxis(np.fft.rfft(taps, n=nfft, axis=-1), -1, 0)
 
 
 def _weights(weight, m_grid: int) -> np.ndarray:
@@ -201,7 +184,7 @@ def fit_elementwise(omega, H, p: int, q: int, *, weight=None, tap_energy: float 
 def elementwise_objective(omega, H, taps, q, *, weight=None, tap_energy: float = 0.0) -> float:
     """Eq. (11) summed over the elements, evaluated directly at ``taps`` (n, n, p)."""
     w = _weights(weight, len(omega))
-    E = fir_response(taps, len(omega)) - H * np.exp(-1j * omega * q)[:, None, None]
+    E = fir_response(taps, omega) - H * np.exp(-1j * omega * q)[:, None, None]
     return float(np.sum(w[:, None, None] * np.abs(E) ** 2) + tap_energy * np.sum(taps**2))
 
 
@@ -249,18 +232,17 @@ def _joint_normal(omega, G, p, q, weight):
     return gram, rhs
 
 
-def _joint_apply(G, x, M):
+def _joint_apply(omega, G, x):
     """``G(k) F_col(k)`` for stacked taps ``x`` (n p x cols): shape ``(M, n, cols)``."""
     n = G.shape[1]
     p = x.shape[0] // n
-    F = fir_response(x.T.reshape(x.shape[1], n, p), M)  # (M, cols, n)
+    F = fir_response(x.T.reshape(x.shape[1], n, p), omega)  # (M, cols, n)
     return np.einsum("kil,kcl->kic", G, F)
 
 
 def _joint_residual(omega, G, x, q, weight):
-    M = len(omega)
     n = G.shape[1]
-    r = -_joint_apply(G, x, M)
+    r = -_joint_apply(omega, G, x)
     r[:, np.arange(n), np.arange(n)] += np.exp(-1j * omega * q)[:, None]
     return r * np.sqrt(weight)[:, None, None]
 
@@ -288,7 +270,7 @@ def product_objective(omega, G, taps, q, *, weight=None) -> float:
     """
     w = _weights(weight, len(omega))
     n = G.shape[1]
-    F = fir_response(taps, len(omega))
+    F = fir_response(taps, omega)
     E = G @ F - np.eye(n)[None] * np.exp(-1j * omega * q)[:, None, None]
     return float(np.sum(w * np.sum(np.abs(E) ** 2, axis=(1, 2))))
 
@@ -322,11 +304,10 @@ def fit_joint(omega, G, p: int, q: int, *, weight=None, tap_energy: float = 0.0,
     >>> w = np.linspace(0, np.pi, 65)
     >>> G = (1.0 / (1 - 0.5 * np.exp(-1j * w)))[:, None, None]   # 1/(1 - 0.5 z^-1)
     >>> f = fit_joint(w, G, 4, 1)                                # inverse: z^-1 (1 - 0.5 z^-1)
-    >>> np.round(f.taps[0, 0], 8).tolist()
+    >>> (np.round(f.taps[0, 0], 8) + 0.0).tolist()  # + 0.0: no -0
     [0.0, 1.0, -0.5, 0.0]
     """
     w = _weights(weight, len(omega))
-    M = len(omega)
     n = G.shape[1]
     gram, rhs = _joint_normal(omega, G, p, q, w)
     gram[np.diag_indices_from(gram)] += tap_energy
@@ -339,7 +320,6 @@ def fit_joint(omega, G, p: int, q: int, *, weight=None, tap_energy: float = 0.0,
     taps = np.transpose(x.reshape(n, p, n), (0, 2, 1))  # x[l*p + t, j] -> taps[l, j, t]
     r = _joint_residual(omega, G, x, q, w)
     obj = float(np.sum(np.abs(r) ** 2) + tap_energy * np.sum(x**2))
-    del M
     return Fit(taps=taps, delay=q, objective=obj)
 
 

@@ -1,7 +1,11 @@
-"""Identification (seed 004 Sec. IV): white-noise experiments, ETFE, per-frequency inverse.
+"""Identification from records (seed 004 Sec. IV): ETFE and per-frequency inverse.
 
-* :func:`run_experiments` -- one experiment per input: white Gaussian noise on
-  that input, all outputs recorded, measurement noise at a set SNR.
+Everything here reads experiment records only -- simulated ones (:mod:`.experiment` runs
+the experiments on the stand-in) or measured ones (``identification.data``) alike; no
+function here sees a plant.
+
+* :func:`check_records` -- shapes and finiteness of the records of one experiment per
+  input (``u`` of shape ``(m, n, m)``, ``y`` of shape ``(m, n, l)``).
 * :func:`etfe` -- the empirical transfer-function estimate (eq. 4-6) with
   Welch sectioning and averaging (seed ref. [19]), as the H1 estimator
   ``G_ij = S_{u_j y_i} / S_{u_j u_j}`` (``scipy.signal.csd`` / ``welch``).
@@ -19,8 +23,7 @@ from scipy import signal
 
 from ...errors import ProblemError
 
-__all__ = ["Estimate", "IllConditionedWarning", "check_records", "etfe", "inverse",
-           "run_experiments"]
+__all__ = ["Estimate", "IllConditionedWarning", "check_records", "etfe", "inverse"]
 
 
 class IllConditionedWarning(UserWarning):
@@ -49,63 +52,6 @@ class Estimate:
     G: np.ndarray
     fs_hz: float
     segments: int
-
-
-def _multisine(period: int, rng) -> np.ndarray:
-    """One period of a random-phase multisine with a flat spectrum, unit RMS."""
-    spec = np.exp(2j * np.pi * rng.random(period // 2 + 1))
-    spec[0] = 1.0
-    spec[-1] = 1.0 if period % 2 == 0 else spec[-1]
-    x = np.fft.irfft(spec, n=period)
-    return x / np.std(x)
-
-
-def run_experiments(plant, *, record_samples: int, snr_db: float, seed: int = 0,
-                    period: int | None = None):
-    """Simulate one white-noise experiment per input on ``plant``.
-
-    Parameters
-    ----------
-    plant : ModalPlant
-    record_samples : int
-        Length of each record.
-    snr_db : float
-        Measurement SNR of each output: the noise on output ``i`` has the RMS of
-        the direct response of output ``i`` in experiment ``i`` divided by
-        ``10^(snr_db/20)``; it is the same (a sensor property) in every experiment.
-    seed : int
-        Seed of :func:`numpy.random.default_rng`.
-    period : int, optional
-        Beyond the seed's white Gaussian noise: a random-phase multisine of ``period``
-        samples with a flat amplitude spectrum on every bin, repeated (Pintelon and
-        Schoukens, *System Identification: A Frequency Domain Approach*, ch. 2): with
-        whole-period segments its ETFE has no leakage.  The first period (the
-        transient) is simulated and dropped, so the records keep ``record_samples``.
-
-    Returns
-    -------
-    u : ndarray, shape (m, record_samples, m)
-        Inputs of experiment ``j`` (only column ``j`` is non-zero).
-    y : ndarray, shape (m, record_samples, l)
-        Measured outputs.
-    """
-    rng = np.random.default_rng(seed)
-    n_out, m = plant.shape
-    skip = 0 if period is None else period
-    u = np.zeros((m, record_samples, m))
-    y = np.zeros((m, record_samples, n_out))
-    for j in range(m):
-        if period is None:
-            x = rng.standard_normal(record_samples)
-        else:
-            x = np.resize(_multisine(period, rng), record_samples + skip)
-        uj = np.zeros((x.size, m))
-        uj[:, j] = x
-        u[j] = uj[skip:]
-        y[j] = plant.simulate(uj)[skip:]
-    sigma = np.array([np.std(y[min(i, m - 1), :, i]) for i in range(n_out)]) / 10 ** (snr_db / 20)
-    y += rng.standard_normal(y.shape) * sigma[None, None, :]
-    return u, y
 
 
 def check_records(u, y):

@@ -17,6 +17,13 @@ mode discretised exactly by zero-order hold (ZOH) and an input delay of
 ``A(s) g_r(s)`` makes ZOH produce sampling zeros outside the unit circle:
 every element, and the MIMO plant itself, is NMP (see
 :meth:`ModalPlant.transmission_zeros`).
+
+The stand-in implements the plant interface of :mod:`synth.plant`
+(``frequency_response``, ``fs_hz``, ``model``).  It is the *truth* of a simulated
+experiment: its polynomials are known, so its ``model`` is itself; they are read only
+through :func:`synth.plant.require_model` by the time simulations that produce the
+identification records (:mod:`.experiment`) and the triangle tracking of the evaluation.
+The design never reads them: it sees only the estimate (seed 004 is model-less).
 """
 
 from __future__ import annotations
@@ -72,6 +79,9 @@ class ModalPlant:
     >>> g = ModalPlant(20e3, [1000.0], [0.02], [[1.0]], [[1.0]], amplifier_hz=None)
     >>> round(float(abs(g.frequency_response(np.array([0.0]))[0, 0, 0])), 12)
     1.0
+    >>> from synth.plant import Plant
+    >>> isinstance(g, Plant), g.model is g
+    (True, True)
     """
 
     fs_hz: float
@@ -106,6 +116,12 @@ class ModalPlant:
         modes = tuple(_zoh_mode(f, z, self.amplifier_hz, self.fs_hz)
                       for f, z in zip(self.mode_hz, self.damping, strict=True))
         object.__setattr__(self, "_modes", modes)
+
+    @property
+    def model(self) -> ModalPlant:
+        """The parametric model (:mod:`synth.plant`): the stand-in itself, whose polynomials
+        are known; what needs them asks through :func:`synth.plant.require_model`."""
+        return self
 
     @property
     def shape(self) -> tuple[int, int]:

@@ -4,9 +4,9 @@ from __future__ import annotations
 
 import numpy as np
 
+from ...lti import fir_response
 from ...plotting import certificate_panel, mark_harmonics, mark_not_evaluated, task_figure
 from .evaluate import product_response
-from .fit import fir_response
 
 __all__ = ["plot"]
 
@@ -53,8 +53,8 @@ def plot(design, *, harmonics: int = 10, certificate: bool = True):
     fig, axes, cert_ax = task_figure(n + 1, n, certificate=certificate, figsize=(12, 12),
                                      cert_height=0.5, constrained_layout=True)
     scan_hz = spec.evaluation.triangle_hz if spec.evaluation is not None else None
-    Fw = fir_response(taps, M)
-    Fu = fir_response(a.get("unwindowed_taps", taps), M)
+    Fw = fir_response(taps, est.omega)
+    Fu = fir_response(a.get("unwindowed_taps", taps), est.omega)
     _, _, T = product_response(plant, taps, q, M)
     for i in range(n):
         for j in range(n):
