@@ -57,6 +57,14 @@ def run_experiments(plant, *, record_samples: int, snr_db: float, seed: int = 0,
         Inputs of experiment ``j`` (only column ``j`` is non-zero).
     y : ndarray, shape (m, record_samples, l)
         Measured outputs.
+
+    Examples
+    --------
+    >>> from synth.tasks.fir_inverse.plant import ModalPlant
+    >>> g = ModalPlant(20e3, [1000.0], [0.02], [[1.0], [0.5]], [[1.0, 0.2]])
+    >>> u, y = run_experiments(g, record_samples=64, snr_db=60.0)
+    >>> u.shape, y.shape, bool(np.all(u[0, :, 1] == 0))
+    ((2, 64, 2), (2, 64, 2), True)
     """
     model = require_model(plant, needed_for="simulating the identification experiments "
                                             "(seed 004 Sec. IV)")
