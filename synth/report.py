@@ -21,8 +21,8 @@ from collections.abc import Callable
 from dataclasses import dataclass
 from pathlib import Path
 
-__all__ = ["Row", "rows", "scan_entry", "render_table", "render_keys", "replace_block",
-           "compute_designs"]
+__all__ = ["Row", "rows", "scan_entry", "scan_value", "render_table", "render_keys",
+           "replace_block", "compute_designs"]
 
 TABLE = "paper-vs-synth"
 KEYS = "problem-keys"
@@ -82,6 +82,11 @@ def factor(x: float):
 def scan_entry(d: dict, scan_hz: float) -> dict:
     """The ``evaluation.scans`` entry nearest ``scan_hz`` (Table II lists 1538.5 for fs/32.5)."""
     return min(d["evaluation"]["scans"], key=lambda s: abs(s["scan_hz"] - scan_hz))
+
+
+def scan_value(stem: str, scan_hz: float, scheme: str, key: str):
+    """``designs -> value``: ``key`` of ``scheme`` in the scan of ``stem`` nearest ``scan_hz``."""
+    return lambda ds: scan_entry(ds[stem], scan_hz)["schemes"][scheme][key]
 
 
 def rows() -> list[Row]:

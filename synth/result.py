@@ -18,7 +18,7 @@ import numpy as np
 
 from ._version import __version__
 
-__all__ = ["STATUSES", "Check", "Certificate", "Design", "to_jsonable"]
+__all__ = ["STATUSES", "Check", "Certificate", "Design", "Status", "to_jsonable"]
 
 #: The status vocabulary of every design.
 STATUSES = ("optimal", "optimal_inaccurate", "infeasible", "unbounded", "solver_error")
@@ -53,6 +53,25 @@ def to_jsonable(obj):
     if hasattr(obj, "to_dict"):
         return to_jsonable(obj.to_dict())
     raise TypeError(f"cannot convert {type(obj).__name__} to JSON")
+
+
+class Status:
+    """A ``status`` of :data:`STATUSES`, checked on construction, and its ``success`` flag.
+
+    Mixed into the dataclasses that carry a design status (:class:`Design`,
+    :class:`synth.tasks.contract.Solution`).
+    """
+
+    status: str
+
+    def __post_init__(self):
+        if self.status not in STATUSES:
+            raise ValueError(f"status: expected one of {STATUSES}, got {self.status!r}")
+
+    @property
+    def success(self) -> bool:
+        """True for ``optimal`` and ``optimal_inaccurate``."""
+        return self.status in SUCCESS
 
 
 @dataclass(frozen=True)
@@ -143,7 +162,7 @@ class Certificate:
 
 
 @dataclass
-class Design:
+class Design(Status):
     """The result of :func:`synth.synthesize`.
 
     Attributes
@@ -182,15 +201,6 @@ class Design:
     message: str = ""
     artifacts: dict = field(default_factory=dict, repr=False)
     plotter: Callable | None = field(default=None, repr=False, compare=False)
-
-    def __post_init__(self):
-        if self.status not in STATUSES:
-            raise ValueError(f"status: expected one of {STATUSES}, got {self.status!r}")
-
-    @property
-    def success(self) -> bool:
-        """True for ``optimal`` and ``optimal_inaccurate``."""
-        return self.status in SUCCESS
 
     def to_dict(self) -> dict:
         """Plain-JSON view: the stable output interface."""

@@ -31,7 +31,7 @@ from ..errors import ProblemError
 from ..harness import PluginLoop
 from ..lti import require_stable_loop
 from ..plant import require_model
-from ..result import STATUSES, SUCCESS, Certificate, Check, Design
+from ..result import Certificate, Check, Design, Status
 
 __all__ = ["Task", "Solution", "assemble", "baseline_loop", "check_method", "check_options",
            "recertify", "run", "REQUIRED"]
@@ -42,7 +42,7 @@ REQUIRED = ("TASK", "METHODS", "OPTIONS", "parse_spec", "setup", "design", "cert
 
 
 @dataclass
-class Solution:
+class Solution(Status):
     """What a task's ``design`` step returns.
 
     Attributes
@@ -65,14 +65,6 @@ class Solution:
     objective: float | None = None
     message: str = ""
     artifacts: dict = field(default_factory=dict)
-
-    def __post_init__(self):
-        if self.status not in STATUSES:
-            raise ValueError(f"status: expected one of {STATUSES}, got {self.status!r}")
-
-    @property
-    def success(self) -> bool:
-        return self.status in SUCCESS
 
 
 @runtime_checkable
