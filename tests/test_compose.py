@@ -8,7 +8,9 @@ their own (paper) sizes.
 
 from __future__ import annotations
 
+import dataclasses
 import functools
+import json
 from pathlib import Path
 
 import numpy as np
@@ -16,11 +18,12 @@ import pytest
 
 import synth
 from synth.errors import ProblemError
+from synth.harness import small_gain
 from synth.lti import DiscreteTF, feedback, pi_controller, zpetc
-from synth.tasks.compose import build
-from synth.tasks.compose.certify import small_gain
+from synth.tasks import compose as task
+from synth.tasks.compose.certify import f_independent_factor
 from synth.tasks.compose.fractional import design_combined, vfd_response
-from synth.tasks.compose.spec import CombinedDelaySpec
+from synth.tasks.contract import recertify
 from synth.tasks.mrc_lowpass.evaluate import mrc_loop as mrc_build_loop
 from synth.tasks.mrc_lowpass.lowpass import family_response
 
@@ -34,10 +37,15 @@ SEED000_PLANT = {"kind": "discrete", "fs_hz": FS, "gain": -1.3906e-4, "delay": 1
 SEED001_PLANT = {"kind": "discrete", "fs_hz": FS, "gain": 0.0094, "delay": 1,
                  "num_factors": [[1.0, 0.5351, 2.561], [1.0, -4.552, 8.908]],
                  "den_factors": [[1.0, -0.8756, 0.2821], [1.0, 0.208, 0.8655]]}
-SMALL_VFD = {"kind": "vfd", "design": "combined", "length": 6, "n1": -1, "k": 4,
+SMALL_VFD = {"kind": "vfd", "design": "combined", "length": 6, "n1": -1, "K": 4,
              "s_omega": 32, "s_d": 16, "band_edges": [0.32, 0.99],
-             "weights": [10000.0, 1.0, 2500.0], "desired": ["one", "cos2", "zero"],
+             "weights": [10000.0, 1.0, 2500.0], "desired": ["unity", "q", "zero"],
              "small_gain_bound": 0.95}
+# seed 000's F(z,d) as published (eq. 16): L = 6, N1 = -1, K = 10, S_omega = S_d = 100,
+# bands 0.32 / 0.99 of pi, weights 100^2 : 1 : 50^2, desired 1, cos^2(w/2), 0
+PAPER_VFD = {"kind": "vfd", "design": "wls", "length": 6, "n1": -1, "K": 10,
+             "s_omega": 100, "s_d": 100, "band_edges": [0.32, 0.99],
+             "weights": [10000.0, 1.0, 2500.0], "desired": ["unity", "q", "zero"]}
 FIRINV = {"kind": "fir_inverse", "taps": 40, "delay": 16, "record_samples": 16384,
           "frequency_samples": 257, "snr_db": 60.0, "seed": 0}
 
@@ -70,10 +78,17 @@ def scheme(name="s", *, inject="reference", im=None, delay=None, lowpass=None, l
             "learning": learning or {"kind": "zpetc"}, **extra}
 
 
+def build(raw, *, method="cvxpy"):
+    """``(setup, solution, {scheme: {scan: Composition}})`` of a raw problem."""
+    st = task.setup(synth.load_problem(raw).spec)
+    sol = task.design(st, method=method)
+    return st, sol, sol.artifacts["compositions"]
+
+
 @functools.cache
 def small_fdfrc():
     """Seed 000's FDFRC structure (ZPETC, eq. 18, beta normalisation) with a small F(z,d)."""
-    return build(synth.load_problem(problem([scheme("FDFRC", delay=dict(SMALL_VFD))])))
+    return build(problem([scheme("FDFRC", delay=dict(SMALL_VFD))]))
 
 
 # --- the certificate is the seeds' condition in each special case ----------------------------
@@ -103,7 +118,7 @@ def test_small_gain_is_seed001_eq12_and_mrc_loop_is_seed001():
                  scheme("CRC", inject="plant_input", lowpass=lp,
                         learning={"kind": "zpetc", "normalisation": "dc"})],
                 plant=SEED001_PLANT, scan=(1000.0,))
-    _, _, comps = build(synth.load_problem(p))
+    _, _, comps = build(p)
     plant, ctrl = seed001_plant(), pi_controller(0.1, 6000.0, FS)
     inv = zpetc(plant, normalisation="dc")
     from synth.tasks.mrc_lowpass.core import family_taps
@@ -156,14 +171,12 @@ def test_combined_design_meets_binding_bound():
     # the constraint binds (unconstrained worst 0.88 for seed 000's ZPETC factor):
     # after the active set, max |F| g <= bound on the verification grid (8x, 4x) and the
     # objective is no lower than the unconstrained WLS optimum
-    _, _, comps = small_fdfrc()
-    from synth.tasks.compose.certify import f_independent_factor
-
+    st, _, comps = small_fdfrc()
     c = comps["FDFRC"][1587.3]
-    sp = synth.load_problem(problem([scheme("FDFRC", delay=dict(SMALL_VFD))])).spec
-    g = f_independent_factor(sp, sp.schemes[0], c.learning)
-    free = design_combined(CombinedDelaySpec(**{**vars(sp.schemes[0].vfd), "small_gain_bound": 1.0}), g)
-    tight = design_combined(CombinedDelaySpec(**{**vars(sp.schemes[0].vfd), "small_gain_bound": 0.8}), g)
+    sch = st.spec.schemes[0]
+    g = f_independent_factor(st.baseline, sch, c.learning)
+    free = design_combined(dataclasses.replace(sch.vfd, small_gain_bound=1.0), g)
+    tight = design_combined(dataclasses.replace(sch.vfd, small_gain_bound=0.8), g)
     assert free["worst"] > 0.8 and free["constrained_points"] == 0
     assert tight["converged"] and tight["status"] == "optimal"
     assert tight["worst"] <= 0.8 * (1 + 1e-9)
@@ -187,15 +200,17 @@ def test_fir_inverse_learning_inverts_closed_loop():
 
 
 def test_simulation_matches_prediction_with_aliases():
-    # docs/design-notes.md, "The triangle's steady state": time simulation and the harmonic
-    # prediction agree; for the sampled triangle at N = 31.5 the aliases are counted where
-    # they fold.  Measured agreement 1e-5 relative; 1 % allows the transient still decaying
-    # after 40 periods.
+    # docs/design-notes.md, "The triangle's steady state": time simulation and the exact
+    # periodic steady state agree on the same samples (the window of the last 10 periods;
+    # at 1587.3 Hz the sample period is p = 500000 samples, over which the aliases beat, so
+    # the whole-period rms differs from any 10-period window's); for the sampled triangle
+    # at N = 31.5 the aliases are counted where they fold.  1 % allows the transient still
+    # decaying after 40 periods.
     ev = {"range_um": 2.5, "periods": 40, "steady_periods": 10, "reference": "sampled"}
     d = synth.synthesize(problem([scheme("FIRinv", delay=dict(SMALL_VFD),
                                          learning=dict(FIRINV))], evaluation=ev))
     r = d.evaluation["scans"][0]["schemes"]["FIRinv"]
-    assert r["e_rms_pct"] == pytest.approx(r["predicted"]["e_rms_pct"], rel=0.01)
+    assert r["e_rms_pct"] == pytest.approx(r["predicted"]["window_e_rms_pct"], rel=0.01)
     assert r["predicted"]["aliased_pct"] > 0.0
 
 
@@ -205,7 +220,7 @@ def test_simulation_matches_prediction_with_aliases():
 BAD = [
     (scheme(im={"kind": "mrc"}), r"scheme\[0\]\.internal_model\.kind: 'mrc'"),
     (scheme(im={"kind": "rc", "kc": 2.5}), r"scheme\[0\]\.internal_model\.kc"),
-    (scheme(delay={**SMALL_VFD, "k": 16}), r"scheme\[0\]\.delay\.k: expected K < S_d"),
+    (scheme(delay={**SMALL_VFD, "K": 16}), r"scheme\[0\]\.delay\.K: expected K < s_d"),
     (scheme(delay={**SMALL_VFD, "weights": [1.0, 2.0]}), r"scheme\[0\]\.delay\.weights"),
     (scheme(delay={"kind": "vfd", "design": "wls", "weight_exponent": 4.0}),
      r"scheme\[0\]\.delay\.weight_exponent"),
@@ -216,8 +231,21 @@ BAD = [
     (scheme(learning={"kind": "zpetc", "taps": 10}), r"scheme\[0\]\.learning\.taps: unknown"),
     (scheme(extra_key=1), r"scheme\[0\]\.extra_key: unknown key"),
     (scheme(learning={**FIRINV, "window": "hanm"}), r"scheme\[0\]\.learning\.window"),
-    (scheme(delay={**SMALL_VFD, "desired": ["one", "cos3", "zero"]}),
+    (scheme(delay={**SMALL_VFD, "desired": ["unity", "cos3", "zero"]}),
      r"scheme\[0\]\.delay\.desired: item 1"),
+    # compose's former F(z,d) keys name the vfd vocabulary
+    (scheme(delay={**{k: v for k, v in SMALL_VFD.items() if k != "K"}, "k": 4}),
+     r"scheme\[0\]\.delay\.k: renamed K"),
+    (scheme(delay={**SMALL_VFD, "desired": ["one", "q", "zero"]}),
+     r"scheme\[0\]\.delay\.desired: item 0: 'one' is renamed 'unity'"),
+    (scheme(delay={**SMALL_VFD, "desired": ["unity", "cos2", "zero"]}),
+     r"scheme\[0\]\.delay\.desired: item 1: 'cos2' is renamed 'q'"),
+    (scheme(delay={**SMALL_VFD, "weights": [1.0, 0.0, 1.0]}),
+     r"scheme\[0\]\.delay\.weights: expected > 0"),
+    (scheme(delay={**SMALL_VFD, "small_gain_margin": 0.05}),
+     r"scheme\[0\]\.delay\.small_gain_margin: .*small_gain_bound"),
+    (scheme(delay={**PAPER_VFD, "max_gain": 1.0}),
+     r"scheme\[0\]\.delay\.max_gain: needs design = 'combined'"),
     (scheme(inject="plant_input", im={"kind": "mrc"},
             lowpass={"kind": "butterworth", "order": 2, "cutoff_hz": 9e3,
                      "delay_offset": "group_delay"}), r"scheme\[0\]\.lowpass\.delay_offset"),
@@ -249,11 +277,8 @@ def test_method_and_options():
 def test_stored_values_recertify_and_plot():
     # `synth check`: the certificate from stored JSON values equals the design's
     d = synth.synthesize(problem([scheme(delay=dict(SMALL_VFD))]), evaluate=False)
-    import json
-
     stored = json.loads(json.dumps(d.to_dict()))
-    task = synth.tasks.get_task("compose")
-    again = task.certify(d.problem, stored["design"])
+    again = recertify(task, d.problem, stored["design"])
     for a, b in zip(d.certificate.checks, again.checks, strict=True):
         assert a.name == b.name and a.value == pytest.approx(b.value, rel=1e-9)
     tables, meta = task.export_tables(stored)
@@ -337,12 +362,12 @@ def test_seed000_schemes_built_from_components_are_the_vfd_tasks_loops():
     from synth.harness import PluginLoop, pi_state_space
     from synth.tasks.vfd.schemes import rc_stages, scheme_filter
 
-    paper_f = {"kind": "vfd", "design": "wls"}  # L = 6, N1 = -1, K = 10, 100/100, eq. (16)
+    paper_f = dict(PAPER_VFD)  # L = 6, N1 = -1, K = 10, 100/100, eq. (16)
     q = {"kind": "family", "a": 0.25, "i": 1}   # q(z) = 0.25 z^-1 + 0.5 + 0.25 z
     p = problem([scheme("RC", lowpass=q), scheme("LIFRC", lowpass=q,
                                                  delay={"kind": "lagrange", "order": 3}),
                  scheme("FDFRC", delay=paper_f)], scan=(1100.0,))
-    _, _, comps = build(synth.load_problem(p))
+    _, _, comps = build(p)
     plant = seed000_plant()
     inv = zpetc(feedback(plant, pi_controller(0.1, 6000.0, FS)), normalisation="beta")
     G = comps["FDFRC"][1100.0].G

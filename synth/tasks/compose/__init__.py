@@ -1,13 +1,14 @@
 """Task ``compose``: plug-in RC loops assembled from the parts of every seed.
 
-A problem names the stage (plant, PI) and one or more ``[[scheme]]`` combinations of an
-internal model (``rc``, ``mrc``), a fractional-delay part (``round``, ``lagrange``,
-``vfd``, ``thiran``), a low-pass (``none``, ``family``, ``fir``, ``butterworth``) and a learning
-filter (``zpetc``, ``fir_inverse``) -- see :mod:`.spec` and :mod:`.components`.  Each is
-certified by the small-gain condition of the combined loop on a verification grid 8x
-denser than any design grid (4x in ``d`` where F(z,d) is involved) and by its closed-loop
-poles where the state dimension allows (:mod:`.certify`), then simulated on the harness
-(:mod:`.evaluate`).
+A problem names the stage (plant -- discrete, or seed 003's continuous stage with its
+``[digital]`` implementation, :mod:`.digital` -- and PI) and one or more ``[[scheme]]``
+combinations of an internal model (``rc``, ``mrc``), a fractional-delay part (``round``,
+``lagrange``, ``vfd``, ``thiran``), a low-pass (``none``, ``family``, ``fir``,
+``butterworth``) and a learning filter (``zpetc``, ``fir_inverse``) -- see :mod:`.spec`,
+:mod:`.components` and :mod:`.loops`.  Each is certified by the small-gain condition of the
+combined loop on a verification grid 8x denser than any design grid (4x in ``d`` where
+F(z,d) is involved) and by its closed-loop poles where the state dimension allows
+(:mod:`.certify`), then simulated on the harness (:mod:`.evaluate`).
 
 Methods
 -------
@@ -19,182 +20,226 @@ Methods
     The FIR fit by QR / Cholesky; the constrained F(z,d) has no closed form, so this method
     accepts only schemes without a combined F(z,d) (a ProblemError names the key).
     ``design = "wls"`` is seed 000's eq. (16) by QR in both methods.
+
+Status: the worst status of the solves the design ran (:data:`synth.result.STATUSES`);
+a scheme whose F(z,d) or FIR fit has no solution keeps ``None`` for it in the values,
+the message names the scheme and what to relax, and the certificate holds the checks
+that can still be made (the baseline, the other schemes).
 """
 
 from __future__ import annotations
 
 import re
-import time
+from dataclasses import dataclass
 
 import numpy as np
 
 from ...errors import ProblemError
-from ...harness import PluginLoop, Stage
-from ...lti import pi_controller, require_stable_loop
-from ...result import Certificate, Check, Design
+from ...harness import PluginLoop, small_gain
+from ...lti import DiscreteTF, pi_controller
+from ...result import STATUSES, Certificate, Check
+from ..contract import Solution, baseline_loop
 from .certify import checks as _checks
-from .certify import small_gain
-from .components import Learning, compose, learning_filter
-from .evaluate import evaluate_composition, harmonic_breakdown
+from .components import compose, delay_design, learning_filter
+from .digital import dsp_plant
+from .evaluate import evaluate_composition, predicted_steady_state
+from .fractional import CombinedDelaySpec
+from .loops import Learning
 from .plot import plot
 from .spec import ComposeSpec, SchemeSpec, parse_spec
 
 TASK = "compose"
 METHODS = ("cvxpy", "closed_form")
+OPTIONS: dict[str, str] = {}
 
-__all__ = ["TASK", "METHODS", "ComposeSpec", "SchemeSpec", "parse_spec", "design", "certify",
-           "plot", "export_tables", "build"]
-
-
-def _baseline(spec):
-    ctrl = pi_controller(spec.kp, spec.ki, spec.fs_hz)
-    rho = require_stable_loop(spec.plant, ctrl, what="PI baseline loop")
-    return PluginLoop(spec.plant, ctrl, fs_hz=spec.fs_hz), rho
+__all__ = ["TASK", "METHODS", "OPTIONS", "ComposeSpec", "SchemeSpec", "CombinedDelaySpec",
+           "ComposeSetup", "parse_spec", "setup", "design", "certificate", "evaluate",
+           "compositions", "plot", "export_tables"]
 
 
-def _learning_from_values(v: dict) -> Learning:
-    st = tuple(Stage.filter(b, a) for b, a in v["stages"])
-    return Learning(v["kind"], st, int(v["m"]), v["inverts"], dict(v.get("info", {})))
+@dataclass(frozen=True)
+class ComposeSetup:
+    """What every step shares: the spec, the DSP's plant, the PI law and the baseline loop.
 
-
-def _learning_values(lf: Learning) -> dict:
-    return {"kind": lf.kind, "m": lf.m, "inverts": lf.inverts,
-            "stages": [[s.b.tolist(), s.a.tolist()] for s in lf.stages],
-            "info": {k: v for k, v in lf.info.items() if k not in ("taps", "b", "a")}}
-
-
-def build(problem, *, method: str = "cvxpy", solver: str = "CLARABEL", solver_options=None,
-          values: dict | None = None):
-    """All compositions of ``problem``: ``(baseline, rho, {scheme: {scan: Composition}})``.
-
-    With ``values`` (a stored design), the learning filters and F(z,d) are taken from it
-    instead of being identified and designed again.
+    Attributes
+    ----------
+    spec : ComposeSpec
+    plant : DiscreteTF
+        The plant the DSP sees (:func:`.digital.dsp_plant`: the spec's plant, or seed 003's
+        continuous stage sampled by a zero-order hold).
+    controller : DiscreteTF
+        ``C(z) = kp + ki Ts/(z - 1)``.
+    baseline : PluginLoop
+        The PI loop every scheme plugs into (:func:`synth.tasks.contract.baseline_loop`).
+    baseline_check : Check
+        ``baseline_stability``.
     """
-    spec = problem.spec
-    baseline, rho = _baseline(spec)
-    comps, learned = {}, {}
-    for i, sch in enumerate(spec.schemes):
-        stored = (values or {}).get("schemes", [None] * len(spec.schemes))[i] if values else None
-        key = (sch.inject, tuple(sorted(sch.learning.items())))  # same experiment, same filter
-        if stored:
-            lf = _learning_from_values(stored["learning"])
-        elif key in learned:
-            lf = learned[key]
-        else:
-            lf = learned[key] = learning_filter(spec, sch, baseline, method=method,
-                                                solver=solver, solver_options=solver_options)
-        cache = {}
-        if stored and stored.get("G") is not None:
-            cache[(sch.name, sch.vfd)] = (np.asarray(stored["G"], float),
-                                          stored.get("vfd_design", {}))
-        comps[sch.name] = {scan: compose(spec, sch, scan, baseline=baseline, learning=lf,
-                                         solver=solver, solver_options=solver_options,
-                                         vfd_cache=cache)
-                           for scan in spec.scan_hz}
-    return baseline, rho, comps
+
+    spec: ComposeSpec
+    plant: DiscreteTF
+    controller: DiscreteTF
+    baseline: PluginLoop
+    baseline_check: Check
+
+    @property
+    def fs_hz(self) -> float:
+        return self.spec.fs_hz
 
 
-def _values(spec, comps, rho) -> dict:
-    out = {"fs_hz": spec.fs_hz, "baseline_pole_modulus": rho, "schemes": []}
-    for sch in spec.schemes:
-        per = comps[sch.name]
-        first = next(iter(per.values()))
-        entry = {"name": sch.name, "inject": sch.inject, "periods": sch.periods,
-                 "internal_model": dict(sch.internal_model), "delay": dict(sch.delay),
-                 "lowpass": dict(sch.lowpass), "learning": _learning_values(first.learning),
-                 "G": None if first.G is None else np.asarray(first.G).tolist(),
-                 "n1": None if sch.vfd is None else sch.vfd.n1,
-                 "vfd_design": first.vfd_design,
-                 "filter_lengths": {"learning": int(sum(s.b.size for s in
-                                                        first.learning.stages)),
-                                    "delay_lowpass": int(first.h.b.size)},
-                 "per_scan": [{"scan_hz": c.scan_hz, "N": c.period, "n_int": c.n_int,
-                               "d": c.d, "h_taps": c.h.b.tolist(), "h_den": c.h.a.tolist(),
-                               "h_advance": c.h.advance} for c in per.values()]}
-        out["schemes"].append(entry)
-    return out
-
-
-def _certificate(spec, comps, rho) -> Certificate:
-    cs = [Check(name="baseline_stability", value=rho, bound=1.0, worst_frequency_hz=None,
-                grid_points=0, description="largest pole modulus of the PI loop (Theorem 1 "
-                                           "of seeds 000/001 assumes it stable)")]
-    for per in comps.values():
-        for c in per.values():
-            cs += _checks(spec, c)
-    return Certificate(tuple(cs))
-
-
-def design(problem, *, method: str = "cvxpy", solver: str = "CLARABEL", solver_options=None,
-           evaluate: bool = True, **options) -> Design:
-    """Assemble, certify and simulate every scheme of ``problem``.
-
-    Returns
-    -------
-    Design
-        ``values["schemes"]``: per scheme its components, learning filter, ``G`` of F(z,d)
-        and per-scan delays; ``evaluation["scans"]``: per scan ``{scan_hz, N, schemes:
-        {name: {e_rms_pct, e_max_pct, sensitivity_db, small_gain_max, predicted}}}``
-        plus ``PI``.
+def setup(spec: ComposeSpec) -> ComposeSetup:
+    """The DSP's plant, the PI law and the baseline loop of ``spec``.
 
     Raises
     ------
-    TypeError
-        Unknown options.
     synth.ProblemError
-        Bad combinations, an unstable baseline, a period too short for a scheme.
+        The PI baseline loop is unstable.
     """
-    if options:
-        raise TypeError(f"compose design: unexpected option(s) {', '.join(sorted(options))}")
-    if method not in METHODS:
-        raise ValueError(f"method: expected one of {', '.join(METHODS)}, got {method!r}")
-    spec = problem.spec
+    plant = dsp_plant(spec.plant, spec.digital)
+    ctrl = pi_controller(spec.kp, spec.ki, spec.fs_hz)
+    loop, check = baseline_loop(plant, ctrl)
+    return ComposeSetup(spec, plant, ctrl, loop, check)
+
+
+def _worst(statuses) -> str:
+    return max(statuses, key=STATUSES.index, default="optimal")
+
+
+def _failure(sch: SchemeSpec, part: str, status: str) -> str:
+    if part == "learning":
+        return (f"scheme {sch.name!r}: the FIR fit of its learning filter is {status}; relax "
+                f"{sch.key}.learning (fewer taps, another delay) or try another solver")
+    v = sch.vfd
+    return (f"scheme {sch.name!r}: the combined F(z,d) design is {status}: no filter of length "
+            f"{v.filter.length} meets small_gain_bound = {v.small_gain_bound:g}; relax "
+            f"{sch.key}.delay.small_gain_bound (toward 1), lengthen the filter or lower "
+            f"{sch.key}.internal_model.kc")
+
+
+def _scheme_values(st, sch, learning, G, vrec, status, per) -> dict:
+    first = next(iter(per.values())) if per else None
+    return {"name": sch.name, "inject": sch.inject, "periods": sch.periods,
+            "internal_model": dict(sch.internal_model), "delay": dict(sch.delay),
+            "lowpass": dict(sch.lowpass), "status": status,
+            "learning": None if learning is None else learning.to_values(),
+            "G": None if G is None else np.asarray(G).tolist(),
+            "n1": None if sch.vfd is None else sch.vfd.filter.n1,
+            "vfd_design": vrec,
+            "filter_lengths": None if first is None else {
+                "learning": int(sum(s.b.size for s in first.learning.stages)),
+                "delay_lowpass": int(first.h.b.size)},
+            "per_scan": None if per is None else [
+                {"scan_hz": c.scan_hz, "N": c.period, "n_int": c.n_int, "d": c.d,
+                 "h_taps": c.h.b.tolist(), "h_den": c.h.a.tolist(), "h_advance": c.h.advance}
+                for c in per.values()]}
+
+
+def design(st: ComposeSetup, *, method: str = "cvxpy", solver: str = "CLARABEL",
+           solver_options=None) -> Solution:
+    """Identify the learning filters and design every F(z,d) of ``st.spec``.
+
+    Returns
+    -------
+    Solution
+        ``values["schemes"]``: per scheme its components, ``status``, learning filter,
+        ``G`` of F(z,d) and per-scan delays (``None`` where a solve failed); ``status`` the
+        worst over the solves; ``objective`` the first F(z,d) objective.
+
+    Raises
+    ------
+    synth.ProblemError
+        A combined F(z,d) with ``method="closed_form"``; a period too short for a scheme.
+    """
+    spec = st.spec
     if method == "closed_form":
-        for i, sch in enumerate(spec.schemes):
+        for sch in spec.schemes:
             if sch.vfd is not None and sch.vfd.design == "combined":
                 raise ProblemError("the combined F(z,d) design has no closed form; use "
-                                   "method='cvxpy'", key=f"scheme[{i}].delay.design")
-    t0 = time.perf_counter()
-    baseline, rho, comps = build(problem, method=method, solver=solver,
-                                 solver_options=solver_options)
-    seconds = time.perf_counter() - t0
-    values = _values(spec, comps, rho)
-    cert = _certificate(spec, comps, rho)
-    evaluation, artifacts = {}, {"compositions": comps, "baseline": baseline}
-    if evaluate and spec.evaluation:
-        evaluation, traces = _evaluate(spec, comps, baseline)
-        artifacts["traces"] = traces
-    objs = [s["vfd_design"].get("objective") for s in values["schemes"]
-            if s["vfd_design"] and s["vfd_design"].get("objective") is not None]
-    return Design(task=TASK, method=method, solver=solver if method == "cvxpy" else None,
-                  status="optimal", objective=objs[0] if objs else None,
-                  solve_seconds=seconds, values=values, certificate=cert, problem=problem,
-                  evaluation=evaluation, artifacts=artifacts)
+                                   "method='cvxpy'", key=f"{sch.key}.delay.design")
+    learned, statuses, messages, entries, comps = {}, [], [], [], {}
+    for sch in spec.schemes:
+        key = (sch.inject, tuple(sorted(sch.learning.items())))  # same experiment, same filter
+        if key not in learned:
+            learned[key] = learning_filter(st, sch, method=method, solver=solver,
+                                           solver_options=solver_options)
+        lf, status = learned[key]
+        G, vrec, per = None, None, None
+        if lf is None:
+            messages.append(_failure(sch, "learning", status))
+        elif sch.vfd is not None:
+            G, vrec = delay_design(st, sch, lf, solver=solver, solver_options=solver_options)
+            status = _worst([status, vrec["status"]])
+            if G is None or vrec["status"] != "optimal":
+                messages.append(_failure(sch, "delay", vrec["status"]))
+        if lf is not None and (sch.vfd is None or G is not None):
+            per = comps[sch.name] = {scan: compose(st, sch, scan, learning=lf, G=G,
+                                                   vfd_design=vrec) for scan in spec.scan_hz}
+        statuses.append(status)
+        entries.append(_scheme_values(st, sch, lf, G, vrec, status, per))
+    values = {"fs_hz": spec.fs_hz, "baseline_pole_modulus": st.baseline_check.value,
+              "schemes": entries}
+    objs = [e["vfd_design"]["objective"] for e in entries
+            if e["vfd_design"] and e["vfd_design"].get("objective") is not None]
+    return Solution(values=values, status=_worst(statuses),
+                    objective=objs[0] if objs else None, message="; ".join(messages),
+                    artifacts={"compositions": comps})
 
 
-def _evaluate(spec, comps, baseline):
-    ev = spec.evaluation
-    fs = spec.fs_hz
+def compositions(st: ComposeSetup, values: dict) -> dict:
+    """``{scheme: {scan_hz: Composition}}`` of stored ``values`` (plain JSON types).
+
+    Schemes whose learning filter or F(z,d) failed (``None`` in ``values``) are left out.
+    """
+    out = {}
+    for sch, v in zip(st.spec.schemes, values["schemes"], strict=True):
+        if v["learning"] is None or (sch.vfd is not None and v["G"] is None):
+            continue
+        lf = Learning.from_values(v["learning"])
+        G = None if v["G"] is None else np.asarray(v["G"], float)
+        out[sch.name] = {scan: compose(st, sch, scan, learning=lf, G=G,
+                                       vfd_design=v.get("vfd_design"))
+                         for scan in st.spec.scan_hz}
+    return out
+
+
+def certificate(st: ComposeSetup, values: dict) -> Certificate:
+    """The baseline check and every complete scheme's checks at every scan frequency."""
+    cs = [st.baseline_check]
+    for per in compositions(st, values).values():
+        for c in per.values():
+            cs += _checks(st.spec.certificate, c)
+    return Certificate(tuple(cs))
+
+
+def evaluate(st: ComposeSetup, values: dict) -> tuple[dict, dict]:
+    """Simulate every scheme at every scan; the exact steady state beside it.
+
+    Returns
+    -------
+    evaluation : dict
+        ``scans``: per scan ``{scan_hz, N, PI: {predicted_e_rms_pct}, schemes: {name:
+        {e_rms_pct, e_max_pct, sensitivity_db, small_gain_max, predicted}}}``, plus
+        ``reference`` and ``range_um`` (empty without an ``[evaluation]`` table).
+    artifacts : dict
+        ``compositions`` and the error ``traces`` per ``(scheme, scan)``.
+    """
+    ev = st.spec.evaluation
+    comps = compositions(st, values)
+    if not ev:
+        return {}, {"compositions": comps}
+    fs = st.fs_hz
+    omega = np.linspace(0.0, np.pi, 4097)
     scans, traces = [], {}
-    for scan in spec.scan_hz:
-        row = {"scan_hz": scan, "N": fs / scan, "schemes": {}}
-        pi_pred = harmonic_breakdown(baseline, ev, scan, fs)
-        row["PI"] = {"predicted_e_rms_pct": pi_pred["e_rms_pct"]}
-        omega = np.linspace(0.0, np.pi, 4097)
+    for scan in st.spec.scan_hz:
+        pi = predicted_steady_state(st.baseline, ev, scan, fs)
+        row = {"scan_hz": scan, "N": fs / scan, "schemes": {},
+               "PI": {"predicted_e_rms_pct": pi["e_rms_pct"]}}
         for name, per in comps.items():
-            c = per[scan]
-            res, e = evaluate_composition(c, ev, fs)
-            res["small_gain_max"] = float(np.max(small_gain(c.loop, omega)))
+            res, traces[(name, scan)] = evaluate_composition(per[scan], ev, fs)
+            res["small_gain_max"] = float(np.max(small_gain(per[scan].loop, omega)))
             row["schemes"][name] = res
-            traces[(name, scan)] = e
         scans.append(row)
-    return {"scans": scans, "reference": ev["reference"], "range_um": ev["range_um"]}, traces
-
-
-def certify(problem, values: dict) -> Certificate:
-    """Re-evaluate the certificate of stored design ``values`` (``synth check``)."""
-    _, rho, comps = build(problem, values=values)
-    return _certificate(problem.spec, comps, rho)
+    return ({"scans": scans, "reference": ev["reference"], "range_um": ev["range_um"]},
+            {"compositions": comps, "traces": traces})
 
 
 def export_tables(design_dict: dict):
@@ -205,11 +250,12 @@ def export_tables(design_dict: dict):
         key = re.sub(r"\W", "_", s["name"])
         if key[:1].isdigit():
             key = "s_" + key
-        for j, (b, a) in enumerate(s["learning"]["stages"]):
-            tables[f"{key}_learning{j}_b"] = np.asarray(b, float)
-            tables[f"{key}_learning{j}_a"] = np.asarray(a, float)
+        if s["learning"] is not None:
+            for j, (b, a) in enumerate(s["learning"]["stages"]):
+                tables[f"{key}_learning{j}_b"] = np.asarray(b, float)
+                tables[f"{key}_learning{j}_a"] = np.asarray(a, float)
+            meta[f"{key}_m"] = s["learning"]["m"]
         if s["G"] is not None:
             tables[f"{key}_G"] = np.asarray(s["G"], float)
             meta[f"{key}_n1"] = s["n1"]
-        meta[f"{key}_m"] = s["learning"]["m"]
     return tables, meta

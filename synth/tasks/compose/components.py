@@ -1,4 +1,4 @@
-"""Builders that turn named components into harness :class:`~synth.harness.Stage` chains.
+"""The designed parts of a composition: learning filters, F(z,d), and the assembly.
 
 Four kinds of part, each interchangeable:
 
@@ -19,33 +19,21 @@ Four kinds of part, each interchangeable:
   Sec. 4.2.2's ``tau_p - delta``, and the delay part splits ``N - delta``).
 * **internal model** -- ``rc`` and ``mrc``.
 
-With ``H = delay x low-pass`` (causal taps ``b_H / a_H`` advanced by ``n_H`` samples) the
-RC paths are (``Stage`` chains; ``z^m`` is absorbed into the numerator delay)::
-
-    reference injection, rc (seed 000 Fig. 1):
-        L = [filter H, delay N~-n_H-m, gain kc] [C_i] [loop H, delay N~-n_H]
-          = kc z^m C_i H z^-N~ / (1 - H z^-N~)
-    plant-input injection (seed 001 Fig. 2), E = [C_i], M = [z^-m]:
-        rc : L = [filter H, delay N~-n_H-m, gain kc]                      (CRC, beta = 0)
-        mrc: L = [filter H, delay N~-n_H-m, gain kc (1-beta)] [loop D, delay N~-n_D, gain beta]
-           = kc (1-beta) z^-(N~-m) H / (1 - beta D z^-N~)              (eq. 7, 11)
-
-where ``D`` is the delay filter alone (1 when rounded: exactly seed 001's MRC).
+The RC chain they form is described in :mod:`.loops`.  Every part that is designed (a
+learning filter identified and fitted, an F(z,d) solved) comes out of :func:`learning_filter`
+and :func:`delay_design` with the status of its solve; :func:`compose` only assembles
+stored parts, so a design and its JSON values give the same loop.
 """
 
 from __future__ import annotations
 
-from dataclasses import dataclass, field
-
 import numpy as np
-from scipy import signal
 
 from ...errors import ProblemError
 from ...harness import PluginLoop, Stage, simulate
-from ...lti import feedback, zpetc
-from ..continuous_rc.digital import delay_split, thiran
+from ...lti import feedback, fir_response, zpetc
+from ...plant import require_model
 from ..fir_inverse.fit import (
-    fir_response,
     fit_elementwise,
     fit_elementwise_cvxpy,
     fit_joint,
@@ -53,51 +41,13 @@ from ..fir_inverse.fit import (
     window_taps,
 )
 from ..fir_inverse.identify import etfe
-from ..mrc_lowpass.core import family_taps
-from ..mrc_lowpass.spec import beta_schedule
-from ..vfd.schemes import lagrange_taps
-from .fractional import design_combined, design_wls, vfd_taps
+from .certify import f_independent_factor
+from .fractional import design_combined, design_wls
+from .loops import Composition, Learning, assemble, dc_group_delay, delay_filter, lowpass_filter
 
-__all__ = ["Learning", "Filter", "Composition", "learning_filter", "delay_filter",
-           "lowpass_filter", "compose"]
+__all__ = ["learning_filter", "delay_design", "compose"]
 
 
-@dataclass(frozen=True)
-class Learning:
-    """A learning filter ``z^m C_i``: causal stages, lead ``m``, what it inverts."""
-
-    kind: str
-    stages: tuple
-    m: int
-    inverts: str
-    info: dict = field(default_factory=dict)
-
-    def response(self, omega) -> np.ndarray:
-        """``C_i(e^{j omega})`` (without the lead)."""
-        h = np.ones(np.size(omega), dtype=complex)
-        for s in self.stages:
-            h = h * s.frequency_response(omega)
-        return h
-
-
-@dataclass(frozen=True)
-class Filter:
-    """Causal ``b/a`` (powers of ``z^-1``) that stands for ``z^advance b/a``."""
-
-    b: np.ndarray
-    a: np.ndarray
-    advance: int
-    label: str
-
-    def cascade(self, other: Filter) -> Filter:
-        return Filter(np.convolve(self.b, other.b), np.convolve(self.a, other.a),
-                      self.advance + other.advance, f"{self.label}*{other.label}")
-
-
-ONE = Filter(np.ones(1), np.ones(1), 0, "1")
-
-
-# -- learning filters ----------------------------------------------------------------------
 def _identify(loop: PluginLoop, learn: dict, inverts: str):
     """White-noise experiment on the baseline loop and its ETFE (seed 004 Sec. IV, eq. 4-6)."""
     rng = np.random.default_rng(learn["seed"])
@@ -122,23 +72,27 @@ def _identify(loop: PluginLoop, learn: dict, inverts: str):
     return ey.omega, ey.G[:, 0, 0] / eu.G[:, 0, 0]
 
 
-def learning_filter(spec, scheme, baseline: PluginLoop, *, method: str = "cvxpy",
-                    solver: str = "CLARABEL", solver_options=None) -> Learning:
-    """The learning filter of ``scheme`` (see the module docstring).
+def learning_filter(st, scheme, *, method: str = "cvxpy", solver: str = "CLARABEL",
+                    solver_options=None) -> tuple[Learning | None, str]:
+    """The learning filter of ``scheme`` and the status of its fit.
 
-    The FIR fit is seed 004's least squares through CVXPY (``method="cvxpy"``) or its QR /
-    Cholesky closed form (``"closed_form"``) -- the ``fir_inverse`` task's functions.
+    ``st`` is the task's setup (``plant``, ``controller``, ``baseline``).  The ZPETC is a
+    closed form (status ``"optimal"``); the FIR fit is seed 004's least squares through
+    CVXPY (``method="cvxpy"``) or its QR / Cholesky closed form (``"closed_form"``) -- the
+    ``fir_inverse`` task's functions.  A failed fit gives ``(None, status)``.
     """
     learn = scheme.learning
     inverts = "T" if scheme.inject == "reference" else "P"
     if learn["kind"] == "zpetc":
-        target = feedback(spec.plant, _pi(spec)) if inverts == "T" else spec.plant
+        plant = require_model(st.plant, needed_for="the ZPETC learning filter (seed 000 eq. "
+                                                   "17-18, seed 001 eq. 5)")
+        target = feedback(plant, st.controller) if inverts == "T" else plant
         inv = zpetc(target, normalisation=learn["normalisation"])
         return Learning("zpetc", (Stage.filter(inv.b, inv.a),), inv.m, inverts,
                         {"n_u": inv.n_u, "r": inv.r, "scale": inv.scale,
                          "normalisation": inv.normalisation,
-                         "b": inv.b.tolist(), "a": inv.a.tolist()})
-    omega, g = _identify(baseline, learn, inverts)
+                         "b": inv.b.tolist(), "a": inv.a.tolist()}), "optimal"
+    omega, g = _identify(st.baseline, learn, inverts)
     p, q = learn["taps"], learn["delay"]
     cvx = dict(solver=solver, solver_options=solver_options)
     if learn["fit"] == "joint":
@@ -149,229 +103,57 @@ def learning_filter(spec, scheme, baseline: PluginLoop, *, method: str = "cvxpy"
         fit = (fit_elementwise_cvxpy(omega, h, p, q, **cvx) if method == "cvxpy"
                else fit_elementwise(omega, h, p, q))
     if fit.taps is None:
-        raise ProblemError(f"the FIR fit returned {fit.status}", key=f"{scheme.key}.learning")
+        return None, fit.status
     taps = window_taps(fit.taps[0, 0], q, learn["window"])
-    resid = np.abs(1.0 - np.exp(1j * omega * q) * fir_response(taps, omega.size) * g)
+    resid = np.abs(1.0 - np.exp(1j * omega * q) * fir_response(taps, omega) * g)
     return Learning("fir_inverse", (Stage.filter(taps),), q, inverts,
                     {"taps": taps.tolist(), "delay": q, "fit": learn["fit"],
                      "window": learn["window"], "etfe_points": int(omega.size),
-                     "estimate_residual_max": float(np.max(resid))})
+                     "estimate_residual_max": float(np.max(resid))}), fit.status
 
 
-def _pi(spec):
-    from ...lti import pi_controller
+def delay_design(st, scheme, learning: Learning, *, solver: str = "CLARABEL",
+                 solver_options=None) -> tuple[np.ndarray | None, dict]:
+    """F(z,d) of a ``vfd`` delay: ``(G, record)``, ``G`` None when the solve failed.
 
-    return pi_controller(spec.kp, spec.ki, spec.fs_hz)
-
-
-# -- delay and low-pass ----------------------------------------------------------------------
-def delay_filter(scheme, period: float, G=None, n1: int = -1) -> tuple[int, float, Filter]:
-    """``(N~, d, D)``: the integer delay, the fractional delay and its filter."""
-    kind = scheme.delay["kind"]
-    if kind == "round":
-        n = int(round(period))
-        return n, period - n, ONE
-    if kind == "lagrange":
-        order = scheme.delay["order"]
-        n = int(np.floor(period)) - (order - 1) // 2
-        d = period - n
-        return n, d, Filter(lagrange_taps(d, order), np.ones(1), 0, f"Lagrange{order}")
-    if kind == "vfd":
-        n = int(np.floor(period))
-        d = period - n
-        return n, d, Filter(vfd_taps(G, d), np.ones(1), -n1, "F(z,d)")
-    order = scheme.delay["order"]
-    n, d = delay_split(period, order)
-    b, a = thiran(d, order)
-    return int(n), float(d), Filter(np.asarray(b, float), np.asarray(a, float), 0,
-                                    f"Thiran{order}")
-
-
-def lowpass_filter(scheme, fs_hz: float) -> Filter:
-    """The low-pass of ``scheme`` as a causal filter with its advance."""
-    lp = scheme.lowpass
-    kind = lp["kind"]
-    if kind == "none":
-        return ONE
-    if kind == "family":
-        return Filter(family_taps(lp["a"], lp["i"]), np.ones(1), lp["i"], "q")
-    if kind == "fir":
-        half = np.asarray(lp["half_taps"], dtype=float)
-        return Filter(np.concatenate([half[:0:-1], half]), np.ones(1), half.size - 1, "q_fir")
-    if lp["cutoff_hz"] >= fs_hz / 2:
-        raise ProblemError(f"expected a cutoff below fs/2 = {fs_hz / 2:g} Hz, got "
-                           f"{lp['cutoff_hz']:g}", key=f"{scheme.key}.lowpass.cutoff_hz")
-    b, a = signal.butter(lp["order"], lp["cutoff_hz"], fs=fs_hz)
-    return Filter(b, a, 0, f"Butterworth{lp['order']}")
-
-
-def dc_group_delay(fil: Filter) -> float:
-    """``-d phase/d omega`` at DC of ``b/a`` in samples: ``sum n b_n/sum b_n - sum n a_n/sum a_n``.
-
-    Examples
-    --------
-    >>> dc_group_delay(Filter(np.array([0.5, 0.5]), np.ones(1), 0, "avg"))
-    0.5
+    ``design = "wls"``: seed 000's eq. (16) by QR (the ``vfd`` task's closed form);
+    ``"combined"``: the redesign under the combined loop's small-gain condition
+    (:func:`.fractional.design_combined` with the factor of :mod:`.certify`).  ``record``
+    holds ``design`` and ``status`` (and the solve's statistics for ``"combined"``).
     """
-    n_b, n_a = np.arange(fil.b.size), np.arange(fil.a.size)
-    return float(n_b @ fil.b / fil.b.sum() - n_a @ fil.a / fil.a.sum())
+    v = scheme.vfd
+    if v.design == "wls":
+        return design_wls(v), {"design": "wls", "status": "optimal"}
+    res = design_combined(v, f_independent_factor(st.baseline, scheme, learning),
+                          solver=solver, solver_options=solver_options)
+    return res["G"], ({k: res[k] for k in ("status", "objective", "rounds", "converged",
+                                           "constrained_points", "worst", "seconds")}
+                      | {"design": "combined"})
 
 
-# -- the loop ----------------------------------------------------------------------------------
-@dataclass
-class Composition:
-    """One scheme at one scan frequency: the loop and the pieces its certificate needs.
+def compose(st, scheme, scan_hz: float, *, learning: Learning, G=None,
+            vfd_design: dict | None = None) -> Composition:
+    """Assemble ``scheme`` at ``scan_hz`` from its designed parts (see :mod:`.loops`).
 
-    ``parts`` holds what the loop is rebuilt from: ``plant``, ``controller``, the delay
-    filter ``delay_filter`` (alone: the MRC loop stage), ``lowpass``, ``fs_hz`` and the
-    low-pass ``delay_offset`` (samples); ``h`` is their cascade ``H``, ``n_int`` and ``d`` the
-    integer and fractional delays of the period ``N = periods fs/f_d``.
+    Raises
+    ------
+    synth.ProblemError
+        A period too short for the lead and the filter advances; plant-input injection
+        without a lead.
     """
-
-    scheme: object
-    scan_hz: float
-    period: float
-    n_int: int
-    d: float
-    learning: Learning
-    h: Filter
-    loop: PluginLoop
-    parts: dict
-    G: np.ndarray | None = None
-    vfd_design: dict | None = None
-
-    def build(self, n: int | None = None) -> PluginLoop:
-        """The loop, with the MRC beta schedule over ``n`` samples when given."""
-        if n is None or self.scheme.internal_model["kind"] != "mrc":
-            return self.loop
-        return _assemble(self, n)
-
-
-def _stage_defs(c: Composition, beta):
-    """Stage definitions ``(kind, filter, delay, gain, has_F)`` of the RC chain."""
-    sch = c.scheme
-    im = sch.internal_model
-    kc, m = im["kc"], c.learning.m
-    h = c.h
-    num_delay = c.n_int - h.advance - m
-    if num_delay < 0:
-        raise ProblemError(
-            f"the period N~ = {c.n_int} samples at {c.scan_hz:g} Hz is shorter than the lead "
-            f"m = {m} plus the filter advance {h.advance}: lower the learning delay or the "
-            "filter length", key=f"{sch.key}.learning.delay")
-    has_f = sch.delay["kind"] == "vfd"
-    defs = []
-    if sch.inject == "reference":
-        defs.append(("filter", h, num_delay, kc, has_f))
-        defs += [("raw", s, None, None, False) for s in c.learning.stages]
-        defs.append(("loop", h, c.n_int - h.advance, 1.0, has_f))
-    elif im["kind"] == "rc":
-        defs.append(("filter", h, num_delay, kc, has_f))
-    else:
-        b = np.asarray(beta, dtype=float)
-        defs.append(("filter", h, num_delay, kc * (1.0 - b), has_f))
-        dfil = c.parts["delay_filter"]
-        defs.append(("loop", dfil, c.n_int - dfil.advance, b, has_f))
-    return defs
-
-
-def _make(defs, key="scheme"):
-    """Harness stages of the definitions of :func:`_stage_defs`."""
-    out = []
-    for kind, fil, delay, gain, _has_f in defs:
-        if kind == "raw":
-            out.append(fil)
-            continue
-        b = fil.b
-        if kind == "loop" and delay < 1:
-            raise ProblemError(f"the internal-model delay is {delay} < 1 sample",
-                               key=f"{key}.delay")
-        out.append(Stage(kind, b, fil.a, delay=int(delay), gain=gain))
-    return out
-
-
-def _assemble(c: Composition, n: int | None = None) -> PluginLoop:
-    sch = c.scheme
-    im = sch.internal_model
-    beta = im.get("beta", 0.0)
-    if n is not None and im["kind"] == "mrc":
-        per = int(round(c.period))
-        beta = beta_schedule(n, per, beta, im["schedule_cycles"])
-    defs = _stage_defs(c, beta)
-    rc = _make(defs, key=sch.key)
-    base = dict(fs_hz=c.parts["fs_hz"])
-    if sch.inject == "reference":
-        return PluginLoop(c.parts["plant"], c.parts["controller"], rc, **base)
-    return PluginLoop(c.parts["plant"], c.parts["controller"], rc, inject="plant_input",
-                      rc_input=list(c.learning.stages),
-                      rc_feedback=[Stage.filter(delay=c.learning.m)], **base)
-
-
-def compose(spec, scheme, scan_hz: float, *, baseline: PluginLoop, learning: Learning,
-            solver: str = "CLARABEL", solver_options=None, vfd_cache: dict | None = None
-            ) -> Composition:
-    """Assemble ``scheme`` at ``scan_hz`` (see the module docstring)."""
-    fs = spec.fs_hz
+    fs = st.fs_hz
     period = scheme.periods * fs / scan_hz
     if scheme.inject == "plant_input" and learning.m < 1:
         raise ProblemError("plant-input injection needs a lead m >= 1 (M = z^-m is strictly "
                            f"causal), got m = {learning.m}", key=f"{scheme.key}.learning")
-    G, vdesign, n1 = None, None, -1
-    if scheme.delay["kind"] == "vfd":
-        from .certify import f_independent_factor
-
-        n1 = scheme.vfd.n1
-        G, vdesign = _vfd_filter(spec, scheme, learning, baseline, period,
-                                 f_independent_factor, solver, solver_options, vfd_cache)
+    n1 = scheme.vfd.filter.n1 if scheme.vfd is not None else -1
     lp = lowpass_filter(scheme, fs)
     offset = dc_group_delay(lp) if scheme.lowpass.get("delay_offset") == "group_delay" else 0.0
     n_int, d, dfil = delay_filter(scheme, period - offset, G, n1)
-    h = dfil.cascade(lp)
     c = Composition(scheme=scheme, scan_hz=float(scan_hz), period=period, n_int=n_int, d=d,
-                    learning=learning, h=h, loop=None,
-                    parts={"plant": spec.plant, "controller": _pi(spec), "delay_filter": dfil,
-                           "lowpass": lp, "fs_hz": fs, "delay_offset": offset},
-                    G=G, vfd_design=vdesign)
-    c.loop = _assemble(c)
+                    learning=learning, h=dfil.cascade(lp), loop=None,
+                    parts={"baseline": st.baseline, "delay_filter": dfil, "lowpass": lp,
+                           "delay_offset": offset},
+                    G=None if G is None else np.asarray(G, float), vfd_design=vfd_design)
+    c.loop = assemble(c)
     return c
-
-
-def unit_f_loop(spec, scheme, learning: Learning) -> PluginLoop:
-    """The scheme's loop with F(z,d) (or the delay filter) replaced by 1 and a short period.
-
-    Its small-gain function is the F-independent factor ``g(omega)`` of the real one:
-    ``|h - N_f Gamma| = |F| g`` because F multiplies both ``h`` and ``N_f`` (or ``h = 0``),
-    and the period only adds a common phase.
-    """
-    lp = lowpass_filter(scheme, spec.fs_hz)
-    n_int = learning.m + lp.advance + 2
-    c = Composition(scheme=scheme, scan_hz=float("nan"), period=float(n_int), n_int=n_int,
-                    d=0.0, learning=learning, h=lp, loop=None,
-                    parts={"plant": spec.plant, "controller": _pi(spec), "delay_filter": ONE,
-                           "lowpass": lp, "fs_hz": spec.fs_hz})
-    return _assemble(c)
-
-
-def _vfd_filter(spec, scheme, learning, baseline, period, factor_fn, solver, solver_options,
-                cache):
-    """F(z,d): the seed 000 WLS design (task ``vfd``) or the combined-loop redesign."""
-    v = scheme.vfd
-    key = (scheme.name, v)
-    if cache is not None and key in cache:
-        return cache[key]
-    if v.design == "wls":
-        G = design_wls(v)
-        out = (G, {"design": "wls", "status": "optimal"})
-    else:
-        fac = factor_fn(spec, scheme, learning)
-        res = design_combined(v, fac, solver=solver, solver_options=solver_options)
-        if res["G"] is None:
-            raise ProblemError(f"the combined F(z,d) design is {res['status']}: no filter of "
-                               f"length {v.length} meets small_gain_bound = "
-                               f"{v.small_gain_bound}", key=f"{scheme.key}.delay")
-        out = (res["G"], {k: res[k] for k in ("status", "objective", "rounds", "converged",
-                                               "constrained_points", "worst", "seconds")}
-               | {"design": "combined"})
-    if cache is not None:
-        cache[key] = out
-    return out

@@ -1,29 +1,31 @@
-"""Simulation and frequency-domain prediction of each composition (seed 000 eq. 27-28).
+"""Simulation and the exact periodic steady state of each composition (seed 000 eq. 27-28).
 
 The reference is seed 000's triangle of ``range_um`` peak to peak, sampled
 (``reference = "sampled"``, :func:`synth.harness.triangle`) or built from its odd harmonics
 below Nyquist (``"harmonics"``; the first ``harmonics`` of them when given -- seed 001 Sec.
 IV-B uses seven).  The steady-state error of the simulation over the last
-``steady_periods`` is reported beside its prediction
+``steady_periods`` (:func:`synth.harness.tracking_errors`) is reported beside its
+prediction, the exact periodic steady state of the loop
+(:func:`synth.harness.metrics.periodic_steady_state`: the reference over its whole sample
+period ``p`` samples = ``q`` scan periods, ``fs/f_d = p/q``, its DFT weighted by ``S`` on
+the bins ``2 pi k/p``; every alias included).
 
-.. math::  e_{rms}^2 = \\sum_k |S(e^{j\\omega_k})|^2 |R_k|^2 / 2 ,
-
-where for the sampled triangle the continuous harmonics ``k f_d`` above ``fs/2`` fold to
-``omega_k = |((2 pi k f_d/fs + pi) mod 2 pi) - pi|``.  When ``fs/f_d`` is not an integer those
-aliases fall *between* the harmonics of the RC period, where ``1 - h`` is about 2, so no
-internal model of that period rejects them: the split ``in_band`` / ``aliased`` of the
-prediction shows how much of the error they carry.
+For the sampled triangle the continuous harmonic ``j f_d`` lands on bin ``k = +-j q mod p``.
+A bin whose lowest such harmonic lies below Nyquist (``2 j q < p``) is *in band*; the
+others hold only *aliases*.  When ``fs/f_d`` is not an integer the aliases fall *between*
+the harmonics of the RC period, where ``1 - h`` is about 2, so no internal model of that
+period rejects them: the split ``in_band`` / ``aliased`` of the prediction shows how much
+of the error they carry.
 """
 
 from __future__ import annotations
 
 import numpy as np
 
-from ...harness import PluginLoop, simulate, tracking_errors, triangle, triangle_from_harmonics
+from ...harness import simulate, tracking_errors, triangle, triangle_from_harmonics
+from ...harness.metrics import periodic_steady_state, sample_period
 
-__all__ = ["evaluate_composition", "harmonic_breakdown", "reference"]
-
-_N_CONT = 4001  # continuous odd harmonics summed in the prediction (1/k^2 tail < 1e-4 %)
+__all__ = ["evaluate_composition", "predicted_steady_state", "reference"]
 
 
 def reference(ev: dict, scan_hz: float, fs_hz: float, periods: int) -> np.ndarray:
@@ -40,68 +42,72 @@ def _n_odd(ev, scan_hz, fs_hz) -> int:
     return min(ev.get("harmonics") or below, below)
 
 
-def harmonic_breakdown(loop: PluginLoop, ev: dict, scan_hz: float, fs_hz: float) -> dict:
-    """Predicted steady-state ``e_rms`` (%) split into in-band harmonics and aliases.
+def predicted_steady_state(loop, ev: dict, scan_hz: float, fs_hz: float, *,
+                           window: slice | None = None) -> dict:
+    """Exact steady-state error (% of ``range_um``) split into in-band bins and aliases.
 
-    The sine series ``r = sum_k a_k sin(k w0 n)`` of the triangle is folded to ``[0, pi]``
-    (``sin`` of a frequency above ``pi`` is ``-sin`` of its mirror); components that
-    land in the same DFT bin of the steady-state window (``steady_periods`` periods) add
-    coherently over it and are summed before ``S`` (at the lowest-order one) weights them.
+    ``e_rms_pct`` is the rms over the whole sample period.  When ``fs/f_d`` is not an
+    integer the aliases beat against the harmonics over it (at 1587.3 Hz, ``p = 500000``
+    samples: 10 s), so a window of ``steady_periods`` scan periods sees a part of that
+    beat: with ``window`` (a slice of a record whose sample 0 is a period boundary, as the
+    simulation's) the exact steady-state error on those very samples is given too
+    (``window_e_rms_pct``, ``window_e_max_pct``) -- what a simulation converges to.
 
-    Returns ``{"e_rms_pct", "in_band_pct", "aliased_pct", "aliased_pi_pct", "top": [...]}``
-    (``aliased_pi_pct``: the aliases through the PI loop alone, ``|S_0|``); ``top`` lists
-    the harmonics carrying the most error (order, folded frequency, ``|S|``, share in %);
-    ``in_band_pct`` / ``aliased_pct`` split the error by whether the first continuous
-    harmonic on a folded frequency lies below Nyquist.
+    Returns
+    -------
+    dict
+        ``e_rms_pct``, ``e_max_pct`` (:func:`~synth.harness.metrics.periodic_steady_state`),
+        ``in_band_pct`` / ``aliased_pct`` (the rms of the bins of each kind, see the module
+        docstring; their squares add up to ``e_rms_pct**2``), ``aliased_pi_pct`` (the
+        aliased bins through the PI loop alone, ``|S_0|``), ``samples`` / ``periods``
+        (``p``, ``q``) and ``top``: the six bins carrying the most error (``k`` the lowest
+        harmonic order on the bin, its frequency ``folded_hz``, ``aliased``, ``abs_S``,
+        ``share_pct`` of ``e_rms**2``).
     """
-    a = ev["range_um"] / 2.0
-    if ev["reference"] == "sampled":
-        k = 2 * np.arange(_N_CONT) + 1
-    else:
-        k = 2 * np.arange(_n_odd(ev, scan_hz, fs_hz)) + 1
-    amp = 8.0 * a / (np.pi**2 * k**2) * np.where(((k - 1) // 2) % 2 == 0, 1.0, -1.0)
-    w = np.mod(2 * np.pi * k * scan_hz / fs_hz, 2 * np.pi)
-    mirrored = w > np.pi
-    wf = np.where(mirrored, 2 * np.pi - w, w)
-    coef = np.where(mirrored, -amp, amp)
-    # components in the same DFT bin of the steady-state window add coherently over it
-    m_win = int(round(ev["steady_periods"] * fs_hz / scan_hz))
-    key = np.round(wf * m_win / (2 * np.pi)).astype(np.int64)
-    _, inv = np.unique(key, return_inverse=True)
-    first = np.full(inv.max() + 1, k.size)
-    np.minimum.at(first, inv, np.arange(k.size))
-    uniq = wf[first]
-    c = np.zeros(uniq.size)
-    np.add.at(c, inv, coef)
-    s = np.abs(loop.sensitivity(uniq))
-    p = s**2 * c**2 * np.where((uniq < 1e-12) | (uniq > np.pi - 1e-12), 1.0, 0.5)
-    alias = 2 * np.pi * k[first] * scan_hz / fs_hz > np.pi
-    rng = 2.0 * a
-    total = p.sum()
-    order = np.argsort(p)[::-1][:6]
-    top = [{"k": int(k[first[i]]), "folded_hz": float(uniq[i] * fs_hz / (2 * np.pi)),
-            "aliased": bool(alias[i]), "abs_S": float(s[i]),
-            "share_pct": float(100 * p[i] / total) if total > 0 else 0.0} for i in order]
-    s0 = np.abs(loop.baseline_sensitivity(uniq[alias]))
-    p0 = s0**2 * c[alias] ** 2 * 0.5
-    return {"e_rms_pct": float(np.sqrt(total) / rng * 100),
-            "in_band_pct": float(np.sqrt(p[~alias].sum()) / rng * 100),
-            "aliased_pct": float(np.sqrt(p[alias].sum()) / rng * 100),
-            "aliased_pi_pct": float(np.sqrt(p0.sum()) / rng * 100), "top": top}
+    p, q = sample_period(fs_hz, scan_hz)
+    r = reference(ev, scan_hz, fs_hz, q)
+    omega = 2 * np.pi * np.arange(p // 2 + 1) / p
+    s = loop.sensitivity(omega)
+    ss = periodic_steady_state(s, r, fs_hz=fs_hz, scan_hz=scan_hz, range_=ev["range_um"])
+    rk = np.fft.rfft(r) / p
+    wk = np.full(omega.size, 2.0)
+    wk[0] = 1.0
+    if p % 2 == 0:
+        wk[-1] = 1.0
+    power = wk * np.abs(rk * s) ** 2
+    a = (np.arange(omega.size) * pow(q, -1, p)) % p if p > 1 else np.zeros(omega.size, int)
+    order = np.minimum(a, p - a)                      # lowest harmonic j with j q = +-k mod p
+    alias = 2 * order * q > p
+    rng = ev["range_um"]
+    total = power.sum()
+    top = np.argsort(power)[::-1][:6]
+    s0 = loop.baseline_sensitivity(omega[alias])
+    p0 = wk[alias] * np.abs(rk[alias] * s0) ** 2
+    out = {"e_rms_pct": ss.e_rms_pct, "e_max_pct": ss.e_max_pct,
+           "in_band_pct": float(np.sqrt(power[~alias].sum()) / rng * 100),
+           "aliased_pct": float(np.sqrt(power[alias].sum()) / rng * 100),
+           "aliased_pi_pct": float(np.sqrt(p0.sum()) / rng * 100),
+           "samples": p, "periods": q,
+           "top": [{"k": int(order[i]), "folded_hz": float(omega[i] * fs_hz / (2 * np.pi)),
+                    "aliased": bool(alias[i]), "abs_S": float(np.abs(s[i])),
+                    "share_pct": float(100 * power[i] / total) if total > 0 else 0.0}
+                   for i in top]}
+    if window is not None:
+        ew = ss.e[np.arange(window.start, window.stop) % p]
+        out["window_e_rms_pct"] = float(np.sqrt(np.mean(ew ** 2)) / rng * 100)
+        out["window_e_max_pct"] = float(np.max(np.abs(ew)) / rng * 100)
+    return out
 
 
 def evaluate_composition(comp, ev: dict, fs_hz: float) -> tuple[dict, np.ndarray]:
-    """Simulated steady-state errors and the prediction for one composition."""
+    """Simulated steady-state errors and the exact prediction for one composition."""
     scan = comp.scan_hz
-    n_period = fs_hz / scan
     r = reference(ev, scan, fs_hz, ev["periods"])
-    loop = comp.build(r.size)
-    res = simulate(loop, r)
-    m = tracking_errors(res.e, r, period_samples=n_period, n_periods=ev["steady_periods"],
+    res = simulate(comp.build(r.size), r)
+    m = tracking_errors(res.e, r, period_samples=fs_hz / scan, n_periods=ev["steady_periods"],
                         range_=ev["range_um"])
-    pred = harmonic_breakdown(comp.loop, ev, scan, fs_hz)
     w1 = np.array([2 * np.pi * scan / fs_hz])
     out = {"e_rms_pct": m.e_rms_pct, "e_max_pct": m.e_max_pct,
            "sensitivity_db": float(20 * np.log10(np.abs(comp.loop.sensitivity(w1))[0])),
-           "predicted": pred}
+           "predicted": predicted_steady_state(comp.loop, ev, scan, fs_hz, window=m.window)}
     return out, res.e

@@ -4,8 +4,8 @@ from __future__ import annotations
 
 import numpy as np
 
+from ...harness import small_gain
 from ...plotting import certificate_panel, mark_harmonics, mark_not_evaluated
-from .certify import small_gain
 
 __all__ = ["plot"]
 
@@ -47,7 +47,7 @@ def plot(design, *, scan_hz: float | None = None, harmonics: int = 20,
     import matplotlib.pyplot as plt
 
     comps = design.artifacts["compositions"]
-    base = design.artifacts["baseline"]
+    base = design.artifacts["setup"].baseline
     spec = design.problem.spec
     scan = spec.scan_hz[0] if scan_hz is None else scan_hz
     fs = spec.fs_hz

@@ -27,42 +27,18 @@ import numpy as np
 from ...reader import Reader
 from ...sections import parse_pi, parse_plant
 from ..fir_inverse.spec import parse_window
+from ..vfd.spec import parse_filter
+from .digital import DigitalSpec
+from .fractional import CombinedDelaySpec
 
-__all__ = ["ComposeSpec", "SchemeSpec", "CombinedDelaySpec", "parse_spec", "INJECT", "INTERNAL_MODELS",
-           "DELAYS", "LOWPASSES", "LEARNING"]
+__all__ = ["ComposeSpec", "SchemeSpec", "CombinedDelaySpec", "parse_spec", "INJECT",
+           "INTERNAL_MODELS", "DELAYS", "LOWPASSES", "LEARNING"]
 
 INJECT = ("reference", "plant_input")
 INTERNAL_MODELS = ("rc", "mrc")
 DELAYS = ("round", "lagrange", "vfd", "thiran")
 LOWPASSES = ("none", "family", "fir", "butterworth")
 LEARNING = ("zpetc", "fir_inverse")
-_DESIRED = ("one", "zero", "cos2")
-
-
-@dataclass(frozen=True)
-class CombinedDelaySpec:
-    """F(z,d) of seed 000 eq. (2)-(4): length ``L = N2 - N1 + 1``, ``K``, grids, bands.
-
-    ``design = "wls"``: seed 000 eq. (6)-(16) (the ``vfd`` task's solver);
-    ``design = "combined"``: the same weighted least squares toward ``A e^{-j omega d}``
-    with the small-gain condition of the *combined* loop, ``|F| g <= small_gain_bound``
-    (:mod:`.certify`), as a constraint (a CVXPY problem).  ``weight_exponent = p``
-    multiplies the band weights by ``(omega_1 / max(omega, omega_1))^p``, ``omega_1 =
-    pi/S_omega``: ``p = 4`` weights the fractional-delay error like the squared harmonic
-    amplitudes of a triangle (``a_k ~ 1/k^2``), i.e. like its share of ``e_rms``.
-    """
-
-    design: str
-    length: int
-    n1: int
-    k: int
-    s_omega: int
-    s_d: int
-    band_edges: tuple
-    weights: tuple
-    desired: tuple
-    small_gain_bound: float
-    weight_exponent: float = 0.0
 
 
 @dataclass(frozen=True)
@@ -93,46 +69,54 @@ class ComposeSpec:
     evaluation: dict
     certificate: dict
     fs_hz: float = field(default=0.0)
+    digital: DigitalSpec | None = None
+
+
+_RENAMED_DESIRED = {"one": "unity", "cos2": "q"}
 
 
 def _vfd(r: Reader) -> CombinedDelaySpec:
+    """Compose's keys (``design``, ``small_gain_bound``, ``weight_exponent``), then the
+    ``vfd`` task's filter keys through :func:`synth.tasks.vfd.spec.parse_filter`."""
     design = r.str("design", "wls", choices=("wls", "combined"))
-    length = r.int("length", 6, min=2)
-    n1 = r.int("n1", -1, max=0)
-    k = r.int("k", 10, min=0)
-    s_omega = r.int("s_omega", 100, min=4)
-    s_d = r.int("s_d", 100, min=1)
-    if k >= s_d:
-        raise r.error("k", f"expected K < S_d = {s_d} (D^T D is singular otherwise, seed 000 "
-                           f"Appendix B), got K = {k}")
-    edges = r.floats("band_edges", [0.32, 0.99], increasing=True)
-    if np.any(edges <= 0) or np.any(edges >= 1):
-        raise r.error("band_edges", f"expected fractions of pi strictly inside (0, 1), got "
-                                    f"{edges.tolist()}")
-    nb = edges.size + 1
-    weights = r.floats("weights", [100.0**2, 1.0, 50.0**2], nonneg=True)
-    if weights.size != nb:
-        raise r.error("weights", f"expected {nb} weights (one per band), got {weights.size}")
-    default_desired = ["one", "cos2", "zero"] if nb == 3 else ["one"] + ["zero"] * (nb - 1)
-    desired = r.value("desired", default_desired, kind="list[str or float]",
-                      choices=(*_DESIRED, "a number"))
-    if not isinstance(desired, list) or len(desired) != nb:
-        raise r.error("desired", f"expected a list of {nb} entries (one per band), got "
-                                 f"{desired!r}")
-    for i, v in enumerate(desired):
-        ok = (isinstance(v, str) and v in _DESIRED) or (
-            isinstance(v, int | float) and not isinstance(v, bool))
-        if not ok:
-            raise r.error("desired", f"item {i}: expected a number or one of {_DESIRED}, "
-                                     f"got {v!r}")
     bound = r.float("small_gain_bound", 0.95, positive=True, max=1.0)
     expo = r.float("weight_exponent", 0.0, nonneg=True)
     if design == "wls" and expo != 0.0:
         raise r.error("weight_exponent", "expected 0 for design = 'wls' (seed 000 eq. 6 has "
                                          f"band weights only), got {expo:g}")
-    return CombinedDelaySpec(design=design, length=length, n1=n1, k=k, s_omega=s_omega, s_d=s_d,
-                   band_edges=tuple(edges.tolist()), weights=tuple(weights.tolist()),
-                   desired=tuple(desired), small_gain_bound=bound, weight_exponent=expo)
+    _old_vocabulary(r)
+    filt = parse_filter(r)
+    if design == "wls":
+        for name, val, want in (("objective", filt.objective, "wls"),
+                                ("max_gain", filt.max_gain, None)):
+            if val != want:
+                raise r.error(name, f"needs design = 'combined' (design = 'wls' is seed 000's "
+                                    f"closed form eq. 16), got {name} = {val!r}")
+    if filt.small_gain_margin is not None:
+        raise r.error("small_gain_margin", "the vfd task's margin of seed 000's loop; in "
+                                           "compose the combined loop's condition is "
+                                           "small_gain_bound (= 1 - margin) with design = "
+                                           "'combined'")
+    return CombinedDelaySpec(filter=filt, design=design, small_gain_bound=bound,
+                             weight_exponent=expo)
+
+
+def _old_vocabulary(r: Reader) -> None:
+    """ProblemErrors naming the ``vfd`` vocabulary for compose's former keys."""
+    if r.has("k"):
+        raise r.error("k", "renamed K (the vfd task's filter vocabulary)")
+    desired = r.table.get("desired")
+    if isinstance(desired, list):
+        for i, x in enumerate(desired):
+            if isinstance(x, str) and x in _RENAMED_DESIRED:
+                raise r.error("desired", f"item {i}: {x!r} is renamed "
+                                         f"{_RENAMED_DESIRED[x]!r} (the vfd vocabulary)")
+    weights = r.table.get("weights")
+    if isinstance(weights, list) and any(isinstance(w, int | float) and not isinstance(w, bool)
+                                         and w == 0 for w in weights):
+        raise r.error("weights", f"expected > 0 (the vfd vocabulary has no zero weight; "
+                                 f"give a band that should be free a tiny weight such as "
+                                 f"1e-30), got {weights}")
 
 
 def _scheme(r: Reader, index: int) -> SchemeSpec:
@@ -233,14 +217,14 @@ def parse_spec(r: Reader) -> ComposeSpec:
     ('round', (1100.0,))
     """
     plant = parse_plant(r.section("plant"))
-    if plant.fs_hz is None:
-        raise r.error("plant", "expected a discrete-time plant (kind = 'discrete')")
+    digital = _digital(r, plant)
+    fs = plant.fs_hz if digital is None else digital.fs_hz
     kp, ki = parse_pi(c := r.section("controller"))
     c.finish()
     sc = r.section("scan")
     scans = sc.floats("scan_hz", positive=True)
-    if np.any(scans >= plant.fs_hz / 2):
-        raise sc.error("scan_hz", f"expected scan frequencies below fs/2 = {plant.fs_hz / 2:g} "
+    if np.any(scans >= fs / 2):
+        raise sc.error("scan_hz", f"expected scan frequencies below fs/2 = {fs / 2:g} "
                                   f"Hz, got {scans.tolist()}")
     sc.finish()
     schemes = tuple(_scheme(s, i) for i, s in enumerate(r.sections("scheme")))
@@ -275,4 +259,27 @@ def parse_spec(r: Reader) -> ComposeSpec:
         ce.finish()
     return ComposeSpec(plant=plant, kp=kp, ki=ki, scan_hz=tuple(scans.tolist()),
                        schemes=schemes, evaluation=evaluation, certificate=certificate,
-                       fs_hz=float(plant.fs_hz))
+                       fs_hz=float(fs), digital=digital)
+
+
+def _digital(r: Reader, plant) -> DigitalSpec | None:
+    """The ``[digital]`` table (:mod:`.digital`): required with a continuous plant only."""
+    d = r.optional_section("digital")
+    if plant.fs_hz is not None:
+        if d is not None:
+            raise d.error(None, "expected no [digital] table with a discrete plant (its "
+                                "fs_hz is the DSP's rate)")
+        return None
+    if d is None:
+        raise r.error("digital", "a continuous plant needs a [digital] table with fs_hz (the "
+                                 "DSP's rate; the plant is sampled there by a zero-order hold)")
+    fs = d.float("fs_hz", positive=True)
+    order = d.int("filter_order", 0, min=0, max=8)
+    cutoff = d.float("filter_cutoff_hz", None, positive=True)
+    if order and cutoff is None:
+        raise d.error("filter_cutoff_hz", f"missing: filter_order = {order} needs the cutoff "
+                                          "of W_r = W_a")
+    if not order and cutoff is not None:
+        raise d.error("filter_cutoff_hz", "expected only with filter_order >= 1")
+    d.finish()
+    return DigitalSpec(fs, order, cutoff)

@@ -1,0 +1,63 @@
+"""Where a continuous stage becomes the discrete plant the DSP sees (the one place).
+
+A compose problem may give seed 003's continuous stage (``[plant] kind = "continuous"``,
+``G(s) = b0 / (s^2 + a1 s + a0)``, eq. 3) with its digital implementation in a
+``[digital]`` table::
+
+    [digital]
+    fs_hz = 100000.0          # the DSP's sampling rate (seed 003 Sec. 5.2: 100 kHz)
+    filter_order = 2          # W_r = W_a, unity-gain Butterworth (eq. 17); 0: none
+    filter_cutoff_hz = 745.0  # their cutoff (the continuous_rc task's tuned omega_c)
+
+As in the ``continuous_rc`` task's digital implementation (Fig. 5a), the analog chain
+between the DAC and the ADC -- reconstruction filter ``W_r``, plant ``G``, anti-aliasing
+filter ``W_a`` -- is sampled exactly by a zero-order hold as one plant ``G-bar = W_r G W_a``
+(:meth:`synth.lti.ContinuousTF.discretize` with ``"zoh"``); the DSP measures ``W_a y`` and
+runs the PI law ``C(z) = k_p + k_i T_s/(z - 1)`` and the RC at ``fs_hz``.  From then on the
+stage is a discrete plant like seeds 000/001's, and every scheme is built, certified and
+simulated on it alike.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+
+import numpy as np
+
+from ...lti import ContinuousTF, DiscreteTF, butterworth
+
+__all__ = ["DigitalSpec", "dsp_plant"]
+
+
+@dataclass(frozen=True)
+class DigitalSpec:
+    """The ``[digital]`` table: sampling rate and the analog filters ``W_r = W_a``."""
+
+    fs_hz: float
+    filter_order: int = 0
+    filter_cutoff_hz: float | None = None
+
+    def analog_chain(self, plant: ContinuousTF) -> ContinuousTF:
+        """``G-bar = W_r G W_a`` (``G`` itself without filters)."""
+        if not self.filter_order:
+            return plant
+        w = butterworth(self.filter_order, 2 * np.pi * self.filter_cutoff_hz)
+        return w * plant * w
+
+
+def dsp_plant(plant, digital: DigitalSpec | None) -> DiscreteTF:
+    """The discrete plant the DSP sees: ``plant`` itself when discrete, else the ZOH
+    sampling of ``W_r G W_a`` at ``digital.fs_hz`` (see the module docstring).
+
+    Examples
+    --------
+    Seed 003 eq. (3) (Table 1) at 100 kHz, no filters: the DC gain is kept by the ZOH.
+
+    >>> g = ContinuousTF([2.17e6], [1.0, 144.0, 1.96e7])
+    >>> p = dsp_plant(g, DigitalSpec(100e3))
+    >>> p.fs_hz, round(float(abs(p.frequency_response([0.0])[0])), 6)
+    (100000.0, 0.110714)
+    """
+    if isinstance(plant, DiscreteTF):
+        return plant
+    return digital.analog_chain(plant).discretize(digital.fs_hz, "zoh")

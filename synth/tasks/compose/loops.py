@@ -1,0 +1,242 @@
+"""The loop of one composition: filters, the RC chain and its assembly on the harness.
+
+Both the designs (:mod:`.components`) and the certificate (:mod:`.certify`) build loops
+from here, so neither imports the other's loop code.
+
+With ``H = delay x low-pass`` (causal taps ``b_H / a_H`` advanced by ``n_H`` samples) the
+RC paths are (``Stage`` chains; ``z^m`` is absorbed into the numerator delay)::
+
+    reference injection, rc (seed 000 Fig. 1):
+        L = [filter H, delay N~-n_H-m, gain kc] [C_i] [loop H, delay N~-n_H]
+          = kc z^m C_i H z^-N~ / (1 - H z^-N~)
+    plant-input injection (seed 001 Fig. 2), E = [C_i], M = [z^-m]:
+        rc : L = [filter H, delay N~-n_H-m, gain kc]                      (CRC, beta = 0)
+        mrc: L = [filter H, delay N~-n_H-m, gain kc (1-beta)] [loop D, delay N~-n_D, gain beta]
+           = kc (1-beta) z^-(N~-m) H / (1 - beta D z^-N~)              (eq. 7, 11)
+
+where ``D`` is the delay filter alone (1 when rounded: exactly seed 001's MRC).
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass, field
+
+import numpy as np
+from scipy import signal
+
+from ...errors import ProblemError
+from ...harness import PluginLoop, Stage
+from ..continuous_rc.digital import delay_split, thiran
+from ..mrc_lowpass.core import family_taps
+from ..mrc_lowpass.spec import beta_schedule
+from ..vfd.schemes import lagrange_taps
+from .fractional import vfd_taps
+
+__all__ = ["Learning", "Filter", "ONE", "Composition", "delay_filter", "lowpass_filter",
+           "dc_group_delay", "assemble", "unit_f_loop"]
+
+
+@dataclass(frozen=True)
+class Learning:
+    """A learning filter ``z^m C_i``: causal stages, lead ``m``, what it inverts."""
+
+    kind: str
+    stages: tuple
+    m: int
+    inverts: str
+    info: dict = field(default_factory=dict)
+
+    def response(self, omega) -> np.ndarray:
+        """``C_i(e^{j omega})`` (without the lead)."""
+        h = np.ones(np.size(omega), dtype=complex)
+        for s in self.stages:
+            h = h * s.frequency_response(omega)
+        return h
+
+    def to_values(self) -> dict:
+        """JSON form (the ``learning`` entry of a scheme's values)."""
+        return {"kind": self.kind, "m": self.m, "inverts": self.inverts,
+                "stages": [[s.b.tolist(), s.a.tolist()] for s in self.stages],
+                "info": {k: v for k, v in self.info.items() if k not in ("taps", "b", "a")}}
+
+    @classmethod
+    def from_values(cls, v: dict) -> Learning:
+        """Inverse of :meth:`to_values` (from stored JSON)."""
+        st = tuple(Stage.filter(b, a) for b, a in v["stages"])
+        return cls(v["kind"], st, int(v["m"]), v["inverts"], dict(v.get("info", {})))
+
+
+@dataclass(frozen=True)
+class Filter:
+    """Causal ``b/a`` (powers of ``z^-1``) that stands for ``z^advance b/a``."""
+
+    b: np.ndarray
+    a: np.ndarray
+    advance: int
+    label: str
+
+    def cascade(self, other: Filter) -> Filter:
+        return Filter(np.convolve(self.b, other.b), np.convolve(self.a, other.a),
+                      self.advance + other.advance, f"{self.label}*{other.label}")
+
+
+ONE = Filter(np.ones(1), np.ones(1), 0, "1")
+
+
+def delay_filter(scheme, period: float, G=None, n1: int = -1) -> tuple[int, float, Filter]:
+    """``(N~, d, D)``: the integer delay, the fractional delay and its filter.
+
+    Examples
+    --------
+    >>> from types import SimpleNamespace
+    >>> delay_filter(SimpleNamespace(delay={"kind": "round"}), 45.4545)[:2]
+    (45, 0.4545...)
+    """
+    kind = scheme.delay["kind"]
+    if kind == "round":
+        n = int(round(period))
+        return n, period - n, ONE
+    if kind == "lagrange":
+        order = scheme.delay["order"]
+        n = int(np.floor(period)) - (order - 1) // 2
+        d = period - n
+        return n, d, Filter(lagrange_taps(d, order), np.ones(1), 0, f"Lagrange{order}")
+    if kind == "vfd":
+        n = int(np.floor(period))
+        d = period - n
+        return n, d, Filter(vfd_taps(G, d), np.ones(1), -n1, "F(z,d)")
+    order = scheme.delay["order"]
+    n, d = delay_split(period, order)
+    b, a = thiran(d, order)
+    return int(n), float(d), Filter(np.asarray(b, float), np.asarray(a, float), 0,
+                                    f"Thiran{order}")
+
+
+def lowpass_filter(scheme, fs_hz: float) -> Filter:
+    """The low-pass of ``scheme`` as a causal filter with its advance."""
+    lp = scheme.lowpass
+    kind = lp["kind"]
+    if kind == "none":
+        return ONE
+    if kind == "family":
+        return Filter(family_taps(lp["a"], lp["i"]), np.ones(1), lp["i"], "q")
+    if kind == "fir":
+        half = np.asarray(lp["half_taps"], dtype=float)
+        return Filter(np.concatenate([half[:0:-1], half]), np.ones(1), half.size - 1, "q_fir")
+    if lp["cutoff_hz"] >= fs_hz / 2:
+        raise ProblemError(f"expected a cutoff below fs/2 = {fs_hz / 2:g} Hz, got "
+                           f"{lp['cutoff_hz']:g}", key=f"{scheme.key}.lowpass.cutoff_hz")
+    b, a = signal.butter(lp["order"], lp["cutoff_hz"], fs=fs_hz)
+    return Filter(b, a, 0, f"Butterworth{lp['order']}")
+
+
+def dc_group_delay(fil: Filter) -> float:
+    """``-d phase/d omega`` at DC of ``b/a`` in samples: ``sum n b_n/sum b_n - sum n a_n/sum a_n``.
+
+    Examples
+    --------
+    >>> dc_group_delay(Filter(np.array([0.5, 0.5]), np.ones(1), 0, "avg"))
+    0.5
+    """
+    n_b, n_a = np.arange(fil.b.size), np.arange(fil.a.size)
+    return float(n_b @ fil.b / fil.b.sum() - n_a @ fil.a / fil.a.sum())
+
+
+@dataclass
+class Composition:
+    """One scheme at one scan frequency: the loop and the pieces its certificate needs.
+
+    ``parts`` holds what the loop is rebuilt from: ``plant``, ``controller``, the delay
+    filter ``delay_filter`` (alone: the MRC loop stage), ``lowpass``, ``fs_hz`` and the
+    low-pass ``delay_offset`` (samples); ``h`` is their cascade ``H``, ``n_int`` and ``d`` the
+    integer and fractional delays of the period ``N = periods fs/f_d``.
+    """
+
+    scheme: object
+    scan_hz: float
+    period: float
+    n_int: int
+    d: float
+    learning: Learning
+    h: Filter
+    loop: PluginLoop
+    parts: dict
+    G: np.ndarray | None = None
+    vfd_design: dict | None = None
+
+    def build(self, n: int | None = None) -> PluginLoop:
+        """The loop, with the MRC beta schedule over ``n`` samples when given."""
+        if n is None or self.scheme.internal_model["kind"] != "mrc":
+            return self.loop
+        return assemble(self, n)
+
+
+def _stage_defs(c: Composition, beta):
+    """Stage definitions ``(kind, filter, delay, gain)`` of the RC chain."""
+    sch = c.scheme
+    im = sch.internal_model
+    kc, m = im["kc"], c.learning.m
+    h = c.h
+    num_delay = c.n_int - h.advance - m
+    if num_delay < 0:
+        raise ProblemError(
+            f"the period N~ = {c.n_int} samples at {c.scan_hz:g} Hz is shorter than the lead "
+            f"m = {m} plus the filter advance {h.advance}: lower the learning delay or the "
+            "filter length", key=f"{sch.key}.learning.delay")
+    defs = []
+    if sch.inject == "reference":
+        defs.append(("filter", h, num_delay, kc))
+        defs += [("raw", s, None, None) for s in c.learning.stages]
+        defs.append(("loop", h, c.n_int - h.advance, 1.0))
+    elif im["kind"] == "rc":
+        defs.append(("filter", h, num_delay, kc))
+    else:
+        b = np.asarray(beta, dtype=float)
+        defs.append(("filter", h, num_delay, kc * (1.0 - b)))
+        dfil = c.parts["delay_filter"]
+        defs.append(("loop", dfil, c.n_int - dfil.advance, b))
+    return defs
+
+
+def _make(defs, key="scheme"):
+    """Harness stages of the definitions of :func:`_stage_defs`."""
+    out = []
+    for kind, fil, delay, gain in defs:
+        if kind == "raw":
+            out.append(fil)
+            continue
+        if kind == "loop" and delay < 1:
+            raise ProblemError(f"the internal-model delay is {delay} < 1 sample",
+                               key=f"{key}.delay")
+        out.append(Stage(kind, fil.b, fil.a, delay=int(delay), gain=gain))
+    return out
+
+
+def assemble(c: Composition, n: int | None = None) -> PluginLoop:
+    """The :class:`PluginLoop` of ``c`` (with the MRC beta schedule over ``n`` samples)."""
+    sch = c.scheme
+    im = sch.internal_model
+    beta = im.get("beta", 0.0)
+    if n is not None and im["kind"] == "mrc":
+        beta = beta_schedule(n, int(round(c.period)), beta, im["schedule_cycles"])
+    rc = _make(_stage_defs(c, beta), key=sch.key)
+    baseline = c.parts["baseline"]
+    if sch.inject == "reference":
+        return baseline.with_rc(rc)
+    return baseline.with_rc(rc, inject="plant_input", rc_input=list(c.learning.stages),
+                            rc_feedback=[Stage.filter(delay=c.learning.m)])
+
+
+def unit_f_loop(baseline: PluginLoop, scheme, learning: Learning) -> PluginLoop:
+    """The scheme's loop with F(z,d) (or the delay filter) replaced by 1 and a short period.
+
+    Its small-gain function is the F-independent factor ``g(omega)`` of the real one:
+    ``|h - N_f Gamma| = |F| g`` because F multiplies both ``h`` and ``N_f`` (or ``h = 0``),
+    and the period only adds a common phase.
+    """
+    lp = lowpass_filter(scheme, baseline.fs_hz)
+    n_int = learning.m + lp.advance + 2
+    c = Composition(scheme=scheme, scan_hz=float("nan"), period=float(n_int), n_int=n_int,
+                    d=0.0, learning=learning, h=lp, loop=None,
+                    parts={"baseline": baseline, "delay_filter": ONE, "lowpass": lp})
+    return assemble(c)
