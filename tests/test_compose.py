@@ -408,3 +408,36 @@ def test_fir_fit_cvxpy_matches_closed_form():
     tb = np.asarray(b.values["schemes"][0]["learning"]["stages"][0][0])
     assert ta.size == 40
     np.testing.assert_allclose(ta, tb, rtol=0, atol=1e-6 * np.max(np.abs(tb)))
+
+
+# --- status: a failed F(z,d) is a status, not an exception --------------------------------------
+
+
+def test_infeasible_combined_design_is_a_status(monkeypatch):
+    # The combined program itself is always feasible (G = 0 meets |F| g <= gamma for every
+    # gamma > 0: a tiny small_gain_bound gives an optimal F ~ 0, measured status 'optimal'
+    # at 1e-9), so the solver's "infeasible" is simulated here: the design reports it as
+    # its status, names the scheme and what to relax, keeps JSON values (G None), and the
+    # certificate still holds what can be checked -- the baseline and the other schemes.
+    from synth.tasks.compose import components
+
+    def infeasible(v, factor, **_):
+        return {"G": None, "status": "infeasible", "objective": None, "rounds": 1,
+                "converged": False, "constrained_points": 0, "worst": None, "seconds": 0.0}
+
+    monkeypatch.setattr(components, "design_combined", infeasible)
+    ev = {"range_um": 2.5, "periods": 40, "steady_periods": 10, "reference": "sampled"}
+    d = synth.synthesize(problem([scheme("tight", delay={**SMALL_VFD, "small_gain_bound": 1e-6}),
+                                  scheme("RC", lowpass={"kind": "family", "a": 0.25, "i": 1})],
+                                 evaluation=ev))
+    assert d.status == "infeasible" and d.success is False
+    assert "'tight'" in d.message and "scheme[0].delay.small_gain_bound" in d.message
+    stored = json.loads(json.dumps(d.to_dict()))
+    assert stored["design"]["schemes"][0]["G"] is None
+    assert stored["design"]["schemes"][0]["status"] == "infeasible"
+    names = [c.name for c in d.certificate.checks]
+    assert names[0] == "baseline_stability" and "small_gain[RC@1587.3Hz]" in names
+    assert not any("tight" in n for n in names)
+    assert d.evaluation == {}
+    again = recertify(task, d.problem, stored["design"])
+    assert [c.name for c in again.checks] == names

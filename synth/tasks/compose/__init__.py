@@ -105,13 +105,18 @@ def _worst(statuses) -> str:
 
 
 def _failure(sch: SchemeSpec, part: str, status: str) -> str:
+    """The message of a non-optimal solve: the scheme, the part, what to relax."""
+    what = ("the FIR fit of its learning filter" if part == "learning"
+            else "the combined F(z,d) design")
+    if status == "optimal_inaccurate":
+        return (f"scheme {sch.name!r}: {what} is optimal_inaccurate; tighten the solver "
+                "tolerances or try another solver")
     if part == "learning":
-        return (f"scheme {sch.name!r}: the FIR fit of its learning filter is {status}; relax "
-                f"{sch.key}.learning (fewer taps, another delay) or try another solver")
-    v = sch.vfd
-    return (f"scheme {sch.name!r}: the combined F(z,d) design is {status}: no filter of length "
-            f"{v.filter.length} meets small_gain_bound = {v.small_gain_bound:g}; relax "
-            f"{sch.key}.delay.small_gain_bound (toward 1), lengthen the filter or lower "
+        return (f"scheme {sch.name!r}: {what} is {status}; relax {sch.key}.learning (fewer "
+                "taps, another delay) or try another solver")
+    return (f"scheme {sch.name!r}: {what} is {status}: no filter of length "
+            f"{sch.vfd.filter.length} meets small_gain_bound = {sch.vfd.small_gain_bound:g}; "
+            f"relax {sch.key}.delay.small_gain_bound (toward 1), lengthen the filter or lower "
             f"{sch.key}.internal_model.kc")
 
 
@@ -163,12 +168,12 @@ def design(st: ComposeSetup, *, method: str = "cvxpy", solver: str = "CLARABEL",
                                            solver_options=solver_options)
         lf, status = learned[key]
         G, vrec, per = None, None, None
-        if lf is None:
+        if status != "optimal":
             messages.append(_failure(sch, "learning", status))
-        elif sch.vfd is not None:
+        if lf is not None and sch.vfd is not None:
             G, vrec = delay_design(st, sch, lf, solver=solver, solver_options=solver_options)
             status = _worst([status, vrec["status"]])
-            if G is None or vrec["status"] != "optimal":
+            if vrec["status"] != "optimal":
                 messages.append(_failure(sch, "delay", vrec["status"]))
         if lf is not None and (sch.vfd is None or G is not None):
             per = comps[sch.name] = {scan: compose(st, sch, scan, learning=lf, G=G,
