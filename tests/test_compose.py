@@ -441,3 +441,58 @@ def test_infeasible_combined_design_is_a_status(monkeypatch):
     assert d.evaluation == {}
     again = recertify(task, d.problem, stored["design"])
     assert [c.name for c in again.checks] == names
+
+
+# --- seed 003's continuous stage, sampled for the DSP ------------------------------------------
+
+SEED003_PLANT = {"kind": "continuous", "num": [2.17e6], "den": [1.0, 144.0, 1.96e7]}
+
+
+def test_continuous_stage_needs_its_digital_implementation():
+    # seed 003 eq. (3) is continuous; the DSP's rate is the [digital] table's (and only there)
+    raw = problem([scheme()], plant=SEED003_PLANT, scan=(100.0,))
+    with pytest.raises(ProblemError, match=r"digital: a continuous plant needs a \[digital\]"):
+        synth.load_problem(raw)
+    with pytest.raises(ProblemError, match=r"digital: expected no \[digital\] table"):
+        synth.load_problem({**problem([scheme()]), "digital": {"fs_hz": 50e3}})
+    with pytest.raises(ProblemError, match=r"digital\.filter_cutoff_hz: missing"):
+        synth.load_problem({**raw, "digital": {"fs_hz": 1e5, "filter_order": 2}})
+
+
+def test_dsp_plant_is_the_zoh_of_the_filtered_stage():
+    # seed 003 Fig. 5a / Sec. 5.2: the DSP sees G-bar = W_r G W_a sampled by a ZOH at fs
+    from synth.lti import ContinuousTF, butterworth
+
+    st = task.setup(synth.load_problem(ROOT / "compose_continuous_stage.toml").spec)
+    w = butterworth(2, 2 * np.pi * 745.03)
+    ref = (w * ContinuousTF([2.17e6], [1.0, 144.0, 1.96e7]) * w).discretize(1e5, "zoh")
+    om = np.linspace(0.0, np.pi, 257)
+    np.testing.assert_allclose(st.plant.frequency_response(om), ref.frequency_response(om),
+                               rtol=1e-12)
+    # the ZOH keeps the DC gain b0/a0 = 2.17e6/1.96e7 um/V (Table 1) -- to 1e-5: six poles
+    # within 0.05 of z = 1 make den(1) ~ 1e-10 of its coefficients in transfer-function
+    # form (measured 1.2e-6 relative)
+    assert abs(st.plant.frequency_response([0.0])[0]) == pytest.approx(2.17e6 / 1.96e7,
+                                                                        rel=1e-5)
+    assert st.fs_hz == 1e5 and st.baseline_check.passed
+
+
+@functools.cache
+def continuous_design():
+    return synth.synthesize(ROOT / "compose_continuous_stage.toml")
+
+
+def test_acceptance_continuous_stage():
+    # seed 003's stage and PI law (k_p = 1, k_i = 8397.93, W_r = W_a at 745 Hz) in the DSP
+    # at 100 kHz, RC at the 100 Hz scan of Table 5 (N = 1000): both schemes certified, the
+    # simulation (60 periods) at the exact periodic steady state on its last 10 periods to
+    # 1e-6 relative (measured 3e-8 Thiran, 1.5e-7 F(z,d): the transient left after 50
+    # periods), and RC far below the PI-only error (measured 0.150 % / 0.157 % vs 19.6 %)
+    d = continuous_design()
+    assert d.status == "optimal" and d.certificate.passed
+    row = d.evaluation["scans"][0]
+    assert row["N"] == pytest.approx(1000.0)
+    for name in ("Thiran+Butterworth", "F(z,d)+Butterworth"):
+        r = row["schemes"][name]
+        assert r["e_rms_pct"] == pytest.approx(r["predicted"]["window_e_rms_pct"], rel=1e-6)
+        assert r["e_rms_pct"] < 0.1 * row["PI"]["predicted_e_rms_pct"], name

@@ -55,8 +55,8 @@ def dsp_plant(plant, digital: DigitalSpec | None) -> DiscreteTF:
 
     >>> g = ContinuousTF([2.17e6], [1.0, 144.0, 1.96e7])
     >>> p = dsp_plant(g, DigitalSpec(100e3))
-    >>> p.fs_hz, round(float(abs(p.frequency_response([0.0])[0])), 6)
-    (100000.0, 0.110714)
+    >>> p.fs_hz, round(float(abs(p.frequency_response([0.0])[0])), 5)
+    (100000.0, 0.11071)
     """
     if isinstance(plant, DiscreteTF):
         return plant
