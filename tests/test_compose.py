@@ -2,7 +2,7 @@
 
 Seeds (citations in docs/references.md): 000 (FDFRC, eq. 17-23, 26, Table II), 001 (MRC,
 eq. 5-13, 22), 003 (Q(s), Thiran), 004 (model-less FIR inverse, eq. 4-11).  The small
-loops here use short grids; the two acceptance tests at the end run the problem files at
+loops here use short grids; the acceptance tests run the problem files at
 their own (paper) sizes.
 """
 
@@ -308,10 +308,11 @@ def test_acceptance_fractional_fir_inverse():
     assert fdfrc["e_rms_pct"] == pytest.approx(0.40, rel=0.25)
     for r in (ours, two):
         assert r["small_gain_max"] <= 0.95
-    # target e_rms <= 0.10 %: met by the harmonics below Nyquist (in-band 0.033 %) and by
-    # the two-period internal model (8e-5 %), but not by the sampled triangle with a
-    # one-period model: its aliases (harmonics k >= 17 folded to half-integer multiples of
-    # f_d, where |1 - h| ~ 2) carry 0.336 % -- the bound this test shows
+    # target e_rms <= 0.10 %: met by the harmonics below Nyquist (in-band 0.034 %, exact over
+    # the whole sample period) and by the two-period internal model (8e-5 %), but not by
+    # the sampled triangle with a one-period model: its aliases (harmonics k >= 17 folded to
+    # half-integer multiples of f_d, where |1 - h| ~ 2) carry 0.360 % -- the bound this test
+    # shows
     assert ours["predicted"]["in_band_pct"] <= 0.10
     assert two["e_rms_pct"] <= 0.10
     assert ours["e_rms_pct"] > 0.10
@@ -319,11 +320,11 @@ def test_acceptance_fractional_fir_inverse():
     assert all(t["aliased"] for t in ours["predicted"]["top"][:3])
     # ... there h = F z^-N~ ~ -1 (F ~ e^{-j w d} is short, it cannot flip sign between
     # harmonics), so |S| ~ 2 |S_0|: the aliased error is about twice the PI loop's own
-    # (measured 0.336 % vs 0.183 %, ratio 1.83)
+    # (measured 0.360 % vs 0.183 %, ratio 1.96; exact steady state, whole sample period)
     ratio = ours["predicted"]["aliased_pct"] / ours["predicted"]["aliased_pi_pct"]
     assert 1.5 < ratio < 2.1
     # a lower learning gain trades in-band for aliased error (S = 2 S_0/(2 - kc z^m L T)
-    # there), but no one-period scheme gets below the PI loop's own aliased error, 0.17 %
+    # there), but no one-period scheme gets below the PI loop's own aliased error, 0.18 %
     # (measured: kc = 0.25 gives 0.208 %, FDFRC 0.457 %) -- above the 0.10 % target
     low = s["FIRinv+F(z,d), kc = 0.25"]
     assert low["e_rms_pct"] < ours["e_rms_pct"]

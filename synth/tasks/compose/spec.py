@@ -13,6 +13,14 @@ A problem names a shared stage (``[plant]``, ``[controller]``, ``[scan]``) and o
                                     | "butterworth" (order, cutoff_hz, delay_offset)
     [scheme.learning]        kind = "zpetc" (normalisation) | "fir_inverse" (taps, delay, ...)
 
+``[scheme.delay] kind = "vfd"`` takes compose's ``design`` (``"wls"`` / ``"combined"``),
+``small_gain_bound`` and ``weight_exponent``, then the ``vfd`` task's filter keys
+(:func:`synth.tasks.vfd.spec.parse_filter`: ``length, n1, K, s_omega, s_d, band_edges,
+weights, desired``, ...); compose's former ``k``, desired ``one`` / ``cos2`` and zero
+weights are ProblemErrors naming the new key.  A continuous ``[plant]`` (seed 003 eq. 3)
+needs a ``[digital]`` table (``fs_hz``, ``filter_order``, ``filter_cutoff_hz``;
+:mod:`.digital`).
+
 The first scheme is the design; the others are evaluated beside it.  Every key is
 validated by :class:`synth.reader.Reader`; a bad combination is a
 :class:`~synth.errors.ProblemError` naming the key.
@@ -61,6 +69,12 @@ class SchemeSpec:
 
 @dataclass(frozen=True)
 class ComposeSpec:
+    """Typed content of a ``compose`` problem.
+
+    ``plant`` is the stage as written (discrete, or continuous with ``digital``);
+    ``fs_hz`` the DSP's rate; the plant the DSP sees is made by :func:`.digital.dsp_plant`.
+    """
+
     plant: object
     kp: float
     ki: float
