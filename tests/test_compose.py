@@ -2,13 +2,15 @@
 
 Seeds (citations in docs/references.md): 000 (FDFRC, eq. 17-23, 26, Table II), 001 (MRC,
 eq. 5-13, 22), 003 (Q(s), Thiran), 004 (model-less FIR inverse, eq. 4-11).  The small
-loops here use short grids; the two acceptance tests at the end run the problem files at
+loops here use short grids; the acceptance tests run the problem files at
 their own (paper) sizes.
 """
 
 from __future__ import annotations
 
+import dataclasses
 import functools
+import json
 from pathlib import Path
 
 import numpy as np
@@ -16,11 +18,12 @@ import pytest
 
 import synth
 from synth.errors import ProblemError
+from synth.harness import small_gain
 from synth.lti import DiscreteTF, feedback, pi_controller, zpetc
-from synth.tasks.compose import build
-from synth.tasks.compose.certify import small_gain
+from synth.tasks import compose as task
+from synth.tasks.compose.certify import f_independent_factor
 from synth.tasks.compose.fractional import design_combined, vfd_response
-from synth.tasks.compose.spec import CombinedDelaySpec
+from synth.tasks.contract import recertify
 from synth.tasks.mrc_lowpass.evaluate import mrc_loop as mrc_build_loop
 from synth.tasks.mrc_lowpass.lowpass import family_response
 
@@ -34,10 +37,15 @@ SEED000_PLANT = {"kind": "discrete", "fs_hz": FS, "gain": -1.3906e-4, "delay": 1
 SEED001_PLANT = {"kind": "discrete", "fs_hz": FS, "gain": 0.0094, "delay": 1,
                  "num_factors": [[1.0, 0.5351, 2.561], [1.0, -4.552, 8.908]],
                  "den_factors": [[1.0, -0.8756, 0.2821], [1.0, 0.208, 0.8655]]}
-SMALL_VFD = {"kind": "vfd", "design": "combined", "length": 6, "n1": -1, "k": 4,
+SMALL_VFD = {"kind": "vfd", "design": "combined", "length": 6, "n1": -1, "K": 4,
              "s_omega": 32, "s_d": 16, "band_edges": [0.32, 0.99],
-             "weights": [10000.0, 1.0, 2500.0], "desired": ["one", "cos2", "zero"],
+             "weights": [10000.0, 1.0, 2500.0], "desired": ["unity", "q", "zero"],
              "small_gain_bound": 0.95}
+# seed 000's F(z,d) as published (eq. 16): L = 6, N1 = -1, K = 10, S_omega = S_d = 100,
+# bands 0.32 / 0.99 of pi, weights 100^2 : 1 : 50^2, desired 1, cos^2(w/2), 0
+PAPER_VFD = {"kind": "vfd", "design": "wls", "length": 6, "n1": -1, "K": 10,
+             "s_omega": 100, "s_d": 100, "band_edges": [0.32, 0.99],
+             "weights": [10000.0, 1.0, 2500.0], "desired": ["unity", "q", "zero"]}
 FIRINV = {"kind": "fir_inverse", "taps": 40, "delay": 16, "record_samples": 16384,
           "frequency_samples": 257, "snr_db": 60.0, "seed": 0}
 
@@ -70,10 +78,17 @@ def scheme(name="s", *, inject="reference", im=None, delay=None, lowpass=None, l
             "learning": learning or {"kind": "zpetc"}, **extra}
 
 
+def build(raw, *, method="cvxpy"):
+    """``(setup, solution, {scheme: {scan: Composition}})`` of a raw problem."""
+    st = task.setup(synth.load_problem(raw).spec)
+    sol = task.design(st, method=method)
+    return st, sol, sol.artifacts["compositions"]
+
+
 @functools.cache
 def small_fdfrc():
     """Seed 000's FDFRC structure (ZPETC, eq. 18, beta normalisation) with a small F(z,d)."""
-    return build(synth.load_problem(problem([scheme("FDFRC", delay=dict(SMALL_VFD))])))
+    return build(problem([scheme("FDFRC", delay=dict(SMALL_VFD))]))
 
 
 # --- the certificate is the seeds' condition in each special case ----------------------------
@@ -103,7 +118,7 @@ def test_small_gain_is_seed001_eq12_and_mrc_loop_is_seed001():
                  scheme("CRC", inject="plant_input", lowpass=lp,
                         learning={"kind": "zpetc", "normalisation": "dc"})],
                 plant=SEED001_PLANT, scan=(1000.0,))
-    _, _, comps = build(synth.load_problem(p))
+    _, _, comps = build(p)
     plant, ctrl = seed001_plant(), pi_controller(0.1, 6000.0, FS)
     inv = zpetc(plant, normalisation="dc")
     from synth.tasks.contract import baseline_loop
@@ -158,14 +173,12 @@ def test_combined_design_meets_binding_bound():
     # the constraint binds (unconstrained worst 0.88 for seed 000's ZPETC factor):
     # after the active set, max |F| g <= bound on the verification grid (8x, 4x) and the
     # objective is no lower than the unconstrained WLS optimum
-    _, _, comps = small_fdfrc()
-    from synth.tasks.compose.certify import f_independent_factor
-
+    st, _, comps = small_fdfrc()
     c = comps["FDFRC"][1587.3]
-    sp = synth.load_problem(problem([scheme("FDFRC", delay=dict(SMALL_VFD))])).spec
-    g = f_independent_factor(sp, sp.schemes[0], c.learning)
-    free = design_combined(CombinedDelaySpec(**{**vars(sp.schemes[0].vfd), "small_gain_bound": 1.0}), g)
-    tight = design_combined(CombinedDelaySpec(**{**vars(sp.schemes[0].vfd), "small_gain_bound": 0.8}), g)
+    sch = st.spec.schemes[0]
+    g = f_independent_factor(st.baseline, sch, c.learning)
+    free = design_combined(dataclasses.replace(sch.vfd, small_gain_bound=1.0), g)
+    tight = design_combined(dataclasses.replace(sch.vfd, small_gain_bound=0.8), g)
     assert free["worst"] > 0.8 and free["constrained_points"] == 0
     assert tight["converged"] and tight["status"] == "optimal"
     assert tight["worst"] <= 0.8 * (1 + 1e-9)
@@ -189,15 +202,17 @@ def test_fir_inverse_learning_inverts_closed_loop():
 
 
 def test_simulation_matches_prediction_with_aliases():
-    # docs/design-notes.md, "The triangle's steady state": time simulation and the harmonic
-    # prediction agree; for the sampled triangle at N = 31.5 the aliases are counted where
-    # they fold.  Measured agreement 1e-5 relative; 1 % allows the transient still decaying
-    # after 40 periods.
+    # docs/design-notes.md, "The triangle's steady state": time simulation and the exact
+    # periodic steady state agree on the same samples (the window of the last 10 periods;
+    # at 1587.3 Hz the sample period is p = 500000 samples, over which the aliases beat, so
+    # the whole-period rms differs from any 10-period window's); for the sampled triangle
+    # at N = 31.5 the aliases are counted where they fold.  1 % allows the transient still
+    # decaying after 40 periods.
     ev = {"range_um": 2.5, "periods": 40, "steady_periods": 10, "reference": "sampled"}
     d = synth.synthesize(problem([scheme("FIRinv", delay=dict(SMALL_VFD),
                                          learning=dict(FIRINV))], evaluation=ev))
     r = d.evaluation["scans"][0]["schemes"]["FIRinv"]
-    assert r["e_rms_pct"] == pytest.approx(r["predicted"]["e_rms_pct"], rel=0.01)
+    assert r["e_rms_pct"] == pytest.approx(r["predicted"]["window_e_rms_pct"], rel=0.01)
     assert r["predicted"]["aliased_pct"] > 0.0
 
 
@@ -207,7 +222,7 @@ def test_simulation_matches_prediction_with_aliases():
 BAD = [
     (scheme(im={"kind": "mrc"}), r"scheme\[0\]\.internal_model\.kind: 'mrc'"),
     (scheme(im={"kind": "rc", "kc": 2.5}), r"scheme\[0\]\.internal_model\.kc"),
-    (scheme(delay={**SMALL_VFD, "k": 16}), r"scheme\[0\]\.delay\.k: expected K < S_d"),
+    (scheme(delay={**SMALL_VFD, "K": 16}), r"scheme\[0\]\.delay\.K: expected K < s_d"),
     (scheme(delay={**SMALL_VFD, "weights": [1.0, 2.0]}), r"scheme\[0\]\.delay\.weights"),
     (scheme(delay={"kind": "vfd", "design": "wls", "weight_exponent": 4.0}),
      r"scheme\[0\]\.delay\.weight_exponent"),
@@ -218,8 +233,21 @@ BAD = [
     (scheme(learning={"kind": "zpetc", "taps": 10}), r"scheme\[0\]\.learning\.taps: unknown"),
     (scheme(extra_key=1), r"scheme\[0\]\.extra_key: unknown key"),
     (scheme(learning={**FIRINV, "window": "hanm"}), r"scheme\[0\]\.learning\.window"),
-    (scheme(delay={**SMALL_VFD, "desired": ["one", "cos3", "zero"]}),
+    (scheme(delay={**SMALL_VFD, "desired": ["unity", "cos3", "zero"]}),
      r"scheme\[0\]\.delay\.desired: item 1"),
+    # compose's former F(z,d) keys name the vfd vocabulary
+    (scheme(delay={**{k: v for k, v in SMALL_VFD.items() if k != "K"}, "k": 4}),
+     r"scheme\[0\]\.delay\.k: renamed K"),
+    (scheme(delay={**SMALL_VFD, "desired": ["one", "q", "zero"]}),
+     r"scheme\[0\]\.delay\.desired: item 0: 'one' is renamed 'unity'"),
+    (scheme(delay={**SMALL_VFD, "desired": ["unity", "cos2", "zero"]}),
+     r"scheme\[0\]\.delay\.desired: item 1: 'cos2' is renamed 'q'"),
+    (scheme(delay={**SMALL_VFD, "weights": [1.0, 0.0, 1.0]}),
+     r"scheme\[0\]\.delay\.weights: expected > 0"),
+    (scheme(delay={**SMALL_VFD, "small_gain_margin": 0.05}),
+     r"scheme\[0\]\.delay\.small_gain_margin: .*small_gain_bound"),
+    (scheme(delay={**PAPER_VFD, "max_gain": 1.0}),
+     r"scheme\[0\]\.delay\.max_gain: needs design = 'combined'"),
     (scheme(inject="plant_input", im={"kind": "mrc"},
             lowpass={"kind": "butterworth", "order": 2, "cutoff_hz": 9e3,
                      "delay_offset": "group_delay"}), r"scheme\[0\]\.lowpass\.delay_offset"),
@@ -251,11 +279,8 @@ def test_method_and_options():
 def test_stored_values_recertify_and_plot():
     # `synth check`: the certificate from stored JSON values equals the design's
     d = synth.synthesize(problem([scheme(delay=dict(SMALL_VFD))]), evaluate=False)
-    import json
-
     stored = json.loads(json.dumps(d.to_dict()))
-    task = synth.tasks.get_task("compose")
-    again = task.certify(d.problem, stored["design"])
+    again = recertify(task, d.problem, stored["design"])
     for a, b in zip(d.certificate.checks, again.checks, strict=True):
         assert a.name == b.name and a.value == pytest.approx(b.value, rel=1e-9)
     tables, meta = task.export_tables(stored)
@@ -285,10 +310,11 @@ def test_acceptance_fractional_fir_inverse():
     assert fdfrc["e_rms_pct"] == pytest.approx(0.40, rel=0.25)
     for r in (ours, two):
         assert r["small_gain_max"] <= 0.95
-    # target e_rms <= 0.10 %: met by the harmonics below Nyquist (in-band 0.033 %) and by
-    # the two-period internal model (8e-5 %), but not by the sampled triangle with a
-    # one-period model: its aliases (harmonics k >= 17 folded to half-integer multiples of
-    # f_d, where |1 - h| ~ 2) carry 0.336 % -- the bound this test shows
+    # target e_rms <= 0.10 %: met by the harmonics below Nyquist (in-band 0.034 %, exact over
+    # the whole sample period) and by the two-period internal model (8e-5 %), but not by
+    # the sampled triangle with a one-period model: its aliases (harmonics k >= 17 folded to
+    # half-integer multiples of f_d, where |1 - h| ~ 2) carry 0.360 % -- the bound this test
+    # shows
     assert ours["predicted"]["in_band_pct"] <= 0.10
     assert two["e_rms_pct"] <= 0.10
     assert ours["e_rms_pct"] > 0.10
@@ -296,11 +322,11 @@ def test_acceptance_fractional_fir_inverse():
     assert all(t["aliased"] for t in ours["predicted"]["top"][:3])
     # ... there h = F z^-N~ ~ -1 (F ~ e^{-j w d} is short, it cannot flip sign between
     # harmonics), so |S| ~ 2 |S_0|: the aliased error is about twice the PI loop's own
-    # (measured 0.336 % vs 0.183 %, ratio 1.83)
+    # (measured 0.360 % vs 0.183 %, ratio 1.96; exact steady state, whole sample period)
     ratio = ours["predicted"]["aliased_pct"] / ours["predicted"]["aliased_pi_pct"]
     assert 1.5 < ratio < 2.1
     # a lower learning gain trades in-band for aliased error (S = 2 S_0/(2 - kc z^m L T)
-    # there), but no one-period scheme gets below the PI loop's own aliased error, 0.17 %
+    # there), but no one-period scheme gets below the PI loop's own aliased error, 0.18 %
     # (measured: kc = 0.25 gives 0.208 %, FDFRC 0.457 %) -- above the 0.10 % target
     low = s["FIRinv+F(z,d), kc = 0.25"]
     assert low["e_rms_pct"] < ours["e_rms_pct"]
@@ -339,12 +365,12 @@ def test_seed000_schemes_built_from_components_are_the_vfd_tasks_loops():
     from synth.harness import PluginLoop, pi_state_space
     from synth.tasks.vfd.schemes import rc_stages, scheme_filter
 
-    paper_f = {"kind": "vfd", "design": "wls"}  # L = 6, N1 = -1, K = 10, 100/100, eq. (16)
+    paper_f = dict(PAPER_VFD)  # L = 6, N1 = -1, K = 10, 100/100, eq. (16)
     q = {"kind": "family", "a": 0.25, "i": 1}   # q(z) = 0.25 z^-1 + 0.5 + 0.25 z
     p = problem([scheme("RC", lowpass=q), scheme("LIFRC", lowpass=q,
                                                  delay={"kind": "lagrange", "order": 3}),
                  scheme("FDFRC", delay=paper_f)], scan=(1100.0,))
-    _, _, comps = build(synth.load_problem(p))
+    _, _, comps = build(p)
     plant = seed000_plant()
     inv = zpetc(feedback(plant, pi_controller(0.1, 6000.0, FS)), normalisation="beta")
     G = comps["FDFRC"][1100.0].G
@@ -385,3 +411,91 @@ def test_fir_fit_cvxpy_matches_closed_form():
     tb = np.asarray(b.values["schemes"][0]["learning"]["stages"][0][0])
     assert ta.size == 40
     np.testing.assert_allclose(ta, tb, rtol=0, atol=1e-6 * np.max(np.abs(tb)))
+
+
+# --- status: a failed F(z,d) is a status, not an exception --------------------------------------
+
+
+def test_infeasible_combined_design_is_a_status(monkeypatch):
+    # The combined program itself is always feasible (G = 0 meets |F| g <= gamma for every
+    # gamma > 0: a tiny small_gain_bound gives an optimal F ~ 0, measured status 'optimal'
+    # at 1e-9), so the solver's "infeasible" is simulated here: the design reports it as
+    # its status, names the scheme and what to relax, keeps JSON values (G None), and the
+    # certificate still holds what can be checked -- the baseline and the other schemes.
+    from synth.tasks.compose import components
+
+    def infeasible(v, factor, **_):
+        return {"G": None, "status": "infeasible", "objective": None, "rounds": 1,
+                "converged": False, "constrained_points": 0, "worst": None, "seconds": 0.0}
+
+    monkeypatch.setattr(components, "design_combined", infeasible)
+    ev = {"range_um": 2.5, "periods": 40, "steady_periods": 10, "reference": "sampled"}
+    d = synth.synthesize(problem([scheme("tight", delay={**SMALL_VFD, "small_gain_bound": 1e-6}),
+                                  scheme("RC", lowpass={"kind": "family", "a": 0.25, "i": 1})],
+                                 evaluation=ev))
+    assert d.status == "infeasible" and d.success is False
+    assert "'tight'" in d.message and "scheme[0].delay.small_gain_bound" in d.message
+    stored = json.loads(json.dumps(d.to_dict()))
+    assert stored["design"]["schemes"][0]["G"] is None
+    assert stored["design"]["schemes"][0]["status"] == "infeasible"
+    names = [c.name for c in d.certificate.checks]
+    assert names[0] == "baseline_stability" and "small_gain[RC@1587.3Hz]" in names
+    assert not any("tight" in n for n in names)
+    assert d.evaluation == {}
+    again = recertify(task, d.problem, stored["design"])
+    assert [c.name for c in again.checks] == names
+
+
+# --- seed 003's continuous stage, sampled for the DSP ------------------------------------------
+
+SEED003_PLANT = {"kind": "continuous", "num": [2.17e6], "den": [1.0, 144.0, 1.96e7]}
+
+
+def test_continuous_stage_needs_its_digital_implementation():
+    # seed 003 eq. (3) is continuous; the DSP's rate is the [digital] table's (and only there)
+    raw = problem([scheme()], plant=SEED003_PLANT, scan=(100.0,))
+    with pytest.raises(ProblemError, match=r"digital: a continuous plant needs a \[digital\]"):
+        synth.load_problem(raw)
+    with pytest.raises(ProblemError, match=r"digital: expected no \[digital\] table"):
+        synth.load_problem({**problem([scheme()]), "digital": {"fs_hz": 50e3}})
+    with pytest.raises(ProblemError, match=r"digital\.filter_cutoff_hz: missing"):
+        synth.load_problem({**raw, "digital": {"fs_hz": 1e5, "filter_order": 2}})
+
+
+def test_dsp_plant_is_the_zoh_of_the_filtered_stage():
+    # seed 003 Fig. 5a / Sec. 5.2: the DSP sees G-bar = W_r G W_a sampled by a ZOH at fs
+    from synth.lti import ContinuousTF, butterworth
+
+    st = task.setup(synth.load_problem(ROOT / "compose_continuous_stage.toml").spec)
+    w = butterworth(2, 2 * np.pi * 745.03)
+    ref = (w * ContinuousTF([2.17e6], [1.0, 144.0, 1.96e7]) * w).discretize(1e5, "zoh")
+    om = np.linspace(0.0, np.pi, 257)
+    np.testing.assert_allclose(st.plant.frequency_response(om), ref.frequency_response(om),
+                               rtol=1e-12)
+    # the ZOH keeps the DC gain b0/a0 = 2.17e6/1.96e7 um/V (Table 1) -- to 1e-5: six poles
+    # within 0.05 of z = 1 make den(1) ~ 1e-10 of its coefficients in transfer-function
+    # form (measured 1.2e-6 relative)
+    assert abs(st.plant.frequency_response([0.0])[0]) == pytest.approx(2.17e6 / 1.96e7,
+                                                                        rel=1e-5)
+    assert st.fs_hz == 1e5 and st.baseline_check.passed
+
+
+@functools.cache
+def continuous_design():
+    return synth.synthesize(ROOT / "compose_continuous_stage.toml")
+
+
+def test_acceptance_continuous_stage():
+    # seed 003's stage and PI law (k_p = 1, k_i = 8397.93, W_r = W_a at 745 Hz) in the DSP
+    # at 100 kHz, RC at the 100 Hz scan of Table 5 (N = 1000): both schemes certified, the
+    # simulation (60 periods) at the exact periodic steady state on its last 10 periods to
+    # 1e-6 relative (measured 3e-8 Thiran, 1.5e-7 F(z,d): the transient left after 50
+    # periods), and RC far below the PI-only error (measured 0.150 % / 0.157 % vs 19.6 %)
+    d = continuous_design()
+    assert d.status == "optimal" and d.certificate.passed
+    row = d.evaluation["scans"][0]
+    assert row["N"] == pytest.approx(1000.0)
+    for name in ("Thiran+Butterworth", "F(z,d)+Butterworth"):
+        r = row["schemes"][name]
+        assert r["e_rms_pct"] == pytest.approx(r["predicted"]["window_e_rms_pct"], rel=1e-6)
+        assert r["e_rms_pct"] < 0.1 * row["PI"]["predicted_e_rms_pct"], name
