@@ -19,13 +19,14 @@ import pytest
 import synth
 from synth.errors import ProblemError
 from synth.harness import small_gain
-from synth.lti import DiscreteTF, feedback, pi_controller, zpetc
+from synth.lti import DiscreteTF, feedback, pi_controller
 from synth.tasks import compose as task
 from synth.tasks.compose.certify import f_independent_factor
 from synth.tasks.compose.fractional import design_combined, vfd_response
 from synth.tasks.contract import recertify
 from synth.tasks.mrc_lowpass.evaluate import mrc_loop as mrc_build_loop
 from synth.tasks.mrc_lowpass.lowpass import family_response
+from synth.zpetc import zpetc
 
 ROOT = Path(__file__).resolve().parents[1] / "problems"
 FS = 50e3

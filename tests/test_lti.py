@@ -16,8 +16,8 @@ from synth.lti import (
     feedback,
     pi_controller,
     require_stable_loop,
-    zpetc,
 )
+from synth.zpetc import zpetc
 
 W = np.linspace(0.0, np.pi, 4001)
 

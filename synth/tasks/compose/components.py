@@ -31,8 +31,9 @@ import numpy as np
 
 from ...errors import ProblemError
 from ...harness import PluginLoop, Stage, simulate
-from ...lti import feedback, fir_response, zpetc
+from ...lti import feedback, fir_response
 from ...plant import require_model
+from ...zpetc import zpetc
 from ..fir_inverse.fit import (
     fit_elementwise,
     fit_elementwise_cvxpy,

@@ -24,7 +24,9 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from ...lti import ContinuousTF, DiscreteTF, butterworth
+from ...lti import ContinuousTF, DiscreteTF
+from ...plant import require_model
+from ..continuous_rc.digital import analog_chain
 
 __all__ = ["DigitalSpec", "dsp_plant"]
 
@@ -38,11 +40,11 @@ class DigitalSpec:
     filter_cutoff_hz: float | None = None
 
     def analog_chain(self, plant: ContinuousTF) -> ContinuousTF:
-        """``G-bar = W_r G W_a`` (``G`` itself without filters)."""
+        """``G-bar = W_r G W_a`` (``G`` itself without filters), by the continuous_rc
+        task's :func:`~synth.tasks.continuous_rc.digital.analog_chain`."""
         if not self.filter_order:
             return plant
-        w = butterworth(self.filter_order, 2 * np.pi * self.filter_cutoff_hz)
-        return w * plant * w
+        return analog_chain(plant, self.filter_order, 2 * np.pi * self.filter_cutoff_hz)
 
 
 def dsp_plant(plant, digital: DigitalSpec | None) -> DiscreteTF:
@@ -58,6 +60,8 @@ def dsp_plant(plant, digital: DigitalSpec | None) -> DiscreteTF:
     >>> p.fs_hz, round(float(abs(p.frequency_response([0.0])[0])), 5)
     (100000.0, 0.11071)
     """
-    if isinstance(plant, DiscreteTF):
+    if plant.fs_hz is not None:
         return plant
-    return digital.analog_chain(plant).discretize(digital.fs_hz, "zoh")
+    model = require_model(plant, needed_for="the ZOH sampling of a continuous stage for its "
+                                            "digital implementation")
+    return digital.analog_chain(model).discretize(digital.fs_hz, "zoh")

@@ -67,7 +67,7 @@ class LoopResponses:
     Parameters
     ----------
     plant, controller : synth.lti.DiscreteTF
-    inverse : synth.lti.ZPETC
+    inverse : synth.zpetc.ZPETC
         ``P_ZPET`` (seed 001 eq. 5, ``normalisation="dc"``).
     omega : array_like
         Grid in rad/sample.

@@ -23,9 +23,10 @@ import numpy as np
 
 from ...harness import PluginLoop
 from ...harness.certify import check_from_values, refine_count
-from ...lti import ZPETC, DiscreteTF, pi_controller, zero_phase_taps, zpetc
+from ...lti import DiscreteTF, pi_controller, zero_phase_taps
 from ...plant import require_model
 from ...result import Certificate, Check
+from ...zpetc import ZPETC, zpetc
 from ..contract import Solution, baseline_loop
 from .bounds import LoopResponses, MultiplicativeUncertainty, robust_bound, worst_phase_T
 from .lowpass import (
@@ -61,7 +62,7 @@ class Setup:
         (:func:`~.evaluate.mrc_loop`).
     baseline_check : synth.result.Check
         ``baseline_stability`` of :func:`synth.tasks.contract.baseline_loop`.
-    inverse : synth.lti.ZPETC
+    inverse : synth.zpetc.ZPETC
         ``P_ZPET`` of eq. (5) (``B_u(1)^2`` normalisation), ``m = r + n_u`` (eq. 6).
     uncertainty : MultiplicativeUncertainty
     fir : bool

@@ -1,7 +1,7 @@
 """The loop of seed 000 Fig. 1 and its four schemes (Table I) on the shared harness.
 
 Baseline: PI ``C_f(z) = kp + ki Ts/(z - 1)`` around the plant of eq. (26); ``T = P C_f /
-(1 + P C_f)``; ``C_i`` the ZPETC inverse of ``T`` (eq. 17-18, :func:`synth.lti.zpetc`) with
+(1 + P C_f)``; ``C_i`` the ZPETC inverse of ``T`` (eq. 17-18, :func:`synth.zpetc.zpetc`) with
 phase lead ``z^m`` so that ``z^m C_i T = B_u B_f / beta^2`` (eq. 22).  The RC output is added
 to the reference of the closed loop (``C_i`` inverts the closed loop), and the RC path is
 
@@ -29,8 +29,9 @@ import numpy as np
 from ...errors import ProblemError
 from ...harness.plugin_loop import PluginLoop
 from ...harness.stages import Stage
-from ...lti import ZPETC, feedback, fir_response, pi_controller, zpetc
+from ...lti import feedback, fir_response, pi_controller
 from ...plant import require_model
+from ...zpetc import ZPETC, zpetc
 from ..contract import baseline_loop
 from .spec import VFDSpec
 from .wls import vfd_taps
@@ -141,7 +142,7 @@ class LoopSetup:
         ``baseline_stability`` (Theorem 1 assumes the PI loop stable).
     closed_loop : synth.lti.DiscreteTF
         ``T = P C_f / (1 + P C_f)``.
-    inverse : synth.lti.ZPETC
+    inverse : synth.zpetc.ZPETC
         ``C_i``, the ZPETC inverse of ``T`` with phase lead ``z^m`` (eq. 17-18).
 
     Raises
