@@ -34,11 +34,6 @@ ISSUE_NUMBER = re.compile(r"\bissues?\s*#?\s*\d+", re.I)
 EXTERNAL_PROJECTS = ("python-control", "cvxpy", "cvxpylayers", "scipy", "numpy", "numba",
                      "matplotlib", "clarabel", "scs", "osqp", "nbformat", "nbclient")
 
-#: Lines in modules being rewritten on other branches, known to still need the fix:
-#: ``(path, text the line contains)``.  Remove an entry once its fix has landed.
-PENDING = {
-    ("synth/harness/metrics.py", "(DESIGN.md: a time simulation and this prediction must agree)"),
-}
 
 
 def _tracked_files() -> list[str]:
@@ -63,10 +58,6 @@ def _text_lines(rel: str):
     except UnicodeDecodeError:
         return
     yield from enumerate(text.splitlines(), start=1)
-
-
-def _pending(rel: str, line: str) -> bool:
-    return any(rel == p and text in line for p, text in PENDING)
 
 
 def _issue_citations(line: str) -> list[str]:
@@ -98,8 +89,6 @@ def find_dangling_citations(files) -> list[str]:
         if rel == "tests/test_standalone.py":
             continue
         for n, line in _text_lines(rel):
-            if _pending(rel, line):
-                continue
             if not has_design_md and DESIGN_MD.search(line):
                 hits.append(f"{rel}:{n}: DESIGN.md (docs/design-notes.md): {line.strip()[:120]}")
             for cite in _issue_citations(line):
