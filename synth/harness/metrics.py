@@ -17,7 +17,8 @@ error of a stable LTI loop is ``e = sum_k |S(e^{j w_k})| |R_k| cos(...)``, so
 
 .. math::  e_{rms} = \\sqrt{\\sum_k |S(e^{j w_k})|^2 |R_k|^2 / 2}
 
-(docs/design-notes.md, the triangle's steady state: a time simulation and this prediction must agree).
+(docs/design-notes.md, the triangle's steady state: a time simulation and this prediction
+must agree).
 
 The exact periodic steady state
 -------------------------------
