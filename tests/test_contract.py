@@ -28,10 +28,20 @@ from synth.tasks.contract import REQUIRED, Solution, recertify
 ROOT = Path(__file__).resolve().parents[1]
 TEST_TASKS = ROOT / "tests" / "tasks"
 
-# the suite's own task directory, before anything asks for the tasks
-_paths = [p for p in os.environ.get(TASK_PATH_VARIABLE, "").split(os.pathsep) if p]
-if str(TEST_TASKS) not in _paths:
-    os.environ[TASK_PATH_VARIABLE] = os.pathsep.join([*_paths, str(TEST_TASKS)])
+
+
+def _with_test_tasks() -> str:
+    """``SYNTH_TASK_PATH`` with the suite's own task directory added."""
+    paths = [p for p in os.environ.get(TASK_PATH_VARIABLE, "").split(os.pathsep) if p]
+    return os.pathsep.join(paths if str(TEST_TASKS) in paths else [*paths, str(TEST_TASKS)])
+
+
+@pytest.fixture(autouse=True, scope="module")
+def test_tasks_on_path():
+    # for this module only: the README's key table documents the shipped tasks alone
+    with pytest.MonkeyPatch.context() as mp:
+        mp.setenv(TASK_PATH_VARIABLE, _with_test_tasks())
+        yield
 
 
 def _problem_files() -> dict[str, Path]:
@@ -44,7 +54,9 @@ def _problem_files() -> dict[str, Path]:
 
 
 PROBLEMS = _problem_files()
-TASKS = available_tasks()
+with pytest.MonkeyPatch.context() as _mp:  # collection needs the test tasks too
+    _mp.setenv(TASK_PATH_VARIABLE, _with_test_tasks())
+    TASKS = available_tasks()
 
 
 def test_every_task_has_a_problem_file():
