@@ -14,10 +14,10 @@ import pytest
 
 import synth
 from synth.lti import fir_response
+from synth.measured.identify import etfe
 from synth.tasks.contract import recertify
 from synth.tasks.fir_inverse import fit as F
 from synth.tasks.fir_inverse.experiment import run_experiments
-from synth.tasks.fir_inverse.identify import etfe
 from synth.tasks.fir_inverse.plant import ModalPlant
 
 PROBLEM = Path(__file__).resolve().parents[1] / "problems" / "mimo_fir_inverse.toml"
@@ -379,7 +379,7 @@ def test_ill_conditioned_plant_warns_and_regularises():
     assert info["regularised_frequencies"] > 0 and info["cond_max"] > 1e4
     assert np.all(np.isfinite(d.values["taps"]))
     # The regularised inverse keeps |H| below cond_max / (2 s_max) in the weak direction.
-    from synth.tasks.fir_inverse.identify import inverse
+    from synth.measured.identify import inverse
 
     G = d.artifacts["estimate"].G
     with pytest.warns(IllConditionedWarning):

@@ -32,6 +32,7 @@ import numpy as np
 from ...errors import ProblemError
 from ...harness import PluginLoop, Stage, simulate
 from ...lti import feedback, fir_response
+from ...measured.identify import etfe
 from ...plant import require_model
 from ...zpetc import zpetc
 from ..fir_inverse.fit import (
@@ -41,7 +42,6 @@ from ..fir_inverse.fit import (
     fit_joint_cvxpy,
     window_taps,
 )
-from ..fir_inverse.identify import etfe
 from .certify import f_independent_factor
 from .fractional import design_combined, design_wls
 from .loops import Composition, Learning, assemble, dc_group_delay, delay_filter, lowpass_filter

@@ -6,7 +6,7 @@ of a monolithic nanopositioning stage with FIR filter inversion".  The pipeline:
 1. identification (Sec. IV, :func:`setup`): one white-noise experiment per input
    simulated on the documented 3x3 stand-in plant (:mod:`.plant`, :mod:`.experiment`;
    the seed publishes no model) or measured records, ETFE with Welch averaging on 4001
-   frequency samples (eq. 4-6, :func:`.identify.etfe`, which reads records only);
+   frequency samples (eq. 4-6, :func:`synth.measured.identify.etfe`, which reads records only);
 2. per-frequency inverse ``H(k) = G_hat(k)^-1`` (eq. 7) with condition numbers,
    regularised above ``identification.cond_max`` (with a warning);
 3. the least-squares FIR fit of each element, ``p`` taps, delay ``q`` by eq. (9),
@@ -31,7 +31,7 @@ Options (:data:`OPTIONS`, keyword-only, passed to :func:`setup`)
 ---------------------------------------------------------------
 ``fit`` (``"elementwise"`` | ``"joint"``), ``window`` (``"none"`` or a scipy window),
 ``taps`` (``p``; the delay follows eq. 9), ``tap_energy`` (float >= 0) override
-``[filter]``; ``estimate`` (an :class:`~.identify.Estimate` to reuse, e.g.
+``[filter]``; ``estimate`` (an :class:`~synth.measured.identify.Estimate` to reuse, e.g.
 ``design.artifacts["estimate"]``) skips the identification.
 
 The design (steps 2-4) reads the estimate only, never the stand-in's polynomials; the
@@ -43,8 +43,8 @@ from __future__ import annotations
 
 import numpy as np
 
+from ...measured.identify import Estimate, IllConditionedWarning
 from .core import OPTIONS, FIRSetup, certificate, design, evaluate, setup
-from .identify import Estimate, IllConditionedWarning
 from .plot import plot
 from .spec import FIRSpec, parse_spec
 

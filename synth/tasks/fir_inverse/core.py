@@ -1,8 +1,8 @@
 """The contract steps of task ``fir_inverse``: setup, design, certificate, evaluate.
 
 * :func:`setup` applies the options to ``[filter]`` and runs the identification (or
-  reuses an ``estimate``): the design sees the :class:`~.identify.Estimate` only, never
-  the stand-in's polynomials (seed 004 is model-less);
+  reuses an ``estimate``): the design sees the :class:`~synth.measured.identify.Estimate`
+  only, never the stand-in's polynomials (seed 004 is model-less);
 * :func:`design` inverts the estimate, fits the FIR matrix and windows it;
 * :func:`certificate` and :func:`evaluate` judge the stored taps on the *true* stand-in
   (:mod:`.evaluate`), from the JSON values alone.
@@ -19,6 +19,7 @@ import numpy as np
 from ...errors import ProblemError
 from ...harness.certify import refine_count
 from ...harness.hysteresis import ColemanHodgdon
+from ...measured.identify import Estimate, IllConditionedWarning, inverse
 from ...result import Certificate, Check
 from ..contract import Solution
 from .evaluate import product_metrics, tracking
@@ -32,7 +33,6 @@ from .fit import (
     product_objective,
     window_taps,
 )
-from .identify import Estimate, IllConditionedWarning, inverse
 from .spec import FITS, FIRFitSpec, FIRSpec, parse_window
 
 __all__ = ["FIRSetup", "OPTIONS", "certificate", "design", "evaluate", "fit_filter", "setup"]
@@ -103,7 +103,7 @@ def setup(spec: FIRSpec, **options) -> FIRSetup:
     Raises
     ------
     TypeError
-        ``estimate`` is not an :class:`~.identify.Estimate`.
+        ``estimate`` is not an :class:`~synth.measured.identify.Estimate`.
     ValueError
         A bad ``fit`` or ``tap_energy``, an unknown ``window``.
     synth.ProblemError

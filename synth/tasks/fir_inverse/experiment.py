@@ -5,15 +5,15 @@
   multisine) on that input, all outputs recorded, measurement noise at a set SNR.
 * :func:`identify` -- the ``[identification]`` section: the records of those experiments
   (or the measured records of ``identification.data``) and their ETFE
-  (:func:`.identify.etfe`, which sees the records only).
+  (:func:`synth.measured.identify.etfe`, which sees the records only).
 """
 
 from __future__ import annotations
 
 import numpy as np
 
+from ...measured.identify import Estimate, etfe
 from ...plant import require_model
-from .identify import Estimate, etfe
 
 __all__ = ["identify", "run_experiments"]
 

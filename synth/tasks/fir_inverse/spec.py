@@ -37,9 +37,9 @@ import numpy as np
 from scipy import signal as sps
 
 from ...errors import ProblemError
+from ...measured.identify import check_records as etfe_check
 from ...reader import Reader
 from .fit import eq9_delay
-from .identify import check_records as etfe_check
 from .plant import ModalPlant
 
 __all__ = ["FIRSpec", "FIRFitSpec", "IdentificationSpec", "EvaluationSpec", "parse_spec",
@@ -51,7 +51,7 @@ EXCITATIONS = ("random", "multisine")
 
 @dataclass(frozen=True)
 class IdentificationSpec:
-    """Sec. IV: experiments, ETFE and inverse (see :mod:`.identify`)."""
+    """Sec. IV: experiments, ETFE and inverse (see :mod:`synth.measured.identify`)."""
 
     record_s: float
     snr_db: float

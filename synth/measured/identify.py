@@ -1,14 +1,19 @@
-"""Identification from records (seed 004 Sec. IV): ETFE and per-frequency inverse.
+"""Identification from records (seed 004 Sec. IV): ETFE, coherence, per-frequency inverse.
 
-Everything here reads experiment records only -- simulated ones (:mod:`.experiment` runs
-the experiments on the stand-in) or measured ones (``identification.data``) alike; no
-function here sees a plant.
+The one identification module of synth: task ``fir_inverse`` forms its estimate here
+(:mod:`synth.tasks.fir_inverse.experiment` simulates the experiments on the stand-in, or
+reads ``identification.data``), and a ``kind = "records"`` plant table
+(:mod:`synth.measured.readers`) turns measured records into a
+:class:`~synth.measured.response.MeasuredResponse` with it.  Everything here reads
+experiment records only; no function here sees a plant.
 
 * :func:`check_records` -- shapes and finiteness of the records of one experiment per
   input (``u`` of shape ``(m, n, m)``, ``y`` of shape ``(m, n, l)``).
 * :func:`etfe` -- the empirical transfer-function estimate (eq. 4-6) with
   Welch sectioning and averaging (seed ref. [19]), as the H1 estimator
-  ``G_ij = S_{u_j y_i} / S_{u_j u_j}`` (``scipy.signal.csd`` / ``welch``).
+  ``G_ij = S_{u_j y_i} / S_{u_j u_j}`` (``scipy.signal.csd`` / ``welch``), and on request
+  the magnitude-squared coherence ``|S_{u_j y_i}|^2 / (S_{u_j u_j} S_{y_i y_i})`` of
+  experiment ``j`` (as :func:`scipy.signal.coherence`, without detrending).
 * :func:`inverse` -- the per-frequency inverse (eq. 7) with the condition
   number of ``G(k)``; above ``cond_max`` a Tikhonov-regularised inverse.
 """
@@ -21,7 +26,7 @@ from dataclasses import dataclass
 import numpy as np
 from scipy import signal
 
-from ...errors import ProblemError
+from ..errors import ProblemError
 
 __all__ = ["Estimate", "IllConditionedWarning", "check_records", "etfe", "inverse"]
 
@@ -45,6 +50,9 @@ class Estimate:
     fs_hz : float
     segments : int
         Welch segments averaged per estimate.
+    coherence : ndarray, shape (M, l, m), optional
+        Magnitude-squared coherence ``gamma^2_ij`` between input ``j`` and output ``i`` in
+        experiment ``j`` (``None`` unless :func:`etfe` was asked for it).
     """
 
     frequency_hz: np.ndarray
@@ -52,6 +60,7 @@ class Estimate:
     G: np.ndarray
     fs_hz: float
     segments: int
+    coherence: np.ndarray | None = None
 
 
 def check_records(u, y):
@@ -86,7 +95,7 @@ def check_records(u, y):
 
 
 def etfe(u, y, *, fs_hz: float, frequency_samples: int = 4001, window: str = "hann",
-         overlap: float = 0.5) -> Estimate:
+         overlap: float = 0.5, coherence: bool = False) -> Estimate:
     """Empirical transfer-function estimate with Welch averaging (seed 004 eq. 4-6).
 
     Parameters
@@ -103,11 +112,16 @@ def etfe(u, y, *, fs_hz: float, frequency_samples: int = 4001, window: str = "ha
         Welch segment window.
     overlap : float
         Segment overlap in ``[0, 1)``.
+    coherence : bool
+        Also estimate the magnitude-squared coherence (``Estimate.coherence``): one more
+        Welch auto-spectrum of the outputs per experiment.  ``G`` is the same either way.
 
     Notes
     -----
     Segments are not detrended (scipy's default removes each segment's mean, which
-    would erase the DC bin the fit needs).
+    would erase the DC bin the fit needs).  The coherence is therefore
+    :func:`scipy.signal.coherence` with ``detrend=False``; where an output has no power
+    at all it is reported as 0.
 
     Returns
     -------
@@ -125,6 +139,13 @@ def etfe(u, y, *, fs_hz: float, frequency_samples: int = 4001, window: str = "ha
     >>> est = etfe(u, 0.5 * u, fs_hz=1000.0, frequency_samples=101)
     >>> est.G.shape, bool(np.allclose(est.G, 0.5))
     ((101, 1, 1), True)
+
+    With output noise the coherence drops below one:
+
+    >>> y = 0.5 * u + 0.5 * rng.standard_normal(u.shape)
+    >>> c = etfe(u, y, fs_hz=1000.0, frequency_samples=101, coherence=True).coherence
+    >>> c.shape, bool(0.3 < c.mean() < 0.7)
+    ((101, 1, 1), True)
     """
     u, y = check_records(u, y)
     _, n, m = u.shape
@@ -135,6 +156,7 @@ def etfe(u, y, *, fs_hz: float, frequency_samples: int = 4001, window: str = "ha
                            f"Welch segment of 2*(frequency_samples-1) = {nperseg} samples")
     noverlap = int(round(overlap * nperseg))
     G = np.zeros((frequency_samples, n_out, m), dtype=complex)
+    coh = np.zeros((frequency_samples, n_out, m)) if coherence else None
     for j in range(m):
         # one cross-spectral call per experiment: [u_j, y_0, ..., y_{l-1}] against u_j
         sig = np.column_stack([u[j, :, j], y[j]])
@@ -145,9 +167,16 @@ def etfe(u, y, *, fs_hz: float, frequency_samples: int = 4001, window: str = "ha
             raise ProblemError(f"measured data: input {j} has no power at "
                                f"{f[puu <= 0][0]:g} Hz in experiment {j}")
         G[:, :, j] = p[:, 1:] / puu[:, None]
+        if coh is not None:
+            _, pyy = signal.welch(y[j], fs=fs_hz, window=window, nperseg=nperseg,
+                                  noverlap=noverlap, detrend=False, axis=0)
+            num = np.abs(p[:, 1:]) ** 2
+            den = puu[:, None] * pyy
+            coh[:, :, j] = np.where(den > 0, num / np.where(den > 0, den, 1.0), 0.0)
     segments = 1 + (n - nperseg) // (nperseg - noverlap)
     omega = np.pi * np.arange(frequency_samples) / (frequency_samples - 1)
-    return Estimate(frequency_hz=f, omega=omega, G=G, fs_hz=float(fs_hz), segments=segments)
+    return Estimate(frequency_hz=f, omega=omega, G=G, fs_hz=float(fs_hz), segments=segments,
+                    coherence=None if coh is None else np.clip(coh, 0.0, 1.0))
 
 
 def inverse(G, *, cond_max: float, frequency_hz=None):
