@@ -243,6 +243,11 @@ class DiscreteTF:
         """The parametric model of this plant: itself (:class:`synth.plant.Plant`)."""
         return self
 
+    @property
+    def measurement(self) -> None:
+        """``None``: a model, not measured data (:class:`synth.plant.Plant`)."""
+        return None
+
     def frequency_response(self, omega) -> np.ndarray:
         """Complex response at ``z = exp(1j*omega)``, ``omega`` in rad/sample."""
         z = np.exp(1j * np.asarray(omega, dtype=float))
@@ -320,6 +325,11 @@ class ContinuousTF:
     def model(self) -> ContinuousTF:
         """The parametric model of this plant: itself (:class:`synth.plant.Plant`)."""
         return self
+
+    @property
+    def measurement(self) -> None:
+        """``None``: a model, not measured data (:class:`synth.plant.Plant`)."""
+        return None
 
     def frequency_response(self, omega_rad_s) -> np.ndarray:
         """Complex response at ``s = 1j*omega_rad_s``."""

@@ -1,6 +1,6 @@
 """The plant interface: what every task may ask of a stage.
 
-A task reads its plant through three things only:
+A task reads its plant through four things only:
 
 ``frequency_response(omega)``
     The complex response on any grid (``omega`` in rad/sample for a discrete plant,
@@ -14,6 +14,20 @@ A task reads its plant through three things only:
     Everything that needs polynomials (a ZPETC inverse, closed-loop poles, a time
     simulation) asks for it through :func:`require_model`: the one place where the
     decision "this design needs a model" is made and explained.
+``measurement``
+    The measured frequency response (:class:`~synth.measured.response.MeasuredResponse`)
+    or ``None`` for a model that was not measured.  A measurement is known only on its
+    own grid, ``plant.measurement.omega``: certificates on data evaluate there.
+
+Three kinds of plant implement the interface:
+
+==============================  ========  ==========================  ===============
+plant                           model     ``frequency_response``      ``measurement``
+==============================  ========  ==========================  ===============
+a model (``DiscreteTF``, ...)   itself    any grid                    ``None``
+``MeasuredResponse``            ``None``  its measured grid only      itself
+:class:`ModelWithMeasurement`   model's   any grid (the model's)      the data
+==============================  ========  ==========================  ===============
 
 :class:`~synth.lti.DiscreteTF` and :class:`~synth.lti.ContinuousTF` implement the interface
 (their ``model`` is themselves). What each task needs beyond the frequency response:
@@ -41,7 +55,11 @@ import numpy as np
 
 from .errors import ProblemError
 
-__all__ = ["Plant", "require_model"]
+__all__ = ["ModelWithMeasurement", "Plant", "measurement_of", "require_model"]
+
+# What a plant must have for require_model; ``measurement`` is read with a default
+# (measurement_of) so that plant objects written before it existed keep working.
+_ESSENTIAL = ("frequency_response", "fs_hz", "model")
 
 
 @runtime_checkable
@@ -52,8 +70,8 @@ class Plant(Protocol):
     --------
     >>> from synth.lti import DiscreteTF
     >>> p = DiscreteTF([0.5], [1.0, -0.5], 50e3)
-    >>> isinstance(p, Plant), p.fs_hz, p.model is p
-    (True, 50000.0, True)
+    >>> isinstance(p, Plant), p.fs_hz, p.model is p, p.measurement
+    (True, 50000.0, True, None)
     """
 
     @property
@@ -61,6 +79,9 @@ class Plant(Protocol):
 
     @property
     def model(self) -> Any | None: ...
+
+    @property
+    def measurement(self) -> Any | None: ...
 
     def frequency_response(self, omega) -> np.ndarray: ...
 
@@ -83,7 +104,7 @@ def require_model(plant, *, needed_for: str, key: str = "plant"):
     >>> require_model(p, needed_for="a ZPETC inverse") is p
     True
     """
-    if not isinstance(plant, Plant):
+    if not all(hasattr(plant, name) for name in _ESSENTIAL):
         raise ProblemError(f"expected a plant with frequency_response, fs_hz and model, got "
                            f"{type(plant).__name__}", key=key)
     model = plant.model
@@ -93,3 +114,90 @@ def require_model(plant, *, needed_for: str, key: str = "plant"):
                            "or factors) with the measurement beside them", key=key)
     return model
 
+
+
+def measurement_of(plant):
+    """The plant's measured response, or ``None`` (also for objects without ``measurement``).
+
+    Examples
+    --------
+    >>> from synth.lti import DiscreteTF
+    >>> from synth.measured import MeasuredResponse
+    >>> m = MeasuredResponse([0.0, 100.0], [1.0, 0.9], fs_hz=1000.0)
+    >>> measurement_of(m) is m, measurement_of(DiscreteTF([1.0], [1.0], 1000.0))
+    (True, None)
+    """
+    return getattr(plant, "measurement", None)
+
+
+class ModelWithMeasurement:
+    """A parametric model with a measurement of the same stage beside it.
+
+    ``frequency_response``, ``fs_hz`` and ``model`` are the model's (so every design that
+    needs polynomials works as on the model alone); ``measurement`` is the data, for the
+    certificates on data.
+
+    Parameters
+    ----------
+    model : Plant
+        A model (its ``model`` is not ``None``).
+    measurement : MeasuredResponse
+        Measured at the model's sampling rate (discrete model), or in continuous time
+        (``fs_hz = None``) for a continuous model.
+
+    Raises
+    ------
+    ValueError
+        A model without polynomials, or a measurement at another sampling rate.
+
+    Examples
+    --------
+    >>> import numpy as np
+    >>> from synth.lti import DiscreteTF
+    >>> from synth.measured import MeasuredResponse
+    >>> g = DiscreteTF([0.5], [1.0, -0.5], 1000.0)
+    >>> m = MeasuredResponse([0.0, 250.0], g.frequency_response([0.0, np.pi / 2]), fs_hz=1000.0)
+    >>> p = ModelWithMeasurement(g, m)
+    >>> p.model is g, p.measurement is m, p.fs_hz, isinstance(p, Plant)
+    (True, True, 1000.0, True)
+    >>> bool(np.allclose(p.frequency_response(m.omega), m.H))
+    True
+    """
+
+    __slots__ = ("_model", "_measurement")
+
+    def __init__(self, model, measurement):
+        if getattr(model, "model", None) is None:
+            raise ValueError("model: expected a parametric model (its .model is None)")
+        if getattr(measurement, "model", "x") is not None or not hasattr(measurement, "omega"):
+            raise ValueError(f"measurement: expected a MeasuredResponse, got "
+                             f"{type(measurement).__name__}")
+        fm, fd = model.fs_hz, measurement.fs_hz
+        if (fm is None) != (fd is None) or (fm is not None and not np.isclose(fm, fd)):
+            def rate(f):
+                return "continuous time" if f is None else f"fs = {f:g} Hz"
+            raise ValueError(f"measurement: measured in {rate(fd)} but the model is in "
+                             f"{rate(fm)}; measure at the model's rate")
+        self._model = model
+        self._measurement = measurement
+
+    @property
+    def model(self):
+        """The parametric model's own ``model``."""
+        return self._model.model
+
+    @property
+    def measurement(self):
+        """The measured response."""
+        return self._measurement
+
+    @property
+    def fs_hz(self) -> float | None:
+        return self._model.fs_hz
+
+    def frequency_response(self, omega) -> np.ndarray:
+        """The model's response on any grid."""
+        return self._model.frequency_response(omega)
+
+    def __repr__(self) -> str:
+        return f"ModelWithMeasurement({self._model!r}, {self._measurement!r})"

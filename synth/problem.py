@@ -7,7 +7,8 @@ evaluation).  :func:`load_problem` reads the file, wraps it in a
 (:mod:`synth.tasks`), which reads its own sections (with the shared parsers of
 :mod:`synth.sections`); every mistake becomes a :class:`ProblemError` naming
 the file, the key, what was expected and what came.  The loaded problem keeps
-the raw table and its content digest (:func:`digest_of`).
+the raw table and its content digest (:func:`digest_of`), which covers the content of
+every data file the problem references (a measured plant's ``file``), not only its path.
 
 Examples
 --------
@@ -54,7 +55,10 @@ class Problem:
     source : str
         File path or ``"<dict>"``.
     digest : str
-        SHA-256 of the canonical JSON of ``raw``: identifies the problem content.
+        SHA-256 of the canonical JSON of ``raw`` and of the SHA-256 of every data file
+        read (:func:`digest_of`): identifies the problem content.
+    data_files : tuple
+        ``(key, path as written, sha256)`` of every data file the problem read.
     """
 
     task: str
@@ -63,6 +67,7 @@ class Problem:
     raw: dict = field(repr=False)
     source: str = "<dict>"
     digest: str = ""
+    data_files: tuple = ()
 
     @property
     def stem(self) -> str:
@@ -74,9 +79,29 @@ def _canonical(raw: dict) -> str:
     return json.dumps(raw, sort_keys=True, separators=(",", ":"), default=str)
 
 
-def digest_of(raw: dict) -> str:
-    """Content hash of a raw problem table."""
-    return hashlib.sha256(_canonical(raw).encode()).hexdigest()
+def digest_of(raw: dict, files=()) -> str:
+    """Content hash of a raw problem table and of the data files it read.
+
+    Parameters
+    ----------
+    raw : dict
+        The problem table.
+    files : sequence of (key, path, sha256), optional
+        The data files read (:attr:`Problem.data_files`).  Without any the digest is that
+        of ``raw`` alone (as before data files existed); with some, that of ``raw``
+        together with the files' keys, paths and content hashes, so a data file rewritten
+        in place changes the digest.
+
+    Examples
+    --------
+    >>> a = digest_of({"task": "vfd"})
+    >>> a == digest_of({"task": "vfd"}, ()), a == digest_of({"task": "vfd"}, [("k", "f", "0")])
+    (True, False)
+    """
+    if not files:
+        return hashlib.sha256(_canonical(raw).encode()).hexdigest()
+    blob = _canonical({"problem": raw, "data_files": [list(f) for f in files]})
+    return hashlib.sha256(blob.encode()).hexdigest()
 
 
 def read_toml(path: str | Path) -> dict:
@@ -91,29 +116,99 @@ def read_toml(path: str | Path) -> dict:
         raise ProblemError(f"invalid TOML: {exc}", source=str(p)) from None
 
 
-def _plants_to_tables(obj):
-    """Deep copy of a problem dict with every transfer-function value turned into a plant table.
+def _frd_table(frd) -> dict:
+    """A python-control ``FrequencyResponseData`` as an inline ``kind = "frd"`` table.
 
-    From Python a python-control ``TransferFunction`` (or a synth ``DiscreteTF`` /
-    ``ContinuousTF``) is accepted wherever a plant table is; it is stored as the flat
-    ``num``/``den`` form so the problem stays plain TOML/JSON data.
+    python-control keeps ``omega`` in rad/s for discrete data too; ``f_hz = omega/(2 pi)``
+    and, for a discrete FRD (``dt`` set), ``fs_hz = 1/dt``.
     """
-    if isinstance(obj, dict):
-        return {k: _plants_to_tables(v) for k, v in obj.items()}
-    if isinstance(obj, list):
-        return [_plants_to_tables(v) for v in obj]
-    if isinstance(obj, str | int | float | bool) or obj is None:
-        return copy.deepcopy(obj)
-    try:
-        sys_ = as_system(obj)
-    except TypeError:
-        return copy.deepcopy(obj)
+    data = np.asarray(getattr(frd, "frdata", None) if hasattr(frd, "frdata") else frd.fresp)
+    H = np.moveaxis(data, -1, 0)  # (out, in, n) -> (n, out, in)
+    if H.shape[1:] == (1, 1):
+        H = H[:, 0, 0]
+    table = {"kind": "frd", "f_hz": (np.asarray(frd.omega, dtype=float) / (2 * np.pi)).tolist(),
+             "re": H.real.tolist(), "im": H.imag.tolist()}
+    dt = frd.dt
+    if dt is True:
+        raise ValueError("a discrete FrequencyResponseData with dt=True has no sampling rate: "
+                         "give dt in seconds")
+    if dt in (None, 0):
+        table["continuous"] = True
+    else:
+        table["fs_hz"] = float(np.round(1.0 / float(dt), 6))
+    return table
+
+
+def _measured_table(m) -> dict:
+    """A :class:`~synth.measured.response.MeasuredResponse` as an inline ``frd`` table."""
+    table = {"kind": "frd", "f_hz": m.frequency_hz.tolist(), "re": m.H.real.tolist(),
+             "im": m.H.imag.tolist()}
+    if m.radius is not None:
+        table["std"] = m.radius.tolist()   # sigmas = 1: radius = std
+    if m.fs_hz is None:
+        table["continuous"] = True
+    else:
+        table["fs_hz"] = m.fs_hz
+    return table
+
+
+def _model_table(sys_) -> dict:
     if isinstance(sys_, ContinuousTF):
         return {"kind": "continuous", "num": sys_.num.tolist(), "den": sys_.den.tolist()}
     # fs_hz = 1/dt: drop the round-off of the division (1/2e-5 = 49999.99999999999)
     fs_hz = float(np.round(sys_.fs_hz, 6))
     return {"kind": "discrete", "fs_hz": fs_hz, "num": sys_.num.tolist(),
             "den": sys_.den.tolist()}
+
+
+def _plants_to_tables(obj, path: str = "", source: str = "<dict>"):
+    """Deep copy of a problem dict with every system value turned into a plant table.
+
+    From Python these are accepted wherever a plant table is, and stored as plain
+    TOML/JSON data:
+
+    * a python-control ``TransferFunction`` or ``StateSpace`` (SISO; through
+      ``control.ss2tf``), a synth ``DiscreteTF`` / ``ContinuousTF`` -> the flat
+      ``num``/``den`` form;
+    * a python-control ``FrequencyResponseData`` or a synth ``MeasuredResponse`` -> an
+      inline ``kind = "frd"`` table (``f_hz``, ``re``, ``im``; ``std`` = the radius);
+    * a :class:`~synth.plant.ModelWithMeasurement` -> the model's table with the
+      measurement as its ``measured`` sub-table.
+    """
+    from .measured.response import MeasuredResponse
+    from .plant import ModelWithMeasurement
+
+    if isinstance(obj, dict):
+        return {k: _plants_to_tables(v, f"{path}.{k}" if path else str(k), source)
+                for k, v in obj.items()}
+    if isinstance(obj, list):
+        return [_plants_to_tables(v, f"{path}[{i}]", source) for i, v in enumerate(obj)]
+    if isinstance(obj, str | int | float | bool) or obj is None:
+        return copy.deepcopy(obj)
+    if isinstance(obj, MeasuredResponse):
+        return _measured_table(obj)
+    if isinstance(obj, ModelWithMeasurement):
+        table = _plants_to_tables(obj.model, path, source)
+        table["measured"] = _measured_table(obj.measurement)
+        return table
+    try:
+        import control
+    except ImportError:  # pragma: no cover - control is a dependency
+        control = None
+    try:
+        if control is not None and isinstance(obj, control.FrequencyResponseData):
+            return _frd_table(obj)
+        if control is not None and isinstance(obj, control.StateSpace):
+            if obj.ninputs != 1 or obj.noutputs != 1:
+                raise ValueError(f"expected a SISO StateSpace, got {obj.noutputs} outputs x "
+                                 f"{obj.ninputs} inputs")
+            obj = control.ss2tf(obj)
+        sys_ = as_system(obj)
+    except TypeError:
+        return copy.deepcopy(obj)
+    except ValueError as exc:
+        raise ProblemError(str(exc), source=source, key=path or None) from None
+    return _model_table(sys_)
 
 
 def load_problem(problem, *, source: str | None = None, log: list | None = None) -> Problem:
@@ -127,6 +222,10 @@ def load_problem(problem, *, source: str | None = None, log: list | None = None)
         Name used in error messages for a dict (default ``"<dict>"``).
     log : list, optional
         Collects every key read, see :class:`~synth.reader.Reader`.
+
+    Data files (a measured plant's ``file``) are found relative to the problem file's
+    directory, for a dict relative to the current directory; their content enters
+    :attr:`Problem.digest`.
 
     Returns
     -------
@@ -150,15 +249,18 @@ def load_problem(problem, *, source: str | None = None, log: list | None = None)
         raw = read_toml(problem)
         src = str(problem)
     elif isinstance(problem, dict):
-        raw = _plants_to_tables(problem)
         src = source or "<dict>"
+        raw = _plants_to_tables(problem, source=src)
     else:
         raise TypeError("problem: expected a path, a dict or a Problem, "
                         f"got {type(problem).__name__}")
-    r = Reader(raw, src, log=log)
+    files: list = []
+    base = Path(problem).parent if isinstance(problem, str | Path) else Path(".")
+    r = Reader(raw, src, log=log, files=files, base_dir=base)
     task = r.str("task", choices=available_tasks())
     name = r.str("name")
     r.str("description", "")
     spec = get_task(task).parse_spec(r)
     r.finish()
-    return Problem(task=task, name=name, spec=spec, raw=raw, source=src, digest=digest_of(raw))
+    return Problem(task=task, name=name, spec=spec, raw=raw, source=src,
+                   digest=digest_of(raw, files), data_files=tuple(files))

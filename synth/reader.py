@@ -21,8 +21,10 @@ synth.errors.ProblemError: <dict>: kp: unknown key (allowed here: fs_hz, ki)
 
 from __future__ import annotations
 
+import hashlib
 import math
 import re
+from pathlib import Path
 
 import numpy as np
 
@@ -63,9 +65,17 @@ class Reader:
     log : list, optional
         When given, every key read is appended as ``(path, kind, default, constraint)``:
         the problem-file reference of the README is generated from it.
+    files : list, optional
+        Every data file read through :meth:`data_file` is appended as
+        ``(key, path, sha256)``; shared with the sub-readers (like ``log``), so that
+        :func:`synth.problem.load_problem` can fold the files' content into the digest.
+    base_dir : str or pathlib.Path, optional
+        Where relative data-file paths start: default the directory of ``source`` when
+        it names a file, else the current directory.
     """
 
-    def __init__(self, table: dict, source: str, path: str = "", log: list | None = None):
+    def __init__(self, table: dict, source: str, path: str = "", log: list | None = None,
+                 *, files: list | None = None, base_dir=None):
         if not isinstance(table, dict):
             raise ProblemError(f"expected a table, got {_typename(table)}", source=source,
                                key=path or None)
@@ -74,6 +84,14 @@ class Reader:
         self.path = path
         self._seen: set[str] = set()
         self.log = log
+        self.files = [] if files is None else files
+        if base_dir is None:
+            base_dir = Path(source).parent if Path(source).is_file() else Path(".")
+        self.base_dir = Path(base_dir)
+
+    def _sub(self, table, path: str) -> Reader:
+        return Reader(table, self.source, path, self.log, files=self.files,
+                      base_dir=self.base_dir)
 
     def _note(self, name: str, kind: str, default, **c) -> None:
         if self.log is None:
@@ -274,7 +292,7 @@ class Reader:
         v = self._get(name, _MISSING)
         if not isinstance(v, dict):
             raise self.error(name, f"expected a table [{self.key(name)}], got {_typename(v)}")
-        return Reader(v, self.source, self.key(name), self.log)
+        return self._sub(v, self.key(name))
 
     def optional_section(self, name: str) -> Reader | None:
         """A sub-table, or ``None`` when absent."""
@@ -291,8 +309,51 @@ class Reader:
         if not isinstance(v, list) or not all(isinstance(t, dict) for t in v):
             raise self.error(name, f"expected an array of tables [[{self.key(name)}]], "
                                    f"got {_typename(v)}")
-        return [Reader(t, self.source, self.key(f"{name}[{i}]"), self.log)
-                for i, t in enumerate(v)]
+        return [self._sub(t, self.key(f"{name}[{i}]")) for i, t in enumerate(v)]
+
+    # -- data files --------------------------------------------------------
+    def data_file(self, name: str, *, suffixes=None) -> tuple[Path, bytes]:
+        """The path named by string key ``name`` and the file's content, recorded in ``files``.
+
+        A relative path starts at :attr:`base_dir`.  The SHA-256 of the content read is
+        appended to :attr:`files` as ``(key, path as written, digest)``.
+
+        Parameters
+        ----------
+        name : str
+            Key holding the path.
+        suffixes : sequence of str, optional
+            Accepted extensions (lower case, with the dot), checked before reading.
+
+        Raises
+        ------
+        ProblemError
+            An unknown extension, a missing or unreadable file (naming key and path).
+
+        Examples
+        --------
+        >>> r = Reader({"file": "no_such.csv"}, "<dict>", "plant")
+        >>> r.data_file("file")
+        Traceback (most recent call last):
+        ...
+        synth.errors.ProblemError: <dict>: plant.file: no such data file 'no_such.csv'
+        """
+        written = self.str(name)
+        path = Path(written)
+        if not path.is_absolute():
+            path = self.base_dir / path
+        if suffixes is not None and path.suffix.lower() not in suffixes:
+            raise self.error(name, f"unknown data file extension "
+                                   f"{path.suffix or '(none)'!r} of {written!r}: expected one "
+                                   f"of {', '.join(suffixes)}")
+        try:
+            data = path.read_bytes()
+        except FileNotFoundError:
+            raise self.error(name, f"no such data file {str(path)!r}") from None
+        except OSError as exc:
+            raise self.error(name, f"cannot read data file {str(path)!r}: {exc}") from None
+        self.files.append((self.key(name), written, hashlib.sha256(data).hexdigest()))
+        return path, data
 
     def finish(self) -> None:
         """Raise :class:`ProblemError` for any key that was not read."""

@@ -14,22 +14,47 @@ Examples
 'ContinuousTF'
 >>> parse_pi(Reader({"kp": 0.1, "ki": 6000}, "<dict>", "controller"))
 (0.1, 6000.0)
+>>> m = parse_plant(Reader({"kind": "frd", "fs_hz": 1000.0, "f_hz": [0, 100],
+...                         "re": [1.0, 0.5], "im": [0.0, -0.5]}, "<dict>", "plant"))
+>>> m.model is None, m.omega.round(4)
+(True, array([0.    , 0.6283]))
 """
 
 from __future__ import annotations
 
 import numpy as np
 
+from .errors import ProblemError
 from .lti import ContinuousTF, DiscreteTF
+from .measured.readers import (
+    FRD_SUFFIXES,
+    RECORD_SUFFIXES,
+    frd_from_arrays,
+    read_frd,
+    read_records,
+    records_response,
+)
+from .measured.response import MeasuredResponse
+from .plant import ModelWithMeasurement
 from .reader import Reader
 
-__all__ = ["parse_pi", "parse_plant"]
+__all__ = ["MEASURED_KINDS", "parse_measurement", "parse_pi", "parse_plant"]
+
+#: ``kind`` values of a measured plant table.
+MEASURED_KINDS = ("frd", "records")
 
 
-def parse_plant(r: Reader, *, fs_hz: float | None = None) -> DiscreteTF | ContinuousTF:
-    """Parse a plant table.
+def parse_plant(r: Reader, *, fs_hz: float | None = None, shape=None):
+    """Parse a plant table: a model, a measurement, or a model with its measurement.
 
-    Accepted forms (``kind`` selects discrete or continuous time)::
+    Returns a :class:`~synth.lti.DiscreteTF` / :class:`~synth.lti.ContinuousTF`, a
+    :class:`~synth.measured.response.MeasuredResponse` (``kind = "frd"`` or
+    ``"records"``, see :func:`parse_measurement`) or, for a model table with a
+    ``[plant.measured]`` sub-table, a :class:`~synth.plant.ModelWithMeasurement`.
+    ``shape`` (``(outputs, inputs)``, optional) is what the caller needs of a measured
+    response; the model forms are SISO.
+
+    Accepted model forms (``kind`` selects discrete or continuous time)::
 
         # factored, as seeds 000 eq. (26) and 001 eq. (22) print it
         kind = "discrete"; fs_hz = 50e3; gain = -1.3906e-4; delay = 1
@@ -39,9 +64,31 @@ def parse_plant(r: Reader, *, fs_hz: float | None = None) -> DiscreteTF | Contin
         # continuous, descending powers of s (seed 003 eq. 3)
         kind = "continuous"; num = [2.17e6]; den = [1, 144, 1.96e7]
 
+        # any of them with its measurement beside it (same forms as kind = "frd"/"records";
+        # fs_hz defaults to the model's, continuous to whether the model is)
+        [plant.measured]
+        kind = "frd"; file = "stage.csv"
+
     ``fs_hz`` may come from the caller (an enclosing table) instead of the plant table.
     """
-    kind = r.str("kind", choices=("discrete", "continuous"))
+    kind = r.str("kind", choices=("discrete", "continuous", *MEASURED_KINDS))
+    if kind in MEASURED_KINDS:
+        return parse_measurement(r, fs_hz=fs_hz, shape=shape)
+    model = _parse_model(r, kind, fs_hz)
+    rm = r.optional_section("measured")
+    if rm is None:
+        r.finish()
+        return model
+    measurement = parse_measurement(rm, fs_hz=model.fs_hz,
+                                    continuous=model.fs_hz is None, shape=shape)
+    r.finish()
+    try:
+        return ModelWithMeasurement(model, measurement)
+    except ValueError as exc:
+        raise r.error("measured", str(exc)) from None
+
+
+def _parse_model(r: Reader, kind: str, fs_hz: float | None) -> DiscreteTF | ContinuousTF:
     if kind == "continuous":
         num = r.floats("num")
         den = r.floats("den")
@@ -50,7 +97,6 @@ def parse_plant(r: Reader, *, fs_hz: float | None = None) -> DiscreteTF | Contin
         if len(np.trim_zeros(num, "f")) > len(np.trim_zeros(den, "f")):
             raise r.error("num", f"improper plant: num has degree {len(num) - 1} > den degree "
                                  f"{len(den) - 1}")
-        r.finish()
         return ContinuousTF(num, den)
     fs = r.float("fs_hz", positive=True) if fs_hz is None or r.has("fs_hz") else fs_hz
     delay = r.int("delay", 0, min=0)
@@ -72,8 +118,130 @@ def parse_plant(r: Reader, *, fs_hz: float | None = None) -> DiscreteTF | Contin
         plant = DiscreteTF(num, den, fs)
     if plant.relative_degree < 0:
         raise r.error(None, f"improper plant: relative degree {plant.relative_degree} < 0")
-    r.finish()
     return plant
+
+
+def _array(r: Reader, name: str) -> np.ndarray:
+    """A required 1-D or 3-D (``[k][out][in]``) list of numbers as a float array."""
+    v = r.value(name, kind="list[float] or list[list[list[float]]]",
+                doc="one value per f_hz (SISO) or an out x in matrix per f_hz (MIMO)")
+    try:
+        arr = np.asarray(v, dtype=float)
+    except (TypeError, ValueError):
+        raise r.error(name, "expected a list of numbers (or of out x in matrices of "
+                            "numbers)") from None
+    if arr.ndim not in (1, 3):
+        raise r.error(name, f"expected a list of numbers or of out x in matrices, got an "
+                            f"array of shape {arr.shape}")
+    bad = ~np.isfinite(arr.reshape(arr.shape[0], -1)).all(axis=1)
+    if bad.any():
+        raise r.error(name, f"index {int(np.flatnonzero(bad)[0])}: expected finite numbers")
+    return arr
+
+
+def parse_measurement(r: Reader, *, fs_hz: float | None = None, continuous: bool = False,
+                      shape=None) -> MeasuredResponse:
+    """Parse a measured plant table (``kind = "frd"`` or ``"records"``).
+
+    Forms (docs/design-notes.md, "Measured stages"; file formats in
+    :mod:`synth.measured.readers`)::
+
+        # a frequency response from a file (.csv, .npz, .mat), path relative to the
+        # problem file (to the current directory for a dict problem)
+        kind = "frd"; file = "data/stage.csv"; fs_hz = 50e3
+        # continuous-time data (frequencies in Hz of G(j 2 pi f)): no fs_hz
+        kind = "frd"; file = "stage.csv"; continuous = true
+        # inline (how a python-control FrequencyResponseData is stored)
+        kind = "frd"; fs_hz = 50e3; f_hz = [...]; re = [...]; im = [...]; std = [...]
+        # options: averages = N (with a coherence column), sigmas = 1.0 (radius = sigmas std)
+        # input/output records (u, y), Welch ETFE with coherence radii
+        kind = "records"; file = "records.npz"; fs_hz = 50e3
+        frequency_samples = 4001; window = "hann"; overlap = 0.5
+
+    Parameters
+    ----------
+    r : Reader
+    fs_hz : float, optional
+        Default sampling rate (the enclosing model's).
+    continuous : bool
+        Default of the ``continuous`` key (``True`` under a continuous model).
+    shape : tuple, optional
+        ``(outputs, inputs)`` the caller needs.
+
+    Returns
+    -------
+    MeasuredResponse
+
+    Raises
+    ------
+    ProblemError
+        Naming the problem file and key, and for bad data the data file, its column or
+        array and the row.
+    """
+    kind = r.str("kind", choices=MEASURED_KINDS)
+    sigmas = r.float("sigmas", 1.0, positive=True)
+    if kind == "records":
+        is_cont = r.bool("continuous", continuous)
+        fs = r.float("fs_hz", positive=True) if fs_hz is None or r.has("fs_hz") else fs_hz
+        m_grid = r.int("frequency_samples", 4001, min=3)
+        window = r.str("window", "hann")
+        try:
+            from scipy import signal
+
+            signal.get_window(window, 8)
+        except (ValueError, TypeError) as exc:
+            raise r.error("window", f"expected a scipy.signal.get_window name, got "
+                                    f"{window!r}: {exc}") from None
+        overlap = r.float("overlap", 0.5, min=0.0, below=1.0)
+        path, data = r.data_file("file", suffixes=RECORD_SUFFIXES)
+        r.finish()
+        try:
+            u, y = read_records(path, data=data)
+            m = records_response(u, y, fs_hz=fs, frequency_samples=m_grid, window=window,
+                                 overlap=overlap, sigmas=sigmas, source=str(path),
+                                 expected_shape=shape)
+        except ProblemError as exc:
+            raise r.error("file", str(exc)) from None
+        if is_cont:
+            m = MeasuredResponse(m.frequency_hz, m.H, m.radius, fs_hz=None, source=m.source)
+        return m
+    is_cont = r.bool("continuous", continuous)
+    if is_cont:
+        if r.has("fs_hz"):
+            raise r.error("fs_hz", "a continuous-time measurement (continuous = true) has no "
+                                   "sampling rate: remove fs_hz")
+        fs = None
+    else:
+        fs = r.float("fs_hz", positive=True) if fs_hz is None or r.has("fs_hz") else fs_hz
+    averages = r.int("averages", None, min=1)
+    if r.has("file"):
+        for key in ("f_hz", "re", "im", "std", "coherence"):
+            if r.has(key):
+                raise r.error(key, "give the data in file or inline (f_hz, re, im), not both")
+        path, data = r.data_file("file", suffixes=FRD_SUFFIXES)
+        r.finish()
+        try:
+            return read_frd(path, fs_hz=fs, averages=averages, sigmas=sigmas,
+                            expected_shape=shape, data=data)
+        except ProblemError as exc:
+            raise r.error("file", str(exc)) from None
+    if not r.has("f_hz"):
+        raise r.error(None, "expected the data: file = \"...\" or inline f_hz, re, im")
+    f = r.floats("f_hz", min_length=2)
+    re_ = _array(r, "re")
+    im_ = _array(r, "im")
+    if re_.shape != im_.shape:
+        raise r.error("im", f"expected the shape of re {re_.shape}, got {im_.shape}")
+    std = r.floats("std", None, nonneg=True)
+    coh = r.floats("coherence", None)
+    r.finish()
+    try:
+        return frd_from_arrays(f, re_ + 1j * im_, std=std, coherence=coh, fs_hz=fs,
+                               averages=averages, sigmas=sigmas, source=r.source,
+                               expected_shape=shape,
+                               names=(r.key("f_hz"), r.key("re"), r.key("std")))
+    except ProblemError as exc:
+        raise ProblemError(exc.detail, source=r.source) from None
 
 
 def parse_pi(r: Reader) -> tuple[float, float]:

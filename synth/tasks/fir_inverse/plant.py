@@ -124,6 +124,11 @@ class ModalPlant:
         return self
 
     @property
+    def measurement(self) -> None:
+        """``None``: a model, not measured data (:mod:`synth.plant`)."""
+        return None
+
+    @property
     def shape(self) -> tuple[int, int]:
         """``(outputs, inputs)``."""
         return self.output_shapes.shape[0], self.input_shapes.shape[1]
