@@ -120,6 +120,15 @@ def _read_csv(source, data: bytes, allowed_sets) -> tuple[dict, callable]:
     return cols, (lambda i: f"line {line_no[i]}" if i < len(line_no) else f"row {i}")
 
 
+def _finite(source, cols, names, row) -> None:
+    """Name the exact column and row of a non-finite value."""
+    for c in names:
+        bad = ~np.isfinite(cols[c])
+        if bad.any():
+            i = int(np.flatnonzero(bad)[0])
+            raise _fail(source, f"{c}: {row(i)}: expected finite values, got {cols[c][i]}")
+
+
 def _read_npz(source, data: bytes) -> dict:
     try:
         with np.load(io.BytesIO(data), allow_pickle=False) as z:
@@ -286,22 +295,17 @@ frequency fs/2 = 500 Hz of a measurement sampled at 1000 Hz
                 if c not in cols:
                     raise _fail(src, f"missing column {c!r} (polar data need mag_db and "
                                      "phase_deg)")
+            _finite(src, cols, ("mag_db", "phase_deg"), row)
             H = 10 ** (cols["mag_db"] / 20) * np.exp(1j * np.deg2rad(cols["phase_deg"]))
             h_name = "mag_db/phase_deg"
-            bad_cols = ("mag_db", "phase_deg")
         else:
             for c in ("re", "im"):
                 if c not in cols:
                     raise _fail(src, f"missing column {c!r} (give re,im or "
                                      "mag_db,phase_deg)")
+            _finite(src, cols, ("re", "im"), row)
             H = cols["re"] + 1j * cols["im"]
             h_name = "re/im"
-            bad_cols = ("re", "im")
-        for c in bad_cols:   # name the exact column of a non-finite value
-            bad = ~np.isfinite(cols[c])
-            if bad.any():
-                i = int(np.flatnonzero(bad)[0])
-                raise _fail(src, f"{c}: {row(i)}: expected finite values, got {cols[c][i]}")
         return frd_from_arrays(cols["f_hz"], H, std=cols.get("std"),
                                coherence=cols.get("coherence"), names=("f_hz", h_name, "std"),
                                row=row, **common)
