@@ -134,18 +134,18 @@ def _cached(path: Path, out: Path, method: str, solver: str, evaluate: bool) -> 
     A stored result without an evaluation does not satisfy a request for one.
     """
     from . import __version__
-    from .problem import digest_of, read_toml
+    from .problem import load_problem
 
     target = out / f"{path.stem}.json"
     if not target.exists():
         return None
     try:
         stored = json.loads(target.read_text())
-        raw = read_toml(path)
+        digest = load_problem(path).digest   # covers the content of its data files
     except (OSError, json.JSONDecodeError, ProblemError):
         return None
     if (stored.get("synth_version") == __version__
-            and stored.get("problem", {}).get("digest") == digest_of(raw)
+            and stored.get("problem", {}).get("digest") == digest
             and stored.get("method") == method
             and (stored.get("solver") or solver) == solver
             and (bool(stored.get("evaluation")) or not evaluate)):
