@@ -14,9 +14,14 @@ centre ``beta/(1+beta)`` and radius ``1/(1+beta)``: the unit circle itself for
 
 from __future__ import annotations
 
+from dataclasses import dataclass
+
 import numpy as np
 
-__all__ = ["MultiplicativeUncertainty", "LoopResponses", "worst_phase_T", "robust_bound"]
+from ...harness.small_gain import small_gain_on_data
+
+__all__ = ["MultiplicativeUncertainty", "LoopResponses", "MeasuredBounds", "worst_phase_T",
+           "robust_bound"]
 
 
 class MultiplicativeUncertainty:
@@ -126,8 +131,9 @@ def worst_phase_T(pc, g, x, beta) -> np.ndarray:
     ----------
     pc : complex array
         ``P C`` on the grid.
-    g : real array
-        ``G`` on the grid.
+    g : real or complex array
+        ``G`` on the grid (complex for a measured ``P``: ``e^{j omega m} P P_ZPET`` is real
+        only on the model the ZPETC inverts; the formulas hold for complex ``G``).
     x : real array
         ``q(omega)``.
     beta : float
@@ -147,7 +153,8 @@ def worst_phase_T(pc, g, x, beta) -> np.ndarray:
     True
     """
     pc = np.asarray(pc)
-    g = np.asarray(g, dtype=float)
+    g = np.asarray(g)  # real on a model; complex when P is measured (MeasuredBounds)
+    g = g if np.iscomplexobj(g) else g.astype(float)
     x = np.asarray(x, dtype=float)
     a0 = pc
     a1 = -beta * pc + (1.0 - beta) * g * x
@@ -201,3 +208,103 @@ def robust_bound(resp: LoopResponses, dp, *, iterations: int = 60) -> np.ndarray
         lo = np.where(good, mid, lo)
         hi = np.where(good, hi, mid)
     return lo
+
+
+@dataclass(frozen=True, eq=False)
+class MeasuredBounds:
+    """``L_s`` (eq. 12) and ``R`` (eq. 18) on a plant's measured frequencies, worst over discs.
+
+    The loop is closed on the data: ``P`` is the measured ``P-hat`` at each measured
+    frequency (0 Hz dropped: the PI integrator has its pole there), ``P_ZPET`` is the
+    model's (eq. 5).  Nothing is claimed between the measured points.
+
+    * ``L_s``: eq. (12)'s ratio ``|q| |P P_ZPET - z^-m| / |1 + P C|`` is the small gain
+      of the CRC loop (:class:`LoopResponses` Notes), linear in ``|q|``, so
+      ``1/|L_s|`` is :func:`synth.harness.small_gain_on_data` of the CRC loop with
+      ``q = 1``, worst over each disc ``|P - P-hat| <= r`` (exact: ``Gamma`` is a Moebius
+      map of ``P``).  ``L_s = 0`` where a disc reaches ``1 + P C = 0``.
+    * ``R``: :func:`robust_bound` on ``P-hat`` with the weight ``|Delta_p|`` widened to
+      ``dp_disc = (1 + |Delta_p|)(1 + r/|P-hat|) - 1``: every plant ``P (1 + Delta)``
+      with ``P`` in the disc and ``|Delta| <= |Delta_p|`` lies in the disc
+      ``P-hat (1 + dp_disc Delta')`` (``|P(1 + Delta) - P-hat| <= r + (|P-hat| + r)
+      |Delta_p|``), so eq. (18) with ``dp_disc`` covers the measured disc and the
+      modelled uncertainty together (sufficient; exact when ``r = 0``; conservative by
+      the product ``|Delta_p| r / |P-hat|`` otherwise).  ``G = e^{j omega m} P P_ZPET``
+      is complex on data; :func:`worst_phase_T` takes it as is.
+
+    Parameters
+    ----------
+    measurement : synth.measured.MeasuredResponse
+    controller : synth.lti.DiscreteTF
+    inverse : synth.zpetc.ZPETC
+    uncertainty : MultiplicativeUncertainty
+    unit_crc_loop : synth.harness.PluginLoop
+        The CRC loop of Fig. 2 with ``q = 1`` (:func:`~.evaluate.mrc_loop`); its plant is
+        not used.
+
+    Attributes
+    ----------
+    omega, frequency_hz, H, radius
+        The measured points kept (``radius`` ``None`` without discs).
+    pc, g : complex arrays
+        ``P-hat C`` and ``e^{j omega m} P-hat P_ZPET``.
+    ls : ndarray
+        ``|L_s|``, worst over the discs.
+    dp, dp_disc : ndarray
+        ``|Delta_p|`` and the widened weight.
+    r : ndarray
+        ``R <= L_s``.
+    band_hz, largest_gap_hz
+        Of the points kept (reported by every ``_measured`` check).
+    """
+
+    measurement: object
+    omega: np.ndarray
+    frequency_hz: np.ndarray
+    H: np.ndarray
+    radius: np.ndarray | None
+    pc: np.ndarray
+    g: np.ndarray
+    ls: np.ndarray
+    dp: np.ndarray
+    dp_disc: np.ndarray
+    r: np.ndarray
+
+    @classmethod
+    def build(cls, measurement, controller, inverse, uncertainty, unit_crc_loop):
+        keep = measurement.frequency_hz > 0.0
+        if np.count_nonzero(keep) < 2:
+            raise ValueError(f"{measurement.source}: expected at least 2 measured frequencies "
+                             "above 0 Hz")
+        omega = measurement.omega[keep]
+        H = measurement.H[keep]
+        radius = None if measurement.radius is None else measurement.radius[keep]
+        pc = H * controller.frequency_response(omega)
+        g = np.exp(1j * omega * inverse.m) * H * inverse.frequency_response(omega)
+        unit = small_gain_on_data(unit_crc_loop, omega, H, radius).worst
+        with np.errstate(divide="ignore"):
+            ls = np.where(np.isfinite(unit), 1.0 / unit, 0.0)
+        dp = uncertainty.magnitude(omega)
+        if radius is None:
+            dp_disc = dp
+        else:
+            with np.errstate(divide="ignore"):
+                dp_disc = (1.0 + dp) * (1.0 + radius / np.abs(H)) - 1.0
+        self = cls(measurement, omega, measurement.frequency_hz[keep], H, radius, pc, g, ls,
+                   dp, dp_disc, np.zeros(omega.shape))
+        object.__setattr__(self, "r", np.where(ls > 0, robust_bound(self, dp_disc), 0.0))
+        return self
+
+    @property
+    def band_hz(self) -> tuple[float, float]:
+        return float(self.frequency_hz[0]), float(self.frequency_hz[-1])
+
+    @property
+    def largest_gap_hz(self) -> float:
+        return float(np.max(np.diff(self.frequency_hz)))
+
+    def where(self) -> dict:
+        """What every ``_measured`` check reports: the band, the largest gap, the points."""
+        lo, hi = self.band_hz
+        return {"band_lo_hz": lo, "band_hi_hz": hi, "largest_gap_hz": self.largest_gap_hz,
+                "points": int(self.omega.size), "discs": self.radius is not None}

@@ -13,22 +13,45 @@ How each constraint of eq. (21) enters the convex programs
 
 All bounds are tightened by the factor ``1 - margin`` on the design grid; the
 certificate re-evaluates the untightened conditions on a grid 8x denser.
+
+Measured stages (issue 13)
+--------------------------
+When the plant has a measurement (``[plant.measured]``, or ``kind = "frd"`` /
+``"records"``), :class:`~.bounds.MeasuredBounds` evaluates ``L_s`` and ``R`` with the
+measured ``P`` on the measured frequencies, worst over the uncertainty discs, and the
+certificate adds ``stability_eq12_measured`` and ``robust_stability_eq18_measured``
+(``fir_`` ones too) beside the model checks: the loop closed on the data, on the measured
+points only.  ``[lowpass] bounds_from`` says where the LPs take their bounds: ``"model"``
+(the design grid; default when there is a model), ``"measured"`` (a constraint per
+measured point; default and only choice for a plant given only by its measurement) or
+``"both"``.  ``P_ZPET`` (eq. 5), the baseline pole check and the simulations need a model:
+:func:`design_model` is the one place that gets it.
 """
 
 from __future__ import annotations
 
+import dataclasses
 from dataclasses import dataclass
 
 import numpy as np
 
+from ...errors import ProblemError
 from ...harness import PluginLoop
 from ...harness.certify import check_from_values, refine_count
+from ...harness.small_gain import small_gain_on_data
 from ...lti import DiscreteTF, pi_controller, zero_phase_taps
-from ...plant import require_model
+from ...plant import measurement_of, require_model
 from ...result import Certificate, Check
 from ...zpetc import ZPETC, zpetc
 from ..contract import Solution, baseline_loop
-from .bounds import LoopResponses, MultiplicativeUncertainty, robust_bound, worst_phase_T
+from .bounds import (
+    LoopResponses,
+    MeasuredBounds,
+    MultiplicativeUncertainty,
+    robust_bound,
+    worst_phase_T,
+)
+from .evaluate import mrc_loop
 from .lowpass import (
     FamilyLP,
     design_fir,
@@ -41,8 +64,22 @@ from .lowpass import (
 )
 from .spec import MRCSpec
 
-__all__ = ["Setup", "setup", "design", "certificate", "family_taps", "q_of_values",
-           "fir_of_values"]
+__all__ = ["Setup", "setup", "design", "design_model", "certificate", "family_taps",
+           "q_of_values", "fir_of_values"]
+
+#: What needs a model of the plant in this task (the one call of :func:`design_model`).
+MODEL_NEEDED_FOR = "the ZPETC inverse P_ZPET of seed 001 eq. 5"
+
+
+def design_model(plant):
+    """The parametric model the design needs (``P_ZPET``, the baseline poles, simulations).
+
+    The one place of this task that asks for a model: a measured-only plant
+    (``kind = "frd"``) gets a ``ProblemError`` from :func:`synth.plant.require_model`
+    here.  (When ``synth.plant.design_model`` -- a rational fit of a measured-only plant
+    -- exists, this becomes ``return synth.plant.design_model(plant, needed_for=...)``.)
+    """
+    return require_model(plant, needed_for=MODEL_NEEDED_FOR)
 
 
 @dataclass(frozen=True)
@@ -67,6 +104,8 @@ class Setup:
     uncertainty : MultiplicativeUncertainty
     fir : bool
         The option ``fir``: also design the general zero-phase FIR.
+    measured : MeasuredBounds or None
+        The bounds on the plant's measured frequencies (``None`` without a measurement).
     """
 
     spec: MRCSpec
@@ -77,6 +116,7 @@ class Setup:
     inverse: ZPETC
     uncertainty: MultiplicativeUncertainty
     fir: bool = True
+    measured: MeasuredBounds | None = None
 
     @property
     def fs_hz(self) -> float:
@@ -109,12 +149,20 @@ def setup(spec: MRCSpec, *, fir: bool = True) -> Setup:
         The PI baseline loop is unstable, or the plant has no parametric model.
     """
     ctrl = pi_controller(spec.kp, spec.ki, spec.fs_hz)
-    loop, check = baseline_loop(spec.plant, ctrl, what="PI baseline loop of seed 001")
-    model = require_model(spec.plant, needed_for="the ZPETC inverse P_ZPET of seed 001 eq. 5")
+    model = design_model(spec.plant)
+    loop, check = baseline_loop(model, ctrl, what="PI baseline loop of seed 001")
     inv = zpetc(model, normalisation="dc")
     unc = MultiplicativeUncertainty(spec.r0, spec.r_inf, spec.unity_hz, spec.fs_hz)
+    data = measurement_of(spec.plant)
+    measured = None
+    if data is not None:
+        unit = mrc_loop(loop, inv, [1.0], 0, inv.m, "CRC")  # q = 1: the CRC small gain / |q|
+        try:
+            measured = MeasuredBounds.build(data, ctrl, inv, unc, unit)
+        except ValueError as exc:
+            raise ProblemError(str(exc), key="plant") from None
     return Setup(spec=spec, model=model, controller=ctrl, loop=loop, baseline_check=check,
-                 inverse=inv, uncertainty=unc, fir=bool(fir))
+                 inverse=inv, uncertainty=unc, fir=bool(fir), measured=measured)
 
 
 def _bounds(st: Setup, omega):
@@ -122,6 +170,28 @@ def _bounds(st: Setup, omega):
     dp = st.uncertainty.magnitude(omega)
     r = robust_bound(resp, dp)
     return resp, dp, r
+
+
+def _design_bounds(st: Setup):
+    """``(omega, L_s, R, on_data)`` of the LPs (``[lowpass] bounds_from``).
+
+    ``"model"``: the design grid (``on_data = None``; exactly the model-only design);
+    ``"measured"``: the measured points; ``"both"``: the two merged and sorted, with
+    ``on_data`` marking the measured ones.
+    """
+    sp = st.spec
+    parts = []
+    if sp.bounds_from in ("model", "both"):
+        omega = np.linspace(0.0, np.pi, sp.grid_points)[1:]  # q(0) = 1 always; L_s = inf there
+        resp, _, r = _bounds(st, omega)
+        if sp.bounds_from == "model":
+            return omega, resp.ls, r, None
+        parts.append((omega, resp.ls, r, np.zeros(omega.shape, bool)))
+    mb = st.measured
+    parts.append((mb.omega, mb.ls, mb.r, np.ones(mb.omega.shape, bool)))
+    omega, ls, r, on_data = (np.concatenate(x) for x in zip(*parts, strict=True))
+    order = np.argsort(omega, kind="stable")
+    return omega[order], ls[order], r[order], on_data[order]
 
 
 #: ``Solution.message`` of the statuses without a design.
@@ -151,10 +221,9 @@ def design(st: Setup, *, method: str, solver: str, solver_options=None) -> Solut
         to ``cutoff_gain``.
     """
     sp = st.spec
-    omega = np.linspace(0.0, np.pi, sp.grid_points)[1:]  # q(0) = 1 always; L_s = inf there
-    resp, dp, r = _bounds(st, omega)
+    omega, ls, r, on_data = _design_bounds(st)
     shrink = 1.0 - sp.margin
-    ls_cap = np.where(np.isfinite(resp.ls), resp.ls, 1e12)
+    ls_cap = np.where(np.isfinite(ls), ls, 1e12)
     bound = r * shrink
     lam = sp.rolloff_lambda * shrink
     omega_h = st.omega_h()
@@ -174,8 +243,10 @@ def design(st: Setup, *, method: str, solver: str, solver_options=None) -> Solut
             binding, binding_hz = "rolloff", sp.rolloff_hz
         else:
             k = cf["binding"]
-            binding = "robust" if r[k] < resp.ls[k] * (1.0 - 1e-9) else "stability"
+            binding = "robust" if r[k] < ls[k] * (1.0 - 1e-9) else "stability"
             binding_hz = float(st.hz(omega[k]))
+            if on_data is not None and on_data[k]:
+                binding += "_measured"
         by_stability = family_limits(ls_cap * shrink, omega, i, lam, omega_h)[0]
         by_robust = family_limits(bound, omega, i, lam, omega_h)[0]
         a_min_by = {"stability": float(np.max(by_stability[:-1])),
@@ -233,6 +304,8 @@ def design(st: Setup, *, method: str, solver: str, solver_options=None) -> Solut
     values = {"a": a, "b": 1.0 - 2.0 * a, "i": i, "cutoff_hz": best["cutoff_hz"],
               "n_q": i, "q_taps": family_taps(a, i).tolist(), "per_order": rows,
               "fir": fir_values, "paper_filter": paper, **_common(st, sp)}
+    if st.measured is not None:
+        values["measured"] = {"bounds_from": sp.bounds_from, **st.measured.where()}
     return Solution(values=values, status=status, objective=best["cutoff_hz"])
 
 
@@ -279,6 +352,14 @@ def fir_of_values(values: dict):
     return (lambda w: fir_response(half, w)), m_half
 
 
+def _rolloff_check(st: Setup, qfun, label: str) -> Check:
+    sp = st.spec
+    qh = abs(float(qfun(np.array([st.omega_h()]))[0]))
+    return Check(name=f"{label}rolloff_eq21", value=qh, bound=sp.rolloff_lambda,
+                 worst_frequency_hz=float(sp.rolloff_hz), grid_points=1,
+                 description="|q(omega_h)| <= lambda: seed 001 eq. (21)")
+
+
 def _filter_checks(st: Setup, qfun, label: str, omega, resp, dp) -> list[Check]:
     sp = st.spec
     f = st.hz(omega)
@@ -304,19 +385,62 @@ def certificate(st: Setup, values: dict) -> Certificate:
     on a verification grid 8x denser than the design grid (DC excluded: ``q(0) = 1`` and the
     PI integrator make ``L_s`` infinite there)."""
     sp = st.spec
-    omega = np.linspace(0.0, np.pi, refine_count(sp.grid_points))[1:]
-    resp = LoopResponses(sp.plant, st.controller, st.inverse, omega)
-    dp = st.uncertainty.magnitude(omega)
     checks = [st.baseline_check]
     if values.get("a") is None:
         return Certificate(tuple(checks))
-    qfun, _ = q_of_values(values)
-    checks += _filter_checks(st, qfun, "", omega, resp, dp)
+    has_model = sp.plant.model is not None
+    if has_model:
+        omega = np.linspace(0.0, np.pi, refine_count(sp.grid_points))[1:]
+        resp = LoopResponses(sp.plant, st.controller, st.inverse, omega)
+        dp = st.uncertainty.magnitude(omega)
+    qfun, n_q = q_of_values(values)
+    filters = [("", qfun, values["q_taps"], n_q)]
     fir = fir_of_values(values)
     if fir is not None:
-        checks += _filter_checks(st, fir[0], "fir_", omega, resp, dp)
+        filters.append(("fir_", fir[0], values["fir"]["taps"], fir[1]))
+    for label, q, taps, nq in filters:
+        if has_model:
+            checks += _filter_checks(st, q, label, omega, resp, dp)
+        else:
+            checks.append(_rolloff_check(st, q, label))
+        if st.measured is not None:
+            checks += _measured_checks(st, q, taps, nq, label)
     checks += _pole_checks(st, values)
     return Certificate(tuple(checks))
+
+
+def _measured_checks(st: Setup, qfun, taps, n_q: int, label: str) -> list[Check]:
+    """Eq. (12) and (18) with the loop closed on the measured ``P`` (measured points only).
+
+    ``stability_eq12_measured`` is :func:`synth.harness.small_gain_on_data` of the CRC loop
+    of Fig. 2 with this filter (it covers MRC: ``rho_MRC <= beta + (1 - beta) rho_CRC``),
+    worst over each disc; ``robust_stability_eq18_measured`` is ``dp_disc sup_N |T|`` with
+    ``P-hat`` (:class:`~.bounds.MeasuredBounds`).  ``where``: the measured band, the largest
+    gap between measured points, their number, whether discs were given.
+    """
+    mb = st.measured
+    f = mb.frequency_hz
+    loop = mrc_loop(st.loop, st.inverse, taps, n_q, st.m + n_q, "CRC")
+    rho = small_gain_on_data(loop, mb.omega, mb.H, mb.radius).worst
+    q = qfun(mb.omega)
+    rob = mb.dp_disc * worst_phase_T(mb.pc, mb.g, q, 0.0)
+    rob = np.where(np.isfinite(rho), rob, np.inf)
+    lo, hi = mb.band_hz
+    span = (f"on the {mb.omega.size} measured points {lo:g}..{hi:g} Hz (largest gap "
+            f"{mb.largest_gap_hz:g} Hz; nothing claimed between them or outside)")
+    discs = ", worst over each uncertainty disc" if mb.radius is not None else ""
+    out = [
+        check_from_values(f"{label}stability_eq12_measured", rho, bound=1.0, frequency_hz=f,
+                          description="small gain of the CRC loop closed on the measured P, "
+                                      f"|q| |P P_ZPET - z^-m| / |1 + P C| < 1 (seed 001 eq. 12)"
+                                      f"{discs}, {span}"),
+        check_from_values(f"{label}robust_stability_eq18_measured", rob, bound=1.0,
+                          frequency_hz=f,
+                          description="|Delta_p| sup_N |T| < 1 with the measured P (seed 001 "
+                                      f"eq. 18){'; |Delta_p| widened by the disc' if discs else ''}"
+                                      f", {span}"),
+    ]
+    return [dataclasses.replace(c, where={**c.where, **mb.where()}) for c in out]
 
 
 #: Periods up to which the full closed loop's poles are computed (a shift register per sample

@@ -7,11 +7,14 @@ from dataclasses import dataclass
 import numpy as np
 
 from ...harness.signals import schedule
-from ...plant import Plant
+from ...plant import Plant, measurement_of
 from ...reader import Reader
 from ...sections import parse_pi, parse_plant
 
-__all__ = ["MRCSpec", "parse_spec"]
+__all__ = ["BOUNDS_FROM", "MRCSpec", "parse_spec"]
+
+#: Values of ``[lowpass] bounds_from``.
+BOUNDS_FROM = ("model", "measured", "both")
 
 
 @dataclass(frozen=True)
@@ -52,6 +55,13 @@ class MRCSpec:
         ``beta = 0`` until the first, linear to ``beta`` at the second (2.5, 4.5).
     evaluation : dict or None
         Simulation settings (see the problem file), ``None`` when absent.
+    bounds_from : {"model", "measured", "both"}
+        Where the LPs of eq. (21) evaluate the bounds ``L_s`` (12) and ``R`` (18)
+        (``[lowpass] bounds_from``): the model's design grid, the measured frequencies of
+        the plant's measurement, or both (a constraint per grid point and per measured
+        point).  Default ``"model"`` when the plant has a model (a ``[plant.measured]``
+        table then only adds the ``_measured`` checks), ``"measured"`` for a measured
+        plant (``kind = "frd"`` / ``"records"``).
     """
 
     plant: Plant
@@ -73,6 +83,7 @@ class MRCSpec:
     beta: float
     schedule_cycles: tuple
     evaluation: dict | None
+    bounds_from: str = "model"
 
     @property
     def fs_hz(self) -> float:
@@ -143,6 +154,15 @@ def parse_spec(r: Reader) -> MRCSpec:
     rolloff_hz = lp.float("rolloff_hz", positive=True, max=plant.fs_hz / 2)
     margin = lp.float("margin", 1e-3, nonneg=True, below=0.5)
     grid = lp.int("grid_points", 2049, min=65)
+    has_model = plant.model is not None
+    bounds_from = lp.str("bounds_from", "model" if has_model else "measured",
+                         choices=BOUNDS_FROM)
+    if bounds_from != "measured" and not has_model:
+        raise lp.error("bounds_from", f"expected \"measured\" for a plant given only by its "
+                                      f"measurement (no model grid), got {bounds_from!r}")
+    if bounds_from != "model" and measurement_of(plant) is None:
+        raise lp.error("bounds_from", f"expected \"model\" for a plant without a measurement "
+                                      f"(add a [plant.measured] table), got {bounds_from!r}")
     lp.finish()
     f = r.section("fir")
     m_half = f.int("half_length", 8, min=1, max=64)
@@ -164,7 +184,8 @@ def parse_spec(r: Reader) -> MRCSpec:
                    rolloff_hz=rolloff_hz, margin=margin, grid_points=grid,
                    fir_half_length=m_half, fir_max_gain=max_gain, fir_tol_hz=tol_hz,
                    fir_dominate_family=dominate,
-                   beta=beta, schedule_cycles=(float(cyc[0]), float(cyc[1])), evaluation=ev)
+                   beta=beta, schedule_cycles=(float(cyc[0]), float(cyc[1])), evaluation=ev,
+                   bounds_from=bounds_from)
 
 
 def beta_schedule(n: int, period: int, beta: float, cycles) -> np.ndarray:
