@@ -238,3 +238,67 @@ def export_tables(design_dict: dict):
                     "RC path kc z^-(N~ + n1 - m) f(z) C_i(z) / (1 - z^-(N~ + n1) f(z)) "
                     "(seed 000 Fig. 1, eq. 18)"}
     return tables, meta
+
+
+def _scan(spec, scan_hz):
+    """``scan_hz``, or the first of ``[evaluation] scan_hz`` (ValueError naming the key)."""
+    if scan_hz is not None:
+        return float(scan_hz)
+    ev = spec.evaluation
+    if not ev or not ev.get("scan_hz"):
+        raise ValueError("scan_hz: the problem has no [evaluation] scan_hz; pass scan_hz")
+    return float(ev["scan_hz"][0])
+
+
+def rc_chains(design_dict: dict, *, scan_hz: float | None = None, n: int | None = None):
+    """The RC paths of FDFRC, LIFRC and RC at ``scan_hz`` (:class:`synth.export_loop.RCChain`).
+
+    The loops are :meth:`LoopSetup.plugin_loop` of the stored design, the ones the
+    evaluation simulates; FDFRC's two stages carry F(z,d) as Farrow matrices (``G`` and
+    ``G`` convolved with ``C_i``'s numerator) so the exported C sets ``d`` at run time.
+
+    Parameters
+    ----------
+    design_dict : dict
+        ``Design.to_dict()`` (read back from JSON).
+    scan_hz : float, optional
+        Default: the first ``[evaluation] scan_hz``.
+    n : int, optional
+        Unused (no scheme of this task has a gain schedule).
+
+    Returns
+    -------
+    dict
+        ``{"FDFRC": RCChain, "LIFRC": ..., "RC": ...}`` (FDFRC only when ``G`` was found).
+    """
+    from ...export_loop import RCChain, farrow_convolve
+    from ...problem import load_problem
+    from .schemes import scheme_filter
+
+    del n
+    p = load_problem(design_dict["problem"]["raw"],
+                     source=design_dict["problem"].get("source"))
+    st = setup(p.spec)
+    spec, v = st.spec, design_dict["design"]
+    scan = _scan(spec, scan_hz)
+    G = None if v.get("G") is None else np.asarray(v["G"], dtype=float)
+    inv = st.inverse
+    out = {}
+    for name in ("FDFRC", "LIFRC", "RC"):
+        if name == "FDFRC" and G is None:
+            continue
+        filt = scheme_filter(name, spec.fs_hz / scan, q_taps=spec.q_taps, G=G,
+                             n1_vfd=spec.filter.n1, lagrange_order=spec.lagrange_order)
+        f_note = {"FDFRC": "F(z,d) = sum_n sum_k G[n][k] d^k z^-n (seed 000 eq. 2-3)",
+                  "LIFRC": "F = L(z,d) q(z), Lagrange (seed 000 eq. 24-25)",
+                  "RC": "F = q(z), the zero-phase low-pass"}[name]
+        farrow = {} if name != "FDFRC" else {("rc", 0): G,
+                                             ("rc", 1): farrow_convolve(G, inv.b)}
+        out[name] = RCChain(
+            scheme=name, loop=st.plugin_loop(filt), scan_hz=scan, n_tilde=filt.delay,
+            d=filt.d, m=inv.m, farrow=farrow,
+            notes={("rc", 0): f"internal model 1/(1 - F z^-N~), {f_note} (seed 000 Fig. 1)",
+                   ("rc", 1): f"kc z^m C_i F z^-N~: C_i the ZPETC of T (seed 000 eq. 17-18), "
+                              f"kc = {st.kc:g}"},
+            equation="L = kc z^m C_i F z^-N~ / (1 - F z^-N~) (seed 000 Fig. 1, eq. 19)")
+    return out
