@@ -313,26 +313,59 @@ def check(design_json):
 
 @main.command()
 @click.argument("design_json", type=click.Path(dir_okay=False))
-@click.option("--format", "fmt", type=click.Choice(["json", "csv", "c"]), default="json",
-              show_default=True)
-@click.option("--out", "out_path", type=click.Path(dir_okay=False), default=None,
-              help="Write here (atomically) instead of stdout.")
-def export(design_json, fmt, out_path):
-    """Export the coefficient tables of DESIGN_JSON for a real-time target."""
+@click.option("--format", "fmt", type=click.Choice(["json", "csv", "c", "c-loop"]),
+              default="json", show_default=True,
+              help="c: a header of coefficient tables; c-loop: the RC loop as C (needs --out).")
+@click.option("--out", "out_path", type=click.Path(), default=None,
+              help="Write here (atomically) instead of stdout; a directory for c-loop.")
+@click.option("--prefix", default=None,
+              help="C identifier prefixed to every C symbol (default: from the design name).")
+@click.option("--scheme", default=None,
+              help="c-loop: the scheme to export (default: the task's first).")
+@click.option("--scan-hz", type=float, default=None,
+              help="Scan frequency of N~ and d (default: the first evaluation scan).")
+def export(design_json, fmt, out_path, prefix, scheme, scan_hz):
+    """Export the coefficient tables or the RC loop of DESIGN_JSON for a real-time target."""
+    from .errors import ProblemError
     from .export import render
+    from .export_loop import c_identifier, export_files, loop_chains, scheme_summaries
     from .tasks import get_task
 
     try:
         d = _read_design(design_json)
-        tables, meta = get_task(d["task"]).export_tables(d)
+        task = get_task(d["task"])
+        if fmt == "c-loop":
+            if not out_path:
+                raise click.ClickException("--format c-loop writes several files: pass --out "
+                                           "DIR")
+            if Path(out_path).is_file():
+                raise click.ClickException(f"--out {out_path}: expected a directory for "
+                                           "c-loop, got a file")
+            files = export_files(task, d, scheme=scheme, scan_hz=scan_hz, prefix=prefix)
+        else:
+            tables, meta = task.export_tables(d)
+            schemes = None
+            if fmt != "csv" and hasattr(task, "rc_chains"):
+                try:
+                    schemes = scheme_summaries(loop_chains(task, d, scan_hz=scan_hz))
+                except (ValueError, ProblemError):
+                    if scan_hz is not None:
+                        raise
+            title = f"{d['problem']['name']} ({d['task']})"
+            text = render(tables, meta, fmt, title=title, schemes=schemes,
+                          prefix=c_identifier(d["problem"]["name"]) if prefix is None
+                          else prefix)
     except click.ClickException as exc:
         click.echo(f"error: {exc.message}", err=True)
         sys.exit(EXIT_BAD_INPUT)
-    except (ValueError, KeyError) as exc:
+    except (ValueError, KeyError, ProblemError) as exc:
         click.echo(f"error: {design_json}: {exc}", err=True)
         sys.exit(EXIT_BAD_INPUT)
-    text = render(tables, meta, fmt, title=f"{d['problem']['name']} ({d['task']})")
-    if out_path:
+    if fmt == "c-loop":
+        for name, body in files.items():
+            write_atomic(Path(out_path) / name, body)
+        click.echo(f"wrote {', '.join(sorted(files))} to {out_path}")
+    elif out_path:
         write_atomic(Path(out_path), text + "\n")
     else:
         click.echo(text)

@@ -648,3 +648,42 @@ def render_loop(chain: RCChain, prefix: str, *, title: str, fs_hz: float) -> dic
 
 def _c_string(s: str) -> str:
     return str(s).replace("\\", "\\\\").replace('"', '\\"')
+
+
+def scheme_summaries(chains: Mapping[str, RCChain]) -> list[dict]:
+    """``[{scheme, scan_hz, n_tilde, d, m, inject}]`` of ``chains`` (the header's macros)."""
+    return [{"scheme": c.scheme, "scan_hz": c.scan_hz, "n_tilde": c.n_tilde, "d": c.d,
+             "m": c.m, "inject": c.inject} for c in chains.values()]
+
+
+def export_files(task, design_dict: dict, *, scheme: str | None = None,
+                 scan_hz: float | None = None, prefix: str | None = None) -> dict[str, str]:
+    """The C files of one scheme of a stored design (``synth export --format c-loop``).
+
+    Parameters
+    ----------
+    task : module
+        The design's task (:func:`synth.tasks.get_task`).
+    design_dict : dict
+    scheme : str, optional
+        Default: the task's first scheme (FDFRC, MRC, the first ``[[scheme]]``, ...).
+    scan_hz : float, optional
+        Default: the task's first evaluation scan.
+    prefix : str, optional
+        Default: :func:`c_identifier` of ``<design name>_<scheme>``.
+
+    Raises
+    ------
+    ValueError
+        The task has no RC loop, an unknown scheme (the message lists the known ones), a
+        bad prefix.
+    """
+    chains = loop_chains(task, design_dict, scan_hz=scan_hz)
+    name = next(iter(chains)) if scheme is None else scheme
+    if name not in chains:
+        raise ValueError(f"scheme: expected one of {', '.join(map(repr, chains))}, got "
+                         f"{scheme!r}")
+    ch = chains[name]
+    title = design_dict["problem"]["name"]
+    pre = c_identifier(f"{title}_{name}") if prefix is None else prefix
+    return render_loop(ch, pre, title=title, fs_hz=ch.loop.fs_hz)

@@ -251,6 +251,7 @@ def export_tables(design_dict: dict):
     """Coefficient tables: per scheme the learning filter and, with F(z,d), its ``G``."""
     v = design_dict["design"]
     tables, meta = {}, {"fs_hz": v["fs_hz"]}
+    notes = {}
     for s in v["schemes"]:
         key = re.sub(r"\W", "_", s["name"])
         if key[:1].isdigit():
@@ -259,8 +260,104 @@ def export_tables(design_dict: dict):
             for j, (b, a) in enumerate(s["learning"]["stages"]):
                 tables[f"{key}_learning{j}_b"] = np.asarray(b, float)
                 tables[f"{key}_learning{j}_a"] = np.asarray(a, float)
+                what = ("the ZPETC (seed 000 eq. 17-18, seed 001 eq. 5)"
+                        if s["learning"]["kind"] == "zpetc" else
+                        "the FIR inverse (seed 004 eq. 8-11)")
+                for part in ("b", "a"):
+                    notes[f"{key}_learning{j}_{part}"] = (
+                        f"scheme {s['name']!r}: {'numerator' if part == 'b' else 'denominator'}"
+                        f" of stage {j} of the learning filter C_i of z^m C_i, {what}, "
+                        "powers of z^-1")
             meta[f"{key}_m"] = s["learning"]["m"]
         if s["G"] is not None:
             tables[f"{key}_G"] = np.asarray(s["G"], float)
             meta[f"{key}_n1"] = s["n1"]
+            notes[f"{key}_G"] = (f"scheme {s['name']!r}: g(n, k) of F(z, d) = sum_n sum_k "
+                                 "g(n, k) d^k z^-n, rows n = n1.. (seed 000 eq. 2-3)")
+    meta["table_notes"] = notes
     return tables, meta
+
+
+def rc_chains(design_dict: dict, *, scan_hz: float | None = None, n: int | None = None):
+    """Every complete scheme's RC path at ``scan_hz`` (:class:`synth.export_loop.RCChain`).
+
+    The loops are :func:`.components.compose` of the stored parts (what :func:`evaluate`
+    simulates); where the delay is ``vfd`` the stages holding F(z,d) carry their Farrow
+    matrices (``G``, convolved with the low-pass numerator where the stage is ``H = F q``),
+    and MRC's ``beta(k)`` schedule is handed over as its knots.
+
+    Parameters
+    ----------
+    design_dict : dict
+        ``Design.to_dict()`` (read back from JSON).
+    scan_hz : float, optional
+        Default: the first ``scan_hz`` of the problem.
+    n : int, optional
+        Build MRC loops with the ``beta`` schedule over ``n`` samples (a simulation of ``n``
+        samples); default: the final ``beta``.
+
+    Returns
+    -------
+    dict
+        ``{scheme name: RCChain}`` in the problem's order, schemes whose solve failed left
+        out.
+    """
+    from ...export_loop import RCChain, farrow_convolve
+    from ...problem import load_problem
+
+    p = load_problem(design_dict["problem"]["raw"],
+                     source=design_dict["problem"].get("source"))
+    st = setup(p.spec)
+    scan = float(st.spec.scan_hz[0] if scan_hz is None else scan_hz)
+    out = {}
+    for sch, v in zip(st.spec.schemes, design_dict["design"]["schemes"], strict=True):
+        if v["learning"] is None or (sch.vfd is not None and v["G"] is None):
+            continue
+        G = None if v["G"] is None else np.asarray(v["G"], float)
+        c = compose(st, sch, scan, learning=Learning.from_values(v["learning"]), G=G,
+                    vfd_design=v.get("vfd_design"))
+        loop = c.build(n)
+        im = sch.internal_model
+        lp = c.parts["lowpass"]
+        n_l = len(loop.rc)
+        learn = ("the ZPETC (seed 000 eq. 17-18, seed 001 eq. 5)"
+                 if c.learning.kind == "zpetc" else "the FIR inverse (seed 004 eq. 8-11)")
+        h_note = (f"H = {c.h.label} (delay x low-pass, {c.h.advance} samples advanced)"
+                  + (", F(z,d) of seed 000 eq. 2-3" if sch.vfd is not None else ""))
+        notes, farrow, schedules = {}, {}, {}
+        if sch.inject == "reference":
+            notes[("rc", 0)] = f"kc z^m {h_note} z^-N~, kc = {im['kc']:g}"
+            for j in range(1, n_l - 1):
+                notes[("rc", j)] = f"C_i stage {j - 1}: {learn}"
+            notes[("rc", n_l - 1)] = "internal model 1/(1 - H z^-N~) (seed 000 Fig. 1)"
+            eq = "L = kc z^m C_i H z^-N~ / (1 - H z^-N~) (seed 000 Fig. 1; compose loops)"
+            if G is not None:
+                farrow = {("rc", 0): farrow_convolve(G, lp.b),
+                          ("rc", n_l - 1): farrow_convolve(G, lp.b)}
+        else:
+            for j in range(len(loop.rc_input)):
+                notes[("rc_input", j)] = f"E = C_i stage {j}: {learn}"
+            notes[("rc_feedback", 0)] = f"M = z^-m, m = {c.learning.m} (seed 001 eq. 6)"
+            if G is not None:
+                farrow[("rc", 0)] = farrow_convolve(G, lp.b)
+            if im["kind"] == "mrc":
+                notes[("rc", 0)] = (f"kc (1 - beta(k)) z^-(N~-m) {h_note}, kc = {im['kc']:g} "
+                                    "(seed 001 eq. 7, 11)")
+                notes[("rc", 1)] = (f"1/(1 - beta(k) D z^-N~), D = {c.parts['delay_filter'].label}"
+                                    ", beta ramped as seed 001 Sec. III-C")
+                eq = ("L = kc (1 - beta) z^-(N~-m) H / (1 - beta D z^-N~) (seed 001 eq. 7, 11; "
+                      "compose loops)")
+                period = int(round(c.period))
+                knots = [im["schedule_cycles"][0] * period, im["schedule_cycles"][1] * period]
+                beta, kc = float(im["beta"]), float(im["kc"])
+                schedules = {("rc", 0): (knots, [kc, kc * (1.0 - beta)]),
+                             ("rc", 1): (knots, [0.0, beta])}
+                if G is not None:
+                    farrow[("rc", 1)] = G
+            else:
+                notes[("rc", 0)] = f"kc z^-(N~-m) {h_note}, kc = {im['kc']:g} (CRC)"
+                eq = "L = kc z^-(N~-m) H (seed 001 Fig. 2 with beta = 0; compose loops)"
+        out[sch.name] = RCChain(scheme=sch.name, loop=loop, scan_hz=scan, n_tilde=c.n_int,
+                                d=c.d, m=c.learning.m, farrow=farrow, schedules=schedules,
+                                notes=notes, equation=eq)
+    return out

@@ -81,4 +81,16 @@ def export_tables(design_dict: dict):
             "note": "X_num/X_den: continuous-time filters in s (seed 003 eq. 11); Xd_b/Xd_a: "
                     "their Tustin images at fs_hz in powers of z^-1; delta_s rows: "
                     "[f_p_hz, delta_s] (Sec. 4.2.2); RC delay tau_p - delta"}
+    notes = {"Q": "Q(s), Butterworth of order n_r (seed 003 eq. 11)",
+             "R": "R(s) = W_T^-1 Q (seed 003 eq. 11)",
+             "W_T": "W_T(s), Butterworth with DC gain 1/k_T (seed 003 eq. 11)",
+             "rich_R": "richer R(s): free numerator over the poles of Q (beyond seed 003)"}
+    meta["table_notes"] = {
+        **{f"{k}_{p}": f"{v}, {'numerator' if p == 'num' else 'denominator'} in descending "
+                       "powers of s" for k, v in notes.items() for p in ("num", "den")},
+        "delta_s": "rows [f_p_hz, delta_s]: the delay offset delta* (seed 003 Sec. 4.2.2, "
+                   "Table 4)",
+        **{f"{k}d_{p}": f"Tustin image of {k}(s) at fs (seed 003 Sec. 5.2), powers of z^-1"
+           for k in ("Q", "R") for p in ("b", "a")}}
+    meta["table_notes"] = {k: v for k, v in meta["table_notes"].items() if k in tables}
     return tables, meta

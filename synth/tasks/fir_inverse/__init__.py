@@ -68,6 +68,9 @@ def export_tables(design_dict: dict):
             "window": str(v["window"]), "fit": v["fit"],
             "channels": "f_i_j: " + ", ".join(f"{i}={o}" for i, o in enumerate(v["outputs"]))
                         + " <- " + ", ".join(f"{j}={n}" for j, n in enumerate(v["inputs"])),
-            "note": "u_i(n) = sum_j sum_t f_i_j[t] r_j(n - t); G F ~ I z^-delay (seed 004 eq. 17)"}
+            "note": "u_i(n) = sum_j sum_t f_i_j[t] r_j(n - t); G F ~ I z^-delay (seed 004 eq. 17)",
+            "table_notes": {name: "causal FIR taps of element (i, j) of the inverse F, fitted by "
+                                  "seed 004 eq. (8)-(11), windowed by eq. (12)-(16)"
+                            for name in tables}}
     return tables, meta
 

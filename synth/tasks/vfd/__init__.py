@@ -236,7 +236,15 @@ def export_tables(design_dict: dict):
     meta = {"fs_hz": v["fs_hz"], "n1": v["n1"], "m": v["inverse"]["m"], "kc": v["kc"],
             "note": "f_n(d) = sum_k G[n - n1][k] d^k; FDFRC: N~ = floor(fs/f_d), d = fs/f_d - N~; "
                     "RC path kc z^-(N~ + n1 - m) f(z) C_i(z) / (1 - z^-(N~ + n1) f(z)) "
-                    "(seed 000 Fig. 1, eq. 18)"}
+                    "(seed 000 Fig. 1, eq. 18)",
+            "table_notes": {
+                "G": "g(n, k) of F(z, d) = sum_n sum_k g(n, k) d^k z^-n, rows n = n1..n2, "
+                     "columns k = 0..K (seed 000 eq. 2-3), designed by eq. (6)-(16)",
+                "q_taps": "zero-phase low-pass q(z) of RC and LIFRC, taps n = -(L-1)/2.. "
+                          "(seed 000 Table I)",
+                "ci_b": "numerator of C_i, the ZPETC inverse of T (seed 000 eq. 17-18), "
+                        "powers of z^-1; z^m C_i T = B_u B_f / beta^2 (eq. 22)",
+                "ci_a": "denominator of C_i (seed 000 eq. 17-18), powers of z^-1"}}
     return tables, meta
 
 
