@@ -156,6 +156,7 @@ class Packed:
     coef: np.ndarray
     farrow_g: np.ndarray
     farrow: list  # dicts: g_off, rows, cols, tap_off
+    taps0: np.ndarray  # the Farrow stages' b at the chain's d, the harness's own numbers
     knots: np.ndarray
     knot_values: np.ndarray
     schedules: list  # dicts: off, count
@@ -184,7 +185,7 @@ def pack(chain: RCChain) -> Packed:
         if key not in {(c, i) for c, i, _ in stages}:
             raise ValueError(f"scheme {chain.scheme!r}: farrow/schedules name stage {key}, "
                              "which the loop does not have")
-    rows, coef, fg, fl, kn, kv, sl = [], [], [], [], [], [], []
+    rows, coef, fg, fl, kn, kv, sl, t0 = [], [], [], [], [], [], [], []
     c_pos = buf_pos = vh_pos = tap_pos = g_pos = k_pos = 0
     k_end = 0
     for ch, i, s in stages:
@@ -206,6 +207,7 @@ def pack(chain: RCChain) -> Packed:
             fl.append({"g_off": g_pos, "rows": B.shape[0], "cols": B.shape[1],
                        "tap_off": tap_pos})
             fg.append(B.ravel())
+            t0.append(s.b)
             g_pos += B.size
             tap_pos += B.shape[0]
         else:
@@ -252,7 +254,7 @@ def pack(chain: RCChain) -> Packed:
         return np.concatenate(parts) if parts else np.zeros(0)
 
     return Packed(n_m=n_m, n_e=n_e, stages=rows, coef=cat(coef), farrow_g=cat(fg), farrow=fl,
-                  knots=cat(kn), knot_values=cat(kv), schedules=sl, buf_len=buf_pos,
+                  taps0=cat(t0), knots=cat(kn), knot_values=cat(kv), schedules=sl, buf_len=buf_pos,
                   vh_len=vh_pos, taps_len=tap_pos, k_end=k_end)
 
 
@@ -567,7 +569,7 @@ def render_loop(chain: RCChain, prefix: str, *, title: str, fs_hz: float) -> dic
                 "    synth_rc_work w;",
                 f"}} {lo}_state;",
                 "",
-                f"/* Zero the state, set d = {up}_D. */",
+                f"/* Zero the state; F(z,d) at d = {up}_D. */",
                 f"void {lo}_init({lo}_state *s);",
                 "/* One sample: measured error e in, RC correction u_rc out. */",
                 f"synth_real {lo}_step({lo}_state *s, synth_real e);",
@@ -593,6 +595,9 @@ def render_loop(chain: RCChain, prefix: str, *, title: str, fs_hz: float) -> dic
     c += _array("synth_real", f"{lo}_coef", p.coef)
     c += ["/* F(z,d): B[n][k] of b_n(d) = sum_k B[n][k] d^k, row-major per block */"]
     c += _array("synth_real", f"{lo}_farrow_g", p.farrow_g)
+    c += [f"/* F(z,d) taps at d = {up}_D as the harness computes them (loaded by init; "
+          "set_d re-evaluates by Horner) */"]
+    c += _array("synth_real", f"{lo}_taps0", p.taps0)
     c += ["/* gain schedules: knots (sample index) and values, numpy.interp semantics */"]
     c += _array("synth_real", f"{lo}_knots", p.knots)
     c += _array("synth_real", f"{lo}_knot_values", p.knot_values)
@@ -621,13 +626,15 @@ def render_loop(chain: RCChain, prefix: str, *, title: str, fs_hz: float) -> dic
           "};", "",
           f"void {lo}_init({lo}_state *s)",
           "{",
+          "    synth_rc_index i;",
           "    s->w.buf = s->buf;",
           "    s->w.vh = s->vh;",
           "    s->w.taps = s->taps;",
           "    s->w.past = s->past;",
           "    s->w.head = s->head;",
           f"    synth_rc_reset(&{lo}_design, &s->w);",
-          f"    synth_rc_set_d(&{lo}_design, &s->w, (synth_real){up}_D);",
+          f"    for (i = 0; i < {up}_TAPS_LEN; ++i) s->taps[i] = {lo}_taps0[i];",
+          f"    s->w.d = (synth_real){up}_D;",
           "}", "",
           f"synth_real {lo}_step({lo}_state *s, synth_real e)",
           "{",

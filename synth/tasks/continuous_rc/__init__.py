@@ -94,3 +94,53 @@ def export_tables(design_dict: dict):
            for k in ("Q", "R") for p in ("b", "a")}}
     meta["table_notes"] = {k: v for k, v in meta["table_notes"].items() if k in tables}
     return tables, meta
+
+
+def rc_chains(design_dict: dict, *, scan_hz: float | None = None, n: int | None = None):
+    """The digital implementation's RC path at ``scan_hz`` (:class:`synth.export_loop.RCChain`).
+
+    The loop of :func:`.evaluate.scan_loop` (what the evaluation simulates, Sec. 5.2):
+    ``v = e + z^-D (Q_d A_d) v``, ``u_rc = z^-D (R_d A_d) v`` with the Tustin images
+    ``Q_d``, ``R_d`` and the Thiran all-pass ``A_d`` of the fractional delay, at the
+    ``[evaluation]`` sampling rate and linear range.  The analog implementation's design
+    (``implementation = "analog"``) is exported as this digital implementation too.
+
+    Parameters
+    ----------
+    design_dict : dict
+        ``Design.to_dict()`` (read back from JSON).
+    scan_hz : float, optional
+        Default: the first ``[evaluation] scan_hz``.
+    n : int, optional
+        Unused (no gain schedule).
+
+    Returns
+    -------
+    dict
+        ``{"RC": RCChain}``; empty when the design has no ``k_T`` (step 2 failed).
+    """
+    from ...export_loop import RCChain
+    from ...problem import load_problem
+    from .digital import delay_split
+    from .evaluate import scan_loop
+
+    del n
+    p = load_problem(design_dict["problem"]["raw"],
+                     source=design_dict["problem"].get("source"))
+    st = setup(p.spec)
+    v, ev = design_dict["design"], st.spec.evaluation
+    if v.get("k_T") is None:
+        return {}
+    if ev is None:
+        raise ValueError("evaluation: the problem has no [evaluation] section (fs_hz of the "
+                         "digital implementation)")
+    scan = float(ev["scan_hz"][0] if scan_hz is None else scan_hz)
+    loop, delta = scan_loop(st, v, scan, ev["linear_range_um"])
+    big, frac = delay_split((1.0 / scan - delta) * ev["fs_hz"], ev["thiran_order"])
+    return {"RC": RCChain(
+        scheme="RC", loop=loop, scan_hz=scan, n_tilde=int(big), d=float(frac), m=None,
+        notes={("rc", 0): "v = e + z^-D (Q_d A_d) v: Q_d the Tustin Q(s) (seed 003 eq. 5, 11), "
+                          f"A_d a Thiran all-pass of order {ev['thiran_order']} for d",
+               ("rc", 1): "u_rc = z^-D (R_d A_d) v: R_d the Tustin R(s) (seed 003 eq. 5, 11)"},
+        equation=f"Gamma = R e^(-tau s)/(1 - Q e^(-tau s)), tau = 1/f_p - delta*, delta* = "
+                 f"{delta:.6g} s (seed 003 eq. 5, Sec. 4.2.2, 5.2)")}

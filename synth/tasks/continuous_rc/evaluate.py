@@ -12,7 +12,7 @@ from .delay import bbd_clock_hz, optimal_delta
 from .digital import digital_loop, run_scan, tustin
 from .rcfit import jt_curve, r_tf
 
-__all__ = ["evaluate"]
+__all__ = ["evaluate", "scan_loop"]
 
 _KEYS = ("me_um", "rmse_um", "me_rel_pct", "rmse_rel_pct")
 
@@ -36,7 +36,6 @@ def evaluate(setup: CRCSetup, values: dict) -> tuple[dict, dict]:
     kp, ki = spec.kp, float(values["k_i"])
     wq = float(values["omega_Q_rad_s"])
     q = butterworth(spec.q_order, wq)
-    r = r_tf(float(values["k_T"]), float(values["omega_T_rad_s"]), spec.q_order, wq)
     base = digital_loop(gb, kp, ki, fs)
     k_design = float(values["k_T"])
     runs = [(f, ev["linear_range_um"], None) for f in ev["scan_hz"]]
@@ -45,11 +44,8 @@ def evaluate(setup: CRCSetup, values: dict) -> tuple[dict, dict]:
     tracking, bbd, loops, pi_runs = [], [], {}, {}
     for f_p, lin, k_over in runs:
         k_T = k_design if k_over is None else k_over
-        r = r_tf(k_T, float(values["omega_T_rad_s"]), spec.q_order, wq)
-        delta = optimal_delta(f_p, spec.q_order, wq, linear_range_um=lin, h=ev["h"])
+        loop, delta = scan_loop(setup, values, f_p, lin, k_T=k_T)
         tau = 1.0 / f_p - delta
-        loop = digital_loop(gb, kp, ki, fs, q=q, r=r, total_delay_s=tau,
-                            thiran_order=ev["thiran_order"])
         periods = max(ev["window_periods"] + 1, int(np.ceil(ev["duration_s"] * f_p)))
         rc = run_scan(loop, f_p, lin, ev["h"], periods=periods,
                       window_periods=ev["window_periods"])
@@ -99,6 +95,36 @@ def evaluate(setup: CRCSetup, values: dict) -> tuple[dict, dict]:
                       k_design, float(values["omega_T_rad_s"]), spec.q_order, wq), fs,
                       spec.design_points)}
     return evaluation, {"loops": loops, "baseline_loop": base}
+
+
+def scan_loop(setup: CRCSetup, values: dict, f_p: float, linear_range_um: float, *,
+              k_T: float | None = None):
+    """The digital loop of one scan (Sec. 5.2) and its delay offset ``delta*`` (Table 4).
+
+    ``Gamma = R e^{-(tau_p - delta) s}/(1 - Q e^{-(tau_p - delta) s})`` (eq. 5) at
+    ``[evaluation] fs_hz`` (:func:`.digital.digital_loop`), ``R`` at ``k_T`` (default: the
+    designed one).  What :func:`evaluate` simulates and ``rc_chains`` exports.
+
+    Returns
+    -------
+    loop : synth.harness.PluginLoop
+    delta : float
+        ``delta*`` in seconds.
+    """
+    spec = setup.spec
+    ev = spec.evaluation
+    if ev is None:
+        raise ValueError("evaluation: the problem has no [evaluation] section (fs_hz of the "
+                         "digital implementation)")
+    wq = float(values["omega_Q_rad_s"])
+    k_T = float(values["k_T"]) if k_T is None else float(k_T)
+    q = butterworth(spec.q_order, wq)
+    r = r_tf(k_T, float(values["omega_T_rad_s"]), spec.q_order, wq)
+    delta = optimal_delta(f_p, spec.q_order, wq, linear_range_um=linear_range_um, h=ev["h"])
+    loop = digital_loop(g_bar(spec, float(values["omega_c_rad_s"])), spec.kp,
+                        float(values["k_i"]), ev["fs_hz"], q=q, r=r,
+                        total_delay_s=1.0 / f_p - delta, thiran_order=ev["thiran_order"])
+    return loop, delta
 
 
 def digital_rc_stability(base, q, r, fs_hz: float, n_design: int) -> dict:
