@@ -345,3 +345,32 @@ def test_c_loop_cli_writes_the_four_files(designs, tmp_path):
         r = CliRunner().invoke(main, ["export", str(path), "--format", "c-loop", *extra,
                                       *args])
         assert r.exit_code == 2 and msg in r.output, r.output
+
+
+@needs_cc
+def test_readme_interrupt_example_compiles(designs, tmp_path):
+    """The README's "To the target" example compiles against its own two commands' output."""
+    import re
+
+    readme = (ROOT / "README.md").read_text()
+    sec = readme[readme.index("## To the target"):]
+    sec = sec[:sec.index("\n## ", 5)]
+    path, _ = designs["mrc_lowpass"]
+    for cmd in re.findall(r"^synth (export .*)$", sec, re.M):
+        args = cmd.split()
+        args[1] = str(path)
+        args[args.index("--out") + 1] = str(tmp_path / args[args.index("--out") + 1])
+        r = CliRunner().invoke(main, args)
+        assert r.exit_code == 0, r.output
+    (tmp_path / "fw" / "isr.c").write_text(re.findall(r"```c\n(.*?)```", sec, re.S)[0])
+    for flags in ((), ("-DSYNTH_FLOAT",)):
+        compile_c([tmp_path / "fw" / "isr.c"], tmp_path / "isr.o", "-c", *flags)
+    # the tables and the loop of one prefix in one translation unit, both used
+    (tmp_path / "fw" / "tables.c").write_text(
+        '#include "x_axis_tables.h"\n#include "x_axis.h"\n'
+        "int main(void) { x_axis_state s; x_axis_init(&s);\n"
+        "  return (int)(x_axis_step(&s, x_axis_q_taps[0]) * 0.0) + X_AXIS_N_TILDE - 1000\n"
+        "         + X_AXIS_M - 5 + (X_AXIS_FS_HZ == 50000.0 ? 0 : 1); }\n")
+    compile_c([tmp_path / "fw" / "tables.c", tmp_path / "fw" / "x_axis.c",
+               tmp_path / "fw" / "synth_rc.c"], tmp_path / "tables")
+    assert subprocess.run([str(tmp_path / "tables")]).returncode == 0
