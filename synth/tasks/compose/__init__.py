@@ -54,7 +54,7 @@ OPTIONS: dict[str, str] = {}
 
 __all__ = ["TASK", "METHODS", "OPTIONS", "ComposeSpec", "SchemeSpec", "CombinedDelaySpec",
            "ComposeSetup", "parse_spec", "setup", "design", "certificate", "evaluate",
-           "compositions", "plot", "export_tables"]
+           "compositions", "plot", "export_tables", "rc_chains"]
 
 
 @dataclass(frozen=True)

@@ -53,7 +53,7 @@ METHODS = ("cvxpy", "closed_form")
 OPTIONS: dict[str, str] = {}
 
 __all__ = ["TASK", "METHODS", "OPTIONS", "CRCSetup", "CRCSpec", "parse_spec", "setup",
-           "design", "certificate", "evaluate", "plot", "export_tables"]
+           "design", "certificate", "evaluate", "plot", "export_tables", "rc_chains"]
 
 
 def export_tables(design_dict: dict):

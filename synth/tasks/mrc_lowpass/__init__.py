@@ -45,7 +45,7 @@ OPTIONS = {"fir": "also design the general zero-phase FIR of length 2M + 1 (defa
                   "False skips its bisection)"}
 
 __all__ = ["TASK", "METHODS", "OPTIONS", "MRCSpec", "parse_spec", "setup", "design",
-           "certificate", "evaluate", "plot", "export_tables"]
+           "certificate", "evaluate", "plot", "export_tables", "rc_chains"]
 
 
 def export_tables(design_dict: dict):

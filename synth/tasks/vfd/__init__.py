@@ -62,7 +62,8 @@ OPTIONS = {
 }
 
 __all__ = ["TASK", "METHODS", "OPTIONS", "VFDSpec", "VFDFilterSpec", "parse_spec", "setup",
-           "design", "certificate", "evaluate", "plot", "export_tables", "filter_spec_with"]
+           "design", "certificate", "evaluate", "plot", "export_tables", "filter_spec_with",
+           "rc_chains"]
 
 #: The options that override ``[filter]`` keys.
 _FILTER_OPTIONS = ("max_gain", "small_gain_margin", "objective")
