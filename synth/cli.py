@@ -2,17 +2,28 @@
 
 Exit codes: 0 when every design is ``optimal`` and certified, 1 when any is
 not, 2 for bad input (a bad problem file, an unreadable design file).
+
+``batch`` runs its items in a process pool (``--workers``; spawned processes, each with
+``--blas-threads`` BLAS threads, default 1, so workers do not fight over the cores), skips
+problems whose stored result matches (content digest, method, solver, version), writes
+every JSON atomically, and designs once for problem files that differ only in what the
+task's evaluation reads (:func:`synth.tasks.contract.design_digest`): the others say
+``"shared_design": {"with": <stem>, "digest": ...}`` and are otherwise complete.
 """
 
 from __future__ import annotations
 
+import contextlib
 import json
+import multiprocessing
 import os
+import pickle
 import sys
 import tempfile
 import time
 import traceback
-from concurrent.futures import ProcessPoolExecutor, as_completed
+from collections import deque
+from concurrent.futures import FIRST_COMPLETED, ProcessPoolExecutor, wait
 from pathlib import Path
 
 import click
@@ -22,6 +33,41 @@ from .errors import ProblemError, SynthesisError
 __all__ = ["main", "write_atomic", "find_problem_files"]
 
 EXIT_OK, EXIT_NOT_CERTIFIED, EXIT_BAD_INPUT = 0, 1, 2
+
+#: Environment variable of the default ``synth batch --blas-threads``.
+BLAS_THREADS_ENV = "SYNTH_BLAS_THREADS"
+#: The thread-count variables the BLAS / OpenMP runtimes read when they load.
+BLAS_VARS = ("OPENBLAS_NUM_THREADS", "OMP_NUM_THREADS", "MKL_NUM_THREADS",
+             "BLIS_NUM_THREADS", "VECLIB_MAXIMUM_THREADS", "NUMEXPR_NUM_THREADS")
+
+
+@contextlib.contextmanager
+def blas_environment(threads: int):
+    """``os.environ`` with every :data:`BLAS_VARS` set to ``threads`` (0: left as it is).
+
+    A runtime reads its variable once, when it loads: this process's numpy has loaded
+    already, so the setting reaches only processes started inside the block (the batch's
+    spawned workers, which import numpy afresh).  Restored on exit.
+    """
+    saved = {v: os.environ.get(v) for v in BLAS_VARS}
+    try:
+        if threads:
+            for v in BLAS_VARS:
+                os.environ[v] = str(threads)
+        yield
+    finally:
+        for v, old in saved.items():
+            if old is None:
+                os.environ.pop(v, None)
+            else:
+                os.environ[v] = old
+
+
+def _init_worker() -> None:
+    """Process-pool initializer: a headless matplotlib before any task imports it."""
+    import matplotlib
+
+    matplotlib.use("Agg")
 
 
 def write_atomic(path: Path, text: str) -> None:
@@ -96,25 +142,43 @@ def format_table(rows: list[dict]) -> str:
 
 
 def _design_one(path: str, out_dir: str, method: str, solver: str, plots: bool,
-                evaluate: bool = True) -> tuple:
-    """Worker: design one problem file and store its JSON. Returns (kind, payload)."""
+                evaluate: bool = True, shared: dict | None = None, lead: bool = False) -> tuple:
+    """Worker: design one problem file and store its JSON.
+
+    Returns ``(kind, payload, designed)``: ``designed`` is the
+    :class:`~synth.tasks.contract.Designed` of this item when ``lead`` (others of the same
+    design digest will share it; ``None`` when it cannot be passed on), else ``None``.
+    ``shared`` (``{"with": stem, "digest": ..., "designed": Designed}``) skips the design
+    and the certificate: those of the item ``with``.
+    """
     import matplotlib
 
     matplotlib.use("Agg")
     from .problem import load_problem
-    from .synthesize import synthesize
+    from .solve import check_solver
+    from .tasks import get_task
+    from .tasks.contract import check_method, check_options, design_step, finish_step
 
     stem = Path(path).stem
     t0 = time.perf_counter()
     try:
         problem = load_problem(path)
     except ProblemError as exc:
-        return "bad_input", {"problem": stem, "error": str(exc)}
+        return "bad_input", {"problem": stem, "error": str(exc)}, None
+    task = get_task(problem.task)
     try:
-        design = synthesize(problem, method=method, solver=solver, evaluate=evaluate)
+        solver = check_solver(solver)
+        check_method(task, method)
+        st = task.setup(problem.spec, **check_options(task, {}))
+        designed = (design_step(task, st, method=method, solver=solver, solver_options=None)
+                    if shared is None else shared["designed"])
+        design = finish_step(task, problem, st, designed, method=method, solver=solver,
+                             evaluate=evaluate)
     except (SynthesisError, ProblemError, ValueError, TypeError) as exc:
-        return "error", {"problem": stem, "task": problem.task, "error": str(exc)}
+        return "error", {"problem": stem, "task": problem.task, "error": str(exc)}, None
     d = design.to_dict()
+    if shared is not None:
+        d["shared_design"] = {"with": shared["with"], "digest": shared["digest"]}
     text = json.dumps(d, indent=2)
     write_atomic(Path(out_dir) / f"{stem}.json", text)
     if plots:
@@ -125,7 +189,30 @@ def _design_one(path: str, out_dir: str, method: str, solver: str, plots: bool,
         fig.savefig(tmp, dpi=110)
         plt.close(fig)
         os.replace(tmp, Path(out_dir) / f"{stem}.png")
-    return "done", _row(stem, d, time.perf_counter() - t0)
+    passed = None
+    if lead:
+        try:  # the followers get it through a pipe (or, in-process, as is)
+            pickle.dumps(designed)
+            passed = designed
+        except Exception:  # artifacts that do not pickle: the followers design afresh
+            passed = None
+    note = f"design of {shared['with']}" if shared is not None else ""
+    return "done", _row(stem, d, time.perf_counter() - t0, note=note), passed
+
+
+def _design_key(path: Path, method: str, solver: str) -> str | None:
+    """:func:`~synth.tasks.contract.design_digest` of a problem file (None: not shared)."""
+    from .problem import read_toml
+    from .solve import check_solver
+    from .tasks import get_task
+    from .tasks.contract import design_digest
+
+    try:
+        raw = read_toml(path)
+        return design_digest(get_task(raw["task"]), raw, method=method,
+                             solver=check_solver(solver))
+    except Exception:  # any bad input is reported by the item itself
+        return None
 
 
 def _cached(path: Path, out: Path, method: str, solver: str, evaluate: bool) -> dict | None:
@@ -216,11 +303,17 @@ def design(file, method, solver, as_json, plot_path, no_evaluate):
 @click.option("--plots", is_flag=True, help="Also write <problem>.png beside each JSON.")
 @click.option("--force", is_flag=True, help="Redesign even when a stored result matches.")
 @click.option("--no-evaluate", is_flag=True, help="Skip the evaluation (simulation).")
+@click.option("--blas-threads", default=1, show_default=True, type=click.IntRange(0, 1024),
+              envvar=BLAS_THREADS_ENV, show_envvar=True,
+              help="BLAS/OpenMP threads of each worker process (--workers > 1); 0 leaves "
+                   "the environment's setting.")
 @click.option("--quiet", is_flag=True, help="No progress bar.")
-def batch(paths, out_dir, workers, method, solver, plots, force, no_evaluate, quiet):
+def batch(paths, out_dir, workers, method, solver, plots, force, no_evaluate, blas_threads,
+          quiet):
     """Redesign every problem file found in PATHS; store results in --out."""
     from tqdm import tqdm
 
+    t_start = time.perf_counter()
     files = find_problem_files(paths)
     out = Path(out_dir)
     out.mkdir(parents=True, exist_ok=True)
@@ -231,10 +324,22 @@ def batch(paths, out_dir, workers, method, solver, plots, force, no_evaluate, qu
             rows.append(_row(f.stem, stored, 0.0, note="cached"))
         else:
             todo.append(f)
+    # design once per design digest: the first file of each digest leads, the rest follow
+    first, followers, leader = [], {}, {}
+    for f in todo:
+        key = _design_key(f, method, solver)
+        if key is not None and key in leader:
+            followers[key].append(f)
+        else:
+            if key is not None:
+                leader[key], followers[key] = f, []
+            first.append((f, key))
+    count = {"not_ok": sum(not r["ok"] for r in rows), "shared": 0}
 
     def record(kind, payload):
         if kind == "done":
             rows.append(payload)
+            count["shared"] += bool(payload["note"])
         elif kind == "bad_input":
             bad.append(payload)
             click.echo(f"error: {payload['error']}", err=True)
@@ -243,31 +348,70 @@ def batch(paths, out_dir, workers, method, solver, plots, force, no_evaluate, qu
                          "status": "solver_error", "objective": None, "certificate": "-",
                          "worst_margin": None, "seconds": None, "note": "", "ok": False})
             click.echo(f"error: {payload['problem']}: {payload['error']}", err=True)
+        if kind != "done" or not payload["ok"]:
+            count["not_ok"] += 1
 
     bar = tqdm(total=len(todo), desc="synth batch", unit="problem", file=sys.stderr,
                disable=quiet or not todo)
+
+    def finished(f, key, result) -> list:
+        """Record one item; the followers it releases, as ``(file, shared)`` pairs."""
+        kind, payload, designed = result
+        record(kind, payload)
+        bar.set_postfix_str(f"not certified {count['not_ok']}, shared {count['shared']}",
+                            refresh=False)
+        bar.update()
+        if key is None or leader.get(key) != f:
+            return []
+        shared = None if designed is None else {"with": f.stem, "digest": key,
+                                                "designed": designed}
+        return [(g, shared) for g in followers[key]]
+
+    args = (str(out), method, solver, plots, not no_evaluate)
     try:
         if workers == 1 or len(todo) <= 1:
-            for f in todo:
-                bar.set_postfix_str(f.stem)
-                record(*_design_one(str(f), str(out), method, solver, plots, not no_evaluate))
-                bar.update()
+            queue = deque((f, key, None) for f, key in first)
+            while queue:
+                f, key, shared = queue.popleft()
+                lead = key is not None and leader[key] == f and bool(followers[key])
+                res = _design_one(str(f), *args, shared=shared, lead=lead)
+                queue.extend((g, key, sh) for g, sh in finished(f, key, res))
         else:
-            with ProcessPoolExecutor(max_workers=workers) as pool:
-                futs = {pool.submit(_design_one, str(f), str(out), method, solver, plots,
-                                    not no_evaluate): f for f in todo}
-                for fut in as_completed(futs):
-                    try:
-                        record(*fut.result())
-                    except Exception:  # a bug in a task: report it, keep the batch going
-                        f = futs[fut]
-                        record("error", {"problem": f.stem, "error": traceback.format_exc()})
-                    bar.update()
+            ctx = multiprocessing.get_context("spawn")  # fresh numpy: reads BLAS_VARS
+            with blas_environment(blas_threads), ProcessPoolExecutor(
+                    max_workers=workers, mp_context=ctx, initializer=_init_worker) as pool:
+                futs = {}
+
+                def submit(f, key, shared=None):
+                    lead = key is not None and leader[key] == f and bool(followers[key])
+                    fut = pool.submit(_design_one, str(f), *args, shared=shared, lead=lead)
+                    futs[fut] = (f, key)
+
+                for f, key in first:
+                    submit(f, key)
+                while futs:
+                    done, _ = wait(futs, return_when=FIRST_COMPLETED)
+                    for fut in done:
+                        f, key = futs.pop(fut)
+                        try:
+                            res = fut.result()
+                        except Exception:  # a bug in a task: report it, keep the batch going
+                            res = ("error", {"problem": f.stem,
+                                             "error": traceback.format_exc()}, None)
+                        for g, shared in finished(f, key, res):
+                            submit(g, key, shared)
     finally:
         bar.close()
     order = {f.stem: i for i, f in enumerate(files)}
     rows.sort(key=lambda r: order.get(r["problem"], 0))
     click.echo(format_table(rows))
+    elapsed = time.perf_counter() - t_start
+    n_run = len(todo)
+    rate = f", {n_run / elapsed:.3g} problems/s" if n_run and elapsed > 0 else ""
+    click.echo(f"{len(files) - len(todo) + n_run}/{len(files)} problems in {elapsed:.1f} s"
+               f"{rate}: {count['not_ok']} not optimal and certified, "
+               f"{len(files) - len(todo)} cached, {count['shared']} with a shared design, "
+               f"{len(bad)} bad input")
     if bad:
         sys.exit(EXIT_BAD_INPUT)
     sys.exit(EXIT_OK if all(r["ok"] for r in rows) else EXIT_NOT_CERTIFIED)

@@ -16,11 +16,17 @@ problem -> design -> certificate -> evaluation is run by :func:`run` for every t
    returns ``(evaluation, artifacts)``;
 6. :func:`assemble` builds the :class:`~synth.result.Design`.
 
+Steps 3-4 are :func:`design_step` and steps 5-6 :func:`finish_step`, so that a batch can run
+the design and the certificate once for several problem files that differ only in what the
+evaluation reads (:func:`design_digest`, the optional task attribute ``EVALUATION_KEYS``).
+
 Adding a task is described in docs/tasks/adding-a-task.md.
 """
 
 from __future__ import annotations
 
+import hashlib
+import json
 import time
 from collections.abc import Callable, Mapping
 from dataclasses import dataclass, field
@@ -33,8 +39,9 @@ from ..lti import require_stable_loop
 from ..plant import require_model
 from ..result import Certificate, Check, Design, Status
 
-__all__ = ["Task", "Solution", "assemble", "baseline_loop", "check_method", "check_options",
-           "recertify", "run", "REQUIRED"]
+__all__ = ["Task", "Solution", "Designed", "assemble", "baseline_loop", "check_method",
+           "check_options", "design_digest", "design_step", "finish_step", "recertify", "run",
+           "METADATA_KEYS", "REQUIRED"]
 
 #: The attributes :func:`synth.tasks.get_task` requires of a task module.
 REQUIRED = ("TASK", "METHODS", "OPTIONS", "parse_spec", "setup", "design", "certificate",
@@ -67,6 +74,23 @@ class Solution(Status):
     artifacts: dict = field(default_factory=dict)
 
 
+#: Top-level keys of a problem file no task step reads (``Problem.name``, the description).
+METADATA_KEYS = ("name", "description")
+
+
+@dataclass
+class Designed:
+    """Steps 3-4 of one run: the :class:`Solution`, its design time and its certificate.
+
+    What a batch hands from the item that designed to the items that share its design
+    (:func:`design_digest`); ``finish_step`` turns it into a :class:`~synth.result.Design`.
+    """
+
+    solution: Solution
+    seconds: float
+    certificate: Certificate
+
+
 @runtime_checkable
 class Task(Protocol):
     """The attributes of a task module (see the module docstring for the flow).
@@ -75,6 +99,11 @@ class Task(Protocol):
     ``OPTIONS`` maps every accepted keyword option to a one-line description;
     ``SOLVER_METHODS`` (optional, default ``("cvxpy",)``) names the methods that call a
     solver, so the :class:`~synth.result.Design` records ``solver`` only for them.
+    ``EVALUATION_KEYS`` (optional, default none) names the parts of a problem file that only
+    ``evaluate`` reads -- a section (``"evaluation"``) or one key (``"evaluation.scan_hz"``) --
+    never ``setup``, ``design`` or ``certificate``: problem files equal once these (and
+    :data:`METADATA_KEYS`) are removed share one design and certificate in a batch
+    (:func:`design_digest`).  A task without it never shares.
     """
 
     TASK: str
@@ -192,6 +221,35 @@ def assemble(task: ModuleType, problem, *, method: str, solver: str | None, solu
                   artifacts={**solution.artifacts, **(artifacts or {})}, plotter=task.plot)
 
 
+def design_step(task: ModuleType, setup, *, method: str, solver: str,
+                solver_options: dict | None,
+                clock: Callable[[], float] = time.perf_counter) -> Designed:
+    """Steps 3-4: ``task.design`` (timed) and ``task.certificate`` of its values."""
+    t0 = clock()
+    solution = task.design(setup, method=method, solver=solver, solver_options=solver_options)
+    seconds = clock() - t0
+    if not isinstance(solution, Solution):  # a developer error, not a user one
+        raise TypeError(f"{task.TASK}.design must return a Solution, got "
+                        f"{type(solution).__name__}")
+    return Designed(solution, seconds, task.certificate(setup, solution.values))
+
+
+def finish_step(task: ModuleType, problem, setup, designed: Designed, *, method: str,
+                solver: str, evaluate: bool) -> Design:
+    """Steps 5-6: ``task.evaluate`` (when asked and the design succeeded) and :func:`assemble`.
+
+    ``designed`` may come from another problem file of the same :func:`design_digest`.
+    """
+    solution = designed.solution
+    evaluation, artifacts = {}, {}
+    if evaluate and solution.success:
+        evaluation, artifacts = task.evaluate(setup, solution.values)
+    artifacts.setdefault("setup", setup)
+    return assemble(task, problem, method=method, solver=solver, solution=solution,
+                    seconds=designed.seconds, certificate=designed.certificate,
+                    evaluation=evaluation, artifacts=artifacts)
+
+
 def run(task: ModuleType, problem, *, method: str, solver: str, solver_options: dict | None,
         evaluate: bool, options: Mapping[str, Any],
         clock: Callable[[], float] = time.perf_counter) -> Design:
@@ -208,20 +266,61 @@ def run(task: ModuleType, problem, *, method: str, solver: str, solver_options: 
     """
     check_method(task, method)
     st = task.setup(problem.spec, **check_options(task, options))
-    t0 = clock()
-    solution = task.design(st, method=method, solver=solver, solver_options=solver_options)
-    seconds = clock() - t0
-    if not isinstance(solution, Solution):  # a developer error, not a user one
-        raise TypeError(f"{task.TASK}.design must return a Solution, got "
-                        f"{type(solution).__name__}")
-    cert = task.certificate(st, solution.values)
-    evaluation, artifacts = {}, {}
-    if evaluate and solution.success:
-        evaluation, artifacts = task.evaluate(st, solution.values)
-    artifacts.setdefault("setup", st)
-    return assemble(task, problem, method=method, solver=solver, solution=solution,
-                    seconds=seconds, certificate=cert, evaluation=evaluation,
-                    artifacts=artifacts)
+    designed = design_step(task, st, method=method, solver=solver,
+                           solver_options=solver_options, clock=clock)
+    return finish_step(task, problem, st, designed, method=method, solver=solver,
+                       evaluate=evaluate)
+
+
+def _without(raw: Mapping, dotted: str) -> dict:
+    """``raw`` (a nested table) without the section or key ``dotted`` (``"a"``, ``"a.b"``)."""
+    head, _, rest = dotted.partition(".")
+    out = dict(raw)
+    if head in out:
+        if rest and isinstance(out[head], Mapping):
+            out[head] = _without(out[head], rest)
+        elif not rest:
+            del out[head]
+    return out
+
+
+def design_digest(task: ModuleType, raw: Mapping, *, method: str, solver: str | None,
+                  solver_options: dict | None = None, options: Mapping[str, Any] = ()
+                  ) -> str | None:
+    """The content key of what ``setup``, ``design`` and ``certificate`` read, or ``None``.
+
+    The rule: the raw problem table without :data:`METADATA_KEYS` and without the task's
+    ``EVALUATION_KEYS``, with the method, solver, solver options, task options and the synth
+    version, hashed (SHA-256 of canonical JSON).  Two problem files with the same digest get
+    the same design and certificate, so a batch designs once and shares
+    (``"shared_design"`` in the JSON of the others).  ``None`` -- never shared -- when the
+    task declares no ``EVALUATION_KEYS``.
+
+    Examples
+    --------
+    >>> from types import SimpleNamespace as NS
+    >>> t = NS(TASK="t", EVALUATION_KEYS=("evaluation.scan_hz",))
+    >>> a = {"task": "t", "name": "a", "p": {"k": 1}, "evaluation": {"scan_hz": [1.0]}}
+    >>> b = {"task": "t", "name": "b", "p": {"k": 1}, "evaluation": {"scan_hz": [2.0]}}
+    >>> design_digest(t, a, method="cvxpy", solver="X") == design_digest(t, b, method="cvxpy",
+    ...                                                                  solver="X")
+    True
+    >>> design_digest(NS(TASK="t"), a, method="cvxpy", solver="X") is None
+    True
+    """
+    from .._version import __version__
+
+    keys = tuple(getattr(task, "EVALUATION_KEYS", ()) or ())
+    if not keys:
+        return None
+    table = {k: v for k, v in raw.items() if k not in METADATA_KEYS}
+    for k in keys:
+        table = _without(table, k)
+    key = {"task": task.TASK, "table": table, "method": method, "solver": solver,
+           "solver_options": solver_options or {}, "options": dict(options),
+           "synth_version": __version__}
+    text = json.dumps(key, sort_keys=True, separators=(",", ":"), default=repr)
+    return hashlib.sha256(text.encode()).hexdigest()
 
 
 def recertify(task: ModuleType, problem, values: dict, *, options: Mapping[str, Any] = ()

@@ -61,7 +61,11 @@ OPTIONS = {
     "scans": "evaluate only these scan frequencies (list of Hz below Nyquist)",
 }
 
-__all__ = ["TASK", "METHODS", "OPTIONS", "VFDSpec", "VFDFilterSpec", "parse_spec", "setup",
+#: Read by ``evaluate`` only (the task contract): a batch shares one design and certificate
+#: among problem files that differ only here, e.g. a scan-rate sweep.
+EVALUATION_KEYS = ("evaluation",)
+
+__all__ = ["TASK", "METHODS", "OPTIONS", "EVALUATION_KEYS", "VFDSpec", "VFDFilterSpec", "parse_spec", "setup",
            "design", "certificate", "evaluate", "plot", "export_tables", "filter_spec_with"]
 
 #: The options that override ``[filter]`` keys.
