@@ -133,8 +133,13 @@ def scan_sweep(task_file: str, scans_hz, *, one_file: bool = False) -> list[dict
 
 
 def run_batch(tables, *, workers: int, evaluate: bool, stem: str, method: str = "cvxpy",
-              timeout_s: float = 3000.0) -> dict:
-    """Write ``tables``, run ``synth batch`` on them once; total and per-item seconds."""
+              blas_threads: int | None = None, timeout_s: float = 3000.0) -> dict:
+    """Write ``tables``, run ``synth batch`` on them once; total and per-item seconds.
+
+    ``blas_threads`` is passed as ``--blas-threads`` (None: the command's default, one BLAS
+    thread per worker; 0: the environment's setting, i.e. the libraries' own choice unless
+    ``python -m benchmarks --blas-threads`` set one).
+    """
     with tempfile.TemporaryDirectory(prefix=f"bench-{stem}-") as tmp:
         src, out = Path(tmp) / "problems", Path(tmp) / "designs"
         paths = write_sweep(tables, src, stem)
@@ -142,6 +147,8 @@ def run_batch(tables, *, workers: int, evaluate: bool, stem: str, method: str = 
                "--workers", str(workers), "--force", "--quiet", "--method", method]
         if not evaluate:
             cmd.append("--no-evaluate")
+        if blas_threads is not None:
+            cmd += ["--blas-threads", str(blas_threads)]
         before = resource.getrusage(resource.RUSAGE_CHILDREN)
         t0 = time.perf_counter()
         proc = subprocess.run(cmd, capture_output=True, text=True, timeout=timeout_s,
@@ -158,6 +165,8 @@ def run_batch(tables, *, workers: int, evaluate: bool, stem: str, method: str = 
                 seconds.append(d["solve_seconds"])
     n = len(paths)
     return {"kind": "batch", "items": n, "workers": workers, "method": method,
+            "blas_threads": "1 per worker (default)" if blas_threads is None else
+            ("environment" if blas_threads == 0 else f"{blas_threads} per worker"),
             "evaluate": evaluate, "total_s": total, "per_item_s": total / n,
             "stored": len(stored), "optimal_and_certified": int(ok),
             "design_seconds_sum": float(np.sum(seconds)) if seconds else None,

@@ -16,9 +16,14 @@ __all__ = ["BATCH_ITEMS", "CASES", "Case", "VFD_SCANS", "select"]
 #: Items of the perturbed-plant batches (full, quick).
 BATCH_ITEMS = (100, 1)
 #: Scan frequencies of the fractional-RC sweep (full, quick), and their range (Hz): seed 000
-#: Table II spans 100 - 1587.3 Hz.
+#: Table II spans 100 - 1587.3 Hz, i.e. periods N = fs/f of 500 down to 31.5 samples.
 VFD_SCANS = (1000, 2)
 VFD_SCAN_RANGE_HZ = (100.0, 1587.3)
+#: The sweep's periods N = fs/f are geometric in samples and written to this resolution
+#: (Table II's own N column has 32.5 and 31.5): the exact steady state needs a sample period
+#: p (fs/f = p/q), at most 100 N = 50000 samples here; 898 of 1000 geometric float rates
+#: have none below 2**22 samples.
+VFD_PERIOD_RESOLUTION = 0.01
 #: Environment variables through which ``python -m benchmarks`` passes smaller sizes to the
 #: child processes.
 ENV_BATCH_ITEMS, ENV_VFD_SCANS = "SYNTH_BENCH_BATCH_ITEMS", "SYNTH_BENCH_VFD_SCANS"
@@ -108,24 +113,49 @@ def _count(env: str, sizes, quick: bool) -> int:
     return int(os.environ.get(env, sizes[0]))
 
 
-def _scans(workers: int, one_file: bool = False, quick: bool = False) -> dict:
+def scan_rates(n: int) -> list[float]:
+    """``n`` scan rates ``fs/N`` of seed 000 (fs = 50 kHz): ``N`` geometric from 500 to
+    31.5 samples, rounded to :data:`VFD_PERIOD_RESOLUTION`.
+
+    Examples
+    --------
+    >>> scan_rates(2)
+    [100.0, 1587.3015873015872]
+    """
     import numpy as np
 
+    fs = 50e3
+    lo, hi = VFD_SCAN_RANGE_HZ
+    steps = round(1 / VFD_PERIOD_RESOLUTION)  # N = k / steps
+    ks = np.round(np.geomspace(fs / lo, fs / hi, n) * steps)
+    return [fs * steps / float(k) for k in ks]
+
+
+def _scans(workers: int, one_file: bool = False, simulate: bool | None = None,
+           blas_threads: int | None = None, quick: bool = False) -> dict:
     from .batch import run_batch, scan_sweep
 
     n = _count(ENV_VFD_SCANS, VFD_SCANS, quick)
-    scans = np.geomspace(*VFD_SCAN_RANGE_HZ, n)
+    scans = scan_rates(n)
     tables = scan_sweep("fractional_rc.toml", scans, one_file=one_file)
-    out = run_batch(tables, workers=workers, evaluate=True, stem="fractional_rc")
+    if simulate is not None:
+        for t in tables:
+            t["evaluation"]["simulate"] = simulate
+    out = run_batch(tables, workers=workers, evaluate=True, stem="fractional_rc",
+                    blas_threads=blas_threads)
     lo, hi = VFD_SCAN_RANGE_HZ
+    sim = ("time simulation of every scan" if simulate or simulate is None
+           else "exact steady state only, simulate = false")
+    out["sweep"] = (f"{n} scan frequencies fs/N ({lo:g}-{hi:g} Hz, N geometric to "
+                    f"{VFD_PERIOD_RESOLUTION:g} sample), {sim}")
     if one_file:
-        out["sweep"] = (f"one problem file holding {n} scan frequencies ({lo:g}-{hi:g} Hz, "
-                        "geometric): design once, certify, evaluate each")
+        out["sweep"] = "one problem file holding " + out["sweep"] + (
+            ": design once, certify, evaluate each")
         out["scans"] = n
         out["per_scan_s"] = out["total_s"] / n
     else:
-        out["sweep"] = (f"{n} problem files differing only in the scan frequency ({lo:g}-{hi:g} "
-                        "Hz, geometric), evaluated")
+        out["sweep"] = (f"{n} problem files differing only in the scan frequency: "
+                        + out["sweep"])
     target = VFD_SCANS[0]
     out["total_for_target_s"] = out["total_s"] * target / n
     if n != target:

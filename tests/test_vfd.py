@@ -187,7 +187,9 @@ def test_prediction_is_periodic_steady_state(sweep, problem):
     ss = periodic_steady_state(st.plugin_loop(filt).sensitivity, r, fs_hz=50e3, scan_hz=1100.0,
                                range_=2.5)
     got = _by_hz(sweep)[1100.0]["schemes"]["FDFRC"]["e_rms_pct_predicted"]
-    assert got == ss.e_rms_pct
+    # the sweep evaluates the same steady state vectorised (the baseline in its eigenbasis,
+    # the rms by Parseval): equal to rounding
+    assert got == pytest.approx(ss.e_rms_pct, rel=1e-12)
     # the exact value (the truncated series of the former prediction gave 0.274419)
     assert got == pytest.approx(0.274422, abs=1e-6)
 

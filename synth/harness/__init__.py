@@ -16,8 +16,10 @@ from .hysteresis import ColemanHodgdon
 from .metrics import (
     SteadyState,
     TrackingErrors,
+    periodic_rms,
     periodic_spectrum,
     periodic_steady_state,
+    periodic_steady_states,
     predicted_steady_state_error,
     predicted_steady_state_rms,
     sample_period,
@@ -76,5 +78,7 @@ __all__ = [
     "small_gain",
     "SteadyState",
     "periodic_steady_state",
+    "periodic_rms",
+    "periodic_steady_states",
     "sample_period",
 ]

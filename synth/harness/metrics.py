@@ -50,6 +50,8 @@ __all__ = [
     "predicted_steady_state_error",
     "predicted_steady_state_rms",
     "periodic_steady_state",
+    "periodic_steady_states",
+    "periodic_rms",
     "sample_period",
     "steady_state_window",
     "tracking_errors",
@@ -237,7 +239,8 @@ def predicted_steady_state_error(sensitivity: Callable | np.ndarray, r_period) -
     Parameters
     ----------
     sensitivity : callable or array_like
-        ``S(omega)``, or its values at ``omega_k = 2 pi k / N``, ``k = 0..N//2``.
+        ``S(omega)``, or its values at ``omega_k = 2 pi k / N``, ``k = 0..N//2``; a 2-D
+        array ``(m, N//2 + 1)`` gives ``m`` errors at once (one FFT of the reference).
     r_period : array_like
         One period of the reference.
 
@@ -249,10 +252,12 @@ def predicted_steady_state_error(sensitivity: Callable | np.ndarray, r_period) -
     [0.5, 0.5, 0.5, 0.5]
     """
     x = np.asarray(r_period, dtype=float)
-    omega, _ = periodic_spectrum(x)
+    if x.ndim != 1 or x.size < 2:
+        raise ValueError(f"r_period: expected one period of >= 2 samples, got shape {x.shape}")
+    omega = 2.0 * np.pi * np.arange(x.size // 2 + 1) / x.size  # periodic_spectrum's bins
     s = np.asarray(sensitivity(omega)) if callable(sensitivity) else \
         np.atleast_1d(np.asarray(sensitivity))
-    if s.shape != omega.shape:
+    if s.shape[-1:] != omega.shape or s.ndim > 2:
         raise ValueError(f"sensitivity: expected {omega.size} values (k = 0..N//2), got "
                          f"{s.shape}")
     return np.fft.irfft(np.fft.rfft(x) * s, x.size)
@@ -431,6 +436,28 @@ def periodic_steady_state(sensitivity: Callable | np.ndarray, reference, *, fs_h
     >>> ss.samples, ss.periods, round(ss.e_max_pct, 9)
     (500, 11, 25.0)
     """
+    return periodic_steady_states(sensitivity, reference, fs_hz=fs_hz, scan_hz=scan_hz,
+                                  range_=range_, max_samples=max_samples)[0]
+
+
+def periodic_steady_states(sensitivities, reference, *, fs_hz, scan_hz,
+                           range_: float | None = None,
+                           max_samples: int = MAX_PERIOD_SAMPLES) -> list[SteadyState]:
+    """:func:`periodic_steady_state` of several loops tracking the same reference.
+
+    ``sensitivities`` is a callable ``S(omega)`` (one loop) or an array of shape
+    ``(p//2 + 1,)`` or ``(m, p//2 + 1)`` (``m`` loops on the same DFT bins, e.g. the
+    schemes of one scan rate): one FFT of the reference, one batched inverse FFT.
+
+    Examples
+    --------
+    >>> from synth.harness.signals import triangle
+    >>> r = triangle(2.5, 1100.0, 50e3, n_periods=11)
+    >>> s = np.array([0.5, 0.25])[:, None] * np.ones(251)
+    >>> [round(x.e_max_pct, 9) for x in periodic_steady_states(s, r, fs_hz=50e3,
+    ...                                                          scan_hz=1100.0)]
+    [25.0, 12.5]
+    """
     p, q = sample_period(fs_hz, scan_hz, max_samples=max_samples)
     r = np.asarray(reference, dtype=float)
     if r.shape != (p,):
@@ -438,10 +465,61 @@ def periodic_steady_state(sensitivity: Callable | np.ndarray, reference, *, fs_h
                          f"(fs/f = {p}/{q}), got shape {r.shape}")
     if not np.all(np.isfinite(r)):
         raise ValueError("reference: expected finite values")
-    e = predicted_steady_state_error(sensitivity, r)
+    e = np.atleast_2d(predicted_steady_state_error(sensitivities, r))
     rng = float(np.max(r) - np.min(r)) if range_ is None else float(range_)
     if not (np.isfinite(rng) and rng > 0):
         raise ValueError(f"range_: expected a positive reference range, got {rng}")
-    e_max = float(np.max(np.abs(e)))
-    e_rms = float(np.sqrt(np.mean(e ** 2)))
-    return SteadyState(e, e_max, e_rms, 100.0 * e_max / rng, 100.0 * e_rms / rng, rng, p, q)
+    out = []
+    for row in e:
+        e_max = float(np.max(np.abs(row)))
+        e_rms = float(np.sqrt(np.mean(row ** 2)))
+        out.append(SteadyState(row, e_max, e_rms, 100.0 * e_max / rng, 100.0 * e_rms / rng,
+                               rng, p, q))
+    return out
+
+
+def periodic_rms(sensitivities, reference, *, fs_hz, scan_hz, range_: float | None = None,
+                 max_samples: int = MAX_PERIOD_SAMPLES) -> tuple[np.ndarray, np.ndarray]:
+    """``e_rms`` and ``e_rms_pct`` of :func:`periodic_steady_states` without the error signal.
+
+    By Parseval over the sample period, ``mean e^2 = sum_k |R_k S_k|^2 / p^2`` (every bin
+    ``k = 0 .. p-1``, the one-sided bins counted twice but DC and Nyquist): exact like the
+    time-domain error, one FFT of the reference and no inverse FFT, for sweeps that need the
+    rms only.
+
+    Returns
+    -------
+    e_rms, e_rms_pct : ndarray
+        One value per row of ``sensitivities`` (shape ``(m,)``; ``(1,)`` for one loop).
+
+    Examples
+    --------
+    >>> from synth.harness.signals import triangle
+    >>> r = triangle(2.5, 1100.0, 50e3, n_periods=11)
+    >>> s = np.array([0.5, 0.25])[:, None] * np.exp(1j * np.arange(251))
+    >>> a = periodic_rms(s, r, fs_hz=50e3, scan_hz=1100.0)[1]
+    >>> b = [x.e_rms_pct for x in periodic_steady_states(s, r, fs_hz=50e3, scan_hz=1100.0)]
+    >>> bool(np.allclose(a, b, rtol=1e-12))
+    True
+    """
+    p, q = sample_period(fs_hz, scan_hz, max_samples=max_samples)
+    r = np.asarray(reference, dtype=float)
+    if r.shape != (p,):
+        raise ValueError(f"reference: expected one sample period of p = {p} samples "
+                         f"(fs/f = {p}/{q}), got shape {r.shape}")
+    if not np.all(np.isfinite(r)):
+        raise ValueError("reference: expected finite values")
+    s = np.atleast_2d(np.asarray(sensitivities))
+    if s.shape[-1] != p // 2 + 1 or s.ndim != 2:
+        raise ValueError(f"sensitivities: expected {p // 2 + 1} values (k = 0..p//2) per "
+                         f"row, got {s.shape}")
+    w = np.full(p // 2 + 1, 2.0)
+    w[0] = 1.0
+    if p % 2 == 0:
+        w[-1] = 1.0  # the Nyquist bin is its own conjugate
+    power = w * np.abs(np.fft.rfft(r)) ** 2
+    e_rms = np.sqrt((np.abs(s) ** 2 @ power) / p ** 2)
+    rng = float(np.max(r) - np.min(r)) if range_ is None else float(range_)
+    if not (np.isfinite(rng) and rng > 0):
+        raise ValueError(f"range_: expected a positive reference range, got {rng}")
+    return e_rms, 100.0 * e_rms / rng

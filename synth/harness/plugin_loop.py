@@ -196,17 +196,56 @@ class PluginLoop:
             return np.zeros(omega.shape, dtype=complex)
         return chain_response(self.rc, omega)
 
-    def baseline_responses(self, omega) -> dict[str, np.ndarray]:
+    def baseline_responses(self, omega, *, modal: bool = False) -> dict[str, np.ndarray]:
         """Responses of the stable baseline loop (no RC) from ``[r_c, d_u]`` to ``[y, u_t]``.
 
         ``d_u`` is a signal added at the plant input.  Keys: ``"T0"`` (``y/r_c``),
         ``"U0"`` (``u_t/r_c``), ``"Pd"`` (``y/d_u``), ``"Su"`` (``u_t/d_u``) and
         ``"S0" = 1 - T0``.  Computed from the closed-loop state space, so an
         integrator in the controller gives no singularity at ``omega = 0``.
+
+        ``modal=True`` evaluates the state space in its eigenbasis (computed once per loop):
+        ``C V (zI - Lambda)^-1 V^-1 B + D``, O(n) per frequency instead of a solve, for
+        grids of 10^5 points and more (an exact steady state's DFT bins).  It agrees with the
+        solve to ``~cond(V) eps`` in absolute terms, and falls back to the solve when the
+        eigenvectors are ill-conditioned (``cond(V) > 1e8``).
+
+        Examples
+        --------
+        >>> from synth.harness import pi_state_space
+        >>> loop = PluginLoop(([0.5], [1.0, -0.5]), pi_state_space(0.1, 6000.0, 50e3))
+        >>> w = np.linspace(0, np.pi, 7)
+        >>> a, b = loop.baseline_responses(w), loop.baseline_responses(w, modal=True)
+        >>> bool(max(np.max(abs(a[k] - b[k])) for k in a) < 1e-12)
+        True
         """
-        h = self.baseline_state_space().frequency_response(omega)
+        omega = np.atleast_1d(np.asarray(omega, dtype=float))
+        modes = self._modes() if modal else None
+        if modes is None:
+            h = self.baseline_state_space().frequency_response(omega)
+        else:
+            lam, cl, br, d = modes
+            z = np.exp(1j * omega)
+            h = np.empty((omega.size, *d.shape), dtype=complex)
+            h[:] = d
+            for i in range(lam.size):  # n elementwise passes: no BLAS threads for 4 columns
+                ri = 1.0 / (z - lam[i])
+                for (a, b), res in np.ndenumerate(np.outer(cl[i], br[i])):
+                    h[:, a, b] += res * ri
         t0 = h[:, 0, 0]
         return {"T0": t0, "U0": h[:, 1, 0], "Pd": h[:, 0, 1], "Su": h[:, 1, 1], "S0": 1.0 - t0}
+
+    def _modes(self):
+        """``(lambda, (C V)^T, V^-1 B, D)`` of the baseline state space, or None (defective)."""
+        if not hasattr(self, "_modes_cache"):
+            ss = self.baseline_state_space()
+            out = None
+            if ss.A.size:
+                lam, v = np.linalg.eig(ss.A)
+                if np.linalg.cond(v) < 1e8:
+                    out = (lam, (ss.C @ v).T, np.linalg.solve(v, ss.B), ss.D)
+            self._modes_cache = out
+        return self._modes_cache
 
     def _rc_inverse(self, omega) -> np.ndarray:
         """``1/L`` stage by stage (a loop stage inverts without a division)."""
@@ -216,7 +255,7 @@ class PluginLoop:
                 inv = inv * st.inverse_response(omega)
         return inv
 
-    def sensitivity(self, omega) -> np.ndarray:
+    def sensitivity(self, omega, *, baseline: dict | None = None) -> np.ndarray:
         """``S = e/r`` including the RC path (see the class Notes).
 
         Evaluated as ``S = S0 - Y_w (E S0 + M U0) / (1/L + E Y_w - M U_w)`` with
@@ -224,9 +263,15 @@ class PluginLoop:
         (T0, U0)`` for reference injection and ``(Pd, Su)`` for plant-input
         injection: algebraically the formula of the Notes, but finite where the
         controller or the internal model has a pole on the unit circle.
+
+        ``baseline``: :meth:`baseline_responses` on the same ``omega``, computed once for
+        several RC schemes of the same baseline loop (they do not depend on the RC path).
         """
         omega = np.atleast_1d(np.asarray(omega, dtype=float))
-        b = self.baseline_responses(omega)
+        b = self.baseline_responses(omega) if baseline is None else baseline
+        if b["S0"].shape != omega.shape:
+            raise ValueError(f"baseline: expected responses on the {omega.size} points of "
+                             f"omega, got {b['S0'].shape}")
         if not self.has_rc:
             return b["S0"]
         yw, uw = (b["T0"], b["U0"]) if self.inject == "reference" else (b["Pd"], b["Su"])

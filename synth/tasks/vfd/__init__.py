@@ -65,8 +65,9 @@ OPTIONS = {
 #: among problem files that differ only here, e.g. a scan-rate sweep.
 EVALUATION_KEYS = ("evaluation",)
 
-__all__ = ["TASK", "METHODS", "OPTIONS", "EVALUATION_KEYS", "VFDSpec", "VFDFilterSpec", "parse_spec", "setup",
-           "design", "certificate", "evaluate", "plot", "export_tables", "filter_spec_with"]
+__all__ = ["TASK", "METHODS", "OPTIONS", "EVALUATION_KEYS", "VFDSpec", "VFDFilterSpec",
+           "parse_spec", "setup", "design", "certificate", "evaluate", "plot", "export_tables",
+           "filter_spec_with"]
 
 #: The options that override ``[filter]`` keys.
 _FILTER_OPTIONS = ("max_gain", "small_gain_margin", "objective")

@@ -7,13 +7,22 @@ over its whole sample period (``p`` samples holding ``q`` scan periods, ``fs/f =
 ``p`` DFT bins -- every alias of the sampled triangle included, nothing truncated.  The
 simulated errors are :func:`~synth.harness.metrics.tracking_errors` of the ring-buffer
 simulation over the last ``steady_periods`` periods.
+
+Per scan, what does not depend on the scheme is computed once: the bins, the baseline loop's
+responses on them (in its eigenbasis, :meth:`~synth.harness.PluginLoop.baseline_responses`),
+the reference and its FFT; the schemes' sensitivities on all bins are one array, and their
+steady-state rms is Parseval's sum over the sample period
+(:func:`~synth.harness.metrics.periodic_rms`: the exact steady state of
+:func:`~synth.harness.metrics.periodic_steady_state` without its inverse FFT, the error
+signal not being reported).  Nothing here depends on the design but ``G``, so one design
+serves a whole sweep.
 """
 
 from __future__ import annotations
 
 import numpy as np
 
-from ...harness.metrics import periodic_steady_state, sample_period, tracking_errors
+from ...harness.metrics import periodic_rms, sample_period, tracking_errors
 from ...harness.signals import triangle
 from ...harness.simulate import simulate
 from .schemes import FRACTIONAL_SCHEMES, LoopSetup, scheme_filter
@@ -40,19 +49,24 @@ def evaluate_scan(st: LoopSetup, G, scan_hz: float, ev: dict, *, simulate_time: 
     n_period = st.fs_hz / scan_hz
     w0 = 2 * np.pi / n_period
     rng = ev["range_um"]
-    _, q = sample_period(st.fs_hz, scan_hz)
+    p, q = sample_period(st.fs_hz, scan_hz)
     r_period = triangle(rng, scan_hz, st.fs_hz, q)  # one sample period: p samples
+    # the p//2 + 1 DFT bins and the fundamental: the baseline responses once for all schemes
+    omega = np.append(2.0 * np.pi * np.arange(p // 2 + 1) / p, w0)
+    base = st.baseline.baseline_responses(omega, modal=True)
+    filts = {name: None if name == "PI" else scheme_filter(
+        name, n_period, q_taps=spec.q_taps, G=G, n1_vfd=spec.filter.n1,
+        lagrange_order=spec.lagrange_order) for name in schemes}
+    loops = {name: st.plugin_loop(f) for name, f in filts.items()}
+    sens = np.stack([loops[name].sensitivity(omega, baseline=base) for name in schemes])
+    preds = periodic_rms(sens[:, :-1], r_period, fs_hz=st.fs_hz, scan_hz=scan_hz,
+                         range_=rng)[1]
     out = {"scan_hz": scan_hz, "N": n_period, "schemes": {}}
     r = triangle(rng, scan_hz, st.fs_hz, ev["periods"]) if simulate_time else None
-    for name in schemes:
-        filt = None if name == "PI" else scheme_filter(
-            name, n_period, q_taps=spec.q_taps, G=G, n1_vfd=spec.filter.n1,
-            lagrange_order=spec.lagrange_order)
-        loop = st.plugin_loop(filt)
-        s1 = abs(loop.sensitivity(np.array([w0]))[0])
-        pred = periodic_steady_state(loop.sensitivity, r_period, fs_hz=st.fs_hz,
-                                     scan_hz=scan_hz, range_=rng).e_rms_pct
-        row = {"sensitivity_db": 20 * np.log10(s1), "e_rms_pct_predicted": pred,
+    for name, s_all, pred in zip(schemes, sens, preds, strict=True):
+        filt, loop = filts[name], loops[name]
+        row = {"sensitivity_db": 20 * np.log10(abs(s_all[-1])),
+               "e_rms_pct_predicted": float(pred),
                "small_gain_max": None, "delay": None, "d": None}
         if filt is not None:
             row["small_gain_max"] = float(np.max(st.small_gain(filt, omega_check)))
@@ -63,7 +77,7 @@ def evaluate_scan(st: LoopSetup, G, scan_hz: float, ev: dict, *, simulate_time: 
                                 n_periods=ev["steady_periods"], range_=rng)
             row["e_rms_pct"], row["e_max_pct"] = m.e_rms_pct, m.e_max_pct
         else:
-            row["e_rms_pct"], row["e_max_pct"] = pred, None
+            row["e_rms_pct"], row["e_max_pct"] = float(pred), None
         out["schemes"][name] = row
     return out
 
