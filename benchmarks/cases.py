@@ -102,7 +102,37 @@ def _perturbed(task_file: str, workers: int, edit=None, quick: bool = False) -> 
                     "(--no-evaluate)")
     if edit is _crc_core:
         out["sweep"] += "; rich_R = false, no q_cutoff sweep (the beyond-seed extras)"
+    _scale(out, n, BATCH_ITEMS[0])
     return out
+
+
+def _blas(task_file: str, workers: int, edit=None, quick: bool = False) -> dict:
+    """The same perturbed-plant batch twice, back to back: one BLAS thread per worker (the
+    default) and the environment's setting (``--blas-threads 0``: OpenBLAS's own choice,
+    one thread per core, unless ``python -m benchmarks --blas-threads`` set one)."""
+    from .batch import perturbed_plants, run_batch
+
+    n = _count(ENV_BATCH_ITEMS, BATCH_ITEMS, quick)
+    tables = perturbed_plants(task_file, n, edit=edit)
+    stem = task_file.split(".")[0]
+    pinned = run_batch(tables, workers=workers, evaluate=False, stem=stem)
+    free = run_batch(tables, workers=workers, evaluate=False, stem=stem, blas_threads=0)
+    return {"kind": "batch_blas", "items": n, "workers": workers, "pinned": pinned,
+            "environment": free, "blas_environment": os.environ.get("OPENBLAS_NUM_THREADS"),
+            "ratio_environment_over_pinned": free["total_s"] / pinned["total_s"],
+            "cpu_ratio_environment_over_pinned": (free["cpu_s"] / pinned["cpu_s"]
+                                                  if pinned["cpu_s"] else None),
+            "sweep": f"{n} perturbed plants, --no-evaluate, with and without one BLAS thread "
+                     "per worker"}
+
+
+def _scale(out: dict, n: int, target: int) -> None:
+    """``total_for_target_s``: the total scaled to the target's item count (linear, an upper
+    bound: the one-off start-up is scaled too), marked when extrapolated."""
+    out["total_for_target_s"] = out["total_s"] * target / n
+    out["target_items"] = target
+    if n != target:
+        out["extrapolated_from"] = n
 
 
 def _count(env: str, sizes, quick: bool) -> int:
@@ -156,11 +186,7 @@ def _scans(workers: int, one_file: bool = False, simulate: bool | None = None,
     else:
         out["sweep"] = (f"{n} problem files differing only in the scan frequency: "
                         + out["sweep"])
-    target = VFD_SCANS[0]
-    out["total_for_target_s"] = out["total_s"] * target / n
-    if n != target:
-        # linear in the items: the batch's one-off start-up is scaled too (an upper bound)
-        out["extrapolated_from"] = n
+    _scale(out, n, VFD_SCANS[0])
     return out
 
 
@@ -197,11 +223,19 @@ def _build() -> dict[str, Case]:
             for w in (1, 2):
                 cases.append(Case(f"batch_{task}_w{w}", "batch", task,
                                   partial(_perturbed, file, w, edit), 3600))
+            cases.append(Case(f"batch_{task}_w2_blas", "batch", task,
+                              partial(_blas, file, 2, edit), 3600,
+                              "the w2 batch with one BLAS thread per worker and without"))
     if "vfd" in tasks:
         for w in (1, 2):
             cases.append(Case(f"batch_vfd_scans_w{w}", "batch", "vfd", partial(_scans, w),
                               3600))
-        cases.append(Case("batch_vfd_onefile", "batch", "vfd", partial(_scans, 1, True), 1800))
+        cases.append(Case("batch_vfd_onefile", "batch", "vfd",
+                          partial(_scans, 1, True, False), 1800,
+                          "one file of all scans, the exact steady state (simulate = false)"))
+        cases.append(Case("batch_vfd_onefile_sim", "batch", "vfd",
+                          partial(_scans, 1, True, True), 1800,
+                          "one file of all scans, each also simulated in time"))
     return {c.name: c for c in cases}
 
 

@@ -134,10 +134,21 @@ def format_report(run: dict) -> str:
                 out.append(f"    {n}: {r['scans']} scans in {r['total_s']:.3g} s, "
                            f"{r['per_scan_s']:.3g} s per scan")
             if r.get("extrapolated_from"):
-                out.append(f"    {n}: 1000 items extrapolated linearly: "
-                           f"{r['total_for_target_s']:.3g} s")
+                out.append(f"    {n}: {r.get('target_items', 1000)} items extrapolated "
+                           f"linearly: {r['total_for_target_s']:.3g} s")
             for note in r.get("notes", []):
                 out.append(f"    note: {note}")
+    blas = [(n, r) for n, r in results.items() if r.get("kind") == "batch_blas"]
+    if blas:
+        out += ["", "synth batch with one BLAS thread per worker (default) and with the "
+                    "environment's (--blas-threads 0), back to back"]
+        rows = [(n, r["items"], r["workers"], _f(r["pinned"]["total_s"]),
+                 _f(r["environment"]["total_s"]), _f(r["ratio_environment_over_pinned"]),
+                 _f(r["pinned"].get("cpu_s")), _f(r["environment"].get("cpu_s")),
+                 r.get("blas_environment") or "library default")
+                for n, r in blas]
+        out.append(table(("case", "items", "workers", "1 thread s", "environment s",
+                          "ratio", "cpu s (1)", "cpu s (env)", "environment"), rows))
     out += [f"  {n}: {e}" for n, e in _error_rows(results, "batch_")]
     sims = [(n, r) for n, r in results.items() if r.get("kind") == "simulation"]
     if sims:

@@ -23,14 +23,24 @@ class Target:
 
 
 TARGETS = (
+    # issue 14 (batch redesign at speed); batch figures: one BLAS thread per worker (the
+    # `synth batch` default); the solver ratios: the process's BLAS setting (see README)
+    Target("batch: 1000 fractional-RC scans as 1000 files, 2 workers", "batch_vfd_scans_w2",
+           "total_for_target_s", "<=", 30.0, "s"),
+    Target("batch: 1000 fractional-RC scans in one file, exact steady state",
+           "batch_vfd_onefile", "total_for_target_s", "<=", 10.0, "s"),
+    Target("batch: 1000 fractional-RC scans in one file, time simulation of each",
+           "batch_vfd_onefile_sim", "total_for_target_s", "<=", 60.0, "s"),
+    Target("batch: mrc_lowpass, 100 perturbed plants, 2 workers", "batch_mrc_lowpass_w2",
+           "total_for_target_s", "<=", 20.0, "s"),
+    Target("batch: continuous_rc, 100 perturbed plants, 2 workers", "batch_continuous_rc_w2",
+           "total_for_target_s", "<=", 25.0, "s"),
     Target("vfd: CVXPY warm / closed form", "solver_vfd", "ratio_warm", "<=", 3.0, "x"),
     Target("vfd: CVXPY cold / closed form", "solver_vfd", "ratio_cold", "<=", 20.0, "x"),
     Target("fir_inverse: CVXPY (cold) / closed form", "solver_fir_inverse", "ratio_cold", "<=",
            10.0, "x"),
     Target("fir_inverse: closed form", "solver_fir_inverse", "closed_form.min_s", "<=", 2.0,
            "s"),
-    Target("batch: 1000 fractional-RC scans, 2 workers", "batch_vfd_scans_w2",
-           "total_for_target_s", "<=", 10.0, "s"),
     Target("simulation LTI, seed 001 loop", "sim_seed001_lti", "samples_per_s", ">=", 5e6,
            "samples/s"),
     Target("simulation LTI, seed 000 loop", "sim_seed000_lti", "samples_per_s", ">=", 5e6,
