@@ -16,9 +16,14 @@ __all__ = ["BATCH_ITEMS", "CASES", "Case", "VFD_SCANS", "select"]
 #: Items of the perturbed-plant batches (full, quick).
 BATCH_ITEMS = (100, 1)
 #: Scan frequencies of the fractional-RC sweep (full, quick), and their range (Hz): seed 000
-#: Table II spans 100 - 1587.3 Hz.
+#: Table II spans 100 - 1587.3 Hz, i.e. periods N = fs/f of 500 down to 31.5 samples.
 VFD_SCANS = (1000, 2)
 VFD_SCAN_RANGE_HZ = (100.0, 1587.3)
+#: The sweep's periods N = fs/f are geometric in samples and written to this resolution
+#: (Table II's own N column has 32.5 and 31.5): the exact steady state needs a sample period
+#: p (fs/f = p/q), at most 100 N = 50000 samples here; 898 of 1000 geometric float rates
+#: have none below 2**22 samples.
+VFD_PERIOD_RESOLUTION = 0.01
 #: Environment variables through which ``python -m benchmarks`` passes smaller sizes to the
 #: child processes.
 ENV_BATCH_ITEMS, ENV_VFD_SCANS = "SYNTH_BENCH_BATCH_ITEMS", "SYNTH_BENCH_VFD_SCANS"
@@ -97,7 +102,37 @@ def _perturbed(task_file: str, workers: int, edit=None, quick: bool = False) -> 
                     "(--no-evaluate)")
     if edit is _crc_core:
         out["sweep"] += "; rich_R = false, no q_cutoff sweep (the beyond-seed extras)"
+    _scale(out, n, BATCH_ITEMS[0])
     return out
+
+
+def _blas(task_file: str, workers: int, edit=None, quick: bool = False) -> dict:
+    """The same perturbed-plant batch twice, back to back: one BLAS thread per worker (the
+    default) and the environment's setting (``--blas-threads 0``: OpenBLAS's own choice,
+    one thread per core, unless ``python -m benchmarks --blas-threads`` set one)."""
+    from .batch import perturbed_plants, run_batch
+
+    n = _count(ENV_BATCH_ITEMS, BATCH_ITEMS, quick)
+    tables = perturbed_plants(task_file, n, edit=edit)
+    stem = task_file.split(".")[0]
+    pinned = run_batch(tables, workers=workers, evaluate=False, stem=stem)
+    free = run_batch(tables, workers=workers, evaluate=False, stem=stem, blas_threads=0)
+    return {"kind": "batch_blas", "items": n, "workers": workers, "pinned": pinned,
+            "environment": free, "blas_environment": os.environ.get("OPENBLAS_NUM_THREADS"),
+            "ratio_environment_over_pinned": free["total_s"] / pinned["total_s"],
+            "cpu_ratio_environment_over_pinned": (free["cpu_s"] / pinned["cpu_s"]
+                                                  if pinned["cpu_s"] else None),
+            "sweep": f"{n} perturbed plants, --no-evaluate, with and without one BLAS thread "
+                     "per worker"}
+
+
+def _scale(out: dict, n: int, target: int) -> None:
+    """``total_for_target_s``: the total scaled to the target's item count (linear, an upper
+    bound: the one-off start-up is scaled too), marked when extrapolated."""
+    out["total_for_target_s"] = out["total_s"] * target / n
+    out["target_items"] = target
+    if n != target:
+        out["extrapolated_from"] = n
 
 
 def _count(env: str, sizes, quick: bool) -> int:
@@ -108,29 +143,50 @@ def _count(env: str, sizes, quick: bool) -> int:
     return int(os.environ.get(env, sizes[0]))
 
 
-def _scans(workers: int, one_file: bool = False, quick: bool = False) -> dict:
+def scan_rates(n: int) -> list[float]:
+    """``n`` scan rates ``fs/N`` of seed 000 (fs = 50 kHz): ``N`` geometric from 500 to
+    31.5 samples, rounded to :data:`VFD_PERIOD_RESOLUTION`.
+
+    Examples
+    --------
+    >>> scan_rates(2)
+    [100.0, 1587.3015873015872]
+    """
     import numpy as np
 
+    fs = 50e3
+    lo, hi = VFD_SCAN_RANGE_HZ
+    steps = round(1 / VFD_PERIOD_RESOLUTION)  # N = k / steps
+    ks = np.round(np.geomspace(fs / lo, fs / hi, n) * steps)
+    return [fs * steps / float(k) for k in ks]
+
+
+def _scans(workers: int, one_file: bool = False, simulate: bool | None = None,
+           blas_threads: int | None = None, quick: bool = False) -> dict:
     from .batch import run_batch, scan_sweep
 
     n = _count(ENV_VFD_SCANS, VFD_SCANS, quick)
-    scans = np.geomspace(*VFD_SCAN_RANGE_HZ, n)
+    scans = scan_rates(n)
     tables = scan_sweep("fractional_rc.toml", scans, one_file=one_file)
-    out = run_batch(tables, workers=workers, evaluate=True, stem="fractional_rc")
+    if simulate is not None:
+        for t in tables:
+            t["evaluation"]["simulate"] = simulate
+    out = run_batch(tables, workers=workers, evaluate=True, stem="fractional_rc",
+                    blas_threads=blas_threads)
     lo, hi = VFD_SCAN_RANGE_HZ
+    sim = ("time simulation of every scan" if simulate or simulate is None
+           else "exact steady state only, simulate = false")
+    out["sweep"] = (f"{n} scan frequencies fs/N ({lo:g}-{hi:g} Hz, N geometric to "
+                    f"{VFD_PERIOD_RESOLUTION:g} sample), {sim}")
     if one_file:
-        out["sweep"] = (f"one problem file holding {n} scan frequencies ({lo:g}-{hi:g} Hz, "
-                        "geometric): design once, certify, evaluate each")
+        out["sweep"] = "one problem file holding " + out["sweep"] + (
+            ": design once, certify, evaluate each")
         out["scans"] = n
         out["per_scan_s"] = out["total_s"] / n
     else:
-        out["sweep"] = (f"{n} problem files differing only in the scan frequency ({lo:g}-{hi:g} "
-                        "Hz, geometric), evaluated")
-    target = VFD_SCANS[0]
-    out["total_for_target_s"] = out["total_s"] * target / n
-    if n != target:
-        # linear in the items: the batch's one-off start-up is scaled too (an upper bound)
-        out["extrapolated_from"] = n
+        out["sweep"] = (f"{n} problem files differing only in the scan frequency: "
+                        + out["sweep"])
+    _scale(out, n, VFD_SCANS[0])
     return out
 
 
@@ -167,11 +223,19 @@ def _build() -> dict[str, Case]:
             for w in (1, 2):
                 cases.append(Case(f"batch_{task}_w{w}", "batch", task,
                                   partial(_perturbed, file, w, edit), 3600))
+            cases.append(Case(f"batch_{task}_w2_blas", "batch", task,
+                              partial(_blas, file, 2, edit), 3600,
+                              "the w2 batch with one BLAS thread per worker and without"))
     if "vfd" in tasks:
         for w in (1, 2):
             cases.append(Case(f"batch_vfd_scans_w{w}", "batch", "vfd", partial(_scans, w),
                               3600))
-        cases.append(Case("batch_vfd_onefile", "batch", "vfd", partial(_scans, 1, True), 1800))
+        cases.append(Case("batch_vfd_onefile", "batch", "vfd",
+                          partial(_scans, 1, True, False), 1800,
+                          "one file of all scans, the exact steady state (simulate = false)"))
+        cases.append(Case("batch_vfd_onefile_sim", "batch", "vfd",
+                          partial(_scans, 1, True, True), 1800,
+                          "one file of all scans, each also simulated in time"))
     return {c.name: c for c in cases}
 
 

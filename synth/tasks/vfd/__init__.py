@@ -61,9 +61,13 @@ OPTIONS = {
     "scans": "evaluate only these scan frequencies (list of Hz below Nyquist)",
 }
 
-__all__ = ["TASK", "METHODS", "OPTIONS", "VFDSpec", "VFDFilterSpec", "parse_spec", "setup",
-           "design", "certificate", "evaluate", "plot", "export_tables", "filter_spec_with",
-           "rc_chains"]
+#: Read by ``evaluate`` only (the task contract): a batch shares one design and certificate
+#: among problem files that differ only here, e.g. a scan-rate sweep.
+EVALUATION_KEYS = ("evaluation",)
+
+__all__ = ["TASK", "METHODS", "OPTIONS", "EVALUATION_KEYS", "VFDSpec", "VFDFilterSpec",
+           "parse_spec", "setup", "design", "certificate", "evaluate", "plot", "export_tables",
+           "filter_spec_with", "rc_chains"]
 
 #: The options that override ``[filter]`` keys.
 _FILTER_OPTIONS = ("max_gain", "small_gain_margin", "objective")
