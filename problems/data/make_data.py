@@ -30,6 +30,9 @@ response with ``std``), ``stage_tfestimate.mat`` (``f``, ``txy`` as MATLAB's
 ``tfestimate`` names them, v5 format with a fixed header), ``records.npz`` and
 ``records.csv`` (SISO input/output records of seed 000's plant with output noise).
 
+Also ``seed004_measured.npz``, seed 004's 3x3 stand-in as a MIMO measurement
+(:func:`build_seed004`).
+
 Seeds: 000 (problems/fractional_rc.toml, discrete, 50 kHz, mode at 19 kHz), 001
 (problems/mrc_lowpass.toml, discrete, 50 kHz, mode at 20 kHz), 003
 (problems/continuous_rc.toml, continuous, mode at 5.2 kHz).  Discrete grids: 2001 points,
@@ -180,6 +183,46 @@ def build_test_files() -> dict[str, bytes]:
     return files
 
 
+MODE004_HZ = 3000.0
+
+
+def build_seed004() -> dict[str, bytes]:
+    """File name (under problems/data) -> content: seed 004's 3x3 stand-in as measured.
+
+    ``seed004_measured.npz`` (``kind = "frd"``, MIMO): ``f_hz`` (1001 points, 0 to 10 kHz,
+    10 Hz apart), ``H`` (1001, 3, 3) = the stand-in of problems/mimo_fir_inverse.toml plus
+    an unmodelled mode the stand-in lacks (3 kHz: above the 1.5 kHz band of the checks,
+    between the stand-in's modes; zeta = 0.01, shapes ``phi``, ``psi`` below, coupled into
+    every pair: 11 to 28 dB above the stand-in's diagonal at 3 kHz)
+    plus H1-style noise (each component of each element: standard deviation ``s(f) =
+    0.003 sqrt(1 + (f/5 kHz)^2) / sqrt(2 * 20)``), and ``std`` = ``3 s(f)``, the root sum of
+    squares of the nine elements' ``s`` (a bound on the spectral norm of the error at one
+    standard deviation, the convention of MIMO records).  Its own generator (seed
+    ``SEED + 4``): the files of :func:`build` and :func:`build_test_files` do not change.
+    """
+    import io
+
+    from synth.tasks.fir_inverse.spec import _parse_plant
+
+    rng = np.random.default_rng(SEED + 4)
+    raw = read_toml(ROOT / "problems" / "mimo_fir_inverse.toml")
+    plant = _parse_plant(Reader(raw["plant"], "mimo_fir_inverse.toml", "plant"))[0]
+    fs = plant.fs_hz
+    f = np.linspace(0.0, fs / 2, 1001)
+    w = 2 * np.pi * f / fs
+    G = plant.frequency_response(w)
+    phi, psi = np.array([0.8, -0.5, 0.6]), np.array([0.5, 0.4, -0.45])
+    wm = 2 * np.pi * MODE004_HZ
+    mode = ContinuousTF([wm**2], [1.0, 2 * ZETA * wm, wm**2]).discretize(fs)
+    g_mode = mode.frequency_response(w) * np.exp(-1j * w * plant.delay)
+    H = G + 0.2 * g_mode[:, None, None] * np.outer(phi, psi)[None]
+    s = 0.003 * np.sqrt(1 + (f / 5e3) ** 2) / np.sqrt(2 * AVERAGES)
+    H = H + s[:, None, None] * (rng.standard_normal(H.shape) + 1j * rng.standard_normal(H.shape))
+    buf = io.BytesIO()
+    np.savez(buf, f_hz=f, H=H, std=3.0 * s)
+    return {"seed004_measured.npz": buf.getvalue()}
+
+
 def main(argv=None) -> int:
     check = "--check" in (argv if argv is not None else sys.argv[1:])
     status = 0
@@ -192,6 +235,15 @@ def main(argv=None) -> int:
         else:
             target.write_text(text)
             print(f"wrote {target} ({len(text.encode())} bytes)")
+    for fname, data in build_seed004().items():
+        target = HERE / fname
+        if check:
+            if not target.exists() or target.read_bytes() != data:
+                print(f"differs: {target}")
+                status = 1
+        else:
+            target.write_bytes(data)
+            print(f"wrote {target} ({len(data)} bytes)")
     test_dir = ROOT / "tests" / "data" / "measured"
     test_dir.mkdir(parents=True, exist_ok=True)
     for fname, data in build_test_files().items():

@@ -5,7 +5,9 @@
   only, never the stand-in's polynomials (seed 004 is model-less);
 * :func:`design` inverts the estimate, fits the FIR matrix and windows it;
 * :func:`certificate` and :func:`evaluate` judge the stored taps on the *true* stand-in
-  (:mod:`.evaluate`), from the JSON values alone.
+  (:mod:`.evaluate`), from the JSON values alone, and -- where the problem has a
+  measurement (``[plant] kind = "frd"`` / ``"records"``, or ``[plant.measured]``) -- on
+  the measured points (the ``*_measured`` checks, worst over each uncertainty disc).
 """
 
 from __future__ import annotations
@@ -17,12 +19,12 @@ from dataclasses import dataclass
 import numpy as np
 
 from ...errors import ProblemError
-from ...harness.certify import refine_count
+from ...harness.certify import check_from_values, refine_count
 from ...harness.hysteresis import ColemanHodgdon
 from ...measured.identify import Estimate, IllConditionedWarning, inverse
 from ...result import Certificate, Check
 from ..contract import Solution
-from .evaluate import product_metrics, tracking
+from .evaluate import measured_metrics, product_metrics, tracking
 from .experiment import identify
 from .fit import (
     eq9_delay,
@@ -178,6 +180,11 @@ def design(st: FIRSetup, *, method: str, solver: str, solver_options) -> Solutio
     fit, info = fit_filter(f, est, cond_max=spec.identification.cond_max, method=method,
                            solver=solver, solver_options=solver_options)
     taps = None if fit.taps is None else window_taps(fit.taps, f.delay, f.window)
+    ident = {"frequency_samples": int(est.G.shape[0]), "welch_segments": est.segments, **info}
+    if spec.identification.source == "measured":
+        m = spec.measurement
+        ident = {"source": "measured", "file": m.source, **ident, "band_hz": list(m.band_hz),
+                 "largest_gap_hz": m.largest_gap_hz, "discs": m.radius is not None}
     values = {
         "taps": taps,
         "delay": f.delay,
@@ -187,10 +194,9 @@ def design(st: FIRSetup, *, method: str, solver: str, solver_options) -> Solutio
         "tap_energy": f.tap_energy,
         "weight_bands": [list(b) for b in f.weight_bands],
         "fs_hz": spec.fs_hz,
-        "outputs": list(spec.plant.outputs),
-        "inputs": list(spec.plant.inputs),
-        "identification": {"frequency_samples": int(est.G.shape[0]),
-                           "welch_segments": est.segments, **info},
+        "outputs": list(spec.outputs),
+        "inputs": list(spec.inputs),
+        "identification": ident,
     }
     msg = "" if taps is not None else f"the least-squares fit ended with status {fit.status}"
     return Solution(values, fit.status, fit.objective, msg,
@@ -215,6 +221,11 @@ def certificate(st: FIRSetup, values: dict) -> Certificate:
     * ``residual_coupling_db`` -- largest ``20 log10 |(G F)_ij| / |G_ij|`` at the first
       resonance below ``-evaluation.min_reduction_db`` (Sec. V-B: 50-100 dB reduction).
 
+    These three need the stand-in (they are skipped for a measured ``[plant]``).  With a
+    measurement, the same conditions on the measured points: ``small_gain_band_measured``,
+    ``diag_error_db_measured`` and ``residual_coupling_db_measured``
+    (:func:`_measured_checks`), beside them.
+
     Only ``values["taps"]`` and ``values["delay"]`` are read; without taps (a failed
     fit) there is nothing to check.  An FIR filter is BIBO-stable by construction, so no
     stability check is needed.
@@ -222,6 +233,14 @@ def certificate(st: FIRSetup, values: dict) -> Certificate:
     if values.get("taps") is None:
         return Certificate(())
     spec = st.spec
+    checks = () if spec.plant is None else _model_checks(spec, values)
+    if spec.measurement is not None:
+        checks += _measured_checks(spec, values)
+    return Certificate(checks)
+
+
+def _model_checks(spec: FIRSpec, values: dict) -> tuple:
+    """The three checks on the stand-in, on the verification grid."""
     ev = spec.evaluation
     met = _metrics(spec, values["taps"], values["delay"])
     n_grid = met["grid_points"]
@@ -241,7 +260,53 @@ def certificate(st: FIRSetup, values: dict) -> Certificate:
               f"resonance (located on a {n_grid}-point grid; seed 004 Sec. V-B)",
               where={"pair": worst_pair}),
     )
-    return Certificate(checks)
+    return checks
+
+
+def _measured_checks(spec: FIRSpec, values: dict) -> tuple:
+    """The model checks' conditions on the measured points (``*_measured``).
+
+    Evaluated at the measured frequencies inside ``evaluation.band_hz`` only, at the
+    worst plant of each uncertainty disc where radii are given (:func:`measured_metrics`);
+    each check's ``where`` reports the measured band, the largest gap between measured
+    points and the points used.  Nothing is claimed between the measured points.
+    """
+    ev, m = spec.evaluation, spec.measurement
+    met = measured_metrics(m, values["taps"], values["delay"], ev.band_hz, spec.outputs,
+                           spec.inputs)
+    arr = met.pop("_arrays")
+    lo, hi = m.band_hz
+    band = f"[{ev.band_hz[0]:g}, {ev.band_hz[1]:g}] Hz"
+    covered = max(lo, ev.band_hz[0]), min(hi, ev.band_hz[1])
+    disc = (" at the worst plant of each uncertainty disc (radius from the data)"
+            if met["discs"] else " (no radii: the data taken as exact)")
+    claim = (f"; on the {met['points_in_band']} measured points in {band} only "
+             f"(measured {lo:g} to {hi:g} Hz, largest gap {m.largest_gap_hz:g} Hz: nothing "
+             "is claimed between the points")
+    if covered != tuple(ev.band_hz):
+        claim += f", nor in the part of {band} outside {covered[0]:g} to {covered[1]:g} Hz"
+    claim += ")"
+    where = {"band_hz": [lo, hi], "largest_gap_hz": m.largest_gap_hz,
+             "points": met["points_in_band"], "source": m.source}
+
+    def check(name, vals, bound, freqs, description, **extra):
+        c = check_from_values(name, vals, bound=bound, frequency_hz=freqs,
+                              description=description + disc + claim)
+        return dataclasses.replace(c, where={**where, **extra})
+
+    worst_pair = min(met["reduction_db_pairs_worst"], key=met["reduction_db_pairs_worst"].get)
+    return (
+        check("small_gain_band_measured", arr["product_error_worst"], 1.0, arr["frequency_hz"],
+              "s_max(I - G F z^q) on the measured response (bounded by s_max(I - G_hat F "
+              "z^q) + r s_max(F) over the disc)"),
+        check("diag_error_db_measured", arr["diag_error_db_worst"].max(axis=1),
+              ev.diag_tolerance_db, arr["frequency_hz"],
+              "worst |20 log10 |(G F z^q)_ii|| on the measured response (seed 004 Fig. 4)"),
+        check("residual_coupling_db_measured", [-met["cross_coupling_reduction_db_worst"]],
+              -ev.min_reduction_db, [met["first_resonance_hz"]],
+              "largest 20 log10 |(G F)_ij|/|G_ij| over off-diagonal pairs at the first "
+              "resonance of the measured response (seed 004 Sec. V-B)", pair=worst_pair),
+    )
 
 
 def _unwindowed_taps(st: FIRSetup, values: dict, taps: np.ndarray) -> np.ndarray:
@@ -272,12 +337,23 @@ def evaluate(st: FIRSetup, values: dict) -> tuple[dict, dict]:
         grid), ``etfe_median_relative_error``, and with ``evaluation.hysteresis = true``
         ``tracking_hysteresis`` (seed 001's Coleman-Hodgdon operator, 12.5 % loop width,
         on every input; the identification stays linear) and ``hysteresis``.
+        With a measurement, ``measured`` (:func:`~.evaluate.measured_metrics` on the
+        measured points); without a stand-in (a measured ``[plant]``) only ``measured``
+        and ``product_objective_estimate`` (no time simulation: it needs a model).
     artifacts : dict
         ``signals`` (and ``signals_hysteresis``): the last period of every run.
     """
     spec, est = st.spec, st.estimate
     plant, ev = spec.plant, spec.evaluation
     taps, q = np.asarray(values["taps"], dtype=float), int(values["delay"])
+    measured = {}
+    if spec.measurement is not None:
+        measured = {"measured": measured_metrics(spec.measurement, taps, q, ev.band_hz,
+                                                 spec.outputs, spec.inputs)}
+        measured["measured"].pop("_arrays")
+    if plant is None:  # the stage as measured: no stand-in to simulate or compare with
+        return {**measured,
+                "product_objective_estimate": product_objective(est.omega, est.G, taps, q)}, {}
     trk, signals = tracking(plant, taps, q, triangle_hz=ev.triangle_hz, amplitude=ev.amplitude,
                             periods=ev.periods)
     G_true = plant.frequency_response(est.omega)
@@ -288,8 +364,10 @@ def evaluate(st: FIRSetup, values: dict) -> tuple[dict, dict]:
         "product_objective_true": product_objective(est.omega, G_true, taps, q),
         "product_objective_true_unwindowed": product_objective(
             est.omega, G_true, _unwindowed_taps(st, values, taps), q),
-        "etfe_median_relative_error": float(np.median(np.abs(est.G - G_true)
-                                                      / np.abs(G_true))),
+        ("measured_median_relative_error" if spec.identification.source == "measured"
+         else "etfe_median_relative_error"): float(np.median(np.abs(est.G - G_true)
+                                                             / np.abs(G_true))),
+        **measured,
     }
     artifacts = {"signals": signals}
     if ev.hysteresis:

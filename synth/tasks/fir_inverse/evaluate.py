@@ -9,6 +9,8 @@
   (``u = r``) against feedforward (``u = F r``, output compared with ``r`` delayed
   by ``q``): ``e_max`` and ``e_rms`` in % of the range (Table I), and the
   cross-coupling into the other axes (Fig. 6).
+* :func:`measured_metrics` -- the product metrics on a measurement's own points, at the
+  nominal data and at the worst plant of each uncertainty disc.
 """
 
 from __future__ import annotations
@@ -20,7 +22,8 @@ from ...harness.metrics import tracking_errors
 from ...lti import fir_response
 from ...plant import require_model
 
-__all__ = ["first_resonance", "product_metrics", "product_response", "table1", "tracking"]
+__all__ = ["first_resonance", "measured_metrics", "product_metrics", "product_response", "table1",
+           "tracking"]
 
 
 def product_response(plant, taps, q: int, n_grid: int):
@@ -191,3 +194,98 @@ def table1(tracking_result: dict) -> str:
         rows.append(f"{tag.upper():<4}" + "".join(
             f"{a[tag + '_e_max_pct']:>10.2f}{a[tag + '_e_rms_pct']:>10.2f}" for a in axes))
     return "\n".join(rows)
+
+
+def measured_metrics(measurement, taps, q: int, band_hz, outputs, inputs) -> dict:
+    """The product ``T = G F e^{j w q}`` on a measurement's own points, nominal and worst.
+
+    Only the measured frequencies are used (nothing between them, nothing outside the
+    measured band).  With radii (``measurement.radius``, a bound on the spectral norm of
+    the error of ``G_hat`` at each point) every quantity is also given at the worst
+    plant of the discs ``G = G_hat + r Delta``, ``||Delta|| <= 1``:
+
+    * ``T_ij`` is affine in ``G``: ``T_ij = e_i^T G F e_j e^{j w q}``, so it ranges over
+      the disc of centre ``T_hat_ij`` and radius ``r ||F e_j||`` exactly
+      (:func:`synth.measured.uncertainty.worst_affine`); the diagonal error is the worse
+      of ``20 log10(|T_ii| + rho)`` and ``-20 log10(|T_ii| - rho)`` (``inf`` when the disc
+      reaches 0);
+    * the reduction ``|G_ij| / |(G F)_ij|`` at the first resonance: the numerator's least
+      ``|G_hat_ij| - r`` over the denominator's largest ``|(G_hat F)_ij| + r ||F e_j||``
+      (a bound: the two extremes need not come from one ``Delta``);
+    * ``s_max(I - T) <= s_max(I - T_hat) + r s_max(F)`` (triangle inequality; a bound).
+
+    Returns
+    -------
+    dict
+        ``diag_error_db`` (nominal) and ``diag_error_db_worst``, each with its frequency;
+        ``cross_coupling_reduction_db`` / ``_worst``, ``reduction_db_pairs`` /
+        ``_worst``, ``first_resonance_hz`` (the first resonance of the data,
+        :func:`first_resonance`); ``product_error_max_band`` / ``_worst`` with their
+        frequencies; arrays ``frequency_hz``, ``product_error_worst``,
+        ``diag_error_db_worst_per_point``, ``reduction_db_worst_per_pair`` for the
+        checks (under ``"_arrays"``); ``points_in_band``, ``band_hz`` (measured),
+        ``largest_gap_hz``, ``discs`` (radii given).
+    """
+    from ...measured.uncertainty import worst_affine
+
+    f = measurement.frequency_hz
+    omega = measurement.omega
+    G = measurement.H if measurement.H.ndim == 3 else measurement.H[:, None, None]
+    r = (np.zeros(f.size) if measurement.radius is None
+         else np.asarray(measurement.radius, dtype=float))
+    F = fir_response(np.asarray(taps, dtype=float), omega)
+    T = (G @ F) * np.exp(1j * omega * q)[:, None, None]
+    n = G.shape[1]
+    colnorm = np.linalg.norm(F, axis=1)               # ||F e_j|| per point: (k, j)
+    rho = r[:, None, None] * np.broadcast_to(colnorm[:, None, :], G.shape)  # of T_ij
+    inb = (f >= band_hz[0]) & (f <= band_hz[1])
+    kb = np.flatnonzero(inb)
+    Td = np.abs(np.diagonal(T, axis1=1, axis2=2))
+    rd = np.diagonal(rho, axis1=1, axis2=2)
+    hi = worst_affine(0.0, 1.0, np.diagonal(T, axis1=1, axis2=2), rd)  # |T_ii| + rho
+    lo = Td - rd
+    with np.errstate(divide="ignore"):
+        d_nom = np.abs(20 * np.log10(Td))
+        d_worst = np.where(lo > 0, np.maximum(20 * np.log10(hi),
+                                              -20 * np.log10(np.where(lo > 0, lo, 1.0))),
+                           np.inf)
+    E = T - np.eye(n)[None]
+    s_nom = _smax(E)
+    s_worst = s_nom + r * _smax(F)
+    k1 = first_resonance(omega, G)
+    GF = G[k1] @ F[k1]
+    pairs, pairs_worst = {}, {}
+    for i in range(n):
+        for j in range(n):
+            if i != j:
+                name = f"{outputs[i]}<-{inputs[j]}"
+                pairs[name] = float(20 * np.log10(abs(G[k1, i, j]) / abs(GF[i, j])))
+                num = abs(G[k1, i, j]) - r[k1]
+                den = worst_affine(0.0, 1.0, GF[i, j], rho[k1, i, j])
+                pairs_worst[name] = (float(20 * np.log10(num / den)) if num > 0
+                                     else -np.inf)
+    kd = kb[np.argmax(d_nom[kb].max(axis=1))]
+    kdw = kb[np.argmax(d_worst[kb].max(axis=1))]
+    ks = kb[np.argmax(s_nom[kb])]
+    ksw = kb[np.argmax(s_worst[kb])]
+    return {
+        "diag_error_db": float(d_nom[kd].max()),
+        "diag_error_frequency_hz": float(f[kd]),
+        "diag_error_db_worst": float(d_worst[kdw].max()),
+        "diag_error_worst_frequency_hz": float(f[kdw]),
+        "cross_coupling_reduction_db": min(pairs.values()),
+        "cross_coupling_reduction_db_worst": min(pairs_worst.values()),
+        "reduction_db_pairs": pairs,
+        "reduction_db_pairs_worst": pairs_worst,
+        "first_resonance_hz": float(f[k1]),
+        "product_error_max_band": float(s_nom[ks]),
+        "product_error_max_frequency_hz": float(f[ks]),
+        "product_error_max_band_worst": float(s_worst[ksw]),
+        "product_error_worst_frequency_hz": float(f[ksw]),
+        "points_in_band": int(kb.size),
+        "band_hz": list(measurement.band_hz),
+        "largest_gap_hz": measurement.largest_gap_hz,
+        "discs": measurement.radius is not None,
+        "_arrays": {"frequency_hz": f[kb], "product_error_worst": s_worst[kb],
+                    "diag_error_db_worst": d_worst[kb]},
+    }

@@ -5,7 +5,8 @@
   multisine) on that input, all outputs recorded, measurement noise at a set SNR.
 * :func:`identify` -- the ``[identification]`` section: the records of those experiments
   (or the measured records of ``identification.data``) and their ETFE
-  (:func:`synth.measured.identify.etfe`, which sees the records only).
+  (:func:`synth.measured.identify.etfe`, which sees the records only); with
+  ``source = "measured"`` the measured FRF itself (:func:`measured_estimate`).
 """
 
 from __future__ import annotations
@@ -15,7 +16,7 @@ import numpy as np
 from ...measured.identify import Estimate, etfe
 from ...plant import require_model
 
-__all__ = ["identify", "run_experiments"]
+__all__ = ["identify", "measured_estimate", "run_experiments"]
 
 
 def _multisine(period: int, rng) -> np.ndarray:
@@ -87,6 +88,15 @@ def run_experiments(plant, *, record_samples: int, snr_db: float, seed: int = 0,
     return u, y
 
 
+def measured_estimate(measurement) -> Estimate:
+    """A measured response (:class:`~synth.measured.response.MeasuredResponse`) as the
+    estimate the design reads: its own frequencies (any grid, not necessarily uniform),
+    ``G`` of shape ``(n, out, in)``, ``segments = 0`` (not an ETFE of this task)."""
+    G = measurement.H if measurement.H.ndim == 3 else measurement.H[:, None, None]
+    return Estimate(frequency_hz=np.array(measurement.frequency_hz), omega=measurement.omega,
+                    G=np.array(G), fs_hz=float(measurement.fs_hz), segments=0)
+
+
 def identify(spec) -> Estimate:
     """The ETFE of the ``[identification]`` section of ``spec`` (a :class:`.spec.FIRSpec`).
 
@@ -96,6 +106,8 @@ def identify(spec) -> Estimate:
     window and no overlap (``segment_window`` and ``overlap`` do not apply).
     """
     idn = spec.identification
+    if idn.source == "measured":
+        return measured_estimate(spec.measurement)
     window, overlap = idn.segment_window, idn.overlap
     if idn.data is not None:
         u, y = idn.data

@@ -5,7 +5,10 @@ filter is ``z^-q F_ij = a_0 + a_1 z^-1 + ... + a_{p-1} z^{-(p-1)}`` and the
 feedforward aims at ``G F = I z^-q`` (seed 004 Sec. V-B).  The fit grid is the
 ETFE's one-sided uniform grid ``omega_k = pi k / (M - 1)``; because the taps
 are real, its Hermitian mirror adds nothing (eq. 11 summed over both halves
-counts each interior frequency twice).
+counts each interior frequency twice).  The least squares is per frequency, so any
+grid serves (a measured response's own frequencies, ``identification.source =
+"measured"``): the joint fit's sums over the grid are FFTs on the uniform grid and
+direct sums on any other.
 
 * :func:`fit_elementwise` -- eq. (11) for every element of ``H = G^-1``: one
   real-stacked least-squares matrix shared by all ``n^2`` elements, solved by
@@ -107,7 +110,8 @@ def _qr(omega, p, weight, tap_energy):
     The basis does not depend on ``H`` or ``q``, so designs that share the grid (another
     window, another plant estimate) reuse the factorisation.
     """
-    key = (len(omega), float(omega[-1]), p, hash(weight.tobytes()), float(tap_energy))
+    key = (len(omega), hash(np.asarray(omega, dtype=float).tobytes()), p,
+           hash(weight.tobytes()), float(tap_energy))
     if key in _QR_CACHE:
         _QR_CACHE[key] = _QR_CACHE.pop(key)  # most recently used last
         return _QR_CACHE[key]
@@ -214,21 +218,42 @@ def fit_elementwise_cvxpy(omega, H, p: int, q: int, *, weight=None, tap_energy: 
                solver_seconds=res.solver_seconds)
 
 
+def _uniform(omega) -> bool:
+    """``omega`` is the one-sided uniform grid ``pi k / (M - 1)`` (the FFT applies)."""
+    M = len(omega)
+    return M >= 2 and np.allclose(omega, np.pi * np.arange(M) / (M - 1), rtol=0, atol=1e-12)
+
+
+def _sum_exp(omega, v, lags, sign: int):
+    """``sum_k v[k] e^{sign j w_k d}`` for each lag ``d``: shape ``(len(lags), *v.shape[1:])``.
+
+    On the uniform grid an FFT of the one-sided sequence zero-extended to ``2 (M - 1)``
+    (``d`` taken modulo it); on any other grid the direct sum.
+    """
+    M = len(omega)
+    lags = np.asarray(lags)
+    if _uniform(omega):
+        nfft = 2 * (M - 1)
+        e = (np.fft.fft(v, n=nfft, axis=0) if sign < 0
+             else nfft * np.fft.ifft(v, n=nfft, axis=0))
+        return e[lags % nfft]
+    E = np.exp(sign * 1j * np.outer(lags, omega))  # (lags, M)
+    return np.tensordot(E, v, axes=(1, 0))
+
+
 def _joint_normal(omega, G, p, q, weight):
     """Gram matrix (n p x n p, shared by all columns) and right-hand sides (n p x n)."""
-    M = len(omega)
     n = G.shape[1]
-    nfft = 2 * (M - 1)
     Mg = np.einsum("kil,kim->klm", G.conj(), G) * weight[:, None, None]
-    # c[d] = sum_k Mg(k) e^{-j w_k d}: a DFT of the one-sided sequence zero-extended
-    c = np.fft.fft(Mg, n=nfft, axis=0)
-    idx = (np.arange(p)[None, :] - np.arange(p)[:, None]) % nfft  # lag n' - n
+    # c[d] = sum_k Mg(k) e^{-j w_k d} for the lags d = n' - n in (-p, p)
+    lags = np.arange(-(p - 1), p)
+    c = _sum_exp(omega, Mg, lags, -1)
+    idx = (np.arange(p)[None, :] - np.arange(p)[:, None]) + (p - 1)  # lag n' - n
     gram = np.block([[c[idx, a, b].real for b in range(n)] for a in range(n)])
     # rhs_j[l, n] = Re sum_k W conj(G_jl(k)) e^{j w_k (n - q)}
     v = weight[:, None, None] * np.conj(G)  # v[k, j, l]
-    e = nfft * np.fft.ifft(v, n=nfft, axis=0)  # sum_k v e^{+j 2 pi k t / nfft}
-    t = (np.arange(p) - q) % nfft
-    rhs = np.stack([e[t, j, :].T.reshape(-1).real for j in range(n)], axis=1)
+    e = _sum_exp(omega, v, np.arange(p) - q, +1)
+    rhs = np.stack([e[:, j, :].T.reshape(-1).real for j in range(n)], axis=1)
     return gram, rhs
 
 
@@ -249,10 +274,8 @@ def _joint_residual(omega, G, x, q, weight):
 
 def _joint_adjoint(omega, G, r, p, weight):
     """``A^T r`` of the real-stacked joint system for complex residuals ``r`` (M, n, cols)."""
-    M = len(omega)
-    nfft = 2 * (M - 1)
     v = np.einsum("kil,kic->klc", G.conj(), r * np.sqrt(weight)[:, None, None])
-    e = nfft * np.fft.ifft(v, n=nfft, axis=0)[:p]  # (p, n, cols)
+    e = _sum_exp(omega, v, np.arange(p), +1)  # (p, n, cols)
     n = G.shape[1]
     return np.transpose(e.real, (1, 0, 2)).reshape(n * p, -1)
 

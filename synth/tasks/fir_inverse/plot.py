@@ -55,15 +55,25 @@ def plot(design, *, harmonics: int = 10, certificate: bool = True):
     scan_hz = spec.evaluation.triangle_hz if spec.evaluation is not None else None
     Fw = fir_response(taps, est.omega)
     Fu = fir_response(a.get("unwindowed_taps", taps), est.omega)
-    _, _, T = product_response(plant, taps, q, M)
+    if plant is not None and spec.identification.source != "measured":
+        _, _, T = product_response(plant, taps, q, M)
+        t_label = "product G F (true plant)"
+    elif plant is not None:  # designed from the data: the stand-in on the measured points
+        T = (plant.frequency_response(est.omega) @ Fw) * np.exp(
+            1j * est.omega * q)[:, None, None]
+        t_label = "product G F (stand-in)"
+    else:  # the stage as measured: the product on the data
+        T = (est.G @ Fw) * np.exp(1j * est.omega * q)[:, None, None]
+        t_label = "product G F (measured)"
     for i in range(n):
         for j in range(n):
             ax = axes[i, j]
-            ax.semilogx(f[1:], _db(est.G[1:, i, j]), lw=1, label="measured G (ETFE)")
+            ax.semilogx(f[1:], _db(est.G[1:, i, j]), lw=1,
+                        label="measured G" + ("" if est.segments == 0 else " (ETFE)"))
             ax.semilogx(f[1:], _db(Fu[1:, i, j]), lw=0.8, label="FIR inverse, no window")
             ax.semilogx(f[1:], _db(Fw[1:, i, j]), lw=0.8, label=f"FIR inverse, {v['window']}")
-            ax.semilogx(f[1:], _db(T[1:, i, j]), lw=1, label="product G F (true plant)")
-            ax.set_title(f"{plant.outputs[i]} <- {plant.inputs[j]}", fontsize=9)
+            ax.semilogx(f[1:], _db(T[1:, i, j]), lw=1, label=t_label)
+            ax.set_title(f"{spec.outputs[i]} <- {spec.inputs[j]}", fontsize=9)
             ax.set_ylim(-160, 60)
             ax.grid(True, which="both", lw=0.3)
             if i == n - 1:
@@ -76,7 +86,7 @@ def plot(design, *, harmonics: int = 10, certificate: bool = True):
     sig = a.get("signals")
     for j in range(n):
         ax = axes[n, j]
-        name = plant.inputs[j]
+        name = spec.inputs[j]
         if sig is None:
             ax.set(xticks=[], yticks=[], title=f"tracking, {name}")
             mark_not_evaluated(ax)
@@ -91,10 +101,10 @@ def plot(design, *, harmonics: int = 10, certificate: bool = True):
         for i in range(n):
             if i != j:
                 ax.plot(t_ms, rng * s["y_ff"][:, i] / 2, lw=0.6, ls="--",
-                        label=f"FF coupling into {plant.outputs[i]}")
+                        label=f"FF coupling into {spec.outputs[i]}")
         ax.set_title(f"{spec.evaluation.triangle_hz:g} Hz triangle on {name}", fontsize=9)
         ax.set_xlabel("time (ms)")
-        ax.set_ylabel(f"{plant.outputs[j]} ({unit})" if unit else plant.outputs[j])
+        ax.set_ylabel(f"{spec.outputs[j]} ({unit})" if unit else spec.outputs[j])
         ax.legend(fontsize=6)
     if cert_ax is not None:
         certificate_panel(cert_ax, design)

@@ -9,11 +9,21 @@
     mode_hz = [...]; damping = [...]
     output_shapes = [[...], ...]   # outputs x modes
     input_shapes = [[...], ...]    # modes x inputs
+    [plant.measured]   # optional: a measurement of the stand-in's stage (synth.sections:
+    kind = "frd"; file = "stage.npz"   # kind "frd" (f_hz, H (n, out, in), std) or "records")
+
+    [plant]            # or: the stage as measured, no stand-in (a lab's case)
+    kind = "frd"; file = "stage.npz"; fs_hz = 20000.0   # or kind = "records" (the ETFE)
+    outputs = [...]; inputs = [...]; output_range = [...]; output_units = [...]
+
+    [identification]   # source = "measured": the measured FRF is the estimate; only
+    source = "measured"; cond_max = 1e4   # these two keys (optional table for "frd")
 
     [identification]   # Sec. IV: one white-noise experiment per input, ETFE (eq. 4-6)
     record_s = 40.0; snr_db = 60.0; frequency_samples = 4001
     segment_window = "hann"; overlap = 0.5; seed = 4; cond_max = 1e4
     # data = "records.npz"  # measured u (m, n, m) and y (m, n, l) instead of simulating
+    #                       # (synth.measured.readers.read_records; .npz, .mat)
     excitation = "random"   # or "multisine": a flat-spectrum random-phase multisine of
                             # 2 (M - 1) samples repeated, ETFE over whole periods, boxcar
 
@@ -31,22 +41,26 @@ from __future__ import annotations
 
 import dataclasses
 from dataclasses import dataclass
-from pathlib import Path
 
 import numpy as np
 from scipy import signal as sps
 
 from ...errors import ProblemError
-from ...measured.identify import check_records as etfe_check
+from ...measured.readers import RECORD_SUFFIXES, read_records
+from ...measured.response import MeasuredResponse
 from ...reader import Reader
+from ...sections import parse_measurement
 from .fit import eq9_delay
 from .plant import ModalPlant
 
 __all__ = ["FIRSpec", "FIRFitSpec", "IdentificationSpec", "EvaluationSpec", "parse_spec",
-           "parse_window", "load_records", "FITS", "EXCITATIONS"]
+           "parse_window", "load_records", "FITS", "EXCITATIONS", "SOURCES"]
 
 FITS = ("elementwise", "joint")
 EXCITATIONS = ("random", "multisine")
+#: ``identification.source``: simulated experiments on the stand-in (or ``data`` records),
+#: or the measured FRF of ``[plant]`` / ``[plant.measured]`` as the estimate.
+SOURCES = ("experiment", "measured")
 
 
 @dataclass(frozen=True)
@@ -63,6 +77,7 @@ class IdentificationSpec:
     excitation: str = "random"
     data: tuple | None = None  # measured (u, y) records loaded from ``data`` (see load_records)
     data_path: str | None = None
+    source: str = "experiment"  # "measured": the estimate is FIRSpec.measurement (no ETFE)
 
     @property
     def nperseg(self) -> int:
@@ -105,18 +120,33 @@ class EvaluationSpec:
 
 @dataclass(frozen=True)
 class FIRSpec:
-    """The parsed problem of task ``fir_inverse``."""
+    """The parsed problem of task ``fir_inverse``.
 
-    plant: ModalPlant
+    ``plant`` is the stand-in (``None`` for a ``kind = "frd"`` / ``"records"`` plant: the
+    stage as measured); ``measurement`` the measured response (``[plant]`` itself or its
+    ``[plant.measured]`` table), or ``None``.
+    """
+
+    plant: ModalPlant | None
     identification: IdentificationSpec
     filter: FIRFitSpec
     evaluation: EvaluationSpec
     output_range: tuple
     output_units: tuple
+    measurement: MeasuredResponse | None = None
+    names: tuple = ()  # (outputs, inputs) when there is no stand-in
 
     @property
     def fs_hz(self) -> float:
-        return self.plant.fs_hz
+        return (self.plant if self.plant is not None else self.measurement).fs_hz
+
+    @property
+    def outputs(self) -> tuple:
+        return self.plant.outputs if self.plant is not None else self.names[0]
+
+    @property
+    def inputs(self) -> tuple:
+        return self.plant.inputs if self.plant is not None else self.names[1]
 
 
 def parse_window(value, r: Reader | None = None, key: str = "window"):
@@ -138,8 +168,69 @@ def parse_window(value, r: Reader | None = None, key: str = "window"):
     return value
 
 
-def _parse_plant(r: Reader) -> tuple[ModalPlant, tuple, tuple]:
-    r.str("kind", choices=("modal",))
+def _names_and_ranges(r: Reader, n_out: int | None, m: int | None):
+    """``outputs``/``inputs`` names, ``output_range`` and ``output_units``; counts ``None``
+    take the length of the lists (a measured plant: checked against the data after)."""
+    names = {}
+    for key, count, default in (("outputs", n_out, "y"), ("inputs", m, "u")):
+        v = r.value(key, None, kind="list[str]",
+                    doc=f"one name per {key[:-1]} (default {default}0, {default}1, ...)")
+        if v is None:
+            names[key] = None if count is None else tuple(f"{default}{i}" for i in range(count))
+            continue
+        if (not isinstance(v, list) or not all(isinstance(s, str) for s in v)
+                or (count is not None and len(v) != count)):
+            raise r.error(key, f"expected a list of {count or 'channel'} names, got {v!r}")
+        names[key] = tuple(v)
+    rng = r.value("output_range", None, kind="list[float]",
+                  doc="one range per output (> 0)")
+    units = r.value("output_units", None, kind="list[str]", doc="one unit name per output")
+    return names, rng, units
+
+
+def _check_ranges(r: Reader, n_out: int, rng, units):
+    if rng is not None:
+        try:
+            arr = np.asarray(rng, dtype=float)
+        except (TypeError, ValueError):
+            arr = None
+        if arr is None or arr.shape != (n_out,) or not np.all(np.isfinite(arr) & (arr > 0)):
+            raise r.error("output_range", f"expected {n_out} positive numbers, got {rng!r}")
+        rng = tuple(arr.tolist())
+    if units is not None and (not isinstance(units, list) or len(units) != n_out
+                              or not all(isinstance(s, str) for s in units)):
+        raise r.error("output_units", f"expected a list of {n_out} unit names, got {units!r}")
+    return (rng if rng is not None else (1.0,) * n_out,
+            tuple(units) if units is not None else ("",) * n_out)
+
+
+def _parse_measured_plant(r: Reader, kind: str):
+    """``[plant] kind = "frd"`` / ``"records"``: the stage as measured, no stand-in."""
+    names, rng, units = _names_and_ranges(r, None, None)
+    m = parse_measurement(r)  # reads the measurement keys, then finishes the table
+    if m.fs_hz is None:
+        raise r.error("continuous", "expected a discrete-time measurement with fs_hz: the "
+                                    "FIR inverse is a discrete-time filter (seed 004 eq. 8)")
+    n_out, n_in = m.shape
+    if n_out != n_in:
+        raise r.error("file", f"expected a square plant (outputs == inputs) for a MIMO "
+                              f"inverse (seed 004 eq. 7), got {n_out} outputs and {n_in} "
+                              f"inputs in {m.source}")
+    for key, count, default in (("outputs", n_out, "y"), ("inputs", n_in, "u")):
+        if names[key] is None:
+            names[key] = tuple(f"{default}{i}" for i in range(count))
+        elif len(names[key]) != count:
+            raise r.error(key, f"expected {count} names (the measured response is "
+                               f"{n_out}x{n_in}), got {len(names[key])}")
+    out_range, out_units = _check_ranges(r, n_out, rng, units)
+    return None, m, (names["outputs"], names["inputs"]), out_range, out_units
+
+
+def _parse_plant(r: Reader):
+    """``(stand-in or None, measurement or None, (outputs, inputs), range, units)``."""
+    kind = r.str("kind", choices=("modal", "frd", "records"))
+    if kind != "modal":
+        return _parse_measured_plant(r, kind)
     fs = r.float("fs_hz", positive=True)
     delay = r.int("delay", 0, min=0)
     amp = r.float("amplifier_hz", None, positive=True)
@@ -182,38 +273,38 @@ def _parse_plant(r: Reader) -> tuple[ModalPlant, tuple, tuple]:
     if units is not None and (not isinstance(units, list) or len(units) != n_out
                               or not all(isinstance(s, str) for s in units)):
         raise r.error("output_units", f"expected a list of {n_out} unit names, got {units!r}")
+    rm = r.optional_section("measured")
+    measurement = None
+    if rm is not None:
+        measurement = parse_measurement(rm, fs_hz=fs, shape=(n_out, m))
+        if measurement.fs_hz is None:
+            raise rm.error("continuous", "expected a measurement at the stand-in's rate "
+                                         f"fs_hz = {fs:g} (a discrete-time plant)")
+        if not np.isclose(measurement.fs_hz, fs):
+            raise rm.error("fs_hz", f"expected the stand-in's rate {fs:g} Hz, got "
+                                    f"{measurement.fs_hz:g}")
     r.finish()
     plant = ModalPlant(fs, mode_hz, damping, out_shapes, in_shapes, amplifier_hz=amp,
                        delay=delay, outputs=names["outputs"], inputs=names["inputs"])
-    return (plant, tuple(rng.tolist()) if rng is not None else (1.0,) * n_out,
+    return (plant, measurement, (names["outputs"], names["inputs"]),
+            tuple(rng.tolist()) if rng is not None else (1.0,) * n_out,
             tuple(units) if units is not None else ("",) * n_out)
 
 
-def load_records(path: str, r: Reader, plant: ModalPlant) -> tuple[np.ndarray, np.ndarray]:
-    """Measured records from an ``.npz`` file with arrays ``u`` (m, n, m) and ``y`` (m, n, l).
+def load_records(r: Reader, plant: ModalPlant) -> tuple[np.ndarray, np.ndarray]:
+    """Measured records of ``identification.data``: ``u`` (m, n, m) and ``y`` (m, n, l).
 
-    Experiment ``j`` excites input ``j`` (seed 004 Sec. IV).  A relative ``path`` is taken
-    from the problem file's directory.  Missing arrays, wrong shapes (including a
-    non-square plant) and non-finite samples raise :class:`~synth.errors.ProblemError`
-    naming ``identification.data``.  The problem digest covers the path, not the file's
-    content: ``synth batch`` does not notice a file rewritten in place (rename it).
+    Experiment ``j`` excites input ``j`` (seed 004 Sec. IV).  The file (``.npz`` or
+    ``.mat`` with arrays ``u`` and ``y``) is read through :meth:`Reader.data_file` -- a
+    relative path starts at the problem file's directory, and the file's content enters
+    the problem digest -- by :func:`synth.measured.readers.read_records`, the reader of
+    ``kind = "records"`` plant tables.  A missing file, missing arrays, wrong shapes
+    (including a non-square plant) and non-finite samples raise
+    :class:`~synth.errors.ProblemError` naming ``identification.data``.
     """
-    p = Path(path)
-    if not p.is_absolute() and r.source not in ("<dict>", ""):
-        p = Path(r.source).parent / p
+    path, data = r.data_file("data", suffixes=RECORD_SUFFIXES)
     try:
-        with np.load(p) as z:
-            missing = [k for k in ("u", "y") if k not in z.files]
-            if missing:
-                raise r.error("data", f"expected arrays 'u' and 'y' in {p}, "
-                                      f"got {sorted(z.files)}")
-            u, y = np.asarray(z["u"], dtype=float), np.asarray(z["y"], dtype=float)
-    except FileNotFoundError:
-        raise r.error("data", f"no such file {str(p)!r}") from None
-    except (OSError, ValueError) as exc:
-        raise r.error("data", f"expected an .npz file with arrays u and y, got {exc}") from None
-    try:
-        etfe_check(u, y)
+        u, y = read_records(path, data=data)
     except ProblemError as exc:
         raise r.error("data", exc.detail) from None
     n_out, m = plant.shape
@@ -223,12 +314,20 @@ def load_records(path: str, r: Reader, plant: ModalPlant) -> tuple[np.ndarray, n
     return u, y
 
 
-def parse_spec(r: Reader) -> FIRSpec:
-    """Read the ``plant``, ``identification``, ``filter`` and ``evaluation`` sections."""
-    plant, out_range, units = _parse_plant(r.section("plant"))
-    fs = plant.fs_hz
+def _parse_measured_identification(ri: Reader | None, measurement: MeasuredResponse):
+    """``[identification]`` of a design from the measured FRF: ``source``, ``cond_max``."""
+    cond_max = 1e4
+    if ri is not None:
+        ri.str("source", choices=SOURCES)
+        cond_max = ri.float("cond_max", 1e4, min=1.0)
+        ri.finish()
+    return IdentificationSpec(record_s=None, snr_db=None, frequency_samples=len(measurement),
+                              segment_window="none", overlap=0.0, seed=0, cond_max=cond_max,
+                              source="measured")
 
-    ri = r.section("identification")
+
+def _parse_experiment(ri: Reader, plant: ModalPlant, fs: float) -> IdentificationSpec:
+    """``[identification]`` of simulated (or recorded) experiments (Sec. IV)."""
     m_grid = ri.int("frequency_samples", 4001, min=3)
     data_path = ri.str("data", None)
     measured = data_path is not None
@@ -245,7 +344,7 @@ def parse_spec(r: Reader) -> FIRSpec:
     )
     parse_window(ident.segment_window, ri, "segment_window")
     if measured:
-        u, y = load_records(data_path, ri, plant)
+        u, y = load_records(ri, plant)
         if u.shape[1] < ident.nperseg:
             raise ri.error("data", f"expected records of at least one Welch segment "
                                    f"({ident.nperseg} samples), got {u.shape[1]}")
@@ -254,12 +353,44 @@ def parse_spec(r: Reader) -> FIRSpec:
         raise ri.error("record_s", f"expected a record of at least one Welch segment "
                                    f"({ident.nperseg} samples = {ident.nperseg / fs:g} s), "
                                    f"got {ident.record_s:g} s")
+    ri.str("source", "experiment", choices=SOURCES)
     ri.finish()
+    return ident
+
+
+def parse_spec(r: Reader) -> FIRSpec:
+    """Read the ``plant``, ``identification``, ``filter`` and ``evaluation`` sections."""
+    plant, measurement, names, out_range, units = _parse_plant(r.section("plant"))
+    fs = (plant if plant is not None else measurement).fs_hz
+
+    if plant is None:  # the stage as measured: the measured FRF is the estimate
+        ri = r.optional_section("identification")
+        if ri is not None and ri.has("source") and ri.table["source"] != "measured":
+            raise ri.error("source", f"expected 'measured' for a measured [plant] (kind = "
+                                     f"\"frd\" / \"records\": no stand-in to simulate "
+                                     f"experiments on), got {ri.table['source']!r}")
+        ident = _parse_measured_identification(ri, measurement)
+    else:
+        ri = r.section("identification")
+        if ri.table.get("source", "experiment") == "measured":
+            ri.str("source", choices=SOURCES)
+            if measurement is None:
+                raise ri.error("source", "expected a measurement to design from: add a "
+                                         "[plant.measured] table (kind = \"frd\" or "
+                                         "\"records\")")
+            ident = _parse_measured_identification(ri, measurement)
+        else:
+            ident = _parse_experiment(ri, plant, fs)
+    m_grid = ident.frequency_samples
+    grid_hz = (measurement.frequency_hz if ident.source == "measured"
+               else np.arange(m_grid) * fs / (2 * (m_grid - 1)))
+    grid_name = ("the measured frequencies" if ident.source == "measured"
+                 else "identification.frequency_samples")
 
     rf = r.section("filter")
     p = rf.int("taps", 400, min=1)
     if p > m_grid:
-        raise rf.error("taps", f"expected at most identification.frequency_samples = {m_grid} "
+        raise rf.error("taps", f"expected at most {grid_name} = {m_grid} "
                                f"taps (eq. 11 needs at least as many frequency samples as "
                                f"unknowns), got {p}")
     d = rf.value("delay", "eq9", kind="str or int", doc="'eq9' or 0 <= delay < taps")
@@ -285,12 +416,12 @@ def parse_spec(r: Reader) -> FIRSpec:
             raise rf.error(key, f"expected a non-negative weight, got {val:g}")
         bands.append((lo, hi, val))
     if bands:
-        grid_hz = np.arange(m_grid) * fs / (2 * (m_grid - 1))
         positive = int(np.count_nonzero(FIRFitSpec(p, q, None, "elementwise", 0.0,
                                                    tuple(bands)).weight(grid_hz) > 0))
         if positive < p:
             raise rf.error("weight_bands", f"expected W(k) > 0 on at least taps = {p} of the "
-                                           f"{m_grid} frequency samples, got {positive}")
+                                           f"{m_grid} frequency samples ({grid_name}), "
+                                           f"got {positive}")
     filt = FIRFitSpec(taps=p, delay=q, window=window, fit=rf.str("fit", "elementwise",
                                                                   choices=FITS),
                       tap_energy=rf.float("tap_energy", 0.0, nonneg=True),
@@ -315,6 +446,13 @@ def parse_spec(r: Reader) -> FIRSpec:
     if not (fs / tri).is_integer():
         raise re_.error("triangle_hz", f"expected fs/triangle_hz to be a whole number of "
                                        f"samples, got {fs / tri:g}")
+    if measurement is not None:
+        fm = measurement.frequency_hz
+        if not np.any((fm >= ev.band_hz[0]) & (fm <= ev.band_hz[1])):
+            raise re_.error("band_hz", f"expected a band with measured points: the "
+                                       f"measurement covers {fm[0]:g} to {fm[-1]:g} Hz, got "
+                                       f"{band.tolist()}")
     re_.finish()
     return FIRSpec(plant=plant, identification=ident, filter=filt, evaluation=ev,
-                   output_range=out_range, output_units=units)
+                   output_range=out_range, output_units=units, measurement=measurement,
+                   names=names)
