@@ -424,7 +424,7 @@ def test_nan_in_measured_file(tmp_path):
         synth.load_problem(_records_problem(tmp_path, u, y))
     with pytest.raises(synth.ProblemError, match=r"identification\.data: .*square plant"):
         synth.load_problem(_records_problem(tmp_path, u, u[:, :, :2]))
-    with pytest.raises(synth.ProblemError, match=r"identification\.data: no such file"):
+    with pytest.raises(synth.ProblemError, match=r"identification\.data: no such data file"):
         raw = _records_problem(tmp_path, u, u)
         raw["identification"]["data"] = str(tmp_path / "missing.npz")
         synth.load_problem(raw)
