@@ -119,8 +119,8 @@ def test_fit_on_a_non_uniform_measured_grid_is_the_least_squares():
     n = 3
     X = np.exp(-1j * np.outer(omega, np.arange(p)))
     taps = np.zeros((n, n, p))
-    for j in range(n):  # column j of F: sum_l G_il F_lj = delta_ij e^{-j w q}
-        rows = [np.concatenate([G[:, i, l, None] * X for l in range(n)], axis=1)
+    for j in range(n):  # column j of F: sum_c G_ic F_cj = delta_ij e^{-j w q}
+        rows = [np.concatenate([G[:, i, c, None] * X for c in range(n)], axis=1)
                 for i in range(n)]
         A = np.concatenate(rows, axis=0)
         b = np.concatenate([(i == j) * np.exp(-1j * omega * q) for i in range(n)])
