@@ -251,10 +251,10 @@ def fir_inverse(quick: bool = False) -> dict:
     """
     import time
 
+    from synth.measured.identify import inverse
     from synth.solve import solve
     from synth.tasks.fir_inverse import fit as fitmod
     from synth.tasks.fir_inverse.experiment import identify
-    from synth.tasks.fir_inverse.identify import inverse
 
     problem = _load("mimo_fir_inverse.toml", _fir_quick if quick else None)
     spec = problem.spec

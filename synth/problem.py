@@ -224,8 +224,9 @@ def load_problem(problem, *, source: str | None = None, log: list | None = None)
         Collects every key read, see :class:`~synth.reader.Reader`.
 
     Data files (a measured plant's ``file``) are found relative to the problem file's
-    directory, for a dict relative to the current directory; their content enters
-    :attr:`Problem.digest`.
+    directory -- for a dict, relative to the directory of ``source`` when it names a file
+    (a stored design re-loaded by ``synth check``), else the current directory; their
+    content enters :attr:`Problem.digest`.
 
     Returns
     -------
@@ -255,7 +256,9 @@ def load_problem(problem, *, source: str | None = None, log: list | None = None)
         raise TypeError("problem: expected a path, a dict or a Problem, "
                         f"got {type(problem).__name__}")
     files: list = []
-    base = Path(problem).parent if isinstance(problem, str | Path) else Path(".")
+    # data files are relative to the problem file; a dict re-loaded from a stored design
+    # (synth check) names that file as its source
+    base = Path(src).parent if Path(src).is_file() else Path(".")
     r = Reader(raw, src, log=log, files=files, base_dir=base)
     task = r.str("task", choices=available_tasks())
     name = r.str("name")
