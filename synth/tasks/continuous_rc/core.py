@@ -9,11 +9,14 @@ import numpy as np
 
 from ...harness.certify import check_from_values, verification_grid_log
 from ...lti import ContinuousTF, butterworth
+from ...plant import measurement_of
 from ...result import Certificate, Check
 from ..contract import Solution
 from .damping import closed_loop_poles, loop_responses, tune_law
+from .datagrid import in_band, on_grid
 from .delay import optimal_delta
 from .digital import analog_chain
+from .measured import measured_checks
 from .rcfit import RCGrid, dense_scalar_kT, fit_wt, r_tf, rich_r_socp
 from .spec import CRCSpec
 
@@ -34,19 +37,29 @@ class CRCSetup:
     ----------
     spec : CRCSpec
     design_omega_rad_s : ndarray
-        The log grid of eq. (22) (``band_hz``, ``design_points``).
+        The log grid of eq. (22) (``band_hz``, ``design_points``); for a measured plant
+        without a model its measured frequencies within ``band_hz`` (:func:`design_grid`).
     verification_omega_rad_s : ndarray
-        The certificate's grid, 8x denser.
+        The certificate's grid, 8x denser (the measured grid for a measured plant only).
+    measurement : MeasuredResponse or None
+        The plant's measurement within ``band_hz``: the ``_measured`` checks evaluate on
+        it (``None`` for a model that was not measured).
     """
 
     spec: CRCSpec
     design_omega_rad_s: np.ndarray
     verification_omega_rad_s: np.ndarray
+    measurement: object = None
 
     @property
     def plant(self):
         """The continuous stage ``G(s)`` (:class:`synth.plant.Plant`)."""
         return self.spec.plant
+
+    @property
+    def has_model(self) -> bool:
+        """Whether the plant has a parametric model (else it is only measured)."""
+        return self.spec.plant.model is not None
 
 
 def setup(spec: CRCSpec) -> CRCSetup:
@@ -63,8 +76,13 @@ def setup(spec: CRCSpec) -> CRCSetup:
     True
     """
     lo, hi = spec.band_hz
+    m = measurement_of(spec.plant)
+    m = None if m is None else in_band(m, spec.band_hz)
+    if spec.plant.model is None:   # only measured: design and certify on the data
+        return CRCSetup(spec, m.omega, m.omega, m)
     return CRCSetup(spec, design_grid(spec),
-                    verification_grid_log(2 * np.pi * lo, 2 * np.pi * hi, spec.design_points))
+                    verification_grid_log(2 * np.pi * lo, 2 * np.pi * hi, spec.design_points),
+                    m)
 
 
 def g_bar(spec: CRCSpec, omega_c_rad_s: float) -> ContinuousTF:
@@ -74,16 +92,23 @@ def g_bar(spec: CRCSpec, omega_c_rad_s: float) -> ContinuousTF:
 
 def rc_grid(spec: CRCSpec, k_i: float, omega_c_rad_s: float, omega_rad_s,
             omega_Q_rad_s: float | None = None) -> RCGrid:
-    """Responses of eq. (22) on ``omega_rad_s`` for the tuned law."""
-    t, s = loop_responses(spec.plant, spec.law, spec.kp, k_i, spec.filter_order,
-                          omega_c_rad_s, omega_rad_s)
+    """Responses of eq. (22) on ``omega_rad_s`` for the tuned law.
+
+    A measured plant without a model: ``omega_rad_s`` is a subset of its measured grid.
+    """
+    t, s = loop_responses(on_grid(spec.plant, omega_rad_s), spec.law, spec.kp, k_i,
+                          spec.filter_order, omega_c_rad_s, omega_rad_s)
     wq = 2 * np.pi * spec.q_cutoff_hz if omega_Q_rad_s is None else omega_Q_rad_s
     return RCGrid.build(omega_rad_s, t, s, spec.uncertainty.response(omega_rad_s),
                         spec.q_order, wq)
 
 
 def design_grid(spec: CRCSpec) -> np.ndarray:
+    """The grid of eq. (22): ``design_points`` log-spaced over ``band_hz`` (rad/s), or the
+    measured frequencies within ``band_hz`` of a plant that is only measured."""
     lo, hi = spec.band_hz
+    if spec.plant.model is None:
+        return in_band(spec.plant.measurement, spec.band_hz).omega
     return 2 * np.pi * np.geomspace(lo, hi, spec.design_points)
 
 
@@ -126,6 +151,7 @@ def design(setup: CRCSetup, *, method: str = "cvxpy", solver: str = "CLARABEL",
         "tuning_grid_optimum": {"k_i": tun.grid_ki, "omega_c_rad_s": tun.grid_omega_c_rad_s,
                                 "J_C": tun.grid_J_C},
         "closed_loop_max_pole_real": tun.max_pole_real,
+        **({} if tun.rhp_count is None else {"closed_loop_rhp_count": tun.rhp_count}),
         "n_r": spec.q_order, "omega_Q_rad_s": wq,
         "k_T": fit.k_T, "omega_T_rad_s": fit.omega_T_rad_s, "J_T": fit.J_T,
         "fit": {"n_solves": fit.n_solves, "n_inaccurate_scan_solves": fit.n_inaccurate,
@@ -174,6 +200,14 @@ def design(setup: CRCSetup, *, method: str = "cvxpy", solver: str = "CLARABEL",
                                                h=spec.delay_h)}
         for f in spec.delay_scan_hz]
     values["design_grid_points"] = int(w.size)
+    if not setup.has_model:   # designed from the data: say on which points
+        m = setup.measurement
+        values["designed_on"] = {"measurement": m.source, "band_hz": list(m.band_hz),
+                                 "points": len(m), "largest_gap_hz": m.largest_gap_hz,
+                                 "note": "J_C (eq. 20) and the J_T fit (eq. 22) on the "
+                                         "measured points; eq. (20)'s stability by the "
+                                         "Nyquist count on them (not a proof between "
+                                         "points)"}
     return Solution(values=values, status=status, objective=values.get("J_T"),
                     message="" if values.get("k_T") is not None else NO_FIT,
                     artifacts=artifacts)
@@ -186,7 +220,21 @@ def certificate(setup: CRCSetup, values: dict) -> Certificate:
     ``damping_stability``: largest real part of its poles (rad/s), bound 0.  Everything
     designed is read from ``values`` (plain JSON types are fine); without a ``k_T`` (a
     failed fit) only the checks of the law are made.
+
+    When the plant was measured, the same checks on the measured points follow, named
+    ``<check>_measured`` (:func:`~.measured.measured_checks`), with
+    ``damping_nyquist_measured`` in place of the pole check; a plant that is only measured
+    has only those.
     """
+    spec = setup.spec
+    checks = _model_checks(setup, values) if setup.has_model else []
+    if setup.measurement is not None:
+        checks += measured_checks(spec, values, setup.measurement)
+    return Certificate(tuple(checks))
+
+
+def _model_checks(setup: CRCSetup, values: dict) -> list[Check]:
+    """The checks on the model (all of them when the plant was not measured)."""
     spec = setup.spec
     w = setup.verification_omega_rad_s
     f = w / (2 * np.pi)
@@ -227,4 +275,4 @@ def certificate(setup: CRCSetup, values: dict) -> Certificate:
             "rich_wide_q_rc_robust_stability", a + b, bound=1.0, frequency_hz=f,
             description=f"eq. (14) for the richer R(s) with omega_Q = 2 pi "
                         f"{float(wide['q_cutoff_hz']):g} rad/s"))
-    return Certificate(tuple(checks))
+    return checks

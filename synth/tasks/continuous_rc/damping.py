@@ -8,7 +8,9 @@ to closed-loop stability.
 
 The plant is read through its frequency response (:mod:`synth.plant`); only the
 closed-loop poles (the stability constraint of eq. 20) need its polynomials, asked for
-through :func:`synth.plant.require_model`.
+through :func:`synth.plant.require_model`.  A measured plant without a model is tuned on
+its measured points, with the constraint of eq. (20) checked by :func:`rhp_count` (the
+winding of ``1 + L`` on the data: not a proof between the points).
 """
 
 from __future__ import annotations
@@ -19,10 +21,12 @@ import numpy as np
 from scipy import optimize
 
 from ...lti import ContinuousTF, butterworth
+from ...measured import MeasuredResponse
 from ...plant import require_model
+from .datagrid import in_band, on_grid
 
-__all__ = ["LawTuning", "closed_loop_poles", "filter_tf", "law_tf", "loop_responses",
-           "jc_cost", "tune_law"]
+__all__ = ["LawTuning", "closed_loop_poles", "closed_loop_stable", "controller_chain",
+           "filter_tf", "law_tf", "loop_responses", "jc_cost", "rhp_count", "tune_law"]
 
 
 def filter_tf(order: int, cutoff_rad_s: float) -> ContinuousTF:
@@ -57,6 +61,66 @@ def closed_loop_poles(plant, law, kp, ki, order, cutoff_rad_s) -> np.ndarray:
     return np.roots(np.polyadd(ol.den, ol.num))
 
 
+def controller_chain(law, kp, ki, order, cutoff_rad_s, omega_rad_s) -> np.ndarray:
+    """``K = C W_r W_a`` on a grid (rad/s): the loop is ``L = K G``."""
+    wf = filter_tf(order, cutoff_rad_s).frequency_response(omega_rad_s)
+    return law_tf(law, kp, ki).frequency_response(omega_rad_s) * wf * wf
+
+
+def rhp_count(m: MeasuredResponse, law, kp, ki, order, cutoff_rad_s) -> float:
+    """Closed-loop RHP poles implied by the winding of ``1 + L`` on the measured points.
+
+    With a stable plant (and stable filters) ``L = C W_r G W_a`` has one pole at ``s = 0``
+    (the integrator) and the rest in the left half plane.  By the argument principle the
+    phase of ``1 + L(j omega)`` changes by ``(pi/2) (1 - 2 Z)`` as ``omega`` runs over
+    ``(0, inf)`` when ``Z`` closed-loop poles lie in the right half plane, so
+    ``Z = 1/2 - Delta arg(1 + L)/pi``.  On data the phase change is that from the first
+    to the last measured point, unwrapped between neighbours: a stable loop gives a value
+    near 0 (exactly 0 when ``arg(1 + L)`` is ``-pi/2`` at the first point and 0 at the last;
+    the offsets are the loop's phase left at the band's ends), an unstable one near 2, 4.
+
+    ``inf`` when some point's uncertainty disc puts ``L`` through ``-1`` (then the data
+    cannot decide), or when ``1 + L`` turns by more than ``pi/2`` between two neighbouring
+    points (the unwrapping cannot follow it).  **Not a proof between the measured points**:
+    an encirclement narrower than the largest gap is missed, and so is anything outside
+    the measured band.
+
+    Examples
+    --------
+    Seed 003's model sampled on 1500 log points, at its Table 2 law: stable.
+
+    >>> from synth.measured import MeasuredResponse
+    >>> g = ContinuousTF([2.17e6], [1.0, 144.0, 1.96e7])
+    >>> f = np.geomspace(1.0, 5e4, 1500)
+    >>> m = MeasuredResponse(f, g.frequency_response(2 * np.pi * f))
+    >>> round(rhp_count(m, "PI", 1.0, 8380.0, 2, 2 * np.pi * 744.0), 2)
+    0.0
+    """
+    pos = m.frequency_hz > 0                     # the integrator's pole at omega = 0
+    w, h = m.omega[pos], m.H[pos]
+    k = controller_chain(law, kp, ki, order, cutoff_rad_s, w)
+    one = 1.0 + k * h
+    if m.radius is not None and np.any(np.abs(one) <= np.abs(k) * m.radius[pos]):
+        return float("inf")
+    step = np.angle(one[1:] / one[:-1])
+    if np.any(np.abs(step) > np.pi / 2):
+        return float("inf")
+    return 0.5 - float(np.sum(step)) / np.pi
+
+
+def closed_loop_stable(plant, law, kp, ki, order, cutoff_rad_s) -> bool:
+    """The stability constraint of eq. (20): poles of the model, else the count on data.
+
+    With a model: every pole of ``T-bar`` has a negative real part
+    (:func:`closed_loop_poles`).  A measured plant only: no closed-loop RHP pole counted by
+    :func:`rhp_count` on all its measured points -- a winding count on samples, not a
+    proof between them (docs/tasks/continuous_rc.md, "From measurements").
+    """
+    if getattr(plant, "model", None) is not None:
+        return not np.max(closed_loop_poles(plant, law, kp, ki, order, cutoff_rad_s).real) >= 0
+    return bool(rhp_count(plant.measurement, law, kp, ki, order, cutoff_rad_s) < 0.5)
+
+
 def loop_responses(plant, law, kp, ki, order, cutoff_rad_s, omega_rad_s):
     """``(T-bar, S-bar)`` on a grid (rad/s), eq. (8), from ``plant.frequency_response``.
 
@@ -80,13 +144,15 @@ def jc_cost(plant, law, kp, ki, order, cutoff_rad_s, omega_rad_s) -> float:
     """``J_C`` of eq. (20): ``sqrt(int (1 - |T-bar|)^2 d omega)`` (trapezoid, rad/s measure).
 
     ``inf`` when the closed loop is unstable or a gain is not positive (the
-    constraints of the arg min below eq. 20).
+    constraints of the arg min below eq. 20; :func:`closed_loop_stable`).  A measured
+    plant's ``omega_rad_s`` is a subset of its measured grid.
     """
     if not (ki > 0 and cutoff_rad_s > 0):
         return np.inf
-    if np.max(closed_loop_poles(plant, law, kp, ki, order, cutoff_rad_s).real) >= 0:
+    if not closed_loop_stable(plant, law, kp, ki, order, cutoff_rad_s):
         return np.inf
-    t, _ = loop_responses(plant, law, kp, ki, order, cutoff_rad_s, omega_rad_s)
+    t, _ = loop_responses(on_grid(plant, omega_rad_s), law, kp, ki, order, cutoff_rad_s,
+                          omega_rad_s)
     return float(np.sqrt(np.trapezoid((1.0 - np.abs(t)) ** 2, omega_rad_s)))
 
 
@@ -105,8 +171,12 @@ class LawTuning:
     surface : ndarray
         ``J_C`` on the grid, shape ``(n_ki, n_omega_c)`` (``inf`` where unstable).
     ki_axis, omega_c_axis_rad_s : ndarray
-    max_pole_real : float
-        Largest real part of the closed-loop poles at the optimum (< 0).
+    max_pole_real : float or None
+        Largest real part of the closed-loop poles at the optimum (< 0); ``None`` for a
+        measured plant (no poles without a model).
+    rhp_count : float or None
+        For a measured plant, :func:`rhp_count` at the optimum (the stand-in for the pole
+        check on the measured points; ``None`` with a model).
     """
 
     ki: float
@@ -118,7 +188,8 @@ class LawTuning:
     surface: np.ndarray
     ki_axis: np.ndarray
     omega_c_axis_rad_s: np.ndarray
-    max_pole_real: float
+    max_pole_real: float | None
+    rhp_count: float | None = None
 
 
 def tune_law(plant, law, kp, order, *, ki_range, cutoff_range_hz, grid=(31, 31),
@@ -128,7 +199,10 @@ def tune_law(plant, law, kp, order, *, ki_range, cutoff_range_hz, grid=(31, 31),
     Parameters
     ----------
     plant : synth.plant.Plant
-        Continuous; its model is required (the closed-loop poles).
+        Continuous.  With a model the stability constraint is on its closed-loop poles
+        and the L2 norm on a uniform grid; a measured plant only (``model`` is ``None``):
+        the stability constraint is :func:`rhp_count` on all its measured points and the
+        L2 norm the trapezoid over its measured points up to ``l2_max_hz``.
     law : {"PI", "I"}
     kp : float
     order : int
@@ -137,7 +211,8 @@ def tune_law(plant, law, kp, order, *, ki_range, cutoff_range_hz, grid=(31, 31),
         Grid box.
     grid : (int, int)
     l2_max_hz, l2_points : float, int
-        The L2 norm is truncated to ``[0, 2 pi l2_max_hz]``, uniform grid.
+        The L2 norm is truncated to ``[0, 2 pi l2_max_hz]``, uniform grid (``l2_points``
+        is not used on data).
 
     Returns
     -------
@@ -151,7 +226,11 @@ def tune_law(plant, law, kp, order, *, ki_range, cutoff_range_hz, grid=(31, 31),
     above ~2 kHz (the integrand tends to 1 and its dependence on the parameters
     vanishes), see the task README section.
     """
-    w = np.linspace(0.0, 2 * np.pi * l2_max_hz, int(l2_points))[1:]  # omega = 0: integrand 0
+    if getattr(plant, "model", None) is not None:
+        w = np.linspace(0.0, 2 * np.pi * l2_max_hz, int(l2_points))[1:]  # omega = 0: 0
+    else:  # the measured points of (0, l2_max]: the trapezoid in d omega on their grid
+        w = in_band(plant.measurement, (0.0, l2_max_hz)).omega
+        w = w[w > 0]
     kis = np.linspace(*ki_range, int(grid[0]))
     wcs = 2 * np.pi * np.linspace(*cutoff_range_hz, int(grid[1]))
     surf = np.array([[jc_cost(plant, law, kp, k, order, c, w) for c in wcs] for k in kis])
@@ -162,7 +241,11 @@ def tune_law(plant, law, kp, order, *, ki_range, cutoff_range_hz, grid=(31, 31),
         method="Nelder-Mead", options={"xatol": 1e-7, "fatol": 1e-12, "maxiter": 2000})
     ki, wc = float(res.x[0] * k0), float(res.x[1] * c0)
     jc = jc_cost(plant, law, kp, ki, order, wc, w)
-    poles = closed_loop_poles(plant, law, kp, ki, order, wc)
+    if getattr(plant, "model", None) is not None:
+        poles = closed_loop_poles(plant, law, kp, ki, order, wc)
+        pole_real, count = float(np.max(poles.real)), None
+    else:
+        pole_real, count = None, rhp_count(plant.measurement, law, kp, ki, order, wc)
     return LawTuning(ki=ki, omega_c_rad_s=wc, J_C=jc, grid_ki=k0, grid_omega_c_rad_s=c0,
                      grid_J_C=float(surf[i, j]), surface=surf, ki_axis=kis,
-                     omega_c_axis_rad_s=wcs, max_pole_real=float(np.max(poles.real)))
+                     omega_c_axis_rad_s=wcs, max_pole_real=pole_real, rhp_count=count)

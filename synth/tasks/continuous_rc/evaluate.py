@@ -4,15 +4,32 @@ from __future__ import annotations
 
 import numpy as np
 
+from ...errors import ProblemError
 from ...harness.certify import verification_grid
 from ...harness.stages import Stage
 from ...lti import ContinuousTF, butterworth
-from .core import CRCSetup, g_bar, rc_grid
+from ...plant import require_model
+from .core import CRCSetup, rc_grid
 from .delay import bbd_clock_hz, optimal_delta
-from .digital import digital_loop, run_scan, tustin
+from .digital import analog_chain, digital_loop, run_scan, tustin
 from .rcfit import jt_curve, r_tf
 
-__all__ = ["evaluate"]
+__all__ = ["SIMULATION_NEED", "evaluate", "simulation_model"]
+
+#: What the time simulation needs a model for (the message of a measured plant).
+SIMULATION_NEED = ("the time simulation of the digital implementation (seed 003 Sec. 5.2: "
+                   "the ZOH sampling of W_r G W_a)")
+
+
+def simulation_model(plant):
+    """The continuous model the time simulation runs on: the one place it asks for one.
+
+    Today :func:`synth.plant.require_model` (a measured plant without a model raises
+    :class:`~synth.errors.ProblemError`, and :func:`evaluate` skips the simulation).
+    With ``synth.plant.design_model`` (a rational fit when only measured) this is
+    ``return design_model(plant, needed_for=SIMULATION_NEED)``.
+    """
+    return require_model(plant, needed_for=SIMULATION_NEED)
 
 _KEYS = ("me_um", "rmse_um", "me_rel_pct", "rmse_rel_pct")
 
@@ -26,13 +43,21 @@ def evaluate(setup: CRCSetup, values: dict) -> tuple[dict, dict]:
     ``[[evaluation.extra]]`` rows (Table 5's ``k_T = 0.35/0.45`` when given);
     ``evaluation["bbd"]`` the clock frequency an ``N``-stage BBD needs for
     ``tilde_tau_p = tau_p - delta`` (eq. 27).
+
+    The simulation needs a model of the plant (:func:`simulation_model`); a plant that is
+    only measured gets ``{"skipped": <why>}`` instead (its certificate on the measured
+    points is the frequency-domain result).
     """
     spec = setup.spec
     ev = spec.evaluation
     if ev is None or values.get("k_T") is None:
         return {}, {}
+    try:
+        model = simulation_model(spec.plant)
+    except ProblemError as exc:
+        return {"skipped": f"not simulated: {exc.detail}"}, {}
     fs = ev["fs_hz"]
-    gb = g_bar(spec, float(values["omega_c_rad_s"]))
+    gb = analog_chain(model, spec.filter_order, float(values["omega_c_rad_s"]))
     kp, ki = spec.kp, float(values["k_i"])
     wq = float(values["omega_Q_rad_s"])
     q = butterworth(spec.q_order, wq)

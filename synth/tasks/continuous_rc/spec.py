@@ -8,7 +8,7 @@ import numpy as np
 
 from ...lti import ContinuousTF
 from ...reader import Reader
-from ...sections import parse_plant
+from ...sections import MEASURED_KINDS, parse_measurement, parse_plant
 
 __all__ = ["CRCSpec", "OpenLoopUncertainty", "parse_spec"]
 
@@ -81,8 +81,10 @@ class CRCSpec:
 
     Attributes
     ----------
-    plant : ContinuousTF
-        ``G(s) = b0/(s^2 + a1 s + a0)`` (eq. 3, Table 1).
+    plant : ContinuousTF, ModelWithMeasurement or MeasuredResponse
+        ``G(s) = b0/(s^2 + a1 s + a0)`` (eq. 3, Table 1), with its measurement beside it
+        (``[plant.measured]``), or only measured (``kind = "frd"``/``"records"``,
+        continuous time: ``continuous = true`` is the default here).
     uncertainty : OpenLoopUncertainty
         ``w_G`` (eq. 4, Fig. 4).
     law : {"PI", "I"}
@@ -116,7 +118,7 @@ class CRCSpec:
         Simulation set-up (Sec. 5, Table 5), ``None`` when absent.
     """
 
-    plant: ContinuousTF
+    plant: object
     uncertainty: OpenLoopUncertainty
     law: str
     kp: float
@@ -198,8 +200,12 @@ def parse_spec(r: Reader) -> CRCSpec:
     >>> p.spec.law, p.spec.q_order
     ('PI', 6)
     """
-    plant = parse_plant(r.section("plant"))
-    if not isinstance(plant, ContinuousTF):
+    pr = r.section("plant")
+    if pr.table.get("kind") in MEASURED_KINDS:  # measured in continuous time by default
+        plant = parse_measurement(pr, continuous=True)
+    else:
+        plant = parse_plant(pr)
+    if plant.fs_hz is not None:
         raise r.error("plant.kind", "expected a continuous-time plant (seed 003 eq. 3), got "
                                     "a discrete one")
     u = r.section("uncertainty")
@@ -243,6 +249,14 @@ def parse_spec(r: Reader) -> CRCSpec:
     k_grid = rc.int("k_T_grid", min=3)
     w_grid = rc.int("omega_T_grid", min=3)
     points = rc.int("design_points", min=50)
+    if plant.model is None:  # designed on the measured points of the band (eq. 22)
+        f = plant.frequency_hz
+        n = int(np.count_nonzero((f >= band[0]) & (f <= band[1])))
+        if n < points:
+            raise pr.error("file" if pr.has("file") else None,
+                           f"{plant.source}: {n} measured frequencies in rc.band_hz = "
+                           f"{list(band)} Hz, but the design grid needs rc.design_points = "
+                           f"{points}: measure more points or lower design_points")
     rc.finish()
     d = r.section("delay")
     scan = _scan(d, "scan_hz")

@@ -1,0 +1,93 @@
+"""A continuous ``continuous_rc`` stage on its measured grid (seed 003 on data).
+
+A :class:`~synth.measured.response.MeasuredResponse` is known only at its measured
+frequencies; these helpers restrict it to a band or to a subset of its points so that the
+task's loop formulas (:func:`~.damping.loop_responses`) run on the data, and word what a
+check on the measured points claims.
+"""
+
+from __future__ import annotations
+
+import numpy as np
+
+from ...measured import MeasuredResponse
+
+__all__ = ["band_note", "in_band", "measured_where", "on_grid"]
+
+_RTOL = 1e-12
+
+
+def in_band(m: MeasuredResponse, band_hz) -> MeasuredResponse:
+    """The measured points with ``band_hz[0] <= f <= band_hz[1]`` (all of them when it covers).
+
+    Examples
+    --------
+    >>> m = MeasuredResponse([1.0, 10.0, 100.0], [1.0, 0.5, 0.1])
+    >>> in_band(m, (5.0, 1e3)).frequency_hz.tolist()
+    [10.0, 100.0]
+    """
+    f = m.frequency_hz
+    keep = (f >= band_hz[0] * (1 - _RTOL)) & (f <= band_hz[1] * (1 + _RTOL))
+    if keep.all():
+        return m
+    return _subset(m, keep)
+
+
+def _subset(m: MeasuredResponse, keep) -> MeasuredResponse:
+    return MeasuredResponse(m.frequency_hz[keep], m.H[keep],
+                            None if m.radius is None else m.radius[keep], fs_hz=m.fs_hz,
+                            source=m.source)
+
+
+def on_grid(plant, omega_rad_s):
+    """``plant`` itself when it has a model (any grid), else its measurement on ``omega``.
+
+    ``omega_rad_s`` must be a subset of the measured grid (rad/s).
+
+    Raises
+    ------
+    ValueError
+        A frequency of ``omega_rad_s`` was not measured.
+
+    Examples
+    --------
+    >>> m = MeasuredResponse([1.0, 10.0, 100.0], [1.0, 0.5, 0.1])
+    >>> on_grid(m, m.omega[1:]).H.tolist()
+    [(0.5+0j), (0.1+0j)]
+    """
+    if getattr(plant, "model", None) is not None:
+        return plant
+    m = plant.measurement
+    w = np.asarray(omega_rad_s, dtype=float)
+    ref = m.omega
+    if w.shape == ref.shape and np.allclose(w, ref, rtol=_RTOL, atol=0.0):
+        return m
+    idx = np.clip(np.searchsorted(ref, w), 0, ref.size - 1)
+    lo = np.clip(idx - 1, 0, ref.size - 1)
+    idx = np.where(np.abs(ref[lo] - w) < np.abs(ref[idx] - w), lo, idx)
+    if not np.allclose(ref[idx], w, rtol=_RTOL, atol=0.0):
+        return m.frequency_response(w)  # raises: the grid is not the measured one
+    keep = np.zeros(ref.size, bool)
+    keep[idx] = True
+    return _subset(m, keep)
+
+
+def band_note(m: MeasuredResponse, band_hz=None) -> str:
+    """``"on the measured points (lo-hi Hz, largest gap g Hz): nothing is claimed
+    between them"`` and, when the task's band is wider, what is left out."""
+    lo, hi = m.band_hz
+    note = (f"on the {len(m)} measured points ({lo:g}-{hi:g} Hz, largest gap "
+            f"{m.largest_gap_hz:.4g} Hz): nothing is claimed between them")
+    if band_hz is not None and (band_hz[0] < lo * (1 - 1e-9) or band_hz[1] > hi * (1 + 1e-9)):
+        note += (f", nor in the design band {band_hz[0]:g}-{band_hz[1]:g} Hz outside the "
+                 "measured one")
+    return note
+
+
+def measured_where(m: MeasuredResponse) -> dict:
+    """``where`` entries of a check on data: the measured band and the largest gap (Hz)."""
+    lo, hi = m.band_hz
+    return {"measured_band_lo_hz": lo, "measured_band_hi_hz": hi,
+            "largest_gap_hz": m.largest_gap_hz}
+
+
