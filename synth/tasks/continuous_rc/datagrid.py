@@ -12,7 +12,7 @@ import numpy as np
 
 from ...measured import MeasuredResponse
 
-__all__ = ["band_note", "in_band", "measured_where", "on_grid"]
+__all__ = ["band_note", "in_band", "on_grid"]
 
 _RTOL = 1e-12
 
@@ -82,12 +82,3 @@ def band_note(m: MeasuredResponse, band_hz=None) -> str:
         note += (f", nor in the design band {band_hz[0]:g}-{band_hz[1]:g} Hz outside the "
                  "measured one")
     return note
-
-
-def measured_where(m: MeasuredResponse) -> dict:
-    """``where`` entries of a check on data: the measured band and the largest gap (Hz)."""
-    lo, hi = m.band_hz
-    return {"measured_band_lo_hz": lo, "measured_band_hi_hz": hi,
-            "largest_gap_hz": m.largest_gap_hz}
-
-

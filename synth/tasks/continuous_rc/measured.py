@@ -35,7 +35,7 @@ from ...lti import ContinuousTF, butterworth
 from ...measured import MeasuredResponse, mobius_disc
 from ...result import Check
 from .damping import controller_chain, loop_responses, rhp_count
-from .datagrid import band_note, measured_where
+from .datagrid import band_note
 from .rcfit import r_tf
 
 __all__ = ["measured_checks"]
@@ -60,12 +60,12 @@ def measured_checks(spec, values: dict, m: MeasuredResponse) -> list[Check]:
         ``damping_robust_stability_measured`` (eq. 21), ``rc_stability_measured`` (eq. 10),
         ``rc_robust_stability_measured`` (eq. 14), ``rich_rc_robust_stability_measured``
         and ``rich_wide_q_rc_robust_stability_measured`` when those designs exist.  Each
-        reports the measured band and the largest gap in ``where`` and its description.
+        description reports the measured band and the largest gap (:func:`.band_note`;
+        not in ``where``, which the certificate panel prints per check).
     """
     w = m.omega
     f = m.frequency_hz
     note = band_note(m, spec.band_hz)
-    where = measured_where(m)
     ki, wc = float(values["k_i"]), float(values["omega_c_rad_s"])
     wq = float(values["omega_Q_rad_s"])
     t_hat, _ = loop_responses(m, spec.law, spec.kp, ki, spec.filter_order, wc, w)
@@ -84,7 +84,7 @@ def measured_checks(spec, values: dict, m: MeasuredResponse) -> list[Check]:
         Check("damping_nyquist_measured", nyq, 0.5, None, int(w.size),
               "closed-loop RHP poles of T-bar counted by the winding of 1 + L (argument "
               "principle, stable plant assumed; stands in for the pole check of seed 003 "
-              f"eq. 20, which needs a model), {note}", dict(where)),
+              f"eq. 20, which needs a model), {note}"),
         check_from_values("damping_robust_stability_measured",
                           np.abs(w_g) * (np.abs(c_t) + r_t), bound=1.0, frequency_hz=f,
                           description=f"|w_G T-bar| < 1 (seed 003 eq. 21) {note}{disc}"),
@@ -124,6 +124,4 @@ def measured_checks(spec, values: dict, m: MeasuredResponse) -> list[Check]:
             "rich_wide_q_rc_robust_stability_measured", a + b, bound=1.0, frequency_hz=f,
             description=f"eq. (14) for the richer R(s) with omega_Q = 2 pi {fq:g} rad/s "
                         f"{note}{disc}"))
-    for c in checks[1:]:
-        c.where.update(where)
     return checks
