@@ -46,10 +46,17 @@ def _from_data(csv: str, **extra) -> dict:
     return raw
 
 
+def _rich(raw: dict) -> dict:
+    # the rich R and one wider omega_Q (2.3 kHz: continuous_rc.toml's widest kept J_T*)
+    raw["rc"]["rich_R"] = True
+    raw["rc"]["q_cutoff_sweep_hz"] = [2300.0]
+    return raw
+
+
 @functools.cache
 def _design(which: str):
-    raw = {"model+model_csv": lambda: _with_measurement("seed003_model.csv"),
-           "data:model_csv": lambda: _from_data("seed003_model.csv"),
+    raw = {"model+model_csv": lambda: _rich(_with_measurement("seed003_model.csv")),
+           "data:model_csv": lambda: _rich(_from_data("seed003_model.csv")),
            "model+measured_csv": lambda: _with_measurement("seed003_measured.csv", sigmas=3.0),
            "shipped:measured": lambda: MEASURED_FILE,
            "shipped:frd": lambda: FRD_FILE}[which]()
@@ -68,12 +75,13 @@ def test_noise_free_measured_checks_equal_the_model_checks():
     # issue 13 acceptance: FRD sampled noise-free from the shipped model -> every _measured
     # value equals the model-based value within 1e-3.  The model checks run on 6393 log
     # points 0.1 Hz - 50 kHz, the data on its 1500 points 1 Hz - 50 kHz (differences seen:
-    # <= 6.1e-5, the grids' sampling of the same peaks).
+    # <= 6.1e-5 without the rich R, the grids' sampling of the same peaks).
     d = _design("model+model_csv")
     model, data = _split(d.certificate)
     twins = [n for n in data if n.removesuffix("_measured") in model]
     assert set(twins) == {"damping_robust_stability_measured", "rc_stability_measured",
-                          "rc_robust_stability_measured"}
+                          "rc_robust_stability_measured", "rich_rc_robust_stability_measured",
+                          "rich_wide_q_rc_robust_stability_measured"}
     for name in twins:
         assert data[name].value == pytest.approx(model[name.removesuffix("_measured")].value,
                                                  abs=1e-3), name
@@ -94,6 +102,9 @@ def test_design_from_noise_free_data_matches_the_model_design():
     assert dat.values["k_T"] == pytest.approx(ref.values["k_T"], rel=1e-3)
     assert dat.values["omega_T_rad_s"] == pytest.approx(ref.values["omega_T_rad_s"], rel=1e-3)
     assert dat.values["J_T"] == pytest.approx(ref.values["J_T"], abs=1e-4)
+    # the rich R (one SOCP on the measured points) and the omega_Q sweep: the same designs
+    assert dat.values["rich_R"]["J_T"] == pytest.approx(ref.values["rich_R"]["J_T"], abs=1e-3)
+    assert dat.values["rich_wider_q"]["q_cutoff_hz"] == ref.values["rich_wider_q"]["q_cutoff_hz"]
     assert dat.values["closed_loop_max_pole_real"] is None            # no poles without a model
     assert dat.values["closed_loop_rhp_count"] == pytest.approx(0.0, abs=0.01)
     assert dat.values["designed_on"]["points"] == 1500
@@ -256,3 +267,18 @@ def test_fewer_measured_points_than_the_design_grid_needs():
     with pytest.raises(synth.ProblemError, match=r"seed003_model\.csv: 1500 measured "
                                                  r"frequencies .*rc.design_points = 2000"):
         load_problem(raw)
+
+
+def test_certify_round_trip_on_data():
+    # `synth check`: the certificate on the data from the stored JSON values
+    import json
+
+    from synth.tasks import get_task
+    from synth.tasks.contract import recertify
+
+    d = _design("shipped:frd")
+    stored = json.loads(json.dumps(d.to_dict()))
+    cert = recertify(get_task("continuous_rc"), d.problem, stored["design"])
+    assert [c.name for c in cert.checks] == [c.name for c in d.certificate.checks]
+    for a, b in zip(cert.checks, d.certificate.checks, strict=True):
+        assert a.value == pytest.approx(b.value, rel=1e-12)

@@ -34,6 +34,16 @@ Certificate
 ``damping_stability``, ``damping_robust_stability`` (eq. 21), ``rc_stability``
 (eq. 10), ``rc_robust_stability`` (eq. 14), and ``rich_rc_robust_stability``, on
 a log grid 8x denser than the design grid.
+
+Measured stages
+---------------
+A ``[plant.measured]`` table adds the same checks on the measured points, named
+``<check>_measured`` (worst over each uncertainty disc), and ``damping_nyquist_measured``
+(the winding count that stands in for the pole check on data; not a proof between
+points) -- :mod:`.measured`.  A plant given only by its measurement (``kind = "frd"``,
+continuous) is designed on its measured points (J_C of eq. 20, the J_T fit of eq. 22)
+and certified on them; the time simulation, which needs a model, is skipped
+(:func:`.evaluate.simulation_model`).  docs/tasks/continuous_rc.md, "From measurements".
 """
 
 from __future__ import annotations
