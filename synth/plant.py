@@ -12,8 +12,9 @@ A task reads its plant through four things only:
     A parametric model (:class:`~synth.lti.DiscreteTF` / :class:`~synth.lti.ContinuousTF`,
     or an object a task documents) or ``None`` when the plant is only *measured*.
     Everything that needs polynomials (a ZPETC inverse, closed-loop poles, a time
-    simulation) asks for it through :func:`require_model`: the one place where the
-    decision "this design needs a model" is made and explained.
+    simulation) asks for it through :func:`design_model` (a measured-only plant gets a
+    rational fit of its data, :func:`synth.measured.fit.fit_model`) or, where a fit will
+    not do, :func:`require_model` (a :class:`ProblemError` for a measured-only plant).
 ``measurement``
     The measured frequency response (:class:`~synth.measured.response.MeasuredResponse`)
     or ``None`` for a model that was not measured.  A measurement is known only on its
@@ -43,6 +44,19 @@ task               needs a model for
 ``compose``        whatever its parts need (ZPETC, the time simulation)
 =================  ==========================================================================
 
+How "needs a model" is answered (:func:`design_model`):
+
+==============================  ===========================================================
+plant                           ``design_model(plant, needed_for=...)`` returns
+==============================  ===========================================================
+has a model                     ``(plant.model, None)``
+measured only (SISO)            ``(fit.model, fit_info)``: the rational fit of the data
+                                (:func:`~synth.measured.fit.fit_model`), ``fit_info`` its
+                                ``to_dict()`` with ``needed_for`` and a ``note``; a design on
+                                it is certified on the data (the ``..._measured`` checks)
+neither (or a MIMO measurement) :class:`ProblemError`, as :func:`require_model`
+==============================  ===========================================================
+
 A certificate evaluated on a measured response says nothing between the measured
 points or outside the measured band (docs/design-notes.md).
 """
@@ -55,7 +69,7 @@ import numpy as np
 
 from .errors import ProblemError
 
-__all__ = ["ModelWithMeasurement", "Plant", "measurement_of", "require_model"]
+__all__ = ["ModelWithMeasurement", "Plant", "design_model", "measurement_of", "require_model"]
 
 # What a plant must have for require_model; ``measurement`` is read with a default
 # (measurement_of) so that plant objects written before it existed keep working.
@@ -114,6 +128,71 @@ def require_model(plant, *, needed_for: str, key: str = "plant"):
                            "or factors) with the measurement beside them", key=key)
     return model
 
+
+def design_model(plant, *, needed_for: str, order: int | None = None, key: str = "plant",
+                 **fit_options):
+    """The model a design uses: the plant's own, else a rational fit of its measurement.
+
+    Parameters
+    ----------
+    plant : Plant
+    needed_for : str
+        What needs the model, in words (for the note and the error message).
+    order : int, optional
+        The fit's order (``None``: selected, :func:`synth.measured.fit.fit_model`).
+    key : str
+        The problem-file key of the plant, for messages.
+    **fit_options
+        Passed to :func:`~synth.measured.fit.fit_model` (``band_hz``, ``max_order``, ...).
+
+    Returns
+    -------
+    model : DiscreteTF or ContinuousTF
+    fit_info : dict or None
+        ``None`` when the plant has a model; else the fit's ``to_dict()`` plus
+        ``needed_for`` and ``note``.
+
+    Raises
+    ------
+    ProblemError
+        No model and no measurement (:func:`require_model`'s message), or a measurement
+        that cannot be fitted (MIMO, too few points).
+
+    Examples
+    --------
+    >>> import numpy as np
+    >>> from synth.lti import DiscreteTF
+    >>> from synth.measured import MeasuredResponse
+    >>> g = DiscreteTF([0.5], [1.0, -0.5], 1000.0)
+    >>> design_model(g, needed_for="a ZPETC inverse") == (g, None)
+    True
+    >>> f = np.linspace(0.0, 500.0, 51)
+    >>> m = MeasuredResponse(f, g.frequency_response(2 * np.pi * f / 1000.0), fs_hz=1000.0)
+    >>> model, info = design_model(m, needed_for="a ZPETC inverse")
+    >>> bool(np.allclose(model.den, g.den)), info["order"], info["delay"]
+    (True, 1, 0)
+    """
+    model = getattr(plant, "model", None)
+    if model is not None:
+        return require_model(plant, needed_for=needed_for, key=key), None
+    measurement = measurement_of(plant)
+    if measurement is None:
+        return require_model(plant, needed_for=needed_for, key=key), None
+    from .measured.fit import fit_model
+
+    try:
+        fit = fit_model(measurement, order=order, **fit_options)
+    except ProblemError as exc:
+        raise ProblemError(f"{needed_for} needs a model; fitting one to the measured "
+                           f"response failed: {exc}", key=key) from None
+    lo, hi = fit.band_hz
+    info = fit.to_dict()
+    info["needed_for"] = needed_for
+    info["note"] = (f"{needed_for}: the plant is measured only; the design uses a rational "
+                    f"fit of order {fit.order} (delay {fit.delay}) with relative error max "
+                    f"{fit.fit_error['max']:.3g}, rms {fit.fit_error['rms']:.3g} over "
+                    f"{lo:g}..{hi:g} Hz ({fit.criterion}); certify the design on the data")
+    return fit.model, info
 
 
 def measurement_of(plant):

@@ -1,0 +1,515 @@
+"""A rational model fitted to a measured frequency response (vector fitting).
+
+Designs that need polynomials -- a ZPETC learning filter, closed-loop poles, a time
+simulation -- get them from a measured-only stage through :func:`fit_model` (called by
+:func:`synth.plant.design_model`).  The fit is a *design aid*, never the certificate: a
+design made on the fit is certified on the data (the ``..._measured`` checks,
+docs/design-notes.md "Measured stages").
+
+The model
+    Discrete data (``fs_hz`` set) give a :class:`~synth.lti.DiscreteTF` at the data's rate,
+
+    .. math::  \\hat G(z) = z^{-d}\\,\\Big(D + \\sum_{i=1}^{n} \\frac{r_i}{z - p_i}\\Big),
+
+    ``n`` poles (the *order*) and an integer input delay of ``d`` samples (``d >= 1`` by
+    default, so that the plant is strictly proper, ``D = 0`` in state space, as
+    :class:`~synth.harness.plugin_loop.PluginLoop` needs).  Continuous data give a strictly
+    proper :class:`~synth.lti.ContinuousTF`, ``\\sum r_i / (s - p_i)`` (no delay).
+    Real coefficients (poles and residues in conjugate pairs); stable poles: an unstable
+    pole found by an iteration is reflected into the stable region (``p -> 1/conj(p)``
+    in z, ``p -> -conj(p)`` in s) before the residues are solved for, so the reported
+    error is the error of the stable model.
+
+The iteration
+    Relaxed vector fitting (Gustavsen and Semlyen 1999; Gustavsen 2006) in the variable
+    ``z = exp(j omega)`` or ``s = j omega`` (scaled): with the poles fixed, the weighted
+    linearised problem ``w (sigma H - f) = 0`` is a linear least-squares problem in real
+    unknowns; the zeros of ``sigma`` are the next poles; a final weighted least-squares
+    solve gives the residues.  The partial-fraction basis is well conditioned on both
+    uniform and log-spaced grids; the starting poles sit at quantiles of the measured
+    frequencies (so a log-spaced grid gets log-spaced starting poles and a uniform grid
+    uniform ones).
+
+Why not a library
+    ``scipy.interpolate.AAA`` (scipy >= 1.15, installed) interpolates the data exactly
+    at its greedily chosen support points (so it interpolates noise), gives a complex
+    type ``(m-1, m-1)`` approximant with no real-coefficient structure, no stability, no
+    delay or strict properness and no per-point weighting by the uncertainty radii.
+    scikit-rf's ``VectorFitting`` is s-domain only (no z-domain fit for sampled data),
+    works on ``skrf.Network`` (S-parameter) objects, has per-sample weighting only in an
+    unmerged pull request (scikit-rf #1231) and an open report of inaccurate fits on
+    non-uniform (log-spaced) frequency vectors (scikit-rf #846); it is not a dependency of
+    ``synth`` and would add one for ~150 lines of numpy.
+
+Weights
+    ``weight=None``: ``1/radius`` where the data carry radii (a fit to the noise level of
+    each point, scaled so the median weight is ``1/median|H|``), else ``1/|H|``
+    (relative error).  ``"relative"``, ``"uniform"`` or an array of per-point weights
+    override it.  The *reported* error is always relative, ``|G_hat - H| / |H|``, on the
+    returned model (its polynomials, not the internal pole-residue form).
+
+Order selection
+    ``order`` given: that order.  Otherwise orders ``1 .. max_order`` (and, for discrete
+    data, delays ``1 .. max_delay``) are fitted in turn and the first order whose largest
+    relative error over the band is at most ``tol`` is taken, with the delay of least
+    error -- noise-free data of a rational plant are fitted back at their own order.
+    When no order reaches ``tol`` (noise, an unmodelled delay) the order and delay of
+    least BIC are taken, ``BIC = N log(WRSS/N) + k log N`` with ``N`` real residuals
+    (twice the points), the weighted residual sum ``WRSS`` and ``k = 2n + 1`` real
+    parameters (poles, residues, D) -- and the fit error says how far it is from the data.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass, field
+
+import numpy as np
+
+from ..errors import ProblemError
+from ..lti import ContinuousTF, DiscreteTF
+
+__all__ = ["FittedModel", "fit_model"]
+
+_ITERATIONS = 20
+_POLE_RTOL = 1e-9
+_PATIENCE = 3   # orders past the best BIC before the selection stops
+_IMAG_TOL = 1e-9
+
+
+@dataclass(frozen=True)
+class FittedModel:
+    """A rational model fitted to a measurement (:func:`fit_model`).
+
+    Attributes
+    ----------
+    model : DiscreteTF or ContinuousTF
+        The fitted model (``z^-delay`` included for discrete data).
+    order : int
+        Number of poles of the rational part (not counting the ``delay`` poles at z = 0).
+    delay : int
+        Integer input delay in samples (0 for continuous data).
+    fit_error : dict
+        Relative error ``|G_hat - H| / |H|`` of ``model`` over the fitted points: ``max``,
+        ``rms``, ``worst_hz`` (where the max is), and ``within_radius`` (fraction of the
+        points with ``|G_hat - H| <= radius``; ``None`` without radii).
+    band_hz : tuple of float
+        The band fitted (lowest and highest fitted measured frequency).
+    points : int
+        Number of measured points fitted.
+    criterion : str
+        How the order was chosen: ``"given"``, ``"tolerance"`` (first order within
+        ``tol``) or ``"bic"``.
+    candidates : tuple of dict
+        Every ``(order, delay)`` tried with its ``max`` and ``rms`` relative error and BIC.
+    """
+
+    model: DiscreteTF | ContinuousTF
+    order: int
+    delay: int
+    fit_error: dict
+    band_hz: tuple[float, float]
+    points: int
+    criterion: str
+    tol: float
+    candidates: tuple = field(default=(), repr=False)
+
+    def to_dict(self) -> dict:
+        """JSON-ready summary (the model as ``num``/``den``)."""
+        m = self.model
+        return {
+            "kind": "discrete" if m.fs_hz is not None else "continuous",
+            "fs_hz": m.fs_hz,
+            "num": [float(c) for c in m.num],
+            "den": [float(c) for c in m.den],
+            "order": self.order,
+            "delay": self.delay,
+            "fit_error": dict(self.fit_error),
+            "band_hz": list(self.band_hz),
+            "points": self.points,
+            "criterion": self.criterion,
+            "tol": self.tol,
+            "candidates": [dict(c) for c in self.candidates],
+        }
+
+
+# -- the vector-fitting core -------------------------------------------------------------
+
+def _split(poles):
+    """Real poles and one of each conjugate pair (positive imaginary part)."""
+    poles = np.asarray(poles, dtype=complex)
+    scale = np.maximum(np.abs(poles), 1.0)
+    real = np.abs(poles.imag) <= _IMAG_TOL * scale
+    re = np.sort(poles[real].real)
+    cx = poles[~real & (poles.imag > 0)]
+    cx = cx[np.argsort(cx.imag)]
+    # an eigen-solver returns pairs; if one member drifted, keep the upper one only
+    return re, cx
+
+
+def _basis(x, re, cx):
+    """Real-coefficient partial-fraction basis, shape (len(x), n)."""
+    cols = [1.0 / (x - a) for a in re]
+    for a in cx:
+        u, v = 1.0 / (x - a), 1.0 / (x - np.conj(a))
+        cols += [u + v, 1j * (u - v)]
+    return np.stack(cols, axis=1) if cols else np.zeros((x.size, 0), complex)
+
+
+def _ri(M):
+    """Stack real and imaginary parts (rows)."""
+    return np.concatenate([M.real, M.imag], axis=0)
+
+
+def _stabilise(re, cx, discrete):
+    if discrete:
+        re = np.where(np.abs(re) > 1, 1 / re, re)
+        big = np.abs(cx) > 1
+        cx = np.where(big, 1 / np.conj(cx), cx)
+    else:
+        re = -np.abs(re)
+        cx = -np.abs(cx.real) + 1j * cx.imag
+    return re, cx
+
+
+def _relocate(x, F, w, re, cx, with_d, discrete):
+    """One relaxed pole relocation; the zeros of sigma, stabilised."""
+    Phi = _basis(x, re, cx)
+    n, N = Phi.shape[1], x.size
+    one = np.ones((N, 1))
+    left = [Phi] + ([one] if with_d else [])
+    A = np.concatenate(left + [-F[:, None] * Phi, -F[:, None] * one], axis=1) * w[:, None]
+    A = _ri(A)
+    b = np.zeros(A.shape[0])
+    # relaxation: Re sum_k w_k sigma(x_k) = sum_k w_k (a non-triviality constraint)
+    scale = np.linalg.norm(w * F) / N
+    row = np.zeros(A.shape[1])
+    row[-(n + 1):] = scale * np.concatenate([np.sum(w[:, None] * Phi, axis=0).real,
+                                             [np.sum(w)]])
+    A = np.vstack([A, row])
+    b = np.concatenate([b, [scale * np.sum(w)]])
+    cols = np.linalg.norm(A, axis=0)
+    cols[cols == 0] = 1.0
+    sol = np.linalg.lstsq(A / cols, b, rcond=None)[0] / cols
+    ct, dt = sol[-(n + 1):-1], sol[-1]
+    if abs(dt) < 1e-8:
+        dt = 1e-8 if dt >= 0 else -1e-8
+    # zeros of sigma: eig(Am - bm ct / dt) (Gustavsen's real form)
+    Am = np.zeros((n, n))
+    bm = np.zeros(n)
+    i = 0
+    for a in re:
+        Am[i, i] = a
+        bm[i] = 1.0
+        i += 1
+    for a in cx:
+        Am[i:i + 2, i:i + 2] = [[a.real, a.imag], [-a.imag, a.real]]
+        bm[i] = 2.0
+        i += 2
+    z = np.linalg.eigvals(Am - np.outer(bm, ct) / dt)
+    re2, cx2 = _split(z)
+    return _stabilise(re2, cx2, discrete)
+
+
+def _residues(x, F, w, re, cx, with_d):
+    Phi = _basis(x, re, cx)
+    M = np.concatenate([Phi, np.ones((x.size, 1))], axis=1) if with_d else Phi
+    A = _ri(M * w[:, None])
+    b = _ri((w * F)[:, None])[:, 0]
+    cols = np.linalg.norm(A, axis=0)
+    cols[cols == 0] = 1.0
+    sol = np.linalg.lstsq(A / cols, b, rcond=None)[0] / cols
+    c = sol[:Phi.shape[1]]
+    d = float(sol[-1]) if with_d else 0.0
+    return c, d
+
+
+def _poles_residues(re, cx, c):
+    poles, res = list(re.astype(complex)), list(c[:re.size].astype(complex))
+    k = re.size
+    for a in cx:
+        r = c[k] + 1j * c[k + 1]
+        poles += [a, np.conj(a)]
+        res += [r, np.conj(r)]
+        k += 2
+    return np.array(poles), np.array(res)
+
+
+def _polynomials(poles, res, d):
+    """``d + sum r/(x - p)`` as real ``(num, den)`` in descending powers of x."""
+    den = np.real(np.poly(poles)) if poles.size else np.array([1.0])
+    num = d * den.astype(complex)
+    for i in range(poles.size):
+        others = np.delete(poles, i)
+        term = res[i] * (np.poly(others) if others.size else np.array([1.0]))
+        num = num + np.concatenate([np.zeros(den.size - term.size), term])
+    return np.real(num), den
+
+
+def _start_poles(omega, n, discrete, scale):
+    """Starting poles at quantiles of the measured (positive) frequencies."""
+    w = omega[omega > 0] if np.any(omega > 0) else omega + 1e-3
+    pairs, reals = n // 2, n % 2
+    beta = np.quantile(w, (np.arange(pairs) + 0.5) / max(pairs, 1)) if pairs else np.array([])
+    re = np.array([-np.quantile(w, 0.5)]) if reals else np.array([])
+    if discrete:
+        beta = np.clip(beta, 1e-3, np.pi - 1e-3)
+        return np.exp(re), np.exp(-beta / 100 + 1j * beta)
+    return re / scale, (-beta / 100 + 1j * beta) / scale
+
+
+def _vf(x, omega, F, w, n, *, discrete, with_d, scale, start=None):
+    """Vector fitting of order n; returns (poles, residues, d, err) of the best iteration.
+
+    ``start``: starting poles (a lower order's fit plus a pair); default quantile poles.
+    """
+    re, cx = _start_poles(omega, n, discrete, scale) if start is None else _split(start)
+    best = None
+    prev = None
+    for _ in range(_ITERATIONS):
+        re, cx = _relocate(x, F, w, re, cx, with_d, discrete)
+        if re.size + 2 * cx.size != n:   # lost a pole to the real/complex split
+            break
+        c, d = _residues(x, F, w, re, cx, with_d)
+        poles, res = _poles_residues(re, cx, c)
+        fit = d + np.sum(res[None, :] / (x[:, None] - poles[None, :]), axis=1)
+        err = float(np.sum(np.abs(w * (fit - F)) ** 2))
+        if best is None or err < best[0]:
+            best = (err, poles, res, d)
+        cur = np.sort_complex(poles)
+        if prev is not None and cur.size == prev.size and np.allclose(
+                cur, prev, rtol=_POLE_RTOL, atol=_POLE_RTOL):
+            break
+        prev = cur
+    if best is None:
+        return None
+    return best[1:] + (best[0],)
+
+
+def _warm_start(prev, x, omega, F, w, discrete, scale):
+    """A lower order's poles plus a pair where its weighted error is largest."""
+    poles, res, d, _ = prev
+    fit = d + np.sum(res[None, :] / (x[:, None] - poles[None, :]), axis=1)
+    i = int(np.argmax(np.abs(w * (fit - F))))
+    beta = max(float(omega[i]), float(np.min(omega[omega > 0])) if np.any(omega > 0) else 1e-3)
+    if discrete:
+        beta = min(beta, np.pi - 1e-3)
+        a = np.exp(-beta / 100 + 1j * beta)
+    else:
+        a = (-beta / 100 + 1j * beta) / scale
+    return np.concatenate([poles, [a, np.conj(a)]])
+
+
+def _vf_best(x, omega, F, w, n, prev, *, discrete, with_d, scale):
+    """The better of a cold (quantile) start and a warm start from order n - 2."""
+    tries = [_vf(x, omega, F, w, n, discrete=discrete, with_d=with_d, scale=scale)]
+    if prev is not None:
+        start = _warm_start(prev, x, omega, F, w, discrete, scale)
+        tries.append(_vf(x, omega, F, w, n, discrete=discrete, with_d=with_d, scale=scale,
+                         start=start))
+    tries = [t for t in tries if t is not None]
+    if not tries:
+        raise RuntimeError(f"vector fitting of order {n} lost its poles")  # pragma: no cover
+    return min(tries, key=lambda t: t[3])
+
+
+# -- the public function -----------------------------------------------------------------
+
+def _weights(measurement, H, radius, weight):
+    mag = np.abs(H)
+    floor = 1e-9 * max(float(np.max(mag)), 1e-300)
+    if isinstance(weight, str):
+        if weight == "relative":
+            return 1.0 / np.maximum(mag, floor)
+        if weight == "uniform":
+            return np.ones_like(mag)
+        raise ValueError(f"weight: expected 'relative', 'uniform', an array or None, got "
+                         f"{weight!r}")
+    if weight is not None:
+        w = np.asarray(weight, dtype=float)
+        if w.shape != mag.shape or not np.all(np.isfinite(w)) or np.any(w < 0):
+            raise ValueError(f"weight: expected {mag.size} finite values >= 0 (one per "
+                             f"fitted point), got shape {w.shape}")
+        return w
+    if radius is not None and np.all(radius > 0):
+        w = 1.0 / radius
+        return w
+    return 1.0 / np.maximum(mag, floor)
+
+
+def fit_model(measurement, *, order: int | None = None, max_order: int = 20,
+              band_hz=None, weight=None, tol: float = 1e-3, delay: int | None = None,
+              max_delay: int = 2, strictly_proper: bool = True) -> FittedModel:
+    """Fit a stable rational model to a SISO measured response (module docstring).
+
+    Parameters
+    ----------
+    measurement : MeasuredResponse
+        SISO data; discrete (``fs_hz`` set) or continuous.
+    order : int, optional
+        The number of poles (not counting the delay); ``None``: selected.
+    max_order : int
+        Highest order tried by the selection.
+    band_hz : (float, float), optional
+        Fit only the measured points in ``[lo, hi]`` Hz (default: all of them).
+    weight : None, "relative", "uniform" or array_like
+        Per-point least-squares weights (module docstring).
+    tol : float
+        Largest relative error over the band for the first-order-within-tolerance rule.
+    delay : int, optional
+        The input delay in samples (discrete data); ``None``: selected in
+        ``(1 if strictly_proper else 0) .. max_delay``.
+    max_delay : int
+        Largest delay tried.
+    strictly_proper : bool
+        Discrete data: require ``delay >= 1`` (no direct feedthrough).
+
+    Returns
+    -------
+    FittedModel
+
+    Raises
+    ------
+    ProblemError
+        MIMO data, or too few points in the band for the order (``2n + 1`` real parameters
+        need at least ``n + 1`` complex points).
+    ValueError
+        Bad arguments.
+
+    Examples
+    --------
+    >>> import numpy as np
+    >>> from synth.lti import DiscreteTF
+    >>> from synth.measured import MeasuredResponse
+    >>> g = DiscreteTF([0.2, 0.1], [1.0, -0.9, 0.5, 0.0], 1000.0)   # z^-1 (0.2 z + 0.1)/(z^2 - 0.9 z + 0.5)
+    >>> f = np.linspace(0.0, 500.0, 101)
+    >>> m = MeasuredResponse(f, g.frequency_response(2 * np.pi * f / 1000.0), fs_hz=1000.0)
+    >>> fit = fit_model(m)
+    >>> fit.order, fit.delay, fit.criterion, bool(fit.fit_error["max"] < 1e-9)
+    (2, 1, 'tolerance', True)
+    >>> bool(np.allclose(fit.model.den, g.den)), bool(np.allclose(fit.model.num, g.num))
+    (True, True)
+    """
+    src = getattr(measurement, "source", "<data>")
+    if not hasattr(measurement, "omega") or not hasattr(measurement, "H"):
+        raise ValueError(f"measurement: expected a MeasuredResponse, got "
+                         f"{type(measurement).__name__}")
+    if measurement.shape != (1, 1):
+        o, i = measurement.shape
+        raise ProblemError(f"a rational fit needs a SISO (1x1) measured response, got "
+                           f"{o}x{i}; fit each channel separately", source=src)
+    if not (np.isfinite(tol) and tol > 0):
+        raise ValueError(f"tol: expected a positive number, got {tol}")
+    if int(max_order) < 1:
+        raise ValueError(f"max_order: expected an integer >= 1, got {max_order}")
+    f_hz = measurement.frequency_hz
+    H = measurement.H
+    radius = measurement.radius
+    keep = np.ones(f_hz.size, bool)
+    if band_hz is not None:
+        lo, hi = (float(v) for v in band_hz)
+        if not lo <= hi:
+            raise ValueError(f"band_hz: expected (lo, hi) with lo <= hi, got {band_hz}")
+        keep = (f_hz >= lo) & (f_hz <= hi)
+    f_hz, H = f_hz[keep], H[keep]
+    radius = None if radius is None else radius[keep]
+    omega = measurement.omega[keep]
+    if weight is not None and not isinstance(weight, str):
+        weight = np.asarray(weight, dtype=float)
+        if weight.shape == keep.shape:
+            weight = weight[keep]
+    w = _weights(measurement, H, radius, weight)
+    discrete = measurement.fs_hz is not None
+    band = (float(f_hz[0]), float(f_hz[-1])) if f_hz.size else (np.nan, np.nan)
+
+    orders = [int(order)] if order is not None else list(range(1, int(max_order) + 1))
+    if order is not None and int(order) < 1:
+        raise ValueError(f"order: expected an integer >= 1, got {order}")
+    need = orders[0] + 1
+    if f_hz.size < need:
+        raise ProblemError(f"a rational fit of order {orders[0]} needs at least {need} "
+                           f"measured points in the band, got {f_hz.size}", source=src)
+    orders = [n for n in orders if f_hz.size >= n + 1]
+    if discrete:
+        lo_d = 1 if strictly_proper else 0
+        if delay is not None:
+            if int(delay) < lo_d:
+                raise ValueError(f"delay: expected an integer >= {lo_d}"
+                                 f"{' (strictly proper)' if strictly_proper else ''}, got "
+                                 f"{delay}")
+            structures = [(int(delay), True)]
+        else:
+            # (delay, feedthrough D of the rational part); z^0 with D = 0 is strictly proper
+            structures = ([(0, False)] if strictly_proper else []) + [
+                (d, True) for d in range(lo_d, max(int(max_delay), lo_d) + 1)]
+        x = np.exp(1j * omega)
+        scale = 1.0
+    else:
+        structures = [(0, False)]
+        scale = float(np.max(omega)) if np.max(omega) > 0 else 1.0
+        x = 1j * omega / scale
+
+    rel_floor = 1e-300
+    candidates, fits, raw = [], {}, {}
+    chosen, criterion = None, None
+    for n in orders:
+        here = []
+        for d, with_d in structures:
+            F = H * x**d if discrete else H
+            vf = _vf_best(x, omega, F, w, n, raw.get((n - 2, d, with_d)), discrete=discrete,
+                          with_d=with_d, scale=scale)
+            raw[(n, d, with_d)] = vf
+            poles, res, D, _ = vf
+            model = _to_model(poles, res, D, d, discrete, scale, measurement.fs_hz)
+            G = model.frequency_response(omega)
+            e = np.abs(G - H)
+            rel = e / np.maximum(np.abs(H), rel_floor)
+            Nr = 2 * H.size
+            wrss = float(np.sum((w * e) ** 2))
+            k = 2 * n + int(with_d)
+            bic = Nr * np.log(max(wrss, 1e-300) / Nr) + k * np.log(Nr)
+            cand = {"order": n, "delay": d, "feedthrough": bool(with_d),
+                    "max": float(np.max(rel)), "rms": float(np.sqrt(np.mean(rel**2))),
+                    "bic": float(bic)}
+            candidates.append(cand)
+            here.append(cand)
+            fits[(n, d, with_d)] = (model, rel, e)
+        if order is not None:
+            chosen, criterion = min(here, key=lambda c: c["max"]), "given"
+            break
+        within_tol = [c for c in here if c["max"] <= tol]
+        if within_tol:   # fewest parameters, then the shortest delay
+            chosen = min(within_tol, key=lambda c: (c["feedthrough"], c["delay"]))
+            criterion = "tolerance"
+            break
+        best_bic = min(candidates, key=lambda c: c["bic"])
+        if n - best_bic["order"] >= _PATIENCE:
+            break
+    if chosen is None:
+        chosen, criterion = min(candidates, key=lambda c: c["bic"]), "bic"
+    n, d = chosen["order"], chosen["delay"]
+    model, rel, e = fits[(n, d, chosen["feedthrough"])]
+    i = int(np.argmax(rel))
+    within = None if radius is None else float(np.mean(e <= radius))
+    fit_error = {"max": float(rel[i]), "rms": float(np.sqrt(np.mean(rel**2))),
+                 "worst_hz": float(f_hz[i]), "within_radius": within}
+    return FittedModel(model=model, order=n, delay=d, fit_error=fit_error, band_hz=band,
+                       points=int(f_hz.size), criterion=criterion, tol=float(tol),
+                       candidates=tuple(candidates))
+
+
+def _to_model(poles, res, D, d, discrete, scale, fs_hz):
+    num, den = _polynomials(poles, res, D)
+    if discrete:
+        # a leading numerator coefficient at rounding level is a feedthrough of zero
+        lead = np.flatnonzero(np.abs(num) > 1e-12 * np.max(np.abs(num)))
+        num = num[lead[0]:] if lead.size else num
+        den = np.concatenate([den, np.zeros(d)])
+        return DiscreteTF(num, den, fs_hz)
+    # x = s / scale: num(s/scale)/den(s/scale) times scale^n (n = deg den); leading
+    # numerator coefficients at rounding level (in x, where they are comparable) dropped
+    lead = np.flatnonzero(np.abs(num) > 1e-12 * np.max(np.abs(num)))
+    num = num[lead[0]:] if lead.size else num[-1:]
+    n, m = den.size - 1, num.size - 1
+    p_den = den * scale ** np.arange(0, n + 1)
+    p_num = num * scale ** (n - m + np.arange(0, m + 1))
+    return ContinuousTF(p_num, p_den)
