@@ -11,9 +11,10 @@ The model
 
     .. math::  \\hat G(z) = z^{-d}\\,\\Big(D + \\sum_{i=1}^{n} \\frac{r_i}{z - p_i}\\Big),
 
-    ``n`` poles (the *order*) and an integer input delay of ``d`` samples (``d >= 1`` by
-    default, so that the plant is strictly proper, ``D = 0`` in state space, as
-    :class:`~synth.harness.plugin_loop.PluginLoop` needs).  Continuous data give a strictly
+    ``n`` poles (the *order*) and an integer input delay of ``d`` samples; by default the
+    model is strictly proper (``D = 0`` in state space, as
+    :class:`~synth.harness.plugin_loop.PluginLoop` needs): ``d >= 1``, or ``d = 0`` with
+    ``D = 0`` (the seeds' plants: ``d = 1`` and ``D != 0``).  Continuous data give a strictly
     proper :class:`~synth.lti.ContinuousTF`, ``\\sum r_i / (s - p_i)`` (no delay).
     Real coefficients (poles and residues in conjugate pairs); stable poles: an unstable
     pole found by an iteration is reflected into the stable region (``p -> 1/conj(p)``
@@ -28,7 +29,15 @@ The iteration
     solve gives the residues.  The partial-fraction basis is well conditioned on both
     uniform and log-spaced grids; the starting poles sit at quantiles of the measured
     frequencies (so a log-spaced grid gets log-spaced starting poles and a uniform grid
-    uniform ones).
+    uniform ones); order ``n`` is also started from order ``n - 2``'s poles plus a pair
+    where its error is largest, and the better of the two is kept.
+
+Limits
+    A real-coefficient discrete model is real at ``z = -1``: a fractional-sample delay in
+    the data cannot be fitted near Nyquist (relative error up to ``|sin(pi tau)|`` there);
+    give ``band_hz`` below it (e.g. ``0.9 fs/2``).  Stability is enforced at every
+    iteration; where the unconstrained least-squares fit wants unstable poles (a
+    fractional delay over a wide band) the stable fit is markedly worse, and says so.
 
 Why not a library
     ``scipy.interpolate.AAA`` (scipy >= 1.15, installed) interpolates the data exactly
@@ -50,13 +59,15 @@ Weights
 
 Order selection
     ``order`` given: that order.  Otherwise orders ``1 .. max_order`` (and, for discrete
-    data, delays ``1 .. max_delay``) are fitted in turn and the first order whose largest
-    relative error over the band is at most ``tol`` is taken, with the delay of least
-    error -- noise-free data of a rational plant are fitted back at their own order.
+    data, the structures ``d = 0, D = 0`` and ``d = 1 .. max_delay``) are fitted in turn
+    and the first order whose largest relative error over the band is at most ``tol`` is
+    taken (fewest parameters, then the shortest delay, among its structures within
+    ``tol``) -- noise-free data of a rational plant are fitted back at their own order.
     When no order reaches ``tol`` (noise, an unmodelled delay) the order and delay of
     least BIC are taken, ``BIC = N log(WRSS/N) + k log N`` with ``N`` real residuals
     (twice the points), the weighted residual sum ``WRSS`` and ``k = 2n + 1`` real
-    parameters (poles, residues, D) -- and the fit error says how far it is from the data.
+    parameters (poles, residues, D) -- the search stops 3 orders past the best BIC so far --
+    and the fit error says how far it is from the data.
 """
 
 from __future__ import annotations
@@ -380,7 +391,8 @@ def fit_model(measurement, *, order: int | None = None, max_order: int = 20,
     >>> import numpy as np
     >>> from synth.lti import DiscreteTF
     >>> from synth.measured import MeasuredResponse
-    >>> g = DiscreteTF([0.2, 0.1], [1.0, -0.9, 0.5, 0.0], 1000.0)   # z^-1 (0.2 z + 0.1)/(z^2 - 0.9 z + 0.5)
+    >>> # z^-1 (0.2 z + 0.1) / (z^2 - 0.9 z + 0.5)
+    >>> g = DiscreteTF([0.2, 0.1], [1.0, -0.9, 0.5, 0.0], 1000.0)
     >>> f = np.linspace(0.0, 500.0, 101)
     >>> m = MeasuredResponse(f, g.frequency_response(2 * np.pi * f / 1000.0), fs_hz=1000.0)
     >>> fit = fit_model(m)
