@@ -102,7 +102,7 @@ def test_seed000_measured_fit_within_radii_below_nyquist():
 
     A real-coefficient model is real at z = -1, so the 0.35-sample delay cannot be fitted
     near Nyquist (relative error ~ sin(0.35 pi) = 0.89 there): the band stops at 0.9 fs/2.
-    Measured: order 10, delay 1 (BIC), within the radii at 99.0 % of the band, rms
+    Measured: order 10 (BIC; delay 0 with D = 0), within the radii at 99.0 % of the band, rms
     relative error 1.4 %, max 9 % at the band edge; over the whole band (fitting to fs/2)
     the BIC fit has 81 % of the points within the radii, max relative error 1.6 at fs/2.
     """
