@@ -48,7 +48,7 @@ from .evaluate import evaluate
 from .plot import plot
 from .schemes import LoopSetup
 from .spec import OBJECTIVES, VFDFilterSpec, VFDSpec, parse_spec
-from .wls import g_closed_form, g_cvxpy, g_paper, minimax_error, wls_error
+from .wls import g_closed_form, g_cvxpy, g_paper, minimax_error, vfd_response, wls_error
 
 TASK = "vfd"
 METHODS = ("cvxpy", "closed_form", "paper")
@@ -163,6 +163,17 @@ def _bound(st: LoopSetup, fs: VFDFilterSpec):
     return bound
 
 
+def _measured_points(st: LoopSetup, fs: VFDFilterSpec):
+    """Eq. (21) with margin on the measured loop as extra constraint points (item 3 of issue
+    13): ``|F(e^jw, d)| <= (1 - eps)/|1 - kc z^m C_i T|``, worst over each disc, at the
+    measured frequencies; ``None`` without a margin or a measurement."""
+    if fs.small_gain_margin is None or st.measured is None:
+        return None
+    ml = st.measured
+    with np.errstate(divide="ignore"):
+        return ml.omega, (1.0 - fs.small_gain_margin) / ml.worst
+
+
 def design(st: LoopSetup, *, method: str = "cvxpy", solver: str = "CLARABEL",
            solver_options=None) -> Solution:
     """Design ``G`` of ``F(z, d)`` (see the module docstring).
@@ -201,10 +212,12 @@ def design(st: LoopSetup, *, method: str = "cvxpy", solver: str = "CLARABEL",
         G, status = g_closed_form(fs), "optimal"
     else:
         res = g_cvxpy(fs, solver=solver, solver_options=solver_options, objective=fs.objective,
-                      bound=_bound(st, fs))
+                      bound=_bound(st, fs), extra_points=_measured_points(st, fs))
         G, status = res.G, res.status
         extra = {"iterations": res.iterations, "constraint_points": res.constraint_points,
                  "solver_seconds": res.solver_seconds}
+        if _measured_points(st, fs) is not None:
+            extra["constrained_on_measurement"] = st.measured.source
     values = {"G": None, "n1": fs.n1, "n2": fs.n2, "K": fs.k, "length": fs.length,
               "objective_kind": fs.objective, "max_gain_bound": fs.max_gain,
               "small_gain_margin": fs.small_gain_margin, "kc": spec.kc,
@@ -221,6 +234,9 @@ def design(st: LoopSetup, *, method: str = "cvxpy", solver: str = "CLARABEL",
             "max_gain_at": {"frequency_hz": float(st.hz(omv[i])), "d": float(dv[j])},
             "small_gain_max": float(sg.max()),
             "wls_error": wls_error(G, fs), "minimax_error": minimax_error(G, fs)})
+        if st.measured is not None:
+            values["small_gain_max_measured"] = float(st.measured_small_gain(
+                vfd_response(G, fs.n1, st.measured.omega, dv)).worst.max())
         objective = values["wls_error"] if fs.objective == "wls" else values["minimax_error"]
     msg = {"infeasible": "no F(z,d) of this length meets the bounds on the verification grid "
                          "(lower small_gain_margin or raise max_gain)"}.get(status, "")

@@ -10,6 +10,8 @@ same checks.
 
 from __future__ import annotations
 
+import dataclasses
+
 import numpy as np
 
 from ...harness.certify import check_from_values
@@ -54,6 +56,47 @@ def _fixed_filter_checks(st: LoopSetup, omv) -> list[Check]:
                               bound=1.0, frequency_hz=f_hz, description="RC: " + _EQ21)]
 
 
+def _measured(name: str, values, st: LoopSetup, *, bound: float, description: str,
+              other_axes=None) -> Check:
+    """``<name>_measured``: a check on the measured frequencies, the loop closed on the data
+    (worst over each uncertainty disc), with the measured band and largest gap in ``where``."""
+    ml = st.measured
+    c = check_from_values(name + "_measured", values, bound=bound, frequency_hz=st.hz(ml.omega),
+                          description=f"{description}; {ml.note()}", other_axes=other_axes)
+    return dataclasses.replace(c, where={**c.where, **ml.where()})
+
+
+def _measured_checks(st: LoopSetup, G, n1, values: dict) -> list[Check]:
+    """The ``_measured`` twins of every eq. (21) check (they involve the plant through ``T``):
+    ``|F|`` times the loop factor closed on the data, worst over each disc."""
+    spec = st.spec
+    ml = st.measured
+    w = ml.omega
+    q = spec.q_taps
+    nq = -(q.size - 1) // 2
+    d_lag = 1.0 + verification_grids(spec.filter)[1]
+    taps = np.stack([np.convolve(lagrange_taps(d, spec.lagrange_order), q) for d in d_lag])
+    checks = []
+    if G is not None:
+        dv = verification_grids(spec.filter)[1]
+        sg = st.measured_small_gain(vfd_response(G, n1, w, dv)).worst
+        checks.append(_measured("small_gain_FDFRC", sg, st, bound=1.0,
+                                description="FDFRC: " + _EQ21, other_axes={"d": dv}))
+    checks.append(_measured(
+        "small_gain_LIFRC",
+        st.measured_small_gain(fir_response(taps, w, first_index=nq)).worst, st, bound=1.0,
+        description="LIFRC, d in [1, 2]: " + _EQ21, other_axes={"d": d_lag}))
+    checks.append(_measured("small_gain_RC",
+                            st.measured_small_gain(fir_response(q, w, first_index=nq)).worst,
+                            st, bound=1.0, description="RC: " + _EQ21))
+    if G is not None and values.get("small_gain_margin") is not None:
+        eps = float(values["small_gain_margin"])
+        checks.append(_measured(
+            "small_gain_margin", sg, st, bound=1.0 - eps + GAIN_TOL, other_axes={"d": dv},
+            description=f"FDFRC eq. (21) with margin: <= 1 - {eps:g} (+{GAIN_TOL:g})"))
+    return checks
+
+
 def certificate(st: LoopSetup, values: dict) -> Certificate:
     """Checks of eq. (21) for FDFRC (all d), LIFRC (all d in [1, 2]) and RC, and eq. (23).
 
@@ -70,7 +113,9 @@ def certificate(st: LoopSetup, values: dict) -> Certificate:
     Certificate
         ``baseline_stability``, ``small_gain_FDFRC`` (with ``G``), ``small_gain_LIFRC``,
         ``small_gain_RC``, ``kc_range``, then ``max_gain`` and ``small_gain_margin`` when the
-        design imposed them (with ``G``).
+        design imposed them (with ``G``); when the plant has a measurement, the ``_measured``
+        twins of the small-gain checks (FDFRC, LIFRC, RC, margin) on the measured frequencies,
+        the loop closed on the data and worst over each uncertainty disc (model checks stay).
     """
     omv, dv = verification_grids(st.spec.filter)
     f_hz = st.hz(omv)
@@ -83,8 +128,11 @@ def certificate(st: LoopSetup, values: dict) -> Certificate:
     checks += _fixed_filter_checks(st, omv)
     checks.append(Check("kc_range", abs(st.kc - 1.0), 1.0, None, 1,
                         "0 < kc < 2, i.e. |kc - 1| < 1 (seed 000 eq. 23)"))
+    measured = [] if st.measured is None else _measured_checks(
+        st, None if g is None else np.asarray(g, dtype=float),
+        None if g is None else int(values["n1"]), values)
     if g is None:
-        return Certificate(tuple(checks))
+        return Certificate(tuple(checks + measured))
     if values.get("max_gain_bound") is not None:
         checks.append(check_from_values(
             "max_gain", fabs, bound=float(values["max_gain_bound"]) + GAIN_TOL,
@@ -97,4 +145,4 @@ def certificate(st: LoopSetup, values: dict) -> Certificate:
             "small_gain_margin", sg, bound=1.0 - eps + GAIN_TOL, frequency_hz=f_hz,
             other_axes={"d": dv},
             description=f"FDFRC eq. (21) with margin: <= 1 - {eps:g} (+{GAIN_TOL:g})"))
-    return Certificate(tuple(checks))
+    return Certificate(tuple(checks + measured))

@@ -28,16 +28,17 @@ import numpy as np
 
 from ...errors import ProblemError
 from ...harness.plugin_loop import PluginLoop
+from ...harness.small_gain import MeasuredSmallGain, small_gain_on_data
 from ...harness.stages import Stage
 from ...lti import feedback, fir_response, pi_controller
-from ...plant import require_model
+from ...plant import measurement_of, require_model
 from ...zpetc import ZPETC, zpetc
 from ..contract import baseline_loop
 from .spec import VFDSpec
 from .wls import vfd_taps
 
-__all__ = ["FRACTIONAL_SCHEMES", "LoopSetup", "SchemeFilter", "lagrange_taps", "scheme_filter",
-           "rc_stages"]
+__all__ = ["FRACTIONAL_SCHEMES", "LoopSetup", "MeasuredLoop", "SchemeFilter", "lagrange_taps",
+           "scheme_filter", "rc_stages"]
 
 FRACTIONAL_SCHEMES = ("PI", "RC", "LIFRC", "FDFRC")
 
@@ -120,6 +121,55 @@ def rc_stages(filt: SchemeFilter, inverse: ZPETC, kc: float) -> list[Stage]:
             Stage.filter(np.convolve(filt.taps, inverse.b), inverse.a, delay=d_out, gain=kc)]
 
 
+@dataclass(frozen=True)
+class MeasuredLoop:
+    """The part of eq. (21) that does not depend on ``F``, with ``T`` closed on measured data.
+
+    ``|1 - kc z^m C_i T(G)|``, ``T(G) = G C_f/(1 + G C_f)``, at the measured frequencies
+    (0 Hz dropped: the PI integrator has its pole there), for the measured response
+    ``G-hat`` (``nominal``) and for the worst plant of each uncertainty disc (``worst``,
+    exact: ``T`` is a Moebius map of ``G``, :func:`synth.harness.small_gain_on_data`).
+    Every eq. (21) on data is ``|F| * worst``: ``F`` does not depend on the plant.
+
+    Attributes
+    ----------
+    omega : ndarray
+        Measured frequencies used (rad/sample).
+    nominal, worst : ndarray
+        The loop factor on ``omega``.
+    band_hz : tuple of float
+        The measured band (all points, 0 Hz included).
+    largest_gap_hz : float
+        Widest spacing of the measured frequencies.
+    discs : bool
+        Whether the measurement has uncertainty radii.
+    source : str
+    """
+
+    omega: np.ndarray
+    nominal: np.ndarray
+    worst: np.ndarray
+    band_hz: tuple
+    largest_gap_hz: float
+    discs: bool
+    source: str
+
+    def note(self) -> str:
+        """What a check on these points claims (for the check's description)."""
+        lo, hi = self.band_hz
+        disc = ("worst case over each point's uncertainty disc" if self.discs
+                else "no uncertainty radii given: the measured values taken as exact")
+        return (f"loop closed on the measured response {self.source} at its "
+                f"{self.omega.size} measured frequencies in {lo:g}..{hi:g} Hz (0 Hz dropped: "
+                f"the PI integrator's pole), {disc}; largest gap {self.largest_gap_hz:g} Hz, "
+                "nothing claimed between the measured points or outside the band")
+
+    def where(self) -> dict:
+        """The measured band and the largest gap, for a check's ``where``."""
+        return {"measured_band_lo_hz": self.band_hz[0], "measured_band_hi_hz": self.band_hz[1],
+                "measured_largest_gap_hz": self.largest_gap_hz}
+
+
 class LoopSetup:
     """What every ``vfd`` step needs: the baseline PI loop, its ZPETC inverse, the scheme loops
     and the frequency functions of eq. (19-22); the ``setup`` of the task contract.
@@ -144,6 +194,11 @@ class LoopSetup:
         ``T = P C_f / (1 + P C_f)``.
     inverse : synth.zpetc.ZPETC
         ``C_i``, the ZPETC inverse of ``T`` with phase lead ``z^m`` (eq. 17-18).
+    model : synth.lti.DiscreteTF
+        The model the baseline loop, ``T`` and ``C_i`` are computed from (:meth:`_design_model`).
+    measured : MeasuredLoop or None
+        The loop factor closed on the plant's measurement (:func:`synth.plant.measurement_of`),
+        ``None`` without one.
 
     Raises
     ------
@@ -169,11 +224,49 @@ class LoopSetup:
         self.simulate = simulate
         self.scans = None if scans is None else tuple(float(f) for f in scans)
         self.controller_tf = pi_controller(spec.kp, spec.ki, spec.fs_hz)
-        self.baseline, self.baseline_check = baseline_loop(spec.plant, self.controller_tf)
-        model = require_model(
-            spec.plant, needed_for="the ZPETC inverse of the closed loop (seed 000 eq. 17-18)")
+        self.model = model = self._design_model(spec.plant)
+        self.baseline, self.baseline_check = baseline_loop(model, self.controller_tf)
         self.closed_loop = feedback(model, self.controller_tf)
         self.inverse = zpetc(self.closed_loop, normalisation="beta")
+        m = measurement_of(spec.plant)
+        self.measured = None if m is None else self._measured_loop(m)
+
+    @staticmethod
+    def _design_model(plant):
+        """The one model of the design: the PI loop's poles, ``T`` and its ZPETC inverse.
+
+        The only place a ``vfd`` setup asks for a model; a plant known only by its
+        measurement (``kind = "frd"``) is refused here (a rational fit goes here too).
+        """
+        return require_model(plant, needed_for="the ZPETC inverse of the closed loop and the "
+                                               "PI loop's poles (seed 000 eq. 17-18)")
+
+    def _measured_loop(self, m) -> MeasuredLoop:
+        keep = m.frequency_hz > 0  # the PI integrator's pole at 0 Hz
+        w = m.omega[keep]
+        r = None if m.radius is None else m.radius[keep]
+        out = small_gain_on_data(self.unit_loop(), w, m.H[keep], radius=r)
+        return MeasuredLoop(w, out.nominal, out.worst, m.band_hz, m.largest_gap_hz,
+                            m.radius is not None, m.source)
+
+    def unit_loop(self) -> PluginLoop:
+        """The plug-in loop with ``F = 1``: its small gain is :meth:`loop_factor` (eq. 21).
+
+        ``h = z^-D``, ``N_f = kc z^-(D - m) C_i`` (``D = max(m, 1)``), so
+        ``|h - N_f T| = |1 - kc z^m C_i T|`` on any plant response.
+        """
+        d = max(self.inverse.m, 1)
+        return self.baseline.with_rc([Stage.loop([1.0], delay=d),
+                                      Stage.filter(self.inverse.b, self.inverse.a,
+                                                   delay=d - self.inverse.m, gain=self.kc)])
+
+    def measured_small_gain(self, filt_response) -> MeasuredSmallGain:
+        """Eq. (21) on data for a filter response ``F`` on :attr:`measured` ``.omega``
+        (shape ``(n,)`` or ``(n, ...)``): ``|F|`` times the measured loop factor."""
+        ml = self.measured
+        fa = np.abs(np.asarray(filt_response))
+        shape = (-1,) + (1,) * (fa.ndim - 1)
+        return MeasuredSmallGain(fa * ml.nominal.reshape(shape), fa * ml.worst.reshape(shape))
 
     def hz(self, omega):
         return np.asarray(omega) * self.fs_hz / (2 * np.pi)

@@ -189,7 +189,7 @@ def _rows(omega, n, q, iw, jd):
 
 
 def g_cvxpy(spec: VFDFilterSpec, *, solver: str = "CLARABEL", solver_options=None,
-            objective: str = "wls", bound=None, tol: float = 1e-7,
+            objective: str = "wls", bound=None, extra_points=None, tol: float = 1e-7,
             max_iterations: int = 30) -> CvxResult:
     """WLS or minimax design of ``G`` in CVXPY, optionally with ``|F| <= bound(omega)``.
 
@@ -204,6 +204,10 @@ def g_cvxpy(spec: VFDFilterSpec, *, solver: str = "CLARABEL", solver_options=Non
         at the verification-grid points where it is violated (local maxima in omega for each
         d), re-solved until the worst violation is ``<= tol`` (an exact active-set refinement
         on the grid the certificate uses).
+    extra_points : tuple (omega, b), optional
+        More constraint points besides the verification grid: ``|F(e^{j omega_i}, d)| <= b_i``
+        for every ``d`` of the verification grid (measured frequencies, where the bound
+        comes from the loop closed on data), refined in the same way.
     tol : float
     max_iterations : int
 
@@ -251,11 +255,6 @@ def g_cvxpy(spec: VFDFilterSpec, *, solver: str = "CLARABEL", solver_options=Non
         raise ValueError(f"objective: expected 'wls' or 'minimax', got {objective!r}")
     omv, dv = verification_grids(spec)
     qv = solve_triangular(rd, (dv[:, None] ** np.arange(k1)).T, trans="T", lower=False).T
-    cv, sv = np.cos(np.outer(omv, n)), np.sin(np.outer(omv, n))
-
-    def fabs(hv):
-        hm = hv.reshape(L, k1)
-        return np.hypot(cv @ hm @ qv.T, sv @ hm @ qv.T)
 
     def local_max(v):
         lm = np.zeros(v.shape, bool)
@@ -263,22 +262,48 @@ def g_cvxpy(spec: VFDFilterSpec, *, solver: str = "CLARABEL", solver_options=Non
         lm[0], lm[-1] = v[0] >= v[1], v[-1] >= v[-2]
         return lm
 
-    bv = None if bound is None else np.asarray(bound(omv), dtype=float)[:, None]
-    active = np.zeros((omv.size, dv.size), bool)
+    # constraint grids: (omega, bound per omega, cos, sin, active set), the verification
+    # grid first, then the extra points
+    grids = []
+    if bound is not None:
+        grids.append((omv, np.asarray(bound(omv), dtype=float)))
+    if extra_points is not None:
+        we, be = (np.asarray(x, dtype=float) for x in extra_points)
+        if bound is not None:
+            # a point of the verification grid with a bound at least as tight implies the
+            # extra one (repeating it leaves the conic problem degenerate)
+            i = np.clip(np.searchsorted(omv, we), 0, omv.size - 1)
+            same = np.isclose(omv[i], we, rtol=0.0, atol=1e-12) & (
+                be >= grids[0][1][i] * (1 - 1e-9))
+            we, be = we[~same], be[~same]
+        grids.append((we, be))
+    grids = [(w, b[:, None], np.cos(np.outer(w, n)), np.sin(np.outer(w, n)),
+              np.zeros((w.size, dv.size), bool)) for w, b in grids]
+
+    def fabs(hv, c, s):
+        hm = hv.reshape(L, k1)
+        return np.hypot(c @ hm @ qv.T, s @ hm @ qv.T)
+
     hv = h_ls
     it, solver_s, viol_max, res = 0, 0.0, None, None
     while True:
         extra, grew = [], res is None
-        if bv is not None:
-            v = fabs(hv) - bv
-            viol_max = float(v.max())
-            new = local_max(v) & (v > 0) & (res is None or viol_max > tol)
+        if grids:
+            viol = [fabs(hv, c, s) - b for _, b, c, s, _ in grids]
+            viol_max = max(float(v.max()) for v in viol)
+        for g, ((w, b, _, _, active), v) in enumerate(zip(grids, viol if grids else [],
+                                                          strict=True)):
+            lm = local_max(v)
+            if g == len(grids) - 1 and extra_points is not None:
+                # measured bounds are noisy in omega: local maxima in d as well
+                lm &= local_max(v.T).T
+            new = lm & (v > 0) & (res is None or viol_max > tol)
             grew |= bool(np.any(new & ~active))
             active |= new
             iw, jd = np.nonzero(active)
             if iw.size:
-                br, bi = _rows(omv, n, qv, iw, jd)
-                extra.append(cp.SOC(bv[iw, 0], cp.vstack([br @ h, bi @ h]), axis=0))
+                br, bi = _rows(w, n, qv, iw, jd)
+                extra.append(cp.SOC(b[iw, 0], cp.vstack([br @ h, bi @ h]), axis=0))
         if objective == "minimax":
             hm = hv.reshape(L, k1)
             err = np.abs(mr @ hm @ qd.T + 1j * (mi @ hm @ qd.T) - tgt)
@@ -299,9 +324,9 @@ def g_cvxpy(spec: VFDFilterSpec, *, solver: str = "CLARABEL", solver_options=Non
         it += 1
         if not res.success:
             return CvxResult(None, res.status, None, time.perf_counter() - t_all, solver_s, it,
-                             int(active.sum()), viol_max)
+                             sum(int(g[4].sum()) for g in grids), viol_max)
         hv = h.value
     G = solve_triangular(rd, hv.reshape(L, k1).T, lower=False).T
     value = wls_error(G, spec) if objective == "wls" else minimax_error(G, spec)
     return CvxResult(G, res.status, value, time.perf_counter() - t_all, solver_s, it,
-                     int(active.sum()), viol_max)
+                     sum(int(g[4].sum()) for g in grids), viol_max)
