@@ -37,6 +37,7 @@ import numpy as np
 from ...errors import ProblemError
 from ...harness import PluginLoop, small_gain
 from ...lti import DiscreteTF, pi_controller
+from ...plant import measurement_of
 from ...result import STATUSES, Certificate, Check
 from ..contract import Solution, baseline_loop
 from .certify import checks as _checks
@@ -73,6 +74,11 @@ class ComposeSetup:
         The PI loop every scheme plugs into (:func:`synth.tasks.contract.baseline_loop`).
     baseline_check : Check
         ``baseline_stability``.
+    measurement : synth.measured.MeasuredResponse or None
+        The stage's measurement (:func:`synth.plant.measurement_of`) when the DSP sees the
+        measured plant itself (a discrete stage); every scheme's small-gain checks are then
+        repeated on it (``..._measured``), and ``learning.data = "measurement"`` fits the
+        FIR-inverse learning filter to it.
     """
 
     spec: ComposeSpec
@@ -80,6 +86,7 @@ class ComposeSetup:
     controller: DiscreteTF
     baseline: PluginLoop
     baseline_check: Check
+    measurement: object = None
 
     @property
     def fs_hz(self) -> float:
@@ -97,7 +104,14 @@ def setup(spec: ComposeSpec) -> ComposeSetup:
     plant = dsp_plant(spec.plant, spec.digital)
     ctrl = pi_controller(spec.kp, spec.ki, spec.fs_hz)
     loop, check = baseline_loop(plant, ctrl)
-    return ComposeSetup(spec, plant, ctrl, loop, check)
+    # a continuous stage's measurement is of G(s), not of the sampled W_r G W_a the DSP sees
+    measurement = measurement_of(spec.plant) if spec.digital is None else None
+    for sch in spec.schemes:
+        if sch.learning.get("data") == "measurement" and measurement is None:
+            raise ProblemError("expected a measured stage ([plant.measured] or kind = \"frd\" "
+                               "on a discrete plant) for a learning filter fitted to the "
+                               "measurement", key=f"{sch.key}.learning.data")
+    return ComposeSetup(spec, plant, ctrl, loop, check, measurement)
 
 
 def _worst(statuses) -> str:
@@ -207,11 +221,12 @@ def compositions(st: ComposeSetup, values: dict) -> dict:
 
 
 def certificate(st: ComposeSetup, values: dict) -> Certificate:
-    """The baseline check and every complete scheme's checks at every scan frequency."""
+    """The baseline check and every complete scheme's checks at every scan frequency (with
+    their ``_measured`` twins on the stage's measurement, :func:`.certify.checks`)."""
     cs = [st.baseline_check]
     for per in compositions(st, values).values():
         for c in per.values():
-            cs += _checks(st.spec.certificate, c)
+            cs += _checks(st.spec.certificate, c, measured=st.measurement)
     return Certificate(tuple(cs))
 
 

@@ -10,15 +10,17 @@ check over every ``d`` in ``[0, 1]``.
 
 from __future__ import annotations
 
+import dataclasses
+
 import numpy as np
 
-from ...harness import small_gain
+from ...harness import small_gain, small_gain_on_data
 from ...harness.certify import check_from_values, refine_count
 from ...result import Check
 from .fractional import d_grid, vfd_response
 from .loops import unit_f_loop
 
-__all__ = ["f_independent_factor", "checks", "design_grid_points"]
+__all__ = ["f_independent_factor", "checks", "design_grid_points", "measured_checks"]
 
 
 def f_independent_factor(baseline, scheme, learning):
@@ -27,11 +29,14 @@ def f_independent_factor(baseline, scheme, learning):
     return lambda omega: small_gain(loop, omega)
 
 
-def design_grid_points(certificate: dict, scheme) -> int:
-    """The densest design grid behind the scheme (points on ``[0, pi]``)."""
+def design_grid_points(certificate: dict, scheme, learning=None) -> int:
+    """The densest design grid behind the scheme (points on ``[0, pi]``; a learning filter
+    fitted to a measurement counts its measured points)."""
     n = [certificate["grid_points"]]
     if scheme.learning["kind"] == "fir_inverse":
         n.append(scheme.learning["frequency_samples"])
+        if learning is not None and scheme.learning.get("data") == "measurement":
+            n.append(int(learning.info["etfe_points"]))
     if scheme.vfd is not None:
         n.append(scheme.vfd.filter.s_omega + 1)
     return max(n)
@@ -41,17 +46,63 @@ def _hz(omega, fs):
     return np.asarray(omega) * fs / (2 * np.pi)
 
 
-def checks(certificate: dict, comp) -> list[Check]:
+def _note(m, n: int) -> str:
+    lo, hi = m.band_hz
+    disc = ("worst case over each point's uncertainty disc" if m.radius is not None
+            else "no uncertainty radii given: the measured values taken as exact")
+    return (f"; loop closed on the measured response {m.source} at its {n} measured "
+            f"frequencies in {lo:g}..{hi:g} Hz (0 Hz dropped: the PI integrator's pole), "
+            f"{disc}; largest gap {m.largest_gap_hz:g} Hz, nothing claimed between the "
+            "measured points or outside the band")
+
+
+def measured_checks(comp, m, model_checks: list[Check]) -> list[Check]:
+    """The ``<check>_measured`` twins of a composition's small-gain checks on ``m``.
+
+    :func:`synth.harness.small_gain_on_data` of the combined loop (and of its F = 1 loop
+    for the check over every ``d``: ``rho = |F| g`` for every plant in the disc, so its
+    worst case is ``|F|`` times ``g``'s) at the measured frequencies, 0 Hz dropped.
+    """
+    baseline = comp.parts["baseline"]
+    fs = baseline.fs_hz
+    keep = m.frequency_hz > 0
+    w, g_hat = m.omega[keep], m.H[keep]
+    r = None if m.radius is None else m.radius[keep]
+    where = {"measured_band_lo_hz": m.band_hz[0], "measured_band_hi_hz": m.band_hz[1],
+             "measured_largest_gap_hz": m.largest_gap_hz}
+    note = _note(m, int(w.size))
+    desc = {c.name: c.description for c in model_checks}
+    tag = f"{comp.scheme.name}@{comp.scan_hz:g}Hz"
+    rho = small_gain_on_data(comp.loop, w, g_hat, r).worst
+    out = [check_from_values(f"small_gain[{tag}]_measured", rho, bound=1.0,
+                             frequency_hz=_hz(w, fs),
+                             description=desc[f"small_gain[{tag}]"] + note)]
+    if comp.G is not None:
+        v = comp.scheme.vfd.filter
+        g = small_gain_on_data(unit_f_loop(baseline, comp.scheme, comp.learning), w, g_hat,
+                               r).worst
+        dv = d_grid(v.s_d, 4)
+        f = np.abs(vfd_response(comp.G, v.n1, w, dv))
+        out.append(check_from_values(
+            f"small_gain_all_d[{tag}]_measured", f * g[:, None], bound=1.0,
+            frequency_hz=_hz(w, fs), other_axes={"d": dv},
+            description=desc[f"small_gain_all_d[{tag}]"] + note))
+    return [dataclasses.replace(c, where={**c.where, **where}) for c in out]
+
+
+def checks(certificate: dict, comp, *, measured=None) -> list[Check]:
     """Certificate checks of one composition (one scheme at one scan frequency).
 
     ``certificate`` is the problem's ``[certificate]`` table (``grid_points``,
-    ``pole_check_max_states``).
+    ``pole_check_max_states``); ``measured`` the stage's measurement (its checks follow the
+    model's, :func:`measured_checks`).
     """
     baseline = comp.parts["baseline"]
     fs = baseline.fs_hz
     sch = comp.scheme
     tag = f"{sch.name}@{comp.scan_hz:g}Hz"
-    omega = np.linspace(0.0, np.pi, refine_count(design_grid_points(certificate, sch)))
+    omega = np.linspace(0.0, np.pi, refine_count(design_grid_points(certificate, sch,
+                                                                  comp.learning)))
     rho = small_gain(comp.loop, omega)
     out = [check_from_values(
         f"small_gain[{tag}]", rho, bound=1.0, frequency_hz=_hz(omega, fs),
@@ -78,6 +129,8 @@ def checks(certificate: dict, comp) -> list[Check]:
                          where={"states": int(ss.A.shape[0])},
                          description="largest modulus of the full LTI loop's poles (hidden "
                                      "modes excluded; PluginLoop.is_stable(include_rc=True))"))
+    if measured is not None:
+        out += measured_checks(comp, measured, out)
     return out
 
 

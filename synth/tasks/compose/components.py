@@ -73,6 +73,19 @@ def _identify(loop: PluginLoop, learn: dict, inverts: str):
     return ey.omega, ey.G[:, 0, 0] / eu.G[:, 0, 0]
 
 
+def _measured_loop(st, inverts: str):
+    """What the FIR inverse inverts, on the stage's measured grid: ``T = C G/(1 + C G)``
+    closed on the measured ``G`` (reference injection; ``T(0) = 1`` with the PI
+    integrator) or the measured ``G`` itself (plant input)."""
+    m = st.measurement
+    if inverts == "P":
+        return m.omega, m.H
+    with np.errstate(divide="ignore"):
+        inv_c = 1.0 / st.controller.frequency_response(m.omega)
+    inv_c = np.where(np.isfinite(inv_c), inv_c, 0.0)
+    return m.omega, m.H / (inv_c + m.H)
+
+
 def learning_filter(st, scheme, *, method: str = "cvxpy", solver: str = "CLARABEL",
                     solver_options=None) -> tuple[Learning | None, str]:
     """The learning filter of ``scheme`` and the status of its fit.
@@ -80,7 +93,9 @@ def learning_filter(st, scheme, *, method: str = "cvxpy", solver: str = "CLARABE
     ``st`` is the task's setup (``plant``, ``controller``, ``baseline``).  The ZPETC is a
     closed form (status ``"optimal"``); the FIR fit is seed 004's least squares through
     CVXPY (``method="cvxpy"``) or its QR / Cholesky closed form (``"closed_form"``) -- the
-    ``fir_inverse`` task's functions.  A failed fit gives ``(None, status)``.
+    ``fir_inverse`` task's functions.  A failed fit gives ``(None, status)``.  With
+    ``learning.data = "measurement"`` the FIR is fitted to the loop closed on the stage's
+    measured response (:func:`_measured_loop`) instead of a simulated experiment's ETFE.
     """
     learn = scheme.learning
     inverts = "T" if scheme.inject == "reference" else "P"
@@ -93,7 +108,10 @@ def learning_filter(st, scheme, *, method: str = "cvxpy", solver: str = "CLARABE
                         {"n_u": inv.n_u, "r": inv.r, "scale": inv.scale,
                          "normalisation": inv.normalisation,
                          "b": inv.b.tolist(), "a": inv.a.tolist()}), "optimal"
-    omega, g = _identify(st.baseline, learn, inverts)
+    if learn.get("data") == "measurement":
+        omega, g = _measured_loop(st, inverts)
+    else:
+        omega, g = _identify(st.baseline, learn, inverts)
     p, q = learn["taps"], learn["delay"]
     cvx = dict(solver=solver, solver_options=solver_options)
     if learn["fit"] == "joint":

@@ -204,6 +204,11 @@ def _scheme(r: Reader, index: int) -> SchemeSpec:
         if learn["taps"] > learn["frequency_samples"]:
             raise le.error("taps", f"expected taps <= frequency_samples = "
                                    f"{learn['frequency_samples']}, got {learn['taps']}")
+        # "experiment": seed 004's white-noise experiment on the model's loop; "measurement":
+        # the loop closed on the stage's measured response (a measured stage only)
+        data = le.str("data", "experiment", choices=("experiment", "measurement"))
+        if data != "experiment":
+            learn["data"] = data
         learn["snr_db"] = le.float("snr_db", 60.0)
         learn["seed"] = le.int("seed", 0, min=0)
         learn["fit"] = le.str("fit", "joint", choices=("joint", "elementwise"))
