@@ -256,6 +256,8 @@ def load_problem(problem, *, source: str | None = None, log: list | None = None)
                         f"got {type(problem).__name__}")
     files: list = []
     base = Path(problem).parent if isinstance(problem, str | Path) else Path(".")
+    if isinstance(problem, dict) and source and Path(source).is_file():
+        base = Path(source).parent  # a stored problem (synth check): data beside its file
     r = Reader(raw, src, log=log, files=files, base_dir=base)
     task = r.str("task", choices=available_tasks())
     name = r.str("name")

@@ -80,7 +80,7 @@ def _measured_loop(st, inverts: str):
     m = st.measurement
     if inverts == "P":
         return m.omega, m.H
-    with np.errstate(divide="ignore"):
+    with np.errstate(divide="ignore", invalid="ignore"):  # the integrator's pole at 0 Hz
         inv_c = 1.0 / st.controller.frequency_response(m.omega)
     inv_c = np.where(np.isfinite(inv_c), inv_c, 0.0)
     return m.omega, m.H / (inv_c + m.H)
