@@ -114,24 +114,17 @@ def test_design_from_noise_free_data_has_the_model_cutoff(lam):
     assert d.values["measured"]["bounds_from"] == "measured"
 
 
-def test_frd_only_design_runs_on_the_measured_points(monkeypatch):
-    # kind = "frd" (no model): today the ZPETC needs a model, and the one call that asks for
-    # it (core.design_model) says so; given a model for P_ZPET only (what the rational fit of
-    # branch m-fit will provide), the whole design and certificate run on the measured points
+def test_frd_only_design_runs_on_the_measured_points():
+    # kind = "frd" (no model): P_ZPET (eq. 5) is the ZPETC of a rational fit of the data
+    # (synth.plant.design_model: noise-free data of the model give it back at order 4), and
+    # the whole design and certificate run on the measured points
     raw = _raw()
     raw.pop("evaluation")
-    model_table = raw["plant"]
     raw["plant"] = {"kind": "frd", "file": str(DATA / "seed001_model.csv"), "fs_hz": 50e3}
-    with pytest.raises(synth.ProblemError, match="ZPETC inverse P_ZPET of seed 001 eq. 5 needs "
-                                                  "a parametric model"):
-        synth.synthesize(raw, evaluate=False, fir=False)
-    from synth.reader import Reader
-    from synth.sections import parse_plant
-
-    model = parse_plant(Reader(dict(model_table), "<dict>", "plant"))
-    monkeypatch.setattr(core, "design_model", lambda plant: model)
     d = synth.synthesize(raw, evaluate=False, fir=False)
     ref = synth.synthesize(_no_eval(), evaluate=False, fir=False)
+    assert d.values["model_fit"]["order"] == 4 and d.values["model_fit"]["delay"] == 1
+    # the cutoff of a design on the data alone: within 1 % of the model's (issue acceptance)
     assert d.values["cutoff_hz"] == pytest.approx(ref.values["cutoff_hz"], rel=1e-2)
     names = [c.name for c in d.certificate.checks]
     assert names == ["baseline_stability", "rolloff_eq21", "stability_eq12_measured",

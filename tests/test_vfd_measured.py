@@ -18,7 +18,7 @@ from pathlib import Path
 import numpy as np
 import pytest
 
-from synth import ProblemError, load_problem, synthesize
+from synth import load_problem, synthesize
 from synth.harness import small_gain_on_data
 from synth.measured import MeasuredResponse, read_frd
 from synth.plant import ModelWithMeasurement
@@ -204,14 +204,23 @@ def test_disc_margin_against_a_hand_computation(paper_spec, paper_values):
 
 # -- a stage known only by its measurement -----------------------------------------------------
 
-def test_frd_only_plant_is_refused_by_the_zpetc_inverse():
-    # The ZPETC inverse of seed 000 eq. (17-18) needs the model's polynomials; the refusal
-    # names what needs it (LoopSetup._design_model is the one place that asks).
+def test_frd_only_plant_is_designed_on_a_fit_and_certified_on_the_data():
+    # The ZPETC inverse of seed 000 eq. (17-18) needs polynomials: for a stage known only by
+    # its data it is the ZPETC of a rational fit (synth.plant.design_model; noise-free data of
+    # eq. (26) come back at order 5, delay 1), and the certificate is the data's
     raw = read_toml(PAPER)
-    raw["plant"] = {"kind": "frd", "fs_hz": FS, "file": str(DATA / "seed000_measured.csv")}
+    raw["plant"] = {"kind": "frd", "fs_hz": FS, "file": str(DATA / "seed000_model.csv")}
     raw.pop("evaluation")
-    with pytest.raises(ProblemError, match="ZPETC inverse of the closed loop"):
-        synthesize(load_problem(raw), method="closed_form")
+    d = synthesize(load_problem(raw), method="closed_form")
+    fit = d.values["model_fit"]
+    assert (fit["order"], fit["delay"]) == (5, 1) and fit["fit_error"]["max"] < 1e-6
+    ref = synthesize(load_problem(PAPER), method="closed_form", evaluate=False)
+    cert = {c.name: c.value for c in d.certificate.checks}
+    model_cert = {c.name: c.value for c in ref.certificate.checks}
+    # on noise-free data the data's FDFRC small gain is the model's (issue acceptance: 1e-3)
+    assert cert["small_gain_FDFRC_measured"] == pytest.approx(model_cert["small_gain_FDFRC"],
+                                                              abs=1e-3)
+    assert d.certificate.passed
 
 
 def test_without_a_measurement_nothing_changes(paper_spec, paper_values):

@@ -40,7 +40,8 @@ from ...harness import PluginLoop
 from ...harness.certify import check_from_values, refine_count
 from ...harness.small_gain import small_gain_on_data
 from ...lti import DiscreteTF, pi_controller, zero_phase_taps
-from ...plant import measurement_of, require_model
+from ...plant import design_model as fit_or_model
+from ...plant import measurement_of
 from ...result import Certificate, Check
 from ...zpetc import ZPETC, zpetc
 from ..contract import Solution, baseline_loop
@@ -72,14 +73,14 @@ MODEL_NEEDED_FOR = "the ZPETC inverse P_ZPET of seed 001 eq. 5"
 
 
 def design_model(plant):
-    """The parametric model the design needs (``P_ZPET``, the baseline poles, simulations).
+    """``(model, fit_info)``: the parametric model the design needs (``P_ZPET``, the baseline
+    poles, simulations).
 
-    The one place of this task that asks for a model: a measured-only plant
-    (``kind = "frd"``) gets a ``ProblemError`` from :func:`synth.plant.require_model`
-    here.  (When ``synth.plant.design_model`` -- a rational fit of a measured-only plant
-    -- exists, this becomes ``return synth.plant.design_model(plant, needed_for=...)``.)
+    The one place of this task that asks for a model (:func:`synth.plant.design_model`): the
+    plant's own, or for a measured-only plant (``kind = "frd"``) a rational fit of the data
+    (``fit_info`` its order, delay and error; the design is then certified on the data).
     """
-    return require_model(plant, needed_for=MODEL_NEEDED_FOR)
+    return fit_or_model(plant, needed_for=MODEL_NEEDED_FOR)
 
 
 @dataclass(frozen=True)
@@ -117,6 +118,7 @@ class Setup:
     uncertainty: MultiplicativeUncertainty
     fir: bool = True
     measured: MeasuredBounds | None = None
+    model_fit: dict | None = None
 
     @property
     def fs_hz(self) -> float:
@@ -149,7 +151,7 @@ def setup(spec: MRCSpec, *, fir: bool = True) -> Setup:
         The PI baseline loop is unstable, or the plant has no parametric model.
     """
     ctrl = pi_controller(spec.kp, spec.ki, spec.fs_hz)
-    model = design_model(spec.plant)
+    model, model_fit = design_model(spec.plant)
     loop, check = baseline_loop(model, ctrl, what="PI baseline loop of seed 001")
     inv = zpetc(model, normalisation="dc")
     unc = MultiplicativeUncertainty(spec.r0, spec.r_inf, spec.unity_hz, spec.fs_hz)
@@ -162,7 +164,8 @@ def setup(spec: MRCSpec, *, fir: bool = True) -> Setup:
         except ValueError as exc:
             raise ProblemError(str(exc), key="plant") from None
     return Setup(spec=spec, model=model, controller=ctrl, loop=loop, baseline_check=check,
-                 inverse=inv, uncertainty=unc, fir=bool(fir), measured=measured)
+                 inverse=inv, uncertainty=unc, fir=bool(fir), measured=measured,
+                 model_fit=model_fit)
 
 
 def _bounds(st: Setup, omega):
@@ -306,6 +309,8 @@ def design(st: Setup, *, method: str, solver: str, solver_options=None) -> Solut
               "fir": fir_values, "paper_filter": paper, **_common(st, sp)}
     if st.measured is not None:
         values["measured"] = {"bounds_from": sp.bounds_from, **st.measured.where()}
+    if st.model_fit is not None:  # a stage known only by its data: P_ZPET is of a fit
+        values["model_fit"] = st.model_fit
     return Solution(values=values, status=status, objective=best["cutoff_hz"])
 
 

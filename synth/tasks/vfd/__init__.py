@@ -223,6 +223,8 @@ def design(st: LoopSetup, *, method: str = "cvxpy", solver: str = "CLARABEL",
                  "solver_seconds": res.solver_seconds}
         if _measured_points(st, fs) is not None:
             extra["constrained_on_measurement"] = st.measured.source
+    if st.model_fit is not None:  # a stage known only by its data: the ZPETC is of a fit
+        extra["model_fit"] = st.model_fit
     values = {"G": None, "n1": fs.n1, "n2": fs.n2, "K": fs.k, "length": fs.length,
               "objective_kind": fs.objective, "max_gain_bound": fs.max_gain,
               "small_gain_margin": fs.small_gain_margin, "kc": spec.kc,

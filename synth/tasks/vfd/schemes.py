@@ -31,7 +31,7 @@ from ...harness.plugin_loop import PluginLoop
 from ...harness.small_gain import MeasuredSmallGain, small_gain_on_data
 from ...harness.stages import Stage
 from ...lti import feedback, fir_response, pi_controller
-from ...plant import measurement_of, require_model
+from ...plant import design_model, measurement_of
 from ...zpetc import ZPETC, zpetc
 from ..contract import baseline_loop
 from .spec import VFDSpec
@@ -224,7 +224,8 @@ class LoopSetup:
         self.simulate = simulate
         self.scans = None if scans is None else tuple(float(f) for f in scans)
         self.controller_tf = pi_controller(spec.kp, spec.ki, spec.fs_hz)
-        self.model = model = self._design_model(spec.plant)
+        self.model, self.model_fit = self._design_model(spec.plant)
+        model = self.model
         self.baseline, self.baseline_check = baseline_loop(model, self.controller_tf)
         self.closed_loop = feedback(model, self.controller_tf)
         self.inverse = zpetc(self.closed_loop, normalisation="beta")
@@ -235,11 +236,13 @@ class LoopSetup:
     def _design_model(plant):
         """The one model of the design: the PI loop's poles, ``T`` and its ZPETC inverse.
 
-        The only place a ``vfd`` setup asks for a model; a plant known only by its
-        measurement (``kind = "frd"``) is refused here (a rational fit goes here too).
+        The only place a ``vfd`` setup asks for a model: ``(model, fit_info)`` from
+        :func:`synth.plant.design_model` -- the plant's own model, or for a plant known only
+        by its measurement (``kind = "frd"``) a rational fit of the data (``fit_info`` its
+        order, delay and error over the band; the design is then certified on the data).
         """
-        return require_model(plant, needed_for="the ZPETC inverse of the closed loop and the "
-                                               "PI loop's poles (seed 000 eq. 17-18)")
+        return design_model(plant, needed_for="the ZPETC inverse of the closed loop and the "
+                                              "PI loop's poles (seed 000 eq. 17-18)")
 
     def _measured_loop(self, m) -> MeasuredLoop:
         keep = m.frequency_hz > 0  # the PI integrator's pole at 0 Hz
