@@ -23,7 +23,7 @@ class Target:
 
 
 TARGETS = (
-    # issue 14 (batch redesign at speed); batch figures: one BLAS thread per worker (the
+    # batch redesign at speed: batch figures: one BLAS thread per worker (the
     # `synth batch` default); the solver ratios: the process's BLAS setting (see README)
     Target("batch: 1000 fractional-RC scans as 1000 files, 2 workers", "batch_vfd_scans_w2",
            "total_for_target_s", "<=", 30.0, "s"),

@@ -1,4 +1,4 @@
-"""Task ``compose`` on measured stages (issue 13): the ``<check>_measured`` twins of every
+"""Task ``compose`` on measured stages: the ``<check>_measured`` twins of every
 scheme's small-gain checks, and seed 004's FIR inverse fitted to the measured loop.
 
 Sources: the small-gain function of the combined loop (synth/harness/small_gain.py; seed 000

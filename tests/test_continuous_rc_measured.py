@@ -1,4 +1,4 @@
-"""Task continuous_rc on measured stages (issue 13; seed 003: Eielsen, Gravdahl, Leang).
+"""Task continuous_rc on measured stages (measured stages; seed 003: Eielsen, Gravdahl, Leang).
 
 Data: problems/data/seed003_model.csv (the model of problems/continuous_rc.toml sampled
 noise-free, 1500 log points 1 Hz - 50 kHz), seed003_measured.csv (+ a mode at 5.2 kHz, a
@@ -72,7 +72,7 @@ def _split(cert):
 # --- acceptance: noise-free data sampled from the model -------------------------------------
 
 def test_noise_free_measured_checks_equal_the_model_checks():
-    # issue 13 acceptance: FRD sampled noise-free from the shipped model -> every _measured
+    # acceptance for measured stages: FRD sampled noise-free from the shipped model -> every _measured
     # value equals the model-based value within 1e-3.  The model checks run on 6393 log
     # points 0.1 Hz - 50 kHz, the data on its 1500 points 1 Hz - 50 kHz (differences seen:
     # <= 6.1e-5 without the rich R, the grids' sampling of the same peaks).
@@ -91,7 +91,7 @@ def test_noise_free_measured_checks_equal_the_model_checks():
 
 
 def test_design_from_noise_free_data_matches_the_model_design():
-    # issue 13 acceptance (continuous_rc): k_i, omega_c within 1 % of the model-based design,
+    # acceptance for measured stages (continuous_rc): k_i, omega_c within 1 % of the model-based design,
     # itself within 1 % of seed 003 Table 2 (PI: k_i = 8380, f_c = 744 Hz)
     ref, dat = _design("model+model_csv"), _design("data:model_csv")
     for key in ("k_i", "omega_c_rad_s"):
@@ -152,7 +152,7 @@ def test_the_5k2_mode_of_seed003_measured_does_not_violate_a_bound():
 
 
 def test_design_from_the_data_with_the_mode_is_certified_on_the_data():
-    # issue 13 acceptance: a design made from the data for that stage is certified on it
+    # acceptance for measured stages: a design made from the data for that stage is certified on it
     d = _design("shipped:frd")
     assert d.status == "optimal" and d.certificate.passed
     model, data = _split(d.certificate)

@@ -1,4 +1,4 @@
-"""Task fir_inverse from measurements (issue 13): the measured FRF as the estimate, and the
+"""Task fir_inverse from measurements: the measured FRF as the estimate, and the
 ``*_measured`` checks on the data.
 
 Seed 004 is model-less: its design reads only an estimate of the FRF.  With
@@ -191,7 +191,7 @@ def test_records_plant_is_the_etfe_of_the_task(tmp_path):
 
 
 def test_dense_noise_free_measurement_equals_the_model_checks(tmp_path):
-    # Issue 13 acceptance: FRD sampled densely and noise-free from the model -> every
+    # acceptance for measured stages: FRD sampled densely and noise-free from the model -> every
     # *_measured value equals the model's within 1e-3.  The data are the stand-in on its
     # own verification grid (refine_count(257) = 2049 points), so the values agree to
     # rounding; the design is the small stand-in problem (257 samples, 64 taps).
@@ -212,7 +212,7 @@ def test_dense_noise_free_measurement_equals_the_model_checks(tmp_path):
 
 
 def test_unmodelled_mode_fails_the_measured_check_only(tmp_path):
-    # Issue 13 acceptance: a stage whose data carry a mode its model lacks (800 Hz, in the
+    # acceptance for measured stages: a stage whose data carry a mode its model lacks (800 Hz, in the
     # band) -- the stand-in checks pass, the *_measured check fails at the mode, and
     # `synth design` exits 1 naming the check and the frequency.
     g = stand_in()
@@ -265,7 +265,7 @@ def _write_toml(path, raw):
 
 
 def test_disc_margin_against_a_hand_computation():
-    # Issue 13 acceptance: with discs the margin is smaller by the disc radius where it
+    # acceptance for measured stages: with discs the margin is smaller by the disc radius where it
     # binds.  G_hat = [[2, 0.2], [0.1, 1]] at every point, radius r = 0.05, F = diag(1/2, 1)
     # (one tap, q = 0), so T = G F = [[1, 0.2], [0.05, 1]], ||F e_0|| = 1/2, ||F e_1|| = 1:
     #   diagonal: T_11 in the disc 1 +- 0.05 -> -20 log10(0.95) = 0.4455 dB (0 without);

@@ -1,4 +1,4 @@
-"""Task mrc_lowpass on measured stages (issue 13; seed 001: Li, Gu, Yang, Zhu, IEEE T-ASE 2015).
+"""Task mrc_lowpass on measured stages (measured stages; seed 001: Li, Gu, Yang, Zhu, IEEE T-ASE 2015).
 
 Eq. (12) and (18) with the loop closed on measured data (``_measured`` checks, the
 measured points only, worst over each uncertainty disc), designs whose LPs bound q on the
@@ -56,7 +56,7 @@ def noise_free():
 
 
 def test_noise_free_measured_checks_equal_the_model_checks(model_design, noise_free):
-    # acceptance (issue 13): FRD sampled noise-free from the shipped model -> every _measured
+    # acceptance: FRD sampled noise-free from the shipped model -> every _measured
     # value equals the model-based value within 1e-3.  The model checks take the maximum on a
     # 16384-point grid, the _measured ones on the 2000 points 12.5..25000 Hz of
     # seed001_model.csv (1e-10-relative CSV digits): measured difference < 1e-6

@@ -89,8 +89,11 @@ def test_export_formats_carry_every_coefficient(fmt):
         rows = [r for r in text.splitlines() if not r.startswith("#")]
         np.testing.assert_array_equal(np.array([r.split(",") for r in rows[:3]], float), g)
     else:
-        assert "static const double G[3][4]" in text and "fs_hz = 50000.0" in text
-        assert repr(float(g[2, 3])) in text and text.rstrip().endswith("#endif /* SYNTH_T_H */")
+        # symbols carry the design's prefix so that headers coexist (t_G, T_G_ROWS, T_H)
+        assert "static const double t_G[T_G_ROWS][T_G_COLS]" in text
+        assert "#define T_G_ROWS 3" in text and "#define T_G_COLS 4" in text
+        assert "fs_hz = 50000.0" in text
+        assert repr(float(g[2, 3])) in text and text.rstrip().endswith("#endif /* T_H */")
 
 
 def test_export_rejects_bad_names():

@@ -1,4 +1,4 @@
-"""Task ``vfd`` on measured stages (issue 13): the ``_measured`` certificates, the margin
+"""Task ``vfd`` on measured stages: the ``_measured`` certificates, the margin
 constraint on the measured loop, the unmodelled mode, uncertainty discs.
 
 Sources: seed 000 eq. (21) (the small-gain condition ``|F z^-N (1 - kc z^m C_i T)| < 1``,

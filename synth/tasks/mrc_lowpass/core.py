@@ -14,7 +14,7 @@ How each constraint of eq. (21) enters the convex programs
 All bounds are tightened by the factor ``1 - margin`` on the design grid; the
 certificate re-evaluates the untightened conditions on a grid 8x denser.
 
-Measured stages (issue 13)
+Measured stages
 --------------------------
 When the plant has a measurement (``[plant.measured]``, or ``kind = "frd"`` /
 ``"records"``), :class:`~.bounds.MeasuredBounds` evaluates ``L_s`` and ``R`` with the
