@@ -72,7 +72,7 @@ def _split(cert):
 # --- acceptance: noise-free data sampled from the model -------------------------------------
 
 def test_noise_free_measured_checks_equal_the_model_checks():
-    # acceptance for measured stages: FRD sampled noise-free from the shipped model -> every _measured
+    # measured-stage acceptance: FRD sampled noise-free from the shipped model -> every _measured
     # value equals the model-based value within 1e-3.  The model checks run on 6393 log
     # points 0.1 Hz - 50 kHz, the data on its 1500 points 1 Hz - 50 kHz (differences seen:
     # <= 6.1e-5 without the rich R, the grids' sampling of the same peaks).
@@ -91,7 +91,7 @@ def test_noise_free_measured_checks_equal_the_model_checks():
 
 
 def test_design_from_noise_free_data_matches_the_model_design():
-    # acceptance for measured stages (continuous_rc): k_i, omega_c within 1 % of the model-based design,
+    # measured-stage acceptance: k_i, omega_c within 1 % of the model-based design,
     # itself within 1 % of seed 003 Table 2 (PI: k_i = 8380, f_c = 744 Hz)
     ref, dat = _design("model+model_csv"), _design("data:model_csv")
     for key in ("k_i", "omega_c_rad_s"):

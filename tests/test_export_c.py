@@ -237,15 +237,18 @@ def test_c_loop_reproduces_the_harness(designs, tmp_path, stem, capsys):
                                       str(tmp_path)])
         assert r.exit_code == 2 and "no RC loop" in r.output
         return
-    if not d["problem"]["raw"].get("evaluation"):
-        # a design without [evaluation] (the measured-stage files) names no scan rate (and,
+    try:
+        chains = loop_chains(task, d)
+    except ValueError as exc:
+        # a design without [evaluation] (some measured-stage files) names no scan rate (and,
         # for continuous_rc, no DSP rate): the exporter says which key is missing
+        assert not d["problem"]["raw"].get("evaluation"), exc
         r = CliRunner().invoke(main, ["export", str(path), "--format", "c-loop", "--out",
                                       str(tmp_path)])
         assert r.exit_code == 2 and ("scan_hz" in r.output or "evaluation" in r.output)
         return
     lines = []
-    for name in loop_chains(task, d):
+    for name in chains:
         ch, r, noise = twenty_periods(task, d, name)
         res = simulate(ch.loop, r, noise=noise)
         strict = simulate_strict(ch.loop, r, noise)

@@ -212,8 +212,8 @@ def test_dense_noise_free_measurement_equals_the_model_checks(tmp_path):
 
 
 def test_unmodelled_mode_fails_the_measured_check_only(tmp_path):
-    # acceptance for measured stages: a stage whose data carry a mode its model lacks (800 Hz, in the
-    # band) -- the stand-in checks pass, the *_measured check fails at the mode, and
+    # measured-stage acceptance: a stage whose data carry a mode its model lacks (800 Hz, in
+    # the band) -- the stand-in checks pass, the *_measured check fails at the mode, and
     # `synth design` exits 1 naming the check and the frequency.
     g = stand_in()
     f = np.linspace(0.0, 10e3, 1001)

@@ -1,4 +1,4 @@
-"""Task mrc_lowpass on measured stages (measured stages; seed 001: Li, Gu, Yang, Zhu, IEEE T-ASE 2015).
+"""Task mrc_lowpass on measured stages (seed 001: Li, Gu, Yang, Zhu, IEEE T-ASE 2015).
 
 Eq. (12) and (18) with the loop closed on measured data (``_measured`` checks, the
 measured points only, worst over each uncertainty disc), designs whose LPs bound q on the
