@@ -240,6 +240,26 @@ def _cached(path: Path, out: Path, method: str, solver: str, evaluate: bool) -> 
     return None
 
 
+def _set_memory_limit(ctx, param, value):
+    """``--max-memory-gb``: the limit of :mod:`synth.guards`, passed on through the environment
+    (so the worker processes of ``synth batch`` see it too)."""
+    from .guards import ENV
+
+    if value is not None:
+        if not value >= 0:
+            raise click.BadParameter(f"expected a number of GB >= 0, got {value}")
+        os.environ[ENV] = repr(float(value))
+    return value
+
+
+memory_option = click.option(
+    "--max-memory-gb", type=float, default=None, expose_value=False, is_eager=True,
+    callback=_set_memory_limit,
+    help="Largest memory a problem may imply (synth.guards; default $SYNTH_MAX_MEMORY_GB "
+         "or 4 GB; 0 disables): above it the problem is bad input (exit 2), before any "
+         "allocation.")
+
+
 @click.group(context_settings={"help_option_names": ["-h", "--help"]})
 @click.version_option(package_name="synth")
 def main():
@@ -255,6 +275,7 @@ def main():
 @click.option("--plot", "plot_path", type=click.Path(dir_okay=False), default=None,
               help="Write the design's figure to this PNG file.")
 @click.option("--no-evaluate", is_flag=True, help="Skip the evaluation (simulation).")
+@memory_option
 def design(file, method, solver, as_json, plot_path, no_evaluate):
     """Design one problem FILE and print a summary (or its JSON)."""
     from .synthesize import synthesize
@@ -308,6 +329,7 @@ def design(file, method, solver, as_json, plot_path, no_evaluate):
               help="BLAS/OpenMP threads of each worker process (--workers > 1); 0 leaves "
                    "the environment's setting.")
 @click.option("--quiet", is_flag=True, help="No progress bar.")
+@memory_option
 def batch(paths, out_dir, workers, method, solver, plots, force, no_evaluate, blas_threads,
           quiet):
     """Redesign every problem file found in PATHS; store results in --out."""
@@ -430,6 +452,7 @@ def _read_design(path: str) -> dict:
 
 @main.command()
 @click.argument("design_json", type=click.Path(dir_okay=False))
+@memory_option
 def check(design_json):
     """Re-evaluate the certificate of a stored DESIGN_JSON."""
     from .problem import load_problem

@@ -211,7 +211,29 @@ def _plants_to_tables(obj, path: str = "", source: str = "<dict>"):
     return _model_table(sys_)
 
 
-def load_problem(problem, *, source: str | None = None, log: list | None = None) -> Problem:
+def _task_checks(task, spec, src: str, max_memory_gb: float | None) -> None:
+    """The task's optional ``validate(spec)`` and ``sizes(spec)`` (resource guards).
+
+    Both see the whole specification, every section parsed, whatever a run will use
+    (``--no-evaluate`` included); a :class:`ProblemError` they raise gets the file name.
+    """
+    from .guards import check_sizes
+
+    try:
+        validate = getattr(task, "validate", None)
+        if validate is not None:
+            validate(spec)
+    except ProblemError as exc:
+        if exc.source:
+            raise
+        raise ProblemError(exc.detail, source=src, key=exc.key) from None
+    sizes = getattr(task, "sizes", None)
+    if sizes is not None:
+        check_sizes(sizes(spec), source=src, limit_gb=max_memory_gb)
+
+
+def load_problem(problem, *, source: str | None = None, log: list | None = None,
+                 max_memory_gb: float | None = None) -> Problem:
     """Load and validate a problem from a path, a dict, or a :class:`Problem`.
 
     Parameters
@@ -222,6 +244,13 @@ def load_problem(problem, *, source: str | None = None, log: list | None = None)
         Name used in error messages for a dict (default ``"<dict>"``).
     log : list, optional
         Collects every key read, see :class:`~synth.reader.Reader`.
+    max_memory_gb : float, optional
+        Limit of the resource guards (:mod:`synth.guards`; default ``$SYNTH_MAX_MEMORY_GB``
+        or 4 GB, 0 disables).
+
+    After every section is parsed, the task's optional ``validate(spec)`` cross-checks the
+    sections against each other and its optional ``sizes(spec)`` estimates the memory the
+    problem implies (:func:`synth.guards.check_sizes`), before anything is designed.
 
     Data files (a measured plant's ``file``) are found relative to the problem file's
     directory -- for a dict, relative to the directory of ``source`` when it names a file
@@ -263,7 +292,9 @@ def load_problem(problem, *, source: str | None = None, log: list | None = None)
     task = r.str("task", choices=available_tasks())
     name = r.str("name")
     r.str("description", "")
-    spec = get_task(task).parse_spec(r)
+    mod = get_task(task)
+    spec = mod.parse_spec(r)
     r.finish()
+    _task_checks(mod, spec, src, max_memory_gb)
     return Problem(task=task, name=name, spec=spec, raw=raw, source=src,
                    digest=digest_of(raw, files), data_files=tuple(files))

@@ -12,7 +12,8 @@ __all__ = ["synthesize"]
 
 
 def synthesize(problem, *, method: str = "cvxpy", solver: str = "CLARABEL",
-               solver_options: dict | None = None, evaluate: bool = True, **options) -> Design:
+               solver_options: dict | None = None, evaluate: bool = True,
+               max_memory_gb: float | None = None, **options) -> Design:
     """Design, certify and (optionally) evaluate the filters of one problem.
 
     Parameters
@@ -29,6 +30,10 @@ def synthesize(problem, *, method: str = "cvxpy", solver: str = "CLARABEL",
         Passed straight to ``cvxpy.Problem.solve``.
     evaluate : bool
         Also compute the evaluation (closed-loop responses, simulation).
+    max_memory_gb : float, optional
+        Limit of the resource guards (:mod:`synth.guards`): a problem whose estimated
+        memory exceeds it is a ``ProblemError`` before any allocation (default
+        ``$SYNTH_MAX_MEMORY_GB`` or 4 GB; 0 disables).
     **options
         Task options (each task's ``OPTIONS`` lists and documents them); unknown ones
         raise ``TypeError``.
@@ -46,7 +51,7 @@ def synthesize(problem, *, method: str = "cvxpy", solver: str = "CLARABEL",
     ValueError
         Unknown ``method`` or solver not installed.
     """
-    p = load_problem(problem)
+    p = load_problem(problem, max_memory_gb=max_memory_gb)
     solver = check_solver(solver)
     return run(get_task(p.task), p, method=method, solver=solver,
                solver_options=solver_options, evaluate=evaluate, options=options)

@@ -45,6 +45,8 @@ from .components import compose, delay_design, learning_filter
 from .digital import dsp_plant
 from .evaluate import evaluate_composition, predicted_steady_state
 from .fractional import CombinedDelaySpec
+from .inputs import sizes as sizes
+from .inputs import validate as validate
 from .loops import Learning
 from .plot import plot
 from .spec import ComposeSpec, SchemeSpec, parse_spec

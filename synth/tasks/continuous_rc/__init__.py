@@ -54,6 +54,8 @@ from ...lti import ContinuousTF
 from .core import CRCSetup, certificate, design, setup
 from .digital import tustin
 from .evaluate import evaluate
+from .inputs import sizes as sizes
+from .inputs import validate as validate
 from .plot import plot
 from .spec import CRCSpec, parse_spec
 

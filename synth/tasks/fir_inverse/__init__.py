@@ -45,6 +45,7 @@ import numpy as np
 
 from ...measured.identify import Estimate, IllConditionedWarning
 from .core import OPTIONS, FIRSetup, certificate, design, evaluate, setup
+from .inputs import sizes as sizes
 from .plot import plot
 from .spec import FIRSpec, parse_spec
 

@@ -36,6 +36,8 @@ import numpy as np
 
 from .core import certificate, design, setup
 from .evaluate import evaluate
+from .inputs import sizes as sizes
+from .inputs import validate as validate
 from .plot import plot
 from .spec import MRCSpec, parse_spec
 

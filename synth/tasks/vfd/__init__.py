@@ -45,6 +45,8 @@ from ...harness.metrics import sample_period
 from ..contract import Solution, check_options
 from .certify import certificate, fdfrc_small_gain
 from .evaluate import evaluate
+from .inputs import sizes as sizes
+from .inputs import validate as validate
 from .plot import plot
 from .schemes import LoopSetup
 from .spec import OBJECTIVES, VFDFilterSpec, VFDSpec, parse_spec

@@ -1,0 +1,53 @@
+"""Whole-file cross-checks and resource estimates of a ``vfd`` problem (contract hooks).
+
+:func:`validate` and :func:`sizes` are the optional contract functions called by
+:func:`synth.problem.load_problem` once every section is parsed
+(docs/tasks/adding-a-task.md); they allocate nothing.
+"""
+
+from __future__ import annotations
+
+from ...guards import Size, array_bytes, largest
+
+__all__ = ["validate", "sizes", "filter_sizes", "record_sizes"]
+
+
+def filter_sizes(filt, prefix: str = "filter") -> list[Size]:
+    """The WLS matrix of eq. (6)-(16) and the verification grids of ``F(z, d)``.
+
+    Design: ``(S_omega + 1)(S_d + 1)`` rows by ``L (K + 1)`` columns (float64).
+    Certificate: ``(8 S_omega + 1) x (4 S_d + 1)`` complex responses, four alive at once.
+    """
+    n_w, n_d = filt.s_omega + 1, filt.s_d + 1
+    cols = filt.length * (filt.k + 1)
+    key = largest({f"{prefix}.s_omega": n_w, f"{prefix}.s_d": n_d})
+    return [Size(key, array_bytes(n_w, n_d, cols, itemsize=8),
+                 f"the WLS design matrix of F(z, d) ({n_w} x {n_d} grid x {cols} unknowns)"),
+            Size(key, 4 * array_bytes(8 * filt.s_omega + 1, 4 * filt.s_d + 1),
+                 f"the F(z, d) verification grid ({8 * filt.s_omega + 1} x "
+                 f"{4 * filt.s_d + 1})")]
+
+
+def record_sizes(fs_hz: float, scan_hz, periods: int, *, prefix: str = "evaluation",
+                 signals: int = 32) -> list[Size]:
+    """Simulated records: ``periods`` periods of the slowest scan, ``signals`` at once."""
+    if not scan_hz:
+        return []
+    n = fs_hz / min(scan_hz)
+    key = largest({f"{prefix}.periods": periods, f"{prefix}.scan_hz": n})
+    return [Size(key, array_bytes(n, periods, signals, itemsize=8),
+                 f"the simulated records ({periods} periods of {n:.6g} samples)")]
+
+
+def validate(spec) -> None:
+    """Every check of :func:`~synth.tasks.vfd.spec.parse_spec` holds per section; nothing
+    crosses sections beyond it (scan frequencies against Nyquist and the sample period)."""
+
+
+def sizes(spec) -> list[Size]:
+    """:class:`~synth.guards.Size` estimates of a ``vfd`` problem."""
+    out = filter_sizes(spec.filter)
+    ev = spec.evaluation
+    if ev is not None:
+        out += record_sizes(spec.fs_hz, ev["scan_hz"], ev["periods"])
+    return out
