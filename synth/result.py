@@ -94,6 +94,16 @@ class Check:
         The condition in words, with its seed equation.
     where : dict
         Other coordinates of the worst point (e.g. ``{"d": 0.37}``).
+    grid_value : float or None
+        A continuum check (:func:`synth.harness.certify.continuum_check`): the maximum on the
+        grid, before the local refinement that gave ``value``.
+    bound_between_points : float or None
+        A continuum check: how far the function can rise above the grid maximum between
+        neighbouring grid points (a slope bound from the rational function's coefficients).
+    proven : bool or None
+        ``None``: sampled only (the condition holds where it was evaluated);
+        ``True``/``False``: whether ``grid_value + bound_between_points < bound``, i.e. the
+        condition holds over the whole band.  A check with ``proven = False`` fails.
     """
 
     name: str
@@ -103,6 +113,9 @@ class Check:
     grid_points: int
     description: str = ""
     where: dict = field(default_factory=dict)
+    grid_value: float | None = None
+    bound_between_points: float | None = None
+    proven: bool | None = None
 
     @property
     def margin(self) -> float:
@@ -111,22 +124,34 @@ class Check:
 
     @property
     def passed(self) -> bool:
-        return bool(np.isfinite(self.value) and self.margin > 0)
+        """Finite, below the bound, and -- for a continuum check -- proven between points."""
+        return bool(np.isfinite(self.value) and self.margin > 0 and self.proven is not False)
+
+    @property
+    def coverage(self) -> str:
+        """``"continuum"`` (a between-points bound was computed) or ``"sampled"``."""
+        return "sampled" if self.proven is None else "continuum"
 
     def to_dict(self) -> dict:
-        return to_jsonable({
+        d = {
             "name": self.name, "value": float(self.value), "bound": float(self.bound),
             "margin": self.margin, "passed": self.passed,
             "worst_frequency_hz": self.worst_frequency_hz, "grid_points": int(self.grid_points),
-            "description": self.description, "where": self.where,
-        })
+            "description": self.description, "where": self.where, "coverage": self.coverage,
+        }
+        if self.proven is not None:
+            d.update(grid_value=self.grid_value, bound_between_points=self.bound_between_points,
+                     proven=self.proven)
+        return to_jsonable(d)
 
     @classmethod
     def from_dict(cls, d: dict) -> Check:
         return cls(name=d["name"], value=d["value"] if d["value"] is not None else math.inf,
                    bound=d["bound"], worst_frequency_hz=d.get("worst_frequency_hz"),
                    grid_points=d["grid_points"], description=d.get("description", ""),
-                   where=d.get("where") or {})
+                   where=d.get("where") or {}, grid_value=d.get("grid_value"),
+                   bound_between_points=d.get("bound_between_points"),
+                   proven=d.get("proven"))
 
 
 @dataclass(frozen=True)

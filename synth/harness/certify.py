@@ -13,7 +13,8 @@ import numpy as np
 
 from ..result import Check
 
-__all__ = ["DENSITY", "check_from_values", "verification_grid", "verification_grid_log",
+__all__ = ["DENSITY", "check_from_values", "continuum_check", "product_rise_bound",
+           "rational_slope_bounds", "verification_grid", "verification_grid_log",
            "refine_count"]
 
 #: Minimum verification-grid density relative to any design grid.
@@ -94,3 +95,146 @@ def check_from_values(name: str, values, *, bound: float, frequency_hz, descript
     return Check(name=name, value=worst, bound=float(bound),
                  worst_frequency_hz=float(f[idx[0]]), grid_points=int(v.size),
                  description=description, where=where)
+
+
+# -- certificates over the continuum ---------------------------------------------------------
+
+def _interval_sup(vals: np.ndarray, slope: float, h: np.ndarray) -> np.ndarray:
+    """Upper bound of ``|p|`` on each grid interval from its end values and a slope bound."""
+    return np.maximum(vals[:-1], vals[1:]) + slope * h / 2
+
+
+def _abs_coeff_sum(c) -> float:
+    return float(np.sum(np.abs(np.asarray(c, dtype=complex))))
+
+
+def rational_slope_bounds(num, den, omega) -> tuple[np.ndarray, np.ndarray]:
+    """Per-interval bounds of ``|H|`` and ``|d|H|/d omega|`` for ``H = num(z)/den(z)`` on the
+    unit circle ``z = e^{j omega}`` (coefficients in descending powers of ``z``).
+
+    On ``[omega_i, omega_{i+1}]`` (length ``h``) a polynomial ``p`` has
+    ``|d p(e^{jw})/dw| = |p'(e^{jw})| <= sum_k k |p_k|``, so ``|p| <= max(|p(w_i)|, |p(w_{i+1})|)
+    + h/2 sum_k k |p_k|`` and ``|p| >= min(...) - h/2 sum_k k |p_k|``; the same holds for
+    ``p'`` with the coefficients of ``p''``.  Then
+    ``|H'| <= (sup|N'| sup|D| + sup|N| sup|D'|) / inf|D|^2`` (infinite when ``inf|D| <= 0``).
+
+    Returns
+    -------
+    sup_abs, sup_slope : ndarray, shape (n - 1,)
+        Bounds of ``|H|`` and of its slope on each interval.
+    """
+    w = np.asarray(omega, dtype=float)
+    z = np.exp(1j * w)
+    h = np.diff(w)
+    n, d = np.atleast_1d(np.asarray(num, complex)), np.atleast_1d(np.asarray(den, complex))
+    dn, dd = np.polyder(n) if n.size > 1 else np.zeros(1), np.polyder(d) if d.size > 1 \
+        else np.zeros(1)
+    ddn = np.polyder(dn) if dn.size > 1 else np.zeros(1)
+    ddd = np.polyder(dd) if dd.size > 1 else np.zeros(1)
+    sup = {}
+    for key, p, dp in (("n", n, dn), ("d", d, dd), ("dn", dn, ddn), ("dd", dd, ddd)):
+        sup[key] = _interval_sup(np.abs(np.polyval(p, z)), _abs_coeff_sum(dp), h)
+    ad = np.abs(np.polyval(d, z))
+    inf_d = np.minimum(ad[:-1], ad[1:]) - _abs_coeff_sum(dd) * h / 2
+    with np.errstate(divide="ignore", invalid="ignore"):
+        slope = np.where(inf_d > 0, (sup["dn"] * sup["d"] + sup["n"] * sup["dd"])
+                         / np.maximum(inf_d, 1e-300) ** 2, np.inf)
+        absb = np.where(inf_d > 0, sup["n"] / np.maximum(inf_d, 1e-300), np.inf)
+    return absb, slope
+
+
+def product_rise_bound(factors, omega) -> np.ndarray:
+    """Per-interval bound of how far ``prod_i |N_i/D_i|(e^{j omega})`` can rise above the larger
+    of its two end values: ``h/2`` times the slope bound of the product
+    (``|(fg)'| <= |f'| sup|g| + sup|f| |g'|``, from :func:`rational_slope_bounds`)."""
+    w = np.asarray(omega, dtype=float)
+    sup_abs, slope = np.ones(w.size - 1), np.zeros(w.size - 1)
+    for num, den in factors:
+        a, s = rational_slope_bounds(num, den, w)
+        with np.errstate(invalid="ignore", over="ignore"):
+            slope, sup_abs = slope * a + sup_abs * s, sup_abs * a
+    slope = np.where(np.isnan(slope), np.inf, slope)
+    return slope * np.diff(w) / 2
+
+
+def _refine_1d(fun, w, v, top: int = 8):
+    """Local maximisation (bounded Brent) around the ``top`` largest local maxima of ``v``."""
+    from scipy.optimize import minimize_scalar
+
+    order = np.argsort(v)[::-1]
+    peaks = [i for i in order if (i == 0 or v[i] >= v[i - 1]) and
+             (i == v.size - 1 or v[i] >= v[i + 1])][:top]
+    best_w, best_v = float(w[order[0]]), float(v[order[0]])
+    for i in peaks:
+        lo, hi = w[max(i - 1, 0)], w[min(i + 1, w.size - 1)]
+        res = minimize_scalar(lambda x: -float(fun(np.array([x]))[0]), bounds=(lo, hi),
+                              method="bounded", options={"xatol": 1e-13 * max(1.0, hi)})
+        if -res.fun > best_v:
+            best_w, best_v = float(res.x), float(-res.fun)
+    return best_w, best_v
+
+
+def continuum_check(name: str, fun, *, bound: float, omega, fs_hz: float | None,
+                    factors=None, description: str = "", hz=None) -> Check:
+    """A check proven over the whole band: grid maximum, local refinement, between-points bound.
+
+    Parameters
+    ----------
+    name : str
+    fun : callable
+        ``fun(omega) -> values`` (vectorised, real, ``>= 0``), the quantity that must stay below
+        ``bound`` (e.g. :func:`synth.harness.small_gain` of a loop).
+    bound : float
+    omega : array_like
+        The verification grid in rad/sample (a discrete check), increasing.
+    fs_hz : float or None
+        Sampling rate for the reported frequency (``None``: ``hz`` converts).
+    factors : sequence of (num, den), optional
+        ``fun = prod |num_i(z)/den_i(z)|`` at ``z = e^{j omega}`` (descending powers of z;
+        an FIR is ``(taps, [1])``).  With them the check states ``bound_between_points``
+        (:func:`product_rise_bound`: the most ``fun`` can exceed the larger of two neighbouring
+        grid values) and is ``proven``: it passes only when ``grid maximum + that bound`` --
+        an upper bound of ``fun`` over the continuum -- is below ``bound``.  Without them the
+        check is refined but sampled only (``proven = None``).
+    description : str
+    hz : callable, optional
+        ``omega -> Hz`` when ``fs_hz`` is None.
+
+    Returns
+    -------
+    Check
+        ``value``: the refined worst value (``>=`` the grid maximum ``grid_value``);
+        ``worst_frequency_hz`` where it occurs.
+
+    Raises
+    ------
+    ValueError
+        ``factors`` do not reproduce ``fun`` on the grid (a developer error).
+    """
+    w = np.asarray(omega, dtype=float)
+    v = np.asarray(fun(w), dtype=float)
+    to_hz = hz if hz is not None else (lambda x: x * fs_hz / (2 * np.pi))
+    if not np.all(np.isfinite(v)):
+        return Check(name=name, value=np.inf, bound=float(bound), worst_frequency_hz=None,
+                     grid_points=int(v.size), description=description, grid_value=np.inf,
+                     bound_between_points=None, proven=False if factors else None)
+    grid_value = float(v.max())
+    w_best, value = _refine_1d(fun, w, v)
+    rise, proven = None, None
+    if factors is not None:
+        z = np.exp(1j * w)
+        prod = np.ones(w.size)
+        for num, den in factors:
+            prod = prod * np.abs(np.polyval(np.asarray(num, complex), z)
+                                 / np.polyval(np.asarray(den, complex), z))
+        if not np.allclose(prod, v, rtol=1e-8, atol=1e-12):
+            raise ValueError(f"{name}: factors do not reproduce the checked function on the "
+                             "grid")
+        r = product_rise_bound(factors, w)
+        upper = np.maximum(v[:-1], v[1:]) + r
+        rise = float(np.max(upper) - grid_value)
+        proven = bool(np.all(np.isfinite(upper)) and np.max(upper) < bound)
+    return Check(name=name, value=value, bound=float(bound),
+                 worst_frequency_hz=float(to_hz(w_best)), grid_points=int(v.size),
+                 description=description, grid_value=grid_value,
+                 bound_between_points=rise, proven=proven)

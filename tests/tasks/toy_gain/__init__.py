@@ -14,7 +14,7 @@ import cvxpy as cp
 import numpy as np
 
 from synth.harness import Stage, periodic_steady_state, sample_period, small_gain, triangle
-from synth.harness.certify import check_from_values, verification_grid
+from synth.harness.certify import continuum_check, verification_grid
 from synth.lti import fir_response, pi_controller
 from synth.result import Certificate
 from synth.sections import parse_pi, parse_plant
@@ -79,10 +79,18 @@ def certificate(st, values):
     if values.get("kc") is None:
         return Certificate((st["baseline"],))
     w = verification_grid(st["spec"]["grid_points"])
-    rho = small_gain(_rc_loop(st, values["kc"]), w)
-    return Certificate((st["baseline"], check_from_values(
-        "small_gain", rho, bound=1.0, frequency_hz=w * st["loop"].fs_hz / (2 * np.pi),
-        description="|q| |1 - kc T| < 1 (seed 000 eq. 21 with F = q, C_i = 1)")))
+    loop, kc = _rc_loop(st, values["kc"]), values["kc"]
+    # rho = |q| |1 - kc T| with T = PC / (1 + PC): both factors rational in z, so the check
+    # is proven between the grid points (synth.harness.certify.continuum_check)
+    p = st["spec"]["plant"]
+    c = pi_controller(st["spec"]["kp"], st["spec"]["ki"], p.fs_hz)
+    pc_n, pc_d = np.polymul(p.num, c.num), np.polymul(p.den, c.den)
+    one_minus_kt = (np.polyadd(pc_d, (1 - kc) * pc_n), np.polyadd(pc_d, pc_n))
+    return Certificate((st["baseline"], continuum_check(
+        "small_gain", lambda om: small_gain(loop, om), bound=1.0, omega=w,
+        fs_hz=st["loop"].fs_hz, factors=[(st["spec"]["q"], [1.0]), one_minus_kt],
+        description="|q| |1 - kc T| < 1 (seed 000 eq. 21 with F = q, C_i = 1), over the "
+                    "whole band")))
 
 
 def evaluate(st, values):
