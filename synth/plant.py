@@ -69,7 +69,8 @@ import numpy as np
 
 from .errors import ProblemError
 
-__all__ = ["ModelWithMeasurement", "Plant", "design_model", "measurement_of", "require_model"]
+__all__ = ["ModelWithMeasurement", "Plant", "design_model", "measurement_of", "measurements_of",
+           "require_model"]
 
 # What a plant must have for require_model; ``measurement`` is read with a default
 # (measurement_of) so that plant objects written before it existed keep working.
@@ -209,20 +210,52 @@ def measurement_of(plant):
     return getattr(plant, "measurement", None)
 
 
+def measurements_of(plant) -> tuple:
+    """Every measurement of the plant: ``()``, ``(measurement,)`` or a family's members.
+
+    A *family* (``[plant.measured] files = [...]``: one stage measured at several loads,
+    temperatures or operating points) is a :class:`ModelWithMeasurement` with more than one
+    member; a task that designs for a family iterates this tuple (one constraint and one
+    certificate evaluation per member).
+
+    Examples
+    --------
+    >>> from synth.lti import DiscreteTF
+    >>> from synth.measured import MeasuredResponse
+    >>> g = DiscreteTF([0.5], [1.0, -0.5], 1000.0)
+    >>> m1 = MeasuredResponse([0.0, 100.0], [1.0, 0.9], fs_hz=1000.0, source="a.csv")
+    >>> m2 = MeasuredResponse([0.0, 100.0], [1.1, 0.8], fs_hz=1000.0, source="b.csv")
+    >>> measurements_of(g), measurements_of(m1) == (m1,)
+    ((), True)
+    >>> [m.source for m in measurements_of(ModelWithMeasurement(g, (m1, m2)))]
+    ['a.csv', 'b.csv']
+    """
+    members = getattr(plant, "measurements", None)
+    if members is not None:
+        return tuple(members)
+    m = measurement_of(plant)
+    return () if m is None else (m,)
+
+
 class ModelWithMeasurement:
-    """A parametric model with a measurement of the same stage beside it.
+    """A parametric model with a measurement (or a family of them) of the same stage beside it.
 
     ``frequency_response``, ``fs_hz`` and ``model`` are the model's (so every design that
     needs polynomials works as on the model alone); ``measurement`` is the data, for the
-    certificates on data.
+    certificates on data.  With several measurements (a *family*, ``[plant.measured] files
+    = [...]``) ``measurements`` holds them all; ``measurement`` is then refused (a
+    :class:`ProblemError`), so that a task that certifies one measurement never silently
+    certifies only the first member: tasks that design for a family iterate
+    :func:`measurements_of` (``mrc_lowpass``, ``vfd``), and :meth:`member` gives the plant
+    with one member for the others.
 
     Parameters
     ----------
     model : Plant
         A model (its ``model`` is not ``None``).
-    measurement : MeasuredResponse
+    measurement : MeasuredResponse or sequence of MeasuredResponse
         Measured at the model's sampling rate (discrete model), or in continuous time
-        (``fs_hz = None``) for a continuous model.
+        (``fs_hz = None``) for a continuous model; a sequence is a family (at least one).
 
     Raises
     ------
@@ -243,22 +276,27 @@ class ModelWithMeasurement:
     True
     """
 
-    __slots__ = ("_model", "_measurement")
+    __slots__ = ("_model", "_members")
 
     def __init__(self, model, measurement):
         if getattr(model, "model", None) is None:
             raise ValueError("model: expected a parametric model (its .model is None)")
-        if getattr(measurement, "model", "x") is not None or not hasattr(measurement, "omega"):
-            raise ValueError(f"measurement: expected a MeasuredResponse, got "
-                             f"{type(measurement).__name__}")
-        fm, fd = model.fs_hz, measurement.fs_hz
-        if (fm is None) != (fd is None) or (fm is not None and not np.isclose(fm, fd)):
-            def rate(f):
-                return "continuous time" if f is None else f"fs = {f:g} Hz"
-            raise ValueError(f"measurement: measured in {rate(fd)} but the model is in "
-                             f"{rate(fm)}; measure at the model's rate")
+        members = tuple(measurement) if isinstance(measurement, list | tuple) else (measurement,)
+        if not members:
+            raise ValueError("measurement: expected at least one MeasuredResponse")
+        for k, m in enumerate(members):
+            which = "measurement" if len(members) == 1 else f"measurement {k + 1}"
+            if getattr(m, "model", "x") is not None or not hasattr(m, "omega"):
+                raise ValueError(f"{which}: expected a MeasuredResponse, got "
+                                 f"{type(m).__name__}")
+            fm, fd = model.fs_hz, m.fs_hz
+            if (fm is None) != (fd is None) or (fm is not None and not np.isclose(fm, fd)):
+                def rate(f):
+                    return "continuous time" if f is None else f"fs = {f:g} Hz"
+                raise ValueError(f"{which}: measured in {rate(fd)} but the model is in "
+                                 f"{rate(fm)}; measure at the model's rate")
         self._model = model
-        self._measurement = measurement
+        self._members = members
 
     @property
     def model(self):
@@ -267,8 +305,23 @@ class ModelWithMeasurement:
 
     @property
     def measurement(self):
-        """The measured response."""
-        return self._measurement
+        """The measured response (refused for a family: :attr:`measurements`)."""
+        if len(self._members) > 1:
+            names = ", ".join(m.source for m in self._members)
+            raise ProblemError(f"a family of {len(self._members)} measurements ({names}) is "
+                               "designed and certified member by member only by the tasks "
+                               "that iterate plant.measurements (mrc_lowpass, vfd); give one "
+                               "file = \"...\" for this task", key="plant.measured.files")
+        return self._members[0]
+
+    @property
+    def measurements(self) -> tuple:
+        """Every measurement: one, or a family's members in file order."""
+        return self._members
+
+    def member(self, k: int) -> ModelWithMeasurement:
+        """The model with the ``k``-th measurement alone."""
+        return ModelWithMeasurement(self._model, self._members[k])
 
     @property
     def fs_hz(self) -> float | None:
@@ -279,4 +332,5 @@ class ModelWithMeasurement:
         return self._model.frequency_response(omega)
 
     def __repr__(self) -> str:
-        return f"ModelWithMeasurement({self._model!r}, {self._measurement!r})"
+        data = self._members[0] if len(self._members) == 1 else list(self._members)
+        return f"ModelWithMeasurement({self._model!r}, {data!r})"

@@ -68,6 +68,10 @@ def parse_plant(r: Reader, *, fs_hz: float | None = None, shape=None):
         # fs_hz defaults to the model's, continuous to whether the model is)
         [plant.measured]
         kind = "frd"; file = "stage.csv"
+        # or a family: several measurements of the stage (loads, temperatures, operating
+        # points), every other key shared; a ModelWithMeasurement with .measurements
+        [plant.measured]
+        kind = "frd"; files = ["load_0g.csv", "load_5g.csv"]
 
     ``fs_hz`` may come from the caller (an enclosing table) instead of the plant table.
     """
@@ -79,13 +83,39 @@ def parse_plant(r: Reader, *, fs_hz: float | None = None, shape=None):
     if rm is None:
         r.finish()
         return model
-    measurement = parse_measurement(rm, fs_hz=model.fs_hz,
-                                    continuous=model.fs_hz is None, shape=shape)
+    common = dict(fs_hz=model.fs_hz, continuous=model.fs_hz is None, shape=shape)
+    if rm.has("files"):
+        measurement = _parse_family(rm, **common)
+    else:
+        measurement = parse_measurement(rm, **common)
     r.finish()
     try:
         return ModelWithMeasurement(model, measurement)
     except ValueError as exc:
         raise r.error("measured", str(exc)) from None
+
+
+def _parse_family(rm: Reader, **common) -> tuple[MeasuredResponse, ...]:
+    """``files = [...]``: one measurement per file, every other key of the table shared."""
+    files = rm.value("files", kind="list[str]",
+                     doc="several measurements of the stage (a family): one design for all")
+    if (not isinstance(files, list) or not files
+            or not all(isinstance(f, str) and f for f in files)):
+        raise rm.error("files", f"expected a non-empty list of file names, got {files!r}")
+    if len(set(files)) != len(files):
+        raise rm.error("files", f"expected distinct files, got {files!r}")
+    for key in ("file", "f_hz", "re", "im", "std", "coherence"):
+        if rm.has(key):
+            raise rm.error(key, "give the family as files = [...] only (no file or inline "
+                                "data beside it)")
+    shared = {k: v for k, v in rm.table.items() if k != "files"}
+    members = []
+    for k, name in enumerate(files):
+        sub = Reader({**shared, "file": name}, rm.source, rm.key(f"files[{k}]"), rm.log,
+                     files=rm.files, base_dir=rm.base_dir)
+        members.append(parse_measurement(sub, **common))
+    rm._seen.update(rm.table)  # every shared key was read (and checked) by each member
+    return tuple(members)
 
 
 def _parse_model(r: Reader, kind: str, fs_hz: float | None) -> DiscreteTF | ContinuousTF:
@@ -179,6 +209,9 @@ def parse_measurement(r: Reader, *, fs_hz: float | None = None, continuous: bool
         array and the row.
     """
     kind = r.str("kind", choices=MEASURED_KINDS)
+    if r.has("files"):
+        raise r.error("files", "a family of measurements (files = [...]) is given beside its "
+                               "model: a [plant.measured] table under a model plant table")
     sigmas = r.float("sigmas", 1.0, positive=True)
     if kind == "records":
         is_cont = r.bool("continuous", continuous)

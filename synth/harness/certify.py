@@ -13,8 +13,8 @@ import numpy as np
 
 from ..result import Check
 
-__all__ = ["DENSITY", "check_from_values", "verification_grid", "verification_grid_log",
-           "refine_count"]
+__all__ = ["DENSITY", "check_from_values", "merge_members", "verification_grid",
+           "verification_grid_log", "refine_count"]
 
 #: Minimum verification-grid density relative to any design grid.
 DENSITY = 8
@@ -94,3 +94,55 @@ def check_from_values(name: str, values, *, bound: float, frequency_hz, descript
     return Check(name=name, value=worst, bound=float(bound),
                  worst_frequency_hz=float(f[idx[0]]), grid_points=int(v.size),
                  description=description, where=where)
+
+
+def merge_members(per_member, sources) -> list[Check]:
+    """One check per name over a family of measurements: the worst member's, every member's
+    worst value, margin and frequency in ``where["members"]``, the worst one named.
+
+    Parameters
+    ----------
+    per_member : sequence of list of Check
+        The same checks (same names, same order) evaluated on each member.
+    sources : sequence of str
+        Each member's file.
+
+    Returns
+    -------
+    list of Check
+        ``per_member[0]`` unchanged for a single measurement; else for each name the check
+        of the member with the smallest margin (NaN counts as the worst), its ``where``
+        extended by ``member`` (the worst member's file), ``member_index`` (from 1) and
+        ``members``, ``grid_points`` summed.
+
+    Examples
+    --------
+    >>> a = [Check("x_measured", 0.5, 1.0, 10.0, 3)]
+    >>> b = [Check("x_measured", 1.2, 1.0, 20.0, 3)]
+    >>> c = merge_members([a, b], ["a.csv", "b.csv"])[0]
+    >>> c.value, c.where["member"], [m["margin"] for m in c.where["members"]], c.grid_points
+    (1.2, 'b.csv', [0.5, -0.2], 6)
+    """
+    per_member = [list(cs) for cs in per_member]
+    if len(per_member) == 1:
+        return per_member[0]
+    import dataclasses
+
+    out = []
+    for group in zip(*per_member, strict=True):
+        names = {c.name for c in group}
+        if len(names) != 1:
+            raise ValueError(f"expected the same check on every member, got {sorted(names)}")
+        margins = [c.margin if np.isfinite(c.margin) else -np.inf for c in group]
+        k = int(np.argmin(margins))
+        worst = group[k]
+        members = [{"source": s, "value": float(c.value), "margin": float(c.margin),
+                    "worst_frequency_hz": c.worst_frequency_hz, "passed": c.passed}
+                   for s, c in zip(sources, group, strict=True)]
+        out.append(dataclasses.replace(
+            worst, grid_points=int(sum(c.grid_points for c in group)),
+            description=(f"{worst.description}; worst of {len(group)} measurements of a "
+                         f"family: {sources[k]}"),
+            where={**worst.where, "member": sources[k], "member_index": k + 1,
+                   "members": members}))
+    return out

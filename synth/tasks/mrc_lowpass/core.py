@@ -24,7 +24,12 @@ certificate adds ``stability_eq12_measured`` and ``robust_stability_eq18_measure
 points only.  ``[lowpass] bounds_from`` says where the LPs take their bounds: ``"model"``
 (the design grid; default when there is a model), ``"measured"`` (a constraint per
 measured point; default and only choice for a plant given only by its measurement) or
-``"both"``.  ``P_ZPET`` (eq. 5), the baseline pole check and the simulations need a model:
+``"both"``.  A family of measurements (``[plant.measured] files = [...]``) gives one
+:class:`~.bounds.MeasuredBounds` per member: the LPs take every member's points (the
+bounds are per frequency, so one constraint per member and point keeps them LPs), and each
+``_measured`` check is the worst over the members, with every member's value, margin and
+worst frequency in ``where["members"]`` and the worst member named.  ``P_ZPET`` (eq. 5),
+the baseline pole check and the simulations need a model:
 :func:`design_model` is the one place that gets it.
 """
 
@@ -37,11 +42,11 @@ import numpy as np
 
 from ...errors import ProblemError
 from ...harness import PluginLoop
-from ...harness.certify import check_from_values, refine_count
+from ...harness.certify import check_from_values, merge_members, refine_count
 from ...harness.small_gain import small_gain_on_data
 from ...lti import DiscreteTF, pi_controller, zero_phase_taps
 from ...plant import design_model as fit_or_model
-from ...plant import measurement_of
+from ...plant import measurements_of
 from ...result import Certificate, Check
 from ...zpetc import ZPETC, zpetc
 from ..contract import Solution, baseline_loop
@@ -106,7 +111,11 @@ class Setup:
     fir : bool
         The option ``fir``: also design the general zero-phase FIR.
     measured : MeasuredBounds or None
-        The bounds on the plant's measured frequencies (``None`` without a measurement).
+        The bounds on the plant's measured frequencies (``None`` without a measurement);
+        the first member's for a family.
+    members : tuple of MeasuredBounds
+        One per measurement (``()`` without one; several for a family,
+        :func:`synth.plant.measurements_of`).
     """
 
     spec: MRCSpec
@@ -119,6 +128,7 @@ class Setup:
     fir: bool = True
     measured: MeasuredBounds | None = None
     model_fit: dict | None = None
+    members: tuple = ()
 
     @property
     def fs_hz(self) -> float:
@@ -155,17 +165,17 @@ def setup(spec: MRCSpec, *, fir: bool = True) -> Setup:
     loop, check = baseline_loop(model, ctrl, what="PI baseline loop of seed 001")
     inv = zpetc(model, normalisation="dc")
     unc = MultiplicativeUncertainty(spec.r0, spec.r_inf, spec.unity_hz, spec.fs_hz)
-    data = measurement_of(spec.plant)
-    measured = None
-    if data is not None:
-        unit = mrc_loop(loop, inv, [1.0], 0, inv.m, "CRC")  # q = 1: the CRC small gain / |q|
+    members = []
+    unit = mrc_loop(loop, inv, [1.0], 0, inv.m, "CRC")  # q = 1: the CRC small gain / |q|
+    for data in measurements_of(spec.plant):
         try:
-            measured = MeasuredBounds.build(data, ctrl, inv, unc, unit)
+            members.append(MeasuredBounds.build(data, ctrl, inv, unc, unit))
         except ValueError as exc:
             raise ProblemError(str(exc), key="plant") from None
     return Setup(spec=spec, model=model, controller=ctrl, loop=loop, baseline_check=check,
-                 inverse=inv, uncertainty=unc, fir=bool(fir), measured=measured,
-                 model_fit=model_fit)
+                 inverse=inv, uncertainty=unc, fir=bool(fir),
+                 measured=members[0] if members else None, model_fit=model_fit,
+                 members=tuple(members))
 
 
 def _bounds(st: Setup, omega):
@@ -190,8 +200,8 @@ def _design_bounds(st: Setup):
         if sp.bounds_from == "model":
             return omega, resp.ls, r, None
         parts.append((omega, resp.ls, r, np.zeros(omega.shape, bool)))
-    mb = st.measured
-    parts.append((mb.omega, mb.ls, mb.r, np.ones(mb.omega.shape, bool)))
+    for mb in st.members:  # one constraint per member and measured point
+        parts.append((mb.omega, mb.ls, mb.r, np.ones(mb.omega.shape, bool)))
     omega, ls, r, on_data = (np.concatenate(x) for x in zip(*parts, strict=True))
     order = np.argsort(omega, kind="stable")
     return omega[order], ls[order], r[order], on_data[order]
@@ -307,8 +317,12 @@ def design(st: Setup, *, method: str, solver: str, solver_options=None) -> Solut
     values = {"a": a, "b": 1.0 - 2.0 * a, "i": i, "cutoff_hz": best["cutoff_hz"],
               "n_q": i, "q_taps": family_taps(a, i).tolist(), "per_order": rows,
               "fir": fir_values, "paper_filter": paper, **_common(st, sp)}
-    if st.measured is not None:
+    if len(st.members) == 1:
         values["measured"] = {"bounds_from": sp.bounds_from, **st.measured.where()}
+    elif st.members:
+        values["measured"] = {"bounds_from": sp.bounds_from,
+                              "members": [{"source": mb.measurement.source, **mb.where()}
+                                          for mb in st.members]}
     if st.model_fit is not None:  # a stage known only by its data: P_ZPET is of a fit
         values["model_fit"] = st.model_fit
     return Solution(values=values, status=status, objective=best["cutoff_hz"])
@@ -408,13 +422,16 @@ def certificate(st: Setup, values: dict) -> Certificate:
             checks += _filter_checks(st, q, label, omega, resp, dp)
         else:
             checks.append(_rolloff_check(st, q, label))
-        if st.measured is not None:
-            checks += _measured_checks(st, q, taps, nq, label)
+        if st.members:
+            checks += merge_members([_measured_checks(st, q, taps, nq, label, mb)
+                                     for mb in st.members],
+                                    [mb.measurement.source for mb in st.members])
     checks += _pole_checks(st, values)
     return Certificate(tuple(checks))
 
 
-def _measured_checks(st: Setup, qfun, taps, n_q: int, label: str) -> list[Check]:
+def _measured_checks(st: Setup, qfun, taps, n_q: int, label: str,
+                     mb: MeasuredBounds) -> list[Check]:
     """Eq. (12) and (18) with the loop closed on the measured ``P`` (measured points only).
 
     ``stability_eq12_measured`` is :func:`synth.harness.small_gain_on_data` of the CRC loop
@@ -423,7 +440,6 @@ def _measured_checks(st: Setup, qfun, taps, n_q: int, label: str) -> list[Check]
     ``P-hat`` (:class:`~.bounds.MeasuredBounds`).  ``where``: the measured band, the largest
     gap between measured points, their number, whether discs were given.
     """
-    mb = st.measured
     f = mb.frequency_hz
     loop = mrc_loop(st.loop, st.inverse, taps, n_q, st.m + n_q, "CRC")
     rho = small_gain_on_data(loop, mb.omega, mb.H, mb.radius).worst

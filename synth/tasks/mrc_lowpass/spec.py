@@ -7,7 +7,7 @@ from dataclasses import dataclass
 import numpy as np
 
 from ...harness.signals import schedule
-from ...plant import Plant, measurement_of
+from ...plant import Plant, measurements_of
 from ...reader import Reader
 from ...sections import parse_pi, parse_plant
 
@@ -160,7 +160,7 @@ def parse_spec(r: Reader) -> MRCSpec:
     if bounds_from != "measured" and not has_model:
         raise lp.error("bounds_from", f"expected \"measured\" for a plant given only by its "
                                       f"measurement (no model grid), got {bounds_from!r}")
-    if bounds_from != "model" and measurement_of(plant) is None:
+    if bounds_from != "model" and not measurements_of(plant):
         raise lp.error("bounds_from", f"expected \"model\" for a plant without a measurement "
                                       f"(add a [plant.measured] table), got {bounds_from!r}")
     lp.finish()
