@@ -120,8 +120,10 @@ def merge_members(per_member, sources) -> list[Check]:
     >>> a = [Check("x_measured", 0.5, 1.0, 10.0, 3)]
     >>> b = [Check("x_measured", 1.2, 1.0, 20.0, 3)]
     >>> c = merge_members([a, b], ["a.csv", "b.csv"])[0]
-    >>> c.value, c.where["member"], [m["margin"] for m in c.where["members"]], c.grid_points
-    (1.2, 'b.csv', [0.5, -0.2], 6)
+    >>> c.value, c.where["member"], c.grid_points
+    (1.2, 'b.csv', 6)
+    >>> [round(m["margin"], 6) for m in c.where["members"]]
+    [0.5, -0.2]
     """
     per_member = [list(cs) for cs in per_member]
     if len(per_member) == 1:

@@ -171,12 +171,21 @@ def _bound(st: LoopSetup, fs: VFDFilterSpec):
 def _measured_points(st: LoopSetup, fs: VFDFilterSpec):
     """Eq. (21) with margin on the measured loop as extra constraint points (item 3 of issue
     13): ``|F(e^jw, d)| <= (1 - eps)/|1 - kc z^m C_i T|``, worst over each disc, at the
-    measured frequencies; ``None`` without a margin or a measurement."""
-    if fs.small_gain_margin is None or st.measured is None:
+    measured frequencies; ``None`` without a margin or a measurement.  A family gives every
+    member's points; where members share a frequency the tightest bound is the constraint
+    (``F`` does not depend on the plant: one constraint per member there is their minimum)."""
+    if fs.small_gain_margin is None or not st.members:
         return None
-    ml = st.measured
     with np.errstate(divide="ignore"):
-        return ml.omega, (1.0 - fs.small_gain_margin) / ml.worst
+        parts = [(ml.omega, (1.0 - fs.small_gain_margin) / ml.worst) for ml in st.members]
+    if len(parts) == 1:
+        return parts[0]
+    w = np.concatenate([p[0] for p in parts])
+    b = np.concatenate([p[1] for p in parts])
+    order = np.lexsort((b, w))
+    w, b = w[order], b[order]
+    first = np.r_[True, np.diff(w) > 0]
+    return w[first], b[first]  # sorted by bound within a frequency: the first is the minimum
 
 
 def design(st: LoopSetup, *, method: str = "cvxpy", solver: str = "CLARABEL",
@@ -222,7 +231,8 @@ def design(st: LoopSetup, *, method: str = "cvxpy", solver: str = "CLARABEL",
         extra = {"iterations": res.iterations, "constraint_points": res.constraint_points,
                  "solver_seconds": res.solver_seconds}
         if _measured_points(st, fs) is not None:
-            extra["constrained_on_measurement"] = st.measured.source
+            sources = [ml.source for ml in st.members]
+            extra["constrained_on_measurement"] = sources[0] if len(sources) == 1 else sources
     if st.model_fit is not None:  # a stage known only by its data: the ZPETC is of a fit
         extra["model_fit"] = st.model_fit
     values = {"G": None, "n1": fs.n1, "n2": fs.n2, "K": fs.k, "length": fs.length,
@@ -241,9 +251,9 @@ def design(st: LoopSetup, *, method: str = "cvxpy", solver: str = "CLARABEL",
             "max_gain_at": {"frequency_hz": float(st.hz(omv[i])), "d": float(dv[j])},
             "small_gain_max": float(sg.max()),
             "wls_error": wls_error(G, fs), "minimax_error": minimax_error(G, fs)})
-        if st.measured is not None:
-            values["small_gain_max_measured"] = float(st.measured_small_gain(
-                vfd_response(G, fs.n1, st.measured.omega, dv)).worst.max())
+        if st.members:  # the worst member's for a family
+            values["small_gain_max_measured"] = max(float(st.measured_small_gain(
+                vfd_response(G, fs.n1, ml.omega, dv), ml).worst.max()) for ml in st.members)
         objective = values["wls_error"] if fs.objective == "wls" else values["minimax_error"]
     msg = {"infeasible": "no F(z,d) of this length meets the bounds on the verification grid "
                          "(lower small_gain_margin or raise max_gain)"}.get(status, "")

@@ -14,7 +14,7 @@ import dataclasses
 
 import numpy as np
 
-from ...harness.certify import check_from_values
+from ...harness.certify import check_from_values, merge_members
 from ...lti import fir_response
 from ...result import Certificate, Check
 from .schemes import LoopSetup, lagrange_taps
@@ -56,21 +56,19 @@ def _fixed_filter_checks(st: LoopSetup, omv) -> list[Check]:
                               bound=1.0, frequency_hz=f_hz, description="RC: " + _EQ21)]
 
 
-def _measured(name: str, values, st: LoopSetup, *, bound: float, description: str,
+def _measured(name: str, values, ml, st: LoopSetup, *, bound: float, description: str,
               other_axes=None) -> Check:
     """``<name>_measured``: a check on the measured frequencies, the loop closed on the data
     (worst over each uncertainty disc), with the measured band and largest gap in ``where``."""
-    ml = st.measured
     c = check_from_values(name + "_measured", values, bound=bound, frequency_hz=st.hz(ml.omega),
                           description=f"{description}; {ml.note()}", other_axes=other_axes)
     return dataclasses.replace(c, where={**c.where, **ml.where()})
 
 
-def _measured_checks(st: LoopSetup, G, n1, values: dict) -> list[Check]:
+def _measured_checks(st: LoopSetup, G, n1, values: dict, ml) -> list[Check]:
     """The ``_measured`` twins of every eq. (21) check (they involve the plant through ``T``):
-    ``|F|`` times the loop factor closed on the data, worst over each disc."""
+    ``|F|`` times the loop factor closed on the data ``ml``, worst over each disc."""
     spec = st.spec
-    ml = st.measured
     w = ml.omega
     q = spec.q_taps
     nq = -(q.size - 1) // 2
@@ -79,20 +77,22 @@ def _measured_checks(st: LoopSetup, G, n1, values: dict) -> list[Check]:
     checks = []
     if G is not None:
         dv = verification_grids(spec.filter)[1]
-        sg = st.measured_small_gain(vfd_response(G, n1, w, dv)).worst
-        checks.append(_measured("small_gain_FDFRC", sg, st, bound=1.0,
+        sg = st.measured_small_gain(vfd_response(G, n1, w, dv), ml).worst
+        checks.append(_measured("small_gain_FDFRC", sg, ml, st, bound=1.0,
                                 description="FDFRC: " + _EQ21, other_axes={"d": dv}))
     checks.append(_measured(
         "small_gain_LIFRC",
-        st.measured_small_gain(fir_response(taps, w, first_index=nq)).worst, st, bound=1.0,
+        st.measured_small_gain(fir_response(taps, w, first_index=nq), ml).worst, ml, st,
+        bound=1.0,
         description="LIFRC, d in [1, 2]: " + _EQ21, other_axes={"d": d_lag}))
     checks.append(_measured("small_gain_RC",
-                            st.measured_small_gain(fir_response(q, w, first_index=nq)).worst,
-                            st, bound=1.0, description="RC: " + _EQ21))
+                            st.measured_small_gain(fir_response(q, w, first_index=nq),
+                                                   ml).worst,
+                            ml, st, bound=1.0, description="RC: " + _EQ21))
     if G is not None and values.get("small_gain_margin") is not None:
         eps = float(values["small_gain_margin"])
         checks.append(_measured(
-            "small_gain_margin", sg, st, bound=1.0 - eps + GAIN_TOL, other_axes={"d": dv},
+            "small_gain_margin", sg, ml, st, bound=1.0 - eps + GAIN_TOL, other_axes={"d": dv},
             description=f"FDFRC eq. (21) with margin: <= 1 - {eps:g} (+{GAIN_TOL:g})"))
     return checks
 
@@ -115,7 +115,9 @@ def certificate(st: LoopSetup, values: dict) -> Certificate:
         ``small_gain_RC``, ``kc_range``, then ``max_gain`` and ``small_gain_margin`` when the
         design imposed them (with ``G``); when the plant has a measurement, the ``_measured``
         twins of the small-gain checks (FDFRC, LIFRC, RC, margin) on the measured frequencies,
-        the loop closed on the data and worst over each uncertainty disc (model checks stay).
+        the loop closed on the data and worst over each uncertainty disc (model checks stay);
+        for a family of measurements each is the worst member's, the member named
+        (:func:`synth.harness.certify.merge_members`).
     """
     omv, dv = verification_grids(st.spec.filter)
     f_hz = st.hz(omv)
@@ -128,9 +130,11 @@ def certificate(st: LoopSetup, values: dict) -> Certificate:
     checks += _fixed_filter_checks(st, omv)
     checks.append(Check("kc_range", abs(st.kc - 1.0), 1.0, None, 1,
                         "0 < kc < 2, i.e. |kc - 1| < 1 (seed 000 eq. 23)"))
-    measured = [] if st.measured is None else _measured_checks(
-        st, None if g is None else np.asarray(g, dtype=float),
-        None if g is None else int(values["n1"]), values)
+    G = None if g is None else np.asarray(g, dtype=float)
+    n1 = None if g is None else int(values["n1"])
+    measured = [] if not st.members else merge_members(
+        [_measured_checks(st, G, n1, values, ml) for ml in st.members],
+        [ml.source for ml in st.members])
     if g is None:
         return Certificate(tuple(checks + measured))
     if values.get("max_gain_bound") is not None:

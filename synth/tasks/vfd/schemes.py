@@ -31,7 +31,7 @@ from ...harness.plugin_loop import PluginLoop
 from ...harness.small_gain import MeasuredSmallGain, small_gain_on_data
 from ...harness.stages import Stage
 from ...lti import feedback, fir_response, pi_controller
-from ...plant import design_model, measurement_of
+from ...plant import design_model, measurements_of
 from ...zpetc import ZPETC, zpetc
 from ..contract import baseline_loop
 from .spec import VFDSpec
@@ -198,7 +198,10 @@ class LoopSetup:
         The model the baseline loop, ``T`` and ``C_i`` are computed from (:meth:`_design_model`).
     measured : MeasuredLoop or None
         The loop factor closed on the plant's measurement (:func:`synth.plant.measurement_of`),
-        ``None`` without one.
+        ``None`` without one; the first member's for a family.
+    members : tuple of MeasuredLoop
+        One per measurement (:func:`synth.plant.measurements_of`; several for a family,
+        ``[plant.measured] files = [...]``).
 
     Raises
     ------
@@ -229,8 +232,8 @@ class LoopSetup:
         self.baseline, self.baseline_check = baseline_loop(model, self.controller_tf)
         self.closed_loop = feedback(model, self.controller_tf)
         self.inverse = zpetc(self.closed_loop, normalisation="beta")
-        m = measurement_of(spec.plant)
-        self.measured = None if m is None else self._measured_loop(m)
+        self.members = tuple(self._measured_loop(m) for m in measurements_of(spec.plant))
+        self.measured = self.members[0] if self.members else None
 
     @staticmethod
     def _design_model(plant):
@@ -263,10 +266,12 @@ class LoopSetup:
                                       Stage.filter(self.inverse.b, self.inverse.a,
                                                    delay=d - self.inverse.m, gain=self.kc)])
 
-    def measured_small_gain(self, filt_response) -> MeasuredSmallGain:
-        """Eq. (21) on data for a filter response ``F`` on :attr:`measured` ``.omega``
-        (shape ``(n,)`` or ``(n, ...)``): ``|F|`` times the measured loop factor."""
-        ml = self.measured
+    def measured_small_gain(self, filt_response, ml: MeasuredLoop | None = None
+                            ) -> MeasuredSmallGain:
+        """Eq. (21) on data for a filter response ``F`` on ``ml.omega`` (default
+        :attr:`measured`; shape ``(n,)`` or ``(n, ...)``): ``|F|`` times the measured loop
+        factor."""
+        ml = self.measured if ml is None else ml
         fa = np.abs(np.asarray(filt_response))
         shape = (-1,) + (1,) * (fa.ndim - 1)
         return MeasuredSmallGain(fa * ml.nominal.reshape(shape), fa * ml.worst.reshape(shape))

@@ -1,0 +1,157 @@
+"""One design for a family of measurements (``[plant.measured] files = [...]``).
+
+Sources: the five measurements of seed 000's and seed 001's stage in problems/data/
+(problems/data/make_data.py, ``build_families``: the model with gain x {1, 1.1, 1.1, 0.9,
+0.9} and its first resonance x {1, 0.97, 1.03, 0.97, 1.03}, H1 noise with its std); seed 001
+eq. (12), (18), (21) (mrc_lowpass: the bounds are per frequency, so a constraint per member
+keeps the LPs); seed 000 eq. (21) (vfd: ``|F| (1 - kc z^m C_i T)`` with margin, per member).
+The acceptance lines: one design certified for all five members; designing without one
+member's constraint makes that member fail (its margin < 0, named as the worst member).
+"""
+
+from __future__ import annotations
+
+import copy
+import subprocess
+import sys
+from pathlib import Path
+
+import numpy as np
+import pytest
+
+from synth import load_problem, synthesize
+from synth.errors import ProblemError
+from synth.harness.certify import merge_members
+from synth.plant import measurement_of, measurements_of
+from synth.problem import read_toml
+from synth.result import Check
+from synth.tasks import get_task
+from synth.tasks.contract import recertify
+
+ROOT = Path(__file__).resolve().parents[1]
+MRC = ROOT / "problems" / "mrc_lowpass_family.toml"
+VFD = ROOT / "problems" / "fractional_rc_family.toml"
+
+
+def _measured(cert):
+    return {c.name: c for c in cert.checks if c.name.endswith("_measured")}
+
+
+def _without(path: Path, member: int):
+    """The problem of ``path`` without family member ``member`` (from 1)."""
+    raw = read_toml(path)
+    raw = copy.deepcopy(raw)
+    raw["plant"]["measured"]["files"].pop(member - 1)
+    return load_problem(raw, source=str(path))
+
+
+def test_files_parse_into_a_family_and_a_single_measurement_is_refused():
+    p = load_problem(MRC)
+    members = measurements_of(p.spec.plant)
+    assert [Path(m.source).name for m in members] == [f"seed001_family_{k}.csv"
+                                                      for k in range(1, 6)]
+    assert all(len(m) == 501 and m.radius is not None for m in members)
+    # sigmas = 3 is shared: radius = 3 std (std of member 1, row 0 = 1.1606e-4 is rounded)
+    assert members[0].radius[0] == pytest.approx(3 * 1.1606e-4, rel=1e-12)
+    with pytest.raises(ProblemError, match="plant.measured.files"):
+        measurement_of(p.spec.plant)
+    # every file is digested (a batch re-designs when one member changes)
+    assert [key for key, _, _ in p.data_files] == [f"plant.measured.files[{k}].file"
+                                                   for k in range(5)]
+
+
+@pytest.mark.parametrize("change, message", [
+    ({"file": "data/seed001_family_1.csv"}, "files = \\[...\\] only"),
+    ({"files": []}, "non-empty list"),
+    ({"files": ["data/seed001_family_1.csv"] * 2}, "distinct"),
+    ({"files": ["data/no_such.csv"]}, "no such data file"),
+])
+def test_bad_families_name_the_key(change, message):
+    raw = read_toml(MRC)
+    raw["plant"]["measured"].update(change)
+    with pytest.raises(ProblemError, match=message):
+        load_problem(raw, source=str(MRC))
+
+
+def test_a_measured_only_family_is_refused():
+    raw = read_toml(MRC)
+    raw["plant"] = {"kind": "frd", "fs_hz": 50e3, "files": ["data/seed001_family_1.csv"]}
+    with pytest.raises(ProblemError, match="beside its model"):
+        load_problem(raw, source=str(MRC))
+
+
+def test_merge_members_keeps_a_single_measurement_unchanged():
+    checks = [Check("a_measured", 0.5, 1.0, 10.0, 3, "d", {"x": 1})]
+    assert merge_members([checks], ["a.csv"]) == checks
+
+
+def test_mrc_family_design_holds_for_every_member_and_dropping_one_fails_it():
+    task = get_task("mrc_lowpass")
+    full = load_problem(MRC)
+    d = synthesize(full, evaluate=False, fir=False)
+    assert d.success and d.certificate.passed
+    checks = _measured(d.certificate)
+    for name in ("stability_eq12_measured", "robust_stability_eq18_measured"):
+        members = checks[name].where["members"]
+        assert len(members) == 5 and all(m["margin"] > 0 for m in members)
+        worst = min(members, key=lambda m: m["margin"])
+        assert checks[name].where["member"] == worst["source"]
+        assert checks[name].margin == pytest.approx(worst["margin"], abs=0)
+    rob = checks["robust_stability_eq18_measured"]
+    # member 3 (gain x 1.1, resonance x 1.03) binds: margin 0.0015 (the LP's 1e-3 margin)
+    assert Path(rob.where["member"]).name == "seed001_family_3.csv"
+    assert 0 < rob.margin < 0.01
+    # designed without member 3 (four members): certified on those, member 3 fails
+    d4 = synthesize(_without(MRC, 3), evaluate=False, fir=False)
+    assert d4.certificate.passed
+    assert d4.values["cutoff_hz"] > d.values["cutoff_hz"]  # one constraint fewer: higher
+    rob4 = _measured(recertify(task, full, d4.values))["robust_stability_eq18_measured"]
+    assert Path(rob4.where["member"]).name == "seed001_family_3.csv"
+    assert rob4.where["members"][2]["margin"] < -0.1  # -0.268 on 2026-05 data
+    assert all(m["margin"] > 0 for k, m in enumerate(rob4.where["members"]) if k != 2)
+
+
+def test_vfd_family_design_holds_for_every_member_and_dropping_one_fails_it():
+    task = get_task("vfd")
+    full = load_problem(VFD)
+    d = synthesize(full, evaluate=False)
+    assert d.success and d.certificate.passed
+    assert len(d.values["constrained_on_measurement"]) == 5
+    margin = _measured(d.certificate)["small_gain_margin_measured"]
+    assert all(m["margin"] > 0 for m in margin.where["members"])
+    # member 4 (gain x 0.9, resonance x 0.97) binds: |F| loop factor = 1 - eps at 19.3 kHz
+    assert Path(margin.where["member"]).name == "seed000_family_4.csv"
+    assert margin.value == pytest.approx(0.98, abs=1e-6)
+    assert d.values["small_gain_max_measured"] == pytest.approx(margin.value, abs=1e-12)
+    d4 = synthesize(_without(VFD, 4), evaluate=False)
+    assert d4.certificate.passed
+    m4 = _measured(recertify(task, full, d4.values))["small_gain_margin_measured"]
+    assert not m4.passed
+    assert Path(m4.where["member"]).name == "seed000_family_4.csv"
+    assert m4.where["members"][3]["margin"] < -1e-3  # -0.004
+    assert all(m["margin"] > 0 for k, m in enumerate(m4.where["members"]) if k != 3)
+
+
+def test_vfd_family_points_take_the_tightest_member_per_frequency():
+    from synth.tasks import vfd
+
+    st = vfd.setup(load_problem(VFD).spec)
+    w, b = vfd._measured_points(st, st.spec.filter)
+    bounds = np.array([(1 - 0.02) / ml.worst for ml in st.members])
+    assert np.array_equal(w, st.members[0].omega)  # the members share the grid
+    np.testing.assert_array_equal(b, bounds.min(axis=0))
+
+
+def test_tasks_without_family_support_say_so():
+    raw = read_toml(ROOT / "problems" / "continuous_rc_measured.toml")
+    assert "file" in raw["plant"]["measured"]
+    # the family's message is what any single-measurement task sees (plant.measurement)
+    p = load_problem(MRC)
+    with pytest.raises(ProblemError, match="mrc_lowpass, vfd"):
+        p.spec.plant.measurement  # noqa: B018
+
+
+def test_make_data_check_passes():
+    out = subprocess.run([sys.executable, str(ROOT / "problems" / "data" / "make_data.py"),
+                          "--check"], capture_output=True, text=True)
+    assert out.returncode == 0, out.stdout + out.stderr
