@@ -234,18 +234,64 @@ def test_rhp_count_sees_an_unstable_law():
 
 # --- the model need of the simulation, problem files ----------------------------------------
 
-def test_simulation_is_skipped_without_a_model():
-    raw = read_toml(FRD_FILE)
-    raw["plant"]["file"] = str(DATA / "seed003_mode2k_measured.csv")
-    raw["evaluation"] = read_toml(ROOT / "continuous_rc.toml")["evaluation"]
-    st = core.setup(load_problem(raw).spec)
-    with pytest.raises(synth.ProblemError, match="time simulation .* needs a parametric model"):
-        simulation_model(st.plant)
-    ev, art = evaluate(st, _design("shipped:frd").values)
-    assert art == {} and ev["skipped"].startswith("not simulated: the time simulation")
-    # with a model beside the data the simulation runs on the model
+def _one_scan(raw: dict) -> dict:
+    """``raw`` with continuous_rc.toml's [evaluation] cut to the 25 Hz scan at 27 um."""
+    ev = dict(read_toml(ROOT / "continuous_rc.toml")["evaluation"])
+    ev["scan_hz"], ev["extra"] = [25.0], []
+    raw["evaluation"] = ev
+    return raw
+
+
+def test_simulation_runs_on_a_fit_of_the_data(monkeypatch):
+    # Source: seed003_model.csv is the model of continuous_rc.toml sampled noise-free, so its
+    # fit is the model (order 2, relative error 3e-9, tests/test_measured_fit.py) and the
+    # simulated 25 Hz steady state on it equals the model's: stated tolerance 1 % on the
+    # RMSE and the max error (the loops differ by the fit's 1e-9 relative error only).
+    import importlib
+
+    ev_mod = importlib.import_module("synth.tasks.continuous_rc.evaluate")  # not the function
+    calls = []
+    real = ev_mod.design_model
+
+    def counting(plant, **kw):
+        calls.append(kw["needed_for"])
+        return real(plant, **kw)
+
+    monkeypatch.setattr(ev_mod, "design_model", counting)
+    values = _design("data:model_csv").values
+    st = core.setup(load_problem(_one_scan(_from_data("seed003_model.csv"))).spec)
+    assert len(calls) == 1 and st.simulation[1]["order"] == 2  # the fit, made in setup
+    ev, art = evaluate(st, values)
+    assert len(calls) == 1  # evaluate and scan_loop reuse the setup's fit
+    assert "skipped" not in ev and ev["model_fit"]["order"] == 2
+    assert ev["model_fit"]["fit_error"]["max"] < 1e-6
+    model_raw = _one_scan(read_toml(ROOT / "continuous_rc.toml"))
+    st_model = core.setup(load_problem(model_raw, source=str(ROOT / "continuous_rc.toml")).spec)
+    ev_model, _ = evaluate(st_model, values)
+    assert "model_fit" not in ev_model
+    on_fit, on_model = ev["tracking"][0], ev_model["tracking"][0]
+    assert on_fit["f_p_hz"] == on_model["f_p_hz"] == 25.0
+    for key in ("rmse_um", "me_um"):
+        assert on_fit[key] == pytest.approx(on_model[key], rel=0.01)
+    assert on_fit["rmse_improvement"] > 1  # the RC helps on the fit as on the model
+
+
+def test_simulation_is_skipped_when_the_data_cannot_be_fitted():
+    # a measurement that cannot be fitted (fit_model is SISO only: a 2x2 one) makes the
+    # evaluation say why instead of simulating
+    st = core.setup(load_problem(_one_scan(_from_data("seed003_model.csv"))).spec)
+    values = _design("data:model_csv").values
+    few = MeasuredResponse([10.0, 100.0, 1000.0], np.ones((3, 2, 2)))
+    model, fit, why_not = simulation_model(few)
+    assert model is None and fit is None and "fitting one to the measured" in why_not
+    st_few = core.CRCSetup(st.spec, st.design_omega_rad_s, st.verification_omega_rad_s,
+                           st.measurement, (None, None, why_not))
+    ev, art = evaluate(st_few, values)
+    assert art == {} and ev["skipped"].startswith("not simulated: ")
+    # with a model beside the data the simulation runs on the model, without a fit
     plant = load_problem(MEASURED_FILE).spec.plant
-    assert isinstance(simulation_model(plant), ContinuousTF) and plant.measurement is not None
+    model, fit, _ = simulation_model(plant)
+    assert isinstance(model, ContinuousTF) and fit is None and plant.measurement is not None
 
 
 @pytest.mark.parametrize("plant, match", [

@@ -42,7 +42,8 @@ A ``[plant.measured]`` table adds the same checks on the measured points, named
 (the winding count that stands in for the pole check on data; not a proof between
 points) -- :mod:`.measured`.  A plant given only by its measurement (``kind = "frd"``,
 continuous) is designed on its measured points (J_C of eq. 20, the J_T fit of eq. 22)
-and certified on them; the time simulation, which needs a model, is skipped
+and certified on them; the time simulation, which needs a model, runs on a rational fit
+of the data made once in ``setup`` and reported as ``evaluation["model_fit"]``
 (:func:`.evaluate.simulation_model`).  docs/tasks/continuous_rc.md, "From measurements".
 """
 

@@ -44,12 +44,19 @@ class CRCSetup:
     measurement : MeasuredResponse or None
         The plant's measurement within ``band_hz``: the ``_measured`` checks evaluate on
         it (``None`` for a model that was not measured).
+    simulation : tuple or None
+        ``(model, model_fit, why_not)`` for the time simulation, computed once here when the
+        problem has an ``[evaluation]`` (:func:`.evaluate.simulation_model`): the plant's
+        model (``model_fit = None``), or for a plant known only by its data a rational fit
+        of the whole measurement (``model_fit`` its ``to_dict()``), or ``(None, None,
+        message)`` when no fit could be made.  ``None`` without ``[evaluation]``.
     """
 
     spec: CRCSpec
     design_omega_rad_s: np.ndarray
     verification_omega_rad_s: np.ndarray
     measurement: object = None
+    simulation: tuple | None = None
 
     @property
     def plant(self):
@@ -75,14 +82,17 @@ def setup(spec: CRCSpec) -> CRCSetup:
     >>> st.verification_omega_rad_s.size == 8 * (st.design_omega_rad_s.size - 1) + 1
     True
     """
+    from .evaluate import simulation_model
+
     lo, hi = spec.band_hz
     m = measurement_of(spec.plant)
     m = None if m is None else in_band(m, spec.band_hz)
+    sim = None if spec.evaluation is None else simulation_model(spec.plant)
     if spec.plant.model is None:   # only measured: design and certify on the data
-        return CRCSetup(spec, m.omega, m.omega, m)
+        return CRCSetup(spec, m.omega, m.omega, m, sim)
     return CRCSetup(spec, design_grid(spec),
                     verification_grid_log(2 * np.pi * lo, 2 * np.pi * hi, spec.design_points),
-                    m)
+                    m, sim)
 
 
 def g_bar(spec: CRCSpec, omega_c_rad_s: float) -> ContinuousTF:

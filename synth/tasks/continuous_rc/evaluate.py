@@ -8,7 +8,7 @@ from ...errors import ProblemError
 from ...harness.certify import verification_grid
 from ...harness.stages import Stage
 from ...lti import ContinuousTF, butterworth
-from ...plant import require_model
+from ...plant import design_model
 from .core import CRCSetup, rc_grid
 from .delay import bbd_clock_hz, optimal_delta
 from .digital import analog_chain, digital_loop, run_scan, tustin
@@ -22,14 +22,27 @@ SIMULATION_NEED = ("the time simulation of the digital implementation (seed 003 
 
 
 def simulation_model(plant):
-    """The continuous model the time simulation runs on: the one place it asks for one.
+    """``(model, model_fit, why_not)``: the continuous model the time simulation runs on.
 
-    Today :func:`synth.plant.require_model` (a measured plant without a model raises
-    :class:`~synth.errors.ProblemError`, and :func:`evaluate` skips the simulation).
-    With ``synth.plant.design_model`` (a rational fit when only measured) this is
-    ``return design_model(plant, needed_for=SIMULATION_NEED)``.
+    The one place the simulation asks for a model (:func:`synth.plant.design_model`): the
+    plant's own (``model_fit = None``), or for a plant known only by its measurement a
+    rational s-domain fit of the whole measurement (:func:`synth.measured.fit.fit_model`;
+    ``model_fit`` its order, error and band).  A measurement that cannot be fitted gives
+    ``(None, None, message)`` and :func:`evaluate` skips the simulation with the message.
+    :func:`.core.setup` calls it once (``CRCSetup.simulation``); :func:`evaluate` and
+    :func:`scan_loop` read that.
     """
-    return require_model(plant, needed_for=SIMULATION_NEED)
+    try:
+        model, fit = design_model(plant, needed_for=SIMULATION_NEED)
+    except ProblemError as exc:
+        return None, None, exc.detail
+    return model, fit, None
+
+
+def _simulation(setup: CRCSetup):
+    """The setup's ``(model, model_fit, why_not)`` (computed here for a setup without one)."""
+    return setup.simulation if setup.simulation is not None else simulation_model(
+        setup.spec.plant)
 
 _KEYS = ("me_um", "rmse_um", "me_rel_pct", "rmse_rel_pct")
 
@@ -45,17 +58,17 @@ def evaluate(setup: CRCSetup, values: dict) -> tuple[dict, dict]:
     ``tilde_tau_p = tau_p - delta`` (eq. 27).
 
     The simulation needs a model of the plant (:func:`simulation_model`); a plant that is
-    only measured gets ``{"skipped": <why>}`` instead (its certificate on the measured
-    points is the frequency-domain result).
+    only measured is simulated on a rational fit of its data, reported as
+    ``evaluation["model_fit"]`` (its certificate stays on the measured points); one whose
+    data cannot be fitted gets ``{"skipped": <why>}`` instead.
     """
     spec = setup.spec
     ev = spec.evaluation
     if ev is None or values.get("k_T") is None:
         return {}, {}
-    try:
-        model = simulation_model(spec.plant)
-    except ProblemError as exc:
-        return {"skipped": f"not simulated: {exc.detail}"}, {}
+    model, model_fit, why_not = _simulation(setup)
+    if model is None:
+        return {"skipped": f"not simulated: {why_not}"}, {}
     fs = ev["fs_hz"]
     gb = analog_chain(model, spec.filter_order, float(values["omega_c_rad_s"]))
     kp, ki = spec.kp, float(values["k_i"])
@@ -119,6 +132,8 @@ def evaluate(setup: CRCSetup, values: dict) -> tuple[dict, dict]:
                   "digital_rc_stability": digital_rc_stability(base, q, r_tf(
                       k_design, float(values["omega_T_rad_s"]), spec.q_order, wq), fs,
                       spec.design_points)}
+    if model_fit is not None:  # a stage known only by its data: simulated on the fit
+        evaluation["model_fit"] = model_fit
     return evaluation, {"loops": loops, "baseline_loop": base}
 
 
@@ -146,8 +161,10 @@ def scan_loop(setup: CRCSetup, values: dict, f_p: float, linear_range_um: float,
     q = butterworth(spec.q_order, wq)
     r = r_tf(k_T, float(values["omega_T_rad_s"]), spec.q_order, wq)
     delta = optimal_delta(f_p, spec.q_order, wq, linear_range_um=linear_range_um, h=ev["h"])
-    gb = analog_chain(simulation_model(spec.plant), spec.filter_order,
-                      float(values["omega_c_rad_s"]))
+    model, _, why_not = _simulation(setup)
+    if model is None:
+        raise ProblemError(f"{SIMULATION_NEED}: {why_not}", key="plant")
+    gb = analog_chain(model, spec.filter_order, float(values["omega_c_rad_s"]))
     loop = digital_loop(gb, spec.kp,
                         float(values["k_i"]), ev["fs_hz"], q=q, r=r,
                         total_delay_s=1.0 / f_p - delta, thiran_order=ev["thiran_order"])
