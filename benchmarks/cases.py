@@ -86,6 +86,12 @@ def _sim(builder: str, hysteresis: bool, quick: bool = False) -> dict:
                                  quick=quick)
 
 
+def _measured(tasks, quick: bool = False) -> dict:
+    from .measured import model_vs_data
+
+    return model_vs_data(quick, tasks)
+
+
 def _crc_core(raw):
     """A redesign of the seed's method: the beyond-seed rich R and omega_Q sweep left out."""
     raw["rc"]["rich_R"] = False
@@ -226,6 +232,12 @@ def _build() -> dict[str, Case]:
             cases.append(Case(f"batch_{task}_w2_blas", "batch", task,
                               partial(_blas, file, 2, edit), 3600,
                               "the w2 batch with one BLAS thread per worker and without"))
+    measured = [t for t in ("mrc_lowpass", "continuous_rc", "vfd") if t in tasks]
+    if measured:
+        cases.append(Case("measured_model_vs_data", "measured", "-",
+                          partial(_measured, tuple(measured)), 1800,
+                          "design + certificate of the same stage from its model and from "
+                          "its noise-free FRD, paper sizes (mrc_lowpass, continuous_rc, vfd)"))
     if "vfd" in tasks:
         for w in (1, 2):
             cases.append(Case(f"batch_vfd_scans_w{w}", "batch", "vfd", partial(_scans, w),

@@ -41,6 +41,13 @@ TARGETS = (
            10.0, "x"),
     Target("fir_inverse: closed form", "solver_fir_inverse", "closed_form.min_s", "<=", 2.0,
            "s"),
+    # measured stages: design + certificate from the FRD within 2x of the model-based one
+    Target("measured: mrc_lowpass FRD / model design + certificate", "measured_model_vs_data",
+           "mrc_lowpass.ratio", "<=", 2.0, "x"),
+    Target("measured: continuous_rc FRD / model design + certificate",
+           "measured_model_vs_data", "continuous_rc.ratio", "<=", 2.0, "x"),
+    Target("measured: vfd FRD / model design + certificate", "measured_model_vs_data",
+           "vfd.ratio", "<=", 2.0, "x"),
     Target("simulation LTI, seed 001 loop", "sim_seed001_lti", "samples_per_s", ">=", 5e6,
            "samples/s"),
     Target("simulation LTI, seed 000 loop", "sim_seed000_lti", "samples_per_s", ">=", 5e6,
