@@ -4,11 +4,14 @@ Exit codes: 0 when every design is ``optimal`` and certified, 1 when any is
 not, 2 for bad input (a bad problem file, an unreadable design file).
 
 ``batch`` runs its items in a process pool (``--workers``; spawned processes, each with
-``--blas-threads`` BLAS threads, default 1, so workers do not fight over the cores), skips
-problems whose stored result matches (content digest, method, solver, version), writes
-every JSON atomically, and designs once for problem files that differ only in what the
-task's evaluation reads (:func:`synth.tasks.contract.design_digest`): the others say
-``"shared_design": {"with": <stem>, "digest": ...}`` and are otherwise complete.
+``--blas-threads`` BLAS threads, default 1, so workers do not fight over the cores) or on a
+Dask cluster (``--scheduler ADDRESS`` or ``local``; the optional ``dask`` extra), skips
+problems whose stored result matches (content digest, method, solver, version), and
+designs once for problem files that differ only in what the task's evaluation reads
+(:func:`synth.tasks.contract.design_digest`): the others say
+``"shared_design": {"with": <stem>, "digest": ...}`` and are otherwise complete.  Every
+executor runs the one item function :func:`_design_one`; the command's own process writes
+each item's files atomically (:func:`write_atomic`) as the item completes.
 """
 
 from __future__ import annotations
@@ -22,8 +25,7 @@ import sys
 import tempfile
 import time
 import traceback
-from collections import deque
-from concurrent.futures import FIRST_COMPLETED, ProcessPoolExecutor, wait
+from concurrent.futures import FIRST_COMPLETED, Future, ProcessPoolExecutor, wait
 from pathlib import Path
 
 import click
@@ -70,13 +72,16 @@ def _init_worker() -> None:
     matplotlib.use("Agg")
 
 
-def write_atomic(path: Path, text: str) -> None:
-    """Write ``text`` to ``path`` via a temporary file and a rename (never a truncated file)."""
+def write_atomic(path: Path, text: str | bytes) -> None:
+    """Write ``text`` (or bytes) to ``path`` via a temporary file and a rename.
+
+    Never a truncated file: a reader sees the old content or the new, whole.
+    """
     path = Path(path)
     path.parent.mkdir(parents=True, exist_ok=True)
     fd, tmp = tempfile.mkstemp(dir=path.parent, prefix=f".{path.name}.", suffix=".tmp")
     try:
-        with os.fdopen(fd, "w") as fh:
+        with os.fdopen(fd, "wb" if isinstance(text, bytes) else "w") as fh:
             fh.write(text)
             fh.flush()
             os.fsync(fh.fileno())
@@ -141,30 +146,34 @@ def format_table(rows: list[dict]) -> str:
     return "\n".join(x.rstrip() for x in out)
 
 
-def _design_one(path: str, out_dir: str, method: str, solver: str, plots: bool,
-                evaluate: bool = True, shared: dict | None = None, lead: bool = False) -> tuple:
-    """Worker: design one problem file and store its JSON.
+def _design_one(path, method: str, solver: str, plots: bool, evaluate: bool = True,
+                shared: dict | None = None, lead: bool = False) -> tuple:
+    """One batch item: design one problem file; the files to store, not yet written.
 
-    Returns ``(kind, payload, designed)``: ``designed`` is the
-    :class:`~synth.tasks.contract.Designed` of this item when ``lead`` (others of the same
-    design digest will share it; ``None`` when it cannot be passed on), else ``None``.
-    ``shared`` (``{"with": stem, "digest": ..., "designed": Designed}``) skips the design
-    and the certificate: those of the item ``with``.
+    The one function every executor of ``synth batch`` runs (in-process, the process pool,
+    a Dask worker): ``path`` is a problem file or an already loaded
+    :class:`~synth.problem.Problem` (the Dask path loads it in the client, so the workers
+    need not see the client's files).  Returns ``(kind, payload, designed, files)``:
+    ``files`` is ``{name: text or bytes}`` for the caller to write (:func:`_store`);
+    ``designed`` is the :class:`~synth.tasks.contract.Designed` of this item when ``lead``
+    (others of the same design digest will share it; ``None`` when it cannot be passed on),
+    else ``None``.  ``shared`` (``{"with": stem, "digest": ..., "designed": Designed}``)
+    skips the design and the certificate: those of the item ``with``.
     """
     import matplotlib
 
     matplotlib.use("Agg")
-    from .problem import load_problem
+    from .problem import Problem, load_problem
     from .solve import check_solver
     from .tasks import get_task
     from .tasks.contract import check_method, check_options, design_step, finish_step
 
-    stem = Path(path).stem
+    stem = path.stem if isinstance(path, Problem) else Path(path).stem
     t0 = time.perf_counter()
     try:
         problem = load_problem(path)
     except ProblemError as exc:
-        return "bad_input", {"problem": stem, "error": str(exc)}, None
+        return "bad_input", {"problem": stem, "error": str(exc)}, None, {}
     task = get_task(problem.task)
     try:
         solver = check_solver(solver)
@@ -175,20 +184,22 @@ def _design_one(path: str, out_dir: str, method: str, solver: str, plots: bool,
         design = finish_step(task, problem, st, designed, method=method, solver=solver,
                              evaluate=evaluate)
     except (SynthesisError, ProblemError, ValueError, TypeError) as exc:
-        return "error", {"problem": stem, "task": problem.task, "error": str(exc)}, None
+        return "error", {"problem": stem, "task": problem.task, "error": str(exc)}, None, {}
     d = design.to_dict()
     if shared is not None:
         d["shared_design"] = {"with": shared["with"], "digest": shared["digest"]}
-    text = json.dumps(d, indent=2)
-    write_atomic(Path(out_dir) / f"{stem}.json", text)
-    if plots:
+    files: dict = {}
+    if plots:  # before the JSON: a stored JSON means its figure is stored too
+        import io
+
         import matplotlib.pyplot as plt
 
         fig = design.plot()
-        tmp = Path(out_dir) / f".{stem}.png.tmp.png"
-        fig.savefig(tmp, dpi=110)
+        buf = io.BytesIO()
+        fig.savefig(buf, format="png", dpi=110)
         plt.close(fig)
-        os.replace(tmp, Path(out_dir) / f"{stem}.png")
+        files[f"{stem}.png"] = buf.getvalue()
+    files[f"{stem}.json"] = json.dumps(d, indent=2)
     passed = None
     if lead:
         try:  # the followers get it through a pipe (or, in-process, as is)
@@ -197,7 +208,13 @@ def _design_one(path: str, out_dir: str, method: str, solver: str, plots: bool,
         except Exception:  # artifacts that do not pickle: the followers design afresh
             passed = None
     note = f"design of {shared['with']}" if shared is not None else ""
-    return "done", _row(stem, d, time.perf_counter() - t0, note=note), passed
+    return "done", _row(stem, d, time.perf_counter() - t0, note=note), passed, files
+
+
+def _store(out: Path, files: dict) -> None:
+    """Write an item's files into ``out``, each atomically, in order (the JSON last)."""
+    for name, body in files.items():
+        write_atomic(out / name, body)
 
 
 def _design_key(path: Path, method: str, solver: str) -> str | None:
@@ -238,6 +255,147 @@ def _cached(path: Path, out: Path, method: str, solver: str, evaluate: bool) -> 
             and (bool(stored.get("evaluation")) or not evaluate)):
         return stored
     return None
+
+
+class SchedulerError(Exception):
+    """A Dask scheduler that cannot be used (dask missing, address unreachable)."""
+
+
+class _Inline:
+    """Runs each item in this process, at submission (``--workers 1``)."""
+
+    def __enter__(self):
+        return self
+
+    def __exit__(self, *exc):
+        return False
+
+    def prepare(self, path: Path):
+        return str(path)
+
+    def share(self, designed):
+        return designed
+
+    def submit(self, *args, **kwargs) -> Future:
+        fut: Future = Future()
+        try:
+            fut.set_result(_design_one(*args, **kwargs))
+        except Exception as exc:  # noqa: BLE001 -- reported like a worker's failure
+            fut.set_exception(exc)
+        return fut
+
+    def done(self, pending) -> list:
+        return list(pending)
+
+
+class _Pool(_Inline):
+    """A pool of spawned processes, each with ``blas_threads`` BLAS threads."""
+
+    def __init__(self, workers: int, blas_threads: int):
+        self.workers, self.blas_threads = workers, blas_threads
+        self._stack = contextlib.ExitStack()
+
+    def __enter__(self):
+        ctx = multiprocessing.get_context("spawn")  # fresh numpy: reads BLAS_VARS
+        self._stack.enter_context(blas_environment(self.blas_threads))
+        self.pool = self._stack.enter_context(ProcessPoolExecutor(
+            max_workers=self.workers, mp_context=ctx, initializer=_init_worker))
+        return self
+
+    def __exit__(self, *exc):
+        return self._stack.__exit__(*exc)
+
+    def submit(self, *args, **kwargs):
+        return self.pool.submit(_design_one, *args, **kwargs)
+
+    def done(self, pending) -> list:
+        return list(wait(pending, return_when=FIRST_COMPLETED).done)
+
+
+def _dask_item(blas_threads: int, *args, **kwargs) -> tuple:
+    """:func:`_design_one` on a Dask worker, with at most ``blas_threads`` BLAS threads.
+
+    A worker's BLAS has loaded before the item arrives, so its thread count is limited at
+    run time (threadpoolctl, in the ``dask`` extra); 0, or no threadpoolctl: as it is.
+    """
+    if blas_threads:
+        try:
+            from threadpoolctl import threadpool_limits
+        except ImportError:
+            return _design_one(*args, **kwargs)
+        import numpy  # noqa: F401 -- load the BLAS / OpenMP libraries before limiting them
+        import scipy.linalg  # noqa: F401
+
+        with threadpool_limits(limits=blas_threads):
+            return _design_one(*args, **kwargs)
+    return _design_one(*args, **kwargs)
+
+
+class _Dask(_Inline):
+    """The items as tasks on a Dask cluster (``--scheduler ADDRESS``, or ``local``).
+
+    The client loads each problem (so workers need synth, not the client's files), submits
+    :func:`_dask_item`, and writes the results as they complete.  ``local`` starts a
+    ``LocalCluster`` of ``workers`` single-threaded worker processes whose BLAS variables
+    are set before they start (``distributed.nanny.pre-spawn-environ``).
+    """
+
+    def __init__(self, scheduler: str, workers: int, blas_threads: int, timeout: float):
+        self.scheduler, self.workers = scheduler, workers
+        self.blas_threads, self.timeout = blas_threads, timeout
+        self._stack = contextlib.ExitStack()
+
+    def __enter__(self):
+        try:
+            import dask
+            from distributed import Client, LocalCluster, as_completed
+        except ImportError as exc:
+            raise SchedulerError(f"--scheduler needs dask.distributed ({exc}): "
+                                 "pip install 'synth[dask]'") from None
+        try:
+            if self.scheduler == "local":
+                if self.blas_threads:
+                    env = dict(dask.config.get("distributed.nanny.pre-spawn-environ", {}))
+                    env.update({v: str(self.blas_threads) for v in BLAS_VARS})
+                    self._stack.enter_context(
+                        dask.config.set({"distributed.nanny.pre-spawn-environ": env}))
+                self._stack.enter_context(blas_environment(self.blas_threads))
+                cluster = self._stack.enter_context(LocalCluster(
+                    n_workers=self.workers, threads_per_worker=1, processes=True,
+                    dashboard_address=None))
+                self.client = self._stack.enter_context(Client(cluster))
+            else:
+                self.client = self._stack.enter_context(
+                    Client(self.scheduler, timeout=self.timeout))
+        except Exception as exc:
+            self._stack.close()
+            where = "start a LocalCluster" if self.scheduler == "local" else \
+                f"reach the Dask scheduler at {self.scheduler}"
+            raise SchedulerError(f"cannot {where}: {type(exc).__name__}: {exc}") from None
+        self.completed = as_completed()
+        return self
+
+    def __exit__(self, *exc):
+        return self._stack.__exit__(*exc)
+
+    def prepare(self, path: Path):
+        from .problem import load_problem
+
+        try:
+            return load_problem(path)
+        except ProblemError:
+            return str(path)  # the item reports it, as in the other executors
+
+    def share(self, designed):
+        return self.client.scatter(designed)  # sent once, whatever the number of followers
+
+    def submit(self, *args, **kwargs):
+        fut = self.client.submit(_dask_item, self.blas_threads, *args, pure=False, **kwargs)
+        self.completed.add(fut)
+        return fut
+
+    def done(self, pending) -> list:
+        return [next(self.completed)]
 
 
 @click.group(context_settings={"help_option_names": ["-h", "--help"]})
@@ -307,9 +465,15 @@ def design(file, method, solver, as_json, plot_path, no_evaluate):
               envvar=BLAS_THREADS_ENV, show_envvar=True,
               help="BLAS/OpenMP threads of each worker process (--workers > 1); 0 leaves "
                    "the environment's setting.")
+@click.option("--scheduler", default=None, metavar="ADDRESS",
+              help="Run the items on the Dask cluster of this scheduler (tcp://host:8786), "
+                   "or 'local': a LocalCluster of --workers processes. Needs synth[dask].")
+@click.option("--scheduler-timeout", default=30.0, show_default=True,
+              type=click.FloatRange(0, min_open=True),
+              help="Seconds to wait for the --scheduler to answer.")
 @click.option("--quiet", is_flag=True, help="No progress bar.")
 def batch(paths, out_dir, workers, method, solver, plots, force, no_evaluate, blas_threads,
-          quiet):
+          scheduler, scheduler_timeout, quiet):
     """Redesign every problem file found in PATHS; store results in --out."""
     from tqdm import tqdm
 
@@ -367,39 +531,44 @@ def batch(paths, out_dir, workers, method, solver, plots, force, no_evaluate, bl
                                                 "designed": designed}
         return [(g, shared) for g in followers[key]]
 
-    args = (str(out), method, solver, plots, not no_evaluate)
+    args = (method, solver, plots, not no_evaluate)
+    if scheduler is not None and todo:
+        executor = _Dask(scheduler, workers, blas_threads, scheduler_timeout)
+    elif workers == 1 or len(todo) <= 1:
+        executor = _Inline()
+    else:
+        executor = _Pool(workers, blas_threads)
     try:
-        if workers == 1 or len(todo) <= 1:
-            queue = deque((f, key, None) for f, key in first)
-            while queue:
-                f, key, shared = queue.popleft()
+        with executor as ex:
+            pending = {}
+
+            def submit(f, key, shared=None):
                 lead = key is not None and leader[key] == f and bool(followers[key])
-                res = _design_one(str(f), *args, shared=shared, lead=lead)
-                queue.extend((g, key, sh) for g, sh in finished(f, key, res))
-        else:
-            ctx = multiprocessing.get_context("spawn")  # fresh numpy: reads BLAS_VARS
-            with blas_environment(blas_threads), ProcessPoolExecutor(
-                    max_workers=workers, mp_context=ctx, initializer=_init_worker) as pool:
-                futs = {}
+                fut = ex.submit(ex.prepare(f), *args, shared=shared, lead=lead)
+                pending[fut] = (f, key)
 
-                def submit(f, key, shared=None):
-                    lead = key is not None and leader[key] == f and bool(followers[key])
-                    fut = pool.submit(_design_one, str(f), *args, shared=shared, lead=lead)
-                    futs[fut] = (f, key)
-
-                for f, key in first:
-                    submit(f, key)
-                while futs:
-                    done, _ = wait(futs, return_when=FIRST_COMPLETED)
-                    for fut in done:
-                        f, key = futs.pop(fut)
-                        try:
-                            res = fut.result()
-                        except Exception:  # a bug in a task: report it, keep the batch going
-                            res = ("error", {"problem": f.stem,
-                                             "error": traceback.format_exc()}, None)
-                        for g, shared in finished(f, key, res):
-                            submit(g, key, shared)
+            for f, key in first:
+                submit(f, key)
+            while pending:
+                for fut in ex.done(pending):
+                    f, key = pending.pop(fut)
+                    try:
+                        res = fut.result()
+                    except Exception:  # a bug in a task: report it, keep the batch going
+                        res = ("error", {"problem": f.stem,
+                                         "error": traceback.format_exc()}, None, {})
+                    kind, payload, designed, written = res
+                    _store(out, written)  # here, as each item completes: atomically
+                    released = finished(f, key, (kind, payload, designed))
+                    if released and released[0][1] is not None:  # one copy for them all
+                        shared = {**released[0][1], "designed": ex.share(designed)}
+                        released = [(g, shared) for g, _ in released]
+                    for g, shared in released:
+                        submit(g, key, shared)
+    except SchedulerError as exc:
+        bar.close()
+        click.echo(f"error: {exc}", err=True)
+        sys.exit(EXIT_BAD_INPUT)
     finally:
         bar.close()
     order = {f.stem: i for i, f in enumerate(files)}
