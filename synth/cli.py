@@ -373,6 +373,10 @@ class _Dask(_Inline):
                 f"reach the Dask scheduler at {self.scheduler}"
             raise SchedulerError(f"cannot {where}: {type(exc).__name__}: {exc}") from None
         self.completed = as_completed()
+        workers = self.client.nthreads()  # {worker address: threads}
+        click.echo(f"synth batch: Dask scheduler {self.client.scheduler.address}, "
+                   f"{len(workers)} workers, {sum(workers.values())} threads"
+                   + ("" if workers else ": the items wait for a worker to join"), err=True)
         return self
 
     def __exit__(self, *exc):
