@@ -354,11 +354,14 @@ class _Dask(_Inline):
                                  "pip install 'synth[dask]'") from None
         try:
             if self.scheduler == "local":
-                if self.blas_threads:
-                    env = dict(dask.config.get("distributed.nanny.pre-spawn-environ", {}))
-                    env.update({v: str(self.blas_threads) for v in BLAS_VARS})
-                    self._stack.enter_context(
-                        dask.config.set({"distributed.nanny.pre-spawn-environ": env}))
+                # dask's own default pins OMP/MKL/OPENBLAS to 1: --blas-threads N sets all of
+                # BLAS_VARS to N, 0 drops them (the workers inherit this process's setting)
+                env = {k: v for k, v in
+                       dask.config.get("distributed.nanny.pre-spawn-environ", {}).items()
+                       if k not in BLAS_VARS}
+                env.update({v: str(self.blas_threads) for v in BLAS_VARS if self.blas_threads})
+                self._stack.enter_context(
+                    dask.config.set({"distributed.nanny.pre-spawn-environ": env}))
                 self._stack.enter_context(blas_environment(self.blas_threads))
                 cluster = self._stack.enter_context(LocalCluster(
                     n_workers=self.workers, threads_per_worker=1, processes=True,

@@ -20,11 +20,13 @@ import sys
 from pathlib import Path
 
 import pytest
+from click.testing import CliRunner
 
 from benchmarks.batch import scan_sweep, write_sweep
+from synth.cli import main
 from synth.tasks import TASK_PATH_VARIABLE
 
-pytestmark = pytest.mark.skipif(
+needs_dask = pytest.mark.skipif(
     importlib.util.find_spec("distributed") is None,
     reason="dask.distributed is not installed (the optional extra: pip install 'synth[dask]')")
 
@@ -85,6 +87,7 @@ def runs(problems, env, cluster, tmp_path_factory):
     return {"pool": pool, "dask": dask, "base": base}
 
 
+@needs_dask
 def test_dask_and_pool_write_the_same_json(runs, cluster):
     for name in ("pool", "dask"):
         assert runs[name].returncode == 0, runs[name].stderr
@@ -102,6 +105,7 @@ def test_dask_and_pool_write_the_same_json(runs, cluster):
     assert shared["with"] == "scan_0"
 
 
+@needs_dask
 def test_resume_on_local_cluster_redoes_only_what_is_missing(runs, problems, env):
     out = runs["base"] / "dask"
     kept = {n: (out / n).stat().st_mtime_ns for n in ("scan_0.json", "scan_1.json")}
@@ -119,10 +123,22 @@ def test_resume_on_local_cluster_redoes_only_what_is_missing(runs, problems, env
     assert again.returncode == 0 and "3 cached" in again.stdout, again.stderr
 
 
+@needs_dask
 def test_unreachable_scheduler_is_bad_input(problems, env, tmp_path):
     out = tmp_path / "o"
     r = _batch(problems, out, env, "--scheduler", "tcp://127.0.0.1:9",
                "--scheduler-timeout", "1", timeout=120)
     assert r.returncode == 2
     assert "cannot reach the Dask scheduler at tcp://127.0.0.1:9" in r.stderr
+    assert list(out.iterdir()) == []
+
+
+def test_scheduler_without_dask_says_how_to_install_it(problems, tmp_path, monkeypatch):
+    monkeypatch.setitem(sys.modules, "dask", None)  # import dask: ImportError
+    monkeypatch.setitem(sys.modules, "distributed", None)
+    out = tmp_path / "o"
+    r = CliRunner().invoke(main, ["batch", str(problems / "toy.toml"), "--out", str(out),
+                                  "--quiet", "--scheduler", "local"])
+    assert r.exit_code == 2
+    assert "pip install 'synth[dask]'" in r.output
     assert list(out.iterdir()) == []
