@@ -462,7 +462,8 @@ def design(file, method, solver, as_json, plot_path, no_evaluate):
 @click.argument("paths", nargs=-1, required=True, type=click.Path())
 @click.option("--out", "out_dir", required=True, type=click.Path(file_okay=False),
               help="Directory for one <problem>.json per problem.")
-@click.option("--workers", default=1, show_default=True, type=click.IntRange(1, 64))
+@click.option("--workers", default=1, show_default=True, type=click.IntRange(1, 64),
+              help="Worker processes: the pool's, or those of --scheduler local.")
 @click.option("--method", default="cvxpy", show_default=True)
 @click.option("--solver", default="CLARABEL", show_default=True)
 @click.option("--plots", is_flag=True, help="Also write <problem>.png beside each JSON.")
@@ -470,8 +471,8 @@ def design(file, method, solver, as_json, plot_path, no_evaluate):
 @click.option("--no-evaluate", is_flag=True, help="Skip the evaluation (simulation).")
 @click.option("--blas-threads", default=1, show_default=True, type=click.IntRange(0, 1024),
               envvar=BLAS_THREADS_ENV, show_envvar=True,
-              help="BLAS/OpenMP threads of each worker process (--workers > 1); 0 leaves "
-                   "the environment's setting.")
+              help="BLAS/OpenMP threads of each worker process (--workers > 1, or "
+                   "--scheduler); 0 leaves the environment's setting.")
 @click.option("--scheduler", default=None, metavar="ADDRESS",
               help="Run the items on the Dask cluster of this scheduler (tcp://host:8786), "
                    "or 'local': a LocalCluster of --workers processes. Needs synth[dask].")
@@ -573,7 +574,6 @@ def batch(paths, out_dir, workers, method, solver, plots, force, no_evaluate, bl
                     for g, shared in released:
                         submit(g, key, shared)
     except SchedulerError as exc:
-        bar.close()
         click.echo(f"error: {exc}", err=True)
         sys.exit(EXIT_BAD_INPUT)
     finally:
