@@ -1,6 +1,20 @@
-"""Certificate of a ``vfd`` design: the small-gain condition (21) of every scheme on the
-verification grid (8x denser in omega, 4x in d than the design grid), eq. (23), and the
-bounds a constrained design promised.
+"""Certificate of a ``vfd`` design: the small-gain condition (21) of every scheme over the
+continuum of frequencies and delays, eq. (23), and the bounds a constrained design promised.
+
+The small-gain checks of the model (``small_gain_FDFRC``, ``small_gain_LIFRC``,
+``small_gain_RC``) start from the verification grid (8x denser in omega,
+4x in d than the design grid; its maximum is the check's ``grid_value``), refines the worst
+grid points by a local search in omega and d, and bounds how far the function can rise
+between neighbouring grid points from its coefficients
+(:func:`synth.harness.certify.fd_continuum_check`, :func:`~synth.harness.certify.continuum_check`):
+``F(z, d)`` and the Lagrange filter are polynomials in ``z^-1`` and ``d``, and the loop factor
+``|1 - kc z^m C_i T| = |z^n_u - kc B_u(z) B_f(z)/beta^2|`` (:func:`loop_factor_polynomial`)
+is the modulus of a polynomial on the unit circle.  A check passes only when that bound over
+the whole band and every ``d`` is below its limit (``proven``).  The ``_measured`` twins stay
+sampled: nothing is claimed between measured frequencies.  So do ``max_gain`` and
+``small_gain_margin``: they check the bound a constrained design imposed on the verification
+grid (active there, so a between-points bound cannot prove it; the refined value may exceed it
+by ~1e-6 between grid points), while the stability check ``small_gain_FDFRC`` is proven.
 
 Everything that depends on the design -- ``G``, ``n1`` and the bounds ``max_gain_bound`` and
 ``small_gain_margin`` the design was asked to meet -- is read from the stored ``values``, so
@@ -14,13 +28,14 @@ import dataclasses
 
 import numpy as np
 
-from ...harness.certify import check_from_values
+from ...harness.certify import check_from_values, continuum_check, fd_continuum_check
 from ...lti import fir_response
 from ...result import Certificate, Check
 from .schemes import LoopSetup, lagrange_taps
 from .wls import verification_grids, vfd_response
 
-__all__ = ["certificate", "fdfrc_small_gain", "GAIN_TOL"]
+__all__ = ["certificate", "fdfrc_small_gain", "GAIN_TOL", "lagrange_g",
+           "loop_factor_polynomial"]
 
 #: Slack on a bound the design imposed (the active-set refinement stops at 1e-7).
 GAIN_TOL = 1e-6
@@ -39,21 +54,69 @@ def fdfrc_small_gain(st: LoopSetup, G, n1: int):
     return omv, dv, fabs * st.loop_factor(omv)[:, None], fabs
 
 
+def loop_factor_polynomial(st: LoopSetup) -> np.ndarray:
+    """``p`` (descending powers of ``z``) with ``|p(e^{j omega})| = |1 - kc z^m C_i T|``.
+
+    On the unit circle ``z^m C_i T = B_u(z) B_u(1/z)/beta^2 = z^-n_u B_u(z) B_f(z)/beta^2``
+    (eq. 22, :meth:`synth.zpetc.ZPETC.product_response`; ``B_f`` the flipped ``B_u``), so
+    ``1 - kc z^m C_i T = z^-n_u (z^n_u - kc B_u B_f/beta^2)``.
+
+    Examples
+    --------
+    >>> from pathlib import Path
+    >>> import synth
+    >>> from synth import load_problem
+    >>> root = Path(synth.__file__).resolve().parents[1]
+    >>> st = LoopSetup(load_problem(root / "problems" / "fractional_rc.toml").spec)
+    >>> w = np.linspace(0, np.pi, 5)
+    >>> bool(np.allclose(np.abs(np.polyval(loop_factor_polynomial(st), np.exp(1j * w))),
+    ...                  st.loop_factor(w)))
+    True
+    """
+    inv = st.inverse
+    b_u = np.asarray(inv.b_u, dtype=float)
+    p = -st.kc * np.polymul(b_u, b_u[::-1]) / inv.scale
+    p[inv.n_u] += 1.0
+    return p
+
+
+def lagrange_g(q_taps, order: int) -> np.ndarray:
+    """``G`` of ``L(z, d) q(z) = sum_n sum_k G[n, k] d^k z^-n`` (``n`` from ``q``'s first index):
+    the LIFRC filter as a polynomial in ``d`` (eq. 24-25), the form of ``F(z, d)``.
+
+    Examples
+    --------
+    >>> q = np.array([0.25, 0.5, 0.25])
+    >>> G = lagrange_g(q, 3)
+    >>> bool(np.allclose(G @ 1.3 ** np.arange(4), np.convolve(lagrange_taps(1.3, 3), q)))
+    True
+    """
+    q = np.asarray(q_taps, dtype=float)
+    a = np.zeros((order + 1, order + 1))   # a[k, p]: coefficient of d^p in A_k(d)
+    for k in range(order + 1):
+        roots = [i for i in range(order + 1) if i != k]
+        scale = np.prod([k - i for i in roots]) if roots else 1.0
+        a[k] = np.poly(roots)[::-1] / scale if roots else 1.0
+    return np.stack([np.convolve(a[:, p], q) for p in range(order + 1)], axis=1)
+
+
 def _fixed_filter_checks(st: LoopSetup, omv) -> list[Check]:
-    """Eq. (21) for LIFRC (every ``d`` in ``[1, 2]``) and RC: they do not depend on ``G``."""
+    """Eq. (21) for LIFRC (every ``d`` in ``[1, 2]``) and RC over the continuum: they do not
+    depend on ``G``."""
     spec = st.spec
     q = spec.q_taps
     nq = -(q.size - 1) // 2
-    lf = st.loop_factor(omv)
-    f_hz = st.hz(omv)
+    lf = [(loop_factor_polynomial(st), [1.0])]
     d_lag = 1.0 + verification_grids(spec.filter)[1]
-    taps = np.stack([np.convolve(lagrange_taps(d, spec.lagrange_order), q) for d in d_lag])
-    lag = np.abs(fir_response(taps, omv, first_index=nq))
-    return [check_from_values("small_gain_LIFRC", lag * lf[:, None], bound=1.0,
-                              frequency_hz=f_hz, description="LIFRC, d in [1, 2]: " + _EQ21,
-                              other_axes={"d": d_lag}),
-            check_from_values("small_gain_RC", np.abs(fir_response(q, omv, first_index=nq)) * lf,
-                              bound=1.0, frequency_hz=f_hz, description="RC: " + _EQ21)]
+    lifrc = fd_continuum_check(
+        "small_gain_LIFRC", lagrange_g(q, spec.lagrange_order), nq, bound=1.0, omega=omv,
+        d=d_lag, fs_hz=st.fs_hz, factors=lf,
+        description="LIFRC, d in [1, 2]: " + _EQ21 + "; over the whole band and every d")
+    rc = continuum_check(
+        "small_gain_RC", lambda om: np.abs(fir_response(q, om, first_index=nq))
+        * st.loop_factor(om), bound=1.0, omega=omv, fs_hz=st.fs_hz,
+        factors=[(q, [1.0])] + lf, description="RC: " + _EQ21 + "; over the whole band")
+    return [lifrc, rc]
 
 
 def _measured(name: str, values, st: LoopSetup, *, bound: float, description: str,
@@ -118,13 +181,16 @@ def certificate(st: LoopSetup, values: dict) -> Certificate:
         the loop closed on the data and worst over each uncertainty disc (model checks stay).
     """
     omv, dv = verification_grids(st.spec.filter)
-    f_hz = st.hz(omv)
     g = values.get("G")
     checks = [st.baseline_check]
+    lf = [(loop_factor_polynomial(st), [1.0])]
     if g is not None:
-        _, _, sg, fabs = fdfrc_small_gain(st, np.asarray(g, dtype=float), int(values["n1"]))
-        checks.append(check_from_values("small_gain_FDFRC", sg, bound=1.0, frequency_hz=f_hz,
-                                        description="FDFRC: " + _EQ21, other_axes={"d": dv}))
+        g_arr, n1 = np.asarray(g, dtype=float), int(values["n1"])
+        sg = fd_continuum_check("small_gain_FDFRC", g_arr, n1, bound=1.0, omega=omv, d=dv,
+                                fs_hz=st.fs_hz, factors=lf,
+                                description="FDFRC: " + _EQ21 + "; over the whole band and "
+                                            "every d in [0, 1]")
+        checks.append(sg)
     checks += _fixed_filter_checks(st, omv)
     checks.append(Check("kc_range", abs(st.kc - 1.0), 1.0, None, 1,
                         "0 < kc < 2, i.e. |kc - 1| < 1 (seed 000 eq. 23)"))
@@ -133,16 +199,22 @@ def certificate(st: LoopSetup, values: dict) -> Certificate:
         None if g is None else int(values["n1"]), values)
     if g is None:
         return Certificate(tuple(checks + measured))
+    # the bounds the design imposed are promises on the verification grid (the design enforces
+    # them there, active at some grid points): checked where they were promised, sampled
+    f_hz = st.hz(omv)
+    _, _, sg_grid, fabs = fdfrc_small_gain(st, g_arr, n1)
     if values.get("max_gain_bound") is not None:
         checks.append(check_from_values(
             "max_gain", fabs, bound=float(values["max_gain_bound"]) + GAIN_TOL,
             frequency_hz=f_hz, other_axes={"d": dv},
             description=f"|F(e^jw, d)| <= {values['max_gain_bound']:g} (+{GAIN_TOL:g}) "
-                        "(Theorem 1 assumes |F| <= 1)"))
+                        "(Theorem 1 assumes |F| <= 1) on the verification grid, where the "
+                        "design imposed it"))
     if values.get("small_gain_margin") is not None:
         eps = float(values["small_gain_margin"])
         checks.append(check_from_values(
-            "small_gain_margin", sg, bound=1.0 - eps + GAIN_TOL, frequency_hz=f_hz,
+            "small_gain_margin", sg_grid, bound=1.0 - eps + GAIN_TOL, frequency_hz=f_hz,
             other_axes={"d": dv},
-            description=f"FDFRC eq. (21) with margin: <= 1 - {eps:g} (+{GAIN_TOL:g})"))
+            description=f"FDFRC eq. (21) with margin: <= 1 - {eps:g} (+{GAIN_TOL:g}) on the "
+                        "verification grid, where the design imposed it"))
     return Certificate(tuple(checks + measured))
