@@ -1,7 +1,9 @@
 """The ``synth`` command line: ``design``, ``batch``, ``check``, ``export``.
 
 Exit codes: 0 when every design is ``optimal`` and certified, 1 when any is
-not, 2 for bad input (a bad problem file, an unreadable design file).
+not, 2 for bad input (a bad problem file, an unreadable design file), 130 for a batch
+stopped by Ctrl-C or SIGTERM (its workers stopped, its temporary files removed, a partial
+summary printed).
 
 ``batch`` runs its items in a process pool (``--workers``; spawned processes, each with
 ``--blas-threads`` BLAS threads, default 1, so workers do not fight over the cores), skips
@@ -18,6 +20,7 @@ import json
 import multiprocessing
 import os
 import pickle
+import signal
 import sys
 import tempfile
 import time
@@ -33,6 +36,12 @@ from .errors import ProblemError, SynthesisError
 __all__ = ["main", "write_atomic", "find_problem_files"]
 
 EXIT_OK, EXIT_NOT_CERTIFIED, EXIT_BAD_INPUT = 0, 1, 2
+#: Exit status of a batch stopped by Ctrl-C or SIGTERM (128 + SIGINT, the shell's convention).
+EXIT_INTERRUPTED = 130
+
+#: Tag in the temporary file names of one batch (set by ``batch`` for its workers), so an
+#: interrupted batch removes its own temporary files and never another batch's.
+TMP_TAG_ENV = "SYNTH_BATCH_TMP_TAG"
 
 #: Environment variable of the default ``synth batch --blas-threads``.
 BLAS_THREADS_ENV = "SYNTH_BLAS_THREADS"
@@ -64,17 +73,30 @@ def blas_environment(threads: int):
 
 
 def _init_worker() -> None:
-    """Process-pool initializer: a headless matplotlib before any task imports it."""
+    """Process-pool initializer: a headless matplotlib before any task imports it; Ctrl-C
+    ignored (the parent stops the workers and removes their temporary files)."""
     import matplotlib
+
+    signal.signal(signal.SIGINT, signal.SIG_IGN)
 
     matplotlib.use("Agg")
 
 
+def _tmp_prefix(name: str) -> str:
+    """``.<name>.<batch tag>.``: a unique temporary name (mkstemp adds random characters)."""
+    return f".{name}.{os.environ.get(TMP_TAG_ENV) or f'p{os.getpid()}'}."
+
+
 def write_atomic(path: Path, text: str) -> None:
-    """Write ``text`` to ``path`` via a temporary file and a rename (never a truncated file)."""
+    """Write ``text`` to ``path`` via a temporary file and a rename (never a truncated file).
+
+    The temporary file has a unique name in the same directory (:func:`tempfile.mkstemp`,
+    tagged with the batch, :data:`TMP_TAG_ENV`), and :func:`os.replace` is atomic: two
+    processes writing the same ``path`` at once leave one complete file, never a mix.
+    """
     path = Path(path)
     path.parent.mkdir(parents=True, exist_ok=True)
-    fd, tmp = tempfile.mkstemp(dir=path.parent, prefix=f".{path.name}.", suffix=".tmp")
+    fd, tmp = tempfile.mkstemp(dir=path.parent, prefix=_tmp_prefix(path.name), suffix=".tmp")
     try:
         with os.fdopen(fd, "w") as fh:
             fh.write(text)
@@ -185,10 +207,15 @@ def _design_one(path: str, out_dir: str, method: str, solver: str, plots: bool,
         import matplotlib.pyplot as plt
 
         fig = design.plot()
-        tmp = Path(out_dir) / f".{stem}.png.tmp.png"
-        fig.savefig(tmp, dpi=110)
-        plt.close(fig)
-        os.replace(tmp, Path(out_dir) / f"{stem}.png")
+        fd, tmp = tempfile.mkstemp(dir=out_dir, prefix=_tmp_prefix(f"{stem}.png"),
+                                   suffix=".tmp.png")
+        os.close(fd)
+        try:
+            fig.savefig(tmp, dpi=110)
+            os.replace(tmp, Path(out_dir) / f"{stem}.png")
+        finally:
+            plt.close(fig)
+            Path(tmp).unlink(missing_ok=True)
     passed = None
     if lead:
         try:  # the followers get it through a pipe (or, in-process, as is)
@@ -390,6 +417,15 @@ def batch(paths, out_dir, workers, method, solver, plots, force, no_evaluate, bl
         return [(g, shared) for g in followers[key]]
 
     args = (str(out), method, solver, plots, not no_evaluate)
+    tag = f"b{os.getpid()}"
+    saved_tag = os.environ.get(TMP_TAG_ENV)
+    os.environ[TMP_TAG_ENV] = tag          # the spawned workers inherit it
+
+    def stop(signum, frame):               # SIGTERM: the same clean stop as Ctrl-C
+        raise KeyboardInterrupt
+
+    saved_term = signal.signal(signal.SIGTERM, stop)
+    interrupted = False
     try:
         if workers == 1 or len(todo) <= 1:
             queue = deque((f, key, None) for f, key in first)
@@ -409,21 +445,47 @@ def batch(paths, out_dir, workers, method, solver, plots, force, no_evaluate, bl
                     fut = pool.submit(_design_one, str(f), *args, shared=shared, lead=lead)
                     futs[fut] = (f, key)
 
-                for f, key in first:
-                    submit(f, key)
-                while futs:
-                    done, _ = wait(futs, return_when=FIRST_COMPLETED)
-                    for fut in done:
-                        f, key = futs.pop(fut)
-                        try:
-                            res = fut.result()
-                        except Exception:  # a bug in a task: report it, keep the batch going
-                            res = ("error", {"problem": f.stem,
-                                             "error": traceback.format_exc()}, None)
-                        for g, shared in finished(f, key, res):
-                            submit(g, key, shared)
+                try:
+                    for f, key in first:
+                        submit(f, key)
+                    while futs:
+                        done, _ = wait(futs, return_when=FIRST_COMPLETED)
+                        for fut in done:
+                            f, key = futs.pop(fut)
+                            try:
+                                res = fut.result()
+                            except Exception:  # a bug in a task: report it, keep going
+                                res = ("error", {"problem": f.stem,
+                                                 "error": traceback.format_exc()}, None)
+                            for g, shared in finished(f, key, res):
+                                submit(g, key, shared)
+                except KeyboardInterrupt:
+                    # stop the workers now (a running design would otherwise finish first)
+                    for proc in list(getattr(pool, "_processes", {}).values()):
+                        proc.terminate()
+                    pool.shutdown(wait=False, cancel_futures=True)
+                    raise
+    except KeyboardInterrupt:
+        interrupted = True
     finally:
         bar.close()
+        signal.signal(signal.SIGTERM, saved_term)
+        if saved_tag is None:
+            os.environ.pop(TMP_TAG_ENV, None)
+        else:
+            os.environ[TMP_TAG_ENV] = saved_tag
+        for tmp in out.glob(f".*.{tag}.*"):    # a worker stopped mid-write
+            tmp.unlink(missing_ok=True)
+    if interrupted:
+        order = {f.stem: i for i, f in enumerate(files)}
+        rows.sort(key=lambda r: order.get(r["problem"], 0))
+        if rows:
+            click.echo(format_table(rows))
+        click.echo(f"interrupted: {len(rows) + len(bad)}/{len(files)} problems done in "
+                   f"{time.perf_counter() - t_start:.1f} s ({len(files) - len(todo)} cached, "
+                   f"{count['not_ok']} not optimal and certified, {len(bad)} bad input); "
+                   "the rest were not run", err=True)
+        sys.exit(EXIT_INTERRUPTED)
     order = {f.stem: i for i, f in enumerate(files)}
     rows.sort(key=lambda r: order.get(r["problem"], 0))
     click.echo(format_table(rows))
