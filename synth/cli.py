@@ -1,7 +1,9 @@
 """The ``synth`` command line: ``design``, ``batch``, ``check``, ``export``.
 
 Exit codes: 0 when every design is ``optimal`` and certified, 1 when any is
-not, 2 for bad input (a bad problem file, an unreadable design file).
+not, 2 for bad input (a bad problem file, an unreadable design file), 130 for a batch
+stopped by Ctrl-C or SIGTERM (its workers stopped, its temporary files removed, a partial
+summary printed).
 
 ``batch`` runs its items in a process pool (``--workers``; spawned processes, each with
 ``--blas-threads`` BLAS threads, default 1, so workers do not fight over the cores) or on a
@@ -21,6 +23,7 @@ import json
 import multiprocessing
 import os
 import pickle
+import signal
 import sys
 import tempfile
 import time
@@ -35,6 +38,12 @@ from .errors import ProblemError, SynthesisError
 __all__ = ["main", "write_atomic", "find_problem_files"]
 
 EXIT_OK, EXIT_NOT_CERTIFIED, EXIT_BAD_INPUT = 0, 1, 2
+#: Exit status of a batch stopped by Ctrl-C or SIGTERM (128 + SIGINT, the shell's convention).
+EXIT_INTERRUPTED = 130
+
+#: Tag in the temporary file names of one batch (set by ``batch`` for its workers), so an
+#: interrupted batch removes its own temporary files and never another batch's.
+TMP_TAG_ENV = "SYNTH_BATCH_TMP_TAG"
 
 #: Environment variable of the default ``synth batch --blas-threads``.
 BLAS_THREADS_ENV = "SYNTH_BLAS_THREADS"
@@ -66,8 +75,11 @@ def blas_environment(threads: int):
 
 
 def _init_worker() -> None:
-    """Process-pool initializer: a headless matplotlib before any task imports it."""
+    """Process-pool initializer: a headless matplotlib before any task imports it; Ctrl-C
+    ignored (the parent stops the workers and removes their temporary files)."""
     import matplotlib
+
+    signal.signal(signal.SIGINT, signal.SIG_IGN)
 
     matplotlib.use("Agg")
 
@@ -78,14 +90,22 @@ def _umask() -> int:
     return mask
 
 
+def _tmp_prefix(name: str) -> str:
+    """``.<name>.<batch tag>.``: a unique temporary name (mkstemp adds random characters)."""
+    return f".{name}.{os.environ.get(TMP_TAG_ENV) or f'p{os.getpid()}'}."
+
+
 def write_atomic(path: Path, text: str | bytes) -> None:
     """Write ``text`` (or bytes) to ``path`` via a temporary file and a rename.
 
-    Never a truncated file: a reader sees the old content or the new, whole.
+    Never a truncated file: a reader sees the old content or the new, whole.  The temporary
+    file has a unique name in the same directory (:func:`tempfile.mkstemp`, tagged with the
+    batch, :data:`TMP_TAG_ENV`), and :func:`os.replace` is atomic: two processes writing the
+    same ``path`` at once leave one complete file, never a mix.
     """
     path = Path(path)
     path.parent.mkdir(parents=True, exist_ok=True)
-    fd, tmp = tempfile.mkstemp(dir=path.parent, prefix=f".{path.name}.", suffix=".tmp")
+    fd, tmp = tempfile.mkstemp(dir=path.parent, prefix=_tmp_prefix(path.name), suffix=".tmp")
     try:
         os.chmod(tmp, 0o666 & ~_umask())  # what open() gives, not mkstemp's 0600
         with os.fdopen(fd, "wb" if isinstance(text, bytes) else "w") as fh:
@@ -314,6 +334,9 @@ class _Inline:
     def done(self, pending) -> list:
         return list(pending)
 
+    def terminate(self) -> None:
+        """Stop what runs now (Ctrl-C, SIGTERM): nothing runs in the background here."""
+
 
 class _Pool(_Inline):
     """A pool of spawned processes, each with ``blas_threads`` BLAS threads."""
@@ -334,6 +357,11 @@ class _Pool(_Inline):
 
     def submit(self, *args, **kwargs):
         return self.pool.submit(_design_one, *args, **kwargs)
+
+    def terminate(self) -> None:
+        for proc in list(getattr(self.pool, "_processes", {}).values()):
+            proc.terminate()
+        self.pool.shutdown(wait=False, cancel_futures=True)
 
     def done(self, pending) -> list:
         return list(wait(pending, return_when=FIRST_COMPLETED).done)
@@ -575,6 +603,15 @@ def batch(paths, out_dir, workers, method, solver, plots, force, no_evaluate, bl
         executor = _Inline()
     else:
         executor = _Pool(workers, blas_threads)
+    tag = f"b{os.getpid()}"
+    saved_tag = os.environ.get(TMP_TAG_ENV)
+    os.environ[TMP_TAG_ENV] = tag          # the client's temporary files carry it
+
+    def stop(signum, frame):               # SIGTERM: the same clean stop as Ctrl-C
+        raise KeyboardInterrupt
+
+    saved_term = signal.signal(signal.SIGTERM, stop)
+    interrupted = False
     try:
         with executor as ex:
             pending = {}
@@ -584,29 +621,52 @@ def batch(paths, out_dir, workers, method, solver, plots, force, no_evaluate, bl
                 fut = ex.submit(ex.prepare(f), *args, shared=shared, lead=lead)
                 pending[fut] = (f, key)
 
-            for f, key in first:
-                submit(f, key)
-            while pending:
-                for fut in ex.done(pending):
-                    f, key = pending.pop(fut)
-                    try:
-                        res = fut.result()
-                    except Exception:  # a bug in a task: report it, keep the batch going
-                        res = ("error", {"problem": f.stem,
-                                         "error": traceback.format_exc()}, None, {})
-                    kind, payload, designed, written = res
-                    _store(out, written)  # here, as each item completes: atomically
-                    released = finished(f, key, (kind, payload, designed))
-                    if released and released[0][1] is not None:  # one copy for them all
-                        shared = {**released[0][1], "designed": ex.share(designed)}
-                        released = [(g, shared) for g, _ in released]
-                    for g, shared in released:
-                        submit(g, key, shared)
+            try:
+                for f, key in first:
+                    submit(f, key)
+                while pending:
+                    for fut in ex.done(pending):
+                        f, key = pending.pop(fut)
+                        try:
+                            res = fut.result()
+                        except Exception:  # a bug in a task: report it, keep going
+                            res = ("error", {"problem": f.stem,
+                                             "error": traceback.format_exc()}, None, {})
+                        kind, payload, designed, written = res
+                        _store(out, written)  # here, as each item completes: atomically
+                        released = finished(f, key, (kind, payload, designed))
+                        if released and released[0][1] is not None:  # one copy for them all
+                            shared = {**released[0][1], "designed": ex.share(designed)}
+                            released = [(g, shared) for g, _ in released]
+                        for g, shared in released:
+                            submit(g, key, shared)
+            except KeyboardInterrupt:
+                ex.terminate()  # stop the workers now (a running design would finish first)
+                raise
     except SchedulerError as exc:
         click.echo(f"error: {exc}", err=True)
         sys.exit(EXIT_BAD_INPUT)
+    except KeyboardInterrupt:
+        interrupted = True
     finally:
         bar.close()
+        signal.signal(signal.SIGTERM, saved_term)
+        if saved_tag is None:
+            os.environ.pop(TMP_TAG_ENV, None)
+        else:
+            os.environ[TMP_TAG_ENV] = saved_tag
+        for tmp in out.glob(f".*.{tag}.*"):    # a worker stopped mid-write
+            tmp.unlink(missing_ok=True)
+    if interrupted:
+        order = {f.stem: i for i, f in enumerate(files)}
+        rows.sort(key=lambda r: order.get(r["problem"], 0))
+        if rows:
+            click.echo(format_table(rows))
+        click.echo(f"interrupted: {len(rows) + len(bad)}/{len(files)} problems done in "
+                   f"{time.perf_counter() - t_start:.1f} s ({len(files) - len(todo)} cached, "
+                   f"{count['not_ok']} not optimal and certified, {len(bad)} bad input); "
+                   "the rest were not run", err=True)
+        sys.exit(EXIT_INTERRUPTED)
     order = {f.stem: i for i, f in enumerate(files)}
     rows.sort(key=lambda r: order.get(r["problem"], 0))
     click.echo(format_table(rows))
