@@ -1,4 +1,4 @@
-"""Certificates over the continuum (synth.harness.certify.continuum_check).
+"""Certificates over the continuum (synth.harness.continuum.continuum_check).
 
 A resonance placed between two points of the verification grid (8x the design grid,
 ``synth.harness.certify.DENSITY``): the sampled check passes, the continuum check finds the
@@ -11,12 +11,8 @@ from __future__ import annotations
 import numpy as np
 import pytest
 
-from synth.harness.certify import (
-    check_from_values,
-    continuum_check,
-    product_rise_bound,
-    verification_grid,
-)
+from synth.harness.certify import check_from_values, verification_grid
+from synth.harness.continuum import continuum_check, product_rise_bound
 
 FS = 10e3
 

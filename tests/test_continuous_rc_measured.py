@@ -23,8 +23,9 @@ from synth.lti import ContinuousTF, butterworth
 from synth.measured import MeasuredResponse, read_frd
 from synth.problem import load_problem, read_toml
 from synth.tasks.continuous_rc import core
+from synth.tasks.continuous_rc.core import simulation_model
 from synth.tasks.continuous_rc.damping import controller_chain, loop_responses, rhp_count
-from synth.tasks.continuous_rc.evaluate import evaluate, simulation_model
+from synth.tasks.continuous_rc.evaluate import evaluate
 from synth.tasks.continuous_rc.measured import measured_checks
 from synth.tasks.continuous_rc.rcfit import r_tf
 

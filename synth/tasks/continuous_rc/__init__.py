@@ -44,7 +44,7 @@ points) -- :mod:`.measured`.  A plant given only by its measurement (``kind = "f
 continuous) is designed on its measured points (J_C of eq. 20, the J_T fit of eq. 22)
 and certified on them; the time simulation, which needs a model, runs on a rational fit
 of the data made once in ``setup`` and reported as ``evaluation["model_fit"]``
-(:func:`.evaluate.simulation_model`).  docs/tasks/continuous_rc.md, "From measurements".
+(:func:`.core.simulation_model`).  docs/tasks/continuous_rc.md, "From measurements".
 """
 
 from __future__ import annotations

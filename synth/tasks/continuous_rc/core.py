@@ -7,9 +7,10 @@ from dataclasses import dataclass
 
 import numpy as np
 
+from ...errors import ProblemError
 from ...harness.certify import check_from_values, verification_grid_log
 from ...lti import ContinuousTF, butterworth
-from ...plant import measurement_of
+from ...plant import design_model, measurement_of
 from ...result import Certificate, Check
 from ..contract import Solution
 from .damping import closed_loop_poles, loop_responses, tune_law
@@ -46,7 +47,7 @@ class CRCSetup:
         it (``None`` for a model that was not measured).
     simulation : tuple or None
         ``(model, model_fit, why_not)`` for the time simulation, computed once here when the
-        problem has an ``[evaluation]`` (:func:`.evaluate.simulation_model`): the plant's
+        problem has an ``[evaluation]`` (:func:`.core.simulation_model`): the plant's
         model (``model_fit = None``), or for a plant known only by its data a rational fit
         of the whole measurement (``model_fit`` its ``to_dict()``), or ``(None, None,
         message)`` when no fit could be made.  ``None`` without ``[evaluation]``.
@@ -69,6 +70,29 @@ class CRCSetup:
         return self.spec.plant.model is not None
 
 
+#: What the time simulation needs a model for (the message of a measured plant).
+SIMULATION_NEED = ("the time simulation of the digital implementation (seed 003 Sec. 5.2: "
+                   "the ZOH sampling of W_r G W_a)")
+
+
+def simulation_model(plant):
+    """``(model, model_fit, why_not)``: the continuous model the time simulation runs on.
+
+    The one place the simulation asks for a model (:func:`synth.plant.design_model`): the
+    plant's own (``model_fit = None``), or for a plant known only by its measurement a
+    rational s-domain fit of the whole measurement (:func:`synth.measured.fit.fit_model`;
+    ``model_fit`` its order, error and band).  A measurement that cannot be fitted gives
+    ``(None, None, message)`` and :func:`evaluate` skips the simulation with the message.
+    :func:`.core.setup` calls it once (``CRCSetup.simulation``); :func:`evaluate` and
+    :func:`scan_loop` read that.
+    """
+    try:
+        model, fit = design_model(plant, needed_for=SIMULATION_NEED)
+    except ProblemError as exc:
+        return None, None, exc.detail
+    return model, fit, None
+
+
 def setup(spec: CRCSpec) -> CRCSetup:
     """The grids of ``spec`` (the task has no options; bad input fails in ``parse_spec``).
 
@@ -82,7 +106,6 @@ def setup(spec: CRCSpec) -> CRCSetup:
     >>> st.verification_omega_rad_s.size == 8 * (st.design_omega_rad_s.size - 1) + 1
     True
     """
-    from .evaluate import simulation_model
 
     lo, hi = spec.band_hz
     m = measurement_of(spec.plant)

@@ -8,36 +8,12 @@ from ...errors import ProblemError
 from ...harness.certify import verification_grid
 from ...harness.stages import Stage
 from ...lti import ContinuousTF, butterworth
-from ...plant import design_model
-from .core import CRCSetup, rc_grid
+from .core import SIMULATION_NEED, CRCSetup, rc_grid, simulation_model
 from .delay import bbd_clock_hz, optimal_delta
 from .digital import analog_chain, digital_loop, run_scan, tustin
 from .rcfit import jt_curve, r_tf
 
-__all__ = ["SIMULATION_NEED", "evaluate", "scan_loop", "simulation_model"]
-
-#: What the time simulation needs a model for (the message of a measured plant).
-SIMULATION_NEED = ("the time simulation of the digital implementation (seed 003 Sec. 5.2: "
-                   "the ZOH sampling of W_r G W_a)")
-
-
-def simulation_model(plant):
-    """``(model, model_fit, why_not)``: the continuous model the time simulation runs on.
-
-    The one place the simulation asks for a model (:func:`synth.plant.design_model`): the
-    plant's own (``model_fit = None``), or for a plant known only by its measurement a
-    rational s-domain fit of the whole measurement (:func:`synth.measured.fit.fit_model`;
-    ``model_fit`` its order, error and band).  A measurement that cannot be fitted gives
-    ``(None, None, message)`` and :func:`evaluate` skips the simulation with the message.
-    :func:`.core.setup` calls it once (``CRCSetup.simulation``); :func:`evaluate` and
-    :func:`scan_loop` read that.
-    """
-    try:
-        model, fit = design_model(plant, needed_for=SIMULATION_NEED)
-    except ProblemError as exc:
-        return None, None, exc.detail
-    return model, fit, None
-
+__all__ = ["evaluate", "scan_loop"]
 
 def _simulation(setup: CRCSetup):
     """The setup's ``(model, model_fit, why_not)`` (computed here for a setup without one)."""

@@ -6,7 +6,8 @@ The small-gain checks of the model (``small_gain_FDFRC``, ``small_gain_LIFRC``,
 4x in d than the design grid; its maximum is the check's ``grid_value``), refines the worst
 grid points by a local search in omega and d, and bounds how far the function can rise
 between neighbouring grid points from its coefficients
-(:func:`synth.harness.certify.fd_continuum_check`, :func:`~synth.harness.certify.continuum_check`):
+(:func:`synth.harness.continuum.fd_continuum_check`,
+:func:`~synth.harness.continuum.continuum_check`):
 ``F(z, d)`` and the Lagrange filter are polynomials in ``z^-1`` and ``d``, and the loop factor
 ``|1 - kc z^m C_i T| = |z^n_u - kc B_u(z) B_f(z)/beta^2|`` (:func:`loop_factor_polynomial`)
 is the modulus of a polynomial on the unit circle.  A check passes only when that bound over
@@ -28,12 +29,8 @@ import dataclasses
 
 import numpy as np
 
-from ...harness.certify import (
-    check_from_values,
-    continuum_check,
-    fd_continuum_check,
-    merge_members,
-)
+from ...harness.certify import check_from_values, merge_members
+from ...harness.continuum import continuum_check, fd_continuum_check
 from ...lti import fir_response
 from ...result import Certificate, Check
 from .schemes import LoopSetup, lagrange_taps

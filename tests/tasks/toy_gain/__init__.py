@@ -14,7 +14,8 @@ import cvxpy as cp
 import numpy as np
 
 from synth.harness import Stage, periodic_steady_state, sample_period, small_gain, triangle
-from synth.harness.certify import continuum_check, verification_grid
+from synth.harness.certify import verification_grid
+from synth.harness.continuum import continuum_check
 from synth.lti import fir_response, pi_controller
 from synth.result import Certificate
 from synth.sections import parse_pi, parse_plant
@@ -81,7 +82,7 @@ def certificate(st, values):
     w = verification_grid(st["spec"]["grid_points"])
     loop, kc = _rc_loop(st, values["kc"]), values["kc"]
     # rho = |q| |1 - kc T| with T = PC / (1 + PC): both factors rational in z, so the check
-    # is proven between the grid points (synth.harness.certify.continuum_check)
+    # is proven between the grid points (synth.harness.continuum.continuum_check)
     p = st["spec"]["plant"]
     c = pi_controller(st["spec"]["kp"], st["spec"]["ki"], p.fs_hz)
     pc_n, pc_d = np.polymul(p.num, c.num), np.polymul(p.den, c.den)

@@ -1,0 +1,391 @@
+"""Certificates over the continuum: a grid maximum refined, and a bound between grid points.
+
+A check evaluated on a grid says nothing between its points.  Here the grid maximum is
+refined by a bounded local search around the worst grid points, and the rise of the checked
+function between neighbouring points is bounded from the coefficients of its rational
+factors (:func:`rational_slope_bounds`, :func:`product_rise_bound`), so that a check passes
+only when the worst case over the whole band is below its bound: :func:`continuum_check`
+in frequency, :func:`fd_continuum_check` over frequency and the fractional delay ``d`` of
+``F(z, d)`` (seed 000 eq. 2-5).  The checks keep the grid value (``Check.grid_value``), the
+bound between points and ``proven``.
+"""
+
+from __future__ import annotations
+
+import numpy as np
+
+from ..result import Check
+
+__all__ = ["continuum_check", "fd_continuum_check", "fd_response", "fd_rise_bounds",
+           "product_rise_bound", "rational_slope_bounds"]
+
+
+# -- certificates over the continuum ---------------------------------------------------------
+
+def _interval_sup(vals: np.ndarray, slope: float, h: np.ndarray) -> np.ndarray:
+    """Upper bound of ``|p|`` on each grid interval from its end values and a slope bound."""
+    return np.maximum(vals[:-1], vals[1:]) + slope * h / 2
+
+
+def _abs_coeff_sum(c) -> float:
+    return float(np.sum(np.abs(np.asarray(c, dtype=complex))))
+
+
+def rational_slope_bounds(num, den, omega) -> tuple[np.ndarray, np.ndarray]:
+    """Per-interval bounds of ``|H|`` and ``|d|H|/d omega|`` for ``H = num(z)/den(z)`` on the
+    unit circle ``z = e^{j omega}`` (coefficients in descending powers of ``z``).
+
+    On ``[omega_i, omega_{i+1}]`` (length ``h``) a polynomial ``p`` has
+    ``|d p(e^{jw})/dw| = |p'(e^{jw})| <= sum_k k |p_k|``, so ``|p| <= max(|p(w_i)|, |p(w_{i+1})|)
+    + h/2 sum_k k |p_k|`` and ``|p| >= min(...) - h/2 sum_k k |p_k|``; the same holds for
+    ``p'`` with the coefficients of ``p''``.  Then
+    ``|H'| <= (sup|N'| sup|D| + sup|N| sup|D'|) / inf|D|^2`` (infinite when ``inf|D| <= 0``).
+
+    Returns
+    -------
+    sup_abs, sup_slope : ndarray, shape (n - 1,)
+        Bounds of ``|H|`` and of its slope on each interval.
+    """
+    w = np.asarray(omega, dtype=float)
+    z = np.exp(1j * w)
+    h = np.diff(w)
+    n, d = np.atleast_1d(np.asarray(num, complex)), np.atleast_1d(np.asarray(den, complex))
+    dn, dd = np.polyder(n) if n.size > 1 else np.zeros(1), np.polyder(d) if d.size > 1 \
+        else np.zeros(1)
+    ddn = np.polyder(dn) if dn.size > 1 else np.zeros(1)
+    ddd = np.polyder(dd) if dd.size > 1 else np.zeros(1)
+    sup = {}
+    for key, p, dp in (("n", n, dn), ("d", d, dd), ("dn", dn, ddn), ("dd", dd, ddd)):
+        sup[key] = _interval_sup(np.abs(np.polyval(p, z)), _abs_coeff_sum(dp), h)
+    ad = np.abs(np.polyval(d, z))
+    inf_d = np.minimum(ad[:-1], ad[1:]) - _abs_coeff_sum(dd) * h / 2
+    with np.errstate(divide="ignore", invalid="ignore"):
+        slope = np.where(inf_d > 0, (sup["dn"] * sup["d"] + sup["n"] * sup["dd"])
+                         / np.maximum(inf_d, 1e-300) ** 2, np.inf)
+        absb = np.where(inf_d > 0, sup["n"] / np.maximum(inf_d, 1e-300), np.inf)
+    return absb, slope
+
+
+def product_rise_bound(factors, omega) -> np.ndarray:
+    """Per-interval bound of how far ``prod_i |N_i/D_i|(e^{j omega})`` can rise above the larger
+    of its two end values: ``h/2`` times the slope bound of the product
+    (``|(fg)'| <= |f'| sup|g| + sup|f| |g'|``, from :func:`rational_slope_bounds`)."""
+    w = np.asarray(omega, dtype=float)
+    sup_abs, slope = np.ones(w.size - 1), np.zeros(w.size - 1)
+    for num, den in factors:
+        a, s = rational_slope_bounds(num, den, w)
+        with np.errstate(invalid="ignore", over="ignore"):
+            slope, sup_abs = slope * a + sup_abs * s, sup_abs * a
+    slope = np.where(np.isnan(slope), np.inf, slope)
+    return slope * np.diff(w) / 2
+
+
+def _refine_1d(fun, w, v, top: int = 8):
+    """Local maximisation (bounded Brent) around the ``top`` largest local maxima of ``v``."""
+    from scipy.optimize import minimize_scalar
+
+    order = np.argsort(v)[::-1]
+    peaks = [i for i in order if (i == 0 or v[i] >= v[i - 1]) and
+             (i == v.size - 1 or v[i] >= v[i + 1])][:top]
+    best_w, best_v = float(w[order[0]]), float(v[order[0]])
+    for i in peaks:
+        lo, hi = w[max(i - 1, 0)], w[min(i + 1, w.size - 1)]
+        res = minimize_scalar(lambda x: -float(fun(np.array([x]))[0]), bounds=(lo, hi),
+                              method="bounded", options={"xatol": 1e-13 * max(1.0, hi)})
+        if -res.fun > best_v:
+            best_w, best_v = float(res.x), float(-res.fun)
+    return best_w, best_v
+
+
+def continuum_check(name: str, fun, *, bound: float, omega, fs_hz: float | None,
+                    factors=None, description: str = "", hz=None) -> Check:
+    """A check proven over the whole band: grid maximum, local refinement, between-points bound.
+
+    Parameters
+    ----------
+    name : str
+    fun : callable
+        ``fun(omega) -> values`` (vectorised, real, ``>= 0``), the quantity that must stay below
+        ``bound`` (e.g. :func:`synth.harness.small_gain` of a loop).
+    bound : float
+    omega : array_like
+        The verification grid in rad/sample (a discrete check), increasing.
+    fs_hz : float or None
+        Sampling rate for the reported frequency (``None``: ``hz`` converts).
+    factors : sequence of (num, den), optional
+        ``fun = prod |num_i(z)/den_i(z)|`` at ``z = e^{j omega}`` (descending powers of z;
+        an FIR is ``(taps, [1])``).  With them the check states ``bound_between_points``
+        (:func:`product_rise_bound`: the most ``fun`` can exceed the larger of two neighbouring
+        grid values) and is ``proven``: it passes only when ``grid maximum + that bound`` --
+        an upper bound of ``fun`` over the continuum -- is below ``bound``.  Without them the
+        check is refined but sampled only (``proven = None``).
+    description : str
+    hz : callable, optional
+        ``omega -> Hz`` when ``fs_hz`` is None.
+
+    Returns
+    -------
+    Check
+        ``value``: the refined worst value (``>=`` the grid maximum ``grid_value``);
+        ``worst_frequency_hz`` where it occurs.
+
+    Raises
+    ------
+    ValueError
+        ``factors`` do not reproduce ``fun`` on the grid (a developer error).
+    """
+    w = np.asarray(omega, dtype=float)
+    v = np.asarray(fun(w), dtype=float)
+    to_hz = hz if hz is not None else (lambda x: x * fs_hz / (2 * np.pi))
+    if not np.all(np.isfinite(v)):
+        return Check(name=name, value=np.inf, bound=float(bound), worst_frequency_hz=None,
+                     grid_points=int(v.size), description=description, grid_value=np.inf,
+                     bound_between_points=None, proven=False if factors else None)
+    grid_value = float(v.max())
+    w_best, value = _refine_1d(fun, w, v)
+    rise, proven = None, None
+    if factors is not None:
+        z = np.exp(1j * w)
+        prod = np.ones(w.size)
+        for num, den in factors:
+            prod = prod * np.abs(np.polyval(np.asarray(num, complex), z)
+                                 / np.polyval(np.asarray(den, complex), z))
+        if not np.allclose(prod, v, rtol=1e-8, atol=1e-12):
+            raise ValueError(f"{name}: factors do not reproduce the checked function on the "
+                             "grid")
+        r = product_rise_bound(factors, w)
+        upper = np.maximum(v[:-1], v[1:]) + r
+        rise = float(np.max(upper) - grid_value)
+        proven = bool(np.all(np.isfinite(upper)) and np.max(upper) < bound)
+    return Check(name=name, value=value, bound=float(bound),
+                 worst_frequency_hz=float(to_hz(w_best)), grid_points=int(v.size),
+                 description=description, grid_value=grid_value,
+                 bound_between_points=rise, proven=proven)
+
+
+# -- F(z, d): a variable fractional-delay filter, over omega and d ---------------------------
+
+def _product_bounds(factors, w) -> tuple[np.ndarray, np.ndarray]:
+    """Per-interval ``sup`` and slope bounds of ``prod_i |N_i/D_i|`` (ones/zeros without
+    factors), from :func:`rational_slope_bounds` and the product rule."""
+    sup_abs, slope = np.ones(w.size - 1), np.zeros(w.size - 1)
+    for num, den in factors or ():
+        a, s = rational_slope_bounds(num, den, w)
+        with np.errstate(invalid="ignore", over="ignore"):
+            slope, sup_abs = slope * a + sup_abs * s, sup_abs * a
+    return sup_abs, np.where(np.isnan(slope), np.inf, slope)
+
+
+def _factor_values(factors, w) -> np.ndarray:
+    z = np.exp(1j * np.asarray(w, dtype=float))
+    out = np.ones(z.shape)
+    for num, den in factors or ():
+        out = out * np.abs(np.polyval(np.asarray(num, complex), z)
+                           / np.polyval(np.asarray(den, complex), z))
+    return out
+
+
+def fd_response(G, first_index: int, omega, d) -> np.ndarray:
+    """``F(e^{j omega}, d) = sum_n sum_k G[n, k] d^k e^{-j omega n}``, ``n = first_index ..``,
+    shape ``(len(omega), len(d))`` (seed 000 eq. 4; the same as ``vfd.wls.vfd_response``)."""
+    G = np.asarray(G, dtype=float)
+    omega = np.atleast_1d(np.asarray(omega, dtype=float))
+    d = np.atleast_1d(np.asarray(d, dtype=float))
+    n = np.arange(first_index, first_index + G.shape[0])
+    return np.exp(-1j * np.outer(omega, n)) @ G @ (d[None, :] ** np.arange(G.shape[1])[:, None])
+
+
+def _taylor_bounds(G, dv):
+    """``sup |f_n^{(i)}|``, ``i = 0, 1, 2``, of the taps ``f_n(d) = sum_k G[n, k] d^k`` on each
+    interval of ``dv``, from their Taylor coefficients at the interval's midpoint:
+    ``f_n(d_c + t) = sum_k c_k t^k``, ``|t| <= r = h/2``, so ``|f_n^{(i)}| <= sum_k
+    k!/(k-i)! |c_k| r^(k-i)``.  Returns three arrays of shape ``(n_taps, len(dv) - 1)``."""
+    from math import comb
+
+    kk = G.shape[1]
+    dc = (dv[:-1] + dv[1:]) / 2
+    r = np.diff(dv) / 2
+    t = np.zeros((dc.size, kk, kk))
+    for j in range(kk):
+        for k in range(j, kk):
+            t[:, j, k] = comb(k, j) * dc ** (k - j)
+    c = np.abs(np.einsum("nk,cjk->ncj", G, t))                  # (n_taps, cells, K + 1)
+    out = []
+    for i in range(3):
+        fac = np.array([np.prod(np.arange(k - i + 1, k + 1)) if k >= i else 0.0
+                        for k in range(kk)], dtype=float)
+        pw = np.array([r ** (k - i) if k >= i else np.zeros_like(r) for k in range(kk)]).T
+        out.append(np.einsum("ncj,cj->nc", c, fac[None, :] * pw))
+    return out
+
+
+def fd_rise_bounds(G, first_index: int, omega, d, factors=None):
+    """Upper bound of ``rho = |F(e^{j omega}, d)| g(omega)``, ``g = prod |N_i/D_i|(e^{j omega})``,
+    on every grid cell ``[omega_i, omega_{i+1}] x [d_j, d_{j+1}]``.
+
+    From the nearest corner a point of the cell is at most ``h_w/2`` away in ``omega`` and
+    ``h_d/2`` in ``d``, so ``rho <= max(corners) + S_w h_w/2 + S_d h_d/2`` with ``S_w, S_d``
+    bounds of ``|d rho/d omega|`` and ``|d rho/d d|`` on the cell:
+
+    * ``F_w = dF/d omega`` (of ``z^c F``, which has the same modulus; ``c`` the tap-weighted
+      median index) and ``F_d = dF/dd`` are evaluated exactly at the corners, and bounded on
+      the cell by the largest corner value plus their own rises, from the taps:
+      ``|d F_w/d omega| <= sum |n - c|^2 |f_n|``, ``|d F_w/dd|, |d F_d/d omega| <= sum |n - c|
+      |f_n'|``, ``|d F_d/dd| <= sum |f_n''|`` with the Taylor bounds of the taps
+      ``f_n(d) = sum_k G[n, k] d^k`` on the cell (:func:`_taylor_bounds`; exact in ``d``
+      to first order, so large cancelling coefficients of ``G`` do not inflate them);
+    * ``sup |F|`` on the cell: the largest corner value plus ``h_w/2 sup|F_w| + h_d/2
+      sup|F_d|``;
+    * ``g``: :func:`rational_slope_bounds` and the product rule;
+    * ``S_w = sup|F_w| sup g + sup|F| sup|g'|``, ``S_d = sup g sup|F_d|``.
+
+    Returns
+    -------
+    upper : ndarray, shape (len(omega) - 1, len(d) - 1)
+        The bound of ``rho`` on each cell (``inf`` where a denominator may vanish).
+    values : ndarray, shape (len(omega), len(d))
+        ``rho`` on the grid.
+    """
+    G = np.asarray(G, dtype=float)
+    w = np.asarray(omega, dtype=float)
+    dv = np.asarray(d, dtype=float)
+    n = np.arange(first_index, first_index + G.shape[0], dtype=float)
+    weight = np.abs(G).sum(axis=1)
+    cum = np.cumsum(weight)
+    c = float(n[min(int(np.searchsorted(cum, cum[-1] / 2)), n.size - 1)])
+    nc = n - c
+    gd = G[:, 1:] * np.arange(1, G.shape[1])[None, :]             # d/dd of the taps
+    gd = np.concatenate([gd, np.zeros((G.shape[0], 1))], axis=1)
+    fabs = np.abs(fd_response(G, first_index, w, dv))
+    fw = np.abs(fd_response(nc[:, None] * G, first_index, w, dv))
+    fdd = np.abs(fd_response(gd, first_index, w, dv))
+    gval = _factor_values(factors, w)
+    values = fabs * gval[:, None]
+    hw, hd = np.diff(w)[:, None], np.diff(dv)[None, :]
+    a0, a1, a2 = _taylor_bounds(G, dv)
+
+    def corners(x):
+        return np.maximum(np.maximum(x[:-1, :-1], x[1:, :-1]), np.maximum(x[:-1, 1:], x[1:, 1:]))
+
+    an = np.abs(nc)
+    sup_fw = corners(fw) + hw / 2 * (an ** 2 @ a0)[None, :] + hd / 2 * (an @ a1)[None, :]
+    sup_fd = corners(fdd) + hw / 2 * (an @ a1)[None, :] + hd / 2 * a2.sum(axis=0)[None, :]
+    sup_f = corners(fabs) + hw / 2 * sup_fw + hd / 2 * sup_fd
+    g_sup, g_slope = _product_bounds(factors, w)
+    with np.errstate(invalid="ignore", over="ignore"):
+        s_w = sup_fw * g_sup[:, None] + sup_f * g_slope[:, None]
+        s_d = g_sup[:, None] * sup_fd
+        upper = corners(values) + s_w * hw / 2 + s_d * hd / 2
+    return np.where(np.isnan(upper), np.inf, upper), values
+
+
+def _refine_2d(fun, w, dv, v, top: int = 8):
+    """Local maximisation (L-BFGS-B) of ``fun(omega, d)`` around the ``top`` largest local
+    maxima of ``v`` on the grid, each in the box of its grid neighbours."""
+    from scipy.ndimage import maximum_filter
+    from scipy.optimize import minimize
+
+    peaks = np.flatnonzero((maximum_filter(v, size=3, mode="nearest") == v).ravel())
+    peaks = peaks[np.argsort(v.ravel()[peaks])[::-1][:top]]
+    i0, j0 = np.unravel_index(int(np.argmax(v)), v.shape)
+    best = (float(w[i0]), float(dv[j0]), float(v[i0, j0]))
+    sw, sd = float(w[-1] - w[0]) or 1.0, float(dv[-1] - dv[0]) or 1.0
+    for p in peaks:
+        i, j = np.unravel_index(int(p), v.shape)
+        box = [((w[max(i - 1, 0)] - w[0]) / sw, (w[min(i + 1, w.size - 1)] - w[0]) / sw),
+               ((dv[max(j - 1, 0)] - dv[0]) / sd, (dv[min(j + 1, dv.size - 1)] - dv[0]) / sd)]
+
+        def neg(x):
+            return -float(fun(w[0] + x[0] * sw, dv[0] + x[1] * sd))
+
+        x0 = [(w[i] - w[0]) / sw, (dv[j] - dv[0]) / sd]
+        res = minimize(neg, x0, method="L-BFGS-B", bounds=box,
+                       options={"ftol": 1e-15, "gtol": 1e-12, "maxiter": 200})
+        if -res.fun > best[2]:
+            best = (float(w[0] + res.x[0] * sw), float(dv[0] + res.x[1] * sd), float(-res.fun))
+    return best
+
+
+def _subdivide(G, first_index, w, dv, factors, upper, bound, *, levels: int = 4,
+               split: int = 8, max_cells: int = 5000) -> float:
+    """The largest cell bound after subdividing the cells whose bound reaches ``bound``.
+
+    A cell whose bound is not below ``bound`` is split ``split x split`` and bounded again
+    (:func:`fd_rise_bounds` on the sub-grid), up to ``levels`` times and ``max_cells`` cells
+    per level (beyond that the cell keeps its bound); a branch and bound that only tightens:
+    every sub-cell bound is a valid bound of its part of the cell.
+    """
+    cells = [(w[i], w[i + 1], dv[j], dv[j + 1], float(upper[i, j]))
+             for i, j in zip(*np.nonzero(upper >= bound), strict=True)]
+    done = float(np.max(np.where(upper >= bound, -np.inf, upper)))
+    for _ in range(levels):
+        if not cells:
+            break
+        cells.sort(key=lambda c: -c[4])
+        keep, cells = cells[max_cells:], cells[:max_cells]
+        done = max([done] + [c[4] for c in keep])
+        nxt = []
+        for w0, w1, d0, d1, _ub in cells:
+            sw, sd = np.linspace(w0, w1, split + 1), np.linspace(d0, d1, split + 1)
+            ub, _ = fd_rise_bounds(G, first_index, sw, sd, factors)
+            for i, j in zip(*np.nonzero(ub >= bound), strict=True):
+                nxt.append((sw[i], sw[i + 1], sd[j], sd[j + 1], float(ub[i, j])))
+            done = max(done, float(np.max(np.where(ub >= bound, -np.inf, ub))))
+        cells = nxt
+    return max([done] + [c[4] for c in cells])
+
+
+def fd_continuum_check(name: str, G, first_index: int, *, bound: float, omega, d,
+                       fs_hz: float, factors=None, description: str = "",
+                       d_name: str = "d") -> Check:
+    """A check of ``rho = |F(e^{j omega}, d)| g(omega) < bound`` over the whole band and every
+    ``d`` in ``[d[0], d[-1]]``: grid maximum, local refinement in ``(omega, d)``, and the
+    between-points bound of :func:`fd_rise_bounds`.
+
+    Parameters
+    ----------
+    name : str
+    G : array_like, shape (n_taps, K + 1)
+        ``F(z, d) = sum_n sum_k G[n, k] d^k z^-n``, ``n = first_index ..`` (seed 000 eq. 4).
+    first_index : int
+    bound : float
+    omega : array_like
+        Verification grid in rad/sample, increasing.
+    d : array_like
+        Verification grid of the delay, increasing (the polynomial variable of ``G``).
+    fs_hz : float
+    factors : sequence of (num, den), optional
+        ``g = prod |num_i(z)/den_i(z)|`` at ``z = e^{j omega}`` (descending powers of ``z``);
+        none: ``g = 1`` (the check of ``|F|`` alone).
+    description : str
+    d_name : str
+        The key of the delay in ``where``.
+
+    Returns
+    -------
+    Check
+        ``value`` the refined worst value (``>=`` ``grid_value``, the grid maximum, which is
+        the value of the sampled check on the same grid), ``where[d_name]`` its delay,
+        ``bound_between_points`` (the largest cell bound minus the grid maximum) and
+        ``proven`` (the largest cell bound is below ``bound``).
+    """
+    w = np.asarray(omega, dtype=float)
+    dv = np.asarray(d, dtype=float)
+    upper, v = fd_rise_bounds(G, first_index, w, dv, factors)
+    if not np.all(np.isfinite(v)):
+        return Check(name=name, value=np.inf, bound=float(bound), worst_frequency_hz=None,
+                     grid_points=int(v.size), description=description, grid_value=np.inf,
+                     bound_between_points=None, proven=False)
+
+    def fun(om, dd):
+        return fd_response(G, first_index, [om], [dd])[0, 0].__abs__() * \
+            float(_factor_values(factors, [om])[0])
+
+    grid_value = float(v.max())
+    w_best, d_best, value = _refine_2d(fun, w, dv, v)
+    top = _subdivide(G, first_index, w, dv, factors, upper, bound)
+    return Check(name=name, value=value, bound=float(bound),
+                 worst_frequency_hz=float(w_best * fs_hz / (2 * np.pi)),
+                 grid_points=int(v.size), description=description, where={d_name: d_best},
+                 grid_value=grid_value, bound_between_points=top - grid_value,
+                 proven=bool(np.isfinite(top) and top < bound))
