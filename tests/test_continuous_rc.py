@@ -17,10 +17,10 @@ import pytest
 
 import synth
 from synth.harness import PluginLoop
-from synth.harness.metrics import periodic_steady_state, sample_period
 from synth.harness.signals import modified_triangle
 from synth.harness.stages import Stage
 from synth.harness.statespace import pi_state_space
+from synth.harness.steady_state import periodic_steady_state, sample_period
 from synth.lti import ContinuousTF
 from synth.problem import load_problem
 from synth.tasks.continuous_rc import core

@@ -14,15 +14,10 @@
 
 from .hysteresis import ColemanHodgdon
 from .metrics import (
-    SteadyState,
     TrackingErrors,
-    periodic_rms,
     periodic_spectrum,
-    periodic_steady_state,
-    periodic_steady_states,
     predicted_steady_state_error,
     predicted_steady_state_rms,
-    sample_period,
     steady_state_window,
     tracking_errors,
 )
@@ -46,6 +41,13 @@ from .statespace import (
     pi_state_space,
     two_degree_of_freedom,
     unity_feedback,
+)
+from .steady_state import (
+    SteadyState,
+    periodic_rms,
+    periodic_steady_state,
+    periodic_steady_states,
+    sample_period,
 )
 
 __all__ = [

@@ -6,7 +6,7 @@ below Nyquist (``"harmonics"``; the first ``harmonics`` of them when given -- se
 IV-B uses seven).  The steady-state error of the simulation over the last
 ``steady_periods`` (:func:`synth.harness.tracking_errors`) is reported beside its
 prediction, the exact periodic steady state of the loop
-(:func:`synth.harness.metrics.periodic_steady_state`: the reference over its whole sample
+(:func:`synth.harness.steady_state.periodic_steady_state`: the reference over its whole sample
 period ``p`` samples = ``q`` scan periods, ``fs/f_d = p/q``, its DFT weighted by ``S`` on
 the bins ``2 pi k/p``; every alias included).
 
@@ -23,7 +23,7 @@ from __future__ import annotations
 import numpy as np
 
 from ...harness import simulate, tracking_errors, triangle, triangle_from_harmonics
-from ...harness.metrics import periodic_steady_state, sample_period
+from ...harness.steady_state import periodic_steady_state, sample_period
 
 __all__ = ["evaluate_composition", "predicted_steady_state", "reference"]
 
@@ -56,7 +56,7 @@ def predicted_steady_state(loop, ev: dict, scan_hz: float, fs_hz: float, *,
     Returns
     -------
     dict
-        ``e_rms_pct``, ``e_max_pct`` (:func:`~synth.harness.metrics.periodic_steady_state`),
+        ``e_rms_pct``, ``e_max_pct`` (:func:`~synth.harness.steady_state.periodic_steady_state`),
         ``in_band_pct`` / ``aliased_pct`` (the rms of the bins of each kind, see the module
         docstring; their squares add up to ``e_rms_pct**2``), ``aliased_pi_pct`` (the
         aliased bins through the PI loop alone, ``|S_0|``), ``samples`` / ``periods``

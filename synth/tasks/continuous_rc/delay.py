@@ -10,7 +10,7 @@ this is exactly (Parseval)
 
 evaluated here as the exact periodic steady state of ``Z`` on the modified triangle
 sampled with ``points`` samples per period
-(:func:`synth.harness.metrics.periodic_steady_state`, the shared one).
+(:func:`synth.harness.steady_state.periodic_steady_state`, the shared one).
 """
 
 from __future__ import annotations
@@ -18,8 +18,8 @@ from __future__ import annotations
 import numpy as np
 from scipy import optimize
 
-from ...harness.metrics import periodic_steady_state
 from ...harness.signals import modified_triangle
+from ...harness.steady_state import periodic_steady_state
 from ...lti import butterworth
 
 __all__ = ["bbd_clock_hz", "delay_cost", "optimal_delta"]
@@ -30,7 +30,7 @@ def delay_cost(delta_s, scan_hz, q, *, linear_range_um=27.0, h=0.9, points=8192)
 
     The rms of ``Z r`` in steady state, ``Z(s) = 1 - Q(s) e^{delta s}`` (the advance
     ``delta`` of the module docstring), for the modified triangle sampled at
-    ``points`` samples per period: :func:`~synth.harness.metrics.periodic_steady_state`
+    ``points`` samples per period: :func:`~synth.harness.steady_state.periodic_steady_state`
     with ``Z`` on the bins ``k w_p``.
 
     Parameters

@@ -41,7 +41,7 @@ import sys
 
 import numpy as np
 
-from ...harness.metrics import sample_period
+from ...harness.steady_state import sample_period
 from ..contract import Solution, check_options
 from .certify import certificate, fdfrc_small_gain
 from .evaluate import evaluate

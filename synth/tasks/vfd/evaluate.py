@@ -1,9 +1,9 @@
 """The Table II sweep: sensitivity at the fundamental, small-gain values, and steady-state
 ``e_max`` / ``e_rms`` (seed 000 eq. 27-28), predicted exactly and simulated.
 
-The prediction is :func:`synth.harness.metrics.periodic_steady_state`: the sampled triangle
+The prediction is :func:`synth.harness.steady_state.periodic_steady_state`: the sampled triangle
 over its whole sample period (``p`` samples holding ``q`` scan periods, ``fs/f = p/q``;
-:func:`~synth.harness.metrics.sample_period`) through the scheme loop's sensitivity on the
+:func:`~synth.harness.steady_state.sample_period`) through the scheme loop's sensitivity on the
 ``p`` DFT bins -- every alias of the sampled triangle included, nothing truncated.  The
 simulated errors are :func:`~synth.harness.metrics.tracking_errors` of the ring-buffer
 simulation over the last ``steady_periods`` periods.
@@ -12,8 +12,8 @@ Per scan, what does not depend on the scheme is computed once: the bins, the bas
 responses on them (in its eigenbasis, :meth:`~synth.harness.PluginLoop.baseline_responses`),
 the reference and its FFT; the schemes' sensitivities on all bins are one array, and their
 steady-state rms is Parseval's sum over the sample period
-(:func:`~synth.harness.metrics.periodic_rms`: the exact steady state of
-:func:`~synth.harness.metrics.periodic_steady_state` without its inverse FFT, the error
+(:func:`~synth.harness.steady_state.periodic_rms`: the exact steady state of
+:func:`~synth.harness.steady_state.periodic_steady_state` without its inverse FFT, the error
 signal not being reported).  Nothing here depends on the design but ``G``, so one design
 serves a whole sweep.
 """
@@ -22,9 +22,10 @@ from __future__ import annotations
 
 import numpy as np
 
-from ...harness.metrics import periodic_rms, sample_period, tracking_errors
+from ...harness.metrics import tracking_errors
 from ...harness.signals import triangle
 from ...harness.simulate import simulate
+from ...harness.steady_state import periodic_rms, sample_period
 from .schemes import FRACTIONAL_SCHEMES, LoopSetup, scheme_filter
 
 __all__ = ["evaluate", "evaluate_scan", "OMEGA_CHECK"]

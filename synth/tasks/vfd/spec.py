@@ -6,7 +6,7 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from ...harness.metrics import sample_period
+from ...harness.steady_state import sample_period
 from ...lti import DiscreteTF
 from ...reader import Reader
 from ...sections import parse_pi, parse_plant
