@@ -351,7 +351,8 @@ def export(design_json, fmt, out_path, prefix, scheme, scan_hz):
     """Export the coefficient tables or the RC loop of DESIGN_JSON for a real-time target."""
     from .errors import ProblemError
     from .export import render
-    from .export_loop import c_identifier, export_files, loop_chains, scheme_summaries
+    from .export_loop import export_files
+    from .rc_chain import c_identifier, loop_chains, scheme_summaries
     from .tasks import get_task
 
     try:

@@ -83,7 +83,7 @@ def render(tables: dict, metadata: dict, fmt: str, *, title: str = "synth design
     prefix : str, optional
         C identifier prefixed to every symbol of the C header (arrays, macros, the include
         guard), so the headers of several designs coexist in one translation unit.
-        Default: :func:`synth.export_loop.c_identifier` of ``title``.
+        Default: :func:`synth.rc_chain.c_identifier` of ``title``.
     schemes : sequence of dict, optional
         Per RC scheme ``scheme``, ``n_tilde``, ``d``, ``m``, ``scan_hz``, ``inject``: written
         as macros ``<PREFIX>_<SCHEME>_N_TILDE`` ... (the first one also as
@@ -118,7 +118,7 @@ def render(tables: dict, metadata: dict, fmt: str, *, title: str = "synth design
     <BLANKLINE>
     #endif /* DEMO_H */
     """
-    from .export_loop import c_identifier
+    from .rc_chain import c_identifier
 
     if fmt not in FORMATS:
         raise ValueError(f"format: expected one of {', '.join(FORMATS)}, got {fmt!r}")

@@ -26,9 +26,10 @@ from click.testing import CliRunner
 
 from synth.cli import main
 from synth.export import render
-from synth.export_loop import c_identifier, export_files, loop_chains, render_loop
+from synth.export_loop import export_files, render_loop
 from synth.harness import simulate
 from synth.harness.signals import triangle
+from synth.rc_chain import c_identifier, loop_chains
 from synth.tasks import get_task
 
 ROOT = Path(__file__).resolve().parents[1]

@@ -296,7 +296,7 @@ def export_tables(design_dict: dict):
 
 
 def rc_chains(design_dict: dict, *, scan_hz: float | None = None, n: int | None = None):
-    """Every complete scheme's RC path at ``scan_hz`` (:class:`synth.export_loop.RCChain`).
+    """Every complete scheme's RC path at ``scan_hz`` (:class:`synth.rc_chain.RCChain`).
 
     The loops are :func:`.components.compose` of the stored parts (what :func:`evaluate`
     simulates); where the delay is ``vfd`` the stages holding F(z,d) carry their Farrow
@@ -319,8 +319,8 @@ def rc_chains(design_dict: dict, *, scan_hz: float | None = None, n: int | None 
         ``{scheme name: RCChain}`` in the problem's order, schemes whose solve failed left
         out.
     """
-    from ...export_loop import RCChain, farrow_convolve
     from ...problem import load_problem
+    from ...rc_chain import RCChain, farrow_convolve
 
     p = load_problem(design_dict["problem"]["raw"],
                      source=design_dict["problem"].get("source"))

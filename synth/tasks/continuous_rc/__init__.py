@@ -110,7 +110,7 @@ def export_tables(design_dict: dict):
 
 
 def rc_chains(design_dict: dict, *, scan_hz: float | None = None, n: int | None = None):
-    """The digital implementation's RC path at ``scan_hz`` (:class:`synth.export_loop.RCChain`).
+    """The digital implementation's RC path at ``scan_hz`` (:class:`synth.rc_chain.RCChain`).
 
     The loop of :func:`.evaluate.scan_loop` (what the evaluation simulates, Sec. 5.2):
     ``v = e + z^-D (Q_d A_d) v``, ``u_rc = z^-D (R_d A_d) v`` with the Tustin images
@@ -132,8 +132,8 @@ def rc_chains(design_dict: dict, *, scan_hz: float | None = None, n: int | None 
     dict
         ``{"RC": RCChain}``; empty when the design has no ``k_T`` (step 2 failed).
     """
-    from ...export_loop import RCChain
     from ...problem import load_problem
+    from ...rc_chain import RCChain
     from .digital import delay_split
     from .evaluate import scan_loop
 

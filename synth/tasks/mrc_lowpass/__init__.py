@@ -80,7 +80,7 @@ def rc_chains(design_dict: dict, *, scan_hz: float | None = None, n: int | None 
 
     The loops are :func:`.evaluate.mrc_loop` of the stored design, the ones the evaluation
     simulates (plant-input injection, ``E = P_ZPET``, ``M = z^-m``); MRC's ``beta(k)``
-    schedule of Sec. III-C is handed over as its knots (:class:`synth.export_loop.RCChain`),
+    schedule of Sec. III-C is handed over as its knots (:class:`synth.rc_chain.RCChain`),
     so the exported C ramps ``beta`` from its own sample counter.
 
     Parameters
@@ -99,8 +99,8 @@ def rc_chains(design_dict: dict, *, scan_hz: float | None = None, n: int | None 
         ``{"MRC": RCChain, "CRC": ..., "MRC_FIR": ...}`` (``MRC_FIR`` when the general FIR
         was designed).
     """
-    from ...export_loop import RCChain
     from ...problem import load_problem
+    from ...rc_chain import RCChain
     from .evaluate import mrc_loop
     from .spec import beta_schedule
 

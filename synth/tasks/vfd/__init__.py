@@ -294,7 +294,7 @@ def _scan(spec, scan_hz):
 
 
 def rc_chains(design_dict: dict, *, scan_hz: float | None = None, n: int | None = None):
-    """The RC paths of FDFRC, LIFRC and RC at ``scan_hz`` (:class:`synth.export_loop.RCChain`).
+    """The RC paths of FDFRC, LIFRC and RC at ``scan_hz`` (:class:`synth.rc_chain.RCChain`).
 
     The loops are :meth:`LoopSetup.plugin_loop` of the stored design, the ones the
     evaluation simulates; FDFRC's two stages carry F(z,d) as Farrow matrices (``G`` and
@@ -314,8 +314,8 @@ def rc_chains(design_dict: dict, *, scan_hz: float | None = None, n: int | None 
     dict
         ``{"FDFRC": RCChain, "LIFRC": ..., "RC": ...}`` (FDFRC only when ``G`` was found).
     """
-    from ...export_loop import RCChain, farrow_convolve
     from ...problem import load_problem
+    from ...rc_chain import RCChain, farrow_convolve
     from .schemes import scheme_filter
 
     del n
