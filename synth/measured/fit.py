@@ -22,15 +22,8 @@ The model
     error is the error of the stable model.
 
 The iteration
-    Relaxed vector fitting (Gustavsen and Semlyen 1999; Gustavsen 2006) in the variable
-    ``z = exp(j omega)`` or ``s = j omega`` (scaled): with the poles fixed, the weighted
-    linearised problem ``w (sigma H - f) = 0`` is a linear least-squares problem in real
-    unknowns; the zeros of ``sigma`` are the next poles; a final weighted least-squares
-    solve gives the residues.  The partial-fraction basis is well conditioned on both
-    uniform and log-spaced grids; the starting poles sit at quantiles of the measured
-    frequencies (so a log-spaced grid gets log-spaced starting poles and a uniform grid
-    uniform ones); order ``n`` is also started from order ``n - 2``'s poles plus a pair
-    where its error is largest, and the better of the two is kept.
+    Relaxed vector fitting, :mod:`synth.measured.vector_fit` (its docstring: the method,
+    the starting poles, and why not a library).
 
 Limits
     A real-coefficient discrete model is real at ``z = -1``: a fractional-sample delay in
@@ -38,17 +31,6 @@ Limits
     give ``band_hz`` below it (e.g. ``0.9 fs/2``).  Stability is enforced at every
     iteration; where the unconstrained least-squares fit wants unstable poles (a
     fractional delay over a wide band) the stable fit is markedly worse, and says so.
-
-Why not a library
-    ``scipy.interpolate.AAA`` (scipy >= 1.15, installed) interpolates the data exactly
-    at its greedily chosen support points (so it interpolates noise), gives a complex
-    type ``(m-1, m-1)`` approximant with no real-coefficient structure, no stability, no
-    delay or strict properness and no per-point weighting by the uncertainty radii.
-    scikit-rf's ``VectorFitting`` is s-domain only (no z-domain fit for sampled data),
-    works on ``skrf.Network`` (S-parameter) objects, has per-sample weighting only in an
-    unmerged pull request (scikit-rf #1231) and an open report of inaccurate fits on
-    non-uniform (log-spaced) frequency vectors (scikit-rf #846); it is not a dependency of
-    ``synth`` and would add one for ~150 lines of numpy.
 
 Weights
     ``weight=None``: ``1/radius`` where the data carry radii (a fit to the noise level of
@@ -78,13 +60,11 @@ import numpy as np
 
 from ..errors import ProblemError
 from ..lti import ContinuousTF, DiscreteTF
+from .vector_fit import _polynomials, _vf_best
 
 __all__ = ["FittedModel", "fit_model"]
 
-_ITERATIONS = 20
-_POLE_RTOL = 1e-9
 _PATIENCE = 3   # orders past the best BIC before the selection stops
-_IMAG_TOL = 1e-9
 
 
 @dataclass(frozen=True)
@@ -141,186 +121,6 @@ class FittedModel:
             "tol": self.tol,
             "candidates": [dict(c) for c in self.candidates],
         }
-
-
-# -- the vector-fitting core -------------------------------------------------------------
-
-def _split(poles):
-    """Real poles and one of each conjugate pair (positive imaginary part)."""
-    poles = np.asarray(poles, dtype=complex)
-    scale = np.maximum(np.abs(poles), 1.0)
-    real = np.abs(poles.imag) <= _IMAG_TOL * scale
-    re = np.sort(poles[real].real)
-    cx = poles[~real & (poles.imag > 0)]
-    cx = cx[np.argsort(cx.imag)]
-    # an eigen-solver returns pairs; if one member drifted, keep the upper one only
-    return re, cx
-
-
-def _basis(x, re, cx):
-    """Real-coefficient partial-fraction basis, shape (len(x), n)."""
-    cols = [1.0 / (x - a) for a in re]
-    for a in cx:
-        u, v = 1.0 / (x - a), 1.0 / (x - np.conj(a))
-        cols += [u + v, 1j * (u - v)]
-    return np.stack(cols, axis=1) if cols else np.zeros((x.size, 0), complex)
-
-
-def _ri(M):
-    """Stack real and imaginary parts (rows)."""
-    return np.concatenate([M.real, M.imag], axis=0)
-
-
-def _stabilise(re, cx, discrete):
-    if discrete:
-        re = np.where(np.abs(re) > 1, 1 / re, re)
-        big = np.abs(cx) > 1
-        cx = np.where(big, 1 / np.conj(cx), cx)
-    else:
-        re = -np.abs(re)
-        cx = -np.abs(cx.real) + 1j * cx.imag
-    return re, cx
-
-
-def _relocate(x, F, w, re, cx, with_d, discrete):
-    """One relaxed pole relocation; the zeros of sigma, stabilised."""
-    Phi = _basis(x, re, cx)
-    n, N = Phi.shape[1], x.size
-    one = np.ones((N, 1))
-    left = [Phi] + ([one] if with_d else [])
-    A = np.concatenate(left + [-F[:, None] * Phi, -F[:, None] * one], axis=1) * w[:, None]
-    A = _ri(A)
-    b = np.zeros(A.shape[0])
-    # relaxation: Re sum_k w_k sigma(x_k) = sum_k w_k (a non-triviality constraint)
-    scale = np.linalg.norm(w * F) / N
-    row = np.zeros(A.shape[1])
-    row[-(n + 1):] = scale * np.concatenate([np.sum(w[:, None] * Phi, axis=0).real,
-                                             [np.sum(w)]])
-    A = np.vstack([A, row])
-    b = np.concatenate([b, [scale * np.sum(w)]])
-    cols = np.linalg.norm(A, axis=0)
-    cols[cols == 0] = 1.0
-    sol = np.linalg.lstsq(A / cols, b, rcond=None)[0] / cols
-    ct, dt = sol[-(n + 1):-1], sol[-1]
-    if abs(dt) < 1e-8:
-        dt = 1e-8 if dt >= 0 else -1e-8
-    # zeros of sigma: eig(Am - bm ct / dt) (Gustavsen's real form)
-    Am = np.zeros((n, n))
-    bm = np.zeros(n)
-    i = 0
-    for a in re:
-        Am[i, i] = a
-        bm[i] = 1.0
-        i += 1
-    for a in cx:
-        Am[i:i + 2, i:i + 2] = [[a.real, a.imag], [-a.imag, a.real]]
-        bm[i] = 2.0
-        i += 2
-    z = np.linalg.eigvals(Am - np.outer(bm, ct) / dt)
-    re2, cx2 = _split(z)
-    return _stabilise(re2, cx2, discrete)
-
-
-def _residues(x, F, w, re, cx, with_d):
-    Phi = _basis(x, re, cx)
-    M = np.concatenate([Phi, np.ones((x.size, 1))], axis=1) if with_d else Phi
-    A = _ri(M * w[:, None])
-    b = _ri((w * F)[:, None])[:, 0]
-    cols = np.linalg.norm(A, axis=0)
-    cols[cols == 0] = 1.0
-    sol = np.linalg.lstsq(A / cols, b, rcond=None)[0] / cols
-    c = sol[:Phi.shape[1]]
-    d = float(sol[-1]) if with_d else 0.0
-    return c, d
-
-
-def _poles_residues(re, cx, c):
-    poles, res = list(re.astype(complex)), list(c[:re.size].astype(complex))
-    k = re.size
-    for a in cx:
-        r = c[k] + 1j * c[k + 1]
-        poles += [a, np.conj(a)]
-        res += [r, np.conj(r)]
-        k += 2
-    return np.array(poles), np.array(res)
-
-
-def _polynomials(poles, res, d):
-    """``d + sum r/(x - p)`` as real ``(num, den)`` in descending powers of x."""
-    den = np.real(np.poly(poles)) if poles.size else np.array([1.0])
-    num = d * den.astype(complex)
-    for i in range(poles.size):
-        others = np.delete(poles, i)
-        term = res[i] * (np.poly(others) if others.size else np.array([1.0]))
-        num = num + np.concatenate([np.zeros(den.size - term.size), term])
-    return np.real(num), den
-
-
-def _start_poles(omega, n, discrete, scale):
-    """Starting poles at quantiles of the measured (positive) frequencies."""
-    w = omega[omega > 0] if np.any(omega > 0) else omega + 1e-3
-    pairs, reals = n // 2, n % 2
-    beta = np.quantile(w, (np.arange(pairs) + 0.5) / max(pairs, 1)) if pairs else np.array([])
-    re = np.array([-np.quantile(w, 0.5)]) if reals else np.array([])
-    if discrete:
-        beta = np.clip(beta, 1e-3, np.pi - 1e-3)
-        return np.exp(re), np.exp(-beta / 100 + 1j * beta)
-    return re / scale, (-beta / 100 + 1j * beta) / scale
-
-
-def _vf(x, omega, F, w, n, *, discrete, with_d, scale, start=None):
-    """Vector fitting of order n; returns (poles, residues, d, err) of the best iteration.
-
-    ``start``: starting poles (a lower order's fit plus a pair); default quantile poles.
-    """
-    re, cx = _start_poles(omega, n, discrete, scale) if start is None else _split(start)
-    best = None
-    prev = None
-    for _ in range(_ITERATIONS):
-        re, cx = _relocate(x, F, w, re, cx, with_d, discrete)
-        if re.size + 2 * cx.size != n:   # lost a pole to the real/complex split
-            break
-        c, d = _residues(x, F, w, re, cx, with_d)
-        poles, res = _poles_residues(re, cx, c)
-        fit = d + np.sum(res[None, :] / (x[:, None] - poles[None, :]), axis=1)
-        err = float(np.sum(np.abs(w * (fit - F)) ** 2))
-        if best is None or err < best[0]:
-            best = (err, poles, res, d)
-        cur = np.sort_complex(poles)
-        if prev is not None and cur.size == prev.size and np.allclose(
-                cur, prev, rtol=_POLE_RTOL, atol=_POLE_RTOL):
-            break
-        prev = cur
-    if best is None:
-        return None
-    return best[1:] + (best[0],)
-
-
-def _warm_start(prev, x, omega, F, w, discrete, scale):
-    """A lower order's poles plus a pair where its weighted error is largest."""
-    poles, res, d, _ = prev
-    fit = d + np.sum(res[None, :] / (x[:, None] - poles[None, :]), axis=1)
-    i = int(np.argmax(np.abs(w * (fit - F))))
-    beta = max(float(omega[i]), float(np.min(omega[omega > 0])) if np.any(omega > 0) else 1e-3)
-    if discrete:
-        beta = min(beta, np.pi - 1e-3)
-        a = np.exp(-beta / 100 + 1j * beta)
-    else:
-        a = (-beta / 100 + 1j * beta) / scale
-    return np.concatenate([poles, [a, np.conj(a)]])
-
-
-def _vf_best(x, omega, F, w, n, prev, *, discrete, with_d, scale):
-    """The better of a cold (quantile) start and a warm start from order n - 2."""
-    tries = [_vf(x, omega, F, w, n, discrete=discrete, with_d=with_d, scale=scale)]
-    if prev is not None:
-        start = _warm_start(prev, x, omega, F, w, discrete, scale)
-        tries.append(_vf(x, omega, F, w, n, discrete=discrete, with_d=with_d, scale=scale,
-                         start=start))
-    tries = [t for t in tries if t is not None]
-    if not tries:
-        raise RuntimeError(f"vector fitting of order {n} lost its poles")  # pragma: no cover
-    return min(tries, key=lambda t: t[3])
 
 
 # -- the public function -----------------------------------------------------------------
