@@ -16,7 +16,7 @@ import pytest
 
 import synth
 from synth.harness.certify import refine_count
-from synth.tasks.mrc_lowpass import core
+from synth.tasks.mrc_lowpass import certify, core
 from synth.tasks.mrc_lowpass.bounds import LoopResponses, worst_phase_T
 from synth.tasks.mrc_lowpass.evaluate import mrc_loop
 from synth.tasks.mrc_lowpass.lowpass import (
@@ -251,7 +251,7 @@ def test_setup_design_solution(raw):
     assert isinstance(sol, Solution) and sol.status == "optimal" and sol.message == ""
     assert sol.objective == sol.values["cutoff_hz"] == pytest.approx(9663.36, abs=0.05)
     assert sol.values["fir"]["status"] == "skipped"
-    cert = core.certificate(st, sol.values)
+    cert = certify.certificate(st, sol.values)
     assert cert.passed and cert["baseline_stability"] == st.baseline_check
 
 

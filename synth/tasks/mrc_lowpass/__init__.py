@@ -34,7 +34,8 @@ from __future__ import annotations
 
 import numpy as np
 
-from .core import certificate, design, setup
+from .certify import certificate
+from .core import design, setup
 from .evaluate import evaluate
 from .inputs import sizes as sizes
 from .inputs import validate as validate

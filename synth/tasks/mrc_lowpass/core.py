@@ -1,4 +1,5 @@
-"""Design and certificate of the MRC low-pass filter (seed 001 eq. 12, 18, 21).
+"""Setup and design of the MRC low-pass filter (seed 001 eq. 12, 18, 21); the certificate is
+:mod:`.certify`.
 
 How each constraint of eq. (21) enters the convex programs
 ---------------------------------------------------------
@@ -35,19 +36,17 @@ the baseline pole check and the simulations need a model:
 
 from __future__ import annotations
 
-import dataclasses
 from dataclasses import dataclass
 
 import numpy as np
 
 from ...errors import ProblemError
 from ...harness import PluginLoop
-from ...harness.certify import check_from_values, merge_members, refine_count
-from ...harness.small_gain import small_gain_on_data
+from ...harness.certify import refine_count
 from ...lti import DiscreteTF, pi_controller, zero_phase_taps
 from ...plant import design_model as fit_or_model
 from ...plant import measurements_of
-from ...result import Certificate, Check
+from ...result import Check
 from ...zpetc import ZPETC, zpetc
 from ..contract import Solution, baseline_loop
 from .bounds import (
@@ -55,7 +54,6 @@ from .bounds import (
     MeasuredBounds,
     MultiplicativeUncertainty,
     robust_bound,
-    worst_phase_T,
 )
 from .evaluate import mrc_loop
 from .lowpass import (
@@ -66,12 +64,10 @@ from .lowpass import (
     family_limits,
     family_response,
     fir_cutoff,
-    fir_response,
 )
 from .spec import MRCSpec
 
-__all__ = ["Setup", "setup", "design", "design_model", "certificate", "family_taps",
-           "q_of_values", "fir_of_values"]
+__all__ = ["Setup", "setup", "design", "design_model", "family_taps"]
 
 #: What needs a model of the plant in this task (the one call of :func:`design_model`).
 MODEL_NEEDED_FOR = "the ZPETC inverse P_ZPET of seed 001 eq. 5"
@@ -351,149 +347,4 @@ def family_taps(a: float, i: int) -> np.ndarray:
     out = np.array([1.0])
     for _ in range(i):
         out = np.convolve(out, base)
-    return out
-
-
-def q_of_values(values: dict):
-    """``(q(omega) callable, n_q)`` of the stored family design."""
-    a, i = values["a"], values["i"]
-    return (lambda w: family_response(a, i, w)), i
-
-
-def fir_of_values(values: dict):
-    """``(q(omega) callable, M)`` of the stored general FIR (``None`` when absent)."""
-    taps = (values.get("fir") or {}).get("taps")
-    if taps is None:
-        return None
-    taps = np.asarray(taps, dtype=float)
-    m_half = (taps.size - 1) // 2
-    half = taps[m_half:]
-    return (lambda w: fir_response(half, w)), m_half
-
-
-def _rolloff_check(st: Setup, qfun, label: str) -> Check:
-    sp = st.spec
-    qh = abs(float(qfun(np.array([st.omega_h()]))[0]))
-    return Check(name=f"{label}rolloff_eq21", value=qh, bound=sp.rolloff_lambda,
-                 worst_frequency_hz=float(sp.rolloff_hz), grid_points=1,
-                 description="|q(omega_h)| <= lambda: seed 001 eq. (21)")
-
-
-def _filter_checks(st: Setup, qfun, label: str, omega, resp, dp) -> list[Check]:
-    sp = st.spec
-    f = st.hz(omega)
-    q = qfun(omega)
-    stab = resp.stability_ratio(q)
-    rob = dp * worst_phase_T(resp.pc, resp.g, q, 0.0)
-    qh = abs(float(qfun(np.array([st.omega_h()]))[0]))
-    return [
-        check_from_values(f"{label}stability_eq12", stab, bound=1.0, frequency_hz=f,
-                          description="|q| |P P_ZPET - z^-m| / |1 + P C| < 1: seed 001 eq. (12), "
-                                      "(15)-(17)"),
-        check_from_values(f"{label}robust_stability_eq18", rob, bound=1.0, frequency_hz=f,
-                          description="|Delta_p| sup_N |T| < 1 at beta = 0 (covers every beta "
-                                      "in [0, 1)): seed 001 eq. (13), (18)"),
-        Check(name=f"{label}rolloff_eq21", value=qh, bound=sp.rolloff_lambda,
-              worst_frequency_hz=float(sp.rolloff_hz), grid_points=1,
-              description="|q(omega_h)| <= lambda: seed 001 eq. (21)"),
-    ]
-
-
-def certificate(st: Setup, values: dict) -> Certificate:
-    """Checks of eq. (12), (18) and the roll-off for the family optimum and the general FIR,
-    on a verification grid 8x denser than the design grid (DC excluded: ``q(0) = 1`` and the
-    PI integrator make ``L_s`` infinite there)."""
-    sp = st.spec
-    checks = [st.baseline_check]
-    if values.get("a") is None:
-        return Certificate(tuple(checks))
-    has_model = sp.plant.model is not None
-    if has_model:
-        omega = np.linspace(0.0, np.pi, refine_count(sp.grid_points))[1:]
-        resp = LoopResponses(sp.plant, st.controller, st.inverse, omega)
-        dp = st.uncertainty.magnitude(omega)
-    qfun, n_q = q_of_values(values)
-    filters = [("", qfun, values["q_taps"], n_q)]
-    fir = fir_of_values(values)
-    if fir is not None:
-        filters.append(("fir_", fir[0], values["fir"]["taps"], fir[1]))
-    for label, q, taps, nq in filters:
-        if has_model:
-            checks += _filter_checks(st, q, label, omega, resp, dp)
-        else:
-            checks.append(_rolloff_check(st, q, label))
-        if st.members:
-            checks += merge_members([_measured_checks(st, q, taps, nq, label, mb)
-                                     for mb in st.members],
-                                    [mb.measurement.source for mb in st.members])
-    checks += _pole_checks(st, values)
-    return Certificate(tuple(checks))
-
-
-def _measured_checks(st: Setup, qfun, taps, n_q: int, label: str,
-                     mb: MeasuredBounds) -> list[Check]:
-    """Eq. (12) and (18) with the loop closed on the measured ``P`` (measured points only).
-
-    ``stability_eq12_measured`` is :func:`synth.harness.small_gain_on_data` of the CRC loop
-    of Fig. 2 with this filter (it covers MRC: ``rho_MRC <= beta + (1 - beta) rho_CRC``),
-    worst over each disc; ``robust_stability_eq18_measured`` is ``dp_disc sup_N |T|`` with
-    ``P-hat`` (:class:`~.bounds.MeasuredBounds`).  ``where``: the measured band, the largest
-    gap between measured points, their number, whether discs were given.
-    """
-    f = mb.frequency_hz
-    loop = mrc_loop(st.loop, st.inverse, taps, n_q, st.m + n_q, "CRC")
-    rho = small_gain_on_data(loop, mb.omega, mb.H, mb.radius).worst
-    q = qfun(mb.omega)
-    rob = mb.dp_disc * worst_phase_T(mb.pc, mb.g, q, 0.0)
-    rob = np.where(np.isfinite(rho), rob, np.inf)
-    lo, hi = mb.band_hz
-    span = (f"on the {mb.omega.size} measured points {lo:g}..{hi:g} Hz (largest gap "
-            f"{mb.largest_gap_hz:g} Hz; nothing claimed between them or outside)")
-    discs = ", worst over each uncertainty disc" if mb.radius is not None else ""
-    out = [
-        check_from_values(f"{label}stability_eq12_measured", rho, bound=1.0, frequency_hz=f,
-                          description="small gain of the CRC loop closed on the measured P, "
-                                      f"|q| |P P_ZPET - z^-m| / |1 + P C| < 1 (seed 001 eq. 12)"
-                                      f"{discs}, {span}"),
-        check_from_values(f"{label}robust_stability_eq18_measured", rob, bound=1.0,
-                          frequency_hz=f,
-                          description="|Delta_p| sup_N |T| < 1 with the measured P (seed 001 "
-                                      f"eq. 18){'; |Delta_p| widened by the disc' if discs else ''}"
-                                      f", {span}"),
-    ]
-    return [dataclasses.replace(c, where={**c.where, **mb.where()}) for c in out]
-
-
-#: Periods up to which the full closed loop's poles are computed (a shift register per sample
-#: of delay: the eigenvalue problem of N = 1000 takes tens of seconds; the small-gain checks
-#: above already cover every N).
-POLE_CHECK_MAX_PERIOD = 200
-
-
-def _pole_checks(st: Setup, values: dict) -> list[Check]:
-    """A-posteriori exact check: the poles of the LTI loop at the scan periods ``N <= 200``."""
-    from .evaluate import mrc_loop
-
-    ev = st.spec.evaluation
-    if ev is None:
-        return []
-    out = []
-    fir = values.get("fir") or {}
-    filters = [("", values["q_taps"], values["n_q"])]
-    if fir.get("taps") is not None:
-        filters.append(("fir_", fir["taps"], fir["half_length"]))
-    for scan in ev["scan_hz"]:
-        n = int(round(st.fs_hz / scan))
-        if n > POLE_CHECK_MAX_PERIOD:
-            continue
-        for label, taps, n_q in filters:
-            for scheme, beta in (("CRC", 0.0), ("MRC", st.spec.beta)):
-                loop = mrc_loop(st.loop, st.inverse, taps, n_q, n, scheme, beta)
-                poles = loop.poles()
-                out.append(Check(
-                    name=f"{label}closed_loop_poles_{scheme}_N{n}",
-                    value=float(np.max(np.abs(poles))), bound=1.0, worst_frequency_hz=None,
-                    grid_points=int(poles.size), where={"N": n, "beta": beta},
-                    description="largest pole modulus of the full LTI loop (Fig. 2) at this "
-                                "period: direct confirmation of Theorem 1"))
     return out
