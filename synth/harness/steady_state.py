@@ -117,6 +117,18 @@ def sample_period(fs_hz, scan_hz, *, max_samples: int = MAX_PERIOD_SAMPLES,
     return int(p), int(q)
 
 
+def _one_period(reference, fs_hz, scan_hz, max_samples: int):
+    """``(r, p, q)``: ``reference`` checked to be one whole sample period (finite)."""
+    p, q = sample_period(fs_hz, scan_hz, max_samples=max_samples)
+    r = np.asarray(reference, dtype=float)
+    if r.shape != (p,):
+        raise ValueError(f"reference: expected one sample period of p = {p} samples "
+                         f"(fs/f = {p}/{q}), got shape {r.shape}")
+    if not np.all(np.isfinite(r)):
+        raise ValueError("reference: expected finite values")
+    return r, p, q
+
+
 @dataclass(frozen=True)
 class SteadyState:
     """The exact periodic steady state of a tracking error (:func:`periodic_steady_state`).
@@ -220,13 +232,7 @@ def periodic_steady_states(sensitivities, reference, *, fs_hz, scan_hz,
     ...                                                          scan_hz=1100.0)]
     [25.0, 12.5]
     """
-    p, q = sample_period(fs_hz, scan_hz, max_samples=max_samples)
-    r = np.asarray(reference, dtype=float)
-    if r.shape != (p,):
-        raise ValueError(f"reference: expected one sample period of p = {p} samples "
-                         f"(fs/f = {p}/{q}), got shape {r.shape}")
-    if not np.all(np.isfinite(r)):
-        raise ValueError("reference: expected finite values")
+    r, p, q = _one_period(reference, fs_hz, scan_hz, max_samples)
     e = np.atleast_2d(predicted_steady_state_error(sensitivities, r))
     rng = float(np.max(r) - np.min(r)) if range_ is None else float(range_)
     if not (np.isfinite(rng) and rng > 0):
@@ -264,13 +270,7 @@ def periodic_rms(sensitivities, reference, *, fs_hz, scan_hz, range_: float | No
     >>> bool(np.allclose(a, b, rtol=1e-12))
     True
     """
-    p, q = sample_period(fs_hz, scan_hz, max_samples=max_samples)
-    r = np.asarray(reference, dtype=float)
-    if r.shape != (p,):
-        raise ValueError(f"reference: expected one sample period of p = {p} samples "
-                         f"(fs/f = {p}/{q}), got shape {r.shape}")
-    if not np.all(np.isfinite(r)):
-        raise ValueError("reference: expected finite values")
+    r, p, q = _one_period(reference, fs_hz, scan_hz, max_samples)
     s = np.atleast_2d(np.asarray(sensitivities))
     if s.shape[-1] != p // 2 + 1 or s.ndim != 2:
         raise ValueError(f"sensitivities: expected {p // 2 + 1} values (k = 0..p//2) per "
