@@ -1,7 +1,7 @@
 """``synth batch`` stopped by SIGTERM / Ctrl-C, and two batches on one output directory.
 
-Source: issue 15 item 5.  Cheap problems (vfd's fractional_rc family, ``--no-evaluate``,
-about a second each).  Tolerances: none (exit status, file names and JSON validity).
+Source: our batch contract (an interrupted batch leaves no temporary file, exit 130).
+Cheap problems (vfd's fractional_rc family, ``--no-evaluate``, about a second each).  Tolerances: none (exit status, file names and JSON validity).
 """
 
 from __future__ import annotations

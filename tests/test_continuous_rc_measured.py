@@ -250,7 +250,7 @@ def test_simulation_runs_on_a_fit_of_the_data(monkeypatch):
     # RMSE and the max error (the loops differ by the fit's 1e-9 relative error only).
     import importlib
 
-    ev_mod = importlib.import_module("synth.tasks.continuous_rc.evaluate")  # not the function
+    ev_mod = importlib.import_module("synth.tasks.continuous_rc.core")  # simulation_model's
     calls = []
     real = ev_mod.design_model
 
