@@ -1,7 +1,8 @@
 """``synth batch`` stopped by SIGTERM / Ctrl-C, and two batches on one output directory.
 
 Source: our batch contract (an interrupted batch leaves no temporary file, exit 130).
-Cheap problems (vfd's fractional_rc family, ``--no-evaluate``, about a second each).  Tolerances: none (exit status, file names and JSON validity).
+Cheap problems (vfd's fractional_rc family, ``--no-evaluate``, about a second each).
+Tolerances: none (exit status, file names and JSON validity).
 """
 
 from __future__ import annotations
