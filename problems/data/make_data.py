@@ -282,39 +282,30 @@ def build_seed004() -> dict[str, bytes]:
     return {"seed004_measured.npz": buf.getvalue()}
 
 
+def _emit(target: Path, data: str | bytes, check: bool) -> int:
+    """Write ``data`` to ``target``, or with ``check`` compare (1 when it differs)."""
+    if check:
+        old = target.read_bytes() if target.exists() else None
+        if old != (data.encode() if isinstance(data, str) else data):
+            print(f"differs: {target}")
+            return 1
+        return 0
+    if isinstance(data, str):
+        target.write_text(data)
+    else:
+        target.write_bytes(data)
+    print(f"wrote {target} ({len(data.encode() if isinstance(data, str) else data)} bytes)")
+    return 0
+
+
 def main(argv=None) -> int:
     check = "--check" in (argv if argv is not None else sys.argv[1:])
-    status = 0
-    for fname, text in {**build(), **build_families()}.items():
-        target = HERE / fname
-        if check:
-            if not target.exists() or target.read_text() != text:
-                print(f"differs: {target}")
-                status = 1
-        else:
-            target.write_text(text)
-            print(f"wrote {target} ({len(text.encode())} bytes)")
-    for fname, data in build_seed004().items():
-        target = HERE / fname
-        if check:
-            if not target.exists() or target.read_bytes() != data:
-                print(f"differs: {target}")
-                status = 1
-        else:
-            target.write_bytes(data)
-            print(f"wrote {target} ({len(data)} bytes)")
     test_dir = ROOT / "tests" / "data" / "measured"
     test_dir.mkdir(parents=True, exist_ok=True)
-    for fname, data in build_test_files().items():
-        target = test_dir / fname
-        if check:
-            if not target.exists() or target.read_bytes() != data:
-                print(f"differs: {target}")
-                status = 1
-        else:
-            target.write_bytes(data)
-            print(f"wrote {target} ({len(data)} bytes)")
-    return status
+    outputs = [(HERE / f, d) for f, d in {**build(), **build_families(),
+                                          **build_seed004()}.items()]
+    outputs += [(test_dir / f, d) for f, d in build_test_files().items()]
+    return max((_emit(target, data, check) for target, data in outputs), default=0)
 
 
 if __name__ == "__main__":
