@@ -354,4 +354,6 @@ def test_eq12_check_is_the_small_gain_of_the_crc_loop(st, designed):
     omega = np.linspace(0.0, np.pi, refine_count(v["grid_points"]))[1:]
     loop = mrc_loop(st.loop, st.inverse, v["q_taps"], v["n_q"], 100, "CRC")
     rho = small_gain(loop, omega)
-    assert designed.certificate["stability_eq12"].value == pytest.approx(np.max(rho), abs=1e-9)
+    check = designed.certificate["stability_eq12"]
+    assert check.grid_value == pytest.approx(np.max(rho), abs=1e-9)
+    assert check.value >= check.grid_value  # refined between the grid points

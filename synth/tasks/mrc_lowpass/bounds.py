@@ -20,8 +20,8 @@ import numpy as np
 
 from ...harness.small_gain import small_gain_on_data
 
-__all__ = ["MultiplicativeUncertainty", "LoopResponses", "MeasuredBounds", "worst_phase_T",
-           "robust_bound"]
+__all__ = ["moebius_sup", "MultiplicativeUncertainty", "LoopResponses", "MeasuredBounds",
+           "worst_phase_T", "robust_bound"]
 
 
 class MultiplicativeUncertainty:
@@ -162,10 +162,26 @@ def worst_phase_T(pc, g, x, beta) -> np.ndarray:
     c1 = -beta * (1.0 + pc) + (1.0 - beta) * (g - 1.0) * x
     den = np.abs(c0) ** 2 - np.abs(c1) ** 2
     with np.errstate(divide="ignore", invalid="ignore"):
-        centre = (a0 * np.conj(c0) - a1 * np.conj(c1)) / den
-        radius = np.abs(a1 * c0 - a0 * c1) / np.abs(den)
-        out = np.abs(centre) + radius
+        out = moebius_sup(a0, a1, np.asarray(c0, dtype=complex), c1)
     return np.where(den != 0.0, out, np.inf)
+
+
+def moebius_sup(a0, a1, c0, c1):
+    """``sup |(a0 + a1 phi)/(c0 + c1 phi)|`` over ``|phi| = 1``: ``|centre| + radius`` of the
+    image circle (:func:`worst_phase_T`).  Written with operators, ``abs`` and ``.conj()``
+    only, so it evaluates arrays and the discs of :mod:`synth.harness.enclosure` alike.
+
+    Examples
+    --------
+    >>> import numpy as np
+    >>> float(moebius_sup(np.array([1.0]), np.array([0.5]), np.array([1.0 + 0j]),
+    ...                   np.array([0.0]))[0])  # |1 + phi/2| <= 1.5
+    1.5
+    """
+    den = abs(c0) * abs(c0) - abs(c1) * abs(c1)
+    centre = (a0 * c0.conj() - a1 * c1.conj()) / den
+    radius = abs(a1 * c0 - a0 * c1) / abs(den)
+    return abs(centre) + radius
 
 
 def robust_bound(resp: LoopResponses, dp, *, iterations: int = 60) -> np.ndarray:

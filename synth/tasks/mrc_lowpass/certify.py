@@ -1,7 +1,8 @@
 """Certificate of the MRC low-pass filter (seed 001 eq. 12, 18, 21; Theorem 1).
 
 The untightened conditions of eq. (12), (18) and the roll-off for the family optimum and the
-general FIR, on a verification grid 8x denser than the design grid; with a measurement, the
+general FIR, on a verification grid 8x denser than the design grid and proven between its
+points (:mod:`.continuum`); with a measurement, the
 ``_measured`` checks on the measured points (worst over the members of a family); and the
 closed-loop poles at the scan periods ``N <= 200``.  Works from stored values too
 (:func:`q_of_values`, :func:`fir_of_values`).
@@ -16,7 +17,8 @@ import numpy as np
 from ...harness.certify import check_from_values, merge_members, refine_count
 from ...harness.small_gain import small_gain_on_data
 from ...result import Certificate, Check
-from .bounds import LoopResponses, MeasuredBounds, worst_phase_T
+from .bounds import MeasuredBounds, worst_phase_T
+from .continuum import continuum_checks
 from .core import Setup
 from .evaluate import mrc_loop
 from .lowpass import family_response, fir_response
@@ -49,39 +51,17 @@ def _rolloff_check(st: Setup, qfun, label: str) -> Check:
                  description="|q(omega_h)| <= lambda: seed 001 eq. (21)")
 
 
-def _filter_checks(st: Setup, qfun, label: str, omega, resp, dp) -> list[Check]:
-    sp = st.spec
-    f = st.hz(omega)
-    q = qfun(omega)
-    stab = resp.stability_ratio(q)
-    rob = dp * worst_phase_T(resp.pc, resp.g, q, 0.0)
-    qh = abs(float(qfun(np.array([st.omega_h()]))[0]))
-    return [
-        check_from_values(f"{label}stability_eq12", stab, bound=1.0, frequency_hz=f,
-                          description="|q| |P P_ZPET - z^-m| / |1 + P C| < 1: seed 001 eq. (12), "
-                                      "(15)-(17)"),
-        check_from_values(f"{label}robust_stability_eq18", rob, bound=1.0, frequency_hz=f,
-                          description="|Delta_p| sup_N |T| < 1 at beta = 0 (covers every beta "
-                                      "in [0, 1)): seed 001 eq. (13), (18)"),
-        Check(name=f"{label}rolloff_eq21", value=qh, bound=sp.rolloff_lambda,
-              worst_frequency_hz=float(sp.rolloff_hz), grid_points=1,
-              description="|q(omega_h)| <= lambda: seed 001 eq. (21)"),
-    ]
-
-
 def certificate(st: Setup, values: dict) -> Certificate:
-    """Checks of eq. (12), (18) and the roll-off for the family optimum and the general FIR,
-    on a verification grid 8x denser than the design grid (DC excluded: ``q(0) = 1`` and the
-    PI integrator make ``L_s`` infinite there)."""
+    """Checks of eq. (12), (18) and the roll-off for the family optimum and the general FIR:
+    eq. (12) and (18) on a verification grid 8x denser than the design grid (DC excluded:
+    ``q(0) = 1`` and the PI integrator make ``L_s`` infinite there) and proven between its
+    points, DC included (:mod:`.continuum`)."""
     sp = st.spec
     checks = [st.baseline_check]
     if values.get("a") is None:
         return Certificate(tuple(checks))
     has_model = sp.plant.model is not None
-    if has_model:
-        omega = np.linspace(0.0, np.pi, refine_count(sp.grid_points))[1:]
-        resp = LoopResponses(sp.plant, st.controller, st.inverse, omega)
-        dp = st.uncertainty.magnitude(omega)
+    omega = np.linspace(0.0, np.pi, refine_count(sp.grid_points))[1:]
     qfun, n_q = q_of_values(values)
     filters = [("", qfun, values["q_taps"], n_q)]
     fir = fir_of_values(values)
@@ -89,9 +69,8 @@ def certificate(st: Setup, values: dict) -> Certificate:
         filters.append(("fir_", fir[0], values["fir"]["taps"], fir[1]))
     for label, q, taps, nq in filters:
         if has_model:
-            checks += _filter_checks(st, q, label, omega, resp, dp)
-        else:
-            checks.append(_rolloff_check(st, q, label))
+            checks += continuum_checks(st, taps, nq, label, omega)
+        checks.append(_rolloff_check(st, q, label))
         if st.members:
             checks += merge_members([_measured_checks(st, q, taps, nq, label, mb)
                                      for mb in st.members],

@@ -1,0 +1,278 @@
+"""Checks proven over the continuum by circular (disc) arithmetic.
+
+:func:`synth.harness.continuum.continuum_check` proves a check that is a *product of moduli*
+of rational functions.  Many checks are not: seed 001's eq. (18) is ``|Delta_p|`` times the
+supremum of a Moebius map over the unit circle, ``|centre| + radius``, built from ``P C``,
+``G`` and ``q`` by sums, products, quotients and conjugates.  Here such a function is written
+once, with ordinary operators, and evaluated two ways: on arrays (the grid values) and on
+:class:`Disc` s -- on each cell ``[omega_i, omega_{i+1}]`` of the grid every rational block is
+enclosed in a disc (its value at the cell's midpoint and its slope bound times half the
+width), and disc arithmetic (Gargantini & Henrici, "Circular arithmetic and the determination
+of polynomial zeros", Numer. Math. 18, 1972) encloses the function's value over the whole
+cell.  A cell whose enclosure reaches the bound is split, a few times, so the enclosure
+tightens (its radius is first order in the width) where the function comes close to the
+bound; :func:`enclosure_check` then passes only when every cell's enclosure is below it.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+
+import numpy as np
+
+from ..result import Check
+from .continuum import _refine_1d, rational_slope_bounds
+
+__all__ = ["Disc", "ZBlock", "SBlock", "enclosure_check"]
+
+
+class Disc:
+    """Closed complex discs ``{c + r u : |u| <= 1}``, elementwise over arrays.
+
+    The operations enclose: the result contains every value of the operation on members of
+    the operands (a product's radius is ``|a| r_b + |b| r_a + r_a r_b``, a reciprocal's is
+    exact).  ``abs`` gives the real interval ``[max(|c| - r, 0), |c| + r]`` as a disc on the
+    real axis.  Arrays and numbers mix in as discs of radius 0.
+
+    Examples
+    --------
+    >>> d = Disc(np.array([2.0]), np.array([1.0]))
+    >>> float((1 / d).upper[0]), float(abs(d - 2).upper[0])  # 1/[1, 3] and |[-1, 1]|
+    (1.0, 1.0)
+    """
+
+    __array_ufunc__ = None  # ndarray op Disc defers to Disc's reflected operators
+
+    def __init__(self, c, r=0.0):
+        c = np.asarray(c, dtype=complex)
+        r = np.broadcast_to(np.asarray(r, dtype=float), c.shape)
+        bad = ~(np.isfinite(c) & (np.isfinite(r) | np.isinf(r))) | np.isnan(r)
+        # an undefined result (inf - inf, 0 * inf) is the whole plane
+        self.c = np.where(bad | np.isinf(r), 0.0, c)
+        self.r = np.where(bad, np.inf, r)
+
+    @staticmethod
+    def _of(x) -> Disc:
+        return x if isinstance(x, Disc) else Disc(x, 0.0)
+
+    @property
+    def upper(self) -> np.ndarray:
+        """Largest modulus of the disc's members."""
+        return np.abs(self.c) + self.r
+
+    def __add__(self, other):
+        o = Disc._of(other)
+        with np.errstate(all="ignore"):
+            return Disc(self.c + o.c, self.r + o.r)
+
+    __radd__ = __add__
+
+    def __neg__(self):
+        return Disc(-self.c, self.r)
+
+    def __sub__(self, other):
+        return self + (-Disc._of(other))
+
+    def __rsub__(self, other):
+        return Disc._of(other) - self
+
+    def __mul__(self, other):
+        o = Disc._of(other)
+        with np.errstate(all="ignore"):
+            return Disc(self.c * o.c, np.abs(self.c) * o.r + np.abs(o.c) * self.r + self.r * o.r)
+
+    __rmul__ = __mul__
+
+    def reciprocal(self) -> Disc:
+        """``1 / disc``: exact when ``|c| > r``; the whole plane (radius inf) otherwise."""
+        with np.errstate(all="ignore"):
+            m = np.abs(self.c) ** 2 - self.r ** 2
+            ok = m > 0
+            safe = np.where(ok, m, 1.0)
+            return Disc(np.where(ok, np.conj(self.c) / safe, 0.0),
+                        np.where(ok, self.r / safe, np.inf))
+
+    def __truediv__(self, other):
+        return self * Disc._of(other).reciprocal()
+
+    def __rtruediv__(self, other):
+        return Disc._of(other) * self.reciprocal()
+
+    def __pow__(self, k: int):
+        if int(k) != k or k < 1:
+            raise ValueError(f"Disc power: expected a positive integer, got {k!r}")
+        out = self
+        for _ in range(int(k) - 1):
+            out = out * self
+        return out
+
+    def conj(self) -> Disc:
+        return Disc(np.conj(self.c), self.r)
+
+    def __abs__(self) -> Disc:
+        with np.errstate(all="ignore"):
+            hi = np.abs(self.c) + self.r
+            lo = np.maximum(np.abs(self.c) - self.r, 0.0)
+            return Disc((hi + lo) / 2, (hi - lo) / 2)
+
+
+@dataclass(frozen=True)
+class ZBlock:
+    """``H(e^{j omega}) = z^shift num(z)/den(z)`` (descending powers of ``z``), a block of a
+    discrete check (a Laurent polynomial such as a zero-phase FIR has ``den = [1]`` and a
+    negative ``shift``)."""
+
+    num: np.ndarray
+    den: tuple = (1.0,)
+    shift: int = 0
+
+    def values(self, omega) -> np.ndarray:
+        z = np.exp(1j * np.asarray(omega, dtype=float))
+        return z ** self.shift * np.polyval(np.asarray(self.num, complex), z) \
+            / np.polyval(np.asarray(self.den, complex), z)
+
+    def cells(self, a, b) -> Disc:
+        """A disc per cell ``[a_k, b_k]`` containing ``H`` over the cell."""
+        a, b = np.asarray(a, dtype=float), np.asarray(b, dtype=float)
+        # one call on the interleaved edges a0 b0 a1 b1 ...: the even intervals are the cells
+        sup_abs, slope = (x[::2] for x in rational_slope_bounds(
+            self.num, self.den, np.stack([a, b], axis=1).ravel()))
+        if self.shift:  # (z^k R)' = j k z^k R + z^k R'
+            slope = slope + abs(self.shift) * sup_abs
+        return Disc(self.values((a + b) / 2), slope * (b - a) / 2)
+
+
+def _poly_sup(p, x_abs, scale):
+    """``sup |p(j x scale)|`` for ``|x| <= x_abs``: ``sum |p_k| (scale x_abs)^k``."""
+    p = np.asarray(p, dtype=float)[::-1]  # ascending
+    return np.polynomial.polynomial.polyval(scale * np.asarray(x_abs), np.abs(p))
+
+
+@dataclass(frozen=True)
+class SBlock:
+    """``H(j omega scale)`` of a continuous-time ``num(s)/den(s)`` (descending powers of
+    ``s``) on a discrete frequency axis: ``scale`` maps ``omega`` to rad/s (``fs``)."""
+
+    num: np.ndarray
+    den: np.ndarray
+    scale: float = 1.0
+
+    def values(self, omega) -> np.ndarray:
+        s = 1j * np.asarray(omega, dtype=float) * self.scale
+        return np.polyval(np.asarray(self.num, float), s) / np.polyval(
+            np.asarray(self.den, float), s)
+
+    def cells(self, a, b) -> Disc:
+        """A disc per cell ``[a_k, b_k]`` containing ``H``: ``|H'| <= (sup|N'| sup|D| +
+        sup|N| sup|D'|) / inf|D|^2``, each ``sup`` from the coefficients' moduli at the
+        cell's largest ``|omega|`` and ``inf|D| >= |D(mid)| - sup|D'| h/2``."""
+        a, b = np.asarray(a, dtype=float), np.asarray(b, dtype=float)
+        h, mid = b - a, (a + b) / 2
+        top = np.maximum(np.abs(a), np.abs(b))
+        n, d = np.asarray(self.num, float), np.asarray(self.den, float)
+        dn = np.polyder(n) if n.size > 1 else np.zeros(1)
+        dd = np.polyder(d) if d.size > 1 else np.zeros(1)
+        sup_dn, sup_dd = (self.scale * _poly_sup(p, top, self.scale) for p in (dn, dd))
+        s = 1j * mid * self.scale
+        inf_d = np.abs(np.polyval(d, s)) - sup_dd * h / 2
+        sup_n = np.abs(np.polyval(n, s)) + sup_dn * h / 2
+        sup_d = np.abs(np.polyval(d, s)) + sup_dd * h / 2
+        with np.errstate(divide="ignore", invalid="ignore"):
+            slope = np.where(inf_d > 0, (sup_dn * sup_d + sup_n * sup_dd)
+                             / np.maximum(inf_d, 1e-300) ** 2, np.inf)
+        return Disc(self.values(mid), slope * h / 2)
+
+
+def _cell_upper(fun, blocks, a, b) -> np.ndarray:
+    out = abs(fun(*[blk.cells(a, b) for blk in blocks]))
+    return np.where(np.isfinite(out.r), out.upper, np.inf)
+
+
+def enclosure_check(name: str, fun, blocks, *, bound: float, omega, band=None,
+                    fs_hz: float | None = None, hz=None, description: str = "",
+                    levels: int = 6, split: int = 8, max_cells: int = 2_000_000,
+                    where: dict | None = None) -> Check:
+    """A check ``fun(blocks) < bound`` proven over a band by disc arithmetic.
+
+    Parameters
+    ----------
+    name : str
+    fun : callable
+        ``fun(*block_values)``: the checked (real, ``>= 0``) quantity from the blocks'
+        values, written with ``+ - * /``, ``abs()`` and ``.conj()`` only, so that it runs on
+        arrays and on :class:`Disc` s alike.
+    blocks : sequence of ZBlock or SBlock
+    bound : float
+    omega : array_like
+        The verification grid (increasing), where the grid value is taken.
+    band : (float, float), optional
+        The band proven (default: the grid's first and last points); cells are the grid's
+        intervals plus any piece of the band outside the grid.
+    fs_hz, hz : see :func:`synth.harness.continuum.continuum_check`
+    description : str
+    levels, split : int
+        Cells whose enclosure reaches ``bound`` are split into ``split`` parts, up to
+        ``levels`` times.
+    max_cells : int
+        Cap on the number of cells one level may create (beyond it the check stays unproven).
+    where : dict, optional
+        Extra coordinates stored in ``Check.where``.
+
+    Returns
+    -------
+    Check
+        ``value`` the refined worst value, ``grid_value`` the grid maximum,
+        ``bound_between_points`` how far above it the enclosure reaches, ``proven`` whether
+        that enclosure is below ``bound`` on every cell of the band.
+
+    Examples
+    --------
+    ``|1 / (1 - 0.5 z^-1)|`` peaks at 2 at DC; a grid that misses DC sees less, the
+    enclosure covers the band from 0:
+
+    >>> w = np.linspace(0.1, np.pi, 50)
+    >>> blk = ZBlock(np.array([1.0, 0.0]), np.array([1.0, -0.5]))
+    >>> c = enclosure_check("g", lambda h: abs(h), [blk], bound=2.5, omega=w,
+    ...                     band=(0.0, np.pi), fs_hz=1.0)
+    >>> bool(c.grid_value < 2 <= c.grid_value + c.bound_between_points < 2.5), c.proven
+    (True, True)
+    """
+    w = np.asarray(omega, dtype=float)
+
+    def values(x):
+        return np.abs(np.asarray(fun(*[blk.values(x) for blk in blocks]), dtype=complex))
+
+    v = values(w)
+    to_hz = hz if hz is not None else (lambda x: x * fs_hz / (2 * np.pi))
+    if not np.all(np.isfinite(v)):
+        return Check(name=name, value=np.inf, bound=float(bound), worst_frequency_hz=None,
+                     grid_points=int(v.size), description=description, grid_value=np.inf,
+                     bound_between_points=None, proven=False, where=dict(where or {}))
+    grid_value = float(v.max())
+    w_best, value = _refine_1d(values, w, v)
+    lo, hi = (w[0], w[-1]) if band is None else band
+    edges = np.unique(np.concatenate([[lo], w[(w > lo) & (w < hi)], [hi]]))
+    worst = _enclose(fun, blocks, edges[:-1], edges[1:], bound, levels, split, max_cells)
+    rise = worst - grid_value
+    return Check(name=name, value=value, bound=float(bound),
+                 worst_frequency_hz=float(to_hz(w_best)), grid_points=int(v.size),
+                 description=description, grid_value=grid_value,
+                 bound_between_points=float(max(rise, 0.0)) if np.isfinite(rise) else None,
+                 proven=bool(worst < bound), where=dict(where or {}))
+
+
+def _enclose(fun, blocks, a, b, bound, levels, split, max_cells) -> float:
+    """The largest cell enclosure over the cells ``[a_k, b_k]`` after splitting, up to
+    ``levels`` times, the cells whose enclosure reaches ``bound``."""
+    upper = _cell_upper(fun, blocks, a, b)
+    settled = float(np.max(upper[upper < bound], initial=-np.inf))
+    for _ in range(levels):
+        bad = upper >= bound
+        if not bad.any() or bad.sum() * split > max_cells:
+            break
+        t = np.linspace(0.0, 1.0, split + 1)
+        sub = a[bad, None] + (b[bad] - a[bad])[:, None] * t[None, :]
+        a, b = sub[:, :-1].ravel(), sub[:, 1:].ravel()
+        upper = _cell_upper(fun, blocks, a, b)
+        settled = max(settled, float(np.max(upper[upper < bound], initial=-np.inf)))
+    return max(settled, float(np.max(upper, initial=-np.inf)))

@@ -1,0 +1,69 @@
+"""Seed 001's eq. (12) and (18) proven over the whole band ``0 <= omega <= pi``.
+
+Both conditions are functions of five rational blocks on the unit circle: the baseline loop's
+sensitivity ``S0 = 1/(1 + P C)`` and complementary sensitivity ``T0 = P C/(1 + P C)`` (finite
+at DC, where the PI's integrator makes ``P C`` infinite), ``G = B_u(z) B_u(1/z) / B_u(1)^2``
+(``e^{j omega m} P P_ZPET``, a Laurent polynomial), the zero-phase ``q`` and the uncertainty
+weight ``|Delta_p|`` (a first-order function of ``s = j omega fs``):
+
+* eq. (12): ``|q| |G - 1| |S0|``;
+* eq. (18) at ``beta = 0``: ``|Delta_p| sup_N |T|`` with ``T`` the Moebius map of
+  :func:`~.bounds.worst_phase_T`, its coefficients divided by ``1 + P C`` (the supremum is
+  unchanged): ``a0 = T0``, ``a1 = G q S0``, ``c0 = 1``, ``c1 = (G - 1) q S0``.
+
+:func:`synth.harness.enclosure.enclosure_check` evaluates each on the verification grid
+(the grid value), refines the worst, and encloses it on every cell by disc arithmetic, so the
+check passes only when the condition holds between the grid points too, DC included.
+"""
+
+from __future__ import annotations
+
+import numpy as np
+
+from ...harness.enclosure import SBlock, ZBlock, enclosure_check
+from .bounds import moebius_sup
+
+__all__ = ["blocks", "eq12", "eq18", "continuum_checks"]
+
+
+def blocks(st, taps, n_q: int) -> dict:
+    """The rational blocks of eq. (12) and (18) for the filter ``taps`` (centred, length
+    ``2 n_q + 1``) on the model of ``st`` (a :class:`~.core.Setup`)."""
+    p, c, inv, unc = st.model, st.controller, st.inverse, st.uncertainty
+    pc_num, pc_den = np.polymul(p.num, c.num), np.polymul(p.den, c.den)
+    closed = np.polyadd(pc_den, pc_num)
+    deg = np.asarray(inv.b_u).size - 1
+    return {
+        "dp": SBlock(np.array([unc.tau, unc.r0]), np.array([unc.tau / unc.r_inf, 1.0]),
+                     st.fs_hz),
+        "t0": ZBlock(pc_num, closed),
+        "s0": ZBlock(pc_den, closed),
+        "g": ZBlock(np.polymul(inv.b_u, np.asarray(inv.b_u)[::-1]) / inv.scale, shift=-deg),
+        "q": ZBlock(np.asarray(taps, dtype=float), shift=-int(n_q)),
+    }
+
+
+def eq12(s0, g, q):
+    """``|q| |G - 1| |S0|`` (seed 001 eq. 12, 15-17)."""
+    return abs(q) * abs(g - 1.0) * abs(s0)
+
+
+def eq18(dp, t0, s0, g, q):
+    """``|Delta_p| sup_N |T|`` at ``beta = 0`` (seed 001 eq. 13, 18)."""
+    one = t0 * 0.0 + 1.0
+    return abs(dp) * moebius_sup(t0, g * q * s0, one, (g - 1.0) * q * s0)
+
+
+def continuum_checks(st, taps, n_q: int, label: str, omega) -> list:
+    """``{label}stability_eq12`` and ``{label}robust_stability_eq18`` over ``[0, pi]``."""
+    b = blocks(st, taps, n_q)
+    common = {"bound": 1.0, "omega": omega, "band": (0.0, np.pi), "fs_hz": st.fs_hz}
+    return [
+        enclosure_check(f"{label}stability_eq12", eq12, [b["s0"], b["g"], b["q"]], **common,
+                        description="|q| |P P_ZPET - z^-m| / |1 + P C| < 1: seed 001 eq. (12), "
+                                    "(15)-(17), over 0..fs/2"),
+        enclosure_check(f"{label}robust_stability_eq18", eq18,
+                        [b["dp"], b["t0"], b["s0"], b["g"], b["q"]], **common,
+                        description="|Delta_p| sup_N |T| < 1 at beta = 0 (covers every beta in "
+                                    "[0, 1)): seed 001 eq. (13), (18), over 0..fs/2"),
+    ]
