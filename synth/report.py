@@ -1,4 +1,4 @@
-"""The "paper vs synth" table of the README, generated from the designs.
+"""The README's generated tables: "paper vs synth", certificates, the problem keys.
 
 Every row pairs a number the seed publishes (with its table, figure or
 equation) with the same quantity computed by synth from the shipped problem
@@ -17,14 +17,16 @@ import argparse
 import json
 import re
 import sys
+import textwrap
 from collections.abc import Callable
 from dataclasses import dataclass
 from pathlib import Path
 
-__all__ = ["Row", "rows", "scan_entry", "scan_value", "render_table", "render_keys",
-           "replace_block", "compute_designs"]
+__all__ = ["Row", "rows", "scan_entry", "scan_value", "render_table", "render_certificates",
+           "render_keys", "replace_block", "compute_designs"]
 
 TABLE = "paper-vs-synth"
+CERTIFICATES = "certificates"
 KEYS = "problem-keys"
 _UNITS = {"_hz": "Hz", "_rad_s": "rad/s", "_um": "µm", "_nm": "nm", "_s": "s", "_pct": "%",
           "_db": "dB", "_ms": "ms"}
@@ -136,6 +138,39 @@ def render_table(designs: dict[str, dict], rows: list[Row] | None = None) -> str
     return "\n".join(lines)
 
 
+def render_certificates(designs: dict[str, dict]) -> str:
+    """Markdown table of every check proven over the continuum, with its grid value.
+
+    One row per check whose ``coverage`` is ``"continuum"``: the maximum on the verification
+    grid, the refined worst value (``value``), how far above the grid maximum the function
+    can rise between grid points (``bound_between_points``), the bound, and whether the
+    check is proven; then, per problem, how many checks are sampled only.
+
+    Examples
+    --------
+    >>> chk = {"name": "g", "coverage": "continuum", "grid_value": 0.5, "value": 0.5000001,
+    ...        "bound_between_points": 0.01, "bound": 1.0, "proven": True}
+    >>> print(render_certificates({"toy": {"certificate": {"checks": [chk]}}}).splitlines()[2])
+    | toy | `g` | 0.5 | 0.5000001 | 0.01 | 1 | yes |
+    """
+    lines = ["| problem | check | grid maximum | worst (refined) | rise between points <= | "
+             "bound | proven |", "|---|---|---|---|---|---|---|"]
+    sampled = []
+    for stem in sorted(designs):
+        checks = designs[stem].get("certificate", {}).get("checks", [])
+        cont = [c for c in checks if c.get("coverage") == "continuum"]
+        for c in cont:
+            rise = c.get("bound_between_points")
+            lines.append(f"| {stem} | `{c['name']}` | {c['grid_value']:.7g} | {c['value']:.7g} | "
+                         f"{'—' if rise is None else format(rise, '.2g')} | {c['bound']:.3g} | "
+                         f"{'yes' if c.get('proven') else '**no**'} |")
+        rest = len(checks) - len(cont)
+        if rest:
+            sampled.append(f"{stem} {rest}")
+    tail = textwrap.fill("Sampled only (checks per problem): " + ", ".join(sampled) + ".", 96)
+    return "\n".join(lines) + "\n\n" + tail
+
+
 def _unit(key: str) -> str:
     leaf = key.rsplit(".", 1)[-1]
     for suffix, unit in _UNITS.items():
@@ -229,14 +264,16 @@ def main(argv=None) -> int:
         designs = {p.stem: json.loads(p.read_text()) for p in Path(args.designs).glob("*.json")}
     else:
         designs = compute_designs(Path(args.problems))
-    table = render_table(designs)
-    keys = render_keys(Path(args.problems))
+    blocks = {TABLE: render_table(designs), CERTIFICATES: render_certificates(designs),
+              KEYS: render_keys(Path(args.problems))}
     if args.write:
         path = Path(args.write)
-        text = replace_block(path.read_text(), TABLE, table)
-        path.write_text(replace_block(text, KEYS, keys))
+        text = path.read_text()
+        for name, content in blocks.items():
+            text = replace_block(text, name, content)
+        path.write_text(text)
     else:
-        sys.stdout.write(table + "\n\n" + keys + "\n")
+        sys.stdout.write("\n\n".join(blocks.values()) + "\n")
     return 0
 
 

@@ -11,7 +11,15 @@ from pathlib import Path
 import pytest
 from conftest import ROOT
 
-from synth.report import KEYS, TABLE, extract_block, render_keys, render_table
+from synth.report import (
+    CERTIFICATES,
+    KEYS,
+    TABLE,
+    extract_block,
+    render_certificates,
+    render_keys,
+    render_table,
+)
 
 README = (ROOT / "README.md").read_text()
 BLOCKS = re.findall(r"```python\n(.*?)```", README, re.S)
@@ -40,6 +48,21 @@ def test_paper_vs_synth_table_matches_the_code(killed_batch):
     designs = stored_designs(killed_batch["out"])
     assert extract_block(README, TABLE) == render_table(designs), (
         "README's paper-vs-synth table is stale: run `python -m synth.report --write README.md`")
+
+
+def test_certificate_table_matches_the_code(killed_batch):
+    from conftest import stored_designs
+
+    designs = stored_designs(killed_batch["out"])
+    table = render_certificates(designs)
+    assert extract_block(README, CERTIFICATES) == table, (
+        "README's certificate table is stale: run `python -m synth.report --write README.md`")
+    # every proven check: the refined worst at or above the grid maximum, within the bound
+    for d in designs.values():
+        for c in d["certificate"]["checks"]:
+            if c["coverage"] == "continuum" and c["proven"]:
+                assert c["grid_value"] <= c["value"] <= c["grid_value"] + \
+                    c["bound_between_points"] < c["bound"], c["name"]
 
 
 def test_problem_key_reference_matches_the_code():
