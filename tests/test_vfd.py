@@ -217,6 +217,11 @@ def test_max_gain_constraint(problem):
         d = synthesize(problem, max_gain=1.0, evaluate=False)
     assert d.values["max_gain"] <= 1.0 + 1e-6
     assert d.certificate.passed and d.certificate["max_gain"].grid_points == 801 * 401
+    # the active-set refinement stops at a violation <= tol = 1e-7 on that grid (measured
+    # 1 + 1.0e-8); E(G) = 1275.9548 (+7 %, docs/tasks/vfd.md), to 1e-5: Clarabel's duality
+    # gap stalls at 5e-6 relative on this degenerate problem (optimal_inaccurate)
+    assert d.values["max_gain"] <= 1.0 + 1e-7
+    assert d.objective == pytest.approx(1275.9548, rel=1e-5)
     assert d.objective > wls.wls_error(wls.g_closed_form(problem.spec.filter),
                                        problem.spec.filter)
 
@@ -367,4 +372,6 @@ def test_minimax_beats_wls_on_its_own_objective(problem):
         res = wls.g_cvxpy(fs, objective="minimax")
     g_ls = wls.g_closed_form(fs)
     assert res.objective <= wls.minimax_error(g_ls, fs) * (1 - 0.1)
+    # measured 1.1222125 (docs/tasks/vfd.md); 1e-5 as for max_gain (degenerate, see there)
+    assert res.objective == pytest.approx(1.1222125, rel=1e-5)
     assert wls.wls_error(g_ls, fs) <= wls.wls_error(res.G, fs)
