@@ -287,6 +287,31 @@ def test_scan_without_a_sample_period_is_a_problem_error():
         load_problem(raw)
 
 
+@pytest.mark.parametrize("scan, ok", [(6250.0, True), (6500.0, False)])
+def test_scan_too_fast_is_refused_at_load_time(tmp_path, scan, ok):
+    # The plug-in path needs N~ + n1 >= m (seed 000 Fig. 1, eq. 18; m = 6 here, eq. 18's
+    # n_c + r): LIFRC's N~ = floor(N) - 1 with q's one non-causal tap needs N~ >= 7, i.e.
+    # floor(50e3/scan) >= 8: 6250 Hz (N = 8) passes, 6500 Hz (N = 7.69) does not.  It is
+    # caught when the file is read (vfd's validate hook), so --no-evaluate refuses it too.
+    from click.testing import CliRunner
+
+    from synth.cli import main
+
+    text = PAPER.read_text()
+    start = text.index("scan_hz = [")
+    end = text.index("]", start) + 1
+    f = tmp_path / "fast.toml"
+    f.write_text(text[:start] + f"scan_hz = [1100.0, {scan!r}]" + text[end:])
+    if ok:
+        assert load_problem(f).spec.evaluation["scan_hz"] == [1100.0, scan]
+        return
+    with pytest.raises(ProblemError, match=r"evaluation\.scan_hz: expected scan rates .* got "
+                                           r"6500 Hz \(N = 7\.69231\): LIFRC: .*needs N~ >= 7"):
+        load_problem(f)
+    r = CliRunner().invoke(main, ["design", str(f), "--no-evaluate", "--json"])
+    assert r.exit_code == 2 and "evaluation.scan_hz" in r.output, r.output
+
+
 def test_bad_options(problem):
     with pytest.raises(TypeError, match="unexpected option"):
         synthesize(problem, evaluate=False, wieght=3)

@@ -7,6 +7,9 @@
 
 from __future__ import annotations
 
+import numpy as np
+
+from ...errors import ProblemError
 from ...guards import Size, array_bytes, largest
 
 __all__ = ["validate", "sizes", "filter_sizes", "record_sizes"]
@@ -40,8 +43,41 @@ def record_sizes(fs_hz: float, scan_hz, periods: int, *, prefix: str = "evaluati
 
 
 def validate(spec) -> None:
-    """Every check of :func:`~synth.tasks.vfd.spec.parse_spec` holds per section; nothing
-    crosses sections beyond it (scan frequencies against Nyquist and the sample period)."""
+    """Each ``[evaluation] scan_hz`` slow enough for every scheme's delay line.
+
+    The plug-in path needs ``N~ + n1 >= m`` (:func:`~synth.tasks.vfd.schemes.delay_line_error`):
+    ``N = fs/scan_hz`` samples per period against the filter's non-causal taps and the lead
+    ``m`` of the learning filter ``z^m C_i`` (seed 000 eq. 17-18, the ZPETC of the PI loop).
+    A plant known only by its data gets its ``m`` from a fit, at design time (the check
+    repeats when the loops are built).  Nyquist and the sample period are per-section checks
+    of :func:`~synth.tasks.vfd.spec.parse_spec`.
+
+    Raises
+    ------
+    synth.ProblemError
+        Naming ``evaluation.scan_hz``, the fastest rate allowed and the one given.
+    """
+    ev = spec.evaluation
+    model = getattr(spec.plant, "model", None)
+    if ev is None or model is None:
+        return
+    from ...lti import feedback, pi_controller
+    from ...zpetc import zpetc
+    from .schemes import FRACTIONAL_SCHEMES, delay_line_error, scheme_filter
+
+    m = zpetc(feedback(model, pi_controller(spec.kp, spec.ki, spec.fs_hz)),
+              normalisation="beta").m
+    g = np.zeros((spec.filter.length, spec.filter.k + 1))
+    for f in ev["scan_hz"]:
+        for name in FRACTIONAL_SCHEMES[1:]:
+            filt = scheme_filter(name, spec.fs_hz / f, q_taps=spec.q_taps, G=g,
+                                 n1_vfd=spec.filter.n1, lagrange_order=spec.lagrange_order)
+            msg = delay_line_error(filt, m)
+            if msg is not None:
+                raise ProblemError(
+                    f"expected scan rates with N = fs/scan_hz = {spec.fs_hz:g}/scan_hz samples "
+                    f"long enough for every scheme, got {f:g} Hz (N = {spec.fs_hz / f:.6g}): "
+                    f"{msg}; lower scan_hz", key="evaluation.scan_hz")
 
 
 def sizes(spec) -> list[Size]:

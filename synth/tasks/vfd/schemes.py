@@ -108,15 +108,35 @@ def scheme_filter(scheme: str, n_period: float, *, q_taps, G=None, n1_vfd: int =
     raise ValueError(f"scheme: expected one of RC, LIFRC, FDFRC, got {scheme!r}")
 
 
+def delay_line_error(filt: SchemeFilter, m: int) -> str | None:
+    """Why the plug-in path of ``filt`` cannot be built with phase lead ``m``, or ``None``.
+
+    The delay line ``z^-N~`` must hold the filter's ``-n1`` non-causal taps and the lead:
+    ``N~ + n1 >= max(m, 1)`` (seed 000 Fig. 1, eq. 18).
+
+    Examples
+    --------
+    >>> f = scheme_filter("FDFRC", 7.5, q_taps=[0.25, 0.5, 0.25], G=np.zeros((6, 11)))
+    >>> delay_line_error(f, 6) is None
+    True
+    >>> delay_line_error(f, 7)[-32:]
+    'phase lead m = 7 (needs N~ >= 8)'
+    """
+    need = max(m, 1) - filt.n1
+    if filt.delay >= need:
+        return None
+    return (f"{filt.scheme}: the delay line of N~ = {filt.delay} samples is too short for the "
+            f"filter's {-filt.n1} non-causal taps and the phase lead m = {m} "
+            f"(needs N~ >= {need})")
+
+
 def rc_stages(filt: SchemeFilter, inverse: ZPETC, kc: float) -> list[Stage]:
     """The RC path ``L = kc z^m C_i F z^-N / (1 - F z^-N)`` as two harness stages."""
     d_loop = filt.delay + filt.n1
     d_out = d_loop - inverse.m
-    if d_loop < 1 or d_out < 0:
-        raise ProblemError(
-            f"{filt.scheme}: the delay line of N~ = {filt.delay} samples is too short for the "
-            f"filter's {-filt.n1} non-causal taps and the phase lead m = {inverse.m} "
-            f"(needs N~ >= {inverse.m - filt.n1}); lower scan_hz")
+    msg = delay_line_error(filt, inverse.m)
+    if msg is not None:
+        raise ProblemError(f"{msg}; lower scan_hz")
     return [Stage.loop(filt.taps, delay=d_loop),
             Stage.filter(np.convolve(filt.taps, inverse.b), inverse.a, delay=d_out, gain=kc)]
 
