@@ -159,6 +159,7 @@ def vfd(quick: bool = False) -> dict:
     """
     from scipy.linalg import solve_triangular
 
+    from synth import problem_cache
     from synth.solve import solve
     from synth.tasks.vfd import wls
 
@@ -169,7 +170,11 @@ def vfd(quick: bool = False) -> dict:
     def closed():
         return wls.g_closed_form(spec)
 
-    def cold():
+    def cold():  # a fresh problem each time: no per-process re-use (synth.problem_cache)
+        with problem_cache.disabled():
+            return wls.g_cvxpy(spec, solver=SOLVER)
+
+    def reused():  # the task's own path on the next item: its cached DPP problem re-solved
         return wls.g_cvxpy(spec, solver=SOLVER)
 
     cold()  # untimed: first-call costs
@@ -207,6 +212,8 @@ def vfd(quick: bool = False) -> dict:
     t_cf = best_of(closed, repeats * 3)
     t_cold = best_of(cold, repeats)
     t_warm = best_of(warm, repeats)
+    reused()  # builds the task's cached problem: the timed calls re-use it
+    t_reused = best_of(reused, repeats)
     g_cf = t_cf.value
     e_cf = wls.wls_error(g_cf, spec)
     e_cold = t_cold.value.objective
@@ -222,6 +229,8 @@ def vfd(quick: bool = False) -> dict:
         dpp=dpp,
         extra={"warm_data": dict(t_data), "cold_status": t_cold.value.status,
                "cold_problem_only": dict(t_cold_problem),
+               "task_reused": dict(t_reused),
+               "ratio_task_reused": t_reused["min_s"] / t_cf["min_s"],
                "notes": [f"cold = data ({t_data['min_s']:.3g} s: reduction and QR of A) "
                          f"+ cvxpy build/compile/solve on those data "
                          f"({t_cold_problem['min_s']:.3g} s) + the task's verification-grid "

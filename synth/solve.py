@@ -11,6 +11,7 @@ Every solve is timed: wall time around ``solve`` and the solver's own time.
 
 from __future__ import annotations
 
+import functools
 import time
 import warnings
 from dataclasses import dataclass
@@ -66,13 +67,20 @@ class SolveResult:
         return self.status in ("optimal", "optimal_inaccurate")
 
 
+@functools.cache
+def _installed() -> tuple:
+    """``cvxpy.installed_solvers()`` once per process (it tries an import per solver: 0.9 ms
+    a call, more than Clarabel's own solve of a small problem)."""
+    return tuple(cp.installed_solvers())
+
+
 def check_solver(solver: str) -> str:
     """Normalise and validate a solver name against the installed solvers."""
     if not isinstance(solver, str):
         raise TypeError("solver: expected a string such as 'CLARABEL', "
                         f"got {type(solver).__name__}")
     name = solver.upper()
-    installed = cp.installed_solvers()
+    installed = _installed()
     if name not in installed:
         raise ValueError(f"solver: {solver!r} is not installed; installed: {', '.join(installed)}")
     return name

@@ -236,7 +236,7 @@ def design(st: Setup, *, method: str, solver: str, solver_options=None) -> Solut
     bound = r * shrink
     lam = sp.rolloff_lambda * shrink
     omega_h = st.omega_h()
-    lp = FamilyLP(omega, omega_h) if method == "cvxpy" else None
+    lp = FamilyLP.reused(omega, omega_h) if method == "cvxpy" else None
     rows, statuses = [], []
     for i in range(1, sp.i_max + 1):
         cf = family_closed_form(bound, omega, i, lam, omega_h)

@@ -17,6 +17,7 @@ import cvxpy as cp
 import numpy as np
 
 from ... import lti
+from ...problem_cache import cached
 from ...solve import solve
 
 __all__ = ["family_response", "family_cutoff", "family_limits", "family_closed_form", "FamilyLP",
@@ -109,8 +110,9 @@ def family_closed_form(bound, omega, i: int, lam: float, omega_h: float) -> dict
 class FamilyLP:
     """The per-``i`` linear program ``min a`` s.t. eq. (21)'s bounds, built once (DPP).
 
-    ``r = B^{1/i}`` and the roll-off limit are :class:`cvxpy.Parameter` s, so the
-    problem is compiled once and re-solved for each ``i``.
+    ``r = B^{1/i}``, the roll-off limit and ``1 - cos(omega_h)`` are
+    :class:`cvxpy.Parameter` s, so the problem is compiled once and re-solved for each ``i``
+    (and, through :meth:`reused`, for every plant of a batch on the same grid).
 
     Parameters
     ----------
@@ -122,16 +124,33 @@ class FamilyLP:
 
     def __init__(self, omega, omega_h: float):
         c = 1.0 - np.cos(np.asarray(omega, dtype=float))
-        ch = float(1.0 - np.cos(omega_h))
         self.a = cp.Variable(name="a")
         self.r = cp.Parameter(c.size, nonneg=True, name="r")
         self.rl = cp.Parameter(nonneg=True, name="r_rolloff")
+        self.ch = cp.Parameter(nonneg=True, name="one_minus_cos_omega_h")
+        self.ch.value = float(1.0 - np.cos(omega_h))
         s = 1.0 - 2.0 * c * self.a
-        sh = 1.0 - 2.0 * ch * self.a
+        sh = 1.0 - 2.0 * self.ch * self.a
         cons = [s <= self.r, s >= -self.r, sh <= self.rl, sh >= -self.rl, self.a >= 0]
         self.problem = cp.Problem(cp.Minimize(self.a), cons)
         if not self.problem.is_dpp():  # a developer error
             raise RuntimeError("FamilyLP: the problem is not DPP")
+
+    @classmethod
+    def reused(cls, omega, omega_h: float) -> FamilyLP:
+        """The process's problem for this grid (:func:`synth.problem_cache.cached`), with
+        ``omega_h`` set.
+
+        Examples
+        --------
+        >>> w = np.linspace(0.1, 3.0, 5)
+        >>> FamilyLP.reused(w, 1.0) is FamilyLP.reused(w, 2.0)
+        True
+        """
+        omega = np.asarray(omega, dtype=float)
+        lp = cached(("mrc_lowpass.FamilyLP", omega.tobytes()), lambda: cls(omega, omega_h))
+        lp.ch.value = float(1.0 - np.cos(omega_h))
+        return lp
 
     def solve(self, bound, i: int, lam: float, *, solver: str, solver_options=None):
         """Solve for exponent ``i``; returns ``(SolveResult, a or None)``."""
@@ -218,27 +237,41 @@ def design_fir(bound, omega, m_half: int, *, lam: float, omega_h: float, gain: f
     """
     omega = np.asarray(omega, dtype=float)
     basis = np.eye(m_half + 1)  # q = fir_response(h) is linear in h: its matrix
-    cm = fir_response(basis, omega)
-    h = cp.Variable(m_half + 1, name="h")
-    mask = cp.Parameter(omega.size, nonneg=True, name="passband")
     lim = np.minimum(np.asarray(bound, dtype=float), max_gain)
-    q = cm @ h
-    qh = fir_response(basis, [omega_h])[0] @ h
-    cons = [cp.sum(cp.multiply(np.r_[1.0, 2.0 * np.ones(m_half)], h)) == 1.0,
-            q <= lim, q >= -lim, qh <= lam, qh >= -lam,
-            q >= -lim + cp.multiply(gain + lim, mask)]
+    sel = np.zeros(omega.size, bool)
     if floor is not None:
         fl = np.asarray(floor, dtype=float)
         sel = np.isfinite(fl)
+
+    def build():  # what differs between plants (bounds, roll-off, floor) is a parameter
+        h = cp.Variable(m_half + 1, name="h")
+        par = {"lim": cp.Parameter(omega.size, nonneg=True, name="lim"),
+               "lower": cp.Parameter(omega.size, name="lower"),
+               "qh_row": cp.Parameter(m_half + 1, name="qh_row"),
+               "lam": cp.Parameter(nonneg=True, name="lam"),
+               "floor": cp.Parameter(int(sel.sum()), name="floor")}
+        q = fir_response(basis, omega) @ h
+        qh = par["qh_row"] @ h
+        cons = [cp.sum(cp.multiply(np.r_[1.0, 2.0 * np.ones(m_half)], h)) == 1.0,
+                q <= par["lim"], q >= -par["lim"], qh <= par["lam"], qh >= -par["lam"],
+                q >= par["lower"]]
         if np.any(sel):
-            cons.append(q[np.flatnonzero(sel)] >= fl[sel])
-    prob = cp.Problem(cp.Minimize(0), cons)
+            cons.append(q[np.flatnonzero(sel)] >= par["floor"])
+        return cp.Problem(cp.Minimize(0), cons), h, par
+
+    prob, h, par = cached(("mrc_lowpass.fir", omega.tobytes(), m_half, sel.tobytes()), build)
+    par["lim"].value = lim
+    par["qh_row"].value = fir_response(basis, [omega_h])[0]
+    par["lam"].value = lam
+    if np.any(sel):
+        par["floor"].value = fl[sel]
     seconds = 0.0
     solves = 0
 
     def feasible(wc):
         nonlocal seconds, solves
-        mask.value = (omega <= wc).astype(float)
+        # q >= gain on the passband [0, omega_c], q >= -lim elsewhere
+        par["lower"].value = np.where(omega <= wc, gain, -lim)
         res = solve(prob, solver=solver, solver_options=solver_options,
                     context=f"mrc_lowpass FIR feasibility, omega_c = {wc:.6f}")
         seconds += res.seconds

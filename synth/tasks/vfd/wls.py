@@ -29,6 +29,7 @@ import numpy as np
 from scipy.linalg import solve_triangular
 
 from ...harness.certify import refine_count
+from ...problem_cache import cached
 from ...solve import solve
 from .spec import VFDFilterSpec
 
@@ -188,6 +189,26 @@ def _rows(omega, n, q, iw, jd):
             -(s[:, :, None] * qq[:, None, :]).reshape(iw.size, -1))
 
 
+def _wls_reused(spec, rm, c, e0, rd, solver, solver_options, t_all) -> CvxResult:
+    """The unconstrained reduced WLS, its problem re-used per ``(R_m, E_0)``
+    (:func:`synth.problem_cache.cached`; ``c`` the parameter)."""
+    def build():
+        h = cp.Variable(rm.shape[1])
+        cpar = cp.Parameter(c.size)
+        return cp.Problem(cp.Minimize(cp.sum_squares(rm @ h - cpar) / e0)), h, cpar
+
+    prob, h, cpar = cached(("vfd.wls", rm.tobytes(), e0), build)
+    cpar.value = c
+    res = solve(prob, solver=solver, solver_options=solver_options,
+                context="vfd F(z,d) design")
+    if not res.success:
+        return CvxResult(None, res.status, None, time.perf_counter() - t_all,
+                         res.solver_seconds or 0.0, 1, 0, None)
+    G = solve_triangular(rd, h.value.reshape(spec.length, spec.k + 1).T, lower=False).T
+    return CvxResult(G, res.status, wls_error(G, spec), time.perf_counter() - t_all,
+                     res.solver_seconds or 0.0, 1, 0, None)
+
+
 def g_cvxpy(spec: VFDFilterSpec, *, solver: str = "CLARABEL", solver_options=None,
             objective: str = "wls", bound=None, extra_points=None, tol: float = 1e-7,
             max_iterations: int = 30) -> CvxResult:
@@ -234,6 +255,8 @@ def g_cvxpy(spec: VFDFilterSpec, *, solver: str = "CLARABEL", solver_options=Non
     const_ls = const + float(np.sum(b ** 2) - np.sum(c ** 2))
     h_ls = solve_triangular(rm, c)
     e0 = max(const_ls, 1e-300)
+    if objective == "wls" and bound is None and extra_points is None:
+        return _wls_reused(spec, rm, c, e0, rd, solver, solver_options, t_all)
     h = cp.Variable(L * k1)
     cons = []
     if objective == "wls":
