@@ -217,6 +217,11 @@ def test_max_gain_constraint(problem):
         d = synthesize(problem, max_gain=1.0, evaluate=False)
     assert d.values["max_gain"] <= 1.0 + 1e-6
     assert d.certificate.passed and d.certificate["max_gain"].grid_points == 801 * 401
+    # the active-set refinement stops at a violation <= tol = 1e-7 on that grid (measured
+    # 1 + 1.0e-8); E(G) = 1275.9548 (+7 %, docs/tasks/vfd.md), to 1e-5: Clarabel's duality
+    # gap stalls at 5e-6 relative on this degenerate problem (optimal_inaccurate)
+    assert d.values["max_gain"] <= 1.0 + 1e-7
+    assert d.objective == pytest.approx(1275.9548, rel=1e-5)
     assert d.objective > wls.wls_error(wls.g_closed_form(problem.spec.filter),
                                        problem.spec.filter)
 
@@ -280,6 +285,31 @@ def test_scan_without_a_sample_period_is_a_problem_error():
     with pytest.raises(ProblemError, match=r"evaluation\.scan_hz: 1234\.5678901 Hz has no "
                                            r"sample period"):
         load_problem(raw)
+
+
+@pytest.mark.parametrize("scan, ok", [(6250.0, True), (6500.0, False)])
+def test_scan_too_fast_is_refused_at_load_time(tmp_path, scan, ok):
+    # The plug-in path needs N~ + n1 >= m (seed 000 Fig. 1, eq. 18; m = 6 here, eq. 18's
+    # n_c + r): LIFRC's N~ = floor(N) - 1 with q's one non-causal tap needs N~ >= 7, i.e.
+    # floor(50e3/scan) >= 8: 6250 Hz (N = 8) passes, 6500 Hz (N = 7.69) does not.  It is
+    # caught when the file is read (vfd's validate hook), so --no-evaluate refuses it too.
+    from click.testing import CliRunner
+
+    from synth.cli import main
+
+    text = PAPER.read_text()
+    start = text.index("scan_hz = [")
+    end = text.index("]", start) + 1
+    f = tmp_path / "fast.toml"
+    f.write_text(text[:start] + f"scan_hz = [1100.0, {scan!r}]" + text[end:])
+    if ok:
+        assert load_problem(f).spec.evaluation["scan_hz"] == [1100.0, scan]
+        return
+    with pytest.raises(ProblemError, match=r"evaluation\.scan_hz: expected scan rates .* got "
+                                           r"6500 Hz \(N = 7\.69231\): LIFRC: .*needs N~ >= 7"):
+        load_problem(f)
+    r = CliRunner().invoke(main, ["design", str(f), "--no-evaluate", "--json"])
+    assert r.exit_code == 2 and "evaluation.scan_hz" in r.output, r.output
 
 
 def test_bad_options(problem):
@@ -367,4 +397,6 @@ def test_minimax_beats_wls_on_its_own_objective(problem):
         res = wls.g_cvxpy(fs, objective="minimax")
     g_ls = wls.g_closed_form(fs)
     assert res.objective <= wls.minimax_error(g_ls, fs) * (1 - 0.1)
+    # measured 1.1222125 (docs/tasks/vfd.md); 1e-5 as for max_gain (degenerate, see there)
+    assert res.objective == pytest.approx(1.1222125, rel=1e-5)
     assert wls.wls_error(g_ls, fs) <= wls.wls_error(res.G, fs)
