@@ -146,9 +146,12 @@ def test_certify_round_trip(paper):
         stored = paper.certificate[c.name]
         assert c.value == pytest.approx(stored.value, rel=1e-9, abs=1e-12)
         # Verification grid 8x denser than the 4001-point fit grid (design notes, certificate
-        # grids).
+        # grids); the band checks count its points inside evaluation.band_hz = [0, 1500] Hz.
         if c.name != "residual_coupling_db":
-            assert c.grid_points == 8 * 4000 + 1
+            f = np.linspace(0.0, np.pi, 8 * 4000 + 1) * 20e3 / (2 * np.pi)
+            assert c.grid_points == np.count_nonzero(f <= 1500.0)
+            assert c.proven and c.grid_value <= c.value <= c.grid_value + \
+                c.bound_between_points < c.bound
 
 
 def test_export_tables(paper):

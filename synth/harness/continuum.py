@@ -31,7 +31,7 @@ def _abs_coeff_sum(c) -> float:
     return float(np.sum(np.abs(np.asarray(c, dtype=complex))))
 
 
-def rational_slope_bounds(num, den, omega) -> tuple[np.ndarray, np.ndarray]:
+def rational_slope_bounds(num, den, omega, shift: int = 0) -> tuple[np.ndarray, np.ndarray]:
     """Per-interval bounds of ``|H|`` and ``|d|H|/d omega|`` for ``H = num(z)/den(z)`` on the
     unit circle ``z = e^{j omega}`` (coefficients in descending powers of ``z``).
 
@@ -40,6 +40,11 @@ def rational_slope_bounds(num, den, omega) -> tuple[np.ndarray, np.ndarray]:
     + h/2 sum_k k |p_k|`` and ``|p| >= min(...) - h/2 sum_k k |p_k|``; the same holds for
     ``p'`` with the coefficients of ``p''``.  Then
     ``|H'| <= (sup|N'| sup|D| + sup|N| sup|D'|) / inf|D|^2`` (infinite when ``inf|D| <= 0``).
+
+    With ``shift = k`` the numerator is the Laurent polynomial ``z^k num(z)`` (a
+    zero-phase or delayed FIR): its derivatives in ``omega`` have the coefficients
+    ``e_i num_i`` and ``e_i^2 num_i`` with the exponents ``e_i`` of ``z^k num``, so a
+    centred filter's slope bound counts the taps' distance from ``n = -k``, not from 0.
 
     Returns
     -------
@@ -50,13 +55,18 @@ def rational_slope_bounds(num, den, omega) -> tuple[np.ndarray, np.ndarray]:
     z = np.exp(1j * w)
     h = np.diff(w)
     n, d = np.atleast_1d(np.asarray(num, complex)), np.atleast_1d(np.asarray(den, complex))
-    dn, dd = np.polyder(n) if n.size > 1 else np.zeros(1), np.polyder(d) if d.size > 1 \
-        else np.zeros(1)
-    ddn = np.polyder(dn) if dn.size > 1 else np.zeros(1)
+    dd = np.polyder(d) if d.size > 1 else np.zeros(1)
     ddd = np.polyder(dd) if dd.size > 1 else np.zeros(1)
+    if shift:  # |d/dw z^k N| = |sum e_i n_i z^(e_i)|, |d2/dw2| <= sum e_i^2 |n_i|
+        ex = np.arange(n.size - 1, -1, -1) + int(shift)
+        dn, ddn_sum = ex * n, _abs_coeff_sum(ex * ex * n)
+    else:
+        dn = np.polyder(n) if n.size > 1 else np.zeros(1)
+        ddn_sum = _abs_coeff_sum(np.polyder(dn) if dn.size > 1 else np.zeros(1))
     sup = {}
-    for key, p, dp in (("n", n, dn), ("d", d, dd), ("dn", dn, ddn), ("dd", dd, ddd)):
-        sup[key] = _interval_sup(np.abs(np.polyval(p, z)), _abs_coeff_sum(dp), h)
+    for key, p, slope_sum in (("n", n, _abs_coeff_sum(dn)), ("d", d, _abs_coeff_sum(dd)),
+                              ("dn", dn, ddn_sum), ("dd", dd, _abs_coeff_sum(ddd))):
+        sup[key] = _interval_sup(np.abs(np.polyval(p, z)), slope_sum, h)
     ad = np.abs(np.polyval(d, z))
     inf_d = np.minimum(ad[:-1], ad[1:]) - _abs_coeff_sum(dd) * h / 2
     with np.errstate(divide="ignore", invalid="ignore"):

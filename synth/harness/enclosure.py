@@ -23,7 +23,7 @@ import numpy as np
 from ..result import Check
 from .continuum import _refine_1d, rational_slope_bounds
 
-__all__ = ["Disc", "ZBlock", "SBlock", "enclosure_check"]
+__all__ = ["Disc", "ZBlock", "SBlock", "SumBlock", "enclosure_check"]
 
 
 class Disc:
@@ -135,10 +135,8 @@ class ZBlock:
         """A disc per cell ``[a_k, b_k]`` containing ``H`` over the cell."""
         a, b = np.asarray(a, dtype=float), np.asarray(b, dtype=float)
         # one call on the interleaved edges a0 b0 a1 b1 ...: the even intervals are the cells
-        sup_abs, slope = (x[::2] for x in rational_slope_bounds(
-            self.num, self.den, np.stack([a, b], axis=1).ravel()))
-        if self.shift:  # (z^k R)' = j k z^k R + z^k R'
-            slope = slope + abs(self.shift) * sup_abs
+        _, slope = (x[::2] for x in rational_slope_bounds(
+            self.num, self.den, np.stack([a, b], axis=1).ravel(), shift=self.shift))
         return Disc(self.values((a + b) / 2), slope * (b - a) / 2)
 
 
@@ -181,6 +179,20 @@ class SBlock:
             slope = np.where(inf_d > 0, (sup_dn * sup_d + sup_n * sup_dd)
                              / np.maximum(inf_d, 1e-300) ** 2, np.inf)
         return Disc(self.values(mid), slope * h / 2)
+
+
+@dataclass(frozen=True)
+class SumBlock:
+    """The sum of blocks (each enclosed on its own: a sum of discs is exact), e.g. a modal
+    plant's element ``sum_r c_r H_r(z)``."""
+
+    parts: tuple
+
+    def values(self, omega) -> np.ndarray:
+        return sum(p.values(omega) for p in self.parts)
+
+    def cells(self, a, b) -> Disc:
+        return sum((p.cells(a, b) for p in self.parts[1:]), self.parts[0].cells(a, b))
 
 
 def _cell_upper(fun, blocks, a, b) -> np.ndarray:

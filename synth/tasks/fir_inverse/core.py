@@ -24,6 +24,7 @@ from ...harness.hysteresis import ColemanHodgdon
 from ...measured.identify import Estimate, IllConditionedWarning, inverse
 from ...result import Certificate, Check
 from ..contract import Solution
+from .continuum import continuum_checks
 from .evaluate import measured_metrics, product_metrics, tracking
 from .experiment import identify
 from .fit import (
@@ -240,20 +241,14 @@ def certificate(st: FIRSetup, values: dict) -> Certificate:
 
 
 def _model_checks(spec: FIRSpec, values: dict) -> tuple:
-    """The three checks on the stand-in, on the verification grid."""
+    """The three checks on the stand-in, on the verification grid; the two band checks
+    also proven between its points (:mod:`.continuum`)."""
     ev = spec.evaluation
     met = _metrics(spec, values["taps"], values["delay"])
     n_grid = met["grid_points"]
     worst_pair = min(met["reduction_db_pairs"], key=met["reduction_db_pairs"].get)
-    band = f"[{ev.band_hz[0]:g}, {ev.band_hz[1]:g}] Hz"
-    checks = (
-        Check("small_gain_band", met["product_error_max_band"], 1.0,
-              met["product_error_max_frequency_hz"], n_grid,
-              f"max over {band} of s_max(I - G F z^q) on the true plant (RC/ILC learning "
-              "filter convergence, seed 004 refs. [16, 17])"),
-        Check("diag_error_db", met["diag_error_db"], ev.diag_tolerance_db,
-              met["diag_error_frequency_hz"], n_grid,
-              f"worst |20 log10 |(G F z^q)_ii|| over {band} (seed 004 Fig. 4)"),
+    omega = np.linspace(0.0, np.pi, n_grid)
+    checks = continuum_checks(spec, values["taps"], values["delay"], omega, ev.band_hz) + (
         Check("residual_coupling_db", -met["cross_coupling_reduction_db"], -ev.min_reduction_db,
               met["first_resonance_hz"], len(met["reduction_db_pairs"]),
               "largest 20 log10 |(G F)_ij|/|G_ij| over off-diagonal pairs at the first "
