@@ -1,7 +1,8 @@
 """A minimal TOML writer for the problem tables the benchmarks generate.
 
-Enough for ``problems/*.toml``: nested tables, arrays of tables, arrays (also nested) of
-numbers, strings and booleans.  ``tomllib`` reads the output back to the same dict.
+Enough for ``problems/*.toml``: nested tables, arrays of tables, arrays (also nested and
+mixed) of numbers, strings, booleans and inline tables.  ``tomllib`` reads the output back
+to the same dict (the mutated problem files of tests/test_properties.py too).
 """
 
 from __future__ import annotations
@@ -27,6 +28,8 @@ def _value(v) -> str:
         return json.dumps(v)  # a TOML basic string (same escapes)
     if isinstance(v, list | tuple):
         return "[" + ", ".join(_value(x) for x in v) + "]"
+    if isinstance(v, dict):  # an inline table (inside an array that is not all tables)
+        return "{" + ", ".join(f"{_key(k)} = {_value(x)}" for k, x in v.items()) + "}"
     raise TypeError(f"cannot write {type(v).__name__} as a TOML value")
 
 
@@ -63,6 +66,9 @@ def dumps(d: dict) -> str:
     >>> import tomllib
     >>> d = {"task": "x", "a": {"b": [1.5, 2], "c": {"d": True}}, "e": [{"f": 1}, {"f": 2}]}
     >>> tomllib.loads(dumps(d)) == d
+    True
+    >>> m = {"a": [1, {"b": [2.5, {"c": "x"}]}, [True]]}
+    >>> tomllib.loads(dumps(m)) == m
     True
     """
     out: list[str] = []

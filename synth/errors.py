@@ -47,6 +47,17 @@ class ProblemError(ValueError):
             prefix += f"{key}: "
         super().__init__(prefix + message)
 
+    def at(self, source: str | None) -> ProblemError:
+        """This error with ``source`` as its file when it names none yet (raised by code
+        that sees a parsed specification, not the file).
+
+        >>> str(ProblemError("unstable", key="controller").at("a.toml"))
+        'a.toml: controller: unstable'
+        """
+        if self.source or not source:
+            return self
+        return ProblemError(self.detail, source=source, key=self.key)
+
 
 class SynthesisError(RuntimeError):
     """A solver failed to return a usable answer (crash, not infeasibility)."""

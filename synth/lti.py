@@ -412,8 +412,9 @@ def feedback(plant: DiscreteTF, controller: DiscreteTF) -> DiscreteTF:
     return DiscreteTF(num, den, plant.fs_hz)
 
 
-def require_stable_loop(plant: DiscreteTF, controller: DiscreteTF, *, what: str = "baseline loop"):
-    """Raise :class:`ProblemError` unless the unity-feedback loop is stable.
+def require_stable_loop(plant: DiscreteTF, controller: DiscreteTF, *, what: str = "baseline loop",
+                        key: str | None = None):
+    """Raise :class:`ProblemError` (naming ``key``) unless the unity-feedback loop is stable.
 
     Theorem 1 of seeds 000 and 001 assumes a stable baseline loop before any
     RC is plugged in; this is checked before every design.
@@ -428,7 +429,7 @@ def require_stable_loop(plant: DiscreteTF, controller: DiscreteTF, *, what: str 
     if not rho < 1.0:
         raise ProblemError(
             f"the {what} is unstable: largest closed-loop pole modulus {rho:.6g} >= 1; "
-            "RC can only be plugged into a stable loop (seed 000/001 Theorem 1)"
+            "RC can only be plugged into a stable loop (seed 000/001 Theorem 1)", key=key
         )
     return rho
 

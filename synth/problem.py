@@ -224,9 +224,7 @@ def _task_checks(task, spec, src: str, max_memory_gb: float | None) -> None:
         if validate is not None:
             validate(spec)
     except ProblemError as exc:
-        if exc.source:
-            raise
-        raise ProblemError(exc.detail, source=src, key=exc.key) from None
+        raise exc.at(src) from None
     sizes = getattr(task, "sizes", None)
     if sizes is not None:
         check_sizes(sizes(spec), source=src, limit_gb=max_memory_gb)

@@ -42,6 +42,9 @@ __all__ = ["MEASURED_KINDS", "parse_measurement", "parse_pi", "parse_plant"]
 
 #: ``kind`` values of a measured plant table.
 MEASURED_KINDS = ("frd", "records")
+#: Largest ``plant.delay`` in samples (20 ms at 50 kHz): the delay becomes zeros of the
+#: denominator, allocated while parsing -- before the resource guards (:mod:`synth.guards`).
+MAX_PLANT_DELAY = 1000
 
 
 def parse_plant(r: Reader, *, fs_hz: float | None = None, shape=None):
@@ -113,9 +116,22 @@ def _parse_family(rm: Reader, **common) -> tuple[MeasuredResponse, ...]:
     for k, name in enumerate(files):
         sub = Reader({**shared, "file": name}, rm.source, rm.key(f"files[{k}]"), rm.log,
                      files=rm.files, base_dir=rm.base_dir)
-        members.append(parse_measurement(sub, **common))
+        try:
+            members.append(parse_measurement(sub, **common))
+        except ProblemError as exc:
+            raise _member_error(rm, sub.path, exc) from None
     rm._seen.update(rm.table)  # every shared key was read (and checked) by each member
     return tuple(members)
+
+
+def _member_error(rm: Reader, member: str, exc: ProblemError) -> ProblemError:
+    """A family member's error under the key written in the file: ``files[k]`` for its file,
+    the table's own key (``plant.measured.sigmas``) for a shared one."""
+    if not (exc.key or "").startswith(member + "."):
+        return exc
+    rest = exc.key[len(member) + 1:]
+    return ProblemError(exc.detail, source=exc.source,
+                        key=member if rest == "file" else rm.key(rest))
 
 
 def _parse_model(r: Reader, kind: str, fs_hz: float | None) -> DiscreteTF | ContinuousTF:
@@ -129,7 +145,7 @@ def _parse_model(r: Reader, kind: str, fs_hz: float | None) -> DiscreteTF | Cont
                                  f"{len(den) - 1}")
         return ContinuousTF(num, den)
     fs = r.float("fs_hz", positive=True) if fs_hz is None or r.has("fs_hz") else fs_hz
-    delay = r.int("delay", 0, min=0)
+    delay = r.int("delay", 0, min=0, max=MAX_PLANT_DELAY)
     factored = r.has("num_factors") or r.has("den_factors") or r.has("gain")
     flat = r.has("num") or r.has("den")
     if factored and flat:

@@ -162,7 +162,7 @@ def check_options(task: ModuleType, options: Mapping[str, Any]) -> dict:
     return dict(options)
 
 
-def baseline_loop(plant, controller, *, what: str = "PI baseline loop"):
+def baseline_loop(plant, controller, *, what: str = "PI baseline loop", key: str = "controller"):
     """The loop RC plugs into, and the :class:`~synth.result.Check` that it is stable.
 
     Theorem 1 of seeds 000 and 001 (and the compose task's loops) assume the baseline
@@ -177,6 +177,8 @@ def baseline_loop(plant, controller, *, what: str = "PI baseline loop"):
         The unity-feedback controller ``C(z)``.
     what : str
         Name of the loop in the error message.
+    key : str
+        The problem key an unstable loop is reported under (the controller's table).
 
     Returns
     -------
@@ -189,7 +191,7 @@ def baseline_loop(plant, controller, *, what: str = "PI baseline loop"):
     Raises
     ------
     synth.ProblemError
-        The baseline loop is unstable.
+        The plant is not strictly proper (key ``plant``), the baseline loop is unstable.
 
     Examples
     --------
@@ -200,7 +202,11 @@ def baseline_loop(plant, controller, *, what: str = "PI baseline loop"):
     ('baseline_stability', True, 0)
     """
     model = require_model(plant, needed_for=f"the pole check of the {what}")
-    rho = require_stable_loop(model, controller, what=what)
+    if model.relative_degree < 1:
+        raise ProblemError(f"expected a strictly proper plant (relative degree >= 1, e.g. "
+                           f"delay >= 1), got relative degree {model.relative_degree}: a "
+                           "direct feedthrough would make the loop algebraic", key="plant")
+    rho = require_stable_loop(model, controller, what=what, key=key)
     check = Check(name="baseline_stability", value=rho, bound=1.0, worst_frequency_hz=None,
                   grid_points=0, description=f"largest closed-loop pole modulus of the {what} "
                                              "(RC plugs into a stable loop: seeds 000/001 "
@@ -265,11 +271,14 @@ def run(task: ModuleType, problem, *, method: str, solver: str, solver_options: 
         Bad input found while setting up (e.g. an unstable baseline loop).
     """
     check_method(task, method)
-    st = task.setup(problem.spec, **check_options(task, options))
-    designed = design_step(task, st, method=method, solver=solver,
-                           solver_options=solver_options, clock=clock)
-    return finish_step(task, problem, st, designed, method=method, solver=solver,
-                       evaluate=evaluate)
+    try:
+        st = task.setup(problem.spec, **check_options(task, options))
+        designed = design_step(task, st, method=method, solver=solver,
+                               solver_options=solver_options, clock=clock)
+        return finish_step(task, problem, st, designed, method=method, solver=solver,
+                           evaluate=evaluate)
+    except ProblemError as exc:  # found after loading: name the file too
+        raise exc.at(problem.source) from None
 
 
 def _without(raw: Mapping, dotted: str) -> dict:
@@ -332,7 +341,10 @@ def recertify(task: ModuleType, problem, values: dict, *, options: Mapping[str, 
     synth.ProblemError
         ``values`` do not belong to this problem (missing keys).
     """
-    st = task.setup(problem.spec, **check_options(task, dict(options)))
+    try:
+        st = task.setup(problem.spec, **check_options(task, dict(options)))
+    except ProblemError as exc:
+        raise exc.at(problem.source) from None
     try:
         return task.certificate(st, values)
     except KeyError as exc:

@@ -247,6 +247,10 @@ def _parse_plant(r: Reader):
                                  f"got {damping.tolist()}")
     out_shapes = np.array(r.matrix("output_shapes"))
     in_shapes = np.array(r.matrix("input_shapes"))
+    for key, shapes, what in (("output_shapes", out_shapes, "outputs x modes"),
+                              ("input_shapes", in_shapes, "modes x inputs")):
+        if shapes.size == 0:
+            raise r.error(key, f"expected a non-empty {what} matrix, got an empty list")
     if out_shapes.shape[1] != mode_hz.size:
         raise r.error("output_shapes", f"expected {mode_hz.size} columns (one per mode), "
                                        f"got {out_shapes.shape[1]}")
