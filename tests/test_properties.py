@@ -14,10 +14,14 @@ exit-0 design re-checked by ``synth check``.
 
 from __future__ import annotations
 
+import json
 import re
+import warnings
 
 import pytest
-from hypothesis import HealthCheck, given, settings
+from click.testing import CliRunner
+from hypothesis import HealthCheck, Phase, assume, event, given, settings
+from hypothesis import strategies as st
 from mutations import (
     LOCAL,
     RAW,
@@ -31,12 +35,20 @@ from mutations import (
 )
 from mutations import write_problem as write
 
+from synth.cli import main
 from synth.errors import ProblemError
 from synth.problem import load_problem
+from synth.result import STATUSES
+from synth.tasks import get_task
+from synth.tasks.contract import recertify
 
-# the problems whose `synth design --no-evaluate` takes about a second (level b)
+#: Examples of level (a) (load) and (b) (design): the module runs in about ... s.
+N_LOAD, N_DESIGN = 600, 30
+#: The problems whose `synth design --no-evaluate` takes about a second (level b).
 CHEAP = ["fractional_rc.toml", "compose_measured.toml", "fractional_rc_wideband.toml",
          "compose_continuous_stage.toml", "mrc_lowpass_measured.toml"]
+#: A dotted key at the start of ``<key>: <what>`` (``scheme[1].delay.s_d``).
+KEY = re.compile(r"([A-Za-z_][\w-]*(?:\[\d+\])*(?:\.[A-Za-z_][\w-]*(?:\[\d+\])*)*): ")
 
 
 @pytest.fixture(scope="module")
@@ -53,38 +65,42 @@ def _normal(key: str) -> str:
     return re.sub(r"\[\d+\]", "[]", key)
 
 
-def check_named(exc: ProblemError, m: Mutation, source: str, log: list) -> None:
-    """The error names the file and a key; for a mutation with one cause, that key.
+def check_message(msg: str, m: Mutation, source: str, log: list, *, loads: bool = False
+                  ) -> str:
+    """The message of a bad-input error names the file and a key; for a one-cause mutation,
+    that key.  Returns the key named.
 
-    "Naming a key" means :attr:`ProblemError.key` is set and the message starts with
-    ``<file>: <key>:``; the key is one the readers read (in the log) or a table holding
-    such keys, or a key of the file.  For the kinds of :data:`~tests.mutations.LOCAL` (removed, retyped,
-    non-finite, unknown string, unknown key) the key is the mutated key itself, a key
-    inside it, or a key of its table (the table's reader reports a key it now misses or no
-    longer allows), or the message names the mutated key (a cross-check: "lowpass.bounds_from:
-    ... add a [plant.measured] table"); an added unknown key is named exactly.
+    "Naming a key": the one-line message reads ``<file>: <key>: <what>``, and the key is
+    one the readers read (in the log), a key of the file, or a table holding such keys.  For
+    the kinds of ``mutations.LOCAL`` (removed, retyped, non-finite, unknown string, unknown
+    key) the key is the mutated key itself, a key inside it, or a key of its table (the
+    table's reader reports a key it now misses or no longer allows), or the message names
+    the mutated key (a cross-check: "lowpass.bounds_from: ... add a [plant.measured]
+    table"); an added unknown key is named exactly.  When the mutated file ``loads`` (the
+    value was accepted) a later error is a consequence of it, reported at the key it breaks
+    (an unstable baseline loop at ``controller``): any key qualifies.
     """
-    msg = str(exc)
-    assert exc.key, f"{m}: no key named in {msg!r}"
-    assert msg.startswith(f"{source}: {exc.key}: "), f"{m}: {msg!r}"
     assert "\n" not in msg, f"{m}: a multi-line message {msg!r}"
-    known = {_normal(k[0]) for k in log} | {_normal(dotted(p)) for p in key_paths(m.apply(
-        RAW[m.problem]))} | {_normal(dotted(p)) for p in key_paths(RAW[m.problem])}
-    key = _normal(exc.key)
-    assert any(_within(k, key) or _within(key, k) for k in known), (
-        f"{m}: names {exc.key!r}, neither a key of the file nor one a reader reads")
+    assert msg.startswith(f"{source}: "), f"{m}: the file is not named: {msg!r}"
+    found = KEY.match(msg[len(source) + 2:])
+    assert found, f"{m}: no key named: {msg!r}"
+    key = found.group(1)
+    known = {_normal(k[0]) for k in log} | {
+        _normal(dotted(p)) for raw in (RAW[m.problem], m.apply(RAW[m.problem]))
+        for p in key_paths(raw)}
+    assert any(_within(k, _normal(key)) or _within(_normal(key), k) for k in known), (
+        f"{m}: names {key!r}, neither a key of the file nor one a reader reads: {msg!r}")
     if m.kind == "unknown":
-        assert exc.key == dotted(m.path + (UNKNOWN_KEY,)), f"{m}: {msg!r}"
-        assert "unknown key" in msg
-    elif m.kind in LOCAL:
-        own = dotted(key_of(m.path))
-        table = table_of(m.path)
-        ok = (_within(exc.key, own) or (bool(table) and _within(exc.key, dotted(table)))
+        assert key == dotted(m.path + (UNKNOWN_KEY,)) and "unknown key" in msg, f"{m}: {msg!r}"
+    elif m.kind in LOCAL and not loads:
+        own, table = dotted(key_of(m.path)), table_of(m.path)
+        ok = (_within(key, own) or (bool(table) and _within(key, dotted(table)))
               or own in msg)
-        assert ok, f"{m}: names {exc.key!r}, not {own!r} or its table: {msg!r}"
+        assert ok, f"{m}: names {key!r}, not {own!r} or its table: {msg!r}"
+    return key
 
 
-@settings(max_examples=400, deadline=None, derandomize=True,
+@settings(max_examples=N_LOAD, deadline=None, derandomize=True, database=None,
           suppress_health_check=[HealthCheck.too_slow])
 @given(m=mutations())
 def test_load_mutated_problem(m, workdir):
@@ -93,5 +109,60 @@ def test_load_mutated_problem(m, workdir):
     log: list = []
     try:
         load_problem(f, log=log)
+        event("loads")
     except ProblemError as exc:
-        check_named(exc, m, str(f), log)
+        event("ProblemError")
+        assert check_message(str(exc), m, str(f), log) == exc.key
+
+
+def recheck(d: dict) -> None:
+    """``synth check``'s re-evaluation of a stored design agrees with its certificate."""
+    problem = load_problem(d["problem"]["raw"], source=d["problem"]["source"])
+    cert = recertify(get_task(d["task"]), problem, d["design"])
+    stored = {c["name"]: c["value"] for c in d["certificate"]["checks"]}
+    assert cert.passed and {c.name for c in cert.checks} == set(stored)
+    for c in cert.checks:  # the same computation on the stored values (JSON floats round-trip)
+        assert c.value == pytest.approx(stored[c.name], rel=1e-9, abs=1e-300), c.name
+
+
+# no shrinking: a mutation is one change already, and a design takes a second
+@settings(max_examples=N_DESIGN, deadline=None, derandomize=True, database=None,
+          phases=[Phase.explicit, Phase.generate],
+          suppress_health_check=[HealthCheck.too_slow, HealthCheck.filter_too_much])
+@given(m=mutations(CHEAP), keep=st.integers(0, 7))
+def test_design_mutated_problem(m, keep, workdir):
+    """(b) ``synth design --no-evaluate --json`` of a mutated problem: exit 2 with a one-line
+    message naming the key, or exit 0/1 with a status; exit 0 only for an optimal design
+    whose certificate ``synth check`` (recertify) confirms.
+
+    Most mutations fail to load (level a covers them); one in eight of those is kept, so
+    most examples reach the design."""
+    f = write(m, workdir)
+    log: list = []
+    try:
+        load_problem(f, log=log)
+        loads = True
+    except ProblemError:
+        loads = False
+    assume(loads or keep == 0)
+    with warnings.catch_warnings():  # as the command runs for a user: a warning is no error
+        warnings.simplefilter("default")
+        res = CliRunner().invoke(main, ["design", str(f), "--no-evaluate", "--json"])
+    if res.exception is not None and not isinstance(res.exception, SystemExit):
+        raise AssertionError(f"{m}: a traceback") from res.exception
+    err = res.stderr.strip()
+    event(f"exit {res.exit_code}" + ("" if loads else " (load)"))
+    if res.exit_code == 2:
+        assert err.startswith("error: ") and "\n" not in err, f"{m}: {err!r}"
+        check_message(err[len("error: "):], m, str(f), log, loads=loads)
+        return
+    assert loads and res.exit_code in (0, 1), f"{m}: exit {res.exit_code}: {err!r}"
+    if res.exit_code == 1 and not res.stdout.strip():  # a solver crash (SynthesisError)
+        assert err.startswith("error: ") and "\n" not in err, f"{m}: {err!r}"
+        return
+    d = json.loads(res.stdout)
+    assert d["status"] in STATUSES
+    ok = d["status"] == "optimal" and d["certificate"]["passed"]
+    assert res.exit_code == (0 if ok else 1), f"{m}: exit {res.exit_code}, {d['status']}"
+    if ok:
+        recheck(d)
