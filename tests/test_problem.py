@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+import re
 from pathlib import Path
 
 import numpy as np
@@ -135,6 +136,10 @@ BAD_SHIPPED = [
      r"controller\.ki: expected a number"),
     ("mrc_lowpass.toml", "beta = 0.9", "beta = 1.0", r"mrc\.beta"),
     ("mrc_lowpass.toml", 'task = "mrc_lowpass"', 'task = "mrc"', r"task: expected one of"),
+    # found by tests/test_properties.py: the delay's zeros were allocated while parsing
+    # (10**9 of them: 8 GB, before the resource guards)
+    ("fractional_rc.toml", "delay = 1\n", "delay = 1000000000\n",
+     r"plant\.delay: expected an integer <= 1000, got 1000000000"),
 ]
 
 
@@ -148,6 +153,59 @@ def test_bad_shipped_problem_files(tmp_path, stem, old, new, match):
     with pytest.raises(ProblemError, match=match) as info:
         load_problem(f)
     assert str(info.value).startswith(str(f))
+
+
+def _shipped(stem: str) -> dict:
+    return read_toml(SHIPPED / stem)
+
+
+def _error(raw: dict, stem: str) -> str:
+    """The message of loading ``raw`` as if it were problems/<stem> (its data files found)."""
+    with pytest.raises(ProblemError) as info:
+        load_problem(raw, source=str(SHIPPED / stem))
+    return str(info.value)
+
+
+def test_empty_mode_shapes_name_the_key():
+    # found by tests/test_properties.py: output_shapes = [] was an IndexError
+    for key, what in (("output_shapes", "outputs x modes"), ("input_shapes", "modes x inputs")):
+        raw = _shipped("mimo_fir_inverse.toml")
+        raw["plant"][key] = []
+        assert _error(raw, "mimo_fir_inverse.toml").endswith(
+            f"plant.{key}: expected a non-empty {what} matrix, got an empty list")
+
+
+@pytest.mark.parametrize(("change", "key", "match"), [
+    ({"not_a_key": 1}, "plant.measured.not_a_key", "unknown key"),
+    ({"sigmas": -1.0}, "plant.measured.sigmas", "expected a positive number, got -1"),
+    ({"files": ["data/seed001_family_1.csv", "data/no_such.csv"]}, "plant.measured.files[1]",
+     "no such data file"),
+])
+def test_family_errors_name_the_key_written_in_the_file(change, key, match):
+    # found by tests/test_properties.py: a shared key was reported as a member's,
+    # plant.measured.files[0].not_a_key
+    raw = _shipped("mrc_lowpass_family.toml")
+    raw["plant"]["measured"].update(change)
+    msg = _error(raw, "mrc_lowpass_family.toml")
+    assert f": {key}: " in msg and match in msg, msg
+
+
+@pytest.mark.parametrize(("section", "change", "match"), [
+    # seed 000 Table I's PI with kp = 1e12: poles far outside the unit circle
+    ("controller", {"kp": 1e12}, r"controller: the PI baseline loop is unstable"),
+    # eq. (26) without its z^-1: relative degree 0, a direct feedthrough
+    ("plant", {"delay": 0}, r"plant: expected a strictly proper plant \(relative degree >= 1"),
+])
+def test_setup_errors_name_file_and_key(section, change, match):
+    # found by tests/test_properties.py: these came without the file (and the unstable loop
+    # without a key; the feedthrough as a ValueError of the simulation harness)
+    from synth import synthesize
+
+    raw = _shipped("fractional_rc.toml")
+    raw[section].update(change)
+    src = str(SHIPPED / "fractional_rc.toml")
+    with pytest.raises(ProblemError, match=rf"^{re.escape(src)}: {match}"):
+        synthesize(load_problem(raw, source=src), evaluate=False)
 
 
 def test_shipped_problem_files_load():
