@@ -42,8 +42,9 @@ from synth.result import STATUSES
 from synth.tasks import get_task
 from synth.tasks.contract import recertify
 
-#: Examples of level (a) (load) and (b) (design): the module runs in about ... s.
-N_LOAD, N_DESIGN = 600, 30
+#: Examples of level (a) (load) and (b) (design): the module takes ~12 s on 2 idle cores
+#: (~60 s under a load of 5; level b reaches the design in about 15 of its examples).
+N_LOAD, N_DESIGN = 600, 24
 #: The problems whose `synth design --no-evaluate` takes about a second (level b).
 CHEAP = ["fractional_rc.toml", "compose_measured.toml", "fractional_rc_wideband.toml",
          "compose_continuous_stage.toml", "mrc_lowpass_measured.toml"]
@@ -129,13 +130,13 @@ def recheck(d: dict) -> None:
 @settings(max_examples=N_DESIGN, deadline=None, derandomize=True, database=None,
           phases=[Phase.explicit, Phase.generate],
           suppress_health_check=[HealthCheck.too_slow, HealthCheck.filter_too_much])
-@given(m=mutations(CHEAP), keep=st.integers(0, 7))
+@given(m=mutations(CHEAP), keep=st.integers(0, 15))
 def test_design_mutated_problem(m, keep, workdir):
     """(b) ``synth design --no-evaluate --json`` of a mutated problem: exit 2 with a one-line
     message naming the key, or exit 0/1 with a status; exit 0 only for an optimal design
     whose certificate ``synth check`` (recertify) confirms.
 
-    Most mutations fail to load (level a covers them); one in eight of those is kept, so
+    Most mutations fail to load (level a covers them); one in sixteen of those is kept, so
     most examples reach the design."""
     f = write(m, workdir)
     log: list = []
@@ -144,9 +145,10 @@ def test_design_mutated_problem(m, keep, workdir):
         loads = True
     except ProblemError:
         loads = False
-    assume(loads or keep == 0)
-    with warnings.catch_warnings():  # as the command runs for a user: a warning is no error
-        warnings.simplefilter("default")
+    assume(loads or keep == 5)  # not 0, which hypothesis draws more often
+    # as the command runs for a user: a warning (optimal_inaccurate, ...) is no traceback
+    with warnings.catch_warnings(record=True):
+        warnings.simplefilter("always")
         res = CliRunner().invoke(main, ["design", str(f), "--no-evaluate", "--json"])
     if res.exception is not None and not isinstance(res.exception, SystemExit):
         raise AssertionError(f"{m}: a traceback") from res.exception
