@@ -293,6 +293,25 @@ def test_stored_values_recertify_and_plot():
 # --- acceptance: the problem files (paper sizes) -----------------------------------------------
 
 
+def assert_continuum(d, not_proven=()):
+    """Every small-gain check of a shipped problem over the continuum: the refined value is
+    at least the grid's (the sampled check's value) and within the stated between-points
+    bound of it; proven except the checks named in ``not_proven`` (sampled, and saying so).
+    """
+    names = []
+    for c in d.certificate.checks:
+        if not c.name.startswith("small_gain") or c.name.endswith("_measured"):
+            continue
+        names.append(c.name)
+        assert c.grid_value is not None and c.bound_between_points is not None, c.name
+        assert c.grid_value <= c.value <= c.grid_value + c.bound_between_points, c.name
+        if c.name in not_proven:
+            assert c.proven is None and "sampled only: not proven" in c.description, c.name
+        else:
+            assert c.proven is True, c.name
+    assert names
+
+
 @functools.cache
 def fir_inverse_design():
     return synth.synthesize(ROOT / "compose_fractional_fir_inverse.toml")
@@ -301,6 +320,7 @@ def fir_inverse_design():
 def test_acceptance_fractional_fir_inverse():
     d = fir_inverse_design()
     assert d.certificate.passed
+    assert_continuum(d)
     row = d.evaluation["scans"][0]
     assert row["scan_hz"] == 1587.3
     s = row["schemes"]
@@ -342,6 +362,7 @@ def test_acceptance_fractional_fir_inverse():
 def test_acceptance_mrc_fractional():
     d = synth.synthesize(ROOT / "compose_mrc_fractional.toml")
     assert d.certificate.passed
+    assert_continuum(d)
     row = d.evaluation["scans"][0]
     assert row["N"] == pytest.approx(45.4545, abs=1e-4)  # fs/f_d not an integer
     s = row["schemes"]
@@ -494,6 +515,7 @@ def test_acceptance_continuous_stage():
     # periods), and RC far below the PI-only error (measured 0.150 % / 0.157 % vs 19.6 %)
     d = continuous_design()
     assert d.status == "optimal" and d.certificate.passed
+    assert_continuum(d)
     row = d.evaluation["scans"][0]
     assert row["N"] == pytest.approx(1000.0)
     for name in ("Thiran+Butterworth", "F(z,d)+Butterworth"):

@@ -48,6 +48,13 @@ def test_every_scheme_has_measured_checks_and_the_mode_fails_the_model_inverse()
     # the fit to the measurement uses its 2001 points: the verification grid is 8x that
     assert m2.grid_points == 8 * 2000 + 1
     assert d.values["schemes"][1]["learning"]["info"]["etfe_points"] == 2001
+    # the model checks over the continuum: (2) is 0.4 % below the limit on a 16001-point grid
+    # and still proven (grid 0.995942, refined 0.995942, between-points bound 0.0021);
+    # the measured twins stay sampled (nothing is claimed between measured points)
+    for m in (m1, m2):
+        assert m.proven is True
+        assert m.grid_value <= m.value <= m.grid_value + m.bound_between_points < 1.0
+    assert d1.proven is None and d2.proven is None
 
 
 def test_cli_exits_1_naming_the_measured_check_and_frequency():

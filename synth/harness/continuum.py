@@ -167,7 +167,10 @@ def continuum_check(name: str, fun, *, bound: float, omega, fs_hz: float | None,
 
 def _product_bounds(factors, w) -> tuple[np.ndarray, np.ndarray]:
     """Per-interval ``sup`` and slope bounds of ``prod_i |N_i/D_i|`` (ones/zeros without
-    factors), from :func:`rational_slope_bounds` and the product rule."""
+    factors), from :func:`rational_slope_bounds` and the product rule; ``factors`` may
+    instead be an object with ``values(omega)`` and ``bounds(omega) -> (sup, slope)``."""
+    if hasattr(factors, "bounds"):
+        return factors.bounds(w)
     sup_abs, slope = np.ones(w.size - 1), np.zeros(w.size - 1)
     for num, den in factors or ():
         a, s = rational_slope_bounds(num, den, w)
@@ -177,6 +180,8 @@ def _product_bounds(factors, w) -> tuple[np.ndarray, np.ndarray]:
 
 
 def _factor_values(factors, w) -> np.ndarray:
+    if hasattr(factors, "values"):
+        return np.asarray(factors.values(np.asarray(w, dtype=float)), dtype=float)
     z = np.exp(1j * np.asarray(w, dtype=float))
     out = np.ones(z.shape)
     for num, den in factors or ():

@@ -16,11 +16,56 @@ import numpy as np
 
 from ...harness import small_gain, small_gain_on_data
 from ...harness.certify import check_from_values, refine_count
+from ...harness.continuum import fd_continuum_check
+from ...harness.slope_bounds import bounded_continuum_check, small_gain_enclosure
 from ...result import Check
 from .fractional import d_grid, vfd_response
 from .loops import unit_f_loop
 
-__all__ = ["f_independent_factor", "checks", "design_grid_points", "measured_checks"]
+__all__ = ["LoopFactor", "f_independent_factor", "checks", "continuum_small_gain",
+           "design_grid_points", "measured_checks"]
+
+
+class LoopFactor:
+    """``g(omega) = small_gain(loop, omega)`` as the ``factors`` of
+    :func:`synth.harness.continuum.fd_continuum_check`: its values and, on every interval of
+    a grid, a bound of ``g`` and of its slope (:func:`synth.harness.slope_bounds.
+    small_gain_enclosure`)."""
+
+    def __init__(self, loop):
+        self.loop = loop
+
+    def values(self, omega) -> np.ndarray:
+        return small_gain(self.loop, omega)
+
+    def bounds(self, omega):
+        e = small_gain_enclosure(self.loop, omega)
+        return e.sup(), e.slope
+
+
+def _sampled_if_unproven(c: Check) -> Check:
+    """A continuum check whose between-points bound reaches the limit while its refined value
+    does not stays sampled (``proven = None``) and says so; a value at the limit fails."""
+    if c.proven is not False or not (np.isfinite(c.value) and c.value < c.bound):
+        return c
+    top = (np.inf if c.bound_between_points is None or c.grid_value is None
+           else c.grid_value + c.bound_between_points)
+    return dataclasses.replace(c, proven=None, description=(
+        f"{c.description}; sampled only: not proven over the continuum (grid maximum "
+        f"{c.grid_value:.6g} + the bound between points, after splitting, = {top:.6g} reaches "
+        f"{c.bound:g}; the slope bounds of the loop's factors are too loose there)"))
+
+
+def continuum_small_gain(name: str, loop, omega, fs_hz: float, description: str) -> Check:
+    """``rho = |h - N_f Gamma| < 1`` of ``loop`` over the whole band: the grid maximum (the
+    sampled check's value, ``grid_value``), refined, and the between-points bound of
+    :func:`synth.harness.slope_bounds.small_gain_enclosure` with interval splitting
+    (:func:`synth.harness.slope_bounds.bounded_continuum_check`)."""
+    c = bounded_continuum_check(
+        name, lambda om: small_gain(loop, om),
+        lambda om: small_gain_enclosure(loop, om).sup(), bound=1.0, omega=omega, fs_hz=fs_hz,
+        description=description + "; over the whole band")
+    return _sampled_if_unproven(c)
 
 
 def f_independent_factor(baseline, scheme, learning):
@@ -103,21 +148,19 @@ def checks(certificate: dict, comp, *, measured=None) -> list[Check]:
     tag = f"{sch.name}@{comp.scan_hz:g}Hz"
     omega = np.linspace(0.0, np.pi, refine_count(design_grid_points(certificate, sch,
                                                                   comp.learning)))
-    rho = small_gain(comp.loop, omega)
-    out = [check_from_values(
-        f"small_gain[{tag}]", rho, bound=1.0, frequency_hz=_hz(omega, fs),
-        description=f"|h - N_f Gamma| < 1 (combined loop; seed 000 eq. 21, seed 001 eq. 12) "
-                    f"at N = {comp.period:.4f}, d = {comp.d:.4f}")]
+    out = [continuum_small_gain(
+        f"small_gain[{tag}]", comp.loop, omega, fs,
+        f"|h - N_f Gamma| < 1 (combined loop; seed 000 eq. 21, seed 001 eq. 12) "
+        f"at N = {comp.period:.4f}, d = {comp.d:.4f}")]
     if comp.G is not None:
         v = sch.vfd.filter
-        g = f_independent_factor(baseline, sch, comp.learning)(omega)
-        dv = d_grid(v.s_d, 4)
-        f = np.abs(vfd_response(comp.G, v.n1, omega, dv))
-        out.append(check_from_values(
-            f"small_gain_all_d[{tag}]", f * g[:, None], bound=1.0,
-            frequency_hz=_hz(omega, fs), other_axes={"d": dv},
+        out.append(_sampled_if_unproven(fd_continuum_check(
+            f"small_gain_all_d[{tag}]", comp.G, v.n1, bound=1.0, omega=omega,
+            d=d_grid(v.s_d, 4), fs_hz=fs,
+            factors=LoopFactor(unit_f_loop(baseline, sch, comp.learning)),
             description="|F(e^jw, d)| g(w) < 1 for every d in [0, 1] (4x S_d) -- valid for "
-                        "every period with this F (seed 000 Theorem 1)"))
+                        "every period with this F (seed 000 Theorem 1); over the whole band "
+                        "and every d")))
     if _small(comp, certificate["pole_check_max_states"]):
         ss = comp.loop.state_space()
         poles = ss.poles()
