@@ -246,8 +246,8 @@ class ModelWithMeasurement:
     = [...]``) ``measurements`` holds them all; ``measurement`` is then refused (a
     :class:`ProblemError`), so that a task that certifies one measurement never silently
     certifies only the first member: tasks that design for a family iterate
-    :func:`measurements_of` (``mrc_lowpass``, ``vfd``), and :meth:`member` gives the plant
-    with one member for the others.
+    :func:`measurements_of` (``mrc_lowpass``, ``vfd``, ``compose``), and :meth:`member`
+    gives the plant with one member for the others.
 
     Parameters
     ----------
@@ -310,8 +310,9 @@ class ModelWithMeasurement:
             names = ", ".join(m.source for m in self._members)
             raise ProblemError(f"a family of {len(self._members)} measurements ({names}) is "
                                "designed and certified member by member only by the tasks "
-                               "that iterate plant.measurements (mrc_lowpass, vfd); give one "
-                               "file = \"...\" for this task", key="plant.measured.files")
+                               "that iterate plant.measurements (mrc_lowpass, vfd, "
+                               "compose); give one file = \"...\" for this task",
+                               key="plant.measured.files")
         return self._members[0]
 
     @property

@@ -37,7 +37,7 @@ import numpy as np
 from ...errors import ProblemError
 from ...harness import PluginLoop, small_gain
 from ...lti import DiscreteTF, pi_controller
-from ...plant import measurement_of
+from ...plant import measurements_of
 from ...result import STATUSES, Certificate, Check
 from ..contract import Solution, baseline_loop
 from .certify import checks as _checks
@@ -77,10 +77,13 @@ class ComposeSetup:
     baseline_check : Check
         ``baseline_stability``.
     measurement : synth.measured.MeasuredResponse or None
-        The stage's measurement (:func:`synth.plant.measurement_of`) when the DSP sees the
-        measured plant itself (a discrete stage); every scheme's small-gain checks are then
-        repeated on it (``..._measured``), and ``learning.data = "measurement"`` fits the
-        FIR-inverse learning filter to it.
+        The stage's measurement when the DSP sees the measured plant itself (a discrete
+        stage) and there is one; ``learning.data = "measurement"`` fits the FIR-inverse
+        learning filter to it.
+    members : tuple of synth.measured.MeasuredResponse
+        Every measurement (:func:`synth.plant.measurements_of`: one, or a family's members);
+        every scheme's small-gain checks are repeated on each (``..._measured``, the worst
+        member's for a family, :func:`synth.harness.certify.merge_members`).
     """
 
     spec: ComposeSpec
@@ -89,6 +92,7 @@ class ComposeSetup:
     baseline: PluginLoop
     baseline_check: Check
     measurement: object = None
+    members: tuple = ()
 
     @property
     def fs_hz(self) -> float:
@@ -107,13 +111,23 @@ def setup(spec: ComposeSpec) -> ComposeSetup:
     ctrl = pi_controller(spec.kp, spec.ki, spec.fs_hz)
     loop, check = baseline_loop(plant, ctrl)
     # a continuous stage's measurement is of G(s), not of the sampled W_r G W_a the DSP sees
-    measurement = measurement_of(spec.plant) if spec.digital is None else None
+    members = measurements_of(spec.plant) if spec.digital is None else ()
+    measurement = members[0] if len(members) == 1 else None
     for sch in spec.schemes:
-        if sch.learning.get("data") == "measurement" and measurement is None:
+        if sch.learning.get("data") != "measurement":
+            continue
+        if len(members) > 1:
+            raise ProblemError(
+                f"expected one measurement for a learning filter fitted to it, got a family of "
+                f"{len(members)} (plant.measured.files): one FIR inverse fitted to every "
+                "member's loop at once is not implemented; fit it to the model's loop (omit "
+                "learning.data) -- its _measured checks then hold for every member -- or give "
+                "one file", key=f"{sch.key}.learning.data")
+        if measurement is None:
             raise ProblemError("expected a measured stage ([plant.measured] or kind = \"frd\" "
                                "on a discrete plant) for a learning filter fitted to the "
                                "measurement", key=f"{sch.key}.learning.data")
-    return ComposeSetup(spec, plant, ctrl, loop, check, measurement)
+    return ComposeSetup(spec, plant, ctrl, loop, check, measurement, members)
 
 
 def _worst(statuses) -> str:
@@ -224,11 +238,12 @@ def compositions(st: ComposeSetup, values: dict) -> dict:
 
 def certificate(st: ComposeSetup, values: dict) -> Certificate:
     """The baseline check and every complete scheme's checks at every scan frequency (with
-    their ``_measured`` twins on the stage's measurement, :func:`.certify.checks`)."""
+    their ``_measured`` twins on the stage's measurements, :func:`.certify.checks`; for a
+    family each twin is the worst member's, naming it, every member's margin listed)."""
     cs = [st.baseline_check]
     for per in compositions(st, values).values():
         for c in per.values():
-            cs += _checks(st.spec.certificate, c, measured=st.measurement)
+            cs += _checks(st.spec.certificate, c, measured=st.members)
     return Certificate(tuple(cs))
 
 

@@ -15,7 +15,7 @@ import dataclasses
 import numpy as np
 
 from ...harness import small_gain, small_gain_on_data
-from ...harness.certify import check_from_values, refine_count
+from ...harness.certify import check_from_values, merge_members, refine_count
 from ...harness.continuum import fd_continuum_check
 from ...harness.slope_bounds import bounded_continuum_check, small_gain_enclosure
 from ...result import Check
@@ -139,8 +139,10 @@ def checks(certificate: dict, comp, *, measured=None) -> list[Check]:
     """Certificate checks of one composition (one scheme at one scan frequency).
 
     ``certificate`` is the problem's ``[certificate]`` table (``grid_points``,
-    ``pole_check_max_states``); ``measured`` the stage's measurement (its checks follow the
-    model's, :func:`measured_checks`).
+    ``pole_check_max_states``); ``measured`` the stage's measurement, or a sequence of them
+    (a family: each ``_measured`` check the worst member's,
+    :func:`synth.harness.certify.merge_members`); their checks follow the model's
+    (:func:`measured_checks`).
     """
     baseline = comp.parts["baseline"]
     fs = baseline.fs_hz
@@ -172,8 +174,11 @@ def checks(certificate: dict, comp, *, measured=None) -> list[Check]:
                          where={"states": int(ss.A.shape[0])},
                          description="largest modulus of the full LTI loop's poles (hidden "
                                      "modes excluded; PluginLoop.is_stable(include_rc=True))"))
-    if measured is not None:
-        out += measured_checks(comp, measured, out)
+    members = (() if measured is None else tuple(measured) if isinstance(measured, list | tuple)
+               else (measured,))
+    if members:
+        out += merge_members([measured_checks(comp, m, out) for m in members],
+                             [m.source for m in members])
     return out
 
 
