@@ -33,7 +33,9 @@ Certificate
 -----------
 ``damping_stability``, ``damping_robust_stability`` (eq. 21), ``rc_stability``
 (eq. 10), ``rc_robust_stability`` (eq. 14), and ``rich_rc_robust_stability``, on
-a log grid 8x denser than the design grid.
+a log grid 8x denser than the design grid, the frequency checks proven over every
+``omega >= 0`` (:func:`synth.harness.continuum_s.imaginary_axis_check` on the rational
+forms of :mod:`.rational`).
 
 Measured stages
 ---------------

@@ -8,7 +8,8 @@ from dataclasses import dataclass
 import numpy as np
 
 from ...errors import ProblemError
-from ...harness.certify import check_from_values, verification_grid_log
+from ...harness.certify import verification_grid_log
+from ...harness.continuum_s import imaginary_axis_check
 from ...lti import ContinuousTF, butterworth
 from ...plant import design_model, measurement_of
 from ...result import Certificate, Check
@@ -18,6 +19,7 @@ from .datagrid import in_band, on_grid
 from .delay import optimal_delta
 from .digital import analog_chain
 from .measured import measured_checks
+from .rational import eq10_term, eq14_terms, eq21_terms, loop_polynomials
 from .rcfit import RCGrid, dense_scalar_kT, fit_wt, r_tf, rich_r_socp
 from .spec import CRCSpec
 
@@ -267,45 +269,59 @@ def certificate(setup: CRCSetup, values: dict) -> Certificate:
 
 
 def _model_checks(setup: CRCSetup, values: dict) -> list[Check]:
-    """The checks on the model (all of them when the plant was not measured)."""
+    """The checks on the model (all of them when the plant was not measured).
+
+    The frequency checks are proven over every ``omega >= 0``
+    (:func:`synth.harness.continuum_s.imaginary_axis_check` on the rational forms of
+    :mod:`.rational`): ``grid_value`` is the sampled check on the verification grid,
+    ``value`` the refined worst value, ``bound_between_points`` the rise bound.
+    """
     spec = setup.spec
     w = setup.verification_omega_rad_s
-    f = w / (2 * np.pi)
     ki, wc = float(values["k_i"]), float(values["omega_c_rad_s"])
     grid = rc_grid(spec, ki, wc, w, float(values["omega_Q_rad_s"]))
     poles = closed_loop_poles(spec.plant, spec.law, spec.kp, ki, spec.filter_order, wc)
+    loop = loop_polynomials(spec, ki, wc)
+    w_g = spec.uncertainty.transfer_function()
+    q = butterworth(spec.q_order, float(values["omega_Q_rad_s"]))
+
+    def proven(name, terms, sampled, description):
+        return imaginary_axis_check(name, terms, bound=1.0, omega_rad_s=w, values=sampled,
+                                    description=description)
+
     checks = [
         Check("damping_stability", float(np.max(poles.real)), 0.0, None, int(poles.size),
               "max Re(lambda) of the closed loop T-bar < 0 (seed 003 eq. 20 constraint), rad/s"),
-        check_from_values("damping_robust_stability", np.abs(grid.w_G * grid.T), bound=1.0,
-                          frequency_hz=f,
-                          description="|w_G T-bar| < 1 (seed 003 eq. 21)"),
+        proven("damping_robust_stability", eq21_terms(loop, w_g), np.abs(grid.w_G * grid.T),
+               "|w_G T-bar| < 1 (seed 003 eq. 21)"),
     ]
     if values.get("k_T") is not None:
-        r = r_tf(float(values["k_T"]), float(values["omega_T_rad_s"]), spec.q_order,
-                 float(values["omega_Q_rad_s"])).frequency_response(w)
-        a, b = grid.terms(r)
+        r_sys = r_tf(float(values["k_T"]), float(values["omega_T_rad_s"]), spec.q_order,
+                     float(values["omega_Q_rad_s"]))
+        a, b = grid.terms(r_sys.frequency_response(w))
         checks += [
-            check_from_values("rc_stability", a, bound=1.0, frequency_hz=f,
-                              description="|Q - T-bar R| < 1 (seed 003 eq. 10)"),
-            check_from_values("rc_robust_stability", a + b, bound=1.0, frequency_hz=f,
-                              description="|Q - T-bar R| + |T-bar w_T R| < 1 (seed 003 eq. 14,"
-                                          " w_T = |S-bar w_G| by eq. 16)"),
+            proven("rc_stability", [eq10_term(loop, q, r_sys)], a,
+                   "|Q - T-bar R| < 1 (seed 003 eq. 10)"),
+            proven("rc_robust_stability", eq14_terms(loop, q, r_sys, w_g), a + b,
+                   "|Q - T-bar R| + |T-bar w_T R| < 1 (seed 003 eq. 14, w_T = |S-bar w_G| by "
+                   "eq. 16)"),
         ]
     rich = values.get("rich_R")
     if rich:
-        rr = ContinuousTF(rich["num"], rich["den"]).frequency_response(w)
-        a, b = grid.terms(rr)
-        checks.append(check_from_values(
-            "rich_rc_robust_stability", a + b, bound=1.0, frequency_hz=f,
-            description="eq. (14) for the richer R(s) (free numerator over the poles of Q)"))
+        rr = ContinuousTF(rich["num"], rich["den"])
+        a, b = grid.terms(rr.frequency_response(w))
+        checks.append(proven(
+            "rich_rc_robust_stability", eq14_terms(loop, q, rr, w_g), a + b,
+            "eq. (14) for the richer R(s) (free numerator over the poles of Q)"))
     wide = values.get("rich_wider_q")
     if wide and wide.get("rich_R"):
-        g2 = rc_grid(spec, ki, wc, w, 2 * np.pi * float(wide["q_cutoff_hz"]))
+        wq2 = 2 * np.pi * float(wide["q_cutoff_hz"])
+        g2 = rc_grid(spec, ki, wc, w, wq2)
         rich = ContinuousTF(wide["rich_R"]["num"], wide["rich_R"]["den"])
         a, b = g2.terms(rich.frequency_response(w))
-        checks.append(check_from_values(
-            "rich_wide_q_rc_robust_stability", a + b, bound=1.0, frequency_hz=f,
-            description=f"eq. (14) for the richer R(s) with omega_Q = 2 pi "
-                        f"{float(wide['q_cutoff_hz']):g} rad/s"))
+        checks.append(proven(
+            "rich_wide_q_rc_robust_stability",
+            eq14_terms(loop, butterworth(spec.q_order, wq2), rich, w_g), a + b,
+            f"eq. (14) for the richer R(s) with omega_Q = 2 pi "
+            f"{float(wide['q_cutoff_hz']):g} rad/s"))
     return checks

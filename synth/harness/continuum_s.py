@@ -1,0 +1,315 @@
+"""Certificates over the continuum of the imaginary axis: ``sum_t prod_i |N_i/D_i|(j omega)``.
+
+The s-domain companion of :mod:`synth.harness.continuum` (which works on the unit circle).
+A continuous-time small-gain quantity such as ``|w_G T-bar|`` or ``|Q - T-bar R| + |T-bar
+w_T R|`` (seed 003 eq. 21, 10, 14) is a sum of *terms*, each a product of moduli of rational
+functions of ``s`` at ``s = j omega`` (a delay factor ``|e^{-s tau}| = 1`` drops out).
+:func:`imaginary_axis_check` proves such a check over every ``omega >= 0``:
+
+* the band of the verification grid, cell by cell: on a cell ``[t_0, t_1]`` (centre ``c``,
+  half-width ``r``) each polynomial is expanded in Taylor series at ``j c``,
+  ``p(j c + u) = sum_k c_k u^k``, so that on the disc ``|u| <= r``
+  ``|p| <= sum_k |c_k| r^k``, ``|p'| <= sum_k k |c_k| r^(k-1)`` and
+  ``|p| >= |c_0| - sum_(k>=1) |c_k| r^k`` (:func:`poly_disc_bounds`; exact to first order
+  in ``r``, so wide cells of a log grid at high frequency are not inflated by the size of
+  ``omega^k``); ``|(N/D)'| <= |N'|/inf|D| + sup|N| |D'|/inf|D|^2``, the product rule over the
+  factors and the sum over the terms bound the slope ``L`` of the checked function, and on
+  the cell it stays below ``(f(t_0) + f(t_1))/2 + L r`` (:func:`cell_upper_bounds`);
+* ``[0, omega_lo]`` below the grid, on a uniform grid, the same way;
+* the tail ``[omega_hi, inf)`` through ``v = 1/s``: ``|N/D|(s) = |v|^(deg D - deg N)
+  |N_rev(v)/D_rev(v)|`` with the reversed coefficients, a rational function of ``v`` on the
+  segment ``v = -j u``, ``0 <= u <= 1/omega_hi`` (``u = 0`` is ``omega = inf``); a term that
+  is not proper has no finite bound there and the check is not proven.
+
+Cells whose bound is not tight enough (above the bound, or above the best value found plus
+a tolerance) are split and bounded again (a branch and bound that only tightens), the best
+value is refined by a bounded local search around the worst grid points and cells, and the
+check reports the refined worst value, the grid maximum and the bound between points, as
+:func:`synth.harness.continuum.continuum_check` does.  Polynomials are evaluated in the
+scaled variable ``x = s/omega_ref`` (conditioning); floating-point rounding is not bounded
+(as in :mod:`synth.harness.continuum`).
+"""
+
+from __future__ import annotations
+
+from math import factorial
+
+import numpy as np
+
+from ..result import Check
+from .continuum import _refine_1d
+
+__all__ = ["cell_upper_bounds", "imaginary_axis_check", "poly_disc_bounds", "terms_response"]
+
+
+def _trim(p) -> np.ndarray:
+    p = np.atleast_1d(np.asarray(p, dtype=complex))
+    nz = np.flatnonzero(p != 0)
+    return p[nz[0]:] if nz.size else np.zeros(1, complex)
+
+
+def poly_disc_bounds(p, centres, radius) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+    """``sup |p|``, ``sup |p'|`` and ``inf |p|`` on the discs ``|s - centre| <= radius``.
+
+    From the Taylor coefficients at the centre, ``c_k = p^(k)(centre)/k!``:
+    ``sup |p| <= sum_k |c_k| r^k``, ``sup |p'| <= sum_(k>=1) k |c_k| r^(k-1)``,
+    ``inf |p| >= |c_0| - sum_(k>=1) |c_k| r^k`` (may be negative: no lower bound).
+
+    Parameters
+    ----------
+    p : array_like
+        Coefficients, descending powers (complex allowed).
+    centres : array_like of complex
+    radius : array_like of float, same shape
+
+    Examples
+    --------
+    ``p(s) = s^2 + 1`` on the disc of radius 0.5 around ``s = 2j``: ``|p| in [3 - 2.25,
+    3 + 2.25]`` (``c = (-3, 4j, 1)``), ``|p'| <= 4 + 2 * 0.5``:
+
+    >>> sup, dsup, inf = poly_disc_bounds([1.0, 0.0, 1.0], np.array([2j]), np.array([0.5]))
+    >>> float(sup[0]), float(dsup[0]), float(inf[0])
+    (5.25, 5.0, 0.75)
+    """
+    q = _trim(p)
+    c = np.asarray(centres, dtype=complex)
+    r = np.asarray(radius, dtype=float)
+    n = q.size - 1
+    ck = []
+    for k in range(n + 1):
+        ck.append(np.abs(np.polyval(q, c)) / factorial(k))
+        q = np.polyder(q) if q.size > 1 else np.zeros(1, complex)
+    sup = ck[0].copy()
+    dsup = np.zeros_like(sup)
+    rest = np.zeros_like(sup)
+    for k in range(1, n + 1):
+        rest = rest + ck[k] * r ** k
+        dsup = dsup + k * ck[k] * r ** (k - 1)
+    return sup + rest, dsup, ck[0] - rest
+
+
+def terms_response(terms, s) -> np.ndarray:
+    """``sum_t prod_(num, den) in t |num(s)/den(s)|`` at the points ``s`` (descending powers).
+
+    Examples
+    --------
+    >>> float(terms_response([[([1.0], [1.0, 1.0])], [([2.0], [1.0])]], np.array([0j]))[0])
+    3.0
+    """
+    return _response([[(_trim(n), _trim(d)) for n, d in term] for term in terms], s)
+
+
+def _response(terms, s) -> np.ndarray:
+    s = np.asarray(s, dtype=complex)
+    out = np.zeros(s.shape)
+    for term in terms:
+        v = np.ones(s.shape)
+        for num, den in term:
+            with np.errstate(divide="ignore", invalid="ignore"):
+                v = v * np.abs(np.polyval(num, s) / np.polyval(den, s))
+        out = out + v
+    return np.where(np.isnan(out), np.inf, out)
+
+
+def cell_upper_bounds(terms, t0, t1, direction: complex = 1j):
+    """Upper bounds of ``f(t) = terms_response(terms, direction * t)`` on the cells ``[t0, t1]``.
+
+    ``f <= (f(t0) + f(t1))/2 + L (t1 - t0)/2`` with ``L`` a bound of ``|f'|`` on the cell
+    (module docstring), and ``f <= sum_t prod sup|N|/inf|D|``; the smaller of the two.
+    ``inf`` where a denominator may vanish on the cell.
+
+    Returns
+    -------
+    upper, f0, f1 : ndarray
+        The bounds and ``f`` at both ends of every cell.
+    """
+    t0, t1 = np.asarray(t0, dtype=float), np.asarray(t1, dtype=float)
+    c, r = direction * (t0 + t1) / 2, (t1 - t0) / 2
+    slope, sup_total = np.zeros(t0.shape), np.zeros(t0.shape)
+    for term in terms:
+        sup, sl = np.ones(t0.shape), np.zeros(t0.shape)
+        for num, den in term:
+            sn, dn, _ = poly_disc_bounds(num, c, r)
+            sd, dd, inf_d = poly_disc_bounds(den, c, r)
+            ok = inf_d > 0
+            inv = 1.0 / np.where(ok, inf_d, 1.0)
+            a = np.where(ok, sn * inv, np.inf)
+            s = np.where(ok, dn * inv + sn * dd * inv ** 2, np.inf)
+            with np.errstate(invalid="ignore", over="ignore"):
+                sl, sup = sl * a + sup * s, sup * a
+        slope, sup_total = slope + sl, sup_total + sup
+    f0, f1 = _response(terms, direction * t0), _response(terms, direction * t1)
+    with np.errstate(invalid="ignore", over="ignore"):
+        upper = np.minimum((f0 + f1) / 2 + slope * r, sup_total)
+    return np.where(np.isnan(upper), np.inf, upper), f0, f1
+
+
+def _scaled(p, w_ref: float) -> np.ndarray:
+    """Coefficients of ``p(w_ref x)`` in ``x`` (descending powers)."""
+    q = _trim(p)
+    return q * w_ref ** np.arange(q.size - 1, -1, -1)
+
+
+def _tail_terms(terms):
+    """The terms as rational functions of ``v = 1/x`` (``None`` for a term not proper)."""
+    out = []
+    for term in terms:
+        m = sum(_trim(d).size - _trim(n).size for n, d in term)
+        if m < 0:
+            return None
+        out.append([(_trim(n)[::-1], _trim(d)[::-1]) for n, d in term]
+                   + [(np.r_[1.0, np.zeros(m)], np.ones(1))])
+    return out
+
+
+def _branch_and_bound(terms, t, direction, target, *, levels=6, split=8, max_cells=20000):
+    """Cell bounds on the grid ``t``; cells at or above ``target(best)`` (``best`` the largest
+    value seen at a cell end) are split ``split``-fold, up to ``levels`` times and
+    ``max_cells`` cells a level (beyond that a cell keeps its bound).  Returns ``(top,
+    cells)``: the largest final bound and the ``(t0, t1, upper)`` of the highest final
+    cells (where the local search looks)."""
+    lo, hi = t[:-1], t[1:]
+    upper, f0, f1 = cell_upper_bounds(terms, lo, hi, direction)
+    best = float(max(np.max(f0), np.max(f1)))
+    top, final = -np.inf, []
+    for level in range(levels + 1):
+        split_mask = upper >= target(best) if level < levels else np.zeros(upper.size, bool)
+        idx = np.flatnonzero(split_mask)
+        idx = idx[np.argsort(-upper[idx])]
+        split_mask[idx[max_cells:]] = False
+        settled = np.flatnonzero(~split_mask)
+        if settled.size:
+            top = max(top, float(np.max(upper[settled])))
+            high = settled[np.argsort(-upper[settled])[:8]]
+            final = sorted(final + list(zip(lo[high], hi[high], upper[high], strict=True)),
+                           key=lambda x: -x[2])[:8]
+        idx = idx[:max_cells]
+        if not idx.size:
+            break
+        frac = np.linspace(0.0, 1.0, split + 1)
+        pts = lo[idx, None] + (hi[idx] - lo[idx])[:, None] * frac[None, :]
+        lo, hi = pts[:, :-1].ravel(), pts[:, 1:].ravel()
+        upper, f0, f1 = cell_upper_bounds(terms, lo, hi, direction)
+        best = max(best, float(np.max(f0)), float(np.max(f1)))
+    return top, final
+
+
+def _local_max(fun, cells, grid, values):
+    """``(t, f)`` of the best of: the bounded local search around the grid's worst points
+    (:func:`synth.harness.continuum._refine_1d`) and in each of the highest cells whose bound
+    is above the best value found (no other cell can hold a larger one)."""
+    from scipy.optimize import minimize_scalar
+
+    best_t, best_v = _refine_1d(fun, grid, values)
+    for a, b, ub in cells:
+        if ub <= best_v:
+            break
+        # in the cell's own coordinate (Brent's tolerance is relative to |x|)
+        res = minimize_scalar(lambda x, a=a, b=b: -float(fun(np.array([a + x * (b - a)]))[0]),
+                              bounds=(0.0, 1.0), method="bounded", options={"xatol": 1e-12})
+        if -res.fun > best_v:
+            best_t, best_v = float(a + res.x * (b - a)), float(-res.fun)
+    return best_t, best_v
+
+
+def imaginary_axis_check(name: str, terms, *, bound: float, omega_rad_s, values=None,
+                         description: str = "", omega_ref_rad_s: float | None = None,
+                         low_points: int = 65, tail_points: int = 257,
+                         tolerance: float = 1e-3) -> Check:
+    """A check of ``f(omega) = sum_t prod |N/D|(j omega) < bound`` for every ``omega >= 0``.
+
+    Parameters
+    ----------
+    name : str
+    terms : sequence of sequence of (num, den)
+        The checked function (coefficients in descending powers of ``s``; a polynomial
+        factor is ``(p, [1])``).
+    bound : float
+    omega_rad_s : array_like
+        The verification grid (rad/s), increasing, positive: the grid of the sampled check.
+    values : array_like, optional
+        The sampled check's values on that grid (kept as ``grid_value``, so that it is the
+        sampled check's value exactly); they must agree with ``terms`` (``rtol = 1e-8``).
+    description : str
+        The condition; the coverage is appended.
+    omega_ref_rad_s : float, optional
+        Scale of ``s`` for the polynomial arithmetic (default: the grid's geometric mean).
+    low_points, tail_points : int
+        Uniform grids of ``[0, omega_lo]`` and of ``1/omega`` in ``[0, 1/omega_hi]``.
+    tolerance : float
+        Cells are split until their bound is below ``bound`` and below the best value found
+        plus ``tolerance * bound`` (or the subdivision depth is reached).
+
+    Returns
+    -------
+    Check
+        ``value`` the refined worst value over ``[0, inf)`` (``>= grid_value``, the grid
+        maximum), ``bound_between_points`` (the largest cell bound minus ``grid_value``),
+        ``proven`` (that bound is below ``bound``); ``grid_points`` the verification grid's.
+
+    Raises
+    ------
+    ValueError
+        ``values`` do not agree with ``terms`` (a developer error).
+
+    Examples
+    --------
+    ``|1/(s^2 + 0.2 s + 1)|`` peaks at ``1/(0.2 sqrt(0.99)) = 5.025`` near ``omega = 1``:
+
+    >>> w = np.geomspace(0.01, 100.0, 401)
+    >>> c = imaginary_axis_check("peak", [[([1.0], [1.0, 0.2, 1.0])]], bound=6.0,
+    ...                          omega_rad_s=w)
+    >>> round(c.value, 6), c.proven, bool(c.value <= c.grid_value + c.bound_between_points)
+    (5.025189, True, True)
+    """
+    w = np.asarray(omega_rad_s, dtype=float)
+    w_ref = float(np.sqrt(w[0] * w[-1])) if omega_ref_rad_s is None else float(omega_ref_rad_s)
+    xt = [[(_scaled(n, w_ref), _scaled(d, w_ref)) for n, d in term] for term in terms]
+    t = w / w_ref
+    band = _response(xt, 1j * t)
+    v = band if values is None else np.asarray(values, dtype=float)
+    if values is not None and np.all(np.isfinite(v)) and not np.allclose(
+            band, v, rtol=1e-8, atol=1e-12 * max(1.0, float(np.max(np.abs(v))))):
+        raise ValueError(f"{name}: terms do not reproduce the checked function on the grid")
+    cover = ("; over every omega >= 0: the verification grid, [0, f_lo] and the tail beyond "
+             "f_hi (in 1/omega), the rise between points bounded from the coefficients")
+    if not np.all(np.isfinite(v)):
+        return Check(name=name, value=np.inf, bound=float(bound), worst_frequency_hz=None,
+                     grid_points=int(w.size), description=description + cover,
+                     grid_value=np.inf, bound_between_points=None, proven=False)
+    grid_value = float(v.max())
+    tl = np.linspace(0.0, t[0], int(low_points))
+    tail = _tail_terms(xt)
+    tu = np.linspace(0.0, 1.0 / t[-1], int(tail_points))
+    segments = [(xt, t, 1j, v), (xt, tl, 1j, _response(xt, 1j * tl))]
+    if tail is not None:
+        segments.append((tail, tu, -1j, _response(tail, -1j * tu)))
+    best = {"v": grid_value}
+
+    def target(found):
+        best["v"] = max(best["v"], found)
+        return min(bound, best["v"] + tolerance * bound)
+
+    tops, worst = [], (grid_value, float(w[int(np.argmax(v))]))
+    for k, (tm, grid, direction, vals) in enumerate(segments):
+        top, cells = _branch_and_bound(tm, grid, direction, target)
+        tops.append(top)
+
+        def fun(x, tm=tm, direction=direction):
+            return _response(tm, direction * np.asarray(x, dtype=float))
+
+        if k and top <= worst[0]:        # nothing out there above what was found
+            continue
+        tb, vb = _local_max(fun, cells, grid, vals)
+        if vb > worst[0]:
+            om = tb * w_ref if k < 2 else (w_ref / tb if tb > 0 else np.inf)
+            worst = (vb, float(om))
+    if tail is None:
+        tops.append(np.inf)
+    top = float(max(tops))
+    value = max(worst[0], grid_value)
+    return Check(name=name, value=value, bound=float(bound),
+                 worst_frequency_hz=worst[1] / (2 * np.pi), grid_points=int(w.size),
+                 description=description + cover, grid_value=grid_value,
+                 bound_between_points=top - grid_value,
+                 proven=bool(np.isfinite(top) and top < bound))
