@@ -243,9 +243,28 @@ def design(setup: CRCSetup, *, method: str = "cvxpy", solver: str = "CLARABEL",
                                          "measured points; eq. (20)'s stability by the "
                                          "Nyquist count on them (not a proof between "
                                          "points)"}
+    values["fit"]["inaccurate_near_optimum_hz"] = [
+        x / (2 * np.pi) for x in fit.inaccurate_near_optimum_rad_s]
+    message = NO_FIT if values.get("k_T") is None else inaccurate_message(fit, solver)
     return Solution(values=values, status=status, objective=values.get("J_T"),
-                    message="" if values.get("k_T") is not None else NO_FIT,
-                    artifacts=artifacts)
+                    message=message, artifacts=artifacts)
+
+
+def inaccurate_message(fit, solver: str) -> str:
+    """The status message naming the ``optimal_inaccurate`` inner solves that shaped the fit
+    (the chosen ``omega_T`` and its neighbours, :func:`.rcfit.shaping_points`); ``""``
+    when there were none."""
+    bad = fit.inaccurate_near_optimum_rad_s
+    if not bad:
+        return ""
+
+    def which(x):
+        return "the chosen omega_T" if x == fit.omega_T_rad_s else "a neighbour of the chosen"
+
+    pts = ", ".join(f"omega_T = 2 pi {x / (2 * np.pi):.2f} rad/s ({which(x)})" for x in bad)
+    return (f"optimal_inaccurate inner solves of the J_T fit (eq. 22) shaped the result: "
+            f"{pts}; of {fit.n_solves} solves, {fit.n_inaccurate} inaccurate in the scan. "
+            f"Try another solver than {solver} or tighter tolerances in solver_options")
 
 
 def certificate(setup: CRCSetup, values: dict) -> Certificate:

@@ -28,7 +28,7 @@ from ...lti import ContinuousTF, butterworth
 from ...solve import SolverInaccurateWarning, solve
 
 __all__ = ["RCGrid", "WTFit", "butter_monic_den", "dense_scalar_kT", "fit_wt",
-           "inner_socp", "jt_curve", "r_tf", "rich_r_socp"]
+           "inner_socp", "jt_curve", "r_tf", "rich_r_socp", "shaping_points"]
 
 
 def butter_monic_den(order: int, cutoff_rad_s: float) -> np.ndarray:
@@ -197,6 +197,10 @@ class WTFit:
     omega_T_axis_rad_s, J_T_profile : ndarray
         Coarse outer grid and the inner optimum ``min_k J_T`` along it.
     k_T_profile : ndarray
+    inaccurate_near_optimum_rad_s : tuple of float
+        The ``omega_T`` whose inner solve was ``optimal_inaccurate`` among those that shaped
+        the result (:func:`shaping_points`): the chosen one (its final solve included) and
+        its neighbours; empty when none was (or for the dense search).
     """
 
     k_T: float | None
@@ -209,6 +213,27 @@ class WTFit:
     omega_T_axis_rad_s: np.ndarray
     J_T_profile: np.ndarray
     k_T_profile: np.ndarray
+    inaccurate_near_optimum_rad_s: tuple = ()
+
+
+def shaping_points(coarse, i: int, evaluated, chosen: float) -> list[float]:
+    """The ``omega_T`` whose inner solves shaped the chosen one: the coarse scan's best point
+    ``coarse[i]`` and its two neighbours (the bracket Brent searched), the chosen
+    ``omega_T`` and its nearest evaluated neighbours on either side (``evaluated``: every
+    ``omega_T`` solved, coarse and Brent).
+
+    Examples
+    --------
+    >>> shaping_points([1.0, 2.0, 3.0, 4.0], 1, [1.0, 2.0, 2.5, 2.7, 3.0, 4.0], 2.5)
+    [1.0, 2.0, 2.5, 2.7, 3.0]
+    """
+    pts = {float(coarse[j]) for j in (i - 1, i, i + 1) if 0 <= j < len(coarse)}
+    ev = sorted(float(x) for x in evaluated)
+    pts.add(float(chosen))
+    below = [x for x in ev if x < chosen]
+    above = [x for x in ev if x > chosen]
+    pts.update(([below[-1]] if below else []) + ([above[0]] if above else []))
+    return sorted(pts)
 
 
 def fit_wt(grid: RCGrid, *, omega_T_range_hz, k_T_range, omega_T_points=15, method="cvxpy",
@@ -231,6 +256,7 @@ def fit_wt(grid: RCGrid, *, omega_T_range_hz, k_T_range, omega_T_points=15, meth
     solver_time = 0.0
     n_solves = n_inaccurate = 0
     status = "optimal"
+    statuses: dict[float, str] = {}   # omega_T -> status of its (last) inner solve
     if method == "cvxpy":
         sol = _InnerSOCP(grid, k_T_range, 2 * np.pi * omega_T_range_hz[0])
 
@@ -246,6 +272,7 @@ def fit_wt(grid: RCGrid, *, omega_T_range_hz, k_T_range, omega_T_points=15, meth
             n_solves += 1
             if res.status == "optimal_inaccurate":
                 n_inaccurate += 1
+            statuses[float(wt)] = res.status
             if not res.success:
                 return np.nan, np.inf
             return k, j
@@ -282,8 +309,11 @@ def fit_wt(grid: RCGrid, *, omega_T_range_hz, k_T_range, omega_T_points=15, meth
         status = final.status
         if final.success:
             k_best, j_best = k_f, j_f
+    shaped = shaping_points(wts, i, statuses, wt_best)
+    bad = tuple(x for x in shaped if statuses.get(x) == "optimal_inaccurate"
+                or (x == wt_best and status == "optimal_inaccurate"))
     return WTFit(k_best, wt_best, j_best, status, solver_time, n_solves, n_inaccurate,
-                 wts, js, ks)
+                 wts, js, ks, bad)
 
 
 def rich_r_socp(grid: RCGrid, *, solver="CLARABEL", solver_options=None):
