@@ -310,7 +310,8 @@ class ModelWithMeasurement:
             names = ", ".join(m.source for m in self._members)
             raise ProblemError(f"a family of {len(self._members)} measurements ({names}) is "
                                "designed and certified member by member only by the tasks "
-                               "that iterate plant.measurements (mrc_lowpass, vfd); give one "
+                               "that iterate plant.measurements (mrc_lowpass, vfd, "
+                               "continuous_rc); give one "
                                "file = \"...\" for this task", key="plant.measured.files")
         return self._members[0]
 

@@ -123,7 +123,8 @@ def _mode_between_grid_points():
     spec2 = dataclasses.replace(spec, plant=plant)
     values = {"k_i": ki, "omega_c_rad_s": wc, "omega_Q_rad_s": 2 * np.pi * 2000.0,
               "k_T": None}
-    return dataclasses.replace(st, spec=spec2, measurement=None), values, w[k], w[k + 1]
+    return (dataclasses.replace(st, spec=spec2, measurement=None, members=()), values, w[k],
+            w[k + 1])
 
 
 def test_mode_between_grid_points_is_found_and_fails():

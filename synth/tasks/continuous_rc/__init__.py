@@ -46,7 +46,11 @@ points) -- :mod:`.measured`.  A plant given only by its measurement (``kind = "f
 continuous) is designed on its measured points (J_C of eq. 20, the J_T fit of eq. 22)
 and certified on them; the time simulation, which needs a model, runs on a rational fit
 of the data made once in ``setup`` and reported as ``evaluation["model_fit"]``
-(:func:`.core.simulation_model`).  docs/tasks/continuous_rc.md, "From measurements".
+(:func:`.core.simulation_model`).  A family of measurements beside the model (``files =
+[...]``): J_C is the worst over the model and the members, the J_T fit has a constraint per
+member and point (worst over each disc), and each ``_measured`` check is the worst member's
+with every member's margin (:func:`synth.harness.certify.merge_members`).
+docs/tasks/continuous_rc.md, "From measurements" and "Families of measurements".
 """
 
 from __future__ import annotations

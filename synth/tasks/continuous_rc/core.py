@@ -8,17 +8,17 @@ from dataclasses import dataclass
 import numpy as np
 
 from ...errors import ProblemError
-from ...harness.certify import verification_grid_log
+from ...harness.certify import merge_members, verification_grid_log
 from ...harness.continuum_s import imaginary_axis_check
 from ...lti import ContinuousTF, butterworth
-from ...plant import design_model, measurement_of
+from ...plant import design_model, measurements_of
 from ...result import Certificate, Check
 from ..contract import Solution
 from .damping import closed_loop_poles, loop_responses, tune_law
 from .datagrid import in_band, on_grid
 from .delay import optimal_delta
 from .digital import analog_chain
-from .measured import measured_checks
+from .measured import disc_rc_grid, measured_checks
 from .rational import eq10_term, eq14_terms, eq21_terms, loop_polynomials
 from .rcfit import RCGrid, dense_scalar_kT, fit_wt, r_tf, rich_r_socp
 from .spec import CRCSpec
@@ -53,6 +53,9 @@ class CRCSetup:
         model (``model_fit = None``), or for a plant known only by its data a rational fit
         of the whole measurement (``model_fit`` its ``to_dict()``), or ``(None, None,
         message)`` when no fit could be made.  ``None`` without ``[evaluation]``.
+    members : tuple of MeasuredResponse
+        Every measurement within ``band_hz`` (``(measurement,)`` for one; a family's
+        members, ``[plant.measured] files = [...]``, with ``measurement = None``).
     """
 
     spec: CRCSpec
@@ -60,6 +63,7 @@ class CRCSetup:
     verification_omega_rad_s: np.ndarray
     measurement: object = None
     simulation: tuple | None = None
+    members: tuple = ()
 
     @property
     def plant(self):
@@ -110,19 +114,33 @@ def setup(spec: CRCSpec) -> CRCSetup:
     """
 
     lo, hi = spec.band_hz
-    m = measurement_of(spec.plant)
-    m = None if m is None else in_band(m, spec.band_hz)
+    members = tuple(in_band(x, spec.band_hz) for x in measurements_of(spec.plant))
+    m = members[0] if len(members) == 1 else None
     sim = None if spec.evaluation is None else simulation_model(spec.plant)
     if spec.plant.model is None:   # only measured: design and certify on the data
-        return CRCSetup(spec, m.omega, m.omega, m, sim)
+        return CRCSetup(spec, m.omega, m.omega, m, sim, members)
     return CRCSetup(spec, design_grid(spec),
                     verification_grid_log(2 * np.pi * lo, 2 * np.pi * hi, spec.design_points),
-                    m, sim)
+                    m, sim, members)
 
 
 def g_bar(spec: CRCSpec, omega_c_rad_s: float) -> ContinuousTF:
     """``G-bar = W_r G W_a`` (eq. 6) of ``spec``'s plant and filters (:func:`.analog_chain`)."""
     return analog_chain(spec.plant, spec.filter_order, omega_c_rad_s)
+
+
+def _fit_grid(setup: CRCSetup, k_i: float, omega_c_rad_s: float, omega_rad_s,
+              omega_Q_rad_s: float | None = None) -> RCGrid:
+    """The points of the J_T fit: :func:`rc_grid` on ``omega_rad_s``, and for a family of
+    measurements every member's measured points too, worst over each disc
+    (:func:`.measured.disc_rc_grid`; a constraint per member and point)."""
+    spec = setup.spec
+    grid = rc_grid(spec, k_i, omega_c_rad_s, omega_rad_s, omega_Q_rad_s)
+    if len(setup.members) < 2:
+        return grid
+    wq = 2 * np.pi * spec.q_cutoff_hz if omega_Q_rad_s is None else omega_Q_rad_s
+    return RCGrid.stack([grid] + [disc_rc_grid(spec, k_i, omega_c_rad_s, m, wq)
+                                  for m in setup.members])
 
 
 def rc_grid(spec: CRCSpec, k_i: float, omega_c_rad_s: float, omega_rad_s,
@@ -171,11 +189,13 @@ def design(setup: CRCSetup, *, method: str = "cvxpy", solver: str = "CLARABEL",
         objective is ``J_T``; ``artifacts`` ``tuning``, ``fit``, ``grid``.
     """
     spec = setup.spec
-    tun = tune_law(spec.plant, spec.law, spec.kp, spec.filter_order, ki_range=spec.ki_range,
+    family = setup.members if len(setup.members) > 1 else ()
+    tun = tune_law((spec.plant,) + family if family else spec.plant, spec.law, spec.kp,
+                   spec.filter_order, ki_range=spec.ki_range,
                    cutoff_range_hz=spec.cutoff_range_hz, grid=spec.tuning_grid,
                    l2_max_hz=spec.l2_max_hz, l2_points=spec.l2_points)
     w = setup.design_omega_rad_s
-    grid = rc_grid(spec, tun.ki, tun.omega_c_rad_s, w)
+    grid = _fit_grid(setup, tun.ki, tun.omega_c_rad_s, w)
     fit = fit_wt(grid, omega_T_range_hz=spec.omega_T_range_hz, k_T_range=spec.k_T_range,
                  omega_T_points=spec.omega_T_grid, method=method, k_T_points=spec.k_T_grid,
                  solver=solver, solver_options=solver_options)
@@ -214,7 +234,7 @@ def design(setup: CRCSetup, *, method: str = "cvxpy", solver: str = "CLARABEL",
         values["rich_R"] = None if rich is None else {**_tf_dict(rich), "J_T": j_rich,
                                                       "status": res.status}
         for fq in spec.q_cutoff_sweep_hz:
-            g2 = rc_grid(spec, tun.ki, tun.omega_c_rad_s, w, 2 * np.pi * fq)
+            g2 = _fit_grid(setup, tun.ki, tun.omega_c_rad_s, w, 2 * np.pi * fq)
             # the Butterworth side of the sweep by the dense search (it agrees with the
             # SOCP to ~1e-9 in k_T, see the tests) to keep the sweep cheap
             f2 = fit_wt(g2, omega_T_range_hz=spec.omega_T_range_hz, k_T_range=spec.k_T_range,
@@ -235,6 +255,14 @@ def design(setup: CRCSetup, *, method: str = "cvxpy", solver: str = "CLARABEL",
                                                h=spec.delay_h)}
         for f in spec.delay_scan_hz]
     values["design_grid_points"] = int(w.size)
+    if family:   # designed for every member: say on which points
+        values["designed_on_members"] = {
+            "members": [x.source for x in family], "points": [len(x) for x in family],
+            "note": "J_C (eq. 20): the worst over the model and every member, each one's "
+                    "stability constraint (poles of the model, Nyquist count on each "
+                    "member); the J_T fit (eq. 22): the model's design grid and every "
+                    "member's measured points in band_hz, worst over each point's disc (a "
+                    "constraint per member and point)"}
     if not setup.has_model:   # designed from the data: say on which points
         m = setup.measurement
         values["designed_on"] = {"measurement": m.source, "band_hz": list(m.band_hz),
@@ -282,8 +310,10 @@ def certificate(setup: CRCSetup, values: dict) -> Certificate:
     """
     spec = setup.spec
     checks = _model_checks(setup, values) if setup.has_model else []
-    if setup.measurement is not None:
-        checks += measured_checks(spec, values, setup.measurement)
+    members = setup.members or (() if setup.measurement is None else (setup.measurement,))
+    if members:   # one measurement: its checks; a family: the worst member's, all listed
+        checks += merge_members([measured_checks(spec, values, m) for m in members],
+                                [m.source for m in members])
     return Certificate(tuple(checks))
 
 

@@ -192,17 +192,28 @@ class LawTuning:
     rhp_count: float | None = None
 
 
+def _l2_grid(plant, l2_max_hz, l2_points) -> np.ndarray:
+    """The grid of eq. (20)'s L2 norm: uniform on ``(0, l2_max]`` with a model, else the
+    measured points there (the trapezoid in ``d omega`` on their grid)."""
+    if getattr(plant, "model", None) is not None:
+        return np.linspace(0.0, 2 * np.pi * l2_max_hz, int(l2_points))[1:]  # omega = 0: 0
+    w = in_band(plant.measurement, (0.0, l2_max_hz)).omega
+    return w[w > 0]
+
+
 def tune_law(plant, law, kp, order, *, ki_range, cutoff_range_hz, grid=(31, 31),
              l2_max_hz=10e3, l2_points=4000) -> LawTuning:
     """Minimise ``J_C(k_i, omega_c)`` (eq. 20): exhaustive grid, then Nelder-Mead.
 
     Parameters
     ----------
-    plant : synth.plant.Plant
+    plant : synth.plant.Plant or tuple of them
         Continuous.  With a model the stability constraint is on its closed-loop poles
         and the L2 norm on a uniform grid; a measured plant only (``model`` is ``None``):
         the stability constraint is :func:`rhp_count` on all its measured points and the
-        L2 norm the trapezoid over its measured points up to ``l2_max_hz``.
+        L2 norm the trapezoid over its measured points up to ``l2_max_hz``.  A tuple (a
+        model and the members of a family of measurements): the worst ``J_C`` over them,
+        each one's stability constraint (``max_pole_real``/``rhp_count`` of the first).
     law : {"PI", "I"}
     kp : float
     order : int
@@ -226,21 +237,24 @@ def tune_law(plant, law, kp, order, *, ki_range, cutoff_range_hz, grid=(31, 31),
     above ~2 kHz (the integrand tends to 1 and its dependence on the parameters
     vanishes), see the task README section.
     """
-    if getattr(plant, "model", None) is not None:
-        w = np.linspace(0.0, 2 * np.pi * l2_max_hz, int(l2_points))[1:]  # omega = 0: 0
-    else:  # the measured points of (0, l2_max]: the trapezoid in d omega on their grid
-        w = in_band(plant.measurement, (0.0, l2_max_hz)).omega
-        w = w[w > 0]
+    plants = tuple(plant) if isinstance(plant, tuple) else (plant,)
+    grids = [_l2_grid(p, l2_max_hz, l2_points) for p in plants]
+    plant = plants[0]
+
+    def cost(k, c):   # the worst J_C over the plants (one of them: its J_C)
+        return max(jc_cost(p, law, kp, k, order, c, w) for p, w in zip(plants, grids,
+                                                                        strict=True))
+
     kis = np.linspace(*ki_range, int(grid[0]))
     wcs = 2 * np.pi * np.linspace(*cutoff_range_hz, int(grid[1]))
-    surf = np.array([[jc_cost(plant, law, kp, k, order, c, w) for c in wcs] for k in kis])
+    surf = np.array([[cost(k, c) for c in wcs] for k in kis])
     i, j = np.unravel_index(int(np.argmin(surf)), surf.shape)
     k0, c0 = float(kis[i]), float(wcs[j])
     res = optimize.minimize(
-        lambda x: jc_cost(plant, law, kp, x[0] * k0, order, x[1] * c0, w), [1.0, 1.0],
+        lambda x: cost(x[0] * k0, x[1] * c0), [1.0, 1.0],
         method="Nelder-Mead", options={"xatol": 1e-7, "fatol": 1e-12, "maxiter": 2000})
     ki, wc = float(res.x[0] * k0), float(res.x[1] * c0)
-    jc = jc_cost(plant, law, kp, ki, order, wc, w)
+    jc = cost(ki, wc)
     if getattr(plant, "model", None) is not None:
         poles = closed_loop_poles(plant, law, kp, ki, order, wc)
         pole_real, count = float(np.max(poles.real)), None

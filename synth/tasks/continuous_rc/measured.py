@@ -36,9 +36,40 @@ from ...measured import MeasuredResponse, mobius_disc
 from ...result import Check
 from .damping import controller_chain, loop_responses, rhp_count
 from .datagrid import band_note
-from .rcfit import r_tf
+from .rcfit import RCGrid, r_tf
 
-__all__ = ["measured_checks"]
+__all__ = ["disc_rc_grid", "measured_checks", "t_bar_disc"]
+
+
+def t_bar_disc(spec, ki: float, omega_c_rad_s: float, m: MeasuredResponse):
+    """``(c_T, r_T)``: ``T-bar`` on the measured points, the image of each point's disc (the
+    module docstring; ``r_T = 0`` without radii, ``nan``/``inf`` where a disc reaches
+    ``G = -1/K``)."""
+    w = m.omega
+    t_hat, _ = loop_responses(m, spec.law, spec.kp, ki, spec.filter_order, omega_c_rad_s, w)
+    if m.radius is None:
+        return t_hat, np.zeros(w.size)
+    k = controller_chain(spec.law, spec.kp, ki, spec.filter_order, omega_c_rad_s, w)
+    # T-bar = K G/(1 + K G)
+    return mobius_disc(m.H, m.radius, k, 0.0, k, 1.0, strict=False)
+
+
+def disc_rc_grid(spec, ki: float, omega_c_rad_s: float, m: MeasuredResponse,
+                 omega_Q_rad_s: float) -> RCGrid:
+    """The responses of eq. (22) on a member's measured points, worst over each disc.
+
+    ``T = c_T`` and the robustness weight ``w_T = (r_T + |w_G| (|c_T| + r_T) (|1 - c_T| +
+    r_T))/|c_T|``, so that ``RCGrid.terms`` sum to ``|Q - c_T R| + |R| r_T + |R w_G| (|c_T| +
+    r_T)(|1 - c_T| + r_T)``: the value of ``rc_robust_stability_measured`` (the disc term
+    ``|R| r_T`` of eq. 10 moved into the second term).  A fit on it is one constraint per
+    member and point, linear in ``k_T`` as on the model (:mod:`.rcfit`).
+    """
+    c_t, r_t = t_bar_disc(spec, ki, omega_c_rad_s, m)
+    w_g = np.abs(spec.uncertainty.response(m.omega))
+    w_t = (r_t + w_g * (np.abs(c_t) + r_t) * (np.abs(1.0 - c_t) + r_t)) / np.maximum(
+        np.abs(c_t), 1e-300)
+    q = butterworth(spec.q_order, omega_Q_rad_s).frequency_response(m.omega)
+    return RCGrid(m.omega, c_t, 1.0 - c_t, w_g, w_t, q, spec.q_order, float(omega_Q_rad_s))
 
 
 def measured_checks(spec, values: dict, m: MeasuredResponse) -> list[Check]:
@@ -68,15 +99,8 @@ def measured_checks(spec, values: dict, m: MeasuredResponse) -> list[Check]:
     note = band_note(m, spec.band_hz)
     ki, wc = float(values["k_i"]), float(values["omega_c_rad_s"])
     wq = float(values["omega_Q_rad_s"])
-    t_hat, _ = loop_responses(m, spec.law, spec.kp, ki, spec.filter_order, wc, w)
-    if m.radius is None:
-        c_t, r_t = t_hat, np.zeros(w.size)
-        disc = ""
-    else:
-        k = controller_chain(spec.law, spec.kp, ki, spec.filter_order, wc, w)
-        # T-bar = K G/(1 + K G); a disc reaching G = -1/K gives nan/inf: the check fails
-        c_t, r_t = mobius_disc(m.H, m.radius, k, 0.0, k, 1.0, strict=False)
-        disc = "; worst over each point's uncertainty disc"
+    c_t, r_t = t_bar_disc(spec, ki, wc, m)
+    disc = "" if m.radius is None else "; worst over each point's uncertainty disc"
     w_g = spec.uncertainty.response(w)
     q_resp = butterworth(spec.q_order, wq).frequency_response(w)
     nyq = rhp_count(m, spec.law, spec.kp, ki, spec.filter_order, wc)

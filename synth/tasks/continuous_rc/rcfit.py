@@ -76,6 +76,15 @@ class RCGrid:
         q = butterworth(order, omega_Q_rad_s).frequency_response(w)
         return cls(w, T, S, w_G, np.abs(S * w_G), q, int(order), float(omega_Q_rad_s))
 
+    @classmethod
+    def stack(cls, grids) -> RCGrid:
+        """The points of several grids as one (same ``Q`` order and cutoff): a fit on it has
+        a constraint for every point of every grid (a family's members)."""
+        g0 = grids[0]
+        return cls(*(np.concatenate([getattr(g, k) for g in grids])
+                     for k in ("omega_rad_s", "T", "S", "w_G", "w_T", "Q")),
+                   g0.order, g0.omega_Q_rad_s)
+
     def r_hat(self, omega_T_rad_s: float) -> np.ndarray:
         """``R / k_T`` on the grid."""
         d = butter_monic_den(self.order, omega_T_rad_s)
