@@ -311,8 +311,8 @@ class ModelWithMeasurement:
             raise ProblemError(f"a family of {len(self._members)} measurements ({names}) is "
                                "designed and certified member by member only by the tasks "
                                "that iterate plant.measurements (mrc_lowpass, vfd, "
-                               "compose); give one file = \"...\" for this task",
-                               key="plant.measured.files")
+                               "compose, continuous_rc, fir_inverse); give one "
+                               "file = \"...\" for this task", key="plant.measured.files")
         return self._members[0]
 
     @property

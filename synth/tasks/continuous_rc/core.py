@@ -8,16 +8,18 @@ from dataclasses import dataclass
 import numpy as np
 
 from ...errors import ProblemError
-from ...harness.certify import check_from_values, verification_grid_log
+from ...harness.certify import merge_members, verification_grid_log
+from ...harness.continuum_s import imaginary_axis_check
 from ...lti import ContinuousTF, butterworth
-from ...plant import design_model, measurement_of
+from ...plant import design_model, measurements_of
 from ...result import Certificate, Check
 from ..contract import Solution
 from .damping import closed_loop_poles, loop_responses, tune_law
 from .datagrid import in_band, on_grid
 from .delay import optimal_delta
 from .digital import analog_chain
-from .measured import measured_checks
+from .measured import disc_rc_grid, measured_checks
+from .rational import eq10_term, eq14_terms, eq21_terms, loop_polynomials
 from .rcfit import RCGrid, dense_scalar_kT, fit_wt, r_tf, rich_r_socp
 from .spec import CRCSpec
 
@@ -51,6 +53,9 @@ class CRCSetup:
         model (``model_fit = None``), or for a plant known only by its data a rational fit
         of the whole measurement (``model_fit`` its ``to_dict()``), or ``(None, None,
         message)`` when no fit could be made.  ``None`` without ``[evaluation]``.
+    members : tuple of MeasuredResponse
+        Every measurement within ``band_hz`` (``(measurement,)`` for one; a family's
+        members, ``[plant.measured] files = [...]``, with ``measurement = None``).
     """
 
     spec: CRCSpec
@@ -58,6 +63,7 @@ class CRCSetup:
     verification_omega_rad_s: np.ndarray
     measurement: object = None
     simulation: tuple | None = None
+    members: tuple = ()
 
     @property
     def plant(self):
@@ -108,19 +114,33 @@ def setup(spec: CRCSpec) -> CRCSetup:
     """
 
     lo, hi = spec.band_hz
-    m = measurement_of(spec.plant)
-    m = None if m is None else in_band(m, spec.band_hz)
+    members = tuple(in_band(x, spec.band_hz) for x in measurements_of(spec.plant))
+    m = members[0] if len(members) == 1 else None
     sim = None if spec.evaluation is None else simulation_model(spec.plant)
     if spec.plant.model is None:   # only measured: design and certify on the data
-        return CRCSetup(spec, m.omega, m.omega, m, sim)
+        return CRCSetup(spec, m.omega, m.omega, m, sim, members)
     return CRCSetup(spec, design_grid(spec),
                     verification_grid_log(2 * np.pi * lo, 2 * np.pi * hi, spec.design_points),
-                    m, sim)
+                    m, sim, members)
 
 
 def g_bar(spec: CRCSpec, omega_c_rad_s: float) -> ContinuousTF:
     """``G-bar = W_r G W_a`` (eq. 6) of ``spec``'s plant and filters (:func:`.analog_chain`)."""
     return analog_chain(spec.plant, spec.filter_order, omega_c_rad_s)
+
+
+def _fit_grid(setup: CRCSetup, k_i: float, omega_c_rad_s: float, omega_rad_s,
+              omega_Q_rad_s: float | None = None) -> RCGrid:
+    """The points of the J_T fit: :func:`rc_grid` on ``omega_rad_s``, and for a family of
+    measurements every member's measured points too, worst over each disc
+    (:func:`.measured.disc_rc_grid`; a constraint per member and point)."""
+    spec = setup.spec
+    grid = rc_grid(spec, k_i, omega_c_rad_s, omega_rad_s, omega_Q_rad_s)
+    if len(setup.members) < 2:
+        return grid
+    wq = 2 * np.pi * spec.q_cutoff_hz if omega_Q_rad_s is None else omega_Q_rad_s
+    return RCGrid.stack([grid] + [disc_rc_grid(spec, k_i, omega_c_rad_s, m, wq)
+                                  for m in setup.members])
 
 
 def rc_grid(spec: CRCSpec, k_i: float, omega_c_rad_s: float, omega_rad_s,
@@ -169,11 +189,13 @@ def design(setup: CRCSetup, *, method: str = "cvxpy", solver: str = "CLARABEL",
         objective is ``J_T``; ``artifacts`` ``tuning``, ``fit``, ``grid``.
     """
     spec = setup.spec
-    tun = tune_law(spec.plant, spec.law, spec.kp, spec.filter_order, ki_range=spec.ki_range,
+    family = setup.members if len(setup.members) > 1 else ()
+    tun = tune_law((spec.plant,) + family if family else spec.plant, spec.law, spec.kp,
+                   spec.filter_order, ki_range=spec.ki_range,
                    cutoff_range_hz=spec.cutoff_range_hz, grid=spec.tuning_grid,
                    l2_max_hz=spec.l2_max_hz, l2_points=spec.l2_points)
     w = setup.design_omega_rad_s
-    grid = rc_grid(spec, tun.ki, tun.omega_c_rad_s, w)
+    grid = _fit_grid(setup, tun.ki, tun.omega_c_rad_s, w)
     fit = fit_wt(grid, omega_T_range_hz=spec.omega_T_range_hz, k_T_range=spec.k_T_range,
                  omega_T_points=spec.omega_T_grid, method=method, k_T_points=spec.k_T_grid,
                  solver=solver, solver_options=solver_options)
@@ -212,7 +234,7 @@ def design(setup: CRCSetup, *, method: str = "cvxpy", solver: str = "CLARABEL",
         values["rich_R"] = None if rich is None else {**_tf_dict(rich), "J_T": j_rich,
                                                       "status": res.status}
         for fq in spec.q_cutoff_sweep_hz:
-            g2 = rc_grid(spec, tun.ki, tun.omega_c_rad_s, w, 2 * np.pi * fq)
+            g2 = _fit_grid(setup, tun.ki, tun.omega_c_rad_s, w, 2 * np.pi * fq)
             # the Butterworth side of the sweep by the dense search (it agrees with the
             # SOCP to ~1e-9 in k_T, see the tests) to keep the sweep cheap
             f2 = fit_wt(g2, omega_T_range_hz=spec.omega_T_range_hz, k_T_range=spec.k_T_range,
@@ -233,6 +255,14 @@ def design(setup: CRCSetup, *, method: str = "cvxpy", solver: str = "CLARABEL",
                                                h=spec.delay_h)}
         for f in spec.delay_scan_hz]
     values["design_grid_points"] = int(w.size)
+    if family:   # designed for every member: say on which points
+        values["designed_on_members"] = {
+            "members": [x.source for x in family], "points": [len(x) for x in family],
+            "note": "J_C (eq. 20): the worst over the model and every member, each one's "
+                    "stability constraint (poles of the model, Nyquist count on each "
+                    "member); the J_T fit (eq. 22): the model's design grid and every "
+                    "member's measured points in band_hz, worst over each point's disc (a "
+                    "constraint per member and point)"}
     if not setup.has_model:   # designed from the data: say on which points
         m = setup.measurement
         values["designed_on"] = {"measurement": m.source, "band_hz": list(m.band_hz),
@@ -241,9 +271,28 @@ def design(setup: CRCSetup, *, method: str = "cvxpy", solver: str = "CLARABEL",
                                          "measured points; eq. (20)'s stability by the "
                                          "Nyquist count on them (not a proof between "
                                          "points)"}
+    values["fit"]["inaccurate_near_optimum_hz"] = [
+        x / (2 * np.pi) for x in fit.inaccurate_near_optimum_rad_s]
+    message = NO_FIT if values.get("k_T") is None else inaccurate_message(fit, solver)
     return Solution(values=values, status=status, objective=values.get("J_T"),
-                    message="" if values.get("k_T") is not None else NO_FIT,
-                    artifacts=artifacts)
+                    message=message, artifacts=artifacts)
+
+
+def inaccurate_message(fit, solver: str) -> str:
+    """The status message naming the ``optimal_inaccurate`` inner solves that shaped the fit
+    (the chosen ``omega_T`` and its neighbours, :func:`.rcfit.shaping_points`); ``""``
+    when there were none."""
+    bad = fit.inaccurate_near_optimum_rad_s
+    if not bad:
+        return ""
+
+    def which(x):
+        return "the chosen omega_T" if x == fit.omega_T_rad_s else "a neighbour of the chosen"
+
+    pts = ", ".join(f"omega_T = 2 pi {x / (2 * np.pi):.2f} rad/s ({which(x)})" for x in bad)
+    return (f"optimal_inaccurate inner solves of the J_T fit (eq. 22) shaped the result: "
+            f"{pts}; of {fit.n_solves} solves, {fit.n_inaccurate} inaccurate in the scan. "
+            f"Try another solver than {solver} or tighter tolerances in solver_options")
 
 
 def certificate(setup: CRCSetup, values: dict) -> Certificate:
@@ -261,51 +310,67 @@ def certificate(setup: CRCSetup, values: dict) -> Certificate:
     """
     spec = setup.spec
     checks = _model_checks(setup, values) if setup.has_model else []
-    if setup.measurement is not None:
-        checks += measured_checks(spec, values, setup.measurement)
+    members = setup.members or (() if setup.measurement is None else (setup.measurement,))
+    if members:   # one measurement: its checks; a family: the worst member's, all listed
+        checks += merge_members([measured_checks(spec, values, m) for m in members],
+                                [m.source for m in members])
     return Certificate(tuple(checks))
 
 
 def _model_checks(setup: CRCSetup, values: dict) -> list[Check]:
-    """The checks on the model (all of them when the plant was not measured)."""
+    """The checks on the model (all of them when the plant was not measured).
+
+    The frequency checks are proven over every ``omega >= 0``
+    (:func:`synth.harness.continuum_s.imaginary_axis_check` on the rational forms of
+    :mod:`.rational`): ``grid_value`` is the sampled check on the verification grid,
+    ``value`` the refined worst value, ``bound_between_points`` the rise bound.
+    """
     spec = setup.spec
     w = setup.verification_omega_rad_s
-    f = w / (2 * np.pi)
     ki, wc = float(values["k_i"]), float(values["omega_c_rad_s"])
     grid = rc_grid(spec, ki, wc, w, float(values["omega_Q_rad_s"]))
     poles = closed_loop_poles(spec.plant, spec.law, spec.kp, ki, spec.filter_order, wc)
+    loop = loop_polynomials(spec, ki, wc)
+    w_g = spec.uncertainty.transfer_function()
+    q = butterworth(spec.q_order, float(values["omega_Q_rad_s"]))
+
+    def proven(name, terms, sampled, description):
+        return imaginary_axis_check(name, terms, bound=1.0, omega_rad_s=w, values=sampled,
+                                    description=description)
+
     checks = [
         Check("damping_stability", float(np.max(poles.real)), 0.0, None, int(poles.size),
               "max Re(lambda) of the closed loop T-bar < 0 (seed 003 eq. 20 constraint), rad/s"),
-        check_from_values("damping_robust_stability", np.abs(grid.w_G * grid.T), bound=1.0,
-                          frequency_hz=f,
-                          description="|w_G T-bar| < 1 (seed 003 eq. 21)"),
+        proven("damping_robust_stability", eq21_terms(loop, w_g), np.abs(grid.w_G * grid.T),
+               "|w_G T-bar| < 1 (seed 003 eq. 21)"),
     ]
     if values.get("k_T") is not None:
-        r = r_tf(float(values["k_T"]), float(values["omega_T_rad_s"]), spec.q_order,
-                 float(values["omega_Q_rad_s"])).frequency_response(w)
-        a, b = grid.terms(r)
+        r_sys = r_tf(float(values["k_T"]), float(values["omega_T_rad_s"]), spec.q_order,
+                     float(values["omega_Q_rad_s"]))
+        a, b = grid.terms(r_sys.frequency_response(w))
         checks += [
-            check_from_values("rc_stability", a, bound=1.0, frequency_hz=f,
-                              description="|Q - T-bar R| < 1 (seed 003 eq. 10)"),
-            check_from_values("rc_robust_stability", a + b, bound=1.0, frequency_hz=f,
-                              description="|Q - T-bar R| + |T-bar w_T R| < 1 (seed 003 eq. 14,"
-                                          " w_T = |S-bar w_G| by eq. 16)"),
+            proven("rc_stability", [eq10_term(loop, q, r_sys)], a,
+                   "|Q - T-bar R| < 1 (seed 003 eq. 10)"),
+            proven("rc_robust_stability", eq14_terms(loop, q, r_sys, w_g), a + b,
+                   "|Q - T-bar R| + |T-bar w_T R| < 1 (seed 003 eq. 14, w_T = |S-bar w_G| by "
+                   "eq. 16)"),
         ]
     rich = values.get("rich_R")
     if rich:
-        rr = ContinuousTF(rich["num"], rich["den"]).frequency_response(w)
-        a, b = grid.terms(rr)
-        checks.append(check_from_values(
-            "rich_rc_robust_stability", a + b, bound=1.0, frequency_hz=f,
-            description="eq. (14) for the richer R(s) (free numerator over the poles of Q)"))
+        rr = ContinuousTF(rich["num"], rich["den"])
+        a, b = grid.terms(rr.frequency_response(w))
+        checks.append(proven(
+            "rich_rc_robust_stability", eq14_terms(loop, q, rr, w_g), a + b,
+            "eq. (14) for the richer R(s) (free numerator over the poles of Q)"))
     wide = values.get("rich_wider_q")
     if wide and wide.get("rich_R"):
-        g2 = rc_grid(spec, ki, wc, w, 2 * np.pi * float(wide["q_cutoff_hz"]))
+        wq2 = 2 * np.pi * float(wide["q_cutoff_hz"])
+        g2 = rc_grid(spec, ki, wc, w, wq2)
         rich = ContinuousTF(wide["rich_R"]["num"], wide["rich_R"]["den"])
         a, b = g2.terms(rich.frequency_response(w))
-        checks.append(check_from_values(
-            "rich_wide_q_rc_robust_stability", a + b, bound=1.0, frequency_hz=f,
-            description=f"eq. (14) for the richer R(s) with omega_Q = 2 pi "
-                        f"{float(wide['q_cutoff_hz']):g} rad/s"))
+        checks.append(proven(
+            "rich_wide_q_rc_robust_stability",
+            eq14_terms(loop, butterworth(spec.q_order, wq2), rich, w_g), a + b,
+            f"eq. (14) for the richer R(s) with omega_Q = 2 pi "
+            f"{float(wide['q_cutoff_hz']):g} rad/s"))
     return checks
