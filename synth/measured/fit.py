@@ -44,16 +44,26 @@ Order selection
     data, the structures ``d = 0, D = 0`` and ``d = 1 .. max_delay``) are fitted in turn
     and the first order whose largest relative error over the band is at most ``tol`` is
     taken (fewest parameters, then the shortest delay, among its structures within
-    ``tol``) -- noise-free data of a rational plant are fitted back at their own order.
+    ``tol``: the structures are tried in that order and the first within ``tol`` ends
+    the search, so ``candidates`` lists only those tried) -- noise-free data of a
+    rational plant are fitted back at their own order.
     When no order reaches ``tol`` (noise, an unmodelled delay) the order and delay of
     least BIC are taken, ``BIC = N log(WRSS/N) + k log N`` with ``N`` real residuals
     (twice the points), the weighted residual sum ``WRSS`` and ``k = 2n + 1`` real
     parameters (poles, residues, D) -- the search stops 3 orders past the best BIC so far --
     and the fit error says how far it is from the data.
+
+Cost
+    The search runs on one BLAS thread (:func:`_one_blas_thread`).  The high-order fits
+    of noisy data are sensitive to rounding (a last-bit change in one least-squares
+    solve can move a BIC-selected order), so the iteration's arithmetic is kept as it
+    is; each iteration's basis is built once and shared by the residue solve and the
+    next relocation.
 """
 
 from __future__ import annotations
 
+import contextlib
 from dataclasses import dataclass, field
 
 import numpy as np
@@ -260,6 +270,40 @@ def fit_model(measurement, *, order: int | None = None, max_order: int = 20,
         scale = float(np.max(omega)) if np.max(omega) > 0 else 1.0
         x = 1j * omega / scale
 
+    with _one_blas_thread():
+        chosen, criterion, candidates, fits = _search(
+            x, omega, H, w, orders, structures, discrete=discrete, scale=scale,
+            fs_hz=measurement.fs_hz, given=order is not None, tol=tol)
+    if chosen is None:
+        chosen, criterion = min(candidates, key=lambda c: c["bic"]), "bic"
+    n, d = chosen["order"], chosen["delay"]
+    model, rel, e = fits[(n, d, chosen["feedthrough"])]
+    i = int(np.argmax(rel))
+    within = None if radius is None else float(np.mean(e <= radius))
+    fit_error = {"max": float(rel[i]), "rms": float(np.sqrt(np.mean(rel**2))),
+                 "worst_hz": float(f_hz[i]), "within_radius": within}
+    return FittedModel(model=model, order=n, delay=d, fit_error=fit_error, band_hz=band,
+                       points=int(f_hz.size), criterion=criterion, tol=float(tol),
+                       candidates=tuple(candidates))
+
+
+def _one_blas_thread():
+    """At most one BLAS thread for the fit, where threadpoolctl is installed.
+
+    The fit's least-squares problems are tall and narrow (``2N x (2n + 2)``); a threaded
+    LAPACK factorisation of them is no faster on an idle machine and about ten times
+    slower on a loaded one (its threads wait for a core).  Without threadpoolctl (an
+    optional dependency) the BLAS is left as it is.
+    """
+    try:
+        from threadpoolctl import threadpool_limits
+    except ImportError:  # pragma: no cover - threadpoolctl is in the dev and dask extras
+        return contextlib.nullcontext()
+    return threadpool_limits(limits=1, user_api="blas")
+
+
+def _search(x, omega, H, w, orders, structures, *, discrete, scale, fs_hz, given, tol):
+    """The order and structure search of :func:`fit_model` (module docstring)."""
     rel_floor = 1e-300
     candidates, fits, raw = [], {}, {}
     chosen, criterion = None, None
@@ -271,7 +315,7 @@ def fit_model(measurement, *, order: int | None = None, max_order: int = 20,
                           with_d=with_d, scale=scale)
             raw[(n, d, with_d)] = vf
             poles, res, D, _ = vf
-            model = _to_model(poles, res, D, d, discrete, scale, measurement.fs_hz)
+            model = _to_model(poles, res, D, d, discrete, scale, fs_hz)
             G = model.frequency_response(omega)
             e = np.abs(G - H)
             rel = e / np.maximum(np.abs(H), rel_floor)
@@ -285,7 +329,9 @@ def fit_model(measurement, *, order: int | None = None, max_order: int = 20,
             candidates.append(cand)
             here.append(cand)
             fits[(n, d, with_d)] = (model, rel, e)
-        if order is not None:
+            if not given and cand["max"] <= tol:
+                break   # the structures are in the order of preference: none can win
+        if given:
             chosen, criterion = min(here, key=lambda c: c["max"]), "given"
             break
         within_tol = [c for c in here if c["max"] <= tol]
@@ -296,17 +342,7 @@ def fit_model(measurement, *, order: int | None = None, max_order: int = 20,
         best_bic = min(candidates, key=lambda c: c["bic"])
         if n - best_bic["order"] >= _PATIENCE:
             break
-    if chosen is None:
-        chosen, criterion = min(candidates, key=lambda c: c["bic"]), "bic"
-    n, d = chosen["order"], chosen["delay"]
-    model, rel, e = fits[(n, d, chosen["feedthrough"])]
-    i = int(np.argmax(rel))
-    within = None if radius is None else float(np.mean(e <= radius))
-    fit_error = {"max": float(rel[i]), "rms": float(np.sqrt(np.mean(rel**2))),
-                 "worst_hz": float(f_hz[i]), "within_radius": within}
-    return FittedModel(model=model, order=n, delay=d, fit_error=fit_error, band_hz=band,
-                       points=int(f_hz.size), criterion=criterion, tol=float(tol),
-                       candidates=tuple(candidates))
+    return chosen, criterion, candidates, fits
 
 
 def _to_model(poles, res, D, d, discrete, scale, fs_hz):

@@ -74,10 +74,17 @@ def _stabilise(re, cx, discrete):
     return re, cx
 
 
-def _relocate(x, F, w, re, cx, with_d, discrete):
-    """One relaxed pole relocation; the zeros of sigma, stabilised."""
-    Phi = _basis(x, re, cx)
-    n, N = Phi.shape[1], x.size
+def _scaled_lstsq(A, b):
+    """``lstsq`` on unit-norm columns (the basis columns differ by orders of magnitude)."""
+    cols = np.linalg.norm(A, axis=0)
+    cols[cols == 0] = 1.0
+    return np.linalg.lstsq(A / cols, b, rcond=None)[0] / cols
+
+
+def _relocate(Phi, F, w, re, cx, with_d, discrete):
+    """One relaxed pole relocation at the poles ``(re, cx)`` (their basis ``Phi``); the
+    zeros of sigma, stabilised."""
+    n, N = Phi.shape[1], Phi.shape[0]
     one = np.ones((N, 1))
     left = [Phi] + ([one] if with_d else [])
     A = np.concatenate(left + [-F[:, None] * Phi, -F[:, None] * one], axis=1) * w[:, None]
@@ -90,9 +97,7 @@ def _relocate(x, F, w, re, cx, with_d, discrete):
                                              [np.sum(w)]])
     A = np.vstack([A, row])
     b = np.concatenate([b, [scale * np.sum(w)]])
-    cols = np.linalg.norm(A, axis=0)
-    cols[cols == 0] = 1.0
-    sol = np.linalg.lstsq(A / cols, b, rcond=None)[0] / cols
+    sol = _scaled_lstsq(A, b)
     ct, dt = sol[-(n + 1):-1], sol[-1]
     if abs(dt) < 1e-8:
         dt = 1e-8 if dt >= 0 else -1e-8
@@ -113,14 +118,12 @@ def _relocate(x, F, w, re, cx, with_d, discrete):
     return _stabilise(re2, cx2, discrete)
 
 
-def _residues(x, F, w, re, cx, with_d):
-    Phi = _basis(x, re, cx)
-    M = np.concatenate([Phi, np.ones((x.size, 1))], axis=1) if with_d else Phi
+def _residues(Phi, F, w, with_d):
+    """Real residues (and ``D``) of the basis ``Phi``: one weighted least-squares solve."""
+    M = np.concatenate([Phi, np.ones((Phi.shape[0], 1))], axis=1) if with_d else Phi
     A = _ri(M * w[:, None])
     b = _ri((w * F)[:, None])[:, 0]
-    cols = np.linalg.norm(A, axis=0)
-    cols[cols == 0] = 1.0
-    sol = np.linalg.lstsq(A / cols, b, rcond=None)[0] / cols
+    sol = _scaled_lstsq(A, b)
     c = sol[:Phi.shape[1]]
     d = float(sol[-1]) if with_d else 0.0
     return c, d
@@ -168,11 +171,13 @@ def _vf(x, omega, F, w, n, *, discrete, with_d, scale, start=None):
     re, cx = _start_poles(omega, n, discrete, scale) if start is None else _split(start)
     best = None
     prev = None
+    Phi = _basis(x, re, cx)   # the basis of the current poles: relocation, then residues
     for _ in range(_ITERATIONS):
-        re, cx = _relocate(x, F, w, re, cx, with_d, discrete)
+        re, cx = _relocate(Phi, F, w, re, cx, with_d, discrete)
         if re.size + 2 * cx.size != n:   # lost a pole to the real/complex split
             break
-        c, d = _residues(x, F, w, re, cx, with_d)
+        Phi = _basis(x, re, cx)
+        c, d = _residues(Phi, F, w, with_d)
         poles, res = _poles_residues(re, cx, c)
         fit = d + np.sum(res[None, :] / (x[:, None] - poles[None, :]), axis=1)
         err = float(np.sum(np.abs(w * (fit - F)) ** 2))
