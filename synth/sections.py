@@ -38,7 +38,7 @@ from .measured.response import MeasuredResponse
 from .plant import ModelWithMeasurement
 from .reader import Reader
 
-__all__ = ["MEASURED_KINDS", "parse_measurement", "parse_pi", "parse_plant"]
+__all__ = ["MEASURED_KINDS", "parse_family", "parse_measurement", "parse_pi", "parse_plant"]
 
 #: ``kind`` values of a measured plant table.
 MEASURED_KINDS = ("frd", "records")
@@ -85,7 +85,7 @@ def parse_plant(r: Reader, *, fs_hz: float | None = None, shape=None):
         return model
     common = dict(fs_hz=model.fs_hz, continuous=model.fs_hz is None, shape=shape)
     if rm.has("files"):
-        measurement = _parse_family(rm, **common)
+        measurement = parse_family(rm, **common)
     else:
         measurement = parse_measurement(rm, **common)
     r.finish()
@@ -95,7 +95,7 @@ def parse_plant(r: Reader, *, fs_hz: float | None = None, shape=None):
         raise r.error("measured", str(exc)) from None
 
 
-def _parse_family(rm: Reader, **common) -> tuple[MeasuredResponse, ...]:
+def parse_family(rm: Reader, **common) -> tuple[MeasuredResponse, ...]:
     """``files = [...]``: one measurement per file, every other key of the table shared."""
     files = rm.value("files", kind="list[str]",
                      doc="several measurements of the stage (a family): one design for all")

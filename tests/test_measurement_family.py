@@ -31,6 +31,7 @@ from synth.tasks.contract import recertify
 ROOT = Path(__file__).resolve().parents[1]
 MRC = ROOT / "problems" / "mrc_lowpass_family.toml"
 VFD = ROOT / "problems" / "fractional_rc_family.toml"
+FIR = ROOT / "problems" / "mimo_fir_inverse_family.toml"
 
 
 def _measured(cert):
@@ -155,3 +156,34 @@ def test_make_data_check_passes():
     out = subprocess.run([sys.executable, str(ROOT / "problems" / "data" / "make_data.py"),
                           "--check"], capture_output=True, text=True)
     assert out.returncode == 0, out.stdout + out.stderr
+
+
+def test_fir_inverse_family_one_joint_fit_certified_for_all_five_and_dropping_one_fails():
+    """seed 004 eq. (8)-(11) fitted to the five members' stacked points (problems/data/
+    seed004_family_<k>.npz); member 5 (gain x 0.9, first mode x 1.03) binds the diagonal
+    (1.222 dB of 1.3 on 2026-12 data); fitted without it, it reaches 1.457 dB."""
+    task = get_task("fir_inverse")
+    full = load_problem(FIR)
+    assert len(full.spec.measurements) == 5
+    d = synthesize(full, evaluate=False)
+    assert d.success and d.certificate.passed
+    assert [Path(f).name for f in d.values["identification"]["files"]] == [
+        f"seed004_family_{k}.npz" for k in range(1, 6)]
+    checks = _measured(d.certificate)
+    assert set(checks) == {"small_gain_band_measured", "diag_error_db_measured",
+                           "residual_coupling_db_measured"}
+    for c in checks.values():
+        members = c.where["members"]
+        assert len(members) == 5 and all(m["margin"] > 0 for m in members)
+        assert c.margin == pytest.approx(min(m["margin"] for m in members), abs=0)
+    diag = checks["diag_error_db_measured"]
+    assert Path(diag.where["member"]).name == "seed004_family_5.npz"
+    assert diag.value == pytest.approx(1.222, abs=0.01)
+    raw = copy.deepcopy(read_toml(FIR))
+    raw["plant"]["measured"]["files"].pop(4)
+    d4 = synthesize(load_problem(raw, source=str(FIR)), evaluate=False)
+    assert d4.certificate.passed                  # certified on the four it was fitted to
+    diag4 = _measured(recertify(task, full, d4.values))["diag_error_db_measured"]
+    assert Path(diag4.where["member"]).name == "seed004_family_5.npz"
+    assert diag4.where["members"][4]["margin"] < -0.1   # 1.457 dB > 1.3 dB
+    assert all(m["margin"] > 0 for m in diag4.where["members"][:4])

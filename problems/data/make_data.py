@@ -31,7 +31,8 @@ response with ``std``), ``stage_tfestimate.mat`` (``f``, ``txy`` as MATLAB's
 ``records.csv`` (SISO input/output records of seed 000's plant with output noise).
 
 Also ``seed004_measured.npz``, seed 004's 3x3 stand-in as a MIMO measurement
-(:func:`build_seed004`).
+(:func:`build_seed004`), and ``seed004_family_<k>.npz``, ``k = 1..5``, a family of it at the
+operating points of :data:`FAMILY` (:func:`build_seed004_family`).
 
 Also two *families* (:func:`build_families`): ``<seed>_family_<k>.csv``, ``k = 1..5``, five
 measurements of seed 000's and seed 001's stage at different operating points (loads,
@@ -282,6 +283,39 @@ def build_seed004() -> dict[str, bytes]:
     return {"seed004_measured.npz": buf.getvalue()}
 
 
+def build_seed004_family() -> dict[str, bytes]:
+    """File name -> content: ``seed004_family_<k>.npz``, ``k = 1..5``, five measurements of
+    seed 004's stand-in at the operating points of :data:`FAMILY` (every input shape's gain
+    times ``gain``, the first mode's frequency times ``shift``), H1-style noise and ``std``
+    as :func:`build_seed004`, no unmodelled mode; 501 points 0..fs/2 (20 Hz apart).  Its own
+    generator (seed ``SEED + 5``)."""
+    import io
+
+    from synth.tasks.fir_inverse.plant import ModalPlant
+    from synth.tasks.fir_inverse.spec import _parse_plant
+
+    rng = np.random.default_rng(SEED + 5)
+    raw = read_toml(ROOT / "problems" / "mimo_fir_inverse.toml")
+    plant = _parse_plant(Reader(raw["plant"], "mimo_fir_inverse.toml", "plant"))[0]
+    f = np.linspace(0.0, plant.fs_hz / 2, 501)
+    w = 2 * np.pi * f / plant.fs_hz
+    s = 0.003 * np.sqrt(1 + (f / 5e3) ** 2) / np.sqrt(2 * AVERAGES)
+    files = {}
+    for k, (gain, shift) in enumerate(FAMILY, start=1):
+        mode_hz = np.array(plant.mode_hz, dtype=float)
+        mode_hz[0] *= shift
+        member = ModalPlant(plant.fs_hz, mode_hz, plant.damping, plant.output_shapes,
+                            gain * plant.input_shapes, amplifier_hz=plant.amplifier_hz,
+                            delay=plant.delay)
+        H = member.frequency_response(w)
+        H = H + s[:, None, None] * (rng.standard_normal(H.shape)
+                                    + 1j * rng.standard_normal(H.shape))
+        buf = io.BytesIO()
+        np.savez(buf, f_hz=f, H=H, std=3.0 * s)
+        files[f"seed004_family_{k}.npz"] = buf.getvalue()
+    return files
+
+
 def _emit(target: Path, data: str | bytes, check: bool) -> int:
     """Write ``data`` to ``target``, or with ``check`` compare (1 when it differs)."""
     if check:
@@ -302,8 +336,8 @@ def main(argv=None) -> int:
     check = "--check" in (argv if argv is not None else sys.argv[1:])
     test_dir = ROOT / "tests" / "data" / "measured"
     test_dir.mkdir(parents=True, exist_ok=True)
-    outputs = [(HERE / f, d) for f, d in {**build(), **build_families(),
-                                          **build_seed004()}.items()]
+    outputs = [(HERE / f, d) for f, d in {**build(), **build_families(), **build_seed004(),
+                                          **build_seed004_family()}.items()]
     outputs += [(test_dir / f, d) for f, d in build_test_files().items()]
     return max((_emit(target, data, check) for target, data in outputs), default=0)
 

@@ -19,7 +19,7 @@ from dataclasses import dataclass
 import numpy as np
 
 from ...errors import ProblemError
-from ...harness.certify import check_from_values, refine_count
+from ...harness.certify import check_from_values, merge_members, refine_count
 from ...harness.hysteresis import ColemanHodgdon
 from ...measured.identify import Estimate, IllConditionedWarning, inverse
 from ...result import Certificate, Check
@@ -185,6 +185,12 @@ def design(st: FIRSetup, *, method: str, solver: str, solver_options) -> Solutio
         m = spec.measurement
         ident = {"source": "measured", "file": m.source, **ident, "band_hz": list(m.band_hz),
                  "largest_gap_hz": m.largest_gap_hz, "discs": m.radius is not None}
+        if spec.family:  # one joint fit over every member's points
+            ident.update(file=None, files=[x.source for x in spec.family],
+                         band_hz=[min(x.band_hz[0] for x in spec.family),
+                                  max(x.band_hz[1] for x in spec.family)],
+                         largest_gap_hz=max(x.largest_gap_hz for x in spec.family),
+                         discs=all(x.radius is not None for x in spec.family))
     values = {
         "taps": taps,
         "delay": f.delay,
@@ -234,8 +240,10 @@ def certificate(st: FIRSetup, values: dict) -> Certificate:
         return Certificate(())
     spec = st.spec
     checks = () if spec.plant is None else _model_checks(spec, values)
-    if spec.measurement is not None:
-        checks += _measured_checks(spec, values)
+    if spec.measurements:  # a family: each check the worst member's, every member listed
+        checks += tuple(merge_members([_measured_checks(spec, values, m)
+                                       for m in spec.measurements],
+                                      [m.source for m in spec.measurements]))
     return Certificate(checks)
 
 
@@ -263,15 +271,15 @@ def _model_checks(spec: FIRSpec, values: dict) -> tuple:
     return checks
 
 
-def _measured_checks(spec: FIRSpec, values: dict) -> tuple:
-    """The model checks' conditions on the measured points (``*_measured``).
+def _measured_checks(spec: FIRSpec, values: dict, m) -> tuple:
+    """The model checks' conditions on the points of the measurement ``m`` (``*_measured``).
 
     Evaluated at the measured frequencies inside ``evaluation.band_hz`` only, at the
     worst plant of each uncertainty disc where radii are given (:func:`measured_metrics`);
     each check's ``where`` reports the measured band, the largest gap between measured
     points and the points used.  Nothing is claimed between the measured points.
     """
-    ev, m = spec.evaluation, spec.measurement
+    ev = spec.evaluation
     met = measured_metrics(m, values["taps"], values["delay"], ev.band_hz, spec.outputs,
                            spec.inputs)
     arr = met.pop("_arrays")
@@ -347,10 +355,14 @@ def evaluate(st: FIRSetup, values: dict) -> tuple[dict, dict]:
     plant, ev = spec.plant, spec.evaluation
     taps, q = np.asarray(values["taps"], dtype=float), int(values["delay"])
     measured = {}
-    if spec.measurement is not None:
-        measured = {"measured": measured_metrics(spec.measurement, taps, q, ev.band_hz,
-                                                 spec.outputs, spec.inputs)}
-        measured["measured"].pop("_arrays")
+    if spec.measurements:
+        per = [measured_metrics(m, taps, q, ev.band_hz, spec.outputs, spec.inputs)
+               for m in spec.measurements]
+        for met, m in zip(per, spec.measurements, strict=True):
+            met.pop("_arrays")
+            if spec.family:
+                met["source"] = m.source
+        measured = {"measured_members": per} if spec.family else {"measured": per[0]}
     if plant is None:  # the stage as measured: no stand-in to simulate or compare with
         return {**measured,
                 "product_objective_estimate": product_objective(est.omega, est.G, taps, q)}, {}

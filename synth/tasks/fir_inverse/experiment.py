@@ -88,13 +88,21 @@ def run_experiments(plant, *, record_samples: int, snr_db: float, seed: int = 0,
     return u, y
 
 
-def measured_estimate(measurement) -> Estimate:
-    """A measured response (:class:`~synth.measured.response.MeasuredResponse`) as the
-    estimate the design reads: its own frequencies (any grid, not necessarily uniform),
-    ``G`` of shape ``(n, out, in)``, ``segments = 0`` (not an ETFE of this task)."""
-    G = measurement.H if measurement.H.ndim == 3 else measurement.H[:, None, None]
-    return Estimate(frequency_hz=np.array(measurement.frequency_hz), omega=measurement.omega,
-                    G=np.array(G), fs_hz=float(measurement.fs_hz), segments=0)
+def measured_estimate(*measurements) -> Estimate:
+    """Measured responses (:class:`~synth.measured.response.MeasuredResponse`) as the
+    estimate the design reads: their own frequencies (any grid, not necessarily uniform),
+    ``G`` of shape ``(n, out, in)``, ``segments = 0`` (not an ETFE of this task).
+
+    Several measurements (a family) are stacked point after point: a least-squares fit on
+    the stacked estimate is the joint fit to every member (the sum of the members' sums of
+    squares), one filter for all.
+    """
+    def g(m):
+        return m.H if m.H.ndim == 3 else m.H[:, None, None]
+    return Estimate(frequency_hz=np.concatenate([m.frequency_hz for m in measurements]),
+                    omega=np.concatenate([m.omega for m in measurements]),
+                    G=np.concatenate([g(m) for m in measurements]),
+                    fs_hz=float(measurements[0].fs_hz), segments=0)
 
 
 def identify(spec) -> Estimate:
@@ -107,7 +115,7 @@ def identify(spec) -> Estimate:
     """
     idn = spec.identification
     if idn.source == "measured":
-        return measured_estimate(spec.measurement)
+        return measured_estimate(*spec.measurements)
     window, overlap = idn.segment_window, idn.overlap
     if idn.data is not None:
         u, y = idn.data

@@ -49,7 +49,7 @@ from ...errors import ProblemError
 from ...measured.readers import RECORD_SUFFIXES, read_records
 from ...measured.response import MeasuredResponse
 from ...reader import Reader
-from ...sections import parse_measurement
+from ...sections import parse_family, parse_measurement
 from .fit import eq9_delay
 from .plant import ModalPlant
 
@@ -124,7 +124,10 @@ class FIRSpec:
 
     ``plant`` is the stand-in (``None`` for a ``kind = "frd"`` / ``"records"`` plant: the
     stage as measured); ``measurement`` the measured response (``[plant]`` itself or its
-    ``[plant.measured]`` table), or ``None``.
+    ``[plant.measured]`` table), or ``None``; ``family`` a family's members
+    (``[plant.measured] files = [...]``: ``measurement`` is then the first, and
+    :attr:`measurements` every member, which the design fits jointly and the certificate
+    checks one by one).
     """
 
     plant: ModalPlant | None
@@ -135,6 +138,14 @@ class FIRSpec:
     output_units: tuple
     measurement: MeasuredResponse | None = None
     names: tuple = ()  # (outputs, inputs) when there is no stand-in
+    family: tuple = ()  # a family's members ([plant.measured] files = [...])
+
+    @property
+    def measurements(self) -> tuple:
+        """Every measurement: a family's members, the one measurement, or ``()``."""
+        if self.family:
+            return self.family
+        return () if self.measurement is None else (self.measurement,)
 
     @property
     def fs_hz(self) -> float:
@@ -223,11 +234,12 @@ def _parse_measured_plant(r: Reader, kind: str):
             raise r.error(key, f"expected {count} names (the measured response is "
                                f"{n_out}x{n_in}), got {len(names[key])}")
     out_range, out_units = _check_ranges(r, n_out, rng, units)
-    return None, m, (names["outputs"], names["inputs"]), out_range, out_units
+    return None, (m,), (names["outputs"], names["inputs"]), out_range, out_units
 
 
 def _parse_plant(r: Reader):
-    """``(stand-in or None, measurement or None, (outputs, inputs), range, units)``."""
+    """``(stand-in or None, measurements (a tuple: none, one or a family), (outputs, inputs),
+    range, units)``."""
     kind = r.str("kind", choices=("modal", "frd", "records"))
     if kind != "modal":
         return _parse_measured_plant(r, kind)
@@ -274,19 +286,21 @@ def _parse_plant(r: Reader):
                               or not all(isinstance(s, str) for s in units)):
         raise r.error("output_units", f"expected a list of {n_out} unit names, got {units!r}")
     rm = r.optional_section("measured")
-    measurement = None
+    members = ()
     if rm is not None:
-        measurement = parse_measurement(rm, fs_hz=fs, shape=(n_out, m))
-        if measurement.fs_hz is None:
-            raise rm.error("continuous", "expected a measurement at the stand-in's rate "
-                                         f"fs_hz = {fs:g} (a discrete-time plant)")
-        if not np.isclose(measurement.fs_hz, fs):
-            raise rm.error("fs_hz", f"expected the stand-in's rate {fs:g} Hz, got "
-                                    f"{measurement.fs_hz:g}")
+        members = (parse_family(rm, fs_hz=fs, shape=(n_out, m)) if rm.has("files")
+                   else (parse_measurement(rm, fs_hz=fs, shape=(n_out, m)),))
+        for measurement in members:
+            if measurement.fs_hz is None:
+                raise rm.error("continuous", "expected a measurement at the stand-in's rate "
+                                             f"fs_hz = {fs:g} (a discrete-time plant)")
+            if not np.isclose(measurement.fs_hz, fs):
+                raise rm.error("fs_hz", f"expected the stand-in's rate {fs:g} Hz, got "
+                                        f"{measurement.fs_hz:g} ({measurement.source})")
     r.finish()
     plant = ModalPlant(fs, mode_hz, damping, out_shapes, in_shapes, amplifier_hz=amp,
                        delay=delay, outputs=names["outputs"], inputs=names["inputs"])
-    return (plant, measurement, (names["outputs"], names["inputs"]),
+    return (plant, members, (names["outputs"], names["inputs"]),
             tuple(rng.tolist()) if rng is not None else (1.0,) * n_out,
             tuple(units) if units is not None else ("",) * n_out)
 
@@ -314,14 +328,18 @@ def load_records(r: Reader, plant: ModalPlant) -> tuple[np.ndarray, np.ndarray]:
     return u, y
 
 
-def _parse_measured_identification(ri: Reader | None, measurement: MeasuredResponse):
-    """``[identification]`` of a design from the measured FRF: ``source``, ``cond_max``."""
+def _parse_measured_identification(ri: Reader | None, members: tuple):
+    """``[identification]`` of a design from the measured FRF: ``source``, ``cond_max``.
+
+    A family's members are fitted jointly: the estimate stacks every member's points
+    (:func:`.experiment.measured_estimate`), ``frequency_samples`` counts them all."""
     cond_max = 1e4
     if ri is not None:
         ri.str("source", choices=SOURCES)
         cond_max = ri.float("cond_max", 1e4, min=1.0)
         ri.finish()
-    return IdentificationSpec(record_s=None, snr_db=None, frequency_samples=len(measurement),
+    return IdentificationSpec(record_s=None, snr_db=None,
+                              frequency_samples=sum(len(m) for m in members),
                               segment_window="none", overlap=0.0, seed=0, cond_max=cond_max,
                               source="measured")
 
@@ -360,7 +378,8 @@ def _parse_experiment(ri: Reader, plant: ModalPlant, fs: float) -> Identificatio
 
 def parse_spec(r: Reader) -> FIRSpec:
     """Read the ``plant``, ``identification``, ``filter`` and ``evaluation`` sections."""
-    plant, measurement, names, out_range, units = _parse_plant(r.section("plant"))
+    plant, members, names, out_range, units = _parse_plant(r.section("plant"))
+    measurement = members[0] if members else None
     fs = (plant if plant is not None else measurement).fs_hz
 
     if plant is None:  # the stage as measured: the measured FRF is the estimate
@@ -369,7 +388,7 @@ def parse_spec(r: Reader) -> FIRSpec:
             raise ri.error("source", f"expected 'measured' for a measured [plant] (kind = "
                                      f"\"frd\" / \"records\": no stand-in to simulate "
                                      f"experiments on), got {ri.table['source']!r}")
-        ident = _parse_measured_identification(ri, measurement)
+        ident = _parse_measured_identification(ri, members)
     else:
         ri = r.section("identification")
         if ri.table.get("source", "experiment") == "measured":
@@ -378,11 +397,11 @@ def parse_spec(r: Reader) -> FIRSpec:
                 raise ri.error("source", "expected a measurement to design from: add a "
                                          "[plant.measured] table (kind = \"frd\" or "
                                          "\"records\")")
-            ident = _parse_measured_identification(ri, measurement)
+            ident = _parse_measured_identification(ri, members)
         else:
             ident = _parse_experiment(ri, plant, fs)
     m_grid = ident.frequency_samples
-    grid_hz = (measurement.frequency_hz if ident.source == "measured"
+    grid_hz = (np.concatenate([m.frequency_hz for m in members]) if ident.source == "measured"
                else np.arange(m_grid) * fs / (2 * (m_grid - 1)))
     grid_name = ("the measured frequencies" if ident.source == "measured"
                  else "identification.frequency_samples")
@@ -446,13 +465,13 @@ def parse_spec(r: Reader) -> FIRSpec:
     if not (fs / tri).is_integer():
         raise re_.error("triangle_hz", f"expected fs/triangle_hz to be a whole number of "
                                        f"samples, got {fs / tri:g}")
-    if measurement is not None:
-        fm = measurement.frequency_hz
+    for m in members:
+        fm = m.frequency_hz
         if not np.any((fm >= ev.band_hz[0]) & (fm <= ev.band_hz[1])):
             raise re_.error("band_hz", f"expected a band with measured points: the "
-                                       f"measurement covers {fm[0]:g} to {fm[-1]:g} Hz, got "
-                                       f"{band.tolist()}")
+                                       f"measurement {m.source} covers {fm[0]:g} to "
+                                       f"{fm[-1]:g} Hz, got {band.tolist()}")
     re_.finish()
     return FIRSpec(plant=plant, identification=ident, filter=filt, evaluation=ev,
                    output_range=out_range, output_units=units, measurement=measurement,
-                   names=names)
+                   names=names, family=members if len(members) > 1 else ())
