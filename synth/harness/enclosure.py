@@ -22,6 +22,7 @@ import numpy as np
 
 from ..result import Check
 from .continuum import _refine_1d, rational_slope_bounds
+from .continuum_s import poly_disc_bounds
 
 __all__ = ["Disc", "ZBlock", "SBlock", "SumBlock", "enclosure_check"]
 
@@ -140,12 +141,6 @@ class ZBlock:
         return Disc(self.values((a + b) / 2), slope * (b - a) / 2)
 
 
-def _poly_sup(p, x_abs, scale):
-    """``sup |p(j x scale)|`` for ``|x| <= x_abs``: ``sum |p_k| (scale x_abs)^k``."""
-    p = np.asarray(p, dtype=float)[::-1]  # ascending
-    return np.polynomial.polynomial.polyval(scale * np.asarray(x_abs), np.abs(p))
-
-
 @dataclass(frozen=True)
 class SBlock:
     """``H(j omega scale)`` of a continuous-time ``num(s)/den(s)`` (descending powers of
@@ -161,24 +156,16 @@ class SBlock:
             np.asarray(self.den, float), s)
 
     def cells(self, a, b) -> Disc:
-        """A disc per cell ``[a_k, b_k]`` containing ``H``: ``|H'| <= (sup|N'| sup|D| +
-        sup|N| sup|D'|) / inf|D|^2``, each ``sup`` from the coefficients' moduli at the
-        cell's largest ``|omega|`` and ``inf|D| >= |D(mid)| - sup|D'| h/2``."""
+        """A disc per cell ``[a_k, b_k]`` containing ``H``: on the disc of ``s`` around the
+        cell's centre ``|H'| <= sup|N'|/inf|D| + sup|N| sup|D'|/inf|D|^2``, each from the
+        Taylor coefficients there (:func:`synth.harness.continuum_s.poly_disc_bounds`)."""
         a, b = np.asarray(a, dtype=float), np.asarray(b, dtype=float)
-        h, mid = b - a, (a + b) / 2
-        top = np.maximum(np.abs(a), np.abs(b))
-        n, d = np.asarray(self.num, float), np.asarray(self.den, float)
-        dn = np.polyder(n) if n.size > 1 else np.zeros(1)
-        dd = np.polyder(d) if d.size > 1 else np.zeros(1)
-        sup_dn, sup_dd = (self.scale * _poly_sup(p, top, self.scale) for p in (dn, dd))
-        s = 1j * mid * self.scale
-        inf_d = np.abs(np.polyval(d, s)) - sup_dd * h / 2
-        sup_n = np.abs(np.polyval(n, s)) + sup_dn * h / 2
-        sup_d = np.abs(np.polyval(d, s)) + sup_dd * h / 2
+        centre, r = 1j * self.scale * (a + b) / 2, self.scale * (b - a) / 2
+        sup_n, sup_dn, _ = poly_disc_bounds(self.num, centre, r)
+        _, sup_dd, inf_d = poly_disc_bounds(self.den, centre, r)
         with np.errstate(divide="ignore", invalid="ignore"):
-            slope = np.where(inf_d > 0, (sup_dn * sup_d + sup_n * sup_dd)
-                             / np.maximum(inf_d, 1e-300) ** 2, np.inf)
-        return Disc(self.values(mid), slope * h / 2)
+            slope = np.where(inf_d > 0, sup_dn / inf_d + sup_n * sup_dd / inf_d ** 2, np.inf)
+        return Disc(self.values((a + b) / 2), slope * r)
 
 
 @dataclass(frozen=True)
