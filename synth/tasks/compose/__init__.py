@@ -78,12 +78,13 @@ class ComposeSetup:
         ``baseline_stability``.
     measurement : synth.measured.MeasuredResponse or None
         The stage's measurement when the DSP sees the measured plant itself (a discrete
-        stage) and there is one; ``learning.data = "measurement"`` fits the FIR-inverse
-        learning filter to it.
+        stage) and there is exactly one (``None`` for a family).
     members : tuple of synth.measured.MeasuredResponse
         Every measurement (:func:`synth.plant.measurements_of`: one, or a family's members);
-        every scheme's small-gain checks are repeated on each (``..._measured``, the worst
-        member's for a family, :func:`synth.harness.certify.merge_members`).
+        ``learning.data = "measurement"`` fits the FIR-inverse learning filter to all of
+        them at once; every scheme's small-gain checks are repeated on each
+        (``..._measured``, the worst member's for a family,
+        :func:`synth.harness.certify.merge_members`).
     """
 
     spec: ComposeSpec
@@ -116,14 +117,7 @@ def setup(spec: ComposeSpec) -> ComposeSetup:
     for sch in spec.schemes:
         if sch.learning.get("data") != "measurement":
             continue
-        if len(members) > 1:
-            raise ProblemError(
-                f"expected one measurement for a learning filter fitted to it, got a family of "
-                f"{len(members)} (plant.measured.files): one FIR inverse fitted to every "
-                "member's loop at once is not implemented; fit it to the model's loop (omit "
-                "learning.data) -- its _measured checks then hold for every member -- or give "
-                "one file", key=f"{sch.key}.learning.data")
-        if measurement is None:
+        if not members:
             raise ProblemError("expected a measured stage ([plant.measured] or kind = \"frd\" "
                                "on a discrete plant) for a learning filter fitted to the "
                                "measurement", key=f"{sch.key}.learning.data")

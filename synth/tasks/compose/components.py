@@ -73,17 +73,30 @@ def _identify(loop: PluginLoop, learn: dict, inverts: str):
     return ey.omega, ey.G[:, 0, 0] / eu.G[:, 0, 0]
 
 
-def _measured_loop(st, inverts: str):
-    """What the FIR inverse inverts, on the stage's measured grid: ``T = C G/(1 + C G)``
+def _measured_loop(st, m, inverts: str):
+    """What the FIR inverse inverts, on the measurement ``m``'s grid: ``T = C G/(1 + C G)``
     closed on the measured ``G`` (reference injection; ``T(0) = 1`` with the PI
     integrator) or the measured ``G`` itself (plant input)."""
-    m = st.measurement
     if inverts == "P":
         return m.omega, m.H
     with np.errstate(divide="ignore", invalid="ignore"):  # the integrator's pole at 0 Hz
         inv_c = 1.0 / st.controller.frequency_response(m.omega)
     inv_c = np.where(np.isfinite(inv_c), inv_c, 0.0)
     return m.omega, m.H / (inv_c + m.H)
+
+
+def measured_fit_data(st, inverts: str):
+    """The fit's points for ``learning.data = "measurement"``: every member's measured loop
+    (:func:`_measured_loop`) stacked point after point, ``(omega, g, sizes)``.
+
+    One measurement gives its own points; a family (``st.members``) gives the joint fit to
+    all of them: the least squares on the stacked points is the sum of the members' sums of
+    squares, one filter for all (the ``fir_inverse`` task's ``measured_estimate`` stacks a
+    family the same way).
+    """
+    loops = [_measured_loop(st, m, inverts) for m in st.members]
+    return (np.concatenate([w for w, _ in loops]), np.concatenate([g for _, g in loops]),
+            [int(w.size) for w, _ in loops])
 
 
 def learning_filter(st, scheme, *, method: str = "cvxpy", solver: str = "CLARABEL",
@@ -95,7 +108,10 @@ def learning_filter(st, scheme, *, method: str = "cvxpy", solver: str = "CLARABE
     CVXPY (``method="cvxpy"``) or its QR / Cholesky closed form (``"closed_form"``) -- the
     ``fir_inverse`` task's functions.  A failed fit gives ``(None, status)``.  With
     ``learning.data = "measurement"`` the FIR is fitted to the loop closed on the stage's
-    measured response (:func:`_measured_loop`) instead of a simulated experiment's ETFE.
+    measured response (:func:`_measured_loop`) instead of a simulated experiment's ETFE; for
+    a family, one fit to every member's loop at once (:func:`measured_fit_data`; ``info``
+    then lists the ``members``, their stacked ``fit_points`` and each member's
+    ``member_residual_max``, ``etfe_points`` counting the distinct frequencies).
     """
     learn = scheme.learning
     inverts = "T" if scheme.inject == "reference" else "P"
@@ -108,8 +124,9 @@ def learning_filter(st, scheme, *, method: str = "cvxpy", solver: str = "CLARABE
                         {"n_u": inv.n_u, "r": inv.r, "scale": inv.scale,
                          "normalisation": inv.normalisation,
                          "b": inv.b.tolist(), "a": inv.a.tolist()}), "optimal"
-    if learn.get("data") == "measurement":
-        omega, g = _measured_loop(st, inverts)
+    measured = learn.get("data") == "measurement"
+    if measured:
+        omega, g, sizes = measured_fit_data(st, inverts)
     else:
         omega, g = _identify(st.baseline, learn, inverts)
     p, q = learn["taps"], learn["delay"]
@@ -125,10 +142,14 @@ def learning_filter(st, scheme, *, method: str = "cvxpy", solver: str = "CLARABE
         return None, fit.status
     taps = window_taps(fit.taps[0, 0], q, learn["window"])
     resid = np.abs(1.0 - np.exp(1j * omega * q) * fir_response(taps, omega) * g)
-    return Learning("fir_inverse", (Stage.filter(taps),), q, inverts,
-                    {"taps": taps.tolist(), "delay": q, "fit": learn["fit"],
-                     "window": learn["window"], "etfe_points": int(omega.size),
-                     "estimate_residual_max": float(np.max(resid))}), fit.status
+    info = {"taps": taps.tolist(), "delay": q, "fit": learn["fit"], "window": learn["window"],
+            "etfe_points": int(omega.size), "estimate_residual_max": float(np.max(resid))}
+    if measured and len(sizes) > 1:  # a family: one fit to every member's points
+        ends = np.cumsum(sizes)
+        info.update(etfe_points=int(np.unique(omega).size), fit_points=int(omega.size),
+                    members=[m.source for m in st.members],
+                    member_residual_max=[float(np.max(r)) for r in np.split(resid, ends[:-1])])
+    return Learning("fir_inverse", (Stage.filter(taps),), q, inverts, info), fit.status
 
 
 def delay_design(st, scheme, learning: Learning, *, solver: str = "CLARABEL",
