@@ -205,7 +205,8 @@ def _scheme(r: Reader, index: int) -> SchemeSpec:
             raise le.error("taps", f"expected taps <= frequency_samples = "
                                    f"{learn['frequency_samples']}, got {learn['taps']}")
         # "experiment": seed 004's white-noise experiment on the model's loop; "measurement":
-        # the loop closed on the stage's measured response (a measured stage only)
+        # the loop closed on the stage's measured response (a measured stage only; a family: every
+        # member's loop at once, one fit to the stacked points)
         data = le.str("data", "experiment", choices=("experiment", "measurement"))
         if data != "experiment":
             learn["data"] = data
