@@ -28,7 +28,13 @@ plant                           model     ``frequency_response``      ``measurem
 a model (``DiscreteTF``, ...)   itself    any grid                    ``None``
 ``MeasuredResponse``            ``None``  its measured grid only      itself
 :class:`ModelWithMeasurement`   model's   any grid (the model's)      the data
+:class:`MeasuredFamily`         ``None``  nominal member's grid only  refused (family)
 ==============================  ========  ==========================  ===============
+
+A *family* (several measurements of the stage: ``[plant.measured] files = [...]`` under a
+model, or ``[plant] kind = "frd"`` with ``files = [...]`` and no model) is read through
+:func:`measurements_of`; its ``measurement`` is refused so that no task certifies only
+the first member.
 
 :class:`~synth.lti.DiscreteTF` and :class:`~synth.lti.ContinuousTF` implement the interface
 (their ``model`` is themselves). What each task needs beyond the frequency response:
@@ -54,6 +60,9 @@ measured only (SISO)            ``(fit.model, fit_info)``: the rational fit of t
                                 (:func:`~synth.measured.fit.fit_model`), ``fit_info`` its
                                 ``to_dict()`` with ``needed_for`` and a ``note``; a design on
                                 it is certified on the data (the ``..._measured`` checks)
+a measured family only (SISO)   the fit of the member nearest the family's mean response
+                                (the first if the grids differ), named in
+                                ``fit_info["fitted_member"]``; certified on every member
 neither (or a MIMO measurement) :class:`ProblemError`, as :func:`require_model`
 ==============================  ===========================================================
 
@@ -68,9 +77,10 @@ from typing import Any, Protocol, runtime_checkable
 import numpy as np
 
 from .errors import ProblemError
+from .measured.family import MeasuredFamily, nominal_member, refuse_family
 
-__all__ = ["ModelWithMeasurement", "Plant", "design_model", "measurement_of", "measurements_of",
-           "require_model"]
+__all__ = ["MeasuredFamily", "ModelWithMeasurement", "Plant", "design_model", "measurement_of",
+           "measurements_of", "require_model"]
 
 # What a plant must have for require_model; ``measurement`` is read with a default
 # (measurement_of) so that plant objects written before it existed keep working.
@@ -151,7 +161,11 @@ def design_model(plant, *, needed_for: str, order: int | None = None, key: str =
     model : DiscreteTF or ContinuousTF
     fit_info : dict or None
         ``None`` when the plant has a model; else the fit's ``to_dict()`` plus
-        ``needed_for`` and ``note``.
+        ``needed_for`` and ``note``; for a family known only by its data
+        (:class:`~synth.measured.family.MeasuredFamily`) the member nearest the family's
+        mean response is fitted (:func:`~synth.measured.family.nominal_member`) and
+        ``fitted_member`` says which (``index`` from 1, ``source``, ``why``,
+        ``relative_distance_to_mean``).
 
     Raises
     ------
@@ -176,21 +190,28 @@ def design_model(plant, *, needed_for: str, order: int | None = None, key: str =
     model = getattr(plant, "model", None)
     if model is not None:
         return require_model(plant, needed_for=needed_for, key=key), None
-    measurement = measurement_of(plant)
-    if measurement is None:
+    members = measurements_of(plant)
+    if not members:
         return require_model(plant, needed_for=needed_for, key=key), None
     from .measured.fit import fit_model
 
+    k, why, distances = nominal_member(members)
     try:
-        fit = fit_model(measurement, order=order, **fit_options)
+        fit = fit_model(members[k], order=order, **fit_options)
     except ProblemError as exc:
         raise ProblemError(f"{needed_for} needs a model; fitting one to the measured "
                            f"response failed: {exc}", key=key) from None
     lo, hi = fit.band_hz
     info = fit.to_dict()
     info["needed_for"] = needed_for
-    info["note"] = (f"{needed_for}: the plant is measured only; the design uses a rational "
-                    f"fit of order {fit.order} (delay {fit.delay}) with relative error max "
+    fitted = "a rational fit"
+    if len(members) > 1:  # a family known only by its data: one member is fitted
+        info["fitted_member"] = {"index": k + 1, "source": members[k].source, "why": why,
+                                 "relative_distance_to_mean": distances}
+        fitted = (f"a rational fit of member {k + 1} of {len(members)} ({members[k].source}; "
+                  f"{why})")
+    info["note"] = (f"{needed_for}: the plant is measured only; the design uses {fitted} of "
+                    f"order {fit.order} (delay {fit.delay}) with relative error max "
                     f"{fit.fit_error['max']:.3g}, rms {fit.fit_error['rms']:.3g} over "
                     f"{lo:g}..{hi:g} Hz ({fit.criterion}); certify the design on the data")
     return fit.model, info
@@ -213,10 +234,10 @@ def measurement_of(plant):
 def measurements_of(plant) -> tuple:
     """Every measurement of the plant: ``()``, ``(measurement,)`` or a family's members.
 
-    A *family* (``[plant.measured] files = [...]``: one stage measured at several loads,
-    temperatures or operating points) is a :class:`ModelWithMeasurement` with more than one
-    member; a task that designs for a family iterates this tuple (one constraint and one
-    certificate evaluation per member).
+    A *family* (``files = [...]``: one stage measured at several loads, temperatures or
+    operating points) is a :class:`ModelWithMeasurement` with more than one member, or a
+    :class:`MeasuredFamily` (no model); a task that designs for a family iterates this
+    tuple (one constraint and one certificate evaluation per member).
 
     Examples
     --------
@@ -307,12 +328,7 @@ class ModelWithMeasurement:
     def measurement(self):
         """The measured response (refused for a family: :attr:`measurements`)."""
         if len(self._members) > 1:
-            names = ", ".join(m.source for m in self._members)
-            raise ProblemError(f"a family of {len(self._members)} measurements ({names}) is "
-                               "designed and certified member by member only by the tasks "
-                               "that iterate plant.measurements (mrc_lowpass, vfd, "
-                               "compose, continuous_rc, fir_inverse); give one "
-                               "file = \"...\" for this task", key="plant.measured.files")
+            raise refuse_family(self._members, "plant.measured.files")
         return self._members[0]
 
     @property

@@ -26,6 +26,7 @@ import numpy as np
 
 from .errors import ProblemError
 from .lti import ContinuousTF, DiscreteTF
+from .measured.family import MeasuredFamily, family_mismatch
 from .measured.readers import (
     FRD_SUFFIXES,
     RECORD_SUFFIXES,
@@ -47,15 +48,18 @@ MEASURED_KINDS = ("frd", "records")
 MAX_PLANT_DELAY = 1000
 
 
-def parse_plant(r: Reader, *, fs_hz: float | None = None, shape=None):
+def parse_plant(r: Reader, *, fs_hz: float | None = None, continuous: bool = False,
+                shape=None):
     """Parse a plant table: a model, a measurement, or a model with its measurement.
 
     Returns a :class:`~synth.lti.DiscreteTF` / :class:`~synth.lti.ContinuousTF`, a
     :class:`~synth.measured.response.MeasuredResponse` (``kind = "frd"`` or
-    ``"records"``, see :func:`parse_measurement`) or, for a model table with a
-    ``[plant.measured]`` sub-table, a :class:`~synth.plant.ModelWithMeasurement`.
-    ``shape`` (``(outputs, inputs)``, optional) is what the caller needs of a measured
-    response; the model forms are SISO.
+    ``"records"``, see :func:`parse_measurement`), for a measured table with ``files =
+    [...]`` a :class:`~synth.measured.family.MeasuredFamily` (a family known only by its
+    data) or, for a model table with a ``[plant.measured]`` sub-table, a
+    :class:`~synth.plant.ModelWithMeasurement`.  ``shape`` (``(outputs, inputs)``,
+    optional) is what the caller needs of a measured response; the model forms are SISO.
+    ``continuous`` is the default of a measured table's ``continuous`` key.
 
     Accepted model forms (``kind`` selects discrete or continuous time)::
 
@@ -75,12 +79,20 @@ def parse_plant(r: Reader, *, fs_hz: float | None = None, shape=None):
         # points), every other key shared; a ModelWithMeasurement with .measurements
         [plant.measured]
         kind = "frd"; files = ["load_0g.csv", "load_5g.csv"]
+        # or a family known only by its data (no model: what needs one fits the member
+        # nearest the family's mean response, synth.plant.design_model)
+        [plant]
+        kind = "frd"; fs_hz = 50e3; files = ["load_0g.csv", "load_5g.csv"]
 
     ``fs_hz`` may come from the caller (an enclosing table) instead of the plant table.
     """
     kind = r.str("kind", choices=("discrete", "continuous", *MEASURED_KINDS))
+    if kind in MEASURED_KINDS and r.has("files"):
+        members = parse_family(r, fs_hz=fs_hz, continuous=continuous, shape=shape)
+        r.finish()
+        return MeasuredFamily(members, key=r.key("files"))
     if kind in MEASURED_KINDS:
-        return parse_measurement(r, fs_hz=fs_hz, shape=shape)
+        return parse_measurement(r, fs_hz=fs_hz, continuous=continuous, shape=shape)
     model = _parse_model(r, kind, fs_hz)
     rm = r.optional_section("measured")
     if rm is None:
@@ -99,7 +111,12 @@ def parse_plant(r: Reader, *, fs_hz: float | None = None, shape=None):
 
 
 def parse_family(rm: Reader, **common) -> tuple[MeasuredResponse, ...]:
-    """``files = [...]``: one measurement per file, every other key of the table shared."""
+    """``files = [...]``: one measurement per file, every other key of the table shared.
+
+    The members must agree in shape and sampling
+    (:func:`~synth.measured.family.family_mismatch`: an error names ``files[k]``); their
+    grids may differ.
+    """
     files = rm.value("files", kind="list[str]",
                      doc="several measurements of the stage (a family): one design for all")
     if (not isinstance(files, list) or not files
@@ -120,6 +137,9 @@ def parse_family(rm: Reader, **common) -> tuple[MeasuredResponse, ...]:
             members.append(parse_measurement(sub, **common))
         except ProblemError as exc:
             raise _member_error(rm, sub.path, exc) from None
+    bad = family_mismatch(members)
+    if bad is not None:
+        raise rm.error(f"files[{bad[0]}]", bad[1])
     rm._seen.update(rm.table)  # every shared key was read (and checked) by each member
     return tuple(members)
 
@@ -226,8 +246,8 @@ def parse_measurement(r: Reader, *, fs_hz: float | None = None, continuous: bool
     """
     kind = r.str("kind", choices=MEASURED_KINDS)
     if r.has("files"):
-        raise r.error("files", "a family of measurements (files = [...]) is given beside its "
-                               "model: a [plant.measured] table under a model plant table")
+        raise r.error("files", "expected one file = \"...\" here: this table takes one "
+                               "measurement, not a family (files = [...])")
     sigmas = r.float("sigmas", 1.0, positive=True)
     if kind == "records":
         is_cont = r.bool("continuous", continuous)
