@@ -22,7 +22,7 @@ import pytest
 from synth import load_problem, synthesize
 from synth.errors import ProblemError
 from synth.harness.certify import merge_members
-from synth.plant import measurement_of, measurements_of
+from synth.plant import MeasuredFamily, measurement_of, measurements_of
 from synth.problem import read_toml
 from synth.result import Check
 from synth.tasks import get_task
@@ -32,6 +32,7 @@ ROOT = Path(__file__).resolve().parents[1]
 MRC = ROOT / "problems" / "mrc_lowpass_family.toml"
 VFD = ROOT / "problems" / "fractional_rc_family.toml"
 FIR = ROOT / "problems" / "mimo_fir_inverse_family.toml"
+FRD = ROOT / "problems" / "mrc_lowpass_frd_family.toml"
 
 
 def _measured(cert):
@@ -42,7 +43,8 @@ def _without(path: Path, member: int):
     """The problem of ``path`` without family member ``member`` (from 1)."""
     raw = read_toml(path)
     raw = copy.deepcopy(raw)
-    raw["plant"]["measured"]["files"].pop(member - 1)
+    table = raw["plant"].get("measured", raw["plant"])  # under a model, or the plant itself
+    table["files"].pop(member - 1)
     return load_problem(raw, source=str(path))
 
 
@@ -74,11 +76,68 @@ def test_bad_families_name_the_key(change, message):
         load_problem(raw, source=str(MRC))
 
 
-def test_a_measured_only_family_is_refused():
-    raw = read_toml(MRC)
-    raw["plant"] = {"kind": "frd", "fs_hz": 50e3, "files": ["data/seed001_family_1.csv"]}
-    with pytest.raises(ProblemError, match="beside its model"):
-        load_problem(raw, source=str(MRC))
+def test_a_family_known_only_by_its_data_designs_one_filter_for_all_five():
+    """problems/mrc_lowpass_frd_family.toml: the five seed001_family files of
+    problems/mrc_lowpass_family.toml and no model ([plant] kind = "frd", files)."""
+    p = load_problem(FRD)
+    plant = p.spec.plant
+    assert isinstance(plant, MeasuredFamily) and plant.model is None
+    assert [Path(m.source).name for m in measurements_of(plant)] == [
+        f"seed001_family_{k}.csv" for k in range(1, 6)]
+    assert p.spec.bounds_from == "measured"
+    assert [key for key, _, _ in p.data_files] == [f"plant.files[{k}].file" for k in range(5)]
+    with pytest.raises(ProblemError, match="family of 5") as exc:
+        measurement_of(plant)
+    assert exc.value.key == "plant.files"
+    d = synthesize(p, evaluate=False, fir=False)
+    assert d.success and d.certificate.passed
+    checks = _measured(d.certificate)
+    for name in ("stability_eq12_measured", "robust_stability_eq18_measured"):
+        members = checks[name].where["members"]
+        assert len(members) == 5 and all(m["margin"] > 0 for m in members)
+        assert checks[name].margin == pytest.approx(min(m["margin"] for m in members), abs=0)
+    rob = checks["robust_stability_eq18_measured"]
+    # as under the model: member 3 (gain x 1.1, resonance x 1.03) binds at the LP's margin
+    assert Path(rob.where["member"]).name == "seed001_family_3.csv"
+    assert 0 < rob.margin < 0.01
+    # the binding bound is member 3's measured one in both: the cutoff of the family under
+    # its model (bounds_from = "both", 9529.71 Hz) within 2 Hz (P_ZPET of the fit instead)
+    assert d.values["cutoff_hz"] == pytest.approx(9529.7, abs=2.0)
+    fit = d.values["model_fit"]
+    fitted = fit["fitted_member"]
+    # member 1 (gain x 1, resonance x 1) is the nominal one: nearest the five's mean
+    assert fitted["index"] == 1 and Path(fitted["source"]).name == "seed001_family_1.csv"
+    dist = fitted["relative_distance_to_mean"]
+    assert len(dist) == 5 and int(np.argmin(dist)) == 0 and "mean response" in fitted["why"]
+    assert "member 1 of 5" in fit["note"]
+    # eq. (22) is of order 4 with one sample of delay: the fit of member 1 has its structure
+    assert (fit["order"], fit["delay"]) == (4, 1)
+    assert fit["fit_error"]["max"] < 0.05
+
+
+def test_a_frd_family_without_its_binding_member_fails_on_that_member():
+    task = get_task("mrc_lowpass")
+    full = load_problem(FRD)
+    d4 = synthesize(_without(FRD, 3), evaluate=False, fir=False)
+    assert d4.certificate.passed  # certified on the four it was designed for
+    assert d4.values["model_fit"]["fitted_member"]["index"] == 1
+    rob4 = _measured(recertify(task, full, d4.values))["robust_stability_eq18_measured"]
+    assert not rob4.passed
+    assert Path(rob4.where["member"]).name == "seed001_family_3.csv"
+    assert rob4.where["members"][2]["margin"] < -0.1  # -0.27 as under the model
+    assert all(m["margin"] > 0 for k, m in enumerate(rob4.where["members"]) if k != 2)
+
+
+@pytest.mark.parametrize("k, name, message", [
+    (2, "data/seed004_measured.npz", "expected the 1 x 1 response"),  # a 3 x 3 member
+    (1, "data/no_such.csv", "no such data file"),
+])
+def test_a_bad_frd_family_names_the_member(k, name, message):
+    raw = copy.deepcopy(read_toml(FRD))
+    raw["plant"]["files"][k] = name
+    with pytest.raises(ProblemError, match=message) as exc:
+        load_problem(raw, source=str(FRD))
+    assert exc.value.key == f"plant.files[{k}]"
 
 
 def test_merge_members_keeps_a_single_measurement_unchanged():
