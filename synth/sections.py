@@ -246,8 +246,10 @@ def parse_measurement(r: Reader, *, fs_hz: float | None = None, continuous: bool
     """
     kind = r.str("kind", choices=MEASURED_KINDS)
     if r.has("files"):
-        raise r.error("files", "expected one file = \"...\" here: this table takes one "
-                               "measurement, not a family (files = [...])")
+        raise r.error("files", "expected one file = \"...\" here: this task reads one "
+                               "measurement from this table, not a family (files = [...]); "
+                               "give the family as [plant.measured] files = [...] under a "
+                               "model plant table")
     sigmas = r.float("sigmas", 1.0, positive=True)
     if kind == "records":
         is_cont = r.bool("continuous", continuous)
