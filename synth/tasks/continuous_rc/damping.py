@@ -16,6 +16,7 @@ winding of ``1 + L`` on the data: not a proof between the points).
 from __future__ import annotations
 
 from dataclasses import dataclass
+from functools import lru_cache
 
 import numpy as np
 from scipy import optimize
@@ -32,12 +33,23 @@ __all__ = ["LawTuning", "closed_loop_poles", "closed_loop_stable", "controller_c
 def filter_tf(order: int, cutoff_rad_s: float) -> ContinuousTF:
     """``W_a = W_r``: unity-gain Butterworth of order 2 (eq. 17) or first-order low-pass (eq. 18).
 
+    Built once per ``(order, cutoff)`` and process (the J_C tuning asks for every grid
+    cutoff once per ``k_i``); the coefficient arrays are read-only.
+
     Examples
     --------
     >>> filter_tf(1, 100.0).den.tolist()
     [1.0, 100.0]
     """
-    return butterworth(order, cutoff_rad_s)
+    return _filter_tf(int(order), float(cutoff_rad_s))
+
+
+@lru_cache(maxsize=1024)
+def _filter_tf(order: int, cutoff_rad_s: float) -> ContinuousTF:
+    tf = butterworth(order, cutoff_rad_s)
+    tf.num.flags.writeable = False
+    tf.den.flags.writeable = False
+    return tf
 
 
 def law_tf(law: str, kp: float, ki: float) -> ContinuousTF:
@@ -57,8 +69,13 @@ def closed_loop_poles(plant, law, kp, ki, order, cutoff_rad_s) -> np.ndarray:
     model = require_model(plant, needed_for="the closed-loop poles of T-bar (the stability "
                                             "constraint of seed 003 eq. 20)")
     w = filter_tf(order, cutoff_rad_s)
-    ol = law_tf(law, kp, ki) * w * model * w
-    return np.roots(np.polyadd(ol.den, ol.num))
+    c = law_tf(law, kp, ki)
+    # ((C W) G) W as ContinuousTF.__mul__ forms it (np.polymul of trimmed coefficients is
+    # np.convolve), without the intermediate objects: called for every J_C evaluation
+    num, den = c.num, c.den
+    for f in (w, model, w):
+        num, den = np.convolve(num, f.num), np.convolve(den, f.den)
+    return np.roots(np.polyadd(den, num))
 
 
 def controller_chain(law, kp, ki, order, cutoff_rad_s, omega_rad_s) -> np.ndarray:

@@ -19,6 +19,7 @@ from __future__ import annotations
 
 import warnings
 from dataclasses import dataclass
+from functools import lru_cache
 
 import cvxpy as cp
 import numpy as np
@@ -28,18 +29,27 @@ from ...lti import ContinuousTF, butterworth
 from ...solve import SolverInaccurateWarning, solve
 
 __all__ = ["RCGrid", "WTFit", "butter_monic_den", "dense_scalar_kT", "fit_wt",
-           "inner_socp", "jt_curve", "r_tf", "rich_r_socp", "shaping_points"]
+           "inner_socp", "jt_curve", "jt_terms", "jt_values", "r_tf", "rich_r_socp",
+           "shaping_points"]
 
 
 def butter_monic_den(order: int, cutoff_rad_s: float) -> np.ndarray:
     """Monic denominator ``D(s)`` of the Butterworth of ``order`` at ``cutoff_rad_s``.
+
+    Computed once per ``(order, cutoff)`` and process (the outer searches ask for the same
+    cutoffs again and again); a fresh copy each call.
 
     Examples
     --------
     >>> np.round(butter_monic_den(2, 1.0), 6).tolist()
     [1.0, 1.414214, 1.0]
     """
-    _, a = signal.butter(int(order), float(cutoff_rad_s), analog=True)
+    return _butter_monic_den(int(order), float(cutoff_rad_s)).copy()
+
+
+@lru_cache(maxsize=1024)
+def _butter_monic_den(order: int, cutoff_rad_s: float) -> np.ndarray:
+    _, a = signal.butter(order, cutoff_rad_s, analog=True)
     return np.asarray(a, dtype=float) / a[0]
 
 
@@ -95,14 +105,23 @@ class RCGrid:
         return np.abs(self.Q - self.T * R), np.abs(self.T * self.w_T * R)
 
 
+def jt_terms(grid: RCGrid, omega_T_rad_s: float) -> tuple[np.ndarray, np.ndarray]:
+    """``(a, b)`` with ``J_T(k) = max_i |Q_i - k a_i| + k b_i`` at one ``omega_T``:
+    ``a = T R/k_T`` and ``b = |T w_T R|/k_T`` (eq. 22)."""
+    rh = grid.r_hat(omega_T_rad_s)
+    return grid.T * rh, np.abs(grid.T * grid.w_T * rh)
+
+
+def jt_values(q, a, b, k_T) -> np.ndarray:
+    """``max_i |q_i - k a_i| + k b_i`` for an array of ``k`` (:func:`jt_terms`)."""
+    k = np.atleast_1d(np.asarray(k_T, dtype=float))
+    return np.max(np.abs(q[None, :] - k[:, None] * a[None, :]) + k[:, None] * b[None, :],
+                  axis=1)
+
+
 def jt_curve(grid: RCGrid, k_T, omega_T_rad_s) -> np.ndarray:
     """``J_T`` (eq. 22) for an array of ``k_T`` at one ``omega_T``."""
-    rh = grid.r_hat(omega_T_rad_s)
-    a = grid.T * rh
-    b = np.abs(grid.T * grid.w_T * rh)
-    k = np.atleast_1d(np.asarray(k_T, dtype=float))
-    return np.max(np.abs(grid.Q[None, :] - k[:, None] * a[None, :]) + k[:, None] * b[None, :],
-                  axis=1)
+    return jt_values(grid.Q, *jt_terms(grid, omega_T_rad_s), k_T)
 
 
 def dense_scalar_kT(grid: RCGrid, omega_T_rad_s: float, k_range, *, points: int = 401):
@@ -116,12 +135,13 @@ def dense_scalar_kT(grid: RCGrid, omega_T_rad_s: float, k_range, *, points: int 
     (k_T, J_T) : (float, float)
     """
     ks = np.linspace(k_range[0], k_range[1], int(points))
-    vals = jt_curve(grid, ks, omega_T_rad_s)
+    a, b = jt_terms(grid, omega_T_rad_s)   # once for the grid and every Brent step
+    vals = jt_values(grid.Q, a, b, ks)
     i = int(np.argmin(vals))
     lo, hi = ks[max(i - 1, 0)], ks[min(i + 1, ks.size - 1)]
     if hi <= lo:
         return float(ks[i]), float(vals[i])
-    res = optimize.minimize_scalar(lambda k: float(jt_curve(grid, k, omega_T_rad_s)[0]),
+    res = optimize.minimize_scalar(lambda k: float(jt_values(grid.Q, a, b, k)[0]),
                                    bounds=(lo, hi), method="bounded",
                                    options={"xatol": 1e-12 * max(1.0, hi)})
     if res.fun <= vals[i]:
