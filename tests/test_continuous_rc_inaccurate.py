@@ -1,9 +1,10 @@
 """continuous_rc: inaccurate inner solves of the omega_T scan that shaped the W_T fit (seed 003
 eq. 22) are named in the design's status message.
 
-The solve module's result is patched (``synth.tasks.continuous_rc.rcfit.solve``): chosen
-``omega_T`` get ``optimal_inaccurate`` (the solution itself is the solver's, accurate), so
-the test knows exactly which solves were inaccurate.
+The solve module's result is patched (``synth.tasks.continuous_rc.rcfit.solve`` and the
+restricted solve of :mod:`synth.tasks.continuous_rc.jt_active`, which hands an inaccurate
+solve back to the full one): chosen ``omega_T`` get ``optimal_inaccurate`` (the solution
+itself is the solver's, accurate), so the test knows exactly which solves were inaccurate.
 """
 
 from __future__ import annotations
@@ -16,7 +17,7 @@ import numpy as np
 import pytest
 
 from synth.problem import load_problem
-from synth.tasks.continuous_rc import core, rcfit
+from synth.tasks.continuous_rc import core, jt_active, rcfit
 
 FILE = Path(__file__).resolve().parents[1] / "problems" / "continuous_rc_measured.toml"
 
@@ -52,6 +53,7 @@ def _inaccurate_at(monkeypatch, which):
         return dataclasses.replace(res, status="optimal_inaccurate") if which(hz) else res
 
     monkeypatch.setattr(rcfit, "solve", patched)
+    monkeypatch.setattr(jt_active, "solve", patched)
 
 
 def test_an_inaccurate_scan_neighbour_is_reported_a_far_one_is_not(monkeypatch):

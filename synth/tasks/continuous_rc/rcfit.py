@@ -27,6 +27,7 @@ from scipy import optimize, signal
 
 from ...lti import ContinuousTF, butterworth
 from ...solve import SolverInaccurateWarning, solve
+from .jt_active import solve_on_active_points
 
 __all__ = ["RCGrid", "WTFit", "butter_monic_den", "dense_scalar_kT", "fit_wt",
            "inner_socp", "jt_curve", "jt_terms", "jt_values", "r_tf", "rich_r_socp",
@@ -167,6 +168,8 @@ class _InnerSOCP:
                       grid.w_T[keep], grid.Q[keep], grid.order, grid.omega_Q_rad_s)
         n = grid.omega_rad_s.size
         self.full_grid_points = keep.size
+        self.k_range = (float(k_range[0]), float(k_range[1]))
+        self.n_restricted = 0   # solves on the near-active points that were kept
         self.grid = grid
         self.a_re = cp.Parameter(n)
         self.a_im = cp.Parameter(n)
@@ -182,16 +185,24 @@ class _InnerSOCP:
             raise RuntimeError("inner J_T problem is not DPP")
 
     def __call__(self, omega_T_rad_s, *, solver, solver_options):
-        rh = self.grid.r_hat(omega_T_rad_s)
-        a = self.grid.T * rh
-        self.a_re.value = a.real
-        self.a_im.value = a.imag
-        self.b.value = np.abs(self.grid.T * self.grid.w_T * rh)
-        res = solve(self.problem, solver=solver, solver_options=solver_options,
-                    context=f"inner J_T at omega_T = 2 pi {omega_T_rad_s / 2 / np.pi:.2f}")
-        if not res.success:
-            return res, None, None
-        k = float(self.k.value)
+        a, b = jt_terms(self.grid, omega_T_rad_s)
+        context = f"inner J_T at omega_T = 2 pi {omega_T_rad_s / 2 / np.pi:.2f}"
+        # first on the near-active points only (a small SOCP, compiled once per process),
+        # kept when the worst of all points is among them (:mod:`.jt_active`)
+        reduced = solve_on_active_points(self.grid.Q, a, b, self.k_range, solver=solver,
+                                         solver_options=solver_options, context=context)
+        if reduced is not None:
+            res, k = reduced
+            self.n_restricted += 1
+        else:
+            self.a_re.value = a.real
+            self.a_im.value = a.imag
+            self.b.value = b
+            res = solve(self.problem, solver=solver, solver_options=solver_options,
+                        context=context)
+            if not res.success:
+                return res, None, None
+            k = float(self.k.value)
         # report J_T at the solver's k_T, evaluated exactly (not the epigraph variable)
         j = float(jt_curve(self.grid, k, omega_T_rad_s)[0])
         if j < 1e3 * self.PRUNE:  # pragma: no cover - pruning assumption violated
