@@ -570,8 +570,13 @@ def test_design_reads_only_the_estimate():
     kw = dict(method="closed_form", solver="CLARABEL", solver_options=None)
     a, b = task.design(st, **kw), task.design(blind, **kw)
     assert np.array_equal(a.values["taps"], b.values["taps"])
-    # the certificate needs the frequency response only
-    assert task.certificate(blind, a.values).checks == task.certificate(st, a.values).checks
+    # the certificate needs the frequency response only; with the model's polynomials the
+    # band checks are also proven between the grid points, on the same grid values
+    sampled, proven = task.certificate(blind, a.values), task.certificate(st, a.values)
+    for c, pc in zip(sampled.checks, proven.checks, strict=True):
+        assert c.name == pc.name and c.coverage == "sampled"
+        assert c.value == pytest.approx(pc.grid_value if pc.proven is not None else pc.value,
+                                        rel=1e-9)
     with pytest.raises(TypeError, match="estimate: expected an Estimate"):
         task.setup(p.spec, estimate="records.npz")
 
@@ -584,7 +589,9 @@ def test_certificate_does_not_depend_on_evaluate():
     d0 = synth.synthesize(p, method="closed_form", evaluate=False,
                           estimate=d.artifacts["estimate"])
     assert d0.evaluation == {} and d0.certificate.checks == d.certificate.checks
-    assert d.certificate["small_gain_band"].value == d.evaluation["product_error_max_band"]
+    # the grid value is the evaluation's (T summed mode by mode there, G @ F here)
+    assert d.certificate["small_gain_band"].grid_value == pytest.approx(
+        d.evaluation["product_error_max_band"], rel=1e-9)
 
 
 def test_unwindowed_objective_from_values(paper, paper_unwindowed):

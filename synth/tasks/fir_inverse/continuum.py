@@ -68,10 +68,10 @@ def _diag_db(*diagonal):
     return np.max([np.abs(20 * np.log10(np.abs(d))) for d in diagonal], axis=0)
 
 
-def continuum_checks(spec, taps, q: int, omega, band_hz) -> tuple:
-    """``small_gain_band`` and ``diag_error_db`` on the band's points of ``omega`` (the
-    verification grid) and proven between them, over the whole of ``band_hz``."""
-    plant = spec.plant
+def continuum_checks(plant, taps, q: int, omega, band_hz, diag_tolerance_db: float) -> tuple:
+    """``small_gain_band`` and ``diag_error_db`` of ``plant`` (a
+    :class:`~.plant.ModalPlant`) on the band's points of ``omega`` (the verification grid)
+    and proven between them, over the whole of ``band_hz``."""
     blocks = element_blocks(plant, taps, q)
     n = len(blocks)
     f = omega * plant.fs_hz / (2 * np.pi)
@@ -86,7 +86,7 @@ def continuum_checks(spec, taps, q: int, omega, band_hz) -> tuple:
                                     "(RC/ILC learning filter convergence, seed 004 refs. [16, "
                                     "17]), proven between the grid points"),
         enclosure_check("diag_error_db", _diag_db, [blocks[i][i] for i in range(n)],
-                        bound=spec.evaluation.diag_tolerance_db, **common,
+                        bound=diag_tolerance_db, **common,
                         description=f"worst |20 log10 |(G F z^q)_ii|| over {text} (seed 004 "
                                     "Fig. 4), proven between the grid points"),
     )

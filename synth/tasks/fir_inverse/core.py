@@ -250,13 +250,28 @@ def certificate(st: FIRSetup, values: dict) -> Certificate:
 
 def _model_checks(spec: FIRSpec, values: dict) -> tuple:
     """The three checks on the stand-in, on the verification grid; the two band checks
-    also proven between its points (:mod:`.continuum`)."""
+    also proven between its points (:mod:`.continuum`) when the plant offers its modal
+    polynomials (``plant.model``), sampled otherwise."""
     ev = spec.evaluation
     met = _metrics(spec, values["taps"], values["delay"])
     n_grid = met["grid_points"]
     worst_pair = min(met["reduction_db_pairs"], key=met["reduction_db_pairs"].get)
-    omega = np.linspace(0.0, np.pi, n_grid)
-    checks = continuum_checks(spec, values["taps"], values["delay"], omega, ev.band_hz) + (
+    model = getattr(spec.plant, "model", None)
+    band = f"[{ev.band_hz[0]:g}, {ev.band_hz[1]:g}] Hz"
+    if model is not None:  # the modal polynomials: proven between the grid points
+        checks = continuum_checks(model, values["taps"], values["delay"],
+                                  np.linspace(0.0, np.pi, n_grid), ev.band_hz,
+                                  ev.diag_tolerance_db)
+    else:  # a plant that offers its frequency response only: sampled
+        checks = (
+            Check("small_gain_band", met["product_error_max_band"], 1.0,
+                  met["product_error_max_frequency_hz"], n_grid,
+                  f"max over {band} of s_max(I - G F z^q) on the true plant (RC/ILC learning "
+                  "filter convergence, seed 004 refs. [16, 17])"),
+            Check("diag_error_db", met["diag_error_db"], ev.diag_tolerance_db,
+                  met["diag_error_frequency_hz"], n_grid,
+                  f"worst |20 log10 |(G F z^q)_ii|| over {band} (seed 004 Fig. 4)"))
+    checks = checks + (
         Check("residual_coupling_db", -met["cross_coupling_reduction_db"], -ev.min_reduction_db,
               met["first_resonance_hz"], len(met["reduction_db_pairs"]),
               "largest 20 log10 |(G F)_ij|/|G_ij| over off-diagonal pairs at the first "
