@@ -17,6 +17,7 @@ import cvxpy as cp
 import numpy as np
 
 from ... import lti
+from ...errors import SynthesisError
 from ...problem_cache import cached
 from ...solve import solve
 
@@ -201,6 +202,13 @@ def fir_cutoff(half_taps, omega, gain: float = 0.707) -> float:
     return float(omega[k - 1] + t * (omega[k] - omega[k - 1]))
 
 
+#: Grid points below the top of the FIR bracket probed first (:func:`design_fir`): where the
+#: cutoff of problems/mrc_lowpass.toml and its perturbed plants lies (the transition band of
+#: the 17-tap FIR on the 2049-point grid).  A probe that is feasible there implies every
+#: step of the bisection below it; one that is not costs one LP.
+TOP_PROBE = 7
+
+
 def design_fir(bound, omega, m_half: int, *, lam: float, omega_h: float, gain: float,
                max_gain: float, start: float, tol: float, solver: str, solver_options=None,
                floor=None):
@@ -211,6 +219,16 @@ def design_fir(bound, omega, m_half: int, *, lam: float, omega_h: float, gain: f
     a feasibility LP whose feasible set shrinks as ``omega_c`` grows, so the cutoff
     maximisation is quasiconvex and bisection finds it to ``tol``.  The bracket is
     ``[start, first grid frequency where min(bound, max_gain) < gain]``.
+
+    ``omega_c`` enters the LP only through the number ``k`` of grid points in the passband,
+    so the LPs are solved per ``k`` (once each), and a decision implied by those solved (a
+    smaller ``k`` feasible, a larger one infeasible) needs none.  The cutoff usually lies a
+    few grid points below the bracket's top (the ``lim < gain`` frequency): ``k_top -``
+    :data:`TOP_PROBE` is solved first, so that most steps of the bisection are implied.
+    Same ``omega_c`` and taps as a bisection solving an LP per step, from fewer LPs; the
+    final cutoff's LP confirms the implied decisions (a solver whose answers are not
+    monotone in ``k`` makes the bisection solve every step instead; a probe the solver
+    fails on is skipped).
 
     Parameters
     ----------
@@ -233,7 +251,7 @@ def design_fir(bound, omega, m_half: int, *, lam: float, omega_h: float, gain: f
     -------
     dict
         ``half_taps`` (``[h0 .. hM]`` or ``None``), ``omega_c`` (bisection bound),
-        ``status``, ``solves``, ``seconds``.
+        ``status``, ``solves`` (distinct LPs solved), ``seconds``.
     """
     omega = np.asarray(omega, dtype=float)
     basis = np.eye(m_half + 1)  # q = fir_response(h) is linear in h: its matrix
@@ -266,40 +284,64 @@ def design_fir(bound, omega, m_half: int, *, lam: float, omega_h: float, gain: f
     if np.any(sel):
         par["floor"].value = fl[sel]
     seconds = 0.0
-    solves = 0
+    tried: dict = {}  # k -> (feasible, h); omega_c enters the LP only through k, the number
+    #                   of grid points in the passband [0, omega_c]
 
-    def feasible(wc):
-        nonlocal seconds, solves
-        # q >= gain on the passband [0, omega_c], q >= -lim elsewhere
-        par["lower"].value = np.where(omega <= wc, gain, -lim)
-        res = solve(prob, solver=solver, solver_options=solver_options,
-                    context=f"mrc_lowpass FIR feasibility, omega_c = {wc:.6f}")
-        seconds += res.seconds
-        solves += 1
-        return res.status in ("optimal", "optimal_inaccurate"), h.value
+    def feasible(k):
+        nonlocal seconds
+        if k not in tried:
+            # q >= gain on the passband (the first k grid points), q >= -lim elsewhere
+            par["lower"].value = np.where(np.arange(omega.size) < k, gain, -lim)
+            wc = float(omega[k - 1]) if k else 0.0
+            res = solve(prob, solver=solver, solver_options=solver_options,
+                        context=f"mrc_lowpass FIR feasibility, omega_c = {wc:.6f}")
+            seconds += res.seconds
+            ok = res.status in ("optimal", "optimal_inaccurate")
+            tried[k] = (ok, np.array(h.value) if ok else None)
+        return tried[k][0]
+
+    def cell(wc):  # grid points in the passband [0, wc]
+        return int(np.searchsorted(omega, wc, side="right"))
 
     # upper bound: q >= gain on [0, omega_c] and |q| <= lim force lim >= gain there
     short = np.flatnonzero(lim < gain)
     lo, hi = float(start), float(omega[short[0]]) if short.size else float(np.pi)
     if lo > hi:  # only possible through rounding of the start value
         lo = 0.0
-    best = None
-    ok, val = feasible(lo)
-    if ok:
-        best = np.array(val)
-    else:
-        lo = 0.0
-        ok, val = feasible(lo)
-        if not ok:
-            return {"half_taps": None, "omega_c": float("nan"), "status": "infeasible",
-                    "solves": solves, "seconds": seconds}
-        best = np.array(val)
-    while hi - lo > tol:
-        mid = 0.5 * (lo + hi)
-        ok, val = feasible(mid)
-        if ok:
-            lo, best = mid, np.array(val)
-        else:
-            hi = mid
-    return {"half_taps": best, "omega_c": lo, "status": "optimal", "solves": solves,
-            "seconds": seconds}
+    # every omega_c of the bisection lies in [0, hi): at most k_top passband points; the
+    # cutoff is usually a few grid points below the top: probe there first
+    k_probe = int(np.searchsorted(omega, hi, side="left")) - TOP_PROBE
+    if k_probe > cell(lo):
+        try:
+            feasible(k_probe)
+        except SynthesisError:  # a probe the bisection may never make failed: leave it
+            pass
+
+    def implied(k):  # by the LPs solved so far, feasibility being monotone in k
+        if any(ok and j >= k for j, (ok, _) in tried.items()):
+            return True
+        if any(not ok and j <= k for j, (ok, _) in tried.items()):
+            return False
+        return feasible(k)
+
+    def bisect(ok):  # on omega_c
+        a, b = lo, hi
+        if not ok(cell(a)):
+            a = 0.0
+            if not ok(cell(a)):
+                return None
+        while b - a > tol:
+            mid = 0.5 * (a + b)
+            a, b = (mid, b) if ok(cell(mid)) else (a, mid)
+        return a
+
+    # the LP of the final cutoff confirms the implied decisions (solved already, as a rule);
+    # else (a solver not monotone in k) every decision is an LP of its own
+    wc = bisect(implied)
+    if wc is not None and not feasible(cell(wc)):
+        wc = bisect(feasible)
+    if wc is None:
+        return {"half_taps": None, "omega_c": float("nan"), "status": "infeasible",
+                "solves": len(tried), "seconds": seconds}
+    return {"half_taps": tried[cell(wc)][1], "omega_c": wc, "status": "optimal",
+            "solves": len(tried), "seconds": seconds}
