@@ -18,7 +18,7 @@ from ...harness.certify import check_from_values, merge_members, refine_count
 from ...harness.small_gain import small_gain_on_data
 from ...result import Certificate, Check
 from .bounds import MeasuredBounds, worst_phase_T
-from .continuum import continuum_checks
+from .continuum import continuum_checks, plant_blocks
 from .core import Setup
 from .evaluate import mrc_loop
 from .lowpass import family_response, fir_response
@@ -67,9 +67,10 @@ def certificate(st: Setup, values: dict) -> Certificate:
     fir = fir_of_values(values)
     if fir is not None:
         filters.append(("fir_", fir[0], values["fir"]["taps"], fir[1]))
+    plant = plant_blocks(st) if has_model else None
     for label, q, taps, nq in filters:
         if has_model:
-            checks += continuum_checks(st, taps, nq, label, omega)
+            checks += continuum_checks(st, taps, nq, label, omega, plant)
         checks.append(_rolloff_check(st, q, label))
         if st.members:
             checks += merge_members([_measured_checks(st, q, taps, nq, label, mb)

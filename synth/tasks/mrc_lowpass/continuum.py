@@ -23,24 +23,55 @@ import numpy as np
 from ...harness.enclosure import SBlock, ZBlock, enclosure_check
 from .bounds import moebius_sup
 
-__all__ = ["blocks", "eq12", "eq18", "continuum_checks"]
+__all__ = ["blocks", "plant_blocks", "eq12", "eq18", "continuum_checks"]
 
 
-def blocks(st, taps, n_q: int) -> dict:
-    """The rational blocks of eq. (12) and (18) for the filter ``taps`` (centred, length
-    ``2 n_q + 1``) on the model of ``st`` (a :class:`~.core.Setup`)."""
+class _Reused:
+    """A block whose grid values and cell discs are computed once per grid (the same
+    arrays, the same numbers): the plant's blocks are shared by eq. (12) and (18) and by every
+    filter of one certificate."""
+
+    def __init__(self, block):
+        self.block, self._memo = block, {}
+
+    def _get(self, what, *xs):
+        if np.size(xs[0]) < 64:  # the refinement's single points: not worth keeping
+            return getattr(self.block, what)(*xs)
+        key = (what, *(np.asarray(x, dtype=float).tobytes() for x in xs))
+        if key not in self._memo:
+            self._memo[key] = getattr(self.block, what)(*xs)
+        return self._memo[key]
+
+    def values(self, omega):
+        return self._get("values", omega)
+
+    def cells(self, a, b):
+        return self._get("cells", a, b)
+
+
+def plant_blocks(st) -> dict:
+    """The filter-independent blocks ``dp, t0, s0, g`` of the model of ``st`` (a
+    :class:`~.core.Setup`), each computed once per grid (pass them to :func:`blocks`)."""
     p, c, inv, unc = st.model, st.controller, st.inverse, st.uncertainty
     pc_num, pc_den = np.polymul(p.num, c.num), np.polymul(p.den, c.den)
     closed = np.polyadd(pc_den, pc_num)
     deg = np.asarray(inv.b_u).size - 1
     return {
-        "dp": SBlock(np.array([unc.tau, unc.r0]), np.array([unc.tau / unc.r_inf, 1.0]),
-                     st.fs_hz),
-        "t0": ZBlock(pc_num, closed),
-        "s0": ZBlock(pc_den, closed),
-        "g": ZBlock(np.polymul(inv.b_u, np.asarray(inv.b_u)[::-1]) / inv.scale, shift=-deg),
-        "q": ZBlock(np.asarray(taps, dtype=float), shift=-int(n_q)),
+        "dp": _Reused(SBlock(np.array([unc.tau, unc.r0]), np.array([unc.tau / unc.r_inf, 1.0]),
+                             st.fs_hz)),
+        "t0": _Reused(ZBlock(pc_num, closed)),
+        "s0": _Reused(ZBlock(pc_den, closed)),
+        "g": _Reused(ZBlock(np.polymul(inv.b_u, np.asarray(inv.b_u)[::-1]) / inv.scale,
+                            shift=-deg)),
     }
+
+
+def blocks(st, taps, n_q: int, plant: dict | None = None) -> dict:
+    """The rational blocks of eq. (12) and (18) for the filter ``taps`` (centred, length
+    ``2 n_q + 1``) on the model of ``st`` (a :class:`~.core.Setup`); ``plant``: the
+    :func:`plant_blocks` of ``st`` (built here when not given)."""
+    return {**(plant_blocks(st) if plant is None else plant),
+            "q": ZBlock(np.asarray(taps, dtype=float), shift=-int(n_q))}
 
 
 def eq12(s0, g, q):
@@ -54,9 +85,10 @@ def eq18(dp, t0, s0, g, q):
     return abs(dp) * moebius_sup(t0, g * q * s0, one, (g - 1.0) * q * s0)
 
 
-def continuum_checks(st, taps, n_q: int, label: str, omega) -> list:
-    """``{label}stability_eq12`` and ``{label}robust_stability_eq18`` over ``[0, pi]``."""
-    b = blocks(st, taps, n_q)
+def continuum_checks(st, taps, n_q: int, label: str, omega, plant: dict | None = None) -> list:
+    """``{label}stability_eq12`` and ``{label}robust_stability_eq18`` over ``[0, pi]``
+    (``plant``: :func:`plant_blocks`, shared by the filters of one certificate)."""
+    b = blocks(st, taps, n_q, plant)
     common = {"bound": 1.0, "omega": omega, "band": (0.0, np.pi), "fs_hz": st.fs_hz}
     return [
         enclosure_check(f"{label}stability_eq12", eq12, [b["s0"], b["g"], b["q"]], **common,
