@@ -18,7 +18,7 @@ import synth
 from synth.harness.certify import refine_count
 from synth.tasks.mrc_lowpass import certify, core
 from synth.tasks.mrc_lowpass.bounds import LoopResponses, worst_phase_T
-from synth.tasks.mrc_lowpass.evaluate import mrc_loop
+from synth.tasks.mrc_lowpass.evaluate import merged_modes_at_zero, mrc_loop
 from synth.tasks.mrc_lowpass.lowpass import (
     FamilyLP,
     family_closed_form,
@@ -273,6 +273,22 @@ def test_mrc_loop_is_built_from_the_baseline(st):
         mrc_loop(crc, st.inverse, [1.0], 0, 100, "CRC")
     with pytest.raises(ValueError, match="shorter than m \\+ n_q"):
         mrc_loop(st.loop, st.inverse, [1.0], 0, 4, "CRC")
+
+
+@pytest.mark.parametrize("period", [40, 50])
+def test_merged_mrc_loop_has_the_same_poles(st, designed, period):
+    """Invariant: MRC's RC path as one rational filter (the certificate's pole checks) is the
+    same transfer function; its poles and merged_modes_at_zero zeros are the poles of the
+    two-stage loop the simulations run (largest modulus to 1e-12; the count exactly)."""
+    v = designed.values
+    w = np.linspace(0.01, np.pi, 97)
+    for taps, n_q in ((v["q_taps"], v["n_q"]), (v["fir"]["taps"], v["fir"]["half_length"])):
+        full = mrc_loop(st.loop, st.inverse, taps, n_q, period, "MRC", 0.9)
+        merged = mrc_loop(st.loop, st.inverse, taps, n_q, period, "MRC", 0.9, merged=True)
+        pf, pm = full.poles(), merged.poles()
+        assert pf.size == pm.size + merged_modes_at_zero(len(taps), n_q, st.m, period)
+        assert np.max(np.abs(pm)) == pytest.approx(np.max(np.abs(pf)), abs=1e-12)
+        np.testing.assert_allclose(merged.sensitivity(w), full.sensitivity(w), rtol=1e-9)
 
 
 def test_without_rolloff_the_robust_bound_binds(raw):

@@ -121,8 +121,14 @@ POLE_CHECK_MAX_PERIOD = 200
 
 
 def _pole_checks(st: Setup, values: dict) -> list[Check]:
-    """A-posteriori exact check: the poles of the LTI loop at the scan periods ``N <= 200``."""
-    from .evaluate import mrc_loop
+    """A-posteriori exact check: the poles of the LTI loop at the scan periods ``N <= 200``.
+
+    MRC's loop is built with its RC path as one rational filter (``mrc_loop(merged=True)``):
+    the same transfer function, and the poles of the two-stage loop are its poles and
+    :func:`~.evaluate.merged_modes_at_zero` poles at exactly 0 (counted in ``grid_points``),
+    from an eigenvalue problem about half the size.
+    """
+    from .evaluate import merged_modes_at_zero, mrc_loop
 
     ev = st.spec.evaluation
     if ev is None:
@@ -138,8 +144,12 @@ def _pole_checks(st: Setup, values: dict) -> list[Check]:
             continue
         for label, taps, n_q in filters:
             for scheme, beta in (("CRC", 0.0), ("MRC", st.spec.beta)):
-                loop = mrc_loop(st.loop, st.inverse, taps, n_q, n, scheme, beta)
+                loop = mrc_loop(st.loop, st.inverse, taps, n_q, n, scheme, beta,
+                                merged=scheme == "MRC")
                 poles = loop.poles()
+                if scheme == "MRC":
+                    poles = np.r_[poles, np.zeros(merged_modes_at_zero(len(taps), n_q, st.m,
+                                                                       n))]
                 out.append(Check(
                     name=f"{label}closed_loop_poles_{scheme}_N{n}",
                     value=float(np.max(np.abs(poles))), bound=1.0, worst_frequency_hz=None,

@@ -29,13 +29,13 @@ from ...harness.metrics import tracking_errors
 from ...harness.signals import band_limited_noise, triangle_from_harmonics
 from .spec import beta_schedule
 
-__all__ = ["mrc_loop", "evaluate", "MRC_SCHEMES"]
+__all__ = ["mrc_loop", "merged_modes_at_zero", "evaluate", "MRC_SCHEMES"]
 
 MRC_SCHEMES = ("PI", "CRC", "MRC")
 
 
 def mrc_loop(baseline: PluginLoop, inverse, q_taps, n_q: int, period: int, scheme: str,
-             beta=0.0) -> PluginLoop:
+             beta=0.0, *, merged: bool = False) -> PluginLoop:
     """The PI, CRC or MRC loop of Fig. 2 built from the PI baseline loop (module docstring).
 
     Parameters
@@ -52,6 +52,11 @@ def mrc_loop(baseline: PluginLoop, inverse, q_taps, n_q: int, period: int, schem
     scheme : {"PI", "CRC", "MRC"}
     beta : float or array_like
         MRC's beta (constant or per-sample schedule); ignored for PI and CRC.
+    merged : bool, default False
+        MRC with a constant ``beta``: its two RC stages as one rational filter
+        ``(1 - beta) z^-(N-m-n_q) q_c / (1 - beta z^-N)``, the same transfer function with
+        :func:`merged_modes_at_zero` fewer states (the series realisation's modes cancelled at
+        ``z = 0``): for the poles (the simulations need the stages, to schedule ``beta``).
 
     Returns
     -------
@@ -82,6 +87,10 @@ def mrc_loop(baseline: PluginLoop, inverse, q_taps, n_q: int, period: int, schem
     m_chain = [Stage.filter(delay=m)]
     if scheme == "CRC":
         rc = [Stage.filter(q_taps, delay=d_q)]
+    elif scheme == "MRC" and merged:
+        b = float(beta)
+        rc = [Stage.filter(np.r_[np.zeros(d_q), np.asarray(q_taps, dtype=float)],
+                           np.r_[1.0, np.zeros(period - 1), -b], gain=1.0 - b)]
     elif scheme == "MRC":
         b = np.asarray(beta, dtype=float)
         rc = [Stage.filter(q_taps, delay=d_q, gain=1.0 - b),
@@ -89,6 +98,21 @@ def mrc_loop(baseline: PluginLoop, inverse, q_taps, n_q: int, period: int, schem
     else:
         raise ValueError(f"scheme: expected one of {MRC_SCHEMES}, got {scheme!r}")
     return baseline.with_rc(rc, inject="plant_input", rc_input=e_chain, rc_feedback=m_chain)
+
+
+def merged_modes_at_zero(n_taps: int, n_q: int, m: int, period: int) -> int:
+    """States of MRC's RC path that ``mrc_loop(..., merged=True)`` leaves out: the series of
+    ``z^-(N-m-n_q) q_c`` (``N - m - n_q + n_taps - 1`` states, all poles at 0) and
+    ``1/(1 - beta z^-N)`` (``N``, zeros at 0 of multiplicity ``N``) against the single
+    filter's ``max`` of the two; the modes left out are closed-loop poles at exactly 0.
+
+    Examples
+    --------
+    >>> merged_modes_at_zero(n_taps=3, n_q=1, m=3, period=100)  # 96 + 2 + 100 - 100
+    98
+    """
+    fir = period - m - n_q + n_taps - 1
+    return fir + period - max(fir, period)
 
 
 def _metrics(e, r, period, steady):
