@@ -205,7 +205,8 @@ def fir_cutoff(half_taps, omega, gain: float = 0.707) -> float:
 #: Grid points below the top of the FIR bracket probed first (:func:`design_fir`): where the
 #: cutoff of problems/mrc_lowpass.toml and its perturbed plants lies (the transition band of
 #: the 17-tap FIR on the 2049-point grid).  A probe that is feasible there implies every
-#: step of the bisection below it; one that is not costs one LP.
+#: step of the bisection below it (with the next grid point infeasible, every step); one
+#: that is not costs one LP.
 TOP_PROBE = 7
 
 
@@ -224,7 +225,8 @@ def design_fir(bound, omega, m_half: int, *, lam: float, omega_h: float, gain: f
     so the LPs are solved per ``k`` (once each), and a decision implied by those solved (a
     smaller ``k`` feasible, a larger one infeasible) needs none.  The cutoff usually lies a
     few grid points below the bracket's top (the ``lim < gain`` frequency): ``k_top -``
-    :data:`TOP_PROBE` is solved first, so that most steps of the bisection are implied.
+    :data:`TOP_PROBE` is solved first and, when feasible, the ``k`` one above it, so that
+    most (when that one is infeasible, all) steps of the bisection are implied.
     Same ``omega_c`` and taps as a bisection solving an LP per step, from fewer LPs; the
     final cutoff's LP confirms the implied decisions (a solver whose answers are not
     monotone in ``k`` makes the bisection solve every step instead; a probe the solver
@@ -312,8 +314,9 @@ def design_fir(bound, omega, m_half: int, *, lam: float, omega_h: float, gain: f
     # cutoff is usually a few grid points below the top: probe there first
     k_probe = int(np.searchsorted(omega, hi, side="left")) - TOP_PROBE
     if k_probe > cell(lo):
-        try:
-            feasible(k_probe)
+        try:  # feasible there and not one point above: every step of the bisection implied
+            if feasible(k_probe):
+                feasible(k_probe + 1)
         except SynthesisError:  # a probe the bisection may never make failed: leave it
             pass
 
