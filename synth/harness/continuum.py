@@ -95,8 +95,10 @@ def _refine_1d(fun, w, v, top: int = 8):
     from scipy.optimize import minimize_scalar
 
     order = np.argsort(v)[::-1]
-    peaks = [i for i in order if (i == 0 or v[i] >= v[i - 1]) and
-             (i == v.size - 1 or v[i] >= v[i + 1])][:top]
+    local = np.ones(v.size, bool)  # v[i] >= both neighbours (an end: its one neighbour)
+    local[1:] &= v[1:] >= v[:-1]
+    local[:-1] &= v[:-1] >= v[1:]
+    peaks = order[local[order]][:top].tolist()
     best_w, best_v = float(w[order[0]]), float(v[order[0]])
     for i in peaks:
         lo, hi = w[max(i - 1, 0)], w[min(i + 1, w.size - 1)]
