@@ -18,7 +18,7 @@ from ...harness.certify import check_from_values, merge_members, refine_count
 from ...harness.small_gain import small_gain_on_data
 from ...result import Certificate, Check
 from .bounds import MeasuredBounds, worst_phase_T
-from .continuum import continuum_checks
+from .continuum import continuum_checks, plant_blocks
 from .core import Setup
 from .evaluate import mrc_loop
 from .lowpass import family_response, fir_response
@@ -67,9 +67,10 @@ def certificate(st: Setup, values: dict) -> Certificate:
     fir = fir_of_values(values)
     if fir is not None:
         filters.append(("fir_", fir[0], values["fir"]["taps"], fir[1]))
+    plant = plant_blocks(st) if has_model else None
     for label, q, taps, nq in filters:
         if has_model:
-            checks += continuum_checks(st, taps, nq, label, omega)
+            checks += continuum_checks(st, taps, nq, label, omega, plant)
         checks.append(_rolloff_check(st, q, label))
         if st.members:
             checks += merge_members([_measured_checks(st, q, taps, nq, label, mb)
@@ -120,8 +121,14 @@ POLE_CHECK_MAX_PERIOD = 200
 
 
 def _pole_checks(st: Setup, values: dict) -> list[Check]:
-    """A-posteriori exact check: the poles of the LTI loop at the scan periods ``N <= 200``."""
-    from .evaluate import mrc_loop
+    """A-posteriori exact check: the poles of the LTI loop at the scan periods ``N <= 200``.
+
+    MRC's loop is built with its RC path as one rational filter (``mrc_loop(merged=True)``):
+    the same transfer function, and the poles of the two-stage loop are its poles and
+    :func:`~.evaluate.merged_modes_at_zero` poles at exactly 0 (counted in ``grid_points``),
+    from an eigenvalue problem about half the size.
+    """
+    from .evaluate import merged_modes_at_zero, mrc_loop
 
     ev = st.spec.evaluation
     if ev is None:
@@ -137,8 +144,12 @@ def _pole_checks(st: Setup, values: dict) -> list[Check]:
             continue
         for label, taps, n_q in filters:
             for scheme, beta in (("CRC", 0.0), ("MRC", st.spec.beta)):
-                loop = mrc_loop(st.loop, st.inverse, taps, n_q, n, scheme, beta)
+                loop = mrc_loop(st.loop, st.inverse, taps, n_q, n, scheme, beta,
+                                merged=scheme == "MRC")
                 poles = loop.poles()
+                if scheme == "MRC":
+                    poles = np.r_[poles, np.zeros(merged_modes_at_zero(len(taps), n_q, st.m,
+                                                                       n))]
                 out.append(Check(
                     name=f"{label}closed_loop_poles_{scheme}_N{n}",
                     value=float(np.max(np.abs(poles))), bound=1.0, worst_frequency_hz=None,
