@@ -88,10 +88,13 @@ def test_resonance_between_grid_points_is_found_and_fails():
     gpeak = control.system_norm(control.tf(num, den, 1.0 / FS), p="inf", tol=1e-10,
                                 method="scipy")
     assert abs(c.value - gpeak) < 1e-6, (c.value, gpeak)
-    assert c.value <= c.grid_value + c.bound_between_points
-    # with a bound above the true peak the same check is proven
+    # the refined value already fails: no cell is split (the enclosure of the cell holding
+    # the pole pair is unbounded)
+    assert c.bound_between_points is None
+    # with a bound above the true peak the same check is proven, the peak under the bound
     ok = enclosure_check("sg", lambda h: abs(h), [blk], bound=1.6, omega=w, fs_hz=FS)
-    assert ok.proven and ok.passed and ok.grid_value + ok.bound_between_points < 1.6
+    assert ok.proven and ok.passed
+    assert ok.value == c.value <= ok.grid_value + ok.bound_between_points < 1.6
 
 
 def test_band_beyond_the_grid_is_covered():

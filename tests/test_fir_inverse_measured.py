@@ -206,9 +206,12 @@ def test_dense_noise_free_measurement_equals_the_model_checks(tmp_path):
     d = synth.synthesize(raw, method="closed_form", evaluate=False)
     c = d.certificate
     for name in ("small_gain_band", "diag_error_db", "residual_coupling_db"):
-        assert c[name + "_measured"].value == pytest.approx(c[name].value, abs=1e-3), name
+        # on the same points: the model check's grid value (its value is refined between them)
+        model = c[name].grid_value if c[name].grid_value is not None else c[name].value
+        assert c[name + "_measured"].value == pytest.approx(model, abs=1e-3), name
+        # within one grid spacing (10 kHz / 2048) of the model check's refined worst
         assert c[name + "_measured"].worst_frequency_hz == pytest.approx(
-            c[name].worst_frequency_hz), name
+            c[name].worst_frequency_hz, abs=10e3 / (n_grid - 1)), name
 
 
 def test_unmodelled_mode_fails_the_measured_check_only(tmp_path):

@@ -189,7 +189,7 @@ def _cell_upper(fun, blocks, a, b) -> np.ndarray:
 
 def enclosure_check(name: str, fun, blocks, *, bound: float, omega, band=None,
                     fs_hz: float | None = None, hz=None, description: str = "",
-                    levels: int = 6, split: int = 8, max_cells: int = 2_000_000,
+                    levels: int = 6, split: int = 8, max_cells: int = 200_000,
                     where: dict | None = None) -> Check:
     """A check ``fun(blocks) < bound`` proven over a band by disc arithmetic.
 
@@ -211,7 +211,8 @@ def enclosure_check(name: str, fun, blocks, *, bound: float, omega, band=None,
     description : str
     levels, split : int
         Cells whose enclosure reaches ``bound`` are split into ``split`` parts, up to
-        ``levels`` times.
+        ``levels`` times (not at all when the worst value found already reaches ``bound``:
+        the check fails whatever lies between the points).
     max_cells : int
         Cap on the number of cells one level may create (beyond it the check stays unproven).
     where : dict, optional
@@ -251,7 +252,10 @@ def enclosure_check(name: str, fun, blocks, *, bound: float, omega, band=None,
     w_best, value = _refine_1d(values, w, v)
     lo, hi = (w[0], w[-1]) if band is None else band
     edges = np.unique(np.concatenate([[lo], w[(w > lo) & (w < hi)], [hi]]))
-    worst = _enclose(fun, blocks, edges[:-1], edges[1:], bound, levels, split, max_cells)
+    # a grid value at or above the bound fails the check whatever lies between the points:
+    # the cells are then enclosed once, not split
+    worst = _enclose(fun, blocks, edges[:-1], edges[1:], bound,
+                     levels if value < bound else 0, split, max_cells)
     rise = worst - grid_value
     return Check(name=name, value=value, bound=float(bound),
                  worst_frequency_hz=float(to_hz(w_best)), grid_points=int(v.size),
