@@ -250,7 +250,8 @@ def _design_key(path: Path, method: str, solver: str) -> str | None:
 def _cached(path: Path, out: Path, method: str, solver: str, evaluate: bool) -> dict | None:
     """The stored result if it matches the current problem file, method, solver and version.
 
-    A stored result without an evaluation does not satisfy a request for one.
+    A stored result made without evaluation does not satisfy a request for one (one whose
+    problem asks for nothing to evaluate does: ``evaluated``).
     """
     from . import __version__
     from .problem import load_problem
@@ -267,7 +268,7 @@ def _cached(path: Path, out: Path, method: str, solver: str, evaluate: bool) -> 
             and stored.get("problem", {}).get("digest") == digest
             and stored.get("method") == method
             and (stored.get("solver") or solver) == solver
-            and (bool(stored.get("evaluation")) or not evaluate)):
+            and (stored.get("evaluated", bool(stored.get("evaluation"))) or not evaluate)):
         return stored
     return None
 

@@ -203,7 +203,11 @@ class Design(Status):
         The designed values: the ``design`` section of :meth:`to_dict`.
     certificate : Certificate
     evaluation : dict
-        Frequency-domain and simulated performance (``{}`` when not evaluated).
+        Frequency-domain and simulated performance (``{}`` when not evaluated, or when the
+        problem asks for nothing to evaluate).
+    evaluated : bool
+        Whether the evaluation was asked for (``synth batch`` reuses a stored result for a
+        request with evaluation only when it was).
     problem : synth.problem.Problem
     message : str
         Explanation of a non-optimal status, or notes.
@@ -223,6 +227,7 @@ class Design(Status):
     certificate: Certificate
     problem: Any
     evaluation: dict = field(default_factory=dict)
+    evaluated: bool = False
     message: str = ""
     artifacts: dict = field(default_factory=dict, repr=False)
     plotter: Callable | None = field(default=None, repr=False, compare=False)
@@ -245,6 +250,7 @@ class Design(Status):
             "design": self.values,
             "certificate": self.certificate.to_dict(),
             "evaluation": self.evaluation,
+            "evaluated": self.evaluated,
         })
 
     def plot(self, **kwargs):

@@ -216,14 +216,15 @@ def baseline_loop(plant, controller, *, what: str = "PI baseline loop", key: str
 
 def assemble(task: ModuleType, problem, *, method: str, solver: str | None, solution: Solution,
              seconds: float, certificate: Certificate, evaluation: dict | None = None,
-             artifacts: dict | None = None) -> Design:
+             artifacts: dict | None = None, evaluated: bool = False) -> Design:
     """The :class:`~synth.result.Design` of one run (the only place a Design is built)."""
     solver_methods = getattr(task, "SOLVER_METHODS", ("cvxpy",))
     return Design(task=task.TASK, method=method,
                   solver=solver if method in solver_methods else None,
                   status=solution.status, objective=solution.objective, solve_seconds=seconds,
                   values=solution.values, certificate=certificate, problem=problem,
-                  evaluation=evaluation or {}, message=solution.message,
+                  evaluation=evaluation or {}, evaluated=bool(evaluated),
+                  message=solution.message,
                   artifacts={**solution.artifacts, **(artifacts or {})}, plotter=task.plot)
 
 
@@ -253,7 +254,7 @@ def finish_step(task: ModuleType, problem, setup, designed: Designed, *, method:
     artifacts.setdefault("setup", setup)
     return assemble(task, problem, method=method, solver=solver, solution=solution,
                     seconds=designed.seconds, certificate=designed.certificate,
-                    evaluation=evaluation, artifacts=artifacts)
+                    evaluation=evaluation, artifacts=artifacts, evaluated=evaluate)
 
 
 def run(task: ModuleType, problem, *, method: str, solver: str, solver_options: dict | None,
