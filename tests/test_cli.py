@@ -65,10 +65,15 @@ def test_batch_cache_follows_content(killed_batch, tmp_path):
     # a stored result without evaluation does not satisfy a request for one
     assert json.loads(stored.read_text())["evaluation"]  # the shared batch evaluated it
     lean = json.loads(stored.read_text())
-    lean["evaluation"] = {}
+    assert lean["evaluated"] is True
+    lean.update(evaluation={}, evaluated=False)  # what a --no-evaluate run writes
     (out / stored.name).write_text(json.dumps(lean))
     assert "(cached)" in runner.invoke(main, base).output  # base has --no-evaluate
     assert "(cached)" not in runner.invoke(main, base[:-1]).output  # evaluation requested
+    # a result stored before the `evaluated` key: an empty evaluation means none was made
+    lean.pop("evaluated")
+    (out / stored.name).write_text(json.dumps(lean))
+    assert "(cached)" not in runner.invoke(main, base[:-1]).output
     f.write_text(src.read_text().replace("beta = 0.9", "beta = 0.8"))
     r4 = runner.invoke(main, base)
     assert "(cached)" not in r4.output
