@@ -192,6 +192,30 @@ def test_vfd_family_design_holds_for_every_member_and_dropping_one_fails_it():
     assert all(m["margin"] > 0 for k, m in enumerate(m4.where["members"]) if k != 3)
 
 
+def test_a_vfd_family_known_only_by_its_data_is_certified_on_all_five():
+    """The five seed000_family files of problems/fractional_rc_family.toml without eq. (26):
+    ``[plant] kind = "frd"`` with ``files``.  F(z,d) does not depend on the plant; the
+    learning filter z^m C_i (eq. 17-18) is the ZPETC of a fit of the nominal member, and
+    eq. (21) with its 0.02 margin holds on every member's measured loop."""
+    raw = copy.deepcopy(read_toml(VFD))
+    raw["plant"] = {"kind": "frd", "fs_hz": 50000.0, **raw["plant"]["measured"]}
+    p = load_problem(raw, source=str(VFD))
+    assert isinstance(p.spec.plant, MeasuredFamily) and p.spec.plant.model is None
+    d = synthesize(p, evaluate=False)
+    assert d.success and d.certificate.passed
+    assert len(d.values["constrained_on_measurement"]) == 5
+    margin = _measured(d.certificate)["small_gain_margin_measured"]
+    assert len(margin.where["members"]) == 5
+    assert all(m["margin"] > 0 for m in margin.where["members"])
+    # as under the model: member 4 (gain x 0.9, resonance x 0.97) binds at 1 - 0.02
+    assert Path(margin.where["member"]).name == "seed000_family_4.csv"
+    assert margin.value == pytest.approx(0.98, abs=1e-6)
+    fit = d.values["model_fit"]
+    assert fit["fitted_member"]["index"] == 1  # gain x 1, resonance x 1: nearest the mean
+    # eq. (26): five poles and zeros and one sample of delay, found back from noisy data
+    assert (fit["order"], fit["delay"]) == (5, 1)
+
+
 def test_vfd_family_points_take_the_tightest_member_per_frequency():
     from synth.tasks import vfd
 
