@@ -31,6 +31,7 @@ Why not a library
 from __future__ import annotations
 
 import numpy as np
+from scipy.linalg.lapack import dgeqrf as _geqrf
 
 _ITERATIONS = 20
 _POLE_RTOL = 1e-9
@@ -58,11 +59,6 @@ def _basis(x, re, cx):
     return np.stack(cols, axis=1) if cols else np.zeros((x.size, 0), complex)
 
 
-def _ri(M):
-    """Stack real and imaginary parts (rows)."""
-    return np.concatenate([M.real, M.imag], axis=0)
-
-
 def _stabilise(re, cx, discrete):
     if discrete:
         re = np.where(np.abs(re) > 1, 1 / re, re)
@@ -81,22 +77,42 @@ def _scaled_lstsq(A, b):
     return np.linalg.lstsq(A / cols, b, rcond=None)[0] / cols
 
 
-def _relocate(Phi, F, w, re, cx, with_d, discrete):
-    """One relaxed pole relocation at the poles ``(re, cx)`` (their basis ``Phi``); the
-    zeros of sigma, stabilised."""
+def _triangle(Phi, F, w, with_d):
+    """``R`` of the QR factorisation of ``A = ri([w Phi, w (with_d), -w F Phi, -w F])``.
+
+    ``A``'s first ``m = n + with_d`` columns are the residue problem's matrix and its last
+    column is minus its right-hand side ``ri(w F)``; the whole of ``A`` (with the
+    relaxation row) is the pole relocation's.  ``A = Q R`` with ``Q`` orthonormal, so both
+    least-squares problems keep their solutions, residuals and singular values on the
+    ``(2n + 2)``-row ``R`` (:func:`_residues`, :func:`_relocate`): the ``2N``-row matrix
+    is factorised once per basis (no normal equations).
+    """
+    N, n = Phi.shape
+    m = n + int(with_d)
+    A = np.empty((2 * N, m + n + 1), order="F")   # Fortran order: LAPACK's, no copy
+    wPhi = w[:, None] * Phi
+    wFPhi = -F[:, None] * wPhi
+    A[:N, :n], A[N:, :n] = wPhi.real, wPhi.imag
+    if with_d:
+        A[:N, n], A[N:, n] = w, 0.0
+    A[:N, m:-1], A[N:, m:-1] = wFPhi.real, wFPhi.imag
+    A[:N, -1], A[N:, -1] = -(w * F).real, -(w * F).imag
+    qr = _geqrf(A, overwrite_a=1)[0]
+    return np.triu(qr[:A.shape[1]])
+
+
+def _relocate(R, Phi, F, w, re, cx, with_d, discrete):
+    """One relaxed pole relocation at the poles ``(re, cx)`` (their basis ``Phi`` and its
+    :func:`_triangle` ``R``); the zeros of sigma, stabilised."""
     n, N = Phi.shape[1], Phi.shape[0]
-    one = np.ones((N, 1))
-    left = [Phi] + ([one] if with_d else [])
-    A = np.concatenate(left + [-F[:, None] * Phi, -F[:, None] * one], axis=1) * w[:, None]
-    A = _ri(A)
-    b = np.zeros(A.shape[0])
     # relaxation: Re sum_k w_k sigma(x_k) = sum_k w_k (a non-triviality constraint)
     scale = np.linalg.norm(w * F) / N
-    row = np.zeros(A.shape[1])
+    row = np.zeros(R.shape[1])
     row[-(n + 1):] = scale * np.concatenate([np.sum(w[:, None] * Phi, axis=0).real,
                                              [np.sum(w)]])
-    A = np.vstack([A, row])
-    b = np.concatenate([b, [scale * np.sum(w)]])
+    A = np.vstack([R, row])
+    b = np.zeros(A.shape[0])
+    b[-1] = scale * np.sum(w)
     sol = _scaled_lstsq(A, b)
     ct, dt = sol[-(n + 1):-1], sol[-1]
     if abs(dt) < 1e-8:
@@ -118,15 +134,16 @@ def _relocate(Phi, F, w, re, cx, with_d, discrete):
     return _stabilise(re2, cx2, discrete)
 
 
-def _residues(Phi, F, w, with_d):
-    """Real residues (and ``D``) of the basis ``Phi``: one weighted least-squares solve."""
-    M = np.concatenate([Phi, np.ones((Phi.shape[0], 1))], axis=1) if with_d else Phi
-    A = _ri(M * w[:, None])
-    b = _ri((w * F)[:, None])[:, 0]
-    sol = _scaled_lstsq(A, b)
-    c = sol[:Phi.shape[1]]
+def _residues(R, n, with_d):
+    """Real residues (and ``D``) of the basis of :func:`_triangle`'s ``R`` and the weighted
+    squared error ``sum |w (fit - F)|^2`` of the fit they give."""
+    m = n + int(with_d)
+    top = -R[:m, -1]                    # Q1^T ri(w F)
+    sol = _scaled_lstsq(R[:m, :m], top)
+    err = float(np.sum((R[:m, :m] @ sol - top) ** 2) + np.sum(R[m:, -1] ** 2))
+    c = sol[:n]
     d = float(sol[-1]) if with_d else 0.0
-    return c, d
+    return c, d, err
 
 
 def _poles_residues(re, cx, c):
@@ -172,15 +189,15 @@ def _vf(x, omega, F, w, n, *, discrete, with_d, scale, start=None):
     best = None
     prev = None
     Phi = _basis(x, re, cx)   # the basis of the current poles: relocation, then residues
+    R = _triangle(Phi, F, w, with_d)
     for _ in range(_ITERATIONS):
-        re, cx = _relocate(Phi, F, w, re, cx, with_d, discrete)
+        re, cx = _relocate(R, Phi, F, w, re, cx, with_d, discrete)
         if re.size + 2 * cx.size != n:   # lost a pole to the real/complex split
             break
         Phi = _basis(x, re, cx)
-        c, d = _residues(Phi, F, w, with_d)
+        R = _triangle(Phi, F, w, with_d)
+        c, d, err = _residues(R, n, with_d)
         poles, res = _poles_residues(re, cx, c)
-        fit = d + np.sum(res[None, :] / (x[:, None] - poles[None, :]), axis=1)
-        err = float(np.sum(np.abs(w * (fit - F)) ** 2))
         if best is None or err < best[0]:
             best = (err, poles, res, d)
         cur = np.sort_complex(poles)
