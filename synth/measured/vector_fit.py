@@ -51,12 +51,17 @@ def _split(poles):
 
 
 def _basis(x, re, cx):
-    """Real-coefficient partial-fraction basis, shape (len(x), n)."""
-    cols = [1.0 / (x - a) for a in re]
-    for a in cx:
-        u, v = 1.0 / (x - a), 1.0 / (x - np.conj(a))
-        cols += [u + v, 1j * (u - v)]
-    return np.stack(cols, axis=1) if cols else np.zeros((x.size, 0), complex)
+    """Real-coefficient partial-fraction basis, shape (len(x), n): ``1/(x - a)`` for each
+    real pole, ``u + v`` and ``j (u - v)`` (``u, v = 1/(x - a), 1/(x - conj a)``) for each
+    pair."""
+    k = re.size
+    Phi = np.empty((x.size, k + 2 * cx.size), complex)
+    Phi[:, :k] = 1.0 / (x[:, None] - re[None, :])
+    u = 1.0 / (x[:, None] - cx[None, :])
+    v = 1.0 / (x[:, None] - np.conj(cx)[None, :])
+    Phi[:, k::2] = u + v
+    Phi[:, k + 1::2] = 1j * (u - v)
+    return Phi
 
 
 def _stabilise(re, cx, discrete):
@@ -101,18 +106,21 @@ def _triangle(Phi, F, w, with_d):
     return np.triu(qr[:A.shape[1]])
 
 
-def _relocate(R, Phi, F, w, re, cx, with_d, discrete):
+def _relocate(R, Phi, w, relax, re, cx, discrete):
     """One relaxed pole relocation at the poles ``(re, cx)`` (their basis ``Phi`` and its
-    :func:`_triangle` ``R``); the zeros of sigma, stabilised."""
-    n, N = Phi.shape[1], Phi.shape[0]
-    # relaxation: Re sum_k w_k sigma(x_k) = sum_k w_k (a non-triviality constraint)
-    scale = np.linalg.norm(w * F) / N
-    row = np.zeros(R.shape[1])
-    row[-(n + 1):] = scale * np.concatenate([np.sum(w[:, None] * Phi, axis=0).real,
-                                             [np.sum(w)]])
-    A = np.vstack([R, row])
+    :func:`_triangle` ``R``); the zeros of sigma, stabilised.
+
+    ``relax = (scale, sum w)``: the relaxation ``Re sum_k w_k sigma(x_k) = sum_k w_k`` (a
+    non-triviality constraint), its row scaled by ``scale = |w F| / N``.
+    """
+    n = Phi.shape[1]
+    scale, wsum = relax
+    A = np.zeros((R.shape[0] + 1, R.shape[1]))
+    A[:-1] = R
+    A[-1, -(n + 1):-1] = scale * (w @ Phi).real
+    A[-1, -1] = scale * wsum
     b = np.zeros(A.shape[0])
-    b[-1] = scale * np.sum(w)
+    b[-1] = scale * wsum
     sol = _scaled_lstsq(A, b)
     ct, dt = sol[-(n + 1):-1], sol[-1]
     if abs(dt) < 1e-8:
@@ -190,8 +198,9 @@ def _vf(x, omega, F, w, n, *, discrete, with_d, scale, start=None):
     prev = None
     Phi = _basis(x, re, cx)   # the basis of the current poles: relocation, then residues
     R = _triangle(Phi, F, w, with_d)
+    relax = (np.linalg.norm(w * F) / F.size, np.sum(w))
     for _ in range(_ITERATIONS):
-        re, cx = _relocate(R, Phi, F, w, re, cx, with_d, discrete)
+        re, cx = _relocate(R, Phi, w, relax, re, cx, discrete)
         if re.size + 2 * cx.size != n:   # lost a pole to the real/complex split
             break
         Phi = _basis(x, re, cx)
@@ -201,8 +210,8 @@ def _vf(x, omega, F, w, n, *, discrete, with_d, scale, start=None):
         if best is None or err < best[0]:
             best = (err, poles, res, d)
         cur = np.sort_complex(poles)
-        if prev is not None and cur.size == prev.size and np.allclose(
-                cur, prev, rtol=_POLE_RTOL, atol=_POLE_RTOL):
+        if prev is not None and cur.size == prev.size and np.all(   # np.allclose's test
+                np.abs(cur - prev) <= _POLE_RTOL * (1.0 + np.abs(prev))):
             break
         prev = cur
     if best is None:
