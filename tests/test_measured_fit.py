@@ -248,3 +248,26 @@ def test_design_model_errors():
     with pytest.raises(ProblemError, match=r"plant: the ZPETC inverse needs a model; fitting "
                                            r"one to the measured response failed: .*SISO"):
         design_model(mimo, needed_for="the ZPETC inverse")
+
+
+# -- the iteration's least squares (synth.measured.vector_fit, "Cost") ----------------------
+
+@pytest.mark.parametrize("with_d", [False, True])
+def test_one_qr_gives_the_residues_of_the_full_problem(with_d):
+    """Residues and weighted error from the ``(2n + 2)``-row ``R`` equal those of the
+    ``2N``-row least-squares problem (``Q`` orthonormal): to 1e-10 relative on seed 000's
+    noisy data at 4 quantile poles (an invariant of the QR, not a measured value)."""
+    from synth.measured.vector_fit import _basis, _residues, _start_poles, _triangle
+
+    m = read_frd(DATA / "seed000_measured.csv", fs_hz=FS, sigmas=3.0)
+    x, w = np.exp(1j * m.omega), 1.0 / m.radius
+    F = m.H * x
+    Phi = _basis(x, *_start_poles(m.omega, 4, True, 1.0))
+    M = np.concatenate([Phi, np.ones((x.size, 1))], axis=1) if with_d else Phi
+    A = np.concatenate([(w[:, None] * M).real, (w[:, None] * M).imag])
+    b = np.concatenate([(w * F).real, (w * F).imag])
+    full, *_ = np.linalg.lstsq(A, b, rcond=None)
+    c, d, err = _residues(_triangle(Phi, F, w, with_d), 4, with_d)
+    assert np.allclose(np.append(c, d) if with_d else c, full, rtol=1e-10, atol=0)
+    assert err == pytest.approx(float(np.sum((A @ full - b) ** 2)), rel=1e-10)
+    assert (d != 0.0) is with_d

@@ -54,11 +54,16 @@ Order selection
     and the fit error says how far it is from the data.
 
 Cost
-    The search runs on one BLAS thread (:func:`_one_blas_thread`).  The high-order fits
-    of noisy data are sensitive to rounding (a last-bit change in one least-squares
-    solve can move a BIC-selected order), so the iteration's arithmetic is kept as it
-    is; each iteration's basis is built once and shared by the residue solve and the
-    next relocation.
+    The search runs on one BLAS thread (:func:`_one_blas_thread`).  Each iteration's
+    basis is built once and its ``2N``-row least-squares matrix factorised once (QR, the
+    ``R`` factor only), shared by the residue solve and the next relocation
+    (:mod:`synth.measured.vector_fit`, "Cost").  The high-order fits of noisy data are
+    sensitive to rounding: the non-converging iterations of orders well above the
+    data's (an unmodelled fractional delay fitted up to Nyquist) amplify a last-bit
+    change in one solve, so their candidates' BIC can move by thousands and a
+    BIC-selected order with them; every data file in ``problems/data`` selects the
+    same order, delay and criterion with the QR form as with the former two SVD
+    solves per iteration.
 """
 
 from __future__ import annotations

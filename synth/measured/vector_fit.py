@@ -16,6 +16,19 @@ The iteration
     uniform ones); order ``n`` is also started from order ``n - 2``'s poles plus a pair
     where its error is largest, and the better of the two is kept.
 
+Cost
+    Both least-squares problems of an iteration live on one real ``2N x (2n + 2)``
+    matrix ``A = ri([w Phi, w, -w F Phi, -w F])`` (``ri``: real parts over imaginary
+    parts; the ``w`` column only with ``D``): its first ``n`` (``n + 1``) columns are
+    the residue problem's, its last column minus
+    that problem's right-hand side, and all of it (with the relaxation row) the next
+    relocation's.  One Householder QR of ``A`` (LAPACK ``geqrf``, the ``R`` factor only)
+    per basis reduces both to ``(2n + 2)``-row problems with the same solutions,
+    residuals and singular values (``Q`` is orthonormal; no normal equations), solved
+    as before (column-scaled ``lstsq``); the weighted error of the residue fit is the
+    reduced problem's residual.  This replaced two SVD least-squares solves on ``2N``
+    rows per iteration (about 3x less time per fit).
+
 Why not a library
     ``scipy.interpolate.AAA`` (scipy >= 1.15, installed) interpolates the data exactly
     at its greedily chosen support points (so it interpolates noise), gives a complex
