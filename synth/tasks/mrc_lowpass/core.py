@@ -57,7 +57,6 @@ from .bounds import (
 )
 from .evaluate import mrc_loop
 from .lowpass import (
-    FamilyLP,
     design_fir,
     family_closed_form,
     family_cutoff,
@@ -65,6 +64,7 @@ from .lowpass import (
     family_response,
     fir_cutoff,
 )
+from .pruned import FamilyRowsLP
 from .spec import MRCSpec
 
 __all__ = ["Setup", "setup", "design", "design_model", "family_taps"]
@@ -236,12 +236,13 @@ def design(st: Setup, *, method: str, solver: str, solver_options=None) -> Solut
     bound = r * shrink
     lam = sp.rolloff_lambda * shrink
     omega_h = st.omega_h()
-    lp = FamilyLP.reused(omega, omega_h) if method == "cvxpy" else None
+    lp = FamilyRowsLP.reused() if method == "cvxpy" else None  # = FamilyLP, binding rows
     rows, statuses = [], []
     for i in range(1, sp.i_max + 1):
         cf = family_closed_form(bound, omega, i, lam, omega_h)
         if lp is not None:
-            res, a = lp.solve(bound, i, lam, solver=solver, solver_options=solver_options)
+            res, a = lp.solve(bound, omega, i, lam, omega_h, solver=solver,
+                              solver_options=solver_options)
             statuses.append(res.status)
             feasible = res.success
         else:

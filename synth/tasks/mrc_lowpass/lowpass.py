@@ -20,6 +20,7 @@ from ... import lti
 from ...errors import SynthesisError
 from ...problem_cache import cached
 from ...solve import solve
+from .pruned import fir_refuted
 
 __all__ = ["family_response", "family_cutoff", "family_limits", "family_closed_form", "FamilyLP",
            "fir_response", "fir_cutoff", "design_fir"]
@@ -256,7 +257,9 @@ def design_fir(bound, omega, m_half: int, *, lam: float, omega_h: float, gain: f
         ``status``, ``solves`` (distinct LPs solved), ``seconds``.
     """
     omega = np.asarray(omega, dtype=float)
-    basis = np.eye(m_half + 1)  # q = fir_response(h) is linear in h: its matrix
+    basis = np.eye(m_half + 1)
+    matrix = fir_response(basis, omega)  # q = fir_response(h) is linear in h: its matrix
+    eq_row = np.r_[1.0, 2.0 * np.ones(m_half)]  # q(0) = eq_row h
     lim = np.minimum(np.asarray(bound, dtype=float), max_gain)
     sel = np.zeros(omega.size, bool)
     if floor is not None:
@@ -270,9 +273,9 @@ def design_fir(bound, omega, m_half: int, *, lam: float, omega_h: float, gain: f
                "qh_row": cp.Parameter(m_half + 1, name="qh_row"),
                "lam": cp.Parameter(nonneg=True, name="lam"),
                "floor": cp.Parameter(int(sel.sum()), name="floor")}
-        q = fir_response(basis, omega) @ h
+        q = matrix @ h
         qh = par["qh_row"] @ h
-        cons = [cp.sum(cp.multiply(np.r_[1.0, 2.0 * np.ones(m_half)], h)) == 1.0,
+        cons = [cp.sum(cp.multiply(eq_row, h)) == 1.0,
                 q <= par["lim"], q >= -par["lim"], qh <= par["lam"], qh >= -par["lam"],
                 q >= par["lower"]]
         if np.any(sel):
@@ -293,10 +296,17 @@ def design_fir(bound, omega, m_half: int, *, lam: float, omega_h: float, gain: f
         nonlocal seconds
         if k not in tried:
             # q >= gain on the passband (the first k grid points), q >= -lim elsewhere
-            par["lower"].value = np.where(np.arange(omega.size) < k, gain, -lim)
+            lower = np.where(np.arange(omega.size) < k, gain, -lim)
             wc = float(omega[k - 1]) if k else 0.0
+            at = f", omega_c = {wc:.6f}"
+            if fir_refuted(matrix, lim, lower if floor is None else np.maximum(lower, fl), k,
+                           eq_row, par["qh_row"].value, lam, solver=solver,
+                           solver_options=solver_options, context=at):
+                tried[k] = (False, None)  # a subset of its rows is infeasible: so is the LP
+                return False
+            par["lower"].value = lower
             res = solve(prob, solver=solver, solver_options=solver_options,
-                        context=f"mrc_lowpass FIR feasibility, omega_c = {wc:.6f}")
+                        context=f"mrc_lowpass FIR feasibility{at}")
             seconds += res.seconds
             ok = res.status in ("optimal", "optimal_inaccurate")
             tried[k] = (ok, np.array(h.value) if ok else None)
