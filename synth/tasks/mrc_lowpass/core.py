@@ -57,6 +57,7 @@ from .bounds import (
 )
 from .evaluate import mrc_loop
 from .lowpass import (
+    FamilyRowsLP,
     design_fir,
     family_closed_form,
     family_cutoff,
@@ -64,7 +65,6 @@ from .lowpass import (
     family_response,
     fir_cutoff,
 )
-from .pruned import FamilyRowsLP
 from .spec import MRCSpec
 
 __all__ = ["Setup", "setup", "design", "design_model", "family_taps"]

@@ -23,6 +23,7 @@ from ...solve import solve
 from .pruned import fir_refuted
 
 __all__ = ["family_response", "family_cutoff", "family_limits", "family_closed_form", "FamilyLP",
+           "FamilyRowsLP", "FAMILY_ROWS",
            "fir_response", "fir_cutoff", "design_fir"]
 
 
@@ -160,6 +161,69 @@ class FamilyLP:
         self.rl.value = lam ** (1.0 / i)
         res = solve(self.problem, solver=solver, solver_options=solver_options,
                     context=f"mrc_lowpass family LP, i = {i}")
+        return res, (float(self.a.value) if res.success else None)
+
+
+#: Grid rows kept per side (largest lower, smallest upper limits) by :class:`FamilyRowsLP`
+#: (one each would do; a few more cost nothing).
+FAMILY_ROWS = 8
+
+
+class FamilyRowsLP:
+    """The per-``i`` LP ``min a`` of seed 001 eq. (21) over the binding rows only (DPP).
+
+    Same optimum and status as :class:`FamilyLP`: of its rows
+    ``|1 - 2 c a| <= r`` (``c = 1 - cos omega``, ``r = B^{1/i}``), i.e. ``lower_j <= a <=
+    upper_j`` (:func:`~.lowpass.family_limits`), the ``rows`` largest lower and smallest upper
+    limits are kept with the roll-off's two, written as bounds on ``a`` whose values are
+    parameters: one compiled problem, with a constant matrix, serves every grid, ``i`` and
+    plant (a re-used solver gets new bounds only, as :class:`FamilyLP`).
+
+    Why the rows suffice: the LP is one-dimensional, its feasible set is ``[max(0, max
+    lower), min upper]``, fixed by the largest lower and the smallest upper limit alone, so
+    the LP over a subset containing both has the same feasible set, optimum and status as
+    the LP over every row (2 x 2048 + 2 for problems/mrc_lowpass.toml).
+
+    Examples
+    --------
+    The roll-off ``|1 - 4a| <= 0`` at Nyquist gives ``a = 1/4`` (as the closed form):
+
+    >>> w = np.linspace(0.1, np.pi, 50)
+    >>> res, a = FamilyRowsLP.reused().solve(np.full(50, 10.0), w, 1, 0.0, np.pi,
+    ...                                      solver="CLARABEL")
+    >>> res.status, round(a, 7)
+    ('optimal', 0.25)
+    """
+
+    def __init__(self, rows: int = FAMILY_ROWS):
+        self.rows = int(rows)
+        self.a = cp.Variable(name="a")
+        self.lower = cp.Parameter(self.rows + 1, name="lower")  # the rows', then the roll-off's
+        self.upper = cp.Parameter(self.rows + 1, name="upper")
+        ones = np.ones(self.rows + 1)
+        cons = [ones * self.a >= self.lower, ones * self.a <= self.upper, self.a >= 0]
+        self.problem = cp.Problem(cp.Minimize(self.a), cons)
+        if not self.problem.is_dpp():  # a developer error
+            raise RuntimeError("FamilyRowsLP: the problem is not DPP")
+
+    @classmethod
+    def reused(cls, rows: int = FAMILY_ROWS) -> FamilyRowsLP:
+        """The process's problem with ``rows`` slots (:func:`synth.problem_cache.cached`)."""
+        return cached(("mrc_lowpass.FamilyRowsLP", int(rows)), lambda: cls(rows))
+
+    def solve(self, bound, omega, i: int, lam: float, omega_h: float, *, solver: str,
+              solver_options=None):
+        """Solve for exponent ``i`` on the grid ``omega`` (rad/sample, excluding 0); returns
+        ``(SolveResult, a or None)`` as :meth:`FamilyLP.solve`."""
+        lower, upper = family_limits(bound, omega, i, lam, omega_h)  # grid, then roll-off
+        k = min(self.rows, lower.size - 1)
+        lo = np.argpartition(-lower[:-1], k - 1)[:k]  # the k largest lower limits
+        up = np.argpartition(upper[:-1], k - 1)[:k]   # the k smallest upper limits
+        # pad with repeated rows
+        self.lower.value = np.r_[lower[np.resize(lo, self.rows)], lower[-1]]
+        self.upper.value = np.r_[upper[np.resize(up, self.rows)], upper[-1]]
+        res = solve(self.problem, solver=solver, solver_options=solver_options,
+                    context=f"mrc_lowpass family LP (binding rows), i = {i}")
         return res, (float(self.a.value) if res.success else None)
 
 
@@ -305,7 +369,10 @@ def design_fir(bound, omega, m_half: int, *, lam: float, omega_h: float, gain: f
                 tried[k] = (False, None)  # a subset of its rows is infeasible: so is the LP
                 return False
             par["lower"].value = lower
-            res = solve(prob, solver=solver, solver_options=solver_options,
+            # a fresh solver (warm_start = False): a feasibility LP's point is the solver's
+            # choice, and a solver updated from another plant's data picks another one
+            res = solve(prob, solver=solver, solver_options={"warm_start": False,
+                                                             **(solver_options or {})},
                         context=f"mrc_lowpass FIR feasibility{at}")
             seconds += res.seconds
             ok = res.status in ("optimal", "optimal_inaccurate")

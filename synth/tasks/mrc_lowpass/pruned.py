@@ -1,19 +1,12 @@
-"""LPs of the MRC low-pass design on a subset of their constraints, exact by construction.
+"""Infeasibility of the FIR feasibility LP proven on a subset of its constraints.
 
-Both programs of :mod:`.lowpass` have one constraint per design-grid point (2048 for
-problems/mrc_lowpass.toml), and Clarabel's time grows with their number.  Two exact
-shortcuts (what their answers are follows from the subset alone):
-
-* :class:`FamilyRowsLP` -- the per-``i`` LP ``min a`` is one-dimensional: its constraints
-  are the intervals ``lower_j <= a <= upper_j`` of :func:`~.lowpass.family_limits`, so its
-  feasible set ``[max(0, max lower), min upper]`` depends only on the largest lower and the
-  smallest upper limit.  The LP over the :data:`FAMILY_ROWS` grid rows with the largest lower
-  and the smallest upper limits (and the roll-off) has the same feasible set, hence the same
-  optimum and status, as the LP over every row.
-* :func:`fir_refuted` -- a subset of a feasibility LP's constraints that is infeasible proves
-  the whole LP infeasible.  The FIR bisection's infeasible passband sizes are refuted on a
-  coarse subgrid plus the grid points around the passband edge; a subset that is feasible
-  proves nothing, and the full LP decides (the taps are always the full LP's).
+The feasibility LP of :func:`~.lowpass.design_fir` has three rows per design-grid point
+(2048 points for problems/mrc_lowpass.toml), and Clarabel's time grows with their number.
+A subset of a feasibility LP's constraints that is infeasible proves the whole LP
+infeasible: :func:`fir_refuted` tries the bisection's passband sizes on a coarse subgrid plus
+the grid points around the passband edge first.  A subset that is feasible proves nothing,
+and the full LP decides; the taps are always the full LP's.  (The family LPs' pruning is
+exact for another reason: :class:`~.lowpass.FamilyRowsLP`.)
 """
 
 from __future__ import annotations
@@ -25,74 +18,7 @@ from ...errors import SynthesisError
 from ...problem_cache import cached
 from ...solve import solve
 
-__all__ = ["FAMILY_ROWS", "FamilyRowsLP", "FIR_STRIDE", "FIR_WINDOW", "fir_refuted"]
-
-#: Grid rows kept per side (largest lower, smallest upper limits) by :class:`FamilyRowsLP`
-#: (one each would do; a few more cost nothing).
-FAMILY_ROWS = 8
-
-
-class FamilyRowsLP:
-    """The per-``i`` LP ``min a`` of seed 001 eq. (21) over the binding rows only (DPP).
-
-    Same optimum and status as :class:`~.lowpass.FamilyLP` (module docstring): its rows
-    ``1 - 2 c a <= r`` / ``>= -r`` (``c = 1 - cos omega``, ``r = B^{1/i}``) are kept for the
-    ``rows`` grid points of largest lower and smallest upper limit, with ``c`` and ``r``
-    parameters, so one compiled problem serves every grid, ``i`` and plant.
-
-    Examples
-    --------
-    The roll-off ``|1 - 4a| <= 0`` at Nyquist gives ``a = 1/4`` (as the closed form):
-
-    >>> w = np.linspace(0.1, np.pi, 50)
-    >>> res, a = FamilyRowsLP.reused().solve(np.full(50, 10.0), w, 1, 0.0, np.pi,
-    ...                                      solver="CLARABEL")
-    >>> res.status, round(a, 7)
-    ('optimal', 0.25)
-    """
-
-    def __init__(self, rows: int = FAMILY_ROWS):
-        self.rows = int(rows)
-        self.a = cp.Variable(name="a")
-        self.par = {name: cp.Parameter(self.rows, nonneg=True, name=name)
-                    for name in ("c_lower", "r_lower", "c_upper", "r_upper")}
-        self.rl = cp.Parameter(nonneg=True, name="r_rolloff")
-        self.ch = cp.Parameter(nonneg=True, name="one_minus_cos_omega_h")
-        p = self.par
-        sh = 1.0 - 2.0 * self.ch * self.a
-        cons = [1.0 - 2.0 * cp.multiply(p["c_lower"], self.a) <= p["r_lower"],
-                1.0 - 2.0 * cp.multiply(p["c_upper"], self.a) >= -p["r_upper"],
-                sh <= self.rl, sh >= -self.rl, self.a >= 0]
-        self.problem = cp.Problem(cp.Minimize(self.a), cons)
-        if not self.problem.is_dpp():  # a developer error
-            raise RuntimeError("FamilyRowsLP: the problem is not DPP")
-
-    @classmethod
-    def reused(cls, rows: int = FAMILY_ROWS) -> FamilyRowsLP:
-        """The process's problem with ``rows`` slots (:func:`synth.problem_cache.cached`)."""
-        return cached(("mrc_lowpass.FamilyRowsLP", int(rows)), lambda: cls(rows))
-
-    def solve(self, bound, omega, i: int, lam: float, omega_h: float, *, solver: str,
-              solver_options=None):
-        """Solve for exponent ``i`` on the grid ``omega`` (rad/sample, excluding 0); returns
-        ``(SolveResult, a or None)`` as :meth:`.lowpass.FamilyLP.solve`."""
-        omega = np.asarray(omega, dtype=float)
-        c = 1.0 - np.cos(omega)
-        r = np.asarray(bound, dtype=float) ** (1.0 / i)
-        lower, upper = (1.0 - r) / (2.0 * c), (1.0 + r) / (2.0 * c)  # as family_limits
-        k = min(self.rows, omega.size)
-        lo = np.argpartition(-lower, k - 1)[:k]  # the k largest lower limits
-        up = np.argpartition(upper, k - 1)[:k]   # the k smallest upper limits
-        lo, up = np.resize(lo, self.rows), np.resize(up, self.rows)  # pad: repeated rows
-        for name, idx in (("lower", lo), ("upper", up)):
-            self.par[f"c_{name}"].value = c[idx]
-            self.par[f"r_{name}"].value = r[idx]
-        self.rl.value = lam ** (1.0 / i)
-        self.ch.value = float(1.0 - np.cos(omega_h))
-        res = solve(self.problem, solver=solver, solver_options=solver_options,
-                    context=f"mrc_lowpass family LP (binding rows), i = {i}")
-        return res, (float(self.a.value) if res.success else None)
-
+__all__ = ["FIR_STRIDE", "FIR_WINDOW", "fir_refuted"]
 
 #: :func:`fir_refuted` keeps every ``FIR_STRIDE``-th grid point ...
 FIR_STRIDE = 16
