@@ -356,8 +356,10 @@ def design_fir(bound, omega, m_half: int, *, lam: float, omega_h: float, gain: f
     tried: dict = {}  # k -> (feasible, h); omega_c enters the LP only through k, the number
     #                   of grid points in the passband [0, omega_c]
 
+    full = 0  # full LPs solved
+
     def feasible(k):
-        nonlocal seconds
+        nonlocal seconds, full
         if k not in tried:
             # q >= gain on the passband (the first k grid points), q >= -lim elsewhere
             lower = np.where(np.arange(omega.size) < k, gain, -lim)
@@ -369,12 +371,14 @@ def design_fir(bound, omega, m_half: int, *, lam: float, omega_h: float, gain: f
                 tried[k] = (False, None)  # a subset of its rows is infeasible: so is the LP
                 return False
             par["lower"].value = lower
-            # a fresh solver (warm_start = False): a feasibility LP's point is the solver's
-            # choice, and a solver updated from another plant's data picks another one
-            res = solve(prob, solver=solver, solver_options={"warm_start": False,
-                                                             **(solver_options or {})},
+            # the first LP of a design with a fresh solver (warm_start = False), the next
+            # ones updating it, as on a problem built afresh: a feasibility LP's point is the
+            # solver's choice, and a solver updated from another plant's LP picks another one
+            opts = {"warm_start": full > 0, **(solver_options or {})}
+            res = solve(prob, solver=solver, solver_options=opts,
                         context=f"mrc_lowpass FIR feasibility{at}")
             seconds += res.seconds
+            full += 1
             ok = res.status in ("optimal", "optimal_inaccurate")
             tried[k] = (ok, np.array(h.value) if ok else None)
         return tried[k][0]
