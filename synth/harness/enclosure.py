@@ -135,9 +135,12 @@ class ZBlock:
     def cells(self, a, b) -> Disc:
         """A disc per cell ``[a_k, b_k]`` containing ``H`` over the cell."""
         a, b = np.asarray(a, dtype=float), np.asarray(b, dtype=float)
-        # one call on the interleaved edges a0 b0 a1 b1 ...: the even intervals are the cells
-        _, slope = (x[::2] for x in rational_slope_bounds(
-            self.num, self.den, np.stack([a, b], axis=1).ravel(), shift=self.shift))
+        if a.size > 1 and np.array_equal(a[1:], b[:-1]):  # adjacent cells: each edge once
+            _, slope = rational_slope_bounds(self.num, self.den, np.r_[a, b[-1:]],
+                                             shift=self.shift)
+        else:  # one call on the interleaved edges a0 b0 a1 b1 ...: the even intervals
+            _, slope = (x[::2] for x in rational_slope_bounds(
+                self.num, self.den, np.stack([a, b], axis=1).ravel(), shift=self.shift))
         return Disc(self.values((a + b) / 2), slope * (b - a) / 2)
 
 

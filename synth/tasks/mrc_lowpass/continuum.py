@@ -29,7 +29,7 @@ __all__ = ["blocks", "plant_blocks", "eq12", "eq18", "continuum_checks"]
 class _Reused:
     """A block whose grid values and cell discs are computed once per grid (the same
     arrays, the same numbers): the plant's blocks are shared by eq. (12) and (18) and by every
-    filter of one certificate."""
+    filter of one certificate, a filter's by its eq. (12) and (18)."""
 
     def __init__(self, block):
         self.block, self._memo = block, {}
@@ -71,7 +71,7 @@ def blocks(st, taps, n_q: int, plant: dict | None = None) -> dict:
     ``2 n_q + 1``) on the model of ``st`` (a :class:`~.core.Setup`); ``plant``: the
     :func:`plant_blocks` of ``st`` (built here when not given)."""
     return {**(plant_blocks(st) if plant is None else plant),
-            "q": ZBlock(np.asarray(taps, dtype=float), shift=-int(n_q))}
+            "q": _Reused(ZBlock(np.asarray(taps, dtype=float), shift=-int(n_q)))}
 
 
 def eq12(s0, g, q):
