@@ -295,7 +295,11 @@ def design_fir(bound, omega, m_half: int, *, lam: float, omega_h: float, gain: f
     Same ``omega_c`` and taps as a bisection solving an LP per step, from fewer LPs; the
     final cutoff's LP confirms the implied decisions (a solver whose answers are not
     monotone in ``k`` makes the bisection solve every step instead; a probe the solver
-    fails on is skipped).
+    fails on is skipped).  Each ``k`` is first tried on a subset of the rows
+    (:func:`~.pruned.fir_refuted`): a subset found infeasible decides it (the full LP is
+    infeasible too) at a fraction of the cost; otherwise the full LP decides and gives the
+    taps.  The first full LP of a call gets a fresh solver, the next ones update it (as a
+    problem built afresh would), so a re-used problem returns the taps of a fresh one.
 
     Parameters
     ----------
@@ -318,11 +322,11 @@ def design_fir(bound, omega, m_half: int, *, lam: float, omega_h: float, gain: f
     -------
     dict
         ``half_taps`` (``[h0 .. hM]`` or ``None``), ``omega_c`` (bisection bound),
-        ``status``, ``solves`` (distinct LPs solved), ``seconds``.
+        ``status``, ``solves`` (passband sizes ``k`` decided, by the full LP or a subset),
+        ``seconds`` (of the full LPs).
     """
     omega = np.asarray(omega, dtype=float)
     basis = np.eye(m_half + 1)
-    matrix = fir_response(basis, omega)  # q = fir_response(h) is linear in h: its matrix
     eq_row = np.r_[1.0, 2.0 * np.ones(m_half)]  # q(0) = eq_row h
     lim = np.minimum(np.asarray(bound, dtype=float), max_gain)
     sel = np.zeros(omega.size, bool)
@@ -331,6 +335,7 @@ def design_fir(bound, omega, m_half: int, *, lam: float, omega_h: float, gain: f
         sel = np.isfinite(fl)
 
     def build():  # what differs between plants (bounds, roll-off, floor) is a parameter
+        matrix = fir_response(basis, omega)  # q = fir_response(h) is linear in h: its matrix
         h = cp.Variable(m_half + 1, name="h")
         par = {"lim": cp.Parameter(omega.size, nonneg=True, name="lim"),
                "lower": cp.Parameter(omega.size, name="lower"),
@@ -344,9 +349,10 @@ def design_fir(bound, omega, m_half: int, *, lam: float, omega_h: float, gain: f
                 q >= par["lower"]]
         if np.any(sel):
             cons.append(q[np.flatnonzero(sel)] >= par["floor"])
-        return cp.Problem(cp.Minimize(0), cons), h, par
+        return cp.Problem(cp.Minimize(0), cons), h, par, matrix
 
-    prob, h, par = cached(("mrc_lowpass.fir", omega.tobytes(), m_half, sel.tobytes()), build)
+    prob, h, par, matrix = cached(("mrc_lowpass.fir", omega.tobytes(), m_half, sel.tobytes()),
+                                  build)
     par["lim"].value = lim
     par["qh_row"].value = fir_response(basis, [omega_h])[0]
     par["lam"].value = lam
