@@ -20,8 +20,10 @@ from ... import lti
 from ...errors import SynthesisError
 from ...problem_cache import cached
 from ...solve import solve
+from .pruned import fir_refuted
 
 __all__ = ["family_response", "family_cutoff", "family_limits", "family_closed_form", "FamilyLP",
+           "FamilyRowsLP", "FAMILY_ROWS",
            "fir_response", "fir_cutoff", "design_fir"]
 
 
@@ -162,6 +164,69 @@ class FamilyLP:
         return res, (float(self.a.value) if res.success else None)
 
 
+#: Grid rows kept per side (largest lower, smallest upper limits) by :class:`FamilyRowsLP`
+#: (one each would do; a few more cost nothing).
+FAMILY_ROWS = 8
+
+
+class FamilyRowsLP:
+    """The per-``i`` LP ``min a`` of seed 001 eq. (21) over the binding rows only (DPP).
+
+    Same optimum and status as :class:`FamilyLP`: of its rows
+    ``|1 - 2 c a| <= r`` (``c = 1 - cos omega``, ``r = B^{1/i}``), i.e. ``lower_j <= a <=
+    upper_j`` (:func:`~.lowpass.family_limits`), the ``rows`` largest lower and smallest upper
+    limits are kept with the roll-off's two, written as bounds on ``a`` whose values are
+    parameters: one compiled problem, with a constant matrix, serves every grid, ``i`` and
+    plant (a re-used solver gets new bounds only, as :class:`FamilyLP`).
+
+    Why the rows suffice: the LP is one-dimensional, its feasible set is ``[max(0, max
+    lower), min upper]``, fixed by the largest lower and the smallest upper limit alone, so
+    the LP over a subset containing both has the same feasible set, optimum and status as
+    the LP over every row (2 x 2048 + 2 for problems/mrc_lowpass.toml).
+
+    Examples
+    --------
+    The roll-off ``|1 - 4a| <= 0`` at Nyquist gives ``a = 1/4`` (as the closed form):
+
+    >>> w = np.linspace(0.1, np.pi, 50)
+    >>> res, a = FamilyRowsLP.reused().solve(np.full(50, 10.0), w, 1, 0.0, np.pi,
+    ...                                      solver="CLARABEL")
+    >>> res.status, round(a, 7)
+    ('optimal', 0.25)
+    """
+
+    def __init__(self, rows: int = FAMILY_ROWS):
+        self.rows = int(rows)
+        self.a = cp.Variable(name="a")
+        self.lower = cp.Parameter(self.rows + 1, name="lower")  # the rows', then the roll-off's
+        self.upper = cp.Parameter(self.rows + 1, name="upper")
+        ones = np.ones(self.rows + 1)
+        cons = [ones * self.a >= self.lower, ones * self.a <= self.upper, self.a >= 0]
+        self.problem = cp.Problem(cp.Minimize(self.a), cons)
+        if not self.problem.is_dpp():  # a developer error
+            raise RuntimeError("FamilyRowsLP: the problem is not DPP")
+
+    @classmethod
+    def reused(cls, rows: int = FAMILY_ROWS) -> FamilyRowsLP:
+        """The process's problem with ``rows`` slots (:func:`synth.problem_cache.cached`)."""
+        return cached(("mrc_lowpass.FamilyRowsLP", int(rows)), lambda: cls(rows))
+
+    def solve(self, bound, omega, i: int, lam: float, omega_h: float, *, solver: str,
+              solver_options=None):
+        """Solve for exponent ``i`` on the grid ``omega`` (rad/sample, excluding 0); returns
+        ``(SolveResult, a or None)`` as :meth:`FamilyLP.solve`."""
+        lower, upper = family_limits(bound, omega, i, lam, omega_h)  # grid, then roll-off
+        k = min(self.rows, lower.size - 1)
+        lo = np.argpartition(-lower[:-1], k - 1)[:k]  # the k largest lower limits
+        up = np.argpartition(upper[:-1], k - 1)[:k]   # the k smallest upper limits
+        # pad with repeated rows
+        self.lower.value = np.r_[lower[np.resize(lo, self.rows)], lower[-1]]
+        self.upper.value = np.r_[upper[np.resize(up, self.rows)], upper[-1]]
+        res = solve(self.problem, solver=solver, solver_options=solver_options,
+                    context=f"mrc_lowpass family LP (binding rows), i = {i}")
+        return res, (float(self.a.value) if res.success else None)
+
+
 # --------------------------------------------------------------------------------------------
 # general zero-phase FIR
 # --------------------------------------------------------------------------------------------
@@ -230,7 +295,11 @@ def design_fir(bound, omega, m_half: int, *, lam: float, omega_h: float, gain: f
     Same ``omega_c`` and taps as a bisection solving an LP per step, from fewer LPs; the
     final cutoff's LP confirms the implied decisions (a solver whose answers are not
     monotone in ``k`` makes the bisection solve every step instead; a probe the solver
-    fails on is skipped).
+    fails on is skipped).  Each ``k`` is first tried on a subset of the rows
+    (:func:`~.pruned.fir_refuted`): a subset found infeasible decides it (the full LP is
+    infeasible too) at a fraction of the cost; otherwise the full LP decides and gives the
+    taps.  The first full LP of a call gets a fresh solver, the next ones update it (as a
+    problem built afresh would), so a re-used problem returns the taps of a fresh one.
 
     Parameters
     ----------
@@ -253,10 +322,12 @@ def design_fir(bound, omega, m_half: int, *, lam: float, omega_h: float, gain: f
     -------
     dict
         ``half_taps`` (``[h0 .. hM]`` or ``None``), ``omega_c`` (bisection bound),
-        ``status``, ``solves`` (distinct LPs solved), ``seconds``.
+        ``status``, ``solves`` (passband sizes ``k`` decided, by the full LP or a subset),
+        ``seconds`` (of the full LPs).
     """
     omega = np.asarray(omega, dtype=float)
-    basis = np.eye(m_half + 1)  # q = fir_response(h) is linear in h: its matrix
+    basis = np.eye(m_half + 1)
+    eq_row = np.r_[1.0, 2.0 * np.ones(m_half)]  # q(0) = eq_row h
     lim = np.minimum(np.asarray(bound, dtype=float), max_gain)
     sel = np.zeros(omega.size, bool)
     if floor is not None:
@@ -264,22 +335,24 @@ def design_fir(bound, omega, m_half: int, *, lam: float, omega_h: float, gain: f
         sel = np.isfinite(fl)
 
     def build():  # what differs between plants (bounds, roll-off, floor) is a parameter
+        matrix = fir_response(basis, omega)  # q = fir_response(h) is linear in h: its matrix
         h = cp.Variable(m_half + 1, name="h")
         par = {"lim": cp.Parameter(omega.size, nonneg=True, name="lim"),
                "lower": cp.Parameter(omega.size, name="lower"),
                "qh_row": cp.Parameter(m_half + 1, name="qh_row"),
                "lam": cp.Parameter(nonneg=True, name="lam"),
                "floor": cp.Parameter(int(sel.sum()), name="floor")}
-        q = fir_response(basis, omega) @ h
+        q = matrix @ h
         qh = par["qh_row"] @ h
-        cons = [cp.sum(cp.multiply(np.r_[1.0, 2.0 * np.ones(m_half)], h)) == 1.0,
+        cons = [cp.sum(cp.multiply(eq_row, h)) == 1.0,
                 q <= par["lim"], q >= -par["lim"], qh <= par["lam"], qh >= -par["lam"],
                 q >= par["lower"]]
         if np.any(sel):
             cons.append(q[np.flatnonzero(sel)] >= par["floor"])
-        return cp.Problem(cp.Minimize(0), cons), h, par
+        return cp.Problem(cp.Minimize(0), cons), h, par, matrix
 
-    prob, h, par = cached(("mrc_lowpass.fir", omega.tobytes(), m_half, sel.tobytes()), build)
+    prob, h, par, matrix = cached(("mrc_lowpass.fir", omega.tobytes(), m_half, sel.tobytes()),
+                                  build)
     par["lim"].value = lim
     par["qh_row"].value = fir_response(basis, [omega_h])[0]
     par["lam"].value = lam
@@ -289,15 +362,29 @@ def design_fir(bound, omega, m_half: int, *, lam: float, omega_h: float, gain: f
     tried: dict = {}  # k -> (feasible, h); omega_c enters the LP only through k, the number
     #                   of grid points in the passband [0, omega_c]
 
+    full = 0  # full LPs solved
+
     def feasible(k):
-        nonlocal seconds
+        nonlocal seconds, full
         if k not in tried:
             # q >= gain on the passband (the first k grid points), q >= -lim elsewhere
-            par["lower"].value = np.where(np.arange(omega.size) < k, gain, -lim)
+            lower = np.where(np.arange(omega.size) < k, gain, -lim)
             wc = float(omega[k - 1]) if k else 0.0
-            res = solve(prob, solver=solver, solver_options=solver_options,
-                        context=f"mrc_lowpass FIR feasibility, omega_c = {wc:.6f}")
+            at = f", omega_c = {wc:.6f}"
+            if fir_refuted(matrix, lim, lower if floor is None else np.maximum(lower, fl), k,
+                           eq_row, par["qh_row"].value, lam, solver=solver,
+                           solver_options=solver_options, context=at):
+                tried[k] = (False, None)  # a subset of its rows is infeasible: so is the LP
+                return False
+            par["lower"].value = lower
+            # the first LP of a design with a fresh solver (warm_start = False), the next
+            # ones updating it, as on a problem built afresh: a feasibility LP's point is the
+            # solver's choice, and a solver updated from another plant's LP picks another one
+            opts = {"warm_start": full > 0, **(solver_options or {})}
+            res = solve(prob, solver=solver, solver_options=opts,
+                        context=f"mrc_lowpass FIR feasibility{at}")
             seconds += res.seconds
+            full += 1
             ok = res.status in ("optimal", "optimal_inaccurate")
             tried[k] = (ok, np.array(h.value) if ok else None)
         return tried[k][0]
