@@ -8,8 +8,10 @@ For each task the measured *unit* is the part of the design where the two method
   solve it, from nothing (a new ``cp.Problem`` each time);
 * ``warm`` -- re-solve a problem built once with ``cp.Parameter`` s (``is_dpp()`` checked):
   assign the parameter values of the instance (prepared beforehand, untimed; where that
-  preparation is not trivial its cost is reported apart) and call ``Problem.solve`` again
-  (cvxpy re-applies its cached parametrised canonicalisation, Clarabel solves from scratch);
+  preparation is not trivial its cost is reported apart) and call ``synth.solve.solve``
+  again (cvxpy's cached parametrised canonicalisation re-applied -- by
+  :mod:`synth.resolve`, ``b`` alone, when the parameters enter only ``b`` -- and Clarabel
+  solves from scratch);
 * ``solver_only`` -- what Clarabel itself reports (``problem.solver_stats.solve_time``)
   for the warm solves.
 

@@ -19,6 +19,7 @@ from dataclasses import dataclass
 import cvxpy as cp
 
 from .errors import SynthesisError
+from .resolve import resolve
 
 __all__ = ["SolveResult", "SolverInaccurateWarning", "solve", "check_solver", "ALTERNATIVES"]
 
@@ -128,7 +129,8 @@ def solve(problem: cp.Problem, *, solver: str = "CLARABEL", solver_options: dict
         with warnings.catch_warnings():
             # cvxpy's own generic message is replaced by ours below, which names a solver.
             warnings.filterwarnings("ignore", message="Solution may be inaccurate")
-            problem.solve(solver=name, **opts)
+            if not resolve(problem, name, opts):  # a right-hand-side re-solve, else cvxpy's
+                problem.solve(solver=name, **opts)
     except cp.error.SolverError as exc:
         raise SynthesisError(
             f"solver {name} failed{what}: {exc}. Try solver='{alt}' or check the problem scaling."
