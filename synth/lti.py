@@ -17,7 +17,6 @@ from __future__ import annotations
 from dataclasses import dataclass
 
 import numpy as np
-from scipy import signal
 
 from .errors import ProblemError
 
@@ -276,6 +275,8 @@ class DiscreteTF:
         """State-space matrices ``(A, B, C, D)`` (controllable canonical form)."""
         b, a, d = self.filter_coefficients()
         num = np.concatenate([np.zeros(d), b])
+        from scipy import signal  # lazy: scipy.signal costs ~0.8 s to import
+
         return signal.tf2ss(num, a)
 
     def to_control(self):
@@ -344,6 +345,8 @@ class ContinuousTF:
 
     def discretize(self, fs_hz: float, method: str = "zoh") -> DiscreteTF:
         """Discretise at ``fs_hz`` (``method``: any of :func:`scipy.signal.cont2discrete`)."""
+        from scipy import signal  # lazy: scipy.signal costs ~0.8 s to import
+
         num, den, _ = signal.cont2discrete((self.num, self.den), 1.0 / fs_hz, method=method)
         return DiscreteTF(np.ravel(num), np.ravel(den), fs_hz)
 
@@ -457,6 +460,8 @@ def butterworth(order: int, cutoff_rad_s: float, *, dc_gain: float = 1.0) -> Con
         raise ValueError(f"order: expected an integer >= 1, got {order!r}")
     if not (np.isfinite(cutoff_rad_s) and cutoff_rad_s > 0):
         raise ValueError(f"cutoff_rad_s: expected a positive frequency, got {cutoff_rad_s!r}")
+    from scipy import signal  # lazy: scipy.signal costs ~0.8 s to import
+
     b, a = signal.butter(int(order), cutoff_rad_s, analog=True)
     b = np.atleast_1d(b) * (dc_gain * a[-1] / b[-1])
     return ContinuousTF(b, a)

@@ -12,7 +12,6 @@ from __future__ import annotations
 from dataclasses import dataclass
 
 import numpy as np
-from scipy import signal
 
 __all__ = [
     "StateSpace",
@@ -98,6 +97,8 @@ class StateSpace:
         if den.size == 1:
             return cls(np.zeros((0, 0)), np.zeros((0, 1)), np.zeros((1, 0)),
                        np.array([[num[-1] / den[0]]]))
+        from scipy import signal  # lazy: scipy.signal costs ~0.8 s to import
+
         a, b, c, d = signal.tf2ss(num, den)
         return cls(a, b, c, d)
 
@@ -177,6 +178,8 @@ def as_state_space(sys, *, name: str = "system") -> StateSpace:
             return StateSpace.from_tf(sys.num[0][0], sys.den[0][0])
     except ImportError:  # pragma: no cover - control is a dependency
         pass
+    from scipy import signal  # lazy: scipy.signal costs ~0.8 s to import
+
     if isinstance(sys, signal.dlti):
         s = sys.to_ss()
         return StateSpace(s.A, s.B, s.C, s.D)

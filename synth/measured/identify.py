@@ -24,7 +24,6 @@ import warnings
 from dataclasses import dataclass
 
 import numpy as np
-from scipy import signal
 
 from ..errors import ProblemError
 
@@ -157,6 +156,8 @@ def etfe(u, y, *, fs_hz: float, frequency_samples: int = 4001, window: str = "ha
     noverlap = int(round(overlap * nperseg))
     G = np.zeros((frequency_samples, n_out, m), dtype=complex)
     coh = np.zeros((frequency_samples, n_out, m)) if coherence else None
+    from scipy import signal  # lazy: scipy.signal costs ~0.8 s to import
+
     for j in range(m):
         # one cross-spectral call per experiment: [u_j, y_0, ..., y_{l-1}] against u_j
         sig = np.column_stack([u[j, :, j], y[j]])
