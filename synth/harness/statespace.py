@@ -10,6 +10,7 @@ of a :class:`~synth.harness.plugin_loop.PluginLoop` (:func:`unity_feedback`,
 from __future__ import annotations
 
 from dataclasses import dataclass
+from sys import modules as _loaded
 
 import numpy as np
 
@@ -163,9 +164,10 @@ def as_state_space(sys, *, name: str = "system") -> StateSpace:
     """
     if isinstance(sys, StateSpace):
         return sys
-    try:
-        import control  # noqa: PLC0415 - optional at import time
-
+    # a python-control or scipy.signal object exists only once its module is imported:
+    # look them up rather than import them (~0.8 s for scipy.signal)
+    control = _loaded.get("control")
+    if control is not None:
         if isinstance(sys, control.StateSpace):
             if not sys.isdtime(strict=True):
                 raise ValueError(f"{name}: expected a discrete-time system, got continuous time")
@@ -176,15 +178,14 @@ def as_state_space(sys, *, name: str = "system") -> StateSpace:
             if sys.ninputs != 1 or sys.noutputs != 1:
                 raise ValueError(f"{name}: expected a SISO transfer function")
             return StateSpace.from_tf(sys.num[0][0], sys.den[0][0])
-    except ImportError:  # pragma: no cover - control is a dependency
-        pass
-    from scipy import signal  # lazy: scipy.signal costs ~0.8 s to import
-
-    if isinstance(sys, signal.dlti):
-        s = sys.to_ss()
-        return StateSpace(s.A, s.B, s.C, s.D)
-    if isinstance(sys, signal.lti):
-        raise ValueError(f"{name}: expected a discrete-time system, got a continuous scipy lti")
+    signal = _loaded.get("scipy.signal")
+    if signal is not None:
+        if isinstance(sys, signal.dlti):
+            s = sys.to_ss()
+            return StateSpace(s.A, s.B, s.C, s.D)
+        if isinstance(sys, signal.lti):
+            raise ValueError(f"{name}: expected a discrete-time system, got a continuous scipy "
+                             "lti")
     if hasattr(sys, "num") and hasattr(sys, "den") and not isinstance(sys, tuple | list):
         if getattr(sys, "fs_hz", 1.0) is None:
             raise ValueError(f"{name}: expected a discrete-time system")

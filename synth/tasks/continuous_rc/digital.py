@@ -31,9 +31,7 @@ from __future__ import annotations
 
 from math import comb
 
-import control
 import numpy as np
-from scipy import signal
 
 from ...harness.metrics import tracking_errors
 from ...harness.plugin_loop import PluginLoop
@@ -127,6 +125,8 @@ def zoh_plant(g_bar, fs_hz: float) -> StateSpace:
     """
     model = require_model(g_bar, needed_for="the ZOH sampling of the digital implementation "
                                             "(seed 003 Sec. 5.2)", key="plant")
+    import control  # lazy: python-control costs ~0.4 s to import, only evaluation needs it
+
     ss = control.tf2ss(control.tf(model.num, model.den))
     d = control.c2d(ss, 1.0 / fs_hz, method="zoh")
     return StateSpace(np.asarray(d.A), np.asarray(d.B), np.asarray(d.C), np.zeros((1, 1)))
@@ -187,6 +187,8 @@ def tustin(system, fs_hz: float) -> tuple[np.ndarray, np.ndarray]:
     >>> b.tolist(), a.tolist()
     ([0.2, 0.2], [1.0, -0.6])
     """
+    from scipy import signal  # lazy: scipy.signal costs ~0.8 s to import
+
     b, a = signal.bilinear(system.num, system.den, fs=fs_hz)
     b = np.atleast_1d(b) / a[0]
     a = np.atleast_1d(a) / a[0]
