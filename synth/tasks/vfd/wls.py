@@ -253,10 +253,10 @@ def g_cvxpy(spec: VFDFilterSpec, *, solver: str = "CLARABEL", solver_options=Non
     rm = np.kron(ra, np.eye(k1))
     c = (qa.T @ b).reshape(-1)
     const_ls = const + float(np.sum(b ** 2) - np.sum(c ** 2))
-    h_ls = solve_triangular(rm, c)
     e0 = max(const_ls, 1e-300)
     if objective == "wls" and bound is None and extra_points is None:
         return _wls_reused(spec, rm, c, e0, rd, solver, solver_options, t_all)
+    h_ls = solve_triangular(rm, c)  # the start of the active-set refinement
     h = cp.Variable(L * k1)
     cons = []
     if objective == "wls":
