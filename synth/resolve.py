@@ -17,6 +17,12 @@ receives the same numbers as on cvxpy's path: the plan checks, when it is made, 
 cvxpy recompiles.  Anything else (another solver, solver options, a parameter in ``A``,
 ``P`` or ``q``, a problem never solved) is left to ``Problem.solve``.
 
+The plan reads cvxpy's compiled-problem cache (``Problem._cache``, the parameter map of
+``cvxpy.cvxcore.python.canonInterface``, the solver kept by ``Problem._solver_cache``), which
+is not public API and differs between cvxpy versions (the pins say ``cvxpy >= 1.5``; written
+against 1.9): where any of it is missing or shaped otherwise, :func:`resolve` declines and
+the solve is cvxpy's own, once detected for the process (:data:`_UNSUPPORTED`).
+
 Only :func:`synth.solve.solve` calls this module.
 """
 
@@ -26,12 +32,21 @@ import weakref
 
 import cvxpy as cp
 import numpy as np
-from cvxpy.cvxcore.python import canonInterface
+
+try:
+    from cvxpy.cvxcore.python import canonInterface
+except ImportError:  # pragma: no cover - another cvxpy layout: every solve is cvxpy's own
+    canonInterface = None
 
 __all__ = ["resolve"]
 
 _SOLVER = "CLARABEL"
 _PLANS: weakref.WeakKeyDictionary = weakref.WeakKeyDictionary()
+#: What a cvxpy whose internals differ from those the plan reads raised while making one;
+#: from then on :func:`resolve` declines (``Problem.solve`` does everything).
+_UNSUPPORTED: list[str] = [] if canonInterface is not None else ["canonInterface"]
+# what a cvxpy with other internals raises while a plan reads them
+_INTERNALS = (AttributeError, KeyError, TypeError, IndexError, ValueError)
 
 
 class _Plan:
@@ -96,16 +111,22 @@ def resolve(problem: cp.Problem, solver: str, solver_options: dict) -> bool:
     >>> resolve(prob, "CLARABEL", {}), np.round(x.value, 6).tolist()
     (True, [1.0, -1.0])
     """
-    cache = problem._cache
-    if (solver != _SOLVER or solver_options or cache.param_prog is None
-            or cache.key != cache.make_key(_SOLVER, False, False, None)
-            or any(p.value is None for p in problem.parameters())):
+    if _UNSUPPORTED or solver != _SOLVER or solver_options:
         return False
-    plan = _PLANS.get(problem)
-    if plan is None or not plan.valid(problem):
-        plan = _PLANS[problem] = _Plan(problem)
-    engine = problem._solver_cache.get(_SOLVER)
-    if not plan.ok or engine is None or not engine.is_data_update_allowed():
+    try:
+        cache = problem._cache
+        if (cache.param_prog is None
+                or cache.key != cache.make_key(_SOLVER, False, False, None)
+                or any(p.value is None for p in problem.parameters())):
+            return False
+        plan = _PLANS.get(problem)
+        if plan is None or not plan.valid(problem):
+            plan = _PLANS[problem] = _Plan(problem)
+        engine = problem._solver_cache.get(_SOLVER)
+        if not plan.ok or engine is None or not engine.is_data_update_allowed():
+            return False
+    except _INTERNALS as exc:  # not the cvxpy the plan was written for
+        _UNSUPPORTED.append(f"{type(exc).__name__}: {exc}")
         return False
     for reduction in plan.chain.reductions:
         reduction.update_parameters(problem)

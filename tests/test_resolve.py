@@ -65,3 +65,25 @@ def test_parameter_in_a_or_other_solver_is_left_to_cvxpy():
     solve(box)
     assert not rs.resolve(box, "SCS", {})
     assert not rs.resolve(box, "CLARABEL", {"max_iter": 50})
+
+
+def test_a_cvxpy_with_other_internals_falls_back_to_problem_solve(monkeypatch):
+    # the plan reads cvxpy's private compiled-problem cache (written against cvxpy 1.9; the
+    # pins allow >= 1.5): where it is shaped otherwise, every solve is Problem.solve's
+    def other_internals(problem):
+        raise AttributeError("'ParamConeProg' object has no attribute 'reduced_A'")
+
+    monkeypatch.setattr(rs, "_Plan", other_internals)
+    monkeypatch.setattr(rs, "_UNSUPPORTED", [])
+    monkeypatch.setattr(rs, "_PLANS", type(rs._PLANS)())
+    m, x, p, u, prob = _box_ls()
+    p.value, u.value = np.ones(4), np.ones(4)
+    solve(prob)
+    p.value, u.value = -np.ones(4), 0.5 * np.ones(4)
+    assert not rs.resolve(prob, "CLARABEL", {})
+    assert rs._UNSUPPORTED and "reduced_A" in rs._UNSUPPORTED[0]
+    r = solve(prob)                                 # cvxpy's own re-solve, same optimum
+    xf = cp.Variable(4)
+    fresh = cp.Problem(cp.Minimize(cp.sum_squares(m @ xf + 1)), [xf <= 0.5])
+    assert r.status == "optimal" and solve(fresh).status == "optimal"
+    np.testing.assert_allclose(x.value, xf.value, rtol=0, atol=1e-7)
