@@ -25,7 +25,8 @@ import numpy as np
 from ...problem_cache import cached
 from ...solve import SolverInaccurateWarning, solve
 
-__all__ = ["ACTIVE_POINTS", "K_PROBE", "ROUNDS", "active_points", "solve_on_active_points"]
+__all__ = ["ACTIVE_POINTS", "K_PROBE", "ROUNDS", "active_points", "afresh", "restricted_problem",
+           "solve_on_active_points"]
 
 #: Points of the restricted SOCP.
 ACTIVE_POINTS = 48
@@ -86,17 +87,37 @@ def _smallest(score, size: int) -> np.ndarray:
     return np.sort(np.argpartition(score, size - 1)[:size])
 
 
+def afresh(options) -> dict:
+    """``options`` with ``warm_start = False`` (unless given): a solve of a re-used problem
+    (:mod:`synth.problem_cache`) that does not depend on the solves before it.
+
+    With ``warm_start`` (cvxpy's default) cvxpy keeps the solver of the problem's last
+    solve and only updates its data; Clarabel then keeps the equilibration of the data it
+    was built with, so the result moves with whatever was solved before (by up to the
+    solver's tolerance: a batch's designs depended on its order and worker count).
+
+    Examples
+    --------
+    >>> afresh({"tol_gap_abs": 1e-9})
+    {'tol_gap_abs': 1e-09, 'warm_start': False}
+    """
+    opts = dict(options or {})
+    opts.setdefault("warm_start", False)
+    return opts
+
+
 def _tight(solver: str, options):
     """``options`` with Clarabel's gap tolerances at :data:`TIGHT_GAP` unless given: the
-    restricted problem is small, and so solved at least as accurately as the full one."""
-    opts = dict(options or {})
+    restricted problem is small, and so solved at least as accurately as the full one; and
+    solved :func:`afresh`."""
+    opts = afresh(options)
     if str(solver).upper() == "CLARABEL":
         for key in ("tol_gap_abs", "tol_gap_rel"):
             opts.setdefault(key, TIGHT_GAP)
     return opts
 
 
-def _restricted(size: int, k_lo: float, k_hi: float):
+def restricted_problem(size: int, k_lo: float, k_hi: float):
     """``min t s.t. |q_i - k a_i| + k b_i <= t, k_lo <= k <= k_hi`` on ``size`` points
     (DPP: ``q``, ``a``, ``b`` are parameters)."""
     par = {name: cp.Parameter(size) for name in ("q_re", "q_im", "a_re", "a_im")}
@@ -135,7 +156,7 @@ def solve_on_active_points(q, a, b, k_range, *, solver, solver_options, context:
         return None
     idx = active_points(q, a, b, k_range, size)
     problem, par, k = cached(("continuous_rc.jt_active", int(size), float(k_range[0]),
-                              float(k_range[1])), lambda: _restricted(size, *k_range))
+                              float(k_range[1])), lambda: restricted_problem(size, *k_range))
     for _ in range(ROUNDS):
         par["q_re"].value, par["q_im"].value = q.real[idx], q.imag[idx]
         par["a_re"].value, par["a_im"].value = a.real[idx], a.imag[idx]

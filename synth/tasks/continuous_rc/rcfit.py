@@ -26,8 +26,9 @@ import numpy as np
 from scipy import optimize, signal
 
 from ...lti import ContinuousTF, butterworth
+from ...problem_cache import cached
 from ...solve import SolverInaccurateWarning, solve
-from .jt_active import solve_on_active_points
+from .jt_active import afresh, restricted_problem, solve_on_active_points
 
 __all__ = ["RCGrid", "WTFit", "butter_monic_den", "dense_scalar_kT", "fit_wt",
            "inner_socp", "jt_curve", "jt_terms", "jt_values", "r_tf", "rich_r_socp",
@@ -171,18 +172,12 @@ class _InnerSOCP:
         self.k_range = (float(k_range[0]), float(k_range[1]))
         self.n_restricted = 0   # solves on the near-active points that were kept
         self.grid = grid
-        self.a_re = cp.Parameter(n)
-        self.a_im = cp.Parameter(n)
-        self.b = cp.Parameter(n, nonneg=True)
-        self.k = cp.Variable()
-        self.t = cp.Variable()
-        res = cp.vstack([grid.Q.real - cp.multiply(self.a_re, self.k),
-                         grid.Q.imag - cp.multiply(self.a_im, self.k)])
-        cons = [cp.norm(res, 2, axis=0) + cp.multiply(self.b, self.k) <= self.t,
-                self.k >= k_range[0], self.k <= k_range[1]]
-        self.problem = cp.Problem(cp.Minimize(self.t), cons)
-        if not self.problem.is_dpp():  # pragma: no cover - a developer error
-            raise RuntimeError("inner J_T problem is not DPP")
+        # one compiled problem per (points, k_range) and process (:mod:`synth.problem_cache`),
+        # the restricted problem's form on every point: Q is a parameter too, so the next
+        # design of a batch re-uses the canonicalisation (the solver gets the same data)
+        self.problem, self.par, self.k = cached(
+            ("continuous_rc.jt_active", int(n)) + self.k_range,
+            lambda: restricted_problem(n, *self.k_range))
 
     def __call__(self, omega_T_rad_s, *, solver, solver_options):
         a, b = jt_terms(self.grid, omega_T_rad_s)
@@ -195,10 +190,10 @@ class _InnerSOCP:
             res, k = reduced
             self.n_restricted += 1
         else:
-            self.a_re.value = a.real
-            self.a_im.value = a.imag
-            self.b.value = b
-            res = solve(self.problem, solver=solver, solver_options=solver_options,
+            self.par["q_re"].value, self.par["q_im"].value = self.grid.Q.real, self.grid.Q.imag
+            self.par["a_re"].value, self.par["a_im"].value = a.real, a.imag
+            self.par["b"].value = b
+            res = solve(self.problem, solver=solver, solver_options=afresh(solver_options),
                         context=context)
             if not res.success:
                 return res, None, None
