@@ -111,6 +111,52 @@ def _response(terms, s) -> np.ndarray:
     return np.where(np.isnan(out), np.inf, out)
 
 
+def _quotient(a: complex, b: complex) -> complex:
+    """``a / b`` by numpy's formula for complex division (Smith's, with the reciprocal of the
+    denominator; Python's own divides by it), so that it rounds as :func:`_response` does.
+    ``ZeroDivisionError`` where numpy would give an inf or a nan."""
+    ar, ai, br, bi = a.real, a.imag, b.real, b.imag
+    if abs(br) >= abs(bi):
+        rat = bi / br
+        scl = 1.0 / (br + bi * rat)
+        return complex((ar + ai * rat) * scl, (ai - ar * rat) * scl)
+    rat = br / bi
+    scl = 1.0 / (bi + br * rat)
+    return complex((ar * rat + ai) * scl, (ai * rat - ar) * scl)
+
+
+def _point_response(terms, direction: complex):
+    """``x -> _response(terms, direction * [x])[0]`` for one real ``x``, bit for bit, without
+    numpy's per-call cost on one-element arrays (the local searches call it thousands of
+    times): Horner in Python complex arithmetic (numpy's ``polyval`` does the same
+    operations), :func:`_quotient`, and numpy's complex modulus (on a numpy scalar: it
+    rounds unlike ``hypot``).  A point where a quotient is not finite goes through
+    :func:`_response`."""
+    factors = [[([complex(c) for c in num], [complex(c) for c in den]) for num, den in term]
+               for term in terms]
+    cabs, c128 = np.abs, np.complex128
+
+    def fun(x: float) -> float:
+        s = direction * float(x)
+        out = 0.0
+        try:
+            for term in factors:
+                v = 1.0
+                for num, den in term:
+                    n = d = 0j
+                    for c in num:
+                        n = n * s + c
+                    for c in den:
+                        d = d * s + c
+                    v = v * float(cabs(c128(_quotient(n, d))))
+                out = out + v
+        except (ZeroDivisionError, OverflowError):
+            return float(_response(terms, np.array([direction * float(x)]))[0])
+        return np.inf if out != out else out
+
+    return fun
+
+
 def cell_upper_bounds(terms, t0, t1, direction: complex = 1j):
     """Upper bounds of ``f(t) = terms_response(terms, direction * t)`` on the cells ``[t0, t1]``.
 
@@ -194,18 +240,19 @@ def _branch_and_bound(terms, t, direction, target, *, levels=6, split=8, max_cel
     return top, final
 
 
-def _local_max(fun, cells, grid, values):
+def _local_max(point, cells, grid, values):
     """``(t, f)`` of the best of: the bounded local search around the grid's worst points
     (:func:`synth.harness.continuum._refine_1d`) and in each of the highest cells whose bound
-    is above the best value found (no other cell can hold a larger one)."""
+    is above the best value found (no other cell can hold a larger one).  ``point`` is the
+    checked function at one ``t`` (:func:`_point_response`)."""
     from scipy.optimize import minimize_scalar
 
-    best_t, best_v = _refine_1d(fun, grid, values)
+    best_t, best_v = _refine_1d(lambda x: np.array([point(x[0])]), grid, values)
     for a, b, ub in cells:
         if ub <= best_v:
             break
         # in the cell's own coordinate (Brent's tolerance is relative to |x|)
-        res = minimize_scalar(lambda x, a=a, b=b: -float(fun(np.array([a + x * (b - a)]))[0]),
+        res = minimize_scalar(lambda x, a=a, b=b: -point(a + x * (b - a)),
                               bounds=(0.0, 1.0), method="bounded", options={"xatol": 1e-12})
         if -res.fun > best_v:
             best_t, best_v = float(a + res.x * (b - a)), float(-res.fun)
@@ -295,12 +342,9 @@ def imaginary_axis_check(name: str, terms, *, bound: float, omega_rad_s, values=
         top, cells = _branch_and_bound(tm, grid, direction, target)
         tops.append(top)
 
-        def fun(x, tm=tm, direction=direction):
-            return _response(tm, direction * np.asarray(x, dtype=float))
-
         if k and top <= worst[0]:        # nothing out there above what was found
             continue
-        tb, vb = _local_max(fun, cells, grid, vals)
+        tb, vb = _local_max(_point_response(tm, direction), cells, grid, vals)
         if vb > worst[0]:
             om = tb * w_ref if k < 2 else (w_ref / tb if tb > 0 else np.inf)
             worst = (vb, float(om))
