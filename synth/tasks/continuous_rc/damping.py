@@ -68,14 +68,40 @@ def closed_loop_poles(plant, law, kp, ki, order, cutoff_rad_s) -> np.ndarray:
     """
     model = require_model(plant, needed_for="the closed-loop poles of T-bar (the stability "
                                             "constraint of seed 003 eq. 20)")
-    w = filter_tf(order, cutoff_rad_s)
-    c = law_tf(law, kp, ki)
+    return np.roots(_characteristic(model, law, kp, ki, order, cutoff_rad_s))
+
+
+def _characteristic(model, law, kp, ki, order, cutoff_rad_s) -> np.ndarray:
+    """``den(L) + num(L)``, ``L = C W_r G W_a`` (descending powers of ``s``)."""
+    return _chain_sum(law_tf(law, kp, ki), filter_tf(order, cutoff_rad_s), model)
+
+
+def _chain_sum(c, w, model) -> np.ndarray:
     # ((C W) G) W as ContinuousTF.__mul__ forms it (np.polymul of trimmed coefficients is
     # np.convolve), without the intermediate objects: called for every J_C evaluation
     num, den = c.num, c.den
     for f in (w, model, w):
         num, den = np.convolve(num, f.num), np.convolve(den, f.den)
-    return np.roots(np.polyadd(den, num))
+    return np.polyadd(den, num)
+
+
+def _stable_many(model, law, kp, kis, order, cutoffs) -> np.ndarray:
+    """:func:`closed_loop_stable` of a model for every ``(k_i, cutoff)`` of a grid (shape
+    ``(len(kis), len(cutoffs))``): the companion matrices of :func:`numpy.roots`, their
+    eigenvalues in one batched call (the same LAPACK call per matrix as ``np.roots``)."""
+    filters = [filter_tf(order, c) for c in cutoffs]
+    polys = [_chain_sum(c, w, model) for c in (law_tf(law, kp, k) for k in kis)
+             for w in filters]
+    n = polys[0].size
+    if any(p.size != n or p[0] == 0 or p[-1] == 0 or not np.all(np.isfinite(p))
+           for p in polys) or n < 2:   # np.roots would trim: as it does
+        return np.array([[closed_loop_stable(model, law, kp, k, order, c) for c in cutoffs]
+                         for k in kis])
+    comp = np.zeros((len(polys), n - 1, n - 1))
+    comp[:, np.arange(1, n - 1), np.arange(n - 2)] = 1.0
+    comp[:, 0, :] = -np.array([p[1:] / p[0] for p in polys])
+    top = np.max(np.linalg.eigvals(comp).real, axis=1)
+    return ~(top >= 0).reshape(len(kis), len(cutoffs))
 
 
 def controller_chain(law, kp, ki, order, cutoff_rad_s, omega_rad_s) -> np.ndarray:
@@ -164,13 +190,46 @@ def jc_cost(plant, law, kp, ki, order, cutoff_rad_s, omega_rad_s) -> float:
     constraints of the arg min below eq. 20; :func:`closed_loop_stable`).  A measured
     plant's ``omega_rad_s`` is a subset of its measured grid.
     """
-    if not (ki > 0 and cutoff_rad_s > 0):
-        return np.inf
-    if not closed_loop_stable(plant, law, kp, ki, order, cutoff_rad_s):
-        return np.inf
-    t, _ = loop_responses(on_grid(plant, omega_rad_s), law, kp, ki, order, cutoff_rad_s,
-                          omega_rad_s)
-    return float(np.sqrt(np.trapezoid((1.0 - np.abs(t)) ** 2, omega_rad_s)))
+    return _JC(plant, law, kp, order, omega_rad_s)(ki, cutoff_rad_s)
+
+
+class _JC:
+    """:func:`jc_cost` of one plant on one grid, the plant's response there computed once
+    (the tuning evaluates it for hundreds of laws); :meth:`surface` a whole grid at once."""
+
+    def __init__(self, plant, law, kp, order, omega_rad_s):
+        self.plant, self.law, self.kp, self.order = plant, law, kp, order
+        self.w = np.asarray(omega_rad_s, dtype=float)
+        self.h = on_grid(plant, self.w).frequency_response(self.w)
+
+    def _value(self, law_response, filter_response) -> np.ndarray:
+        # loop_responses' T-bar (the same operations in the same order), then eq. (20)
+        ol = law_response * filter_response * self.h * filter_response
+        t = ol / (1.0 + ol)
+        return np.sqrt(np.trapezoid((1.0 - np.abs(t)) ** 2, self.w, axis=-1))
+
+    def __call__(self, ki, cutoff_rad_s) -> float:
+        if not (ki > 0 and cutoff_rad_s > 0):
+            return np.inf
+        if not closed_loop_stable(self.plant, self.law, self.kp, ki, self.order, cutoff_rad_s):
+            return np.inf
+        wf = filter_tf(self.order, cutoff_rad_s).frequency_response(self.w)
+        return float(self._value(law_tf(self.law, self.kp, ki).frequency_response(self.w), wf))
+
+    def surface(self, kis, cutoffs) -> np.ndarray:
+        """``J_C`` on the grid ``kis x cutoffs`` (rows: ``k_i``), as :meth:`__call__` gives
+        it point by point; with a model, every law's poles in one batched call."""
+        model = getattr(self.plant, "model", None)
+        if model is None or not (np.all(np.asarray(kis) > 0) and np.all(np.asarray(cutoffs) > 0)):
+            return np.array([[self(k, c) for c in cutoffs] for k in kis])
+        stable = _stable_many(model, self.law, self.kp, kis, self.order, cutoffs)
+        wf = np.array([filter_tf(self.order, c).frequency_response(self.w) for c in cutoffs])
+        out = np.full(stable.shape, np.inf)
+        for i, k in enumerate(kis):
+            if stable[i].any():
+                lr = law_tf(self.law, self.kp, k).frequency_response(self.w)
+                out[i, stable[i]] = self._value(lr[None, :], wf[stable[i]])
+        return out
 
 
 @dataclass(frozen=True)
@@ -207,6 +266,14 @@ class LawTuning:
     omega_c_axis_rad_s: np.ndarray
     max_pole_real: float | None
     rhp_count: float | None = None
+
+
+def _worst(surfaces) -> np.ndarray:
+    """The elementwise ``max`` of the plants' surfaces (Python's ``max``: the first largest)."""
+    out = surfaces[0].copy()
+    for x in surfaces[1:]:
+        out = np.where(x > out, x, out)
+    return out
 
 
 def _l2_grid(plant, l2_max_hz, l2_points) -> np.ndarray:
@@ -258,13 +325,14 @@ def tune_law(plant, law, kp, order, *, ki_range, cutoff_range_hz, grid=(31, 31),
     grids = [_l2_grid(p, l2_max_hz, l2_points) for p in plants]
     plant = plants[0]
 
+    jcs = [_JC(p, law, kp, order, w) for p, w in zip(plants, grids, strict=True)]
+
     def cost(k, c):   # the worst J_C over the plants (one of them: its J_C)
-        return max(jc_cost(p, law, kp, k, order, c, w) for p, w in zip(plants, grids,
-                                                                        strict=True))
+        return max(jc(k, c) for jc in jcs)
 
     kis = np.linspace(*ki_range, int(grid[0]))
     wcs = 2 * np.pi * np.linspace(*cutoff_range_hz, int(grid[1]))
-    surf = np.array([[cost(k, c) for c in wcs] for k in kis])
+    surf = _worst([jc.surface(kis, wcs) for jc in jcs])
     i, j = np.unravel_index(int(np.argmin(surf)), surf.shape)
     k0, c0 = float(kis[i]), float(wcs[j])
     res = optimize.minimize(
