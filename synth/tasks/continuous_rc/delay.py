@@ -15,6 +15,8 @@ sampled with ``points`` samples per period
 
 from __future__ import annotations
 
+from functools import lru_cache
+
 import numpy as np
 from scipy import optimize
 
@@ -83,7 +85,16 @@ def optimal_delta(scan_hz, order, omega_Q_rad_s, *, linear_range_um=27.0, h=0.9,
     >>> d = optimal_delta(25.0, 6, 2 * np.pi * 2000)
     >>> abs(d / 3.07709e-4 - 1) < 0.015
     True
+
+    It depends on ``Q`` and the scan only, not on the plant: computed once per arguments
+    and process (a batch of perturbed plants asks for the same ones).
     """
+    return _optimal_delta(float(scan_hz), int(order), float(omega_Q_rad_s),
+                          float(linear_range_um), float(h), int(points))
+
+
+@lru_cache(maxsize=256)
+def _optimal_delta(scan_hz, order, omega_Q_rad_s, linear_range_um, h, points) -> float:
     q = butterworth(order, omega_Q_rad_s)
     # group delay at DC: -d(phase)/d(omega) = a1/a0 - b1/b0 for the monic den, constant num
     gd0 = float(q.den[-2] / q.den[-1])

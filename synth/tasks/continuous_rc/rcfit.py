@@ -227,14 +227,14 @@ class WTFit:
     n_inaccurate : int
         Inner solves of the outer scan that returned ``optimal_inaccurate`` (their
         warnings are collected here; they occur where ``k_T -> 0`` and ``J_T -> 1``, a
-        degenerate optimum far from the minimiser).  The final inner solve at the
-        optimum is repeated with warnings on, and sets ``status``.
+        degenerate optimum far from the minimiser).  The inner solve at the chosen
+        ``omega_T`` sets ``status``, its warnings emitted (not collected).
     omega_T_axis_rad_s, J_T_profile : ndarray
         Coarse outer grid and the inner optimum ``min_k J_T`` along it.
     k_T_profile : ndarray
     inaccurate_near_optimum_rad_s : tuple of float
         The ``omega_T`` whose inner solve was ``optimal_inaccurate`` among those that shaped
-        the result (:func:`shaping_points`): the chosen one (its final solve included) and
+        the result (:func:`shaping_points`): the chosen one and
         its neighbours; empty when none was (or for the dense search).
     """
 
@@ -292,6 +292,7 @@ def fit_wt(grid: RCGrid, *, omega_T_range_hz, k_T_range, omega_T_points=15, meth
     n_solves = n_inaccurate = 0
     status = "optimal"
     statuses: dict[float, str] = {}   # omega_T -> status of its (last) inner solve
+    solved: dict[float, tuple] = {}   # omega_T -> (SolveResult, k, J, its solver warnings)
     if method == "cvxpy":
         sol = _InnerSOCP(grid, k_T_range, 2 * np.pi * omega_T_range_hz[0])
 
@@ -308,6 +309,8 @@ def fit_wt(grid: RCGrid, *, omega_T_range_hz, k_T_range, omega_T_points=15, meth
             if res.status == "optimal_inaccurate":
                 n_inaccurate += 1
             statuses[float(wt)] = res.status
+            solved[float(wt)] = (res, k, j, [c for c in caught if issubclass(
+                c.category, SolverInaccurateWarning)])
             if not res.success:
                 return np.nan, np.inf
             return k, j
@@ -338,9 +341,12 @@ def fit_wt(grid: RCGrid, *, omega_T_range_hz, k_T_range, omega_T_points=15, meth
         wt_best = float(res.x)
         k_best, j_best = (float(v) for v in cache[res.x])
     if method == "cvxpy":  # the reported solve, with the solver policy's warnings on
-        final, k_f, j_f = sol(wt_best, solver=solver, solver_options=solver_options)
-        solver_time += final.seconds
-        n_solves += 1
+        # every solve is made afresh (:func:`.jt_active.afresh`), so solving again at the
+        # chosen omega_T would repeat the scan's solve there bit for bit: its result is
+        # reported, and its warnings are emitted now
+        final, k_f, j_f, caught = solved[wt_best]
+        for c in caught:
+            warnings.warn_explicit(c.message, c.category, c.filename, c.lineno)
         status = final.status
         if final.success:
             k_best, j_best = k_f, j_f
