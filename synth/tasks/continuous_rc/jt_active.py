@@ -7,8 +7,13 @@ subset ``S`` of points has the optimum ``J_S* <= J*`` (fewer constraints), so a 
 ``k_S`` of it with ``max_i c_i(k_S) = max_(i in S) c_i(k_S)`` (the worst of *all* points is
 in ``S``) satisfies ``J(k_S) = J_S(k_S) = J_S* <= J*``: it solves the full problem, to the
 solver's tolerance.  :func:`solve_on_active_points` picks ``S`` (the points closest to the
-maximum over a ``k`` grid), solves, and makes that check; when it fails (or the solve is
-not ``optimal``) it returns ``None`` and the caller solves on every point.
+maximum over a ``k`` grid), solves, and makes that check; when it fails, the points above
+the chosen ones' worst join them and it solves again (:data:`ROUNDS` solves in all).  A
+solve that misses the tight gap (:data:`TIGHT_GAP`; at a degenerate optimum ``k -> 0``,
+``J -> max |q|``) is repeated at the caller's tolerances, those of the solve on every
+point.  When no round passes (or a solve is not ``optimal``) it returns ``None`` and the
+caller solves on every point (on the seed's design grid that is now rare: none in 20
+perturbed plants, against 2.3 a design with 3 rounds and the tight gap only).
 
 The restricted problem has a fixed number of points with everything as parameters (DPP),
 so one compiled problem serves every ``omega_T`` of every design of the process
@@ -33,7 +38,7 @@ ACTIVE_POINTS = 48
 #: ``k`` probes per level of the search for the minimiser (:func:`active_points`).
 K_PROBE = 33
 #: Restricted solves before giving up (each after the first adds the points found above).
-ROUNDS = 3
+ROUNDS = 6
 #: Clarabel's gap tolerances on the restricted problem (unless ``solver_options`` set them).
 TIGHT_GAP = 1e-10
 #: Relative slack of the check that the worst point is among the chosen ones.
@@ -65,20 +70,24 @@ def active_points(q, a, b, k_range, size: int = ACTIVE_POINTS,
     [0, 1]
     """
     lo, hi = float(k_range[0]), float(k_range[1])
-    probe = []
+    gaps = []   # per probe set: each point's smallest distance to the maximum over its probes
     for level in range(3):
         k = np.linspace(lo, hi, int(probes))
-        j = np.max(_values(q, a, b, k), axis=1)
+        c = _values(q, a, b, k)
+        j = np.max(c, axis=1)
         i = int(np.argmin(j))
         lo, hi = k[max(i - 1, 0)], k[min(i + 1, k.size - 1)]
-        probe.append(k if level else k[max(i - 1, 0):i + 2])
+        rows = slice(max(i - 1, 0), i + 2) if level == 0 else slice(None)
+        gaps.append(np.min(j[rows, None] - c[rows], axis=0))
     # and geometrically closer to the best probe (an optimum at a bound of the range, k_T
     # -> 0, where the points nearly tie and the solver stops a tiny step inside)
     near = (k[-1] - k[0]) * np.geomspace(1e-9, 1e-1, 17)
-    k = np.concatenate(probe + [k[i] - near, k[i] + near])
-    k = np.unique(k[(k >= float(k_range[0])) & (k <= float(k_range[1]))])
-    c = _values(q, a, b, k)
-    return _smallest(np.min(np.max(c, axis=1)[:, None] - c, axis=0), size)
+    k = np.concatenate([k[i] - near, k[i] + near])
+    k = k[(k >= float(k_range[0])) & (k <= float(k_range[1]))]
+    if k.size:
+        c = _values(q, a, b, k)
+        gaps.append(np.min(np.max(c, axis=1)[:, None] - c, axis=0))
+    return _smallest(np.min(gaps, axis=0), size)
 
 
 def _smallest(score, size: int) -> np.ndarray:
@@ -136,7 +145,8 @@ def solve_on_active_points(q, a, b, k_range, *, solver, solver_options, context:
                            size: int = ACTIVE_POINTS):
     """``(SolveResult, k)`` of the restricted inner problem when its solution is proven to
     solve the full one (module docstring), else ``None`` (fewer than ``2 size`` points, a
-    status other than ``optimal``, or a point outside the chosen ones is the worst).
+    status other than ``optimal`` at the tight gap and at the caller's tolerances, or a point
+    outside the chosen ones is the worst after :data:`ROUNDS` solves).
 
     Examples
     --------
@@ -157,14 +167,20 @@ def solve_on_active_points(q, a, b, k_range, *, solver, solver_options, context:
     idx = active_points(q, a, b, k_range, size)
     problem, par, k = cached(("continuous_rc.jt_active", int(size), float(k_range[0]),
                               float(k_range[1])), lambda: restricted_problem(size, *k_range))
+    tight = _tight(solver, solver_options)
     for _ in range(ROUNDS):
         par["q_re"].value, par["q_im"].value = q.real[idx], q.imag[idx]
         par["a_re"].value, par["a_im"].value = a.real[idx], a.imag[idx]
         par["b"].value = b[idx]
         with warnings.catch_warnings():   # an inaccurate restricted solve is not used
             warnings.simplefilter("ignore", SolverInaccurateWarning)
-            res = solve(problem, solver=solver, solver_options=_tight(solver, solver_options),
+            res = solve(problem, solver=solver, solver_options=tight,
                         context=f"on {size} near-active points: {context}")
+            if res.status == "optimal_inaccurate" and tight != afresh(solver_options):
+                # the tight gap out of reach (a degenerate optimum, k -> 0 and J -> max|q|):
+                # the caller's tolerances, those of the solve on every point
+                res = solve(problem, solver=solver, solver_options=afresh(solver_options),
+                            context=f"on {size} near-active points: {context}")
         if res.status != "optimal":
             return None
         kv = float(k.value)
