@@ -172,11 +172,19 @@ def cell_upper_bounds(terms, t0, t1, direction: complex = 1j):
     t0, t1 = np.asarray(t0, dtype=float), np.asarray(t1, dtype=float)
     c, r = direction * (t0 + t1) / 2, (t1 - t0) / 2
     slope, sup_total = np.zeros(t0.shape), np.zeros(t0.shape)
+    bounds = {}   # a polynomial shared by several factors (P = L_d + L_n) is bounded once
+
+    def disc(p):
+        key = np.asarray(p).tobytes()
+        if key not in bounds:
+            bounds[key] = poly_disc_bounds(p, c, r)
+        return bounds[key]
+
     for term in terms:
         sup, sl = np.ones(t0.shape), np.zeros(t0.shape)
         for num, den in term:
-            sn, dn, _ = poly_disc_bounds(num, c, r)
-            sd, dd, inf_d = poly_disc_bounds(den, c, r)
+            sn, dn, _ = disc(num)
+            sd, dd, inf_d = disc(den)
             ok = inf_d > 0
             inv = 1.0 / np.where(ok, inf_d, 1.0)
             a = np.where(ok, sn * inv, np.inf)
@@ -184,7 +192,10 @@ def cell_upper_bounds(terms, t0, t1, direction: complex = 1j):
             with np.errstate(invalid="ignore", over="ignore"):
                 sl, sup = sl * a + sup * s, sup * a
         slope, sup_total = slope + sl, sup_total + sup
-    f0, f1 = _response(terms, direction * t0), _response(terms, direction * t1)
+    # the cells' ends, each evaluated once (neighbouring cells share one)
+    ends, at = np.unique(np.concatenate([t0, t1]), return_inverse=True)
+    f = _response(terms, direction * ends)
+    f0, f1 = f[at[:t0.size]].reshape(t0.shape), f[at[t0.size:]].reshape(t1.shape)
     with np.errstate(invalid="ignore", over="ignore"):
         upper = np.minimum((f0 + f1) / 2 + slope * r, sup_total)
     return np.where(np.isnan(upper), np.inf, upper), f0, f1
