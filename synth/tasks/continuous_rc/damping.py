@@ -179,8 +179,13 @@ def loop_responses(plant, law, kp, ki, order, cutoff_rad_s, omega_rad_s):
     """
     w = np.asarray(omega_rad_s, dtype=float)
     wf = filter_tf(order, cutoff_rad_s).frequency_response(w)
-    ol = law_tf(law, kp, ki).frequency_response(w) * wf * plant.frequency_response(w) * wf
+    ol = _open_loop(law_tf(law, kp, ki).frequency_response(w), wf, plant.frequency_response(w))
     return ol / (1.0 + ol), 1.0 / (1.0 + ol)
+
+
+def _open_loop(law_response, filter_response, plant_response):
+    """``L = C W_r G W_a`` from the responses (``W_a = W_r``), in this order of products."""
+    return law_response * filter_response * plant_response * filter_response
 
 
 def jc_cost(plant, law, kp, ki, order, cutoff_rad_s, omega_rad_s) -> float:
@@ -203,8 +208,7 @@ class _JC:
         self.h = on_grid(plant, self.w).frequency_response(self.w)
 
     def _value(self, law_response, filter_response) -> np.ndarray:
-        # loop_responses' T-bar (the same operations in the same order), then eq. (20)
-        ol = law_response * filter_response * self.h * filter_response
+        ol = _open_loop(law_response, filter_response, self.h)   # T-bar as loop_responses
         t = ol / (1.0 + ol)
         return np.sqrt(np.trapezoid((1.0 - np.abs(t)) ** 2, self.w, axis=-1))
 
