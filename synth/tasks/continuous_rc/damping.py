@@ -77,12 +77,13 @@ def _characteristic(model, law, kp, ki, order, cutoff_rad_s) -> np.ndarray:
 
 
 def _chain_sum(c, w, model) -> np.ndarray:
+    return np.polyadd(_chain(c.den, w.den, model.den), _chain(c.num, w.num, model.num))
+
+
+def _chain(c, w, g) -> np.ndarray:
     # ((C W) G) W as ContinuousTF.__mul__ forms it (np.polymul of trimmed coefficients is
     # np.convolve), without the intermediate objects: called for every J_C evaluation
-    num, den = c.num, c.den
-    for f in (w, model, w):
-        num, den = np.convolve(num, f.num), np.convolve(den, f.den)
-    return np.polyadd(den, num)
+    return np.convolve(np.convolve(np.convolve(c, w), g), w)
 
 
 def _stable_many(model, law, kp, kis, order, cutoffs) -> np.ndarray:
@@ -90,8 +91,12 @@ def _stable_many(model, law, kp, kis, order, cutoffs) -> np.ndarray:
     ``(len(kis), len(cutoffs))``): the companion matrices of :func:`numpy.roots`, their
     eigenvalues in one batched call (the same LAPACK call per matrix as ``np.roots``)."""
     filters = [filter_tf(order, c) for c in cutoffs]
-    polys = [_chain_sum(c, w, model) for c in (law_tf(law, kp, k) for k in kis)
-             for w in filters]
+    laws = [law_tf(law, kp, k) for k in kis]
+    if any(not np.array_equal(x.den, laws[0].den) for x in laws):   # pragma: no cover
+        raise RuntimeError("the law's denominator depends on k_i")
+    dens = [_chain(laws[0].den, w.den, model.den) for w in filters]   # den(L): no k_i
+    polys = [np.polyadd(d, _chain(c.num, w.num, model.num)) for c in laws
+             for w, d in zip(filters, dens, strict=True)]
     n = polys[0].size
     if any(p.size != n or p[0] == 0 or p[-1] == 0 or not np.all(np.isfinite(p))
            for p in polys) or n < 2:   # np.roots would trim: as it does
