@@ -26,8 +26,9 @@ import numpy as np
 from scipy import optimize, signal
 
 from ...lti import ContinuousTF, butterworth
+from ...problem_cache import cached
 from ...solve import SolverInaccurateWarning, solve
-from .jt_active import solve_on_active_points
+from .jt_active import afresh, restricted_problem, solve_on_active_points
 
 __all__ = ["RCGrid", "WTFit", "butter_monic_den", "dense_scalar_kT", "fit_wt",
            "inner_socp", "jt_curve", "jt_terms", "jt_values", "r_tf", "rich_r_socp",
@@ -171,18 +172,12 @@ class _InnerSOCP:
         self.k_range = (float(k_range[0]), float(k_range[1]))
         self.n_restricted = 0   # solves on the near-active points that were kept
         self.grid = grid
-        self.a_re = cp.Parameter(n)
-        self.a_im = cp.Parameter(n)
-        self.b = cp.Parameter(n, nonneg=True)
-        self.k = cp.Variable()
-        self.t = cp.Variable()
-        res = cp.vstack([grid.Q.real - cp.multiply(self.a_re, self.k),
-                         grid.Q.imag - cp.multiply(self.a_im, self.k)])
-        cons = [cp.norm(res, 2, axis=0) + cp.multiply(self.b, self.k) <= self.t,
-                self.k >= k_range[0], self.k <= k_range[1]]
-        self.problem = cp.Problem(cp.Minimize(self.t), cons)
-        if not self.problem.is_dpp():  # pragma: no cover - a developer error
-            raise RuntimeError("inner J_T problem is not DPP")
+        # one compiled problem per (points, k_range) and process (:mod:`synth.problem_cache`),
+        # the restricted problem's form on every point: Q is a parameter too, so the next
+        # design of a batch re-uses the canonicalisation (the solver gets the same data)
+        self.problem, self.par, self.k = cached(
+            ("continuous_rc.jt_active", int(n)) + self.k_range,
+            lambda: restricted_problem(n, *self.k_range))
 
     def __call__(self, omega_T_rad_s, *, solver, solver_options):
         a, b = jt_terms(self.grid, omega_T_rad_s)
@@ -195,10 +190,10 @@ class _InnerSOCP:
             res, k = reduced
             self.n_restricted += 1
         else:
-            self.a_re.value = a.real
-            self.a_im.value = a.imag
-            self.b.value = b
-            res = solve(self.problem, solver=solver, solver_options=solver_options,
+            self.par["q_re"].value, self.par["q_im"].value = self.grid.Q.real, self.grid.Q.imag
+            self.par["a_re"].value, self.par["a_im"].value = a.real, a.imag
+            self.par["b"].value = b
+            res = solve(self.problem, solver=solver, solver_options=afresh(solver_options),
                         context=context)
             if not res.success:
                 return res, None, None
@@ -232,14 +227,14 @@ class WTFit:
     n_inaccurate : int
         Inner solves of the outer scan that returned ``optimal_inaccurate`` (their
         warnings are collected here; they occur where ``k_T -> 0`` and ``J_T -> 1``, a
-        degenerate optimum far from the minimiser).  The final inner solve at the
-        optimum is repeated with warnings on, and sets ``status``.
+        degenerate optimum far from the minimiser).  The inner solve at the chosen
+        ``omega_T`` sets ``status``, its warnings emitted (not collected).
     omega_T_axis_rad_s, J_T_profile : ndarray
         Coarse outer grid and the inner optimum ``min_k J_T`` along it.
     k_T_profile : ndarray
     inaccurate_near_optimum_rad_s : tuple of float
         The ``omega_T`` whose inner solve was ``optimal_inaccurate`` among those that shaped
-        the result (:func:`shaping_points`): the chosen one (its final solve included) and
+        the result (:func:`shaping_points`): the chosen one and
         its neighbours; empty when none was (or for the dense search).
     """
 
@@ -297,6 +292,7 @@ def fit_wt(grid: RCGrid, *, omega_T_range_hz, k_T_range, omega_T_points=15, meth
     n_solves = n_inaccurate = 0
     status = "optimal"
     statuses: dict[float, str] = {}   # omega_T -> status of its (last) inner solve
+    solved: dict[float, tuple] = {}   # omega_T -> (SolveResult, k, J, its solver warnings)
     if method == "cvxpy":
         sol = _InnerSOCP(grid, k_T_range, 2 * np.pi * omega_T_range_hz[0])
 
@@ -313,6 +309,8 @@ def fit_wt(grid: RCGrid, *, omega_T_range_hz, k_T_range, omega_T_points=15, meth
             if res.status == "optimal_inaccurate":
                 n_inaccurate += 1
             statuses[float(wt)] = res.status
+            solved[float(wt)] = (res, k, j, [c for c in caught if issubclass(
+                c.category, SolverInaccurateWarning)])
             if not res.success:
                 return np.nan, np.inf
             return k, j
@@ -343,9 +341,12 @@ def fit_wt(grid: RCGrid, *, omega_T_range_hz, k_T_range, omega_T_points=15, meth
         wt_best = float(res.x)
         k_best, j_best = (float(v) for v in cache[res.x])
     if method == "cvxpy":  # the reported solve, with the solver policy's warnings on
-        final, k_f, j_f = sol(wt_best, solver=solver, solver_options=solver_options)
-        solver_time += final.seconds
-        n_solves += 1
+        # every solve is made afresh (:func:`.jt_active.afresh`), so solving again at the
+        # chosen omega_T would repeat the scan's solve there bit for bit: its result is
+        # reported, and its warnings are emitted now
+        final, k_f, j_f, caught = solved[wt_best]
+        for c in caught:
+            warnings.warn_explicit(c.message, c.category, c.filename, c.lineno)
         status = final.status
         if final.success:
             k_best, j_best = k_f, j_f
