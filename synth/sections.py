@@ -110,8 +110,9 @@ def parse_plant(r: Reader, *, fs_hz: float | None = None, continuous: bool = Fal
         raise r.error("measured", str(exc)) from None
 
 
-def parse_family(rm: Reader, **common) -> tuple[MeasuredResponse, ...]:
-    """``files = [...]``: one measurement per file, every other key of the table shared.
+def parse_family(rm: Reader, *, own: tuple = (), **common) -> tuple[MeasuredResponse, ...]:
+    """``files = [...]``: one measurement per file, every other key of the table shared
+    (but the keys in ``own``: the caller's, read by it, not the members').
 
     The members must agree in shape and sampling
     (:func:`~synth.measured.family.family_mismatch`: an error names ``files[k]``); their
@@ -128,7 +129,7 @@ def parse_family(rm: Reader, **common) -> tuple[MeasuredResponse, ...]:
         if rm.has(key):
             raise rm.error(key, "give the family as files = [...] only (no file or inline "
                                 "data beside it)")
-    shared = {k: v for k, v in rm.table.items() if k != "files"}
+    shared = {k: v for k, v in rm.table.items() if k != "files" and k not in own}
     members = []
     for k, name in enumerate(files):
         sub = Reader({**shared, "file": name}, rm.source, rm.key(f"files[{k}]"), rm.log,

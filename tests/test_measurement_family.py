@@ -270,3 +270,47 @@ def test_fir_inverse_family_one_joint_fit_certified_for_all_five_and_dropping_on
     assert Path(diag4.where["member"]).name == "seed004_family_5.npz"
     assert diag4.where["members"][4]["margin"] < -0.1   # 1.457 dB > 1.3 dB
     assert all(m["margin"] > 0 for m in diag4.where["members"][:4])
+
+
+def test_a_fir_inverse_family_known_only_by_its_data_fits_what_its_stand_in_family_fits():
+    """problems/mimo_fir_inverse_family.toml without the stand-in: ``[plant] kind = "frd"``
+    with the five files.  The design never reads the stand-in when the members' FRFs are
+    the estimate (identification.source = "measured"), so the joint fit of seed 004
+    eq. (8)-(11) and every ``_measured`` check equal the family's under its stand-in; the
+    stand-in's own (model) checks are absent."""
+    raw = copy.deepcopy(read_toml(FIR))
+    keep = ("fs_hz", "outputs", "inputs", "output_range", "output_units")
+    raw["plant"] = {**{k: raw["plant"][k] for k in keep}, **raw["plant"]["measured"]}
+    p = load_problem(raw, source=str(FIR))
+    assert p.spec.plant is None and len(p.spec.measurements) == 5
+    assert p.spec.outputs == ("d_z", "theta_x", "theta_y")
+    d = synthesize(p, evaluate=False)
+    ref = synthesize(load_problem(FIR), evaluate=False)
+    assert d.success and d.certificate.passed
+    np.testing.assert_array_equal(np.asarray(d.values["taps"]), np.asarray(ref.values["taps"]))
+    got, want = _measured(d.certificate), _measured(ref.certificate)
+    assert set(got) == set(want) == {"small_gain_band_measured", "diag_error_db_measured",
+                                     "residual_coupling_db_measured"}
+    for name, c in got.items():
+        assert c.value == want[name].value and c.where == want[name].where
+    assert {c.name for c in d.certificate.checks} == set(got)   # no stand-in, no model check
+    assert Path(got["diag_error_db_measured"].where["member"]).name == "seed004_family_5.npz"
+
+
+@pytest.mark.parametrize("change, key, message", [
+    # seed 001's stage sampled at 50 kHz: its rows above 10 kHz are beyond this fs/2
+    (lambda t: t.update(files=["data/seed004_family_1.npz", "data/seed001_family_1.csv"]),
+     "plant.files[1]", r"seed001_family_1.csv: f_hz: line 206: 10050 Hz is above the Nyquist"),
+    (lambda t: t.update(files=["data/seed004_family_1.npz", "data/no_such.npz"]),
+     "plant.files[1]", "no such data file"),
+    (lambda t: t.update(file="data/seed004_measured.npz"), "plant.file",
+     "give the family as files"),
+])
+def test_a_bad_fir_inverse_data_family_names_the_key(change, key, message):
+    raw = copy.deepcopy(read_toml(FIR))
+    keep = ("fs_hz", "outputs", "inputs", "output_range", "output_units")
+    raw["plant"] = {**{k: raw["plant"][k] for k in keep}, **raw["plant"]["measured"]}
+    change(raw["plant"])
+    with pytest.raises(ProblemError, match=message) as exc:
+        load_problem(raw, source=str(FIR))
+    assert exc.value.key == key

@@ -15,6 +15,7 @@
     [plant]            # or: the stage as measured, no stand-in (a lab's case)
     kind = "frd"; file = "stage.npz"; fs_hz = 20000.0   # or kind = "records" (the ETFE)
     outputs = [...]; inputs = [...]; output_range = [...]; output_units = [...]
+    # or files = ["load_a.npz", "load_b.npz", ...]: a family known only by its data
 
     [identification]   # source = "measured": the measured FRF is the estimate; only
     source = "measured"; cond_max = 1e4   # these two keys (optional table for "frd")
@@ -179,6 +180,10 @@ def parse_window(value, r: Reader | None = None, key: str = "window"):
     return value
 
 
+#: The plant table's keys of the task's own (names and ranges), beside a measurement's.
+_NAME_KEYS = ("outputs", "inputs", "output_range", "output_units")
+
+
 def _names_and_ranges(r: Reader, n_out: int | None, m: int | None):
     """``outputs``/``inputs`` names, ``output_range`` and ``output_units``; counts ``None``
     take the length of the lists (a measured plant: checked against the data after)."""
@@ -216,17 +221,27 @@ def _check_ranges(r: Reader, n_out: int, rng, units):
 
 
 def _parse_measured_plant(r: Reader, kind: str):
-    """``[plant] kind = "frd"`` / ``"records"``: the stage as measured, no stand-in."""
+    """``[plant] kind = "frd"`` / ``"records"``: the stage as measured, no stand-in; with
+    ``files = [...]`` a family of measurements of it (one joint fit, every member certified,
+    as a family under a stand-in)."""
     names, rng, units = _names_and_ranges(r, None, None)
-    m = parse_measurement(r)  # reads the measurement keys, then finishes the table
+    if r.has("files"):
+        # the members agree in shape and rate (family_mismatch); names and ranges are ours
+        members = parse_family(r, own=_NAME_KEYS)
+        r.finish()
+        where = "files[0]"
+    else:
+        members = (parse_measurement(r),)  # reads the measurement keys, finishes the table
+        where = "file"
+    m = members[0]
     if m.fs_hz is None:
         raise r.error("continuous", "expected a discrete-time measurement with fs_hz: the "
                                     "FIR inverse is a discrete-time filter (seed 004 eq. 8)")
     n_out, n_in = m.shape
     if n_out != n_in:
-        raise r.error("file", f"expected a square plant (outputs == inputs) for a MIMO "
-                              f"inverse (seed 004 eq. 7), got {n_out} outputs and {n_in} "
-                              f"inputs in {m.source}")
+        raise r.error(where, f"expected a square plant (outputs == inputs) for a MIMO "
+                             f"inverse (seed 004 eq. 7), got {n_out} outputs and {n_in} "
+                             f"inputs in {m.source}")
     for key, count, default in (("outputs", n_out, "y"), ("inputs", n_in, "u")):
         if names[key] is None:
             names[key] = tuple(f"{default}{i}" for i in range(count))
@@ -234,7 +249,7 @@ def _parse_measured_plant(r: Reader, kind: str):
             raise r.error(key, f"expected {count} names (the measured response is "
                                f"{n_out}x{n_in}), got {len(names[key])}")
     out_range, out_units = _check_ranges(r, n_out, rng, units)
-    return None, (m,), (names["outputs"], names["inputs"]), out_range, out_units
+    return None, members, (names["outputs"], names["inputs"]), out_range, out_units
 
 
 def _parse_plant(r: Reader):
