@@ -15,7 +15,7 @@ from ...plant import design_model, measurements_of
 from ...result import Certificate, Check
 from ..contract import Solution
 from .damping import closed_loop_poles, loop_responses, tune_law
-from .datagrid import in_band, on_grid
+from .datagrid import in_band, nominal_measurement, on_grid
 from .delay import optimal_delta
 from .digital import analog_chain
 from .measured import disc_rc_grid, measured_checks
@@ -24,6 +24,17 @@ from .rcfit import RCGrid, dense_scalar_kT, fit_wt, r_tf, rich_r_socp
 from .spec import CRCSpec
 
 __all__ = ["CRCSetup", "certificate", "design", "design_grid", "g_bar", "rc_grid", "setup"]
+
+#: ``designed_on_members["note"]`` of a family under a model and of one known only by its data.
+FAMILY_NOTE = ("J_C (eq. 20): the worst over the model and every member, each one's "
+               "stability constraint (poles of the model, Nyquist count on each member); the "
+               "J_T fit (eq. 22): the model's design grid and every member's measured points "
+               "in band_hz, worst over each point's disc (a constraint per member and point)")
+DATA_FAMILY_NOTE = ("J_C (eq. 20): the worst over every member, each one's stability "
+                    "constraint by the Nyquist count on its measured points (not a proof "
+                    "between points); the J_T fit (eq. 22): every member's measured points "
+                    "in band_hz, worst over each point's disc (a constraint per member and "
+                    "point), beside the nominal member's points (the design grid)")
 
 #: :attr:`Solution.message` when the J_T fit fails.
 NO_FIT = "the J_T fit (eq. 22) found no solution"
@@ -41,7 +52,8 @@ class CRCSetup:
     spec : CRCSpec
     design_omega_rad_s : ndarray
         The log grid of eq. (22) (``band_hz``, ``design_points``); for a measured plant
-        without a model its measured frequencies within ``band_hz`` (:func:`design_grid`).
+        without a model its measured frequencies within ``band_hz``, a data-only family's
+        nominal member's (:func:`design_grid`).
     verification_omega_rad_s : ndarray
         The certificate's grid, 8x denser (the measured grid for a measured plant only).
     measurement : MeasuredResponse or None
@@ -118,7 +130,8 @@ def setup(spec: CRCSpec) -> CRCSetup:
     m = members[0] if len(members) == 1 else None
     sim = None if spec.evaluation is None else simulation_model(spec.plant)
     if spec.plant.model is None:   # only measured: design and certify on the data
-        return CRCSetup(spec, m.omega, m.omega, m, sim, members)
+        w = design_grid(spec)
+        return CRCSetup(spec, w, w, m, sim, members)
     return CRCSetup(spec, design_grid(spec),
                     verification_grid_log(2 * np.pi * lo, 2 * np.pi * hi, spec.design_points),
                     m, sim, members)
@@ -158,10 +171,20 @@ def rc_grid(spec: CRCSpec, k_i: float, omega_c_rad_s: float, omega_rad_s,
 
 def design_grid(spec: CRCSpec) -> np.ndarray:
     """The grid of eq. (22): ``design_points`` log-spaced over ``band_hz`` (rad/s), or the
-    measured frequencies within ``band_hz`` of a plant that is only measured."""
+    measured frequencies within ``band_hz`` of a plant that is only measured.
+
+    A family known only by its data: its nominal member's measured frequencies
+    (:func:`.datagrid.nominal_measurement`).  A plant without a model is known only at
+    measured points, and the loop formulas on this grid (:func:`rc_grid`, the evaluation's
+    ``J_T`` curve) read the plant's response, which for a family is the nominal member's
+    on its own grid (:class:`~synth.measured.family.MeasuredFamily`); the member the
+    simulation's model is fitted to (:func:`synth.plant.design_model`) is the same one.
+    The other members enter the fit on their own points (:func:`_fit_grid`), so their
+    grids may differ from it.
+    """
     lo, hi = spec.band_hz
     if spec.plant.model is None:
-        return in_band(spec.plant.measurement, spec.band_hz).omega
+        return in_band(nominal_measurement(spec.plant), spec.band_hz).omega
     return 2 * np.pi * np.geomspace(lo, hi, spec.design_points)
 
 
@@ -190,7 +213,10 @@ def design(setup: CRCSetup, *, method: str = "cvxpy", solver: str = "CLARABEL",
     """
     spec = setup.spec
     family = setup.members if len(setup.members) > 1 else ()
-    tun = tune_law((spec.plant,) + family if family else spec.plant, spec.law, spec.kp,
+    # a family under a model: the model and its members; else the plant (a data-only
+    # family stands for its members in tune_law)
+    plants = (spec.plant,) + family if family and setup.has_model else spec.plant
+    tun = tune_law(plants, spec.law, spec.kp,
                    spec.filter_order, ki_range=spec.ki_range,
                    cutoff_range_hz=spec.cutoff_range_hz, grid=spec.tuning_grid,
                    l2_max_hz=spec.l2_max_hz, l2_points=spec.l2_points)
@@ -258,13 +284,14 @@ def design(setup: CRCSetup, *, method: str = "cvxpy", solver: str = "CLARABEL",
     if family:   # designed for every member: say on which points
         values["designed_on_members"] = {
             "members": [x.source for x in family], "points": [len(x) for x in family],
-            "note": "J_C (eq. 20): the worst over the model and every member, each one's "
-                    "stability constraint (poles of the model, Nyquist count on each "
-                    "member); the J_T fit (eq. 22): the model's design grid and every "
-                    "member's measured points in band_hz, worst over each point's disc (a "
-                    "constraint per member and point)"}
+            "note": FAMILY_NOTE if setup.has_model else DATA_FAMILY_NOTE}
     if not setup.has_model:   # designed from the data: say on which points
         m = setup.measurement
+        m = in_band(nominal_measurement(spec.plant), spec.band_hz) if m is None else m
+        if family:   # the design grid's member
+            values["designed_on_members"]["nominal_member"] = {
+                "index": spec.plant.nominal + 1, "source": m.source,
+                "why": spec.plant.nominal_reason[0]}
         values["designed_on"] = {"measurement": m.source, "band_hz": list(m.band_hz),
                                  "points": len(m), "largest_gap_hz": m.largest_gap_hz,
                                  "note": "J_C (eq. 20) and the J_T fit (eq. 22) on the "

@@ -23,7 +23,7 @@ from scipy import optimize
 
 from ...lti import ContinuousTF, butterworth
 from ...measured import MeasuredResponse
-from ...plant import require_model
+from ...plant import measurements_of, require_model
 from .datagrid import in_band, on_grid
 
 __all__ = ["LawTuning", "closed_loop_poles", "closed_loop_stable", "controller_chain",
@@ -261,7 +261,8 @@ class LawTuning:
         measured plant (no poles without a model).
     rhp_count : float or None
         For a measured plant, :func:`rhp_count` at the optimum (the stand-in for the pole
-        check on the measured points; ``None`` with a model).
+        check on the measured points; the largest over the members of a family known only
+        by its data; ``None`` with a model).
     """
 
     ki: float
@@ -306,7 +307,10 @@ def tune_law(plant, law, kp, order, *, ki_range, cutoff_range_hz, grid=(31, 31),
         the stability constraint is :func:`rhp_count` on all its measured points and the
         L2 norm the trapezoid over its measured points up to ``l2_max_hz``.  A tuple (a
         model and the members of a family of measurements): the worst ``J_C`` over them,
-        each one's stability constraint (``max_pole_real``/``rhp_count`` of the first).
+        each one's stability constraint (``max_pole_real`` of the model).  A family known
+        only by its data (:class:`~synth.measured.family.MeasuredFamily`) stands for its
+        members: the worst ``J_C`` over them, each one's :func:`rhp_count` on all its
+        measured points, and ``rhp_count`` the largest of theirs at the optimum.
     law : {"PI", "I"}
     kp : float
     order : int
@@ -331,6 +335,10 @@ def tune_law(plant, law, kp, order, *, ki_range, cutoff_range_hz, grid=(31, 31),
     vanishes), see the task README section.
     """
     plants = tuple(plant) if isinstance(plant, tuple) else (plant,)
+    # a family known only by its data: its members (each one's J_C and Nyquist count)
+    plants = tuple(x for p in plants
+                   for x in ((p,) if getattr(p, "model", None) is not None
+                             else measurements_of(p) or (p,)))
     grids = [_l2_grid(p, l2_max_hz, l2_points) for p in plants]
     plant = plants[0]
 
@@ -353,7 +361,8 @@ def tune_law(plant, law, kp, order, *, ki_range, cutoff_range_hz, grid=(31, 31),
         poles = closed_loop_poles(plant, law, kp, ki, order, wc)
         pole_real, count = float(np.max(poles.real)), None
     else:
-        pole_real, count = None, rhp_count(plant.measurement, law, kp, ki, order, wc)
+        pole_real, count = None, max(rhp_count(p.measurement, law, kp, ki, order, wc)
+                                     for p in plants)
     return LawTuning(ki=ki, omega_c_rad_s=wc, J_C=jc, grid_ki=k0, grid_omega_c_rad_s=c0,
                      grid_J_C=float(surf[i, j]), surface=surf, ki_axis=kis,
                      omega_c_axis_rad_s=wcs, max_pole_real=pole_real, rhp_count=count)

@@ -12,7 +12,7 @@ import numpy as np
 
 from ...measured import MeasuredResponse
 
-__all__ = ["band_note", "in_band", "on_grid"]
+__all__ = ["band_note", "in_band", "nominal_measurement", "on_grid"]
 
 _RTOL = 1e-12
 
@@ -39,8 +39,28 @@ def _subset(m: MeasuredResponse, keep) -> MeasuredResponse:
                             source=m.source)
 
 
+def nominal_measurement(plant) -> MeasuredResponse:
+    """The measurement a plant without a model is designed on: its one measurement, or for
+    a family known only by its data (:class:`~synth.measured.family.MeasuredFamily`) its
+    :attr:`~synth.measured.family.MeasuredFamily.nominal` member (the one nearest the
+    family's mean response, the member :func:`synth.plant.design_model` fits).
+
+    Examples
+    --------
+    >>> from synth.measured.family import MeasuredFamily
+    >>> ms = [MeasuredResponse([1.0, 10.0], [g, g], source=f"{g}.csv") for g in (1.1, 1.0, 0.8)]
+    >>> nominal_measurement(MeasuredFamily(ms)).source, nominal_measurement(ms[0]) is ms[0]
+    ('1.0.csv', True)
+    """
+    members = getattr(plant, "measurements", None)
+    if getattr(plant, "model", None) is None and members is not None and len(members) > 1:
+        return members[plant.nominal]
+    return plant.measurement
+
+
 def on_grid(plant, omega_rad_s):
-    """``plant`` itself when it has a model (any grid), else its measurement on ``omega``.
+    """``plant`` itself when it has a model (any grid), else its measurement on ``omega``
+    (a data-only family's nominal member, :func:`nominal_measurement`).
 
     ``omega_rad_s`` must be a subset of the measured grid (rad/s).
 
@@ -57,7 +77,7 @@ def on_grid(plant, omega_rad_s):
     """
     if getattr(plant, "model", None) is not None:
         return plant
-    m = plant.measurement
+    m = nominal_measurement(plant)
     w = np.asarray(omega_rad_s, dtype=float)
     ref = m.omega
     if w.shape == ref.shape and np.allclose(w, ref, rtol=_RTOL, atol=0.0):

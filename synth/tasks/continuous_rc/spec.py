@@ -8,7 +8,8 @@ import numpy as np
 
 from ...lti import ContinuousTF
 from ...reader import Reader
-from ...sections import MEASURED_KINDS, parse_measurement, parse_plant
+from ...plant import measurements_of
+from ...sections import parse_plant
 
 __all__ = ["CRCSpec", "OpenLoopUncertainty", "parse_spec"]
 
@@ -81,10 +82,11 @@ class CRCSpec:
 
     Attributes
     ----------
-    plant : ContinuousTF, ModelWithMeasurement or MeasuredResponse
-        ``G(s) = b0/(s^2 + a1 s + a0)`` (eq. 3, Table 1), with its measurement beside it
-        (``[plant.measured]``), or only measured (``kind = "frd"``/``"records"``,
-        continuous time: ``continuous = true`` is the default here).
+    plant : ContinuousTF, ModelWithMeasurement, MeasuredResponse or MeasuredFamily
+        ``G(s) = b0/(s^2 + a1 s + a0)`` (eq. 3, Table 1), with its measurement or family
+        beside it (``[plant.measured]``), or only measured (``kind = "frd"``/``"records"``
+        with ``file`` or, a family known only by its data, ``files``; continuous time:
+        ``continuous = true`` is the default here).
     uncertainty : OpenLoopUncertainty
         ``w_G`` (eq. 4, Fig. 4).
     law : {"PI", "I"}
@@ -201,10 +203,7 @@ def parse_spec(r: Reader) -> CRCSpec:
     ('PI', 6)
     """
     pr = r.section("plant")
-    if pr.table.get("kind") in MEASURED_KINDS:  # measured in continuous time by default
-        plant = parse_measurement(pr, continuous=True)
-    else:
-        plant = parse_plant(pr)
+    plant = parse_plant(pr, continuous=True)  # measured in continuous time by default
     if plant.fs_hz is not None:
         raise r.error("plant.kind", "expected a continuous-time plant (seed 003 eq. 3), got "
                                     "a discrete one")
@@ -250,13 +249,17 @@ def parse_spec(r: Reader) -> CRCSpec:
     w_grid = rc.int("omega_T_grid", min=3)
     points = rc.int("design_points", min=50)
     if plant.model is None:  # designed on the measured points of the band (eq. 22)
-        f = plant.frequency_hz
-        n = int(np.count_nonzero((f >= band[0]) & (f <= band[1])))
-        if n < points:
-            raise pr.error("file" if pr.has("file") else None,
-                           f"{plant.source}: {n} measured frequencies in rc.band_hz = "
-                           f"{list(band)} Hz, but the design grid needs rc.design_points = "
-                           f"{points}: measure more points or lower design_points")
+        members = measurements_of(plant)
+        for k, m in enumerate(members):   # every member: any could be the design grid's
+            f = m.frequency_hz
+            n = int(np.count_nonzero((f >= band[0]) & (f <= band[1])))
+            if n < points:
+                key = (f"files[{k}]" if len(members) > 1 or pr.has("files")
+                       else "file" if pr.has("file") else None)
+                raise pr.error(key, f"{m.source}: {n} measured frequencies in rc.band_hz = "
+                                    f"{list(band)} Hz, but the design grid needs "
+                                    f"rc.design_points = {points}: measure more points or "
+                                    "lower design_points")
     rc.finish()
     d = r.section("delay")
     scan = _scan(d, "scan_hz")
