@@ -7,8 +7,8 @@ from dataclasses import dataclass
 import numpy as np
 
 from ...lti import ContinuousTF
-from ...reader import Reader
 from ...plant import measurements_of
+from ...reader import Reader
 from ...sections import parse_plant
 
 __all__ = ["CRCSpec", "OpenLoopUncertainty", "parse_spec"]
