@@ -49,7 +49,10 @@ of the data made once in ``setup`` and reported as ``evaluation["model_fit"]``
 (:func:`.core.simulation_model`).  A family of measurements beside the model (``files =
 [...]``): J_C is the worst over the model and the members, the J_T fit has a constraint per
 member and point (worst over each disc), and each ``_measured`` check is the worst member's
-with every member's margin (:func:`synth.harness.certify.merge_members`).
+with every member's margin (:func:`synth.harness.certify.merge_members`).  A family known
+only by its data (``[plant] kind = "frd"``, ``files = [...]``): the same without the model
+-- J_C the worst over the members, the design grid and the simulation's model fit the
+nominal member's (:func:`.datagrid.nominal_measurement`).
 docs/tasks/continuous_rc.md, "From measurements" and "Families of measurements".
 """
 
