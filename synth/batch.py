@@ -27,7 +27,7 @@ import click
 from .errors import ProblemError, SynthesisError
 
 __all__ = ["SchedulerError", "blas_environment", "find_problem_files", "format_table",
-           "write_atomic"]
+           "remove_stale_temporaries", "write_atomic"]
 
 #: Tag in the temporary file names of one batch (set by ``batch`` for its workers), so an
 #: interrupted batch removes its own temporary files and never another batch's.
@@ -104,6 +104,50 @@ def write_atomic(path: Path, text: str | bytes) -> None:
     except BaseException:
         Path(tmp).unlink(missing_ok=True)
         raise
+
+
+def _pid_alive(pid: int) -> bool:
+    try:
+        os.kill(pid, 0)
+    except ProcessLookupError:
+        return False
+    except PermissionError:   # another user's process
+        return True
+    return True
+
+
+def remove_stale_temporaries(directory: Path) -> list[Path]:
+    """Remove the temporary files of writers that died mid-write; return what was removed.
+
+    :func:`write_atomic` names its temporary file ``.<name>.<tag>.<random>.tmp``, the tag
+    ``b<pid>`` of the ``synth batch`` that wrote it (``p<pid>`` outside a batch).  A batch
+    cleans its own on exit, but a killed one (SIGKILL, a lost machine) cannot: the next
+    batch into ``directory`` removes every such file whose writer's process no longer
+    exists on this host.  A living writer's file (a concurrent batch) is left alone.
+
+    Examples
+    --------
+    >>> import tempfile, subprocess, sys
+    >>> d = Path(tempfile.mkdtemp())
+    >>> dead = subprocess.run([sys.executable, "-c", "import os; print(os.getpid())"],
+    ...                       capture_output=True, text=True).stdout.strip()
+    >>> _ = (d / f".a.json.b{dead}.x1.tmp").write_text("{")
+    >>> _ = (d / f".b.json.b{os.getpid()}.x2.tmp").write_text("{")
+    >>> [p.name.split(".")[1] for p in remove_stale_temporaries(d)]
+    ['a']
+    >>> sorted(p.name.split(".")[1] for p in d.iterdir())
+    ['b']
+    """
+    removed = []
+    for tmp in sorted(Path(directory).glob(".*.tmp")):
+        parts = tmp.name.split(".")   # '', name (may hold dots), tag, random, 'tmp'
+        tag = parts[-3] if len(parts) >= 5 else ""
+        if not (len(tag) > 1 and tag[0] in "bp" and tag[1:].isdigit()) or _pid_alive(
+                int(tag[1:])):
+            continue
+        tmp.unlink(missing_ok=True)
+        removed.append(tmp)
+    return removed
 
 
 def find_problem_files(paths) -> list[Path]:

@@ -43,6 +43,7 @@ from .batch import (
     _store,
     find_problem_files,
     format_table,
+    remove_stale_temporaries,
     write_atomic,
 )
 from .errors import ProblemError, SynthesisError
@@ -217,6 +218,8 @@ def batch(paths, out_dir, workers, method, solver, plots, force, no_evaluate, bl
     else:
         executor = _Pool(workers, blas_threads)
     tag = f"b{os.getpid()}"
+    if out.is_dir():
+        remove_stale_temporaries(out)      # of a batch killed mid-write (SIGKILL)
     saved_tag = os.environ.get(TMP_TAG_ENV)
     os.environ[TMP_TAG_ENV] = tag          # the client's temporary files carry it
 

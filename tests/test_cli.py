@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 import json
+import os
 import subprocess
 import sys
 from pathlib import Path
@@ -161,3 +162,21 @@ def test_summary_table_layout():
 def test_version_flag():
     r = CliRunner().invoke(main, ["--version"])
     assert r.exit_code == 0 and __version__ in r.output
+
+
+def test_batch_removes_the_temporaries_of_a_killed_batch_only(tmp_path):
+    # a batch killed mid-write (SIGKILL) leaves .<name>.b<pid>.<random>.tmp behind; the
+    # next batch into the directory removes those whose writer is gone, not a live one's
+    out = tmp_path / "o"
+    out.mkdir()
+    dead = subprocess.run([sys.executable, "-c", "import os; print(os.getpid())"],
+                          capture_output=True, text=True).stdout.strip()
+    stale = out / f".fractional_rc.json.b{dead}.k3j2x9q1.tmp"
+    live = out / f".other.json.b{os.getppid()}.a8d7f6s5.tmp"  # alive, not this batch
+    stale.write_text('{"partial"')
+    live.write_text('{"partial"')
+    r = CliRunner().invoke(main, ["batch", str(ROOT / "problems" / "fractional_rc.toml"),
+                                  "--out", str(out), "--quiet", "--no-evaluate"])
+    assert r.exit_code in (0, 1), r.output
+    assert not stale.exists() and live.exists()
+    assert json.loads((out / "fractional_rc.json").read_text())["status"] == "optimal"
