@@ -150,11 +150,14 @@ def design_model(plant, *, needed_for: str, order: int | None = None, key: str =
     needed_for : str
         What needs the model, in words (for the note and the error message).
     order : int, optional
-        The fit's order (``None``: selected, :func:`synth.measured.fit.fit_model`).
+        The fit's order (``None``: the plant's ``fit_options["order"]`` if it has one, else
+        selected, :func:`synth.measured.fit.fit_model`).
     key : str
         The problem-file key of the plant, for messages.
     **fit_options
-        Passed to :func:`~synth.measured.fit.fit_model` (``band_hz``, ``max_order``, ...).
+        Passed to :func:`~synth.measured.fit.fit_model` (``band_hz``, ``max_order``, ...),
+        over the plant's own ``fit_options`` (a problem file's ``[plant.fit]``): a key
+        given here wins, the others are the plant's.
 
     Returns
     -------
@@ -186,6 +189,9 @@ def design_model(plant, *, needed_for: str, order: int | None = None, key: str =
     >>> model, info = design_model(m, needed_for="a ZPETC inverse")
     >>> bool(np.allclose(model.den, g.den)), info["order"], info["delay"]
     (True, 1, 0)
+    >>> pinned = MeasuredResponse(m.frequency_hz, m.H, fs_hz=1000.0, fit_options={"order": 1})
+    >>> design_model(pinned, needed_for="a ZPETC inverse")[1]["criterion"]
+    'given'
     """
     model = getattr(plant, "model", None)
     if model is not None:
@@ -196,8 +202,11 @@ def design_model(plant, *, needed_for: str, order: int | None = None, key: str =
     from .measured.fit import fit_model
 
     k, why, distances = nominal_member(members)
+    options = {**getattr(plant, "fit_options", {}), **fit_options}
+    if order is not None:
+        options["order"] = order
     try:
-        fit = fit_model(members[k], order=order, **fit_options)
+        fit = fit_model(members[k], **options)
     except ProblemError as exc:
         raise ProblemError(f"{needed_for} needs a model; fitting one to the measured "
                            f"response failed: {exc}", key=key) from None

@@ -22,6 +22,8 @@ Examples
 
 from __future__ import annotations
 
+import dataclasses
+
 import numpy as np
 
 from .errors import ProblemError
@@ -39,13 +41,19 @@ from .measured.response import MeasuredResponse
 from .plant import ModelWithMeasurement
 from .reader import Reader
 
-__all__ = ["MEASURED_KINDS", "parse_family", "parse_measurement", "parse_pi", "parse_plant"]
+__all__ = ["MEASURED_KINDS", "parse_family", "parse_fit", "parse_measurement", "parse_pi",
+           "parse_plant"]
 
 #: ``kind`` values of a measured plant table.
 MEASURED_KINDS = ("frd", "records")
 #: Largest ``plant.delay`` in samples (20 ms at 50 kHz): the delay becomes zeros of the
 #: denominator, allocated while parsing -- before the resource guards (:mod:`synth.guards`).
 MAX_PLANT_DELAY = 1000
+#: Largest ``plant.fit.order`` / ``max_order``: every order up to it is a vector fit of
+#: the data, and a higher one is an ill-conditioned polynomial.
+MAX_FIT_ORDER = 40
+#: Largest ``plant.fit.max_delay``: every delay up to it is one more fit per order.
+MAX_FIT_DELAY = 20
 
 
 def parse_plant(r: Reader, *, fs_hz: float | None = None, continuous: bool = False,
@@ -87,13 +95,23 @@ def parse_plant(r: Reader, *, fs_hz: float | None = None, continuous: bool = Fal
     ``fs_hz`` may come from the caller (an enclosing table) instead of the plant table.
     """
     kind = r.str("kind", choices=("discrete", "continuous", *MEASURED_KINDS))
-    if kind in MEASURED_KINDS and r.has("files"):
-        members = parse_family(r, fs_hz=fs_hz, continuous=continuous, shape=shape)
-        r.finish()
-        return MeasuredFamily(members, key=r.key("files"))
     if kind in MEASURED_KINDS:
-        return parse_measurement(r, fs_hz=fs_hz, continuous=continuous, shape=shape)
+        rf = r.optional_section("fit")  # read before the table (or its members) finish
+        common = dict(fs_hz=fs_hz, continuous=continuous, shape=shape)
+        if r.has("files"):
+            members = parse_family(r, own=("fit",), **common)
+            r.finish()
+            family = MeasuredFamily(members, key=r.key("files"))
+            if rf is not None:
+                family.fit_options = parse_fit(rf, members[family.nominal])
+            return family
+        m = parse_measurement(r, **common)
+        return m if rf is None else dataclasses.replace(m, fit_options=parse_fit(rf, m))
     model = _parse_model(r, kind, fs_hz)
+    if r.has("fit"):
+        raise r.error("fit", f"a model plant (kind = {kind!r}) is used as it is: nothing is "
+                             "fitted; [plant.fit] sets the rational fit of a plant known only "
+                             "by its data (kind = \"frd\" or \"records\", no model)")
     rm = r.optional_section("measured")
     if rm is None:
         r.finish()
@@ -143,6 +161,86 @@ def parse_family(rm: Reader, *, own: tuple = (), **common) -> tuple[MeasuredResp
         raise rm.error(f"files[{bad[0]}]", bad[1])
     rm._seen.update(rm.table)  # every shared key was read (and checked) by each member
     return tuple(members)
+
+
+def parse_fit(rf: Reader, data: MeasuredResponse) -> dict:
+    """``[plant.fit]``: the options of the rational fit of a plant known only by its data.
+
+    The keyword arguments of :func:`synth.measured.fit.fit_model` (its docstring: what each
+    does; absent keys keep its defaults), checked here against ``data``, the measurement
+    that is fitted (a family's nominal member)::
+
+        [plant.fit]
+        order = 4; delay = 1          # pin what design.model_fit found: no search
+        # or bound the search: max_order = 12; max_delay = 3; tol = 1e-3
+        band_hz = [0.0, 22500.0]      # fit only these measured points (e.g. below 0.9 fs/2)
+        weight = "relative"           # or "uniform" (default: 1/radius with radii, else 1/|H|)
+        strictly_proper = true        # discrete data: delay >= 1 or no feedthrough
+
+    ``delay``, ``max_delay`` and ``strictly_proper`` are for discrete data only (a
+    continuous fit has no delay and is strictly proper).
+
+    Examples
+    --------
+    >>> m = MeasuredResponse([0.0, 100.0, 200.0, 300.0], [1.0, 0.9, 0.7, 0.4], fs_hz=1000.0)
+    >>> parse_fit(Reader({"order": 1, "band_hz": [0, 200]}, "<dict>", "plant.fit"), m)
+    {'order': 1, 'band_hz': (0.0, 200.0)}
+    >>> parse_fit(Reader({"order": 2, "max_order": 4}, "<dict>", "plant.fit"), m)
+    Traceback (most recent call last):
+    ...
+    synth.errors.ProblemError: <dict>: plant.fit.max_order: give order (the fit's order) or \
+max_order (the highest order the selection tries), not both
+    """
+    discrete = data.fs_hz is not None
+    if not discrete:
+        for key in ("delay", "max_delay", "strictly_proper"):
+            if rf.has(key):
+                raise rf.error(key, "continuous-time data are fitted by a strictly proper "
+                                    "model without a delay: remove it")
+    opts = {"order": rf.int("order", None, min=1, max=MAX_FIT_ORDER),
+            "max_order": rf.int("max_order", None, min=1, max=MAX_FIT_ORDER),
+            "strictly_proper": rf.bool("strictly_proper", None),
+            "delay": rf.int("delay", None, min=0, max=MAX_PLANT_DELAY),
+            "max_delay": rf.int("max_delay", None, min=0, max=MAX_FIT_DELAY),
+            "tol": rf.float("tol", None, positive=True),
+            "weight": rf.str("weight", None, choices=("relative", "uniform"))}
+    band = rf.floats("band_hz", None, length=2, nonneg=True)
+    rf.finish()
+    for one, limit, what in (("order", "max_order", "the highest order the selection tries"),
+                             ("delay", "max_delay", "the largest delay the selection tries")):
+        if opts[one] is not None and opts[limit] is not None:
+            raise rf.error(limit, f"give {one} (the fit's {one}) or {limit} ({what}), not both")
+    if opts["delay"] == 0 and opts["strictly_proper"] is not False:
+        raise rf.error("delay", "expected an integer >= 1 for a strictly proper fit (no direct "
+                                "feedthrough; strictly_proper = false allows 0), got 0")
+    if band is not None:
+        lo, hi = (float(v) for v in band)
+        if not lo < hi:
+            raise rf.error("band_hz", f"expected [lo, hi] with lo < hi, got [{lo:g}, {hi:g}]")
+        f_lo, f_hi = data.band_hz
+        if lo < f_lo * (1 - 1e-12) or hi > f_hi * (1 + 1e-12):
+            raise rf.error("band_hz", f"expected a band within the measured band {f_lo:g} .. "
+                                      f"{f_hi:g} Hz of {data.source}, got [{lo:g}, {hi:g}]")
+        opts["band_hz"] = (lo, hi)
+    opts = {k: v for k, v in opts.items() if v is not None}
+    lo, hi = opts.get("band_hz", data.band_hz)
+    need = opts.get("order", 1) + 1
+    inside = int(np.count_nonzero((data.frequency_hz >= lo) & (data.frequency_hz <= hi)))
+    if inside < need:
+        raise rf.error("band_hz" if "band_hz" in opts else "order",
+                       f"expected at least {need} measured points of {data.source} in "
+                       f"{lo:g} .. {hi:g} Hz (a fit of order {need - 1}), got {inside}")
+    return opts
+
+
+def _refuse_fit(r: Reader) -> None:
+    """A ``fit`` table no caller has read (:func:`parse_plant` reads the one it fits)."""
+    if r.has("fit") and "fit" not in r._seen:
+        raise r.error("fit", "nothing is fitted to this measurement: a fit table sets the "
+                             "rational model fitted to a plant known only by its data "
+                             "([plant] kind = \"frd\" or \"records\" with no model, read by "
+                             "the tasks that fit one); a measurement beside a model, or one "
+                             "a task designs from directly, takes none")
 
 
 def _member_error(rm: Reader, member: str, exc: ProblemError) -> ProblemError:
@@ -246,6 +344,7 @@ def parse_measurement(r: Reader, *, fs_hz: float | None = None, continuous: bool
         array and the row.
     """
     kind = r.str("kind", choices=MEASURED_KINDS)
+    _refuse_fit(r)
     if r.has("files"):
         raise r.error("files", "expected one file = \"...\" here: this task reads one "
                                "measurement from this table, not a family (files = [...]); "

@@ -118,6 +118,10 @@ class MeasuredFamily:
         At least one, all of one shape and sampling rate.
     key : str
         The problem-file key of the files, for messages.
+    fit_options : dict, optional
+        Keyword arguments of :func:`synth.measured.fit.fit_model` for the fit of the
+        :attr:`nominal` member (``[plant.fit]``, as
+        :class:`~synth.measured.response.MeasuredResponse`); default ``{}``.
 
     Raises
     ------
@@ -144,9 +148,9 @@ plant.measurements (mrc_lowpass, vfd, compose, continuous_rc, fir_inverse); give
 file = "..." for this task
     """
 
-    __slots__ = ("_members", "_key", "_nominal")
+    __slots__ = ("_members", "_key", "_nominal", "fit_options")
 
-    def __init__(self, members, *, key: str = "plant.files"):
+    def __init__(self, members, *, key: str = "plant.files", fit_options=None):
         members = tuple(members)
         if not members:
             raise ValueError("members: expected at least one MeasuredResponse")
@@ -160,6 +164,7 @@ file = "..." for this task
         self._members = members
         self._key = key
         self._nominal = nominal_member(members)
+        self.fit_options = dict(fit_options or {})
 
     @property
     def model(self) -> None:

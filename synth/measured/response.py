@@ -16,7 +16,7 @@ file, the column (or array) and the row.
 from __future__ import annotations
 
 from collections.abc import Callable
-from dataclasses import dataclass
+from dataclasses import dataclass, field
 
 import numpy as np
 
@@ -151,6 +151,11 @@ class MeasuredResponse:
         Sampling rate of a discrete-time measurement; ``None`` for a continuous one.
     source : str
         Where the data came from (a file name), for messages.
+    fit_options : dict, optional
+        Keyword arguments of :func:`synth.measured.fit.fit_model` for the rational model
+        :func:`synth.plant.design_model` fits to these data (a problem file's
+        ``[plant.fit]`` table, :func:`synth.sections.parse_fit`); default ``{}``: the fit's
+        own defaults.  Not data: it takes no part in the validation.
 
     Raises
     ------
@@ -176,6 +181,7 @@ class MeasuredResponse:
     radius: np.ndarray | None = None
     fs_hz: float | None = None
     source: str = "<data>"
+    fit_options: dict = field(default_factory=dict)
 
     def __post_init__(self):
         fs = None if self.fs_hz is None else float(self.fs_hz)
@@ -191,6 +197,7 @@ class MeasuredResponse:
         object.__setattr__(self, "H", H)
         object.__setattr__(self, "radius", r)
         object.__setattr__(self, "fs_hz", fs)
+        object.__setattr__(self, "fit_options", dict(self.fit_options))
 
     # -- the plant interface -------------------------------------------------
     @property
