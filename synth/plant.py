@@ -57,7 +57,8 @@ plant                           ``design_model(plant, needed_for=...)`` returns
 ==============================  ===========================================================
 has a model                     ``(plant.model, None)``
 measured only (SISO)            ``(fit.model, fit_info)``: the rational fit of the data
-                                (:func:`~synth.measured.fit.fit_model`), ``fit_info`` its
+                                (:func:`~synth.measured.fit.fit_model` with the plant's
+                                ``fit_options``, ``[plant.fit]``), ``fit_info`` its
                                 ``to_dict()`` with ``needed_for`` and a ``note``; a design on
                                 it is certified on the data (the ``..._measured`` checks)
 a measured family only (SISO)   the fit of the member nearest the family's mean response

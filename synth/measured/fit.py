@@ -28,7 +28,8 @@ The iteration
 Limits
     A real-coefficient discrete model is real at ``z = -1``: a fractional-sample delay in
     the data cannot be fitted near Nyquist (relative error up to ``|sin(pi tau)|`` there);
-    give ``band_hz`` below it (e.g. ``0.9 fs/2``).  Stability is enforced at every
+    give ``band_hz`` below it (e.g. ``0.9 fs/2``; in a problem file ``[plant.fit] band_hz =
+    [0, 22500]`` at 50 kHz, :func:`synth.sections.parse_fit`).  Stability is enforced at every
     iteration; where the unconstrained least-squares fit wants unstable poles (a
     fractional delay over a wide band) the stable fit is markedly worse, and says so.
 
@@ -40,13 +41,15 @@ Weights
     returned model (its polynomials, not the internal pole-residue form).
 
 Order selection
-    ``order`` given: that order.  Otherwise orders ``1 .. max_order`` (and, for discrete
-    data, the structures ``d = 0, D = 0`` and ``d = 1 .. max_delay``) are fitted in turn
-    and the first order whose largest relative error over the band is at most ``tol`` is
-    taken (fewest parameters, then the shortest delay, among its structures within
-    ``tol``: the structures are tried in that order and the first within ``tol`` ends
-    the search, so ``candidates`` lists only those tried) -- noise-free data of a
-    rational plant are fitted back at their own order.
+    ``order`` given: that order (``[plant.fit] order = n; delay = d`` pins the order and
+    delay a selection found, reported in ``design.model_fit``: no search on a redesign).
+    Otherwise orders ``1 .. max_order`` (and, for discrete data, the structures
+    ``d = 0, D = 0`` and ``d = 1 .. max_delay``) are fitted in turn and the first order
+    whose largest relative error over the band is at most ``tol`` is taken (fewest
+    parameters, then the shortest delay, among its structures within ``tol``: the
+    structures are tried in that order and the first within ``tol`` ends the search, so
+    ``candidates`` lists only those tried) -- noise-free data of a rational plant are
+    fitted back at their own order.
     When no order reaches ``tol`` (noise, an unmodelled delay) the order and delay of
     least BIC are taken, ``BIC = N log(WRSS/N) + k log N`` with ``N`` real residuals
     (twice the points), the weighted residual sum ``WRSS`` and ``k = 2n + 1`` real
