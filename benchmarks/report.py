@@ -150,6 +150,18 @@ def format_report(run: dict) -> str:
         out.append(table(("case", "items", "workers", "1 thread s", "environment s",
                           "ratio", "cpu s (1)", "cpu s (env)", "environment"), rows))
     out += [f"  {n}: {e}" for n, e in _error_rows(results, "batch_")]
+    meas = results.get("measured_model_vs_data")
+    if meas and "error" not in meas:
+        out += ["", "Design + certificate from the noise-free FRD against the model (seconds, min "
+                    "of repeats)"]
+        rows = [(t, _f(r["model"]["min_s"]), _f(r["data"]["min_s"]), _f(r["ratio"]),
+                 _f(r.get("fit_s")), _f(r.get("ratio_without_fit")),
+                 _f(r.get("ratio_pinned_fit")), _f(r["agree_1pct"]))
+                for t, r in meas.items() if isinstance(r, dict) and "model" in r]
+        out.append(table(("task", "model s", "data s", "ratio", "fit s", "ratio w/o fit",
+                          "ratio fit pinned", "agree"), rows))
+        out.append("  fit pinned: [plant.fit] order and delay set to what the search found "
+                   "(no search); the target is the ratio with the search")
     sims = [(n, r) for n, r in results.items() if r.get("kind") == "simulation"]
     if sims:
         out += ["", "Simulation throughput (synth.harness.simulate, warm: after numba compile)"]

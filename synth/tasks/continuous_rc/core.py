@@ -63,7 +63,7 @@ class CRCSetup:
         ``(model, model_fit, why_not)`` for the time simulation, computed once here when the
         problem has an ``[evaluation]`` (:func:`.core.simulation_model`): the plant's
         model (``model_fit = None``), or for a plant known only by its data a rational fit
-        of the whole measurement (``model_fit`` its ``to_dict()``), or ``(None, None,
+        of the measurement (``model_fit`` its ``to_dict()``), or ``(None, None,
         message)`` when no fit could be made.  ``None`` without ``[evaluation]``.
     members : tuple of MeasuredResponse
         Every measurement within ``band_hz`` (``(measurement,)`` for one; a family's
@@ -98,9 +98,10 @@ def simulation_model(plant):
 
     The one place the simulation asks for a model (:func:`synth.plant.design_model`): the
     plant's own (``model_fit = None``), or for a plant known only by its measurement a
-    rational s-domain fit of the whole measurement (:func:`synth.measured.fit.fit_model`;
-    ``model_fit`` its order, error and band).  A measurement that cannot be fitted gives
-    ``(None, None, message)`` and :func:`evaluate` skips the simulation with the message.
+    rational s-domain fit of the measurement, over its ``[plant.fit] band_hz`` or all of it
+    (:func:`synth.measured.fit.fit_model`; ``model_fit`` its order, error and band).  A
+    measurement that cannot be fitted gives ``(None, None, message)`` and :func:`evaluate`
+    skips the simulation with the message.
     :func:`.core.setup` calls it once (``CRCSetup.simulation``); :func:`evaluate` and
     :func:`scan_loop` read that.
     """
