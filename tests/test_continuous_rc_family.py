@@ -180,3 +180,21 @@ def test_a_single_measurement_is_one_member():
                    evaluate=False)
     assert "designed_on_members" not in d.values
     assert "members" not in _measured(d.certificate)["rc_robust_stability_measured"].where
+
+
+def test_shipped_data_only_family_simulates_on_a_bounded_fit_of_the_nominal_member():
+    """problems/continuous_rc_frd_family.toml: the same five files as a data-only family
+    with ``[plant.fit] max_order = 4, band_hz = [1, 10000]`` and seed 003's Sec. 5.2
+    evaluation: the design equals the data-only family's above (J_T 0.93955), and the
+    simulation runs on an s-domain fit of member 5 found back at eq. (3)'s order 2."""
+    shipped = FILE.with_name("continuous_rc_frd_family.toml")
+    d = synthesize(load_problem(shipped), method="closed_form")
+    assert d.status == "optimal" and d.certificate.passed
+    assert d.values["J_T"] == pytest.approx(_design_data_only().values["J_T"], rel=1e-9)
+    fit = d.evaluation["model_fit"]
+    assert fit["fitted_member"]["index"] == 5 and fit["criterion"] == "bic"
+    assert fit["order"] == 2                                    # eq. (3): b0/(s^2 + a1 s + a0)
+    assert max(c["order"] for c in fit["candidates"]) <= 4      # plant.fit.max_order
+    assert 1.0 <= fit["band_hz"][0] and fit["band_hz"][1] <= 10000.0   # plant.fit.band_hz
+    row = d.evaluation["tracking"][0]                           # 25 Hz, 27 um (Table 5)
+    assert not row["diverged"] and row["rmse_um"] < 0.01 * row["pi_only"]["rmse_um"]
