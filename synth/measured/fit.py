@@ -80,7 +80,7 @@ from ..errors import ProblemError
 from ..lti import ContinuousTF, DiscreteTF
 from .vector_fit import _polynomials, _vf_best
 
-__all__ = ["FittedModel", "fit_model"]
+__all__ = ["FittedModel", "fit_model", "model_of_fit"]
 
 _PATIENCE = 3   # orders past the best BIC before the selection stops
 
@@ -139,6 +139,34 @@ class FittedModel:
             "tol": self.tol,
             "candidates": [dict(c) for c in self.candidates],
         }
+
+
+def model_of_fit(fit: dict) -> DiscreteTF | ContinuousTF:
+    """The model of a fit's :meth:`FittedModel.to_dict` (``design.values["model_fit"]``).
+
+    ``num``/``den`` at ``fs_hz`` (``z^-delay`` is in ``den``), or in s for ``fs_hz = None``.
+
+    Raises
+    ------
+    ValueError
+        ``fit`` is not such a dict.
+
+    Examples
+    --------
+    >>> g = DiscreteTF([0.5], [1.0, -0.5, 0.0], 1000.0)
+    >>> d = FittedModel(g, 1, 1, {}, (0.0, 500.0), 11, "given", 1e-3).to_dict()
+    >>> m = model_of_fit(d)
+    >>> type(m).__name__, m.fs_hz, bool(np.allclose(m.den, g.den))
+    ('DiscreteTF', 1000.0, True)
+    """
+    if not isinstance(fit, dict) or not {"num", "den"} <= set(fit):
+        got = sorted(fit) if isinstance(fit, dict) else type(fit).__name__
+        raise ValueError(f"fit: expected a model_fit dict (FittedModel.to_dict(): num, den, "
+                         f"fs_hz, ...), got {got}")
+    fs = fit.get("fs_hz")
+    if fs is None:
+        return ContinuousTF(fit["num"], fit["den"])
+    return DiscreteTF(fit["num"], fit["den"], float(fs))
 
 
 # -- the public function -----------------------------------------------------------------
