@@ -88,14 +88,28 @@ def main():
 @click.option("--json", "as_json", is_flag=True, help="Print Design.to_dict() as JSON only.")
 @click.option("--plot", "plot_path", type=click.Path(dir_okay=False), default=None,
               help="Write the design's figure to this PNG file.")
+@click.option("--plot-data", "plot_data_path", type=click.Path(dir_okay=False), default=None,
+              help="Write the figure of the plant's measurements against the design's "
+                   "rational fit (synth.measured.plot) to this PNG file.")
 @click.option("--no-evaluate", is_flag=True, help="Skip the evaluation (simulation).")
 @memory_option
-def design(file, method, solver, as_json, plot_path, no_evaluate):
+def design(file, method, solver, as_json, plot_path, plot_data_path, no_evaluate):
     """Design one problem FILE and print a summary (or its JSON)."""
     from .synthesize import synthesize
 
     try:
-        result = synthesize(file, method=method, solver=solver, evaluate=not no_evaluate)
+        problem, measured = file, None
+        if plot_data_path:  # refused before the design when there is nothing to draw
+            from .measured.plot import measured_plant
+            from .problem import load_problem
+
+            problem = load_problem(file)
+            measured = measured_plant(problem)
+            if measured is None:
+                click.echo(f"error: --plot-data: the plant of {file} has no measurement "
+                           "(a model only): nothing to draw", err=True)
+                sys.exit(EXIT_BAD_INPUT)
+        result = synthesize(problem, method=method, solver=solver, evaluate=not no_evaluate)
     except ProblemError as exc:
         click.echo(f"error: {exc}", err=True)
         sys.exit(EXIT_BAD_INPUT)
@@ -114,6 +128,18 @@ def design(file, method, solver, as_json, plot_path, no_evaluate):
 
         fig = result.plot()
         fig.savefig(plot_path, dpi=110)
+        plt.close(fig)
+    if plot_data_path:
+        import matplotlib
+
+        matplotlib.use("Agg")
+        import matplotlib.pyplot as plt
+
+        from .measured.plot import design_fit, plot_measured
+
+        fig = plot_measured(measured, fit=design_fit(result),
+                            model=getattr(measured, "model", None))
+        fig.savefig(plot_data_path, dpi=110)
         plt.close(fig)
     if as_json:
         click.echo(json.dumps(d, indent=2))

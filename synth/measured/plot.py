@@ -22,7 +22,7 @@ from ..plant import measurements_of
 from ..plotting import task_figure
 from .fit import model_of_fit
 
-__all__ = ["log_spaced", "plot_measured"]
+__all__ = ["design_fit", "log_spaced", "measured_plant", "plot_measured"]
 
 _DENSE = 1000   # points of a model's line
 _FLOOR_DB = 20.0  # a disc reaching 0 is drawn down to this far below the member's least |H|
@@ -43,6 +43,38 @@ def log_spaced(frequency_hz) -> bool:
         return False
     d_lin, d_log = np.diff(f), np.diff(np.log(pos))
     return bool(np.ptp(d_log) / np.mean(d_log) < np.ptp(d_lin) / np.mean(d_lin))
+
+
+def measured_plant(problem):
+    """The plant of a loaded problem that has measurements, or ``None``.
+
+    ``problem.spec.plant`` when it is measured (:func:`synth.plant.measurements_of`), else
+    the spec itself when it holds the measurements (fir_inverse: its ``plant`` is the
+    stand-in, ``spec.measurements`` the data).
+
+    Examples
+    --------
+    >>> from types import SimpleNamespace
+    >>> from synth.lti import DiscreteTF
+    >>> from synth.measured import MeasuredResponse
+    >>> m = MeasuredResponse([0.0, 100.0], [1.0, 0.9], fs_hz=1000.0)
+    >>> measured_plant(SimpleNamespace(spec=SimpleNamespace(plant=m))) is m
+    True
+    >>> g = DiscreteTF([0.5], [1.0, -0.5], 1000.0)
+    >>> print(measured_plant(SimpleNamespace(spec=SimpleNamespace(plant=g))))
+    None
+    """
+    spec = problem.spec
+    for obj in (getattr(spec, "plant", None), spec):
+        if obj is not None and measurements_of(obj):
+            return obj
+    return None
+
+
+def design_fit(design) -> dict | None:
+    """The rational fit a design made of its data: ``values["model_fit"]``, else
+    ``evaluation["model_fit"]`` (continuous_rc's simulation model), else ``None``."""
+    return design.values.get("model_fit") or (design.evaluation or {}).get("model_fit")
 
 
 def _omega(f_hz, fs_hz):
@@ -184,6 +216,7 @@ MeasuredFamily or a model with [plant.measured]), got DiscreteTF without one
     ax_err = axes[2, 0] if compare else None
     colors = [f"C{k % 10}" for k in range(len(members))]
     ref_f, ref_ph = None, None   # the first member's phase: the models start near it
+    shaded = False               # the discs are labelled once
     for k, m in enumerate(members):
         f, H, r = m.frequency_hz, m.H, m.radius
         keep = f > 0 if log else np.ones(f.size, bool)
@@ -202,7 +235,8 @@ MeasuredFamily or a model with [plant.measured]), got DiscreteTF without one
             floor = np.min(mag) * 10 ** (-_FLOOR_DB / 20)
             ax_mag.fill_between(f, _db(np.maximum(mag - r, floor)), _db(mag + r),
                                 color=colors[k], alpha=0.2, lw=0, gid=f"radius{k}",
-                                label=f"|H| +- radius ({_name(m)})")
+                                label="|H| +- radius" if not shaded else None)
+            shaded = True
             half = np.where(r < mag, np.degrees(np.arcsin(np.minimum(r / mag, 1.0))), 180.0)
             ax_ph.fill_between(f, ph - half, ph + half, color=colors[k], alpha=0.2, lw=0,
                                gid=f"radius{k}")
@@ -223,7 +257,8 @@ MeasuredFamily or a model with [plant.measured]), got DiscreteTF without one
         ax_mag.plot(fm, _db(G), color="k", ls="--", lw=1.0, label="model", gid="model")
         ax_ph.plot(fm, start_phase(fm, G), color="k", ls="--", lw=1.0, label="model",
                    gid="model")
-    title = f"measured: {', '.join(_name(m) for m in members)}"
+    title = (f"measured: {_name(first)}" if len(members) == 1
+             else f"measured: a family of {len(members)}")
     if fit is not None:
         lo, hi = (float(v) for v in fit["band_hz"])
         m = members[k_fit]
@@ -248,7 +283,7 @@ MeasuredFamily or a model with [plant.measured]), got DiscreteTF without one
                            label=f"tol {float(fit['tol']):g}")
         err = fit.get("fit_error") or {}
         if err.get("max") is not None:
-            title += f" -- {desc}, max relative error {err['max']:.3g}"
+            title += f"; {desc}, max relative error {err['max']:.3g}"
     scale = "log" if log else "linear"
     ax_mag.set(ylabel="|H| (dB)", xscale=scale, title=title)
     ax_ph.set(ylabel="phase (deg)", xscale=scale)
