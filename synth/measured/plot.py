@@ -289,7 +289,9 @@ MeasuredFamily or a model with [plant.measured]), got DiscreteTF without one
     ax_ph.set(ylabel="phase (deg)", xscale=scale)
     last = ax_ph
     if compare:
-        ax_err.set(ylabel="|G - H| / |H|", xscale=scale, yscale="log")
+        positive = any(np.any(np.asarray(ln.get_ydata()) > 0) for ln in ax_err.lines)
+        ax_err.set(ylabel="|G - H| / |H|", xscale=scale,   # log unless every error is 0
+                   yscale="log" if positive else "linear")
         ax_err.legend(fontsize=7)
         last = ax_err
     last.set(xlabel="frequency (Hz)")
