@@ -38,6 +38,7 @@ import numpy as np
 
 from ..result import Check
 from .continuum import _refine_1d
+from .splitting import split_cells
 
 __all__ = ["cell_upper_bounds", "imaginary_axis_check", "poly_disc_bounds", "terms_response"]
 
@@ -219,38 +220,6 @@ def _tail_terms(terms):
     return out
 
 
-def _branch_and_bound(terms, t, direction, target, *, levels=6, split=8, max_cells=20000):
-    """Cell bounds on the grid ``t``; cells at or above ``target(best)`` (``best`` the largest
-    value seen at a cell end) are split ``split``-fold, up to ``levels`` times and
-    ``max_cells`` cells a level (beyond that a cell keeps its bound).  Returns ``(top,
-    cells)``: the largest final bound and the ``(t0, t1, upper)`` of the highest final
-    cells (where the local search looks)."""
-    lo, hi = t[:-1], t[1:]
-    upper, f0, f1 = cell_upper_bounds(terms, lo, hi, direction)
-    best = float(max(np.max(f0), np.max(f1)))
-    top, final = -np.inf, []
-    for level in range(levels + 1):
-        split_mask = upper >= target(best) if level < levels else np.zeros(upper.size, bool)
-        idx = np.flatnonzero(split_mask)
-        idx = idx[np.argsort(-upper[idx])]
-        split_mask[idx[max_cells:]] = False
-        settled = np.flatnonzero(~split_mask)
-        if settled.size:
-            top = max(top, float(np.max(upper[settled])))
-            high = settled[np.argsort(-upper[settled])[:8]]
-            final = sorted(final + list(zip(lo[high], hi[high], upper[high], strict=True)),
-                           key=lambda x: -x[2])[:8]
-        idx = idx[:max_cells]
-        if not idx.size:
-            break
-        frac = np.linspace(0.0, 1.0, split + 1)
-        pts = lo[idx, None] + (hi[idx] - lo[idx])[:, None] * frac[None, :]
-        lo, hi = pts[:, :-1].ravel(), pts[:, 1:].ravel()
-        upper, f0, f1 = cell_upper_bounds(terms, lo, hi, direction)
-        best = max(best, float(np.max(f0)), float(np.max(f1)))
-    return top, final
-
-
 def _local_max(point, cells, grid, values):
     """``(t, f)`` of the best of: the bounded local search around the grid's worst points
     (:func:`synth.harness.continuum._refine_1d`) and in each of the highest cells whose bound
@@ -350,7 +319,16 @@ def imaginary_axis_check(name: str, terms, *, bound: float, omega_rad_s, values=
 
     tops, worst = [], (grid_value, float(w[int(np.argmax(v))]))
     for k, (tm, grid, direction, vals) in enumerate(segments):
-        top, cells = _branch_and_bound(tm, grid, direction, target)
+        seen = [-np.inf]         # the largest value at a cell end of this segment
+
+        def cell_bounds(p, tm=tm, direction=direction, seen=seen):
+            upper, f0, f1 = cell_upper_bounds(tm, p[:, :-1].ravel(), p[:, 1:].ravel(),
+                                              direction)
+            seen[0] = max(seen[0], float(np.max(f0)), float(np.max(f1)))
+            return upper
+
+        top, cells = split_cells(cell_bounds, grid, threshold=lambda seen=seen: target(seen[0]),
+                                 levels=6, max_cells=20000, top_cells=8)
         tops.append(top)
 
         if k and top <= worst[0]:        # nothing out there above what was found

@@ -23,6 +23,7 @@ import numpy as np
 from ..result import Check
 from .continuum import _refine_1d, rational_slope_bounds
 from .continuum_s import poly_disc_bounds
+from .splitting import split_cells
 
 __all__ = ["Disc", "ZBlock", "SBlock", "SumBlock", "enclosure_check"]
 
@@ -257,28 +258,13 @@ def enclosure_check(name: str, fun, blocks, *, bound: float, omega, band=None,
     edges = np.unique(np.concatenate([[lo], w[(w > lo) & (w < hi)], [hi]]))
     # a grid value at or above the bound fails the check whatever lies between the points:
     # the cells are then enclosed once, not split
-    worst = _enclose(fun, blocks, edges[:-1], edges[1:], bound,
-                     levels if value < bound else 0, split, max_cells)
+    worst, _ = split_cells(
+        lambda p: _cell_upper(fun, blocks, p[:, :-1].ravel(), p[:, 1:].ravel()), edges,
+        threshold=bound, levels=levels if value < bound else 0, split=split,
+        max_cells=max_cells, overflow="stop")
     rise = worst - grid_value
     return Check(name=name, value=value, bound=float(bound),
                  worst_frequency_hz=float(to_hz(w_best)), grid_points=int(v.size),
                  description=description, grid_value=grid_value,
                  bound_between_points=float(max(rise, 0.0)) if np.isfinite(rise) else None,
                  proven=bool(worst < bound), where=dict(where or {}))
-
-
-def _enclose(fun, blocks, a, b, bound, levels, split, max_cells) -> float:
-    """The largest cell enclosure over the cells ``[a_k, b_k]`` after splitting, up to
-    ``levels`` times, the cells whose enclosure reaches ``bound``."""
-    upper = _cell_upper(fun, blocks, a, b)
-    settled = float(np.max(upper[upper < bound], initial=-np.inf))
-    for _ in range(levels):
-        bad = upper >= bound
-        if not bad.any() or bad.sum() * split > max_cells:
-            break
-        t = np.linspace(0.0, 1.0, split + 1)
-        sub = a[bad, None] + (b[bad] - a[bad])[:, None] * t[None, :]
-        a, b = sub[:, :-1].ravel(), sub[:, 1:].ravel()
-        upper = _cell_upper(fun, blocks, a, b)
-        settled = max(settled, float(np.max(upper[upper < bound], initial=-np.inf)))
-    return max(settled, float(np.max(upper, initial=-np.inf)))

@@ -32,6 +32,7 @@ import numpy as np
 from ..result import Check
 from .continuum import _refine_1d, rational_slope_bounds
 from .plugin_loop import PluginLoop
+from .splitting import split_cells
 
 __all__ = ["Enclosure", "bounded_continuum_check", "small_gain_enclosure",
            "state_space_slopes"]
@@ -379,31 +380,15 @@ def small_gain_enclosure(loop: PluginLoop, omega) -> Enclosure:
     return h - nf * (e * yw - m * uw)
 
 
-def _split_1d(upper_of, w, upper, bound, *, levels: int = 5, split: int = 8,
-              max_cells: int = 4000) -> float:
-    """The largest interval bound after splitting the intervals whose bound reaches
-    ``bound`` ``split`` ways, up to ``levels`` times (``max_cells`` per level; the rest keep
-    their bound): the 1-D branch and bound of :func:`bounded_continuum_check`.  The
-    sub-grids of one level are bounded in one call of ``upper_of`` on their concatenation
-    (the intervals joining two sub-grids are dropped)."""
-    cells = [(w[i], w[i + 1], float(upper[i])) for i in np.flatnonzero(upper >= bound)]
-    done = float(np.max(np.where(upper >= bound, -np.inf, upper), initial=-np.inf))
-    for _ in range(levels):
-        if not cells:
-            break
-        cells.sort(key=lambda c: -c[2])
-        keep, cells = cells[max_cells:], cells[:max_cells]
-        done = max([done] + [c[2] for c in keep])
-        sub = np.concatenate([np.linspace(a, b, split + 1) for a, b, _ in cells])
-        ub = np.append(np.asarray(upper_of(sub), dtype=float), np.nan)
-        ub = ub.reshape(len(cells), split + 1)[:, :split]
-        ub = np.where(np.isnan(ub), np.inf, ub)
-        lo = sub.reshape(len(cells), split + 1)
-        nxt = [(lo[c, j], lo[c, j + 1], float(ub[c, j]))
-               for c, j in zip(*np.nonzero(ub >= bound), strict=True)]
-        done = max(done, float(np.max(np.where(ub >= bound, -np.inf, ub), initial=-np.inf)))
-        cells = nxt
-    return max([done] + [c[2] for c in cells])
+def _grid_bounds(upper_of):
+    """``upper_of`` (interval bounds on one increasing grid) as the ``bounds`` of
+    :func:`synth.harness.splitting.split_cells`: the rows are bounded in one call on their
+    concatenation (the intervals joining two rows are dropped); ``nan`` becomes ``inf``."""
+    def bounds(points):
+        ub = np.append(np.asarray(upper_of(points.ravel()), dtype=float), np.nan)
+        ub = ub.reshape(points.shape)[:, :-1]
+        return np.where(np.isnan(ub), np.inf, ub)
+    return bounds
 
 
 def bounded_continuum_check(name: str, fun, upper_of, *, bound: float, omega,
@@ -414,7 +399,8 @@ def bounded_continuum_check(name: str, fun, upper_of, *, bound: float, omega,
     product of moduli of rational factors: ``upper_of(grid)`` returns an upper bound of
     ``fun`` on each interval of an increasing grid (e.g. :meth:`Enclosure.sup` of
     :func:`small_gain_enclosure`).  Intervals whose bound reaches ``bound`` are split and
-    bounded again (:func:`_split_1d`).
+    bounded again (:func:`synth.harness.splitting.split_cells`, at most 4000 a level, the
+    rest keeping their bound).
 
     Returns
     -------
@@ -443,9 +429,8 @@ def bounded_continuum_check(name: str, fun, upper_of, *, bound: float, omega,
                      bound_between_points=None, proven=False)
     grid_value = float(v.max())
     w_best, value = _refine_1d(fun, w, v)
-    upper = np.asarray(upper_of(w), dtype=float)
-    upper = np.where(np.isnan(upper), np.inf, upper)
-    top = _split_1d(upper_of, w, upper, bound, levels=levels)
+    top, _ = split_cells(_grid_bounds(upper_of), w, threshold=bound, levels=levels,
+                         max_cells=4000)
     return Check(name=name, value=value, bound=float(bound),
                  worst_frequency_hz=float(w_best * fs_hz / (2 * np.pi)),
                  grid_points=int(v.size), description=description, grid_value=grid_value,
