@@ -1,12 +1,5 @@
-"""One-dimensional branch and bound over the cells of a grid.
-
-The continuum certificates bound a function on every interval (cell) of a grid; a cell whose
-bound reaches a threshold is split and bounded again.  :func:`split_cells` is that loop, with
-the policies of its callers as parameters: the threshold (fixed, or recomputed before every
-level from what the bound callback has seen) and what happens past ``max_cells`` (the surplus
-cells keep their bound, or the splitting stops).  Every bound kept is a valid bound of its
-cell, so the returned maximum bounds the function over the whole grid.
-"""
+"""One-dimensional branch and bound over the cells of a grid (:func:`split_cells`): the
+splitting of the continuum certificates, their policies as parameters."""
 from __future__ import annotations
 
 from collections.abc import Callable
@@ -24,20 +17,16 @@ def split_cells(bounds: Callable[[np.ndarray], np.ndarray], grid, *,
     Parameters
     ----------
     bounds : callable
-        ``bounds(points)``: ``points`` of shape ``(m, k + 1)``, each row an increasing
-        sub-grid; returns an upper bound on each of its ``k`` cells ``[points[r, j],
-        points[r, j + 1]]`` (``m * k`` values, row by row; ``inf`` where none is known).
-        It is called once on ``grid[None, :]``, then once a level on the children.
+        ``bounds(points)``, ``points`` of shape ``(m, k + 1)`` (rows increasing): an upper
+        bound on each cell ``[points[r, j], points[r, j + 1]]`` (``m * k`` values, row by
+        row; ``inf`` where none is known); called on ``grid[None, :]``, then once a level.
     grid : array_like
-        The increasing grid whose intervals are the first cells.
+        Increasing; its intervals are the first cells.
     threshold : float or callable
-        A cell whose bound is ``>= threshold`` is split (``split`` equal parts, the ends of
-        the cell kept exactly); a callable is evaluated, without arguments, before each
-        level's splitting (after the ``bounds`` call of the level before).
-    levels : int
-        Rounds of splitting; the cells left after the last are kept at their bound.
-    split : int
-        Children per split cell.
+        A cell whose bound is ``>= threshold`` is split in ``split`` equal parts (its ends
+        kept exactly), up to ``levels`` times; a callable is called without arguments before
+        each level's splitting (after the ``bounds`` call of the level before).
+    levels, split : int
     max_cells : int
         ``overflow="settle"``: at most ``max_cells`` cells (the highest) are split a level,
         the others keep their bound; ``overflow="stop"``: when the split would create more
@@ -67,8 +56,6 @@ def split_cells(bounds: Callable[[np.ndarray], np.ndarray], grid, *,
     >>> bool(1.0 < top < 1.05), bool(cells[0][0] < np.pi / 2 <= cells[0][1])
     (True, True)
     """
-    if overflow not in ("settle", "stop"):
-        raise ValueError(f"overflow must be 'settle' or 'stop', not {overflow!r}")
     g = np.asarray(grid, dtype=float)
     lo, hi = g[:-1], g[1:]
     upper = np.asarray(bounds(g[None, :]), dtype=float).reshape(-1)
