@@ -53,11 +53,10 @@ def _measured(cert):
     return {c.name: c for c in cert.checks if c.name.endswith("_measured")}
 
 
-def test_one_design_is_certified_for_every_member():
-    d = _design()
-    assert d.status == "optimal" and d.certificate.passed
-    assert len(d.values["designed_on_members"]["members"]) == 5
-    checks = _measured(d.certificate)
+def _every_member_passes(cert):
+    """The four ``_measured`` checks, each passed by all five members and reported as the
+    worst member's (``where.member`` and its margin)."""
+    checks = _measured(cert)
     assert set(checks) == {"damping_nyquist_measured", "damping_robust_stability_measured",
                            "rc_stability_measured", "rc_robust_stability_measured"}
     for c in checks.values():
@@ -65,6 +64,14 @@ def test_one_design_is_certified_for_every_member():
         assert len(members) == 5 and all(m["margin"] > 0 for m in members), c.name
         worst = min(members, key=lambda m: m["margin"])
         assert c.where["member"] == worst["source"] and c.margin == worst["margin"]
+    return checks
+
+
+def test_one_design_is_certified_for_every_member():
+    d = _design()
+    assert d.status == "optimal" and d.certificate.passed
+    assert len(d.values["designed_on_members"]["members"]) == 5
+    checks = _every_member_passes(d.certificate)
     rob = checks["rc_robust_stability_measured"]
     # the fit minimises exactly the certified eq. (14) over the discs: J_T* is the worst
     # member's value (members 4 and 5, gain x 0.9, tie: 0.9352)
@@ -114,16 +121,9 @@ def test_data_only_family_is_certified_for_every_member():
     assert on["nominal_member"]["index"] == 5
     assert d.values["design_grid_points"] == 501
     assert 0 <= d.values["closed_loop_rhp_count"] < 0.5    # worst member's count: 0.0016
-    checks = _measured(d.certificate)
-    assert set(checks) == {"damping_nyquist_measured", "damping_robust_stability_measured",
-                           "rc_stability_measured", "rc_robust_stability_measured"}
+    checks = _every_member_passes(d.certificate)
     assert not any(c.name.endswith("stability") and not c.name.endswith("_measured")
                    for c in d.certificate.checks)        # no model: no model checks
-    for c in checks.values():
-        members = c.where["members"]
-        assert len(members) == 5 and all(m["margin"] > 0 for m in members), c.name
-        worst = min(members, key=lambda m: m["margin"])
-        assert c.where["member"] == worst["source"] and c.margin == worst["margin"]
     rob = checks["rc_robust_stability_measured"]
     assert rob.value == pytest.approx(d.values["J_T"], abs=1e-9)   # 0.93955
     assert Path(rob.where["member"]).name == "seed003_family_4.csv"   # ties with 5
