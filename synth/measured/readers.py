@@ -144,7 +144,7 @@ def _read_mat(source, data: bytes) -> dict:
         raise _fail(source, "MATLAB v7.3 (HDF5) files are not supported: save with -v7")
     try:
         raw = sio.loadmat(io.BytesIO(data), squeeze_me=False)
-    except NotImplementedError:
+    except NotImplementedError:  # scipy's own answer to a v7.3 file the header test missed
         raise _fail(source, "MATLAB v7.3 (HDF5) files are not supported: save with "
                             "-v7") from None
     except (ValueError, TypeError, OSError) as exc:
