@@ -271,3 +271,49 @@ def test_one_qr_gives_the_residues_of_the_full_problem(with_d):
     assert np.allclose(np.append(c, d) if with_d else c, full, rtol=1e-10, atol=0)
     assert err == pytest.approx(float(np.sum((A @ full - b) ** 2)), rel=1e-10)
     assert (d != 0.0) is with_d
+
+
+# -- the search: the stall stop and the families ------------------------------------------
+
+@pytest.mark.parametrize("order, delay, with_d", [(1, 1, True), (1, 0, False), (2, 1, True),
+                                                  (3, 1, True), (4, 2, True)])
+def test_stalled_fit_stops_early_with_the_same_best(order, delay, with_d, monkeypatch):
+    """An iteration that has stopped paying (two iterations without a BIC unit of progress)
+    ends the fit: on seed 000's noise-free data the cold-start fits of orders below the
+    model's 5 (none can reach the tolerance) stop early, and their best weighted error is
+    the one the fit reaches when it runs to the 20-iteration cap or to convergence
+    (measured: equal to the last bit, 4-8 iterations instead of 7-20)."""
+    from synth.measured import vector_fit as vf
+
+    m = read_frd(DATA / "seed000_model.csv", fs_hz=FS)
+    x, w = np.exp(1j * m.omega), 1.0 / np.abs(m.H)
+    F = m.H * x**delay
+    calls = []
+    residues = vf._residues
+    monkeypatch.setattr(vf, "_residues", lambda *a: calls.append(1) or residues(*a))
+
+    def run(stall):
+        monkeypatch.setattr(vf, "_STALL", stall)
+        calls.clear()
+        err = vf._vf(x, m.omega, F, w, order, discrete=True, with_d=with_d, scale=1.0)[3]
+        return err, len(calls)
+
+    stopped, n_stopped = run(2)
+    full, n_full = run(10**9)
+    assert n_stopped < n_full
+    assert stopped == full
+
+
+@pytest.mark.parametrize("name, order, delay, fs", [
+    ("seed000", 5, 1, FS),     # fractional_rc.toml: eq. (26), 5 poles + 1-sample delay
+    ("seed001", 4, 1, FS),     # mrc_lowpass.toml: eq. (22), 4 poles + 1-sample delay
+    ("seed003", 2, 0, None),   # continuous_rc.toml: eq. (3), 2 poles
+])
+def test_bic_recovers_the_model_order_of_every_family_member(name, order, delay, fs):
+    """The family files (gain +-10 %, first resonance +-3 %, noise with a std column) are
+    the seed's model perturbed: BIC selects the model's order and delay on each of the
+    five (none reaches the 1e-3 tolerance: the noise)."""
+    for k in range(1, 6):
+        fit = fit_model(read_frd(DATA / f"{name}_family_{k}.csv", fs_hz=fs))
+        assert (fit.order, fit.delay, fit.criterion) == (order, delay, "bic"), k
+        assert fit.model.is_stable()

@@ -66,7 +66,14 @@ Cost
     change in one solve, so their candidates' BIC can move by thousands and a
     BIC-selected order with them; every data file in ``problems/data`` selects the
     same order, delay and criterion with the QR form as with the former two SVD
-    solves per iteration.
+    solves per iteration.  A fit also stops when two iterations did not buy a BIC
+    unit (:mod:`synth.measured.vector_fit`, "When a fit stops"; the search about 2.2x
+    cheaper): the selected fits of every shipped problem are unchanged (to 1e-12; only
+    hopeless candidates' reported errors moved, up to 5e-4 relative), and so is every
+    selection on ``problems/data`` but three on the whole band of the noisy
+    ``seed00[01]_measured.csv``, where the BIC is flat across orders 10-14 and the fit
+    cannot follow the 0.35-sample delay near Nyquist (seed 000: order 12 -> 13, with 1
+    or 3 std radii; seed 001 with 1 std: 14 -> 10, delay 1; BIC 28565 -> 28662, 0.3 %).
 """
 
 from __future__ import annotations

@@ -16,6 +16,16 @@ The iteration
     uniform ones); order ``n`` is also started from order ``n - 2``'s poles plus a pair
     where its error is largest, and the better of the two is kept.
 
+When a fit stops
+    At the first of: the poles converged (``1e-9`` relative), 20 iterations, or two
+    iterations in a row that did not lower the best weighted error by a factor
+    ``exp(-1/(2N))`` -- one unit of the selection's BIC (``2N`` real residuals,
+    :mod:`synth.measured.fit`): an iteration that no longer moves the criterion that
+    compares the fits is not worth its cost.  The best iteration is returned.  The stall
+    stop ends the fits of orders that cannot reach the data (they creep or wander to the
+    cap): on seed 000's noise-free data it cuts the search from 357 to 130 iterations
+    (what that moved: :mod:`synth.measured.fit`, "Cost").
+
 Cost
     Both least-squares problems of an iteration live on one real ``2N x (2n + 2)``
     matrix ``A = ri([w Phi, w, -w F Phi, -w F])`` (``ri``: real parts over imaginary
@@ -48,6 +58,7 @@ from scipy.linalg.lapack import dgeqrf as _geqrf
 
 _ITERATIONS = 20
 _POLE_RTOL = 1e-9
+_STALL = 2   # iterations without a BIC unit of progress before a fit stops
 _IMAG_TOL = 1e-9
 
 
@@ -212,6 +223,8 @@ def _vf(x, omega, F, w, n, *, discrete, with_d, scale, start=None):
     Phi = _basis(x, re, cx)   # the basis of the current poles: relocation, then residues
     R = _triangle(Phi, F, w, with_d)
     relax = (np.linalg.norm(w * F) / F.size, np.sum(w))
+    progress = np.exp(-1.0 / (2 * F.size))   # an error ratio worth one BIC unit
+    stalled = 0
     for _ in range(_ITERATIONS):
         re, cx = _relocate(R, Phi, w, relax, re, cx, discrete)
         if re.size + 2 * cx.size != n:   # lost a pole to the real/complex split
@@ -220,8 +233,11 @@ def _vf(x, omega, F, w, n, *, discrete, with_d, scale, start=None):
         R = _triangle(Phi, F, w, with_d)
         c, d, err = _residues(R, n, with_d)
         poles, res = _poles_residues(re, cx, c)
+        stalled = 0 if best is None or err < progress * best[0] else stalled + 1
         if best is None or err < best[0]:
             best = (err, poles, res, d)
+        if stalled >= _STALL:
+            break
         cur = np.sort_complex(poles)
         if prev is not None and cur.size == prev.size and np.all(   # np.allclose's test
                 np.abs(cur - prev) <= _POLE_RTOL * (1.0 + np.abs(prev))):
