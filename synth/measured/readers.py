@@ -97,27 +97,46 @@ def _read_csv(source, data: bytes, allowed_sets) -> tuple[dict, callable]:
                                 f"{', '.join(known)})")
     if len(set(header)) != len(header):
         raise _fail(source, f"line {k + 1}: repeated column names in {header}")
-    rows, line_no = [], []
+    body, line_no = [], []
     for j in range(k + 1, len(lines)):
         line = lines[j].strip()
-        if not line or line.startswith("#"):
-            continue
+        if line and not line.startswith("#"):
+            body.append(line)
+            line_no.append(j + 1)
+    arr = _csv_numbers(source, body, line_no, header)
+    cols = {h: arr[:, i] for i, h in enumerate(header)}
+    return cols, (lambda i: f"line {line_no[i]}" if i < len(line_no) else f"row {i}")
+
+
+def _csv_numbers(source, body, line_no, header) -> np.ndarray:
+    """The data lines ``body`` (file lines ``line_no``) as a ``(rows, columns)`` float array.
+
+    Every field is read by ``float`` (correctly rounded; it ignores the blanks around a
+    field).  Well-formed data are read in one pass over the joined lines; otherwise the pass
+    line by line names the first line with a wrong field count or a field that is not a
+    number.
+    """
+    n = len(header)
+    if body and all(line.count(",") == n - 1 for line in body):
+        try:
+            return np.array(list(map(float, ",".join(body).split(","))),
+                            dtype=float).reshape(len(body), n)
+        except ValueError:
+            pass  # the line-by-line pass below says where
+    rows = []
+    for line, no in zip(body, line_no, strict=True):
         fields = [x.strip() for x in line.split(",")]
-        if len(fields) != len(header):
-            raise _fail(source, f"line {j + 1}: expected {len(header)} fields "
-                                f"({','.join(header)}), got {len(fields)}")
+        if len(fields) != n:
+            raise _fail(source, f"line {no}: expected {n} fields ({','.join(header)}), got "
+                                f"{len(fields)}")
         vals = []
         for name, x in zip(header, fields, strict=True):
             try:
                 vals.append(float(x))
             except ValueError:
-                raise _fail(source, f"{name}: line {j + 1}: expected a number, "
-                                    f"got {x!r}") from None
+                raise _fail(source, f"{name}: line {no}: expected a number, got {x!r}") from None
         rows.append(vals)
-        line_no.append(j + 1)
-    arr = np.array(rows, dtype=float).reshape(len(rows), len(header))
-    cols = {h: arr[:, i] for i, h in enumerate(header)}
-    return cols, (lambda i: f"line {line_no[i]}" if i < len(line_no) else f"row {i}")
+    return np.array(rows, dtype=float).reshape(len(rows), n)
 
 
 def _finite(source, cols, names, row) -> None:

@@ -50,7 +50,7 @@ from .inputs import validate as validate
 from .plot import plot
 from .schemes import LoopSetup
 from .spec import OBJECTIVES, VFDFilterSpec, VFDSpec, parse_spec
-from .wls import g_closed_form, g_cvxpy, g_paper, minimax_error, vfd_response, wls_error
+from .wls import g_closed_form, g_cvxpy, g_paper, minimax_error, wls_error
 
 TASK = "vfd"
 METHODS = ("cvxpy", "closed_form", "paper")
@@ -253,9 +253,9 @@ def design(st: LoopSetup, *, method: str = "cvxpy", solver: str = "CLARABEL",
             "max_gain_at": {"frequency_hz": float(st.hz(omv[i])), "d": float(dv[j])},
             "small_gain_max": float(sg.max()),
             "wls_error": wls_error(G, fs), "minimax_error": minimax_error(G, fs)})
-        if st.members:  # the worst member's for a family
-            values["small_gain_max_measured"] = max(float(st.measured_small_gain(
-                vfd_response(G, fs.n1, ml.omega, dv), ml).worst.max()) for ml in st.members)
+        if st.members:  # the worst member's for a family (kept for the certificate)
+            values["small_gain_max_measured"] = max(float(sg.max())
+                                                    for sg in st.fdfrc_measured(G, fs.n1))
         objective = values["wls_error"] if fs.objective == "wls" else values["minimax_error"]
     msg = {"infeasible": "no F(z,d) of this length meets the bounds on the verification grid "
                          "(lower small_gain_margin or raise max_gain)"}.get(status, "")

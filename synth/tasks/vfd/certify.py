@@ -130,31 +130,30 @@ def _measured(name: str, values, ml, st: LoopSetup, *, bound: float, description
     return dataclasses.replace(c, where={**c.where, **ml.where()})
 
 
-def _measured_checks(st: LoopSetup, G, n1, values: dict, ml) -> list[Check]:
+def _measured_checks(st: LoopSetup, sg, values: dict, ml) -> list[Check]:
     """The ``_measured`` twins of every eq. (21) check (they involve the plant through ``T``):
-    ``|F|`` times the loop factor closed on the data ``ml``, worst over each disc."""
+    ``|F|`` times the loop factor closed on the data ``ml``, worst over each disc.  ``sg`` is
+    FDFRC's (:meth:`LoopSetup.fdfrc_measured` of the design's ``G`` on ``ml``; None without a
+    ``G``)."""
     spec = st.spec
     w = ml.omega
     q = spec.q_taps
     nq = -(q.size - 1) // 2
-    d_lag = 1.0 + verification_grids(spec.filter)[1]
-    taps = np.stack([np.convolve(lagrange_taps(d, spec.lagrange_order), q) for d in d_lag])
+    dv = verification_grids(spec.filter)[1]
+    d_lag = 1.0 + dv
+    taps = np.stack([np.convolve(a, q) for a in lagrange_taps(d_lag, spec.lagrange_order)])
     checks = []
-    if G is not None:
-        dv = verification_grids(spec.filter)[1]
-        sg = st.measured_small_gain(vfd_response(G, n1, w, dv), ml).worst
+    if sg is not None:
         checks.append(_measured("small_gain_FDFRC", sg, ml, st, bound=1.0,
                                 description="FDFRC: " + _EQ21, other_axes={"d": dv}))
     checks.append(_measured(
-        "small_gain_LIFRC",
-        st.measured_small_gain(fir_response(taps, w, first_index=nq), ml).worst, ml, st,
-        bound=1.0,
+        "small_gain_LIFRC", st.measured_worst(fir_response(taps, w, first_index=nq), ml), ml,
+        st, bound=1.0,
         description="LIFRC, d in [1, 2]: " + _EQ21, other_axes={"d": d_lag}))
     checks.append(_measured("small_gain_RC",
-                            st.measured_small_gain(fir_response(q, w, first_index=nq),
-                                                   ml).worst,
+                            st.measured_worst(fir_response(q, w, first_index=nq), ml),
                             ml, st, bound=1.0, description="RC: " + _EQ21))
-    if G is not None and values.get("small_gain_margin") is not None:
+    if sg is not None and values.get("small_gain_margin") is not None:
         eps = float(values["small_gain_margin"])
         checks.append(_measured(
             "small_gain_margin", sg, ml, st, bound=1.0 - eps + GAIN_TOL, other_axes={"d": dv},
@@ -198,10 +197,10 @@ def certificate(st: LoopSetup, values: dict) -> Certificate:
     checks += _fixed_filter_checks(st, omv)
     checks.append(Check("kc_range", abs(st.kc - 1.0), 1.0, None, 1,
                         "0 < kc < 2, i.e. |kc - 1| < 1 (seed 000 eq. 23)"))
-    G = None if g is None else np.asarray(g, dtype=float)
-    n1 = None if g is None else int(values["n1"])
+    fdfrc = ((None,) * len(st.members) if g is None
+             else st.fdfrc_measured(g_arr, n1))  # the design's arrays when it kept them
     measured = [] if not st.members else merge_members(
-        [_measured_checks(st, G, n1, values, ml) for ml in st.members],
+        [_measured_checks(st, sg, values, ml) for sg, ml in zip(fdfrc, st.members, strict=True)],
         [ml.source for ml in st.members])
     if g is None:
         return Certificate(tuple(checks + measured))

@@ -35,7 +35,7 @@ from ...plant import design_model, measurements_of
 from ...zpetc import ZPETC, zpetc
 from ..contract import baseline_loop
 from .spec import VFDSpec
-from .wls import vfd_taps
+from .wls import verification_grids, vfd_response, vfd_taps
 
 __all__ = ["FRACTIONAL_SCHEMES", "LoopSetup", "MeasuredLoop", "SchemeFilter", "lagrange_taps",
            "scheme_filter", "rc_stages"]
@@ -43,8 +43,11 @@ __all__ = ["FRACTIONAL_SCHEMES", "LoopSetup", "MeasuredLoop", "SchemeFilter", "l
 FRACTIONAL_SCHEMES = ("PI", "RC", "LIFRC", "FDFRC")
 
 
-def lagrange_taps(d: float, order: int = 3) -> np.ndarray:
+def lagrange_taps(d, order: int = 3) -> np.ndarray:
     """``A_k = prod_{i != k} (d - i)/(k - i)``, ``k = 0..M``: ``L(z, d) = sum A_k z^-k`` (eq. 25).
+
+    ``d`` a number gives shape ``(M + 1,)``; an array of delays gives one row of taps per
+    delay, shape ``d.shape + (M + 1,)`` (the same arithmetic, element by element).
 
     Examples
     --------
@@ -52,12 +55,15 @@ def lagrange_taps(d: float, order: int = 3) -> np.ndarray:
     [0.0, 1.0, 0.0, 0.0]
     >>> float(lagrange_taps(1.5).sum())   # unity DC gain
     1.0
+    >>> bool(np.array_equal(lagrange_taps(np.array([1.0, 1.5]))[1], lagrange_taps(1.5)))
+    True
     """
-    a = np.ones(order + 1)
+    d = np.asarray(d, dtype=float)
+    a = np.ones(d.shape + (order + 1,))
     for k in range(order + 1):
         for i in range(order + 1):
             if i != k:
-                a[k] *= (d - i) / (k - i)
+                a[..., k] *= (d - i) / (k - i)
     return a
 
 
@@ -139,6 +145,11 @@ def rc_stages(filt: SchemeFilter, inverse: ZPETC, kc: float) -> list[Stage]:
         raise ProblemError(f"{msg}; lower scan_hz")
     return [Stage.loop(filt.taps, delay=d_loop),
             Stage.filter(np.convolve(filt.taps, inverse.b), inverse.a, delay=d_out, gain=kc)]
+
+
+def _per_frequency(fa: np.ndarray, factor: np.ndarray) -> np.ndarray:
+    """``fa * factor`` with ``factor`` (one value per frequency) along ``fa``'s first axis."""
+    return fa * factor.reshape((-1,) + (1,) * (fa.ndim - 1))
 
 
 @dataclass(frozen=True)
@@ -254,6 +265,7 @@ class LoopSetup:
         self.inverse = zpetc(self.closed_loop, normalisation="beta")
         self.members = tuple(self._measured_loop(m) for m in measurements_of(spec.plant))
         self.measured = self.members[0] if self.members else None
+        self._fdfrc_measured = None  # (key, arrays) of fdfrc_measured
 
     @staticmethod
     def _design_model(plant):
@@ -290,11 +302,35 @@ class LoopSetup:
                             ) -> MeasuredSmallGain:
         """Eq. (21) on data for a filter response ``F`` on ``ml.omega`` (default
         :attr:`measured`; shape ``(n,)`` or ``(n, ...)``): ``|F|`` times the measured loop
-        factor."""
+        factor, nominal and worst (the checks need only :meth:`measured_worst`)."""
         ml = self.measured if ml is None else ml
         fa = np.abs(np.asarray(filt_response))
-        shape = (-1,) + (1,) * (fa.ndim - 1)
-        return MeasuredSmallGain(fa * ml.nominal.reshape(shape), fa * ml.worst.reshape(shape))
+        return MeasuredSmallGain(_per_frequency(fa, ml.nominal), _per_frequency(fa, ml.worst))
+
+    def measured_worst(self, filt_response, ml: MeasuredLoop | None = None) -> np.ndarray:
+        """The ``worst`` of :meth:`measured_small_gain` alone: ``|F|`` times ``ml.worst``."""
+        ml = self.measured if ml is None else ml
+        return _per_frequency(np.abs(np.asarray(filt_response)), ml.worst)
+
+    def fdfrc_measured(self, G, n1: int) -> tuple[np.ndarray, ...]:
+        """Eq. (21) on data for FDFRC over the verification ``d`` grid, one per member.
+
+        :meth:`measured_worst` of ``F(e^{j omega}, d)`` (:func:`~.wls.vfd_response`) at each
+        member's measured frequencies, shape ``(len(ml.omega), len(d))``.  The design's
+        ``small_gain_max_measured`` and the certificate's ``small_gain_FDFRC_measured`` ask
+        for the same ``G``: the arrays of the last ``(G, n1)`` asked for are kept (read-only),
+        any other ``G`` (e.g. stored values re-certified) is computed afresh.
+        """
+        G = np.asarray(G, dtype=float)
+        key = (G.shape, G.tobytes(), int(n1))
+        if self._fdfrc_measured is None or self._fdfrc_measured[0] != key:
+            dv = verification_grids(self.spec.filter)[1]
+            out = tuple(self.measured_worst(vfd_response(G, n1, ml.omega, dv), ml)
+                        for ml in self.members)
+            for a in out:
+                a.flags.writeable = False
+            self._fdfrc_measured = (key, out)
+        return self._fdfrc_measured[1]
 
     def hz(self, omega):
         return np.asarray(omega) * self.fs_hz / (2 * np.pi)
