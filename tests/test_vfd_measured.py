@@ -119,6 +119,25 @@ def test_measured_small_gain_is_the_harness_on_data(paper_spec, paper_values):
     np.testing.assert_allclose(mine.worst, out.worst, rtol=1e-9)
 
 
+
+def test_certificate_from_stored_values_equals_the_one_after_the_design(paper_spec):
+    # LoopSetup.fdfrc_measured keeps the design's FDFRC eq. (21) on data for the certificate;
+    # a setup that never designed (synth check: values read back from JSON, a list G) must
+    # give the same checks bit for bit, and the design's small_gain_max_measured is the
+    # value of small_gain_FDFRC_measured (the same array; an invariant, tolerance 0).
+    m = read_frd(DATA / "seed000_measured.csv", fs_hz=FS)
+    spec = _with_measurement(paper_spec, m)
+    st = vfd.setup(spec)
+    values = vfd.design(st, method="closed_form").values
+    after_design = _checks(vfd.certificate(st, values))
+    stored = {**values, "G": np.asarray(values["G"]).tolist()}
+    fresh = _checks(vfd.certificate(vfd.setup(spec), stored))
+    assert fresh == after_design
+    assert after_design["small_gain_FDFRC_measured"].value == values["small_gain_max_measured"]
+    kept = st.fdfrc_measured(values["G"], values["n1"])[0]
+    other = 0.5 * np.asarray(values["G"])  # another G: computed, not the design's arrays
+    np.testing.assert_array_equal(st.fdfrc_measured(other, values["n1"])[0], 0.5 * kept)
+
 # -- the unmodelled mode -----------------------------------------------------------------------
 
 def test_unmodelled_mode_fails_the_measured_check_and_the_cli_exits_1():
