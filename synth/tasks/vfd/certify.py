@@ -202,7 +202,8 @@ def certificate(st: LoopSetup, values: dict) -> Certificate:
     measured = [] if not st.members else merge_members(
         [_measured_checks(st, sg, values, ml) for sg, ml in zip(fdfrc, st.members, strict=True)],
         [ml.source for ml in st.members])
-    if g is None:
+    if g is None or (values.get("max_gain_bound") is None
+                     and values.get("small_gain_margin") is None):
         return Certificate(tuple(checks + measured))
     # the bounds the design imposed are promises on the verification grid (the design enforces
     # them there, active at some grid points): checked where they were promised, sampled
