@@ -242,6 +242,25 @@ def test_frd_only_plant_is_designed_on_a_fit_and_certified_on_the_data():
     assert d.certificate.passed
 
 
+def test_shipped_data_only_stage_is_certified_on_the_data_and_on_its_fit(killed_batch):
+    # problems/fractional_rc_frd.toml: the measurement with the 19 kHz mode and no model;
+    # the ZPETC is a fit of the data below 0.9 fs/2 ([plant.fit] band_hz), eq. (21) imposed
+    # with small_gain_margin = 0.04 on the measured loop (worst over the one-std discs)
+    from conftest import stored_designs
+
+    d = stored_designs(killed_batch["out"])["fractional_rc_frd"]
+    assert d["status"] == "optimal" and d["certificate"]["passed"]
+    fit = d["design"]["model_fit"]
+    assert fit["band_hz"] == [0.0, 22500.0] and fit["criterion"] == "bic"
+    assert fit["order"] > 5            # more than eq. (26)'s 5 poles: the mode, the delay
+    checks = {c["name"]: c for c in d["certificate"]["checks"]}
+    c = checks["small_gain_FDFRC_measured"]
+    assert c["value"] <= 0.96 + 1e-6 and c["grid_points"] == 2000 * 161
+    # the fit's own eq. (21), over the continuum, proven
+    assert checks["small_gain_FDFRC"]["coverage"] == "continuum"
+    assert checks["small_gain_FDFRC"]["proven"] and checks["small_gain_FDFRC"]["passed"]
+
+
 def test_without_a_measurement_nothing_changes(paper_spec, paper_values):
     # a problem without measurements has no _measured check and no new design values
     st = vfd.setup(paper_spec)
