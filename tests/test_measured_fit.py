@@ -278,11 +278,11 @@ def test_one_qr_gives_the_residues_of_the_full_problem(with_d):
 @pytest.mark.parametrize("order, delay, with_d", [(1, 1, True), (1, 0, False), (2, 1, True),
                                                   (3, 1, True), (4, 2, True)])
 def test_stalled_fit_stops_early_with_the_same_best(order, delay, with_d, monkeypatch):
-    """An iteration that has stopped paying (two iterations without a BIC unit of progress)
-    ends the fit: on seed 000's noise-free data the cold-start fits of orders below the
-    model's 5 (none can reach the tolerance) stop early, and their best weighted error is
-    the one the fit reaches when it runs to the 20-iteration cap or to convergence
-    (measured: equal to the last bit, 4-8 iterations instead of 7-20)."""
+    """An iteration that has stopped paying (less than a BIC unit of progress) ends the
+    fit: on seed 000's noise-free data the cold-start fits of orders below the model's 5
+    (none can reach the tolerance) stop early, and their best weighted error is the one
+    the fit reaches when it runs to the 20-iteration cap or to convergence (measured:
+    equal to the last bit, 3-7 iterations instead of 7-20)."""
     from synth.measured import vector_fit as vf
 
     m = read_frd(DATA / "seed000_model.csv", fs_hz=FS)
@@ -298,7 +298,7 @@ def test_stalled_fit_stops_early_with_the_same_best(order, delay, with_d, monkey
         err = vf._vf(x, m.omega, F, w, order, discrete=True, with_d=with_d, scale=1.0)[3]
         return err, len(calls)
 
-    stopped, n_stopped = run(2)
+    stopped, n_stopped = run(vf._STALL)
     full, n_full = run(10**9)
     assert n_stopped < n_full
     assert stopped == full

@@ -66,14 +66,18 @@ Cost
     change in one solve, so their candidates' BIC can move by thousands and a
     BIC-selected order with them; every data file in ``problems/data`` selects the
     same order, delay and criterion with the QR form as with the former two SVD
-    solves per iteration.  A fit also stops when two iterations did not buy a BIC
-    unit (:mod:`synth.measured.vector_fit`, "When a fit stops"; the search about 2.2x
-    cheaper): the selected fits of every shipped problem are unchanged (to 1e-12; only
-    hopeless candidates' reported errors moved, up to 5e-4 relative), and so is every
-    selection on ``problems/data`` but three on the whole band of the noisy
-    ``seed00[01]_measured.csv``, where the BIC is flat across orders 10-14 and the fit
-    cannot follow the 0.35-sample delay near Nyquist (seed 000: order 12 -> 13, with 1
-    or 3 std radii; seed 001 with 1 std: 14 -> 10, delay 1; BIC 28565 -> 28662, 0.3 %).
+    solves per iteration.  A fit also stops at an iteration that did not buy a BIC unit
+    (:mod:`synth.measured.vector_fit`, "When a fit stops"; the search about 3x cheaper):
+    the selected fit of every shipped problem has the same order and delay (the largest
+    move: continuous_rc_frd_family's fit for the simulation, its small leading numerator
+    coefficient by 9e-7 relative, the simulated tracking errors by <= 6e-5 relative;
+    hopeless candidates' reported errors by up to 6e-2), and every selected order,
+    delay and criterion on ``problems/data`` is unchanged but five, all on the whole band of
+    the noisy ``seed00[01]_measured.csv``, where the fits cannot follow the 0.35-sample
+    delay near Nyquist and the BIC is flat across orders 10-14 (seed 000, 1 or 3 std
+    radii: order 12 with delay 0 -> delay 1, a lower BIC, 8218 -> 8112 with 1 std; seed
+    001, 1 or 3 std: order 14, delay 0 -> order 10, delay 1, BIC 28565 -> 28662, 0.3 %).
+    Below ``0.9 fs/2`` (the band to fit such data in) every selection is unchanged.
 """
 
 from __future__ import annotations

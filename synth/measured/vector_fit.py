@@ -17,14 +17,14 @@ The iteration
     where its error is largest, and the better of the two is kept.
 
 When a fit stops
-    At the first of: the poles converged (``1e-9`` relative), 20 iterations, or two
-    iterations in a row that did not lower the best weighted error by a factor
-    ``exp(-1/(2N))`` -- one unit of the selection's BIC (``2N`` real residuals,
-    :mod:`synth.measured.fit`): an iteration that no longer moves the criterion that
-    compares the fits is not worth its cost.  The best iteration is returned.  The stall
-    stop ends the fits of orders that cannot reach the data (they creep or wander to the
-    cap): on seed 000's noise-free data it cuts the search from 357 to 130 iterations
-    (what that moved: :mod:`synth.measured.fit`, "Cost").
+    At the first of: the poles converged (``1e-9`` relative), 20 iterations, or an
+    iteration that did not lower the best weighted error by a factor ``exp(-1/(2N))`` --
+    one unit of the selection's BIC (``2N`` real residuals, :mod:`synth.measured.fit`):
+    an iteration that no longer moves the criterion that compares the fits is not worth
+    its cost.  The best iteration is returned.  The stall stop ends the fits of orders
+    that cannot reach the data (they creep or wander to the cap): on seed 000's
+    noise-free data it cuts the search from 357 to 93 iterations (what that moved:
+    :mod:`synth.measured.fit`, "Cost").
 
 Cost
     Both least-squares problems of an iteration live on one real ``2N x (2n + 2)``
@@ -58,7 +58,7 @@ from scipy.linalg.lapack import dgeqrf as _geqrf
 
 _ITERATIONS = 20
 _POLE_RTOL = 1e-9
-_STALL = 2   # iterations without a BIC unit of progress before a fit stops
+_STALL = 1   # iterations without a BIC unit of progress before a fit stops
 _IMAG_TOL = 1e-9
 
 
