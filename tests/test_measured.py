@@ -167,13 +167,6 @@ def test_csv_polar_and_coherence(tmp_path):
     assert np.allclose(m.H, [1.0, -0.1j]) and np.allclose(m.radius, [0.0, 0.1 / 4])
 
 
-def test_mat_v73_refused(tmp_path):
-    f = tmp_path / "h5.mat"
-    f.write_bytes(b"MATLAB 7.3 MAT-file, Platform: GLNXA64" + b" " * 200)
-    with pytest.raises(ProblemError, match=r"plant\.file: .*h5\.mat: .*v7\.3.*save with -v7"):
-        _parse({"kind": "frd", "file": str(f), "fs_hz": FS})
-
-
 def test_mat_npz_names(tmp_path):
     f = np.array([1.0, 2.0, 3.0])
     sio.savemat(tmp_path / "a.mat", {"f_hz": f, "H": f * 1j, "std": 0.1 * f})

@@ -9,9 +9,9 @@ FRD (``kind = "frd"``)
       frequency.  SISO only.
     * ``.npz`` -- arrays ``f_hz`` (n,), ``H`` (complex, (n,) or (n, out, in)), optional
       ``std`` (n,) or ``coherence`` (n,).
-    * ``.mat`` (MATLAB v5/v7, :func:`scipy.io.loadmat`) -- the ``.npz`` names, or
-      ``tfestimate``'s ``f`` and ``txy`` for ``f_hz`` and ``H``.  v7.3 (HDF5) files are not
-      supported: save with ``-v7``.
+    * ``.mat`` (MATLAB v5/v7, :func:`scipy.io.loadmat`; v7.3 (HDF5) with the optional
+      ``hdf5`` extra, :mod:`synth.measured.hdf5mat`) -- the ``.npz`` names, or
+      ``tfestimate``'s ``f`` and ``txy`` for ``f_hz`` and ``H``.
 
 Records (``kind = "records"``)
     * ``.npz`` / ``.mat`` -- ``u`` and ``y`` as task ``fir_inverse`` reads them (``(m, n, m)``
@@ -42,6 +42,7 @@ from pathlib import Path
 import numpy as np
 
 from ..errors import ProblemError
+from .hdf5mat import is_mat73, read_mat73
 from .identify import etfe
 from .response import MeasuredResponse, check_measurement
 from .uncertainty import coherence_radius
@@ -159,13 +160,12 @@ def _read_npz(source, data: bytes) -> dict:
 def _read_mat(source, data: bytes) -> dict:
     from scipy import io as sio
 
-    if data[:19].startswith(b"MATLAB 7.3") or data[:8] == b"\x89HDF\r\n\x1a\n":
-        raise _fail(source, "MATLAB v7.3 (HDF5) files are not supported: save with -v7")
+    if is_mat73(data):
+        return read_mat73(source, data)
     try:
         raw = sio.loadmat(io.BytesIO(data), squeeze_me=False)
     except NotImplementedError:  # scipy's own answer to a v7.3 file the header test missed
-        raise _fail(source, "MATLAB v7.3 (HDF5) files are not supported: save with "
-                            "-v7") from None
+        return read_mat73(source, data)
     except (ValueError, TypeError, OSError) as exc:
         raise _fail(source, f"expected a MATLAB .mat file (v5/v7): {exc}") from None
     return {k: np.asarray(v) for k, v in raw.items() if not k.startswith("__")}
