@@ -36,15 +36,19 @@ _HDF5_SIGNATURE = b"\x89HDF\r\n\x1a\n"
 
 
 def is_mat73(data: bytes) -> bool:
-    """Whether ``data`` is a MATLAB v7.3 file (its text header, or an HDF5 signature).
+    """Whether ``data`` is a MATLAB v7.3 file: its header's text or version (``0x0200`` at
+    byte 124, the field :func:`scipy.io.loadmat` refuses), or an HDF5 signature.
 
     Examples
     --------
     >>> is_mat73(b"MATLAB 7.3 MAT-file, Platform: GLNXA64"), is_mat73(b"MATLAB 5.0 MAT-file")
     (True, False)
+    >>> is_mat73(b"MATLAB".ljust(124) + bytes([0, 2]) + b"IM")   # the version field alone
+    True
     """
-    return data[:19].startswith(b"MATLAB 7.3") or data[:8] == _HDF5_SIGNATURE or \
-        data[512:520] == _HDF5_SIGNATURE
+    version = data[124:128]
+    return (data[:19].startswith(b"MATLAB 7.3") or version in (b"\x00\x02IM", b"\x02\x00MI")
+            or _HDF5_SIGNATURE in (data[:8], data[512:520]))
 
 
 def read_mat73(source, data: bytes) -> dict[str, np.ndarray]:

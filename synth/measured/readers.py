@@ -164,9 +164,7 @@ def _read_mat(source, data: bytes) -> dict:
         return read_mat73(source, data)
     try:
         raw = sio.loadmat(io.BytesIO(data), squeeze_me=False)
-    except NotImplementedError:  # scipy's own answer to a v7.3 file the header test missed
-        return read_mat73(source, data)
-    except (ValueError, TypeError, OSError) as exc:
+    except (ValueError, TypeError, OSError, NotImplementedError) as exc:
         raise _fail(source, f"expected a MATLAB .mat file (v5/v7): {exc}") from None
     return {k: np.asarray(v) for k, v in raw.items() if not k.startswith("__")}
 
