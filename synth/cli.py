@@ -137,10 +137,15 @@ def design(file, method, solver, as_json, plot_path, plot_data_path, no_evaluate
 
         from .measured.plot import design_fit, plot_measured
 
-        fig = plot_measured(measured, fit=design_fit(result),
-                            model=getattr(measured, "model", None))
+        fit, model = design_fit(result), getattr(measured, "model", None)
+        fig = plot_measured(measured, fit=fit, model=model)
         fig.savefig(plot_data_path, dpi=110)
         plt.close(fig)
+        if fit is None and model is None and no_evaluate:
+            click.echo("note: --plot-data: the data alone, no fit drawn: the design fitted "
+                       "no model, and the evaluation, where continuous_rc fits one for its "
+                       "simulation, was skipped (run without --no-evaluate to draw it)",
+                       err=True)
     if as_json:
         click.echo(json.dumps(d, indent=2))
     else:

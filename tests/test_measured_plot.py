@@ -168,6 +168,18 @@ def test_cli_plot_data_writes_a_png_of_a_data_only_family(tmp_path):
     assert out.read_bytes()[:8] == b"\x89PNG\r\n\x1a\n"
 
 
+def test_cli_plot_data_says_when_no_fit_is_drawn(tmp_path):
+    # continuous_rc designs on the data directly (J_C, the W_T fit of eq. 22): its rational
+    # fit exists only for the simulation, skipped here
+    out = tmp_path / "out.png"
+    res = CliRunner().invoke(main, ["design", "problems/continuous_rc_frd.toml",
+                                    "--no-evaluate", "--plot-data", str(out)])
+    assert res.exit_code == 0, res.output
+    assert out.read_bytes()[:8] == b"\x89PNG\r\n\x1a\n"
+    assert "note: --plot-data: the data alone, no fit drawn" in res.output
+    assert "run without --no-evaluate" in res.output
+
+
 def test_cli_plot_data_refuses_a_model_only_plant(tmp_path):
     out = tmp_path / "out.png"
     res = CliRunner().invoke(main, ["design", "problems/mrc_lowpass.toml", "--no-evaluate",
