@@ -11,6 +11,7 @@ Every solve is timed: wall time around ``solve`` and the solver's own time.
 
 from __future__ import annotations
 
+import contextlib
 import functools
 import time
 import warnings
@@ -21,7 +22,8 @@ import cvxpy as cp
 from .errors import SynthesisError
 from .resolve import resolve
 
-__all__ = ["SolveResult", "SolverInaccurateWarning", "solve", "check_solver", "ALTERNATIVES"]
+__all__ = ["SolveResult", "SolverInaccurateWarning", "solve", "check_solver", "ALTERNATIVES",
+           "HeldWarnings", "hold_inaccuracy"]
 
 #: Solver to suggest when one fails.
 ALTERNATIVES = {"CLARABEL": "SCS", "SCS": "CLARABEL", "OSQP": "CLARABEL", "ECOS": "CLARABEL",
@@ -66,6 +68,53 @@ class SolveResult:
     @property
     def success(self) -> bool:
         return self.status in ("optimal", "optimal_inaccurate")
+
+
+class HeldWarnings(list):
+    """The :class:`SolverInaccurateWarning` of the solves inside :func:`hold_inaccuracy`.
+
+    An iterative design (an active-set refinement, a scan) solves many problems and uses one
+    result: it warns with :meth:`emit` for that one only.
+    """
+
+    def emit(self) -> None:
+        """Issue the held warnings now, as they were issued."""
+        for c in self:
+            warnings.warn_explicit(c.message, c.category, c.filename, c.lineno)
+
+
+@contextlib.contextmanager
+def hold_inaccuracy():
+    """Hold back the :class:`SolverInaccurateWarning` of the solves inside; every other
+    warning goes through (on leaving the block).
+
+    Yields
+    ------
+    HeldWarnings
+        Filled on leaving the block.
+
+    Examples
+    --------
+    >>> import warnings
+    >>> with hold_inaccuracy() as held:
+    ...     warnings.warn("a step of the refinement", SolverInaccurateWarning)
+    >>> len(held)
+    1
+    >>> with warnings.catch_warnings(record=True) as seen:
+    ...     warnings.simplefilter("always")
+    ...     held.emit()
+    >>> [str(w.message) for w in seen]
+    ['a step of the refinement']
+    """
+    held = HeldWarnings()
+    with warnings.catch_warnings(record=True) as caught:
+        warnings.simplefilter("always", SolverInaccurateWarning)
+        yield held
+    for c in caught:
+        if issubclass(c.category, SolverInaccurateWarning):
+            held.append(c)
+        else:
+            warnings.warn_explicit(c.message, c.category, c.filename, c.lineno)
 
 
 @functools.cache

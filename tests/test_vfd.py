@@ -213,8 +213,17 @@ def test_small_gain_is_the_harness_special_case(sweep, problem):
 def test_max_gain_constraint(problem):
     # Theorem 1 assumes |F| <= 1: with max_gain = 1 the bound holds on the verification grid
     # (801 x 401 points) to 1e-6.
-    with _maybe_inaccurate():
+    import warnings
+
+    from synth.solve import SolverInaccurateWarning
+
+    with warnings.catch_warnings(record=True) as caught:
+        warnings.simplefilter("always", SolverInaccurateWarning)
         d = synthesize(problem, max_gain=1.0, evaluate=False)
+    # the active-set refinement solves several times: one warning, only if the point it
+    # returns is the inaccurate one (the design's status says the same)
+    inaccurate = [c for c in caught if issubclass(c.category, SolverInaccurateWarning)]
+    assert len(inaccurate) == (d.status == "optimal_inaccurate")
     assert d.values["max_gain"] <= 1.0 + 1e-6
     assert d.certificate.passed and d.certificate["max_gain"].grid_points == 801 * 401
     # the active-set refinement stops at a violation <= tol = 1e-7 on that grid (measured

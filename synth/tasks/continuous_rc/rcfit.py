@@ -17,7 +17,6 @@ numerator over the fixed poles of ``Q``: still one SOCP.
 
 from __future__ import annotations
 
-import warnings
 from dataclasses import dataclass
 from functools import lru_cache
 
@@ -27,7 +26,7 @@ from scipy import optimize, signal
 
 from ...lti import ContinuousTF, butterworth
 from ...problem_cache import cached
-from ...solve import SolverInaccurateWarning, solve
+from ...solve import hold_inaccuracy, solve
 from .jt_active import afresh, restricted_problem, solve_on_active_points
 
 __all__ = ["RCGrid", "WTFit", "butter_monic_den", "dense_scalar_kT", "fit_wt",
@@ -298,19 +297,14 @@ def fit_wt(grid: RCGrid, *, omega_T_range_hz, k_T_range, omega_T_points=15, meth
 
         def inner(wt):
             nonlocal solver_time, n_solves, n_inaccurate
-            with warnings.catch_warnings(record=True) as caught:
-                warnings.simplefilter("always", SolverInaccurateWarning)
+            with hold_inaccuracy() as held:   # emitted for the chosen omega_T only
                 res, k, j = sol(wt, solver=solver, solver_options=solver_options)
-            for c in caught:  # anything else is re-emitted
-                if not issubclass(c.category, SolverInaccurateWarning):
-                    warnings.warn_explicit(c.message, c.category, c.filename, c.lineno)
             solver_time += res.seconds
             n_solves += 1
             if res.status == "optimal_inaccurate":
                 n_inaccurate += 1
             statuses[float(wt)] = res.status
-            solved[float(wt)] = (res, k, j, [c for c in caught if issubclass(
-                c.category, SolverInaccurateWarning)])
+            solved[float(wt)] = (res, k, j, held)
             if not res.success:
                 return np.nan, np.inf
             return k, j
@@ -344,9 +338,8 @@ def fit_wt(grid: RCGrid, *, omega_T_range_hz, k_T_range, omega_T_points=15, meth
         # every solve is made afresh (:func:`.jt_active.afresh`), so solving again at the
         # chosen omega_T would repeat the scan's solve there bit for bit: its result is
         # reported, and its warnings are emitted now
-        final, k_f, j_f, caught = solved[wt_best]
-        for c in caught:
-            warnings.warn_explicit(c.message, c.category, c.filename, c.lineno)
+        final, k_f, j_f, held = solved[wt_best]
+        held.emit()
         status = final.status
         if final.success:
             k_best, j_best = k_f, j_f

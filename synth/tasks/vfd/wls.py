@@ -30,7 +30,7 @@ from scipy.linalg import solve_triangular
 
 from ...harness.certify import refine_count
 from ...problem_cache import cached
-from ...solve import solve
+from ...solve import hold_inaccuracy, solve
 from .spec import VFDFilterSpec
 
 __all__ = ["design_grid", "verification_grids", "desired_magnitude", "wls_matrices",
@@ -341,14 +341,17 @@ def g_cvxpy(spec: VFDFilterSpec, *, solver: str = "CLARABEL", solver_options=Non
                  sw[iw, None] * ai @ h - tgt[iw, jd].imag]), axis=0))
         if not grew or it > max_iterations:
             break
-        res = solve(cp.Problem(cp.Minimize(obj), cons + extra), solver=solver,
-                    solver_options=solver_options, context="vfd F(z,d) design")
+        with hold_inaccuracy() as inaccurate:   # emitted for the last solve only, below
+            res = solve(cp.Problem(cp.Minimize(obj), cons + extra), solver=solver,
+                        solver_options=solver_options,
+                        context=f"vfd F(z,d) design, active-set solve {it + 1}")
         solver_s += res.solver_seconds or 0.0
         it += 1
         if not res.success:
             return CvxResult(None, res.status, None, time.perf_counter() - t_all, solver_s, it,
                              sum(int(g[4].sum()) for g in grids), viol_max)
         hv = h.value
+    inaccurate.emit()   # the solve whose point is returned: one warning per design
     G = solve_triangular(rd, hv.reshape(L, k1).T, lower=False).T
     value = wls_error(G, spec) if objective == "wls" else minimax_error(G, spec)
     return CvxResult(G, res.status, value, time.perf_counter() - t_all, solver_s, it,
