@@ -160,24 +160,20 @@ def test_bad_input_is_named():
         plot_measured(m, model=DiscreteTF([1.0], [1.0, 0.0], 2000.0))
 
 
-def test_cli_plot_data_writes_a_png_of_a_data_only_family(tmp_path):
-    out = tmp_path / "out.png"
-    res = CliRunner().invoke(main, ["design", "problems/mrc_lowpass_frd_family.toml",
-                                    "--no-evaluate", "--plot-data", str(out)])
-    assert res.exit_code == 0, res.output
-    assert out.read_bytes()[:8] == b"\x89PNG\r\n\x1a\n"
-
-
-def test_cli_plot_data_says_when_no_fit_is_drawn(tmp_path):
+@pytest.mark.parametrize("problem, note", [
+    ("mrc_lowpass_frd_family.toml", False),   # a data-only family: its fit is drawn
     # continuous_rc designs on the data directly (J_C, the W_T fit of eq. 22): its rational
-    # fit exists only for the simulation, skipped here
+    # fit exists only for the simulation, skipped here, and the CLI says so
+    ("continuous_rc_frd.toml", True),
+])
+def test_cli_plot_data_writes_a_png(tmp_path, problem, note):
     out = tmp_path / "out.png"
-    res = CliRunner().invoke(main, ["design", "problems/continuous_rc_frd.toml",
-                                    "--no-evaluate", "--plot-data", str(out)])
+    res = CliRunner().invoke(main, ["design", f"problems/{problem}", "--no-evaluate",
+                                    "--plot-data", str(out)])
     assert res.exit_code == 0, res.output
     assert out.read_bytes()[:8] == b"\x89PNG\r\n\x1a\n"
-    assert "note: --plot-data: the data alone, no fit drawn" in res.output
-    assert "run without --no-evaluate" in res.output
+    said = "note: --plot-data: the data alone, no fit drawn" in res.output
+    assert said is note and ("run without --no-evaluate" in res.output) is note
 
 
 def test_cli_plot_data_refuses_a_model_only_plant(tmp_path):
