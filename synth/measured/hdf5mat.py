@@ -36,19 +36,23 @@ _HDF5_SIGNATURE = b"\x89HDF\r\n\x1a\n"
 
 
 def is_mat73(data: bytes) -> bool:
-    """Whether ``data`` is a MATLAB v7.3 file: its header's text or version (``0x0200`` at
-    byte 124, the field :func:`scipy.io.loadmat` refuses), or an HDF5 signature.
+    """Whether ``data`` is a MATLAB v7.3 file: an HDF5 signature, a header whose text says
+    7.3, or one whose version field (bytes 124-127) has major version 2 --
+    :func:`scipy.io.loadmat`'s own test, so every file it refuses as v7.3 is read here.
 
     Examples
     --------
-    >>> is_mat73(b"MATLAB 7.3 MAT-file, Platform: GLNXA64"), is_mat73(b"MATLAB 5.0 MAT-file")
-    (True, False)
-    >>> is_mat73(b"MATLAB".ljust(124) + bytes([0, 2]) + b"IM")   # the version field alone
+    >>> is_mat73(b"MATLAB 7.3 MAT-file".ljust(124) + bytes([0, 2]) + b"IM")
     True
+    >>> is_mat73(b"MATLAB 5.0 MAT-file".ljust(124) + bytes([0, 1]) + b"IM")
+    False
     """
+    if _HDF5_SIGNATURE in (data[:8], data[512:520]) or data[:19].startswith(b"MATLAB 7.3"):
+        return True
+    if len(data) < 128 or 0 in data[:4]:   # too short, or a MATLAB v4 file
+        return False
     version = data[124:128]
-    return (data[:19].startswith(b"MATLAB 7.3") or version in (b"\x00\x02IM", b"\x02\x00MI")
-            or _HDF5_SIGNATURE in (data[:8], data[512:520]))
+    return version[1 if version[2:3] == b"I" else 0] == 2
 
 
 def read_mat73(source, data: bytes) -> dict[str, np.ndarray]:

@@ -164,7 +164,7 @@ def _read_mat(source, data: bytes) -> dict:
         return read_mat73(source, data)
     try:
         raw = sio.loadmat(io.BytesIO(data), squeeze_me=False)
-    except (ValueError, TypeError, OSError, NotImplementedError) as exc:
+    except (ValueError, TypeError, OSError) as exc:
         raise _fail(source, f"expected a MATLAB .mat file (v5/v7): {exc}") from None
     return {k: np.asarray(v) for k, v in raw.items() if not k.startswith("__")}
 
