@@ -6,6 +6,12 @@ coefficients in *descending* powers of ``z`` (the convention of
 Frequency responses are evaluated on grids: ``omega`` in rad/sample for
 discrete time, ``omega_rad_s`` for continuous time.
 
+A system built from factors (:meth:`DiscreteTF.from_zpk`, :meth:`DiscreteTF.from_factors`,
+:func:`butterworth`, a product or closed loop of factored systems, a ZOH sampling) keeps
+its zeros, poles and gain (``factors``) and computes its poles, zeros, responses and
+realisations from them (:mod:`synth.factored`); ``num``/``den`` are then derived, for
+display and export.  High-rate loops need this: their poles crowd ``z = 1``.
+
 Long delays never appear here as polynomials (python-control issue #344:
 ``z^-N`` transfer functions with large ``N`` hang or lose accuracy).  On a
 grid a delay of ``N`` samples is the factor ``exp(-1j * omega * N)``, see
@@ -14,10 +20,11 @@ grid a delay of ``N`` samples is the factor ``exp(-1j * omega * N)``, see
 
 from __future__ import annotations
 
-from dataclasses import dataclass
+from dataclasses import dataclass, field
 
 import numpy as np
 
+from . import factored
 from .errors import ProblemError
 
 __all__ = [
@@ -196,6 +203,7 @@ class DiscreteTF:
     num: np.ndarray
     den: np.ndarray
     fs_hz: float
+    factors: tuple | None = field(default=None, compare=False, repr=False)
 
     def __post_init__(self):
         object.__setattr__(self, "num", _poly(self.num, "num"))
@@ -204,17 +212,33 @@ class DiscreteTF:
             raise ValueError(f"fs_hz: expected a positive sampling rate, got {self.fs_hz}")
 
     @classmethod
+    def from_zpk(cls, zeros, poles, gain, fs_hz) -> DiscreteTF:
+        """``gain prod(z - z_i) / prod(z - p_i)``, kept in factored form.
+
+        Examples
+        --------
+        >>> h = DiscreteTF.from_zpk([-1.0], [0.5, 0.25], 2.0, 1e3)
+        >>> h.num.tolist(), h.den.tolist(), h.poles().tolist()
+        ([2.0, 2.0], [1.0, -0.75, 0.125], [(0.5+0j), (0.25+0j)])
+        """
+        f = _factors(zeros, poles, gain)
+        num, den = _expand(f)
+        return cls(num, den, fs_hz, factors=f)
+
+    def zpk(self) -> tuple:
+        """``(zeros, poles, gain)``: the stored factors, or the roots of ``num``/``den``."""
+        if self.factors is not None:
+            return self.factors
+        return _factors(self.zeros(), self.poles(), self.num[0] / self.den[0])
+
+    @classmethod
     def from_factors(cls, gain, num_factors, den_factors, fs_hz, delay: int = 0) -> DiscreteTF:
         """Build ``gain * z^-delay * prod(num_factors) / prod(den_factors)`` (seed 000 eq. 26)."""
-        num = np.array([float(gain)])
-        for f in num_factors:
-            num = np.polymul(num, np.asarray(f, dtype=float))
-        den = np.array([1.0])
-        for f in den_factors:
-            den = np.polymul(den, np.asarray(f, dtype=float))
-        if delay:
-            den = np.concatenate([den, np.zeros(int(delay))])
-        return cls(num, den, fs_hz)
+        zeros = [r for f in num_factors for r in _roots(f)]
+        poles = [r for f in den_factors for r in _roots(f)] + [0.0] * int(delay)
+        lead = np.prod([_poly(f, "num")[0] for f in num_factors] or [1.0]) / \
+            np.prod([_poly(f, "den")[0] for f in den_factors] or [1.0])
+        return cls.from_zpk(zeros, poles, float(gain) * lead, fs_hz)
 
     @property
     def ts(self) -> float:
@@ -227,9 +251,13 @@ class DiscreteTF:
         return len(self.den) - len(self.num)
 
     def poles(self) -> np.ndarray:
+        if self.factors is not None:
+            return self.factors[1].copy()
         return np.roots(self.den)
 
     def zeros(self) -> np.ndarray:
+        if self.factors is not None:
+            return self.factors[0].copy()
         return np.roots(self.num)
 
     def is_stable(self) -> bool:
@@ -250,13 +278,19 @@ class DiscreteTF:
     def frequency_response(self, omega) -> np.ndarray:
         """Complex response at ``z = exp(1j*omega)``, ``omega`` in rad/sample."""
         z = np.exp(1j * np.asarray(omega, dtype=float))
+        if self.factors is not None:
+            return factored.zpk_response(*self.factors, z)
         return np.polyval(self.num, z) / np.polyval(self.den, z)
 
     def dcgain(self) -> float:
+        if self.factors is not None:
+            return float(factored.zpk_response(*self.factors, np.array([1.0]))[0].real)
         return float(np.polyval(self.num, 1.0) / np.polyval(self.den, 1.0))
 
     def __mul__(self, other: DiscreteTF) -> DiscreteTF:
         _same_rate(self, other)
+        if self.factors is not None or other.factors is not None:
+            return DiscreteTF.from_zpk(*_product(self.zpk(), other.zpk()), self.fs_hz)
         return DiscreteTF(np.polymul(self.num, other.num), np.polymul(self.den, other.den),
                           self.fs_hz)
 
@@ -272,7 +306,12 @@ class DiscreteTF:
         return self.num / a0, self.den / a0, self.relative_degree
 
     def to_ss(self):
-        """State-space matrices ``(A, B, C, D)`` (controllable canonical form)."""
+        """State-space matrices ``(A, B, C, D)``: a cascade of balanced sections for a factored
+        system (:func:`synth.factored.cascade_state_space`), else controllable canonical form."""
+        if self.factors is not None:
+            if self.relative_degree < 0:
+                raise ValueError(f"system is improper (relative degree {self.relative_degree})")
+            return factored.cascade_state_space(*self.factors)
         b, a, d = self.filter_coefficients()
         num = np.concatenate([np.zeros(d), b])
         from scipy import signal  # lazy: scipy.signal costs ~0.8 s to import
@@ -301,16 +340,32 @@ class ContinuousTF:
 
     num: np.ndarray
     den: np.ndarray
+    factors: tuple | None = field(default=None, compare=False, repr=False)
 
     def __post_init__(self):
         object.__setattr__(self, "num", _poly(self.num, "num"))
         object.__setattr__(self, "den", _poly(self.den, "den"))
+
+    @classmethod
+    def from_zpk(cls, zeros, poles, gain) -> ContinuousTF:
+        """``gain prod(s - z_i) / prod(s - p_i)``, kept in factored form."""
+        f = _factors(zeros, poles, gain)
+        num, den = _expand(f)
+        return cls(num, den, factors=f)
+
+    def zpk(self) -> tuple:
+        """``(zeros, poles, gain)``: the stored factors, or the roots of ``num``/``den``."""
+        if self.factors is not None:
+            return self.factors
+        return _factors(np.roots(self.num), np.roots(self.den), self.num[0] / self.den[0])
 
     @property
     def relative_degree(self) -> int:
         return len(self.den) - len(self.num)
 
     def poles(self) -> np.ndarray:
+        if self.factors is not None:
+            return self.factors[1].copy()
         return np.roots(self.den)
 
     def is_stable(self) -> bool:
@@ -335,16 +390,36 @@ class ContinuousTF:
     def frequency_response(self, omega_rad_s) -> np.ndarray:
         """Complex response at ``s = 1j*omega_rad_s``."""
         s = 1j * np.asarray(omega_rad_s, dtype=float)
+        if self.factors is not None:
+            return factored.zpk_response(*self.factors, s)
         return np.polyval(self.num, s) / np.polyval(self.den, s)
 
     def dcgain(self) -> float:
         return float(self.num[-1] / self.den[-1]) if self.den[-1] != 0 else float("inf")
 
     def __mul__(self, other: ContinuousTF) -> ContinuousTF:
+        if self.factors is not None or other.factors is not None:
+            return ContinuousTF.from_zpk(*_product(self.zpk(), other.zpk()))
         return ContinuousTF(np.polymul(self.num, other.num), np.polymul(self.den, other.den))
 
     def discretize(self, fs_hz: float, method: str = "zoh") -> DiscreteTF:
-        """Discretise at ``fs_hz`` (``method``: any of :func:`scipy.signal.cont2discrete`)."""
+        """Discretise at ``fs_hz``.
+
+        ``"zoh"`` samples the factored system exactly (:func:`synth.factored.zoh_zpk`: the
+        poles ``exp(p T_s)``, the zeros from the sampled cascade's delta-operator pencil), and
+        returns a factored :class:`DiscreteTF`; any other ``method`` of
+        :func:`scipy.signal.cont2discrete` goes through the polynomials.
+
+        Examples
+        --------
+        Seed 003's plant (Table 1) at 100 kHz keeps its DC gain:
+
+        >>> g = ContinuousTF([2.17e6], [1.0, 144.0, 1.96e7])
+        >>> round(g.discretize(1e5).dcgain() / g.dcgain(), 12)
+        1.0
+        """
+        if method == "zoh":
+            return DiscreteTF.from_zpk(*factored.zoh_zpk(*self.zpk(), 1.0 / fs_hz), fs_hz)
         from scipy import signal  # lazy: scipy.signal costs ~0.8 s to import
 
         num, den, _ = signal.cont2discrete((self.num, self.den), 1.0 / fs_hz, method=method)
@@ -354,6 +429,37 @@ class ContinuousTF:
         import control
 
         return control.tf(self.num, self.den)
+
+
+def _roots(f) -> np.ndarray:
+    f = _poly(f, "factor")
+    return np.roots(f) if f.size > 1 else np.zeros(0)
+
+
+def _factors(zeros, poles, gain) -> tuple:
+    """Normalised factors: conjugate-closed complex arrays (read-only) and a real gain."""
+    z = factored._clean(factored._conjugate_close(np.atleast_1d(np.asarray(zeros, complex))))
+    p = factored._clean(factored._conjugate_close(np.atleast_1d(np.asarray(poles, complex))))
+    for a in (z, p):
+        a.flags.writeable = False
+    g = complex(gain)
+    if abs(g.imag) > 1e-9 * max(abs(g), 1e-300):
+        raise ValueError(f"gain: expected a real gain, got {gain}")
+    return z, p, float(g.real)
+
+
+def _expand(f) -> tuple[np.ndarray, np.ndarray]:
+    """``num``/``den`` (descending) of factors: for display, export and polynomial users."""
+    z, p, k = f
+    num = k * (np.real(np.poly(z)) if z.size else np.ones(1))
+    den = np.real(np.poly(p)) if p.size else np.ones(1)
+    if k == 0.0:
+        num = np.zeros(1)
+    return num, den
+
+
+def _product(a, b) -> tuple:
+    return np.concatenate([a[0], b[0]]), np.concatenate([a[1], b[1]]), a[2] * b[2]
 
 
 def _same_rate(a: DiscreteTF, b: DiscreteTF) -> None:
@@ -410,6 +516,16 @@ def feedback(plant: DiscreteTF, controller: DiscreteTF) -> DiscreteTF:
     array([1. , 0.5])
     """
     _same_rate(plant, controller)
+    if plant.factors is not None or controller.factors is not None:
+        # the closed loop's poles from its state space (the cascades of P and C), never as
+        # the roots of den_P den_C + num_P num_C: at high rates those lose their digits
+        zp, zc = plant.zpk(), controller.zpk()
+        poles = factored.closed_loop_poles(zp, zc)
+        zeros, _, gain = _product(zp, zc)
+        rel = plant.relative_degree + controller.relative_degree
+        if rel == 0:  # feedthrough: the leading coefficient is k/(1 + k)
+            gain = gain / (1.0 + gain)
+        return DiscreteTF.from_zpk(zeros, poles, gain, plant.fs_hz)
     num = np.polymul(plant.num, controller.num)
     den = np.polyadd(np.polymul(plant.den, controller.den), num)
     return DiscreteTF(num, den, plant.fs_hz)
@@ -462,6 +578,6 @@ def butterworth(order: int, cutoff_rad_s: float, *, dc_gain: float = 1.0) -> Con
         raise ValueError(f"cutoff_rad_s: expected a positive frequency, got {cutoff_rad_s!r}")
     from scipy import signal  # lazy: scipy.signal costs ~0.8 s to import
 
-    b, a = signal.butter(int(order), cutoff_rad_s, analog=True)
-    b = np.atleast_1d(b) * (dc_gain * a[-1] / b[-1])
-    return ContinuousTF(b, a)
+    _, p, _ = signal.buttap(int(order))
+    p = p * cutoff_rad_s
+    return ContinuousTF.from_zpk([], p, dc_gain * float(np.prod(-p).real))

@@ -12,6 +12,7 @@ from dataclasses import dataclass, field
 
 import numpy as np
 
+from .factored import causal_response
 from .lti import DiscreteTF
 
 __all__ = ["ZPETC", "zpetc"]
@@ -42,6 +43,11 @@ class ZPETC:
     scale : float
         ``beta^2`` with ``beta = sum |coefficients of B_u|`` (``normalisation="beta"``,
         seed 000 eq. 18) or ``B_u(1)^2`` (``"dc"``, seed 001 eq. 5).
+    factors : tuple
+        ``(zeros, poles, gain)`` of ``b(z^-1)/a(z^-1) = gain prod(1 - z_i z^-1) /
+        prod(1 - p_i z^-1)``: the zeros are the system's poles and its flipped unstable
+        zeros, the poles its stable zeros.  Responses are computed from them: the
+        expanded ``b`` of a high-rate loop's inverse has its roots crowding ``z = 1``.
     """
 
     b: np.ndarray
@@ -55,6 +61,7 @@ class ZPETC:
     scale: float
     normalisation: str
     fs_hz: float = field(default=1.0)
+    factors: tuple | None = field(default=None, compare=False, repr=False)
 
     @property
     def beta(self) -> float:
@@ -64,6 +71,8 @@ class ZPETC:
     def frequency_response(self, omega) -> np.ndarray:
         """Response of the causal ``C_i(e^{j omega})``."""
         zi = np.exp(-1j * np.asarray(omega, dtype=float))
+        if self.factors is not None:
+            return causal_response(*self.factors, zi)
         return np.polyval(self.b[::-1], zi) / np.polyval(self.a[::-1], zi)
 
     def led_response(self, omega) -> np.ndarray:
@@ -111,6 +120,7 @@ def zpetc(system: DiscreteTF, *, normalisation: str = "beta", tol: float = 1e-9)
     if r < 0:
         raise ValueError(f"cannot invert an improper system (relative degree {r})")
     zeros = system.zeros() if system.num.size > 1 else np.zeros(0)
+    poles = system.poles() if system.den.size > 1 else np.zeros(0)
     unstable = zeros[np.abs(zeros) >= 1.0 - tol]
     stable = zeros[np.abs(zeros) < 1.0 - tol]
     b_u = np.real_if_close(np.poly(unstable)).real if unstable.size else np.array([1.0])
@@ -130,9 +140,14 @@ def zpetc(system: DiscreteTF, *, normalisation: str = "beta", tol: float = 1e-9)
     # a = B_s; the overall delay n_c + n_u is then implicit (n_c = n_u).
     b = np.polymul(b_f, system.den) / scale
     a = b_s.copy()
+    lead = b[0] / a[0]
     b = b / a[0]
     a = a / a[0]
+    # the same filter in factors (causal form): B_f's roots are 1/z_u, A's the poles
+    flipped = 1.0 / unstable if unstable.size else np.zeros(0)
+    factors = (np.concatenate([flipped, poles]), stable, float(np.real(lead)))
     return ZPETC(
         b=b, a=a, n_u=n_u, n_c=n_u, r=r, m=n_u + r, b_u=b_u, b_s=b_s,
-        scale=scale, normalisation=normalisation, fs_hz=system.fs_hz,
+        scale=scale, normalisation=normalisation, fs_hz=system.fs_hz, factors=factors,
     )
+

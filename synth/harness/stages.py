@@ -14,6 +14,7 @@ from collections.abc import Sequence
 
 import numpy as np
 
+from ..factored import causal_response
 from .statespace import StateSpace, _series
 
 __all__ = ["Stage", "chain_response"]
@@ -98,6 +99,30 @@ class Stage:
         self.a = a
         self.delay = delay
         self.gain = float(g) if g.ndim == 0 else g.copy()
+        self.factors = None
+
+    @classmethod
+    def from_factors(cls, kind: str, zeros, poles, gain, *, delay: int = 0,
+                     schedule=1.0) -> Stage:
+        """A stage whose ``b(z^-1)/a(z^-1) = gain prod(1 - z_i z^-1)/prod(1 - p_i z^-1)`` is
+        kept in factors: its responses are computed factor by factor
+        (:func:`synth.factored.causal_response`), ``b``/``a`` are expanded for the time
+        simulation and exports.  ``schedule`` is the stage's gain (or gain schedule).
+
+        Examples
+        --------
+        >>> import numpy as np
+        >>> s = Stage.from_factors("filter", [0.5], [], 2.0)
+        >>> s.b.tolist(), complex(s.frequency_response([0.0])[0])
+        ([2.0, -1.0], (1+0j))
+        """
+        zeros = np.atleast_1d(np.asarray(zeros, complex))
+        poles = np.atleast_1d(np.asarray(poles, complex))
+        b = float(gain) * (np.real(np.poly(zeros)) if zeros.size else np.ones(1))
+        a = np.real(np.poly(poles)) if poles.size else np.ones(1)
+        st = cls(kind, b, a, delay=delay, gain=schedule)
+        st.factors = (zeros, poles, float(gain))
+        return st
 
     # convenience constructors -------------------------------------------------------------
     @classmethod
@@ -133,7 +158,10 @@ class Stage:
         omega = np.atleast_1d(np.asarray(omega, dtype=float))
         g = self.final_gain if gain is None else float(gain)
         zinv = np.exp(-1j * omega)
-        ba = np.polyval(self.b[::-1], zinv) / np.polyval(self.a[::-1], zinv)
+        if self.factors is not None:
+            ba = causal_response(*self.factors, zinv)
+        else:
+            ba = np.polyval(self.b[::-1], zinv) / np.polyval(self.a[::-1], zinv)
         return g * np.exp(-1j * omega * self.delay) * ba
 
     def frequency_response(self, omega, *, gain: float | None = None) -> np.ndarray:

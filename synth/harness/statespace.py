@@ -191,6 +191,8 @@ def as_state_space(sys, *, name: str = "system") -> StateSpace:
             raise ValueError(f"{name}: expected a discrete-time system")
         if type(sys).__name__.startswith("Continuous"):
             raise ValueError(f"{name}: expected a discrete-time system, got {type(sys).__name__}")
+        if getattr(sys, "factors", None) is not None:  # a cascade of sections, not companion
+            return StateSpace(*sys.to_ss())
         return StateSpace.from_tf(sys.num, sys.den)
     if isinstance(sys, tuple | list):
         if len(sys) == 4:

@@ -120,7 +120,7 @@ def learning_filter(st, scheme, *, method: str = "cvxpy", solver: str = "CLARABE
                                                    "17-18, seed 001 eq. 5)")
         target = feedback(plant, st.controller) if inverts == "T" else plant
         inv = zpetc(target, normalisation=learn["normalisation"])
-        return Learning("zpetc", (Stage.filter(inv.b, inv.a),), inv.m, inverts,
+        return Learning("zpetc", (Stage.from_factors("filter", *inv.factors),), inv.m, inverts,
                         {"n_u": inv.n_u, "r": inv.r, "scale": inv.scale,
                          "normalisation": inv.normalisation,
                          "b": inv.b.tolist(), "a": inv.a.tolist()}), "optimal"

@@ -25,6 +25,7 @@ import numpy as np
 from scipy import signal
 
 from ...errors import ProblemError
+from ...factored import factors_from_values, factors_to_values
 from ...harness import PluginLoop, Stage
 from ..continuous_rc.digital import delay_split, thiran
 from ..mrc_lowpass.core import family_taps
@@ -55,14 +56,22 @@ class Learning:
 
     def to_values(self) -> dict:
         """JSON form (the ``learning`` entry of a scheme's values)."""
-        return {"kind": self.kind, "m": self.m, "inverts": self.inverts,
-                "stages": [[s.b.tolist(), s.a.tolist()] for s in self.stages],
-                "info": {k: v for k, v in self.info.items() if k not in ("taps", "b", "a")}}
+        out = {"kind": self.kind, "m": self.m, "inverts": self.inverts,
+               "stages": [[s.b.tolist(), s.a.tolist()] for s in self.stages],
+               "info": {k: v for k, v in self.info.items() if k not in ("taps", "b", "a")}}
+        if any(s.factors is not None for s in self.stages):
+            out["stage_factors"] = [None if s.factors is None else factors_to_values(s.factors)
+                                    for s in self.stages]
+        return out
 
     @classmethod
     def from_values(cls, v: dict) -> Learning:
-        """Inverse of :meth:`to_values` (from stored JSON)."""
-        st = tuple(Stage.filter(b, a) for b, a in v["stages"])
+        """Inverse of :meth:`to_values` (from stored JSON): a stage stored with its factors
+        (``stage_factors``) is rebuilt from them, as the design computed it."""
+        facs = v.get("stage_factors") or [None] * len(v["stages"])
+        st = tuple(Stage.filter(b, a) if f is None else
+                   Stage.from_factors("filter", *factors_from_values(f))
+                   for (b, a), f in zip(v["stages"], facs, strict=True))
         return cls(v["kind"], st, int(v["m"]), v["inverts"], dict(v.get("info", {})))
 
 
