@@ -125,11 +125,10 @@ def zoh_plant(g_bar, fs_hz: float) -> StateSpace:
     """
     model = require_model(g_bar, needed_for="the ZOH sampling of the digital implementation "
                                             "(seed 003 Sec. 5.2)", key="plant")
-    import control  # lazy: python-control costs ~0.4 s to import, only evaluation needs it
-
-    ss = control.tf2ss(control.tf(model.num, model.den))
-    d = control.c2d(ss, 1.0 / fs_hz, method="zoh")
-    return StateSpace(np.asarray(d.A), np.asarray(d.B), np.asarray(d.C), np.zeros((1, 1)))
+    # sampled in factors and realised as a cascade of sections (synth.factored): the
+    # companion form of the 6th-order chain at 100 kHz has its poles crowding z = 1
+    a, b, c, _ = model.discretize(fs_hz, "zoh").to_ss()
+    return StateSpace(a, b, c, np.zeros((1, 1)))
 
 
 def dsp_plant(plant, *, filter_order: int, omega_c_rad_s: float, fs_hz: float) -> StateSpace:
