@@ -23,8 +23,8 @@ from __future__ import annotations
 
 import numpy as np
 
-__all__ = ["Factors", "cascade_state_space", "causal_response", "factors_from_values",
-           "factors_to_values", "closed_loop_poles", "sections",
+__all__ = ["Factors", "cascade_state_space", "causal_response", "causal_sections",
+           "closed_loop_poles", "factors_from_values", "factors_to_values", "sections",
            "zoh_zpk", "zpk_response"]
 
 Factors = tuple  # (zeros ndarray complex, poles ndarray complex, gain float)
@@ -107,6 +107,58 @@ def sections(zeros, poles, gain) -> list[tuple[np.ndarray, np.ndarray]]:
     out_n = [n * (each / s) for n, s in zip(out_n, size, strict=True)]
     out_n[0] = np.sign(gain) * out_n[0]
     return list(zip(out_n, dens, strict=True))
+
+
+def _root_groups(r) -> list[np.ndarray]:
+    """Conjugate-closed groups of one or two roots (pairs first, then real roots by two)."""
+    upper, real = _pairs(r)
+    out = [np.array([c, np.conj(c)]) for c in upper]
+    out += [np.array(real[i:i + 2], complex) for i in range(0, len(real), 2)]
+    return out
+
+
+def causal_sections(zeros, poles, gain) -> list[Factors]:
+    """A causal filter ``gain prod(1 - z_i z^-1)/prod(1 - p_i z^-1)`` as a cascade of
+    sections of at most two zeros and two poles each, ``[(zeros, poles, gain), ...]``.
+
+    Each pole group takes the nearest remaining zero group (as :func:`scipy.signal.zpk2sos`
+    pairs them), groups nearest the unit circle first; the gain is spread so that every
+    section's coefficients ``|b|/|a|`` have the same size.  Run as a cascade, each section's
+    rounding is that of a quadratic, where the expanded ``b/a`` of a high-rate inverse (its
+    zeros crowding ``z = 1``) cancels 11 of its 16 digits at low frequencies.
+
+    Examples
+    --------
+    >>> secs = causal_sections([0.99, 0.98, 0.5], [0.2], 1.0)
+    >>> [(s[0].real.tolist(), s[1].real.tolist()) for s in secs]
+    [([0.5], [0.2]), ([0.99, 0.98], [])]
+    >>> h = lambda f, x: np.prod([causal_response(*s, x) for s in f], axis=0)
+    >>> x = np.exp(-1j * np.array([0.0, 0.3]))
+    >>> bool(np.allclose(h(secs, x), causal_response([0.99, 0.98, 0.5], [0.2], 1.0, x)))
+    True
+    """
+    zg = _root_groups(zeros)
+    pg = _root_groups(poles)
+    pg.sort(key=lambda g: -float(np.max(np.abs(g))))
+    groups = []
+    for p in pg:
+        if zg:
+            j = min(range(len(zg)), key=lambda i: float(np.min(np.abs(zg[i][:, None] - p))))
+            groups.append((zg.pop(j), p))
+        else:
+            groups.append((np.zeros(0, complex), p))
+    groups += [(z, np.zeros(0, complex)) for z in zg]
+    if not groups:
+        return [(np.zeros(0, complex), np.zeros(0, complex), float(gain))]
+    size = np.array([np.linalg.norm(np.real(np.poly(z))) / np.linalg.norm(np.real(np.poly(p)))
+                     for z, p in groups])
+    gain = float(gain)
+    if gain == 0.0:
+        return [(z, p, 0.0) for z, p in groups]
+    each = np.exp((np.log(abs(gain)) + np.sum(np.log(size))) / len(groups))
+    out = [(z, p, float(each / s)) for (z, p), s in zip(groups, size, strict=True)]
+    out[0] = (out[0][0], out[0][1], float(np.sign(gain)) * out[0][2])
+    return out
 
 
 def _section_ss(num, den):

@@ -30,6 +30,7 @@ from __future__ import annotations
 import numpy as np
 
 from ...errors import ProblemError
+from ...factored import causal_sections
 from ...harness import PluginLoop, Stage, simulate
 from ...lti import feedback, fir_response
 from ...measured.identify import etfe
@@ -120,7 +121,9 @@ def learning_filter(st, scheme, *, method: str = "cvxpy", solver: str = "CLARABE
                                                    "17-18, seed 001 eq. 5)")
         target = feedback(plant, st.controller) if inverts == "T" else plant
         inv = zpetc(target, normalisation=learn["normalisation"])
-        return Learning("zpetc", (Stage.from_factors("filter", *inv.factors),), inv.m, inverts,
+        # a cascade of sections: the expanded b of a 100 kHz loop's inverse loses 11 digits
+        stages = tuple(Stage.from_factors("filter", *f) for f in causal_sections(*inv.factors))
+        return Learning("zpetc", stages, inv.m, inverts,
                         {"n_u": inv.n_u, "r": inv.r, "scale": inv.scale,
                          "normalisation": inv.normalisation,
                          "b": inv.b.tolist(), "a": inv.a.tolist()}), "optimal"
