@@ -217,7 +217,10 @@ def _design_one(path, method: str, solver: str, plots: bool, evaluate: bool = Tr
     ``designed`` is the :class:`~synth.tasks.contract.Designed` of this item when ``lead``
     (others of the same design digest will share it; ``None`` when it cannot be passed on),
     else ``None``.  ``shared`` (``{"with": stem, "digest": ..., "designed": Designed}``)
-    skips the design and the certificate: those of the item ``with``.
+    skips the design and the certificate: those of the item ``with``.  A solver that stops
+    without an answer (:class:`~synth.errors.SynthesisError`) still gives the item's JSON:
+    :func:`~synth.tasks.contract.failed_design`, status ``solver_error``, the message naming
+    the solve (``kind`` ``"done"``: not certified, exit 1).
     """
     import matplotlib
 
@@ -225,7 +228,13 @@ def _design_one(path, method: str, solver: str, plots: bool, evaluate: bool = Tr
     from .problem import Problem, load_problem
     from .solve import check_solver
     from .tasks import get_task
-    from .tasks.contract import check_method, check_options, design_step, finish_step
+    from .tasks.contract import (
+        check_method,
+        check_options,
+        design_step,
+        failed_design,
+        finish_step,
+    )
 
     stem = path.stem if isinstance(path, Problem) else Path(path).stem
     t0 = time.perf_counter()
@@ -242,13 +251,18 @@ def _design_one(path, method: str, solver: str, plots: bool, evaluate: bool = Tr
                     if shared is None else shared["designed"])
         design = finish_step(task, problem, st, designed, method=method, solver=solver,
                              evaluate=evaluate)
-    except (SynthesisError, ProblemError, ValueError, TypeError) as exc:
+    except SynthesisError as exc:  # a solver stopped: the item's JSON says which solve and why
+        design = failed_design(task, problem, exc, method=method, solver=solver,
+                               seconds=time.perf_counter() - t0)
+        designed = None
+    except (ProblemError, ValueError, TypeError) as exc:
         return "error", {"problem": stem, "task": problem.task, "error": str(exc)}, None, {}
     d = design.to_dict()
     if shared is not None:
         d["shared_design"] = {"with": shared["with"], "digest": shared["digest"]}
     files: dict = {}
-    if plots:  # before the JSON: a stored JSON means its figure is stored too
+    if plots and design.values:  # before the JSON: a stored JSON means its figure is stored
+        # too (a failed solve, with nothing designed, has none)
         import io
 
         import matplotlib.pyplot as plt
@@ -260,7 +274,7 @@ def _design_one(path, method: str, solver: str, plots: bool, evaluate: bool = Tr
         files[f"{stem}.png"] = buf.getvalue()
     files[f"{stem}.json"] = json.dumps(d, indent=2)
     passed = None
-    if lead:
+    if lead and designed is not None:
         try:  # the followers get it through a pipe (or, in-process, as is)
             pickle.dumps(designed)
             passed = designed

@@ -40,7 +40,8 @@ from ..plant import require_model
 from ..result import Certificate, Check, Design, Status
 
 __all__ = ["Task", "Solution", "Designed", "assemble", "baseline_loop", "check_method",
-           "check_options", "design_digest", "design_step", "finish_step", "recertify", "run",
+           "check_options", "design_digest", "design_step", "failed_design", "finish_step",
+           "recertify", "run",
            "METADATA_KEYS", "REQUIRED"]
 
 #: The attributes :func:`synth.tasks.get_task` requires of a task module.
@@ -226,6 +227,21 @@ def assemble(task: ModuleType, problem, *, method: str, solver: str | None, solu
                   evaluation=evaluation or {}, evaluated=bool(evaluated),
                   message=solution.message,
                   artifacts={**solution.artifacts, **(artifacts or {})}, plotter=task.plot)
+
+
+def failed_design(task: ModuleType, problem, error: Exception, *, method: str, solver: str,
+                  seconds: float) -> Design:
+    """The :class:`~synth.result.Design` of a run whose solver stopped without an answer.
+
+    ``error`` is the :class:`~synth.errors.SynthesisError` of :func:`synth.solve.solve`,
+    whose message names the solve, the solver and its status (``user_limit``, a crash) and
+    suggests another solver: the record's ``status`` is ``solver_error``, its ``message``
+    that text, with no designed values and an empty certificate (not passed).  What
+    ``synth batch`` stores for such an item, so that every item has its JSON.
+    """
+    solution = Solution(values={}, status="solver_error", message=str(error))
+    return assemble(task, problem, method=method, solver=solver, solution=solution,
+                    seconds=seconds, certificate=Certificate())
 
 
 def design_step(task: ModuleType, setup, *, method: str, solver: str,

@@ -65,6 +65,7 @@ from .lowpass import (
     family_response,
     fir_cutoff,
 )
+from .slack import SLACK_TOL
 from .spec import MRCSpec
 
 __all__ = ["Setup", "setup", "design", "design_model", "family_taps"]
@@ -287,7 +288,7 @@ def design(st: Setup, *, method: str, solver: str, solver_options=None) -> Solut
         floor = np.where(omega <= wc_best, family_response(best["a"], best["i"], omega)
                          - 1e-9, -np.inf)
     if not st.fir:
-        fir = {"half_taps": None, "status": "skipped", "solves": 0}
+        fir = {"half_taps": None, "status": "skipped", "solves": 0, "notes": []}
     else:
         fir = design_fir(bound, omega, sp.fir_half_length, lam=lam, omega_h=omega_h,
                          gain=sp.cutoff_gain, max_gain=sp.fir_max_gain, start=start,
@@ -300,10 +301,17 @@ def design(st: Setup, *, method: str, solver: str, solver_options=None) -> Solut
         fir_values = {"taps": taps.tolist(), "half_length": sp.fir_half_length,
                       "cutoff_hz": float(st.hz(fir_cutoff(half, dense, sp.cutoff_gain))),
                       "bisection_cutoff_hz": float(st.hz(fir["omega_c"])),
-                      "solves": fir["solves"], "status": fir["status"]}
+                      "solves": fir["solves"], "status": fir["status"],
+                      "slack": fir["slack"], "slack_tol": SLACK_TOL, "margin": fir["margin"]}
     else:
         fir_values = {"taps": None, "half_length": sp.fir_half_length, "cutoff_hz": None,
                       "status": fir["status"], "solves": fir["solves"]}
+    message = ""
+    if fir["status"] in ("solver_error", "optimal_inaccurate"):  # the FIR's solve says why
+        message = f"general FIR: {fir['message']}"
+        fir_values["message"] = fir["message"]
+        status = fir["status"] if status == "optimal" or fir["status"] == "solver_error" \
+            else status
     i = best["i"]
     a = best["a"]
     # the filter behind the seed's "9.1 kHz" (Sec. III-C): (z^-1 + 2 + z)/4, a zero at Nyquist
@@ -313,7 +321,8 @@ def design(st: Setup, *, method: str, solver: str, solver_options=None) -> Solut
              "feasible": bool(cf1["a"] <= 0.25 <= cf1["a_max"])}
     values = {"a": a, "b": 1.0 - 2.0 * a, "i": i, "cutoff_hz": best["cutoff_hz"],
               "n_q": i, "q_taps": family_taps(a, i).tolist(), "per_order": rows,
-              "fir": fir_values, "paper_filter": paper, **_common(st, sp)}
+              "fir": fir_values, "paper_filter": paper, **_common(st, sp),
+              "solver_notes": fir["notes"]}
     if len(st.members) == 1:
         values["measured"] = {"bounds_from": sp.bounds_from, **st.measured.where()}
     elif st.members:
@@ -322,7 +331,7 @@ def design(st: Setup, *, method: str, solver: str, solver_options=None) -> Solut
                                           for mb in st.members]}
     if st.model_fit is not None:  # a stage known only by its data: P_ZPET is of a fit
         values["model_fit"] = st.model_fit
-    return Solution(values=values, status=status, objective=best["cutoff_hz"])
+    return Solution(values=values, status=status, objective=best["cutoff_hz"], message=message)
 
 
 def _common(st: Setup, sp) -> dict:

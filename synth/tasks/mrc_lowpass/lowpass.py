@@ -19,12 +19,13 @@ import numpy as np
 from ... import lti
 from ...errors import SynthesisError
 from ...problem_cache import cached
-from ...solve import solve
-from .pruned import fir_refuted
+from ...solve import ALTERNATIVES, hold_inaccuracy, solve
+from .pruned import subset_slack
+from .slack import SlackLP, decided_feasible, merge_frequencies
 
 __all__ = ["family_response", "family_cutoff", "family_limits", "family_closed_form", "FamilyLP",
            "FamilyRowsLP", "FAMILY_ROWS",
-           "fir_response", "fir_cutoff", "design_fir"]
+           "fir_response", "fir_cutoff", "design_fir", "taps_margin", "TOP_PROBE"]
 
 
 def family_response(a: float, i: int, omega) -> np.ndarray:
@@ -275,36 +276,80 @@ def fir_cutoff(half_taps, omega, gain: float = 0.707) -> float:
 TOP_PROBE = 7
 
 
+class _Undecided(Exception):
+    """A probe whose LP the solver did not solve: ``solve`` names it, ``reason`` says why."""
+
+    def __init__(self, solve: str, reason: str):
+        super().__init__(reason)
+        self.solve, self.reason = solve, reason
+
+
+def _note(solve: str, status: str, action: str) -> dict:
+    """An entry of ``solver_notes``: which solve, what it returned, what was done instead."""
+    return {"solve": solve, "status": status, "action": action}
+
+
+def taps_margin(half_taps, omega, upper, lower, *, omega_h: float, lam: float) -> float:
+    """Smallest slack of the inequalities of :func:`design_fir` at ``half_taps``:
+    ``min(upper - q, q - lower, lam - |q(omega_h)|)`` on the grid (negative: one is violated
+    by that much).  ``q(0) = 1`` holds by construction (:func:`~.slack.half_taps`).
+
+    Examples
+    --------
+    >>> w = np.array([np.pi / 2, np.pi])
+    >>> float(taps_margin([0.5, 0.25], w, [1.0, 1.0], [0.4, -1.0], omega_h=np.pi, lam=0.1))
+    0.1
+    """
+    q = fir_response(half_taps, omega)
+    qh = fir_response(half_taps, [omega_h])[0]
+    return float(min(np.min(np.asarray(upper) - q), np.min(q - np.asarray(lower)),
+                     lam - abs(qh)))
+
+
 def design_fir(bound, omega, m_half: int, *, lam: float, omega_h: float, gain: float,
                max_gain: float, start: float, tol: float, solver: str, solver_options=None,
                floor=None):
     """Largest-cutoff zero-phase FIR of length ``2M + 1`` by bisection on ``omega_c``.
 
     For fixed ``omega_c`` the conditions ``q(0) = 1``, ``|q| <= min(bound, max_gain)``,
-    ``|q(omega_h)| <= lam`` and ``q >= gain`` on ``[0, omega_c]`` are linear in the taps:
-    a feasibility LP whose feasible set shrinks as ``omega_c`` grows, so the cutoff
+    ``|q(omega_h)| <= lam`` and ``q >= gain`` on ``[0, omega_c]`` are linear in the taps,
+    and the set of taps meeting them shrinks as ``omega_c`` grows, so the cutoff
     maximisation is quasiconvex and bisection finds it to ``tol``.  The bracket is
     ``[start, first grid frequency where min(bound, max_gain) < gain]``.
 
-    ``omega_c`` enters the LP only through the number ``k`` of grid points in the passband,
-    so the LPs are solved per ``k`` (once each), and a decision implied by those solved (a
-    smaller ``k`` feasible, a larger one infeasible) needs none.  The cutoff usually lies a
-    few grid points below the bracket's top (the ``lim < gain`` frequency): ``k_top -``
-    :data:`TOP_PROBE` is solved first and, when feasible, the ``k`` one above it, so that
-    most (when that one is infeasible, all) steps of the bisection are implied.
+    Each probe is the largest-slack LP of :mod:`.slack` (never a feasibility LP, which has
+    no strict interior at the edge of feasibility, where an interior-point solver stalls):
+    feasible when its optimum ``t* > SLACK_TOL`` (:func:`~.slack.decided_feasible`;
+    ``|t*| <= SLACK_TOL`` counts as infeasible on every machine).  The returned taps are
+    those of the cutoff's LP, the centre of the largest ball in its feasible set, checked
+    against the constraints (:func:`taps_margin`, ``margin`` > 0).  The grid is first
+    reduced to one row per frequency (:func:`~.slack.merge_frequencies`: a family of
+    measurements repeats each).
+
+    ``omega_c`` enters the LP only through the number ``k`` of grid frequencies in the
+    passband, so the LPs are solved per ``k`` (once each), and a decision implied by those
+    solved (a smaller ``k`` feasible, a larger one infeasible) needs none.  The cutoff
+    usually lies a few grid points below the bracket's top (the ``lim < gain`` frequency):
+    ``k_top -`` :data:`TOP_PROBE` is solved first and, when feasible, the ``k`` one above
+    it, so that most (when that one is infeasible, all) steps of the bisection are implied.
     Same ``omega_c`` and taps as a bisection solving an LP per step, from fewer LPs; the
     final cutoff's LP confirms the implied decisions (a solver whose answers are not
-    monotone in ``k`` makes the bisection solve every step instead; a probe the solver
-    fails on is skipped).  Each ``k`` is first tried on a subset of the rows
-    (:func:`~.pruned.fir_refuted`): a subset found infeasible decides it (the full LP is
-    infeasible too) at a fraction of the cost; otherwise the full LP decides and gives the
-    taps.  The first full LP of a call gets a fresh solver, the next ones update it (as a
-    problem built afresh would), so a re-used problem returns the taps of a fresh one.
+    monotone in ``k`` makes the bisection solve every step instead).  Each ``k`` is first
+    tried on a subset of the rows (:func:`~.pruned.subset_slack`): a subset whose largest
+    slack is at most ``SLACK_TOL`` decides it (the full LP's is no larger) at a fraction of
+    the cost; otherwise the full LP decides and gives the taps.  The first full LP of a call
+    gets a fresh solver, the next ones update it (as a problem built afresh would), so a
+    re-used problem returns the taps of a fresh one.
+
+    What the solver does not solve is recorded in ``notes``: a subset LP (the full LP then
+    decides), the first probe (skipped: the bisection decides without it), a probe the
+    bisection needs (the search stops: ``status = "solver_error"``, no taps, ``message``
+    names the LP and the solver's status).
 
     Parameters
     ----------
     bound, omega : array_like
-        ``B(omega)`` on the design grid (rad/sample, excluding 0).
+        ``B(omega)`` on the design grid (rad/sample, excluding 0; repeats allowed).
     m_half : int
         ``M``.
     lam, omega_h, gain, max_gain : float
@@ -322,75 +367,76 @@ def design_fir(bound, omega, m_half: int, *, lam: float, omega_h: float, gain: f
     -------
     dict
         ``half_taps`` (``[h0 .. hM]`` or ``None``), ``omega_c`` (bisection bound),
-        ``status``, ``solves`` (passband sizes ``k`` decided, by the full LP or a subset),
-        ``seconds`` (of the full LPs).
+        ``status`` (``optimal``, ``optimal_inaccurate`` -- the cutoff's LP --,
+        ``infeasible`` or ``solver_error``), ``message`` (why, when not ``optimal``),
+        ``slack`` (``t*`` of the cutoff's LP), ``margin`` (:func:`taps_margin` of the taps),
+        ``solves`` (passband sizes ``k`` decided, by the full LP or a subset), ``seconds``
+        (of the full LPs), ``notes`` (``[{"solve", "status", "action"}]``).
     """
-    omega = np.asarray(omega, dtype=float)
-    basis = np.eye(m_half + 1)
-    eq_row = np.r_[1.0, 2.0 * np.ones(m_half)]  # q(0) = eq_row h
     lim = np.minimum(np.asarray(bound, dtype=float), max_gain)
-    sel = np.zeros(omega.size, bool)
-    if floor is not None:
-        fl = np.asarray(floor, dtype=float)
-        sel = np.isfinite(fl)
+    base = -lim if floor is None else np.maximum(-lim, np.asarray(floor, dtype=float))
+    omega, lim, base = merge_frequencies(omega, lim, base)  # q >= base outside the passband
+    lp = SlackLP.reused(omega, m_half, omega_h)
+    seconds, full, notes = 0.0, 0, []
+    tried: dict = {}  # k -> (feasible, half taps, t*, SolveResult, held warnings)
 
-    def build():  # what differs between plants (bounds, roll-off, floor) is a parameter
-        matrix = fir_response(basis, omega)  # q = fir_response(h) is linear in h: its matrix
-        h = cp.Variable(m_half + 1, name="h")
-        par = {"lim": cp.Parameter(omega.size, nonneg=True, name="lim"),
-               "lower": cp.Parameter(omega.size, name="lower"),
-               "qh_row": cp.Parameter(m_half + 1, name="qh_row"),
-               "lam": cp.Parameter(nonneg=True, name="lam"),
-               "floor": cp.Parameter(int(sel.sum()), name="floor")}
-        q = matrix @ h
-        qh = par["qh_row"] @ h
-        cons = [cp.sum(cp.multiply(eq_row, h)) == 1.0,
-                q <= par["lim"], q >= -par["lim"], qh <= par["lam"], qh >= -par["lam"],
-                q >= par["lower"]]
-        if np.any(sel):
-            cons.append(q[np.flatnonzero(sel)] >= par["floor"])
-        return cp.Problem(cp.Minimize(0), cons), h, par, matrix
+    def lower_of(k):  # q >= gain on the passband (the first k grid points)
+        return np.where(np.arange(omega.size) < k, np.maximum(gain, base), base)
 
-    prob, h, par, matrix = cached(("mrc_lowpass.fir", omega.tobytes(), m_half, sel.tobytes()),
-                                  build)
-    par["lim"].value = lim
-    par["qh_row"].value = fir_response(basis, [omega_h])[0]
-    par["lam"].value = lam
-    if np.any(sel):
-        par["floor"].value = fl[sel]
-    seconds = 0.0
-    tried: dict = {}  # k -> (feasible, h); omega_c enters the LP only through k, the number
-    #                   of grid points in the passband [0, omega_c]
+    def at(k):
+        return f", omega_c = {float(omega[k - 1]) if k else 0.0:.6f}"
 
-    full = 0  # full LPs solved
+    def refuted(k, lower):  # the subset's largest slack bounds the full LP's from above
+        what = f"mrc_lowpass FIR slack on a subset{at(k)}"
+        try:
+            with hold_inaccuracy():
+                res, t = subset_slack(lp, lim, lower, k, lam, solver=solver,
+                                      solver_options=solver_options, context=at(k))
+        except SynthesisError as exc:
+            notes.append(_note(what, str(exc), "nothing proven on the subset: the full LP "
+                                               "decided"))
+            return False
+        if res.status != "optimal":
+            notes.append(_note(what, res.status, "not used: the full LP decided"))
+            return False
+        return not decided_feasible(t)
 
-    def feasible(k):
+    def probe(k):
         nonlocal seconds, full
-        if k not in tried:
-            # q >= gain on the passband (the first k grid points), q >= -lim elsewhere
-            lower = np.where(np.arange(omega.size) < k, gain, -lim)
-            wc = float(omega[k - 1]) if k else 0.0
-            at = f", omega_c = {wc:.6f}"
-            if fir_refuted(matrix, lim, lower if floor is None else np.maximum(lower, fl), k,
-                           eq_row, par["qh_row"].value, lam, solver=solver,
-                           solver_options=solver_options, context=at):
-                tried[k] = (False, None)  # a subset of its rows is infeasible: so is the LP
-                return False
-            par["lower"].value = lower
-            # the first LP of a design with a fresh solver (warm_start = False), the next
-            # ones updating it, as on a problem built afresh: a feasibility LP's point is the
-            # solver's choice, and a solver updated from another plant's LP picks another one
-            opts = {"warm_start": full > 0, **(solver_options or {})}
-            res = solve(prob, solver=solver, solver_options=opts,
-                        context=f"mrc_lowpass FIR feasibility{at}")
-            seconds += res.seconds
-            full += 1
-            ok = res.status in ("optimal", "optimal_inaccurate")
-            tried[k] = (ok, np.array(h.value) if ok else None)
+        if k in tried:
+            return tried[k][0]
+        lower = lower_of(k)
+        if refuted(k, lower):
+            tried[k] = (False, None, None, None, None)
+            return False
+        # the first LP of a design with a fresh solver (warm_start = False), the next ones
+        # updating it, as on a problem built afresh: a re-used solver keeps no other choice
+        opts = {"warm_start": full > 0, **(solver_options or {})}
+        what = f"mrc_lowpass FIR slack LP{at(k)}"
+        try:
+            with hold_inaccuracy() as held:  # warned for the cutoff's LP only
+                res, t, h = lp.solve(lim, lower, lam, solver=solver, solver_options=opts,
+                                     context=what)
+        except SynthesisError as exc:
+            raise _Undecided(what, str(exc)) from None
+        seconds += res.seconds
+        full += 1
+        if t is None:  # an LP that always has an optimum, reported otherwise
+            raise _Undecided(what, f"solver {res.solver} returned status {res.status!r} "
+                                   f"({what}, a program with an optimum for every k)")
+        if res.status != "optimal":
+            notes.append(_note(what, res.status, f"decided from its t* = {t:.3g}"))
+        tried[k] = (decided_feasible(t), h, t, res, held)
         return tried[k][0]
 
     def cell(wc):  # grid points in the passband [0, wc]
         return int(np.searchsorted(omega, wc, side="right"))
+
+    def result(status, message="", wc=float("nan"), k=None):
+        _, h, t, _, _ = tried.get(k, (False, None, None, None, None))
+        return {"half_taps": h, "omega_c": wc, "status": status, "message": message,
+                "slack": t, "margin": None, "solves": len(tried), "seconds": seconds,
+                "notes": notes}
 
     # upper bound: q >= gain on [0, omega_c] and |q| <= lim force lim >= gain there
     short = np.flatnonzero(lim < gain)
@@ -402,17 +448,18 @@ def design_fir(bound, omega, m_half: int, *, lam: float, omega_h: float, gain: f
     k_probe = int(np.searchsorted(omega, hi, side="left")) - TOP_PROBE
     if k_probe > cell(lo):
         try:  # feasible there and not one point above: every step of the bisection implied
-            if feasible(k_probe):
-                feasible(k_probe + 1)
-        except SynthesisError:  # a probe the bisection may never make failed: leave it
-            pass
+            if probe(k_probe):
+                probe(k_probe + 1)
+        except _Undecided as exc:  # a probe the bisection may never make failed: leave it
+            notes.append(_note(exc.solve, exc.reason, "a first probe: skipped, the bisection "
+                                                      "decided without it"))
 
     def implied(k):  # by the LPs solved so far, feasibility being monotone in k
-        if any(ok and j >= k for j, (ok, _) in tried.items()):
+        if any(ok and j >= k for j, (ok, *_) in tried.items()):
             return True
-        if any(not ok and j <= k for j, (ok, _) in tried.items()):
+        if any(not ok and j <= k for j, (ok, *_) in tried.items()):
             return False
-        return feasible(k)
+        return probe(k)
 
     def bisect(ok):  # on omega_c
         a, b = lo, hi
@@ -425,13 +472,30 @@ def design_fir(bound, omega, m_half: int, *, lam: float, omega_h: float, gain: f
             a, b = (mid, b) if ok(cell(mid)) else (a, mid)
         return a
 
-    # the LP of the final cutoff confirms the implied decisions (solved already, as a rule);
-    # else (a solver not monotone in k) every decision is an LP of its own
-    wc = bisect(implied)
-    if wc is not None and not feasible(cell(wc)):
-        wc = bisect(feasible)
+    try:
+        # the LP of the final cutoff confirms the implied decisions (solved already, as a
+        # rule); else (a solver not monotone in k) every decision is an LP of its own
+        wc = bisect(implied)
+        if wc is not None and not probe(cell(wc)):
+            wc = bisect(probe)
+    except _Undecided as exc:
+        notes.append(_note(exc.solve, exc.reason, "the search stopped: no FIR"))
+        return result("solver_error", f"the FIR cutoff search stopped: {exc.reason}")
     if wc is None:
-        return {"half_taps": None, "omega_c": float("nan"), "status": "infeasible",
-                "solves": len(tried), "seconds": seconds}
-    return {"half_taps": tried[cell(wc)][1], "omega_c": wc, "status": "optimal",
-            "solves": len(tried), "seconds": seconds}
+        return result("infeasible", "no FIR of this length meets the bounds with q >= "
+                                    "cutoff_gain at any grid frequency")
+    k = cell(wc)
+    out = result("optimal", wc=wc, k=k)
+    _, h, t, res, held = tried[k]
+    held.emit()  # the solve whose taps are returned: its warnings, once
+    out["margin"] = taps_margin(h, omega, lim, lower_of(k), omega_h=omega_h, lam=lam)
+    if out["margin"] <= 0.0:  # never expected: t* > SLACK_TOL leaves room in every row
+        out.update(status="solver_error", half_taps=None,
+                   message=f"the taps of the mrc_lowpass FIR slack LP{at(k)} violate its "
+                           f"constraints by {-out['margin']:.3g} (t* = {t:.3g})")
+    elif res.status == "optimal_inaccurate":
+        out.update(status="optimal_inaccurate",
+                   message=f"the mrc_lowpass FIR slack LP{at(k)} (the cutoff's) returned "
+                           f"optimal_inaccurate; try solver='{ALTERNATIVES.get(res.solver)}' "
+                           "or tighter tolerances in solver_options")
+    return out
