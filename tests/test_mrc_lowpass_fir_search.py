@@ -1,60 +1,51 @@
 """mrc_lowpass: the FIR cutoff search of ``design_fir`` equals a bisection solving an LP per step.
 
-Invariant (docs/tasks/mrc_lowpass.md, general FIR): ``omega_c`` enters the feasibility LP only
-through the number of grid points in the passband, and feasibility is monotone in it, so
-reading the bisection's decisions off the LPs already solved must give the *same* cutoff
-(exactly) and the same taps as the plain bisection, from fewer LPs.  The reference here is
-the bisection as it stood before (one LP per step, written out with cvxpy); the taps are the
-final LP's answer (a feasibility LP: not unique, and the reference compiles it differently),
-so for them the test checks the LP's constraints at the cutoff; that the shipped problems'
-taps are unchanged is the regression record's job (docs/tasks/mrc_lowpass.md).
+Invariant (docs/tasks/mrc_lowpass.md, general FIR): ``omega_c`` enters each probe only through
+the number of grid points in the passband, and the probe's largest slack ``t*``
+(synth/tasks/mrc_lowpass/slack.py) is monotone in it, so reading the bisection's decisions
+off the LPs already solved must give the *same* cutoff (exactly) as the plain bisection, from
+fewer LPs.  The reference here is the plain bisection, one probe per step, each probe the
+largest-slack LP written independently and solved by HiGHS (tests/slack_reference.py), decided
+by the same rule ``t* > SLACK_TOL``; the taps are the final LP's answer, checked against the
+constraints at the cutoff.
 """
 
 from __future__ import annotations
 
-import cvxpy as cp
 import numpy as np
 import pytest
+from slack_reference import reference_slack
 
-from synth.solve import SolveResult
-from synth.tasks.mrc_lowpass import lowpass
+from synth.tasks.mrc_lowpass import slack
 from synth.tasks.mrc_lowpass.lowpass import design_fir, fir_response
+from synth.tasks.mrc_lowpass.slack import SLACK_TOL
 
 M, GAIN, TOL = 4, 0.707, 1e-4
 OMEGA = np.linspace(0.0, np.pi, 201)[1:]
 
 
 def _reference(bound, omega_h, lam, start):
-    """One feasibility LP per bisection step (the search before the per-k reading)."""
+    """Plain bisection, one HiGHS largest-slack LP per step: ``(omega_c, t* there, steps)``."""
     lim = np.minimum(bound, 1.0)
-    basis = np.eye(M + 1)
-    h = cp.Variable(M + 1)
-    lower = cp.Parameter(OMEGA.size)
-    q = fir_response(basis, OMEGA) @ h
-    qh = fir_response(basis, [omega_h])[0] @ h
-    prob = cp.Problem(cp.Minimize(0), [
-        cp.sum(cp.multiply(np.r_[1.0, 2.0 * np.ones(M)], h)) == 1.0, q <= lim, q >= -lim,
-        qh <= lam, qh >= -lam, q >= lower])
     steps = 0
 
-    def feasible(wc):
+    def probe(wc):
         nonlocal steps
-        lower.value = np.where(OMEGA <= wc, GAIN, -lim)
-        prob.solve(solver="CLARABEL")
         steps += 1
-        return prob.status == "optimal", None if h.value is None else np.array(h.value)
+        lower = np.where(OMEGA <= wc, GAIN, -lim)
+        return reference_slack(OMEGA, lim, lower, M, omega_h=omega_h, lam=lam)[0]
 
     short = np.flatnonzero(lim < GAIN)
     lo, hi = start, float(OMEGA[short[0]]) if short.size else np.pi
-    ok, best = feasible(lo)
-    if not ok:
+    t_lo = probe(lo)
+    if not t_lo > SLACK_TOL:
         lo = 0.0
-        ok, best = feasible(lo)
+        t_lo = probe(lo)
     while hi - lo > TOL:
         mid = 0.5 * (lo + hi)
-        ok, val = feasible(mid)
-        lo, hi, best = (mid, hi, val) if ok else (lo, mid, best)
-    return lo, best, steps
+        t = probe(mid)
+        lo, hi, t_lo = (mid, hi, t) if t > SLACK_TOL else (lo, mid, t_lo)
+    return lo, t_lo, steps
 
 
 @pytest.mark.parametrize("scale, omega_h, start", [
@@ -64,20 +55,34 @@ def _reference(bound, omega_h, lam, start):
 ])
 def test_search_equals_plain_bisection(scale, omega_h, start):
     bound = scale * (0.95 + 0.6 * np.cos(OMEGA) ** 2)
-    ref_wc, ref_h, steps = _reference(bound, omega_h, 0.5, start)
+    ref_wc, ref_t, steps = _reference(bound, omega_h, 0.5, start)
     got = design_fir(bound, OMEGA, M, lam=0.5, omega_h=omega_h, gain=GAIN, max_gain=1.0,
                      start=start, tol=TOL, solver="CLARABEL")
-    assert got["status"] == "optimal"
+    assert got["status"] == "optimal" and got["notes"] == []
     assert got["omega_c"] == ref_wc
     assert got["solves"] < steps   # the point of the per-k reading
-    # the taps: a point of the final cutoff's LP (Clarabel's 1e-8 feasibility tolerance)
+    # the same LP optimum as HiGHS's vertex: Clarabel's gap tolerance 1e-8, 10x room
+    assert got["slack"] == pytest.approx(ref_t, abs=1e-7)
+    # the taps: strictly inside the constraints at the cutoff (margin > 0 reported, checked)
     q = fir_response(got["half_taps"], OMEGA)
     lim = np.minimum(bound, 1.0)
-    assert np.all(np.abs(q) <= lim + 1e-7)
-    assert np.all(q[OMEGA <= got["omega_c"]] >= GAIN - 1e-7)
-    assert abs(fir_response(got["half_taps"], [omega_h])[0]) <= 0.5 + 1e-7
-    assert fir_response(got["half_taps"], [0.0])[0] == pytest.approx(1.0, abs=1e-9)
-    assert ref_h is not None
+    assert got["margin"] > 0
+    assert np.all(np.abs(q) <= lim)
+    assert np.all(q[OMEGA <= got["omega_c"]] >= GAIN)
+    assert abs(fir_response(got["half_taps"], [omega_h])[0]) <= 0.5
+    assert fir_response(got["half_taps"], [0.0])[0] == pytest.approx(1.0, abs=1e-14)
+
+
+def test_repeated_frequencies_are_one_row():
+    """A family's grid repeats each frequency per member: the search on the repeated grid
+    (the tightest bound of each frequency decides) equals the one on the merged grid."""
+    bound = 0.95 + 0.6 * np.cos(OMEGA) ** 2
+    kw = dict(lam=0.5, omega_h=2.5, gain=GAIN, max_gain=1.0, start=0.0, tol=TOL,
+              solver="CLARABEL")
+    merged = design_fir(bound, OMEGA, M, **kw)
+    rep = design_fir(np.r_[bound, 1.1 * bound, bound], np.r_[OMEGA, OMEGA, OMEGA], M, **kw)
+    assert rep["omega_c"] == merged["omega_c"] and rep["solves"] == merged["solves"]
+    np.testing.assert_allclose(rep["half_taps"], merged["half_taps"], rtol=0, atol=1e-9)
 
 
 def test_a_solver_not_monotone_in_k_makes_every_step_an_lp(monkeypatch):
@@ -88,16 +93,17 @@ def test_a_solver_not_monotone_in_k_makes_every_step_an_lp(monkeypatch):
               solver="CLARABEL")
     plain = design_fir(bound, OMEGA, M, **kw)
     k_final = int(np.searchsorted(OMEGA, plain["omega_c"], side="right"))
-    real = lowpass.solve
+    real = slack.SlackLP.solve
 
-    def flaky(prob, **opts):  # the final cell's LP "infeasible": not monotone in k
+    def flaky(self, upper, lower, lam, **opts):  # the final cell's t* < 0: not monotone in k
+        res, t, h = real(self, upper, lower, lam, **opts)
         if opts["context"].endswith(f"{OMEGA[k_final - 1]:.6f}"):
-            return SolveResult("infeasible", None, 0.0, None, "CLARABEL")
-        return real(prob, **opts)
+            return res, -1.0, h
+        return res, t, h
 
-    monkeypatch.setattr(lowpass, "solve", flaky)
+    monkeypatch.setattr(slack.SlackLP, "solve", flaky)
     got = design_fir(bound, OMEGA, M, **kw)
     assert got["status"] == "optimal"
     assert int(np.searchsorted(OMEGA, got["omega_c"], side="right")) < k_final
     q = fir_response(got["half_taps"], OMEGA)
-    assert np.all(np.abs(q) <= np.minimum(bound, 1.0) + 1e-7)   # a feasible filter
+    assert np.all(np.abs(q) <= np.minimum(bound, 1.0))   # a feasible filter

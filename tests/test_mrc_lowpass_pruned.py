@@ -3,15 +3,16 @@
 Invariants (docs/tasks/mrc_lowpass.md, design): the family LP in ``a`` is one-dimensional, so
 its rows of largest lower and smallest upper limit fix its feasible set (``FamilyRowsLP``
 has the full LP's status and, to the solver's tolerance, its optimum: the closed-form
-interval end); a subset of the FIR feasibility LP's rows found infeasible proves the full LP
-infeasible (``fir_refuted``); and a re-used FIR problem returns the taps of a fresh one.
+interval end); a subset of the FIR probe's rows whose largest slack is at most SLACK_TOL
+proves the full probe refused (``subset_slack``: its largest slack bounds the full probe's
+from above); and a re-used FIR problem returns the taps of a fresh one.
 """
 
 from __future__ import annotations
 
-import cvxpy as cp
 import numpy as np
 import pytest
+from slack_reference import reference_slack
 
 from synth import problem_cache
 from synth.tasks.mrc_lowpass.lowpass import (
@@ -19,9 +20,9 @@ from synth.tasks.mrc_lowpass.lowpass import (
     FamilyRowsLP,
     design_fir,
     family_closed_form,
-    fir_response,
 )
-from synth.tasks.mrc_lowpass.pruned import fir_refuted
+from synth.tasks.mrc_lowpass.pruned import subset_slack
+from synth.tasks.mrc_lowpass.slack import SlackLP, decided_feasible
 
 OMEGA = np.linspace(0.0, np.pi, 201)[1:]
 BOUND = 0.95 + 0.6 * np.cos(OMEGA) ** 2   # any positive bound shape (as test_problem_cache)
@@ -46,35 +47,24 @@ def test_family_rows_lp_equals_full_lp(scale, lam, omega_h):
             assert a_r == pytest.approx(a_f, rel=1e-7, abs=1e-9), i
 
 
-def _full_fir_status(bound, lower, lam, omega_h, m_half):
-    """The feasibility LP of design_fir written out with cvxpy (every row)."""
-    basis = np.eye(m_half + 1)
-    lim = np.minimum(bound, 1.0)
-    h = cp.Variable(m_half + 1)
-    q = fir_response(basis, OMEGA) @ h
-    qh = fir_response(basis, [omega_h])[0] @ h
-    prob = cp.Problem(cp.Minimize(0), [
-        cp.sum(cp.multiply(np.r_[1.0, 2.0 * np.ones(m_half)], h)) == 1.0, q <= lim,
-        q >= -lim, q >= lower, qh <= lam, qh >= -lam])
-    prob.solve(solver="CLARABEL")
-    return prob.status
-
-
-def test_fir_refuted_only_infeasible_lps_and_the_one_above_the_cutoff():
+def test_subset_slack_bounds_the_full_slack_and_refutes_the_one_above_the_cutoff():
     m_half, lam, omega_h, gain = 4, 0.5, 2.5, 0.707
     lim = np.minimum(BOUND, 1.0)
-    basis = np.eye(m_half + 1)
     wc = design_fir(BOUND, OMEGA, m_half, lam=lam, omega_h=omega_h, gain=gain, max_gain=1.0,
                     start=0.0, tol=1e-4, solver="CLARABEL")["omega_c"]
     k_cut = int(np.searchsorted(OMEGA, wc, side="right"))  # the cutoff's passband size
+    lp = SlackLP(OMEGA, m_half, omega_h)
     refuted = {}
     for k in range(k_cut - 3, k_cut + 6):
         lower = np.where(np.arange(OMEGA.size) < k, gain, -lim)
-        refuted[k] = fir_refuted(fir_response(basis, OMEGA), lim, lower, k,
-                                 np.r_[1.0, 2.0 * np.ones(m_half)],
-                                 fir_response(basis, [omega_h])[0], lam, solver="CLARABEL")
-        if refuted[k]:  # soundness: a refuted k is infeasible on every row
-            assert _full_fir_status(BOUND, lower, lam, omega_h, m_half) == "infeasible", k
+        res, t_sub = subset_slack(lp, lim, lower, k, lam, solver="CLARABEL")
+        t_full = reference_slack(OMEGA, lim, lower, m_half, omega_h=omega_h, lam=lam)[0]
+        assert res.status == "optimal"
+        # fewer rows, no smaller optimum (Clarabel's gap tolerance 1e-8, 10x room)
+        assert t_sub >= t_full - 1e-7, k
+        refuted[k] = not decided_feasible(t_sub)
+        if refuted[k]:  # soundness: a refuted k is refused on every row too
+            assert not decided_feasible(t_full), k
     assert not any(refuted[k] for k in range(k_cut - 3, k_cut + 1))  # feasible ones
     assert refuted[k_cut + 1]   # the decision the bisection needs above the cutoff
 
