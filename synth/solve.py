@@ -7,6 +7,11 @@ Failure policy (as cvxpy's ``Problem.unpack_results``):
 * a solver crash -> :class:`~synth.errors.SynthesisError` naming the solver and suggesting another.
 
 Every solve is timed: wall time around ``solve`` and the solver's own time.
+
+A solver cvxpy keeps for a re-solve keeps the settings it was built with (cvxpy updates
+them with the new options only, so a ``max_iter`` once given stays): when a problem's
+settings (``solver_options`` but ``warm_start`` and ``verbose``) differ from those of its
+previous solve, the solve gets a fresh solver (``warm_start=False``) built with them.
 """
 
 from __future__ import annotations
@@ -15,6 +20,7 @@ import contextlib
 import functools
 import time
 import warnings
+import weakref
 from dataclasses import dataclass
 
 import cvxpy as cp
@@ -37,6 +43,21 @@ _STATUS_MAP = {
     cp.UNBOUNDED: "unbounded",
     cp.UNBOUNDED_INACCURATE: "unbounded",
 }
+
+
+#: ``problem -> (solver, settings)`` of its last solve (:func:`_fresh_if_resettled`).
+_SETTINGS: weakref.WeakKeyDictionary = weakref.WeakKeyDictionary()
+
+
+def _fresh_if_resettled(problem: cp.Problem, name: str, opts: dict) -> dict:
+    """``opts``, with ``warm_start=False`` when the solver cvxpy keeps for ``problem`` was
+    built with other settings than ``opts`` asks for (a fresh one is then built with them)."""
+    settings = (name, {k: v for k, v in opts.items() if k not in ("warm_start", "verbose")})
+    last = _SETTINGS.get(problem)
+    _SETTINGS[problem] = settings
+    if last is not None and last != settings:
+        return {**opts, "warm_start": False}
+    return opts
 
 
 class SolverInaccurateWarning(UserWarning):
@@ -170,7 +191,7 @@ def solve(problem: cp.Problem, *, solver: str = "CLARABEL", solver_options: dict
     ('optimal', 0.0)
     """
     name = check_solver(solver)
-    opts = dict(solver_options or {})
+    opts = _fresh_if_resettled(problem, name, dict(solver_options or {}))
     what = f" ({context})" if context else ""
     alt = ALTERNATIVES.get(name, "CLARABEL")
     t0 = time.perf_counter()

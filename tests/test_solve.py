@@ -37,6 +37,23 @@ def test_solver_failure_is_a_synthesis_error_naming_the_solver():
         solve(prob, solver="OSQP", context="socp")
 
 
+@pytest.mark.parametrize("reuse", ["rhs", "cvxpy"])
+def test_a_limit_given_once_does_not_stay_with_the_problem(reuse):
+    """cvxpy's kept solver keeps ``max_iter = 1`` into a later solve without options (both
+    the right-hand-side re-solve of synth.resolve and cvxpy's own, a parameter in ``A``)."""
+    x, p = cp.Variable(3), cp.Parameter(3)
+    a = cp.Parameter(nonneg=True, value=1.0)
+    scale = 1.0 if reuse == "rhs" else a
+    prob = cp.Problem(cp.Minimize(cp.sum_squares(x - p) + cp.norm1(x)),
+                      [x >= -1, scale * cp.sum(x) <= p[0]])
+    p.value = np.array([1.0, 2.0, 3.0])
+    with pytest.raises(SynthesisError, match=r"'user_limit' \(limited\)"):
+        solve(prob, solver_options={"max_iter": 1}, context="limited")
+    p.value = np.array([1.0, 2.0, 3.5])
+    assert solve(prob).status == "optimal"
+    assert solve(prob).status == "optimal"      # and re-used from then on
+
+
 def test_unknown_solver():
     with pytest.raises(ValueError, match="not installed"):
         check_solver("NO_SUCH_SOLVER")
