@@ -15,8 +15,9 @@ Methods
 ``"closed_form"``
     The LP's solution as an interval end, ``a = max_omega (1 - B^{1/i})/(2(1 - cos omega))``.
 
-In both methods the general FIR is found by bisection on its cutoff over
-feasibility LPs (it has no closed form).
+In both methods the general FIR is found by bisection on its cutoff, each step a
+largest-slack LP (:mod:`.slack`: never a feasibility LP at the edge of feasibility; it has no
+closed form).
 
 Options
 -------

@@ -228,7 +228,10 @@ def design(st: Setup, *, method: str, solver: str, solver_options=None) -> Solut
         ``values`` holds ``a, b, i, cutoff_hz, n_q, q_taps, per_order, fir, paper_filter``
         and the loop data (``m, n_u, r, beta, p_zpet``, ...); the objective is the cutoff
         (Hz).  ``infeasible``: no ``i`` meets the bounds; ``unbounded``: ``|q|`` never falls
-        to ``cutoff_gain``.
+        to ``cutoff_gain``; ``solver_error`` / ``optimal_inaccurate``: the FIR search stopped
+        on a solve / returned the taps of an inaccurate one (the family's design stands;
+        ``message`` names the solve).  ``values["solver_notes"]`` lists every solve that did
+        not give an answer and what was done instead (:func:`~.lowpass.design_fir`).
     """
     sp = st.spec
     omega, ls, r, on_data = _design_bounds(st)
@@ -308,10 +311,9 @@ def design(st: Setup, *, method: str, solver: str, solver_options=None) -> Solut
                       "status": fir["status"], "solves": fir["solves"]}
     message = ""
     if fir["status"] in ("solver_error", "optimal_inaccurate"):  # the FIR's solve says why
-        message = f"general FIR: {fir['message']}"
+        # (the family's status is optimal or optimal_inaccurate here: the FIR's is the worse)
+        status, message = fir["status"], f"general FIR: {fir['message']}"
         fir_values["message"] = fir["message"]
-        status = fir["status"] if status == "optimal" or fir["status"] == "solver_error" \
-            else status
     i = best["i"]
     a = best["a"]
     # the filter behind the seed's "9.1 kHz" (Sec. III-C): (z^-1 + 2 + z)/4, a zero at Nyquist

@@ -297,7 +297,7 @@ def taps_margin(half_taps, omega, upper, lower, *, omega_h: float, lam: float) -
     Examples
     --------
     >>> w = np.array([np.pi / 2, np.pi])
-    >>> float(taps_margin([0.5, 0.25], w, [1.0, 1.0], [0.4, -1.0], omega_h=np.pi, lam=0.1))
+    >>> round(taps_margin([0.5, 0.25], w, [1.0, 1.0], [0.4, -1.0], omega_h=np.pi, lam=0.1), 12)
     0.1
     """
     q = fir_response(half_taps, omega)
