@@ -324,7 +324,60 @@ def test_python_control_objects_become_tables():
     assert np.array_equal(back.H, meas.H) and np.array_equal(back.radius, meas.radius)
 
 
+def _make_data():
+    """problems/data/make_data.py as a module (it is a script, not part of the package)."""
+    import importlib.util
+
+    spec = importlib.util.spec_from_file_location("make_data", ROOT / "problems/data/make_data.py")
+    mod = importlib.util.module_from_spec(spec)
+    spec.loader.exec_module(mod)
+    return mod
+
+
 def test_generator_is_deterministic():
+    # values, not bytes: the regenerated data equal the shipped files to make_data.RTOL (1e-9)
+    # of each column's largest magnitude plus one unit in the last printed digit -- another
+    # machine's libm/OpenBLAS rounding moves the 11th significant digit of
+    # seed000_measured.csv (make_data.RTOL says why 1e-9)
     out = subprocess.run([sys.executable, str(ROOT / "problems/data/make_data.py"), "--check"],
                          capture_output=True, text=True)
     assert out.returncode == 0, out.stdout + out.stderr
+
+
+def test_generator_check_tolerates_rounding_and_catches_changes(tmp_path):
+    md = _make_data()
+    shipped = ("# a comment\nf_hz,re,std\n0,1.0000000000e+00,4.0592e-04\n"
+               "12.5,6.0414836532e-06,4.9816e-04\n")
+    f = tmp_path / "x.csv"
+    f.write_text(shipped)
+    assert md.difference(f, shipped) is None
+    # rounding: 4 units in the 11th digit of a value 6e-6 of its column (the case of
+    # seed000_measured.csv), one unit in the 5th digit of a %.4e column
+    assert md.difference(f, shipped.replace("6.0414836532", "6.0414836528")) is None
+    assert md.difference(f, shipped.replace("4.9816e-04", "4.9817e-04")) is None
+    # a change: 1e-6 of the column, two units in the last digit, the text around the numbers
+    assert "column re" in md.difference(f, shipped.replace("1.0000000000e+00", "1.0000010000e+00"))
+    assert "column std" in md.difference(f, shipped.replace("4.9816e-04", "4.9818e-04"))
+    assert "line 1" in md.difference(f, shipped.replace("a comment", "another"))
+    assert "lines" in md.difference(f, shipped + "25,0,0\n")
+    arrays = {"H": np.array([1.0 + 1j, 2e-3]), "n": np.array([3])}
+    g = tmp_path / "x.npz"
+    g.write_bytes(md._npz_bytes(arrays))
+    assert md.difference(g, md._npz_bytes({**arrays, "H": arrays["H"] * (1 + 1e-12)})) is None
+    assert "H: differs" in md.difference(g, md._npz_bytes({**arrays, "H": arrays["H"] + 1e-6}))
+    assert "n:" in md.difference(g, md._npz_bytes({**arrays, "n": np.array([4])}))
+
+
+def test_generator_help_writes_nothing():
+    data = sorted((ROOT / "problems/data").iterdir()) + sorted((ROOT / "tests/data/measured")
+                                                                 .iterdir())
+    before = [p.stat().st_mtime_ns for p in data]
+    out = subprocess.run([sys.executable, str(ROOT / "problems/data/make_data.py"), "--help"],
+                         capture_output=True, text=True)
+    assert out.returncode == 0 and out.stdout.startswith("usage: make_data.py"), out.stderr
+    assert "--check" in out.stdout and "wrote" not in out.stdout
+    assert [p.stat().st_mtime_ns for p in data] == before
+    bad = subprocess.run([sys.executable, str(ROOT / "problems/data/make_data.py"), "--chek"],
+                         capture_output=True, text=True)
+    assert bad.returncode == 2 and "unrecognized arguments: --chek" in bad.stderr
+    assert [p.stat().st_mtime_ns for p in data] == before

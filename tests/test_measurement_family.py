@@ -236,6 +236,9 @@ def test_tasks_without_family_support_say_so():
 
 
 def test_make_data_check_passes():
+    # the families' files too regenerate to the shipped values (make_data.RTOL, 1e-9 of each
+    # column's largest magnitude plus one unit in the last printed digit: values, not bytes;
+    # tests/test_measured.py::test_generator_check_tolerates_rounding_and_catches_changes)
     out = subprocess.run([sys.executable, str(ROOT / "problems" / "data" / "make_data.py"),
                           "--check"], capture_output=True, text=True)
     assert out.returncode == 0, out.stdout + out.stderr

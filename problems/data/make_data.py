@@ -1,8 +1,14 @@
 """Regenerate the measured-style data sets of problems/data/ from the seeds' models.
 
-Run from anywhere: ``python problems/data/make_data.py`` (``--check`` compares instead of
-writing and exits 1 on a difference).  The output is deterministic (fixed seeds, fixed
-number formatting): the script regenerates the shipped files byte for byte.
+Run from anywhere: ``python problems/data/make_data.py`` writes the files;
+``--check`` compares instead and exits 1 on a difference; ``--help`` says so and writes
+nothing.  The output is deterministic (fixed seeds, fixed number formatting): on one machine
+the script regenerates the same bytes every time.  On another machine the rounding of libm,
+of OpenBLAS's kernels and of the eigenvalue solve in ``np.roots`` may move the last printed
+digit (``seed000_measured.csv`` differs in the 11th significant digit), so ``--check``
+compares the parsed values, to :data:`RTOL` of each column's (each array's) largest
+magnitude plus one unit in the last printed digit; the text around them (comments, column
+names, keys, shapes, dtypes) must be equal.
 
 For each seed plant (the ``[plant]`` table of its problem file) two CSV files in the
 ``kind = "frd"`` format (:mod:`synth.measured.readers`):
@@ -67,6 +73,13 @@ from synth.reader import Reader  # noqa: E402
 from synth.sections import parse_plant  # noqa: E402
 
 SEED = 20240601
+#: Relative tolerance of ``--check``, of each column's (array's) largest magnitude.  The
+#: differences rounding makes across machines are below 5e-13 of it (the largest, seed 004's
+#: modal sums and the family members' ``np.roots``: 4.5e-13 between the shipped files and
+#: this script on a machine other than theirs), and the smallest deliberate change to a data
+#: set (the noise, a seed, a mode, a format) moves values by 1e-5 of it or more: 1e-9 keeps
+#: three decades on either side.
+RTOL = 1e-9
 AVERAGES = 20
 DELAY_SAMPLES = 0.35
 ZETA = 0.01
@@ -338,12 +351,103 @@ def build_seed004_family() -> dict[str, bytes]:
     return files
 
 
-def _emit(target: Path, data: str | bytes, check: bool) -> int:
+def _last_digit(text: str) -> float:
+    """One unit in the last digit of ``text`` when it is in exponent form (``%.10e``: its
+    digits are fixed), else 0 (``%g`` drops trailing zeros: the tolerance's relative part
+    covers those columns)."""
+    mantissa, e, exponent = text.lower().partition("e")
+    if not e:
+        return 0.0
+    digits = sum(ch.isdigit() for ch in mantissa)
+    return 10.0 ** (int(exponent) - digits + 1)
+
+
+def _csv_difference(new: str, old: str, rtol: float) -> str | None:
+    """Where the CSV text ``new`` differs from ``old`` beyond ``rtol`` (None: it does not)."""
+    a, b = new.splitlines(), old.splitlines()
+    if len(a) != len(b):
+        return f"{len(a)} lines, the file has {len(b)}"
+    rows, names = [], None
+    for k, (x, y) in enumerate(zip(a, b, strict=True), start=1):
+        if x.startswith("#") or y.startswith("#") or names is None:
+            if x != y:                 # comments and the column names: the same text
+                return f"line {k}: {x!r}, the file has {y!r}"
+            if not x.startswith("#"):
+                names = x.split(",")
+            continue
+        fx, fy = x.split(","), y.split(",")
+        if len(fx) != len(fy):
+            return f"line {k}: {len(fx)} fields, the file has {len(fy)}"
+        rows.append((k, fx, fy))
+    if not rows:
+        return None
+    new_v = np.array([[float(v) for v in fx] for _, fx, _ in rows])
+    old_v = np.array([[float(v) for v in fy] for _, _, fy in rows])
+    unit = np.array([[max(_last_digit(u), _last_digit(v)) for u, v in zip(fx, fy, strict=True)]
+                     for _, fx, fy in rows])
+    tol = rtol * np.abs(old_v).max(axis=0) + unit
+    bad = np.abs(new_v - old_v) > tol
+    if not bad.any():
+        return None
+    i, j = np.argwhere(bad)[0]
+    return (f"line {rows[i][0]}, column {names[j]}: {rows[i][1][j]}, the file has "
+            f"{rows[i][2][j]} (tolerance {tol[i, j]:.3g}; {int(bad.sum())} values differ)")
+
+
+def _arrays(name: str, data: bytes) -> dict:
+    import io
+
+    if name.endswith(".npz"):
+        with np.load(io.BytesIO(data)) as z:
+            return {k: z[k] for k in z.files}
+    from scipy import io as sio
+
+    return sio.loadmat(io.BytesIO(data))
+
+
+def _binary_difference(name: str, new: bytes, old: bytes, rtol: float) -> str | None:
+    """Where the arrays of the ``.npz``/``.mat`` ``new`` differ from ``old`` beyond ``rtol``."""
+    a, b = _arrays(name, new), _arrays(name, old)
+    if sorted(a) != sorted(b):
+        return f"arrays {sorted(a)}, the file has {sorted(b)}"
+    for key in sorted(a):
+        x, y = np.asarray(a[key]), np.asarray(b[key])
+        if x.dtype != y.dtype or x.shape != y.shape:
+            return f"{key}: {x.dtype}{x.shape}, the file has {y.dtype}{y.shape}"
+        if x.dtype.kind not in "fc":
+            if not np.array_equal(x, y):   # text, integers: the same
+                return f"{key}: {x!r}, the file has {y!r}"
+            continue
+        tol = rtol * (np.abs(y).max() if y.size else 0.0)
+        err = np.abs(x - y)
+        if (err > tol).any():
+            return (f"{key}: differs by up to {err.max():.3g} (tolerance {tol:.3g}, {rtol:g} "
+                    f"of its largest magnitude)")
+    return None
+
+
+def difference(target: Path, data: str | bytes, rtol: float = RTOL) -> str | None:
+    """How the regenerated ``data`` differs from the file ``target`` beyond ``rtol``, or None.
+
+    CSV text is compared field by field (:func:`_csv_difference`), ``.npz`` and ``.mat``
+    array by array (:func:`_binary_difference`); any other file byte for byte.
+    """
+    if not target.exists():
+        return "missing"
+    if isinstance(data, str):
+        return _csv_difference(data, target.read_text(), rtol)
+    old = target.read_bytes()
+    if target.suffix in (".npz", ".mat"):
+        return _binary_difference(target.name, data, old, rtol)
+    return None if data == old else "the bytes differ"
+
+
+def _emit(target: Path, data: str | bytes, check: bool, rtol: float = RTOL) -> int:
     """Write ``data`` to ``target``, or with ``check`` compare (1 when it differs)."""
     if check:
-        old = target.read_bytes() if target.exists() else None
-        if old != (data.encode() if isinstance(data, str) else data):
-            print(f"differs: {target}")
+        why = difference(target, data, rtol)
+        if why is not None:
+            print(f"differs: {target}: {why}")
             return 1
         return 0
     if isinstance(data, str):
@@ -355,13 +459,26 @@ def _emit(target: Path, data: str | bytes, check: bool) -> int:
 
 
 def main(argv=None) -> int:
-    check = "--check" in (argv if argv is not None else sys.argv[1:])
+    import argparse
+
+    ap = argparse.ArgumentParser(
+        prog="make_data.py", description=__doc__.split("\n\n")[0].split("\n")[0],
+        epilog="Writes problems/data/ and tests/data/measured/ unless --check is given.")
+    ap.add_argument("--check", action="store_true",
+                    help="compare the regenerated data with the shipped files instead of "
+                         "writing them; exit 1 when one differs")
+    ap.add_argument("--rtol", type=float, default=RTOL,
+                    help="relative tolerance of --check, of each column's largest magnitude "
+                         "(default %(default)g)")
+    args = ap.parse_args(argv)
     test_dir = ROOT / "tests" / "data" / "measured"
-    test_dir.mkdir(parents=True, exist_ok=True)
+    if not args.check:
+        test_dir.mkdir(parents=True, exist_ok=True)
     outputs = [(HERE / f, d) for f, d in {**build(), **build_families(), **build_seed004(),
                                           **build_seed004_family()}.items()]
     outputs += [(test_dir / f, d) for f, d in build_test_files().items()]
-    return max((_emit(target, data, check) for target, data in outputs), default=0)
+    return max((_emit(target, data, args.check, args.rtol) for target, data in outputs),
+               default=0)
 
 
 if __name__ == "__main__":
