@@ -10,6 +10,7 @@ evaluation and (where the FIR is not the point) with ``fir=False``.
 from __future__ import annotations
 
 import copy
+import re
 import subprocess
 import sys
 import tomllib
@@ -151,7 +152,10 @@ def test_unmodelled_mode_fails_the_measured_check_and_the_cli_exits_1():
     out = subprocess.run([sys.executable, "-m", "synth.cli", "design", str(MEASURED)],
                          capture_output=True, text=True, cwd=ROOT, timeout=300)
     assert out.returncode == 1, out.stderr
-    assert "stability_eq12_measured: 1.34796" in out.stdout
+    # the CLI prints the value with 6 digits: the same to 1e-5 (not its text: another
+    # process's rounding may carry the 6th digit across a rounding boundary)
+    printed = re.search(r"stability_eq12_measured: (\S+) <=", out.stdout)
+    assert printed and float(printed[1]) == pytest.approx(bad.value, rel=1e-5), out.stdout
     assert "worst at 19962.5 Hz" in out.stdout and "FAILED" in out.stdout
 
 

@@ -16,10 +16,9 @@ from synth.report import (
     KEYS,
     TABLE,
     extract_block,
-    render_certificates,
     render_keys,
-    render_table,
 )
+from synth.repro import compare_printed, printed_numbers, record_numbers
 
 README = (ROOT / "README.md").read_text()
 BLOCKS = re.findall(r"```python\n(.*?)```", README, re.S)
@@ -41,22 +40,37 @@ def test_readme_has_python_examples():
     assert len(BLOCKS) >= 2
 
 
+def _stale(block: str, designs: dict) -> str:
+    """How the README's generated ``block`` differs from the code's, number by number, each
+    to its printed digits (one unit in the last digit: another machine's rounding may carry a
+    value across a rounding boundary, and a README regenerated there differs so; any other
+    change is a stale table), with the rows in the same order; "" when it does not."""
+    printed = {k: v for k, v in record_numbers(README).items() if k[0] == block}
+    code = {k: v for k, v in printed_numbers(designs).items() if k[0] == block}
+    out = [f"{d.problem}: {d.quantity}: README {d.a}, code {d.b}"
+           for d in compare_printed("README", printed, "code", code)]
+    if list(dict.fromkeys(k[:3] for k in printed)) != list(dict.fromkeys(k[:3] for k in code)):
+        out.append("its rows (or their order) differ from the code's")
+    return "\n".join(out)
+
+
 def test_paper_vs_synth_table_matches_the_code(killed_batch):
     # the designs of the shipped problem files, computed once for the session (with evaluation)
     from conftest import stored_designs
 
     designs = stored_designs(killed_batch["out"])
-    assert extract_block(README, TABLE) == render_table(designs), (
-        "README's paper-vs-synth table is stale: run `python -m synth.report --write README.md`")
+    stale = _stale(TABLE, designs)
+    assert not stale, ("README's paper-vs-synth table is stale: run `python -m synth.report "
+                       f"--write README.md`\n{stale}")
 
 
 def test_certificate_table_matches_the_code(killed_batch):
     from conftest import stored_designs
 
     designs = stored_designs(killed_batch["out"])
-    table = render_certificates(designs)
-    assert extract_block(README, CERTIFICATES) == table, (
-        "README's certificate table is stale: run `python -m synth.report --write README.md`")
+    stale = _stale(CERTIFICATES, designs)
+    assert not stale, ("README's certificate table is stale: run `python -m synth.report "
+                       f"--write README.md`\n{stale}")
     # every proven check: the refined worst at or above the grid maximum, within the bound
     for d in designs.values():
         for c in d["certificate"]["checks"]:
