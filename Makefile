@@ -53,9 +53,10 @@ test-latest:
 	$(call run_tests,$(LATEST)/bin)
 
 # Every shipped problem redesigned under several numerical environments (python -m
-# synth.repro --help); by hand, ~20-40 min.
+# synth.repro --help); by hand, ~20-40 min.  REPRO_FLAGS='--only mrc_lowpass --no-evaluate'
+REPRO_FLAGS ?=
 repro: $(STAMP)
-	$(BIN)/python -m synth.repro
+	$(BIN)/python -m synth.repro $(REPRO_FLAGS)
 
 lint: $(STAMP)
 	$(BIN)/ruff check .
