@@ -568,8 +568,9 @@ def _walk(a, b, path: str, found: list) -> None:
             _walk(x, y, f"{path}[{i}]", found)
 
 
-#: Keys that locate a worst case rather than measure it: a tie between two grid points can
-#: move them far with no change of the value.  Reported apart (:func:`largest_deviation`).
+#: Keys that locate a worst case rather than measure it (and any key ending ``_at``, e.g.
+#: vfd's ``max_gain_at``): a tie between two grid points can move them far with no change of
+#: the value.  Reported apart (:func:`largest_deviation`).
 LOCATIONS = ("where", "worst_frequency_hz")
 
 
@@ -590,7 +591,9 @@ def largest_deviation(a: dict, b: dict) -> dict[str, tuple[float, str]]:
     _walk(a, b, "", found)
     out = {"value": (0.0, "-"), "location": (0.0, "-")}
     for rel, path in found:
-        kind = "location" if any(k in re.split(r"[.\[]", path) for k in LOCATIONS) else "value"
+        keys = re.split(r"[.\[]", path)
+        located = any(k in LOCATIONS or k.endswith("_at") for k in keys)
+        kind = "location" if located else "value"
         if rel > out[kind][0]:
             out[kind] = (rel, path)
     return out
