@@ -17,7 +17,12 @@ harness chain as two stages sharing the delay ``tilde_tau fs = D + d``
 
 ``Q_d``, ``R_d`` are bilinear (Tustin) images of ``Q(s)`` and ``R(s)``
 (:func:`tustin`): at ``fs = 100 kHz`` their phase at the harmonics (<= 2 kHz) matches
-the analog filters that ``delta*`` was tuned for.
+the analog filters that ``delta*`` was tuned for.  They are mapped factor by factor
+(:func:`tustin_zpk`: each zero and pole ``r`` to ``(1 + r/2fs)/(1 - r/2fs)``) and the two
+stages keep the factors of ``Q_d A_d`` and ``R_d A_d``
+(:meth:`~synth.harness.stages.Stage.from_factors`): at 100 kHz the poles of ``Q_d`` crowd
+``z = 1``, where the expanded polynomials lose their digits (docs/design-notes.md,
+*Conditioning: where polynomials remain*).
 
 Entry points for another task (e.g. ``compose``) with a continuous plant:
 :func:`analog_chain` (``G-bar`` from the plant and its filters), :func:`dsp_plant` (the
@@ -44,7 +49,7 @@ from ...plant import require_model
 from .damping import filter_tf
 
 __all__ = ["analog_chain", "digital_loop", "delay_split", "dsp_plant", "run_scan", "thiran",
-           "tustin", "zoh_plant"]
+           "thiran_zpk", "tustin", "tustin_zpk", "zoh_plant"]
 
 
 def thiran(d: float, order: int) -> tuple[np.ndarray, np.ndarray]:
@@ -73,6 +78,21 @@ def thiran(d: float, order: int) -> tuple[np.ndarray, np.ndarray]:
                                                     for i in range(n + 1)])
                   for k in range(n + 1)])
     return a[::-1].copy(), a
+
+
+def thiran_zpk(d: float, order: int) -> tuple[np.ndarray, np.ndarray, float]:
+    """:func:`thiran` in factors: ``(zeros, poles, gain)`` of ``b(z^-1)/a(z^-1) = gain
+    prod(1 - z_i z^-1)/prod(1 - p_i z^-1)`` (the causal form of
+    :meth:`~synth.harness.stages.Stage.from_factors`); the zeros are the poles' reciprocals.
+
+    Examples
+    --------
+    >>> z, p, k = thiran_zpk(1.5, 1)
+    >>> np.round(p.real, 6).tolist(), np.round(z.real, 6).tolist(), round(k, 6)
+    ([0.2], [5.0], -0.2)
+    """
+    b, a = thiran(d, order)
+    return np.roots(b).astype(complex), np.roots(a).astype(complex), float(b[0] / a[0])
 
 
 def delay_split(total_samples: float, order: int) -> tuple[int, float]:
@@ -186,13 +206,63 @@ def tustin(system, fs_hz: float) -> tuple[np.ndarray, np.ndarray]:
     >>> b.tolist(), a.tolist()
     ([0.2, 0.2], [1.0, -0.6])
     """
-    from scipy import signal  # lazy: scipy.signal costs ~0.8 s to import
-
-    b, a = signal.bilinear(system.num, system.den, fs=fs_hz)
-    b = np.atleast_1d(b) / a[0]
-    a = np.atleast_1d(a) / a[0]
+    zeros, poles, gain = tustin_zpk(system, fs_hz)
+    b = gain * (np.real(np.poly(zeros)) if zeros.size else np.ones(1))
+    a = np.real(np.poly(poles)) if poles.size else np.ones(1)
     n = max(b.size, a.size)  # equal length: z and z^-1 conventions coincide
     return np.pad(b, (n - b.size, 0)), np.pad(a, (n - a.size, 0))
+
+
+def tustin_zpk(system, fs_hz: float) -> tuple[np.ndarray, np.ndarray, float]:
+    """The bilinear (Tustin) image of a continuous filter at ``fs_hz``, in factors.
+
+    ``s = c (z - 1)/(z + 1)``, ``c = 2 fs``, maps a factor ``s - r`` to
+    ``(c - r)(z - r_d)/(z + 1)`` with ``r_d = (c + r)/(c - r)``; a proper filter with
+    ``n_p`` poles and ``n_z`` zeros gets ``n_p - n_z`` zeros at ``z = -1``.  No polynomial is
+    formed: the poles of ``Q_d`` at 100 kHz crowd ``z = 1`` (:func:`tustin` expands these
+    factors).
+
+    Parameters
+    ----------
+    system : ContinuousTF
+        A proper filter (its :meth:`~synth.lti.ContinuousTF.zpk`: the stored factors of a
+        :func:`~synth.lti.butterworth`, or the roots of ``num``/``den``).
+    fs_hz : float
+
+    Returns
+    -------
+    (zeros, poles, gain)
+        ``b(z^-1)/a(z^-1) = gain prod(1 - z_i z^-1)/prod(1 - p_i z^-1)`` (the causal form
+        of :meth:`~synth.harness.stages.Stage.from_factors`), ``gain = k prod(c - z_i)/
+        prod(c - p_i)``.
+
+    Examples
+    --------
+    >>> z, p, k = tustin_zpk(ContinuousTF([1.0], [1.0, 1.0]), 2.0)   # 1/(s+1), c = 4
+    >>> z.real.tolist(), p.real.tolist(), round(k, 12)
+    ([-1.0], [0.6], 0.2)
+    """
+    z, p, k = system.zpk()
+    z = np.atleast_1d(np.asarray(z, complex))
+    p = np.atleast_1d(np.asarray(p, complex))
+    if z.size > p.size:
+        raise ValueError(f"tustin: expected a proper filter, got {z.size} zeros and "
+                         f"{p.size} poles")
+    c = 2.0 * float(fs_hz)
+    zeros = np.concatenate([_bilinear_roots(z, c), -np.ones(p.size - z.size, complex)])
+    poles = _bilinear_roots(p, c)
+    gain = complex(k * np.prod(c - z) / np.prod(c - p))
+    return zeros, poles, float(gain.real)
+
+
+def _bilinear_roots(r: np.ndarray, c: float) -> np.ndarray:
+    """``(c + r)/(c - r)``, the real roots in real arithmetic (numpy's complex division
+    rounds a real quotient differently)."""
+    out = np.empty(r.shape, complex)
+    real = r.imag == 0
+    out[real] = (c + r[real].real) / (c - r[real].real)
+    out[~real] = (c + r[~real]) / (c - r[~real])
+    return out
 
 
 def digital_loop(g_bar, kp: float, ki: float, fs_hz: float, *, q=None, r=None,
@@ -226,11 +296,12 @@ def digital_loop(g_bar, kp: float, ki: float, fs_hz: float, *, q=None, r=None,
     if r is None or total_delay_s is None:
         raise ValueError("r, total_delay_s: expected both with q")
     big, frac = delay_split(total_delay_s * fs_hz, thiran_order)
-    tb, ta = thiran(frac, thiran_order)
-    qb, qa = tustin(q, fs_hz)
-    rb, ra = tustin(r, fs_hz)
-    stages = [Stage.loop(np.convolve(qb, tb), np.convolve(qa, ta), delay=big),
-              Stage.filter(np.convolve(rb, tb), np.convolve(ra, ta), delay=big)]
+    tz, tp, tk = thiran_zpk(frac, thiran_order)
+    stages = []
+    for kind, tf in (("loop", q), ("filter", r)):   # Q_d A_d and R_d A_d, in factors
+        z, p, k = tustin_zpk(tf, fs_hz)
+        stages.append(Stage.from_factors(kind, np.concatenate([z, tz]),
+                                         np.concatenate([p, tp]), k * tk, delay=big))
     return PluginLoop(plant, ctrl, stages, inject="reference", fs_hz=fs_hz)
 
 

@@ -10,7 +10,7 @@ from ...harness.stages import Stage
 from ...lti import ContinuousTF, butterworth
 from .core import SIMULATION_NEED, CRCSetup, rc_grid, simulation_model
 from .delay import bbd_clock_hz, optimal_delta
-from .digital import analog_chain, digital_loop, run_scan, tustin
+from .digital import analog_chain, digital_loop, run_scan, tustin_zpk
 from .rcfit import jt_curve, r_tf
 
 __all__ = ["evaluate", "scan_loop"]
@@ -156,7 +156,8 @@ def digital_rc_stability(base, q, r, fs_hz: float, n_design: int) -> dict:
     """
     w = verification_grid(n_design)
     t0 = base.baseline_complementary(w)
-    qd, rd = (Stage.filter(*tustin(tf, fs_hz)).frequency_response(w) for tf in (q, r))
+    qd, rd = (Stage.from_factors("filter", *tustin_zpk(tf, fs_hz)).frequency_response(w)
+              for tf in (q, r))
     val = np.abs(qd - t0 * rd)
     i = int(np.argmax(val))
     return {"value": float(val[i]), "bound": 1.0, "worst_frequency_hz": float(w[i] * fs_hz / 2
