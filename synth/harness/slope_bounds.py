@@ -29,6 +29,7 @@ from dataclasses import dataclass
 
 import numpy as np
 
+from ..factored import causal_response
 from ..result import Check
 from .continuum import _refine_1d, rational_slope_bounds
 from .plugin_loop import PluginLoop
@@ -318,11 +319,44 @@ def _resolvent_slopes(A, B, C, w) -> np.ndarray:
     return out
 
 
+def _factor_product(roots, lead: float, w) -> Enclosure:
+    """``lead prod(1 - r_i z^-1)`` by the product rule on its root factors."""
+    out = Enclosure.constant(lead, w)
+    for r in roots:
+        out = out * Enclosure.root_factor(r, w)
+    return out
+
+
+def _stage_rational(s, omega) -> Enclosure:
+    """``b(z^-1)/a(z^-1)`` of one stage.
+
+    A stage kept in factors (:meth:`~synth.harness.stages.Stage.from_factors`) is enclosed
+    from them: the values factor by factor, as its ``frequency_response`` computes them, the
+    slopes the smaller of the product rule on its root factors and the coefficient bound of
+    its ``b``, ``a`` -- the roots of its expanded ``b`` are not recomputed (``np.roots`` of
+    the compose stage's ``b`` loses up to 12 digits, docs/design-notes.md, *Conditioning:
+    where polynomials remain*).  Any other stage: :meth:`Enclosure.rational`.
+    """
+    if getattr(s, "factors", None) is None:
+        return Enclosure.rational(s.b, s.a, omega)
+    zeros, poles, gain = s.factors
+    w = np.asarray(omega, dtype=float)
+    num = _factor_product(zeros, gain, w)
+    den = _factor_product(poles, 1.0, w)
+    if w.size >= 2:
+        num = Enclosure(w, num.values, np.minimum(
+            num.slope, rational_slope_bounds(np.asarray(s.b, float)[::-1], [1.0], w)[1]))
+        den = Enclosure(w, den.values, np.minimum(
+            den.slope, rational_slope_bounds(np.asarray(s.a, float)[::-1], [1.0], w)[1]))
+    return Enclosure(w, causal_response(zeros, poles, gain, np.exp(-1j * w)),
+                     (num / den).slope)
+
+
 def _chain(stages, omega) -> tuple[Enclosure, int]:
     """The product of ``stages`` without their delays, and the sum of the delays."""
     out, delay = Enclosure.constant(1.0, omega), 0
     for s in stages:
-        out = out * (Enclosure.rational(s.b, s.a, omega) * s.final_gain)
+        out = out * (_stage_rational(s, omega) * s.final_gain)
         delay += s.delay
     return out, delay
 
@@ -332,7 +366,8 @@ def small_gain_enclosure(loop: PluginLoop, omega) -> Enclosure:
     ``|values| = small_gain(loop, omega)``.
 
     ``h`` (the loop stage's open response), ``N_f`` (the filter stages) and ``E``, ``M``
-    come stage by stage (:meth:`Enclosure.rational`); the delay common to ``h`` and ``N_f``
+    come stage by stage (:meth:`Enclosure.rational`, or a stage's factors when it keeps
+    them); the delay common to ``h`` and ``N_f``
     (the period, typically) is left out -- a factor of modulus 1 -- and the rest enters as
     :meth:`Enclosure.delayed`; ``Gamma = E Y_w - M U_w`` from the baseline loop's responses
     (values :meth:`PluginLoop.baseline_responses`, slopes :func:`state_space_slopes` of
