@@ -146,12 +146,17 @@ def render_certificates(designs: dict[str, dict]) -> str:
     can rise between grid points (``bound_between_points``), the bound, and whether the
     check is proven; then, per problem, how many checks are sampled only.
 
+    Values are printed to 6 significant digits: a check whose worst case sits on a solve's
+    active constraint (vfd's ``small_gain_margin``, ``max_gain``) moves with the solver's
+    path by up to 3e-7 between BLAS kernels and thread counts, and a 7th digit would too
+    (docs/design-notes.md, *Printed digits*).
+
     Examples
     --------
     >>> chk = {"name": "g", "coverage": "continuum", "grid_value": 0.5, "value": 0.5000001,
     ...        "bound_between_points": 0.01, "bound": 1.0, "proven": True}
     >>> print(render_certificates({"toy": {"certificate": {"checks": [chk]}}}).splitlines()[2])
-    | toy | `g` | 0.5 | 0.5000001 | 0.01 | 1 | yes |
+    | toy | `g` | 0.5 | 0.5 | 0.01 | 1 | yes |
     """
     lines = ["| problem | check | grid maximum | worst (refined) | rise between points <= | "
              "bound | proven |", "|---|---|---|---|---|---|---|"]
@@ -161,7 +166,7 @@ def render_certificates(designs: dict[str, dict]) -> str:
         cont = [c for c in checks if c.get("coverage") == "continuum"]
         for c in cont:
             rise = c.get("bound_between_points")
-            lines.append(f"| {stem} | `{c['name']}` | {c['grid_value']:.7g} | {c['value']:.7g} | "
+            lines.append(f"| {stem} | `{c['name']}` | {c['grid_value']:.6g} | {c['value']:.6g} | "
                          f"{'—' if rise is None else format(rise, '.2g')} | {c['bound']:.3g} | "
                          f"{'yes' if c.get('proven') else '**no**'} |")
         rest = len(checks) - len(cont)

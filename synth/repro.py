@@ -296,11 +296,32 @@ def quantities(design: dict) -> dict[str, object]:
     return out
 
 
-def _differ(problem: str, quantity: str, a, b, rtol: float) -> tuple[bool, float | None]:
+def _margin_scale(quantity: str, qa: dict, qb: dict) -> float:
+    """The scale a check's margin is compared on: its value's (0 for other quantities).
+
+    A margin is ``bound - value``: it carries the value's absolute rounding, so it is compared
+    relative to the value.  An active constraint's margin (vfd's ``max_gain`` or
+    ``small_gain_margin`` at the optimum, ~1e-6 of the bound, the solver's tolerance) would
+    otherwise be compared to its own size and differ by percents between environments that
+    agree on the value to 1e-8.
+    """
+    if not quantity.endswith(": margin"):
+        return 0.0
+    key = quantity[: -len("margin")] + "value"
+    vals = [q.get(key) for q in (qa, qb)]
+    return max((abs(v) for v in vals if isinstance(v, int | float) and not isinstance(v, bool)
+                and math.isfinite(v)), default=0.0)
+
+
+def _differ(problem: str, quantity: str, a, b, rtol: float, *, scale: float = 0.0
+            ) -> tuple[bool, float | None]:
     numbers = (int, float)
     if (isinstance(a, numbers) and isinstance(b, numbers)
             and not isinstance(a, bool) and not isinstance(b, bool)):
-        rel = _rel(float(a), float(b))
+        a, b = float(a), float(b)
+        rel = _rel(a, b)
+        if scale > max(abs(a), abs(b)) and math.isfinite(a) and math.isfinite(b):
+            rel = abs(a - b) / scale
         return rel > _tolerance(problem, quantity, rtol), rel
     return a != b, None
 
@@ -319,6 +340,14 @@ def compare_designs(name_a: str, a: dict[str, dict], name_b: str, b: dict[str, d
     []
     >>> compare_designs("A", {"p": d}, "B", {"p": {**d, "objective": 2.1}})[0].quantity
     'objective'
+
+    A margin is compared on its check's value (an active constraint's margin of 1e-6 that
+    moves by 5 % moves the value by 5e-8 of 1):
+
+    >>> act = lambda m: {"status": "optimal", "certificate": {"passed": True, "checks": [
+    ...     {"name": "g", "value": 1 - m, "margin": m, "passed": True}]}}
+    >>> compare_designs("A", {"p": act(1e-6)}, "B", {"p": act(1.05e-6)})
+    []
     """
     out = []
     stems = sorted(set(a) | set(b)) if problems is None else list(problems)
@@ -329,7 +358,7 @@ def compare_designs(name_a: str, a: dict[str, dict], name_b: str, b: dict[str, d
             qa, qb = ({"status": q["status"], "certified": q.get("certified")} for q in (qa, qb))
         for q in list(qa) + [k for k in qb if k not in qa]:
             va, vb = qa.get(q, "absent"), qb.get(q, "absent")
-            bad, rel = _differ(stem, q, va, vb, rtol)
+            bad, rel = _differ(stem, q, va, vb, rtol, scale=_margin_scale(q, qa, qb))
             if bad:
                 out.append(Disagreement(stem, q, name_a, va, name_b, vb, rel))
     return out
@@ -339,7 +368,7 @@ def compare_designs(name_a: str, a: dict[str, dict], name_b: str, b: dict[str, d
 
 #: Columns of the certificates table and the format each number is printed with.
 CERT_COLUMNS = ("grid maximum", "worst (refined)", "rise between points <=", "bound", "proven")
-CERT_FORMATS = {"grid maximum": ".7g", "worst (refined)": ".7g",
+CERT_FORMATS = {"grid maximum": ".6g", "worst (refined)": ".6g",
                 "rise between points <=": ".2g", "bound": ".3g"}
 PAPER_COLUMNS = ("paper", "synth", "tolerance", "within")
 

@@ -115,7 +115,7 @@ def test_the_record_is_read_from_the_readme():
     assert len(rows) == len(table) > 0
     assert rec[("certificates", "mrc_lowpass_frd_family", "sampled only", "checks")] == ("7", None)
     assert rec[("certificates", "compose_continuous_stage", "small_gain[Thiran+Butterworth@100Hz]",
-                "grid maximum")][1] == ".7g"
+                "grid maximum")][1] == ".6g"
     cutoff = rec[("paper-vs-synth", "seed 001 Sec. III-C", "q(z) cutoff (kHz)", "synth")]
     assert cutoff[1] == ".3g" and float(cutoff[0]) > 0
 
