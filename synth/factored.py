@@ -24,8 +24,8 @@ from __future__ import annotations
 import numpy as np
 
 __all__ = ["Factors", "cascade_state_space", "causal_response", "causal_sections",
-           "closed_loop_poles", "factors_from_values", "factors_to_values", "sections",
-           "zoh_zpk", "zpk_response"]
+           "closed_loop_poles", "conjugate_closed", "factors_from_values",
+           "factors_to_values", "sections", "zoh_zpk", "zpk_response"]
 
 Factors = tuple  # (zeros ndarray complex, poles ndarray complex, gain float)
 
@@ -317,6 +317,18 @@ def _conjugate_close(z) -> np.ndarray:
         mid = 0.5 * (z[i] + np.conj(z[j]))
         out.extend([mid, np.conj(mid)])
     return np.array(out, complex)
+
+
+def conjugate_closed(r) -> np.ndarray:
+    """Computed roots as an exactly conjugate-closed complex array (pairs averaged, near-real
+    roots made real).
+
+    Examples
+    --------
+    >>> conjugate_closed([1 + 1e-14j, 0.5 + 0.25j, 0.5 - 0.75j]).tolist()
+    [(0.5-0.5j), (0.5+0.5j), (1+0j)]
+    """
+    return _clean(_conjugate_close(np.atleast_1d(np.asarray(r, complex))))
 
 
 def zoh_zpk(zeros, poles, gain, ts: float) -> Factors:

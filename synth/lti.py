@@ -438,8 +438,8 @@ def _roots(f) -> np.ndarray:
 
 def _factors(zeros, poles, gain) -> tuple:
     """Normalised factors: conjugate-closed complex arrays (read-only) and a real gain."""
-    z = factored._clean(factored._conjugate_close(np.atleast_1d(np.asarray(zeros, complex))))
-    p = factored._clean(factored._conjugate_close(np.atleast_1d(np.asarray(poles, complex))))
+    z = factored.conjugate_closed(zeros)
+    p = factored.conjugate_closed(poles)
     for a in (z, p):
         a.flags.writeable = False
     g = complex(gain)
