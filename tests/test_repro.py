@@ -1,4 +1,4 @@
-"""synth.repro: the same certified answer in every numerical environment (issue 22).
+"""synth.repro: the same certified answer in every numerical environment.
 
 The short form of ``make repro``: two shipped problems redesigned in subprocesses with one
 and two BLAS threads and with numpy's SIMD paths disabled, compared with each other, with
