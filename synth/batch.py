@@ -228,13 +228,7 @@ def _design_one(path, method: str, solver: str, plots: bool, evaluate: bool = Tr
     from .problem import Problem, load_problem
     from .solve import check_solver
     from .tasks import get_task
-    from .tasks.contract import (
-        check_method,
-        check_options,
-        design_step,
-        failed_design,
-        finish_step,
-    )
+    from .tasks.contract import failed_design, run
 
     stem = path.stem if isinstance(path, Problem) else Path(path).stem
     t0 = time.perf_counter()
@@ -245,12 +239,9 @@ def _design_one(path, method: str, solver: str, plots: bool, evaluate: bool = Tr
     task = get_task(problem.task)
     try:
         solver = check_solver(solver)
-        check_method(task, method)
-        st = task.setup(problem.spec, **check_options(task, {}))
-        designed = (design_step(task, st, method=method, solver=solver, solver_options=None)
-                    if shared is None else shared["designed"])
-        design = finish_step(task, problem, st, designed, method=method, solver=solver,
-                             evaluate=evaluate)
+        design = run(task, problem, method=method, solver=solver, evaluate=evaluate,
+                     reuse=None if shared is None else shared["designed"])
+        designed = design.artifacts["designed"]
     except SynthesisError as exc:  # a solver stopped: the item's JSON says which solve and why
         design = failed_design(task, problem, exc, method=method, solver=solver,
                                seconds=time.perf_counter() - t0)

@@ -386,8 +386,9 @@ def export(design_json, fmt, out_path, prefix, scheme, scan_hz):
     from .errors import ProblemError
     from .export import render
     from .export_loop import export_files
-    from .rc_chain import c_identifier, loop_chains, scheme_summaries
+    from .rc_chain import c_identifier, scheme_summaries
     from .tasks import get_task
+    from .tasks.contract import export_tables, rc_chains
 
     try:
         d = _read_design(design_json)
@@ -401,11 +402,11 @@ def export(design_json, fmt, out_path, prefix, scheme, scan_hz):
                                            "c-loop, got a file")
             files = export_files(task, d, scheme=scheme, scan_hz=scan_hz, prefix=prefix)
         else:
-            tables, meta = task.export_tables(d)
+            tables, meta = export_tables(task, d)
             schemes = None
-            if fmt != "csv" and hasattr(task, "rc_chains"):
+            if fmt != "csv" and task.provides("rc_chains"):
                 try:
-                    schemes = scheme_summaries(loop_chains(task, d, scan_hz=scan_hz))
+                    schemes = scheme_summaries(rc_chains(task, d, scan_hz=scan_hz))
                 except (ValueError, ProblemError):
                     if scan_hz is not None:
                         raise

@@ -29,7 +29,8 @@ import re
 import numpy as np
 
 from .c_engine import ENGINE_FILES
-from .rc_chain import _FILTER, RCChain, c_identifier, loop_chains, pack
+from .rc_chain import _FILTER, RCChain, c_identifier, pack
+from .tasks.contract import rc_chains
 
 __all__ = ["render_loop", "export_files"]
 
@@ -229,7 +230,7 @@ def export_files(task, design_dict: dict, *, scheme: str | None = None,
         The task has no RC loop, an unknown scheme (the message lists the known ones), a
         bad prefix.
     """
-    chains = loop_chains(task, design_dict, scan_hz=scan_hz)
+    chains = rc_chains(task, design_dict, scan_hz=scan_hz)
     name = next(iter(chains)) if scheme is None else scheme
     if name not in chains:
         raise ValueError(f"scheme: expected one of {', '.join(map(repr, chains))}, got "

@@ -34,6 +34,7 @@ from .errors import ProblemError
 from .lti import ContinuousTF, as_system
 from .reader import Reader
 from .tasks import available_tasks, get_task
+from .tasks.contract import validate
 
 __all__ = ["Problem", "digest_of", "load_problem", "read_toml"]
 
@@ -211,25 +212,6 @@ def _plants_to_tables(obj, path: str = "", source: str = "<dict>"):
     return _model_table(sys_)
 
 
-def _task_checks(task, spec, src: str, max_memory_gb: float | None) -> None:
-    """The task's optional ``validate(spec)`` and ``sizes(spec)`` (resource guards).
-
-    Both see the whole specification, every section parsed, whatever a run will use
-    (``--no-evaluate`` included); a :class:`ProblemError` they raise gets the file name.
-    """
-    from .guards import check_sizes
-
-    try:
-        validate = getattr(task, "validate", None)
-        if validate is not None:
-            validate(spec)
-    except ProblemError as exc:
-        raise exc.at(src) from None
-    sizes = getattr(task, "sizes", None)
-    if sizes is not None:
-        check_sizes(sizes(spec), source=src, limit_gb=max_memory_gb)
-
-
 def load_problem(problem, *, source: str | None = None, log: list | None = None,
                  max_memory_gb: float | None = None) -> Problem:
     """Load and validate a problem from a path, a dict, or a :class:`Problem`.
@@ -293,6 +275,6 @@ def load_problem(problem, *, source: str | None = None, log: list | None = None,
     mod = get_task(task)
     spec = mod.parse_spec(r)
     r.finish()
-    _task_checks(mod, spec, src, max_memory_gb)
+    validate(mod, spec, source=src, max_memory_gb=max_memory_gb)
     return Problem(task=task, name=name, spec=spec, raw=raw, source=src,
                    digest=digest_of(raw, files), data_files=tuple(files))

@@ -19,7 +19,7 @@ import numpy as np
 
 from .harness import PluginLoop
 
-__all__ = ["RCChain", "CHAINS", "Packed", "c_identifier", "farrow_convolve", "loop_chains",
+__all__ = ["RCChain", "CHAINS", "Packed", "c_identifier", "farrow_convolve", 
            "pack", "scheme_summaries"]
 
 #: The chains of a :class:`~synth.harness.PluginLoop`, in the order the harness runs them.
@@ -111,26 +111,6 @@ class RCChain:
         for ch in CHAINS:
             out += [(ch, i, s) for i, s in enumerate(chains[ch])]
         return out
-
-
-def loop_chains(task, design_dict: dict, *, scan_hz: float | None = None,
-                n: int | None = None) -> dict[str, RCChain]:
-    """``task.rc_chains(design_dict, ...)``, or a ValueError naming what is missing.
-
-    Raises
-    ------
-    ValueError
-        The task has no ``rc_chains`` (it designs no plug-in RC loop), or it returns none.
-    """
-    fn = getattr(task, "rc_chains", None)
-    if fn is None:
-        raise ValueError(f"task {task.TASK!r} has no RC loop to export as C (no rc_chains); "
-                         "its coefficient tables are in --format c")
-    chains = fn(design_dict, scan_hz=scan_hz, n=n)
-    if not chains:
-        raise ValueError(f"task {task.TASK!r}: the design has no complete scheme to export "
-                         "(every scheme's solve failed)")
-    return chains
 
 
 @dataclass

@@ -100,7 +100,7 @@ def rows() -> list[Row]:
 
     out: list[Row] = []
     for name in available_tasks():
-        package = get_task(name).__name__
+        package = type(get_task(name)).__module__
         try:
             mod = importlib.import_module(f"{package}.paper")
         except ModuleNotFoundError as exc:

@@ -23,7 +23,7 @@ import pytest
 import synth
 from synth.result import STATUSES, Certificate
 from synth.tasks import TASK_PATH_VARIABLE, available_tasks, get_task
-from synth.tasks.contract import REQUIRED, Solution, recertify
+from synth.tasks.contract import Solution, Task, export_tables, recertify
 
 ROOT = Path(__file__).resolve().parents[1]
 TEST_TASKS = ROOT / "tests" / "tasks"
@@ -80,9 +80,10 @@ def designs():
 @pytest.mark.parametrize("name", TASKS)
 def test_module_attributes(name):
     task = get_task(name)
-    for attr in REQUIRED:
-        assert hasattr(task, attr), attr
-    assert task.TASK == name
+    assert isinstance(task, Task)
+    for hook in Task.REQUIRED:
+        assert task.provides(hook), hook
+    assert task.NAME == name
     assert task.METHODS[0] == "cvxpy" and len(set(task.METHODS)) == len(task.METHODS)
     assert isinstance(task.OPTIONS, Mapping)
     assert all(isinstance(k, str) and isinstance(v, str) and v for k, v in task.OPTIONS.items())
@@ -144,7 +145,7 @@ def test_plot_and_export(name, designs):
         fig.canvas.draw()
     finally:
         plt.close(fig)
-    tables, meta = get_task(name).export_tables(json.loads(json.dumps(d.to_dict())))
+    tables, meta = export_tables(get_task(name), json.loads(json.dumps(d.to_dict())))
     assert tables and isinstance(meta, dict)
     for key, arr in tables.items():
         a = np.asarray(arr)

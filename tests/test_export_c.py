@@ -29,8 +29,9 @@ from synth.export import render
 from synth.export_loop import export_files, render_loop
 from synth.harness import simulate
 from synth.harness.signals import triangle
-from synth.rc_chain import c_identifier, loop_chains
+from synth.rc_chain import c_identifier
 from synth.tasks import get_task
+from synth.tasks.contract import rc_chains
 
 ROOT = Path(__file__).resolve().parents[1]
 PROBLEMS = sorted((ROOT / "problems").glob("*.toml"))
@@ -199,10 +200,10 @@ def simulate_strict(loop, r, noise):
 
 def twenty_periods(task, d, name):
     """The scheme's chain with its schedules over 20 periods, the reference and the noise."""
-    ch = loop_chains(task, d)[name]
+    ch = rc_chains(task, d)[name]
     fs = ch.loop.fs_hz
     r = triangle(1.0, ch.scan_hz, fs, 20)
-    ch = loop_chains(task, d, n=r.size)[name]
+    ch = rc_chains(task, d, n=r.size)[name]
     # measurement noise excites every frequency of the RC path, not only the harmonics
     noise = 1e-3 * np.random.default_rng(16).standard_normal(r.size)
     return ch, r, noise
@@ -231,7 +232,7 @@ def test_c_loop_reproduces_the_harness(designs, tmp_path, stem, capsys):
     """
     path, d = designs[stem]
     task = get_task(d["task"])
-    if not hasattr(task, "rc_chains"):
+    if not task.provides("rc_chains"):
         with pytest.raises(ValueError, match="has no RC loop to export as C"):
             export_files(task, d)
         r = CliRunner().invoke(main, ["export", str(path), "--format", "c-loop", "--out",
@@ -239,7 +240,7 @@ def test_c_loop_reproduces_the_harness(designs, tmp_path, stem, capsys):
         assert r.exit_code == 2 and "no RC loop" in r.output
         return
     try:
-        chains = loop_chains(task, d)
+        chains = rc_chains(task, d)
     except ValueError as exc:
         # a design without [evaluation] (some measured-stage files) names no scan rate (and,
         # for continuous_rc, no DSP rate): the exporter says which key is missing
@@ -315,12 +316,12 @@ def test_run_time_d_moves_the_farrow_taps(designs, tmp_path):
     """``set_d`` re-evaluates F(z,d): the C at d' equals the harness loop built at d'."""
     _, d = designs["fractional_rc"]
     task = get_task(d["task"])
-    ch = loop_chains(task, d, scan_hz=1587.3015873015872)["FDFRC"]  # N = 31.5: d = 0.5
+    ch = rc_chains(task, d, scan_hz=1587.3015873015872)["FDFRC"]  # N = 31.5: d = 0.5
     assert ch.n_tilde == 31 and ch.d == pytest.approx(0.5)
     files = render_loop(ch, "fd", title="d", fs_hz=ch.loop.fs_hz)
     assert "#define FD_D 0.5" in files["fd.h"] and "#define FD_HAS_FARROW 1" in files["fd.h"]
     # 31.3 samples per period: same N~, d = 0.3 -- the harness loop at that period
-    ch3 = loop_chains(task, d, scan_hz=50e3 / 31.3)["FDFRC"]
+    ch3 = rc_chains(task, d, scan_hz=50e3 / 31.3)["FDFRC"]
     assert ch3.n_tilde == 31 and ch3.d == pytest.approx(0.3)
     r = triangle(1.0, ch3.scan_hz, ch3.loop.fs_hz, 20)
     res = simulate(ch3.loop, r)

@@ -1,8 +1,8 @@
 """Design tasks, one package each, discovered by name.
 
-A task is a subpackage ``synth.tasks.<name>`` satisfying the contract of
-:mod:`synth.tasks.contract` (``TASK``, ``METHODS``, ``OPTIONS``, ``parse_spec``,
-``setup``, ``design``, ``certificate``, ``evaluate``, ``plot``, ``export_tables``).
+A task is a subpackage ``synth.tasks.<name>`` whose ``__init__`` defines one subclass of
+:class:`synth.tasks.contract.Task` (``NAME`` equal to the package's name);
+:func:`get_task` returns its instance.
 Packages outside synth are found too: every directory named in the environment
 variable ``SYNTH_TASK_PATH`` (separated by :data:`os.pathsep`) is searched for task
 packages, so a lab's own task needs no change to synth (docs/tasks/adding-a-task.md).
@@ -20,7 +20,7 @@ from functools import cache
 from pathlib import Path
 from types import ModuleType
 
-from .contract import REQUIRED
+from .contract import Task
 
 __all__ = ["available_tasks", "get_task", "TASK_PATH_VARIABLE"]
 
@@ -80,16 +80,65 @@ def _import_external(name: str, directory: Path) -> ModuleType:
     return mod
 
 
-def get_task(name: str) -> ModuleType:
-    """Import and return the task ``name``, checked against the task contract."""
+def _task_class(mod: ModuleType, name: str) -> type[Task]:
+    """The one :class:`Task` subclass ``mod`` defines, checked (a developer error otherwise)."""
+    classes = [v for v in vars(mod).values() if isinstance(v, type) and issubclass(v, Task)
+               and v.__module__ == mod.__name__]
+    if not classes and hasattr(mod, "TASK"):  # TRANSITIONAL: a module-style task
+        return _legacy(mod)
+    if len(classes) != 1:
+        raise ImportError(f"task package {mod.__name__} defines {len(classes)} subclasses of "
+                          "synth.tasks.contract.Task in its __init__, expected one")
+    cls = classes[0]
+    missing = [h for h in Task.REQUIRED if not cls.provides(h)]
+    if missing or cls.NAME != name:
+        raise ImportError(f"task class {mod.__name__}.{cls.__qualname__}: "
+                          + (f"lacks {', '.join(missing)}" if missing else
+                             f"NAME is {cls.NAME!r}, expected the package name {name!r}")
+                          + " (synth.tasks.contract.Task)")
+    return cls
+
+
+def _legacy(mod):  # TRANSITIONAL, removed once every task is a class
+    def hook(name, old=None):
+        fn = getattr(mod, old or name, None)
+        return None if fn is None else staticmethod(fn)
+
+    ns = {"NAME": mod.TASK, "METHODS": mod.METHODS, "OPTIONS": mod.OPTIONS,
+          "SOLVER_METHODS": getattr(mod, "SOLVER_METHODS", ("cvxpy",)),
+          "EVALUATION_KEYS": tuple(getattr(mod, "EVALUATION_KEYS", ()) or ())}
+    for h in ("parse_spec", "setup", "design", "certificate", "evaluate", "plot", "validate",
+              "sizes"):
+        if (f := hook(h)) is not None:
+            ns[h] = f
+    ns["export_tables"] = lambda self, st, values: None
+    if hasattr(mod, "rc_chains"):
+        ns["rc_chains"] = lambda self, st, values, **kw: None
+    ns["__module__"] = mod.__name__
+    ns["LEGACY"] = mod
+    return type("Legacy", (Task,), ns)
+
+
+@cache
+def _instance(name: str, where: Path | None) -> Task:
+    mod = (importlib.import_module(f"{__name__}.{name}") if where is None
+           else _import_external(name, where))
+    return _task_class(mod, name)()
+
+
+def get_task(name: str) -> Task:
+    """The task ``name`` (its :class:`~synth.tasks.contract.Task` instance), checked.
+
+    Examples
+    --------
+    >>> get_task("vfd")  # doctest: +ELLIPSIS
+    <task 'vfd' (synth.tasks.vfd...)>
+    >>> get_task("simplex")
+    Traceback (most recent call last):
+    ...
+    ValueError: task: expected one of compose, ..., got 'simplex'
+    """
     locations = _locations(_external_dirs())
     if name not in locations:
         raise ValueError(f"task: expected one of {', '.join(sorted(locations))}, got {name!r}")
-    where = locations[name]
-    mod = (importlib.import_module(f"{__name__}.{name}") if where is None
-           else _import_external(name, where))
-    missing = [a for a in REQUIRED if not hasattr(mod, a)]
-    if missing:  # a developer error, not a user one
-        raise ImportError(f"task module {mod.__name__} lacks {', '.join(missing)} "
-                          "(synth.tasks.contract)")
-    return mod
+    return _instance(name, locations[name])
