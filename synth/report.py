@@ -22,8 +22,8 @@ from collections.abc import Callable
 from dataclasses import dataclass
 from pathlib import Path
 
-__all__ = ["Row", "rows", "scan_entry", "scan_value", "render_table", "render_certificates",
-           "render_keys", "replace_block", "compute_designs"]
+__all__ = ["Row", "rows", "render_table", "render_certificates",
+           "render_keys", "replace_block", "compute_designs", "resolve", "row_from_data"]
 
 TABLE = "paper-vs-synth"
 CERTIFICATES = "certificates"
@@ -81,19 +81,89 @@ def factor(x: float):
     return lambda p, o, _: p / x <= o <= p * x
 
 
-def scan_entry(d: dict, scan_hz: float) -> dict:
-    """The ``evaluation.scans`` entry nearest ``scan_hz`` (Table II lists 1538.5 for fs/32.5)."""
-    return min(d["evaluation"]["scans"], key=lambda s: abs(s["scan_hz"] - scan_hz))
+def _select(items: list, selector: dict):
+    """The entry of ``items`` a path's selector names (see :func:`resolve`)."""
+    if set(selector) == {"nearest"}:
+        ((key, target),) = selector["nearest"].items()
+        return min(items, key=lambda x: abs(x[key] - target))
+    for x in items:
+        if all(x.get(k) == v for k, v in selector.items()):
+            return x
+    raise KeyError(f"no entry with {selector}")
 
 
-def scan_value(stem: str, scan_hz: float, scheme: str, key: str):
-    """``designs -> value``: ``key`` of ``scheme`` in the scan of ``stem`` nearest ``scan_hz``."""
-    return lambda ds: scan_entry(ds[stem], scan_hz)["schemes"][scheme][key]
+def resolve(ref, designs: dict) -> float:
+    """The number a row's ``synth`` reference names in ``designs`` (keyed by file stem).
+
+    A reference is a path ``[stem, key, key, ...]`` into the design's ``to_dict()``, or
+    ``{"path": [...], "scale": x}`` (the number times ``x``).  A key that is a dict selects
+    an entry of a list: the first whose items all equal it, or with ``{"nearest": {k: v}}``
+    the entry whose ``k`` is nearest ``v``.
+
+    Examples
+    --------
+    >>> ds = {"a": {"scans": [{"scan_hz": 10.0, "e": 1.0}, {"scan_hz": 20.0, "e": 2.0}]}}
+    >>> resolve(["a", "scans", {"nearest": {"scan_hz": 19.0}}, "e"], ds)
+    2.0
+    >>> resolve({"path": ["a", "scans", {"scan_hz": 10.0}, "e"], "scale": 1e3}, ds)
+    1000.0
+    """
+    path, scale = (ref["path"], ref.get("scale", 1.0)) if isinstance(ref, dict) else (ref, 1.0)
+    x = designs[path[0]]
+    for key in path[1:]:
+        x = _select(x, key) if isinstance(key, dict) else x[key]
+    return scale * x if scale != 1.0 else x
+
+
+#: The tolerance kinds of a data row: ``[kind, x]`` -> ``(paper, ours, designs) -> bool``;
+#: ``x`` of the comparisons is a number or a ``synth`` reference (:func:`resolve`).
+WITHIN = {"rel": rel, "abs": absol, "factor": factor}
+_COMPARE = {"<": lambda o, x: o < x, "<=": lambda o, x: o <= x, ">=": lambda o, x: o >= x}
+
+
+def _within(spec) -> Callable | None:
+    if spec is None:
+        return None
+    kind, x = spec
+    if kind in WITHIN:
+        return WITHIN[kind](x)
+    if kind not in _COMPARE:
+        raise ValueError(f"within: expected one of {', '.join([*WITHIN, *_COMPARE])}, "
+                         f"got {kind!r}")
+    cmp = _COMPARE[kind]
+    if isinstance(x, int | float):
+        return lambda p, o, _: cmp(o, x)
+    return lambda p, o, ds: cmp(o, resolve(x, ds))
+
+
+def row_from_data(d: dict) -> Row:
+    """The :class:`Row` of one data row of a task's ``paper.ROWS``.
+
+    Keys: ``needs`` (stems), ``source``, ``quantity``, ``paper`` (number or ``None``),
+    ``synth`` (a reference, :func:`resolve`), ``tolerance`` (words), ``within``
+    (``None``, ``["rel" | "abs" | "factor", x]`` or ``["<" | "<=" | ">=", number or
+    reference]``) and optionally ``fmt``.
+
+    Examples
+    --------
+    >>> r = row_from_data({"needs": ["t"], "source": "s", "quantity": "q", "paper": 2.0,
+    ...                    "synth": ["t", "x"], "tolerance": "±10 %", "within": ["rel", 0.1]})
+    >>> r.get({"t": {"x": 2.1}}), r.within(r.paper, 2.1, {})
+    (2.1, True)
+    """
+    ref = d["synth"]
+    return Row(tuple(d["needs"]), d["source"], d["quantity"], d["paper"],
+               lambda ds: resolve(ref, ds), d["tolerance"], _within(d["within"]),
+               d.get("fmt", ".3g"))
 
 
 def rows() -> list[Row]:
-    """The rows of every task that has a ``paper`` module (``synth.tasks.<name>.paper``),
-    in the order of :func:`synth.tasks.available_tasks`: discovered, not listed."""
+    """The rows of every task that has a ``paper`` module (``<task package>.paper``), in the
+    order of :func:`synth.tasks.available_tasks`: discovered, not listed.
+
+    A ``paper`` module holds ``ROWS``, plain data (:func:`row_from_data`): tasks never
+    import this generator.
+    """
     import importlib
 
     from .tasks import available_tasks, get_task
@@ -107,7 +177,7 @@ def rows() -> list[Row]:
             if exc.name != f"{package}.paper":
                 raise
             continue
-        out += mod.ROWS
+        out += [row_from_data(d) for d in mod.ROWS]
     return out
 
 

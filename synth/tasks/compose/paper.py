@@ -1,36 +1,44 @@
-"""The paper-vs-synth rows of the README's generated table for this task.
+"""The paper-vs-synth rows of the README's generated table for this task, as data.
 
-They cover the compose task: seed 000 Table II and seed 001 beyond the papers.
+They cover the combinations beyond the papers, against seed 000 Table II and seed 001.
 
-:mod:`synth.report` collects ``ROWS`` from every task that has this module; each row pairs
-a number the paper publishes with the same quantity from the shipped problem files'
-designs, and the tolerance the tests hold it to.
+Each row of ``ROWS`` pairs a number the paper publishes with the same quantity from the
+shipped problem files' designs, and the tolerance the tests hold it to; :mod:`synth.report`
+reads them (:func:`synth.report.row_from_data` documents the keys).  Plain data: this module
+imports nothing of synth.
 """
 
 from __future__ import annotations
 
-from ...report import Row, scan_value
-
 __all__ = ["ROWS"]
 
 
-ROWS: list[Row] = []
 _CF = "compose_fractional_fir_inverse"
 _CM = "compose_mrc_fractional"
-ROWS.append(Row((_CF,), "seed 000 Table II / beyond the paper",
-                "FIR inverse + combined F(z,d), e_rms at 1587.3 Hz (%)", 0.505,
-                scan_value(_CF, 1587.3, "FIRinv+F(z,d)", "e_rms_pct"),
-                "target <= 0.10 % (folded harmonics above fs/2 bound a one-period RC)",
-                lambda p, o, _: o <= 0.10))
-ROWS.append(Row((_CF,), "beyond the paper", "same, worst combined-loop small gain", None,
-                scan_value(_CF, 1587.3, "FIRinv+F(z,d)", "small_gain_max"), "<= 0.95",
-                lambda p, o, _: o <= 0.95))
-ROWS.append(Row((_CF,), "seed 000 Table II / beyond the paper",
-                "FIR inverse + F(z,d), two-period internal model, e_rms at 1587.3 Hz (%)", 0.505,
-                scan_value(_CF, 1587.3, "FIRinv+F(z,d), 2 periods", "e_rms_pct"),
-                "target <= 0.10 %",
-                lambda p, o, _: o <= 0.10))
-ROWS.append(Row((_CM,), "seed 001 at 1100 Hz / beyond the paper",
-                "MRC with F(z,d) supplying the fractional delay, e_rms (%)", None,
-                scan_value(_CM, 1100.0, "MRC+F(z,d)", "e_rms_pct"), "below MRC with N rounded",
-                lambda p, o, ds: o < scan_value(_CM, 1100.0, "MRC rounded", "e_rms_pct")(ds)))
+
+
+def _scan(stem: str, scan_hz: float, scheme: str, key: str) -> list:
+    return [stem, "evaluation", "scans", {"nearest": {"scan_hz": scan_hz}}, "schemes", scheme,
+            key]
+
+
+ROWS: list[dict] = [
+    {"needs": [_CF], "source": "seed 000 Table II / beyond the paper",
+     "quantity": "FIR inverse + combined F(z,d), e_rms at 1587.3 Hz (%)", "paper": 0.505,
+     "synth": _scan(_CF, 1587.3, "FIRinv+F(z,d)", "e_rms_pct"),
+     "tolerance": "target <= 0.10 % (folded harmonics above fs/2 bound a one-period RC)",
+     "within": ["<=", 0.10]},
+    {"needs": [_CF], "source": "beyond the paper",
+     "quantity": "same, worst combined-loop small gain", "paper": None,
+     "synth": _scan(_CF, 1587.3, "FIRinv+F(z,d)", "small_gain_max"), "tolerance": "<= 0.95",
+     "within": ["<=", 0.95]},
+    {"needs": [_CF], "source": "seed 000 Table II / beyond the paper",
+     "quantity": "FIR inverse + F(z,d), two-period internal model, e_rms at 1587.3 Hz (%)",
+     "paper": 0.505, "synth": _scan(_CF, 1587.3, "FIRinv+F(z,d), 2 periods", "e_rms_pct"),
+     "tolerance": "target <= 0.10 %", "within": ["<=", 0.10]},
+    {"needs": [_CM], "source": "seed 001 at 1100 Hz / beyond the paper",
+     "quantity": "MRC with F(z,d) supplying the fractional delay, e_rms (%)", "paper": None,
+     "synth": _scan(_CM, 1100.0, "MRC+F(z,d)", "e_rms_pct"),
+     "tolerance": "below MRC with N rounded",
+     "within": ["<", _scan(_CM, 1100.0, "MRC rounded", "e_rms_pct")]},
+]
