@@ -10,6 +10,9 @@ from its JSON, plotted, and exported.
 
 from __future__ import annotations
 
+import importlib
+import importlib.util
+import inspect
 import json
 import math
 import os
@@ -57,6 +60,7 @@ PROBLEMS = _problem_files()
 with pytest.MonkeyPatch.context() as _mp:  # collection needs the test tasks too
     _mp.setenv(TASK_PATH_VARIABLE, _with_test_tasks())
     TASKS = available_tasks()
+    SHIPPED = tuple(t for t in TASKS if type(get_task(t)).__module__.startswith("synth.tasks."))
 
 
 def test_every_task_has_a_problem_file():
@@ -77,16 +81,59 @@ def designs():
     return get
 
 
+#: The hooks of synth.tasks.contract.Task and the modules of the one task layout.
+HOOKS = ("parse_spec", "validate", "sizes", "setup", "design", "certificate", "evaluate",
+         "plot", "export_tables", "rc_chains")
+LAYOUT = ("spec", "setup", "design", "certify", "evaluate", "plot", "export", "paper")
+
+
+def _params(fn):
+    sig = inspect.signature(fn)
+    pos = [p.name for p in sig.parameters.values()
+           if p.kind in (p.POSITIONAL_ONLY, p.POSITIONAL_OR_KEYWORD)]
+    kw = {p.name for p in sig.parameters.values() if p.kind == p.KEYWORD_ONLY}
+    var = any(p.kind == p.VAR_KEYWORD for p in sig.parameters.values())
+    return pos, kw, var
+
+
 @pytest.mark.parametrize("name", TASKS)
-def test_module_attributes(name):
+def test_conformance(name):
+    """Every discovered task is one Task subclass whose hooks keep the base signatures."""
     task = get_task(name)
-    assert isinstance(task, Task)
+    cls = type(task)
+    assert isinstance(task, Task) and cls is not Task
+    assert [c for c in cls.__mro__ if c is Task], "a subclass of contract.Task"
+    assert task.NAME == name
     for hook in Task.REQUIRED:
         assert task.provides(hook), hook
-    assert task.NAME == name
+    for hook in HOOKS:
+        if not task.provides(hook):
+            continue
+        base_pos, base_kw, base_var = _params(getattr(Task, hook))
+        pos, kw, var = _params(getattr(cls, hook))
+        # the same positional parameters (self, setup, values, ...), every keyword of the base
+        assert pos == base_pos, (hook, pos, base_pos)
+        assert base_kw <= kw or var, (hook, base_kw - kw)
+        if hook == "setup":  # every option is a keyword setup accepts
+            assert var or set(task.OPTIONS) <= kw, (set(task.OPTIONS) - kw)
     assert task.METHODS[0] == "cvxpy" and len(set(task.METHODS)) == len(task.METHODS)
+    assert set(task.SOLVER_METHODS) <= set(task.METHODS)
     assert isinstance(task.OPTIONS, Mapping)
     assert all(isinstance(k, str) and isinstance(v, str) and v for k, v in task.OPTIONS.items())
+    assert isinstance(task.EVALUATION_KEYS, tuple)
+    assert all(isinstance(k, str) and k for k in task.EVALUATION_KEYS)
+
+
+@pytest.mark.parametrize("name", SHIPPED)
+def test_layout(name):
+    """A shipped task has the one layout, and ``setup`` holds one class named ``Setup``."""
+    package = type(get_task(name)).__module__
+    for part in LAYOUT:
+        assert importlib.util.find_spec(f"{package}.{part}") is not None, part
+    setup_mod = importlib.import_module(f"{package}.setup")
+    classes = [v for v in vars(setup_mod).values() if inspect.isclass(v)
+               and v.__module__ == setup_mod.__name__]
+    assert [c.__name__ for c in classes] == ["Setup"]
 
 
 @pytest.mark.parametrize("name", TASKS)

@@ -20,11 +20,7 @@ from synth.lti import fir_response, pi_controller
 from synth.result import Certificate
 from synth.sections import parse_pi, parse_plant
 from synth.solve import solve
-from synth.tasks.contract import Solution, baseline_loop
-
-TASK = "toy_gain"
-METHODS = ("cvxpy", "closed_form")
-OPTIONS = {}
+from synth.tasks.contract import Solution, Task, baseline_loop
 
 
 def parse_spec(r):
@@ -115,6 +111,33 @@ def plot(design):
     return fig
 
 
-def export_tables(d):
-    return {"q_taps": np.asarray(d["problem"]["raw"]["design"]["lowpass"], float)}, {
-        "kc": d["design"]["kc"]}
+def export_tables(st, values):
+    return {"q_taps": np.asarray(st["spec"]["q"], float)}, {"kc": values["kc"]}
+
+
+class ToyGain(Task):
+    """The toy task: the largest learning gain ``kc`` of plain RC under small gain."""
+
+    NAME = "toy_gain"
+    METHODS = ("cvxpy", "closed_form")
+
+    def parse_spec(self, reader):
+        return parse_spec(reader)
+
+    def setup(self, spec):
+        return setup(spec)
+
+    def design(self, setup, *, method, solver, solver_options):
+        return design(setup, method=method, solver=solver, solver_options=solver_options)
+
+    def certificate(self, setup, values):
+        return certificate(setup, values)
+
+    def evaluate(self, setup, values):
+        return evaluate(setup, values)
+
+    def plot(self, design, **kwargs):
+        return plot(design)
+
+    def export_tables(self, setup, values):
+        return export_tables(setup, values)
