@@ -5,9 +5,11 @@ refined by a bounded local search around the worst grid points, and the rise of 
 function between neighbouring points is bounded from the coefficients of its rational
 factors (:func:`rational_slope_bounds`, :func:`product_rise_bound`), so that a check passes
 only when the worst case over the whole band is below its bound: :func:`continuum_check`
-in frequency, :func:`fd_continuum_check` over frequency and the fractional delay ``d`` of
-``F(z, d)`` (seed 000 eq. 2-5).  The checks keep the grid value (``Check.grid_value``), the
-bound between points and ``proven``.
+in frequency (from rational ``factors``, or from any bound of the function on an interval,
+``upper_of``, with interval splitting), :func:`fd_continuum_check` over frequency and the
+fractional delay ``d`` of ``F(z, d)`` (seed 000 eq. 2-5).  The checks keep the grid value
+(``Check.grid_value``), the bound between points and ``proven``; the refinement of the
+grid maximum is :func:`synth.harness.splitting.refine_maximum`.
 """
 
 from __future__ import annotations
@@ -15,9 +17,24 @@ from __future__ import annotations
 import numpy as np
 
 from ..result import Check
+from .splitting import REFINE_PEAKS, grid_bounds, refine_maximum, split_cells
 
 __all__ = ["continuum_check", "fd_continuum_check", "fd_response", "fd_rise_bounds",
            "product_rise_bound", "rational_slope_bounds"]
+
+#: Floor of a denominator's lower bound before it is squared (only where the bound is > 0,
+#: so it never binds: it keeps the division finite in the masked-out entries).
+TINY = 1e-300
+#: ``factors`` must reproduce the checked function on the grid to this (a developer check).
+FACTORS_RTOL, FACTORS_ATOL = 1e-8, 1e-12
+#: The branch and bound of :func:`continuum_check` with ``upper_of``: levels by default, and
+#: the cells split a level (the highest; the others keep their bound).
+UPPER_OF_LEVELS, UPPER_OF_MAX_CELLS = 5, 4000
+#: :func:`fd_continuum_check`'s subdivision of the ``(omega, d)`` cells: levels, parts per
+#: axis, cells split a level.
+FD_LEVELS, FD_SPLIT, FD_MAX_CELLS = 4, 8, 5000
+#: L-BFGS-B tolerances of the local search in ``(omega, d)`` (scaled to the unit box).
+FD_FTOL, FD_GTOL, FD_MAXITER = 1e-15, 1e-12, 200
 
 
 # -- certificates over the continuum ---------------------------------------------------------
@@ -71,47 +88,45 @@ def rational_slope_bounds(num, den, omega, shift: int = 0) -> tuple[np.ndarray, 
     inf_d = np.minimum(ad[:-1], ad[1:]) - _abs_coeff_sum(dd) * h / 2
     with np.errstate(divide="ignore", invalid="ignore"):
         slope = np.where(inf_d > 0, (sup["dn"] * sup["d"] + sup["n"] * sup["dd"])
-                         / np.maximum(inf_d, 1e-300) ** 2, np.inf)
-        absb = np.where(inf_d > 0, sup["n"] / np.maximum(inf_d, 1e-300), np.inf)
+                         / np.maximum(inf_d, TINY) ** 2, np.inf)
+        absb = np.where(inf_d > 0, sup["n"] / np.maximum(inf_d, TINY), np.inf)
     return absb, slope
 
 
 def product_rise_bound(factors, omega) -> np.ndarray:
     """Per-interval bound of how far ``prod_i |N_i/D_i|(e^{j omega})`` can rise above the larger
     of its two end values: ``h/2`` times the slope bound of the product
-    (``|(fg)'| <= |f'| sup|g| + sup|f| |g'|``, from :func:`rational_slope_bounds`)."""
+    (``|(fg)'| <= |f'| sup|g| + sup|f| |g'|``, from :func:`rational_slope_bounds`).
+
+    Examples
+    --------
+    The FIR ``z - 0.5`` (``|p'| <= 1``) on a grid of step 0.1 rises at most ``0.1 / 2``:
+
+    >>> import numpy as np
+    >>> r = product_rise_bound([([1.0, -0.5], [1.0])], np.linspace(0, 1, 11))
+    >>> bool(np.allclose(r, 0.1 / 2))
+    True
+    """
     w = np.asarray(omega, dtype=float)
-    sup_abs, slope = np.ones(w.size - 1), np.zeros(w.size - 1)
-    for num, den in factors:
-        a, s = rational_slope_bounds(num, den, w)
-        with np.errstate(invalid="ignore", over="ignore"):
-            slope, sup_abs = slope * a + sup_abs * s, sup_abs * a
-    slope = np.where(np.isnan(slope), np.inf, slope)
+    _, slope = _product_bounds(factors, w)
     return slope * np.diff(w) / 2
 
 
-def _refine_1d(fun, w, v, top: int = 8):
-    """Local maximisation (bounded Brent) around the ``top`` largest local maxima of ``v``."""
-    from scipy.optimize import minimize_scalar
-
-    order = np.argsort(v)[::-1]
-    local = np.ones(v.size, bool)  # v[i] >= both neighbours (an end: its one neighbour)
-    local[1:] &= v[1:] >= v[:-1]
-    local[:-1] &= v[:-1] >= v[1:]
-    peaks = order[local[order]][:top].tolist()
-    best_w, best_v = float(w[order[0]]), float(v[order[0]])
-    for i in peaks:
-        lo, hi = w[max(i - 1, 0)], w[min(i + 1, w.size - 1)]
-        res = minimize_scalar(lambda x: -float(fun(np.array([x]))[0]), bounds=(lo, hi),
-                              method="bounded", options={"xatol": 1e-13 * max(1.0, hi)})
-        if -res.fun > best_v:
-            best_w, best_v = float(res.x), float(-res.fun)
-    return best_w, best_v
+def _factors_rise(name, factors, w, v, grid_value, bound) -> tuple[float, bool]:
+    """``(bound_between_points, proven)`` of :func:`continuum_check` with ``factors``."""
+    if not np.allclose(_factor_values(factors, w), v, rtol=FACTORS_RTOL, atol=FACTORS_ATOL):
+        raise ValueError(f"{name}: factors do not reproduce the checked function on the "
+                         "grid")
+    upper = np.maximum(v[:-1], v[1:]) + product_rise_bound(factors, w)
+    return (float(np.max(upper) - grid_value),
+            bool(np.all(np.isfinite(upper)) and np.max(upper) < bound))
 
 
 def continuum_check(name: str, fun, *, bound: float, omega, fs_hz: float | None,
-                    factors=None, description: str = "", hz=None) -> Check:
-    """A check proven over the whole band: grid maximum, local refinement, between-points bound.
+                    factors=None, upper_of=None, levels: int = UPPER_OF_LEVELS,
+                    description: str = "", hz=None) -> Check:
+    """A check on the unit circle proven over the whole band: grid maximum, local refinement,
+    between-points bound.
 
     Parameters
     ----------
@@ -129,8 +144,19 @@ def continuum_check(name: str, fun, *, bound: float, omega, fs_hz: float | None,
         an FIR is ``(taps, [1])``).  With them the check states ``bound_between_points``
         (:func:`product_rise_bound`: the most ``fun`` can exceed the larger of two neighbouring
         grid values) and is ``proven``: it passes only when ``grid maximum + that bound`` --
-        an upper bound of ``fun`` over the continuum -- is below ``bound``.  Without them the
-        check is refined but sampled only (``proven = None``).
+        an upper bound of ``fun`` over the continuum -- is below ``bound``.
+    upper_of : callable, optional
+        Instead of ``factors``, for a function that is not a product of moduli of rational
+        factors: ``upper_of(grid)`` returns an upper bound of ``fun`` on each interval of an
+        increasing grid (e.g. :meth:`~synth.harness.enclosure.Enclosure.sup` of
+        :func:`synth.harness.slope_bounds.small_gain_enclosure`).  Intervals whose bound
+        reaches ``bound`` are split and bounded again
+        (:func:`synth.harness.splitting.split_cells` of
+        :func:`~synth.harness.splitting.grid_bounds`, at most ``UPPER_OF_MAX_CELLS`` a level,
+        the rest keeping their bound).  With neither, the check is refined but sampled only
+        (``proven = None``).
+    levels : int
+        The splitting levels with ``upper_of``.
     description : str
     hz : callable, optional
         ``omega -> Hz`` when ``fs_hz`` is None.
@@ -138,37 +164,47 @@ def continuum_check(name: str, fun, *, bound: float, omega, fs_hz: float | None,
     Returns
     -------
     Check
-        ``value``: the refined worst value (``>=`` the grid maximum ``grid_value``);
-        ``worst_frequency_hz`` where it occurs.
+        ``value``: the refined worst value (``>=`` the grid maximum ``grid_value``,
+        :func:`synth.harness.splitting.refine_maximum`); ``worst_frequency_hz`` where it
+        occurs; ``bound_between_points`` the largest interval bound minus ``grid_value``;
+        ``proven`` whether that bound is below ``bound``.
 
     Raises
     ------
     ValueError
-        ``factors`` do not reproduce ``fun`` on the grid (a developer error).
+        ``factors`` do not reproduce ``fun`` on the grid, or both ``factors`` and
+        ``upper_of`` are given (developer errors).
+
+    Examples
+    --------
+    ``|1 - 0.5 e^{-j omega}| = |z - 0.5| / |z|`` peaks at 1.5 at ``omega = pi``:
+
+    >>> import numpy as np
+    >>> f = lambda w: np.abs(1 - 0.5 * np.exp(-1j * np.asarray(w)))
+    >>> c = continuum_check("x", f, bound=1.6, omega=np.linspace(0, np.pi, 65),
+    ...                     fs_hz=2 * np.pi, factors=[([1.0, -0.5], [1.0, 0.0])])
+    >>> round(c.value, 9), c.proven, bool(c.grid_value + c.bound_between_points < 1.6)
+    (1.5, True, True)
     """
+    if factors is not None and upper_of is not None:
+        raise ValueError(f"{name}: expected factors or upper_of, not both")
     w = np.asarray(omega, dtype=float)
     v = np.asarray(fun(w), dtype=float)
     to_hz = hz if hz is not None else (lambda x: x * fs_hz / (2 * np.pi))
     if not np.all(np.isfinite(v)):
         return Check(name=name, value=np.inf, bound=float(bound), worst_frequency_hz=None,
                      grid_points=int(v.size), description=description, grid_value=np.inf,
-                     bound_between_points=None, proven=False if factors else None)
+                     bound_between_points=None,
+                     proven=False if factors or upper_of is not None else None)
     grid_value = float(v.max())
-    w_best, value = _refine_1d(fun, w, v)
+    w_best, value = refine_maximum(fun, w, v)
     rise, proven = None, None
     if factors is not None:
-        z = np.exp(1j * w)
-        prod = np.ones(w.size)
-        for num, den in factors:
-            prod = prod * np.abs(np.polyval(np.asarray(num, complex), z)
-                                 / np.polyval(np.asarray(den, complex), z))
-        if not np.allclose(prod, v, rtol=1e-8, atol=1e-12):
-            raise ValueError(f"{name}: factors do not reproduce the checked function on the "
-                             "grid")
-        r = product_rise_bound(factors, w)
-        upper = np.maximum(v[:-1], v[1:]) + r
-        rise = float(np.max(upper) - grid_value)
-        proven = bool(np.all(np.isfinite(upper)) and np.max(upper) < bound)
+        rise, proven = _factors_rise(name, factors, w, v, grid_value, bound)
+    elif upper_of is not None:
+        top, _ = split_cells(grid_bounds(upper_of), w, threshold=bound, levels=levels,
+                             max_cells=UPPER_OF_MAX_CELLS)
+        rise, proven = top - grid_value, bool(np.isfinite(top) and top < bound)
     return Check(name=name, value=value, bound=float(bound),
                  worst_frequency_hz=float(to_hz(w_best)), grid_points=int(v.size),
                  description=description, grid_value=grid_value,
@@ -296,7 +332,7 @@ def fd_rise_bounds(G, first_index: int, omega, d, factors=None):
     return np.where(np.isnan(upper), np.inf, upper), values
 
 
-def _refine_2d(fun, w, dv, v, top: int = 8):
+def _refine_2d(fun, w, dv, v, top: int = REFINE_PEAKS):
     """Local maximisation (L-BFGS-B) of ``fun(omega, d)`` around the ``top`` largest local
     maxima of ``v`` on the grid, each in the box of its grid neighbours."""
     from scipy.ndimage import maximum_filter
@@ -317,20 +353,22 @@ def _refine_2d(fun, w, dv, v, top: int = 8):
 
         x0 = [(w[i] - w[0]) / sw, (dv[j] - dv[0]) / sd]
         res = minimize(neg, x0, method="L-BFGS-B", bounds=box,
-                       options={"ftol": 1e-15, "gtol": 1e-12, "maxiter": 200})
+                       options={"ftol": FD_FTOL, "gtol": FD_GTOL, "maxiter": FD_MAXITER})
         if -res.fun > best[2]:
             best = (float(w[0] + res.x[0] * sw), float(dv[0] + res.x[1] * sd), float(-res.fun))
     return best
 
 
-def _subdivide(G, first_index, w, dv, factors, upper, bound, *, levels: int = 4,
-               split: int = 8, max_cells: int = 5000) -> float:
+def _subdivide(G, first_index, w, dv, factors, upper, bound, *, levels: int = FD_LEVELS,
+               split: int = FD_SPLIT, max_cells: int = FD_MAX_CELLS) -> float:
     """The largest cell bound after subdividing the cells whose bound reaches ``bound``.
 
     A cell whose bound is not below ``bound`` is split ``split x split`` and bounded again
     (:func:`fd_rise_bounds` on the sub-grid), up to ``levels`` times and ``max_cells`` cells
     per level (beyond that the cell keeps its bound); a branch and bound that only tightens:
-    every sub-cell bound is a valid bound of its part of the cell.
+    every sub-cell bound is a valid bound of its part of the cell.  The policy of
+    :func:`synth.harness.splitting.split_cells` with ``threshold=bound`` and
+    ``overflow="settle"``, on two-dimensional cells (each bounded on its own sub-grid).
     """
     cells = [(w[i], w[i + 1], dv[j], dv[j + 1], float(upper[i, j]))
              for i, j in zip(*np.nonzero(upper >= bound), strict=True)]
@@ -385,6 +423,18 @@ def fd_continuum_check(name: str, G, first_index: int, *, bound: float, omega, d
         the value of the sampled check on the same grid), ``where[d_name]`` its delay,
         ``bound_between_points`` (the largest cell bound minus the grid maximum) and
         ``proven`` (the largest cell bound is below ``bound``).
+
+    Examples
+    --------
+    The two-tap interpolator ``F(z, d) = (1 - d) + d z^-1`` has ``|F| <= 1``, with equality
+    at DC and at ``d = 0`` or ``1``:
+
+    >>> import numpy as np
+    >>> G = np.array([[1.0, -1.0], [0.0, 1.0]])
+    >>> c = fd_continuum_check("f", G, 0, bound=1.1, omega=np.linspace(0, np.pi, 33),
+    ...                        d=np.linspace(0, 1, 9), fs_hz=1.0)
+    >>> round(c.value, 12), c.proven
+    (1.0, True)
     """
     w = np.asarray(omega, dtype=float)
     dv = np.asarray(d, dtype=float)

@@ -1,17 +1,35 @@
-"""Checks proven over the continuum by circular (disc) arithmetic.
+"""Enclosures of a function between grid points, and the checks proven with them.
 
-:func:`synth.harness.continuum.continuum_check` proves a check that is a *product of moduli*
-of rational functions.  Many checks are not: seed 001's eq. (18) is ``|Delta_p|`` times the
-supremum of a Moebius map over the unit circle, ``|centre| + radius``, built from ``P C``,
-``G`` and ``q`` by sums, products, quotients and conjugates.  Here such a function is written
-once, with ordinary operators, and evaluated two ways: on arrays (the grid values) and on
-:class:`Disc` s -- on each cell ``[omega_i, omega_{i+1}]`` of the grid every rational block is
-enclosed in a disc (its value at the cell's midpoint and its slope bound times half the
-width), and disc arithmetic (Gargantini & Henrici, "Circular arithmetic and the determination
-of polynomial zeros", Numer. Math. 18, 1972) encloses the function's value over the whole
-cell.  A cell whose enclosure reaches the bound is split, a few times, so the enclosure
-tightens (its radius is first order in the width) where the function comes close to the
-bound; :func:`enclosure_check` then passes only when every cell's enclosure is below it.
+Two kinds of enclosure, both first order in the width of a cell:
+
+* :class:`Enclosure` -- a complex function's values on an increasing grid ``omega``
+  (rad/sample) and a bound ``slope[i]`` of ``|df/d omega|`` on each interval
+  ``[omega_i, omega_{i+1}]``.  With ``h_i`` the interval's length every point is within
+  ``h_i/2`` of an end, so ``sup |f| <= max(|f_i|, |f_{i+1}|) + slope_i h_i/2`` and
+  ``inf |f| >= min(|f_i|, |f_{i+1}|) - slope_i h_i/2`` (:meth:`Enclosure.sup`,
+  :meth:`Enclosure.inf`).  One combinator carries the bounds through sums, products and
+  quotients::
+
+      |(f + g)'| <= |f'| + |g'|
+      |(f g)'|   <= |f'| sup|g| + sup|f| |g'|
+      |(f / g)'| <= (|f'| sup|g| + sup|f| |g'|) / inf|g|^2
+
+  Sources: a polynomial in ``z^-1`` (:func:`synth.harness.continuum.rational_slope_bounds`),
+  a root factor ``1 - r z^-1`` (slope ``|r|``: a rational filter's denominator is a product
+  of them, which stays tight near poles close to the circle where the coefficients of the
+  expanded polynomial would not), an ``N``-sample delay (slope ``N``); a state space and a
+  plug-in loop's small gain in :mod:`synth.harness.slope_bounds`.  Its check is
+  :func:`synth.harness.continuum.continuum_check` with ``upper_of``.
+* discs (:mod:`synth.harness.discs`) -- for a check that is not a *product of moduli* of
+  rational functions: seed 001's eq. (18) is ``|Delta_p|`` times the supremum of a Moebius
+  map over the unit circle, ``|centre| + radius``, built from ``P C``, ``G`` and ``q`` by
+  sums, products, quotients and conjugates.  Such a function is written once, with ordinary
+  operators, and evaluated two ways: on arrays (the grid values) and on
+  :class:`~synth.harness.discs.Disc` s -- on each cell of the grid every rational block is
+  enclosed in a disc and disc arithmetic encloses the function's value over the whole cell.
+  A cell whose enclosure reaches the bound is split, a few times, so the enclosure tightens
+  where the function comes close to the bound; :func:`enclosure_check` then passes only when
+  every cell's enclosure is below it.
 """
 
 from __future__ import annotations
@@ -21,169 +39,186 @@ from dataclasses import dataclass
 import numpy as np
 
 from ..result import Check
-from .continuum import _refine_1d, rational_slope_bounds
-from .continuum_s import poly_disc_bounds
-from .splitting import split_cells
+from .continuum import TINY, rational_slope_bounds
+from .splitting import refine_maximum, split_cells
 
-__all__ = ["Disc", "ZBlock", "SBlock", "SumBlock", "enclosure_check"]
+__all__ = ["Enclosure", "enclosure_check", "nan_to_inf"]
+
+#: :meth:`Enclosure.polynomial` uses the root factors' slope where they reproduce the
+#: polynomial's values to this (relative), or to ``POLY_ROUNDING n eps sum |b_k|``, the
+#: rounding of evaluating the coefficients, when these cancel.
+POLY_RTOL, POLY_ROUNDING = 1e-8, 16
+#: :func:`enclosure_check`'s splitting: levels, parts a cell, cells a level may create.
+DISC_LEVELS, DISC_SPLIT, DISC_MAX_CELLS = 6, 8, 200_000
 
 
-class Disc:
-    """Closed complex discs ``{c + r u : |u| <= 1}``, elementwise over arrays.
-
-    The operations enclose: the result contains every value of the operation on members of
-    the operands (a product's radius is ``|a| r_b + |b| r_a + r_a r_b``, a reciprocal's is
-    exact).  ``abs`` gives the real interval ``[max(|c| - r, 0), |c| + r]`` as a disc on the
-    real axis.  Arrays and numbers mix in as discs of radius 0.
+def nan_to_inf(s) -> np.ndarray:
+    """``s`` as floats with ``nan`` (an undefined bound: ``inf - inf``, ``0 * inf``) as ``inf``.
 
     Examples
     --------
-    >>> d = Disc(np.array([2.0]), np.array([1.0]))
-    >>> float((1 / d).upper[0]), float(abs(d - 2).upper[0])  # 1/[1, 3] and |[-1, 1]|
-    (1.0, 1.0)
+    >>> nan_to_inf([1.0, np.nan]).tolist()
+    [1.0, inf]
+    """
+    s = np.asarray(s, dtype=float)
+    return np.where(np.isnan(s), np.inf, s)
+
+
+@dataclass(frozen=True)
+class Enclosure:
+    """Values of a complex function on ``omega`` and a slope bound on each interval.
+
+    Attributes
+    ----------
+    omega : ndarray, shape (n,)
+        Increasing grid (rad/sample).
+    values : ndarray of complex, shape (n,)
+    slope : ndarray, shape (n - 1,)
+        Bound of ``|df/d omega|`` on each interval (``inf``: no bound).
+
+    Examples
+    --------
+    ``f = 0.5 e^{-j omega}`` has slope 0.5; ``1/(1 - f)`` stays within its bounds:
+
+    >>> import numpy as np
+    >>> w = np.linspace(0, np.pi, 9)
+    >>> f = Enclosure.root_factor(0.5, w)                 # 1 - 0.5 e^{-j omega}
+    >>> g = 1.0 / f
+    >>> bool(np.allclose(g.values, 1 / (1 - 0.5 * np.exp(-1j * w))))
+    True
+    >>> float(f.slope[0]), round(float(g.sup()[0]), 3)  # max |g| = 2, at omega = 0
+    (0.5, 2.608)
     """
 
-    __array_ufunc__ = None  # ndarray op Disc defers to Disc's reflected operators
+    omega: np.ndarray
+    values: np.ndarray
+    slope: np.ndarray
 
-    def __init__(self, c, r=0.0):
-        c = np.asarray(c, dtype=complex)
-        r = np.broadcast_to(np.asarray(r, dtype=float), c.shape)
-        bad = ~(np.isfinite(c) & (np.isfinite(r) | np.isinf(r))) | np.isnan(r)
-        # an undefined result (inf - inf, 0 * inf) is the whole plane
-        self.c = np.where(bad | np.isinf(r), 0.0, c)
-        self.r = np.where(bad, np.inf, r)
+    # -- constructors ------------------------------------------------------------------------
+    @classmethod
+    def constant(cls, c, omega) -> Enclosure:
+        w = np.asarray(omega, dtype=float)
+        return cls(w, np.full(w.shape, complex(c)), np.zeros(max(w.size - 1, 0)))
 
-    @staticmethod
-    def _of(x) -> Disc:
-        return x if isinstance(x, Disc) else Disc(x, 0.0)
+    @classmethod
+    def delay(cls, n: int, omega) -> Enclosure:
+        """``z^-n = e^{-j omega n}``: slope ``|n|``."""
+        w = np.asarray(omega, dtype=float)
+        return cls(w, np.exp(-1j * w * n), np.full(max(w.size - 1, 0), float(abs(n))))
 
+    @classmethod
+    def polynomial(cls, b, omega) -> Enclosure:
+        """``b(z^-1) = sum_k b_k z^-k`` with real ``b``.
+
+        Two slope bounds, the smaller kept: from the coefficients (on the circle ``b(z^-1)``
+        is the conjugate of ``sum_k b_k z^k``: :func:`rational_slope_bounds` of ``b``
+        reversed), and from the factors ``b_0 z^-k prod (1 - r_i z^-1)`` over the roots by
+        the product rule -- tight near roots close to the circle, where the coefficients
+        cancel -- used on the intervals whose ends the factors reproduce (to ``POLY_RTOL``
+        = 1e-8, or to the rounding of evaluating the coefficients, ``16 n eps sum |b_k|``,
+        when they cancel).
+        """
+        w = np.asarray(omega, dtype=float)
+        b = np.atleast_1d(np.asarray(b, dtype=float))
+        vals = np.polyval(b[::-1], np.exp(-1j * w))
+        if w.size < 2:
+            return cls(w, vals, np.zeros(0))
+        slope = rational_slope_bounds(b[::-1], [1.0], w)[1]
+        nz = np.flatnonzero(b)
+        if nz.size > 1:
+            k = int(nz[0])
+            c = b[k:nz[-1] + 1]
+            f = cls.constant(c[0], w)
+            for r in np.roots(c):
+                f = f * cls.root_factor(r, w)
+            f = f.delayed(k) if k else f
+            # to 1e-8, or within the rounding of the coefficients' sum itself
+            tol = (POLY_RTOL * np.abs(vals)
+                   + POLY_ROUNDING * b.size * np.finfo(float).eps * np.abs(b).sum())
+            ok = np.abs(f.values - vals) <= tol
+            use = ok[:-1] & ok[1:]
+            slope = np.where(use, np.minimum(slope, f.slope), slope)
+        return cls(w, vals, slope)
+
+    @classmethod
+    def root_factor(cls, r, omega) -> Enclosure:
+        """``1 - r z^-1``: slope ``|r|``."""
+        w = np.asarray(omega, dtype=float)
+        return cls(w, 1.0 - r * np.exp(-1j * w), np.full(max(w.size - 1, 0), float(abs(r))))
+
+    @classmethod
+    def rational(cls, b, a, omega) -> Enclosure:
+        """``b(z^-1)/a(z^-1)`` (real, powers of ``z^-1``): the quotient of two
+        :meth:`polynomial` s; the values are those of ``b/a`` themselves."""
+        w = np.asarray(omega, dtype=float)
+        b, a = np.atleast_1d(np.asarray(b, float)), np.atleast_1d(np.asarray(a, float))
+        if a.size == 1:
+            return cls.polynomial(b / a[0], w)
+        out = cls.polynomial(b, w) / cls.polynomial(a, w)
+        z1 = np.exp(-1j * w)
+        return cls(w, np.polyval(b[::-1], z1) / np.polyval(a[::-1], z1), out.slope)
+
+    # -- bounds ------------------------------------------------------------------------------
     @property
-    def upper(self) -> np.ndarray:
-        """Largest modulus of the disc's members."""
-        return np.abs(self.c) + self.r
+    def h(self) -> np.ndarray:
+        return np.diff(self.omega)
 
-    def __add__(self, other):
-        o = Disc._of(other)
-        with np.errstate(all="ignore"):
-            return Disc(self.c + o.c, self.r + o.r)
+    def sup(self) -> np.ndarray:
+        """Upper bound of ``|f|`` on each interval."""
+        a = np.abs(self.values)
+        with np.errstate(invalid="ignore", over="ignore"):
+            return nan_to_inf(np.maximum(a[:-1], a[1:]) + self.slope * self.h / 2)
+
+    def inf(self) -> np.ndarray:
+        """Lower bound of ``|f|`` on each interval (``>= 0``)."""
+        a = np.abs(self.values)
+        with np.errstate(invalid="ignore", over="ignore"):
+            lo = np.minimum(a[:-1], a[1:]) - self.slope * self.h / 2
+        return np.where(np.isnan(lo), 0.0, np.maximum(lo, 0.0))
+
+    # -- the combinator ----------------------------------------------------------------------
+    def _lift(self, o) -> Enclosure:
+        return o if isinstance(o, Enclosure) else Enclosure.constant(o, self.omega)
+
+    def __add__(self, o) -> Enclosure:
+        o = self._lift(o)
+        return Enclosure(self.omega, self.values + o.values, nan_to_inf(self.slope + o.slope))
 
     __radd__ = __add__
 
-    def __neg__(self):
-        return Disc(-self.c, self.r)
+    def __neg__(self) -> Enclosure:
+        return Enclosure(self.omega, -self.values, self.slope)
 
-    def __sub__(self, other):
-        return self + (-Disc._of(other))
+    def __sub__(self, o) -> Enclosure:
+        return self + (-self._lift(o))
 
-    def __rsub__(self, other):
-        return Disc._of(other) - self
+    def __rsub__(self, o) -> Enclosure:
+        return self._lift(o) - self
 
-    def __mul__(self, other):
-        o = Disc._of(other)
-        with np.errstate(all="ignore"):
-            return Disc(self.c * o.c, np.abs(self.c) * o.r + np.abs(o.c) * self.r + self.r * o.r)
+    def __mul__(self, o) -> Enclosure:
+        if not isinstance(o, Enclosure):
+            return Enclosure(self.omega, self.values * o, self.slope * abs(o))
+        with np.errstate(invalid="ignore", over="ignore"):
+            s = self.slope * o.sup() + self.sup() * o.slope
+        return Enclosure(self.omega, self.values * o.values, nan_to_inf(s))
 
     __rmul__ = __mul__
 
-    def reciprocal(self) -> Disc:
-        """``1 / disc``: exact when ``|c| > r``; the whole plane (radius inf) otherwise."""
-        with np.errstate(all="ignore"):
-            m = np.abs(self.c) ** 2 - self.r ** 2
-            ok = m > 0
-            safe = np.where(ok, m, 1.0)
-            return Disc(np.where(ok, np.conj(self.c) / safe, 0.0),
-                        np.where(ok, self.r / safe, np.inf))
+    def __truediv__(self, o) -> Enclosure:
+        o = self._lift(o)
+        lo = o.inf()
+        with np.errstate(invalid="ignore", over="ignore", divide="ignore"):
+            s = np.where(lo > 0, (self.slope * o.sup() + self.sup() * o.slope)
+                         / np.maximum(lo, TINY) ** 2, np.inf)
+            v = self.values / o.values
+        return Enclosure(self.omega, v, nan_to_inf(s))
 
-    def __truediv__(self, other):
-        return self * Disc._of(other).reciprocal()
+    def __rtruediv__(self, o) -> Enclosure:
+        return self._lift(o) / self
 
-    def __rtruediv__(self, other):
-        return Disc._of(other) * self.reciprocal()
-
-    def __pow__(self, k: int):
-        if int(k) != k or k < 1:
-            raise ValueError(f"Disc power: expected a positive integer, got {k!r}")
-        out = self
-        for _ in range(int(k) - 1):
-            out = out * self
-        return out
-
-    def conj(self) -> Disc:
-        return Disc(np.conj(self.c), self.r)
-
-    def __abs__(self) -> Disc:
-        with np.errstate(all="ignore"):
-            hi = np.abs(self.c) + self.r
-            lo = np.maximum(np.abs(self.c) - self.r, 0.0)
-            return Disc((hi + lo) / 2, (hi - lo) / 2)
-
-
-@dataclass(frozen=True)
-class ZBlock:
-    """``H(e^{j omega}) = z^shift num(z)/den(z)`` (descending powers of ``z``), a block of a
-    discrete check (a Laurent polynomial such as a zero-phase FIR has ``den = [1]`` and a
-    negative ``shift``)."""
-
-    num: np.ndarray
-    den: tuple = (1.0,)
-    shift: int = 0
-
-    def values(self, omega) -> np.ndarray:
-        z = np.exp(1j * np.asarray(omega, dtype=float))
-        return z ** self.shift * np.polyval(np.asarray(self.num, complex), z) \
-            / np.polyval(np.asarray(self.den, complex), z)
-
-    def cells(self, a, b) -> Disc:
-        """A disc per cell ``[a_k, b_k]`` containing ``H`` over the cell."""
-        a, b = np.asarray(a, dtype=float), np.asarray(b, dtype=float)
-        if a.size > 1 and np.array_equal(a[1:], b[:-1]):  # adjacent cells: each edge once
-            _, slope = rational_slope_bounds(self.num, self.den, np.r_[a, b[-1:]],
-                                             shift=self.shift)
-        else:  # one call on the interleaved edges a0 b0 a1 b1 ...: the even intervals
-            _, slope = (x[::2] for x in rational_slope_bounds(
-                self.num, self.den, np.stack([a, b], axis=1).ravel(), shift=self.shift))
-        return Disc(self.values((a + b) / 2), slope * (b - a) / 2)
-
-
-@dataclass(frozen=True)
-class SBlock:
-    """``H(j omega scale)`` of a continuous-time ``num(s)/den(s)`` (descending powers of
-    ``s``) on a discrete frequency axis: ``scale`` maps ``omega`` to rad/s (``fs``)."""
-
-    num: np.ndarray
-    den: np.ndarray
-    scale: float = 1.0
-
-    def values(self, omega) -> np.ndarray:
-        s = 1j * np.asarray(omega, dtype=float) * self.scale
-        return np.polyval(np.asarray(self.num, float), s) / np.polyval(
-            np.asarray(self.den, float), s)
-
-    def cells(self, a, b) -> Disc:
-        """A disc per cell ``[a_k, b_k]`` containing ``H``: on the disc of ``s`` around the
-        cell's centre ``|H'| <= sup|N'|/inf|D| + sup|N| sup|D'|/inf|D|^2``, each from the
-        Taylor coefficients there (:func:`synth.harness.continuum_s.poly_disc_bounds`)."""
-        a, b = np.asarray(a, dtype=float), np.asarray(b, dtype=float)
-        centre, r = 1j * self.scale * (a + b) / 2, self.scale * (b - a) / 2
-        sup_n, sup_dn, _ = poly_disc_bounds(self.num, centre, r)
-        _, sup_dd, inf_d = poly_disc_bounds(self.den, centre, r)
-        with np.errstate(divide="ignore", invalid="ignore"):
-            slope = np.where(inf_d > 0, sup_dn / inf_d + sup_n * sup_dd / inf_d ** 2, np.inf)
-        return Disc(self.values((a + b) / 2), slope * r)
-
-
-@dataclass(frozen=True)
-class SumBlock:
-    """The sum of blocks (each enclosed on its own: a sum of discs is exact), e.g. a modal
-    plant's element ``sum_r c_r H_r(z)``."""
-
-    parts: tuple
-
-    def values(self, omega) -> np.ndarray:
-        return sum(p.values(omega) for p in self.parts)
-
-    def cells(self, a, b) -> Disc:
-        return sum((p.cells(a, b) for p in self.parts[1:]), self.parts[0].cells(a, b))
+    def delayed(self, n: int) -> Enclosure:
+        """``z^-n f``."""
+        return self * Enclosure.delay(n, self.omega)
 
 
 def _cell_upper(fun, blocks, a, b) -> np.ndarray:
@@ -193,7 +228,8 @@ def _cell_upper(fun, blocks, a, b) -> np.ndarray:
 
 def enclosure_check(name: str, fun, blocks, *, bound: float, omega, band=None,
                     fs_hz: float | None = None, hz=None, description: str = "",
-                    levels: int = 6, split: int = 8, max_cells: int = 200_000,
+                    levels: int = DISC_LEVELS, split: int = DISC_SPLIT,
+                    max_cells: int = DISC_MAX_CELLS,
                     where: dict | None = None) -> Check:
     """A check ``fun(blocks) < bound`` proven over a band by disc arithmetic.
 
@@ -203,15 +239,17 @@ def enclosure_check(name: str, fun, blocks, *, bound: float, omega, band=None,
     fun : callable
         ``fun(*block_values)``: the checked (real, ``>= 0``) quantity from the blocks'
         values, written with ``+ - * /``, ``abs()`` and ``.conj()`` only, so that it runs on
-        arrays and on :class:`Disc` s alike.
-    blocks : sequence of ZBlock or SBlock
+        arrays and on :class:`~synth.harness.discs.Disc` s alike.
+    blocks : sequence of ZBlock, SBlock or SumBlock
+        The rational blocks (:mod:`synth.harness.discs`).
     bound : float
     omega : array_like
         The verification grid (increasing), where the grid value is taken.
     band : (float, float), optional
         The band proven (default: the grid's first and last points); cells are the grid's
         intervals plus any piece of the band outside the grid.
-    fs_hz, hz : see :func:`synth.harness.continuum.continuum_check`
+    fs_hz, hz : float or None, callable
+        As in :func:`synth.harness.continuum.continuum_check`.
     description : str
     levels, split : int
         Cells whose enclosure reaches ``bound`` are split into ``split`` parts, up to
@@ -234,6 +272,7 @@ def enclosure_check(name: str, fun, blocks, *, bound: float, omega, band=None,
     ``|1 / (1 - 0.5 z^-1)|`` peaks at 2 at DC; a grid that misses DC sees less, the
     enclosure covers the band from 0:
 
+    >>> from synth.harness.discs import ZBlock
     >>> w = np.linspace(0.1, np.pi, 50)
     >>> blk = ZBlock(np.array([1.0, 0.0]), np.array([1.0, -0.5]))
     >>> c = enclosure_check("g", lambda h: abs(h), [blk], bound=2.5, omega=w,
@@ -253,7 +292,7 @@ def enclosure_check(name: str, fun, blocks, *, bound: float, omega, band=None,
                      grid_points=int(v.size), description=description, grid_value=np.inf,
                      bound_between_points=None, proven=False, where=dict(where or {}))
     grid_value = float(v.max())
-    w_best, value = _refine_1d(values, w, v)
+    w_best, value = refine_maximum(values, w, v)
     lo, hi = (w[0], w[-1]) if band is None else band
     edges = np.unique(np.concatenate([[lo], w[(w > lo) & (w < hi)], [hi]]))
     # a grid value at or above the bound fails the check whatever lies between the points:

@@ -1,202 +1,38 @@
-"""Slope bounds: a frequency response on a grid with a bound of its slope on every interval.
+"""Slope bounds of a state space and of a plug-in loop's small gain, as :class:`Enclosure` s.
 
 A certificate over the continuum needs, between two neighbouring grid points, a bound of how
-far a response can move.  An :class:`Enclosure` holds a complex function's values on an
-increasing grid ``omega`` (rad/sample) and a bound ``slope[i]`` of ``|df/d omega|`` on each
-interval ``[omega_i, omega_{i+1}]``.  From them, with ``h_i`` the interval's length, every point
-is within ``h_i/2`` of an end, so ``sup |f| <= max(|f_i|, |f_{i+1}|) + slope_i h_i/2`` and
-``inf |f| >= min(|f_i|, |f_{i+1}|) - slope_i h_i/2`` (:meth:`Enclosure.sup`,
-:meth:`Enclosure.inf`).  One combinator carries the bounds through sums, products and
-quotients::
-
-    |(f + g)'| <= |f'| + |g'|
-    |(f g)'|   <= |f'| sup|g| + sup|f| |g'|
-    |(f / g)'| <= (|f'| sup|g| + sup|f| |g'|) / inf|g|^2
-
-Sources: a polynomial in ``z^-1`` (:func:`synth.harness.continuum.rational_slope_bounds`), a
-root factor ``1 - r z^-1`` (slope ``|r|``: a rational filter's denominator is a product of
-them, which stays tight near poles close to the circle where the coefficients of the
-expanded polynomial would not), an ``N``-sample delay (slope ``N``), and a state space
-``C (zI - A)^-1 B + D`` (:func:`state_space_slopes`, from the resolvent).
-:func:`small_gain_enclosure` assembles ``h - N_f Gamma`` of a plug-in loop, whose modulus is
-:func:`synth.harness.small_gain`, with the delay common to ``h`` and ``N_f`` removed: it has
-modulus 1, and its slope (the period ``N``) would otherwise dominate every bound.
+far a response can move: an :class:`~synth.harness.enclosure.Enclosure` (values on a grid and
+a slope bound on every interval, with the combinator of sums, products and quotients).  Here
+are its sources beyond polynomials and root factors: a state space ``C (zI - A)^-1 B + D``
+(:func:`state_space_slopes`, from the modal form, the resolvent and the zero-pole form) and
+a plug-in loop, :func:`small_gain_enclosure`, which assembles ``h - N_f Gamma``, whose
+modulus is :func:`synth.harness.small_gain`, with the delay common to ``h`` and ``N_f``
+removed: it has modulus 1, and its slope (the period ``N``) would otherwise dominate every
+bound.  :func:`bounded_continuum_check` proves a check with such a bound
+(:func:`synth.harness.continuum.continuum_check` with ``upper_of``).
 """
 
 from __future__ import annotations
-
-from dataclasses import dataclass
 
 import numpy as np
 
 from ..factored import causal_response
 from ..result import Check
-from .continuum import _refine_1d, rational_slope_bounds
+from .continuum import TINY, UPPER_OF_LEVELS, continuum_check, rational_slope_bounds
+from .enclosure import Enclosure, nan_to_inf
 from .plugin_loop import PluginLoop
-from .splitting import split_cells
 
-__all__ = ["Enclosure", "bounded_continuum_check", "small_gain_enclosure",
-           "state_space_slopes"]
+__all__ = ["bounded_continuum_check", "small_gain_enclosure", "state_space_slopes"]
 
-
-def _clean(s) -> np.ndarray:
-    s = np.asarray(s, dtype=float)
-    return np.where(np.isnan(s), np.inf, s)
-
-
-@dataclass(frozen=True)
-class Enclosure:
-    """Values of a complex function on ``omega`` and a slope bound on each interval.
-
-    Attributes
-    ----------
-    omega : ndarray, shape (n,)
-        Increasing grid (rad/sample).
-    values : ndarray of complex, shape (n,)
-    slope : ndarray, shape (n - 1,)
-        Bound of ``|df/d omega|`` on each interval (``inf``: no bound).
-
-    Examples
-    --------
-    ``f = 0.5 e^{-j omega}`` has slope 0.5; ``1/(1 - f)`` stays within its bounds:
-
-    >>> import numpy as np
-    >>> w = np.linspace(0, np.pi, 9)
-    >>> f = Enclosure.root_factor(0.5, w)                 # 1 - 0.5 e^{-j omega}
-    >>> g = 1.0 / f
-    >>> bool(np.allclose(g.values, 1 / (1 - 0.5 * np.exp(-1j * w))))
-    True
-    >>> float(f.slope[0]), round(float(g.sup()[0]), 3)  # max |g| = 2, at omega = 0
-    (0.5, 2.608)
-    """
-
-    omega: np.ndarray
-    values: np.ndarray
-    slope: np.ndarray
-
-    # -- constructors ------------------------------------------------------------------------
-    @classmethod
-    def constant(cls, c, omega) -> Enclosure:
-        w = np.asarray(omega, dtype=float)
-        return cls(w, np.full(w.shape, complex(c)), np.zeros(max(w.size - 1, 0)))
-
-    @classmethod
-    def delay(cls, n: int, omega) -> Enclosure:
-        """``z^-n = e^{-j omega n}``: slope ``|n|``."""
-        w = np.asarray(omega, dtype=float)
-        return cls(w, np.exp(-1j * w * n), np.full(max(w.size - 1, 0), float(abs(n))))
-
-    @classmethod
-    def polynomial(cls, b, omega) -> Enclosure:
-        """``b(z^-1) = sum_k b_k z^-k`` with real ``b``.
-
-        Two slope bounds, the smaller kept: from the coefficients (on the circle ``b(z^-1)``
-        is the conjugate of ``sum_k b_k z^k``: :func:`rational_slope_bounds` of ``b``
-        reversed), and from the factors ``b_0 z^-k prod (1 - r_i z^-1)`` over the roots by
-        the product rule -- tight near roots close to the circle, where the coefficients
-        cancel -- used on the intervals whose ends the factors reproduce (to 1e-8, or to the
-        rounding of evaluating the coefficients, ``16 n eps sum |b_k|``, when they cancel).
-        """
-        w = np.asarray(omega, dtype=float)
-        b = np.atleast_1d(np.asarray(b, dtype=float))
-        vals = np.polyval(b[::-1], np.exp(-1j * w))
-        if w.size < 2:
-            return cls(w, vals, np.zeros(0))
-        slope = rational_slope_bounds(b[::-1], [1.0], w)[1]
-        nz = np.flatnonzero(b)
-        if nz.size > 1:
-            k = int(nz[0])
-            c = b[k:nz[-1] + 1]
-            f = cls.constant(c[0], w)
-            for r in np.roots(c):
-                f = f * cls.root_factor(r, w)
-            f = f.delayed(k) if k else f
-            # to 1e-8, or within the rounding of the coefficients' sum itself
-            tol = 1e-8 * np.abs(vals) + 16 * b.size * np.finfo(float).eps * np.abs(b).sum()
-            ok = np.abs(f.values - vals) <= tol
-            use = ok[:-1] & ok[1:]
-            slope = np.where(use, np.minimum(slope, f.slope), slope)
-        return cls(w, vals, slope)
-
-    @classmethod
-    def root_factor(cls, r, omega) -> Enclosure:
-        """``1 - r z^-1``: slope ``|r|``."""
-        w = np.asarray(omega, dtype=float)
-        return cls(w, 1.0 - r * np.exp(-1j * w), np.full(max(w.size - 1, 0), float(abs(r))))
-
-    @classmethod
-    def rational(cls, b, a, omega) -> Enclosure:
-        """``b(z^-1)/a(z^-1)`` (real, powers of ``z^-1``): the quotient of two
-        :meth:`polynomial` s; the values are those of ``b/a`` themselves."""
-        w = np.asarray(omega, dtype=float)
-        b, a = np.atleast_1d(np.asarray(b, float)), np.atleast_1d(np.asarray(a, float))
-        if a.size == 1:
-            return cls.polynomial(b / a[0], w)
-        out = cls.polynomial(b, w) / cls.polynomial(a, w)
-        z1 = np.exp(-1j * w)
-        return cls(w, np.polyval(b[::-1], z1) / np.polyval(a[::-1], z1), out.slope)
-
-    # -- bounds ------------------------------------------------------------------------------
-    @property
-    def h(self) -> np.ndarray:
-        return np.diff(self.omega)
-
-    def sup(self) -> np.ndarray:
-        """Upper bound of ``|f|`` on each interval."""
-        a = np.abs(self.values)
-        with np.errstate(invalid="ignore", over="ignore"):
-            return _clean(np.maximum(a[:-1], a[1:]) + self.slope * self.h / 2)
-
-    def inf(self) -> np.ndarray:
-        """Lower bound of ``|f|`` on each interval (``>= 0``)."""
-        a = np.abs(self.values)
-        with np.errstate(invalid="ignore", over="ignore"):
-            lo = np.minimum(a[:-1], a[1:]) - self.slope * self.h / 2
-        return np.where(np.isnan(lo), 0.0, np.maximum(lo, 0.0))
-
-    # -- the combinator ----------------------------------------------------------------------
-    def _lift(self, o) -> Enclosure:
-        return o if isinstance(o, Enclosure) else Enclosure.constant(o, self.omega)
-
-    def __add__(self, o) -> Enclosure:
-        o = self._lift(o)
-        return Enclosure(self.omega, self.values + o.values, _clean(self.slope + o.slope))
-
-    __radd__ = __add__
-
-    def __neg__(self) -> Enclosure:
-        return Enclosure(self.omega, -self.values, self.slope)
-
-    def __sub__(self, o) -> Enclosure:
-        return self + (-self._lift(o))
-
-    def __rsub__(self, o) -> Enclosure:
-        return self._lift(o) - self
-
-    def __mul__(self, o) -> Enclosure:
-        if not isinstance(o, Enclosure):
-            return Enclosure(self.omega, self.values * o, self.slope * abs(o))
-        with np.errstate(invalid="ignore", over="ignore"):
-            s = self.slope * o.sup() + self.sup() * o.slope
-        return Enclosure(self.omega, self.values * o.values, _clean(s))
-
-    __rmul__ = __mul__
-
-    def __truediv__(self, o) -> Enclosure:
-        o = self._lift(o)
-        lo = o.inf()
-        with np.errstate(invalid="ignore", over="ignore", divide="ignore"):
-            s = np.where(lo > 0, (self.slope * o.sup() + self.sup() * o.slope)
-                         / np.maximum(lo, 1e-300) ** 2, np.inf)
-            v = self.values / o.values
-        return Enclosure(self.omega, v, _clean(s))
-
-    def __rtruediv__(self, o) -> Enclosure:
-        return self._lift(o) / self
-
-    def delayed(self, n: int) -> Enclosure:
-        """``z^-n f``."""
-        return self * Enclosure.delay(n, self.omega)
+#: The modal bound is used when the eigenvector matrix is better conditioned than this.
+MODAL_COND_MAX = 1e12
+#: The zero-pole form is used on the intervals where it reproduces the state space's values
+#: to ``ZPK_RTOL`` (relative) plus ``ZPK_ATOL_PEAK`` of the largest value (far down the
+#: roll-off the solve itself is no more accurate).
+ZPK_RTOL, ZPK_ATOL_PEAK = 1e-4, 1e-9
+#: Eigenvalues of the Rosenbrock pencil beyond ``ZPK_INFINITE_ZERO (1 + max |A|)`` are
+#: infinite zeros.
+ZPK_INFINITE_ZERO = 1e4
 
 
 def state_space_slopes(A, B, C, omega) -> np.ndarray:
@@ -204,10 +40,10 @@ def state_space_slopes(A, B, C, omega) -> np.ndarray:
 
     Three bounds, the smallest kept on each interval (all hold):
 
-    * modal: with ``A = V Lambda V^-1`` (when ``cond(V) < 1e8``) the entry is ``sum_i
-      r_i/(z - lambda_i)``, so its slope is at most ``sum_i |r_i| / (min_e |z_e - lambda_i| -
-      h/2)^2`` (``z_e`` the interval's ends: a point of the interval is within ``h/2`` of
-      one);
+    * modal: with ``A = V Lambda V^-1`` (when ``cond(V) <`` :data:`MODAL_COND_MAX`) the
+      entry is ``sum_i r_i/(z - lambda_i)``, so its slope is at most ``sum_i |r_i| /
+      (min_e |z_e - lambda_i| - h/2)^2`` (``z_e`` the interval's ends: a point of the
+      interval is within ``h/2`` of one);
     * resolvent: ``d/d omega [C R B] = -j z C R^2 B`` with ``R(z) = (zI - A)^-1``, and for
       ``|z - z_e| <= delta = h/2`` ``R(z) = R(z_e) (I + (z - z_e) R(z_e))^-1``, so ``|C_i R^2
       B_k| <= ||C_i R(z_e)|| ||R(z_e) B_k|| / (1 - delta ||R(z_e)||)^2`` while ``delta
@@ -262,7 +98,8 @@ def _zpk_slopes(A, B, C, w) -> np.ndarray:
             e_mat[:n, :n] = np.eye(n)
             with np.errstate(divide="ignore", invalid="ignore"):
                 zeros = eigvals(pencil, e_mat)
-            zeros = zeros[np.isfinite(zeros) & (np.abs(zeros) < 1e4 * (1 + np.abs(A).max()))]
+            zeros = zeros[np.isfinite(zeros)
+                          & (np.abs(zeros) < ZPK_INFINITE_ZERO * (1 + np.abs(A).max()))]
             f = Enclosure.delay(poles.size - zeros.size, w)
             for r in zeros:
                 f = f * Enclosure.root_factor(r, w)
@@ -273,7 +110,7 @@ def _zpk_slopes(A, B, C, w) -> np.ndarray:
             if not np.abs(f.values[i]) > 0:
                 continue
             f = f * (ref[i] / f.values[i])
-            ok = np.abs(f.values - ref) <= 1e-4 * np.abs(ref) + 1e-9 * np.abs(ref[i])
+            ok = np.abs(f.values - ref) <= ZPK_RTOL * np.abs(ref) + ZPK_ATOL_PEAK * np.abs(ref[i])
             out[o, k] = np.where(ok[:-1] & ok[1:], f.slope, np.inf)
     return out
 
@@ -281,17 +118,17 @@ def _zpk_slopes(A, B, C, w) -> np.ndarray:
 def _modal_slopes(A, B, C, w) -> np.ndarray:
     lam, v = np.linalg.eig(A)
     out = np.full((C.shape[0], B.shape[1], w.size - 1), np.inf)
-    if np.linalg.cond(v) >= 1e12:
+    if np.linalg.cond(v) >= MODAL_COND_MAX:
         return out
     res = np.abs((C @ v).T[:, :, None] * np.linalg.solve(v, B)[:, None, :])  # (n, out, in)
     z = np.exp(1j * w)
     dist = np.abs(z[:, None] - lam[None, :])                                  # (n_w, n)
     lo = np.minimum(dist[:-1], dist[1:]) - (np.diff(w) / 2)[:, None]
     with np.errstate(divide="ignore"):
-        inv2 = np.where(lo > 0, 1.0 / np.maximum(lo, 1e-300) ** 2, np.inf)    # (n_w-1, n)
+        inv2 = np.where(lo > 0, 1.0 / np.maximum(lo, TINY) ** 2, np.inf)    # (n_w-1, n)
     with np.errstate(invalid="ignore"):
         s = np.einsum("ci,iok->okc", inv2, res)
-    return _clean(s)
+    return nan_to_inf(s)
 
 
 def _resolvent_slopes(A, B, C, w) -> np.ndarray:
@@ -314,7 +151,7 @@ def _resolvent_slopes(A, B, C, w) -> np.ndarray:
         fac = 1.0 - delta * r[e]
         with np.errstate(divide="ignore", invalid="ignore"):
             s = np.where(fac[None, None] > 0, yn[e].T[:, None, :] * xn[e].T[None, :, :]
-                         / np.maximum(fac, 1e-300)[None, None] ** 2, np.inf)
+                         / np.maximum(fac, TINY)[None, None] ** 2, np.inf)
         out = s if out is None else np.maximum(out, s)
     return out
 
@@ -415,27 +252,31 @@ def small_gain_enclosure(loop: PluginLoop, omega) -> Enclosure:
     return h - nf * (e * yw - m * uw)
 
 
-def _grid_bounds(upper_of):
-    """``upper_of`` (interval bounds on one increasing grid) as the ``bounds`` of
-    :func:`synth.harness.splitting.split_cells`: the rows are bounded in one call on their
-    concatenation (the intervals joining two rows are dropped); ``nan`` becomes ``inf``."""
-    def bounds(points):
-        ub = np.append(np.asarray(upper_of(points.ravel()), dtype=float), np.nan)
-        ub = ub.reshape(points.shape)[:, :-1]
-        return np.where(np.isnan(ub), np.inf, ub)
-    return bounds
-
-
 def bounded_continuum_check(name: str, fun, upper_of, *, bound: float, omega,
-                            fs_hz: float, description: str = "", levels: int = 5) -> Check:
-    """A check over the whole band from a function and a bound of it on every interval.
+                            fs_hz: float, description: str = "",
+                            levels: int = UPPER_OF_LEVELS) -> Check:
+    """A check over the whole band from a function and a bound of it on every interval:
+    :func:`synth.harness.continuum.continuum_check` with ``upper_of``.
 
-    Like :func:`synth.harness.continuum.continuum_check`, for a function that is not a
-    product of moduli of rational factors: ``upper_of(grid)`` returns an upper bound of
-    ``fun`` on each interval of an increasing grid (e.g. :meth:`Enclosure.sup` of
-    :func:`small_gain_enclosure`).  Intervals whose bound reaches ``bound`` are split and
-    bounded again (:func:`synth.harness.splitting.split_cells`, at most 4000 a level, the
-    rest keeping their bound).
+    Parameters
+    ----------
+    name : str
+    fun : callable
+        ``fun(omega) -> values`` (vectorised, real, ``>= 0``).
+    upper_of : callable
+        ``upper_of(grid)``: an upper bound of ``fun`` on each interval of an increasing grid
+        (e.g. :meth:`~synth.harness.enclosure.Enclosure.sup` of
+        :func:`small_gain_enclosure`).  Intervals whose bound reaches ``bound`` are split and
+        bounded again (:func:`synth.harness.splitting.split_cells`, at most
+        :data:`~synth.harness.continuum.UPPER_OF_MAX_CELLS` a level, the rest keeping their
+        bound).
+    bound : float
+    omega : array_like
+        The verification grid in rad/sample, increasing.
+    fs_hz : float
+    description : str
+    levels : int
+        The splitting levels.
 
     Returns
     -------
@@ -456,18 +297,5 @@ def bounded_continuum_check(name: str, fun, upper_of, *, bound: float, omega,
     >>> c.proven, round(c.value, 9), round(c.grid_value, 9)
     (True, 1.5, 1.5)
     """
-    w = np.asarray(omega, dtype=float)
-    v = np.asarray(fun(w), dtype=float)
-    if not np.all(np.isfinite(v)):
-        return Check(name=name, value=np.inf, bound=float(bound), worst_frequency_hz=None,
-                     grid_points=int(v.size), description=description, grid_value=np.inf,
-                     bound_between_points=None, proven=False)
-    grid_value = float(v.max())
-    w_best, value = _refine_1d(fun, w, v)
-    top, _ = split_cells(_grid_bounds(upper_of), w, threshold=bound, levels=levels,
-                         max_cells=4000)
-    return Check(name=name, value=value, bound=float(bound),
-                 worst_frequency_hz=float(w_best * fs_hz / (2 * np.pi)),
-                 grid_points=int(v.size), description=description, grid_value=grid_value,
-                 bound_between_points=top - grid_value,
-                 proven=bool(np.isfinite(top) and top < bound))
+    return continuum_check(name, fun, bound=bound, omega=omega, fs_hz=fs_hz,
+                           upper_of=upper_of, levels=levels, description=description)

@@ -1,12 +1,79 @@
-"""One-dimensional branch and bound over the cells of a grid (:func:`split_cells`): the
-splitting of the continuum certificates, their policies as parameters."""
+"""One-dimensional branch and bound over the cells of a grid, the two sides of a continuum
+certificate's worst case.
+
+* :func:`split_cells` -- the upper side: the largest cell bound after splitting the cells that
+  reach a threshold (the policies of the certificates as parameters), and
+  :func:`grid_bounds`, which turns bounds on the intervals of one grid into its ``bounds``;
+* :func:`refine_maximum` -- the lower side: the grid maximum refined by a bounded local search
+  around the worst grid points (a value the function really takes).
+
+Every continuum check of the package reports ``value`` from :func:`refine_maximum` (in the
+``(omega, d)`` plane of :func:`synth.harness.continuum.fd_continuum_check`, its
+two-dimensional analogue) and ``bound_between_points`` from a cell bound.
+"""
 from __future__ import annotations
 
 from collections.abc import Callable
 
 import numpy as np
 
-__all__ = ["split_cells"]
+__all__ = ["REFINE_PEAKS", "REFINE_XATOL", "grid_bounds", "refine_maximum", "split_cells"]
+
+#: How many of the grid's largest local maxima :func:`refine_maximum` searches around.
+REFINE_PEAKS = 8
+#: Brent's absolute tolerance in :func:`refine_maximum`, relative to ``max(1, upper end)``
+#: of the searched interval (rad/sample: near the resolution of a double at pi).
+REFINE_XATOL = 1e-13
+
+
+def refine_maximum(fun, grid, values, top: int = REFINE_PEAKS) -> tuple[float, float]:
+    """The grid maximum of a function refined by a bounded local search around its peaks.
+
+    Parameters
+    ----------
+    fun : callable
+        ``fun(x) -> values`` on an array of points (called with one point at a time).
+    grid : ndarray, shape (n,)
+        Increasing.
+    values : ndarray, shape (n,)
+        ``fun(grid)``.
+    top : int
+        How many of the largest local maxima of ``values`` (an end counts when it is at least
+        its one neighbour) are refined, each by bounded Brent between its two neighbours.
+
+    Returns
+    -------
+    x, value : float
+        Where the largest value found lies and that value (``>= values.max()``: the grid's
+        worst point when no search improves it).
+
+    Examples
+    --------
+    ``sin`` on a grid that misses ``pi / 2``:
+
+    >>> import numpy as np
+    >>> x = np.linspace(0.0, 3.0, 7)
+    >>> xb, vb = refine_maximum(np.sin, x, np.sin(x))
+    >>> bool(abs(xb - np.pi / 2) < 1e-6), bool(np.sin(x).max() < vb <= 1.0)
+    (True, True)
+    """
+    from scipy.optimize import minimize_scalar
+
+    w, v = grid, values
+    order = np.argsort(v)[::-1]
+    local = np.ones(v.size, bool)  # v[i] >= both neighbours (an end: its one neighbour)
+    local[1:] &= v[1:] >= v[:-1]
+    local[:-1] &= v[:-1] >= v[1:]
+    peaks = order[local[order]][:top].tolist()
+    best_w, best_v = float(w[order[0]]), float(v[order[0]])
+    for i in peaks:
+        lo, hi = w[max(i - 1, 0)], w[min(i + 1, w.size - 1)]
+        res = minimize_scalar(lambda x: -float(fun(np.array([x]))[0]), bounds=(lo, hi),
+                              method="bounded",
+                              options={"xatol": REFINE_XATOL * max(1.0, hi)})
+        if -res.fun > best_v:
+            best_w, best_v = float(res.x), float(-res.fun)
+    return best_w, best_v
 
 
 def split_cells(bounds: Callable[[np.ndarray], np.ndarray], grid, *,
@@ -86,3 +153,34 @@ def split_cells(bounds: Callable[[np.ndarray], np.ndarray], grid, *,
         lo, hi = points[:, :-1].ravel(), points[:, 1:].ravel()
         upper = np.asarray(bounds(points), dtype=float).reshape(-1)
     return top, final
+
+
+def grid_bounds(upper_of):
+    """``upper_of`` (interval bounds on one increasing grid) as the ``bounds`` of
+    :func:`split_cells`.
+
+    Parameters
+    ----------
+    upper_of : callable
+        ``upper_of(grid) -> (len(grid) - 1,)`` upper bounds of the checked function, one per
+        interval of an increasing grid.
+
+    Returns
+    -------
+    callable
+        ``bounds(points)`` for ``points`` of shape ``(m, k + 1)``: the rows are bounded in one
+        call on their concatenation (the intervals joining two rows are dropped); ``nan``
+        becomes ``inf``.
+
+    Examples
+    --------
+    >>> import numpy as np
+    >>> b = grid_bounds(lambda g: np.maximum(g[:-1], g[1:]))
+    >>> b(np.array([[0.0, 1.0, 2.0], [5.0, 6.0, 7.0]])).tolist()
+    [[1.0, 2.0], [6.0, 7.0]]
+    """
+    def bounds(points):
+        ub = np.append(np.asarray(upper_of(points.ravel()), dtype=float), np.nan)
+        ub = ub.reshape(points.shape)[:, :-1]
+        return np.where(np.isnan(ub), np.inf, ub)
+    return bounds
