@@ -1,5 +1,6 @@
-"""Checks proven over the continuum by disc arithmetic (synth.harness.enclosure), and seed 001's
-eq. (12) and (18) proven between grid points with it (synth.tasks.mrc_lowpass.continuum).
+"""Checks proven over the continuum by disc arithmetic (synth.harness.discs,
+synth.harness.enclosure), and seed 001's eq. (12) and (18) proven between grid points with it
+(synth.tasks.mrc_lowpass.continuum).
 
 The disc operations must enclose (random members of random discs, an invariant); a resonance
 placed halfway between two points of the verification grid is found (within 1e-6 of python-
@@ -17,7 +18,8 @@ import pytest
 
 import synth
 from synth.harness.certify import check_from_values, verification_grid
-from synth.harness.enclosure import Disc, SBlock, ZBlock, enclosure_check
+from synth.harness.discs import Disc, SBlock, ZBlock
+from synth.harness.enclosure import enclosure_check
 from synth.tasks.mrc_lowpass import continuum as mc
 
 PROBLEMS = Path(__file__).resolve().parents[1] / "problems"

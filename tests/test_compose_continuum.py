@@ -13,7 +13,8 @@ import pytest
 
 from synth.harness import PluginLoop, Stage, pi_state_space, small_gain
 from synth.harness.certify import check_from_values, verification_grid
-from synth.harness.slope_bounds import Enclosure, small_gain_enclosure, state_space_slopes
+from synth.harness.enclosure import Enclosure
+from synth.harness.slope_bounds import small_gain_enclosure, state_space_slopes
 from synth.tasks.compose.certify import continuum_small_gain
 
 FS = 50e3

@@ -37,10 +37,23 @@ from math import factorial
 import numpy as np
 
 from ..result import Check
-from .continuum import _refine_1d
-from .splitting import split_cells
+from .splitting import refine_maximum, split_cells
 
 __all__ = ["cell_upper_bounds", "imaginary_axis_check", "poly_disc_bounds", "terms_response"]
+
+#: The grids of ``[0, omega_lo]`` and of ``1/omega`` on the tail (points).
+LOW_POINTS, TAIL_POINTS = 65, 257
+#: Cells are split until their bound is below the best value found plus this times the bound.
+TOLERANCE = 1e-3
+#: The branch and bound of each segment: levels, cells split a level, highest cells searched.
+SPLIT_LEVELS, SPLIT_MAX_CELLS, SEARCH_CELLS = 6, 20000, 8
+#: Brent's tolerance of the local search in a cell, in the cell's own coordinate [0, 1].
+CELL_XATOL = 1e-12
+#: Given grid values must agree with the terms to this (atol relative to ``max(1, max|v|)``).
+VALUES_RTOL, VALUES_ATOL = 1e-8, 1e-12
+#: Appended to the description: what the check covers.
+COVERAGE = ("; over every omega >= 0: the verification grid, [0, f_lo] and the tail beyond "
+            "f_hi (in 1/omega), the rise between points bounded from the coefficients")
 
 
 def _trim(p) -> np.ndarray:
@@ -222,18 +235,18 @@ def _tail_terms(terms):
 
 def _local_max(point, cells, grid, values):
     """``(t, f)`` of the best of: the bounded local search around the grid's worst points
-    (:func:`synth.harness.continuum._refine_1d`) and in each of the highest cells whose bound
+    (:func:`synth.harness.splitting.refine_maximum`) and in each of the highest cells whose bound
     is above the best value found (no other cell can hold a larger one).  ``point`` is the
     checked function at one ``t`` (:func:`_point_response`)."""
     from scipy.optimize import minimize_scalar
 
-    best_t, best_v = _refine_1d(lambda x: np.array([point(x[0])]), grid, values)
+    best_t, best_v = refine_maximum(lambda x: np.array([point(x[0])]), grid, values)
     for a, b, ub in cells:
         if ub <= best_v:
             break
         # in the cell's own coordinate (Brent's tolerance is relative to |x|)
         res = minimize_scalar(lambda x, a=a, b=b: -point(a + x * (b - a)),
-                              bounds=(0.0, 1.0), method="bounded", options={"xatol": 1e-12})
+                              bounds=(0.0, 1.0), method="bounded", options={"xatol": CELL_XATOL})
         if -res.fun > best_v:
             best_t, best_v = float(a + res.x * (b - a)), float(-res.fun)
     return best_t, best_v
@@ -241,8 +254,8 @@ def _local_max(point, cells, grid, values):
 
 def imaginary_axis_check(name: str, terms, *, bound: float, omega_rad_s, values=None,
                          description: str = "", omega_ref_rad_s: float | None = None,
-                         low_points: int = 65, tail_points: int = 257,
-                         tolerance: float = 1e-3) -> Check:
+                         low_points: int = LOW_POINTS, tail_points: int = TAIL_POINTS,
+                         tolerance: float = TOLERANCE) -> Check:
     """A check of ``f(omega) = sum_t prod |N/D|(j omega) < bound`` for every ``omega >= 0``.
 
     Parameters
@@ -256,7 +269,7 @@ def imaginary_axis_check(name: str, terms, *, bound: float, omega_rad_s, values=
         The verification grid (rad/s), increasing, positive: the grid of the sampled check.
     values : array_like, optional
         The sampled check's values on that grid (kept as ``grid_value``, so that it is the
-        sampled check's value exactly); they must agree with ``terms`` (``rtol = 1e-8``).
+        sampled check's value exactly); they must agree with ``terms`` (``VALUES_RTOL``).
     description : str
         The condition; the coverage is appended.
     omega_ref_rad_s : float, optional
@@ -293,31 +306,68 @@ def imaginary_axis_check(name: str, terms, *, bound: float, omega_rad_s, values=
     w_ref = float(np.sqrt(w[0] * w[-1])) if omega_ref_rad_s is None else float(omega_ref_rad_s)
     xt = [[(_scaled(n, w_ref), _scaled(d, w_ref)) for n, d in term] for term in terms]
     t = w / w_ref
+    v = _grid_values(name, xt, t, values)
+    if not np.all(np.isfinite(v)):
+        return Check(name=name, value=np.inf, bound=float(bound), worst_frequency_hz=None,
+                     grid_points=int(w.size), description=description + COVERAGE,
+                     grid_value=np.inf, bound_between_points=None, proven=False)
+    grid_value = float(v.max())
+    segments = _segments(xt, t, v, low_points, tail_points)
+    tops, worst = _search_segments(segments, bound=bound, tolerance=tolerance,
+                                   start=(grid_value, float(w[int(np.argmax(v))])),
+                                   w_ref=w_ref)
+    if len(segments) < 3:        # a term is not proper: no bound of the tail
+        tops.append(np.inf)
+    top = float(max(tops))
+    value = max(worst[0], grid_value)
+    return Check(name=name, value=value, bound=float(bound),
+                 worst_frequency_hz=worst[1] / (2 * np.pi), grid_points=int(w.size),
+                 description=description + COVERAGE, grid_value=grid_value,
+                 bound_between_points=top - grid_value,
+                 proven=bool(np.isfinite(top) and top < bound))
+
+
+def _grid_values(name, xt, t, values) -> np.ndarray:
+    """The checked function on the verification grid: ``values`` when given (checked against
+    ``terms``), else computed from the (scaled) terms ``xt`` at ``x = j t``."""
     band = _response(xt, 1j * t)
     v = band if values is None else np.asarray(values, dtype=float)
     if values is not None and np.all(np.isfinite(v)) and not np.allclose(
-            band, v, rtol=1e-8, atol=1e-12 * max(1.0, float(np.max(np.abs(v))))):
+            band, v, rtol=VALUES_RTOL, atol=VALUES_ATOL * max(1.0, float(np.max(np.abs(v))))):
         raise ValueError(f"{name}: terms do not reproduce the checked function on the grid")
-    cover = ("; over every omega >= 0: the verification grid, [0, f_lo] and the tail beyond "
-             "f_hi (in 1/omega), the rise between points bounded from the coefficients")
-    if not np.all(np.isfinite(v)):
-        return Check(name=name, value=np.inf, bound=float(bound), worst_frequency_hz=None,
-                     grid_points=int(w.size), description=description + cover,
-                     grid_value=np.inf, bound_between_points=None, proven=False)
-    grid_value = float(v.max())
+    return v
+
+
+def _segments(xt, t, v, low_points, tail_points):
+    """The pieces of ``[0, inf)`` as ``(terms, grid, direction, grid values)``: the band
+    (``x = j t``), ``[0, t_lo]`` and, when every term is proper, the tail (``v = -j u`` with
+    the reversed terms, ``u`` in ``[0, 1/t_hi]``)."""
     tl = np.linspace(0.0, t[0], int(low_points))
     tail = _tail_terms(xt)
     tu = np.linspace(0.0, 1.0 / t[-1], int(tail_points))
     segments = [(xt, t, 1j, v), (xt, tl, 1j, _response(xt, 1j * tl))]
     if tail is not None:
         segments.append((tail, tu, -1j, _response(tail, -1j * tu)))
-    best = {"v": grid_value}
+    return segments
+
+
+def _search_segments(segments, *, bound, tolerance, start, w_ref):
+    """The branch and bound of every segment and the local search of the worst value.
+
+    Returns
+    -------
+    tops : list of float
+        The largest cell bound of each segment.
+    worst : (float, float)
+        The largest value found and its frequency (rad/s), from ``start`` (the grid's).
+    """
+    best = {"v": start[0]}
 
     def target(found):
         best["v"] = max(best["v"], found)
         return min(bound, best["v"] + tolerance * bound)
 
-    tops, worst = [], (grid_value, float(w[int(np.argmax(v))]))
+    tops, worst = [], start
     for k, (tm, grid, direction, vals) in enumerate(segments):
         seen = [-np.inf]         # the largest value at a cell end of this segment
 
@@ -328,7 +378,8 @@ def imaginary_axis_check(name: str, terms, *, bound: float, omega_rad_s, values=
             return upper
 
         top, cells = split_cells(cell_bounds, grid, threshold=lambda seen=seen: target(seen[0]),
-                                 levels=6, max_cells=20000, top_cells=8)
+                                 levels=SPLIT_LEVELS, max_cells=SPLIT_MAX_CELLS,
+                                 top_cells=SEARCH_CELLS)
         tops.append(top)
 
         if k and top <= worst[0]:        # nothing out there above what was found
@@ -337,12 +388,4 @@ def imaginary_axis_check(name: str, terms, *, bound: float, omega_rad_s, values=
         if vb > worst[0]:
             om = tb * w_ref if k < 2 else (w_ref / tb if tb > 0 else np.inf)
             worst = (vb, float(om))
-    if tail is None:
-        tops.append(np.inf)
-    top = float(max(tops))
-    value = max(worst[0], grid_value)
-    return Check(name=name, value=value, bound=float(bound),
-                 worst_frequency_hz=worst[1] / (2 * np.pi), grid_points=int(w.size),
-                 description=description + cover, grid_value=grid_value,
-                 bound_between_points=top - grid_value,
-                 proven=bool(np.isfinite(top) and top < bound))
+    return tops, worst

@@ -18,7 +18,8 @@ from __future__ import annotations
 
 import numpy as np
 
-from ...harness.enclosure import Disc, SumBlock, ZBlock, enclosure_check
+from ...harness.discs import Disc, SumBlock, ZBlock
+from ...harness.enclosure import enclosure_check
 from .evaluate import _smax
 
 __all__ = ["element_blocks", "continuum_checks"]

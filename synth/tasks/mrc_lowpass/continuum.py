@@ -20,7 +20,8 @@ from __future__ import annotations
 
 import numpy as np
 
-from ...harness.enclosure import SBlock, ZBlock, enclosure_check
+from ...harness.discs import SBlock, ZBlock
+from ...harness.enclosure import enclosure_check
 from .bounds import moebius_sup
 
 __all__ = ["blocks", "plant_blocks", "eq12", "eq18", "continuum_checks"]
