@@ -1,4 +1,5 @@
-"""The small gain of a plug-in loop closed on measured data (synth.harness.small_gain_on_data).
+"""The small gain of a plug-in loop closed on measured data
+(synth.harness.measured_checks.small_gain_on_data).
 
 On data sampled from the model it is the model's small gain; with uncertainty discs it is
 the exact worst case over each disc (checked by brute force on the disc's boundary, where
@@ -12,7 +13,8 @@ import numpy as np
 import pytest
 
 import synth
-from synth.harness import small_gain, small_gain_on_data
+from synth.harness import small_gain
+from synth.harness.measured_checks import small_gain_on_data
 from synth.measured import read_frd
 from synth.tasks.vfd.schemes import LoopSetup, scheme_filter
 

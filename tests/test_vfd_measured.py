@@ -19,7 +19,7 @@ import numpy as np
 import pytest
 
 from synth import load_problem, synthesize
-from synth.harness import small_gain_on_data
+from synth.harness.measured_checks import small_gain_on_data
 from synth.measured import MeasuredResponse, read_frd
 from synth.plant import ModelWithMeasurement
 from synth.problem import read_toml

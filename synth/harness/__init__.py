@@ -33,7 +33,7 @@ from .signals import (
     triangle_harmonics,
 )
 from .simulate import SimResult, filter_chain, simulate
-from .small_gain import MeasuredSmallGain, small_gain, small_gain_on_data
+from .small_gain import small_gain
 from .stages import Stage, chain_response
 from .statespace import (
     StateSpace,
@@ -78,8 +78,6 @@ __all__ = [
     "two_degree_of_freedom",
     "unity_feedback",
     "small_gain",
-    "small_gain_on_data",
-    "MeasuredSmallGain",
     "SteadyState",
     "periodic_steady_state",
     "periodic_rms",

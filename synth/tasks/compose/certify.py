@@ -14,9 +14,10 @@ import dataclasses
 
 import numpy as np
 
-from ...harness import small_gain, small_gain_on_data
+from ...harness import small_gain
 from ...harness.certify import check_from_values, merge_members, refine_count
 from ...harness.continuum import fd_continuum_check
+from ...harness.measured_checks import small_gain_on_data
 from ...harness.slope_bounds import bounded_continuum_check, small_gain_enclosure
 from ...result import Check
 from .fractional import d_grid, vfd_response

@@ -18,7 +18,7 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from ...harness.small_gain import small_gain_on_data
+from ...harness.measured_checks import small_gain_on_data
 
 __all__ = ["moebius_sup", "MultiplicativeUncertainty", "LoopResponses", "MeasuredBounds",
            "worst_phase_T", "robust_bound"]

@@ -15,7 +15,7 @@ import dataclasses
 import numpy as np
 
 from ...harness.certify import check_from_values, merge_members, refine_count
-from ...harness.small_gain import small_gain_on_data
+from ...harness.measured_checks import small_gain_on_data
 from ...result import Certificate, Check
 from .bounds import MeasuredBounds, worst_phase_T
 from .continuum import continuum_checks, plant_blocks

@@ -27,8 +27,8 @@ from dataclasses import dataclass
 import numpy as np
 
 from ...errors import ProblemError
+from ...harness.measured_checks import MeasuredSmallGain, small_gain_on_data
 from ...harness.plugin_loop import PluginLoop
-from ...harness.small_gain import MeasuredSmallGain, small_gain_on_data
 from ...harness.stages import Stage
 from ...lti import feedback, fir_response, pi_controller
 from ...plant import design_model, measurements_of
