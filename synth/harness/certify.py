@@ -1,10 +1,13 @@
-"""Certificate helpers: verification grids and worst-case checks.
+"""Grid checks: verification grids and the worst case of a check on a grid.
 
 A small-gain condition checked only on the design grid can fail between
 grid points, so every certificate is evaluated on a *verification grid*
 at least 8x denser in frequency than the design grid (4x in the
 fractional delay ``d`` for ``F(z, d)``), and reports the worst value and
-where it occurs.
+where it occurs (:func:`check_from_values`; over a family of measurements
+:func:`merge_members`).  What lies between the grid points is the business of
+the continuum checks (:func:`synth.harness.continuum.continuum_check` and its
+siblings).
 """
 
 from __future__ import annotations
@@ -21,7 +24,13 @@ DENSITY = 8
 
 
 def refine_count(n_design: int, factor: int = DENSITY) -> int:
-    """Points of a grid ``factor`` x denser than an ``n_design``-point grid over the same span."""
+    """Points of a grid ``factor`` x denser than an ``n_design``-point grid over the same span.
+
+    Examples
+    --------
+    >>> refine_count(101), refine_count(101, 4)
+    (801, 401)
+    """
     if n_design < 2:
         raise ValueError(f"n_design: expected >= 2 grid points, got {n_design}")
     if factor < 1:
@@ -44,7 +53,14 @@ def verification_grid(n_design: int, *, factor: int = DENSITY, lo: float = 0.0,
 
 def verification_grid_log(lo: float, hi: float, n_design: int, *,
                           factor: int = DENSITY) -> np.ndarray:
-    """Log-spaced grid on ``[lo, hi]`` (e.g. rad/s), ``factor`` x denser than ``n_design``."""
+    """Log-spaced grid on ``[lo, hi]`` (e.g. rad/s), ``factor`` x denser than ``n_design``.
+
+    Examples
+    --------
+    >>> w = verification_grid_log(1.0, 100.0, 3)
+    >>> w.size, float(w[8])
+    (17, 10.0)
+    """
     if not (0 < lo < hi):
         raise ValueError(f"expected 0 < lo < hi, got lo={lo}, hi={hi}")
     return np.geomspace(lo, hi, refine_count(n_design, factor))
@@ -66,6 +82,18 @@ def check_from_values(name: str, values, *, bound: float, frequency_hz, descript
         The condition with its seed equation.
     other_axes : dict, optional
         ``{axis_name: coordinates}`` for the remaining axes, in order.
+
+    Returns
+    -------
+    Check
+        ``value`` the largest value (``inf`` at the first non-finite one),
+        ``worst_frequency_hz`` and ``where`` its coordinates, ``grid_points`` the values'
+        count; a sampled check (``proven`` is ``None``).
+
+    Raises
+    ------
+    ValueError
+        The shapes of ``values``, ``frequency_hz`` and ``other_axes`` disagree.
 
     Examples
     --------
