@@ -22,22 +22,18 @@ from .splitting import REFINE_PEAKS, grid_bounds, refine_maximum, split_cells
 __all__ = ["continuum_check", "fd_continuum_check", "fd_response", "fd_rise_bounds",
            "product_rise_bound", "rational_slope_bounds"]
 
-#: Floor of a denominator's lower bound before it is squared (only where the bound is > 0,
-#: so it never binds: it keeps the division finite in the masked-out entries).
+#: Floor of a denominator's lower bound in a quotient used only where that bound is > 0 (it
+#: keeps the masked-out entries finite).
 TINY = 1e-300
 #: ``factors`` must reproduce the checked function on the grid to this (a developer check).
 FACTORS_RTOL, FACTORS_ATOL = 1e-8, 1e-12
-#: The branch and bound of :func:`continuum_check` with ``upper_of``: levels by default, and
-#: the cells split a level (the highest; the others keep their bound).
+#: :func:`continuum_check` with ``upper_of``: default levels, cells split a level (the highest).
 UPPER_OF_LEVELS, UPPER_OF_MAX_CELLS = 5, 4000
-#: :func:`fd_continuum_check`'s subdivision of the ``(omega, d)`` cells: levels, parts per
-#: axis, cells split a level.
+#: :func:`fd_continuum_check`'s cells of ``(omega, d)``: levels, parts an axis, cells a level.
 FD_LEVELS, FD_SPLIT, FD_MAX_CELLS = 4, 8, 5000
 #: L-BFGS-B tolerances of the local search in ``(omega, d)`` (scaled to the unit box).
 FD_FTOL, FD_GTOL, FD_MAXITER = 1e-15, 1e-12, 200
 
-
-# -- certificates over the continuum ---------------------------------------------------------
 
 def _interval_sup(vals: np.ndarray, slope: float, h: np.ndarray) -> np.ndarray:
     """Upper bound of ``|p|`` on each grid interval from its end values and a slope bound."""
