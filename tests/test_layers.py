@@ -149,3 +149,13 @@ def test_small_modules_and_functions(path):
             if isinstance(n, ast.FunctionDef | ast.AsyncFunctionDef) and not _is_kernel(n)
             and n.end_lineno - n.lineno + 1 > MAX_FUNCTION_LINES]
     assert not long, long
+
+
+def test_architecture_names_every_subpackage():
+    """docs/architecture.md, the module map, names every package and top-level module."""
+    text = (ROOT / "docs" / "architecture.md").read_text()
+    names = [_module(p) for p in sorted(SYNTH.glob("*/__init__.py"))]
+    names += [_module(p) for p in sorted(SYNTH.glob("*.py"))
+              if not p.name.startswith("_") and p.name != "__main__.py"]
+    missing = [n for n in names if f"`{n}`" not in text]
+    assert not missing, missing
