@@ -26,10 +26,10 @@ from scipy import signal
 
 from ...errors import ProblemError
 from ...factored import factors_from_values, factors_to_values
+from ...filters.lowpass import family_taps
 from ...harness import PluginLoop, Stage
+from ...harness.schedule import beta_schedule
 from ..continuous_rc.digital import delay_split, thiran
-from ..mrc_lowpass.core import family_taps
-from ..mrc_lowpass.spec import beta_schedule
 from ..vfd.schemes import lagrange_taps
 from .fractional import vfd_taps
 

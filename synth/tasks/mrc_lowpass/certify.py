@@ -14,14 +14,14 @@ import dataclasses
 
 import numpy as np
 
+from ...filters.lowpass import family_response, fir_response
 from ...harness.certify import check_from_values, merge_members, refine_count
 from ...harness.small_gain import small_gain_on_data
 from ...result import Certificate, Check
 from .bounds import MeasuredBounds, worst_phase_T
 from .continuum import continuum_checks, plant_blocks
-from .core import Setup
 from .evaluate import mrc_loop
-from .lowpass import family_response, fir_response
+from .setup import Setup
 
 __all__ = ["certificate", "q_of_values", "fir_of_values"]
 

@@ -51,7 +51,7 @@ class _Reused:
 
 def plant_blocks(st) -> dict:
     """The filter-independent blocks ``dp, t0, s0, g`` of the model of ``st`` (a
-    :class:`~.core.Setup`), each computed once per grid (pass them to :func:`blocks`)."""
+    :class:`~.setup.Setup`), each computed once per grid (pass them to :func:`blocks`)."""
     p, c, inv, unc = st.model, st.controller, st.inverse, st.uncertainty
     pc_num, pc_den = np.polymul(p.num, c.num), np.polymul(p.den, c.den)
     closed = np.polyadd(pc_den, pc_num)
@@ -68,7 +68,7 @@ def plant_blocks(st) -> dict:
 
 def blocks(st, taps, n_q: int, plant: dict | None = None) -> dict:
     """The rational blocks of eq. (12) and (18) for the filter ``taps`` (centred, length
-    ``2 n_q + 1``) on the model of ``st`` (a :class:`~.core.Setup`); ``plant``: the
+    ``2 n_q + 1``) on the model of ``st`` (a :class:`~.setup.Setup`); ``plant``: the
     :func:`plant_blocks` of ``st`` (built here when not given)."""
     return {**(plant_blocks(st) if plant is None else plant),
             "q": _Reused(ZBlock(np.asarray(taps, dtype=float), shift=-int(n_q)))}

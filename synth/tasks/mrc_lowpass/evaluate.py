@@ -26,8 +26,8 @@ from scipy import signal
 
 from ...harness import ColemanHodgdon, PluginLoop, Stage, simulate
 from ...harness.metrics import tracking_errors
+from ...harness.schedule import beta_schedule
 from ...harness.signals import band_limited_noise, triangle_from_harmonics
-from .spec import beta_schedule
 
 __all__ = ["mrc_loop", "merged_modes_at_zero", "evaluate", "MRC_SCHEMES"]
 
@@ -147,60 +147,77 @@ def evaluate(st, values: dict) -> tuple[dict, dict]:
     ev = sp.evaluation
     if ev is None or values.get("a") is None:
         return {}, {}
-    fs = sp.fs_hz
-    q_taps = np.asarray(values["q_taps"], dtype=float)
-    n_q = values["n_q"]
     dc = abs(st.model.dcgain())
     hyst = ColemanHodgdon(alpha=ev["hyst_alpha_x"] / (ev["amplitude_um"] / dc), b=ev["hyst_b"])
     amp = ev["amplitude_um"]
-    tracking, tracking_fir, open_loop = {}, {}, {}
     arts = {"traces": {}, "spectra": {}}
+    tracking, tracking_fir, open_loop = {}, {}, {}
     for s_i, scan in enumerate(ev["scan_hz"]):
-        period = int(round(fs / scan))
-        n = period * ev["periods"]
-        r = triangle_from_harmonics(2 * amp, scan, fs, ev["periods"], ev["harmonics"])
-        noise = band_limited_noise(n, fs, cutoff_hz=ev["noise_band_hz"],
-                                   rms=ev["noise_rms_nm"] * 1e-3, rng=ev["seed"] + s_i)
-        out = {}
-        for scheme in MRC_SCHEMES:
-            beta = beta_schedule(n, period, sp.beta, sp.schedule_cycles)
-            loop = mrc_loop(st.loop, st.inverse, q_taps, n_q, period, scheme, beta)
-            res = simulate(loop, r, d_out=noise, hysteresis=hyst)
-            out[scheme] = _metrics(res.e, r, period, ev["steady_periods"])
-            arts["traces"][(scan, scheme)] = res.e
-            if scheme != "PI":
-                tail = res.e[-ev["steady_periods"] * period:]
-                spec_ = np.abs(np.fft.rfft(tail)) * 2.0 / tail.size
-                arts["spectra"][(scan, scheme)] = (np.fft.rfftfreq(tail.size, 1.0 / fs), spec_)
-        tracking[f"{scan:g}"] = out
-        fir = values.get("fir") or {}
-        if fir.get("taps") is not None:
-            beta = beta_schedule(n, period, sp.beta, sp.schedule_cycles)
-            loop = mrc_loop(st.loop, st.inverse, fir["taps"], fir["half_length"], period,
-                            "MRC", beta)
-            res = simulate(loop, r, d_out=noise, hysteresis=hyst)
-            tracking_fir[f"{scan:g}"] = {"MRC": _metrics(res.e, r, period,
-                                                         ev["steady_periods"])}
-        open_loop[f"{scan:g}"] = _open_loop_width(st.model, hyst, scan, amp / dc, fs)
+        tracking[f"{scan:g}"], fir_row = _tracking(st, values, hyst, scan, s_i, arts)
+        if fir_row is not None:
+            tracking_fir[f"{scan:g}"] = fir_row
+        open_loop[f"{scan:g}"] = _open_loop_width(st.model, hyst, scan, amp / dc, sp.fs_hz)
     evaluation = {"tracking": tracking,
                   "tracking_fir": tracking_fir,
                   "hysteresis": {"operator_width_ratio": hyst.width_ratio(amp / dc),
                                  "open_loop_width_ratio": open_loop},
-                  "nonperiodic_error_rms_nm": _nonperiodic(arts, ev),
-                  "recovery_periods": {}, "recovery_steady_state_nm": {},
-                  "recovery_peak_nm": {}}
-    # impulses (Fig. 12)
+                  "nonperiodic_error_rms_nm": _nonperiodic(arts, ev)}
+    evaluation.update(_impulses(st, values, hyst, arts))
+    return evaluation, arts
+
+
+def _tracking(st, values: dict, hyst, scan: float, s_i: int, arts: dict):
+    """``(tracking row, FIR row or None)`` at one scan frequency (Table I); traces and steady
+    spectra into ``arts``."""
+    sp = st.spec
+    ev, fs = sp.evaluation, sp.fs_hz
+    q_taps = np.asarray(values["q_taps"], dtype=float)
+    n_q = values["n_q"]
+    amp = ev["amplitude_um"]
+    period = int(round(fs / scan))
+    n = period * ev["periods"]
+    r = triangle_from_harmonics(2 * amp, scan, fs, ev["periods"], ev["harmonics"])
+    noise = band_limited_noise(n, fs, cutoff_hz=ev["noise_band_hz"],
+                               rms=ev["noise_rms_nm"] * 1e-3, rng=ev["seed"] + s_i)
+    out = {}
+    for scheme in MRC_SCHEMES:
+        beta = beta_schedule(n, period, sp.beta, sp.schedule_cycles)
+        loop = mrc_loop(st.loop, st.inverse, q_taps, n_q, period, scheme, beta)
+        res = simulate(loop, r, d_out=noise, hysteresis=hyst)
+        out[scheme] = _metrics(res.e, r, period, ev["steady_periods"])
+        arts["traces"][(scan, scheme)] = res.e
+        if scheme != "PI":
+            tail = res.e[-ev["steady_periods"] * period:]
+            spec_ = np.abs(np.fft.rfft(tail)) * 2.0 / tail.size
+            arts["spectra"][(scan, scheme)] = (np.fft.rfftfreq(tail.size, 1.0 / fs), spec_)
+    fir = values.get("fir") or {}
+    if fir.get("taps") is None:
+        return out, None
+    beta = beta_schedule(n, period, sp.beta, sp.schedule_cycles)
+    loop = mrc_loop(st.loop, st.inverse, fir["taps"], fir["half_length"], period, "MRC", beta)
+    res = simulate(loop, r, d_out=noise, hysteresis=hyst)
+    return out, {"MRC": _metrics(res.e, r, period, ev["steady_periods"])}
+
+
+def _impulses(st, values: dict, hyst, arts: dict) -> dict:
+    """Recovery from an input and an output impulse (Fig. 12): the ``recovery_*`` and
+    ``impulse`` entries of the evaluation; traces into ``arts``."""
+    sp = st.spec
+    ev, fs = sp.evaluation, sp.fs_hz
+    q_taps = np.asarray(values["q_taps"], dtype=float)
+    n_q = values["n_q"]
     scan = ev["impulse_scan_hz"]
     period = int(round(fs / scan))
     at, after = ev["impulse_at_period"], ev["impulse_periods_after"]
     n = period * (at + after)
-    r = triangle_from_harmonics(2 * amp, scan, fs, at + after, ev["harmonics"])
+    r = triangle_from_harmonics(2 * ev["amplitude_um"], scan, fs, at + after, ev["harmonics"])
     noise = band_limited_noise(n, fs, cutoff_hz=ev["noise_band_hz"],
                                rms=ev["noise_rms_nm"] * 1e-3, rng=ev["seed"] + 100)
     k0 = at * period + period // 4
     w = ev["impulse_samples"]
     pulse = np.zeros(n)
     pulse[k0:k0 + w] = 1.0
+    out = {"recovery_periods": {}, "recovery_steady_state_nm": {}, "recovery_peak_nm": {}}
     for scheme in MRC_SCHEMES:
         beta = beta_schedule(n, period, sp.beta, sp.schedule_cycles)
         loop = mrc_loop(st.loop, st.inverse, q_taps, n_q, period, scheme, beta)
@@ -217,11 +234,11 @@ def evaluate(st, values: dict) -> tuple[dict, dict]:
             ssv[kind] = ss * 1e3
             peak[kind] = float(per[at + 1:].max() * 1e3)
             arts["traces"][("impulse", kind, scheme)] = res.e
-        evaluation["recovery_periods"][scheme] = rec
-        evaluation["recovery_steady_state_nm"][scheme] = ssv
-        evaluation["recovery_peak_nm"][scheme] = peak
-    evaluation["impulse"] = {"scan_hz": scan, "at_sample": int(k0), "period": period}
-    return evaluation, arts
+        out["recovery_periods"][scheme] = rec
+        out["recovery_steady_state_nm"][scheme] = ssv
+        out["recovery_peak_nm"][scheme] = peak
+    out["impulse"] = {"scan_hz": scan, "at_sample": int(k0), "period": period}
+    return out
 
 
 def _nonperiodic(arts, ev) -> dict:

@@ -8,8 +8,8 @@ import numpy as np
 from ...plotting import certificate_panel, mark_harmonics, mark_not_evaluated, task_figure
 from .bounds import LoopResponses, robust_bound
 from .certify import fir_of_values, q_of_values
-from .core import setup
 from .evaluate import mrc_loop
+from .setup import setup
 
 __all__ = ["plot"]
 

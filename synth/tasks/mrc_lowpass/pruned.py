@@ -1,6 +1,6 @@
 """An upper bound on a probe's largest slack from a subset of its rows.
 
-The probe of :func:`~.lowpass.design_fir` is the largest-slack LP of :mod:`.slack`, one row
+The probe of :func:`~.fir_search.design_fir` is the largest-slack LP of :mod:`.slack`, one row
 pair per distinct grid frequency (2048 for problems/mrc_lowpass.toml), and Clarabel's time
 grows with their number.  The LP over a subset of the rows has fewer constraints, so its
 optimum ``t_S*`` is at least the full LP's ``t*``: a subset with ``t_S* <= SLACK_TOL`` decides
@@ -8,7 +8,7 @@ the probe infeasible (:func:`~.slack.decided_feasible` of ``t*`` is then false t
 :func:`subset_slack` solves the bisection's passband sizes on a coarse subgrid plus the grid
 points around the passband edge first.  A subset with a larger slack proves nothing, and the
 full LP decides; the taps are always the full LP's.  (The family LPs' pruning is exact for
-another reason: :class:`~.lowpass.FamilyRowsLP`.)
+another reason: :class:`~.family.FamilyRowsLP`.)
 """
 
 from __future__ import annotations
@@ -45,7 +45,7 @@ def subset_rows(n: int, k: int) -> np.ndarray:
 
 def subset_slack(lp, upper, lower, k: int, lam: float, *, solver: str, solver_options=None,
                  context: str = ""):
-    """``(SolveResult, t_S*)``: the largest slack of the probe of :func:`~.lowpass.design_fir`
+    """``(SolveResult, t_S*)``: the largest slack of the probe of :func:`~.fir_search.design_fir`
     on the rows :func:`subset_rows` (``t_S*`` ``None`` unless the solve succeeded).
 
     Parameters

@@ -1,6 +1,6 @@
 """The probe of the FIR cutoff search as a program with a strict interior: the largest slack.
 
-For a passband of ``k`` grid points :func:`~.lowpass.design_fir` asks whether a zero-phase
+For a passband of ``k`` grid points :func:`~.fir_search.design_fir` asks whether a zero-phase
 FIR ``[h_M .. h_0 .. h_M]`` meets ``q(0) = 1``, ``lower_j <= q(omega_j) <= upper_j`` and
 ``|q(omega_h)| <= lam``.  Asked as a feasibility LP, the question has no strict interior at
 the edge of feasibility (the largest feasible ``k`` and the next one), and an interior-point

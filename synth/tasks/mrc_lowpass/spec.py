@@ -4,9 +4,6 @@ from __future__ import annotations
 
 from dataclasses import dataclass
 
-import numpy as np
-
-from ...harness.signals import schedule
 from ...plant import Plant, measurements_of
 from ...reader import Reader
 from ...sections import parse_pi, parse_plant
@@ -187,18 +184,3 @@ def parse_spec(r: Reader) -> MRCSpec:
                    beta=beta, schedule_cycles=(float(cyc[0]), float(cyc[1])), evaluation=ev,
                    bounds_from=bounds_from)
 
-
-def beta_schedule(n: int, period: int, beta: float, cycles) -> np.ndarray:
-    """Per-sample ``beta(k)``: 0 until ``cycles[0]`` periods, linear to ``beta`` at ``cycles[1]``.
-
-    Seed 001 Sec. III-C (Fig. 6): 0 for the first 2.5 cycles, linear to 0.9 over
-    cycles 2.5-4.5, then 0.9 (:func:`synth.harness.signals.schedule`).
-
-    Examples
-    --------
-    >>> b = beta_schedule(600, 100, 0.9, (2.5, 4.5))
-    >>> float(b[249]), round(float(b[350]), 12), float(b[599])
-    (0.0, 0.45, 0.9)
-    """
-    start, end = cycles
-    return schedule(n, [start * period, end * period], [0.0, beta])
