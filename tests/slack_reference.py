@@ -3,7 +3,7 @@
 The same LP as synth/tasks/mrc_lowpass/slack.py (docstring), written another way and solved
 by another solver: in the full taps ``h = [h_0 .. h_M]`` with the equality ``q(0) = 1`` kept
 as a constraint and the rows ``q(omega_j) = a_j h`` from the cosines
-(:func:`~synth.tasks.mrc_lowpass.lowpass.fir_response`), each normalised by the norm of its
+(:func:`~synth.filters.lowpass.fir_response`), each normalised by the norm of its
 coefficients in ``z = (h_1 .. h_M)`` once ``h_0 = 1 - 2 sum z`` is substituted
 (``a_jk - 2 a_j0``: the distance in ``z``, the same ``t``), solved by HiGHS
 (``scipy.optimize.linprog``, a simplex: a vertex, to ~1e-9) instead of Clarabel.
@@ -14,7 +14,7 @@ from __future__ import annotations
 import numpy as np
 from scipy.optimize import linprog
 
-from synth.tasks.mrc_lowpass.lowpass import fir_response
+from synth.filters.lowpass import fir_response
 
 
 def reference_slack(omega, upper, lower, m_half: int, *, omega_h: float, lam: float):

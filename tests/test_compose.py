@@ -18,6 +18,7 @@ import pytest
 
 import synth
 from synth.errors import ProblemError
+from synth.filters.lowpass import family_response
 from synth.harness import small_gain
 from synth.lti import DiscreteTF, feedback, pi_controller
 from synth.tasks import compose as task
@@ -25,7 +26,6 @@ from synth.tasks.compose.certify import f_independent_factor
 from synth.tasks.compose.fractional import design_combined, vfd_response
 from synth.tasks.contract import recertify
 from synth.tasks.mrc_lowpass.evaluate import mrc_loop as mrc_build_loop
-from synth.tasks.mrc_lowpass.lowpass import family_response
 from synth.zpetc import zpetc
 
 ROOT = Path(__file__).resolve().parents[1] / "problems"
@@ -122,8 +122,8 @@ def test_small_gain_is_seed001_eq12_and_mrc_loop_is_seed001():
     _, _, comps = build(p)
     plant, ctrl = seed001_plant(), pi_controller(0.1, 6000.0, FS)
     inv = zpetc(plant, normalisation="dc")
+    from synth.filters.lowpass import family_taps
     from synth.tasks.contract import baseline_loop
-    from synth.tasks.mrc_lowpass.core import family_taps
 
     ref = mrc_build_loop(baseline_loop(plant, ctrl)[0], inv, family_taps(a, i), i, 50, "MRC",
                          0.9)

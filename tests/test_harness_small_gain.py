@@ -21,11 +21,12 @@ import numpy as np
 import pytest
 
 from synth import load_problem
+from synth.filters.lowpass import family_taps
 from synth.harness import PluginLoop, Stage, small_gain
 from synth.lti import fir_response, zero_phase_taps
-from synth.tasks.mrc_lowpass import core as mrc_core
 from synth.tasks.mrc_lowpass.bounds import LoopResponses
 from synth.tasks.mrc_lowpass.evaluate import mrc_loop
+from synth.tasks.mrc_lowpass.setup import setup as mrc_task_setup
 from synth.tasks.vfd import wls
 from synth.tasks.vfd.schemes import LoopSetup, scheme_filter
 
@@ -41,7 +42,7 @@ def vfd_setup():
 
 @pytest.fixture(scope="module")
 def mrc_setup():
-    return mrc_core.setup(load_problem(ROOT / "problems" / "mrc_lowpass.toml").spec)
+    return mrc_task_setup(load_problem(ROOT / "problems" / "mrc_lowpass.toml").spec)
 
 
 @pytest.mark.parametrize("scheme", ["RC", "LIFRC", "FDFRC"])
@@ -60,7 +61,7 @@ def test_seed000_eq21(vfd_setup, scheme, scan_hz):
 
 def _q_family(a, i):
     """Seed 001 eq. (10) ``q = (a z^-1 + (1 - 2a) + a z)^i`` as causal taps and its response."""
-    taps = mrc_core.family_taps(a, i)
+    taps = family_taps(a, i)
     return taps, fir_response(taps, W, first_index=-i).real
 
 

@@ -10,9 +10,9 @@ from __future__ import annotations
 import numpy as np
 import pytest
 
+from synth.filters import lowpass as shared_lowpass
+from synth.filters.lowpass import family_taps
 from synth.lti import fir_response, zero_phase_taps
-from synth.tasks.mrc_lowpass import lowpass as mrc_lowpass
-from synth.tasks.mrc_lowpass.core import family_taps
 from synth.tasks.vfd import schemes as vfd_schemes
 
 W = np.linspace(0.0, np.pi, 4001)
@@ -36,7 +36,7 @@ def test_agrees_with_vfd_fir_response(n1):
 def test_agrees_with_mrc_lowpass_zero_phase(half):
     # seed 001's q = h0 + 2 sum h_k cos(k w): the half representation of mrc_lowpass
     m = half.size - 1
-    old = mrc_lowpass.fir_response(half, W)
+    old = shared_lowpass.fir_response(half, W)
     new = fir_response(zero_phase_taps(half), W, first_index=-m)
     np.testing.assert_allclose(new.real, old, rtol=0, atol=1e-12)
     # zero phase: a symmetric FIR centred on n = 0 has a real response; what remains is

@@ -15,17 +15,13 @@ import numpy as np
 import pytest
 
 import synth
+from synth.filters.lowpass import family_cutoff, family_response, fir_response
 from synth.harness.certify import refine_count
-from synth.tasks.mrc_lowpass import certify, core
+from synth.tasks import get_task
+from synth.tasks.mrc_lowpass import certify, design, setup
 from synth.tasks.mrc_lowpass.bounds import LoopResponses, worst_phase_T
 from synth.tasks.mrc_lowpass.evaluate import merged_modes_at_zero, mrc_loop
-from synth.tasks.mrc_lowpass.lowpass import (
-    FamilyLP,
-    family_closed_form,
-    family_cutoff,
-    family_response,
-    fir_response,
-)
+from synth.tasks.mrc_lowpass.family import FamilyLP, family_closed_form
 
 PROBLEM = Path(__file__).resolve().parents[1] / "problems" / "mrc_lowpass.toml"
 
@@ -118,7 +114,7 @@ def test_lp_and_closed_form_agree_for_every_i(st):
     # acceptance: per i, the LP (Clarabel) and the closed-form interval end agree on a to 1e-6
     sp = st.spec
     omega = np.linspace(0.0, np.pi, sp.grid_points)[1:]
-    _, _, r = core._bounds(st, omega)
+    _, _, r = design.model_bounds(st, omega)
     bound = r * (1 - sp.margin)
     lam = sp.rolloff_lambda * (1 - sp.margin)
     lp = FamilyLP(omega, st.omega_h())
@@ -216,17 +212,16 @@ def test_infeasible_bounds_give_a_status(raw):
     d = synth.synthesize(bad, evaluate=False, fir=False)
     assert d.status == "infeasible"
     assert d.values["a"] is None and not any(r["feasible"] for r in d.values["per_order"])
-    assert d.message == core.MESSAGES["infeasible"] and d.objective is None
+    assert d.message == design.MESSAGES["infeasible"] and d.objective is None
     # a failed design is still certified as far as it goes: the baseline loop (Theorem 1),
     # also from its JSON values (synth check)
     assert [c.name for c in d.certificate.checks] == ["baseline_stability"]
     import json
 
-    from synth.tasks import mrc_lowpass
     from synth.tasks.contract import recertify
 
     stored = json.loads(json.dumps(d.to_dict()))["design"]
-    assert [c.name for c in recertify(mrc_lowpass, d.problem, stored).checks] == \
+    assert [c.name for c in recertify(get_task("mrc_lowpass"), d.problem, stored).checks] == \
         ["baseline_stability"]
 
 
@@ -244,10 +239,10 @@ def test_setup_design_solution(raw):
     # 9663.36 Hz of the closed-form optimum (problem file's lambda and margin) is the objective
     from synth.tasks.contract import Solution
 
-    st = core.setup(synth.load_problem(raw).spec, fir=False)
+    st = setup.setup(synth.load_problem(raw).spec, fir=False)
     assert st.baseline_check.name == "baseline_stability" and st.baseline_check.passed
     assert st.model is st.spec.plant  # a DiscreteTF is its own model (synth.plant)
-    sol = core.design(st, method="closed_form", solver="CLARABEL", solver_options=None)
+    sol = design.design(st, method="closed_form", solver="CLARABEL", solver_options=None)
     assert isinstance(sol, Solution) and sol.status == "optimal" and sol.message == ""
     assert sol.objective == sol.values["cutoff_hz"] == pytest.approx(9663.36, abs=0.05)
     assert sol.values["fir"]["status"] == "skipped"
@@ -340,15 +335,14 @@ def test_certify_from_stored_json(designed):
     # `synth check` path: the certificate recomputed from the JSON design values is the same
     import json
 
-    from synth.tasks import mrc_lowpass
-    from synth.tasks.contract import recertify
+    from synth.tasks.contract import export_tables, recertify
 
     stored = json.loads(json.dumps(designed.to_dict()))
-    cert = recertify(mrc_lowpass, designed.problem, stored["design"])
+    cert = recertify(get_task("mrc_lowpass"), designed.problem, stored["design"])
     assert cert.passed
     for c in designed.certificate.checks:
         assert cert[c.name].value == pytest.approx(c.value, rel=1e-9, abs=1e-12)
-    tables, meta = mrc_lowpass.export_tables(stored)
+    tables, meta = export_tables(get_task("mrc_lowpass"), stored)
     assert tables["q_taps"].size == 2 * stored["design"]["i"] + 1
     assert meta["m"] == 5 and meta["fs_hz"] == 50e3
 

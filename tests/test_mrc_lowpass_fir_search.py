@@ -16,8 +16,9 @@ import numpy as np
 import pytest
 from slack_reference import reference_slack
 
+from synth.filters.lowpass import fir_response
 from synth.tasks.mrc_lowpass import slack
-from synth.tasks.mrc_lowpass.lowpass import design_fir, fir_response
+from synth.tasks.mrc_lowpass.fir_search import design_fir
 from synth.tasks.mrc_lowpass.slack import SLACK_TOL
 
 M, GAIN, TOL = 4, 0.707, 1e-4

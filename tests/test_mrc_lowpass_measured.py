@@ -20,8 +20,8 @@ import numpy as np
 import pytest
 
 import synth
-from synth.tasks.mrc_lowpass import core
-from synth.tasks.mrc_lowpass.lowpass import family_response
+from synth.filters.lowpass import family_response
+from synth.tasks.mrc_lowpass.bounds import LoopResponses
 
 ROOT = Path(__file__).resolve().parents[1]
 PROBLEM = ROOT / "problems" / "mrc_lowpass.toml"
@@ -86,7 +86,7 @@ def test_noise_free_measured_equals_the_model_on_the_same_points(noise_free):
     mb = st.measured
     v = noise_free.values
     q = family_response(v["a"], v["i"], mb.omega)
-    resp = core.LoopResponses(st.model, st.controller, st.inverse, mb.omega)
+    resp = LoopResponses(st.model, st.controller, st.inverse, mb.omega)
     # 1/L_s (the small gain per unit |q|): at low frequency G - 1 -> 0 and the CSV's 10 digits
     # limit the relative accuracy; absolutely it agrees to 1e-9 (measured 3e-12)
     assert np.allclose(1 / mb.ls, 1 / resp.ls, rtol=1e-6, atol=1e-9)

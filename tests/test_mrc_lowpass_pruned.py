@@ -15,12 +15,8 @@ import pytest
 from slack_reference import reference_slack
 
 from synth import problem_cache
-from synth.tasks.mrc_lowpass.lowpass import (
-    FamilyLP,
-    FamilyRowsLP,
-    design_fir,
-    family_closed_form,
-)
+from synth.tasks.mrc_lowpass.family import FamilyLP, FamilyRowsLP, family_closed_form
+from synth.tasks.mrc_lowpass.fir_search import design_fir
 from synth.tasks.mrc_lowpass.pruned import subset_slack
 from synth.tasks.mrc_lowpass.slack import SlackLP, decided_feasible
 

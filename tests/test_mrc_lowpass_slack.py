@@ -24,8 +24,11 @@ from slack_reference import reference_slack
 import synth
 from synth.cli import main
 from synth.errors import SynthesisError
-from synth.tasks.mrc_lowpass import core, lowpass, pruned, slack
-from synth.tasks.mrc_lowpass.lowpass import design_fir, family_closed_form, family_cutoff
+from synth.filters.lowpass import family_cutoff
+from synth.tasks.mrc_lowpass import design as design_module
+from synth.tasks.mrc_lowpass import family, pruned, slack
+from synth.tasks.mrc_lowpass.family import family_closed_form
+from synth.tasks.mrc_lowpass.fir_search import design_fir
 from synth.tasks.mrc_lowpass.slack import SLACK_TOL, SlackLP, decided_feasible, merge_frequencies
 
 ROOT = Path(__file__).resolve().parents[1]
@@ -80,7 +83,7 @@ def test_merge_frequencies_keeps_the_tightest_bounds():
 def frd_family():
     """The frd family's design (no evaluation) and the inputs of its FIR search."""
     seen = {}
-    real = core.design_fir
+    real = design_module.design_fir
 
     def spy(*args, **kwargs):
         seen["args"], seen["kwargs"] = args, kwargs
@@ -88,7 +91,7 @@ def frd_family():
         return seen["out"]
 
     with pytest.MonkeyPatch.context() as mp:
-        mp.setattr(core, "design_fir", spy)
+        mp.setattr(design_module, "design_fir", spy)
         design = synth.synthesize(FRD_FAMILY, evaluate=False)
     return design, seen
 
@@ -108,7 +111,7 @@ def test_frd_family_cutoffs_are_the_references(frd_family):
     bound, omega, m_half = seen["args"]
     kw = seen["kwargs"]
     # the family's cutoff: the closed-form interval end of its best order (module docstring
-    # of lowpass.py), to the LP's 1e-8 tolerance in a (1e-6 relative is ample)
+    # of family.py), to the LP's 1e-8 tolerance in a (1e-6 relative is ample)
     cf = family_closed_form(bound, omega, v["i"], kw["lam"], kw["omega_h"])
     assert v["cutoff_hz"] == pytest.approx(family_cutoff(cf["a"], v["i"]) * fs / (2 * np.pi),
                                            rel=1e-6)
@@ -127,7 +130,7 @@ def test_frd_family_cutoffs_are_the_references(frd_family):
     # t* = 8.25e-5 at 15450 Hz, -1.34e-5 at 15500 Hz: decided 10x away from the rule
     assert t[k] > 10 * SLACK_TOL and t[k + 1] < -10 * SLACK_TOL, t
     assert v["fir"]["slack"] == pytest.approx(t[k], abs=1e-7)   # Clarabel's 1e-8, 10x room
-    # omega_c as the bisection defines it (lowpass.design_fir: [start, first lim < gain],
+    # omega_c as the bisection defines it (fir_search.design_fir: [start, first lim < gain],
     # halved while wider than tol, kept when the passband has at most k points): exactly
     a, b = kw["start"], float(w[np.flatnonzero(lim < kw["gain"])[0]])
     while b - a > kw["tol"]:
@@ -191,12 +194,12 @@ def test_batch_writes_the_json_of_a_stopped_solve(monkeypatch, tmp_path, where):
     if where == "fir":
         _fir_limited(monkeypatch)
     else:   # the family LP stops: a SynthesisError out of the design
-        real = lowpass.solve
+        real = family.solve
 
         def limited(prob, **kw):
             return real(prob, **{**kw, "solver_options": {"max_iter": 1}})
 
-        monkeypatch.setattr(lowpass, "solve", limited)
+        monkeypatch.setattr(family, "solve", limited)
     out = tmp_path / "out"
     r = CliRunner().invoke(main, ["batch", str(MRC), "--out", str(out), "--quiet",
                                   "--no-evaluate"])

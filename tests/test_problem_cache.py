@@ -17,7 +17,8 @@ from click.testing import CliRunner
 
 from synth import load_problem, problem_cache
 from synth.cli import main
-from synth.tasks.mrc_lowpass.lowpass import FamilyLP, design_fir
+from synth.tasks.mrc_lowpass.family import FamilyLP
+from synth.tasks.mrc_lowpass.fir_search import design_fir
 from synth.tasks.vfd import wls
 
 ROOT = Path(__file__).resolve().parents[1]
