@@ -23,10 +23,11 @@ def seed001_loop(quick: bool = False):
 
     Returns ``(loop, reference_period, hysteresis, description)``.
     """
+    from synth.filters.lowpass import family_taps
     from synth.harness import ColemanHodgdon
     from synth.harness.signals import triangle_from_harmonics
-    from synth.tasks.mrc_lowpass.core import family_taps, setup
     from synth.tasks.mrc_lowpass.evaluate import mrc_loop
+    from synth.tasks.mrc_lowpass.setup import setup
 
     st = setup(_load("mrc_lowpass.toml").spec)
     sp = st.spec

@@ -81,13 +81,13 @@ def solver_summary(closed, cold, warm, solver_seconds, *, unit: str, size: str,
 def mrc_lowpass(quick: bool = False) -> dict:
     """The 12 per-``i`` LPs in ``a`` of eq. (21) against their closed-form interval ends.
 
-    Warm uses the task's own :class:`~synth.tasks.mrc_lowpass.lowpass.FamilyLP` (built once,
+    Warm uses the task's own :class:`~synth.tasks.mrc_lowpass.family.FamilyLP` (built once,
     ``r = B^{1/i}`` as a parameter); cold builds one per ``i``.
     """
     from synth.solve import solve
     from synth.tasks.mrc_lowpass.bounds import LoopResponses, robust_bound
-    from synth.tasks.mrc_lowpass.core import setup
-    from synth.tasks.mrc_lowpass.lowpass import FamilyLP, family_closed_form
+    from synth.tasks.mrc_lowpass.family import FamilyLP, family_closed_form
+    from synth.tasks.mrc_lowpass.setup import setup
 
     problem = _load("mrc_lowpass.toml")
     st = setup(problem.spec)
