@@ -1,6 +1,22 @@
 """The general zero-phase FIR of length ``2M + 1`` with the largest cutoff under a
 frequency-wise bound ``|q| < B``: a bisection on the cutoff whose probes are largest-slack LPs
-(:mod:`.slack`, :mod:`.pruned`), beyond the family of Li et al. [1]_ eq. (10).
+(:mod:`.slack`, :mod:`.pruned`), beyond the family of Li et al. [1]_ eq. (10)
+(:func:`design_fir`).
+
+The search: ``omega_c`` enters the LP only through the number ``k`` of grid frequencies in the
+passband, so the LPs are solved per ``k`` (once each), and a decision implied by those
+solved (a smaller ``k`` feasible, a larger one infeasible) needs none.  The cutoff
+usually lies a few grid points below the bracket's top (the ``lim < gain`` frequency):
+``k_top -`` :data:`TOP_PROBE` is solved first and, when feasible, the ``k`` one above
+it, so that most (when that one is infeasible, all) steps of the bisection are implied.
+Same ``omega_c`` and taps as a bisection solving an LP per step, from fewer LPs; the
+final cutoff's LP confirms the implied decisions (a solver whose answers are not
+monotone in ``k`` makes the bisection solve every step instead).  Each ``k`` is first
+tried on a subset of the rows (:func:`~.pruned.subset_slack`): a subset whose largest
+slack is at most ``SLACK_TOL`` decides it (the full LP's is no larger) at a fraction of
+the cost; otherwise the full LP decides and gives the taps.  The first full LP of a call
+gets a fresh solver, the next ones update it (as a problem built afresh would), so a
+re-used problem returns the taps of a fresh one.
 
 References
 ----------
@@ -226,20 +242,7 @@ def design_fir(bound, omega, m_half: int, *, lam: float, omega_h: float, gain: f
     reduced to one row per frequency (:func:`~.slack.merge_frequencies`: a family of
     measurements repeats each).
 
-    ``omega_c`` enters the LP only through the number ``k`` of grid frequencies in the
-    passband, so the LPs are solved per ``k`` (once each), and a decision implied by those
-    solved (a smaller ``k`` feasible, a larger one infeasible) needs none.  The cutoff
-    usually lies a few grid points below the bracket's top (the ``lim < gain`` frequency):
-    ``k_top -`` :data:`TOP_PROBE` is solved first and, when feasible, the ``k`` one above
-    it, so that most (when that one is infeasible, all) steps of the bisection are implied.
-    Same ``omega_c`` and taps as a bisection solving an LP per step, from fewer LPs; the
-    final cutoff's LP confirms the implied decisions (a solver whose answers are not
-    monotone in ``k`` makes the bisection solve every step instead).  Each ``k`` is first
-    tried on a subset of the rows (:func:`~.pruned.subset_slack`): a subset whose largest
-    slack is at most ``SLACK_TOL`` decides it (the full LP's is no larger) at a fraction of
-    the cost; otherwise the full LP decides and gives the taps.  The first full LP of a call
-    gets a fresh solver, the next ones update it (as a problem built afresh would), so a
-    re-used problem returns the taps of a fresh one.
+    How the probes are chosen and decided is the module docstring's.
 
     What the solver does not solve is recorded in ``notes``: a subset LP (the full LP then
     decides), the first probe (skipped: the bisection decides without it), a probe the
