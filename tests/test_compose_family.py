@@ -6,7 +6,7 @@ problems/compose_family.toml: seed 000's stage (eq. 26) measured five times
 ``_measured`` checks are evaluated on every member and merged as the vfd and mrc_lowpass
 tasks do (synth.harness.certify.merge_members): the worst member's value, the member named.
 Scheme (3) fits seed 004's FIR inverse (Omidbeike et al., eq. 8-11, the joint least squares of
-synth/tasks/fir_inverse/fit.py) to every member's measured loop at once.
+synth/filters/fir_inverse_joint.py) to every member's measured loop at once.
 """
 
 from __future__ import annotations

@@ -13,12 +13,13 @@ import numpy as np
 import pytest
 
 import synth
+from synth.filters import fir_inverse as F
+from synth.filters import fir_inverse_joint as FJ
 from synth.lti import fir_response
 from synth.measured.identify import etfe
-from synth.tasks.contract import recertify
-from synth.tasks.fir_inverse import fit as F
+from synth.tasks.contract import export_tables, recertify
 from synth.tasks.fir_inverse.experiment import run_experiments
-from synth.tasks.fir_inverse.plant import ModalPlant
+from synth.tasks.fir_inverse.mimo_stage import ModalPlant
 
 PROBLEM = Path(__file__).resolve().parents[1] / "problems" / "mimo_fir_inverse.toml"
 
@@ -155,7 +156,7 @@ def test_certify_round_trip(paper):
 
 
 def test_export_tables(paper):
-    tables, meta = synth.tasks.get_task("fir_inverse").export_tables(paper.to_dict())
+    tables, meta = export_tables(synth.tasks.get_task("fir_inverse"), paper.to_dict())
     assert sorted(tables) == [f"f_{i}_{j}" for i in range(3) for j in range(3)]
     assert all(t.shape == (400,) for t in tables.values())
     assert meta["delay"] == 200 and meta["fs_hz"] == 20000.0
@@ -255,7 +256,7 @@ def test_joint_fit_matches_dense_lstsq_and_cvxpy():
     G = rng.standard_normal((M, n, n)) + 1j * rng.standard_normal((M, n, n))
     G[0].imag = 0
     G[-1].imag = 0  # a real plant is real at DC and Nyquist
-    fit = F.fit_joint(omega, G, p, q)
+    fit = FJ.fit_joint(omega, G, p, q)
     rows, rhs = _stacked_joint(omega, G, p, q)
     obj = 0.0
     for j in range(n):
@@ -263,8 +264,8 @@ def test_joint_fit_matches_dense_lstsq_and_cvxpy():
         assert np.allclose(fit.taps[:, j, :].reshape(-1), x, rtol=1e-9, atol=1e-11)
         obj += float(np.sum((rows[j] @ x - rhs[j]) ** 2))
     assert fit.objective == pytest.approx(obj, rel=1e-9)
-    assert F.product_objective(omega, G, fit.taps, q) == pytest.approx(obj, rel=1e-9)
-    cv = F.fit_joint_cvxpy(omega, G, p, q)
+    assert FJ.product_objective(omega, G, fit.taps, q) == pytest.approx(obj, rel=1e-9)
+    cv = FJ.fit_joint_cvxpy(omega, G, p, q)
     assert cv.status == "optimal"
     assert cv.objective == pytest.approx(obj, rel=1e-6)  # the acceptance: 1e-6 in objective
 
@@ -516,7 +517,7 @@ def test_fits_on_the_exact_response_bound_what_identification_can_give():
     # README claim: on the exact plant response (no ETFE error) the Hann-windowed
     # element-wise fit is limited by the window's taper bias (~54 dB, ~0.46 dB at p = 400),
     # while the joint fit reaches ~76 dB and ~0.01 dB.  Bounds leave ~1 dB either side.
-    from synth.tasks.fir_inverse.evaluate import product_metrics
+    from synth.tasks.fir_inverse.metrics import product_metrics
 
     g = synth.load_problem(PROBLEM).spec.plant
     omega = np.pi * np.arange(4001) / 4000
@@ -525,7 +526,7 @@ def test_fits_on_the_exact_response_bound_what_identification_can_give():
     m_h = product_metrics(g, F.window_taps(elem.taps, 200, "hann"), 200, (0, 1500), 32001)
     assert 53.0 < m_h["cross_coupling_reduction_db"] < 55.0
     assert 0.4 < m_h["diag_error_db"] < 0.5
-    m_j = product_metrics(g, F.fit_joint(omega, G, 400, 200).taps, 200, (0, 1500), 32001)
+    m_j = product_metrics(g, FJ.fit_joint(omega, G, 400, 200).taps, 200, (0, 1500), 32001)
     assert m_j["cross_coupling_reduction_db"] > 74.0
     assert m_j["diag_error_db"] < 0.02
 

@@ -21,9 +21,10 @@ import numpy as np
 import pytest
 
 import synth
+from synth.filters import fir_inverse as F
+from synth.filters import fir_inverse_joint as FJ
 from synth.harness.certify import refine_count
 from synth.lti import ContinuousTF
-from synth.tasks.fir_inverse import fit as F
 from synth.tasks.fir_inverse.experiment import run_experiments
 
 ROOT = Path(__file__).resolve().parents[1]
@@ -98,7 +99,7 @@ def test_noise_free_measurement_gives_the_estimate_free_design(tmp_path):
     dj = synth.synthesize(_frd_problem(file, fit="joint", window="none"), method="closed_form",
                           evaluate=False)
     assert np.max(np.abs(np.asarray(dj.values["taps"])
-                         - F.fit_joint(omega, G, 400, 200).taps)) < 1e-10
+                         - FJ.fit_joint(omega, G, 400, 200).taps)) < 1e-10
     info = d.values["identification"]
     assert info["source"] == "measured" and info["frequency_samples"] == M
     assert info["band_hz"] == [0.0, 10e3] and info["largest_gap_hz"] == pytest.approx(10.0)
@@ -127,7 +128,7 @@ def test_fit_on_a_non_uniform_measured_grid_is_the_least_squares():
         x = np.linalg.lstsq(np.vstack([A.real, A.imag]), np.concatenate([b.real, b.imag]),
                             rcond=None)[0]
         taps[:, j, :] = x.reshape(n, p)
-    fit = F.fit_joint(omega, G, p, q)
+    fit = FJ.fit_joint(omega, G, p, q)
     assert np.allclose(fit.taps, taps, rtol=1e-8, atol=1e-8 * np.abs(taps).max())
     # the element-wise QR is cached per grid: another grid of the same size and ends
     # must not reuse it (the cache key covers the grid's values)

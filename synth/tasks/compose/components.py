@@ -31,18 +31,13 @@ import numpy as np
 
 from ...errors import ProblemError
 from ...factored import causal_sections
+from ...filters.fir_inverse import fit_elementwise, fit_elementwise_cvxpy, window_taps
+from ...filters.fir_inverse_joint import fit_joint, fit_joint_cvxpy
 from ...harness import PluginLoop, Stage, simulate
 from ...lti import feedback, fir_response
 from ...measured.identify import etfe
 from ...plant import require_model
 from ...zpetc import zpetc
-from ..fir_inverse.fit import (
-    fit_elementwise,
-    fit_elementwise_cvxpy,
-    fit_joint,
-    fit_joint_cvxpy,
-    window_taps,
-)
 from .certify import f_independent_factor
 from .fractional import design_combined, design_wls
 from .loops import Composition, Learning, assemble, dc_group_delay, delay_filter, lowpass_filter

@@ -32,9 +32,9 @@ from dataclasses import dataclass, field
 
 import numpy as np
 
+from ...filters.fir_inverse import parse_window
 from ...reader import Reader
 from ...sections import parse_pi, parse_plant
-from ..fir_inverse.spec import parse_window
 from ..vfd.spec import parse_filter
 from .digital import DigitalSpec
 from .fractional import CombinedDelaySpec

@@ -3,8 +3,8 @@
 Omidbeike, Eielsen, Yong, Fleming, "Multivariable model-less feedforward control
 of a monolithic nanopositioning stage with FIR filter inversion".  The pipeline:
 
-1. identification (Sec. IV, :func:`setup`): one white-noise experiment per input
-   simulated on the documented 3x3 stand-in plant (:mod:`.plant`, :mod:`.experiment`;
+1. identification (Sec. IV, :func:`.setup.setup`): one white-noise experiment per input
+   simulated on the documented 3x3 stand-in plant (:mod:`.mimo_stage`, :mod:`.experiment`;
    the seed publishes no model) or measured records, ETFE with Welch averaging on 4001
    frequency samples (eq. 4-6, :func:`synth.measured.identify.etfe`, which reads records only);
 2. per-frequency inverse ``H(k) = G_hat(k)^-1`` (eq. 7) with condition numbers,
@@ -27,8 +27,8 @@ Methods
     Householder QR of the stacked system (element-wise), or Cholesky with one
     refinement step on the true residual (joint).
 
-Options (:data:`OPTIONS`, keyword-only, passed to :func:`setup`)
----------------------------------------------------------------
+Options (:data:`.setup.OPTIONS`, keyword-only, passed to :func:`.setup.setup`)
+-----------------------------------------------------------------------------
 ``fit`` (``"elementwise"`` | ``"joint"``), ``window`` (``"none"`` or a scipy window),
 ``taps`` (``p``; the delay follows eq. 9), ``tap_energy`` (float >= 0) override
 ``[filter]``; ``estimate`` (an :class:`~synth.measured.identify.Estimate` to reuse, e.g.
@@ -41,37 +41,76 @@ of :mod:`synth.plant` (its frequency response; its ``model`` for the time simula
 
 from __future__ import annotations
 
-import numpy as np
+from types import MappingProxyType
 
 from ...measured.identify import Estimate, IllConditionedWarning
-from .core import OPTIONS, FIRSetup, certificate, design, evaluate, setup
-from .inputs import sizes as sizes
-from .plot import plot
-from .spec import FIRSpec, parse_spec
+from ...result import Certificate
+from ..contract import Solution, Task
+from . import certify as _certify
+from . import design as _design
+from . import evaluate as _evaluate
+from . import export as _export
+from . import inputs as _inputs
+from . import plot as _plot
+from . import setup as _setup
+from . import spec as _spec
+from .setup import Setup
+from .spec import FIRSpec
 
-TASK = "fir_inverse"
-METHODS = ("cvxpy", "closed_form")
-
-__all__ = ["TASK", "METHODS", "OPTIONS", "Estimate", "FIRSetup", "FIRSpec",
-           "IllConditionedWarning", "parse_spec", "setup", "design", "certificate", "evaluate",
-           "plot", "export_tables"]
+__all__ = ["FIRInverse", "Estimate", "FIRSpec", "IllConditionedWarning", "Setup"]
 
 
-def export_tables(design_dict: dict):
-    """Coefficient tables ``f_<output>_<input>`` (causal taps) and their metadata."""
-    v = design_dict["design"]
-    taps = np.asarray(v["taps"], dtype=float)
-    tables = {}
-    for i in range(len(v["outputs"])):
-        for j in range(len(v["inputs"])):
-            tables[f"f_{i}_{j}"] = taps[i, j]
-    meta = {"fs_hz": v["fs_hz"], "delay": v["delay"], "taps": v["taps_count"],
-            "window": str(v["window"]), "fit": v["fit"],
-            "channels": "f_i_j: " + ", ".join(f"{i}={o}" for i, o in enumerate(v["outputs"]))
-                        + " <- " + ", ".join(f"{j}={n}" for j, n in enumerate(v["inputs"])),
-            "note": "u_i(n) = sum_j sum_t f_i_j[t] r_j(n - t); G F ~ I z^-delay (seed 004 eq. 17)",
-            "table_notes": {name: "causal FIR taps of element (i, j) of the inverse F, fitted by "
-                                  "seed 004 eq. (8)-(11), windowed by eq. (12)-(16)"
-                            for name in tables}}
-    return tables, meta
+class FIRInverse(Task):
+    """Task ``fir_inverse``: the model-less MIMO FIR inverse feedforward ``u = F r``.
 
+    Identify the stage (an ETFE of simulated or measured experiments, or a measured FRF),
+    invert it frequency by frequency, fit a matrix of FIR filters to the inverse (or to the
+    product ``G F``) and window it, so that ``G F ~ I z^-q``; certify the product on the
+    true plant (and on the measured points).  The pipeline is in the module docstring.
+
+    Methods
+    -------
+    ``"cvxpy"``
+        The least squares through :func:`synth.solve.solve` (Clarabel by default).
+    ``"closed_form"``
+        Householder QR (element-wise) or Cholesky with one refinement step (joint).
+
+    Options
+    -------
+    ``fit``, ``window``, ``taps``, ``tap_energy``, ``estimate``: see :data:`OPTIONS` of
+    :mod:`.setup`.
+
+    References
+    ----------
+    .. [1] M. Omidbeike, A. A. Eielsen, Y. K. Yong, A. J. Fleming, "Multivariable model-less
+       feedforward control of a monolithic nanopositioning stage with FIR filter inversion".
+    """
+
+    NAME = "fir_inverse"
+    METHODS = ("cvxpy", "closed_form")
+    OPTIONS = MappingProxyType(_setup.OPTIONS)
+
+    def parse_spec(self, reader) -> FIRSpec:
+        return _spec.parse_spec(reader)
+
+    def sizes(self, spec: FIRSpec) -> list:
+        return _inputs.sizes(spec)
+
+    def setup(self, spec: FIRSpec, **options) -> Setup:
+        return _setup.setup(spec, **options)
+
+    def design(self, setup: Setup, *, method: str, solver: str, solver_options) -> Solution:
+        return _design.design(setup, method=method, solver=solver,
+                              solver_options=solver_options)
+
+    def certificate(self, setup: Setup, values: dict) -> Certificate:
+        return _certify.certificate(setup, values)
+
+    def evaluate(self, setup: Setup, values: dict) -> tuple[dict, dict]:
+        return _evaluate.evaluate(setup, values)
+
+    def plot(self, design, **kwargs):
+        return _plot.plot(design, **kwargs)
+
+    def export_tables(self, setup: Setup, values: dict) -> tuple[dict, dict]:
+        return _export.export_tables(setup, values)

@@ -19,13 +19,13 @@ from __future__ import annotations
 import numpy as np
 
 from ...harness.enclosure import Disc, SumBlock, ZBlock, enclosure_check
-from .evaluate import _smax
+from .metrics import smax
 
 __all__ = ["element_blocks", "continuum_checks"]
 
 
 def element_blocks(plant, taps, q: int) -> list[list[SumBlock]]:
-    """``T_ij`` of ``plant`` (a :class:`~.plant.ModalPlant`) and ``taps`` (shape
+    """``T_ij`` of ``plant`` (a :class:`~.mimo_stage.ModalPlant`) and ``taps`` (shape
     ``(inputs, outputs, L)``, ``F_kj = sum_n taps[k, j, n] z^-n``) as sums of blocks."""
     taps = np.asarray(taps, dtype=float)
     n_out, n_in = plant.shape
@@ -50,9 +50,9 @@ def _product_error(*elements):
     if isinstance(elements[0], Disc):
         c = np.stack([e.c for e in elements], axis=-1).reshape(-1, n, n) - np.eye(n)
         r = np.stack([e.r for e in elements], axis=-1)
-        return Disc(_smax(c), np.sqrt(np.sum(r ** 2, axis=-1)))
+        return Disc(smax(c), np.sqrt(np.sum(r ** 2, axis=-1)))
     e = np.stack(elements, axis=-1).reshape(-1, n, n) - np.eye(n)
-    return _smax(e)
+    return smax(e)
 
 
 def _diag_db(*diagonal):
@@ -70,7 +70,7 @@ def _diag_db(*diagonal):
 
 def continuum_checks(plant, taps, q: int, omega, band_hz, diag_tolerance_db: float) -> tuple:
     """``small_gain_band`` and ``diag_error_db`` of ``plant`` (a
-    :class:`~.plant.ModalPlant`) on the band's points of ``omega`` (the verification grid)
+    :class:`~.mimo_stage.ModalPlant`) on the band's points of ``omega`` (the verification grid)
     and proven between them, over the whole of ``band_hz``."""
     blocks = element_blocks(plant, taps, q)
     n = len(blocks)

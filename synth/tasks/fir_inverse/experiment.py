@@ -1,7 +1,7 @@
 """The identification experiments of seed 004 Sec. IV, simulated or read back.
 
 * :func:`run_experiments` -- one experiment per input on a simulated plant (the stand-in
-  of :mod:`.plant`, the experiment's truth): white Gaussian noise (or, beyond the seed, a
+  of :mod:`.mimo_stage`, the experiment's truth): white Gaussian noise (or, beyond the seed, a
   multisine) on that input, all outputs recorded, measurement noise at a set SNR.
 * :func:`identify` -- the ``[identification]`` section: the records of those experiments
   (or the measured records of ``identification.data``) and their ETFE
@@ -36,7 +36,7 @@ def run_experiments(plant, *, record_samples: int, snr_db: float, seed: int = 0,
     ----------
     plant : synth.plant.Plant
         A plant whose model can be simulated (``model.simulate(u)``, as the stand-in
-        :class:`.plant.ModalPlant`), asked for through :func:`synth.plant.require_model`.
+        :class:`.mimo_stage.ModalPlant`), asked for through :func:`synth.plant.require_model`.
     record_samples : int
         Length of each record.
     snr_db : float
@@ -61,7 +61,7 @@ def run_experiments(plant, *, record_samples: int, snr_db: float, seed: int = 0,
 
     Examples
     --------
-    >>> from synth.tasks.fir_inverse.plant import ModalPlant
+    >>> from synth.tasks.fir_inverse.mimo_stage import ModalPlant
     >>> g = ModalPlant(20e3, [1000.0], [0.02], [[1.0], [0.5]], [[1.0, 0.2]])
     >>> u, y = run_experiments(g, record_samples=64, snr_db=60.0)
     >>> u.shape, y.shape, bool(np.all(u[0, :, 1] == 0))

@@ -16,7 +16,7 @@ without that entry: every input drives its own electrode pattern and the columns
 orthogonal (``J^T J = diag(4, 4, 8, 4, 4)``).  Eq. (1) as printed is not orthogonal (its
 row-8 entry couples ``u_theta_y`` with ``u_y``, ``u_z`` and ``u_theta_x``); eq. (2) as
 printed is orthogonal but drives all four y electrodes with the same sign of ``u_y``,
-against Sec. II.  The 3x3 stand-in of :mod:`.plant` starts after ``J``, at the
+against Sec. II.  The 3x3 stand-in of :mod:`.mimo_stage` starts after ``J``, at the
 ``(u_z, u_theta_x, u_theta_y)`` inputs, as the seed's experiments did (Sec. III).
 """
 

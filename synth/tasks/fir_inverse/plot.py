@@ -6,7 +6,7 @@ import numpy as np
 
 from ...lti import fir_response
 from ...plotting import certificate_panel, mark_harmonics, mark_not_evaluated, task_figure
-from .evaluate import product_response
+from .metrics import product_response
 
 __all__ = ["plot"]
 
@@ -47,24 +47,43 @@ def plot(design, *, harmonics: int = 10, certificate: bool = True):
     v = design.values
     taps, q = np.asarray(v["taps"], dtype=float), v["delay"]
     n = taps.shape[0]
-    M = est.G.shape[0]
-    f = est.frequency_hz
-    plant = spec.plant
     fig, axes, cert_ax = task_figure(n + 1, n, certificate=certificate, figsize=(12, 12),
                                      cert_height=0.5, constrained_layout=True)
     scan_hz = spec.evaluation.triangle_hz if spec.evaluation is not None else None
-    Fw = fir_response(taps, est.omega)
-    Fu = fir_response(a.get("unwindowed_taps", taps), est.omega)
+    _response_panels(axes, spec, est, v, taps, a.get("unwindowed_taps", taps), q,
+                     scan_hz=scan_hz, harmonics=harmonics)
+    _tracking_panels(axes[n], spec, a.get("signals"))
+    if cert_ax is not None:
+        certificate_panel(cert_ax, design)
+    fig.suptitle(f"{design.problem.name}: {v['fit']} fit, p = {v['taps_count']}, q = {q}, "
+                 f"window {v['window']}")
+    return fig
+
+
+def _product(spec, est, taps, Fw, q):
+    """``G F z^q`` on the estimate's grid, and its legend: on the true plant, the stand-in
+    at the measured points, or the measured data (without a stand-in)."""
+    plant = spec.plant
     if plant is not None and spec.identification.source != "measured":
-        _, _, T = product_response(plant, taps, q, M)
-        t_label = "product G F (true plant)"
-    elif plant is not None:  # designed from the data: the stand-in on the measured points
+        _, _, T = product_response(plant, taps, q, est.G.shape[0])
+        return T, "product G F (true plant)"
+    if plant is not None:  # designed from the data: the stand-in on the measured points
         T = (plant.frequency_response(est.omega) @ Fw) * np.exp(
             1j * est.omega * q)[:, None, None]
-        t_label = "product G F (stand-in)"
-    else:  # the stage as measured: the product on the data
-        T = (est.G @ Fw) * np.exp(1j * est.omega * q)[:, None, None]
-        t_label = "product G F (measured)"
+        return T, "product G F (stand-in)"
+    # the stage as measured: the product on the data
+    T = (est.G @ Fw) * np.exp(1j * est.omega * q)[:, None, None]
+    return T, "product G F (measured)"
+
+
+def _response_panels(axes, spec, est, v, taps, unwindowed, q, *, scan_hz, harmonics):
+    """The ``n x n`` magnitude panels of Fig. 4: the estimate, the FIR inverse without and
+    with its window, and the product."""
+    n = taps.shape[0]
+    f = est.frequency_hz
+    Fw = fir_response(taps, est.omega)
+    Fu = fir_response(unwindowed, est.omega)
+    T, t_label = _product(spec, est, taps, Fw, q)
     for i in range(n):
         for j in range(n):
             ax = axes[i, j]
@@ -83,9 +102,13 @@ def plot(design, *, harmonics: int = 10, certificate: bool = True):
             if i == j and scan_hz:
                 mark_harmonics(ax, scan_hz, 2 * f[-1], harmonics)
     axes[0, 0].legend(fontsize=7)
-    sig = a.get("signals")
+
+
+def _tracking_panels(row, spec, sig):
+    """The tracking panels of Fig. 6, one per input ("not evaluated" without ``sig``)."""
+    n = len(spec.inputs)
     for j in range(n):
-        ax = axes[n, j]
+        ax = row[j]
         name = spec.inputs[j]
         if sig is None:
             ax.set(xticks=[], yticks=[], title=f"tracking, {name}")
@@ -106,8 +129,3 @@ def plot(design, *, harmonics: int = 10, certificate: bool = True):
         ax.set_xlabel("time (ms)")
         ax.set_ylabel(f"{spec.outputs[j]} ({unit})" if unit else spec.outputs[j])
         ax.legend(fontsize=6)
-    if cert_ax is not None:
-        certificate_panel(cert_ax, design)
-    fig.suptitle(f"{design.problem.name}: {v['fit']} fit, p = {v['taps_count']}, q = {q}, "
-                 f"window {v['window']}")
-    return fig

@@ -44,18 +44,17 @@ import dataclasses
 from dataclasses import dataclass
 
 import numpy as np
-from scipy import signal as sps
 
 from ...errors import ProblemError
+from ...filters.fir_inverse import eq9_delay, parse_window
 from ...measured.readers import RECORD_SUFFIXES, read_records
 from ...measured.response import MeasuredResponse
 from ...reader import Reader
-from ...sections import parse_family, parse_measurement
-from .fit import eq9_delay
-from .plant import ModalPlant
+from .mimo_stage import ModalPlant
+from .plant_section import parse_plant_table
 
 __all__ = ["FIRSpec", "FIRFitSpec", "IdentificationSpec", "EvaluationSpec", "parse_spec",
-           "parse_window", "load_records", "FITS", "EXCITATIONS", "SOURCES"]
+           "load_records", "FITS", "EXCITATIONS", "SOURCES"]
 
 FITS = ("elementwise", "joint")
 EXCITATIONS = ("random", "multisine")
@@ -161,169 +160,6 @@ class FIRSpec:
         return self.plant.inputs if self.plant is not None else self.names[1]
 
 
-def parse_window(value, r: Reader | None = None, key: str = "window"):
-    """``"none"`` -> ``None``; a scipy window name (optionally with parameters) as is.
-
-    Raises :class:`~synth.errors.ProblemError` (through ``r``) or ``ValueError`` for a
-    name :func:`scipy.signal.get_window` does not know.
-    """
-    if value in (None, "none"):
-        return None
-    try:
-        sps.get_window(value, 9, fftbins=False)
-    except (ValueError, TypeError) as exc:
-        msg = (f"expected 'none' or a scipy.signal.get_window window (e.g. 'hann', "
-               f"'blackman'), got {value!r}: {exc}")
-        if r is not None:
-            raise r.error(key, msg) from None
-        raise ValueError(f"{key}: {msg}") from None
-    return value
-
-
-#: The plant table's keys of the task's own (names and ranges), beside a measurement's.
-_NAME_KEYS = ("outputs", "inputs", "output_range", "output_units")
-
-
-def _names_and_ranges(r: Reader, n_out: int | None, m: int | None):
-    """``outputs``/``inputs`` names, ``output_range`` and ``output_units``; counts ``None``
-    take the length of the lists (a measured plant: checked against the data after)."""
-    names = {}
-    for key, count, default in (("outputs", n_out, "y"), ("inputs", m, "u")):
-        v = r.value(key, None, kind="list[str]",
-                    doc=f"one name per {key[:-1]} (default {default}0, {default}1, ...)")
-        if v is None:
-            names[key] = None if count is None else tuple(f"{default}{i}" for i in range(count))
-            continue
-        if (not isinstance(v, list) or not all(isinstance(s, str) for s in v)
-                or (count is not None and len(v) != count)):
-            raise r.error(key, f"expected a list of {count or 'channel'} names, got {v!r}")
-        names[key] = tuple(v)
-    rng = r.value("output_range", None, kind="list[float]",
-                  doc="one range per output (> 0)")
-    units = r.value("output_units", None, kind="list[str]", doc="one unit name per output")
-    return names, rng, units
-
-
-def _check_ranges(r: Reader, n_out: int, rng, units):
-    if rng is not None:
-        try:
-            arr = np.asarray(rng, dtype=float)
-        except (TypeError, ValueError):
-            arr = None
-        if arr is None or arr.shape != (n_out,) or not np.all(np.isfinite(arr) & (arr > 0)):
-            raise r.error("output_range", f"expected {n_out} positive numbers, got {rng!r}")
-        rng = tuple(arr.tolist())
-    if units is not None and (not isinstance(units, list) or len(units) != n_out
-                              or not all(isinstance(s, str) for s in units)):
-        raise r.error("output_units", f"expected a list of {n_out} unit names, got {units!r}")
-    return (rng if rng is not None else (1.0,) * n_out,
-            tuple(units) if units is not None else ("",) * n_out)
-
-
-def _parse_measured_plant(r: Reader, kind: str):
-    """``[plant] kind = "frd"`` / ``"records"``: the stage as measured, no stand-in; with
-    ``files = [...]`` a family of measurements of it (one joint fit, every member certified,
-    as a family under a stand-in)."""
-    names, rng, units = _names_and_ranges(r, None, None)
-    if r.has("files"):
-        # the members agree in shape and rate (family_mismatch); names and ranges are ours
-        members = parse_family(r, own=_NAME_KEYS)
-        r.finish()
-        where = "files[0]"
-    else:
-        members = (parse_measurement(r),)  # reads the measurement keys, finishes the table
-        where = "file"
-    m = members[0]
-    if m.fs_hz is None:
-        raise r.error("continuous", "expected a discrete-time measurement with fs_hz: the "
-                                    "FIR inverse is a discrete-time filter (seed 004 eq. 8)")
-    n_out, n_in = m.shape
-    if n_out != n_in:
-        raise r.error(where, f"expected a square plant (outputs == inputs) for a MIMO "
-                             f"inverse (seed 004 eq. 7), got {n_out} outputs and {n_in} "
-                             f"inputs in {m.source}")
-    for key, count, default in (("outputs", n_out, "y"), ("inputs", n_in, "u")):
-        if names[key] is None:
-            names[key] = tuple(f"{default}{i}" for i in range(count))
-        elif len(names[key]) != count:
-            raise r.error(key, f"expected {count} names (the measured response is "
-                               f"{n_out}x{n_in}), got {len(names[key])}")
-    out_range, out_units = _check_ranges(r, n_out, rng, units)
-    return None, members, (names["outputs"], names["inputs"]), out_range, out_units
-
-
-def _parse_plant(r: Reader):
-    """``(stand-in or None, measurements (a tuple: none, one or a family), (outputs, inputs),
-    range, units)``."""
-    kind = r.str("kind", choices=("modal", "frd", "records"))
-    if kind != "modal":
-        return _parse_measured_plant(r, kind)
-    fs = r.float("fs_hz", positive=True)
-    delay = r.int("delay", 0, min=0)
-    amp = r.float("amplifier_hz", None, positive=True)
-    if amp is not None and not amp < fs / 2:
-        raise r.error("amplifier_hz", f"expected a corner below fs/2 = {fs / 2:g} Hz, "
-                                      f"got {amp:g}")
-    mode_hz = r.floats("mode_hz", positive=True)
-    if np.any(mode_hz >= fs / 2):
-        raise r.error("mode_hz", f"expected modes below fs/2 = {fs / 2:g} Hz, "
-                                 f"got {mode_hz.tolist()}")
-    damping = r.floats("damping", length=mode_hz.size, positive=True)
-    if np.any(damping >= 1):
-        raise r.error("damping", f"expected lightly damped modes (0 < zeta < 1), "
-                                 f"got {damping.tolist()}")
-    out_shapes = np.array(r.matrix("output_shapes"))
-    in_shapes = np.array(r.matrix("input_shapes"))
-    for key, shapes, what in (("output_shapes", out_shapes, "outputs x modes"),
-                              ("input_shapes", in_shapes, "modes x inputs")):
-        if shapes.size == 0:
-            raise r.error(key, f"expected a non-empty {what} matrix, got an empty list")
-    if out_shapes.shape[1] != mode_hz.size:
-        raise r.error("output_shapes", f"expected {mode_hz.size} columns (one per mode), "
-                                       f"got {out_shapes.shape[1]}")
-    if in_shapes.shape[0] != mode_hz.size:
-        raise r.error("input_shapes", f"expected {mode_hz.size} rows (one per mode), "
-                                      f"got {in_shapes.shape[0]}")
-    n_out, m = out_shapes.shape[0], in_shapes.shape[1]
-    if n_out != m:
-        raise r.error("output_shapes", f"expected a square plant (outputs == inputs) for a "
-                                       f"MIMO inverse (seed 004 eq. 7), got {n_out} outputs "
-                                       f"and {m} inputs")
-    names = {}
-    for key, count, default in (("outputs", n_out, "y"), ("inputs", m, "u")):
-        v = r.value(key, None, kind="list[str]",
-                    doc=f"one name per {key[:-1]} (default {default}0, {default}1, ...)")
-        if v is None:
-            names[key] = tuple(f"{default}{i}" for i in range(count))
-            continue
-        if not isinstance(v, list) or not all(isinstance(s, str) for s in v) or len(v) != count:
-            raise r.error(key, f"expected a list of {count} names, got {v!r}")
-        names[key] = tuple(v)
-    rng = r.floats("output_range", None, length=n_out, positive=True)
-    units = r.value("output_units", None, kind="list[str]", doc="one unit name per output")
-    if units is not None and (not isinstance(units, list) or len(units) != n_out
-                              or not all(isinstance(s, str) for s in units)):
-        raise r.error("output_units", f"expected a list of {n_out} unit names, got {units!r}")
-    rm = r.optional_section("measured")
-    members = ()
-    if rm is not None:
-        members = (parse_family(rm, fs_hz=fs, shape=(n_out, m)) if rm.has("files")
-                   else (parse_measurement(rm, fs_hz=fs, shape=(n_out, m)),))
-        for measurement in members:
-            if measurement.fs_hz is None:
-                raise rm.error("continuous", "expected a measurement at the stand-in's rate "
-                                             f"fs_hz = {fs:g} (a discrete-time plant)")
-            if not np.isclose(measurement.fs_hz, fs):
-                raise rm.error("fs_hz", f"expected the stand-in's rate {fs:g} Hz, got "
-                                        f"{measurement.fs_hz:g} ({measurement.source})")
-    r.finish()
-    plant = ModalPlant(fs, mode_hz, damping, out_shapes, in_shapes, amplifier_hz=amp,
-                       delay=delay, outputs=names["outputs"], inputs=names["inputs"])
-    return (plant, members, (names["outputs"], names["inputs"]),
-            tuple(rng.tolist()) if rng is not None else (1.0,) * n_out,
-            tuple(units) if units is not None else ("",) * n_out)
-
-
 def load_records(r: Reader, plant: ModalPlant) -> tuple[np.ndarray, np.ndarray]:
     """Measured records of ``identification.data``: ``u`` (m, n, m) and ``y`` (m, n, l).
 
@@ -395,37 +231,53 @@ def _parse_experiment(ri: Reader, plant: ModalPlant, fs: float) -> Identificatio
     return ident
 
 
-def parse_spec(r: Reader) -> FIRSpec:
-    """Read the ``plant``, ``identification``, ``filter`` and ``evaluation`` sections."""
-    plant, members, names, out_range, units = _parse_plant(r.section("plant"))
+def _parse_identification(r: Reader, plant: ModalPlant | None, members: tuple,
+                          fs: float) -> IdentificationSpec:
+    """``[identification]``: measured (the FRF is the estimate) or experiments (Sec. IV)."""
     measurement = members[0] if members else None
-    fs = (plant if plant is not None else measurement).fs_hz
-
     if plant is None:  # the stage as measured: the measured FRF is the estimate
         ri = r.optional_section("identification")
         if ri is not None and ri.has("source") and ri.table["source"] != "measured":
             raise ri.error("source", f"expected 'measured' for a measured [plant] (kind = "
                                      f"\"frd\" / \"records\": no stand-in to simulate "
                                      f"experiments on), got {ri.table['source']!r}")
-        ident = _parse_measured_identification(ri, members)
-    else:
-        ri = r.section("identification")
-        if ri.table.get("source", "experiment") == "measured":
-            ri.str("source", choices=SOURCES)
-            if measurement is None:
-                raise ri.error("source", "expected a measurement to design from: add a "
-                                         "[plant.measured] table (kind = \"frd\" or "
-                                         "\"records\")")
-            ident = _parse_measured_identification(ri, members)
-        else:
-            ident = _parse_experiment(ri, plant, fs)
+        return _parse_measured_identification(ri, members)
+    ri = r.section("identification")
+    if ri.table.get("source", "experiment") == "measured":
+        ri.str("source", choices=SOURCES)
+        if measurement is None:
+            raise ri.error("source", "expected a measurement to design from: add a "
+                                     "[plant.measured] table (kind = \"frd\" or "
+                                     "\"records\")")
+        return _parse_measured_identification(ri, members)
+    return _parse_experiment(ri, plant, fs)
+
+
+def _parse_weight_bands(rf: Reader, fs: float) -> list:
+    """``filter.weight_bands``: rows ``[lo_hz, hi_hz, weight]`` inside ``[0, fs/2]``."""
+    bands = []
+    for i, row in enumerate(rf.matrix("weight_bands", [])):
+        key = f"weight_bands[{i}]"
+        if row.size != 3:
+            raise rf.error(key, f"expected [lo_hz, hi_hz, weight], got {row.size} numbers")
+        lo, hi, val = (float(x) for x in row)
+        if not 0 <= lo < hi <= fs / 2:
+            raise rf.error(key, f"expected 0 <= lo_hz < hi_hz <= fs/2 = {fs / 2:g}, "
+                                f"got [{lo:g}, {hi:g}]")
+        if val < 0:
+            raise rf.error(key, f"expected a non-negative weight, got {val:g}")
+        bands.append((lo, hi, val))
+    return bands
+
+
+def _parse_filter(rf: Reader, ident: IdentificationSpec, members: tuple,
+                  fs: float) -> FIRFitSpec:
+    """``[filter]``: eq. (8)-(16), the taps against the fit grid of ``ident``."""
     m_grid = ident.frequency_samples
     grid_hz = (np.concatenate([m.frequency_hz for m in members]) if ident.source == "measured"
                else np.arange(m_grid) * fs / (2 * (m_grid - 1)))
     grid_name = ("the measured frequencies" if ident.source == "measured"
                  else "identification.frequency_samples")
-
-    rf = r.section("filter")
     p = rf.int("taps", 400, min=1)
     if p > m_grid:
         raise rf.error("taps", f"expected at most {grid_name} = {m_grid} "
@@ -441,18 +293,7 @@ def parse_spec(r: Reader) -> FIRSpec:
     wparam = rf.floats("window_parameters", None)
     wname = rf.str("window", "hann")
     window = parse_window(wname if wparam is None else (wname, *wparam.tolist()), rf, "window")
-    bands = []
-    for i, row in enumerate(rf.matrix("weight_bands", [])):
-        key = f"weight_bands[{i}]"
-        if row.size != 3:
-            raise rf.error(key, f"expected [lo_hz, hi_hz, weight], got {row.size} numbers")
-        lo, hi, val = (float(x) for x in row)
-        if not 0 <= lo < hi <= fs / 2:
-            raise rf.error(key, f"expected 0 <= lo_hz < hi_hz <= fs/2 = {fs / 2:g}, "
-                                f"got [{lo:g}, {hi:g}]")
-        if val < 0:
-            raise rf.error(key, f"expected a non-negative weight, got {val:g}")
-        bands.append((lo, hi, val))
+    bands = _parse_weight_bands(rf, fs)
     if bands:
         positive = int(np.count_nonzero(FIRFitSpec(p, q, None, "elementwise", 0.0,
                                                    tuple(bands)).weight(grid_hz) > 0))
@@ -465,8 +306,11 @@ def parse_spec(r: Reader) -> FIRSpec:
                       tap_energy=rf.float("tap_energy", 0.0, nonneg=True),
                       weight_bands=tuple(bands))
     rf.finish()
+    return filt
 
-    re_ = r.section("evaluation")
+
+def _parse_evaluation(re_: Reader, members: tuple, fs: float) -> EvaluationSpec:
+    """``[evaluation]``: the band, the tolerances and the triangle of Table I."""
     band = re_.floats("band_hz", length=2, nonneg=True, increasing=True)
     if band[1] > fs / 2:
         raise re_.error("band_hz", f"expected a band within [0, fs/2 = {fs / 2:g}] Hz, "
@@ -491,6 +335,17 @@ def parse_spec(r: Reader) -> FIRSpec:
                                        f"measurement {m.source} covers {fm[0]:g} to "
                                        f"{fm[-1]:g} Hz, got {band.tolist()}")
     re_.finish()
+    return ev
+
+
+def parse_spec(r: Reader) -> FIRSpec:
+    """Read the ``plant``, ``identification``, ``filter`` and ``evaluation`` sections."""
+    plant, members, names, out_range, units = parse_plant_table(r.section("plant"))
+    measurement = members[0] if members else None
+    fs = (plant if plant is not None else measurement).fs_hz
+    ident = _parse_identification(r, plant, members, fs)
+    filt = _parse_filter(r.section("filter"), ident, members, fs)
+    ev = _parse_evaluation(r.section("evaluation"), members, fs)
     return FIRSpec(plant=plant, identification=ident, filter=filt, evaluation=ev,
                    output_range=out_range, output_units=units, measurement=measurement,
                    names=names, family=members if len(members) > 1 else ())
