@@ -1,16 +1,15 @@
-"""Task ``fir_inverse``: model-less MIMO FIR inverse feedforward (seed 004).
+"""Task ``fir_inverse``: model-less MIMO FIR inverse feedforward (Omidbeike et al. [1]_).
 
-Omidbeike, Eielsen, Yong, Fleming, "Multivariable model-less feedforward control
-of a monolithic nanopositioning stage with FIR filter inversion".  The pipeline:
+The pipeline:
 
 1. identification (Sec. IV, :func:`.setup.setup`): one white-noise experiment per input
    simulated on the documented 3x3 stand-in plant (:mod:`.mimo_stage`, :mod:`.experiment`;
-   the seed publishes no model) or measured records, ETFE with Welch averaging on 4001
+   [1]_ publishes no model) or measured records, ETFE with Welch averaging on 4001
    frequency samples (eq. 4-6, :func:`synth.measured.identify.etfe`, which reads records only);
 2. per-frequency inverse ``H(k) = G_hat(k)^-1`` (eq. 7) with condition numbers,
    regularised above ``identification.cond_max`` (with a warning);
 3. the least-squares FIR fit of each element, ``p`` taps, delay ``q`` by eq. (9),
-   ``W(k) = 1`` (eq. 8-11), or -- beyond the seed -- the joint fit of the product
+   ``W(k) = 1`` (eq. 8-11), or -- beyond [1]_ -- the joint fit of the product
    ``sum_k ||G_hat(k) F(k) - I e^{-j w_k q}||_F^2``; optional tap-energy regulariser
    and piecewise-constant weights ``W(k)`` (``filter.weight_bands``);
 4. windowing (eq. 12-16): Hann by default, ``"none"``, or any scipy window;
@@ -37,6 +36,11 @@ Options (:data:`.setup.OPTIONS`, keyword-only, passed to :func:`.setup.setup`)
 The design (steps 2-4) reads the estimate only, never the stand-in's polynomials; the
 certificate and the evaluation (step 5) read the stand-in through the plant interface
 of :mod:`synth.plant` (its frequency response; its ``model`` for the time simulation).
+
+References
+----------
+.. [1] M. Omidbeike, A. A. Eielsen, Y. K. Yong, A. J. Fleming, "Multivariable model-less
+   feedforward control of a monolithic nanopositioning stage with FIR filter inversion".
 """
 
 from __future__ import annotations

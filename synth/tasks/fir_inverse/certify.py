@@ -31,10 +31,10 @@ def certificate(st: Setup, values: dict) -> Certificate:
     """The checks of a feedforward inverse, on the true plant, on a grid 8x the fit grid.
 
     * ``small_gain_band`` -- ``max_band s_max(I - G F z^q) < 1``: the convergence
-      condition of plug-in RC / ILC that uses ``F`` as its learning filter (seed 004
-      Sec. I, refs. [16, 17]); also bounds every element of the product error.
+      condition of plug-in RC / ILC that uses ``F`` as its learning filter ([1]_
+      Sec. I, its refs. [16, 17]); also bounds every element of the product error.
     * ``diag_error_db`` -- worst ``|20 log10 |(G F z^q)_ii||`` over the band below
-      ``evaluation.diag_tolerance_db`` (seed 004 Fig. 4: unity diagonal).
+      ``evaluation.diag_tolerance_db`` ([1]_ Fig. 4: unity diagonal).
     * ``residual_coupling_db`` -- largest ``20 log10 |(G F)_ij| / |G_ij|`` at the first
       resonance below ``-evaluation.min_reduction_db`` (Sec. V-B: 50-100 dB reduction).
 

@@ -1,4 +1,4 @@
-"""The product checks of the FIR inverse proven over the whole band (seed 004).
+"""The product checks of the FIR inverse proven over the whole band (Omidbeike et al. [1]_).
 
 ``T = G F z^q`` of the modal stand-in ``G = z^-delay sum_r phi_r psi_r^T H_r(z)`` and the FIR
 matrix ``F`` is, element by element, a sum over the modes of rational functions:
@@ -12,6 +12,11 @@ Then
   and ``s_max(D) <= ||D||_F``);
 * ``diag_error_db``: ``|20 log10 |T_ii||`` at most the larger of its values at the ends of the
   interval ``|T_ii|`` is enclosed in.
+
+References
+----------
+.. [1] M. Omidbeike, A. A. Eielsen, Y. K. Yong, A. J. Fleming, "Multivariable model-less
+   feedforward control of a monolithic nanopositioning stage with FIR filter inversion".
 """
 
 from __future__ import annotations

@@ -1,12 +1,17 @@
-"""The identification experiments of seed 004 Sec. IV, simulated or read back.
+"""The identification experiments of Omidbeike et al. [1]_ Sec. IV, simulated or read back.
 
 * :func:`run_experiments` -- one experiment per input on a simulated plant (the stand-in
-  of :mod:`.mimo_stage`, the experiment's truth): white Gaussian noise (or, beyond the seed, a
+  of :mod:`.mimo_stage`, the experiment's truth): white Gaussian noise (or, beyond [1]_, a
   multisine) on that input, all outputs recorded, measurement noise at a set SNR.
 * :func:`identify` -- the ``[identification]`` section: the records of those experiments
   (or the measured records of ``identification.data``) and their ETFE
   (:func:`synth.measured.identify.etfe`, which sees the records only); with
   ``source = "measured"`` the measured FRF itself (:func:`measured_estimate`).
+
+References
+----------
+.. [1] M. Omidbeike, A. A. Eielsen, Y. K. Yong, A. J. Fleming, "Multivariable model-less
+   feedforward control of a monolithic nanopositioning stage with FIR filter inversion".
 """
 
 from __future__ import annotations
@@ -46,7 +51,7 @@ def run_experiments(plant, *, record_samples: int, snr_db: float, seed: int = 0,
     seed : int
         Seed of :func:`numpy.random.default_rng`.
     period : int, optional
-        Beyond the seed's white Gaussian noise: a random-phase multisine of ``period``
+        Beyond the white Gaussian noise of [1]_: a random-phase multisine of ``period``
         samples with a flat amplitude spectrum on every bin, repeated (Pintelon and
         Schoukens, *System Identification: A Frequency Domain Approach*, ch. 2): with
         whole-period segments its ETFE has no leakage.  The first period (the

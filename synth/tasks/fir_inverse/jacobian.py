@@ -1,9 +1,9 @@
-"""The 5-input to 8-electrode transformation ``J`` of seed 004 eq. (1)-(2).
+"""The 5-input to 8-electrode transformation ``J`` of Omidbeike et al. [1]_ eq. (1)-(2).
 
 ``v = J u`` maps ``u = [u_x, u_y, u_z, u_theta_x, u_theta_y]`` to the electrode voltages
 ``v = [v_xt+, v_xb+, v_xt-, v_xb-, v_yt+, v_yb+, v_yt-, v_yb-]``.
 
-The seed prints two versions that disagree in the last two rows:
+The paper prints two versions that disagree in the last two rows:
 
 * eq. (1): row 7 ``[0, -1, 1, -1, 0]``, row 8 ``[0, -1, -1, 1, 1]``;
 * eq. (2): ``v_yt- = u_y + u_z - u_theta_x``, ``v_yb- = u_y - u_z + u_theta_x``.
@@ -17,7 +17,12 @@ orthogonal (``J^T J = diag(4, 4, 8, 4, 4)``).  Eq. (1) as printed is not orthogo
 row-8 entry couples ``u_theta_y`` with ``u_y``, ``u_z`` and ``u_theta_x``); eq. (2) as
 printed is orthogonal but drives all four y electrodes with the same sign of ``u_y``,
 against Sec. II.  The 3x3 stand-in of :mod:`.mimo_stage` starts after ``J``, at the
-``(u_z, u_theta_x, u_theta_y)`` inputs, as the seed's experiments did (Sec. III).
+``(u_z, u_theta_x, u_theta_y)`` inputs, as the paper's experiments did (Sec. III).
+
+References
+----------
+.. [1] M. Omidbeike, A. A. Eielsen, Y. K. Yong, A. J. Fleming, "Multivariable model-less
+   feedforward control of a monolithic nanopositioning stage with FIR filter inversion".
 """
 
 from __future__ import annotations
@@ -29,7 +34,7 @@ __all__ = ["J", "J_EQ1_AS_PRINTED", "electrode_voltages", "INPUTS", "ELECTRODES"
 INPUTS = ("u_x", "u_y", "u_z", "u_theta_x", "u_theta_y")
 ELECTRODES = ("v_xt+", "v_xb+", "v_xt-", "v_xb-", "v_yt+", "v_yb+", "v_yt-", "v_yb-")
 
-#: Seed 004 eq. (1) exactly as printed.
+#: Eq. (1) of Omidbeike et al. exactly as printed.
 J_EQ1_AS_PRINTED = np.array([
     [1, 0, 1, 0, 1],
     [1, 0, -1, 0, -1],

@@ -1,6 +1,6 @@
-"""The documented 3x3 stand-in for seed 004's monolithic stage.
+"""The documented 3x3 stand-in for the monolithic stage of Omidbeike et al. [1]_.
 
-Seed 004 (Omidbeike, Eielsen, Yong, Fleming) publishes no model of its stage,
+The paper publishes no model of its stage,
 only that it is a square MIMO system (inputs ``u_z, u_theta_x, u_theta_y``,
 outputs ``d_z, theta_x, theta_y``, Sec. III) sampled at 20 kHz, and that what
 makes model-based inversion hard is lightly damped modes, cross-coupling and
@@ -23,7 +23,12 @@ The stand-in implements the plant interface of :mod:`synth.plant`
 experiment: its polynomials are known, so its ``model`` is itself; they are read only
 through :func:`synth.plant.require_model` by the time simulations that produce the
 identification records (:mod:`.experiment`) and the triangle tracking of the evaluation.
-The design never reads them: it sees only the estimate (seed 004 is model-less).
+The design never reads them: it sees only the estimate ([1]_ is model-less).
+
+References
+----------
+.. [1] M. Omidbeike, A. A. Eielsen, Y. K. Yong, A. J. Fleming, "Multivariable model-less
+   feedforward control of a monolithic nanopositioning stage with FIR filter inversion".
 """
 
 from __future__ import annotations
@@ -55,12 +60,12 @@ def _zoh_mode(f_hz: float, zeta: float, amp_hz: float | None, fs_hz: float):
 
 @dataclass(frozen=True)
 class ModalPlant:
-    """A square MIMO modal plant, ZOH-discretised (the seed-004 stand-in).
+    """A square MIMO modal plant, ZOH-discretised (the stand-in for the stage of Omidbeike et al.).
 
     Parameters
     ----------
     fs_hz : float
-        Sampling rate (seed 004 Sec. III: 20 kHz).
+        Sampling rate (Omidbeike et al. Sec. III: 20 kHz).
     mode_hz, damping : array_like, shape (r,)
         Natural frequencies and damping ratios of the modes.
     output_shapes : array_like, shape (l, r)

@@ -1,4 +1,11 @@
-"""Figures of task ``fir_inverse``: seed 004 Fig. 4 (responses) and Fig. 6 (tracking)."""
+"""Figures of task ``fir_inverse``: Omidbeike et al. [1]_ Fig. 4 (responses) and Fig. 6
+(tracking).
+
+References
+----------
+.. [1] M. Omidbeike, A. A. Eielsen, Y. K. Yong, A. J. Fleming, "Multivariable model-less
+   feedforward control of a monolithic nanopositioning stage with FIR filter inversion".
+"""
 
 from __future__ import annotations
 
@@ -17,7 +24,7 @@ def _db(x):
 
 def plot(design, *, harmonics: int = 10, certificate: bool = True):
     """Fig. 4 (3x3 magnitudes: ETFE, FIR inverse unwindowed / windowed, product on the
-    true plant) and Fig. 6 (feedforward vs open-loop error of each axis) of seed 004.
+    true plant) and Fig. 6 (feedforward vs open-loop error of each axis) of Omidbeike et al.
 
     Parameters
     ----------

@@ -2,7 +2,7 @@
 
 ::
 
-    [plant]            # the documented stand-in (seed 004 publishes no model)
+    [plant]            # the documented stand-in ([1]_ publishes no model)
     kind = "modal"; fs_hz = 20000.0; delay = 1; amplifier_hz = 9000.0
     outputs = ["d_z", "theta_x", "theta_y"]; inputs = ["u_z", "u_theta_x", "u_theta_y"]
     output_range = [26.5, 600.0, 884.0]; output_units = ["um", "mdeg", "mdeg"]
@@ -36,6 +36,11 @@
     band_hz = [0.0, 1500.0]; diag_tolerance_db = 1.0; min_reduction_db = 50.0
     triangle_hz = 20.0; amplitude = 1.0; periods = 4
     hysteresis = true   # also track with a Coleman-Hodgdon operator on every input
+
+References
+----------
+.. [1] M. Omidbeike, A. A. Eielsen, Y. K. Yong, A. J. Fleming, "Multivariable model-less
+   feedforward control of a monolithic nanopositioning stage with FIR filter inversion".
 """
 
 from __future__ import annotations
@@ -96,7 +101,7 @@ class FIRFitSpec:
     weight_bands: tuple = ()  # ((lo_hz, hi_hz, w), ...): W(k) = w inside, 1 elsewhere
 
     def weight(self, frequency_hz) -> np.ndarray | None:
-        """``W(k)`` on a grid (``None`` for the seed's ``W(k) = 1``); later bands win."""
+        """``W(k)`` on a grid (``None`` for the paper's ``W(k) = 1``); later bands win."""
         if not self.weight_bands:
             return None
         w = np.ones(len(frequency_hz))
@@ -163,7 +168,7 @@ class FIRSpec:
 def load_records(r: Reader, plant: ModalPlant) -> tuple[np.ndarray, np.ndarray]:
     """Measured records of ``identification.data``: ``u`` (m, n, m) and ``y`` (m, n, l).
 
-    Experiment ``j`` excites input ``j`` (seed 004 Sec. IV).  The file (``.npz`` or
+    Experiment ``j`` excites input ``j`` (Omidbeike et al. Sec. IV).  The file (``.npz`` or
     ``.mat`` with arrays ``u`` and ``y``) is read through :meth:`Reader.data_file` -- a
     relative path starts at the problem file's directory, and the file's content enters
     the problem digest -- by :func:`synth.measured.readers.read_records`, the reader of

@@ -36,12 +36,12 @@ def _fir_filter(taps, r):
 
 def tracking(plant, taps, q: int, *, triangle_hz: float, amplitude: float, periods: int,
              hysteresis=None):
-    """Table I / Fig. 6 of seed 004: a triangle on each input, open loop vs feedforward.
+    """Table I / Fig. 6 of [1]_: a triangle on each input, open loop vs feedforward.
 
     The last full period of ``periods`` is the steady state.  With ``hysteresis`` (a
     :class:`~synth.harness.hysteresis.ColemanHodgdon`), every input channel passes
     through its own copy of the operator before the linear plant -- the piezo
-    nonlinearity the seed's Table I includes and a linear FIR inverse cannot undo.
+    nonlinearity the Table I of [1]_ includes and a linear FIR inverse cannot undo.
     Errors are in % of the reference's range (``2 amplitude``): ``e = r - y`` open loop
     (``u = r``), and ``e = r(n - q) - y`` with feedforward (``u = F r``; ``G F ~ I z^-q``).
 
@@ -104,7 +104,7 @@ def tracking(plant, taps, q: int, *, triangle_hz: float, amplitude: float, perio
 
 
 def table1(tracking_result: dict) -> str:
-    """Format :func:`tracking` output in the layout of seed 004 Table I (OL vs FF rows).
+    """Format :func:`tracking` output in the layout of [1]_ Table I (OL vs FF rows).
 
     Examples
     --------
