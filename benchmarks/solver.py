@@ -262,9 +262,9 @@ def fir_inverse(quick: bool = False) -> dict:
     """
     import time
 
+    from synth.filters import fir_inverse as fitmod
     from synth.measured.identify import inverse
     from synth.solve import solve
-    from synth.tasks.fir_inverse import fit as fitmod
     from synth.tasks.fir_inverse.experiment import identify
 
     problem = _load("mimo_fir_inverse.toml", _fir_quick if quick else None)
