@@ -1,4 +1,4 @@
-"""The product checks of the FIR inverse proven over the whole band (seed 004).
+"""The product checks of the FIR inverse proven over the whole band (Omidbeike et al. [1]_).
 
 ``T = G F z^q`` of the modal stand-in ``G = z^-delay sum_r phi_r psi_r^T H_r(z)`` and the FIR
 matrix ``F`` is, element by element, a sum over the modes of rational functions:
@@ -12,6 +12,11 @@ Then
   and ``s_max(D) <= ||D||_F``);
 * ``diag_error_db``: ``|20 log10 |T_ii||`` at most the larger of its values at the ends of the
   interval ``|T_ii|`` is enclosed in.
+
+References
+----------
+.. [1] M. Omidbeike, A. A. Eielsen, Y. K. Yong, A. J. Fleming, "Multivariable model-less
+   feedforward control of a monolithic nanopositioning stage with FIR filter inversion".
 """
 
 from __future__ import annotations
@@ -20,13 +25,13 @@ import numpy as np
 
 from ...harness.discs import Disc, SumBlock, ZBlock
 from ...harness.enclosure import enclosure_check
-from .evaluate import _smax
+from .metrics import smax
 
 __all__ = ["element_blocks", "continuum_checks"]
 
 
 def element_blocks(plant, taps, q: int) -> list[list[SumBlock]]:
-    """``T_ij`` of ``plant`` (a :class:`~.plant.ModalPlant`) and ``taps`` (shape
+    """``T_ij`` of ``plant`` (a :class:`~.mimo_stage.ModalPlant`) and ``taps`` (shape
     ``(inputs, outputs, L)``, ``F_kj = sum_n taps[k, j, n] z^-n``) as sums of blocks."""
     taps = np.asarray(taps, dtype=float)
     n_out, n_in = plant.shape
@@ -51,9 +56,9 @@ def _product_error(*elements):
     if isinstance(elements[0], Disc):
         c = np.stack([e.c for e in elements], axis=-1).reshape(-1, n, n) - np.eye(n)
         r = np.stack([e.r for e in elements], axis=-1)
-        return Disc(_smax(c), np.sqrt(np.sum(r ** 2, axis=-1)))
+        return Disc(smax(c), np.sqrt(np.sum(r ** 2, axis=-1)))
     e = np.stack(elements, axis=-1).reshape(-1, n, n) - np.eye(n)
-    return _smax(e)
+    return smax(e)
 
 
 def _diag_db(*diagonal):
@@ -71,7 +76,7 @@ def _diag_db(*diagonal):
 
 def continuum_checks(plant, taps, q: int, omega, band_hz, diag_tolerance_db: float) -> tuple:
     """``small_gain_band`` and ``diag_error_db`` of ``plant`` (a
-    :class:`~.plant.ModalPlant`) on the band's points of ``omega`` (the verification grid)
+    :class:`~.mimo_stage.ModalPlant`) on the band's points of ``omega`` (the verification grid)
     and proven between them, over the whole of ``band_hz``."""
     blocks = element_blocks(plant, taps, q)
     n = len(blocks)

@@ -1,12 +1,17 @@
-"""The identification experiments of seed 004 Sec. IV, simulated or read back.
+"""The identification experiments of Omidbeike et al. [1]_ Sec. IV, simulated or read back.
 
 * :func:`run_experiments` -- one experiment per input on a simulated plant (the stand-in
-  of :mod:`.plant`, the experiment's truth): white Gaussian noise (or, beyond the seed, a
+  of :mod:`.mimo_stage`, the experiment's truth): white Gaussian noise (or, beyond [1]_, a
   multisine) on that input, all outputs recorded, measurement noise at a set SNR.
 * :func:`identify` -- the ``[identification]`` section: the records of those experiments
   (or the measured records of ``identification.data``) and their ETFE
   (:func:`synth.measured.identify.etfe`, which sees the records only); with
   ``source = "measured"`` the measured FRF itself (:func:`measured_estimate`).
+
+References
+----------
+.. [1] M. Omidbeike, A. A. Eielsen, Y. K. Yong, A. J. Fleming, "Multivariable model-less
+   feedforward control of a monolithic nanopositioning stage with FIR filter inversion".
 """
 
 from __future__ import annotations
@@ -36,7 +41,7 @@ def run_experiments(plant, *, record_samples: int, snr_db: float, seed: int = 0,
     ----------
     plant : synth.plant.Plant
         A plant whose model can be simulated (``model.simulate(u)``, as the stand-in
-        :class:`.plant.ModalPlant`), asked for through :func:`synth.plant.require_model`.
+        :class:`.mimo_stage.ModalPlant`), asked for through :func:`synth.plant.require_model`.
     record_samples : int
         Length of each record.
     snr_db : float
@@ -46,7 +51,7 @@ def run_experiments(plant, *, record_samples: int, snr_db: float, seed: int = 0,
     seed : int
         Seed of :func:`numpy.random.default_rng`.
     period : int, optional
-        Beyond the seed's white Gaussian noise: a random-phase multisine of ``period``
+        Beyond the white Gaussian noise of [1]_: a random-phase multisine of ``period``
         samples with a flat amplitude spectrum on every bin, repeated (Pintelon and
         Schoukens, *System Identification: A Frequency Domain Approach*, ch. 2): with
         whole-period segments its ETFE has no leakage.  The first period (the
@@ -61,7 +66,7 @@ def run_experiments(plant, *, record_samples: int, snr_db: float, seed: int = 0,
 
     Examples
     --------
-    >>> from synth.tasks.fir_inverse.plant import ModalPlant
+    >>> from synth.tasks.fir_inverse.mimo_stage import ModalPlant
     >>> g = ModalPlant(20e3, [1000.0], [0.02], [[1.0], [0.5]], [[1.0, 0.2]])
     >>> u, y = run_experiments(g, record_samples=64, snr_db=60.0)
     >>> u.shape, y.shape, bool(np.all(u[0, :, 1] == 0))
