@@ -26,8 +26,15 @@ from dataclasses import dataclass, replace
 
 import numpy as np
 
-from ..vfd.spec import VFDFilterSpec
-from ..vfd.wls import D_FACTOR, g_closed_form, g_cvxpy, verification_grids, vfd_response, vfd_taps
+from ...filters.farrow import (
+    D_FACTOR,
+    VFDFilterSpec,
+    g_closed_form,
+    verification_grids,
+    vfd_response,
+    vfd_taps,
+)
+from ...filters.farrow_cvxpy import g_cvxpy
 
 __all__ = ["CombinedDelaySpec", "weighted_filter_spec", "design_combined", "design_wls",
            "d_grid", "vfd_response", "vfd_taps"]

@@ -7,8 +7,8 @@ The optional contract functions :func:`validate` and :func:`sizes`, called by
 from __future__ import annotations
 
 from ...errors import ProblemError
+from ...filters.farrow import filter_sizes
 from ...guards import Size, array_bytes, largest
-from ..vfd.inputs import filter_sizes
 
 __all__ = ["validate", "sizes"]
 

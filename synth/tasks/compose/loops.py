@@ -26,11 +26,11 @@ from scipy import signal
 
 from ...errors import ProblemError
 from ...factored import factors_from_values, factors_to_values
+from ...filters.lagrange import lagrange_taps
 from ...harness import PluginLoop, Stage
 from ..continuous_rc.digital import delay_split, thiran
 from ..mrc_lowpass.core import family_taps
 from ..mrc_lowpass.spec import beta_schedule
-from ..vfd.schemes import lagrange_taps
 from .fractional import vfd_taps
 
 __all__ = ["Learning", "Filter", "ONE", "Composition", "delay_filter", "lowpass_filter",

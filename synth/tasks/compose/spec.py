@@ -32,10 +32,10 @@ from dataclasses import dataclass, field
 
 import numpy as np
 
+from ...filters.farrow import parse_filter
 from ...reader import Reader
 from ...sections import parse_pi, parse_plant
 from ..fir_inverse.spec import parse_window
-from ..vfd.spec import parse_filter
 from .digital import DigitalSpec
 from .fractional import CombinedDelaySpec
 

@@ -29,15 +29,15 @@ import dataclasses
 
 import numpy as np
 
+from ...filters.farrow import verification_grids, vfd_response
+from ...filters.lagrange import lagrange_g, lagrange_taps
 from ...harness.certify import check_from_values, merge_members
 from ...harness.continuum import continuum_check, fd_continuum_check
 from ...lti import fir_response
 from ...result import Certificate, Check
-from .schemes import LoopSetup, lagrange_taps
-from .wls import verification_grids, vfd_response
+from .setup import Setup
 
-__all__ = ["certificate", "fdfrc_small_gain", "GAIN_TOL", "lagrange_g",
-           "loop_factor_polynomial"]
+__all__ = ["certificate", "fdfrc_small_gain", "GAIN_TOL", "loop_factor_polynomial"]
 
 #: Slack on a bound the design imposed (the active-set refinement stops at 1e-7).
 GAIN_TOL = 1e-6
@@ -45,10 +45,10 @@ GAIN_TOL = 1e-6
 _EQ21 = "|F z^-N (1 - kc z^m C_i T)| < 1 for all omega and d (seed 000 eq. 21)"
 
 
-def fdfrc_small_gain(st: LoopSetup, G, n1: int):
+def fdfrc_small_gain(st: Setup, G, n1: int):
     """``|F(e^{j omega}, d)| |1 - kc z^m C_i T|`` and ``|F|`` on the verification grid.
 
-    :meth:`LoopSetup.small_gain` (eq. 21, the closed-form special case of
+    :meth:`Setup.small_gain` (eq. 21, the closed-form special case of
     :func:`synth.harness.small_gain`) over every ``d`` at once.
     """
     omv, dv = verification_grids(st.spec.filter)
@@ -56,7 +56,7 @@ def fdfrc_small_gain(st: LoopSetup, G, n1: int):
     return omv, dv, fabs * st.loop_factor(omv)[:, None], fabs
 
 
-def loop_factor_polynomial(st: LoopSetup) -> np.ndarray:
+def loop_factor_polynomial(st: Setup) -> np.ndarray:
     """``p`` (descending powers of ``z``) with ``|p(e^{j omega})| = |1 - kc z^m C_i T|``.
 
     On the unit circle ``z^m C_i T = B_u(z) B_u(1/z)/beta^2 = z^-n_u B_u(z) B_f(z)/beta^2``
@@ -69,7 +69,7 @@ def loop_factor_polynomial(st: LoopSetup) -> np.ndarray:
     >>> import synth
     >>> from synth import load_problem
     >>> root = Path(synth.__file__).resolve().parents[1]
-    >>> st = LoopSetup(load_problem(root / "problems" / "fractional_rc.toml").spec)
+    >>> st = Setup(load_problem(root / "problems" / "fractional_rc.toml").spec)
     >>> w = np.linspace(0, np.pi, 5)
     >>> bool(np.allclose(np.abs(np.polyval(loop_factor_polynomial(st), np.exp(1j * w))),
     ...                  st.loop_factor(w)))
@@ -82,27 +82,7 @@ def loop_factor_polynomial(st: LoopSetup) -> np.ndarray:
     return p
 
 
-def lagrange_g(q_taps, order: int) -> np.ndarray:
-    """``G`` of ``L(z, d) q(z) = sum_n sum_k G[n, k] d^k z^-n`` (``n`` from ``q``'s first index):
-    the LIFRC filter as a polynomial in ``d`` (eq. 24-25), the form of ``F(z, d)``.
-
-    Examples
-    --------
-    >>> q = np.array([0.25, 0.5, 0.25])
-    >>> G = lagrange_g(q, 3)
-    >>> bool(np.allclose(G @ 1.3 ** np.arange(4), np.convolve(lagrange_taps(1.3, 3), q)))
-    True
-    """
-    q = np.asarray(q_taps, dtype=float)
-    a = np.zeros((order + 1, order + 1))   # a[k, p]: coefficient of d^p in A_k(d)
-    for k in range(order + 1):
-        roots = [i for i in range(order + 1) if i != k]
-        scale = np.prod([k - i for i in roots]) if roots else 1.0
-        a[k] = np.poly(roots)[::-1] / scale if roots else 1.0
-    return np.stack([np.convolve(a[:, p], q) for p in range(order + 1)], axis=1)
-
-
-def _fixed_filter_checks(st: LoopSetup, omv) -> list[Check]:
+def _fixed_filter_checks(st: Setup, omv) -> list[Check]:
     """Eq. (21) for LIFRC (every ``d`` in ``[1, 2]``) and RC over the continuum: they do not
     depend on ``G``."""
     spec = st.spec
@@ -121,7 +101,7 @@ def _fixed_filter_checks(st: LoopSetup, omv) -> list[Check]:
     return [lifrc, rc]
 
 
-def _measured(name: str, values, ml, st: LoopSetup, *, bound: float, description: str,
+def _measured(name: str, values, ml, st: Setup, *, bound: float, description: str,
               other_axes=None) -> Check:
     """``<name>_measured``: a check on the measured frequencies, the loop closed on the data
     (worst over each uncertainty disc), with the measured band and largest gap in ``where``."""
@@ -130,10 +110,10 @@ def _measured(name: str, values, ml, st: LoopSetup, *, bound: float, description
     return dataclasses.replace(c, where={**c.where, **ml.where()})
 
 
-def _measured_checks(st: LoopSetup, sg, values: dict, ml) -> list[Check]:
+def _measured_checks(st: Setup, sg, values: dict, ml) -> list[Check]:
     """The ``_measured`` twins of every eq. (21) check (they involve the plant through ``T``):
     ``|F|`` times the loop factor closed on the data ``ml``, worst over each disc.  ``sg`` is
-    FDFRC's (:meth:`LoopSetup.fdfrc_measured` of the design's ``G`` on ``ml``; None without a
+    FDFRC's (:meth:`Setup.fdfrc_measured` of the design's ``G`` on ``ml``; None without a
     ``G``)."""
     spec = st.spec
     w = ml.omega
@@ -161,12 +141,12 @@ def _measured_checks(st: LoopSetup, sg, values: dict, ml) -> list[Check]:
     return checks
 
 
-def certificate(st: LoopSetup, values: dict) -> Certificate:
+def certificate(st: Setup, values: dict) -> Certificate:
     """Checks of eq. (21) for FDFRC (all d), LIFRC (all d in [1, 2]) and RC, and eq. (23).
 
     Parameters
     ----------
-    st : LoopSetup
+    st : Setup
     values : dict
         The design's values (arrays or, from JSON, lists): ``G`` (None when the design
         failed: the checks that do not need it remain), ``n1``, ``max_gain_bound`` and

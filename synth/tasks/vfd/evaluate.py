@@ -26,7 +26,8 @@ from ...harness.metrics import tracking_errors
 from ...harness.signals import triangle
 from ...harness.simulate import simulate
 from ...harness.steady_state import periodic_rms, sample_period
-from .schemes import FRACTIONAL_SCHEMES, LoopSetup, scheme_filter
+from .schemes import FRACTIONAL_SCHEMES, scheme_filter
+from .setup import Setup
 
 __all__ = ["evaluate", "evaluate_scan", "OMEGA_CHECK"]
 
@@ -34,7 +35,7 @@ __all__ = ["evaluate", "evaluate_scan", "OMEGA_CHECK"]
 OMEGA_CHECK = np.linspace(0, np.pi, 801)
 
 
-def evaluate_scan(st: LoopSetup, G, scan_hz: float, ev: dict, *, simulate_time: bool = True,
+def evaluate_scan(st: Setup, G, scan_hz: float, ev: dict, *, simulate_time: bool = True,
                   omega_check=OMEGA_CHECK, schemes=FRACTIONAL_SCHEMES) -> dict:
     """One row of Table II for every scheme.
 
@@ -83,12 +84,12 @@ def evaluate_scan(st: LoopSetup, G, scan_hz: float, ev: dict, *, simulate_time: 
     return out
 
 
-def evaluate(st: LoopSetup, values: dict) -> tuple[dict, dict]:
+def evaluate(st: Setup, values: dict) -> tuple[dict, dict]:
     """The sweep of ``[evaluation]`` (or of the ``scans`` option) for the designed ``G``.
 
     Parameters
     ----------
-    st : LoopSetup
+    st : Setup
         Its ``scans`` and ``simulate`` (the options) override ``[evaluation]``.
     values : dict
         The design's values (``G``).

@@ -10,25 +10,10 @@ from __future__ import annotations
 import numpy as np
 
 from ...errors import ProblemError
+from ...filters.farrow import filter_sizes
 from ...guards import Size, array_bytes, largest
 
-__all__ = ["validate", "sizes", "filter_sizes", "record_sizes"]
-
-
-def filter_sizes(filt, prefix: str = "filter") -> list[Size]:
-    """The WLS matrix of eq. (6)-(16) and the verification grids of ``F(z, d)``.
-
-    Design: ``(S_omega + 1)(S_d + 1)`` rows by ``L (K + 1)`` columns (float64).
-    Certificate: ``(8 S_omega + 1) x (4 S_d + 1)`` complex responses, four alive at once.
-    """
-    n_w, n_d = filt.s_omega + 1, filt.s_d + 1
-    cols = filt.length * (filt.k + 1)
-    key = largest({f"{prefix}.s_omega": n_w, f"{prefix}.s_d": n_d})
-    return [Size(key, array_bytes(n_w, n_d, cols, itemsize=8),
-                 f"the WLS design matrix of F(z, d) ({n_w} x {n_d} grid x {cols} unknowns)"),
-            Size(key, 4 * array_bytes(8 * filt.s_omega + 1, 4 * filt.s_d + 1),
-                 f"the F(z, d) verification grid ({8 * filt.s_omega + 1} x "
-                 f"{4 * filt.s_d + 1})")]
+__all__ = ["validate", "sizes", "record_sizes"]
 
 
 def record_sizes(fs_hz: float, scan_hz, periods: int, *, prefix: str = "evaluation",

@@ -5,10 +5,11 @@ from __future__ import annotations
 
 import numpy as np
 
+from ...filters.farrow import vfd_response
 from ...lti import fir_response
 from ...plotting import certificate_panel, mark_harmonics, mark_not_evaluated, task_figure
-from .schemes import FRACTIONAL_SCHEMES, LoopSetup, scheme_filter
-from .wls import vfd_response
+from .schemes import FRACTIONAL_SCHEMES, scheme_filter
+from .setup import Setup
 
 __all__ = ["plot"]
 
@@ -43,7 +44,7 @@ def plot(design, *, scan_hz: float = 1100.0, figsize=(11, 8), harmonics: int = 2
     The notches of |S| sit at ``k * scan_hz`` when the fractional delay ``F(z, d)`` matches
     the non-integer period ``N = fs_hz / scan_hz`` (seed 000 eq. 8, Fig. 6).
     """
-    st: LoopSetup = design.artifacts.get("setup") or LoopSetup(design.problem.spec)
+    st: Setup = design.artifacts.get("setup") or Setup(design.problem.spec)
     v = design.values
     fig, ax, cert_ax = task_figure(2, 2, certificate=certificate, figsize=figsize)
     w = np.linspace(1e-3, np.pi, 600)

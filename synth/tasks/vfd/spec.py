@@ -1,4 +1,13 @@
-"""Problem-file sections of the ``vfd`` task (seed 000) and their typed form."""
+"""Problem-file sections of the ``vfd`` task (Li et al. [1]_) and their typed form.
+
+The ``[filter]`` table is the Farrow filter's (:func:`synth.filters.farrow.parse_filter`).
+
+References
+----------
+.. [1] L. Li, Z. Chen, S. S. Aphale, L. Zhu, "Fractional repetitive control of
+   nanopositioning stages for high-speed scanning using low-pass FIR variable fractional
+   delay filter", IEEE/ASME Transactions on Mechatronics.
+"""
 
 from __future__ import annotations
 
@@ -6,65 +15,13 @@ from dataclasses import dataclass
 
 import numpy as np
 
+from ...filters.farrow import VFDFilterSpec, parse_filter
 from ...harness.steady_state import sample_period
 from ...lti import DiscreteTF
 from ...reader import Reader
 from ...sections import parse_pi, parse_plant
 
-__all__ = ["VFDFilterSpec", "VFDSpec", "parse_spec", "parse_filter", "DESIRED_KINDS", "OBJECTIVES"]
-
-#: Named desired magnitudes per band (a number is a constant magnitude).
-DESIRED_KINDS = ("unity", "q", "zero")
-#: Objectives of the F(z, d) design.
-OBJECTIVES = ("wls", "minimax")
-
-
-@dataclass(frozen=True)
-class VFDFilterSpec:
-    """The LP FIR-VFDF specification (seed 000 eq. 2-14, Sec. II-D).
-
-    Attributes
-    ----------
-    length : int
-        ``L = N2 - N1 + 1`` (6 in the seed).
-    n1 : int
-        ``N1`` (-1 in the seed); ``N2 = N1 + L - 1``.
-    k : int
-        ``K``, the degree of the coefficient polynomials in ``d`` (eq. 3; 10).
-    s_omega, s_d : int
-        Grid sizes: ``omega_i = i pi / S_omega``, ``d_j = j / S_d`` (eq. 6; 100, 100).
-    band_edges : tuple of float
-        Interior band edges in fractions of ``pi``, increasing (seed: 0.32, 0.99 for the
-        pass-, transition- and stopband ``[0, 0.32)``, ``[0.32, 0.99)``, ``[0.99, 1]``).
-    weights : tuple of float
-        ``W(omega)`` per band (seed: ``100^2 : 1 : 50^2``).
-    desired : tuple
-        Desired magnitude ``A(omega)`` per band: ``"unity"`` (1), ``"zero"`` (0),
-        ``"q"`` (``|q(e^{j omega})| = cos^2(omega/2)`` of ``q(z) = 0.25 z^-1 + 0.5 + 0.25 z``,
-        the filter the seed's design approximates, Sec. II-D) or a constant.
-    objective : {"wls", "minimax"}
-        Weighted least squares (eq. 6) or the weighted Chebyshev error.
-    max_gain : float or None
-        ``|F(e^{j omega}, d)| <= max_gain`` on the verification grid (Theorem 1 assumes 1).
-    small_gain_margin : float or None
-        ``eps`` of ``|F| |1 - kc B_u B_f / beta^2| <= 1 - eps`` for all ``omega, d`` (eq. 21-22).
-    """
-
-    length: int
-    n1: int
-    k: int
-    s_omega: int
-    s_d: int
-    band_edges: tuple
-    weights: tuple
-    desired: tuple
-    objective: str = "wls"
-    max_gain: float | None = None
-    small_gain_margin: float | None = None
-
-    @property
-    def n2(self) -> int:
-        return self.n1 + self.length - 1
+__all__ = ["VFDSpec", "parse_spec"]
 
 
 @dataclass(frozen=True)
@@ -74,7 +31,7 @@ class VFDSpec:
     Attributes
     ----------
     plant : DiscreteTF
-        Seed 000 eq. (26) at ``fs_hz``.
+        Li et al. [1]_ eq. (26) at ``fs_hz``.
     kp, ki : float
         PI ``C_f(z) = kp + ki Ts/(z - 1)`` (Table I: 0.1, 6000).
     kc : float
@@ -84,7 +41,7 @@ class VFDSpec:
         (Sec. II-D: 0.25, 0.5, 0.25).
     lagrange_order : int
         ``M`` of the Lagrange fractional delay of LIFRC (eq. 24-25; 3).
-    filter : VFDFilterSpec
+    filter : synth.filters.farrow.VFDFilterSpec
     evaluation : dict or None
         ``scan_hz``, ``range_um``, ``periods``, ``steady_periods``, ``simulate``.
     """
@@ -101,51 +58,6 @@ class VFDSpec:
     @property
     def fs_hz(self) -> float:
         return self.plant.fs_hz
-
-
-def parse_filter(r: Reader) -> VFDFilterSpec:
-    """Read a ``[filter]`` table (see :class:`VFDFilterSpec`)."""
-    length = r.int("length", min=1)
-    n1 = r.int("n1")
-    k = r.int("K", min=0)
-    s_omega = r.int("s_omega", min=2)
-    s_d = r.int("s_d", min=1)
-    if k >= s_d:
-        raise r.error("K", f"expected K < s_d = {s_d} (D^T D is singular otherwise, seed 000 "
-                           f"Appendix B), got K = {k}")
-    if 2 * length > 2 * (s_omega + 1):
-        raise r.error("length", f"expected at most {s_omega + 1} taps for s_omega = {s_omega}, "
-                                f"got {length}")
-    edges = r.floats("band_edges", min_length=0, increasing=True)
-    if np.any(edges <= 0) or np.any(edges >= 1):
-        raise r.error("band_edges", f"expected fractions of pi strictly inside (0, 1), got "
-                                    f"{edges.tolist()}")
-    nb = edges.size + 1
-    weights = r.floats("weights", length=nb, positive=True)
-    raw = r.value("desired", ["unity"] + ["q"] * (nb - 2) + ["zero"] if nb > 1 else ["unity"],
-                  kind="list[str or float]", choices=DESIRED_KINDS,
-                  doc="or a number >= 0; one entry per band")
-    if not isinstance(raw, list) or len(raw) != nb:
-        raise r.error("desired", f"expected a list of {nb} entries (one per band), got {raw!r}")
-    desired = []
-    for i, v in enumerate(raw):
-        if isinstance(v, str):
-            if v not in DESIRED_KINDS:
-                raise r.error("desired", f"item {i}: expected one of {DESIRED_KINDS} or a "
-                                         f"number, got {v!r}")
-            desired.append(v)
-        elif isinstance(v, int | float) and not isinstance(v, bool) and np.isfinite(v) \
-                and v >= 0:
-            desired.append(float(v))
-        else:
-            raise r.error("desired", f"item {i}: expected a name or a non-negative number, "
-                                     f"got {v!r}")
-    objective = r.str("objective", "wls", choices=OBJECTIVES)
-    max_gain = r.float("max_gain", None, positive=True)
-    margin = r.float("small_gain_margin", None, min=0.0, below=1.0)
-    r.finish()
-    return VFDFilterSpec(length, n1, k, s_omega, s_d, tuple(edges.tolist()),
-                      tuple(weights.tolist()), tuple(desired), objective, max_gain, margin)
 
 
 def parse_spec(r: Reader) -> VFDSpec:
