@@ -48,14 +48,15 @@ def seed000_loop(quick: bool = False):
     points and F(z, d = 0.45) from the closed-form WLS design), with the task's loop builder;
     the Coleman-Hodgdon operator for the 2.5 um range (12.5 % width, seed 001 Fig. 8).
     """
+    from synth.filters.farrow import g_closed_form
     from synth.harness import ColemanHodgdon
     from synth.harness.signals import triangle
-    from synth.tasks.vfd import wls
-    from synth.tasks.vfd.schemes import LoopSetup, scheme_filter
+    from synth.tasks.vfd.schemes import scheme_filter
+    from synth.tasks.vfd.setup import Setup
 
     spec = _load("fractional_rc.toml").spec
-    st = LoopSetup(spec)
-    G = wls.g_closed_form(spec.filter)
+    st = Setup(spec)
+    G = g_closed_form(spec.filter)
     scan = 1100.0
     n_period = spec.fs_hz / scan
     filt = scheme_filter("FDFRC", n_period, q_taps=spec.q_taps, G=G, n1_vfd=spec.filter.n1,

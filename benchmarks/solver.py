@@ -162,27 +162,27 @@ def vfd(quick: bool = False) -> dict:
     from scipy.linalg import solve_triangular
 
     from synth import problem_cache
+    from synth.filters import farrow, farrow_cvxpy
     from synth.solve import solve
-    from synth.tasks.vfd import wls
 
     problem = _load("fractional_rc.toml", _vfd_quick if quick else None)
     spec = problem.spec.filter
     repeats = 3 if quick else 7
 
     def closed():
-        return wls.g_closed_form(spec)
+        return farrow.g_closed_form(spec)
 
     def cold():  # a fresh problem each time: no per-process re-use (synth.problem_cache)
         with problem_cache.disabled():
-            return wls.g_cvxpy(spec, solver=SOLVER)
+            return farrow_cvxpy.g_cvxpy(spec, solver=SOLVER)
 
     def reused():  # the task's own path on the next item: its cached DPP problem re-solved
-        return wls.g_cvxpy(spec, solver=SOLVER)
+        return farrow_cvxpy.g_cvxpy(spec, solver=SOLVER)
 
     cold()  # untimed: first-call costs
 
     def data():  # as g_cvxpy reduces it: QR of A, R_m = kron(R_a, I), c = vec(Q_a^T B)
-        a, b, qd, rd, const = wls._reduced(spec)
+        a, b, qd, rd, const = farrow.reduced_wls(spec)
         qa, ra = np.linalg.qr(a)
         rm = np.kron(ra, np.eye(spec.k + 1))
         c = (qa.T @ b).reshape(-1)
@@ -217,9 +217,9 @@ def vfd(quick: bool = False) -> dict:
     reused()  # builds the task's cached problem: the timed calls re-use it
     t_reused = best_of(reused, repeats)
     g_cf = t_cf.value
-    e_cf = wls.wls_error(g_cf, spec)
+    e_cf = farrow.wls_error(g_cf, spec)
     e_cold = t_cold.value.objective
-    e_warm = wls.wls_error(t_warm.value, spec)
+    e_warm = farrow.wls_error(t_warm.value, spec)
     return solver_summary(
         t_cf, t_cold, t_warm, min(solver_seconds),
         unit="WLS F(z, d) coefficients G, eq. (6-16)",

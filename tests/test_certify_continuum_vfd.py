@@ -1,7 +1,7 @@
 """vfd's eq. (21) over the continuum of omega and d (synth.harness.continuum.fd_continuum_check).
 
 Sources: seed 000 eq. (4) (F(z, d)) and eq. (21) (the small-gain condition); the grids are
-``synth.tasks.vfd.wls.verification_grids`` (8x S_omega, 4x S_d).  Tolerances: the continuum
+``synth.filters.farrow.verification_grids`` (8x S_omega, 4x S_d).  Tolerances: the continuum
 value is >= the grid value exactly (the refinement keeps the grid maximum) and at most
 ``grid_value + bound_between_points`` (the stated bound, plus 1e-12 of rounding); the peak
 placed between two d points is found within 1e-6 of a dense reference (spacing 1e-6 in d).

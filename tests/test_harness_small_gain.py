@@ -2,7 +2,7 @@
 special cases, each built with the tasks' own public pieces.
 
 * seed 000 (Li, Chen, Aphale, Zhu, fractional RC with LP FIR-VFDF) eq. (21):
-  ``rho = |F| |1 - kc z^m C_i T|`` (``LoopSetup.small_gain``);
+  ``rho = |F| |1 - kc z^m C_i T|`` (``Setup.small_gain``);
 * seed 001 (Li, Gu, Yang, Zhu, MRC, IEEE T-ASE 2015) eq. (12): CRC
   ``rho = |q| |P P_ZPET - z^-m| / |1 + P C|`` (``LoopResponses.stability_ratio``) and MRC
   ``rho = |beta - (1 - beta) z^m q Gamma|`` with ``z^m Gamma = (G - 1)/(1 + P C)``.
@@ -21,13 +21,14 @@ import numpy as np
 import pytest
 
 from synth import load_problem
+from synth.filters import farrow
 from synth.harness import PluginLoop, Stage, small_gain
 from synth.lti import fir_response, zero_phase_taps
 from synth.tasks.mrc_lowpass import core as mrc_core
 from synth.tasks.mrc_lowpass.bounds import LoopResponses
 from synth.tasks.mrc_lowpass.evaluate import mrc_loop
-from synth.tasks.vfd import wls
-from synth.tasks.vfd.schemes import LoopSetup, scheme_filter
+from synth.tasks.vfd.schemes import scheme_filter
+from synth.tasks.vfd.setup import Setup
 
 ROOT = Path(__file__).resolve().parents[1]
 W = np.linspace(0.0, np.pi, 4001)[1:]  # DC excluded: the PI integrator makes 1 + PC infinite
@@ -36,7 +37,7 @@ W = np.linspace(0.0, np.pi, 4001)[1:]  # DC excluded: the PI integrator makes 1 
 @pytest.fixture(scope="module")
 def vfd_setup():
     spec = load_problem(ROOT / "problems" / "fractional_rc.toml").spec
-    return LoopSetup(spec), wls.g_closed_form(spec.filter)
+    return Setup(spec), farrow.g_closed_form(spec.filter)
 
 
 @pytest.fixture(scope="module")

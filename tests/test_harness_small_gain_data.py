@@ -14,7 +14,8 @@ import pytest
 import synth
 from synth.harness import small_gain, small_gain_on_data
 from synth.measured import read_frd
-from synth.tasks.vfd.schemes import LoopSetup, scheme_filter
+from synth.tasks.vfd.schemes import scheme_filter
+from synth.tasks.vfd.setup import Setup
 
 ROOT = Path(__file__).resolve().parents[1]
 
@@ -24,7 +25,7 @@ def fdfrc_loop():
     # seed 000 (docs/references.md): FDFRC at 1100 Hz, the paper's F(z,d) by the closed form
     problem = synth.load_problem(ROOT / "problems" / "fractional_rc.toml")
     d = synth.synthesize(problem, method="closed_form", evaluate=False)
-    st = LoopSetup(problem.spec)
+    st = Setup(problem.spec)
     filt = scheme_filter("FDFRC", 50e3 / 1100.0, q_taps=problem.spec.q_taps,
                          G=np.asarray(d.values["G"]), n1_vfd=d.values["n1"])
     return st.plugin_loop(filt)

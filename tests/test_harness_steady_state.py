@@ -16,6 +16,7 @@ import numpy as np
 import pytest
 
 from synth import load_problem
+from synth.filters import farrow
 from synth.harness import (
     PluginLoop,
     periodic_steady_state,
@@ -24,8 +25,8 @@ from synth.harness import (
     triangle,
 )
 from synth.harness.metrics import predicted_steady_state_error
-from synth.tasks.vfd import wls
-from synth.tasks.vfd.schemes import LoopSetup, scheme_filter
+from synth.tasks.vfd.schemes import scheme_filter
+from synth.tasks.vfd.setup import Setup
 
 ROOT = Path(__file__).resolve().parents[1]
 FS = 50e3
@@ -35,7 +36,7 @@ RANGE = 2.5  # um, seed 000 Sec. IV
 @pytest.fixture(scope="module")
 def vfd():
     spec = load_problem(ROOT / "problems" / "fractional_rc.toml").spec
-    return LoopSetup(spec), wls.g_closed_form(spec.filter)
+    return Setup(spec), farrow.g_closed_form(spec.filter)
 
 
 def _loop(vfd, scheme, scan_hz) -> PluginLoop:

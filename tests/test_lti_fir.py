@@ -10,10 +10,10 @@ from __future__ import annotations
 import numpy as np
 import pytest
 
+from synth.filters.lagrange import lagrange_taps
 from synth.lti import fir_response, zero_phase_taps
 from synth.tasks.mrc_lowpass import lowpass as mrc_lowpass
 from synth.tasks.mrc_lowpass.core import family_taps
-from synth.tasks.vfd import schemes as vfd_schemes
 
 W = np.linspace(0.0, np.pi, 4001)
 RNG = np.random.default_rng(20240501)
@@ -23,7 +23,7 @@ RNG = np.random.default_rng(20240501)
 def test_agrees_with_vfd_fir_response(n1):
     # seed 000's F(z) = sum_n f_n z^-n, n = n1 ..: a Lagrange fractional delay (d = 0.45,
     # N = 45.45 at 1100 Hz) convolved with a 3-tap q, and random taps
-    lif = np.convolve(vfd_schemes.lagrange_taps(0.45, 3), [0.25, 0.5, 0.25])
+    lif = np.convolve(lagrange_taps(0.45, 3), [0.25, 0.5, 0.25])
     for taps in (lif, RNG.standard_normal(31)):
         # the former vfd.schemes.fir_response(taps, n1, omega), now removed
         old = np.exp(-1j * np.outer(W, np.arange(n1, n1 + taps.size))) @ taps

@@ -217,10 +217,10 @@ def test_a_vfd_family_known_only_by_its_data_is_certified_on_all_five():
 
 
 def test_vfd_family_points_take_the_tightest_member_per_frequency():
-    from synth.tasks import vfd
+    from synth.tasks.vfd.design import _measured_points
 
-    st = vfd.setup(load_problem(VFD).spec)
-    w, b = vfd._measured_points(st, st.spec.filter)
+    st = get_task("vfd").setup(load_problem(VFD).spec)
+    w, b = _measured_points(st, st.spec.filter)
     bounds = np.array([(1 - 0.02) / ml.worst for ml in st.members])
     assert np.array_equal(w, st.members[0].omega)  # the members share the grid
     np.testing.assert_array_equal(b, bounds.min(axis=0))

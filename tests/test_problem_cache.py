@@ -17,8 +17,8 @@ from click.testing import CliRunner
 
 from synth import load_problem, problem_cache
 from synth.cli import main
+from synth.filters import farrow_cvxpy
 from synth.tasks.mrc_lowpass.lowpass import FamilyLP, design_fir
-from synth.tasks.vfd import wls
 
 ROOT = Path(__file__).resolve().parents[1]
 RTOL = 1e-9
@@ -41,9 +41,9 @@ def test_switch(monkeypatch):
 def test_vfd_wls_reused_equals_fresh():
     spec = load_problem(ROOT / "problems" / "fractional_rc.toml").spec.filter
     with problem_cache.disabled():
-        fresh = wls.g_cvxpy(spec)
-    wls.g_cvxpy(spec)
-    again = wls.g_cvxpy(spec)  # the cached problem, re-solved
+        fresh = farrow_cvxpy.g_cvxpy(spec)
+    farrow_cvxpy.g_cvxpy(spec)
+    again = farrow_cvxpy.g_cvxpy(spec)  # the cached problem, re-solved
     assert again.status == fresh.status == "optimal"
     np.testing.assert_allclose(again.G, fresh.G, rtol=RTOL, atol=0)
     # and both are the closed form's optimum (docs/tasks/vfd.md: E(G) = 1192.4315199)

@@ -14,13 +14,17 @@ import numpy as np
 import pytest
 
 from synth import ProblemError, load_problem, synthesize
+from synth.filters import farrow, farrow_cvxpy, lagrange
 from synth.harness import periodic_steady_state, sample_period, small_gain, triangle
 from synth.harness.signals import triangle_harmonics
 from synth.problem import read_toml
-from synth.tasks import vfd
-from synth.tasks.contract import recertify
-from synth.tasks.vfd import schemes, wls
+from synth.tasks import get_task
+from synth.tasks.contract import export_tables, recertify
+from synth.tasks.vfd import schemes
 from synth.tasks.vfd.evaluate import evaluate_scan
+from synth.tasks.vfd.setup import Setup, filter_spec_with
+
+vfd = get_task("vfd")
 
 ROOT = Path(__file__).resolve().parents[1]
 PAPER = ROOT / "problems" / "fractional_rc.toml"
@@ -60,20 +64,20 @@ def test_wls_objective_agrees_with_closed_form(problem, solver, rtol):
     if solver not in cp.installed_solvers():
         pytest.skip(f"{solver} not installed")
     fs = problem.spec.filter
-    ref = wls.wls_error(wls.g_closed_form(fs), fs)
-    res = wls.g_cvxpy(fs, solver=solver)
+    ref = farrow.wls_error(farrow.g_closed_form(fs), fs)
+    res = farrow_cvxpy.g_cvxpy(fs, solver=solver)
     assert res.status == "optimal"
     assert abs(res.objective - ref) <= rtol * ref
     if solver == "CLARABEL":
         # Eq. (16) with explicit inverses (cond(D^T D) ~ 4.5e14) is no better than the optimum.
-        assert res.objective <= wls.wls_error(wls.g_paper(fs), fs) * (1 + 1e-12)
+        assert res.objective <= farrow.wls_error(farrow.g_paper(fs), fs) * (1 + 1e-12)
 
 
 def test_literal_transcription_is_what_fails(problem):
     # docs/design-notes.md, "VFD: the QR-reduced WLS": the literal sum_squares(R - P G D^T)
     # (cond(D^T D) ~ 4.5e14) is ill-posed for Clarabel, which is why the task solves the
     # QR-reduced form.
-    R, I, P, Q, D = wls.wls_matrices(problem.spec.filter)  # noqa: E741
+    R, I, P, Q, D = farrow.wls_matrices(problem.spec.filter)  # noqa: E741
     assert np.linalg.cond(D.T @ D) > 1e14
     g = cp.Variable((P.shape[1], D.shape[1]))
     pr = cp.Problem(cp.Minimize(cp.sum_squares(R - P @ g @ D.T) + cp.sum_squares(I - Q @ g @ D.T)))
@@ -95,26 +99,26 @@ def test_design_methods_and_json_keys(problem):
 
 
 def test_vfd_invariants(problem):
-    G = wls.g_closed_form(problem.spec.filter)
+    G = farrow.g_closed_form(problem.spec.filter)
     d = np.linspace(0, 1, 11)
     # Unity DC gain (A(0) = 1 with weight 1e4): the WLS passband ripple at DC is 0.41 % at
     # d = 0 (measured); 0.5 % bounds it.
-    assert np.max(np.abs(wls.vfd_response(G, -1, [0.0], d) - 1.0)) < 5e-3
+    assert np.max(np.abs(farrow.vfd_response(G, -1, [0.0], d) - 1.0)) < 5e-3
     # Phase delay ~ d at low frequency (eq. 1: H = A e^{-j omega d}); 1e-2 sample at 0.05 pi.
     w = 0.05 * np.pi
-    delay = -np.angle(wls.vfd_response(G, -1, [w], d)[0]) / w
+    delay = -np.angle(farrow.vfd_response(G, -1, [w], d)[0]) / w
     assert np.max(np.abs(delay - d)) < 1e-2
     # Lagrange interpolation (eq. 25) is exact on a cubic.
     for frac in (1.0, 1.3, 1.5):
-        taps = schemes.lagrange_taps(frac)
+        taps = lagrange.lagrange_taps(frac)
         assert np.isclose(taps @ (3.0 - np.arange(4)) ** 3, (3.0 - frac) ** 3)
 
 
 def test_harness_loop_is_eq_19(problem):
     # The Stage chain must give S = S0 (1 - F z^-N) / (1 - F z^-N (1 - kc B_u B_f / beta^2))
     # (seed 000 eq. 19 with eq. 22), to round-off.
-    st = schemes.LoopSetup(problem.spec)
-    G = wls.g_closed_form(problem.spec.filter)
+    st = Setup(problem.spec)
+    G = farrow.g_closed_form(problem.spec.filter)
     w = np.linspace(0.01, 3.1, 400)
     s0 = st.plugin_loop(None).sensitivity(w)
     for name in ("RC", "LIFRC", "FDFRC"):
@@ -161,7 +165,7 @@ def test_prediction_is_the_sampled_triangle_through_s(problem):
     # period_samples = 8: 8A/(N^2 sin^2(pi k/N))), so the exact steady state of every scheme is
     # sqrt(sum |S|^2 |c_k|^2 / 2) (seed 000 eq. 28); 1e-10: FFT round-off against e_rms ~ 1e-3
     st = vfd.setup(problem.spec)
-    G = wls.g_closed_form(problem.spec.filter)
+    G = farrow.g_closed_form(problem.spec.filter)
     ev = {"range_um": 2.0, "periods": 20, "steady_periods": 10}
     row = evaluate_scan(st, G, 6250.0, ev, simulate_time=False)
     c = triangle_harmonics(2.0, 2, period_samples=8).magnitudes
@@ -195,7 +199,7 @@ def test_prediction_is_periodic_steady_state(sweep, problem):
 
 
 def test_small_gain_is_the_harness_special_case(sweep, problem):
-    # LoopSetup.small_gain = |F| |1 - kc z^m C_i T| (eq. 21) is harness.small_gain of the
+    # Setup.small_gain = |F| |1 - kc z^m C_i T| (eq. 21) is harness.small_gain of the
     # scheme loop; the per-scan small_gain_max of the sweep is its maximum on 801 points.
     st = sweep.artifacts["setup"]
     w = np.linspace(0, np.pi, 801)
@@ -231,7 +235,7 @@ def test_max_gain_constraint(problem):
     # gap stalls at 5e-6 relative on this degenerate problem (optimal_inaccurate)
     assert d.values["max_gain"] <= 1.0 + 1e-7
     assert d.objective == pytest.approx(1275.9548, rel=1e-5)
-    assert d.objective > wls.wls_error(wls.g_closed_form(problem.spec.filter),
+    assert d.objective > farrow.wls_error(farrow.g_closed_form(problem.spec.filter),
                                        problem.spec.filter)
 
 
@@ -394,18 +398,18 @@ def test_plot_and_export(sweep):
     # Table II panel drawn from the sweep; the certificate checks follow it
     assert len(fig.axes) == 5 and fig.axes[3].lines
     plt.close(fig)
-    tables, meta = vfd.export_tables(sweep.to_dict())
+    tables, meta = export_tables(vfd, sweep.to_dict())
     assert tables["G"].shape == (6, 11) and meta["m"] == 6  # eq. (18): m = n_c + r = 6
 
 
 def test_minimax_beats_wls_on_its_own_objective(problem):
     # Invariant: the weighted Chebyshev optimum has a max error no larger than the WLS
     # optimum's (measured 1.122 vs 1.657), and the WLS optimum a smaller E(G).
-    fs = vfd.filter_spec_with(problem.spec.filter, objective="minimax")
+    fs = filter_spec_with(problem.spec.filter, objective="minimax")
     with _maybe_inaccurate():
-        res = wls.g_cvxpy(fs, objective="minimax")
-    g_ls = wls.g_closed_form(fs)
-    assert res.objective <= wls.minimax_error(g_ls, fs) * (1 - 0.1)
+        res = farrow_cvxpy.g_cvxpy(fs, objective="minimax")
+    g_ls = farrow.g_closed_form(fs)
+    assert res.objective <= farrow.minimax_error(g_ls, fs) * (1 - 0.1)
     # measured 1.1222125 (docs/tasks/vfd.md); 1e-5 as for max_gain (degenerate, see there)
     assert res.objective == pytest.approx(1.1222125, rel=1e-5)
-    assert wls.wls_error(g_ls, fs) <= wls.wls_error(res.G, fs)
+    assert farrow.wls_error(g_ls, fs) <= farrow.wls_error(res.G, fs)

@@ -19,12 +19,12 @@ import numpy as np
 import pytest
 
 from synth import load_problem, synthesize
+from synth.filters import farrow
 from synth.harness import small_gain_on_data
 from synth.measured import MeasuredResponse, read_frd
 from synth.plant import ModelWithMeasurement
 from synth.problem import read_toml
-from synth.tasks import vfd
-from synth.tasks.vfd import wls
+from synth.tasks import get_task
 from synth.tasks.vfd.schemes import scheme_filter
 
 ROOT = Path(__file__).resolve().parents[1]
@@ -33,6 +33,7 @@ PAPER = ROOT / "problems" / "fractional_rc.toml"
 WIDE = ROOT / "problems" / "fractional_rc_wideband.toml"
 MEASURED = ROOT / "problems" / "fractional_rc_measured.toml"
 FS = 50e3
+vfd = get_task("vfd")
 
 
 def _with_measurement(spec, measurement):
@@ -91,8 +92,8 @@ def test_noise_free_margin_design_agrees_with_the_model_design():
         certs.append(_checks(vfd.certificate(st, sols[-1].values)))
     assert [s.status for s in sols] == ["optimal", "optimal"]
     assert sols[1].values["constrained_on_measurement"].endswith("seed000_model.csv")
-    omv, dv = wls.verification_grids(spec0.filter)
-    f0, f1 = (wls.vfd_response(np.asarray(s.values["G"]), spec0.filter.n1, omv, dv)
+    omv, dv = farrow.verification_grids(spec0.filter)
+    f0, f1 = (farrow.vfd_response(np.asarray(s.values["G"]), spec0.filter.n1, omv, dv)
               for s in sols)
     assert np.abs(f0 - f1).max() < 1e-3
     assert sols[1].objective == pytest.approx(sols[0].objective, rel=1e-5)
@@ -121,7 +122,7 @@ def test_measured_small_gain_is_the_harness_on_data(paper_spec, paper_values):
 
 
 def test_certificate_from_stored_values_equals_the_one_after_the_design(paper_spec):
-    # LoopSetup.fdfrc_measured keeps the design's FDFRC eq. (21) on data for the certificate;
+    # Setup.fdfrc_measured keeps the design's FDFRC eq. (21) on data for the certificate;
     # a setup that never designed (synth check: values read back from JSON, a list G) must
     # give the same checks bit for bit, and the design's small_gain_max_measured is the
     # value of small_gain_FDFRC_measured (the same array; an invariant, tolerance 0).
@@ -199,7 +200,7 @@ def test_disc_margin_against_a_hand_computation(paper_spec, paper_values):
     spec = paper_spec
     C = spec.kp + spec.ki / FS / (z - 1.0)
     led = st_d.inverse.led_response(w)                      # z^m C_i
-    f_abs = abs(wls.vfd_response(np.asarray(paper_values["G"]), paper_values["n1"], [w],
+    f_abs = abs(farrow.vfd_response(np.asarray(paper_values["G"]), paper_values["n1"], [w],
                                  [0.0])[0, 0])
     w0, rho = 1.0 + C * g, abs(C) * r
     q = abs(w0) ** 2 - rho ** 2
