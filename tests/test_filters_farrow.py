@@ -58,7 +58,7 @@ def test_response_at_d_is_the_fir_of_its_taps():
 
 
 def test_linear_interpolator_delays_by_d():
-    # F = d z^-1 ... with n1 = 0: f_0 = 1 - d, f_1 = d is linear interpolation, exact at
+    # n1 = 0, f_0 = 1 - d, f_1 = d: F = (1 - d) + d z^-1, linear interpolation, exact at
     # omega = 0 and of phase delay ~ d at low frequency
     G = np.array([[1.0, -1.0], [0.0, 1.0]])
     w = np.array([1e-3])
