@@ -1,5 +1,5 @@
 """The Table II sweep: sensitivity at the fundamental, small-gain values, and steady-state
-``e_max`` / ``e_rms`` (seed 000 eq. 27-28), predicted exactly and simulated.
+``e_max`` / ``e_rms`` (Li et al. [1]_ eq. 27-28), predicted exactly and simulated.
 
 The prediction is :func:`synth.harness.steady_state.periodic_steady_state`: the sampled triangle
 over its whole sample period (``p`` samples holding ``q`` scan periods, ``fs/f = p/q``;
@@ -16,6 +16,12 @@ steady-state rms is Parseval's sum over the sample period
 :func:`~synth.harness.steady_state.periodic_steady_state` without its inverse FFT, the error
 signal not being reported).  Nothing here depends on the design but ``G``, so one design
 serves a whole sweep.
+
+References
+----------
+.. [1] L. Li, Z. Chen, S. S. Aphale, L. Zhu, "Fractional repetitive control of
+   nanopositioning stages for high-speed scanning using low-pass FIR variable fractional
+   delay filter", IEEE/ASME Transactions on Mechatronics.
 """
 
 from __future__ import annotations

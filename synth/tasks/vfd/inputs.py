@@ -3,6 +3,12 @@
 :func:`validate` and :func:`sizes` are the optional contract functions called by
 :func:`synth.problem.load_problem` once every section is parsed
 (docs/tasks/adding-a-task.md); they allocate nothing.
+
+References
+----------
+.. [1] L. Li, Z. Chen, S. S. Aphale, L. Zhu, "Fractional repetitive control of
+   nanopositioning stages for high-speed scanning using low-pass FIR variable fractional
+   delay filter", IEEE/ASME Transactions on Mechatronics.
 """
 
 from __future__ import annotations
@@ -32,7 +38,7 @@ def validate(spec) -> None:
 
     The plug-in path needs ``N~ + n1 >= m`` (:func:`~synth.tasks.vfd.schemes.delay_line_error`):
     ``N = fs/scan_hz`` samples per period against the filter's non-causal taps and the lead
-    ``m`` of the learning filter ``z^m C_i`` (seed 000 eq. 17-18, the ZPETC of the PI loop).
+    ``m`` of the learning filter ``z^m C_i`` (Li et al. [1]_ eq. 17-18, the ZPETC of the PI loop).
     A plant known only by its data gets its ``m`` from a fit, at design time (the check
     repeats when the loops are built).  Nyquist and the sample period are per-section checks
     of :func:`~synth.tasks.vfd.spec.parse_spec`.

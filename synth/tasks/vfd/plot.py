@@ -1,5 +1,12 @@
-"""Figures of the ``vfd`` task: filter responses (seed 000 Fig. 2-3), sensitivity (Fig. 6)
-and the e_rms sweep (Table II)."""
+"""Figures of the ``vfd`` task: filter responses (Li et al. [1]_ Fig. 2-3), sensitivity
+(Fig. 6) and the e_rms sweep (Table II).
+
+References
+----------
+.. [1] L. Li, Z. Chen, S. S. Aphale, L. Zhu, "Fractional repetitive control of
+   nanopositioning stages for high-speed scanning using low-pass FIR variable fractional
+   delay filter", IEEE/ASME Transactions on Mechatronics.
+"""
 
 from __future__ import annotations
 
@@ -24,7 +31,7 @@ def plot(design, *, scan_hz: float = 1100.0, figsize=(11, 8), harmonics: int = 2
     design : Design
         A ``vfd`` design.
     scan_hz : float
-        Scan frequency of the sensitivity panel (seed 000 Fig. 6 uses 1100 Hz).
+        Scan frequency of the sensitivity panel (Li et al. Fig. 6 uses 1100 Hz).
     figsize : tuple of float
         Size of the 2 x 2 panels.
     harmonics : int
@@ -42,7 +49,7 @@ def plot(design, *, scan_hz: float = 1100.0, figsize=(11, 8), harmonics: int = 2
     Notes
     -----
     The notches of |S| sit at ``k * scan_hz`` when the fractional delay ``F(z, d)`` matches
-    the non-integer period ``N = fs_hz / scan_hz`` (seed 000 eq. 8, Fig. 6).
+    the non-integer period ``N = fs_hz / scan_hz`` (Li et al. eq. 8, Fig. 6).
     """
     st: Setup = design.artifacts.get("setup") or Setup(design.problem.spec)
     v = design.values

@@ -1,4 +1,4 @@
-"""The loop of seed 000 Fig. 1 and its four schemes (Table I) on the shared harness.
+"""The loop of Li et al. [1]_ Fig. 1 and its four schemes (Table I) on the shared harness.
 
 Baseline: PI ``C_f(z) = kp + ki Ts/(z - 1)`` around the plant of eq. (26); ``T = P C_f /
 (1 + P C_f)``; ``C_i`` the ZPETC inverse of ``T`` (eq. 17-18, :func:`synth.zpetc.zpetc`) with
@@ -13,11 +13,17 @@ to the reference of the closed loop (``C_i`` inverts the closed loop), and the R
 
 * ``Stage.loop(b, delay = N + n1)``: ``1/(1 - F z^-N)``;
 * ``Stage.filter(b * C_i.b, C_i.a, delay = N + n1 - m, gain = kc)``: ``kc z^m C_i F z^-N``
-  (the seed's "delay term ``z^{-N+m}``" absorbing the phase lead and ``F``'s non-causal taps).
+  (the paper's "delay term ``z^{-N+m}``" absorbing the phase lead and ``F``'s non-causal taps).
 
 Schemes: ``RC`` -- ``F = q(z)``, ``N = round(N)``; ``LIFRC`` -- ``F = L(z, d) q(z)`` (Lagrange
 eq. 24-25, order M), ``N = floor(N) - 1``, ``d = N - floor(N) + 1 in [1, 2)``; ``FDFRC`` --
 ``F = F(z, d)``, ``N = floor(N)``, ``d = N - floor(N) in [0, 1)``; ``PI`` -- no RC.
+
+References
+----------
+.. [1] L. Li, Z. Chen, S. S. Aphale, L. Zhu, "Fractional repetitive control of
+   nanopositioning stages for high-speed scanning using low-pass FIR variable fractional
+   delay filter", IEEE/ASME Transactions on Mechatronics.
 """
 
 from __future__ import annotations
@@ -90,7 +96,7 @@ def delay_line_error(filt: SchemeFilter, m: int) -> str | None:
     """Why the plug-in path of ``filt`` cannot be built with phase lead ``m``, or ``None``.
 
     The delay line ``z^-N~`` must hold the filter's ``-n1`` non-causal taps and the lead:
-    ``N~ + n1 >= max(m, 1)`` (seed 000 Fig. 1, eq. 18).
+    ``N~ + n1 >= max(m, 1)`` (Li et al. Fig. 1, eq. 18).
 
     Examples
     --------
