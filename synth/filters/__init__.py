@@ -1,9 +1,21 @@
-"""Filters shared by the design tasks (a task never imports another task's package).
+"""Digital filters the design tasks share (a task never imports another task's package).
 
-* :mod:`~synth.filters.lowpass` -- the zero-phase low-pass ``q``: the
-  ``(a z^-1 + b + a z)^i`` family of Li et al. (T-ASE 2015) and the general symmetric FIR,
-  their taps, responses and cutoffs.
-* :mod:`~synth.filters.fir_inverse` -- the least-squares FIR inverse of a frequency
-  response (per element), its window, and the window section parser;
-  :mod:`~synth.filters.fir_inverse_joint` -- the joint fit of the product response.
+Modules
+-------
+:mod:`synth.filters.lowpass`
+    The zero-phase low-pass ``q``: the ``(a z^-1 + b + a z)^i`` family of Li et al.
+    (T-ASE 2015) and the general symmetric FIR, their taps, responses and cutoffs.
+:mod:`synth.filters.fir_inverse`
+    The least-squares FIR inverse of a frequency response (per element), its window, and
+    the window section parser.
+:mod:`synth.filters.fir_inverse_joint`
+    The joint fit of the product response.
+:mod:`synth.filters.lagrange`
+    Lagrange fractional-delay FIR taps ``L(z, d)`` and their Farrow matrix.
+:mod:`synth.filters.farrow`
+    The LP FIR variable-fractional-delay (Farrow) filter ``F(z, d)``: its specification,
+    grids, responses and weighted-least-squares designs (closed form, eq. 16 as printed).
+:mod:`synth.filters.farrow_cvxpy`
+    The same design in CVXPY: WLS or minimax, with ``|F| <= b(omega)`` by active-set
+    refinement.
 """

@@ -236,7 +236,7 @@ def _factor_values(factors, w) -> np.ndarray:
 
 def fd_response(G, first_index: int, omega, d) -> np.ndarray:
     """``F(e^{j omega}, d) = sum_n sum_k G[n, k] d^k e^{-j omega n}``, ``n = first_index ..``,
-    shape ``(len(omega), len(d))`` (seed 000 eq. 4; the same as ``vfd.wls.vfd_response``)."""
+    shape ``(len(omega), len(d))`` (seed 000 eq. 4; the same as ``synth.filters.farrow.vfd_response``)."""
     G = np.asarray(G, dtype=float)
     omega = np.atleast_1d(np.asarray(omega, dtype=float))
     d = np.atleast_1d(np.asarray(d, dtype=float))

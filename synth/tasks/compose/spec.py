@@ -32,10 +32,10 @@ from dataclasses import dataclass, field
 
 import numpy as np
 
+from ...filters.farrow import parse_filter
 from ...filters.fir_inverse import parse_window
 from ...reader import Reader
 from ...sections import parse_pi, parse_plant
-from ..vfd.spec import parse_filter
 from .digital import DigitalSpec
 from .fractional import CombinedDelaySpec
 

@@ -1,5 +1,5 @@
 """The Table II sweep: sensitivity at the fundamental, small-gain values, and steady-state
-``e_max`` / ``e_rms`` (seed 000 eq. 27-28), predicted exactly and simulated.
+``e_max`` / ``e_rms`` (Li et al. [1]_ eq. 27-28), predicted exactly and simulated.
 
 The prediction is :func:`synth.harness.steady_state.periodic_steady_state`: the sampled triangle
 over its whole sample period (``p`` samples holding ``q`` scan periods, ``fs/f = p/q``;
@@ -16,6 +16,12 @@ steady-state rms is Parseval's sum over the sample period
 :func:`~synth.harness.steady_state.periodic_steady_state` without its inverse FFT, the error
 signal not being reported).  Nothing here depends on the design but ``G``, so one design
 serves a whole sweep.
+
+References
+----------
+.. [1] L. Li, Z. Chen, S. S. Aphale, L. Zhu, "Fractional repetitive control of
+   nanopositioning stages for high-speed scanning using low-pass FIR variable fractional
+   delay filter", IEEE/ASME Transactions on Mechatronics.
 """
 
 from __future__ import annotations
@@ -26,7 +32,8 @@ from ...harness.metrics import tracking_errors
 from ...harness.signals import triangle
 from ...harness.simulate import simulate
 from ...harness.steady_state import periodic_rms, sample_period
-from .schemes import FRACTIONAL_SCHEMES, LoopSetup, scheme_filter
+from .schemes import FRACTIONAL_SCHEMES, scheme_filter
+from .setup import Setup
 
 __all__ = ["evaluate", "evaluate_scan", "OMEGA_CHECK"]
 
@@ -34,7 +41,7 @@ __all__ = ["evaluate", "evaluate_scan", "OMEGA_CHECK"]
 OMEGA_CHECK = np.linspace(0, np.pi, 801)
 
 
-def evaluate_scan(st: LoopSetup, G, scan_hz: float, ev: dict, *, simulate_time: bool = True,
+def evaluate_scan(st: Setup, G, scan_hz: float, ev: dict, *, simulate_time: bool = True,
                   omega_check=OMEGA_CHECK, schemes=FRACTIONAL_SCHEMES) -> dict:
     """One row of Table II for every scheme.
 
@@ -83,12 +90,12 @@ def evaluate_scan(st: LoopSetup, G, scan_hz: float, ev: dict, *, simulate_time: 
     return out
 
 
-def evaluate(st: LoopSetup, values: dict) -> tuple[dict, dict]:
+def evaluate(st: Setup, values: dict) -> tuple[dict, dict]:
     """The sweep of ``[evaluation]`` (or of the ``scans`` option) for the designed ``G``.
 
     Parameters
     ----------
-    st : LoopSetup
+    st : Setup
         Its ``scans`` and ``simulate`` (the options) override ``[evaluation]``.
     values : dict
         The design's values (``G``).

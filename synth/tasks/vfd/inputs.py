@@ -3,6 +3,12 @@
 :func:`validate` and :func:`sizes` are the optional contract functions called by
 :func:`synth.problem.load_problem` once every section is parsed
 (docs/tasks/adding-a-task.md); they allocate nothing.
+
+References
+----------
+.. [1] L. Li, Z. Chen, S. S. Aphale, L. Zhu, "Fractional repetitive control of
+   nanopositioning stages for high-speed scanning using low-pass FIR variable fractional
+   delay filter", IEEE/ASME Transactions on Mechatronics.
 """
 
 from __future__ import annotations
@@ -10,25 +16,10 @@ from __future__ import annotations
 import numpy as np
 
 from ...errors import ProblemError
+from ...filters.farrow import filter_sizes
 from ...guards import Size, array_bytes, largest
 
-__all__ = ["validate", "sizes", "filter_sizes", "record_sizes"]
-
-
-def filter_sizes(filt, prefix: str = "filter") -> list[Size]:
-    """The WLS matrix of eq. (6)-(16) and the verification grids of ``F(z, d)``.
-
-    Design: ``(S_omega + 1)(S_d + 1)`` rows by ``L (K + 1)`` columns (float64).
-    Certificate: ``(8 S_omega + 1) x (4 S_d + 1)`` complex responses, four alive at once.
-    """
-    n_w, n_d = filt.s_omega + 1, filt.s_d + 1
-    cols = filt.length * (filt.k + 1)
-    key = largest({f"{prefix}.s_omega": n_w, f"{prefix}.s_d": n_d})
-    return [Size(key, array_bytes(n_w, n_d, cols, itemsize=8),
-                 f"the WLS design matrix of F(z, d) ({n_w} x {n_d} grid x {cols} unknowns)"),
-            Size(key, 4 * array_bytes(8 * filt.s_omega + 1, 4 * filt.s_d + 1),
-                 f"the F(z, d) verification grid ({8 * filt.s_omega + 1} x "
-                 f"{4 * filt.s_d + 1})")]
+__all__ = ["validate", "sizes", "record_sizes"]
 
 
 def record_sizes(fs_hz: float, scan_hz, periods: int, *, prefix: str = "evaluation",
@@ -47,7 +38,7 @@ def validate(spec) -> None:
 
     The plug-in path needs ``N~ + n1 >= m`` (:func:`~synth.tasks.vfd.schemes.delay_line_error`):
     ``N = fs/scan_hz`` samples per period against the filter's non-causal taps and the lead
-    ``m`` of the learning filter ``z^m C_i`` (seed 000 eq. 17-18, the ZPETC of the PI loop).
+    ``m`` of the learning filter ``z^m C_i`` (Li et al. [1]_ eq. 17-18, the ZPETC of the PI loop).
     A plant known only by its data gets its ``m`` from a fit, at design time (the check
     repeats when the loops are built).  Nyquist and the sample period are per-section checks
     of :func:`~synth.tasks.vfd.spec.parse_spec`.

@@ -1,14 +1,22 @@
-"""Figures of the ``vfd`` task: filter responses (seed 000 Fig. 2-3), sensitivity (Fig. 6)
-and the e_rms sweep (Table II)."""
+"""Figures of the ``vfd`` task: filter responses (Li et al. [1]_ Fig. 2-3), sensitivity
+(Fig. 6) and the e_rms sweep (Table II).
+
+References
+----------
+.. [1] L. Li, Z. Chen, S. S. Aphale, L. Zhu, "Fractional repetitive control of
+   nanopositioning stages for high-speed scanning using low-pass FIR variable fractional
+   delay filter", IEEE/ASME Transactions on Mechatronics.
+"""
 
 from __future__ import annotations
 
 import numpy as np
 
+from ...filters.farrow import vfd_response
 from ...lti import fir_response
 from ...plotting import certificate_panel, mark_harmonics, mark_not_evaluated, task_figure
-from .schemes import FRACTIONAL_SCHEMES, LoopSetup, scheme_filter
-from .wls import vfd_response
+from .schemes import FRACTIONAL_SCHEMES, scheme_filter
+from .setup import Setup
 
 __all__ = ["plot"]
 
@@ -23,7 +31,7 @@ def plot(design, *, scan_hz: float = 1100.0, figsize=(11, 8), harmonics: int = 2
     design : Design
         A ``vfd`` design.
     scan_hz : float
-        Scan frequency of the sensitivity panel (seed 000 Fig. 6 uses 1100 Hz).
+        Scan frequency of the sensitivity panel (Li et al. Fig. 6 uses 1100 Hz).
     figsize : tuple of float
         Size of the 2 x 2 panels.
     harmonics : int
@@ -41,9 +49,9 @@ def plot(design, *, scan_hz: float = 1100.0, figsize=(11, 8), harmonics: int = 2
     Notes
     -----
     The notches of |S| sit at ``k * scan_hz`` when the fractional delay ``F(z, d)`` matches
-    the non-integer period ``N = fs_hz / scan_hz`` (seed 000 eq. 8, Fig. 6).
+    the non-integer period ``N = fs_hz / scan_hz`` (Li et al. eq. 8, Fig. 6).
     """
-    st: LoopSetup = design.artifacts.get("setup") or LoopSetup(design.problem.spec)
+    st: Setup = design.artifacts.get("setup") or Setup(design.problem.spec)
     v = design.values
     fig, ax, cert_ax = task_figure(2, 2, certificate=certificate, figsize=figsize)
     w = np.linspace(1e-3, np.pi, 600)
