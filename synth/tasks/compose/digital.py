@@ -24,9 +24,9 @@ from dataclasses import dataclass
 
 import numpy as np
 
+from ...filters.analog import analog_chain
 from ...lti import ContinuousTF, DiscreteTF
 from ...plant import require_model
-from ..continuous_rc.digital import analog_chain
 
 __all__ = ["DigitalSpec", "dsp_plant"]
 

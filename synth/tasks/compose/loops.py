@@ -26,8 +26,8 @@ from scipy import signal
 
 from ...errors import ProblemError
 from ...factored import factors_from_values, factors_to_values
+from ...filters.thiran import delay_split, thiran
 from ...harness import PluginLoop, Stage
-from ..continuous_rc.digital import delay_split, thiran
 from ..mrc_lowpass.core import family_taps
 from ..mrc_lowpass.spec import beta_schedule
 from ..vfd.schemes import lagrange_taps

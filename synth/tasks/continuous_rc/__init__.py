@@ -24,10 +24,19 @@ Methods
 
 Contract
 --------
-``setup(spec)`` (no options) gives the grids (:class:`~.core.CRCSetup`);
-``design(setup, method=, solver=, solver_options=)`` runs steps 1-4 (message
-"the J_T fit (eq. 22) found no solution" when step 2 fails); ``certificate(setup,
-values)``; ``evaluate(setup, values)`` runs step 5 (needs ``[evaluation]``).
+:class:`ContinuousRC`: ``setup(spec)`` (no options) gives the grids
+(:class:`~.setup.Setup`); ``design(setup, method=, solver=, solver_options=)`` runs steps
+1-4 (message "the J_T fit (eq. 22) found no solution" when step 2 fails);
+``certificate(setup, values)``; ``evaluate(setup, values)`` runs step 5 (needs
+``[evaluation]``); ``export_tables`` and ``rc_chains`` (:mod:`.export`).
+
+Layout: :mod:`.spec` (the problem file), :mod:`.inputs` (cross-checks, sizes),
+:mod:`.setup`, :mod:`.design`, :mod:`.certify`, :mod:`.evaluate`, :mod:`.plot`,
+:mod:`.export`, :mod:`.paper` (README rows); the domain modules :mod:`.damping` (the law
+and J_C), :mod:`.grids` (the grids of eq. 22), :mod:`.rcfit` and :mod:`.jt_active` (the
+W_T fit and the rich R), :mod:`.rational` (the certificate's rational forms), :mod:`.delay`
+(delta*, the BBD clock), :mod:`.digital` (the sampled implementation), :mod:`.measured`
+and :mod:`.datagrid` (measured stages).  The shared filters are in :mod:`synth.filters`.
 
 Certificate
 -----------
@@ -46,7 +55,7 @@ points) -- :mod:`.measured`.  A plant given only by its measurement (``kind = "f
 continuous) is designed on its measured points (J_C of eq. 20, the J_T fit of eq. 22)
 and certified on them; the time simulation, which needs a model, runs on a rational fit
 of the data made once in ``setup`` and reported as ``evaluation["model_fit"]``
-(:func:`.core.simulation_model`).  A family of measurements beside the model (``files =
+(:func:`.setup.simulation_model`).  A family of measurements beside the model (``files =
 [...]``): J_C is the worst over the model and the members, the J_T fit has a constraint per
 member and point (worst over each disc), and each ``_measured`` check is the worst member's
 with every member's margin (:func:`synth.harness.certify.merge_members`).  A family known
@@ -58,111 +67,84 @@ docs/tasks/continuous_rc.md, "From measurements" and "Families of measurements".
 
 from __future__ import annotations
 
-import numpy as np
+from types import MappingProxyType
 
-from ...lti import ContinuousTF
-from .core import CRCSetup, certificate, design, setup
+from ..contract import Solution, Task
+from . import certify as _certify
+from . import design as _design
+from . import evaluate as _evaluate
+from . import export as _export
+from . import inputs as _inputs
+from . import plot as _plot
+from . import setup as _setup
+from . import spec as _spec
 from .digital import tustin
-from .evaluate import evaluate
-from .inputs import sizes as sizes
-from .inputs import validate as validate
-from .plot import plot
-from .spec import CRCSpec, parse_spec
+from .setup import Setup
+from .spec import CRCSpec
 
-TASK = "continuous_rc"
-METHODS = ("cvxpy", "closed_form")
-#: The task has no keyword options.
-OPTIONS: dict[str, str] = {}
-
-__all__ = ["TASK", "METHODS", "OPTIONS", "CRCSetup", "CRCSpec", "parse_spec", "setup",
-           "design", "certificate", "evaluate", "plot", "export_tables", "rc_chains"]
+__all__ = ["ContinuousRC", "CRCSpec", "Setup", "tustin"]
 
 
-def export_tables(design_dict: dict):
-    """Coefficient tables of ``Q``, ``R``, ``W_T`` (continuous, descending powers of s)
-    and the delay offsets; metadata names the law parameters."""
-    v = design_dict["design"]
-    tables = {}
-    for name in ("Q", "R", "W_T"):
-        if v.get(name):
-            tables[f"{name}_num"] = np.asarray(v[name]["num"], dtype=float)
-            tables[f"{name}_den"] = np.asarray(v[name]["den"], dtype=float)
-    if v.get("rich_R"):
-        tables["rich_R_num"] = np.asarray(v["rich_R"]["num"], dtype=float)
-        tables["rich_R_den"] = np.asarray(v["rich_R"]["den"], dtype=float)
-    tables["delta_s"] = np.array([[d["f_p_hz"], d["delta_s"]] for d in v["delta_s"]])
-    ev = design_dict.get("evaluation") or {}
-    if ev.get("fs_hz") and v.get("Q") and v.get("R"):
-        # the DSP's filters: Tustin images at fs, powers of z^-1 (as the harness runs them)
-        for name in ("Q", "R"):
-            b, a = tustin(ContinuousTF(v[name]["num"], v[name]["den"]), ev["fs_hz"])
-            tables[f"{name}d_b"], tables[f"{name}d_a"] = b, a
-    meta = {"law": v["law"], "kp": v["kp"], "k_i": v["k_i"],
-            "omega_c_rad_s": v["omega_c_rad_s"], "k_T": v["k_T"],
-            "omega_T_rad_s": v["omega_T_rad_s"], "fs_hz": ev.get("fs_hz"),
-            "note": "X_num/X_den: continuous-time filters in s (seed 003 eq. 11); Xd_b/Xd_a: "
-                    "their Tustin images at fs_hz in powers of z^-1; delta_s rows: "
-                    "[f_p_hz, delta_s] (Sec. 4.2.2); RC delay tau_p - delta"}
-    notes = {"Q": "Q(s), Butterworth of order n_r (seed 003 eq. 11)",
-             "R": "R(s) = W_T^-1 Q (seed 003 eq. 11)",
-             "W_T": "W_T(s), Butterworth with DC gain 1/k_T (seed 003 eq. 11)",
-             "rich_R": "richer R(s): free numerator over the poles of Q (beyond seed 003)"}
-    meta["table_notes"] = {
-        **{f"{k}_{p}": f"{v}, {'numerator' if p == 'num' else 'denominator'} in descending "
-                       "powers of s" for k, v in notes.items() for p in ("num", "den")},
-        "delta_s": "rows [f_p_hz, delta_s]: the delay offset delta* (seed 003 Sec. 4.2.2, "
-                   "Table 4)",
-        **{f"{k}d_{p}": f"Tustin image of {k}(s) at fs (seed 003 Sec. 5.2), powers of z^-1"
-           for k in ("Q", "R") for p in ("b", "a")}}
-    meta["table_notes"] = {k: v for k, v in meta["table_notes"].items() if k in tables}
-    return tables, meta
+class ContinuousRC(Task):
+    """Low-order continuous-time robust plug-in RC of a continuous stage (seed 003).
 
+    Eielsen, Gravdahl, Leang [1]_: the damping and tracking law tuned by ``J_C`` (eq. 20),
+    ``Q`` and ``W_T`` (eq. 11) fitted by ``J_T`` (eq. 22), a richer ``R(s)``, the delay
+    offset ``delta*`` (Sec. 4.2.2), and the digital (or analog, BBD) implementation
+    simulated (Sec. 5, Table 5); certified by eq. (10), (14), (21) over every
+    ``omega >= 0`` and on measured points.  The steps are in the package docstring.
 
-def rc_chains(design_dict: dict, *, scan_hz: float | None = None, n: int | None = None):
-    """The digital implementation's RC path at ``scan_hz`` (:class:`synth.rc_chain.RCChain`).
-
-    The loop of :func:`.evaluate.scan_loop` (what the evaluation simulates, Sec. 5.2):
-    ``v = e + z^-D (Q_d A_d) v``, ``u_rc = z^-D (R_d A_d) v`` with the Tustin images
-    ``Q_d``, ``R_d`` and the Thiran all-pass ``A_d`` of the fractional delay, at the
-    ``[evaluation]`` sampling rate and linear range.  The analog implementation's design
-    (``implementation = "analog"``) is exported as this digital implementation too.
-
-    Parameters
-    ----------
-    design_dict : dict
-        ``Design.to_dict()`` (read back from JSON).
-    scan_hz : float, optional
-        Default: the first ``[evaluation] scan_hz``.
-    n : int, optional
-        Unused (no gain schedule).
-
-    Returns
+    Methods
     -------
-    dict
-        ``{"RC": RCChain}``; empty when the design has no ``k_T`` (step 2 failed).
-    """
-    from ...problem import load_problem
-    from ...rc_chain import RCChain
-    from .digital import delay_split
-    from .evaluate import scan_loop
+    ``"cvxpy"``
+        The inner problem of the ``W_T`` fit (fixed ``omega_T``) as an SOCP epigraph
+        through :func:`synth.solve.solve`; outer 1-D search.
+    ``"closed_form"``
+        The exhaustive ``(k_T, omega_T)`` grid of Fig. 11, refined by Brent.
 
-    del n
-    p = load_problem(design_dict["problem"]["raw"],
-                     source=design_dict["problem"].get("source"))
-    st = setup(p.spec)
-    v, ev = design_dict["design"], st.spec.evaluation
-    if v.get("k_T") is None:
-        return {}
-    if ev is None:
-        raise ValueError("evaluation: the problem has no [evaluation] section (fs_hz of the "
-                         "digital implementation)")
-    scan = float(ev["scan_hz"][0] if scan_hz is None else scan_hz)
-    loop, delta = scan_loop(st, v, scan, ev["linear_range_um"])
-    big, frac = delay_split((1.0 / scan - delta) * ev["fs_hz"], ev["thiran_order"])
-    return {"RC": RCChain(
-        scheme="RC", loop=loop, scan_hz=scan, n_tilde=int(big), d=float(frac), m=None,
-        notes={("rc", 0): "v = e + z^-D (Q_d A_d) v: Q_d the Tustin Q(s) (seed 003 eq. 5, 11), "
-                          f"A_d a Thiran all-pass of order {ev['thiran_order']} for d",
-               ("rc", 1): "u_rc = z^-D (R_d A_d) v: R_d the Tustin R(s) (seed 003 eq. 5, 11)"},
-        equation=f"Gamma = R e^(-tau s)/(1 - Q e^(-tau s)), tau = 1/f_p - delta*, delta* = "
-                 f"{delta:.6g} s (seed 003 eq. 5, Sec. 4.2.2, 5.2)")}
+    Options
+    -------
+    None.
+
+    References
+    ----------
+    .. [1] A. A. Eielsen, J. T. Gravdahl, K. K. Leang, "Low-order continuous-time robust
+       repetitive control: application in nanopositioning" (docs/references.md).
+    """
+
+    NAME = "continuous_rc"
+    METHODS = ("cvxpy", "closed_form")
+    OPTIONS = MappingProxyType({})
+
+    def parse_spec(self, reader) -> CRCSpec:
+        return _spec.parse_spec(reader)
+
+    def validate(self, spec: CRCSpec) -> None:
+        _inputs.validate(spec)
+
+    def sizes(self, spec: CRCSpec) -> list:
+        return _inputs.sizes(spec)
+
+    def setup(self, spec: CRCSpec, **options) -> Setup:
+        return _setup.setup(spec, **options)
+
+    def design(self, setup: Setup, *, method: str, solver: str,
+               solver_options: dict | None) -> Solution:
+        return _design.design(setup, method=method, solver=solver,
+                              solver_options=solver_options)
+
+    def certificate(self, setup: Setup, values: dict):
+        return _certify.certificate(setup, values)
+
+    def evaluate(self, setup: Setup, values: dict) -> tuple[dict, dict]:
+        return _evaluate.evaluate(setup, values)
+
+    def plot(self, design, **kwargs):
+        return _plot.plot(design, **kwargs)
+
+    def export_tables(self, setup: Setup, values: dict) -> tuple[dict, dict]:
+        return _export.export_tables(setup, values)
+
+    def rc_chains(self, setup: Setup, values: dict, *, scan_hz: float | None = None,
+                  n: int | None = None) -> dict:
+        return _export.rc_chains(setup, values, scan_hz=scan_hz, n=n)

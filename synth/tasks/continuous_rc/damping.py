@@ -16,40 +16,18 @@ winding of ``1 + L`` on the data: not a proof between the points).
 from __future__ import annotations
 
 from dataclasses import dataclass
-from functools import lru_cache
 
 import numpy as np
 from scipy import optimize
 
-from ...lti import ContinuousTF, butterworth
+from ...filters.analog import filter_tf
+from ...lti import ContinuousTF
 from ...measured import MeasuredResponse
 from ...plant import measurements_of, require_model
 from .datagrid import in_band, on_grid
 
 __all__ = ["LawTuning", "closed_loop_poles", "closed_loop_stable", "controller_chain",
-           "filter_tf", "law_tf", "loop_responses", "jc_cost", "rhp_count", "tune_law"]
-
-
-def filter_tf(order: int, cutoff_rad_s: float) -> ContinuousTF:
-    """``W_a = W_r``: unity-gain Butterworth of order 2 (eq. 17) or first-order low-pass (eq. 18).
-
-    Built once per ``(order, cutoff)`` and process (the J_C tuning asks for every grid
-    cutoff once per ``k_i``); the coefficient arrays are read-only.
-
-    Examples
-    --------
-    >>> filter_tf(1, 100.0).den.tolist()
-    [1.0, 100.0]
-    """
-    return _filter_tf(int(order), float(cutoff_rad_s))
-
-
-@lru_cache(maxsize=1024)
-def _filter_tf(order: int, cutoff_rad_s: float) -> ContinuousTF:
-    tf = butterworth(order, cutoff_rad_s)
-    tf.num.flags.writeable = False
-    tf.den.flags.writeable = False
-    return tf
+           "law_tf", "loop_responses", "jc_cost", "rhp_count", "tune_law"]
 
 
 def law_tf(law: str, kp: float, ki: float) -> ContinuousTF:

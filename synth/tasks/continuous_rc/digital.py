@@ -10,7 +10,7 @@ reference (reference injection; ``u = C(e + w)``, eq. 6).
 ``Gamma = R e^{-tilde_tau s}/(1 - Q e^{-tilde_tau s})`` (eq. 5) maps onto the
 harness chain as two stages sharing the delay ``tilde_tau fs = D + d``
 (integer ``D`` in a ring buffer, fractional remainder ``d`` by a Thiran allpass
-``A_d(z)``, ref. 45)::
+``A_d(z)``, ref. 45: :mod:`synth.filters.thiran`)::
 
     v = e + z^-D (Q_d A_d) v        Stage.loop(Q_d A_d, delay=D)
     w = z^-D (R_d A_d) v            Stage.filter(R_d A_d, delay=D)
@@ -24,114 +24,30 @@ stages keep the factors of ``Q_d A_d`` and ``R_d A_d``
 ``z = 1``, where the expanded polynomials lose their digits (docs/design-notes.md,
 *Conditioning: where polynomials remain*).
 
-Entry points for another task (e.g. ``compose``) with a continuous plant:
-:func:`analog_chain` (``G-bar`` from the plant and its filters), :func:`dsp_plant` (the
+The analog chain ``G-bar`` from the plant and its filters is
+:func:`synth.filters.analog.analog_chain`, the Thiran all-pass and the delay split
+:mod:`synth.filters.thiran` (filters other tasks share); here :func:`dsp_plant` (the
 discrete plant the DSP sees at ``fs``), :func:`digital_loop` (the sampled loop with the
-RC of eq. 5), :func:`tustin`, :func:`thiran` and :func:`delay_split`.  The plant's
+RC of eq. 5), :func:`tustin` and :func:`tustin_zpk`.  The plant's
 polynomials are needed only here (the ZOH sampling of the time simulation), so they are
 asked for through :func:`synth.plant.require_model`.
 """
 
 from __future__ import annotations
 
-from math import comb
-
 import numpy as np
 
+from ...filters.analog import analog_chain
+from ...filters.thiran import delay_split, thiran_zpk
 from ...harness.metrics import tracking_errors
 from ...harness.plugin_loop import PluginLoop
 from ...harness.signals import modified_triangle
 from ...harness.simulate import simulate
 from ...harness.stages import Stage
 from ...harness.statespace import StateSpace, pi_state_space
-from ...lti import ContinuousTF
 from ...plant import require_model
-from .damping import filter_tf
 
-__all__ = ["analog_chain", "digital_loop", "delay_split", "dsp_plant", "run_scan", "thiran",
-           "thiran_zpk", "tustin", "tustin_zpk", "zoh_plant"]
-
-
-def thiran(d: float, order: int) -> tuple[np.ndarray, np.ndarray]:
-    """Thiran all-pass fractional delay of ``d`` samples, order ``N`` (ref. 45).
-
-    ``H(z) = z^-N A(z^-1)/A(z)``, ``a_k = (-1)^k C(N,k) prod_n (d-N+n)/(d-N+k+n)``;
-    maximally flat group delay ``d`` at DC, stable for ``d > N - 1``.
-
-    Returns
-    -------
-    (b, a) : ndarray
-        Coefficients in powers of ``z^-1``.
-
-    Examples
-    --------
-    >>> b, a = thiran(1.5, 1)
-    >>> np.round(a, 6).tolist(), np.round(b, 6).tolist()
-    ([1.0, -0.2], [-0.2, 1.0])
-    """
-    n = int(order)
-    if n < 1:
-        raise ValueError(f"order: expected >= 1, got {order}")
-    if not d > n - 1:
-        raise ValueError(f"d: a Thiran filter of order {n} needs d > {n - 1}, got {d}")
-    a = np.array([(-1) ** k * comb(n, k) * np.prod([(d - n + i) / (d - n + k + i)
-                                                    for i in range(n + 1)])
-                  for k in range(n + 1)])
-    return a[::-1].copy(), a
-
-
-def thiran_zpk(d: float, order: int) -> tuple[np.ndarray, np.ndarray, float]:
-    """:func:`thiran` in factors: ``(zeros, poles, gain)`` of ``b(z^-1)/a(z^-1) = gain
-    prod(1 - z_i z^-1)/prod(1 - p_i z^-1)`` (the causal form of
-    :meth:`~synth.harness.stages.Stage.from_factors`); the zeros are the poles' reciprocals.
-
-    Examples
-    --------
-    >>> z, p, k = thiran_zpk(1.5, 1)
-    >>> np.round(p.real, 6).tolist(), np.round(z.real, 6).tolist(), round(k, 6)
-    ([0.2], [5.0], -0.2)
-    """
-    b, a = thiran(d, order)
-    return np.roots(b).astype(complex), np.roots(a).astype(complex), float(b[0] / a[0])
-
-
-def delay_split(total_samples: float, order: int) -> tuple[int, float]:
-    """Split ``total = D + d`` with integer ``D`` and Thiran delay ``d`` in ``[N - 1/2, N + 1/2)``.
-
-    Examples
-    --------
-    >>> delay_split(3969.2291, 2)
-    (3967, 2.2291...)
-    """
-    n = int(order)
-    big = int(np.floor(total_samples - (n - 0.5)))
-    return big, float(total_samples - big)
-
-
-def analog_chain(plant, filter_order: int, omega_c_rad_s: float) -> ContinuousTF:
-    """``G-bar = W_r G W_a`` (eq. 6): the plant between its reconstruction and
-    anti-aliasing filters (``W_a = W_r``, :func:`~.damping.filter_tf`), as polynomials.
-
-    Parameters
-    ----------
-    plant : synth.plant.Plant
-        The continuous stage ``G(s)``; its model is required (polynomials).
-    filter_order : int
-        2 (eq. 17) or 1 (eq. 18).
-    omega_c_rad_s : float
-        Cutoff of both filters.
-
-    Examples
-    --------
-    >>> g = ContinuousTF([2.17e6], [1.0, 144.0, 1.96e7])     # seed 003 Table 1
-    >>> gb = analog_chain(g, 1, 2 * np.pi * 495.0)
-    >>> gb.relative_degree, round(gb.dcgain() / g.dcgain(), 12)
-    (4, 1.0)
-    """
-    model = require_model(plant, needed_for="the sampled analog chain W_r G W_a of the digital "
-                                            "implementation (seed 003 Sec. 5.2)")
-    w = filter_tf(filter_order, omega_c_rad_s)
-    return w * model * w
+__all__ = ["digital_loop", "dsp_plant", "run_scan", "tustin", "tustin_zpk", "zoh_plant"]
 
 
 def zoh_plant(g_bar, fs_hz: float) -> StateSpace:
@@ -140,7 +56,8 @@ def zoh_plant(g_bar, fs_hz: float) -> StateSpace:
     Parameters
     ----------
     g_bar : synth.plant.Plant
-        The continuous analog chain (:func:`analog_chain`); its model is required.
+        The continuous analog chain (:func:`~synth.filters.analog.analog_chain`); its model
+        is required.
     fs_hz : float
     """
     model = require_model(g_bar, needed_for="the ZOH sampling of the digital implementation "
@@ -176,6 +93,7 @@ def dsp_plant(plant, *, filter_order: int, omega_c_rad_s: float, fs_hz: float) -
     Well below the filters' cutoff it follows ``G`` (seed 003 Table 1, PI filters of
     Table 2), here at 0.1 Hz:
 
+    >>> from synth.lti import ContinuousTF
     >>> g = ContinuousTF([2.17e6], [1.0, 144.0, 1.96e7])
     >>> p = dsp_plant(g, filter_order=2, omega_c_rad_s=2 * np.pi * 744.0, fs_hz=1e5)
     >>> h = p.frequency_response([2 * np.pi * 0.1 / 1e5])[0, 0, 0]
@@ -202,6 +120,7 @@ def tustin(system, fs_hz: float) -> tuple[np.ndarray, np.ndarray]:
 
     Examples
     --------
+    >>> from synth.lti import ContinuousTF
     >>> b, a = tustin(ContinuousTF([1.0], [1.0, 1.0]), 2.0)     # 1/(s+1), s = 4 (z-1)/(z+1)
     >>> b.tolist(), a.tolist()
     ([0.2, 0.2], [1.0, -0.6])
@@ -238,6 +157,7 @@ def tustin_zpk(system, fs_hz: float) -> tuple[np.ndarray, np.ndarray, float]:
 
     Examples
     --------
+    >>> from synth.lti import ContinuousTF
     >>> z, p, k = tustin_zpk(ContinuousTF([1.0], [1.0, 1.0]), 2.0)   # 1/(s+1), c = 4
     >>> z.real.tolist(), p.real.tolist(), round(k, 12)
     ([-1.0], [0.6], 0.2)
@@ -272,8 +192,8 @@ def digital_loop(g_bar, kp: float, ki: float, fs_hz: float, *, q=None, r=None,
     Parameters
     ----------
     g_bar : ContinuousTF
-        ``W_r G W_a`` (:func:`analog_chain`), sampled by ZOH (:func:`zoh_plant`; the
-        plant of the loop is :func:`dsp_plant`).
+        ``W_r G W_a`` (:func:`~synth.filters.analog.analog_chain`), sampled by ZOH
+        (:func:`zoh_plant`; the plant of the loop is :func:`dsp_plant`).
     kp, ki : float
         ``C(z) = kp + ki Ts/(z - 1)`` (``kp = 0``: the I law).
     fs_hz : float
@@ -282,7 +202,8 @@ def digital_loop(g_bar, kp: float, ki: float, fs_hz: float, *, q=None, r=None,
     total_delay_s : float, optional
         ``tilde_tau_p = tau_p - delta`` (needed with ``q``, ``r``).
     thiran_order : int
-        Order of the Thiran all-pass of the fractional delay (:func:`thiran`).
+        Order of the Thiran all-pass of the fractional delay
+        (:func:`synth.filters.thiran.thiran`).
 
     Returns
     -------

@@ -5,25 +5,29 @@ from __future__ import annotations
 import numpy as np
 
 from ...errors import ProblemError
+from ...filters.analog import analog_chain
 from ...harness.certify import verification_grid
 from ...harness.stages import Stage
 from ...lti import ContinuousTF, butterworth
-from .core import SIMULATION_NEED, CRCSetup, rc_grid, simulation_model
 from .delay import bbd_clock_hz, optimal_delta
-from .digital import analog_chain, digital_loop, run_scan, tustin_zpk
+from .digital import digital_loop, run_scan, tustin_zpk
+from .grids import rc_grid
 from .rcfit import jt_curve, r_tf
+from .setup import SIMULATION_NEED, Setup, simulation_model
 
 __all__ = ["evaluate", "scan_loop"]
 
-def _simulation(setup: CRCSetup):
+
+def _simulation(setup: Setup):
     """The setup's ``(model, model_fit, why_not)`` (computed here for a setup without one)."""
     return setup.simulation if setup.simulation is not None else simulation_model(
         setup.spec.plant)
 
+
 _KEYS = ("me_um", "rmse_um", "me_rel_pct", "rmse_rel_pct")
 
 
-def evaluate(setup: CRCSetup, values: dict) -> tuple[dict, dict]:
+def evaluate(setup: Setup, values: dict) -> tuple[dict, dict]:
     """Simulate PI alone and PI + RC for every scan (Table 5 layout).
 
     Returns ``(evaluation, artifacts)``; ``evaluation["tracking"]`` is a list of
@@ -33,8 +37,8 @@ def evaluate(setup: CRCSetup, values: dict) -> tuple[dict, dict]:
     ``evaluation["bbd"]`` the clock frequency an ``N``-stage BBD needs for
     ``tilde_tau_p = tau_p - delta`` (eq. 27).
 
-    The simulation needs a model of the plant (:func:`simulation_model`); a plant that is
-    only measured is simulated on a rational fit of its data, reported as
+    The simulation needs a model of the plant (:func:`~.setup.simulation_model`); a plant
+    that is only measured is simulated on a rational fit of its data, reported as
     ``evaluation["model_fit"]`` (its certificate stays on the measured points); one whose
     data cannot be fitted gets ``{"skipped": <why>}`` instead.
     """
@@ -47,20 +51,45 @@ def evaluate(setup: CRCSetup, values: dict) -> tuple[dict, dict]:
         return {"skipped": f"not simulated: {why_not}"}, {}
     fs = ev["fs_hz"]
     gb = analog_chain(model, spec.filter_order, float(values["omega_c_rad_s"]))
-    kp, ki = spec.kp, float(values["k_i"])
-    wq = float(values["omega_Q_rad_s"])
-    q = butterworth(spec.q_order, wq)
-    base = digital_loop(gb, kp, ki, fs)
+    ki, wq = float(values["k_i"]), float(values["omega_Q_rad_s"])
+    base = digital_loop(gb, spec.kp, ki, fs)
+    tracking, bbd, loops = _scans(setup, values, base)
     k_design = float(values["k_T"])
+    evaluation = {"implementation": ev["implementation"], "fs_hz": fs, "tracking": tracking,
+                  "rich_wider_q_tracking": _rich_scans(setup, values, gb, tracking),
+                  "bbd": bbd, "bbd_stages": ev["bbd_stages"],
+                  "digital_rc_stability": digital_rc_stability(
+                      base, butterworth(spec.q_order, wq),
+                      r_tf(k_design, float(values["omega_T_rad_s"]), spec.q_order, wq), fs,
+                      spec.design_points)}
+    if model_fit is not None:  # a stage known only by its data: simulated on the fit
+        evaluation["model_fit"] = model_fit
+    return evaluation, {"loops": loops, "baseline_loop": base}
+
+
+def _periods(ev: dict, f_p: float) -> int:
+    """Periods of a scan: ``duration_s`` of it, at least the window and one more."""
+    return max(ev["window_periods"] + 1, int(np.ceil(ev["duration_s"] * f_p)))
+
+
+def _scans(setup: Setup, values: dict, base) -> tuple[list, list, dict]:
+    """``(tracking, bbd, loops)``: PI + RC against PI alone (``base``) for every scan, at the
+    designed ``k_T`` and at the ``[[evaluation.extra]]`` rows' (Table 5), and the BBD clock
+    of each scan's delay (eq. 27)."""
+    spec = setup.spec
+    ev = spec.evaluation
+    k_design = float(values["k_T"])
+    wq = float(values["omega_Q_rad_s"])
     runs = [(f, ev["linear_range_um"], None) for f in ev["scan_hz"]]
     runs += [(x["scan_hz"], x["linear_range_um"], x["k_T"]) for x in ev["extra"]]
-    grid = rc_grid(spec, ki, float(values["omega_c_rad_s"]), setup.design_omega_rad_s, wq)
+    grid = rc_grid(spec, float(values["k_i"]), float(values["omega_c_rad_s"]),
+                   setup.design_omega_rad_s, wq)
     tracking, bbd, loops, pi_runs = [], [], {}, {}
     for f_p, lin, k_over in runs:
         k_T = k_design if k_over is None else k_over
         loop, delta = scan_loop(setup, values, f_p, lin, k_T=k_T)
         tau = 1.0 / f_p - delta
-        periods = max(ev["window_periods"] + 1, int(np.ceil(ev["duration_s"] * f_p)))
+        periods = _periods(ev, f_p)
         rc = run_scan(loop, f_p, lin, ev["h"], periods=periods,
                       window_periods=ev["window_periods"])
         if (f_p, lin) not in pi_runs:  # PI alone does not depend on k_T
@@ -80,40 +109,40 @@ def evaluate(setup: CRCSetup, values: dict) -> tuple[dict, dict]:
                     "f_cp_hz": bbd_clock_hz(tau, ev["bbd_stages"]),
                     "f_cp_no_offset_hz": bbd_clock_hz(1.0 / f_p, ev["bbd_stages"])})
         loops[(f_p, lin, k_T)] = loop
+    return tracking, bbd, loops
+
+
+def _rich_scans(setup: Setup, values: dict, gb, tracking: list) -> list[dict]:
+    """Beyond the seed: the rich ``R`` at the wider ``omega_Q``, same scans (27 um), same
+    law, against the Butterworth design's rows of ``tracking`` (``[]`` without one)."""
     wide = values.get("rich_wider_q")
-    rich_tracking = []
-    if wide and wide.get("rich_R"):
-        # beyond the seed: the rich R at the wider omega_Q, same scans (27 um), same law
-        wq2 = 2 * np.pi * float(wide["q_cutoff_hz"])
-        q2 = butterworth(spec.q_order, wq2)
-        r2 = ContinuousTF(wide["rich_R"]["num"], wide["rich_R"]["den"])
-        for f_p in ev["scan_hz"]:
-            lin = ev["linear_range_um"]
-            delta = optimal_delta(f_p, spec.q_order, wq2, linear_range_um=lin, h=ev["h"])
-            loop = digital_loop(gb, kp, ki, fs, q=q2, r=r2, total_delay_s=1.0 / f_p - delta,
-                                thiran_order=ev["thiran_order"])
-            periods = max(ev["window_periods"] + 1, int(np.ceil(ev["duration_s"] * f_p)))
-            rc = run_scan(loop, f_p, lin, ev["h"], periods=periods,
-                          window_periods=ev["window_periods"])
-            base_row = next(t for t in tracking if t["f_p_hz"] == f_p
-                            and t["linear_range_um"] == lin and t["k_T_source"] == "design")
-            rich_tracking.append({"f_p_hz": f_p, "linear_range_um": lin,
-                                  "f_Q_khz": wq2 / 2 / np.pi / 1e3, "delta_s": delta,
-                                  **{k: rc[k] for k in _KEYS}, "diverged": rc["diverged"],
-                                  "rmse_vs_butterworth": (base_row["rmse_um"] / rc["rmse_um"]
-                                                          if rc["rmse_um"] else None)})
-    evaluation = {"implementation": ev["implementation"], "fs_hz": fs, "tracking": tracking,
-                  "rich_wider_q_tracking": rich_tracking,
-                  "bbd": bbd, "bbd_stages": ev["bbd_stages"],
-                  "digital_rc_stability": digital_rc_stability(base, q, r_tf(
-                      k_design, float(values["omega_T_rad_s"]), spec.q_order, wq), fs,
-                      spec.design_points)}
-    if model_fit is not None:  # a stage known only by its data: simulated on the fit
-        evaluation["model_fit"] = model_fit
-    return evaluation, {"loops": loops, "baseline_loop": base}
+    if not (wide and wide.get("rich_R")):
+        return []
+    spec = setup.spec
+    ev = spec.evaluation
+    wq2 = 2 * np.pi * float(wide["q_cutoff_hz"])
+    q2 = butterworth(spec.q_order, wq2)
+    r2 = ContinuousTF(wide["rich_R"]["num"], wide["rich_R"]["den"])
+    rows = []
+    for f_p in ev["scan_hz"]:
+        lin = ev["linear_range_um"]
+        delta = optimal_delta(f_p, spec.q_order, wq2, linear_range_um=lin, h=ev["h"])
+        loop = digital_loop(gb, spec.kp, float(values["k_i"]), ev["fs_hz"], q=q2, r=r2,
+                            total_delay_s=1.0 / f_p - delta, thiran_order=ev["thiran_order"])
+        periods = _periods(ev, f_p)
+        rc = run_scan(loop, f_p, lin, ev["h"], periods=periods,
+                      window_periods=ev["window_periods"])
+        base_row = next(t for t in tracking if t["f_p_hz"] == f_p
+                        and t["linear_range_um"] == lin and t["k_T_source"] == "design")
+        rows.append({"f_p_hz": f_p, "linear_range_um": lin,
+                     "f_Q_khz": wq2 / 2 / np.pi / 1e3, "delta_s": delta,
+                     **{k: rc[k] for k in _KEYS}, "diverged": rc["diverged"],
+                     "rmse_vs_butterworth": (base_row["rmse_um"] / rc["rmse_um"]
+                                             if rc["rmse_um"] else None)})
+    return rows
 
 
-def scan_loop(setup: CRCSetup, values: dict, f_p: float, linear_range_um: float, *,
+def scan_loop(setup: Setup, values: dict, f_p: float, linear_range_um: float, *,
               k_T: float | None = None):
     """The digital loop of one scan (Sec. 5.2) and its delay offset ``delta*`` (Table 4).
 

@@ -79,7 +79,7 @@ def measured_checks(spec, values: dict, m: MeasuredResponse) -> list[Check]:
     ----------
     spec : CRCSpec
     values : dict
-        The design values (as :func:`~.core.certificate` reads them).
+        The design values (as :func:`~.certify.certificate` reads them).
     m : MeasuredResponse
         Continuous-time data within the task's band (:func:`in_band`).
 

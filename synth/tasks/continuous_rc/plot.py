@@ -6,7 +6,7 @@ import numpy as np
 
 from ...lti import ContinuousTF
 from ...plotting import certificate_panel, mark_harmonics, mark_not_evaluated, task_figure
-from .core import design_grid, rc_grid
+from .grids import design_grid, rc_grid
 from .rcfit import r_tf
 
 __all__ = ["plot"]

@@ -19,9 +19,10 @@ from __future__ import annotations
 
 import numpy as np
 
+from ...filters.analog import filter_tf
 from ...lti import ContinuousTF
 from ...plant import require_model
-from .damping import filter_tf, law_tf
+from .damping import law_tf
 
 __all__ = ["eq10_term", "eq14_terms", "eq21_terms", "loop_polynomials"]
 

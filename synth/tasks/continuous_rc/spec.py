@@ -207,7 +207,29 @@ def parse_spec(r: Reader) -> CRCSpec:
     if plant.fs_hz is not None:
         raise r.error("plant.kind", "expected a continuous-time plant (seed 003 eq. 3), got "
                                     "a discrete one")
-    u = r.section("uncertainty")
+    unc = _parse_uncertainty(r.section("uncertainty"))
+    c = r.section("control_law")
+    law = c.str("law", choices=LAWS)
+    kp = c.float("kp", 1.0, nonneg=True) if law == "PI" else 0.0
+    order = c.int("filter_order", min=1, max=2)
+    c.finish()
+    tuning = _parse_tuning(r.section("tuning"))
+    rc = _parse_rc(r.section("rc"), plant, pr)
+    d = r.section("delay")
+    scan = _scan(d, "scan_hz")
+    h = d.float("h", positive=True, max=1.0)
+    lin = d.float("linear_range_um", positive=True)
+    d.finish()
+    ev_r = r.optional_section("evaluation")
+    ev = _parse_evaluation(ev_r) if ev_r is not None else None
+    return CRCSpec(plant=plant, uncertainty=unc, law=law, kp=kp, filter_order=order,
+                   **tuning, **rc, delay_scan_hz=scan, delay_h=h, delay_linear_range_um=lin,
+                   evaluation=ev)
+
+
+def _parse_uncertainty(u: Reader) -> OpenLoopUncertainty:
+    """``[uncertainty]``: the weight ``w_G`` of eq. (4), its floor below its DC gain and its
+    cap above its high corner."""
     unc = OpenLoopUncertainty(
         dc_gain=u.float("dc_gain", nonneg=True),
         low_corner_hz=u.float("low_corner_hz", positive=True),
@@ -221,12 +243,11 @@ def parse_spec(r: Reader) -> CRCSpec:
         raise u.error("high_cap_hz", f"expected above high_corner_hz = {unc.high_corner_hz:g}, "
                                      f"got {unc.high_cap_hz:g}")
     u.finish()
-    c = r.section("control_law")
-    law = c.str("law", choices=LAWS)
-    kp = c.float("kp", 1.0, nonneg=True) if law == "PI" else 0.0
-    order = c.int("filter_order", min=1, max=2)
-    c.finish()
-    t = r.section("tuning")
+    return unc
+
+
+def _parse_tuning(t: Reader) -> dict:
+    """``[tuning]``: the box and grid of the J_C search (Fig. 9), the L2 truncation of eq. 20."""
     ki_range = _pair(t, "ki_range")
     cut_range = _pair(t, "cutoff_range_hz")
     grid = t.floats("grid", length=2)
@@ -235,7 +256,15 @@ def parse_spec(r: Reader) -> CRCSpec:
     l2_max = t.float("l2_max_hz", positive=True)
     l2_points = t.int("l2_points", min=100)
     t.finish()
-    rc = r.section("rc")
+    return {"ki_range": ki_range, "cutoff_range_hz": cut_range,
+            "tuning_grid": (int(grid[0]), int(grid[1])), "l2_max_hz": l2_max,
+            "l2_points": l2_points}
+
+
+def _parse_rc(rc: Reader, plant, pr: Reader) -> dict:
+    """``[rc]``: ``Q``, the ``(k_T, omega_T)`` search (Fig. 11), the design grid of eq. (22),
+    the rich ``R`` and its ``omega_Q`` sweep; a plant known only by its data must have
+    ``design_points`` measured points in ``band_hz`` (``pr``: its ``[plant]``)."""
     q_order = rc.int("q_order", min=1, max=12)
     q_cut = rc.float("q_cutoff_hz", positive=True)
     wt_range = _pair(rc, "omega_T_range_hz")
@@ -249,30 +278,25 @@ def parse_spec(r: Reader) -> CRCSpec:
     w_grid = rc.int("omega_T_grid", min=3)
     points = rc.int("design_points", min=50)
     if plant.model is None:  # designed on the measured points of the band (eq. 22)
-        members = measurements_of(plant)
-        for k, m in enumerate(members):   # every member: any could be the design grid's
-            f = m.frequency_hz
-            n = int(np.count_nonzero((f >= band[0]) & (f <= band[1])))
-            if n < points:
-                key = (f"files[{k}]" if len(members) > 1 or pr.has("files")
-                       else "file" if pr.has("file") else None)
-                raise pr.error(key, f"{m.source}: {n} measured frequencies in rc.band_hz = "
-                                    f"{list(band)} Hz, but the design grid needs "
-                                    f"rc.design_points = {points}: measure more points or "
-                                    "lower design_points")
+        _require_points(plant, pr, band, points)
     rc.finish()
-    d = r.section("delay")
-    scan = _scan(d, "scan_hz")
-    h = d.float("h", positive=True, max=1.0)
-    lin = d.float("linear_range_um", positive=True)
-    d.finish()
-    ev_r = r.optional_section("evaluation")
-    ev = _parse_evaluation(ev_r) if ev_r is not None else None
-    return CRCSpec(
-        plant=plant, uncertainty=unc, law=law, kp=kp, filter_order=order,
-        ki_range=ki_range, cutoff_range_hz=cut_range, tuning_grid=(int(grid[0]), int(grid[1])),
-        l2_max_hz=l2_max, l2_points=l2_points, q_order=q_order, q_cutoff_hz=q_cut,
-        omega_T_range_hz=wt_range, k_T_range=kt_range, k_T_grid=k_grid, omega_T_grid=w_grid,
-        band_hz=band, design_points=points, rich_R=rich, q_cutoff_sweep_hz=sweep,
-        delay_scan_hz=scan, delay_h=h, delay_linear_range_um=lin, evaluation=ev,
-    )
+    return {"q_order": q_order, "q_cutoff_hz": q_cut, "omega_T_range_hz": wt_range,
+            "k_T_range": kt_range, "k_T_grid": k_grid, "omega_T_grid": w_grid,
+            "band_hz": band, "design_points": points, "rich_R": rich,
+            "q_cutoff_sweep_hz": sweep}
+
+
+def _require_points(plant, pr: Reader, band: tuple, points: int) -> None:
+    """Every measurement of a plant without a model has ``points`` frequencies in ``band``
+    (any member could be the design grid's)."""
+    members = measurements_of(plant)
+    for k, m in enumerate(members):
+        f = m.frequency_hz
+        n = int(np.count_nonzero((f >= band[0]) & (f <= band[1])))
+        if n < points:
+            key = (f"files[{k}]" if len(members) > 1 or pr.has("files")
+                   else "file" if pr.has("file") else None)
+            raise pr.error(key, f"{m.source}: {n} measured frequencies in rc.band_hz = "
+                                f"{list(band)} Hz, but the design grid needs "
+                                f"rc.design_points = {points}: measure more points or "
+                                "lower design_points")
