@@ -16,6 +16,7 @@ import numpy as np
 import pytest
 
 import synth
+from synth.filters.analog import analog_chain
 from synth.harness import PluginLoop
 from synth.harness.signals import modified_triangle
 from synth.harness.stages import Stage
@@ -23,19 +24,12 @@ from synth.harness.statespace import pi_state_space
 from synth.harness.steady_state import periodic_steady_state, sample_period
 from synth.lti import ContinuousTF
 from synth.problem import load_problem
-from synth.tasks.continuous_rc import core
+from synth.tasks.continuous_rc import grids
 from synth.tasks.continuous_rc.damping import tune_law
 from synth.tasks.continuous_rc.delay import bbd_clock_hz, optimal_delta
-from synth.tasks.continuous_rc.digital import (
-    analog_chain,
-    delay_split,
-    digital_loop,
-    dsp_plant,
-    thiran,
-    tustin,
-)
+from synth.tasks.continuous_rc.digital import digital_loop, dsp_plant, tustin
 from synth.tasks.continuous_rc.rcfit import dense_scalar_kT, fit_wt, inner_socp, jt_curve
-from synth.tasks.contract import recertify
+from synth.tasks.contract import export_tables, recertify
 
 ROOT = Path(__file__).resolve().parents[1] / "problems"
 PI_FILE = ROOT / "continuous_rc.toml"
@@ -259,21 +253,6 @@ def test_bbd_clock_eq27():
 
 # --- digital implementation (Sec. 5) --------------------------------------------------------
 
-def test_thiran_allpass_and_group_delay():
-    for order, d in [(1, 1.3), (2, 2.2291), (3, 2.7)]:
-        b, a = thiran(d, order)
-        w = np.linspace(1e-4, 0.5, 50)
-        h = Stage.filter(b, a).frequency_response(w)
-        assert np.allclose(np.abs(h), 1.0, atol=1e-12)
-        gd = -np.gradient(np.unwrap(np.angle(h)), w)
-        assert gd[0] == pytest.approx(d, rel=1e-4)
-        assert np.all(np.abs(np.roots(a)) < 1)
-    with pytest.raises(ValueError, match="d > 1"):
-        thiran(0.9, 2)
-    big, frac = delay_split(3969.2291, 2)
-    assert big + frac == pytest.approx(3969.2291) and 1.5 <= frac < 2.5
-
-
 def _row(pi, f_p, lin=27.0, k_T=None):
     k_T = pi.values["k_T"] if k_T is None else k_T
     return next(r for r in pi.evaluation["tracking"]
@@ -320,7 +299,7 @@ def test_bbd_clock_in_evaluation(pi):
 def test_plot_and_export(pi):
     fig = pi.plot()
     assert len(fig.axes) >= 4
-    tables, meta = synth.tasks.get_task("continuous_rc").export_tables(pi.to_dict())
+    tables, meta = export_tables(synth.tasks.get_task("continuous_rc"), pi.to_dict())
     assert tables["Q_den"].size == 7 and meta["k_T"] == pi.values["k_T"]
 
 
@@ -367,9 +346,9 @@ def test_unknown_option():
         synth.synthesize(PI_FILE, evaluate=False, bogus=1)
 
 
-def test_core_grid_is_log_spaced():
+def test_design_grid_is_log_spaced():
     s = load_problem(PI_FILE).spec
-    w = core.design_grid(s)
+    w = grids.design_grid(s)
     assert w.size == s.design_points and np.allclose(np.diff(np.log(w)), np.log(w[1] / w[0]))
 
 

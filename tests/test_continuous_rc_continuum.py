@@ -24,7 +24,7 @@ from synth.harness.certify import check_from_values
 from synth.harness.continuum_s import cell_upper_bounds, imaginary_axis_check, terms_response
 from synth.lti import ContinuousTF
 from synth.problem import load_problem
-from synth.tasks.continuous_rc import core
+from synth.tasks.continuous_rc import certify, grids, setup
 from synth.tasks.continuous_rc.damping import controller_chain
 from synth.tasks.continuous_rc.rational import eq21_terms, loop_polynomials
 
@@ -88,8 +88,8 @@ def test_shipped_problems_checks_are_proven_within_their_bound(which):
 def assert_continuum_checks(d):
     """Every frequency check of the model: proven, ``grid_value <= value <= grid_value +
     bound_between_points`` and ``grid_value`` the sampled check's value (bit for bit)."""
-    st = core.setup(d.problem.spec)
-    grid = core.rc_grid(st.spec, d.values["k_i"], d.values["omega_c_rad_s"],
+    st = setup.setup(d.problem.spec)
+    grid = grids.rc_grid(st.spec, d.values["k_i"], d.values["omega_c_rad_s"],
                         st.verification_omega_rad_s, d.values["omega_Q_rad_s"])
     sampled = check_from_values("x", np.abs(grid.w_G * grid.T), bound=1.0,
                                 frequency_hz=st.verification_omega_rad_s / 2 / np.pi)
@@ -109,7 +109,7 @@ def _mode_between_grid_points():
     verification points near 3 kHz, its residue turned so that ``L`` at the mode is -0.375
     (``|T-bar| = 0.375/0.625`` there): stable, and ``|w_G T-bar|`` peaks at ~1.29."""
     spec = load_problem(ROOT / "continuous_rc_measured.toml").spec
-    st = core.setup(spec)
+    st = setup.setup(spec)
     w = st.verification_omega_rad_s
     k = int(np.searchsorted(w, 2 * np.pi * 3000.0))
     wm, zeta = float(np.sqrt(w[k] * w[k + 1])), 1e-4
@@ -130,17 +130,17 @@ def _mode_between_grid_points():
 def test_mode_between_grid_points_is_found_and_fails():
     st, values, w0, w1 = _mode_between_grid_points()
     spec = st.spec
-    cert = core.certificate(st, values)
+    cert = certify.certificate(st, values)
     assert cert["damping_stability"].passed                 # the loop is stable
     c = cert["damping_robust_stability"]
-    grid = core.rc_grid(spec, values["k_i"], values["omega_c_rad_s"],
+    grid = grids.rc_grid(spec, values["k_i"], values["omega_c_rad_s"],
                         st.verification_omega_rad_s, values["omega_Q_rad_s"])
     sampled = check_from_values("s", np.abs(grid.w_G * grid.T), bound=1.0,
                                 frequency_hz=st.verification_omega_rad_s / 2 / np.pi)
     assert sampled.passed and sampled.value < 0.81           # where we looked, all is well
 
     def fun(om):     # the factored responses (not the polynomials of the certificate)
-        g = core.rc_grid(spec, values["k_i"], values["omega_c_rad_s"], om,
+        g = grids.rc_grid(spec, values["k_i"], values["omega_c_rad_s"], om,
                          values["omega_Q_rad_s"])
         return np.abs(g.w_G * g.T)
 

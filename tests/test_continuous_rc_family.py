@@ -33,8 +33,9 @@ from synth import load_problem, synthesize
 from synth.errors import ProblemError
 from synth.problem import read_toml
 from synth.tasks import get_task
-from synth.tasks.continuous_rc.core import _fit_grid, setup
+from synth.tasks.continuous_rc.grids import fit_grid
 from synth.tasks.continuous_rc.rcfit import fit_wt
+from synth.tasks.continuous_rc.setup import setup
 from synth.tasks.contract import recertify
 
 FILE = Path(__file__).resolve().parents[1] / "problems" / "continuous_rc_family.toml"
@@ -141,7 +142,7 @@ def test_data_only_family_against_the_family_under_its_model():
     # at the family's law the data-only fit is the family's (the members' discs bind)
     st = setup(load_problem(_data_only(), source=str(FILE)).spec)
     s = st.spec
-    fit = fit_wt(_fit_grid(st, w["k_i"], w["omega_c_rad_s"], st.design_omega_rad_s),
+    fit = fit_wt(fit_grid(st, w["k_i"], w["omega_c_rad_s"], st.design_omega_rad_s),
                  omega_T_range_hz=s.omega_T_range_hz, k_T_range=s.k_T_range,
                  omega_T_points=s.omega_T_grid, method="closed_form", k_T_points=s.k_T_grid)
     assert fit.k_T == pytest.approx(w["k_T"], rel=1e-9)

@@ -17,7 +17,7 @@ import numpy as np
 import pytest
 
 from synth.problem import load_problem
-from synth.tasks.continuous_rc import core, jt_active, rcfit
+from synth.tasks.continuous_rc import design, grids, jt_active, rcfit, setup
 
 FILE = Path(__file__).resolve().parents[1] / "problems" / "continuous_rc_measured.toml"
 
@@ -27,13 +27,13 @@ def _setup():
     # small sizes (the logic under test does not depend on them): 200 design points, a 9 x 9
     # J_C grid
     spec = load_problem(FILE).spec
-    return core.setup(dataclasses.replace(spec, design_points=200, tuning_grid=(9, 9)))
+    return setup.setup(dataclasses.replace(spec, design_points=200, tuning_grid=(9, 9)))
 
 
 def _grid():
     st = _setup()
     # seed 003 Table 2 (PI): the law fixed, so only the fit runs
-    return core.rc_grid(st.spec, 8380.0, 2 * np.pi * 744.0, st.design_omega_rad_s)
+    return grids.rc_grid(st.spec, 8380.0, 2 * np.pi * 744.0, st.design_omega_rad_s)
 
 
 def _fit(grid):
@@ -74,11 +74,11 @@ def test_an_inaccurate_scan_neighbour_is_reported_a_far_one_is_not(monkeypatch):
 
 
 def test_the_design_message_names_the_chosen_omega_T(monkeypatch):
-    ref = core.design(_setup(), method="cvxpy")
+    ref = design.design(_setup(), method="cvxpy")
     assert ref.message == "" and ref.values["fit"]["inaccurate_near_optimum_hz"] == []
     chosen = ref.values["omega_T_rad_s"] / (2 * np.pi)
     _inaccurate_at(monkeypatch, lambda hz: abs(hz - round(chosen, 2)) < 1e-9)
-    sol = core.design(_setup(), method="cvxpy")
+    sol = design.design(_setup(), method="cvxpy")
     assert sol.status == "optimal_inaccurate"
     assert sol.values["omega_T_rad_s"] == ref.values["omega_T_rad_s"]
     assert f"omega_T = 2 pi {chosen:.2f} rad/s (the chosen omega_T)" in sol.message

@@ -22,8 +22,7 @@ from synth.cli import main as cli
 from synth.lti import ContinuousTF, butterworth
 from synth.measured import MeasuredResponse, read_frd
 from synth.problem import load_problem, read_toml
-from synth.tasks.continuous_rc import core
-from synth.tasks.continuous_rc.core import simulation_model
+from synth.tasks.continuous_rc import setup
 from synth.tasks.continuous_rc.damping import controller_chain, loop_responses, rhp_count
 from synth.tasks.continuous_rc.evaluate import evaluate
 from synth.tasks.continuous_rc.measured import measured_checks
@@ -250,7 +249,7 @@ def test_simulation_runs_on_a_fit_of_the_data(monkeypatch):
     # RMSE and the max error (the loops differ by the fit's 1e-9 relative error only).
     import importlib
 
-    ev_mod = importlib.import_module("synth.tasks.continuous_rc.core")  # simulation_model's
+    ev_mod = importlib.import_module("synth.tasks.continuous_rc.setup")  # simulation_model's
     calls = []
     real = ev_mod.design_model
 
@@ -260,14 +259,14 @@ def test_simulation_runs_on_a_fit_of_the_data(monkeypatch):
 
     monkeypatch.setattr(ev_mod, "design_model", counting)
     values = _design("data:model_csv").values
-    st = core.setup(load_problem(_one_scan(_from_data("seed003_model.csv"))).spec)
+    st = setup.setup(load_problem(_one_scan(_from_data("seed003_model.csv"))).spec)
     assert len(calls) == 1 and st.simulation[1]["order"] == 2  # the fit, made in setup
     ev, art = evaluate(st, values)
     assert len(calls) == 1  # evaluate and scan_loop reuse the setup's fit
     assert "skipped" not in ev and ev["model_fit"]["order"] == 2
     assert ev["model_fit"]["fit_error"]["max"] < 1e-6
     model_raw = _one_scan(read_toml(ROOT / "continuous_rc.toml"))
-    st_model = core.setup(load_problem(model_raw, source=str(ROOT / "continuous_rc.toml")).spec)
+    st_model = setup.setup(load_problem(model_raw, source=str(ROOT / "continuous_rc.toml")).spec)
     ev_model, _ = evaluate(st_model, values)
     assert "model_fit" not in ev_model
     on_fit, on_model = ev["tracking"][0], ev_model["tracking"][0]
@@ -280,18 +279,18 @@ def test_simulation_runs_on_a_fit_of_the_data(monkeypatch):
 def test_simulation_is_skipped_when_the_data_cannot_be_fitted():
     # a measurement that cannot be fitted (fit_model is SISO only: a 2x2 one) makes the
     # evaluation say why instead of simulating
-    st = core.setup(load_problem(_one_scan(_from_data("seed003_model.csv"))).spec)
+    st = setup.setup(load_problem(_one_scan(_from_data("seed003_model.csv"))).spec)
     values = _design("data:model_csv").values
     few = MeasuredResponse([10.0, 100.0, 1000.0], np.ones((3, 2, 2)))
-    model, fit, why_not = simulation_model(few)
+    model, fit, why_not = setup.simulation_model(few)
     assert model is None and fit is None and "fitting one to the measured" in why_not
-    st_few = core.CRCSetup(st.spec, st.design_omega_rad_s, st.verification_omega_rad_s,
+    st_few = setup.Setup(st.spec, st.design_omega_rad_s, st.verification_omega_rad_s,
                            st.measurement, (None, None, why_not))
     ev, art = evaluate(st_few, values)
     assert art == {} and ev["skipped"].startswith("not simulated: ")
     # with a model beside the data the simulation runs on the model, without a fit
     plant = load_problem(MEASURED_FILE).spec.plant
-    model, fit, _ = simulation_model(plant)
+    model, fit, _ = setup.simulation_model(plant)
     assert isinstance(model, ContinuousTF) and fit is None and plant.measurement is not None
 
 

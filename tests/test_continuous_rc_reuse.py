@@ -24,7 +24,7 @@ import numpy as np
 from synth.harness.continuum_s import _point_response, _response, _scaled
 from synth.lti import butterworth
 from synth.problem import load_problem
-from synth.tasks.continuous_rc import core, damping, rcfit
+from synth.tasks.continuous_rc import damping, grids, rcfit, setup
 from synth.tasks.continuous_rc.rational import eq14_terms, loop_polynomials
 
 ROOT = Path(__file__).resolve().parents[1] / "problems"
@@ -74,9 +74,9 @@ def _fit(grid):
 
 
 def test_inner_solves_do_not_depend_on_the_solves_before():
-    st = core.setup(_spec())
-    grid = core.rc_grid(st.spec, 8380.0, 2 * np.pi * 744.0, st.design_omega_rad_s)
-    other = core.rc_grid(st.spec, 12000.0, 2 * np.pi * 900.0, st.design_omega_rad_s)
+    st = setup.setup(_spec())
+    grid = grids.rc_grid(st.spec, 8380.0, 2 * np.pi * 744.0, st.design_omega_rad_s)
+    other = grids.rc_grid(st.spec, 12000.0, 2 * np.pi * 900.0, st.design_omega_rad_s)
     first = _fit(grid)
     _fit(other)                                  # the same compiled problems, other data
     again = _fit(grid)
