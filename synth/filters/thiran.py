@@ -26,7 +26,8 @@ def thiran(d: float, order: int) -> tuple[np.ndarray, np.ndarray]:
     """Thiran all-pass fractional delay of ``d`` samples, order ``N`` (Laakso et al. [1]_).
 
     ``H(z) = z^-N A(z^-1)/A(z)``, ``a_k = (-1)^k C(N,k) prod_n (d-N+n)/(d-N+k+n)``;
-    maximally flat group delay ``d`` at DC, stable for ``d > N - 1``.
+    maximally flat group delay ``d`` at DC, stable for ``d > N - 1``; at ``d = N`` the pure
+    delay ``z^-N``.
 
     Parameters
     ----------
@@ -50,15 +51,19 @@ def thiran(d: float, order: int) -> tuple[np.ndarray, np.ndarray]:
     >>> b, a = thiran(1.5, 1)
     >>> np.round(a, 6).tolist(), np.round(b, 6).tolist()
     ([1.0, -0.2], [-0.2, 1.0])
+    >>> bool(np.array_equal(thiran(2.0, 2)[0], [0.0, 0.0, 1.0]))   # d = N: z^-2
+    True
     """
     n = int(order)
     if n < 1:
         raise ValueError(f"order: expected >= 1, got {order}")
     if not d > n - 1:
         raise ValueError(f"d: a Thiran filter of order {n} needs d > {n - 1}, got {d}")
-    a = np.array([(-1) ** k * comb(n, k) * np.prod([(d - n + i) / (d - n + k + i)
-                                                    for i in range(n + 1)])
-                  for k in range(n + 1)])
+    # a_0 = 1: its product is of x/x, exactly 1 in floating point except at d = N, where
+    # it is 0/0 (the other a_k are 0 there: the pure delay z^-N)
+    a = np.array([1.0] + [(-1) ** k * comb(n, k) * np.prod([(d - n + i) / (d - n + k + i)
+                                                            for i in range(n + 1)])
+                          for k in range(1, n + 1)])
     return a[::-1].copy(), a
 
 
