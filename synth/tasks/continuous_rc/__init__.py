@@ -1,7 +1,6 @@
-"""Task ``continuous_rc``: low-order continuous-time robust plug-in RC (seed 003).
+"""Task ``continuous_rc``: low-order continuous-time robust plug-in RC (Eielsen et al. [1]_).
 
-Eielsen, Gravdahl, Leang, "Low-order continuous-time robust repetitive control:
-application in nanopositioning".  Steps:
+Steps:
 
 1. the damping and tracking law (I or PI with two low-pass filters, eq. 17-19)
    tuned by ``min J_C = ||1 - |T-bar|||_2`` (eq. 20) -- exhaustive grid (Fig. 9)
@@ -63,6 +62,11 @@ only by its data (``[plant] kind = "frd"``, ``files = [...]``): the same without
 -- J_C the worst over the members, the design grid and the simulation's model fit the
 nominal member's (:func:`.datagrid.nominal_measurement`).
 docs/tasks/continuous_rc.md, "From measurements" and "Families of measurements".
+
+References
+----------
+.. [1] A. A. Eielsen, J. T. Gravdahl, K. K. Leang, "Low-order continuous-time robust
+   repetitive control: application in nanopositioning" (docs/references.md).
 """
 
 from __future__ import annotations
@@ -86,7 +90,7 @@ __all__ = ["ContinuousRC", "CRCSpec", "Setup", "tustin"]
 
 
 class ContinuousRC(Task):
-    """Low-order continuous-time robust plug-in RC of a continuous stage (seed 003).
+    """Low-order continuous-time robust plug-in RC of a continuous stage (Eielsen et al.).
 
     Eielsen, Gravdahl, Leang [1]_: the damping and tracking law tuned by ``J_C`` (eq. 20),
     ``Q`` and ``W_T`` (eq. 11) fitted by ``J_T`` (eq. 22), a richer ``R(s)``, the delay

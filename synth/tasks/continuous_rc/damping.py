@@ -1,4 +1,5 @@
-"""The damping and tracking control law of seed 003 (Sec. 3.2, 4.1): responses and J_C tuning.
+"""The damping and tracking control law of Eielsen et al. [1]_ (Sec. 3.2, 4.1): responses and
+J_C tuning.
 
 ``C(s) = k_i/s`` (I) or ``(k_p s + k_i)/s`` (PI), reconstruction and anti-aliasing
 filters ``W_a = W_r`` (second-order Butterworth, eq. 17, or first-order, eq. 18),
@@ -11,6 +12,11 @@ closed-loop poles (the stability constraint of eq. 20) need its polynomials, ask
 through :func:`synth.plant.require_model`.  A measured plant without a model is tuned on
 its measured points, with the constraint of eq. (20) checked by :func:`rhp_count` (the
 winding of ``1 + L`` on the data: not a proof between the points).
+
+References
+----------
+.. [1] A. A. Eielsen, J. T. Gravdahl, K. K. Leang, "Low-order continuous-time robust
+   repetitive control: application in nanopositioning" (docs/references.md).
 """
 
 from __future__ import annotations

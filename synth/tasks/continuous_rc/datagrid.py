@@ -1,9 +1,14 @@
-"""A continuous ``continuous_rc`` stage on its measured grid (seed 003 on data).
+"""A continuous ``continuous_rc`` stage on its measured grid (Eielsen et al. [1]_ on data).
 
 A :class:`~synth.measured.response.MeasuredResponse` is known only at its measured
 frequencies; these helpers restrict it to a band or to a subset of its points so that the
 task's loop formulas (:func:`~.damping.loop_responses`) run on the data, and word what a
 check on the measured points claims.
+
+References
+----------
+.. [1] A. A. Eielsen, J. T. Gravdahl, K. K. Leang, "Low-order continuous-time robust
+   repetitive control: application in nanopositioning" (docs/references.md).
 """
 
 from __future__ import annotations

@@ -1,4 +1,4 @@
-"""Delay offset ``delta`` of seed 003 Sec. 4.2.2 (Table 4) and the BBD clock (eq. 27).
+"""Delay offset ``delta`` of Eielsen et al. [1]_ Sec. 4.2.2 (Table 4) and the BBD clock (eq. 27).
 
 With ``tilde_tau_p = tau_p - delta`` the numerator of the sensitivity (eq. 9)
 contains ``Z(s) = 1 - Q(s) e^{-tilde_tau_p s}``; in steady state ``Z r`` is
@@ -11,6 +11,11 @@ this is exactly (Parseval)
 evaluated here as the exact periodic steady state of ``Z`` on the modified triangle
 sampled with ``points`` samples per period
 (:func:`synth.harness.steady_state.periodic_steady_state`, the shared one).
+
+References
+----------
+.. [1] A. A. Eielsen, J. T. Gravdahl, K. K. Leang, "Low-order continuous-time robust
+   repetitive control: application in nanopositioning" (docs/references.md).
 """
 
 from __future__ import annotations

@@ -1,4 +1,4 @@
-"""Digital implementation of seed 003's scheme (Sec. 5.2) on the shared harness.
+"""Digital implementation of Eielsen et al.'s scheme [1]_ (Sec. 5.2) on the shared harness.
 
 The analog chain between the DAC and the ADC -- reconstruction filter ``W_r``,
 plant ``G``, anti-aliasing filter ``W_a`` -- is sampled exactly (ZOH) as one
@@ -10,7 +10,7 @@ reference (reference injection; ``u = C(e + w)``, eq. 6).
 ``Gamma = R e^{-tilde_tau s}/(1 - Q e^{-tilde_tau s})`` (eq. 5) maps onto the
 harness chain as two stages sharing the delay ``tilde_tau fs = D + d``
 (integer ``D`` in a ring buffer, fractional remainder ``d`` by a Thiran allpass
-``A_d(z)``, ref. 45: :mod:`synth.filters.thiran`)::
+``A_d(z)``, their ref. 45: :mod:`synth.filters.thiran`)::
 
     v = e + z^-D (Q_d A_d) v        Stage.loop(Q_d A_d, delay=D)
     w = z^-D (R_d A_d) v            Stage.filter(R_d A_d, delay=D)
@@ -31,6 +31,11 @@ discrete plant the DSP sees at ``fs``), :func:`digital_loop` (the sampled loop w
 RC of eq. 5), :func:`tustin` and :func:`tustin_zpk`.  The plant's
 polynomials are needed only here (the ZOH sampling of the time simulation), so they are
 asked for through :func:`synth.plant.require_model`.
+
+References
+----------
+.. [1] A. A. Eielsen, J. T. Gravdahl, K. K. Leang, "Low-order continuous-time robust
+   repetitive control: application in nanopositioning" (docs/references.md).
 """
 
 from __future__ import annotations
@@ -90,7 +95,7 @@ def dsp_plant(plant, *, filter_order: int, omega_c_rad_s: float, fs_hz: float) -
 
     Examples
     --------
-    Well below the filters' cutoff it follows ``G`` (seed 003 Table 1, PI filters of
+    Well below the filters' cutoff it follows ``G`` (Eielsen et al. [1]_ Table 1, PI filters of
     Table 2), here at 0.1 Hz:
 
     >>> from synth.lti import ContinuousTF

@@ -1,9 +1,14 @@
-"""The frequency grids of eq. (22) and the loop's responses on them (seed 003).
+"""The frequency grids of eq. (22) and the loop's responses on them (Eielsen et al. [1]_).
 
 :func:`design_grid` is where the ``W_T`` fit is made, :func:`rc_grid` the responses of the
 tuned law there (:class:`~.rcfit.RCGrid`: ``T-bar``, ``S-bar``, ``w_G``, ``Q``), and
 :func:`fit_grid` the points of the fit itself, with the members of a family of
 measurements.  The design, the certificate, the evaluation and the plot read them.
+
+References
+----------
+.. [1] A. A. Eielsen, J. T. Gravdahl, K. K. Leang, "Low-order continuous-time robust
+   repetitive control: application in nanopositioning" (docs/references.md).
 """
 
 from __future__ import annotations

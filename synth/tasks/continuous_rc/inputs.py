@@ -3,6 +3,11 @@
 The optional contract functions :func:`validate` and :func:`sizes`, called by
 :func:`synth.problem.load_problem` once every section is parsed -- ``[evaluation]``
 included when the run will not evaluate (``--no-evaluate``).
+
+References
+----------
+.. [1] A. A. Eielsen, J. T. Gravdahl, K. K. Leang, "Low-order continuous-time robust
+   repetitive control: application in nanopositioning" (docs/references.md).
 """
 
 from __future__ import annotations
@@ -18,7 +23,8 @@ TRIANGLE_HARMONIC = 3
 
 
 def validate(spec) -> None:
-    """Cross-checks of ``[evaluation]`` against ``[rc]``, ``[delay]`` and itself (seed 003).
+    """Cross-checks of ``[evaluation]`` against ``[rc]``, ``[delay]`` and itself (Eielsen et
+    al. [1]_).
 
     * a digital implementation (Sec. 5.2) samples ``Q(s)``: ``fs_hz / 2 > rc.q_cutoff_hz``;
     * every scan (``evaluation.scan_hz``, ``evaluation.extra[].scan_hz``) keeps its third

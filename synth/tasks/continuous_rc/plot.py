@@ -1,4 +1,10 @@
-"""Figures of a ``continuous_rc`` design (seed 003 Figs. 7/8, 9, 11, 13)."""
+"""Figures of a ``continuous_rc`` design (Eielsen et al. [1]_ Figs. 7/8, 9, 11, 13).
+
+References
+----------
+.. [1] A. A. Eielsen, J. T. Gravdahl, K. K. Leang, "Low-order continuous-time robust
+   repetitive control: application in nanopositioning" (docs/references.md).
+"""
 
 from __future__ import annotations
 
@@ -37,7 +43,7 @@ def plot(design, *, figsize=(11, 8), harmonics: int = 10):
     Notes
     -----
     The marked harmonics ``k f_p`` are where the RC internal model ``e^{-s tau_p}``
-    (seed 003 eq. 3) puts the notches of the sensitivity.
+    (Eielsen et al. [1]_ eq. 3) puts the notches of the sensitivity.
     """
     spec = design.problem.spec
     v = design.values

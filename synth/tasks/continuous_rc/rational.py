@@ -1,5 +1,5 @@
-"""The certificate's functions of seed 003 as rational functions of ``s``, for the proofs over
-the continuum (:func:`synth.harness.continuum_s.imaginary_axis_check`).
+"""The certificate's functions of Eielsen et al. [1]_ as rational functions of ``s``, for the
+proofs over the continuum (:func:`synth.harness.continuum_s.imaginary_axis_check`).
 
 With ``L = C W_r G W_a = L_n/L_d`` (eq. 6, 8) and ``P = L_d + L_n``, ``T-bar = L_n/P`` and
 ``S-bar = L_d/P``; ``w_G = W_n/W_d`` (eq. 4), ``Q = Q_n/Q_d``, ``R = R_n/R_d``.  Then
@@ -13,6 +13,11 @@ With ``L = C W_r G W_a = L_n/L_d`` (eq. 6, 8) and ``P = L_d + L_n``, ``T-bar = L
 The delay ``e^{-tau s}`` of eq. (5) has unit modulus on the imaginary axis and does not
 appear.  Each function is a list of terms, each a list of ``(num, den)`` factors
 (descending powers of ``s``).
+
+References
+----------
+.. [1] A. A. Eielsen, J. T. Gravdahl, K. K. Leang, "Low-order continuous-time robust
+   repetitive control: application in nanopositioning" (docs/references.md).
 """
 
 from __future__ import annotations
@@ -49,13 +54,13 @@ def loop_polynomials(spec, ki: float, omega_c_rad_s: float) -> tuple[np.ndarray,
 
 
 def eq21_terms(loop, w_g: ContinuousTF) -> list:
-    """``|w_G T-bar|`` (seed 003 eq. 21) as one term."""
+    """``|w_G T-bar|`` (Eielsen et al. [1]_ eq. 21) as one term."""
     ln, ld = loop
     return [[(w_g.num, w_g.den), (ln, np.polyadd(ld, ln))]]
 
 
 def eq10_term(loop, q: ContinuousTF, r: ContinuousTF) -> list:
-    """``|Q - T-bar R|`` (seed 003 eq. 10) as a list of factors (one term)."""
+    """``|Q - T-bar R|`` (Eielsen et al. [1]_ eq. 10) as a list of factors (one term)."""
     ln, ld = loop
     p = np.polyadd(ld, ln)
     qn, qd, rn, rd = (np.asarray(x, dtype=float) for x in (q.num, q.den, r.num, r.den))
@@ -67,7 +72,7 @@ def eq10_term(loop, q: ContinuousTF, r: ContinuousTF) -> list:
 
 
 def eq14_terms(loop, q: ContinuousTF, r: ContinuousTF, w_g: ContinuousTF) -> list:
-    """``|Q - T-bar R| + |T-bar w_T R|``, ``w_T = |S-bar w_G|`` (seed 003 eq. 14, 16)."""
+    """``|Q - T-bar R| + |T-bar w_T R|``, ``w_T = |S-bar w_G|`` (Eielsen et al. [1]_ eq. 14, 16)."""
     ln, ld = loop
     p = np.polyadd(ld, ln)
     return [eq10_term(loop, q, r), [(ln, p), (ld, p), (w_g.num, w_g.den), (r.num, r.den)]]

@@ -1,4 +1,5 @@
-"""The RC filters of seed 003 (Sec. 3.1, 4.2.1): ``Q``, ``W_T``, ``R = W_T^-1 Q`` and J_T.
+"""The RC filters of Eielsen et al. [1]_ (Sec. 3.1, 4.2.1): ``Q``, ``W_T``, ``R = W_T^-1 Q``
+and J_T.
 
 ``Q(s)`` is a unity-gain Butterworth of order ``n_r`` at ``omega_Q``; ``W_T(s)`` a
 Butterworth of order ``n_r`` with DC gain ``1/k_T`` and cutoff ``omega_T``, so
@@ -13,6 +14,11 @@ with ``D_T`` the monic Butterworth denominator at ``omega_T``: ``R`` is linear i
 For a fixed ``omega_T`` this is convex in ``k_T``: an SOCP epigraph over the grid
 (:func:`inner_socp`).  The richer ``R`` (:func:`rich_r_socp`) frees the
 numerator over the fixed poles of ``Q``: still one SOCP.
+
+References
+----------
+.. [1] A. A. Eielsen, J. T. Gravdahl, K. K. Leang, "Low-order continuous-time robust
+   repetitive control: application in nanopositioning" (docs/references.md).
 """
 
 from __future__ import annotations

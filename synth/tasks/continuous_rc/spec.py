@@ -1,4 +1,10 @@
-"""Problem-file sections of the ``continuous_rc`` task (seed 003) and their typed form."""
+"""Problem-file sections of the ``continuous_rc`` task (Eielsen et al. [1]_) and their typed form.
+
+References
+----------
+.. [1] A. A. Eielsen, J. T. Gravdahl, K. K. Leang, "Low-order continuous-time robust
+   repetitive control: application in nanopositioning" (docs/references.md).
+"""
 
 from __future__ import annotations
 
@@ -18,7 +24,7 @@ LAWS = ("PI", "I")
 
 @dataclass(frozen=True)
 class OpenLoopUncertainty:
-    """The over-bounding open-loop uncertainty weight ``w_G(s)`` of seed 003 eq. (4).
+    """The over-bounding open-loop uncertainty weight ``w_G(s)`` of Eielsen et al. [1]_ eq. (4).
 
     The seed only plots ``w_G`` (Fig. 4); its text (Sec. 2.2) fixes the shape, and
     this is an over-bound built from it::
@@ -78,7 +84,7 @@ class OpenLoopUncertainty:
 
 @dataclass(frozen=True)
 class CRCSpec:
-    """Typed content of a ``continuous_rc`` problem file (seed 003).
+    """Typed content of a ``continuous_rc`` problem file (Eielsen et al. [1]_).
 
     Attributes
     ----------
