@@ -76,13 +76,15 @@ def seed003_loop(quick: bool = False):
     the task simulates for Table 5 (delay ~ 4000 samples, Thiran fractional part), from a
     closed-form design of ``problems/continuous_rc.toml`` (without the beyond-seed extras).
     """
+    from synth.filters.analog import analog_chain
     from synth.harness import ColemanHodgdon
     from synth.harness.signals import modified_triangle
     from synth.lti import butterworth
-    from synth.tasks.continuous_rc.core import design, g_bar, setup
     from synth.tasks.continuous_rc.delay import optimal_delta
+    from synth.tasks.continuous_rc.design import design
     from synth.tasks.continuous_rc.digital import digital_loop
     from synth.tasks.continuous_rc.rcfit import r_tf
+    from synth.tasks.continuous_rc.setup import setup
 
     def edit(raw):
         raw["rc"]["rich_R"] = False
@@ -100,7 +102,7 @@ def seed003_loop(quick: bool = False):
     q = butterworth(spec.q_order, wq)
     r = r_tf(float(values["k_T"]), float(values["omega_T_rad_s"]), spec.q_order, wq)
     delta = optimal_delta(f_p, spec.q_order, wq, linear_range_um=lin, h=h)
-    gb = g_bar(spec, float(values["omega_c_rad_s"]))
+    gb = analog_chain(spec.plant, spec.filter_order, float(values["omega_c_rad_s"]))
     loop = digital_loop(gb, spec.kp, float(values["k_i"]), fs, q=q, r=r,
                         total_delay_s=1.0 / f_p - delta, thiran_order=ev["thiran_order"])
     ref = modified_triangle(lin / h, f_p, fs, h, n_periods=1)

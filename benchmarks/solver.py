@@ -356,8 +356,8 @@ def continuous_rc(quick: bool = False) -> dict:
     once) re-solved with the ``omega_T``-dependent parameters.
     """
     from synth.tasks.continuous_rc import rcfit
-    from synth.tasks.continuous_rc.core import design_grid, rc_grid
     from synth.tasks.continuous_rc.damping import tune_law
+    from synth.tasks.continuous_rc.grids import design_grid, rc_grid
 
     problem = _load("continuous_rc.toml", _crc_quick if quick else None)
     spec = problem.spec

@@ -18,4 +18,10 @@ Modules
 :mod:`synth.filters.farrow_cvxpy`
     The same design in CVXPY: WLS or minimax, with ``|F| <= b(omega)`` by active-set
     refinement.
+:mod:`synth.filters.thiran`
+    The Thiran all-pass fractional delay (``thiran``, ``thiran_zpk``) and the split of a
+    delay into ring buffer and all-pass (``delay_split``).
+:mod:`synth.filters.analog`
+    The analog chain ``W_r G W_a`` of a continuous stage between its reconstruction and
+    anti-aliasing filters (``analog_chain``, ``filter_tf``).
 """

@@ -24,9 +24,9 @@ from dataclasses import dataclass
 
 import numpy as np
 
+from ...filters.analog import analog_chain
 from ...lti import ContinuousTF, DiscreteTF
 from ...plant import require_model
-from ..continuous_rc.digital import analog_chain
 
 __all__ = ["DigitalSpec", "dsp_plant"]
 
@@ -41,7 +41,7 @@ class DigitalSpec:
 
     def analog_chain(self, plant: ContinuousTF) -> ContinuousTF:
         """``G-bar = W_r G W_a`` (``G`` itself without filters), by the continuous_rc
-        task's :func:`~synth.tasks.continuous_rc.digital.analog_chain`."""
+        task's :func:`~synth.filters.analog.analog_chain`."""
         if not self.filter_order:
             return plant
         return analog_chain(plant, self.filter_order, 2 * np.pi * self.filter_cutoff_hz)

@@ -1,4 +1,5 @@
-"""The damping and tracking control law of seed 003 (Sec. 3.2, 4.1): responses and J_C tuning.
+"""The damping and tracking control law of Eielsen et al. [1]_ (Sec. 3.2, 4.1): responses and
+J_C tuning.
 
 ``C(s) = k_i/s`` (I) or ``(k_p s + k_i)/s`` (PI), reconstruction and anti-aliasing
 filters ``W_a = W_r`` (second-order Butterworth, eq. 17, or first-order, eq. 18),
@@ -11,45 +12,28 @@ closed-loop poles (the stability constraint of eq. 20) need its polynomials, ask
 through :func:`synth.plant.require_model`.  A measured plant without a model is tuned on
 its measured points, with the constraint of eq. (20) checked by :func:`rhp_count` (the
 winding of ``1 + L`` on the data: not a proof between the points).
+
+References
+----------
+.. [1] A. A. Eielsen, J. T. Gravdahl, K. K. Leang, "Low-order continuous-time robust
+   repetitive control: application in nanopositioning" (docs/references.md).
 """
 
 from __future__ import annotations
 
 from dataclasses import dataclass
-from functools import lru_cache
 
 import numpy as np
 from scipy import optimize
 
-from ...lti import ContinuousTF, butterworth
+from ...filters.analog import filter_tf
+from ...lti import ContinuousTF
 from ...measured import MeasuredResponse
 from ...plant import measurements_of, require_model
 from .datagrid import in_band, on_grid
 
 __all__ = ["LawTuning", "closed_loop_poles", "closed_loop_stable", "controller_chain",
-           "filter_tf", "law_tf", "loop_responses", "jc_cost", "rhp_count", "tune_law"]
-
-
-def filter_tf(order: int, cutoff_rad_s: float) -> ContinuousTF:
-    """``W_a = W_r``: unity-gain Butterworth of order 2 (eq. 17) or first-order low-pass (eq. 18).
-
-    Built once per ``(order, cutoff)`` and process (the J_C tuning asks for every grid
-    cutoff once per ``k_i``); the coefficient arrays are read-only.
-
-    Examples
-    --------
-    >>> filter_tf(1, 100.0).den.tolist()
-    [1.0, 100.0]
-    """
-    return _filter_tf(int(order), float(cutoff_rad_s))
-
-
-@lru_cache(maxsize=1024)
-def _filter_tf(order: int, cutoff_rad_s: float) -> ContinuousTF:
-    tf = butterworth(order, cutoff_rad_s)
-    tf.num.flags.writeable = False
-    tf.den.flags.writeable = False
-    return tf
+           "law_tf", "loop_responses", "jc_cost", "rhp_count", "tune_law"]
 
 
 def law_tf(law: str, kp: float, ki: float) -> ContinuousTF:
