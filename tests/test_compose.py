@@ -20,13 +20,15 @@ import synth
 from synth.errors import ProblemError
 from synth.harness import small_gain
 from synth.lti import DiscreteTF, feedback, pi_controller
-from synth.tasks import compose as task
+from synth.tasks import get_task
 from synth.tasks.compose.certify import f_independent_factor
 from synth.tasks.compose.fractional import design_combined, vfd_response
-from synth.tasks.contract import recertify
+from synth.tasks.contract import export_tables, recertify
 from synth.tasks.mrc_lowpass.evaluate import mrc_loop as mrc_build_loop
 from synth.tasks.mrc_lowpass.lowpass import family_response
 from synth.zpetc import zpetc
+
+task = get_task("compose")
 
 ROOT = Path(__file__).resolve().parents[1] / "problems"
 FS = 50e3
@@ -82,7 +84,7 @@ def scheme(name="s", *, inject="reference", im=None, delay=None, lowpass=None, l
 def build(raw, *, method="cvxpy"):
     """``(setup, solution, {scheme: {scan: Composition}})`` of a raw problem."""
     st = task.setup(synth.load_problem(raw).spec)
-    sol = task.design(st, method=method)
+    sol = task.design(st, method=method, solver="CLARABEL", solver_options=None)
     return st, sol, sol.artifacts["compositions"]
 
 
@@ -284,7 +286,7 @@ def test_stored_values_recertify_and_plot():
     again = recertify(task, d.problem, stored["design"])
     for a, b in zip(d.certificate.checks, again.checks, strict=True):
         assert a.name == b.name and a.value == pytest.approx(b.value, rel=1e-9)
-    tables, meta = task.export_tables(stored)
+    tables, meta = export_tables(task, stored)
     assert tables["s_G"].shape == (6, 5) and meta["s_m"] == 6
     fig = d.plot()
     assert len(fig.axes) == 3  # |S|, small gain vs its bound, certificate checks

@@ -21,9 +21,10 @@ import pytest
 from synth import load_problem, synthesize
 from synth.lti import fir_response
 from synth.problem import read_toml
-from synth.tasks.compose import setup
 from synth.tasks.compose.certify import checks
-from synth.tasks.compose.components import compose, learning_filter
+from synth.tasks.compose.components import learning_filter
+from synth.tasks.compose.loops import compose
+from synth.tasks.compose.setup import setup
 
 FAMILY = Path(__file__).resolve().parents[1] / "problems" / "compose_family.toml"
 FDFRC = "small_gain[FDFRC (seed 000)@1100Hz]"

@@ -6,6 +6,10 @@ seed 001 eq. 12 are special cases).  Where F(z,d) multiplies both ``h`` and ``N_
 ``N_f`` alone with ``h = 0``), ``rho = |F(e^{j omega}, d)| g(omega)`` with ``g``
 independent of ``d`` and of the period (:func:`f_independent_factor`), which gives the
 check over every ``d`` in ``[0, 1]``.
+
+:func:`certificate` is the task's certificate hook
+(:meth:`synth.tasks.contract.Task.certificate`): :func:`checks` of every complete scheme at
+every scan frequency, after the baseline's.
 """
 
 from __future__ import annotations
@@ -18,12 +22,12 @@ from ...harness import small_gain, small_gain_on_data
 from ...harness.certify import check_from_values, merge_members, refine_count
 from ...harness.continuum import fd_continuum_check
 from ...harness.slope_bounds import bounded_continuum_check, small_gain_enclosure
-from ...result import Check
+from ...result import Certificate, Check
 from .fractional import d_grid, vfd_response
-from .loops import unit_f_loop
+from .loops import compositions, unit_f_loop
 
-__all__ = ["LoopFactor", "f_independent_factor", "checks", "continuum_small_gain",
-           "design_grid_points", "measured_checks"]
+__all__ = ["certificate", "LoopFactor", "f_independent_factor", "checks",
+           "continuum_small_gain", "design_grid_points", "measured_checks"]
 
 
 class LoopFactor:
@@ -187,3 +191,18 @@ def _small(comp, limit: int) -> bool:
     for ch in (comp.loop.rc, comp.loop.rc_input, comp.loop.rc_feedback or ()):
         est += sum(s.delay + s.b.size + s.a.size for s in ch)
     return est <= limit
+
+
+def certificate(st, values: dict) -> Certificate:
+    """The baseline check and every complete scheme's checks at every scan frequency (with
+    their ``_measured`` twins on the stage's measurements, :func:`checks`; for a family each
+    twin is the worst member's, naming it, every member's margin listed).
+
+    ``st`` is the task's :class:`~.setup.Setup`, ``values`` the designed values (plain JSON
+    types when read back: the compositions are rebuilt by :func:`.loops.compositions`).
+    """
+    cs = [st.baseline_check]
+    for per in compositions(st, values).values():
+        for c in per.values():
+            cs += checks(st.spec.certificate, c, measured=st.members)
+    return Certificate(tuple(cs))

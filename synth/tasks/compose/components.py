@@ -1,4 +1,4 @@
-"""The designed parts of a composition: learning filters, F(z,d), and the assembly.
+"""The designed parts of a composition: learning filters and F(z,d).
 
 Four kinds of part, each interchangeable:
 
@@ -21,7 +21,7 @@ Four kinds of part, each interchangeable:
 
 The RC chain they form is described in :mod:`.loops`.  Every part that is designed (a
 learning filter identified and fitted, an F(z,d) solved) comes out of :func:`learning_filter`
-and :func:`delay_design` with the status of its solve; :func:`compose` only assembles
+and :func:`delay_design` with the status of its solve; :func:`.loops.compose` only assembles
 stored parts, so a design and its JSON values give the same loop.
 """
 
@@ -29,7 +29,6 @@ from __future__ import annotations
 
 import numpy as np
 
-from ...errors import ProblemError
 from ...factored import causal_sections
 from ...harness import PluginLoop, Stage, simulate
 from ...lti import feedback, fir_response
@@ -45,9 +44,9 @@ from ..fir_inverse.fit import (
 )
 from .certify import f_independent_factor
 from .fractional import design_combined, design_wls
-from .loops import Composition, Learning, assemble, dc_group_delay, delay_filter, lowpass_filter
+from .loops import Learning
 
-__all__ = ["learning_filter", "delay_design", "compose"]
+__all__ = ["learning_filter", "delay_design"]
 
 
 def _identify(loop: PluginLoop, learn: dict, inverts: str):
@@ -173,30 +172,3 @@ def delay_design(st, scheme, learning: Learning, *, solver: str = "CLARABEL",
                                            "constrained_points", "worst", "seconds")}
                       | {"design": "combined"})
 
-
-def compose(st, scheme, scan_hz: float, *, learning: Learning, G=None,
-            vfd_design: dict | None = None) -> Composition:
-    """Assemble ``scheme`` at ``scan_hz`` from its designed parts (see :mod:`.loops`).
-
-    Raises
-    ------
-    synth.ProblemError
-        A period too short for the lead and the filter advances; plant-input injection
-        without a lead.
-    """
-    fs = st.fs_hz
-    period = scheme.periods * fs / scan_hz
-    if scheme.inject == "plant_input" and learning.m < 1:
-        raise ProblemError("plant-input injection needs a lead m >= 1 (M = z^-m is strictly "
-                           f"causal), got m = {learning.m}", key=f"{scheme.key}.learning")
-    n1 = scheme.vfd.filter.n1 if scheme.vfd is not None else -1
-    lp = lowpass_filter(scheme, fs)
-    offset = dc_group_delay(lp) if scheme.lowpass.get("delay_offset") == "group_delay" else 0.0
-    n_int, d, dfil = delay_filter(scheme, period - offset, G, n1)
-    c = Composition(scheme=scheme, scan_hz=float(scan_hz), period=period, n_int=n_int, d=d,
-                    learning=learning, h=dfil.cascade(lp), loop=None,
-                    parts={"baseline": st.baseline, "delay_filter": dfil, "lowpass": lp,
-                           "delay_offset": offset},
-                    G=None if G is None else np.asarray(G, float), vfd_design=vfd_design)
-    c.loop = assemble(c)
-    return c

@@ -16,16 +16,21 @@ others hold only *aliases*.  When ``fs/f_d`` is not an integer the aliases fall 
 the harmonics of the RC period, where ``1 - h`` is about 2, so no internal model of that
 period rejects them: the split ``in_band`` / ``aliased`` of the prediction shows how much
 of the error they carry.
+
+:func:`evaluate` is the task's evaluation hook (:meth:`synth.tasks.contract.Task.evaluate`):
+:func:`evaluate_composition` of every complete scheme at every scan frequency, beside the
+PI loop's prediction.
 """
 
 from __future__ import annotations
 
 import numpy as np
 
-from ...harness import simulate, tracking_errors, triangle, triangle_from_harmonics
+from ...harness import simulate, small_gain, tracking_errors, triangle, triangle_from_harmonics
 from ...harness.steady_state import periodic_steady_state, sample_period
+from .loops import compositions
 
-__all__ = ["evaluate_composition", "predicted_steady_state", "reference"]
+__all__ = ["evaluate", "evaluate_composition", "predicted_steady_state", "reference"]
 
 
 def reference(ev: dict, scan_hz: float, fs_hz: float, periods: int) -> np.ndarray:
@@ -111,3 +116,37 @@ def evaluate_composition(comp, ev: dict, fs_hz: float) -> tuple[dict, np.ndarray
            "sensitivity_db": float(20 * np.log10(np.abs(comp.loop.sensitivity(w1))[0])),
            "predicted": predicted_steady_state(comp.loop, ev, scan, fs_hz, window=m.window)}
     return out, res.e
+
+
+def evaluate(st, values: dict) -> tuple[dict, dict]:
+    """Simulate every scheme at every scan; the exact steady state beside it.
+
+    ``st`` is the task's :class:`~.setup.Setup`, ``values`` the designed values.
+
+    Returns
+    -------
+    evaluation : dict
+        ``scans``: per scan ``{scan_hz, N, PI: {predicted_e_rms_pct}, schemes: {name:
+        {e_rms_pct, e_max_pct, sensitivity_db, small_gain_max, predicted}}}``, plus
+        ``reference`` and ``range_um`` (empty without an ``[evaluation]`` table).
+    artifacts : dict
+        ``compositions`` and the error ``traces`` per ``(scheme, scan)``.
+    """
+    ev = st.spec.evaluation
+    comps = compositions(st, values)
+    if not ev:
+        return {}, {"compositions": comps}
+    fs = st.fs_hz
+    omega = np.linspace(0.0, np.pi, 4097)
+    scans, traces = [], {}
+    for scan in st.spec.scan_hz:
+        pi = predicted_steady_state(st.baseline, ev, scan, fs)
+        row = {"scan_hz": scan, "N": fs / scan, "schemes": {},
+               "PI": {"predicted_e_rms_pct": pi["e_rms_pct"]}}
+        for name, per in comps.items():
+            res, traces[(name, scan)] = evaluate_composition(per[scan], ev, fs)
+            res["small_gain_max"] = float(np.max(small_gain(per[scan].loop, omega)))
+            row["schemes"][name] = res
+        scans.append(row)
+    return ({"scans": scans, "reference": ev["reference"], "range_um": ev["range_um"]},
+            {"compositions": comps, "traces": traces})

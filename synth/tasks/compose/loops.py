@@ -34,7 +34,8 @@ from ..vfd.schemes import lagrange_taps
 from .fractional import vfd_taps
 
 __all__ = ["Learning", "Filter", "ONE", "Composition", "delay_filter", "lowpass_filter",
-           "dc_group_delay", "assemble", "unit_f_loop"]
+           "dc_group_delay", "assemble", "compose", "compositions", "is_complete",
+           "unit_f_loop"]
 
 
 @dataclass(frozen=True)
@@ -249,3 +250,57 @@ def unit_f_loop(baseline: PluginLoop, scheme, learning: Learning) -> PluginLoop:
                     d=0.0, learning=learning, h=lp, loop=None,
                     parts={"baseline": baseline, "delay_filter": ONE, "lowpass": lp})
     return assemble(c)
+
+
+def compose(st, scheme, scan_hz: float, *, learning: Learning, G=None,
+            vfd_design: dict | None = None) -> Composition:
+    """Assemble ``scheme`` at ``scan_hz`` from its designed parts (see the module docstring).
+
+    ``st`` is the task's :class:`~.setup.Setup` (its ``baseline`` and ``fs_hz``); the parts
+    are designed by :mod:`.components` or read back from stored values
+    (:func:`compositions`), so a design and its JSON values give the same loop.
+
+    Raises
+    ------
+    synth.ProblemError
+        A period too short for the lead and the filter advances; plant-input injection
+        without a lead.
+    """
+    fs = st.fs_hz
+    period = scheme.periods * fs / scan_hz
+    if scheme.inject == "plant_input" and learning.m < 1:
+        raise ProblemError("plant-input injection needs a lead m >= 1 (M = z^-m is strictly "
+                           f"causal), got m = {learning.m}", key=f"{scheme.key}.learning")
+    n1 = scheme.vfd.filter.n1 if scheme.vfd is not None else -1
+    lp = lowpass_filter(scheme, fs)
+    offset = dc_group_delay(lp) if scheme.lowpass.get("delay_offset") == "group_delay" else 0.0
+    n_int, d, dfil = delay_filter(scheme, period - offset, G, n1)
+    c = Composition(scheme=scheme, scan_hz=float(scan_hz), period=period, n_int=n_int, d=d,
+                    learning=learning, h=dfil.cascade(lp), loop=None,
+                    parts={"baseline": st.baseline, "delay_filter": dfil, "lowpass": lp,
+                           "delay_offset": offset},
+                    G=None if G is None else np.asarray(G, float), vfd_design=vfd_design)
+    c.loop = assemble(c)
+    return c
+
+
+def is_complete(scheme, v: dict) -> bool:
+    """Whether stored scheme values ``v`` hold every designed part (no failed solve)."""
+    return v["learning"] is not None and (scheme.vfd is None or v["G"] is not None)
+
+
+def compositions(st, values: dict) -> dict:
+    """``{scheme: {scan_hz: Composition}}`` of stored ``values`` (plain JSON types).
+
+    Schemes whose learning filter or F(z,d) failed (``None`` in ``values``) are left out.
+    """
+    out = {}
+    for sch, v in zip(st.spec.schemes, values["schemes"], strict=True):
+        if not is_complete(sch, v):
+            continue
+        lf = Learning.from_values(v["learning"])
+        G = None if v["G"] is None else np.asarray(v["G"], float)
+        out[sch.name] = {scan: compose(st, sch, scan, learning=lf, G=G,
+                                       vfd_design=v.get("vfd_design"))
+                         for scan in st.spec.scan_hz}
+    return out

@@ -133,11 +133,9 @@ def _old_vocabulary(r: Reader) -> None:
                                  f"1e-30), got {weights}")
 
 
-def _scheme(r: Reader, index: int) -> SchemeSpec:
-    name = r.str("name")
-    inject = r.str("inject", "reference", choices=INJECT)
-    periods = r.int("periods", 1, min=1)
-    im = r.section("internal_model")
+def _internal_model(im: Reader, inject: str) -> dict:
+    """The ``[scheme.internal_model]`` table: ``rc`` (``kc``) or ``mrc`` (``kc``, ``beta``,
+    ``schedule_cycles``; plant-input injection only)."""
     kind = im.str("kind", choices=INTERNAL_MODELS)
     internal = {"kind": kind, "kc": im.float("kc", 1.0, positive=True, below=2.0)}
     if kind == "mrc":
@@ -150,8 +148,11 @@ def _scheme(r: Reader, index: int) -> SchemeSpec:
             raise im.error("schedule_cycles", f"expected start <= end, got {cyc.tolist()}")
         internal["schedule_cycles"] = tuple(cyc.tolist())
     im.finish()
+    return internal
 
-    dl = r.section("delay")
+
+def _delay(dl: Reader) -> tuple[dict, CombinedDelaySpec | None]:
+    """The ``[scheme.delay]`` table and, for ``kind = "vfd"``, its F(z,d) (:func:`_vfd`)."""
     dkind = dl.str("kind", choices=DELAYS)
     delay = {"kind": dkind}
     vfd = None
@@ -162,8 +163,12 @@ def _scheme(r: Reader, index: int) -> SchemeSpec:
     elif dkind == "vfd":
         vfd = _vfd(dl)
     dl.finish()
+    return delay, vfd
 
-    lp = r.section("lowpass")
+
+def _lowpass(lp: Reader, model: str) -> dict:
+    """The ``[scheme.lowpass]`` table (``model``: the internal model's kind, which sets the
+    Butterworth's default ``delay_offset``)."""
     lkind = lp.str("kind", choices=LOWPASSES)
     low = {"kind": lkind}
     if lkind == "family":
@@ -175,47 +180,67 @@ def _scheme(r: Reader, index: int) -> SchemeSpec:
     elif lkind == "butterworth":
         low["order"] = lp.int("order", min=1, max=10)
         low["cutoff_hz"] = lp.float("cutoff_hz", positive=True)
-        default = "group_delay" if kind == "rc" else "none"
+        default = "group_delay" if model == "rc" else "none"
         low["delay_offset"] = lp.str("delay_offset", default, choices=("group_delay", "none"))
-        if kind == "mrc" and low["delay_offset"] != "none":
+        if model == "mrc" and low["delay_offset"] != "none":
             raise lp.error("delay_offset", "expected 'none' with internal_model.kind = 'mrc' "
                                            "(its loop holds the delay part only), got "
                                            f"{low['delay_offset']!r}")
     lp.finish()
+    return low
 
-    le = r.section("learning")
+
+def _fir_inverse(le: Reader, learn: dict) -> None:
+    """The ``fir_inverse`` keys of ``[scheme.learning]`` (seed 004's fit), into ``learn``."""
+    learn["taps"] = le.int("taps", 40, min=2)
+    learn["delay"] = le.int("delay", learn["taps"] // 2, min=0)
+    if learn["delay"] >= learn["taps"]:
+        raise le.error("delay", f"expected a delay below taps = {learn['taps']}, got "
+                                f"{learn['delay']}")
+    learn["record_samples"] = le.int("record_samples", 2**17, min=64)
+    learn["frequency_samples"] = le.int("frequency_samples", 513, min=3)
+    if learn["record_samples"] < 2 * (learn["frequency_samples"] - 1):
+        raise le.error("record_samples", "expected at least one Welch segment of "
+                       f"2 (frequency_samples - 1) = {2 * (learn['frequency_samples'] - 1)} "
+                       f"samples, got {learn['record_samples']}")
+    if learn["taps"] > learn["frequency_samples"]:
+        raise le.error("taps", f"expected taps <= frequency_samples = "
+                               f"{learn['frequency_samples']}, got {learn['taps']}")
+    # "experiment": seed 004's white-noise experiment on the model's loop; "measurement":
+    # the loop closed on the stage's measured response (a measured stage only; a family: every
+    # member's loop at once, one fit to the stacked points)
+    data = le.str("data", "experiment", choices=("experiment", "measurement"))
+    if data != "experiment":
+        learn["data"] = data
+    learn["snr_db"] = le.float("snr_db", 60.0)
+    learn["seed"] = le.int("seed", 0, min=0)
+    learn["fit"] = le.str("fit", "joint", choices=("joint", "elementwise"))
+    learn["window"] = le.str("window", "none")
+    parse_window(learn["window"], le, "window")
+
+
+def _learning(le: Reader, inject: str) -> dict:
+    """The ``[scheme.learning]`` table: ``zpetc`` (``normalisation``) or ``fir_inverse``."""
     lk = le.str("kind", choices=LEARNING)
     learn = {"kind": lk}
     if lk == "zpetc":
         default = "beta" if inject == "reference" else "dc"
         learn["normalisation"] = le.str("normalisation", default, choices=("beta", "dc"))
     else:
-        learn["taps"] = le.int("taps", 40, min=2)
-        learn["delay"] = le.int("delay", learn["taps"] // 2, min=0)
-        if learn["delay"] >= learn["taps"]:
-            raise le.error("delay", f"expected a delay below taps = {learn['taps']}, got "
-                                    f"{learn['delay']}")
-        learn["record_samples"] = le.int("record_samples", 2**17, min=64)
-        learn["frequency_samples"] = le.int("frequency_samples", 513, min=3)
-        if learn["record_samples"] < 2 * (learn["frequency_samples"] - 1):
-            raise le.error("record_samples", "expected at least one Welch segment of "
-                           f"2 (frequency_samples - 1) = {2 * (learn['frequency_samples'] - 1)} "
-                           f"samples, got {learn['record_samples']}")
-        if learn["taps"] > learn["frequency_samples"]:
-            raise le.error("taps", f"expected taps <= frequency_samples = "
-                                   f"{learn['frequency_samples']}, got {learn['taps']}")
-        # "experiment": seed 004's white-noise experiment on the model's loop; "measurement":
-        # the loop closed on the stage's measured response (a measured stage only; a family: every
-        # member's loop at once, one fit to the stacked points)
-        data = le.str("data", "experiment", choices=("experiment", "measurement"))
-        if data != "experiment":
-            learn["data"] = data
-        learn["snr_db"] = le.float("snr_db", 60.0)
-        learn["seed"] = le.int("seed", 0, min=0)
-        learn["fit"] = le.str("fit", "joint", choices=("joint", "elementwise"))
-        learn["window"] = le.str("window", "none")
-        parse_window(learn["window"], le, "window")
+        _fir_inverse(le, learn)
     le.finish()
+    return learn
+
+
+def _scheme(r: Reader, index: int) -> SchemeSpec:
+    """One ``[[scheme]]`` table: its name, injection, period and four parts."""
+    name = r.str("name")
+    inject = r.str("inject", "reference", choices=INJECT)
+    periods = r.int("periods", 1, min=1)
+    internal = _internal_model(r.section("internal_model"), inject)
+    delay, vfd = _delay(r.section("delay"))
+    low = _lowpass(r.section("lowpass"), internal["kind"])
+    learn = _learning(r.section("learning"), inject)
     r.finish()
     return SchemeSpec(name=name, inject=inject, periods=periods, internal_model=internal,
                       delay=delay, lowpass=low, learning=learn, vfd=vfd, index=index)
