@@ -4,6 +4,14 @@
 (:meth:`synth.tasks.contract.Task.export_tables`, :meth:`~synth.tasks.contract.Task.rc_chains`);
 both read the task's :class:`~.setup.Setup` and the designed values (plain JSON types),
 never the problem file again.
+
+References
+----------
+.. [1] L. Li, Z. Chen, S. S. Aphale, L. Zhu, "Fractional repetitive control of
+   nanopositioning stages for high-speed scanning using low-pass FIR variable fractional
+   delay filter", IEEE/ASME Trans. Mechatronics.
+.. [2] C.-X. Li, G.-Y. Gu, M.-J. Yang, L.-M. Zhu, "High-speed tracking of a
+   nanopositioning stage using modified repetitive control", IEEE T-ASE, 2015.
 """
 
 from __future__ import annotations
@@ -75,7 +83,8 @@ def export_tables(st, values: dict) -> tuple[dict, dict]:
 
 
 def _reference_chain(c, loop, h_note: str, learn: str):
-    """Notes, Farrow stages and equation of a reference-injection RC path (seed 000 Fig. 1)."""
+    """Notes, Farrow stages and equation of a reference-injection RC path (Li et al.
+    [1]_ Fig. 1)."""
     im = c.scheme.internal_model
     n_l = len(loop.rc)
     notes = {("rc", 0): f"kc z^m {h_note} z^-N~, kc = {im['kc']:g}"}
@@ -93,7 +102,7 @@ def _reference_chain(c, loop, h_note: str, learn: str):
 
 def _plant_input_chain(c, loop, h_note: str, learn: str):
     """Notes, Farrow stages, ``beta`` schedules and equation of a plant-input RC path
-    (seed 001 Fig. 2: CRC, or MRC with its ``beta(k)`` knots)."""
+    (C.-X. Li et al. [2]_ Fig. 2: CRC, or MRC with its ``beta(k)`` knots)."""
     im = c.scheme.internal_model
     notes, farrow, schedules = {}, {}, {}
     for j in range(len(loop.rc_input)):

@@ -1,7 +1,8 @@
 """Whole-file cross-checks and resource estimates of a ``compose`` problem.
 
-The optional contract functions :func:`validate` and :func:`sizes`, called by
-:func:`synth.problem.load_problem` once every section is parsed.
+The task's :meth:`~synth.tasks.contract.Task.validate` and
+:meth:`~synth.tasks.contract.Task.sizes` hooks (:class:`~synth.tasks.compose.Compose`
+delegates here), run by :func:`synth.problem.load_problem` once every section is parsed.
 """
 
 from __future__ import annotations

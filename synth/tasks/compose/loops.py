@@ -6,15 +6,23 @@ from here, so neither imports the other's loop code.
 With ``H = delay x low-pass`` (causal taps ``b_H / a_H`` advanced by ``n_H`` samples) the
 RC paths are (``Stage`` chains; ``z^m`` is absorbed into the numerator delay)::
 
-    reference injection, rc (seed 000 Fig. 1):
+    reference injection, rc (Li et al. [1]_ Fig. 1):
         L = [filter H, delay N~-n_H-m, gain kc] [C_i] [loop H, delay N~-n_H]
           = kc z^m C_i H z^-N~ / (1 - H z^-N~)
-    plant-input injection (seed 001 Fig. 2), E = [C_i], M = [z^-m]:
+    plant-input injection (C.-X. Li et al. [2]_ Fig. 2), E = [C_i], M = [z^-m]:
         rc : L = [filter H, delay N~-n_H-m, gain kc]                      (CRC, beta = 0)
         mrc: L = [filter H, delay N~-n_H-m, gain kc (1-beta)] [loop D, delay N~-n_D, gain beta]
            = kc (1-beta) z^-(N~-m) H / (1 - beta D z^-N~)              (eq. 7, 11)
 
-where ``D`` is the delay filter alone (1 when rounded: exactly seed 001's MRC).
+where ``D`` is the delay filter alone (1 when rounded: exactly C.-X. Li et al. [2]_'s MRC).
+
+References
+----------
+.. [1] L. Li, Z. Chen, S. S. Aphale, L. Zhu, "Fractional repetitive control of
+   nanopositioning stages for high-speed scanning using low-pass FIR variable fractional
+   delay filter", IEEE/ASME Trans. Mechatronics.
+.. [2] C.-X. Li, G.-Y. Gu, M.-J. Yang, L.-M. Zhu, "High-speed tracking of a
+   nanopositioning stage using modified repetitive control", IEEE T-ASE, 2015.
 """
 
 from __future__ import annotations

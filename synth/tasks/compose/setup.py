@@ -3,6 +3,11 @@
 :func:`setup` is the task's setup hook (:meth:`synth.tasks.contract.Task.setup`); its
 :class:`Setup` is what :mod:`.design`, :mod:`.certify`, :mod:`.evaluate`, :mod:`.export`
 and :mod:`.plot` read.
+
+References
+----------
+.. [3] A. A. Eielsen, J. T. Gravdahl, K. K. Leang, "Low-order continuous-time robust
+   repetitive control: application in nanopositioning".
 """
 
 from __future__ import annotations
@@ -29,8 +34,8 @@ class Setup:
     ----------
     spec : ComposeSpec
     plant : DiscreteTF
-        The plant the DSP sees (:func:`.digital.dsp_plant`: the spec's plant, or seed 003's
-        continuous stage sampled by a zero-order hold).
+        The plant the DSP sees (:func:`.digital.dsp_plant`: the spec's plant, or Eielsen et
+        al. [3]_'s continuous stage sampled by a zero-order hold).
     controller : DiscreteTF
         ``C(z) = kp + ki Ts/(z - 1)``.
     baseline : PluginLoop
