@@ -6,15 +6,23 @@ from here, so neither imports the other's loop code.
 With ``H = delay x low-pass`` (causal taps ``b_H / a_H`` advanced by ``n_H`` samples) the
 RC paths are (``Stage`` chains; ``z^m`` is absorbed into the numerator delay)::
 
-    reference injection, rc (seed 000 Fig. 1):
+    reference injection, rc (Li et al. [1]_ Fig. 1):
         L = [filter H, delay N~-n_H-m, gain kc] [C_i] [loop H, delay N~-n_H]
           = kc z^m C_i H z^-N~ / (1 - H z^-N~)
-    plant-input injection (seed 001 Fig. 2), E = [C_i], M = [z^-m]:
+    plant-input injection (C.-X. Li et al. [2]_ Fig. 2), E = [C_i], M = [z^-m]:
         rc : L = [filter H, delay N~-n_H-m, gain kc]                      (CRC, beta = 0)
         mrc: L = [filter H, delay N~-n_H-m, gain kc (1-beta)] [loop D, delay N~-n_D, gain beta]
            = kc (1-beta) z^-(N~-m) H / (1 - beta D z^-N~)              (eq. 7, 11)
 
-where ``D`` is the delay filter alone (1 when rounded: exactly seed 001's MRC).
+where ``D`` is the delay filter alone (1 when rounded: exactly C.-X. Li et al. [2]_'s MRC).
+
+References
+----------
+.. [1] L. Li, Z. Chen, S. S. Aphale, L. Zhu, "Fractional repetitive control of
+   nanopositioning stages for high-speed scanning using low-pass FIR variable fractional
+   delay filter", IEEE/ASME Trans. Mechatronics.
+.. [2] C.-X. Li, G.-Y. Gu, M.-J. Yang, L.-M. Zhu, "High-speed tracking of a
+   nanopositioning stage using modified repetitive control", IEEE T-ASE, 2015.
 """
 
 from __future__ import annotations
@@ -34,7 +42,8 @@ from ...harness.schedule import beta_schedule
 from .fractional import vfd_taps
 
 __all__ = ["Learning", "Filter", "ONE", "Composition", "delay_filter", "lowpass_filter",
-           "dc_group_delay", "assemble", "unit_f_loop"]
+           "dc_group_delay", "assemble", "compose", "compositions", "is_complete",
+           "unit_f_loop"]
 
 
 @dataclass(frozen=True)
@@ -249,3 +258,57 @@ def unit_f_loop(baseline: PluginLoop, scheme, learning: Learning) -> PluginLoop:
                     d=0.0, learning=learning, h=lp, loop=None,
                     parts={"baseline": baseline, "delay_filter": ONE, "lowpass": lp})
     return assemble(c)
+
+
+def compose(st, scheme, scan_hz: float, *, learning: Learning, G=None,
+            vfd_design: dict | None = None) -> Composition:
+    """Assemble ``scheme`` at ``scan_hz`` from its designed parts (see the module docstring).
+
+    ``st`` is the task's :class:`~.setup.Setup` (its ``baseline`` and ``fs_hz``); the parts
+    are designed by :mod:`.components` or read back from stored values
+    (:func:`compositions`), so a design and its JSON values give the same loop.
+
+    Raises
+    ------
+    synth.ProblemError
+        A period too short for the lead and the filter advances; plant-input injection
+        without a lead.
+    """
+    fs = st.fs_hz
+    period = scheme.periods * fs / scan_hz
+    if scheme.inject == "plant_input" and learning.m < 1:
+        raise ProblemError("plant-input injection needs a lead m >= 1 (M = z^-m is strictly "
+                           f"causal), got m = {learning.m}", key=f"{scheme.key}.learning")
+    n1 = scheme.vfd.filter.n1 if scheme.vfd is not None else -1
+    lp = lowpass_filter(scheme, fs)
+    offset = dc_group_delay(lp) if scheme.lowpass.get("delay_offset") == "group_delay" else 0.0
+    n_int, d, dfil = delay_filter(scheme, period - offset, G, n1)
+    c = Composition(scheme=scheme, scan_hz=float(scan_hz), period=period, n_int=n_int, d=d,
+                    learning=learning, h=dfil.cascade(lp), loop=None,
+                    parts={"baseline": st.baseline, "delay_filter": dfil, "lowpass": lp,
+                           "delay_offset": offset},
+                    G=None if G is None else np.asarray(G, float), vfd_design=vfd_design)
+    c.loop = assemble(c)
+    return c
+
+
+def is_complete(scheme, v: dict) -> bool:
+    """Whether stored scheme values ``v`` hold every designed part (no failed solve)."""
+    return v["learning"] is not None and (scheme.vfd is None or v["G"] is not None)
+
+
+def compositions(st, values: dict) -> dict:
+    """``{scheme: {scan_hz: Composition}}`` of stored ``values`` (plain JSON types).
+
+    Schemes whose learning filter or F(z,d) failed (``None`` in ``values``) are left out.
+    """
+    out = {}
+    for sch, v in zip(st.spec.schemes, values["schemes"], strict=True):
+        if not is_complete(sch, v):
+            continue
+        lf = Learning.from_values(v["learning"])
+        G = None if v["G"] is None else np.asarray(v["G"], float)
+        out[sch.name] = {scan: compose(st, sch, scan, learning=lf, G=G,
+                                       vfd_design=v.get("vfd_design"))
+                         for scan in st.spec.scan_hz}
+    return out
