@@ -20,39 +20,30 @@ from __future__ import annotations
 
 import json
 import os
-import signal
 import sys
-import time
-import traceback
 from pathlib import Path
 
 import click
 
 from .batch import (
     BLAS_THREADS_ENV,
-    TMP_TAG_ENV,
+    EXIT_BAD_INPUT,
+    EXIT_NOT_CERTIFIED,
+    EXIT_OK,
+    BatchInterrupted,
     SchedulerError,
-    _cached,
-    _Dask,
-    _design_key,
-    _fmt,
-    _Inline,
-    _is_ok,
-    _Pool,
-    _row,
-    _store,
     find_problem_files,
     format_table,
-    remove_stale_temporaries,
+    format_value,
+    is_certified,
+    run_batch,
+    summary_row,
     write_atomic,
 )
 from .errors import ProblemError, SynthesisError
 
 __all__ = ["main"]
 
-EXIT_OK, EXIT_NOT_CERTIFIED, EXIT_BAD_INPUT = 0, 1, 2
-#: Exit status of a batch stopped by Ctrl-C or SIGTERM (128 + SIGINT, the shell's convention).
-EXIT_INTERRUPTED = 130
 
 def _set_memory_limit(ctx, param, value):
     """``--max-memory-gb``: the limit of :mod:`synth.guards`, passed on through the environment
@@ -149,14 +140,44 @@ def design(file, method, solver, as_json, plot_path, plot_data_path, no_evaluate
     if as_json:
         click.echo(json.dumps(d, indent=2))
     else:
-        click.echo(format_table([_row(Path(file).stem, d, result.solve_seconds)]))
+        click.echo(format_table([summary_row(Path(file).stem, d, result.solve_seconds)]))
         for c in d["certificate"]["checks"]:
             click.echo(f"  {c['name']}: {c['value']:.6g} <= {c['bound']:.6g} "
-                       f"(margin {c['margin']:.4g}, worst at {_fmt(c['worst_frequency_hz'], '.1f')}"
-                       f" Hz, {c['grid_points']} points) {'ok' if c['passed'] else 'FAILED'}")
+                       f"(margin {c['margin']:.4g}, worst at "
+                       f"{format_value(c['worst_frequency_hz'], '.1f')} Hz, "
+                       f"{c['grid_points']} points) {'ok' if c['passed'] else 'FAILED'}")
         if d["message"]:
             click.echo(f"  note: {d['message']}")
-    sys.exit(EXIT_OK if _is_ok(d) else EXIT_NOT_CERTIFIED)
+    sys.exit(EXIT_OK if is_certified(d) else EXIT_NOT_CERTIFIED)
+
+
+class _BatchProgress:
+    """The progress of ``synth batch`` on stderr: a tqdm bar (not with ``--quiet``), the
+    error line of each bad item, the Dask scheduler's line."""
+
+    def __init__(self, quiet: bool):
+        self.quiet, self.bar = quiet, None
+
+    def start(self, total: int) -> None:
+        from tqdm import tqdm
+
+        self.bar = tqdm(total=total, desc="synth batch", unit="problem", file=sys.stderr,
+                        disable=self.quiet or not total)
+
+    def advance(self, item, report) -> None:
+        if item.message is not None:
+            click.echo(f"error: {item.message}", err=True)
+        counts = report.counts
+        self.bar.set_postfix_str(f"not certified {counts['not_certified']}, "
+                                 f"shared {counts['shared']}", refresh=False)
+        self.bar.update()
+
+    def message(self, text: str) -> None:
+        click.echo(text, err=True)
+
+    def close(self) -> None:
+        if self.bar is not None:
+            self.bar.close()
 
 
 @main.command()
@@ -185,148 +206,28 @@ def design(file, method, solver, as_json, plot_path, plot_data_path, no_evaluate
 def batch(paths, out_dir, workers, method, solver, plots, force, no_evaluate, blas_threads,
           scheduler, scheduler_timeout, quiet):
     """Redesign every problem file found in PATHS; store results in --out."""
-    from tqdm import tqdm
-
-    t_start = time.perf_counter()
-    files = find_problem_files(paths)
-    out = Path(out_dir)
-    out.mkdir(parents=True, exist_ok=True)
-    rows, bad, todo = [], [], []
-    for f in files:
-        stored = None if force else _cached(f, out, method, solver, not no_evaluate)
-        if stored is not None:
-            rows.append(_row(f.stem, stored, 0.0, note="cached"))
-        else:
-            todo.append(f)
-    # design once per design digest: the first file of each digest leads, the rest follow
-    first, followers, leader = [], {}, {}
-    for f in todo:
-        key = _design_key(f, method, solver)
-        if key is not None and key in leader:
-            followers[key].append(f)
-        else:
-            if key is not None:
-                leader[key], followers[key] = f, []
-            first.append((f, key))
-    count = {"not_ok": sum(not r["ok"] for r in rows), "shared": 0}
-
-    def record(kind, payload):
-        if kind == "done":
-            rows.append(payload)
-            count["shared"] += bool(payload["note"])
-        elif kind == "bad_input":
-            bad.append(payload)
-            click.echo(f"error: {payload['error']}", err=True)
-        else:
-            rows.append({"problem": payload["problem"], "task": payload.get("task", "?"),
-                         "status": "solver_error", "objective": None, "certificate": "-",
-                         "worst_margin": None, "seconds": None, "note": "", "ok": False})
-            click.echo(f"error: {payload['problem']}: {payload['error']}", err=True)
-        if kind != "done" or not payload["ok"]:
-            count["not_ok"] += 1
-
-    bar = tqdm(total=len(todo), desc="synth batch", unit="problem", file=sys.stderr,
-               disable=quiet or not todo)
-
-    def finished(f, key, result) -> list:
-        """Record one item; the followers it releases, as ``(file, shared)`` pairs."""
-        kind, payload, designed = result
-        record(kind, payload)
-        bar.set_postfix_str(f"not certified {count['not_ok']}, shared {count['shared']}",
-                            refresh=False)
-        bar.update()
-        if key is None or leader.get(key) != f:
-            return []
-        shared = None if designed is None else {"with": f.stem, "digest": key,
-                                                "designed": designed}
-        return [(g, shared) for g in followers[key]]
-
-    args = (method, solver, plots, not no_evaluate)
-    if scheduler is not None and todo:
-        executor = _Dask(scheduler, workers, blas_threads, scheduler_timeout)
-    elif workers == 1 or len(todo) <= 1:
-        executor = _Inline()
-    else:
-        executor = _Pool(workers, blas_threads)
-    tag = f"b{os.getpid()}"
-    if out.is_dir():
-        remove_stale_temporaries(out)      # of a batch killed mid-write (SIGKILL)
-    saved_tag = os.environ.get(TMP_TAG_ENV)
-    os.environ[TMP_TAG_ENV] = tag          # the client's temporary files carry it
-
-    def stop(signum, frame):               # SIGTERM: the same clean stop as Ctrl-C
-        raise KeyboardInterrupt
-
-    saved_term = signal.signal(signal.SIGTERM, stop)
-    interrupted = False
     try:
-        with executor as ex:
-            pending = {}
-
-            def submit(f, key, shared=None):
-                lead = key is not None and leader[key] == f and bool(followers[key])
-                fut = ex.submit(ex.prepare(f), *args, shared=shared, lead=lead)
-                pending[fut] = (f, key)
-
-            try:
-                for f, key in first:
-                    submit(f, key)
-                while pending:
-                    for fut in ex.done(pending):
-                        f, key = pending.pop(fut)
-                        try:
-                            res = fut.result()
-                        except Exception:  # a bug in a task: report it, keep going
-                            res = ("error", {"problem": f.stem,
-                                             "error": traceback.format_exc()}, None, {})
-                        kind, payload, designed, written = res
-                        _store(out, written)  # here, as each item completes: atomically
-                        released = finished(f, key, (kind, payload, designed))
-                        if released and released[0][1] is not None:  # one copy for them all
-                            shared = {**released[0][1], "designed": ex.share(designed)}
-                            released = [(g, shared) for g, _ in released]
-                        for g, shared in released:
-                            submit(g, key, shared)
-            except KeyboardInterrupt:
-                ex.terminate()  # stop the workers now (a running design would finish first)
-                raise
+        files = find_problem_files(paths)
+    except FileNotFoundError as exc:
+        raise click.BadParameter(str(exc), param_hint="PATHS") from None
+    progress = _BatchProgress(quiet)
+    try:
+        report = run_batch(files, out_dir, method=method, solver=solver, workers=workers,
+                           blas_threads=blas_threads, scheduler=scheduler,
+                           scheduler_timeout=scheduler_timeout, plots=plots,
+                           evaluate=not no_evaluate, force=force, progress=progress,
+                           sigterm=True)
     except SchedulerError as exc:
         click.echo(f"error: {exc}", err=True)
         sys.exit(EXIT_BAD_INPUT)
-    except KeyboardInterrupt:
-        interrupted = True
+    except BatchInterrupted as exc:
+        report = exc.report
     finally:
-        bar.close()
-        signal.signal(signal.SIGTERM, saved_term)
-        if saved_tag is None:
-            os.environ.pop(TMP_TAG_ENV, None)
-        else:
-            os.environ[TMP_TAG_ENV] = saved_tag
-        for tmp in out.glob(f".*.{tag}.*"):    # a worker stopped mid-write
-            tmp.unlink(missing_ok=True)
-    if interrupted:
-        order = {f.stem: i for i, f in enumerate(files)}
-        rows.sort(key=lambda r: order.get(r["problem"], 0))
-        if rows:
-            click.echo(format_table(rows))
-        click.echo(f"interrupted: {len(rows) + len(bad)}/{len(files)} problems done in "
-                   f"{time.perf_counter() - t_start:.1f} s ({len(files) - len(todo)} cached, "
-                   f"{count['not_ok']} not optimal and certified, {len(bad)} bad input); "
-                   "the rest were not run", err=True)
-        sys.exit(EXIT_INTERRUPTED)
-    order = {f.stem: i for i, f in enumerate(files)}
-    rows.sort(key=lambda r: order.get(r["problem"], 0))
-    click.echo(format_table(rows))
-    elapsed = time.perf_counter() - t_start
-    n_run = len(todo)
-    rate = f", {n_run / elapsed:.3g} problems/s" if n_run and elapsed > 0 else ""
-    click.echo(f"{len(files) - len(todo) + n_run}/{len(files)} problems in {elapsed:.1f} s"
-               f"{rate}: {count['not_ok']} not optimal and certified, "
-               f"{len(files) - len(todo)} cached, {count['shared']} with a shared design, "
-               f"{len(bad)} bad input")
-    if bad:
-        sys.exit(EXIT_BAD_INPUT)
-    sys.exit(EXIT_OK if all(r["ok"] for r in rows) else EXIT_NOT_CERTIFIED)
+        progress.close()
+    if report.rows or not report.interrupted:
+        click.echo(report.table())
+    click.echo(report.summary(), err=report.interrupted)
+    sys.exit(report.exit_code)
 
 
 def _read_design(path: str) -> dict:
@@ -363,7 +264,7 @@ def check(design_json):
     for c in cert.checks:
         prev = stored.get(c.name, {}).get("value")
         click.echo(f"{c.name}: {c.value:.6g} <= {c.bound:.6g} margin {c.margin:.4g} "
-                   f"(stored {_fmt(prev, '.6g')}) {'ok' if c.passed else 'FAILED'}")
+                   f"(stored {format_value(prev, '.6g')}) {'ok' if c.passed else 'FAILED'}")
     click.echo("certificate " + ("passed" if cert.passed else "FAILED"))
     sys.exit(EXIT_OK if cert.passed else EXIT_NOT_CERTIFIED)
 

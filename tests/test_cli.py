@@ -13,7 +13,8 @@ from click.testing import CliRunner
 from conftest import stored_designs
 
 from synth import __version__
-from synth.cli import format_table, main
+from synth.batch import format_table
+from synth.cli import main
 
 ROOT = Path(__file__).resolve().parents[1]
 PROBLEMS = sorted((ROOT / "problems").glob("*.toml"))
