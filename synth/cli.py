@@ -11,9 +11,9 @@ Dask cluster (``--scheduler ADDRESS`` or ``local``; the optional ``dask`` extra)
 problems whose stored result matches (content digest, method, solver, version), and
 designs once for problem files that differ only in what the task's evaluation reads
 (:func:`synth.tasks.contract.design_digest`): the others say
-``"shared_design": {"with": <stem>, "digest": ...}`` and are otherwise complete.  Every
-executor runs the one item function of :mod:`synth.batch`; the command's own process writes
-each item's files atomically (:func:`synth.batch.write_atomic`) as the item completes.
+``"shared_design": {"with": <stem>, "digest": ...}`` and are otherwise complete.  It is
+:func:`synth.batch.run_batch` (the same batch from Python) with a progress bar, the summary
+and the exit code of its :class:`~synth.batch.BatchReport`.
 """
 
 from __future__ import annotations
