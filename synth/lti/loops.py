@@ -1,0 +1,58 @@
+"""Unity-feedback loops of discrete systems and the stable-baseline check."""
+
+from __future__ import annotations
+
+import numpy as np
+
+from .. import factored
+from ..errors import ProblemError
+from .discrete import DiscreteTF, check_same_rate
+from .polynomials import product_factors
+
+
+def feedback(plant: DiscreteTF, controller: DiscreteTF) -> DiscreteTF:
+    """Closed loop ``T = P C / (1 + P C)`` of a unity-feedback loop.
+
+    Examples
+    --------
+    >>> p = DiscreteTF([0.5], [1.0, 0.0], 1.0)
+    >>> feedback(p, DiscreteTF([1.0], [1.0], 1.0)).den
+    array([1. , 0.5])
+    """
+    check_same_rate(plant, controller)
+    if plant.factors is not None or controller.factors is not None:
+        # the closed loop's poles from its state space (the cascades of P and C), never as
+        # the roots of den_P den_C + num_P num_C: at high rates those lose their digits
+        zp, zc = plant.zpk(), controller.zpk()
+        poles = factored.closed_loop_poles(zp, zc)
+        zeros, _, gain = product_factors(zp, zc)
+        rel = plant.relative_degree + controller.relative_degree
+        if rel == 0:  # feedthrough: the leading coefficient is k/(1 + k)
+            gain = gain / (1.0 + gain)
+        return DiscreteTF.from_zpk(zeros, poles, gain, plant.fs_hz)
+    num = np.polymul(plant.num, controller.num)
+    den = np.polyadd(np.polymul(plant.den, controller.den), num)
+    return DiscreteTF(num, den, plant.fs_hz)
+
+
+def require_stable_loop(plant: DiscreteTF, controller: DiscreteTF, *, what: str = "baseline loop",
+                        key: str | None = None):
+    """Raise :class:`ProblemError` (naming ``key``) unless the unity-feedback loop is stable.
+
+    Theorem 1 of seeds 000 and 001 assumes a stable baseline loop before any
+    RC is plugged in; this is checked before every design.
+
+    Returns
+    -------
+    float
+        The largest closed-loop pole modulus (< 1).
+    """
+    t = feedback(plant, controller)
+    rho = float(np.max(np.abs(t.poles())))
+    if not rho < 1.0:
+        raise ProblemError(
+            f"the {what} is unstable: largest closed-loop pole modulus {rho:.6g} >= 1; "
+            "RC can only be plugged into a stable loop (seed 000/001 Theorem 1)", key=key
+        )
+    return rho
+
