@@ -117,7 +117,6 @@ class ContinuousTF:
         return control.tf(self.num, self.den)
 
 
-
 def butterworth(order: int, cutoff_rad_s: float, *, dc_gain: float = 1.0) -> ContinuousTF:
     """Analog Butterworth low-pass of any order with a given DC gain.
 

@@ -161,11 +161,9 @@ class DiscreteTF:
         return control.tf(self.num, self.den, self.ts)
 
 
-
 def check_same_rate(a: DiscreteTF, b: DiscreteTF) -> None:
     if not np.isclose(a.fs_hz, b.fs_hz):
         raise ValueError(f"sampling rates differ: {a.fs_hz} Hz and {b.fs_hz} Hz")
-
 
 
 def pi_controller(kp: float, ki: float, fs_hz: float) -> DiscreteTF:
