@@ -78,7 +78,14 @@ from typing import Any, Protocol, runtime_checkable
 import numpy as np
 
 from .errors import ProblemError
-from .measured.family import MeasuredFamily, nominal_member, refuse_family
+from .measured.family import (
+    MeasuredFamily,
+    measurement_of,
+    measurements_of,
+    nominal_member,
+    refuse_family,
+)
+from .measured.fit import fit_model
 
 __all__ = ["MeasuredFamily", "ModelWithMeasurement", "Plant", "design_model", "measurement_of",
            "measurements_of", "require_model"]
@@ -200,8 +207,6 @@ def design_model(plant, *, needed_for: str, order: int | None = None, key: str =
     members = measurements_of(plant)
     if not members:
         return require_model(plant, needed_for=needed_for, key=key), None
-    from .measured.fit import fit_model
-
     k, why, distances = nominal_member(members)
     options = {**getattr(plant, "fit_options", {}), **fit_options}
     if order is not None:
@@ -225,47 +230,6 @@ def design_model(plant, *, needed_for: str, order: int | None = None, key: str =
                     f"{fit.fit_error['max']:.3g}, rms {fit.fit_error['rms']:.3g} over "
                     f"{lo:g}..{hi:g} Hz ({fit.criterion}); certify the design on the data")
     return fit.model, info
-
-
-def measurement_of(plant):
-    """The plant's measured response, or ``None`` (also for objects without ``measurement``).
-
-    Examples
-    --------
-    >>> from synth.lti import DiscreteTF
-    >>> from synth.measured import MeasuredResponse
-    >>> m = MeasuredResponse([0.0, 100.0], [1.0, 0.9], fs_hz=1000.0)
-    >>> measurement_of(m) is m, measurement_of(DiscreteTF([1.0], [1.0], 1000.0))
-    (True, None)
-    """
-    return getattr(plant, "measurement", None)
-
-
-def measurements_of(plant) -> tuple:
-    """Every measurement of the plant: ``()``, ``(measurement,)`` or a family's members.
-
-    A *family* (``files = [...]``: one stage measured at several loads, temperatures or
-    operating points) is a :class:`ModelWithMeasurement` with more than one member, or a
-    :class:`MeasuredFamily` (no model); a task that designs for a family iterates this
-    tuple (one constraint and one certificate evaluation per member).
-
-    Examples
-    --------
-    >>> from synth.lti import DiscreteTF
-    >>> from synth.measured import MeasuredResponse
-    >>> g = DiscreteTF([0.5], [1.0, -0.5], 1000.0)
-    >>> m1 = MeasuredResponse([0.0, 100.0], [1.0, 0.9], fs_hz=1000.0, source="a.csv")
-    >>> m2 = MeasuredResponse([0.0, 100.0], [1.1, 0.8], fs_hz=1000.0, source="b.csv")
-    >>> measurements_of(g), measurements_of(m1) == (m1,)
-    ((), True)
-    >>> [m.source for m in measurements_of(ModelWithMeasurement(g, (m1, m2)))]
-    ['a.csv', 'b.csv']
-    """
-    members = getattr(plant, "measurements", None)
-    if members is not None:
-        return tuple(members)
-    m = measurement_of(plant)
-    return () if m is None else (m,)
 
 
 class ModelWithMeasurement:

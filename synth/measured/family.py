@@ -4,14 +4,16 @@
 of the same stage (loads, temperatures, operating points) and nothing else:
 :class:`MeasuredFamily` holds them and implements the plant interface
 (:mod:`synth.plant`) with ``model = None``.  A task designs one filter for every member
-(:func:`synth.plant.measurements_of`: one constraint and one certificate evaluation per
+(:func:`measurements_of`: one constraint and one certificate evaluation per
 member, exactly as for a family under a model); what needs polynomials (a ZPETC inverse,
 poles, a time simulation) gets a rational fit of *one* member,
 :func:`nominal_member` (the one nearest the family's mean response), from
 :func:`synth.plant.design_model`.
 
 :func:`family_mismatch` is the one consistency check of a family's members (shared with
-a family under a model, :func:`synth.sections.parse_family`).
+a family under a model, :func:`synth.sections.parse_family`).  :func:`measurement_of` and
+:func:`measurements_of` read the measurements of any plant (re-exported by
+:mod:`synth.plant` as part of the plant interface).
 """
 
 from __future__ import annotations
@@ -20,7 +22,8 @@ import numpy as np
 
 from ..errors import ProblemError
 
-__all__ = ["MeasuredFamily", "family_mismatch", "nominal_member", "refuse_family"]
+__all__ = ["MeasuredFamily", "family_mismatch", "measurement_of", "measurements_of",
+           "nominal_member", "refuse_family"]
 
 _RTOL = 1e-12
 
@@ -100,6 +103,47 @@ def refuse_family(members, key: str) -> ProblemError:
                         "certified member by member only by the tasks that iterate "
                         "plant.measurements (mrc_lowpass, vfd, compose, continuous_rc, "
                         "fir_inverse); give one file = \"...\" for this task", key=key)
+
+
+def measurement_of(plant):
+    """The plant's measured response, or ``None`` (also for objects without ``measurement``).
+
+    Examples
+    --------
+    >>> from synth.lti import DiscreteTF
+    >>> from synth.measured import MeasuredResponse
+    >>> m = MeasuredResponse([0.0, 100.0], [1.0, 0.9], fs_hz=1000.0)
+    >>> measurement_of(m) is m, measurement_of(DiscreteTF([1.0], [1.0], 1000.0))
+    (True, None)
+    """
+    return getattr(plant, "measurement", None)
+
+
+def measurements_of(plant) -> tuple:
+    """Every measurement of the plant: ``()``, ``(measurement,)`` or a family's members.
+
+    A *family* (``files = [...]``: one stage measured at several loads, temperatures or
+    operating points) is a :class:`synth.plant.ModelWithMeasurement` with more than one
+    member, or a :class:`MeasuredFamily` (no model); a task that designs for a family iterates this
+    tuple (one constraint and one certificate evaluation per member).
+
+    Examples
+    --------
+    >>> from synth.lti import DiscreteTF
+    >>> from synth.measured import MeasuredResponse
+    >>> g = DiscreteTF([0.5], [1.0, -0.5], 1000.0)
+    >>> m1 = MeasuredResponse([0.0, 100.0], [1.0, 0.9], fs_hz=1000.0, source="a.csv")
+    >>> m2 = MeasuredResponse([0.0, 100.0], [1.1, 0.8], fs_hz=1000.0, source="b.csv")
+    >>> measurements_of(g), measurements_of(m1) == (m1,)
+    ((), True)
+    >>> [m.source for m in measurements_of(MeasuredFamily([m1, m2]))]
+    ['a.csv', 'b.csv']
+    """
+    members = getattr(plant, "measurements", None)
+    if members is not None:
+        return tuple(members)
+    m = measurement_of(plant)
+    return () if m is None else (m,)
 
 
 class MeasuredFamily:

@@ -1,7 +1,7 @@
 """A picture of a measured stage: every member's data against the fit or the model.
 
 :func:`plot_measured` draws what a design on data rests on: the measured response of each
-member of a plant (:func:`synth.plant.measurements_of`), its uncertainty discs, the model
+member of a plant (:func:`synth.measured.family.measurements_of`), its uncertainty discs, the model
 beside it and the rational fit a design made of it (``design.values["model_fit"]``,
 :func:`synth.measured.fit.fit_model`), with the fit's relative error over its band.
 
@@ -18,8 +18,8 @@ from pathlib import Path
 
 import numpy as np
 
-from ..plant import measurements_of
 from ..plotting import task_figure
+from .family import measurements_of
 from .fit import model_of_fit
 
 __all__ = ["design_fit", "log_spaced", "measured_plant", "plot_measured"]
@@ -48,7 +48,7 @@ def log_spaced(frequency_hz) -> bool:
 def measured_plant(problem):
     """The plant of a loaded problem that has measurements, or ``None``.
 
-    ``problem.spec.plant`` when it is measured (:func:`synth.plant.measurements_of`), else
+    ``problem.spec.plant`` when it is measured (:func:`synth.measured.family.measurements_of`), else
     the spec itself when it holds the measurements (fir_inverse: its ``plant`` is the
     stand-in, ``spec.measurements`` the data).
 
@@ -128,7 +128,7 @@ def plot_measured(plant, *, fit: dict | None = None, model=None, figsize=(10, 9)
     Parameters
     ----------
     plant : Plant
-        Anything with measurements (:func:`synth.plant.measurements_of`): a
+        Anything with measurements (:func:`synth.measured.family.measurements_of`): a
         :class:`~synth.measured.response.MeasuredResponse`, a
         :class:`~synth.measured.family.MeasuredFamily` or a
         :class:`~synth.plant.ModelWithMeasurement`.

@@ -43,7 +43,7 @@ import numpy as np
 
 from ..errors import ProblemError
 from .hdf5mat import is_mat73, read_mat73
-from .identify import etfe
+from .identify import check_records, etfe
 from .response import MeasuredResponse, check_measurement
 from .uncertainty import coherence_radius
 
@@ -359,8 +359,6 @@ def read_records(path, *, data: bytes | None = None, source: str | None = None):
     >>> u.shape, y[0, :, 0].tolist()
     ((1, 3, 1), [0.5, -0.5, 0.0])
     """
-    from .identify import check_records
-
     src = source or str(path)
     suffix = _suffix(path, RECORD_SUFFIXES)
     raw = _data(path, data)
