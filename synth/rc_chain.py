@@ -25,6 +25,11 @@ __all__ = ["RCChain", "CHAINS", "Packed", "c_identifier", "farrow_convolve",
 #: The chains of a :class:`~synth.harness.PluginLoop`, in the order the harness runs them.
 CHAINS = ("rc_feedback", "rc_input", "rc")
 _FILTER, _LOOP = 0, 1
+# A Farrow matrix must give the stage's b at the scheme's d to these tolerances (relative,
+# and absolute relative to the largest tap): it is the same polynomial evaluated two ways.
+_FARROW_RTOL, _FARROW_ATOL = 1e-10, 1e-13
+# A gain schedule must reproduce the stage's gain to this, relative to max(1, |gain|).
+_SCHEDULE_TOL = 1e-12
 
 
 def c_identifier(name: str) -> str:
@@ -152,67 +157,9 @@ def pack(chain: RCChain) -> Packed:
         if key not in {(c, i) for c, i, _ in stages}:
             raise ValueError(f"scheme {chain.scheme!r}: farrow/schedules name stage {key}, "
                              "which the loop does not have")
-    rows, coef, fg, fl, kn, kv, sl, t0 = [], [], [], [], [], [], [], []
-    c_pos = buf_pos = vh_pos = tap_pos = g_pos = k_pos = 0
-    k_end = 0
+    t = _Tables()
     for ch, i, s in stages:
-        where = f"scheme {chain.scheme!r} stage {ch}[{i}]"
-        row = {"kind": _FILTER if s.kind == "filter" else _LOOP, "delay": s.delay,
-               "nb": s.b.size, "na": s.a.size, "chain": ch, "index": i,
-               "note": chain.notes.get((ch, i), "")}
-        fb = chain.farrow.get((ch, i))
-        if fb is not None:
-            B = np.atleast_2d(np.asarray(fb, dtype=float))
-            if chain.d is None:
-                raise ValueError(f"{where}: a Farrow stage needs the scheme's d")
-            b_at_d = B @ (float(chain.d) ** np.arange(B.shape[1]))
-            if B.shape[0] != s.b.size or not np.allclose(b_at_d, s.b, rtol=1e-10,
-                                                         atol=1e-13 * np.max(np.abs(s.b))):
-                raise ValueError(f"{where}: farrow matrix B ({B.shape[0]} taps) does not give "
-                                 f"the stage's numerator b ({s.b.size} taps) at d = {chain.d}")
-            row.update(farrow=len(fl), b_off=tap_pos)
-            fl.append({"g_off": g_pos, "rows": B.shape[0], "cols": B.shape[1],
-                       "tap_off": tap_pos})
-            fg.append(B.ravel())
-            t0.append(s.b)
-            g_pos += B.size
-            tap_pos += B.shape[0]
-        else:
-            row.update(farrow=-1, b_off=c_pos)
-            coef.append(s.b)
-            c_pos += s.b.size
-        row["a_off"] = c_pos
-        coef.append(s.a)
-        c_pos += s.a.size
-        row.update(buf_off=buf_pos, buf_len=s.delay + s.b.size, vh_off=vh_pos)
-        buf_pos += s.delay + s.b.size
-        vh_pos += max(s.a.size - 1, 0)
-        sc = chain.schedules.get((ch, i))
-        if sc is not None:
-            x, y = (np.asarray(v, dtype=float).ravel() for v in sc)
-            if x.size == 0 or x.shape != y.shape or np.any(np.diff(x) < 0):
-                raise ValueError(f"{where}: schedule: expected non-decreasing knots and as "
-                                 f"many values, got {x.size} knots and {y.size} values")
-            if s.is_scheduled:
-                ref = np.interp(np.arange(s.gain.size, dtype=float), x, y)
-                if not np.allclose(ref, s.gain, rtol=0, atol=1e-12 * max(1, np.abs(y).max())):
-                    raise ValueError(f"{where}: schedule (knots {x.tolist()}, values "
-                                     f"{y.tolist()}) does not reproduce the stage's gain")
-            elif abs(y[-1] - s.gain) > 1e-12 * max(1.0, abs(s.gain)):
-                raise ValueError(f"{where}: schedule ends at {y[-1]}, the stage's gain is "
-                                 f"{s.gain}")
-            row.update(sched=len(sl), gain=float(y[-1]))
-            sl.append({"off": k_pos, "count": x.size})
-            kn.append(x)
-            kv.append(y)
-            k_pos += x.size
-            k_end = max(k_end, int(np.ceil(x[-1])))
-        elif s.is_scheduled:
-            raise ValueError(f"{where}: the gain is a per-sample schedule; the task must give "
-                             "its knots (RCChain.schedules)")
-        else:
-            row.update(sched=-1, gain=float(s.gain))
-        rows.append(row)
+        t.add(chain, ch, i, s)
     if n_m and (stages[0][2].kind != "filter" or stages[0][2].delay < 1):
         raise ValueError(f"scheme {chain.scheme!r} stage rc_feedback[0]: expected a filter "
                          "with D >= 1")
@@ -220,9 +167,88 @@ def pack(chain: RCChain) -> Packed:
     def cat(parts):
         return np.concatenate(parts) if parts else np.zeros(0)
 
-    return Packed(n_m=n_m, n_e=n_e, stages=rows, coef=cat(coef), farrow_g=cat(fg), farrow=fl,
-                  taps0=cat(t0), knots=cat(kn), knot_values=cat(kv), schedules=sl, buf_len=buf_pos,
-                  vh_len=vh_pos, taps_len=tap_pos, k_end=k_end)
+    return Packed(n_m=n_m, n_e=n_e, stages=t.rows, coef=cat(t.coef), farrow_g=cat(t.fg),
+                  farrow=t.fl, taps0=cat(t.t0), knots=cat(t.kn), knot_values=cat(t.kv),
+                  schedules=t.sl, buf_len=t.buf_pos, vh_len=t.vh_pos, taps_len=t.tap_pos,
+                  k_end=t.k_end)
+
+
+class _Tables:
+    """The flat tables of :func:`pack` as they grow, stage by stage, and their write positions."""
+
+    def __init__(self):
+        self.rows, self.coef, self.fg, self.fl = [], [], [], []
+        self.kn, self.kv, self.sl, self.t0 = [], [], [], []
+        self.c_pos = self.buf_pos = self.vh_pos = self.tap_pos = self.g_pos = self.k_pos = 0
+        self.k_end = 0
+
+    def add(self, chain: RCChain, ch: str, i: int, s) -> None:
+        """Stage ``ch[i]`` (a harness ``Stage``): its numerator, denominator, buffers, gain."""
+        where = f"scheme {chain.scheme!r} stage {ch}[{i}]"
+        row = {"kind": _FILTER if s.kind == "filter" else _LOOP, "delay": s.delay,
+               "nb": s.b.size, "na": s.a.size, "chain": ch, "index": i,
+               "note": chain.notes.get((ch, i), "")}
+        fb = chain.farrow.get((ch, i))
+        if fb is not None:
+            self._farrow(where, row, fb, s, chain.d)
+        else:
+            row.update(farrow=-1, b_off=self.c_pos)
+            self.coef.append(s.b)
+            self.c_pos += s.b.size
+        row["a_off"] = self.c_pos
+        self.coef.append(s.a)
+        self.c_pos += s.a.size
+        row.update(buf_off=self.buf_pos, buf_len=s.delay + s.b.size, vh_off=self.vh_pos)
+        self.buf_pos += s.delay + s.b.size
+        self.vh_pos += max(s.a.size - 1, 0)
+        sc = chain.schedules.get((ch, i))
+        if sc is not None:
+            self._schedule(where, row, sc, s)
+        elif s.is_scheduled:
+            raise ValueError(f"{where}: the gain is a per-sample schedule; the task must give "
+                             "its knots (RCChain.schedules)")
+        else:
+            row.update(sched=-1, gain=float(s.gain))
+        self.rows.append(row)
+
+    def _farrow(self, where: str, row: dict, fb, s, d) -> None:
+        """A Farrow numerator ``b(d) = B d^k``, checked to give the stage's ``b`` at ``d``."""
+        B = np.atleast_2d(np.asarray(fb, dtype=float))
+        if d is None:
+            raise ValueError(f"{where}: a Farrow stage needs the scheme's d")
+        b_at_d = B @ (float(d) ** np.arange(B.shape[1]))
+        if B.shape[0] != s.b.size or not np.allclose(b_at_d, s.b, rtol=_FARROW_RTOL,
+                                                     atol=_FARROW_ATOL * np.max(np.abs(s.b))):
+            raise ValueError(f"{where}: farrow matrix B ({B.shape[0]} taps) does not give "
+                             f"the stage's numerator b ({s.b.size} taps) at d = {d}")
+        row.update(farrow=len(self.fl), b_off=self.tap_pos)
+        self.fl.append({"g_off": self.g_pos, "rows": B.shape[0], "cols": B.shape[1],
+                        "tap_off": self.tap_pos})
+        self.fg.append(B.ravel())
+        self.t0.append(s.b)
+        self.g_pos += B.size
+        self.tap_pos += B.shape[0]
+
+    def _schedule(self, where: str, row: dict, sc, s) -> None:
+        """A gain schedule (knots, values), checked to reproduce the stage's gain."""
+        x, y = (np.asarray(v, dtype=float).ravel() for v in sc)
+        if x.size == 0 or x.shape != y.shape or np.any(np.diff(x) < 0):
+            raise ValueError(f"{where}: schedule: expected non-decreasing knots and as "
+                             f"many values, got {x.size} knots and {y.size} values")
+        if s.is_scheduled:
+            ref = np.interp(np.arange(s.gain.size, dtype=float), x, y)
+            if not np.allclose(ref, s.gain, rtol=0, atol=_SCHEDULE_TOL * max(1, np.abs(y).max())):
+                raise ValueError(f"{where}: schedule (knots {x.tolist()}, values "
+                                 f"{y.tolist()}) does not reproduce the stage's gain")
+        elif abs(y[-1] - s.gain) > _SCHEDULE_TOL * max(1.0, abs(s.gain)):
+            raise ValueError(f"{where}: schedule ends at {y[-1]}, the stage's gain is "
+                             f"{s.gain}")
+        row.update(sched=len(self.sl), gain=float(y[-1]))
+        self.sl.append({"off": self.k_pos, "count": x.size})
+        self.kn.append(x)
+        self.kv.append(y)
+        self.k_pos += x.size
+        self.k_end = max(self.k_end, int(np.ceil(x[-1])))
 
 
 def scheme_summaries(chains: Mapping[str, RCChain]) -> list[dict]:
