@@ -5,7 +5,7 @@
 baseline PI loop of Li et al. [1]_ Fig. 1 and its stability check, the ZPETC inverse ``C_i``
 of the closed loop (eq. 17-18), the scheme loops (:mod:`.schemes`) and the frequency
 functions of eq. (19-22); with a measured plant, the loop factor closed on the data
-(:class:`MeasuredLoop`, one per member of a family).
+(:class:`~.measured_loop.MeasuredLoop`, one per member of a family).
 
 References
 ----------
@@ -17,7 +17,6 @@ References
 from __future__ import annotations
 
 import dataclasses
-from dataclasses import dataclass
 from types import MappingProxyType
 
 import numpy as np
@@ -31,10 +30,11 @@ from ...lti import feedback, pi_controller
 from ...plant import design_model, measurements_of
 from ...zpetc import zpetc
 from ..contract import baseline_loop
+from .measured_loop import MeasuredLoop, per_frequency
 from .schemes import SchemeFilter, rc_stages
 from .spec import VFDSpec
 
-__all__ = ["OPTIONS", "Setup", "MeasuredLoop", "setup", "filter_spec_with"]
+__all__ = ["OPTIONS", "Setup", "setup", "filter_spec_with"]
 
 #: The keyword options of :func:`setup` (the task's ``OPTIONS``), each with its description.
 OPTIONS = MappingProxyType({
@@ -96,60 +96,6 @@ def _scans(scans, fs_hz: float):
             raise ValueError(f"scans: {x!r} Hz has no sample period for the exact steady "
                              f"state ({exc})") from None
     return f.tolist()
-
-
-def _per_frequency(fa: np.ndarray, factor: np.ndarray) -> np.ndarray:
-    """``fa * factor`` with ``factor`` (one value per frequency) along ``fa``'s first axis."""
-    return fa * factor.reshape((-1,) + (1,) * (fa.ndim - 1))
-
-
-@dataclass(frozen=True)
-class MeasuredLoop:
-    """The part of eq. (21) that does not depend on ``F``, with ``T`` closed on measured data.
-
-    ``|1 - kc z^m C_i T(G)|``, ``T(G) = G C_f/(1 + G C_f)``, at the measured frequencies
-    (0 Hz dropped: the PI integrator has its pole there), for the measured response
-    ``G-hat`` (``nominal``) and for the worst plant of each uncertainty disc (``worst``,
-    exact: ``T`` is a Moebius map of ``G``, :func:`synth.harness.small_gain_on_data`).
-    Every eq. (21) on data is ``|F| * worst``: ``F`` does not depend on the plant.
-
-    Attributes
-    ----------
-    omega : ndarray
-        Measured frequencies used (rad/sample).
-    nominal, worst : ndarray
-        The loop factor on ``omega``.
-    band_hz : tuple of float
-        The measured band (all points, 0 Hz included).
-    largest_gap_hz : float
-        Widest spacing of the measured frequencies.
-    discs : bool
-        Whether the measurement has uncertainty radii.
-    source : str
-    """
-
-    omega: np.ndarray
-    nominal: np.ndarray
-    worst: np.ndarray
-    band_hz: tuple
-    largest_gap_hz: float
-    discs: bool
-    source: str
-
-    def note(self) -> str:
-        """What a check on these points claims (for the check's description)."""
-        lo, hi = self.band_hz
-        disc = ("worst case over each point's uncertainty disc" if self.discs
-                else "no uncertainty radii given: the measured values taken as exact")
-        return (f"loop closed on the measured response {self.source} at its "
-                f"{self.omega.size} measured frequencies in {lo:g}..{hi:g} Hz (0 Hz dropped: "
-                f"the PI integrator's pole), {disc}; largest gap {self.largest_gap_hz:g} Hz, "
-                "nothing claimed between the measured points or outside the band")
-
-    def where(self) -> dict:
-        """The measured band and the largest gap, for a check's ``where``."""
-        return {"measured_band_lo_hz": self.band_hz[0], "measured_band_hi_hz": self.band_hz[1],
-                "measured_largest_gap_hz": self.largest_gap_hz}
 
 
 class Setup:
@@ -256,12 +202,12 @@ class Setup:
         factor, nominal and worst (the checks need only :meth:`measured_worst`)."""
         ml = self.measured if ml is None else ml
         fa = np.abs(np.asarray(filt_response))
-        return MeasuredSmallGain(_per_frequency(fa, ml.nominal), _per_frequency(fa, ml.worst))
+        return MeasuredSmallGain(per_frequency(fa, ml.nominal), per_frequency(fa, ml.worst))
 
     def measured_worst(self, filt_response, ml: MeasuredLoop | None = None) -> np.ndarray:
         """The ``worst`` of :meth:`measured_small_gain` alone: ``|F|`` times ``ml.worst``."""
         ml = self.measured if ml is None else ml
-        return _per_frequency(np.abs(np.asarray(filt_response)), ml.worst)
+        return per_frequency(np.abs(np.asarray(filt_response)), ml.worst)
 
     def fdfrc_measured(self, G, n1: int) -> tuple[np.ndarray, ...]:
         """Eq. (21) on data for FDFRC over the verification ``d`` grid, one per member.
