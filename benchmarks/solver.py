@@ -10,7 +10,7 @@ For each task the measured *unit* is the part of the design where the two method
   assign the parameter values of the instance (prepared beforehand, untimed; where that
   preparation is not trivial its cost is reported apart) and call ``synth.solve.solve``
   again (cvxpy's cached parametrised canonicalisation re-applied -- by
-  :mod:`synth.resolve`, ``b`` alone, when the parameters enter only ``b`` -- and Clarabel
+  :mod:`synth.solve.resolve`, ``b`` alone, when the parameters enter only ``b`` -- and Clarabel
   solves from scratch);
 * ``solver_only`` -- what Clarabel itself reports (``problem.solver_stats.solve_time``)
   for the warm solves.
@@ -161,8 +161,8 @@ def vfd(quick: bool = False) -> dict:
     """
     from scipy.linalg import solve_triangular
 
-    from synth import problem_cache
     from synth.filters import farrow, farrow_cvxpy
+    from synth.solve import cache as problem_cache
     from synth.solve import solve
 
     problem = _load("fractional_rc.toml", _vfd_quick if quick else None)
@@ -172,7 +172,7 @@ def vfd(quick: bool = False) -> dict:
     def closed():
         return farrow.g_closed_form(spec)
 
-    def cold():  # a fresh problem each time: no per-process re-use (synth.problem_cache)
+    def cold():  # a fresh problem each time: no per-process re-use (synth.solve.cache)
         with problem_cache.disabled():
             return farrow_cvxpy.g_cvxpy(spec, solver=SOLVER)
 

@@ -46,9 +46,9 @@ __all__ = ["main"]
 
 
 def _set_memory_limit(ctx, param, value):
-    """``--max-memory-gb``: the limit of :mod:`synth.guards`, passed on through the environment
-    (so the worker processes of ``synth batch`` see it too)."""
-    from .guards import ENV
+    """``--max-memory-gb``: the limit of :mod:`synth.problem.guards`, passed on through the
+    environment (so the worker processes of ``synth batch`` see it too)."""
+    from .problem.guards import ENV
 
     if value is not None:
         if not value >= 0:
@@ -60,7 +60,7 @@ def _set_memory_limit(ctx, param, value):
 memory_option = click.option(
     "--max-memory-gb", type=float, default=None, expose_value=False, is_eager=True,
     callback=_set_memory_limit,
-    help="Largest memory a problem may imply (synth.guards; default $SYNTH_MAX_MEMORY_GB "
+    help="Largest memory a problem may imply (synth.problem.guards; default $SYNTH_MAX_MEMORY_GB "
          "or 4 GB; 0 disables): above it the problem is bad input (exit 2), before any "
          "allocation.")
 
@@ -285,9 +285,9 @@ def check(design_json):
 def export(design_json, fmt, out_path, prefix, scheme, scan_hz):
     """Export the coefficient tables or the RC loop of DESIGN_JSON for a real-time target."""
     from .errors import ProblemError
-    from .export import render
-    from .export_loop import export_files
-    from .rc_chain import c_identifier, scheme_summaries
+    from .export.loop import export_files
+    from .export.rc_chain import c_identifier, scheme_summaries
+    from .export.tables import render
     from .tasks import get_task
     from .tasks.contract import export_tables, rc_chains
 

@@ -95,7 +95,7 @@ class Check:
     where : dict
         Other coordinates of the worst point (e.g. ``{"d": 0.37}``).
     grid_value : float or None
-        A continuum check (:func:`synth.harness.continuum.continuum_check`): the maximum on the
+        A continuum check (:func:`synth.certify.continuum.continuum_check`): the maximum on the
         grid, before the local refinement that gave ``value``.
     bound_between_points : float or None
         A continuum check: how far the function can rise above the grid maximum between

@@ -31,7 +31,7 @@ def synthesize(problem, *, method: str = "cvxpy", solver: str = "CLARABEL",
     evaluate : bool
         Also compute the evaluation (closed-loop responses, simulation).
     max_memory_gb : float, optional
-        Limit of the resource guards (:mod:`synth.guards`): a problem whose estimated
+        Limit of the resource guards (:mod:`synth.problem.guards`): a problem whose estimated
         memory exceeds it is a ``ProblemError`` before any allocation (default
         ``$SYNTH_MAX_MEMORY_GB`` or 4 GB; 0 disables).
     **options

@@ -1,7 +1,7 @@
-"""Certificates over the continuum (synth.harness.continuum.continuum_check).
+"""Certificates over the continuum (synth.certify.continuum.continuum_check).
 
 A resonance placed between two points of the verification grid (8x the design grid,
-``synth.harness.certify.DENSITY``): the sampled check passes, the continuum check finds the
+``synth.certify.grid.DENSITY``): the sampled check passes, the continuum check finds the
 true peak (within 1e-6 of a dense reference and of python-control 0.10's ``system_norm(p='inf',
 method='scipy')``, an eigenvalue bisection at tol 1e-10) and fails.
 """
@@ -11,8 +11,8 @@ from __future__ import annotations
 import numpy as np
 import pytest
 
-from synth.harness.certify import check_from_values, verification_grid
-from synth.harness.continuum import continuum_check, product_rise_bound
+from synth.certify.continuum import continuum_check, product_rise_bound
+from synth.certify.grid import check_from_values, verification_grid
 
 FS = 10e3
 

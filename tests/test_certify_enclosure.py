@@ -1,5 +1,5 @@
-"""Checks proven over the continuum by disc arithmetic (synth.harness.discs,
-synth.harness.enclosure), and seed 001's eq. (12) and (18) proven between grid points with it
+"""Checks proven over the continuum by disc arithmetic (synth.certify.discs,
+synth.certify.enclosure), and seed 001's eq. (12) and (18) proven between grid points with it
 (synth.tasks.mrc_lowpass.continuum).
 
 The disc operations must enclose (random members of random discs, an invariant); a resonance
@@ -17,9 +17,9 @@ import numpy as np
 import pytest
 
 import synth
-from synth.harness.certify import check_from_values, verification_grid
-from synth.harness.discs import Disc, SBlock, ZBlock
-from synth.harness.enclosure import enclosure_check
+from synth.certify.discs import Disc, SBlock, ZBlock
+from synth.certify.enclosure import enclosure_check
+from synth.certify.grid import check_from_values, verification_grid
 from synth.tasks.mrc_lowpass import continuum as mc
 
 PROBLEMS = Path(__file__).resolve().parents[1] / "problems"

@@ -19,6 +19,7 @@ import pytest
 import synth
 from synth.errors import ProblemError
 from synth.filters.lowpass import family_response
+from synth.filters.zpetc import zpetc
 from synth.harness import small_gain
 from synth.lti import DiscreteTF, feedback, pi_controller
 from synth.tasks import get_task
@@ -26,7 +27,6 @@ from synth.tasks.compose.certify import f_independent_factor
 from synth.tasks.compose.fractional import design_combined, vfd_response
 from synth.tasks.contract import export_tables, recertify
 from synth.tasks.mrc_lowpass.evaluate import mrc_loop as mrc_build_loop
-from synth.zpetc import zpetc
 
 task = get_task("compose")
 

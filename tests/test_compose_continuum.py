@@ -1,8 +1,8 @@
 """compose's small-gain checks over the continuum (synth.tasks.compose.certify).
 
 ``rho = |h - N_f Gamma|`` of the combined loop is bounded between grid points from per-stage
-and baseline-loop slope bounds (synth.harness.slope_bounds); a resonance placed between two
-points of the verification grid (8x the design grid, synth.harness.certify.DENSITY) passes
+and baseline-loop slope bounds (synth.certify.slope_bounds); a resonance placed between two
+points of the verification grid (8x the design grid, synth.certify.grid.DENSITY) passes
 the sampled check and fails the continuum one, which reports the true peak.
 """
 
@@ -11,10 +11,10 @@ from __future__ import annotations
 import numpy as np
 import pytest
 
+from synth.certify.enclosure import Enclosure
+from synth.certify.grid import check_from_values, verification_grid
+from synth.certify.slope_bounds import small_gain_enclosure, state_space_slopes
 from synth.harness import PluginLoop, Stage, pi_state_space, small_gain
-from synth.harness.certify import check_from_values, verification_grid
-from synth.harness.enclosure import Enclosure
-from synth.harness.slope_bounds import small_gain_enclosure, state_space_slopes
 from synth.tasks.compose.certify import continuum_small_gain
 
 FS = 50e3

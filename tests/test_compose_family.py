@@ -4,7 +4,7 @@ problems/compose_family.toml: seed 000's stage (eq. 26) measured five times
 (problems/data/seed000_family_<k>.csv, make_data.py build_families: gain x 1, 1.1, 1.1, 0.9,
 0.9, first resonance x 1, 0.97, 1.03, 0.97, 1.03, 3-std discs).  Every scheme's
 ``_measured`` checks are evaluated on every member and merged as the vfd and mrc_lowpass
-tasks do (synth.harness.certify.merge_members): the worst member's value, the member named.
+tasks do (synth.certify.grid.merge_members): the worst member's value, the member named.
 Scheme (3) fits seed 004's FIR inverse (Omidbeike et al., eq. 8-11, the joint least squares of
 synth/filters/fir_inverse_joint.py) to every member's measured loop at once.
 """

@@ -1,4 +1,4 @@
-"""continuous_rc's certificate over the continuum (synth.harness.continuum_s, seed 003 eq. 10,
+"""continuous_rc's certificate over the continuum (synth.certify.continuum_s, seed 003 eq. 10,
 14, 21).
 
 The frequency checks of the model are proven over every omega >= 0: the verification grid
@@ -20,8 +20,8 @@ import pytest
 from test_continuous_rc import i_design, pi_design
 
 import synth
-from synth.harness.certify import check_from_values
-from synth.harness.continuum_s import cell_upper_bounds, imaginary_axis_check, terms_response
+from synth.certify.continuum_s import cell_upper_bounds, imaginary_axis_check, terms_response
+from synth.certify.grid import check_from_values
 from synth.lti import ContinuousTF
 from synth.problem import load_problem
 from synth.tasks.continuous_rc import certify, grids, setup

@@ -7,7 +7,7 @@ Invariants (no tolerance: the fast paths repeat the same floating-point operatio
   the closed loop is unstable;
 * the local searches of the continuum certificate evaluate the checked function at one
   point in Python arithmetic: equal to the numpy evaluation of
-  :func:`synth.harness.continuum_s.terms_response`;
+  :func:`synth.certify.continuum_s.terms_response`;
 * an inner J_T solve (eq. 22) on a re-used compiled problem does not depend on what the
   process solved before (``warm_start = False``): a W_T fit repeated after a fit of another
   loop gives the same ``k_T``, ``omega_T``, ``J_T`` and scan.
@@ -21,7 +21,7 @@ from pathlib import Path
 
 import numpy as np
 
-from synth.harness.continuum_s import _point_response, _response, _scaled
+from synth.certify.continuum_s import _point_response, _response, _scaled
 from synth.lti import butterworth
 from synth.problem import load_problem
 from synth.tasks.continuous_rc import damping, grids, rcfit, setup

@@ -25,11 +25,11 @@ import pytest
 from click.testing import CliRunner
 
 from synth.cli import main
-from synth.export import render
-from synth.export_loop import export_files, render_loop
+from synth.export.loop import export_files, render_loop
+from synth.export.rc_chain import c_identifier
+from synth.export.tables import render
 from synth.harness import simulate
 from synth.harness.signals import triangle
-from synth.rc_chain import c_identifier
 from synth.tasks import get_task
 from synth.tasks.contract import rc_chains
 

@@ -16,9 +16,9 @@ from synth.factored import (
     zoh_zpk,
     zpk_response,
 )
+from synth.filters.zpetc import zpetc
 from synth.lti import ContinuousTF, DiscreteTF, feedback, pi_controller
 from synth.tasks.compose.digital import DigitalSpec, dsp_plant
-from synth.zpetc import zpetc
 
 # Seed 003 eq. (3), Table 1 (Eielsen, Gravdahl, Leang): G(s) = 2.17e6 / (s^2 + 144 s + 1.96e7),
 # between W_r = W_a, the 2nd-order Butterworth of eq. (17) at 745.03 Hz, sampled by a ZOH at

@@ -30,7 +30,7 @@ from synth.filters.farrow import (
 )
 from synth.filters.farrow_cvxpy import g_cvxpy
 from synth.lti import fir_response
-from synth.reader import Reader
+from synth.problem.reader import Reader
 from synth.solve import SolverInaccurateWarning
 
 ROOT = Path(__file__).resolve().parents[1]

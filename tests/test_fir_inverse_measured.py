@@ -21,9 +21,9 @@ import numpy as np
 import pytest
 
 import synth
+from synth.certify.grid import refine_count
 from synth.filters import fir_inverse as F
 from synth.filters import fir_inverse_joint as FJ
-from synth.harness.certify import refine_count
 from synth.lti import ContinuousTF
 from synth.tasks.fir_inverse.experiment import run_experiments
 

@@ -1,4 +1,4 @@
-"""Resource guards and whole-file validation (synth.guards, the contract's ``sizes`` /
+"""Resource guards and whole-file validation (synth.problem.guards, the contract's ``sizes`` /
 ``validate``): every size key of every shipped problem set huge is a ProblemError naming it,
 found before any allocation; cross-section mistakes are found with ``--no-evaluate`` too."""
 
@@ -15,8 +15,8 @@ from click.testing import CliRunner
 
 from synth.cli import main
 from synth.errors import ProblemError
-from synth.guards import ENV, Size, check_sizes
 from synth.problem import load_problem, read_toml
+from synth.problem.guards import ENV, Size, check_sizes
 
 ROOT = Path(__file__).resolve().parents[1]
 P = ROOT / "problems"

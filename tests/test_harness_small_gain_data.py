@@ -1,5 +1,5 @@
 """The small gain of a plug-in loop closed on measured data
-(synth.harness.measured_checks.small_gain_on_data).
+(synth.certify.measured_checks.small_gain_on_data).
 
 On data sampled from the model it is the model's small gain; with uncertainty discs it is
 the exact worst case over each disc (checked by brute force on the disc's boundary, where
@@ -13,8 +13,8 @@ import numpy as np
 import pytest
 
 import synth
+from synth.certify.measured_checks import small_gain_on_data
 from synth.harness import small_gain
-from synth.harness.measured_checks import small_gain_on_data
 from synth.measured import read_frd
 from synth.tasks.vfd.schemes import scheme_filter
 from synth.tasks.vfd.setup import Setup

@@ -7,6 +7,7 @@ import numpy as np
 import pytest
 
 from synth.errors import ProblemError
+from synth.filters.zpetc import zpetc
 from synth.lti import (
     ContinuousTF,
     DiscreteTF,
@@ -17,7 +18,6 @@ from synth.lti import (
     pi_controller,
     require_stable_loop,
 )
-from synth.zpetc import zpetc
 
 W = np.linspace(0.0, np.pi, 4001)
 

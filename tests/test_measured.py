@@ -25,9 +25,10 @@ from synth.measured import (
     worst_affine,
 )
 from synth.plant import ModelWithMeasurement, Plant, measurement_of, require_model
-from synth.problem import _plants_to_tables, load_problem, read_toml
-from synth.reader import Reader
-from synth.sections import parse_plant
+from synth.problem import load_problem, read_toml
+from synth.problem.load import _plants_to_tables
+from synth.problem.reader import Reader
+from synth.problem.sections import parse_plant
 
 ROOT = Path(__file__).resolve().parents[1]
 EXAMPLE = ROOT / "tests" / "data" / "measured_plants.toml"

@@ -23,8 +23,8 @@ from synth.measured import MeasuredResponse, read_frd
 from synth.measured.fit import FittedModel, fit_model
 from synth.plant import ModelWithMeasurement, design_model
 from synth.problem import read_toml
-from synth.reader import Reader
-from synth.sections import parse_plant
+from synth.problem.reader import Reader
+from synth.problem.sections import parse_plant
 
 ROOT = Path(__file__).resolve().parents[1]
 DATA = ROOT / "problems" / "data"

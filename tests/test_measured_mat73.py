@@ -20,8 +20,8 @@ from scipy import io as sio
 from synth.errors import ProblemError
 from synth.measured import read_frd
 from synth.measured.hdf5mat import is_mat73
-from synth.reader import Reader
-from synth.sections import parse_plant
+from synth.problem.reader import Reader
+from synth.problem.sections import parse_plant
 
 h5py = pytest.importorskip("h5py")
 

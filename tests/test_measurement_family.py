@@ -20,8 +20,8 @@ import numpy as np
 import pytest
 
 from synth import load_problem, synthesize
+from synth.certify.grid import merge_members
 from synth.errors import ProblemError
-from synth.harness.certify import merge_members
 from synth.plant import MeasuredFamily, measurement_of, measurements_of
 from synth.problem import read_toml
 from synth.result import Check

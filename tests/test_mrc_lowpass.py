@@ -15,8 +15,8 @@ import numpy as np
 import pytest
 
 import synth
+from synth.certify.grid import refine_count
 from synth.filters.lowpass import family_cutoff, family_response, fir_response
-from synth.harness.certify import refine_count
 from synth.tasks import get_task
 from synth.tasks.mrc_lowpass import certify, design, setup
 from synth.tasks.mrc_lowpass.bounds import LoopResponses, worst_phase_T

@@ -14,7 +14,7 @@ import numpy as np
 import pytest
 from slack_reference import reference_slack
 
-from synth import problem_cache
+from synth.solve import cache as problem_cache
 from synth.tasks.mrc_lowpass.family import FamilyLP, FamilyRowsLP, family_closed_form
 from synth.tasks.mrc_lowpass.fir_search import design_fir
 from synth.tasks.mrc_lowpass.pruned import subset_slack

@@ -2,7 +2,7 @@
 
 A stage known only by its data gets a rational model fitted where a design needs
 polynomials (:func:`synth.plant.design_model` -> :func:`synth.measured.fit.fit_model`);
-``[plant.fit]`` (:func:`synth.sections.parse_fit`) pins or bounds that fit: order, delay,
+``[plant.fit]`` (:func:`synth.problem.sections.parse_fit`) pins or bounds that fit: order, delay,
 band, weights, tolerance.  Reference numbers: problems/mrc_lowpass_frd_family.toml, whose
 selected fit of member 1 is of order 4 with one sample of delay (the structure of seed 001
 eq. 22; tests/test_measurement_family.py asserts it).

@@ -11,8 +11,8 @@ import pytest
 from synth.errors import ProblemError
 from synth.lti import ContinuousTF, DiscreteTF
 from synth.problem import digest_of, load_problem, read_toml
-from synth.reader import Reader
-from synth.sections import parse_plant
+from synth.problem.reader import Reader
+from synth.problem.sections import parse_plant
 
 PLANT000 = """
 kind = "discrete"

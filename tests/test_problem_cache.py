@@ -1,4 +1,4 @@
-"""Per-process re-use of parametrised CVXPY problems (synth.problem_cache).
+"""Per-process re-use of parametrised CVXPY problems (synth.solve.cache).
 
 Invariants: a re-used problem gives the optimum of a fresh one, and a batch of perturbed
 plants gives the same designs with re-use on and off (``SYNTH_PROBLEM_REUSE=0``).  The
@@ -15,9 +15,10 @@ import numpy as np
 import pytest
 from click.testing import CliRunner
 
-from synth import load_problem, problem_cache
+from synth import load_problem
 from synth.cli import main
 from synth.filters import farrow_cvxpy
+from synth.solve import cache as problem_cache
 from synth.tasks.mrc_lowpass.family import FamilyLP
 from synth.tasks.mrc_lowpass.fir_search import design_fir
 

@@ -1,4 +1,4 @@
-"""synth.resolve: a re-solve that updates only ``b`` hands the solver cvxpy's own data."""
+"""synth.solve.resolve: a re-solve that updates only ``b`` hands the solver cvxpy's own data."""
 
 from __future__ import annotations
 
@@ -6,7 +6,7 @@ import cvxpy as cp
 import numpy as np
 import pytest
 
-from synth import resolve as rs
+from synth.solve import resolve as rs
 from synth.solve import solve
 
 

@@ -7,13 +7,13 @@ import json
 import numpy as np
 import pytest
 
-from synth.export import render
-from synth.harness.certify import (
+from synth.certify.grid import (
     check_from_values,
     refine_count,
     verification_grid,
     verification_grid_log,
 )
+from synth.export.tables import render
 from synth.result import Certificate, Check, Design, to_jsonable
 
 

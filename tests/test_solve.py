@@ -40,7 +40,7 @@ def test_solver_failure_is_a_synthesis_error_naming_the_solver():
 @pytest.mark.parametrize("reuse", ["rhs", "cvxpy"])
 def test_a_limit_given_once_does_not_stay_with_the_problem(reuse):
     """cvxpy's kept solver keeps ``max_iter = 1`` into a later solve without options (both
-    the right-hand-side re-solve of synth.resolve and cvxpy's own, a parameter in ``A``)."""
+    the right-hand-side re-solve of synth.solve.resolve and cvxpy's own, a parameter in ``A``)."""
     x, p = cp.Variable(3), cp.Parameter(3)
     a = cp.Parameter(nonneg=True, value=1.0)
     scale = 1.0 if reuse == "rhs" else a

@@ -19,8 +19,8 @@ import numpy as np
 import pytest
 
 from synth import load_problem, synthesize
+from synth.certify.measured_checks import small_gain_on_data
 from synth.filters import farrow
-from synth.harness.measured_checks import small_gain_on_data
 from synth.measured import MeasuredResponse, read_frd
 from synth.plant import ModelWithMeasurement
 from synth.problem import read_toml
@@ -108,7 +108,7 @@ def test_noise_free_margin_design_agrees_with_the_model_design():
 def test_measured_small_gain_is_the_harness_on_data(paper_spec, paper_values):
     # eq. (21) on data factorises as |F| times the loop factor closed on the data (F does not
     # depend on the plant); the whole FDFRC loop at 1100 Hz through
-    # synth.harness.measured_checks.small_gain_on_data gives the same numbers, discs included
+    # synth.certify.measured_checks.small_gain_on_data gives the same numbers, discs included
     # (1e-9).
     m = read_frd(DATA / "seed000_measured.csv", fs_hz=FS)
     st = vfd.setup(_with_measurement(paper_spec, m))

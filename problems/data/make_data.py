@@ -69,8 +69,8 @@ sys.path.insert(0, str(ROOT))
 
 from synth.lti import ContinuousTF  # noqa: E402
 from synth.problem import read_toml  # noqa: E402
-from synth.reader import Reader  # noqa: E402
-from synth.sections import parse_plant  # noqa: E402
+from synth.problem.reader import Reader  # noqa: E402
+from synth.problem.sections import parse_plant  # noqa: E402
 
 SEED = 20240601
 #: Relative tolerance of ``--check``, of each column's (array's) largest magnitude.  The

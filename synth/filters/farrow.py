@@ -33,9 +33,9 @@ from dataclasses import dataclass
 import numpy as np
 from scipy.linalg import solve_triangular
 
-from ..guards import Size, array_bytes, largest
-from ..harness.certify import refine_count
-from ..reader import Reader
+from ..certify.grid import refine_count
+from ..problem.guards import Size, array_bytes, largest
+from ..problem.reader import Reader
 
 __all__ = ["VFDFilterSpec", "parse_filter", "filter_sizes", "DESIRED_KINDS", "OBJECTIVES",
            "D_FACTOR", "design_grid", "verification_grids", "desired_magnitude",
@@ -135,7 +135,7 @@ def parse_filter(r: Reader) -> VFDFilterSpec:
 
     Parameters
     ----------
-    r : synth.reader.Reader
+    r : synth.problem.reader.Reader
         The table: ``length, n1, K, s_omega, s_d, band_edges, weights, desired``, and
         optionally ``objective, max_gain, small_gain_margin``; finished here (unknown keys
         are errors).
@@ -151,7 +151,7 @@ def parse_filter(r: Reader) -> VFDFilterSpec:
 
     Examples
     --------
-    >>> from synth.reader import Reader
+    >>> from synth.problem.reader import Reader
     >>> fs = parse_filter(Reader({"length": 6, "n1": -1, "K": 10, "s_omega": 100,
     ...                           "s_d": 100, "band_edges": [0.32, 0.99],
     ...                           "weights": [1e4, 1.0, 2500.0]}, "<dict>", "filter"))
@@ -198,7 +198,7 @@ def filter_sizes(filt: VFDFilterSpec, prefix: str = "filter") -> list[Size]:
 
     Returns
     -------
-    list of synth.guards.Size
+    list of synth.problem.guards.Size
 
     Examples
     --------

@@ -22,8 +22,8 @@ import cvxpy as cp
 import numpy as np
 from scipy.linalg import solve_triangular
 
-from ..problem_cache import cached
 from ..solve import hold_inaccuracy, solve
+from ..solve.cache import cached
 from .farrow import (
     VFDFilterSpec,
     design_grid,
@@ -118,7 +118,7 @@ def _least_squares(spec: VFDFilterSpec):
 
 def _wls_reused(spec, rm, c, e0, rd, solver, solver_options, t_all) -> CvxResult:
     """The unconstrained reduced WLS, its problem re-used per ``(R_m, E_0)``
-    (:func:`synth.problem_cache.cached`; ``c`` the parameter)."""
+    (:func:`synth.solve.cache.cached`; ``c`` the parameter)."""
     def build():
         h = cp.Variable(rm.shape[1])
         cpar = cp.Parameter(c.size)

@@ -44,7 +44,7 @@ from ..lti import fir_response
 from ..solve import solve
 
 if TYPE_CHECKING:
-    from ..reader import Reader
+    from ..problem.reader import Reader
 
 __all__ = ["Fit", "elementwise_objective", "eq9_delay", "fit_elementwise",
            "fit_elementwise_cvxpy", "parse_window", "window_taps", "window_values"]
@@ -360,7 +360,7 @@ def parse_window(value, r: Reader | None = None, key: str = "window"):
     ----------
     value : None, str or tuple
         The window as read (``"none"``, ``"hann"``, ``("kaiser", 8.0)``, ...).
-    r : synth.reader.Reader, optional
+    r : synth.problem.reader.Reader, optional
         The section it was read from: the error then names the key in its file.
     key : str
         The key, for the error message.

@@ -1,5 +1,4 @@
-"""The shared closed-loop harness: plug-in RC loops, time simulation, signals, metrics, and
-the certification of their checks.
+"""The shared closed-loop harness: plug-in RC loops, time simulation, signals and metrics.
 
 The loop and its simulation:
 
@@ -18,28 +17,10 @@ The loop and its simulation:
   frequency-domain prediction.
 * :mod:`~synth.harness.hysteresis` -- the Coleman-Hodgdon operator of seed 001.
 
-Certification (the checks of a certificate; not re-exported here):
+The gain schedule of an RC stage: :mod:`~synth.harness.schedule`.
 
-* :mod:`~synth.harness.certify` -- verification grids, :func:`~.certify.check_from_values`
-  (a check on a grid) and :func:`~.certify.merge_members` (over a family).
-* :mod:`~synth.harness.measured_checks` -- :func:`~.measured_checks.small_gain_on_data`,
-  the small gain on measured data, exact over each point's uncertainty disc.
-* :mod:`~synth.harness.continuum` -- :func:`~.continuum.continuum_check` (a product of
-  rational moduli on the unit circle, or any interval bound) and
-  :func:`~.continuum.fd_continuum_check` (over ``omega`` and the delay ``d`` of ``F(z, d)``),
-  with the coefficient slope bounds.
-* :mod:`~synth.harness.continuum_s` -- :func:`~.continuum_s.imaginary_axis_check`, a sum of
-  products of rational moduli over every ``omega >= 0`` of the imaginary axis.
-* :mod:`~synth.harness.discs` -- :class:`~.discs.Disc` (circular arithmetic) and the
-  rational blocks enclosed in discs per cell.
-* :mod:`~synth.harness.enclosure` -- :class:`~.enclosure.Enclosure` (values and slope
-  bounds on a grid) and :func:`~.enclosure.enclosure_check`, a check proven by disc
-  arithmetic.
-* :mod:`~synth.harness.slope_bounds` -- slope bounds of a state space and of a plug-in
-  loop's small gain (:func:`~.slope_bounds.small_gain_enclosure`) and
-  :func:`~.slope_bounds.bounded_continuum_check`.
-* :mod:`~synth.harness.splitting` -- the branch and bound: :func:`~.splitting.split_cells`
-  (the upper side) and :func:`~.splitting.refine_maximum` (the lower side).
+The checks of a certificate (grids, continuum proofs, measured-data checks) are
+:mod:`synth.certify`.
 """
 
 from .hysteresis import ColemanHodgdon

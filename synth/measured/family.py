@@ -11,7 +11,7 @@ poles, a time simulation) gets a rational fit of *one* member,
 :func:`synth.plant.design_model`.
 
 :func:`family_mismatch` is the one consistency check of a family's members (shared with
-a family under a model, :func:`synth.sections.parse_family`).  :func:`measurement_of` and
+a family under a model, :func:`synth.problem.sections.parse_family`).  :func:`measurement_of` and
 :func:`measurements_of` read the measurements of any plant (re-exported by
 :mod:`synth.plant` as part of the plant interface).
 """

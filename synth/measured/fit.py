@@ -29,8 +29,8 @@ Limits
     A real-coefficient discrete model is real at ``z = -1``: a fractional-sample delay in
     the data cannot be fitted near Nyquist (relative error up to ``|sin(pi tau)|`` there);
     give ``band_hz`` below it (e.g. ``0.9 fs/2``; in a problem file ``[plant.fit] band_hz =
-    [0, 22500]`` at 50 kHz, :func:`synth.sections.parse_fit`).  Stability is enforced at every
-    iteration; where the unconstrained least-squares fit wants unstable poles (a
+    [0, 22500]`` at 50 kHz, :func:`synth.problem.sections.parse_fit`).  Stability is enforced
+    at every iteration; where the unconstrained least-squares fit wants unstable poles (a
     fractional delay over a wide band) the stable fit is markedly worse, and says so.
 
 Weights

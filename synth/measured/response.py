@@ -154,7 +154,7 @@ class MeasuredResponse:
     fit_options : dict, optional
         Keyword arguments of :func:`synth.measured.fit.fit_model` for the rational model
         :func:`synth.plant.design_model` fits to these data (a problem file's
-        ``[plant.fit]`` table, :func:`synth.sections.parse_fit`); default ``{}``: the fit's
+        ``[plant.fit]`` table, :func:`synth.problem.sections.parse_fit`); default ``{}``: the fit's
         own defaults.  Not data: it takes no part in the validation.
 
     Raises

@@ -148,11 +148,12 @@ class Task:
 
     # -- reading the problem file -----------------------------------------------------------
     def parse_spec(self, reader) -> Any:
-        """The task's specification, parsed from the problem file's :class:`synth.reader.Reader`.
+        """The task's specification, parsed from the problem file's
+        :class:`synth.problem.reader.Reader`.
 
         Parameters
         ----------
-        reader : synth.reader.Reader
+        reader : synth.problem.reader.Reader
             The problem table (``task``, ``name`` and ``description`` already read); every
             section the task reads must be read through it, so unknown keys are reported.
         """
@@ -173,7 +174,8 @@ class Task:
         """
 
     def sizes(self, spec) -> Iterable:
-        """Resource estimates (:class:`synth.guards.Size`) checked before a run (default none).
+        """Resource estimates (:class:`synth.problem.guards.Size`) checked before a run
+        (default none).
 
         Parameters
         ----------
@@ -263,7 +265,7 @@ class Task:
 
     def rc_chains(self, setup, values: dict, *, scan_hz: float | None = None,
                   n: int | None = None) -> dict:
-        """Every complete RC path of the design (``{scheme: synth.rc_chain.RCChain}``).
+        """Every complete RC path of the design (``{scheme: synth.export.rc_chain.RCChain}``).
 
         Only tasks that design a plug-in RC loop define it (:meth:`provides`); the default
         says there is none.
@@ -613,9 +615,9 @@ def validate(task: Task, spec, *, source: str, max_memory_gb: float | None = Non
     Both see the whole specification, every section parsed, whatever a run will use
     (``--no-evaluate`` included); a :class:`~synth.errors.ProblemError` they raise gets the
     file name ``source``; an estimate above the memory limit is one
-    (:func:`synth.guards.check_sizes`).
+    (:func:`synth.problem.guards.check_sizes`).
     """
-    from ..guards import check_sizes
+    from ..problem.guards import check_sizes
 
     try:
         task.validate(spec)

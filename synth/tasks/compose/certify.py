@@ -18,11 +18,11 @@ import dataclasses
 
 import numpy as np
 
+from ...certify.continuum import fd_continuum_check
+from ...certify.grid import check_from_values, merge_members, refine_count
+from ...certify.measured_checks import small_gain_on_data
+from ...certify.slope_bounds import bounded_continuum_check, small_gain_enclosure
 from ...harness import small_gain
-from ...harness.certify import check_from_values, merge_members, refine_count
-from ...harness.continuum import fd_continuum_check
-from ...harness.measured_checks import small_gain_on_data
-from ...harness.slope_bounds import bounded_continuum_check, small_gain_enclosure
 from ...result import Certificate, Check
 from .fractional import d_grid, vfd_response
 from .loops import compositions, unit_f_loop
@@ -33,8 +33,8 @@ __all__ = ["certificate", "LoopFactor", "f_independent_factor", "checks",
 
 class LoopFactor:
     """``g(omega) = small_gain(loop, omega)`` as the ``factors`` of
-    :func:`synth.harness.continuum.fd_continuum_check`: its values and, on every interval of
-    a grid, a bound of ``g`` and of its slope (:func:`synth.harness.slope_bounds.
+    :func:`synth.certify.continuum.fd_continuum_check`: its values and, on every interval of
+    a grid, a bound of ``g`` and of its slope (:func:`synth.certify.slope_bounds.
     small_gain_enclosure`)."""
 
     def __init__(self, loop):
@@ -64,8 +64,8 @@ def _sampled_if_unproven(c: Check) -> Check:
 def continuum_small_gain(name: str, loop, omega, fs_hz: float, description: str) -> Check:
     """``rho = |h - N_f Gamma| < 1`` of ``loop`` over the whole band: the grid maximum (the
     sampled check's value, ``grid_value``), refined, and the between-points bound of
-    :func:`synth.harness.slope_bounds.small_gain_enclosure` with interval splitting
-    (:func:`synth.harness.slope_bounds.bounded_continuum_check`)."""
+    :func:`synth.certify.slope_bounds.small_gain_enclosure` with interval splitting
+    (:func:`synth.certify.slope_bounds.bounded_continuum_check`)."""
     c = bounded_continuum_check(
         name, lambda om: small_gain(loop, om),
         lambda om: small_gain_enclosure(loop, om).sup(), bound=1.0, omega=omega, fs_hz=fs_hz,
@@ -109,9 +109,9 @@ def _note(m, n: int) -> str:
 def measured_checks(comp, m, model_checks: list[Check]) -> list[Check]:
     """The ``<check>_measured`` twins of a composition's small-gain checks on ``m``.
 
-    :func:`synth.harness.small_gain_on_data` of the combined loop (and of its F = 1 loop
-    for the check over every ``d``: ``rho = |F| g`` for every plant in the disc, so its
-    worst case is ``|F|`` times ``g``'s) at the measured frequencies, 0 Hz dropped.
+    :func:`synth.certify.measured_checks.small_gain_on_data` of the combined loop (and of its
+    F = 1 loop for the check over every ``d``: ``rho = |F| g`` for every plant in the disc,
+    so its worst case is ``|F|`` times ``g``'s) at the measured frequencies, 0 Hz dropped.
     """
     baseline = comp.parts["baseline"]
     fs = baseline.fs_hz
@@ -146,7 +146,7 @@ def checks(certificate: dict, comp, *, measured=None) -> list[Check]:
     ``certificate`` is the problem's ``[certificate]`` table (``grid_points``,
     ``pole_check_max_states``); ``measured`` the stage's measurement, or a sequence of them
     (a family: each ``_measured`` check the worst member's,
-    :func:`synth.harness.certify.merge_members`); their checks follow the model's
+    :func:`synth.certify.grid.merge_members`); their checks follow the model's
     (:func:`measured_checks`).
     """
     baseline = comp.parts["baseline"]

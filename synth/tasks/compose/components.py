@@ -32,11 +32,11 @@ import numpy as np
 from ...factored import causal_sections
 from ...filters.fir_inverse import fit_elementwise, fit_elementwise_cvxpy, window_taps
 from ...filters.fir_inverse_joint import fit_joint, fit_joint_cvxpy
+from ...filters.zpetc import zpetc
 from ...harness import PluginLoop, Stage, simulate
 from ...lti import feedback, fir_response
 from ...measured.identify import etfe
 from ...plant import require_model
-from ...zpetc import zpetc
 from .certify import f_independent_factor
 from .fractional import design_combined, design_wls
 from .loops import Learning

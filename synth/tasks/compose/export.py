@@ -20,7 +20,7 @@ import re
 
 import numpy as np
 
-from ...rc_chain import RCChain, farrow_convolve
+from ...export.rc_chain import RCChain, farrow_convolve
 from .loops import Learning, compose, is_complete
 
 __all__ = ["export_tables", "rc_chains"]
@@ -131,7 +131,8 @@ def _plant_input_chain(c, loop, h_note: str, learn: str):
 
 
 def _chain(c, n: int | None) -> RCChain:
-    """The :class:`~synth.rc_chain.RCChain` of one composition ``c`` (loop built for ``n``)."""
+    """The :class:`~synth.export.rc_chain.RCChain` of one composition ``c`` (loop built for
+    ``n``)."""
     sch = c.scheme
     loop = c.build(n)
     learn = _ZPETC if c.learning.kind == "zpetc" else _FIR_INVERSE
@@ -146,7 +147,7 @@ def _chain(c, n: int | None) -> RCChain:
 
 def rc_chains(st, values: dict, *, scan_hz: float | None = None,
               n: int | None = None) -> dict:
-    """Every complete scheme's RC path at ``scan_hz`` (:class:`synth.rc_chain.RCChain`).
+    """Every complete scheme's RC path at ``scan_hz`` (:class:`synth.export.rc_chain.RCChain`).
 
     The loops are :func:`.loops.compose` of the stored parts (what :func:`.evaluate.evaluate`
     simulates); where the delay is ``vfd`` the stages holding F(z,d) carry their Farrow

@@ -9,7 +9,7 @@ from __future__ import annotations
 
 from ...errors import ProblemError
 from ...filters.farrow import filter_sizes
-from ...guards import Size, array_bytes, largest
+from ...problem.guards import Size, array_bytes, largest
 
 __all__ = ["validate", "sizes"]
 

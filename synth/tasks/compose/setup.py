@@ -50,7 +50,7 @@ class Setup:
         ``learning.data = "measurement"`` fits the FIR-inverse learning filter to all of
         them at once; every scheme's small-gain checks are repeated on each
         (``..._measured``, the worst member's for a family,
-        :func:`synth.harness.certify.merge_members`).
+        :func:`synth.certify.grid.merge_members`).
     """
 
     spec: ComposeSpec

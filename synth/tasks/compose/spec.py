@@ -22,7 +22,7 @@ needs a ``[digital]`` table (``fs_hz``, ``filter_order``, ``filter_cutoff_hz``;
 :mod:`.digital`).
 
 The first scheme is the design; the others are evaluated beside it.  Every key is
-validated by :class:`synth.reader.Reader`; a bad combination is a
+validated by :class:`synth.problem.reader.Reader`; a bad combination is a
 :class:`~synth.errors.ProblemError` naming the key.
 """
 
@@ -34,8 +34,8 @@ import numpy as np
 
 from ...filters.farrow import parse_filter
 from ...filters.fir_inverse import parse_window
-from ...reader import Reader
-from ...sections import parse_pi, parse_plant
+from ...problem.reader import Reader
+from ...problem.sections import parse_pi, parse_plant
 from .digital import DigitalSpec
 from .fractional import CombinedDelaySpec
 

@@ -42,7 +42,7 @@ Certificate
 ``damping_stability``, ``damping_robust_stability`` (eq. 21), ``rc_stability``
 (eq. 10), ``rc_robust_stability`` (eq. 14), and ``rich_rc_robust_stability``, on
 a log grid 8x denser than the design grid, the frequency checks proven over every
-``omega >= 0`` (:func:`synth.harness.continuum_s.imaginary_axis_check` on the rational
+``omega >= 0`` (:func:`synth.certify.continuum_s.imaginary_axis_check` on the rational
 forms of :mod:`.rational`).
 
 Measured stages
@@ -57,7 +57,7 @@ of the data made once in ``setup`` and reported as ``evaluation["model_fit"]``
 (:func:`.setup.simulation_model`).  A family of measurements beside the model (``files =
 [...]``): J_C is the worst over the model and the members, the J_T fit has a constraint per
 member and point (worst over each disc), and each ``_measured`` check is the worst member's
-with every member's margin (:func:`synth.harness.certify.merge_members`).  A family known
+with every member's margin (:func:`synth.certify.grid.merge_members`).  A family known
 only by its data (``[plant] kind = "frd"``, ``files = [...]``): the same without the model
 -- J_C the worst over the members, the design grid and the simulation's model fit the
 nominal member's (:func:`.datagrid.nominal_measurement`).

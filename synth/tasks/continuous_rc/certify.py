@@ -1,7 +1,7 @@
 """The certificate of a ``continuous_rc`` design: eq. (10), (14), (21) and the law's poles.
 
 On the model the frequency checks are proven over every ``omega >= 0``
-(:func:`synth.harness.continuum_s.imaginary_axis_check` on the rational forms of
+(:func:`synth.certify.continuum_s.imaginary_axis_check` on the rational forms of
 :mod:`.rational`); on a measurement the same checks are made on the measured points
 (:func:`.measured.measured_checks`).
 """
@@ -10,8 +10,8 @@ from __future__ import annotations
 
 import numpy as np
 
-from ...harness.certify import merge_members
-from ...harness.continuum_s import imaginary_axis_check
+from ...certify.continuum_s import imaginary_axis_check
+from ...certify.grid import merge_members
 from ...lti import ContinuousTF, butterworth
 from ...result import Certificate, Check
 from .damping import closed_loop_poles
@@ -70,7 +70,7 @@ def _model_checks(setup: Setup, values: dict) -> list[Check]:
     """The checks on the model (all of them when the plant was not measured).
 
     The frequency checks are proven over every ``omega >= 0``
-    (:func:`synth.harness.continuum_s.imaginary_axis_check` on the rational forms of
+    (:func:`synth.certify.continuum_s.imaginary_axis_check` on the rational forms of
     :mod:`.rational`): ``grid_value`` is the sampled check on the verification grid,
     ``value`` the refined worst value, ``bound_between_points`` the rise bound.
     """

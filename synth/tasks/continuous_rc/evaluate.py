@@ -4,9 +4,9 @@ from __future__ import annotations
 
 import numpy as np
 
+from ...certify.grid import verification_grid
 from ...errors import ProblemError
 from ...filters.analog import analog_chain
-from ...harness.certify import verification_grid
 from ...harness.stages import Stage
 from ...lti import ContinuousTF, butterworth
 from .delay import bbd_clock_hz, optimal_delta

@@ -4,9 +4,9 @@ from __future__ import annotations
 
 import numpy as np
 
+from ...export.rc_chain import RCChain
 from ...filters.thiran import delay_split
 from ...lti import ContinuousTF
-from ...rc_chain import RCChain
 from .digital import tustin
 from .evaluate import scan_loop
 from .setup import Setup
@@ -71,7 +71,7 @@ def export_tables(setup: Setup, values: dict) -> tuple[dict, dict]:
 
 def rc_chains(setup: Setup, values: dict, *, scan_hz: float | None = None,
               n: int | None = None) -> dict:
-    """The digital implementation's RC path at ``scan_hz`` (:class:`synth.rc_chain.RCChain`).
+    """The digital implementation's RC path at ``scan_hz`` (:class:`synth.export.rc_chain.RCChain`).
 
     The loop of :func:`.evaluate.scan_loop` (what the evaluation simulates, Sec. 5.2):
     ``v = e + z^-D (Q_d A_d) v``, ``u_rc = z^-D (R_d A_d) v`` with the Tustin images

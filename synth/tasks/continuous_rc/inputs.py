@@ -13,7 +13,7 @@ References
 from __future__ import annotations
 
 from ...errors import ProblemError
-from ...guards import Size, array_bytes, largest
+from ...problem.guards import Size, array_bytes, largest
 
 __all__ = ["validate", "sizes", "TRIANGLE_HARMONIC"]
 
@@ -59,8 +59,8 @@ def validate(spec) -> None:
 
 
 def sizes(spec) -> list[Size]:
-    """:class:`~synth.guards.Size` estimates: the J_C grid, the design and verification grids
-    of eq. (22) by the k_T / omega_T grids, and the simulated records."""
+    """:class:`~synth.problem.guards.Size` estimates: the J_C grid, the design and verification
+    grids of eq. (22) by the k_T / omega_T grids, and the simulated records."""
     g0, g1 = spec.tuning_grid
     out = [Size(largest({"tuning.grid": g0 * g1, "tuning.l2_points": spec.l2_points}),
                 array_bytes(g0, g1, spec.l2_points),

@@ -17,7 +17,7 @@ perturbed plants, against 2.3 a design with 3 rounds and the tight gap only).
 
 The restricted problem has a fixed number of points with everything as parameters (DPP),
 so one compiled problem serves every ``omega_T`` of every design of the process
-(:func:`synth.problem_cache.cached`); the solve goes through :func:`synth.solve.solve`.
+(:func:`synth.solve.cache.cached`); the solve goes through :func:`synth.solve.solve`.
 """
 
 from __future__ import annotations
@@ -27,8 +27,8 @@ import warnings
 import cvxpy as cp
 import numpy as np
 
-from ...problem_cache import cached
 from ...solve import SolverInaccurateWarning, solve
+from ...solve.cache import cached
 
 __all__ = ["ACTIVE_POINTS", "K_PROBE", "ROUNDS", "active_points", "afresh", "restricted_problem",
            "solve_on_active_points"]
@@ -98,7 +98,7 @@ def _smallest(score, size: int) -> np.ndarray:
 
 def afresh(options) -> dict:
     """``options`` with ``warm_start = False`` (unless given): a solve of a re-used problem
-    (:mod:`synth.problem_cache`) that does not depend on the solves before it.
+    (:mod:`synth.solve.cache`) that does not depend on the solves before it.
 
     With ``warm_start`` (cvxpy's default) cvxpy keeps the solver of the problem's last
     solve and only updates its data; Clarabel then keeps the equilibration of the data it

@@ -30,7 +30,7 @@ from __future__ import annotations
 
 import numpy as np
 
-from ...harness.certify import check_from_values
+from ...certify.grid import check_from_values
 from ...lti import ContinuousTF, butterworth
 from ...measured import MeasuredResponse, mobius_disc
 from ...result import Check

@@ -1,5 +1,5 @@
 """The certificate's functions of Eielsen et al. [1]_ as rational functions of ``s``, for the
-proofs over the continuum (:func:`synth.harness.continuum_s.imaginary_axis_check`).
+proofs over the continuum (:func:`synth.certify.continuum_s.imaginary_axis_check`).
 
 With ``L = C W_r G W_a = L_n/L_d`` (eq. 6, 8) and ``P = L_d + L_n``, ``T-bar = L_n/P`` and
 ``S-bar = L_d/P``; ``w_G = W_n/W_d`` (eq. 4), ``Q = Q_n/Q_d``, ``R = R_n/R_d``.  Then

@@ -31,8 +31,8 @@ import numpy as np
 from scipy import optimize, signal
 
 from ...lti import ContinuousTF, butterworth
-from ...problem_cache import cached
 from ...solve import hold_inaccuracy, solve
+from ...solve.cache import cached
 from .jt_active import afresh, restricted_problem, solve_on_active_points
 
 __all__ = ["RCGrid", "WTFit", "butter_monic_den", "dense_scalar_kT", "fit_wt",
@@ -177,7 +177,7 @@ class _InnerSOCP:
         self.k_range = (float(k_range[0]), float(k_range[1]))
         self.n_restricted = 0   # solves on the near-active points that were kept
         self.grid = grid
-        # one compiled problem per (points, k_range) and process (:mod:`synth.problem_cache`),
+        # one compiled problem per (points, k_range) and process (:mod:`synth.solve.cache`),
         # the restricted problem's form on every point: Q is a parameter too, so the next
         # design of a batch re-uses the canonicalisation (the solver gets the same data)
         self.problem, self.par, self.k = cached(

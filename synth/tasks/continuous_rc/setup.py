@@ -6,8 +6,8 @@ from dataclasses import dataclass
 
 import numpy as np
 
+from ...certify.grid import verification_grid_log
 from ...errors import ProblemError
-from ...harness.certify import verification_grid_log
 from ...plant import design_model, measurements_of
 from .datagrid import in_band
 from .grids import design_grid

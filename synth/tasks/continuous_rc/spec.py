@@ -14,8 +14,8 @@ import numpy as np
 
 from ...lti import ContinuousTF
 from ...plant import measurements_of
-from ...reader import Reader
-from ...sections import parse_plant
+from ...problem.reader import Reader
+from ...problem.sections import parse_plant
 
 __all__ = ["CRCSpec", "OpenLoopUncertainty", "parse_spec"]
 

@@ -17,7 +17,7 @@ import dataclasses
 
 import numpy as np
 
-from ...harness.certify import check_from_values, merge_members
+from ...certify.grid import check_from_values, merge_members
 from ...result import Certificate, Check
 from .continuum import continuum_checks
 from .metrics import measured_metrics, verification_metrics

@@ -3,7 +3,7 @@
 ``T = G F z^q`` of the modal stand-in ``G = z^-delay sum_r phi_r psi_r^T H_r(z)`` and the FIR
 matrix ``F`` is, element by element, a sum over the modes of rational functions:
 ``T_ij = z^(q - delay) sum_r H_r(z) phi_ir sum_k psi_rk F_kj(z)``.  Each term is one block of
-:mod:`synth.harness.enclosure` (the mode's ZOH filter times an FIR, the taps' exponents
+:mod:`synth.certify.enclosure` (the mode's ZOH filter times an FIR, the taps' exponents
 counted from the centre), so on every cell of the band each ``T_ij`` is enclosed in a disc.
 Then
 
@@ -23,8 +23,8 @@ from __future__ import annotations
 
 import numpy as np
 
-from ...harness.discs import Disc, SumBlock, ZBlock
-from ...harness.enclosure import enclosure_check
+from ...certify.discs import Disc, SumBlock, ZBlock
+from ...certify.enclosure import enclosure_check
 from .metrics import smax
 
 __all__ = ["element_blocks", "continuum_checks"]

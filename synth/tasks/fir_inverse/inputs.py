@@ -3,7 +3,7 @@ called by :func:`synth.problem.load_problem` once every section is parsed."""
 
 from __future__ import annotations
 
-from ...guards import Size, array_bytes, largest
+from ...problem.guards import Size, array_bytes, largest
 
 __all__ = ["sizes"]
 

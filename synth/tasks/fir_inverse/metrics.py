@@ -19,7 +19,7 @@ from __future__ import annotations
 
 import numpy as np
 
-from ...harness.certify import refine_count
+from ...certify.grid import refine_count
 from ...lti import fir_response
 
 __all__ = ["first_resonance", "measured_metrics", "product_metrics", "product_response",

@@ -4,7 +4,7 @@
   stage of Omidbeike et al. [1]_ publishes no model), optionally with a
   ``[plant.measured]`` table (one measurement of the stage, or a family ``files = [...]``);
 * ``kind = "frd"`` / ``"records"`` -- the stage as measured, no stand-in (a lab's case):
-  the measurement (or a family of them) through :func:`synth.sections.parse_measurement`.
+  the measurement (or a family of them) through :func:`synth.problem.sections.parse_measurement`.
 
 Beside a measurement's keys the table holds the task's own: channel names
 (``outputs``, ``inputs``), ``output_range`` and ``output_units``.
@@ -19,8 +19,8 @@ from __future__ import annotations
 
 import numpy as np
 
-from ...reader import Reader
-from ...sections import parse_family, parse_measurement
+from ...problem.reader import Reader
+from ...problem.sections import parse_family, parse_measurement
 from .mimo_stage import ModalPlant
 
 __all__ = ["parse_plant_table"]

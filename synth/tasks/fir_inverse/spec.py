@@ -9,7 +9,7 @@
     mode_hz = [...]; damping = [...]
     output_shapes = [[...], ...]   # outputs x modes
     input_shapes = [[...], ...]    # modes x inputs
-    [plant.measured]   # optional: a measurement of the stand-in's stage (synth.sections:
+    [plant.measured]   # optional: a measurement of the stand-in's stage (synth.problem.sections:
     kind = "frd"; file = "stage.npz"   # kind "frd" (f_hz, H (n, out, in), std) or "records")
 
     [plant]            # or: the stage as measured, no stand-in (a lab's case)
@@ -54,7 +54,7 @@ from ...errors import ProblemError
 from ...filters.fir_inverse import eq9_delay, parse_window
 from ...measured.readers import RECORD_SUFFIXES, read_records
 from ...measured.response import MeasuredResponse
-from ...reader import Reader
+from ...problem.reader import Reader
 from .mimo_stage import ModalPlant
 from .plant_section import parse_plant_table
 

@@ -18,7 +18,7 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from ...harness.measured_checks import small_gain_on_data
+from ...certify.measured_checks import small_gain_on_data
 
 __all__ = ["moebius_sup", "MultiplicativeUncertainty", "LoopResponses", "MeasuredBounds",
            "worst_phase_T", "robust_bound"]
@@ -72,7 +72,7 @@ class LoopResponses:
     Parameters
     ----------
     plant, controller : synth.lti.DiscreteTF
-    inverse : synth.zpetc.ZPETC
+    inverse : synth.filters.zpetc.ZPETC
         ``P_ZPET`` (seed 001 eq. 5, ``normalisation="dc"``).
     omega : array_like
         Grid in rad/sample.
@@ -169,7 +169,7 @@ def worst_phase_T(pc, g, x, beta) -> np.ndarray:
 def moebius_sup(a0, a1, c0, c1):
     """``sup |(a0 + a1 phi)/(c0 + c1 phi)|`` over ``|phi| = 1``: ``|centre| + radius`` of the
     image circle (:func:`worst_phase_T`).  Written with operators, ``abs`` and ``.conj()``
-    only, so it evaluates arrays and the discs of :mod:`synth.harness.enclosure` alike.
+    only, so it evaluates arrays and the discs of :mod:`synth.certify.enclosure` alike.
 
     Examples
     --------
@@ -236,7 +236,7 @@ class MeasuredBounds:
 
     * ``L_s``: eq. (12)'s ratio ``|q| |P P_ZPET - z^-m| / |1 + P C|`` is the small gain
       of the CRC loop (:class:`LoopResponses` Notes), linear in ``|q|``, so
-      ``1/|L_s|`` is :func:`synth.harness.small_gain_on_data` of the CRC loop with
+      ``1/|L_s|`` is :func:`synth.certify.measured_checks.small_gain_on_data` of the CRC loop with
       ``q = 1``, worst over each disc ``|P - P-hat| <= r`` (exact: ``Gamma`` is a Moebius
       map of ``P``).  ``L_s = 0`` where a disc reaches ``1 + P C = 0``.
     * ``R``: :func:`robust_bound` on ``P-hat`` with the weight ``|Delta_p|`` widened to
@@ -252,7 +252,7 @@ class MeasuredBounds:
     ----------
     measurement : synth.measured.MeasuredResponse
     controller : synth.lti.DiscreteTF
-    inverse : synth.zpetc.ZPETC
+    inverse : synth.filters.zpetc.ZPETC
     uncertainty : MultiplicativeUncertainty
     unit_crc_loop : synth.harness.PluginLoop
         The CRC loop of Fig. 2 with ``q = 1`` (:func:`~.evaluate.mrc_loop`); its plant is

@@ -14,9 +14,9 @@ import dataclasses
 
 import numpy as np
 
+from ...certify.grid import check_from_values, merge_members, refine_count
+from ...certify.measured_checks import small_gain_on_data
 from ...filters.lowpass import family_response, fir_response
-from ...harness.certify import check_from_values, merge_members, refine_count
-from ...harness.measured_checks import small_gain_on_data
 from ...result import Certificate, Check
 from .bounds import MeasuredBounds, worst_phase_T
 from .continuum import continuum_checks, plant_blocks
@@ -84,8 +84,9 @@ def _measured_checks(st: Setup, qfun, taps, n_q: int, label: str,
                      mb: MeasuredBounds) -> list[Check]:
     """Eq. (12) and (18) with the loop closed on the measured ``P`` (measured points only).
 
-    ``stability_eq12_measured`` is :func:`synth.harness.small_gain_on_data` of the CRC loop
-    of Fig. 2 with this filter (it covers MRC: ``rho_MRC <= beta + (1 - beta) rho_CRC``),
+    ``stability_eq12_measured`` is :func:`synth.certify.measured_checks.small_gain_on_data` of
+    the CRC loop of Fig. 2 with this filter (it covers MRC:
+    ``rho_MRC <= beta + (1 - beta) rho_CRC``),
     worst over each disc; ``robust_stability_eq18_measured`` is ``dp_disc sup_N |T|`` with
     ``P-hat`` (:class:`~.bounds.MeasuredBounds`).  ``where``: the measured band, the largest
     gap between measured points, their number, whether discs were given.

@@ -11,7 +11,7 @@ weight ``|Delta_p|`` (a first-order function of ``s = j omega fs``):
   :func:`~.bounds.worst_phase_T`, its coefficients divided by ``1 + P C`` (the supremum is
   unchanged): ``a0 = T0``, ``a1 = G q S0``, ``c0 = 1``, ``c1 = (G - 1) q S0``.
 
-:func:`synth.harness.enclosure.enclosure_check` evaluates each on the verification grid
+:func:`synth.certify.enclosure.enclosure_check` evaluates each on the verification grid
 (the grid value), refines the worst, and encloses it on every cell by disc arithmetic, so the
 check passes only when the condition holds between the grid points too, DC included.
 """
@@ -20,8 +20,8 @@ from __future__ import annotations
 
 import numpy as np
 
-from ...harness.discs import SBlock, ZBlock
-from ...harness.enclosure import enclosure_check
+from ...certify.discs import SBlock, ZBlock
+from ...certify.enclosure import enclosure_check
 from .bounds import moebius_sup
 
 __all__ = ["blocks", "plant_blocks", "eq12", "eq18", "continuum_checks"]

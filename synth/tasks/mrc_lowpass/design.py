@@ -26,8 +26,8 @@ from __future__ import annotations
 
 import numpy as np
 
+from ...certify.grid import refine_count
 from ...filters.lowpass import family_cutoff, family_response, family_taps, fir_cutoff
-from ...harness.certify import refine_count
 from ...lti import zero_phase_taps
 from ..contract import Solution
 from .bounds import LoopResponses, robust_bound

@@ -42,7 +42,7 @@ def mrc_loop(baseline: PluginLoop, inverse, q_taps, n_q: int, period: int, schem
     ----------
     baseline : synth.harness.PluginLoop
         The PI loop without RC (``Setup.loop``, :func:`synth.tasks.contract.baseline_loop`).
-    inverse : synth.zpetc.ZPETC
+    inverse : synth.filters.zpetc.ZPETC
         ``P_ZPET`` of eq. (5).
     q_taps : array_like
         Causal taps of ``z^-n_q q``.
@@ -67,7 +67,7 @@ def mrc_loop(baseline: PluginLoop, inverse, q_taps, n_q: int, period: int, schem
     --------
     >>> from synth.harness import PluginLoop, pi_state_space
     >>> from synth.lti import DiscreteTF
-    >>> from synth.zpetc import zpetc
+    >>> from synth.filters.zpetc import zpetc
     >>> plant = DiscreteTF([0.5], [1.0, -0.5], 50e3)
     >>> base = PluginLoop(plant, pi_state_space(0.1, 6000.0, 50e3), fs_hz=50e3)
     >>> loop = mrc_loop(base, zpetc(plant, normalisation="dc"), [0.25, 0.5, 0.25], 1, 100,

@@ -1,5 +1,5 @@
 """Exports of an MRC low-pass design (Li et al. [1]_): its coefficient tables and the RC
-paths of its loops (:class:`synth.rc_chain.RCChain`, for the C export).
+paths of its loops (:class:`synth.export.rc_chain.RCChain`, for the C export).
 
 References
 ----------
@@ -11,8 +11,8 @@ from __future__ import annotations
 
 import numpy as np
 
+from ...export.rc_chain import RCChain
 from ...harness.schedule import beta_schedule
-from ...rc_chain import RCChain
 from .evaluate import mrc_loop
 from .setup import Setup
 
@@ -74,7 +74,7 @@ def rc_chains(st: Setup, values: dict, *, scan_hz: float | None = None, n: int |
     The loops are :func:`.evaluate.mrc_loop` of the stored design, the ones the evaluation
     simulates (plant-input injection, ``E = P_ZPET``, ``M = z^-m``); MRC's ``beta(k)``
     schedule of Li et al. [1]_ Sec. III-C is handed over as its knots
-    (:class:`synth.rc_chain.RCChain`), so the exported C ramps ``beta`` from its own sample
+    (:class:`synth.export.rc_chain.RCChain`), so the exported C ramps ``beta`` from its own sample
     counter.
 
     Parameters

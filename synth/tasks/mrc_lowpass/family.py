@@ -22,8 +22,8 @@ from __future__ import annotations
 import cvxpy as cp
 import numpy as np
 
-from ...problem_cache import cached
 from ...solve import solve
+from ...solve.cache import cached
 
 __all__ = ["family_limits", "family_closed_form", "FamilyLP", "FamilyRowsLP", "FAMILY_ROWS"]
 
@@ -115,7 +115,7 @@ class FamilyLP:
 
     @classmethod
     def reused(cls, omega, omega_h: float) -> FamilyLP:
-        """The process's problem for this grid (:func:`synth.problem_cache.cached`), with
+        """The process's problem for this grid (:func:`synth.solve.cache.cached`), with
         ``omega_h`` set.
 
         Examples
@@ -182,7 +182,7 @@ class FamilyRowsLP:
 
     @classmethod
     def reused(cls, rows: int = FAMILY_ROWS) -> FamilyRowsLP:
-        """The process's problem with ``rows`` slots (:func:`synth.problem_cache.cached`)."""
+        """The process's problem with ``rows`` slots (:func:`synth.solve.cache.cached`)."""
         return cached(("mrc_lowpass.FamilyRowsLP", int(rows)), lambda: cls(rows))
 
     def solve(self, bound, omega, i: int, lam: float, omega_h: float, *, solver: str,

@@ -7,7 +7,7 @@ The optional contract functions :func:`validate` and :func:`sizes`, called by
 from __future__ import annotations
 
 from ...errors import ProblemError
-from ...guards import Size, array_bytes, largest
+from ...problem.guards import Size, array_bytes, largest
 
 __all__ = ["validate", "sizes"]
 

@@ -16,8 +16,8 @@ from __future__ import annotations
 import cvxpy as cp
 import numpy as np
 
-from ...problem_cache import cached
 from ...solve import solve
+from ...solve.cache import cached
 from .slack import set_bounds, slack_program
 
 __all__ = ["FIR_STRIDE", "FIR_WINDOW", "subset_rows", "subset_slack"]

@@ -32,11 +32,11 @@ from dataclasses import dataclass
 import numpy as np
 
 from ...errors import ProblemError
+from ...filters.zpetc import ZPETC, zpetc
 from ...harness import PluginLoop
 from ...lti import DiscreteTF, pi_controller
 from ...plant import design_model, measurements_of
 from ...result import Check
-from ...zpetc import ZPETC, zpetc
 from ..contract import baseline_loop
 from .bounds import MeasuredBounds, MultiplicativeUncertainty
 from .evaluate import mrc_loop
@@ -76,7 +76,7 @@ class Setup:
         (:func:`~.evaluate.mrc_loop`).
     baseline_check : synth.result.Check
         ``baseline_stability`` of :func:`synth.tasks.contract.baseline_loop`.
-    inverse : synth.zpetc.ZPETC
+    inverse : synth.filters.zpetc.ZPETC
         ``P_ZPET`` of eq. (5) (``B_u(1)^2`` normalisation), ``m = r + n_u`` (eq. 6).
     uncertainty : MultiplicativeUncertainty
     fir : bool

@@ -38,8 +38,8 @@ from __future__ import annotations
 import cvxpy as cp
 import numpy as np
 
-from ...problem_cache import cached
 from ...solve import solve
+from ...solve.cache import cached
 
 __all__ = ["SLACK_TOL", "SlackLP", "decided_feasible", "half_taps", "merge_frequencies",
            "reduced_rows", "set_bounds", "slack_program"]
@@ -178,7 +178,7 @@ class SlackLP:
 
     @classmethod
     def reused(cls, omega, m_half: int, omega_h: float) -> SlackLP:
-        """The process's problem for this grid (:func:`synth.problem_cache.cached`)."""
+        """The process's problem for this grid (:func:`synth.solve.cache.cached`)."""
         omega = np.asarray(omega, dtype=float)
         key = ("mrc_lowpass.SlackLP", omega.tobytes(), int(m_half), float(omega_h))
         return cached(key, lambda: cls(omega, m_half, omega_h))

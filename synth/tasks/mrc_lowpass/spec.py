@@ -5,8 +5,8 @@ from __future__ import annotations
 from dataclasses import dataclass
 
 from ...plant import Plant, measurements_of
-from ...reader import Reader
-from ...sections import parse_pi, parse_plant
+from ...problem.reader import Reader
+from ...problem.sections import parse_pi, parse_plant
 
 __all__ = ["BOUNDS_FROM", "MRCSpec", "parse_spec"]
 

@@ -6,8 +6,8 @@ The small-gain checks of the model (``small_gain_FDFRC``, ``small_gain_LIFRC``,
 4x in d than the design grid; its maximum is the check's ``grid_value``), refines the worst
 grid points by a local search in omega and d, and bounds how far the function can rise
 between neighbouring grid points from its coefficients
-(:func:`synth.harness.continuum.fd_continuum_check`,
-:func:`~synth.harness.continuum.continuum_check`):
+(:func:`synth.certify.continuum.fd_continuum_check`,
+:func:`~synth.certify.continuum.continuum_check`):
 ``F(z, d)`` and the Lagrange filter are polynomials in ``z^-1`` and ``d``, and the loop factor
 ``|1 - kc z^m C_i T| = |z^n_u - kc B_u(z) B_f(z)/beta^2|`` (:func:`loop_factor_polynomial`)
 is the modulus of a polynomial on the unit circle.  A check passes only when that bound over
@@ -29,10 +29,10 @@ import dataclasses
 
 import numpy as np
 
+from ...certify.continuum import continuum_check, fd_continuum_check
+from ...certify.grid import check_from_values, merge_members
 from ...filters.farrow import verification_grids, vfd_response
 from ...filters.lagrange import lagrange_g, lagrange_taps
-from ...harness.certify import check_from_values, merge_members
-from ...harness.continuum import continuum_check, fd_continuum_check
 from ...lti import fir_response
 from ...result import Certificate, Check
 from .setup import Setup
@@ -60,7 +60,7 @@ def loop_factor_polynomial(st: Setup) -> np.ndarray:
     """``p`` (descending powers of ``z``) with ``|p(e^{j omega})| = |1 - kc z^m C_i T|``.
 
     On the unit circle ``z^m C_i T = B_u(z) B_u(1/z)/beta^2 = z^-n_u B_u(z) B_f(z)/beta^2``
-    (eq. 22, :meth:`synth.zpetc.ZPETC.product_response`; ``B_f`` the flipped ``B_u``), so
+    (eq. 22, :meth:`synth.filters.zpetc.ZPETC.product_response`; ``B_f`` the flipped ``B_u``), so
     ``1 - kc z^m C_i T = z^-n_u (z^n_u - kc B_u B_f/beta^2)``.
 
     Examples
@@ -161,7 +161,7 @@ def certificate(st: Setup, values: dict) -> Certificate:
         twins of the small-gain checks (FDFRC, LIFRC, RC, margin) on the measured frequencies,
         the loop closed on the data and worst over each uncertainty disc (model checks stay);
         for a family of measurements each is the worst member's, the member named
-        (:func:`synth.harness.certify.merge_members`).
+        (:func:`synth.certify.grid.merge_members`).
     """
     omv, dv = verification_grids(st.spec.filter)
     g = values.get("G")

@@ -2,7 +2,7 @@
 
 :func:`export_tables` gives the Farrow matrix ``G`` of ``F(z, d)``, the low-pass ``q`` and the
 ZPETC inverse ``C_i`` (Li et al. [1]_ eq. 2-3, 17-18); :func:`rc_chains` the plug-in RC path
-of FDFRC, LIFRC and RC at one scan rate (:class:`synth.rc_chain.RCChain`, for the C export).
+of FDFRC, LIFRC and RC at one scan rate (:class:`synth.export.rc_chain.RCChain`, for the C export).
 Both read the setup of the design's problem and the designed values (the contract's
 :func:`synth.tasks.contract.export_tables` and :func:`~synth.tasks.contract.rc_chains` make
 them from a stored design).
@@ -18,7 +18,7 @@ from __future__ import annotations
 
 import numpy as np
 
-from ...rc_chain import RCChain, farrow_convolve
+from ...export.rc_chain import RCChain, farrow_convolve
 from .schemes import scheme_filter
 from .setup import Setup
 
@@ -73,7 +73,7 @@ def _scan(spec, scan_hz):
 
 def rc_chains(st: Setup, values: dict, *, scan_hz: float | None = None,
               n: int | None = None) -> dict:
-    """The RC paths of FDFRC, LIFRC and RC at ``scan_hz`` (:class:`synth.rc_chain.RCChain`).
+    """The RC paths of FDFRC, LIFRC and RC at ``scan_hz`` (:class:`synth.export.rc_chain.RCChain`).
 
     The loops are :meth:`Setup.plugin_loop` of the design, the ones the evaluation
     simulates; FDFRC's two stages carry F(z,d) as Farrow matrices (``G`` and ``G``

@@ -17,7 +17,7 @@ import numpy as np
 
 from ...errors import ProblemError
 from ...filters.farrow import filter_sizes
-from ...guards import Size, array_bytes, largest
+from ...problem.guards import Size, array_bytes, largest
 
 __all__ = ["validate", "sizes", "record_sizes"]
 
@@ -52,8 +52,8 @@ def validate(spec) -> None:
     model = getattr(spec.plant, "model", None)
     if ev is None or model is None:
         return
+    from ...filters.zpetc import zpetc
     from ...lti import feedback, pi_controller
-    from ...zpetc import zpetc
     from .schemes import FRACTIONAL_SCHEMES, delay_line_error, scheme_filter
 
     m = zpetc(feedback(model, pi_controller(spec.kp, spec.ki, spec.fs_hz)),
@@ -72,7 +72,7 @@ def validate(spec) -> None:
 
 
 def sizes(spec) -> list[Size]:
-    """:class:`~synth.guards.Size` estimates of a ``vfd`` problem."""
+    """:class:`~synth.problem.guards.Size` estimates of a ``vfd`` problem."""
     out = filter_sizes(spec.filter)
     ev = spec.evaluation
     if ev is not None:

@@ -39,7 +39,7 @@ class MeasuredLoop:
     (0 Hz dropped: the PI integrator has its pole there), for the measured response
     ``G-hat`` (``nominal``) and for the worst plant of each uncertainty disc (``worst``,
     exact: ``T`` is a Moebius map of ``G``,
-    :func:`synth.harness.measured_checks.small_gain_on_data`).
+    :func:`synth.certify.measured_checks.small_gain_on_data`).
     Every eq. (21) on data is ``|F| * worst``: ``F`` does not depend on the plant.
 
     Attributes

@@ -1,8 +1,9 @@
 """The loop of Li et al. [1]_ Fig. 1 and its four schemes (Table I) on the shared harness.
 
 Baseline: PI ``C_f(z) = kp + ki Ts/(z - 1)`` around the plant of eq. (26); ``T = P C_f /
-(1 + P C_f)``; ``C_i`` the ZPETC inverse of ``T`` (eq. 17-18, :func:`synth.zpetc.zpetc`) with
-phase lead ``z^m`` so that ``z^m C_i T = B_u B_f / beta^2`` (eq. 22).  The RC output is added
+(1 + P C_f)``; ``C_i`` the ZPETC inverse of ``T`` (eq. 17-18,
+:func:`synth.filters.zpetc.zpetc`) with phase lead ``z^m`` so that
+``z^m C_i T = B_u B_f / beta^2`` (eq. 22).  The RC output is added
 to the reference of the closed loop (``C_i`` inverts the closed loop), and the RC path is
 
 .. math::  L = k_c z^m C_i \\frac{F z^{-\\tilde N}}{1 - F z^{-\\tilde N}}, \\qquad
@@ -35,9 +36,9 @@ import numpy as np
 from ...errors import ProblemError
 from ...filters.farrow import vfd_taps
 from ...filters.lagrange import lagrange_taps
+from ...filters.zpetc import ZPETC
 from ...harness.stages import Stage
 from ...lti import fir_response
-from ...zpetc import ZPETC
 
 __all__ = ["FRACTIONAL_SCHEMES", "SchemeFilter", "scheme_filter", "delay_line_error",
            "rc_stages"]

@@ -21,14 +21,14 @@ from types import MappingProxyType
 
 import numpy as np
 
+from ...certify.measured_checks import MeasuredSmallGain, small_gain_on_data
 from ...filters.farrow import OBJECTIVES, VFDFilterSpec, verification_grids, vfd_response
-from ...harness.measured_checks import MeasuredSmallGain, small_gain_on_data
+from ...filters.zpetc import zpetc
 from ...harness.plugin_loop import PluginLoop
 from ...harness.stages import Stage
 from ...harness.steady_state import sample_period
 from ...lti import feedback, pi_controller
 from ...plant import design_model, measurements_of
-from ...zpetc import zpetc
 from ..contract import baseline_loop
 from .measured_loop import MeasuredLoop, per_frequency
 from .schemes import SchemeFilter, rc_stages
@@ -120,7 +120,7 @@ class Setup:
         ``baseline_stability`` (Theorem 1 assumes the PI loop stable).
     closed_loop : synth.lti.DiscreteTF
         ``T = P C_f / (1 + P C_f)``.
-    inverse : synth.zpetc.ZPETC
+    inverse : synth.filters.zpetc.ZPETC
         ``C_i``, the ZPETC inverse of ``T`` with phase lead ``z^m`` (eq. 17-18).
     model : synth.lti.DiscreteTF
         The model the baseline loop, ``T`` and ``C_i`` are computed from (:meth:`_design_model`).

@@ -18,8 +18,8 @@ import numpy as np
 from ...filters.farrow import VFDFilterSpec, parse_filter
 from ...harness.steady_state import sample_period
 from ...lti import DiscreteTF
-from ...reader import Reader
-from ...sections import parse_pi, parse_plant
+from ...problem.reader import Reader
+from ...problem.sections import parse_pi, parse_plant
 
 __all__ = ["VFDSpec", "parse_spec"]
 

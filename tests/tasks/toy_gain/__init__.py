@@ -13,12 +13,12 @@ the per-frequency intervals of a quadratic in ``kc``); the certificate checks
 import cvxpy as cp
 import numpy as np
 
+from synth.certify.continuum import continuum_check
+from synth.certify.grid import verification_grid
 from synth.harness import Stage, periodic_steady_state, sample_period, small_gain, triangle
-from synth.harness.certify import verification_grid
-from synth.harness.continuum import continuum_check
 from synth.lti import fir_response, pi_controller
+from synth.problem.sections import parse_pi, parse_plant
 from synth.result import Certificate
-from synth.sections import parse_pi, parse_plant
 from synth.solve import solve
 from synth.tasks.contract import Solution, Task, baseline_loop
 
@@ -78,7 +78,7 @@ def certificate(st, values):
     w = verification_grid(st["spec"]["grid_points"])
     loop, kc = _rc_loop(st, values["kc"]), values["kc"]
     # rho = |q| |1 - kc T| with T = PC / (1 + PC): both factors rational in z, so the check
-    # is proven between the grid points (synth.harness.continuum.continuum_check)
+    # is proven between the grid points (synth.certify.continuum.continuum_check)
     p = st["spec"]["plant"]
     c = pi_controller(st["spec"]["kp"], st["spec"]["ki"], p.fs_hz)
     pc_n, pc_d = np.polymul(p.num, c.num), np.polymul(p.den, c.den)

@@ -25,7 +25,7 @@ from dataclasses import dataclass
 
 import cvxpy as cp
 
-from .errors import SynthesisError
+from ..errors import SynthesisError
 from .resolve import resolve
 
 __all__ = ["SolveResult", "SolverInaccurateWarning", "solve", "check_solver", "ALTERNATIVES",

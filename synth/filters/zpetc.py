@@ -12,8 +12,8 @@ from dataclasses import dataclass, field
 
 import numpy as np
 
-from .factored import causal_response
-from .lti import DiscreteTF
+from ..factored import causal_response
+from ..lti import DiscreteTF
 
 __all__ = ["ZPETC", "zpetc"]
 

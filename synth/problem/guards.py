@@ -33,7 +33,7 @@ import os
 from collections.abc import Iterable
 from dataclasses import dataclass
 
-from .errors import ProblemError
+from ..errors import ProblemError
 
 __all__ = ["DEFAULT_MAX_MEMORY_GB", "ENV", "Size", "check_sizes", "max_memory_gb",
            "array_bytes", "largest"]

@@ -1,7 +1,7 @@
 """Slope bounds of a state space and of a plug-in loop's small gain, as :class:`Enclosure` s.
 
 A certificate over the continuum needs, between two neighbouring grid points, a bound of how
-far a response can move: an :class:`~synth.harness.enclosure.Enclosure` (values on a grid and
+far a response can move: an :class:`~synth.certify.enclosure.Enclosure` (values on a grid and
 a slope bound on every interval, with the combinator of sums, products and quotients).  Here
 are its sources beyond polynomials and root factors: a state space ``C (zI - A)^-1 B + D``
 (:func:`state_space_slopes`, from the modal form, the resolvent and the zero-pole form) and
@@ -9,7 +9,7 @@ a plug-in loop, :func:`small_gain_enclosure`, which assembles ``h - N_f Gamma``,
 modulus is :func:`synth.harness.small_gain`, with the delay common to ``h`` and ``N_f``
 removed: it has modulus 1, and its slope (the period ``N``) would otherwise dominate every
 bound.  :func:`bounded_continuum_check` proves a check with such a bound
-(:func:`synth.harness.continuum.continuum_check` with ``upper_of``).
+(:func:`synth.certify.continuum.continuum_check` with ``upper_of``).
 """
 
 from __future__ import annotations
@@ -17,10 +17,10 @@ from __future__ import annotations
 import numpy as np
 
 from ..factored import causal_response
+from ..harness.plugin_loop import PluginLoop
 from ..result import Check
 from .continuum import TINY, UPPER_OF_LEVELS, continuum_check, rational_slope_bounds
 from .enclosure import Enclosure, nan_to_inf
-from .plugin_loop import PluginLoop
 
 __all__ = ["bounded_continuum_check", "small_gain_enclosure", "state_space_slopes"]
 
@@ -256,7 +256,7 @@ def bounded_continuum_check(name: str, fun, upper_of, *, bound: float, omega,
                             fs_hz: float, description: str = "",
                             levels: int = UPPER_OF_LEVELS) -> Check:
     """A check over the whole band from a function and a bound of it on every interval:
-    :func:`synth.harness.continuum.continuum_check` with ``upper_of``.
+    :func:`synth.certify.continuum.continuum_check` with ``upper_of``.
 
     Parameters
     ----------
@@ -265,10 +265,10 @@ def bounded_continuum_check(name: str, fun, upper_of, *, bound: float, omega,
         ``fun(omega) -> values`` (vectorised, real, ``>= 0``).
     upper_of : callable
         ``upper_of(grid)``: an upper bound of ``fun`` on each interval of an increasing grid
-        (e.g. :meth:`~synth.harness.enclosure.Enclosure.sup` of
+        (e.g. :meth:`~synth.certify.enclosure.Enclosure.sup` of
         :func:`small_gain_enclosure`).  Intervals whose bound reaches ``bound`` are split and
-        bounded again (:func:`synth.harness.splitting.split_cells`, at most
-        :data:`~synth.harness.continuum.UPPER_OF_MAX_CELLS` a level, the rest keeping their
+        bounded again (:func:`synth.certify.splitting.split_cells`, at most
+        :data:`~synth.certify.continuum.UPPER_OF_MAX_CELLS` a level, the rest keeping their
         bound).
     bound : float
     omega : array_like

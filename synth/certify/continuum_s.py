@@ -1,6 +1,6 @@
 """Certificates over the continuum of the imaginary axis: ``sum_t prod_i |N_i/D_i|(j omega)``.
 
-The s-domain companion of :mod:`synth.harness.continuum` (which works on the unit circle).
+The s-domain companion of :mod:`synth.certify.continuum` (which works on the unit circle).
 A continuous-time small-gain quantity such as ``|w_G T-bar|`` or ``|Q - T-bar R| + |T-bar
 w_T R|`` (seed 003 eq. 21, 10, 14) is a sum of *terms*, each a product of moduli of rational
 functions of ``s`` at ``s = j omega`` (a delay factor ``|e^{-s tau}| = 1`` drops out).
@@ -25,9 +25,9 @@ Cells whose bound is not tight enough (above the bound, or above the best value 
 a tolerance) are split and bounded again (a branch and bound that only tightens), the best
 value is refined by a bounded local search around the worst grid points and cells, and the
 check reports the refined worst value, the grid maximum and the bound between points, as
-:func:`synth.harness.continuum.continuum_check` does.  Polynomials are evaluated in the
+:func:`synth.certify.continuum.continuum_check` does.  Polynomials are evaluated in the
 scaled variable ``x = s/omega_ref`` (conditioning); floating-point rounding is not bounded
-(as in :mod:`synth.harness.continuum`).
+(as in :mod:`synth.certify.continuum`).
 """
 
 from __future__ import annotations
@@ -235,7 +235,7 @@ def _tail_terms(terms):
 
 def _local_max(point, cells, grid, values):
     """``(t, f)`` of the best of: the bounded local search around the grid's worst points
-    (:func:`synth.harness.splitting.refine_maximum`) and in each of the highest cells whose bound
+    (:func:`synth.certify.splitting.refine_maximum`) and in each of the highest cells whose bound
     is above the best value found (no other cell can hold a larger one).  ``point`` is the
     checked function at one ``t`` (:func:`_point_response`)."""
     from scipy.optimize import minimize_scalar

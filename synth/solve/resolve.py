@@ -9,7 +9,7 @@ evaluate an objective vector ``q`` that depends on no parameter, 0.1 ms for ``A`
 for a triangular copy of the constant ``P``, against ~0.1 ms of Clarabel.
 
 When no parameter enters ``P``, ``q`` or ``A`` (a bound or a right-hand side as the
-parameter: the problems of :mod:`synth.problem_cache`), :func:`resolve` evaluates ``b``
+parameter: the problems of :mod:`synth.solve.cache`), :func:`resolve` evaluates ``b``
 alone from cvxpy's own cached map, updates the same Clarabel solver with it and lets cvxpy
 unpack the result (its status policy, variable values and solver statistics).  The solver
 receives the same numbers as on cvxpy's path: the plan checks, when it is made, that its

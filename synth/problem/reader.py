@@ -28,7 +28,7 @@ from pathlib import Path
 
 import numpy as np
 
-from .errors import ProblemError
+from ..errors import ProblemError
 
 __all__ = ["REQUIRED", "Reader"]
 

@@ -9,7 +9,7 @@ in frequency (from rational ``factors``, or from any bound of the function on an
 ``upper_of``, with interval splitting), :func:`fd_continuum_check` over frequency and the
 fractional delay ``d`` of ``F(z, d)`` (seed 000 eq. 2-5).  The checks keep the grid value
 (``Check.grid_value``), the bound between points and ``proven``; the refinement of the
-grid maximum is :func:`synth.harness.splitting.refine_maximum`.
+grid maximum is :func:`synth.certify.splitting.refine_maximum`.
 """
 
 from __future__ import annotations
@@ -144,11 +144,11 @@ def continuum_check(name: str, fun, *, bound: float, omega, fs_hz: float | None,
     upper_of : callable, optional
         Instead of ``factors``, for a function that is not a product of moduli of rational
         factors: ``upper_of(grid)`` returns an upper bound of ``fun`` on each interval of an
-        increasing grid (e.g. :meth:`~synth.harness.enclosure.Enclosure.sup` of
-        :func:`synth.harness.slope_bounds.small_gain_enclosure`).  Intervals whose bound
+        increasing grid (e.g. :meth:`~synth.certify.enclosure.Enclosure.sup` of
+        :func:`synth.certify.slope_bounds.small_gain_enclosure`).  Intervals whose bound
         reaches ``bound`` are split and bounded again
-        (:func:`synth.harness.splitting.split_cells` of
-        :func:`~synth.harness.splitting.grid_bounds`, at most ``UPPER_OF_MAX_CELLS`` a level,
+        (:func:`synth.certify.splitting.split_cells` of
+        :func:`~synth.certify.splitting.grid_bounds`, at most ``UPPER_OF_MAX_CELLS`` a level,
         the rest keeping their bound).  With neither, the check is refined but sampled only
         (``proven = None``).
     levels : int
@@ -161,7 +161,7 @@ def continuum_check(name: str, fun, *, bound: float, omega, fs_hz: float | None,
     -------
     Check
         ``value``: the refined worst value (``>=`` the grid maximum ``grid_value``,
-        :func:`synth.harness.splitting.refine_maximum`); ``worst_frequency_hz`` where it
+        :func:`synth.certify.splitting.refine_maximum`); ``worst_frequency_hz`` where it
         occurs; ``bound_between_points`` the largest interval bound minus ``grid_value``;
         ``proven`` whether that bound is below ``bound``.
 
@@ -364,7 +364,7 @@ def _subdivide(G, first_index, w, dv, factors, upper, bound, *, levels: int = FD
     (:func:`fd_rise_bounds` on the sub-grid), up to ``levels`` times and ``max_cells`` cells
     per level (beyond that the cell keeps its bound); a branch and bound that only tightens:
     every sub-cell bound is a valid bound of its part of the cell.  The policy of
-    :func:`synth.harness.splitting.split_cells` with ``threshold=bound`` and
+    :func:`synth.certify.splitting.split_cells` with ``threshold=bound`` and
     ``overflow="settle"``, on two-dimensional cells (each bounded on its own sub-grid).
     """
     cells = [(w[i], w[i + 1], dv[j], dv[j + 1], float(upper[i, j]))

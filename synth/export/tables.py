@@ -11,7 +11,7 @@ identifier derived from the design name (``synth export --prefix`` overrides it)
 headers of several designs (the x and y axes of one stage) coexist in one translation
 unit.  Numeric metadata become macros (``<PREFIX>_FS_HZ``, ``<PREFIX>_M``, ...), and for a
 task with RC loops (``rc_chains``) every scheme's ``N~``, ``d``, ``m`` at the scan
-frequency too.  The RC loop itself as C is :mod:`synth.export_loop`.
+frequency too.  The RC loop itself as C is :mod:`synth.export.loop`.
 """
 
 from __future__ import annotations
@@ -22,8 +22,8 @@ import re
 
 import numpy as np
 
+from ..result import to_jsonable
 from .rc_chain import c_identifier
-from .result import to_jsonable
 
 __all__ = ["FORMATS", "render"]
 
@@ -84,7 +84,7 @@ def render(tables: dict, metadata: dict, fmt: str, *, title: str = "synth design
     prefix : str, optional
         C identifier prefixed to every symbol of the C header (arrays, macros, the include
         guard), so the headers of several designs coexist in one translation unit.
-        Default: :func:`synth.rc_chain.c_identifier` of ``title``.
+        Default: :func:`synth.export.rc_chain.c_identifier` of ``title``.
     schemes : sequence of dict, optional
         Per RC scheme ``scheme``, ``n_tilde``, ``d``, ``m``, ``scan_hz``, ``inject``: written
         as macros ``<PREFIX>_<SCHEME>_N_TILDE`` ... (the first one also as

@@ -1,8 +1,8 @@
 """The generic C engine of the plug-in RC loop: ``synth_rc.h`` / ``synth_rc.c``.
 
-The same text for every design (:func:`synth.export_loop.render_loop` writes it beside each
+The same text for every design (:func:`synth.export.loop.render_loop` writes it beside each
 design's tables): the stage chains ``M``, ``E``, ``L`` run sample by sample in the order of
-:func:`synth.harness.simulate`'s kernel, on the flat tables of :func:`synth.rc_chain.pack`.
+:func:`synth.harness.simulate`'s kernel, on the flat tables of :func:`synth.export.rc_chain.pack`.
 """
 
 from __future__ import annotations

@@ -1,14 +1,14 @@
 """Shared section parsers: the plant and PI-controller tables several tasks read.
 
-Each parser takes the :class:`~synth.reader.Reader` of one section, returns the typed
-object, and calls :meth:`~synth.reader.Reader.finish` where the section is complete.
+Each parser takes the :class:`~synth.problem.reader.Reader` of one section, returns the typed
+object, and calls :meth:`~synth.problem.reader.Reader.finish` where the section is complete.
 Task spec modules (``synth.tasks.*.spec``) import them; they know the domain (plants,
-controllers), not the file format (:mod:`synth.reader`) or problem loading
+controllers), not the file format (:mod:`synth.problem.reader`) or problem loading
 (:mod:`synth.problem`).
 
 Examples
 --------
->>> from synth.reader import Reader
+>>> from synth.problem.reader import Reader
 >>> r = Reader({"kind": "continuous", "num": [2.17e6], "den": [1, 144, 1.96e7]}, "<dict>")
 >>> type(parse_plant(r)).__name__
 'ContinuousTF'
@@ -26,10 +26,10 @@ import dataclasses
 
 import numpy as np
 
-from .errors import ProblemError
-from .lti import ContinuousTF, DiscreteTF
-from .measured.family import MeasuredFamily, family_mismatch
-from .measured.readers import (
+from ..errors import ProblemError
+from ..lti import ContinuousTF, DiscreteTF
+from ..measured.family import MeasuredFamily, family_mismatch
+from ..measured.readers import (
     FRD_SUFFIXES,
     RECORD_SUFFIXES,
     frd_from_arrays,
@@ -37,8 +37,8 @@ from .measured.readers import (
     read_records,
     records_response,
 )
-from .measured.response import MeasuredResponse
-from .plant import ModelWithMeasurement
+from ..measured.response import MeasuredResponse
+from ..plant import ModelWithMeasurement
 from .reader import Reader
 
 __all__ = ["MEASURED_KINDS", "parse_family", "parse_fit", "parse_measurement", "parse_pi",
@@ -47,7 +47,7 @@ __all__ = ["MEASURED_KINDS", "parse_family", "parse_fit", "parse_measurement", "
 #: ``kind`` values of a measured plant table.
 MEASURED_KINDS = ("frd", "records")
 #: Largest ``plant.delay`` in samples (20 ms at 50 kHz): the delay becomes zeros of the
-#: denominator, allocated while parsing -- before the resource guards (:mod:`synth.guards`).
+#: denominator, allocated while parsing -- before the resource guards (:mod:`synth.problem.guards`).
 MAX_PLANT_DELAY = 1000
 #: Largest ``plant.fit.order`` / ``max_order``: every order up to it is a vector fit of
 #: the data, and a higher one is an ill-conditioned polynomial.

@@ -6,7 +6,7 @@ Numer. Math. 18, 1972).  A block is a rational function of frequency with ``valu
 on a grid and ``cells(a, b)``, a disc per cell ``[a_k, b_k]`` containing its value over the
 whole cell (the value at the midpoint and a slope bound times half the width):
 :class:`ZBlock` (discrete, on the unit circle), :class:`SBlock` (continuous, on the
-imaginary axis), :class:`SumBlock`.  :func:`synth.harness.enclosure.enclosure_check` writes
+imaginary axis), :class:`SumBlock`.  :func:`synth.certify.enclosure.enclosure_check` writes
 a check once in these blocks and proves it cell by cell.
 """
 
@@ -156,7 +156,7 @@ class SBlock:
     def cells(self, a, b) -> Disc:
         """A disc per cell ``[a_k, b_k]`` containing ``H``: on the disc of ``s`` around the
         cell's centre ``|H'| <= sup|N'|/inf|D| + sup|N| sup|D'|/inf|D|^2``, each from the
-        Taylor coefficients there (:func:`synth.harness.continuum_s.poly_disc_bounds`)."""
+        Taylor coefficients there (:func:`synth.certify.continuum_s.poly_disc_bounds`)."""
         a, b = np.asarray(a, dtype=float), np.asarray(b, dtype=float)
         centre, r = 1j * self.scale * (a + b) / 2, self.scale * (b - a) / 2
         sup_n, sup_dn, _ = poly_disc_bounds(self.num, centre, r)

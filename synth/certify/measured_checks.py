@@ -6,8 +6,8 @@ frequency response, exact over each point's uncertainty disc.
 around it; ``Gamma = E Y_w - M U_w`` is a Moebius map of ``G``, so the image of the disc is a
 disc (:func:`synth.measured.uncertainty.mobius_disc`) and the worst ``rho`` over it is exact.
 Nothing is claimed between the measured points: a task makes the check from the values
-(:func:`synth.harness.certify.check_from_values`, over a family
-:func:`synth.harness.certify.merge_members`).
+(:func:`synth.certify.grid.check_from_values`, over a family
+:func:`synth.certify.grid.merge_members`).
 """
 
 from __future__ import annotations
@@ -16,9 +16,9 @@ from dataclasses import dataclass
 
 import numpy as np
 
+from ..harness.plugin_loop import PluginLoop
+from ..harness.small_gain import rc_parts
 from ..measured.uncertainty import mobius_disc
-from .plugin_loop import PluginLoop
-from .small_gain import rc_parts
 
 __all__ = ["MeasuredSmallGain", "small_gain_on_data"]
 

@@ -6,7 +6,7 @@ at least 8x denser in frequency than the design grid (4x in the
 fractional delay ``d`` for ``F(z, d)``), and reports the worst value and
 where it occurs (:func:`check_from_values`; over a family of measurements
 :func:`merge_members`).  What lies between the grid points is the business of
-the continuum checks (:func:`synth.harness.continuum.continuum_check` and its
+the continuum checks (:func:`synth.certify.continuum.continuum_check` and its
 siblings).
 """
 

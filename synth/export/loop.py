@@ -16,10 +16,10 @@ No allocation (every buffer is a fixed-size member of the state struct), C99 and
 standard library only (not even ``<math.h>``), ``double`` by default and ``float`` with
 ``-DSYNTH_FLOAT``.
 
-The stage chains come from the task (:mod:`synth.rc_chain`: ``rc_chains`` returns
-:class:`~synth.rc_chain.RCChain` objects, the very loops the task simulates, so the
+The stage chains come from the task (:mod:`synth.export.rc_chain`: ``rc_chains`` returns
+:class:`~synth.export.rc_chain.RCChain` objects, the very loops the task simulates, so the
 generated C can be checked against :func:`~synth.harness.simulate` sample by sample,
-tests/test_export_c.py); the engine's text is :mod:`synth.c_engine`.
+tests/test_export_c.py); the engine's text is :mod:`synth.export.c_engine`.
 """
 
 from __future__ import annotations
@@ -28,9 +28,9 @@ import re
 
 import numpy as np
 
+from ..tasks.contract import rc_chains
 from .c_engine import ENGINE_FILES
 from .rc_chain import _FILTER, RCChain, c_identifier, pack
-from .tasks.contract import rc_chains
 
 __all__ = ["render_loop", "export_files"]
 

@@ -3,9 +3,9 @@
 A task exposes its loops through an optional ``rc_chains(design_dict, *, scan_hz=None,
 n=None)`` returning ``{scheme: RCChain}`` (first entry: the default scheme); the chain is
 the very :class:`~synth.harness.PluginLoop` the task simulates, so the generated C
-(:mod:`synth.export_loop`) can be checked against :func:`~synth.harness.simulate` sample by
+(:mod:`synth.export.loop`) can be checked against :func:`~synth.harness.simulate` sample by
 sample (tests/test_export_c.py).  :func:`pack` lays the chain's stages out as the flat
-tables of the C engine (:mod:`synth.c_engine`), checking every Farrow matrix and gain
+tables of the C engine (:mod:`synth.export.c_engine`), checking every Farrow matrix and gain
 schedule against the harness stage it stands for.
 """
 
@@ -17,7 +17,7 @@ from dataclasses import dataclass, field
 
 import numpy as np
 
-from .harness import PluginLoop
+from ..harness import PluginLoop
 
 __all__ = ["RCChain", "CHAINS", "Packed", "c_identifier", "farrow_convolve", 
            "pack", "scheme_summaries"]

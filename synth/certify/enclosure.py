@@ -14,18 +14,18 @@ Two kinds of enclosure, both first order in the width of a cell:
       |(f g)'|   <= |f'| sup|g| + sup|f| |g'|
       |(f / g)'| <= (|f'| sup|g| + sup|f| |g'|) / inf|g|^2
 
-  Sources: a polynomial in ``z^-1`` (:func:`synth.harness.continuum.rational_slope_bounds`),
+  Sources: a polynomial in ``z^-1`` (:func:`synth.certify.continuum.rational_slope_bounds`),
   a root factor ``1 - r z^-1`` (slope ``|r|``: a rational filter's denominator is a product
   of them, which stays tight near poles close to the circle where the coefficients of the
   expanded polynomial would not), an ``N``-sample delay (slope ``N``); a state space and a
-  plug-in loop's small gain in :mod:`synth.harness.slope_bounds`.  Its check is
-  :func:`synth.harness.continuum.continuum_check` with ``upper_of``.
-* discs (:mod:`synth.harness.discs`) -- for a check that is not a *product of moduli* of
+  plug-in loop's small gain in :mod:`synth.certify.slope_bounds`.  Its check is
+  :func:`synth.certify.continuum.continuum_check` with ``upper_of``.
+* discs (:mod:`synth.certify.discs`) -- for a check that is not a *product of moduli* of
   rational functions: seed 001's eq. (18) is ``|Delta_p|`` times the supremum of a Moebius
   map over the unit circle, ``|centre| + radius``, built from ``P C``, ``G`` and ``q`` by
   sums, products, quotients and conjugates.  Such a function is written once, with ordinary
   operators, and evaluated two ways: on arrays (the grid values) and on
-  :class:`~synth.harness.discs.Disc` s -- on each cell of the grid every rational block is
+  :class:`~synth.certify.discs.Disc` s -- on each cell of the grid every rational block is
   enclosed in a disc and disc arithmetic encloses the function's value over the whole cell.
   A cell whose enclosure reaches the bound is split, a few times, so the enclosure tightens
   where the function comes close to the bound; :func:`enclosure_check` then passes only when
@@ -239,9 +239,9 @@ def enclosure_check(name: str, fun, blocks, *, bound: float, omega, band=None,
     fun : callable
         ``fun(*block_values)``: the checked (real, ``>= 0``) quantity from the blocks'
         values, written with ``+ - * /``, ``abs()`` and ``.conj()`` only, so that it runs on
-        arrays and on :class:`~synth.harness.discs.Disc` s alike.
+        arrays and on :class:`~synth.certify.discs.Disc` s alike.
     blocks : sequence of ZBlock, SBlock or SumBlock
-        The rational blocks (:mod:`synth.harness.discs`).
+        The rational blocks (:mod:`synth.certify.discs`).
     bound : float
     omega : array_like
         The verification grid (increasing), where the grid value is taken.
@@ -249,7 +249,7 @@ def enclosure_check(name: str, fun, blocks, *, bound: float, omega, band=None,
         The band proven (default: the grid's first and last points); cells are the grid's
         intervals plus any piece of the band outside the grid.
     fs_hz, hz : float or None, callable
-        As in :func:`synth.harness.continuum.continuum_check`.
+        As in :func:`synth.certify.continuum.continuum_check`.
     description : str
     levels, split : int
         Cells whose enclosure reaches ``bound`` are split into ``split`` parts, up to
@@ -272,7 +272,7 @@ def enclosure_check(name: str, fun, blocks, *, bound: float, omega, band=None,
     ``|1 / (1 - 0.5 z^-1)|`` peaks at 2 at DC; a grid that misses DC sees less, the
     enclosure covers the band from 0:
 
-    >>> from synth.harness.discs import ZBlock
+    >>> from synth.certify.discs import ZBlock
     >>> w = np.linspace(0.1, np.pi, 50)
     >>> blk = ZBlock(np.array([1.0, 0.0]), np.array([1.0, -0.5]))
     >>> c = enclosure_check("g", lambda h: abs(h), [blk], bound=2.5, omega=w,

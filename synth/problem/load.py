@@ -3,9 +3,9 @@
 A problem file names its design task and a human name, then holds the
 task's sections (plant, baseline controller, filter specification, bounds,
 evaluation).  :func:`load_problem` reads the file, wraps it in a
-:class:`~synth.reader.Reader` and hands it to the task's ``parse_spec``
+:class:`~synth.problem.reader.Reader` and hands it to the task's ``parse_spec``
 (:mod:`synth.tasks`), which reads its own sections (with the shared parsers of
-:mod:`synth.sections`); every mistake becomes a :class:`ProblemError` naming
+:mod:`synth.problem.sections`); every mistake becomes a :class:`ProblemError` naming
 the file, the key, what was expected and what came.  The loaded problem keeps
 the raw table and its content digest (:func:`digest_of`), which covers the content of
 every data file the problem references (a measured plant's ``file``), not only its path.
@@ -30,11 +30,11 @@ from typing import Any
 
 import numpy as np
 
-from .errors import ProblemError
-from .lti import ContinuousTF, as_system
+from ..errors import ProblemError
+from ..lti import ContinuousTF, as_system
+from ..tasks import available_tasks, get_task
+from ..tasks.contract import validate
 from .reader import Reader
-from .tasks import available_tasks, get_task
-from .tasks.contract import validate
 
 __all__ = ["Problem", "digest_of", "load_problem", "read_toml"]
 
@@ -176,8 +176,8 @@ def _plants_to_tables(obj, path: str = "", source: str = "<dict>"):
     * a :class:`~synth.plant.ModelWithMeasurement` -> the model's table with the
       measurement as its ``measured`` sub-table.
     """
-    from .measured.response import MeasuredResponse
-    from .plant import ModelWithMeasurement
+    from ..measured.response import MeasuredResponse
+    from ..plant import ModelWithMeasurement
 
     if isinstance(obj, dict):
         return {k: _plants_to_tables(v, f"{path}.{k}" if path else str(k), source)
@@ -223,14 +223,14 @@ def load_problem(problem, *, source: str | None = None, log: list | None = None,
     source : str, optional
         Name used in error messages for a dict (default ``"<dict>"``).
     log : list, optional
-        Collects every key read, see :class:`~synth.reader.Reader`.
+        Collects every key read, see :class:`~synth.problem.reader.Reader`.
     max_memory_gb : float, optional
-        Limit of the resource guards (:mod:`synth.guards`; default ``$SYNTH_MAX_MEMORY_GB``
+        Limit of the resource guards (:mod:`synth.problem.guards`; default ``$SYNTH_MAX_MEMORY_GB``
         or 4 GB, 0 disables).
 
     After every section is parsed, the task's optional ``validate(spec)`` cross-checks the
     sections against each other and its optional ``sizes(spec)`` estimates the memory the
-    problem implies (:func:`synth.guards.check_sizes`), before anything is designed.
+    problem implies (:func:`synth.problem.guards.check_sizes`), before anything is designed.
 
     Data files (a measured plant's ``file``) are found relative to the problem file's
     directory -- for a dict, relative to the directory of ``source`` when it names a file
