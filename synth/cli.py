@@ -10,7 +10,7 @@ summary printed).
 Dask cluster (``--scheduler ADDRESS`` or ``local``; the optional ``dask`` extra), skips
 problems whose stored result matches (content digest, method, solver, version), and
 designs once for problem files that differ only in what the task's evaluation reads
-(:func:`synth.tasks.contract.design_digest`): the others say
+(:func:`synth.tasks.runner.design_digest`): the others say
 ``"shared_design": {"with": <stem>, "digest": ...}`` and are otherwise complete.  It is
 :func:`synth.batch.run_batch` (the same batch from Python) with a progress bar, the summary
 and the exit code of its :class:`~synth.batch.BatchReport`.
@@ -248,7 +248,7 @@ def check(design_json):
     """Re-evaluate the certificate of a stored DESIGN_JSON."""
     from .problem import load_problem
     from .tasks import get_task
-    from .tasks.contract import recertify
+    from .tasks.runner import recertify
 
     try:
         d = _read_design(design_json)
@@ -289,7 +289,7 @@ def export(design_json, fmt, out_path, prefix, scheme, scan_hz):
     from .export.rc_chain import c_identifier, scheme_summaries
     from .export.tables import render
     from .tasks import get_task
-    from .tasks.contract import export_tables, rc_chains
+    from .tasks.runner import export_tables, rc_chains
 
     try:
         d = _read_design(design_json)

@@ -214,7 +214,7 @@ class Design(Status):
     artifacts : dict
         Non-JSON objects kept for plotting and further analysis (arrays, filters).
     plotter : callable, optional
-        The task's ``plot(design, **kwargs)``, set by :func:`synth.tasks.contract.assemble`.
+        The task's ``plot(design, **kwargs)``, set by :func:`synth.tasks.runner.assemble`.
     """
 
     task: str

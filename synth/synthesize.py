@@ -6,7 +6,7 @@ from .problem import load_problem
 from .result import Design
 from .solve import check_solver
 from .tasks import get_task
-from .tasks.contract import run
+from .tasks.runner import run
 
 __all__ = ["synthesize"]
 

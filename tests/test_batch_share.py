@@ -21,7 +21,7 @@ from benchmarks.cases import scan_rates
 from synth import synthesize
 from synth.cli import main
 from synth.tasks import get_task
-from synth.tasks.contract import design_digest
+from synth.tasks.runner import design_digest
 
 ROOT = Path(__file__).resolve().parents[1]
 RATES = scan_rates(1000)

@@ -25,8 +25,8 @@ from synth.lti import DiscreteTF, feedback, pi_controller
 from synth.tasks import get_task
 from synth.tasks.compose.certify import f_independent_factor
 from synth.tasks.compose.fractional import design_combined, vfd_response
-from synth.tasks.contract import export_tables, recertify
 from synth.tasks.mrc_lowpass.evaluate import mrc_loop as mrc_build_loop
+from synth.tasks.runner import export_tables, recertify
 
 task = get_task("compose")
 

@@ -29,7 +29,7 @@ from synth.tasks.continuous_rc.damping import tune_law
 from synth.tasks.continuous_rc.delay import bbd_clock_hz, optimal_delta
 from synth.tasks.continuous_rc.digital import digital_loop, dsp_plant, tustin
 from synth.tasks.continuous_rc.rcfit import dense_scalar_kT, fit_wt, inner_socp, jt_curve
-from synth.tasks.contract import export_tables, recertify
+from synth.tasks.runner import export_tables, recertify
 
 ROOT = Path(__file__).resolve().parents[1] / "problems"
 PI_FILE = ROOT / "continuous_rc.toml"

@@ -36,7 +36,7 @@ from synth.tasks import get_task
 from synth.tasks.continuous_rc.grids import fit_grid
 from synth.tasks.continuous_rc.rcfit import fit_wt
 from synth.tasks.continuous_rc.setup import setup
-from synth.tasks.contract import recertify
+from synth.tasks.runner import recertify
 
 FILE = Path(__file__).resolve().parents[1] / "problems" / "continuous_rc_family.toml"
 

@@ -320,7 +320,7 @@ def test_certify_round_trip_on_data():
     import json
 
     from synth.tasks import get_task
-    from synth.tasks.contract import recertify
+    from synth.tasks.runner import recertify
 
     d = _design("shipped:frd")
     stored = json.loads(json.dumps(d.to_dict()))

@@ -26,7 +26,8 @@ import pytest
 import synth
 from synth.result import STATUSES, Certificate
 from synth.tasks import TASK_PATH_VARIABLE, available_tasks, get_task
-from synth.tasks.contract import Solution, Task, export_tables, recertify
+from synth.tasks.contract import Solution, Task
+from synth.tasks.runner import export_tables, recertify
 
 ROOT = Path(__file__).resolve().parents[1]
 TEST_TASKS = ROOT / "tests" / "tasks"

@@ -31,7 +31,7 @@ from synth.export.tables import render
 from synth.harness import simulate
 from synth.harness.signals import triangle
 from synth.tasks import get_task
-from synth.tasks.contract import rc_chains
+from synth.tasks.runner import rc_chains
 
 ROOT = Path(__file__).resolve().parents[1]
 PROBLEMS = sorted((ROOT / "problems").glob("*.toml"))

@@ -17,9 +17,9 @@ from synth.filters import fir_inverse as F
 from synth.filters import fir_inverse_joint as FJ
 from synth.lti import fir_response
 from synth.measured.identify import etfe
-from synth.tasks.contract import export_tables, recertify
 from synth.tasks.fir_inverse.experiment import run_experiments
 from synth.tasks.fir_inverse.mimo_stage import ModalPlant
+from synth.tasks.runner import export_tables, recertify
 
 PROBLEM = Path(__file__).resolve().parents[1] / "problems" / "mimo_fir_inverse.toml"
 

@@ -66,8 +66,10 @@ def _imports(path: Path, *, top_level_only: bool) -> list[tuple[str, int]]:
 
 
 def _task_of(mod: str) -> str | None:
+    """The task package ``mod`` belongs to (``synth.tasks.contract``/``runner``: none)."""
     parts = mod.split(".")
-    if len(parts) >= 3 and parts[:2] == ["synth", "tasks"] and parts[2] != "contract":
+    if len(parts) >= 3 and parts[:2] == ["synth", "tasks"] \
+            and (SYNTH / "tasks" / parts[2]).is_dir():
         return parts[2]
     return None
 

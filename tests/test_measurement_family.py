@@ -26,7 +26,7 @@ from synth.plant import MeasuredFamily, measurement_of, measurements_of
 from synth.problem import read_toml
 from synth.result import Check
 from synth.tasks import get_task
-from synth.tasks.contract import recertify
+from synth.tasks.runner import recertify
 
 ROOT = Path(__file__).resolve().parents[1]
 MRC = ROOT / "problems" / "mrc_lowpass_family.toml"

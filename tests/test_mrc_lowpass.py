@@ -218,7 +218,7 @@ def test_infeasible_bounds_give_a_status(raw):
     assert [c.name for c in d.certificate.checks] == ["baseline_stability"]
     import json
 
-    from synth.tasks.contract import recertify
+    from synth.tasks.runner import recertify
 
     stored = json.loads(json.dumps(d.to_dict()))["design"]
     assert [c.name for c in recertify(get_task("mrc_lowpass"), d.problem, stored).checks] == \
@@ -335,7 +335,7 @@ def test_certify_from_stored_json(designed):
     # `synth check` path: the certificate recomputed from the JSON design values is the same
     import json
 
-    from synth.tasks.contract import export_tables, recertify
+    from synth.tasks.runner import export_tables, recertify
 
     stored = json.loads(json.dumps(designed.to_dict()))
     cert = recertify(get_task("mrc_lowpass"), designed.problem, stored["design"])

@@ -4,7 +4,7 @@ Each mutation (tests/mutations.py: a key removed, retyped, set to NaN/inf/negati
 an unknown key added, an array resized) must end in a :class:`~synth.errors.ProblemError`
 naming the file and a key, or load / design with a status -- never a traceback, and never
 exit 0 with a design whose certificate the independent re-check (``synth check``,
-:func:`synth.tasks.contract.recertify`) rejects.
+:func:`synth.tasks.runner.recertify`) rejects.
 
 Two levels, for the time budget: (a) a few hundred mutations through
 :func:`synth.problem.load_problem` (parsing, the tasks' ``validate``, the resource guards);
@@ -40,7 +40,7 @@ from synth.errors import ProblemError
 from synth.problem import load_problem
 from synth.result import STATUSES
 from synth.tasks import get_task
-from synth.tasks.contract import recertify
+from synth.tasks.runner import recertify
 
 #: Examples of level (a) (load) and (b) (design): the module takes ~12 s on 2 idle cores
 #: (~60 s under a load of 5; level b reaches the design in about 15 of its examples).

@@ -19,7 +19,7 @@ from synth.harness import periodic_steady_state, sample_period, small_gain, tria
 from synth.harness.signals import triangle_harmonics
 from synth.problem import read_toml
 from synth.tasks import get_task
-from synth.tasks.contract import export_tables, recertify
+from synth.tasks.runner import export_tables, recertify
 from synth.tasks.vfd import schemes
 from synth.tasks.vfd.evaluate import evaluate_scan
 from synth.tasks.vfd.setup import Setup, filter_spec_with

@@ -4,7 +4,7 @@
 pool, a Dask worker); it returns an :class:`ItemOutput` whose files the batch's own process
 writes.  :func:`cached` finds a stored result that can be reused, :func:`design_key` the
 design digest under which items share one design
-(:func:`synth.tasks.contract.design_digest`).
+(:func:`synth.tasks.runner.design_digest`).
 """
 
 from __future__ import annotations
@@ -94,7 +94,7 @@ def design_one(path, method: str, solver: str, plots: bool, evaluate: bool = Tru
     and the certificate: those of the item ``with``; ``lead``: this item's design will be
     shared, return it in ``designed``.  A solver that stops without an answer
     (:class:`~synth.errors.SynthesisError`) still gives the item's JSON:
-    :func:`~synth.tasks.contract.failed_design`, status ``solver_error`` (not certified).
+    :func:`~synth.tasks.runner.failed_design`, status ``solver_error`` (not certified).
 
     Parameters
     ----------
@@ -122,7 +122,7 @@ def design_one(path, method: str, solver: str, plots: bool, evaluate: bool = Tru
     from ..problem import Problem, load_problem
     from ..solve import check_solver
     from ..tasks import get_task
-    from ..tasks.contract import failed_design, run
+    from ..tasks.runner import failed_design, run
 
     stem = path.stem if isinstance(path, Problem) else Path(path).stem
     t0 = time.perf_counter()
@@ -158,11 +158,11 @@ def design_one(path, method: str, solver: str, plots: bool, evaluate: bool = Tru
 
 
 def design_key(path: Path, method: str, solver: str) -> str | None:
-    """:func:`~synth.tasks.contract.design_digest` of a problem file (None: not shared)."""
+    """:func:`~synth.tasks.runner.design_digest` of a problem file (None: not shared)."""
     from ..problem import read_toml
     from ..solve import check_solver
     from ..tasks import get_task
-    from ..tasks.contract import design_digest
+    from ..tasks.runner import design_digest
 
     try:
         raw = read_toml(path)

@@ -28,7 +28,7 @@ import re
 
 import numpy as np
 
-from ..tasks.contract import rc_chains
+from ..tasks.runner import rc_chains
 from .c_engine import ENGINE_FILES
 from .rc_chain import _FILTER, RCChain, c_identifier, pack
 

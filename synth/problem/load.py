@@ -33,7 +33,7 @@ import numpy as np
 from ..errors import ProblemError
 from ..lti import ContinuousTF, as_system
 from ..tasks import available_tasks, get_task
-from ..tasks.contract import validate
+from ..tasks.runner import validate
 from .reader import Reader
 
 __all__ = ["Problem", "digest_of", "load_problem", "read_toml"]

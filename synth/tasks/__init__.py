@@ -84,8 +84,6 @@ def _task_class(mod: ModuleType, name: str) -> type[Task]:
     """The one :class:`Task` subclass ``mod`` defines, checked (a developer error otherwise)."""
     classes = [v for v in vars(mod).values() if isinstance(v, type) and issubclass(v, Task)
                and v.__module__ == mod.__name__]
-    if not classes and hasattr(mod, "TASK"):  # TRANSITIONAL: a module-style task
-        return _legacy(mod)
     if len(classes) != 1:
         raise ImportError(f"task package {mod.__name__} defines {len(classes)} subclasses of "
                           "synth.tasks.contract.Task in its __init__, expected one")
@@ -97,26 +95,6 @@ def _task_class(mod: ModuleType, name: str) -> type[Task]:
                              f"NAME is {cls.NAME!r}, expected the package name {name!r}")
                           + " (synth.tasks.contract.Task)")
     return cls
-
-
-def _legacy(mod):  # TRANSITIONAL, removed once every task is a class
-    def hook(name, old=None):
-        fn = getattr(mod, old or name, None)
-        return None if fn is None else staticmethod(fn)
-
-    ns = {"NAME": mod.TASK, "METHODS": mod.METHODS, "OPTIONS": mod.OPTIONS,
-          "SOLVER_METHODS": getattr(mod, "SOLVER_METHODS", ("cvxpy",)),
-          "EVALUATION_KEYS": tuple(getattr(mod, "EVALUATION_KEYS", ()) or ())}
-    for h in ("parse_spec", "setup", "design", "certificate", "evaluate", "plot", "validate",
-              "sizes"):
-        if (f := hook(h)) is not None:
-            ns[h] = f
-    ns["export_tables"] = lambda self, st, values: None
-    if hasattr(mod, "rc_chains"):
-        ns["rc_chains"] = lambda self, st, values, **kw: None
-    ns["__module__"] = mod.__name__
-    ns["LEGACY"] = mod
-    return type("Legacy", (Task,), ns)
 
 
 @cache

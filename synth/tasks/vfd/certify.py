@@ -19,7 +19,7 @@ by ~1e-6 between grid points), while the stability check ``small_gain_FDFRC`` is
 
 Everything that depends on the design -- ``G``, ``n1`` and the bounds ``max_gain_bound`` and
 ``small_gain_margin`` the design was asked to meet -- is read from the stored ``values``, so
-``synth check`` (:func:`synth.tasks.contract.recertify`, a setup without options) repeats the
+``synth check`` (:func:`synth.tasks.runner.recertify`, a setup without options) repeats the
 same checks.
 """
 

@@ -4,7 +4,7 @@
 ZPETC inverse ``C_i`` (Li et al. [1]_ eq. 2-3, 17-18); :func:`rc_chains` the plug-in RC path
 of FDFRC, LIFRC and RC at one scan rate (:class:`synth.export.rc_chain.RCChain`, for the C export).
 Both read the setup of the design's problem and the designed values (the contract's
-:func:`synth.tasks.contract.export_tables` and :func:`~synth.tasks.contract.rc_chains` make
+:func:`synth.tasks.runner.export_tables` and :func:`~synth.tasks.runner.rc_chains` make
 them from a stored design).
 
 References
