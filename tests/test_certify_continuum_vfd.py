@@ -1,4 +1,4 @@
-"""vfd's eq. (21) over the continuum of omega and d (synth.certify.continuum.fd_continuum_check).
+"""vfd's eq. (21) over the continuum of omega and d (synth.certify.continuum_fd.fd_continuum_check).
 
 Sources: seed 000 eq. (4) (F(z, d)) and eq. (21) (the small-gain condition); the grids are
 ``synth.filters.farrow.verification_grids`` (8x S_omega, 4x S_d).  Tolerances: the continuum
@@ -15,7 +15,7 @@ import numpy as np
 import pytest
 
 from synth import synthesize
-from synth.certify.continuum import fd_continuum_check, fd_response
+from synth.certify.continuum_fd import fd_continuum_check, fd_response
 from synth.certify.grid import check_from_values
 from synth.tasks.vfd.certify import loop_factor_polynomial
 

@@ -297,11 +297,11 @@ def build_seed004() -> dict[str, bytes]:
     """
     import io
 
-    from synth.tasks.fir_inverse.spec import _parse_plant
+    from synth.tasks.fir_inverse.plant_section import parse_plant_table
 
     rng = np.random.default_rng(SEED + 4)
     raw = read_toml(ROOT / "problems" / "mimo_fir_inverse.toml")
-    plant = _parse_plant(Reader(raw["plant"], "mimo_fir_inverse.toml", "plant"))[0]
+    plant = parse_plant_table(Reader(raw["plant"], "mimo_fir_inverse.toml", "plant"))[0]
     fs = plant.fs_hz
     f = np.linspace(0.0, fs / 2, 1001)
     w = 2 * np.pi * f / fs
@@ -326,12 +326,12 @@ def build_seed004_family() -> dict[str, bytes]:
     generator (seed ``SEED + 5``)."""
     import io
 
-    from synth.tasks.fir_inverse.plant import ModalPlant
-    from synth.tasks.fir_inverse.spec import _parse_plant
+    from synth.tasks.fir_inverse.mimo_stage import ModalPlant
+    from synth.tasks.fir_inverse.plant_section import parse_plant_table
 
     rng = np.random.default_rng(SEED + 5)
     raw = read_toml(ROOT / "problems" / "mimo_fir_inverse.toml")
-    plant = _parse_plant(Reader(raw["plant"], "mimo_fir_inverse.toml", "plant"))[0]
+    plant = parse_plant_table(Reader(raw["plant"], "mimo_fir_inverse.toml", "plant"))[0]
     f = np.linspace(0.0, plant.fs_hz / 2, 501)
     w = 2 * np.pi * f / plant.fs_hz
     s = 0.003 * np.sqrt(1 + (f / 5e3) ** 2) / np.sqrt(2 * AVERAGES)

@@ -25,8 +25,8 @@ z-domain rational continuum (``continuum``, ``splitting``)
     interval (``upper_of=``, e.g. a plug-in loop's small gain from
     ``slope_bounds.small_gain_enclosure``; the same check as
     ``slope_bounds.bounded_continuum_check``).
-z-domain fractional delay (``continuum``, ``splitting``)
-    ``continuum.fd_continuum_check``: between grid points of ``(omega, d)`` (z),
+z-domain fractional delay (``continuum_fd``, ``splitting``)
+    ``continuum_fd.fd_continuum_check``: between grid points of ``(omega, d)`` (z),
     ``|F(e^{j omega}, d)| g(omega)`` over the band and every delay ``d``.
 s-domain continuum (``continuum_s``, ``splitting``)
     ``continuum_s.imaginary_axis_check``: every ``omega >= 0`` of the imaginary axis (s), a
@@ -41,8 +41,10 @@ Modules (the small gain itself, ``small_gain(loop, omega)`` and ``rc_parts``, is
 * ``grid`` -- verification grids (``verification_grid``, ``verification_grid_log``,
   ``refine_count``, ``DENSITY``), ``check_from_values``, ``merge_members``.
 * ``measured_checks`` -- ``small_gain_on_data`` and its result ``MeasuredSmallGain``.
-* ``continuum`` -- ``continuum_check``, ``fd_continuum_check`` and their bounds
-  (``rational_slope_bounds``, ``product_rise_bound``, ``fd_rise_bounds``, ``fd_response``).
+* ``continuum`` -- ``continuum_check`` and its bounds (``rational_slope_bounds``,
+  ``product_rise_bound``).
+* ``continuum_fd`` -- ``fd_continuum_check`` and its bounds (``fd_rise_bounds``,
+  ``fd_response``).
 * ``continuum_s`` -- ``imaginary_axis_check`` and its bounds (``poly_disc_bounds``,
   ``cell_upper_bounds``, ``terms_response``).
 * ``discs`` -- ``Disc`` (circular arithmetic) and the rational blocks ``ZBlock``, ``SBlock``,

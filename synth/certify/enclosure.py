@@ -226,6 +226,13 @@ def _cell_upper(fun, blocks, a, b) -> np.ndarray:
     return np.where(np.isfinite(out.r), out.upper, np.inf)
 
 
+def _unbounded(name: str, bound: float, points: int, description: str, where) -> Check:
+    """The failed check of a function that is not finite on the grid (a pole on it)."""
+    return Check(name=name, value=np.inf, bound=float(bound), worst_frequency_hz=None,
+                 grid_points=int(points), description=description, grid_value=np.inf,
+                 bound_between_points=None, proven=False, where=dict(where or {}))
+
+
 def enclosure_check(name: str, fun, blocks, *, bound: float, omega, band=None,
                     fs_hz: float | None = None, hz=None, description: str = "",
                     levels: int = DISC_LEVELS, split: int = DISC_SPLIT,
@@ -288,9 +295,7 @@ def enclosure_check(name: str, fun, blocks, *, bound: float, omega, band=None,
     v = values(w)
     to_hz = hz if hz is not None else (lambda x: x * fs_hz / (2 * np.pi))
     if not np.all(np.isfinite(v)):
-        return Check(name=name, value=np.inf, bound=float(bound), worst_frequency_hz=None,
-                     grid_points=int(v.size), description=description, grid_value=np.inf,
-                     bound_between_points=None, proven=False, where=dict(where or {}))
+        return _unbounded(name, bound, v.size, description, where)
     grid_value = float(v.max())
     w_best, value = refine_maximum(values, w, v)
     lo, hi = (w[0], w[-1]) if band is None else band

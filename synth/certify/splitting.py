@@ -8,7 +8,7 @@ certificate's worst case.
   around the worst grid points (a value the function really takes).
 
 Every continuum check of the package reports ``value`` from :func:`refine_maximum` (in the
-``(omega, d)`` plane of :func:`synth.certify.continuum.fd_continuum_check`, its
+``(omega, d)`` plane of :func:`synth.certify.continuum_fd.fd_continuum_check`, its
 two-dimensional analogue) and ``bound_between_points`` from a cell bound.
 """
 from __future__ import annotations

@@ -352,30 +352,41 @@ def parse_measurement(r: Reader, *, fs_hz: float | None = None, continuous: bool
                                "model plant table")
     sigmas = r.float("sigmas", 1.0, positive=True)
     if kind == "records":
-        is_cont = r.bool("continuous", continuous)
-        fs = r.float("fs_hz", positive=True) if fs_hz is None or r.has("fs_hz") else fs_hz
-        m_grid = r.int("frequency_samples", 4001, min=3)
-        window = r.str("window", "hann")
-        try:
-            from scipy import signal
+        return _records_table(r, fs_hz, continuous, sigmas, shape)
+    return _frd_table(r, fs_hz, continuous, sigmas, shape)
 
-            signal.get_window(window, 8)
-        except (ValueError, TypeError) as exc:
-            raise r.error("window", f"expected a scipy.signal.get_window name, got "
-                                    f"{window!r}: {exc}") from None
-        overlap = r.float("overlap", 0.5, min=0.0, below=1.0)
-        path, data = r.data_file("file", suffixes=RECORD_SUFFIXES)
-        r.finish()
-        try:
-            u, y = read_records(path, data=data)
-            m = records_response(u, y, fs_hz=fs, frequency_samples=m_grid, window=window,
-                                 overlap=overlap, sigmas=sigmas, source=str(path),
-                                 expected_shape=shape)
-        except ProblemError as exc:
-            raise r.error("file", str(exc)) from None
-        if is_cont:
-            m = MeasuredResponse(m.frequency_hz, m.H, m.radius, fs_hz=None, source=m.source)
-        return m
+
+def _records_table(r: Reader, fs_hz, continuous: bool, sigmas: float, shape
+                   ) -> MeasuredResponse:
+    """``kind = "records"``: input/output records, their Welch ETFE with coherence radii."""
+    is_cont = r.bool("continuous", continuous)
+    fs = r.float("fs_hz", positive=True) if fs_hz is None or r.has("fs_hz") else fs_hz
+    m_grid = r.int("frequency_samples", 4001, min=3)
+    window = r.str("window", "hann")
+    try:
+        from scipy import signal
+
+        signal.get_window(window, 8)
+    except (ValueError, TypeError) as exc:
+        raise r.error("window", f"expected a scipy.signal.get_window name, got "
+                                f"{window!r}: {exc}") from None
+    overlap = r.float("overlap", 0.5, min=0.0, below=1.0)
+    path, data = r.data_file("file", suffixes=RECORD_SUFFIXES)
+    r.finish()
+    try:
+        u, y = read_records(path, data=data)
+        m = records_response(u, y, fs_hz=fs, frequency_samples=m_grid, window=window,
+                             overlap=overlap, sigmas=sigmas, source=str(path),
+                             expected_shape=shape)
+    except ProblemError as exc:
+        raise r.error("file", str(exc)) from None
+    if is_cont:
+        m = MeasuredResponse(m.frequency_hz, m.H, m.radius, fs_hz=None, source=m.source)
+    return m
+
+
+def _frd_table(r: Reader, fs_hz, continuous: bool, sigmas: float, shape) -> MeasuredResponse:
+    """``kind = "frd"``: a frequency response from a data file or inline arrays."""
     is_cont = r.bool("continuous", continuous)
     if is_cont:
         if r.has("fs_hz"):

@@ -18,7 +18,7 @@ import dataclasses
 
 import numpy as np
 
-from ...certify.continuum import fd_continuum_check
+from ...certify.continuum_fd import fd_continuum_check
 from ...certify.grid import check_from_values, merge_members, refine_count
 from ...certify.measured_checks import small_gain_on_data
 from ...certify.slope_bounds import bounded_continuum_check, small_gain_enclosure
@@ -33,7 +33,7 @@ __all__ = ["certificate", "LoopFactor", "f_independent_factor", "checks",
 
 class LoopFactor:
     """``g(omega) = small_gain(loop, omega)`` as the ``factors`` of
-    :func:`synth.certify.continuum.fd_continuum_check`: its values and, on every interval of
+    :func:`synth.certify.continuum_fd.fd_continuum_check`: its values and, on every interval of
     a grid, a bound of ``g`` and of its slope (:func:`synth.certify.slope_bounds.
     small_gain_enclosure`)."""
 

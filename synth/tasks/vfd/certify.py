@@ -6,7 +6,7 @@ The small-gain checks of the model (``small_gain_FDFRC``, ``small_gain_LIFRC``,
 4x in d than the design grid; its maximum is the check's ``grid_value``), refines the worst
 grid points by a local search in omega and d, and bounds how far the function can rise
 between neighbouring grid points from its coefficients
-(:func:`synth.certify.continuum.fd_continuum_check`,
+(:func:`synth.certify.continuum_fd.fd_continuum_check`,
 :func:`~synth.certify.continuum.continuum_check`):
 ``F(z, d)`` and the Lagrange filter are polynomials in ``z^-1`` and ``d``, and the loop factor
 ``|1 - kc z^m C_i T| = |z^n_u - kc B_u(z) B_f(z)/beta^2|`` (:func:`loop_factor_polynomial`)
@@ -29,7 +29,8 @@ import dataclasses
 
 import numpy as np
 
-from ...certify.continuum import continuum_check, fd_continuum_check
+from ...certify.continuum import continuum_check
+from ...certify.continuum_fd import fd_continuum_check
 from ...certify.grid import check_from_values, merge_members
 from ...filters.farrow import verification_grids, vfd_response
 from ...filters.lagrange import lagrange_g, lagrange_taps
