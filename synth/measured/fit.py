@@ -259,6 +259,24 @@ def fit_model(measurement, *, order: int | None = None, max_order: int = 20,
     (True, True)
     """
     src = getattr(measurement, "source", "<data>")
+    _check_arguments(measurement, src, tol, max_order)
+    f_hz, H, radius, omega, weight = _in_band(measurement, band_hz, weight)
+    w = _weights(measurement, H, radius, weight)
+    discrete = measurement.fs_hz is not None
+    band = (float(f_hz[0]), float(f_hz[-1])) if f_hz.size else (np.nan, np.nan)
+    orders = _orders(order, max_order, f_hz.size, src)
+    structures, x, scale = _structures(omega, discrete, delay, max_delay, strictly_proper)
+    with _one_blas_thread():
+        chosen, criterion, candidates, fits = _search(
+            x, omega, H, w, orders, structures, discrete=discrete, scale=scale,
+            fs_hz=measurement.fs_hz, given=order is not None, tol=tol)
+    if chosen is None:
+        chosen, criterion = min(candidates, key=lambda c: c["bic"]), "bic"
+    return _fitted(chosen, criterion, candidates, fits, f_hz, radius, band, tol)
+
+
+def _check_arguments(measurement, src, tol, max_order):
+    """Refuse a non-measurement, MIMO data, a bad ``tol`` or a bad ``max_order``."""
     if not hasattr(measurement, "omega") or not hasattr(measurement, "H"):
         raise ValueError(f"measurement: expected a MeasuredResponse, got "
                          f"{type(measurement).__name__}")
@@ -270,6 +288,10 @@ def fit_model(measurement, *, order: int | None = None, max_order: int = 20,
         raise ValueError(f"tol: expected a positive number, got {tol}")
     if int(max_order) < 1:
         raise ValueError(f"max_order: expected an integer >= 1, got {max_order}")
+
+
+def _in_band(measurement, band_hz, weight):
+    """The measured points in ``band_hz``: ``(f_hz, H, radius, omega, weight)`` there."""
     f_hz = measurement.frequency_hz
     H = measurement.H
     radius = measurement.radius
@@ -286,18 +308,23 @@ def fit_model(measurement, *, order: int | None = None, max_order: int = 20,
         weight = np.asarray(weight, dtype=float)
         if weight.shape == keep.shape:
             weight = weight[keep]
-    w = _weights(measurement, H, radius, weight)
-    discrete = measurement.fs_hz is not None
-    band = (float(f_hz[0]), float(f_hz[-1])) if f_hz.size else (np.nan, np.nan)
+    return f_hz, H, radius, omega, weight
 
+
+def _orders(order, max_order, points, src):
+    """The orders to try: ``order`` or ``1 .. max_order``, those the points can fit."""
     orders = [int(order)] if order is not None else list(range(1, int(max_order) + 1))
     if order is not None and int(order) < 1:
         raise ValueError(f"order: expected an integer >= 1, got {order}")
     need = orders[0] + 1
-    if f_hz.size < need:
+    if points < need:
         raise ProblemError(f"a rational fit of order {orders[0]} needs at least {need} "
-                           f"measured points in the band, got {f_hz.size}", source=src)
-    orders = [n for n in orders if f_hz.size >= n + 1]
+                           f"measured points in the band, got {points}", source=src)
+    return [n for n in orders if points >= n + 1]
+
+
+def _structures(omega, discrete, delay, max_delay, strictly_proper):
+    """The ``(delay, feedthrough)`` structures to try, the fit variable ``x`` and its scale."""
     if discrete:
         lo_d = 1 if strictly_proper else 0
         if delay is not None:
@@ -316,13 +343,11 @@ def fit_model(measurement, *, order: int | None = None, max_order: int = 20,
         structures = [(0, False)]
         scale = float(np.max(omega)) if np.max(omega) > 0 else 1.0
         x = 1j * omega / scale
+    return structures, x, scale
 
-    with _one_blas_thread():
-        chosen, criterion, candidates, fits = _search(
-            x, omega, H, w, orders, structures, discrete=discrete, scale=scale,
-            fs_hz=measurement.fs_hz, given=order is not None, tol=tol)
-    if chosen is None:
-        chosen, criterion = min(candidates, key=lambda c: c["bic"]), "bic"
+
+def _fitted(chosen, criterion, candidates, fits, f_hz, radius, band, tol):
+    """The :class:`FittedModel` of the chosen candidate, with its error over the band."""
     n, d = chosen["order"], chosen["delay"]
     model, rel, e = fits[(n, d, chosen["feedthrough"])]
     i = int(np.argmax(rel))
