@@ -156,28 +156,35 @@ def etfe(u, y, *, fs_hz: float, frequency_samples: int = 4001, window: str = "ha
     noverlap = int(round(overlap * nperseg))
     G = np.zeros((frequency_samples, n_out, m), dtype=complex)
     coh = np.zeros((frequency_samples, n_out, m)) if coherence else None
-    from scipy import signal  # lazy: scipy.signal costs ~0.8 s to import
-
     for j in range(m):
-        # one cross-spectral call per experiment: [u_j, y_0, ..., y_{l-1}] against u_j
-        sig = np.column_stack([u[j, :, j], y[j]])
-        f, p = signal.csd(u[j, :, j][:, None], sig, fs=fs_hz, window=window, nperseg=nperseg,
-                          noverlap=noverlap, detrend=False, axis=0)
-        puu = p[:, 0].real
-        if np.any(puu <= 0):
-            raise ProblemError(f"measured data: input {j} has no power at "
-                               f"{f[puu <= 0][0]:g} Hz in experiment {j}")
-        G[:, :, j] = p[:, 1:] / puu[:, None]
-        if coh is not None:
-            _, pyy = signal.welch(y[j], fs=fs_hz, window=window, nperseg=nperseg,
-                                  noverlap=noverlap, detrend=False, axis=0)
-            num = np.abs(p[:, 1:]) ** 2
-            den = puu[:, None] * pyy
-            coh[:, :, j] = np.where(den > 0, num / np.where(den > 0, den, 1.0), 0.0)
+        f = _experiment(u, y, j, G, coh, fs_hz=fs_hz, window=window, nperseg=nperseg,
+                        noverlap=noverlap)
     segments = 1 + (n - nperseg) // (nperseg - noverlap)
     omega = np.pi * np.arange(frequency_samples) / (frequency_samples - 1)
     return Estimate(frequency_hz=f, omega=omega, G=G, fs_hz=float(fs_hz), segments=segments,
                     coherence=None if coh is None else np.clip(coh, 0.0, 1.0))
+
+
+def _experiment(u, y, j, G, coh, *, fs_hz, window, nperseg, noverlap):
+    """Fill column ``j`` of ``G`` (and of ``coh``) from experiment ``j``; return its grid."""
+    from scipy import signal  # lazy: scipy.signal costs ~0.8 s to import
+
+    # one cross-spectral call per experiment: [u_j, y_0, ..., y_{l-1}] against u_j
+    sig = np.column_stack([u[j, :, j], y[j]])
+    f, p = signal.csd(u[j, :, j][:, None], sig, fs=fs_hz, window=window, nperseg=nperseg,
+                      noverlap=noverlap, detrend=False, axis=0)
+    puu = p[:, 0].real
+    if np.any(puu <= 0):
+        raise ProblemError(f"measured data: input {j} has no power at "
+                           f"{f[puu <= 0][0]:g} Hz in experiment {j}")
+    G[:, :, j] = p[:, 1:] / puu[:, None]
+    if coh is not None:
+        _, pyy = signal.welch(y[j], fs=fs_hz, window=window, nperseg=nperseg,
+                              noverlap=noverlap, detrend=False, axis=0)
+        num = np.abs(p[:, 1:]) ** 2
+        den = puu[:, None] * pyy
+        coh[:, :, j] = np.where(den > 0, num / np.where(den > 0, den, 1.0), 0.0)
+    return f
 
 
 def inverse(G, *, cond_max: float, frequency_hz=None):
