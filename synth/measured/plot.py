@@ -186,34 +186,68 @@ def plot_measured(plant, *, fit: dict | None = None, model=None, figsize=(10, 9)
 MeasuredFamily or a model with [plant.measured]), got DiscreteTF without one
     >>> plt.close("all")
     """
+    members = _measurements(plant)
+    first, fs = members[0], members[0].fs_hz
+    log = fs is None or log_spaced(first.frequency_hz)
+    if first.shape != (1, 1):
+        _refuse_for_mimo(first, fit, model)
+        return _plot_mimo(members, log, figsize)
+    fit_tf, k_fit = _checked_models(fit, model, fs, first.source, members)
+    fig, axes = _siso_axes(fit is not None or model is not None, figsize)
+    ref = _draw_members(members, axes, log, fs, k_fit, model)
+    if model is not None:
+        _draw_model(model, members, axes, log, fs, ref)
+    title = _title(members)
+    if fit is not None:
+        title += _draw_fit(fit, fit_tf, members[k_fit], axes, log, fs, ref)
+    return _finish(fig, axes, log, title)
+
+
+def _measurements(plant) -> tuple:
+    """The plant's measurements (:func:`synth.measured.family.measurements_of`); refuse none."""
     members = measurements_of(plant)
     if not members:
         raise ValueError("plant: expected a plant with a measurement (a MeasuredResponse, a "
                          "MeasuredFamily or a model with [plant.measured]), got "
                          f"{type(plant).__name__} without one")
-    first = members[0]
-    fs = first.fs_hz
-    log = fs is None or log_spaced(first.frequency_hz)
-    if first.shape != (1, 1):
-        for what, given in (("fit", fit), ("model", model)):
-            if given is not None:
-                raise ValueError(f"{what}: drawn for SISO data only, got a "
-                                 f"{first.shape[0]}x{first.shape[1]} measurement")
-        return _plot_mimo(members, log, figsize)
+    return members
+
+
+def _refuse_for_mimo(first, fit, model):
+    """Refuse a fit or a model for MIMO data (drawn for SISO data only)."""
+    for what, given in (("fit", fit), ("model", model)):
+        if given is not None:
+            raise ValueError(f"{what}: drawn for SISO data only, got a "
+                             f"{first.shape[0]}x{first.shape[1]} measurement")
+
+
+def _checked_models(fit, model, fs, source, members):
+    """The fit's model and fitted member index (``None`` without a fit); check the model."""
+    fit_tf, k_fit = None, None
     if fit is not None:
-        fit_model = model_of_fit(fit)
-        _check_rate("fit", fit_model.fs_hz, fs, first.source)
+        fit_tf = model_of_fit(fit)
+        _check_rate("fit", fit_tf.fs_hz, fs, source)
         k_fit = _fitted_index(fit, members)
     if model is not None:
         if not hasattr(model, "frequency_response"):
             raise ValueError(f"model: expected a DiscreteTF or ContinuousTF, got "
                              f"{type(model).__name__}")
-        _check_rate("model", getattr(model, "fs_hz", None), fs, first.source)
-    compare = fit is not None or model is not None
+        _check_rate("model", getattr(model, "fs_hz", None), fs, source)
+    return fit_tf, k_fit
+
+
+def _siso_axes(compare, figsize):
+    """The figure and its axes ``(magnitude, phase, error or None)``."""
     fig, axes, _ = task_figure(3 if compare else 2, 1, certificate=False, figsize=figsize,
                                constrained_layout=True)
     ax_mag, ax_ph = axes[0, 0], axes[1, 0]
     ax_err = axes[2, 0] if compare else None
+    return fig, (ax_mag, ax_ph, ax_err)
+
+
+def _draw_members(members, axes, log, fs, k_fit, model):
+    """Each member's lines and discs (and the model's error against it); the first's phase."""
+    ax_mag, ax_ph, ax_err = axes
     colors = [f"C{k % 10}" for k in range(len(members))]
     ref_f, ref_ph = None, None   # the first member's phase: the models start near it
     shaded = False               # the discs are labelled once
@@ -221,7 +255,7 @@ MeasuredFamily or a model with [plant.measured]), got DiscreteTF without one
         f, H, r = m.frequency_hz, m.H, m.radius
         keep = f > 0 if log else np.ones(f.size, bool)
         f, H = f[keep], H[keep]
-        fitted = fit is not None and k == k_fit
+        fitted = k_fit is not None and k == k_fit
         label = _name(m) + (" (fitted)" if fitted else "")
         lw = 1.8 if fitted else 1.0
         ph = _phase_deg(H)
@@ -230,65 +264,94 @@ MeasuredFamily or a model with [plant.measured]), got DiscreteTF without one
         ax_mag.plot(f, _db(H), color=colors[k], lw=lw, label=label, gid=f"member{k}")
         ax_ph.plot(f, ph, color=colors[k], lw=lw, label=label, gid=f"member{k}")
         if r is not None:
-            r = r[keep]
-            mag = np.abs(H)
-            floor = np.min(mag) * 10 ** (-_FLOOR_DB / 20)
-            ax_mag.fill_between(f, _db(np.maximum(mag - r, floor)), _db(mag + r),
-                                color=colors[k], alpha=0.2, lw=0, gid=f"radius{k}",
-                                label="|H| +- radius" if not shaded else None)
+            _draw_discs(ax_mag, ax_ph, f, H, ph, r[keep], colors[k], k, labelled=not shaded)
             shaded = True
-            half = np.where(r < mag, np.degrees(np.arcsin(np.minimum(r / mag, 1.0))), 180.0)
-            ax_ph.fill_between(f, ph - half, ph + half, color=colors[k], alpha=0.2, lw=0,
-                               gid=f"radius{k}")
         if model is not None:
             G = model.frequency_response(_omega(f, fs))
             ax_err.plot(f, np.abs(G - H) / np.abs(H), color=colors[k], ls="--", lw=0.8,
                         label=f"model vs {_name(m)}", gid=f"model_error{k}")
+    return ref_f, ref_ph
 
-    def start_phase(fa, G):
-        return _phase_deg(G, ref=float(np.interp(fa[0], ref_f, ref_ph)))
 
+def _draw_discs(ax_mag, ax_ph, f, H, ph, r, color, k, *, labelled):
+    """Shade member ``k``'s discs ``|H| +- r`` in magnitude and the phase they span."""
+    mag = np.abs(H)
+    floor = np.min(mag) * 10 ** (-_FLOOR_DB / 20)
+    ax_mag.fill_between(f, _db(np.maximum(mag - r, floor)), _db(mag + r),
+                        color=color, alpha=0.2, lw=0, gid=f"radius{k}",
+                        label="|H| +- radius" if labelled else None)
+    half = np.where(r < mag, np.degrees(np.arcsin(np.minimum(r / mag, 1.0))), 180.0)
+    ax_ph.fill_between(f, ph - half, ph + half, color=color, alpha=0.2, lw=0,
+                       gid=f"radius{k}")
+
+
+def _start_phase(fa, G, ref):
+    """The unwrapped phase of ``G`` on ``fa``, started near the first member's phase."""
+    ref_f, ref_ph = ref
+    return _phase_deg(G, ref=float(np.interp(fa[0], ref_f, ref_ph)))
+
+
+def _draw_model(model, members, axes, log, fs, ref):
+    """The model's magnitude and phase lines over the measured band."""
+    ax_mag, ax_ph, _ = axes
     lo_all = min(float(m.frequency_hz[m.frequency_hz > 0][0] if log else m.frequency_hz[0])
                  for m in members)
     hi_all = max(float(m.frequency_hz[-1]) for m in members)
-    if model is not None:
-        fm = _grid(lo_all, hi_all, log)
-        G = model.frequency_response(_omega(fm, fs))
-        ax_mag.plot(fm, _db(G), color="k", ls="--", lw=1.0, label="model", gid="model")
-        ax_ph.plot(fm, start_phase(fm, G), color="k", ls="--", lw=1.0, label="model",
-                   gid="model")
-    title = (f"measured: {_name(first)}" if len(members) == 1
-             else f"measured: a family of {len(members)}")
-    if fit is not None:
-        lo, hi = (float(v) for v in fit["band_hz"])
-        m = members[k_fit]
-        fb = _grid(max(lo, m.frequency_hz[m.frequency_hz > 0][0]) if log else lo, hi, log)
-        G = fit_model.frequency_response(_omega(fb, fs))
-        desc = f"fit: order {fit.get('order')}, delay {fit.get('delay')}"
-        ax_mag.plot(fb, _db(G), color="k", lw=1.2, label=desc, gid="fit")
-        ax_ph.plot(fb, start_phase(fb, G), color="k", lw=1.2, label=desc, gid="fit")
-        for ax in (ax_mag, ax_ph, ax_err):
-            ax.axvspan(lo if lo > 0 or not log else fb[0], hi, color="0.5", alpha=0.08,
-                       lw=0, label=f"fit band {lo:g}..{hi:g} Hz" if ax is ax_mag else None,
-                       gid="fit_band")
-        inb = (m.frequency_hz >= lo) & (m.frequency_hz <= hi)
-        if log:
-            inb &= m.frequency_hz > 0
-        fe, He = m.frequency_hz[inb], m.H[inb]
-        Ge = fit_model.frequency_response(m.omega[inb])
-        ax_err.plot(fe, np.abs(Ge - He) / np.abs(He), color="k", lw=1.2, marker=".", ms=2,
-                    label=f"fit vs {_name(m)}", gid="fit_error")
-        if fit.get("tol") is not None:
-            ax_err.axhline(float(fit["tol"]), color="0.4", ls=":", lw=0.8,
-                           label=f"tol {float(fit['tol']):g}")
-        err = fit.get("fit_error") or {}
-        if err.get("max") is not None:
-            title += f"; {desc}, max relative error {err['max']:.3g}"
+    fm = _grid(lo_all, hi_all, log)
+    G = model.frequency_response(_omega(fm, fs))
+    ax_mag.plot(fm, _db(G), color="k", ls="--", lw=1.0, label="model", gid="model")
+    ax_ph.plot(fm, _start_phase(fm, G, ref), color="k", ls="--", lw=1.0, label="model",
+               gid="model")
+
+
+def _title(members) -> str:
+    """The title: the one member's file name, or the family's size."""
+    return (f"measured: {_name(members[0])}" if len(members) == 1
+            else f"measured: a family of {len(members)}")
+
+
+def _draw_fit(fit, fit_tf, m, axes, log, fs, ref) -> str:
+    """The fit's lines over its band (shaded) and its error; the title's words on the fit."""
+    ax_mag, ax_ph, ax_err = axes
+    lo, hi = (float(v) for v in fit["band_hz"])
+    fb = _grid(max(lo, m.frequency_hz[m.frequency_hz > 0][0]) if log else lo, hi, log)
+    G = fit_tf.frequency_response(_omega(fb, fs))
+    desc = f"fit: order {fit.get('order')}, delay {fit.get('delay')}"
+    ax_mag.plot(fb, _db(G), color="k", lw=1.2, label=desc, gid="fit")
+    ax_ph.plot(fb, _start_phase(fb, G, ref), color="k", lw=1.2, label=desc, gid="fit")
+    for ax in (ax_mag, ax_ph, ax_err):
+        ax.axvspan(lo if lo > 0 or not log else fb[0], hi, color="0.5", alpha=0.08,
+                   lw=0, label=f"fit band {lo:g}..{hi:g} Hz" if ax is ax_mag else None,
+                   gid="fit_band")
+    _draw_fit_error(fit, fit_tf, m, ax_err, lo, hi, log)
+    err = fit.get("fit_error") or {}
+    if err.get("max") is not None:
+        return f"; {desc}, max relative error {err['max']:.3g}"
+    return ""
+
+
+def _draw_fit_error(fit, fit_tf, m, ax_err, lo, hi, log):
+    """The fit's relative error against its member over the band, and the tolerance."""
+    inb = (m.frequency_hz >= lo) & (m.frequency_hz <= hi)
+    if log:
+        inb &= m.frequency_hz > 0
+    fe, He = m.frequency_hz[inb], m.H[inb]
+    Ge = fit_tf.frequency_response(m.omega[inb])
+    ax_err.plot(fe, np.abs(Ge - He) / np.abs(He), color="k", lw=1.2, marker=".", ms=2,
+                label=f"fit vs {_name(m)}", gid="fit_error")
+    if fit.get("tol") is not None:
+        ax_err.axhline(float(fit["tol"]), color="0.4", ls=":", lw=0.8,
+                       label=f"tol {float(fit['tol']):g}")
+
+
+def _finish(fig, axes, log, title):
+    """Scales, labels, the title, legends and grids; return the figure."""
+    ax_mag, ax_ph, ax_err = axes
     scale = "log" if log else "linear"
     ax_mag.set(ylabel="|H| (dB)", xscale=scale, title=title)
     ax_ph.set(ylabel="phase (deg)", xscale=scale)
     last = ax_ph
-    if compare:
+    if ax_err is not None:
         positive = any(np.any(np.asarray(ln.get_ydata()) > 0) for ln in ax_err.lines)
         ax_err.set(ylabel="|G - H| / |H|", xscale=scale,   # log unless every error is 0
                    yscale="log" if positive else "linear")
