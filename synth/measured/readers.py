@@ -298,34 +298,44 @@ frequency fs/2 = 500 Hz of a measurement sampled at 1000 Hz
     common = dict(fs_hz=fs_hz, averages=averages, sigmas=sigmas, source=src,
                   expected_shape=expected_shape)
     if suffix == ".csv":
-        cols, row = _read_csv(src, raw, [("f_hz", "re", "im", "mag_db", "phase_deg", "std",
-                                          "coherence")])
-        if "f_hz" not in cols:
-            raise _fail(src, "missing column 'f_hz' (the header must name f_hz and re,im or "
-                             "mag_db,phase_deg)")
-        rect = {"re", "im"} & cols.keys()
-        polar = {"mag_db", "phase_deg"} & cols.keys()
-        if rect and polar:
-            raise _fail(src, "give re,im or mag_db,phase_deg columns, not both")
-        if polar:
-            for c in ("mag_db", "phase_deg"):
-                if c not in cols:
-                    raise _fail(src, f"missing column {c!r} (polar data need mag_db and "
-                                     "phase_deg)")
-            _finite(src, cols, ("mag_db", "phase_deg"), row)
-            H = 10 ** (cols["mag_db"] / 20) * np.exp(1j * np.deg2rad(cols["phase_deg"]))
-            h_name = "mag_db/phase_deg"
-        else:
-            for c in ("re", "im"):
-                if c not in cols:
-                    raise _fail(src, f"missing column {c!r} (give re,im or "
-                                     "mag_db,phase_deg)")
-            _finite(src, cols, ("re", "im"), row)
-            H = cols["re"] + 1j * cols["im"]
-            h_name = "re/im"
-        return frd_from_arrays(cols["f_hz"], H, std=cols.get("std"),
-                               coherence=cols.get("coherence"), names=("f_hz", h_name, "std"),
-                               row=row, **common)
+        return _csv_frd(src, raw, common)
+    return _array_frd(src, raw, suffix, common)
+
+
+def _csv_frd(src, raw, common) -> MeasuredResponse:
+    """The response of a CSV file: ``f_hz`` and ``re,im`` or ``mag_db,phase_deg`` columns."""
+    cols, row = _read_csv(src, raw, [("f_hz", "re", "im", "mag_db", "phase_deg", "std",
+                                      "coherence")])
+    if "f_hz" not in cols:
+        raise _fail(src, "missing column 'f_hz' (the header must name f_hz and re,im or "
+                         "mag_db,phase_deg)")
+    rect = {"re", "im"} & cols.keys()
+    polar = {"mag_db", "phase_deg"} & cols.keys()
+    if rect and polar:
+        raise _fail(src, "give re,im or mag_db,phase_deg columns, not both")
+    if polar:
+        for c in ("mag_db", "phase_deg"):
+            if c not in cols:
+                raise _fail(src, f"missing column {c!r} (polar data need mag_db and "
+                                 "phase_deg)")
+        _finite(src, cols, ("mag_db", "phase_deg"), row)
+        H = 10 ** (cols["mag_db"] / 20) * np.exp(1j * np.deg2rad(cols["phase_deg"]))
+        h_name = "mag_db/phase_deg"
+    else:
+        for c in ("re", "im"):
+            if c not in cols:
+                raise _fail(src, f"missing column {c!r} (give re,im or "
+                                 "mag_db,phase_deg)")
+        _finite(src, cols, ("re", "im"), row)
+        H = cols["re"] + 1j * cols["im"]
+        h_name = "re/im"
+    return frd_from_arrays(cols["f_hz"], H, std=cols.get("std"),
+                           coherence=cols.get("coherence"), names=("f_hz", h_name, "std"),
+                           row=row, **common)
+
+
+def _array_frd(src, raw, suffix, common) -> MeasuredResponse:
+    """The response of an ``.npz`` or ``.mat`` file (``f_hz``, ``H``, ``std``, ``coherence``)."""
     arrays = _read_npz(src, raw) if suffix == ".npz" else _read_mat(src, raw)
     if suffix == ".mat":
         for alias, name in _MAT_ALIASES.items():
