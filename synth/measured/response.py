@@ -83,6 +83,19 @@ frequencies, got 10 after 10 (repeated)
     def fail(name, message):
         return ProblemError(f"{name}: {message}", source=source)
 
+    f, H = _arrays(fail, frequency_hz, H, f_name, h_name)
+    _check_grid(fail, f, H, fs_hz, f_name, h_name, row)
+    shape = (1, 1) if H.ndim == 1 else H.shape[1:]
+    if expected_shape is not None and tuple(expected_shape) != shape:
+        raise fail(h_name, f"expected a {expected_shape[0]}x{expected_shape[1]} response "
+                           f"(outputs x inputs), got {shape[0]}x{shape[1]}")
+    if radius is not None:
+        radius = _checked_radius(fail, radius, f, f_name, r_name, row)
+    return f, H, radius
+
+
+def _arrays(fail, frequency_hz, H, f_name, h_name):
+    """The frequencies as 1-D floats and the response as complex, ``(n, 1, 1)`` as ``(n,)``."""
     f = np.asarray(frequency_hz)
     if f.ndim != 1 or not np.issubdtype(f.dtype, np.number) or np.iscomplexobj(f):
         raise fail(f_name, f"expected a 1-D array of real frequencies, got shape {f.shape} "
@@ -98,6 +111,11 @@ frequencies, got 10 after 10 (repeated)
         raise fail(h_name, f"expected {f.size} rows (one per {f_name}), got {H.shape[0]}")
     if H.ndim == 3 and H.shape[1:] == (1, 1):
         H = H[:, 0, 0]
+    return f, H
+
+
+def _check_grid(fail, f, H, fs_hz, f_name, h_name, row):
+    """Refuse fewer than 2 points, non-finite values, and frequencies not rising in [0, fs/2]."""
     if f.size < 2:
         raise fail(f_name, f"expected at least 2 measured frequencies, got {f.size}")
     for name, arr in ((f_name, f), (h_name, H)):
@@ -117,20 +135,19 @@ frequencies, got 10 after 10 (repeated)
         i = int(np.flatnonzero(f > fs_hz / 2 * (1 + _RTOL))[0])
         raise fail(f_name, f"{row(i)}: {f[i]:g} Hz is above the Nyquist frequency "
                            f"fs/2 = {fs_hz / 2:g} Hz of a measurement sampled at {fs_hz:g} Hz")
-    shape = (1, 1) if H.ndim == 1 else H.shape[1:]
-    if expected_shape is not None and tuple(expected_shape) != shape:
-        raise fail(h_name, f"expected a {expected_shape[0]}x{expected_shape[1]} response "
-                           f"(outputs x inputs), got {shape[0]}x{shape[1]}")
-    if radius is not None:
-        radius = np.asarray(radius, dtype=float)
-        if radius.shape != (f.size,):
-            raise fail(r_name, f"expected {f.size} values (one per {f_name}), got shape "
-                               f"{radius.shape}")
-        bad = ~np.isfinite(radius) | (radius < 0)
-        if bad.any():
-            i = int(np.flatnonzero(bad)[0])
-            raise fail(r_name, f"{row(i)}: expected a finite value >= 0, got {radius[i]:g}")
-    return f, H, radius
+
+
+def _checked_radius(fail, radius, f, f_name, r_name, row):
+    """The radii as floats: one per frequency, finite and ``>= 0``."""
+    radius = np.asarray(radius, dtype=float)
+    if radius.shape != (f.size,):
+        raise fail(r_name, f"expected {f.size} values (one per {f_name}), got shape "
+                           f"{radius.shape}")
+    bad = ~np.isfinite(radius) | (radius < 0)
+    if bad.any():
+        i = int(np.flatnonzero(bad)[0])
+        raise fail(r_name, f"{row(i)}: expected a finite value >= 0, got {radius[i]:g}")
+    return radius
 
 
 @dataclass(frozen=True, eq=False)
