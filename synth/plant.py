@@ -208,14 +208,26 @@ def design_model(plant, *, needed_for: str, order: int | None = None, key: str =
     if not members:
         return require_model(plant, needed_for=needed_for, key=key), None
     k, why, distances = nominal_member(members)
+    fit = _fit_member(plant, members[k], needed_for=needed_for, order=order, key=key,
+                      fit_options=fit_options)
+    return fit.model, _fit_info(fit, members, k, why, distances, needed_for=needed_for)
+
+
+def _fit_member(plant, member, *, needed_for: str, order: int | None, key: str,
+                fit_options: dict):
+    """The rational fit of ``member`` with the plant's ``fit_options`` under the given ones."""
     options = {**getattr(plant, "fit_options", {}), **fit_options}
     if order is not None:
         options["order"] = order
     try:
-        fit = fit_model(members[k], **options)
+        return fit_model(member, **options)
     except ProblemError as exc:
         raise ProblemError(f"{needed_for} needs a model; fitting one to the measured "
                            f"response failed: {exc}", key=key) from None
+
+
+def _fit_info(fit, members, k: int, why: str, distances, *, needed_for: str) -> dict:
+    """The fit's ``to_dict()`` with ``needed_for``, ``fitted_member`` (a family) and ``note``."""
     lo, hi = fit.band_hz
     info = fit.to_dict()
     info["needed_for"] = needed_for
@@ -229,7 +241,7 @@ def design_model(plant, *, needed_for: str, order: int | None = None, key: str =
                     f"order {fit.order} (delay {fit.delay}) with relative error max "
                     f"{fit.fit_error['max']:.3g}, rms {fit.fit_error['rms']:.3g} over "
                     f"{lo:g}..{hi:g} Hz ({fit.criterion}); certify the design on the data")
-    return fit.model, info
+    return info
 
 
 class ModelWithMeasurement:
