@@ -224,25 +224,52 @@ def run_batch(paths, out, *, method: str = "cvxpy", solver: str = "CLARABEL",
     'cached'
     """
     t_start = time.perf_counter()
+    files, out, plan = _plan_batch(paths, out, method, solver, evaluate, force)
+    report = BatchReport(files=files, items=list(plan.cached))
+    progress = _started(progress, len(plan.todo))
+    executor = _executor(plan.todo, scheduler, workers, blas_threads, scheduler_timeout, progress)
+    run = _Run(plan, out, (method, solver, plots, evaluate), progress, report)
+    _execute_stoppable(run, executor, sigterm)
+    return _finished(report, files, t_start)
+
+
+def _plan_batch(paths, out, method: str, solver: str, evaluate: bool,
+                force: bool) -> tuple[list[Path], Path, _Plan]:
+    """The problem files found, the output directory (created) and the plan of what to run."""
     files = find_problem_files(paths)
     out = Path(out)
     out.mkdir(parents=True, exist_ok=True)
-    plan = _Plan.make(files, out, method, solver, evaluate, force)
-    report = BatchReport(files=files, items=list(plan.cached))
+    return files, out, _Plan.make(files, out, method, solver, evaluate, force)
+
+
+def _started(progress: Progress | None, total: int):
+    """The progress to tell (a silent one for ``None``), told the number of items to run."""
     progress = _Silent() if progress is None else progress
-    progress.start(len(plan.todo))
-    if scheduler is not None and plan.todo:
-        executor = Dask(scheduler, workers, blas_threads, scheduler_timeout, progress.message)
-    elif workers == 1 or len(plan.todo) <= 1:
-        executor = Inline()
-    else:
-        executor = Pool(workers, blas_threads)
-    run = _Run(plan, out, (method, solver, plots, evaluate), progress, report)
+    progress.start(total)
+    return progress
+
+
+def _executor(todo: list[Path], scheduler: str | None, workers: int, blas_threads: int,
+              scheduler_timeout: float, progress):
+    """The executor of the items to run: Dask with a scheduler, else inline or a pool."""
+    if scheduler is not None and todo:
+        return Dask(scheduler, workers, blas_threads, scheduler_timeout, progress.message)
+    if workers == 1 or len(todo) <= 1:
+        return Inline()
+    return Pool(workers, blas_threads)
+
+
+def _execute_stoppable(run: _Run, executor, sigterm: bool) -> None:
+    """Execute the run; a Ctrl-C (or SIGTERM with ``sigterm``) marks its report interrupted."""
     try:
-        with _batch_tag(out), _sigterm_stops(sigterm):
+        with _batch_tag(run.out), _sigterm_stops(sigterm):
             run.execute(executor)
     except KeyboardInterrupt:
-        report.interrupted = True
+        run.report.interrupted = True
+
+
+def _finished(report: BatchReport, files: list[Path], t_start: float) -> BatchReport:
+    """The report in the order the files were found, timed; raised if the run was stopped."""
     order = {f.stem: i for i, f in enumerate(files)}
     report.items.sort(key=lambda i: order.get(i.stem, 0))
     report.seconds = time.perf_counter() - t_start
