@@ -1,4 +1,4 @@
-"""LTI core: ZPETC against hand-derived cases, Butterworth, stability, interop."""
+"""LTI core: Butterworth, stability, interop (the ZPETC: tests/test_filters_zpetc.py)."""
 
 from __future__ import annotations
 
@@ -7,58 +7,17 @@ import numpy as np
 import pytest
 
 from synth.errors import ProblemError
-from synth.filters.zpetc import zpetc
 from synth.lti import (
     ContinuousTF,
     DiscreteTF,
     as_system,
     butterworth,
     delay_response,
-    feedback,
     pi_controller,
     require_stable_loop,
 )
 
 W = np.linspace(0.0, np.pi, 4001)
-
-
-def test_zpetc_seed000_closed_loop(plant000, pi_seed):
-    # Seed 000 Sec. III-B: "n_u and n_c both have a value of 5, and r = 1 ... the order of the
-    # phase compensator is 6" (eq. 18, m = n_c + r).
-    t = feedback(plant000, pi_seed)
-    inv = zpetc(t, normalisation="beta")
-    assert (inv.n_u, inv.n_c, inv.r, inv.m) == (5, 5, 1, 6)
-    # Seed 000 eq. (21)-(22): z^m C_i T = B_u B_f / beta^2, so |.| = |B_u|^2/beta^2 <= 1.
-    prod = inv.led_response(W) * t.frequency_response(W)
-    np.testing.assert_allclose(prod, inv.product_response(W), atol=1e-9)
-    assert np.max(np.abs(prod.imag)) < 1e-9          # zero phase
-    assert np.max(np.abs(prod)) <= 1.0 + 1e-12        # beta = sum |beta_i| bounds it
-    assert inv.product_response(W).min() >= 0.0
-    # the inverse itself is causal and stable
-    assert np.max(np.abs(np.roots(inv.a))) < 1.0
-
-
-def test_zpetc_seed001_plant(plant001):
-    # Seed 001 eq. (5)-(6): n_u = 4 (both quadratics of eq. 22 have |roots|^2 > 1), d = 1, m = 5.
-    inv = zpetc(plant001, normalisation="dc")
-    assert (inv.n_u, inv.r, inv.m) == (4, 1, 5)
-    # B_u(1)^2 normalisation: unity DC gain of z^m P_ZPET P (eq. 5).
-    assert abs(inv.led_response([0.0])[0] * plant001.frequency_response([0.0])[0] - 1.0) < 1e-12
-
-
-def test_zpetc_minimum_phase_is_exact_inverse():
-    # No unstable zeros: ZPETC reduces to z^-r times the exact inverse (invariant).
-    p = DiscreteTF([1.0, -0.5], [1.0, -0.2, 0.1, 0.0], 1e3)
-    inv = zpetc(p, normalisation="dc")
-    assert inv.n_u == 0 and inv.m == p.relative_degree
-    np.testing.assert_allclose(inv.led_response(W) * p.frequency_response(W), 1.0, atol=1e-12)
-
-
-def test_zpetc_bad_args(plant001):
-    with pytest.raises(ValueError, match="normalisation"):
-        zpetc(plant001, normalisation="unit")
-    with pytest.raises(ValueError, match="improper"):
-        zpetc(DiscreteTF([1.0, 0.0, 1.0], [1.0, 0.5], 1.0))
 
 
 def test_baseline_stability(plant000, pi_seed):
