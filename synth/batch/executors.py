@@ -86,15 +86,33 @@ class Inline:
         return False
 
     def prepare(self, path: Path):
-        """What to send for the problem file ``path`` (here its name)."""
+        """What to send for the problem file ``path`` (here its name).
+
+        Parameters
+        ----------
+        path : pathlib.Path
+            The problem file.
+        """
         return str(path)
 
     def share(self, designed):
-        """What to send of a design shared by several items (here the object itself)."""
+        """What to send of a design shared by several items (here the object itself).
+
+        Parameters
+        ----------
+        designed : synth.tasks.contract.Designed
+            The design and certificate of the item that designed for the others.
+        """
         return designed
 
     def submit(self, *args, **kwargs) -> Future:
-        """:func:`~synth.batch.item.design_one` of the item: a future of its output."""
+        """:func:`~synth.batch.item.design_one` of the item: a future of its output.
+
+        Parameters
+        ----------
+        *args, **kwargs
+            The arguments of :func:`~synth.batch.item.design_one`.
+        """
         fut: Future = Future()
         try:
             fut.set_result(design_one(*args, **kwargs))
@@ -103,7 +121,13 @@ class Inline:
         return fut
 
     def done(self, pending) -> list:
-        """The futures among ``pending`` that have completed (at least one)."""
+        """The futures among ``pending`` that have completed (at least one).
+
+        Parameters
+        ----------
+        pending : collection of Future
+            The futures submitted and not yet handed back.
+        """
         return list(pending)
 
     def terminate(self) -> None:
@@ -128,6 +152,13 @@ class Pool(Inline):
         return self._stack.__exit__(*exc)
 
     def submit(self, *args, **kwargs):
+        """:func:`~synth.batch.item.design_one` of the item in a worker process.
+
+        Parameters
+        ----------
+        *args, **kwargs
+            The arguments of :func:`~synth.batch.item.design_one`.
+        """
         return self.pool.submit(design_one, *args, **kwargs)
 
     def terminate(self) -> None:
@@ -136,6 +167,13 @@ class Pool(Inline):
         self.pool.shutdown(wait=False, cancel_futures=True)
 
     def done(self, pending) -> list:
+        """The futures among ``pending`` that have completed (waits for the first).
+
+        Parameters
+        ----------
+        pending : collection of Future
+            The futures submitted and not yet handed back.
+        """
         return list(wait(pending, return_when=FIRST_COMPLETED).done)
 
 
@@ -219,6 +257,14 @@ class Dask(Inline):
         return self._stack.__exit__(*exc)
 
     def prepare(self, path: Path):
+        """The loaded problem of ``path`` (the file is read here, not on the cluster), or its
+        name when it does not load (the item then reports the error).
+
+        Parameters
+        ----------
+        path : pathlib.Path
+            The problem file.
+        """
         from ..problem import load_problem
 
         try:
@@ -227,12 +273,33 @@ class Dask(Inline):
             return str(path)  # the item reports it, as in the other executors
 
     def share(self, designed):
+        """The design scattered to the cluster once, whatever the number of followers.
+
+        Parameters
+        ----------
+        designed : synth.tasks.contract.Designed
+            The design and certificate of the item that designed for the others.
+        """
         return self.client.scatter(designed)  # sent once, whatever the number of followers
 
     def submit(self, *args, **kwargs):
+        """:func:`~synth.batch.item.design_one` of the item on the cluster.
+
+        Parameters
+        ----------
+        *args, **kwargs
+            The arguments of :func:`~synth.batch.item.design_one`.
+        """
         fut = self.client.submit(_dask_item, self.blas_threads, *args, pure=False, **kwargs)
         self.completed.add(fut)
         return fut
 
     def done(self, pending) -> list:
+        """The next future to complete, in completion order.
+
+        Parameters
+        ----------
+        pending : collection of Future
+            The futures submitted and not yet handed back.
+        """
         return [next(self.completed)]

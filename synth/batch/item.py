@@ -57,7 +57,17 @@ class ItemOutput:
 
     @classmethod
     def failure(cls, stem: str, error: str, task: str = "?") -> ItemOutput:
-        """An item that stopped with ``error`` (kind :attr:`ItemKind.ERROR`)."""
+        """An item that stopped with ``error`` (kind :attr:`ItemKind.ERROR`).
+
+        Parameters
+        ----------
+        stem : str
+            The problem file's name without ``.toml``.
+        error : str
+            What stopped it.
+        task : str
+            The problem's task, when known.
+        """
         return cls(ItemKind.ERROR, row=error_row(stem, task), error=error)
 
 
@@ -158,7 +168,15 @@ def design_one(path, method: str, solver: str, plots: bool, evaluate: bool = Tru
 
 
 def design_key(path: Path, method: str, solver: str) -> str | None:
-    """:func:`~synth.tasks.runner.design_digest` of a problem file (None: not shared)."""
+    """:func:`~synth.tasks.runner.design_digest` of a problem file (None: not shared).
+
+    Parameters
+    ----------
+    path : pathlib.Path
+        The problem file.
+    method, solver : str
+        The batch's design method and solver.
+    """
     from ..problem import read_toml
     from ..solve import check_solver
     from ..tasks import get_task

@@ -154,10 +154,26 @@ class Progress(Protocol):
     """What :func:`~synth.batch.run_batch` tells as it goes (its ``progress`` argument)."""
 
     def start(self, total: int) -> None:
-        """The batch is about to run ``total`` items (those not cached)."""
+        """The batch is about to run ``total`` items (those not cached).
+
+        Parameters
+        ----------
+        total : int
+        """
 
     def advance(self, item: ItemResult, report: BatchReport) -> None:
-        """``item`` has finished (its files written); ``report`` holds every item so far."""
+        """``item`` has finished (its files written); ``report`` holds every item so far.
+
+        Parameters
+        ----------
+        item : ItemResult
+        report : BatchReport
+        """
 
     def message(self, text: str) -> None:
-        """A line about the batch itself (the Dask scheduler it reached)."""
+        """A line about the batch itself (the Dask scheduler it reached).
+
+        Parameters
+        ----------
+        text : str
+        """

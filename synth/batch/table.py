@@ -6,7 +6,20 @@ __all__ = ["error_row", "format_table", "format_value", "is_certified", "summary
 
 
 def is_certified(d: dict) -> bool:
-    """Whether a stored design (``Design.to_dict()``) is ``optimal`` and certified."""
+    """Whether a stored design (``Design.to_dict()``) is ``optimal`` and certified.
+
+    Parameters
+    ----------
+    d : dict
+        The design, as ``Design.to_dict()`` gives it (or as stored).
+
+    Examples
+    --------
+    >>> is_certified({"status": "optimal", "certificate": {"passed": True}})
+    True
+    >>> is_certified({"status": "infeasible", "certificate": {"passed": True}})
+    False
+    """
     return d.get("status") == "optimal" and bool(d.get("certificate", {}).get("passed"))
 
 
@@ -38,13 +51,33 @@ def summary_row(stem: str, d: dict, seconds: float | None, note: str = "") -> di
 
 
 def error_row(stem: str, task: str = "?") -> dict:
-    """The summary row of an item that stopped with an error (no design, no JSON)."""
+    """The summary row of an item that stopped with an error (no design, no JSON).
+
+    Parameters
+    ----------
+    stem : str
+        The problem file's name without ``.toml``.
+    task : str
+        The problem's task, when known.
+    """
     return {"problem": stem, "task": task, "status": "solver_error", "objective": None,
             "certificate": "-", "worst_margin": None, "seconds": None, "note": "", "ok": False}
 
 
 def format_value(x, spec: str) -> str:
-    """``x`` formatted with ``spec`` if a float, ``-`` if None, else ``str(x)``."""
+    """``x`` formatted with ``spec`` if a float, ``-`` if None, else ``str(x)``.
+
+    Parameters
+    ----------
+    x : float, None or any
+    spec : str
+        A format specification (``".4g"``).
+
+    Examples
+    --------
+    >>> format_value(0.123456, ".3g"), format_value(None, ".3g"), format_value(3, ".3g")
+    ('0.123', '-', '3')
+    """
     if x is None:
         return "-"
     if isinstance(x, float):
