@@ -17,6 +17,13 @@ steady-state rms is Parseval's sum over the sample period
 signal not being reported).  Nothing here depends on the design but ``G``, so one design
 serves a whole sweep.
 
+A scan rate with no sample period of at most
+:data:`~synth.harness.steady_state.MAX_PERIOD_SAMPLES` samples (any float rate a lab's
+experiment needs) has an almost periodic steady state: its prediction is the triangle's
+harmonic series through each scheme's sensitivity, the powers of the non-coinciding aliases
+added, with the bound of the harmonics not summed stated in the row's ``steady_state``
+(:func:`synth.harness.almost_periodic.triangle_series_rms`).
+
 References
 ----------
 .. [1] L. Li, Z. Chen, S. S. Aphale, L. Zhu, "Fractional repetitive control of
@@ -28,6 +35,7 @@ from __future__ import annotations
 
 import numpy as np
 
+from ...harness.almost_periodic import triangle_series_rms
 from ...harness.metrics import tracking_errors
 from ...harness.signals import triangle
 from ...harness.simulate import simulate
@@ -45,35 +53,54 @@ def evaluate_scan(st: Setup, G, scan_hz: float, ev: dict, *, simulate_time: bool
                   omega_check=OMEGA_CHECK, schemes=FRACTIONAL_SCHEMES) -> dict:
     """One row of Table II for every scheme.
 
+    Parameters
+    ----------
+    st : Setup
+    G : ndarray
+        The designed Farrow matrix.
+    scan_hz : float
+        The scan rate (any rate below the loop's limits).
+    ev : dict
+        The ``[evaluation]`` table (``range_um``, ``periods``, ``steady_periods``).
+    simulate_time : bool
+        Simulate each scheme (else the simulated errors are the prediction and None).
+    omega_check : ndarray
+        The grid of ``small_gain_max`` (rad/sample).
+    schemes : tuple of str
+        The schemes evaluated.
+
     Returns
     -------
     dict
         ``scan_hz``, ``N`` and per scheme ``sensitivity_db`` (|S| at the fundamental),
-        ``e_rms_pct_predicted`` (the exact periodic steady state), ``small_gain_max`` (eq. 21
+        ``e_rms_pct_predicted`` (the steady state), ``small_gain_max`` (eq. 21
         on ``omega_check``), ``delay``, ``d``, ``e_rms_pct`` and ``e_max_pct`` (simulated;
-        without simulation the prediction and None).
+        without simulation the prediction and None).  For a rate with no short sample
+        period also ``steady_state``: the series' harmonics and per scheme the bound of
+        ``e_rms_pct_predicted`` (:func:`_series_prediction`).
     """
     spec = st.spec
     n_period = st.fs_hz / scan_hz
     w0 = 2 * np.pi / n_period
     rng = ev["range_um"]
-    p, q = sample_period(st.fs_hz, scan_hz)
-    r_period = triangle(rng, scan_hz, st.fs_hz, q)  # one sample period: p samples
-    # the p//2 + 1 DFT bins and the fundamental: the baseline responses once for all schemes
-    omega = np.append(2.0 * np.pi * np.arange(p // 2 + 1) / p, w0)
-    base = st.baseline.baseline_responses(omega, modal=True)
     filts = {name: None if name == "PI" else scheme_filter(
         name, n_period, q_taps=spec.q_taps, G=G, n1_vfd=spec.filter.n1,
         lagrange_order=spec.lagrange_order) for name in schemes}
     loops = {name: st.plugin_loop(f) for name, f in filts.items()}
-    sens = np.stack([loops[name].sensitivity(omega, baseline=base) for name in schemes])
-    preds = periodic_rms(sens[:, :-1], r_period, fs_hz=st.fs_hz, scan_hz=scan_hz,
-                         range_=rng)[1]
+    try:
+        p, q = sample_period(st.fs_hz, scan_hz)
+    except ValueError:  # no short sample period: the almost periodic steady state
+        s_fund, preds, steady = _series_prediction(st, loops, schemes, w0, scan_hz, rng)
+    else:
+        s_fund, preds = _periodic_prediction(st, loops, schemes, w0, scan_hz, rng, p, q)
+        steady = None
     out = {"scan_hz": scan_hz, "N": n_period, "schemes": {}}
+    if steady is not None:
+        out["steady_state"] = steady
     r = triangle(rng, scan_hz, st.fs_hz, ev["periods"]) if simulate_time else None
-    for name, s_all, pred in zip(schemes, sens, preds, strict=True):
+    for name, s1, pred in zip(schemes, s_fund, preds, strict=True):
         filt, loop = filts[name], loops[name]
-        row = {"sensitivity_db": 20 * np.log10(abs(s_all[-1])),
+        row = {"sensitivity_db": 20 * np.log10(abs(s1)),
                "e_rms_pct_predicted": float(pred),
                "small_gain_max": None, "delay": None, "d": None}
         if filt is not None:
@@ -88,6 +115,38 @@ def evaluate_scan(st: Setup, G, scan_hz: float, ev: dict, *, simulate_time: bool
             row["e_rms_pct"], row["e_max_pct"] = float(pred), None
         out["schemes"][name] = row
     return out
+
+
+def _periodic_prediction(st: Setup, loops, schemes, w0, scan_hz, rng, p, q):
+    """``(S at w0, e_rms_pct)`` per scheme: the exact steady state over the sample period."""
+    r_period = triangle(rng, scan_hz, st.fs_hz, q)  # one sample period: p samples
+    # the p//2 + 1 DFT bins and the fundamental: the baseline responses once for all schemes
+    omega = np.append(2.0 * np.pi * np.arange(p // 2 + 1) / p, w0)
+    base = st.baseline.baseline_responses(omega, modal=True)
+    sens = np.stack([loops[name].sensitivity(omega, baseline=base) for name in schemes])
+    preds = periodic_rms(sens[:, :-1], r_period, fs_hz=st.fs_hz, scan_hz=scan_hz,
+                         range_=rng)[1]
+    return sens[:, -1], preds
+
+
+def _series_prediction(st: Setup, loops, schemes, w0, scan_hz, rng):
+    """``(S at w0, e_rms_pct, steady_state)`` per scheme: the almost periodic steady state.
+
+    ``steady_state`` is ``{"kind": "almost periodic", "harmonics": K odd harmonics summed,
+    "tail_bound_pct": {scheme: bound of |e_rms_pct_predicted - the true value|},
+    "sup_abs_S": {scheme: the sup |S| of that bound}}``
+    (:func:`synth.harness.almost_periodic.triangle_series_rms`).
+    """
+    def sens(omega):
+        base = st.baseline.baseline_responses(omega, modal=True)
+        return np.stack([loops[name].sensitivity(omega, baseline=base) for name in schemes])
+
+    res = triangle_series_rms(sens, rng, scan_hz=scan_hz, fs_hz=st.fs_hz)
+    steady = {"kind": "almost periodic", "harmonics": res.harmonics,
+              "converged": res.converged,
+              "tail_bound_pct": dict(zip(schemes, res.tail_bound_pct.tolist(), strict=True)),
+              "sup_abs_S": dict(zip(schemes, res.s_max.tolist(), strict=True))}
+    return sens(np.array([w0]))[:, 0], res.e_rms_pct, steady
 
 
 def evaluate(st: Setup, values: dict) -> tuple[dict, dict]:

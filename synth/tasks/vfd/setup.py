@@ -26,7 +26,6 @@ from ...filters.farrow import OBJECTIVES, VFDFilterSpec, verification_grids, vfd
 from ...filters.zpetc import zpetc
 from ...harness.plugin_loop import PluginLoop
 from ...harness.stages import Stage
-from ...harness.steady_state import sample_period
 from ...lti import feedback, pi_controller
 from ...plant import design_model, measurements_of
 from ..contract import baseline_loop
@@ -89,12 +88,6 @@ def _scans(scans, fs_hz: float):
             or np.any(f <= 0) or np.any(f >= fs_hz / 2):
         raise ValueError(f"scans: expected a non-empty list of scan frequencies in (0, "
                          f"{fs_hz / 2:g}) Hz, got {scans!r}")
-    for x in f.tolist():
-        try:
-            sample_period(fs_hz, x)
-        except ValueError as exc:  # the exact steady state needs a finite sample period
-            raise ValueError(f"scans: {x!r} Hz has no sample period for the exact steady "
-                             f"state ({exc})") from None
     return f.tolist()
 
 

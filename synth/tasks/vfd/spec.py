@@ -16,7 +16,6 @@ from dataclasses import dataclass
 import numpy as np
 
 from ...filters.farrow import VFDFilterSpec, parse_filter
-from ...harness.steady_state import sample_period
 from ...lti import DiscreteTF
 from ...problem.reader import Reader
 from ...problem.sections import parse_pi, parse_plant
@@ -93,11 +92,5 @@ def parse_spec(r: Reader) -> VFDSpec:
         bad = [f for f in evaluation["scan_hz"] if f >= nyq]
         if bad:
             raise ev.error("scan_hz", f"expected frequencies below Nyquist {nyq:g} Hz, got {bad}")
-        for f in evaluation["scan_hz"]:
-            try:
-                sample_period(plant.fs_hz, f)  # the exact steady state needs one
-            except ValueError as exc:
-                raise ev.error("scan_hz", f"{f!r} Hz has no sample period for the exact "
-                                          f"steady state ({exc})") from None
         ev.finish()
     return VFDSpec(plant, kp, ki, kc, q, m_lag, filt, evaluation)
