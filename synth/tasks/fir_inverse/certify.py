@@ -46,6 +46,12 @@ def certificate(st: Setup, values: dict) -> Certificate:
     Only ``values["taps"]`` and ``values["delay"]`` are read; without taps (a failed
     fit) there is nothing to check.  An FIR filter is BIBO-stable by construction, so no
     stability check is needed.
+
+    Parameters
+    ----------
+    st : Setup
+    values : dict
+        The design's values (``taps``, ``delay``).
     """
     if values.get("taps") is None:
         return Certificate(())

@@ -32,7 +32,16 @@ __all__ = ["element_blocks", "continuum_checks"]
 
 def element_blocks(plant, taps, q: int) -> list[list[SumBlock]]:
     """``T_ij`` of ``plant`` (a :class:`~.mimo_stage.ModalPlant`) and ``taps`` (shape
-    ``(inputs, outputs, L)``, ``F_kj = sum_n taps[k, j, n] z^-n``) as sums of blocks."""
+    ``(inputs, outputs, L)``, ``F_kj = sum_n taps[k, j, n] z^-n``) as sums of blocks.
+
+    Parameters
+    ----------
+    plant : ModalPlant
+    taps : array_like, shape (inputs, outputs, L)
+        Causal taps of ``F``.
+    q : int
+        Delay of the product ``G F ~ z^-q``.
+    """
     taps = np.asarray(taps, dtype=float)
     n_out, n_in = plant.shape
     length = taps.shape[-1]
@@ -77,7 +86,22 @@ def _diag_db(*diagonal):
 def continuum_checks(plant, taps, q: int, omega, band_hz, diag_tolerance_db: float) -> tuple:
     """``small_gain_band`` and ``diag_error_db`` of ``plant`` (a
     :class:`~.mimo_stage.ModalPlant`) on the band's points of ``omega`` (the verification grid)
-    and proven between them, over the whole of ``band_hz``."""
+    and proven between them, over the whole of ``band_hz``.
+
+    Parameters
+    ----------
+    plant : ModalPlant
+    taps : array_like, shape (inputs, outputs, L)
+        Causal taps of ``F``.
+    q : int
+        Delay of the product.
+    omega : ndarray
+        Verification grid (rad/sample).
+    band_hz : tuple of float
+        ``(lo, hi)`` in Hz.
+    diag_tolerance_db : float
+        Bound of ``diag_error_db`` (dB).
+    """
     blocks = element_blocks(plant, taps, q)
     n = len(blocks)
     f = omega * plant.fs_hz / (2 * np.pi)

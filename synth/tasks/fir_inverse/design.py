@@ -28,6 +28,19 @@ def fit_filter(f: FIRFitSpec, est: Estimate, *, cond_max: float, method: str,
                solver: str = "CLARABEL", solver_options=None):
     """The unwindowed least-squares fit of ``f`` to ``est`` (eq. 11 per element, or joint).
 
+    Parameters
+    ----------
+    f : FIRFitSpec
+    est : Estimate
+        The estimate ``G_hat(k)``.
+    cond_max : float
+        Condition number above which the inverse is regularised (eq. 7).
+    method : {"cvxpy", "closed_form"}
+    solver : str, default "CLARABEL"
+        CVXPY solver (method ``"cvxpy"``).
+    solver_options : dict, optional
+        Passed to :func:`synth.solve.solve`.
+
     Returns
     -------
     fit : Fit
@@ -65,6 +78,15 @@ def fit_filter(f: FIRFitSpec, est: Estimate, *, cond_max: float, method: str,
 
 def design(st: Setup, *, method: str, solver: str, solver_options) -> Solution:
     """Invert and fit the estimate of ``st`` (eq. 7-11), then window the taps (eq. 12-16).
+
+    Parameters
+    ----------
+    st : Setup
+    method : {"cvxpy", "closed_form"}
+    solver : str
+        CVXPY solver (method ``"cvxpy"``).
+    solver_options : dict or None
+        Passed to :func:`synth.solve.solve`.
 
     Returns
     -------

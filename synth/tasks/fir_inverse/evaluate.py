@@ -65,6 +65,12 @@ def _measured_evaluation(spec: FIRSpec, taps: np.ndarray, q: int) -> dict:
 def evaluate(st: Setup, values: dict) -> tuple[dict, dict]:
     """The product metrics and the tracking of [1]_ Table I / Fig. 6 on the true plant.
 
+    Parameters
+    ----------
+    st : Setup
+    values : dict
+        The design's values (``taps``, ``delay``).
+
     Returns
     -------
     evaluation : dict

@@ -101,6 +101,11 @@ def measured_estimate(*measurements) -> Estimate:
     Several measurements (a family) are stacked point after point: a least-squares fit on
     the stacked estimate is the joint fit to every member (the sum of the members' sums of
     squares), one filter for all.
+
+    Parameters
+    ----------
+    *measurements : synth.measured.MeasuredResponse
+        One, or a family's members.
     """
     def g(m):
         return m.H if m.H.ndim == 3 else m.H[:, None, None]
@@ -117,6 +122,10 @@ def identify(spec) -> Estimate:
     experiments are simulated on ``spec.plant`` (:func:`run_experiments`).
     ``excitation = "multisine"`` uses whole periods of ``2 (M - 1)`` samples with a boxcar
     window and no overlap (``segment_window`` and ``overlap`` do not apply).
+
+    Parameters
+    ----------
+    spec : FIRSpec
     """
     idn = spec.identification
     if idn.source == "measured":

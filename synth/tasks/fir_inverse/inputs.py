@@ -9,7 +9,12 @@ __all__ = ["sizes"]
 
 
 def sizes(spec) -> list[Size]:
-    """The ETFE grid, the fit's matrices, the experiment records and the evaluation."""
+    """The ETFE grid, the fit's matrices, the experiment records and the evaluation.
+
+    Parameters
+    ----------
+    spec : FIRSpec
+    """
     ch = max(len(spec.outputs), 1) * max(len(spec.inputs), 1)
     idn, filt, ev = spec.identification, spec.filter, spec.evaluation
     m = idn.frequency_samples

@@ -54,6 +54,11 @@ J[7, 4] = 0.0
 def electrode_voltages(u) -> np.ndarray:
     """``v = J u`` for ``u`` of shape ``(5,)`` or ``(n, 5)``.
 
+    Parameters
+    ----------
+    u : array_like, shape (5,) or (n, 5)
+        The inputs :data:`INPUTS`.
+
     Examples
     --------
     >>> electrode_voltages([0, 0, 1, 0, 0]).tolist()   # u_z: all electrodes, alternating

@@ -27,7 +27,18 @@ __all__ = ["first_resonance", "measured_metrics", "product_metrics", "product_re
 
 
 def product_response(plant, taps, q: int, n_grid: int):
-    """``omega``, ``G``, ``T = G F e^{j omega q}`` on ``n_grid`` points of ``[0, pi]``."""
+    """``omega``, ``G``, ``T = G F e^{j omega q}`` on ``n_grid`` points of ``[0, pi]``.
+
+    Parameters
+    ----------
+    plant : ModalPlant
+    taps : array_like, shape (n, n, p)
+        Causal taps.
+    q : int
+        Delay.
+    n_grid : int
+        Grid points.
+    """
     omega = np.linspace(0.0, np.pi, n_grid)
     G = plant.frequency_response(omega)
     T = (G @ fir_response(taps, omega)) * np.exp(1j * omega * q)[:, None, None]
@@ -35,14 +46,26 @@ def product_response(plant, taps, q: int, n_grid: int):
 
 
 def smax(M) -> np.ndarray:
-    """Largest singular value of each matrix of a stack, via ``eigvalsh(M^H M)``."""
+    """Largest singular value of each matrix of a stack, via ``eigvalsh(M^H M)``.
+
+    Parameters
+    ----------
+    M : ndarray, shape (..., l, m)
+    """
     gram = np.conj(np.swapaxes(M, -1, -2)) @ M
     return np.sqrt(np.maximum(np.linalg.eigvalsh(gram)[..., -1], 0.0))
 
 
 def first_resonance(omega, G) -> int:
     """Index of the first resonance: the lowest local maximum of ``s_max(G)`` that
-    stands 6 dB above its DC value (the lowest lightly damped mode)."""
+    stands 6 dB above its DC value (the lowest lightly damped mode).
+
+    Parameters
+    ----------
+    omega : ndarray
+        Grid (rad/sample), from DC.
+    G : ndarray, shape (len(omega), l, m)
+    """
     s = smax(G)
     peaks = np.flatnonzero((s[1:-1] > s[:-2]) & (s[1:-1] >= s[2:]) & (s[1:-1] > 2 * s[0])) + 1
     return int(peaks[0]) if peaks.size else int(np.argmax(s))
@@ -50,6 +73,18 @@ def first_resonance(omega, G) -> int:
 
 def product_metrics(plant, taps, q: int, band_hz, n_grid: int) -> dict:
     """Diagonal error, off-diagonal reduction and product error of ``taps`` on ``plant``.
+
+    Parameters
+    ----------
+    plant : ModalPlant
+    taps : array_like, shape (n, n, p)
+        Causal taps.
+    q : int
+        Delay.
+    band_hz : tuple of float
+        ``(lo, hi)`` in Hz.
+    n_grid : int
+        Grid points on ``[0, pi]``.
 
     Returns
     -------
@@ -112,6 +147,18 @@ def measured_metrics(measurement, taps, q: int, band_hz, outputs, inputs) -> dic
       (a bound: the two extremes need not come from one ``Delta``);
     * ``s_max(I - T) <= s_max(I - T_hat) + r s_max(F)`` (triangle inequality; a bound).
 
+    Parameters
+    ----------
+    measurement : synth.measured.MeasuredResponse
+    taps : array_like, shape (n, n, p)
+        Causal taps.
+    q : int
+        Delay.
+    band_hz : tuple of float
+        ``(lo, hi)`` in Hz.
+    outputs, inputs : sequence of str
+        Channel names (the keys of the pairs).
+
     Returns
     -------
     dict
@@ -124,16 +171,8 @@ def measured_metrics(measurement, taps, q: int, band_hz, outputs, inputs) -> dic
         checks (under ``"_arrays"``); ``points_in_band``, ``band_hz`` (measured),
         ``largest_gap_hz``, ``discs`` (radii given).
     """
-    f = measurement.frequency_hz
-    omega = measurement.omega
-    G = measurement.H if measurement.H.ndim == 3 else measurement.H[:, None, None]
-    r = (np.zeros(f.size) if measurement.radius is None
-         else np.asarray(measurement.radius, dtype=float))
-    F = fir_response(np.asarray(taps, dtype=float), omega)
-    T = (G @ F) * np.exp(1j * omega * q)[:, None, None]
+    f, omega, G, r, F, T, rho = _product_on_points(measurement, taps, q)
     n = G.shape[1]
-    colnorm = np.linalg.norm(F, axis=1)               # ||F e_j|| per point: (k, j)
-    rho = r[:, None, None] * np.broadcast_to(colnorm[:, None, :], G.shape)  # of T_ij
     inb = (f >= band_hz[0]) & (f <= band_hz[1])
     kb = np.flatnonzero(inb)
     d_nom, d_worst = _diagonal_db(T, rho)
@@ -167,6 +206,20 @@ def measured_metrics(measurement, taps, q: int, band_hz, outputs, inputs) -> dic
         "_arrays": {"frequency_hz": f[kb], "product_error_worst": s_worst[kb],
                     "diag_error_db_worst": d_worst[kb]},
     }
+
+
+def _product_on_points(measurement, taps, q: int):
+    """``(f, omega, G, r, F, T, rho)`` on the measured points: ``rho`` the radius of ``T_ij``."""
+    f = measurement.frequency_hz
+    omega = measurement.omega
+    G = measurement.H if measurement.H.ndim == 3 else measurement.H[:, None, None]
+    r = (np.zeros(f.size) if measurement.radius is None
+         else np.asarray(measurement.radius, dtype=float))
+    F = fir_response(np.asarray(taps, dtype=float), omega)
+    T = (G @ F) * np.exp(1j * omega * q)[:, None, None]
+    colnorm = np.linalg.norm(F, axis=1)               # ||F e_j|| per point: (k, j)
+    rho = r[:, None, None] * np.broadcast_to(colnorm[:, None, :], G.shape)  # of T_ij
+    return f, omega, G, r, F, T, rho
 
 
 def _diagonal_db(T, rho):

@@ -144,7 +144,13 @@ class ModalPlant:
         return self._modes
 
     def frequency_response(self, omega) -> np.ndarray:
-        """``G(e^{j omega})`` on a grid (rad/sample), shape ``(len(omega), l, m)``."""
+        """``G(e^{j omega})`` on a grid (rad/sample), shape ``(len(omega), l, m)``.
+
+        Parameters
+        ----------
+        omega : array_like
+            Frequencies (rad/sample).
+        """
         omega = np.asarray(omega, dtype=float)
         z = np.exp(1j * omega)
         g = np.zeros((omega.size, *self.shape), dtype=complex)
@@ -154,7 +160,12 @@ class ModalPlant:
         return g * np.exp(-1j * omega * self.delay)[:, None, None]
 
     def simulate(self, u) -> np.ndarray:
-        """Output ``y`` (shape ``(n, l)``) for input ``u`` (shape ``(n, m)``), from rest."""
+        """Output ``y`` (shape ``(n, l)``) for input ``u`` (shape ``(n, m)``), from rest.
+
+        Parameters
+        ----------
+        u : array_like, shape (n, m)
+        """
         u = np.asarray(u, dtype=float)
         if u.ndim != 2 or u.shape[1] != self.shape[1]:
             raise ValueError(f"u: expected shape (n, {self.shape[1]}), got {u.shape}")
@@ -168,7 +179,13 @@ class ModalPlant:
         return y
 
     def element_tf(self, i: int, j: int) -> tuple[np.ndarray, np.ndarray]:
-        """Element ``G_ij(z)`` (without the input delay) as ``(num, den)``, descending ``z``."""
+        """Element ``G_ij(z)`` (without the input delay) as ``(num, den)``, descending ``z``.
+
+        Parameters
+        ----------
+        i, j : int
+            Output and input index.
+        """
         num, den = np.zeros(1), np.ones(1)
         for r, (b, a) in enumerate(self._modes):
             c = self.output_shapes[i, r] * self.input_shapes[r, j]

@@ -1,11 +1,16 @@
 """The paper-vs-synth rows of the README's generated table for this task, as data.
 
-They cover seed 004 (Omidbeike, Eielsen, Yong, Fleming): Sec. V, Fig. 4 and Table I.
+They cover Omidbeike et al. [1]_ (docs/references.md): Sec. V, Fig. 4 and Table I.
 
 Each row of ``ROWS`` pairs a number the paper publishes with the same quantity from the
 shipped problem files' designs, and the tolerance the tests hold it to; :mod:`synth.report`
 reads them (:func:`synth.report.row_from_data` documents the keys).  Plain data: this module
 imports nothing of synth.
+
+References
+----------
+.. [1] M. Omidbeike, A. A. Eielsen, Y. K. Yong, A. J. Fleming, "Multivariable model-less
+   feedforward control of a monolithic nanopositioning stage with FIR filter inversion".
 """
 
 from __future__ import annotations

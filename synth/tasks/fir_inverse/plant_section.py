@@ -100,7 +100,13 @@ def _parse_measured_plant(r: Reader, kind: str):
 
 def parse_plant_table(r: Reader):
     """``(stand-in or None, measurements (a tuple: none, one or a family), (outputs, inputs),
-    range, units)``."""
+    range, units)``.
+
+    Parameters
+    ----------
+    r : synth.problem.reader.Reader
+        The ``[plant]`` table.
+    """
     kind = r.str("kind", choices=("modal", "frd", "records"))
     if kind != "modal":
         return _parse_measured_plant(r, kind)

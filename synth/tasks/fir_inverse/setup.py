@@ -89,6 +89,12 @@ def _apply_options(spec: FIRSpec, options: dict) -> FIRSpec:
 def setup(spec: FIRSpec, **options) -> Setup:
     """Apply the options (:data:`OPTIONS`) and run (or reuse) the identification.
 
+    Parameters
+    ----------
+    spec : FIRSpec
+    **options
+        Each one of :data:`OPTIONS`.
+
     Raises
     ------
     TypeError

@@ -101,7 +101,13 @@ class FIRFitSpec:
     weight_bands: tuple = ()  # ((lo_hz, hi_hz, w), ...): W(k) = w inside, 1 elsewhere
 
     def weight(self, frequency_hz) -> np.ndarray | None:
-        """``W(k)`` on a grid (``None`` for the paper's ``W(k) = 1``); later bands win."""
+        """``W(k)`` on a grid (``None`` for the paper's ``W(k) = 1``); later bands win.
+
+        Parameters
+        ----------
+        frequency_hz : ndarray
+            The grid (Hz).
+        """
         if not self.weight_bands:
             return None
         w = np.ones(len(frequency_hz))
@@ -175,6 +181,13 @@ def load_records(r: Reader, plant: ModalPlant) -> tuple[np.ndarray, np.ndarray]:
     ``kind = "records"`` plant tables.  A missing file, missing arrays, wrong shapes
     (including a non-square plant) and non-finite samples raise
     :class:`~synth.errors.ProblemError` naming ``identification.data``.
+
+    Parameters
+    ----------
+    r : synth.problem.reader.Reader
+        The ``[identification]`` table.
+    plant : ModalPlant
+        The stand-in (its shape).
     """
     path, data = r.data_file("data", suffixes=RECORD_SUFFIXES)
     try:
@@ -344,7 +357,13 @@ def _parse_evaluation(re_: Reader, members: tuple, fs: float) -> EvaluationSpec:
 
 
 def parse_spec(r: Reader) -> FIRSpec:
-    """Read the ``plant``, ``identification``, ``filter`` and ``evaluation`` sections."""
+    """Read the ``plant``, ``identification``, ``filter`` and ``evaluation`` sections.
+
+    Parameters
+    ----------
+    r : synth.problem.reader.Reader
+        The problem table.
+    """
     plant, members, names, out_range, units = parse_plant_table(r.section("plant"))
     measurement = members[0] if members else None
     fs = (plant if plant is not None else measurement).fs_hz

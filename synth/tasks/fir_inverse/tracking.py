@@ -38,12 +38,23 @@ def tracking(plant, taps, q: int, *, triangle_hz: float, amplitude: float, perio
              hysteresis=None):
     """Table I / Fig. 6 of [1]_: a triangle on each input, open loop vs feedforward.
 
-    The last full period of ``periods`` is the steady state.  With ``hysteresis`` (a
-    :class:`~synth.harness.hysteresis.ColemanHodgdon`), every input channel passes
-    through its own copy of the operator before the linear plant -- the piezo
-    nonlinearity the Table I of [1]_ includes and a linear FIR inverse cannot undo.
     Errors are in % of the reference's range (``2 amplitude``): ``e = r - y`` open loop
     (``u = r``), and ``e = r(n - q) - y`` with feedforward (``u = F r``; ``G F ~ I z^-q``).
+
+    Parameters
+    ----------
+    plant : ModalPlant
+    taps : ndarray, shape (n, n, p)
+        Causal taps of ``F``.
+    q : int
+        Delay.
+    triangle_hz, amplitude : float
+        Triangle frequency (Hz) and amplitude (units of the nominal range).
+    periods : int
+        Periods simulated; the last full one is the steady state.
+    hysteresis : synth.harness.hysteresis.ColemanHodgdon, optional
+        A copy on every input before the linear plant: the piezo nonlinearity Table I of
+        [1]_ includes and a linear FIR inverse cannot undo.
 
     Returns
     -------
@@ -105,6 +116,11 @@ def tracking(plant, taps, q: int, *, triangle_hz: float, amplitude: float, perio
 
 def table1(tracking_result: dict) -> str:
     """Format :func:`tracking` output in the layout of [1]_ Table I (OL vs FF rows).
+
+    Parameters
+    ----------
+    tracking_result : dict
+        The first result of :func:`tracking`.
 
     Examples
     --------

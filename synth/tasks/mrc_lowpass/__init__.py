@@ -87,32 +87,114 @@ class MRCLowpass(Task):
                "False skips its bisection)"})
 
     def parse_spec(self, reader) -> MRCSpec:
+        """The problem file's sections as an :class:`MRCSpec` (:func:`.spec.parse_spec`).
+
+        Parameters
+        ----------
+        reader : synth.problem.reader.Reader
+            The problem table.
+        """
         return parse_spec(reader)
 
     def validate(self, spec) -> None:
+        """The triangles' harmonics below Nyquist (:func:`.inputs.validate`).
+
+        Parameters
+        ----------
+        spec : MRCSpec
+        """
         _inputs.validate(spec)
 
     def sizes(self, spec):
+        """Memory estimates of the grids and the records (:func:`.inputs.sizes`).
+
+        Parameters
+        ----------
+        spec : MRCSpec
+        """
         return _inputs.sizes(spec)
 
     def setup(self, spec, **options) -> Setup:
+        """The PI loop, ``P_ZPET`` and the measured bounds (:func:`.setup.setup`).
+
+        Parameters
+        ----------
+        spec : MRCSpec
+        **options
+            ``fir`` (bool): also design the general FIR.
+        """
         return _setup.setup(spec, **options)
 
     def design(self, setup, *, method, solver, solver_options):
+        """The family optimum of eq. (21) and the general FIR (:func:`.design.design`).
+
+        Parameters
+        ----------
+        setup : Setup
+        method : {"cvxpy", "closed_form"}
+        solver : str
+            CVXPY solver (the FIR search uses it with either method).
+        solver_options : dict or None
+            Passed to :func:`synth.solve.solve`.
+        """
         return _design.design(setup, method=method, solver=solver,
                               solver_options=solver_options)
 
     def certificate(self, setup, values):
+        """Eq. (12), (18), the roll-off and the poles (:func:`.certify.certificate`).
+
+        Parameters
+        ----------
+        setup : Setup
+        values : dict
+            The design's values (``a``, ``i``, ``q_taps``, ``fir``).
+        """
         return _certify.certificate(setup, values)
 
     def evaluate(self, setup, values):
+        """Tracking, error spectrum and impulse recovery (:func:`.evaluate.evaluate`).
+
+        Parameters
+        ----------
+        setup : Setup
+        values : dict
+            The design's values.
+        """
         return _evaluate.evaluate(setup, values)
 
     def plot(self, design, **kwargs):
+        """The figure of an ``mrc_lowpass`` design (:func:`.plot.plot`).
+
+        Parameters
+        ----------
+        design : synth.result.Design
+        **kwargs
+            ``figsize``, ``harmonics``, ``certificate`` of :func:`.plot.plot`.
+        """
         return _plot.plot(design, **kwargs)
 
     def export_tables(self, setup, values):
+        """Coefficient tables and their notes (:func:`.export.export_tables`).
+
+        Parameters
+        ----------
+        setup : Setup
+        values : dict
+            The design's values (plain JSON types).
+        """
         return _export.export_tables(setup, values)
 
     def rc_chains(self, setup, values, *, scan_hz=None, n=None):
+        """The RC paths of MRC and CRC (:func:`.export.rc_chains`).
+
+        Parameters
+        ----------
+        setup : Setup
+        values : dict
+            The design's values (plain JSON types).
+        scan_hz : float, optional
+            Scan frequency in Hz (default: the first ``[evaluation] scan_hz``).
+        n : int, optional
+            Samples of the ``beta`` schedule (default: the final ``beta``).
+        """
         return _export.rc_chains(setup, values, scan_hz=scan_hz, n=n)

@@ -1,15 +1,22 @@
-"""Frequency-domain bounds of seed 001: the stability bound L_s and the robust-stability bound.
+"""Frequency-domain bounds of C.-X. Li et al. (2015) [1]_: the stability bound L_s and the
+robust-stability bound.
 
-The loop (seed 001 Fig. 2) is ``u = C e + Q (P_ZPET e + z^-m u)`` with the plant
+The loop ([1]_ Fig. 2) is ``u = C e + Q (P_ZPET e + z^-m u)`` with the plant
 ``P``, the PI ``C`` and the ZPET inverse ``P_ZPET``.  On the unit circle
 ``P P_ZPET = z^-m G`` with ``G = |B_u|^2 / B_u(1)^2`` real and non-negative
-(seed 001 eq. 5-6), so every bound below depends on the filter ``q`` only
+([1]_ eq. 5-6), so every bound below depends on the filter ``q`` only
 through its real value ``q(omega)`` (``q`` is zero phase, eq. 10).
 
 ``z^-m Q = q w`` with ``w = (1 - beta) phi / (1 - beta phi)`` and ``phi = e^{-j omega N}``
 (eq. 7, 11).  As ``phi`` runs over the unit circle, ``w`` runs over the circle of
 centre ``beta/(1+beta)`` and radius ``1/(1+beta)``: the unit circle itself for
 ``beta = 0``, and a circle inside the unit disk for ``0 < beta < 1``.
+
+References
+----------
+.. [1] C.-X. Li, G.-Y. Gu, M.-J. Yang, L.-M. Zhu, "High-speed tracking of a nanopositioning
+   stage using modified repetitive control", IEEE Transactions on Automation Science and
+   Engineering, 2015.
 """
 
 from __future__ import annotations
@@ -25,7 +32,8 @@ __all__ = ["moebius_sup", "MultiplicativeUncertainty", "LoopResponses", "Measure
 
 
 class MultiplicativeUncertainty:
-    """Multiplicative uncertainty weight ``|Delta_p|`` (seed 001 Theorem 2).
+    """Multiplicative uncertainty weight ``|Delta_p|`` (Theorem 2 of C.-X. Li et al. (2015)
+    [1]_).
 
     ``|Delta_p(e^{j omega})| = |W(j omega fs)|`` with the first-order weight
     ``W(s) = (tau s + r0) / ((tau / r_inf) s + 1)`` (Skogestad & Postlethwaite,
@@ -42,6 +50,12 @@ class MultiplicativeUncertainty:
         Frequency where ``|Delta_p| = 1``.
     fs_hz : float
         Sampling rate that maps ``omega`` (rad/sample) to rad/s.
+
+    References
+    ----------
+    .. [1] C.-X. Li, G.-Y. Gu, M.-J. Yang, L.-M. Zhu, "High-speed tracking of a
+       nanopositioning stage using modified repetitive control", IEEE Transactions on
+       Automation Science and Engineering, 2015.
 
     Examples
     --------
@@ -61,7 +75,13 @@ class MultiplicativeUncertainty:
         self.tau = np.sqrt((1.0 - r0**2) / (1.0 - 1.0 / r_inf**2)) / w1
 
     def magnitude(self, omega) -> np.ndarray:
-        """``|Delta_p|`` on ``omega`` (rad/sample)."""
+        """``|Delta_p|`` on ``omega`` (rad/sample).
+
+        Parameters
+        ----------
+        omega : array_like
+            Frequencies (rad/sample).
+        """
         s = 1j * np.asarray(omega, dtype=float) * self.fs_hz
         return np.abs((self.tau * s + self.r0) / (self.tau / self.r_inf * s + 1.0))
 
@@ -73,7 +93,7 @@ class LoopResponses:
     ----------
     plant, controller : synth.lti.DiscreteTF
     inverse : synth.filters.zpetc.ZPETC
-        ``P_ZPET`` (seed 001 eq. 5, ``normalisation="dc"``).
+        ``P_ZPET`` (C.-X. Li et al. (2015) [1]_ eq. 5, ``normalisation="dc"``).
     omega : array_like
         Grid in rad/sample.
 
@@ -98,6 +118,12 @@ class LoopResponses:
     ``rho = |beta - (1 - beta) z^m q Gamma| <= beta + (1 - beta) |q| / |L_s|``, below 1
     whenever eq. (12) holds: the one check covers every ``beta`` in ``[0, 1)`` (eq. 17).
     tests/test_harness_small_gain.py proves both special cases.
+
+    References
+    ----------
+    .. [1] C.-X. Li, G.-Y. Gu, M.-J. Yang, L.-M. Zhu, "High-speed tracking of a
+       nanopositioning stage using modified repetitive control", IEEE Transactions on
+       Automation Science and Engineering, 2015.
     """
 
     def __init__(self, plant, controller, inverse, omega):
@@ -112,6 +138,11 @@ class LoopResponses:
 
         The small gain of the CRC loop, :func:`synth.harness.small_gain` in closed form
         (class Notes).
+
+        Parameters
+        ----------
+        q : array_like
+            ``q(omega)`` on the grid (real, zero phase).
         """
         return np.abs(q) * np.abs(self.g - 1.0) / np.abs(1.0 + self.pc)
 
@@ -119,8 +150,8 @@ class LoopResponses:
 def worst_phase_T(pc, g, x, beta) -> np.ndarray:
     """``sup_phi |T|`` over the phase ``phi = e^{-j omega N}`` of the period delay.
 
-    ``T = (P C + G x w) / (1 + P C + (G - 1) x w)`` (seed 001 eq. 13 with
-    ``z^-m Q = x w``) is a Moebius map of ``phi``:
+    ``T = (P C + G x w) / (1 + P C + (G - 1) x w)`` (C.-X. Li et al. (2015) [1]_ eq. 13
+    with ``z^-m Q = x w``) is a Moebius map of ``phi``:
     ``T = (a0 + a1 phi)/(c0 + c1 phi)`` with ``a0 = PC``, ``a1 = -beta PC + (1-beta) G x``,
     ``c0 = 1 + PC``, ``c1 = -beta (1 + PC) + (1-beta)(G-1) x``.  It maps the unit circle
     onto the circle of centre ``(a0 c0* - a1 c1*)/(|c0|^2 - |c1|^2)`` and radius
@@ -143,6 +174,12 @@ def worst_phase_T(pc, g, x, beta) -> np.ndarray:
     -------
     ndarray
         ``sup |T|``; ``inf`` where ``|c0| = |c1|`` (a pole on the circle).
+
+    References
+    ----------
+    .. [1] C.-X. Li, G.-Y. Gu, M.-J. Yang, L.-M. Zhu, "High-speed tracking of a
+       nanopositioning stage using modified repetitive control", IEEE Transactions on
+       Automation Science and Engineering, 2015.
 
     Examples
     --------
@@ -170,6 +207,13 @@ def moebius_sup(a0, a1, c0, c1):
     """``sup |(a0 + a1 phi)/(c0 + c1 phi)|`` over ``|phi| = 1``: ``|centre| + radius`` of the
     image circle (:func:`worst_phase_T`).  Written with operators, ``abs`` and ``.conj()``
     only, so it evaluates arrays and the discs of :mod:`synth.certify.enclosure` alike.
+
+    Parameters
+    ----------
+    a0, a1 : array_like or synth.certify.discs.Disc
+        Numerator ``a0 + a1 phi``.
+    c0, c1 : array_like or synth.certify.discs.Disc
+        Denominator ``c0 + c1 phi`` (arrays with ``.conj()``, or discs).
 
     Examples
     --------
@@ -288,6 +332,19 @@ class MeasuredBounds:
 
     @classmethod
     def build(cls, measurement, controller, inverse, uncertainty, unit_crc_loop):
+        """The bounds on the measured points of ``measurement`` (class docstring).
+
+        Parameters
+        ----------
+        measurement : synth.measured.MeasuredResponse
+        controller : synth.lti.DiscreteTF
+            The PI ``C``.
+        inverse : synth.filters.zpetc.ZPETC
+            ``P_ZPET`` of the model.
+        uncertainty : MultiplicativeUncertainty
+        unit_crc_loop : synth.harness.PluginLoop
+            The CRC loop with ``q = 1``.
+        """
         keep = measurement.frequency_hz > 0.0
         if np.count_nonzero(keep) < 2:
             raise ValueError(f"{measurement.source}: expected at least 2 measured frequencies "

@@ -1,4 +1,5 @@
-"""Certificate of the MRC low-pass filter (seed 001 eq. 12, 18, 21; Theorem 1).
+"""Certificate of the MRC low-pass filter (C.-X. Li et al. (2015) [1]_ eq. 12, 18, 21;
+Theorem 1).
 
 The untightened conditions of eq. (12), (18) and the roll-off for the family optimum and the
 general FIR, on a verification grid 8x denser than the design grid and proven between its
@@ -6,6 +7,12 @@ points (:mod:`.continuum`); with a measurement, the
 ``_measured`` checks on the measured points (worst over the members of a family); and the
 closed-loop poles at the scan periods ``N <= 200``.  Works from stored values too
 (:func:`q_of_values`, :func:`fir_of_values`).
+
+References
+----------
+.. [1] C.-X. Li, G.-Y. Gu, M.-J. Yang, L.-M. Zhu, "High-speed tracking of a nanopositioning
+   stage using modified repetitive control", IEEE Transactions on Automation Science and
+   Engineering, 2015.
 """
 
 from __future__ import annotations
@@ -27,13 +34,25 @@ __all__ = ["certificate", "q_of_values", "fir_of_values"]
 
 
 def q_of_values(values: dict):
-    """``(q(omega) callable, n_q)`` of the stored family design."""
+    """``(q(omega) callable, n_q)`` of the stored family design.
+
+    Parameters
+    ----------
+    values : dict
+        The design's values (``a``, ``i``).
+    """
     a, i = values["a"], values["i"]
     return (lambda w: family_response(a, i, w)), i
 
 
 def fir_of_values(values: dict):
-    """``(q(omega) callable, M)`` of the stored general FIR (``None`` when absent)."""
+    """``(q(omega) callable, M)`` of the stored general FIR (``None`` when absent).
+
+    Parameters
+    ----------
+    values : dict
+        The design's values (``fir.taps``, centred, length ``2M + 1``).
+    """
     taps = (values.get("fir") or {}).get("taps")
     if taps is None:
         return None
@@ -55,7 +74,15 @@ def certificate(st: Setup, values: dict) -> Certificate:
     """Checks of eq. (12), (18) and the roll-off for the family optimum and the general FIR:
     eq. (12) and (18) on a verification grid 8x denser than the design grid (DC excluded:
     ``q(0) = 1`` and the PI integrator make ``L_s`` infinite there) and proven between its
-    points, DC included (:mod:`.continuum`)."""
+    points, DC included (:mod:`.continuum`).
+
+    Parameters
+    ----------
+    st : Setup
+    values : dict
+        The design's values (``a``, ``i``, ``q_taps``, ``n_q``, ``fir``; ``a`` None when the
+        design failed: only ``baseline_stability`` remains).
+    """
     sp = st.spec
     checks = [st.baseline_check]
     if values.get("a") is None:

@@ -1,4 +1,5 @@
-"""Seed 001's eq. (12) and (18) proven over the whole band ``0 <= omega <= pi``.
+"""Eq. (12) and (18) of C.-X. Li et al. (2015) [1]_ proven over the whole band
+``0 <= omega <= pi``.
 
 Both conditions are functions of five rational blocks on the unit circle: the baseline loop's
 sensitivity ``S0 = 1/(1 + P C)`` and complementary sensitivity ``T0 = P C/(1 + P C)`` (finite
@@ -14,6 +15,12 @@ weight ``|Delta_p|`` (a first-order function of ``s = j omega fs``):
 :func:`synth.certify.enclosure.enclosure_check` evaluates each on the verification grid
 (the grid value), refines the worst, and encloses it on every cell by disc arithmetic, so the
 check passes only when the condition holds between the grid points too, DC included.
+
+References
+----------
+.. [1] C.-X. Li, G.-Y. Gu, M.-J. Yang, L.-M. Zhu, "High-speed tracking of a nanopositioning
+   stage using modified repetitive control", IEEE Transactions on Automation Science and
+   Engineering, 2015.
 """
 
 from __future__ import annotations
@@ -52,7 +59,13 @@ class _Reused:
 
 def plant_blocks(st) -> dict:
     """The filter-independent blocks ``dp, t0, s0, g`` of the model of ``st`` (a
-    :class:`~.setup.Setup`), each computed once per grid (pass them to :func:`blocks`)."""
+    :class:`~.setup.Setup`), each computed once per grid (pass them to :func:`blocks`).
+
+    Parameters
+    ----------
+    st : Setup
+        Its ``model``, ``controller``, ``inverse``, ``uncertainty`` and ``fs_hz``.
+    """
     p, c, inv, unc = st.model, st.controller, st.inverse, st.uncertainty
     pc_num, pc_den = np.polymul(p.num, c.num), np.polymul(p.den, c.den)
     closed = np.polyadd(pc_den, pc_num)
@@ -70,25 +83,75 @@ def plant_blocks(st) -> dict:
 def blocks(st, taps, n_q: int, plant: dict | None = None) -> dict:
     """The rational blocks of eq. (12) and (18) for the filter ``taps`` (centred, length
     ``2 n_q + 1``) on the model of ``st`` (a :class:`~.setup.Setup`); ``plant``: the
-    :func:`plant_blocks` of ``st`` (built here when not given)."""
+    :func:`plant_blocks` of ``st`` (built here when not given).
+
+    Parameters
+    ----------
+    st : Setup
+    taps : array_like
+        The zero-phase filter's taps, centred.
+    n_q : int
+        Half length.
+    plant : dict, optional
+        :func:`plant_blocks` of ``st``.
+    """
     return {**(plant_blocks(st) if plant is None else plant),
             "q": _Reused(ZBlock(np.asarray(taps, dtype=float), shift=-int(n_q)))}
 
 
 def eq12(s0, g, q):
-    """``|q| |G - 1| |S0|`` (seed 001 eq. 12, 15-17)."""
+    """``|q| |G - 1| |S0|`` (C.-X. Li et al. (2015) [1]_ eq. 12, 15-17).
+
+    Parameters
+    ----------
+    s0, g, q : ndarray or synth.certify.discs.Disc
+        ``S0``, ``G`` and ``q`` on grid points (arrays) or on cells (discs).
+
+    References
+    ----------
+    .. [1] C.-X. Li, G.-Y. Gu, M.-J. Yang, L.-M. Zhu, "High-speed tracking of a
+       nanopositioning stage using modified repetitive control", IEEE Transactions on
+       Automation Science and Engineering, 2015.
+    """
     return abs(q) * abs(g - 1.0) * abs(s0)
 
 
 def eq18(dp, t0, s0, g, q):
-    """``|Delta_p| sup_N |T|`` at ``beta = 0`` (seed 001 eq. 13, 18)."""
+    """``|Delta_p| sup_N |T|`` at ``beta = 0`` (C.-X. Li et al. (2015) [1]_ eq. 13, 18).
+
+    Parameters
+    ----------
+    dp, t0, s0, g, q : ndarray or synth.certify.discs.Disc
+        ``|Delta_p|``, ``T0``, ``S0``, ``G`` and ``q`` on grid points or on cells.
+
+    References
+    ----------
+    .. [1] C.-X. Li, G.-Y. Gu, M.-J. Yang, L.-M. Zhu, "High-speed tracking of a
+       nanopositioning stage using modified repetitive control", IEEE Transactions on
+       Automation Science and Engineering, 2015.
+    """
     one = t0 * 0.0 + 1.0
     return abs(dp) * moebius_sup(t0, g * q * s0, one, (g - 1.0) * q * s0)
 
 
 def continuum_checks(st, taps, n_q: int, label: str, omega, plant: dict | None = None) -> list:
     """``{label}stability_eq12`` and ``{label}robust_stability_eq18`` over ``[0, pi]``
-    (``plant``: :func:`plant_blocks`, shared by the filters of one certificate)."""
+    (``plant``: :func:`plant_blocks`, shared by the filters of one certificate).
+
+    Parameters
+    ----------
+    st : Setup
+    taps : array_like
+        The zero-phase filter's taps, centred.
+    n_q : int
+        Half length.
+    label : str
+        Prefix of the check names (``""`` or ``"fir_"``).
+    omega : ndarray
+        Verification grid (rad/sample).
+    plant : dict, optional
+        :func:`plant_blocks` of ``st``.
+    """
     b = blocks(st, taps, n_q, plant)
     common = {"bound": 1.0, "omega": omega, "band": (0.0, np.pi), "fs_hz": st.fs_hz}
     return [

@@ -56,7 +56,14 @@ MESSAGES = {"infeasible": "no exponent i in 1..i_max satisfies the bounds of eq.
 
 
 def model_bounds(st: Setup, omega):
-    """``(LoopResponses, |Delta_p|, R)`` of the model at ``omega`` (rad/sample)."""
+    """``(LoopResponses, |Delta_p|, R)`` of the model at ``omega`` (rad/sample).
+
+    Parameters
+    ----------
+    st : Setup
+    omega : array_like
+        Frequencies (rad/sample).
+    """
     resp = LoopResponses(st.spec.plant, st.controller, st.inverse, omega)
     dp = st.uncertainty.magnitude(omega)
     r = robust_bound(resp, dp)
@@ -69,6 +76,11 @@ def design_bounds(st: Setup):
     ``"model"``: the design grid (``on_data = None``; exactly the model-only design);
     ``"measured"``: the measured points; ``"both"``: the two merged and sorted, with
     ``on_data`` marking the measured ones.
+
+    Parameters
+    ----------
+    st : Setup
+        Its ``spec.bounds_from``, ``spec.grid_points`` and measured ``members``.
     """
     sp = st.spec
     parts = []

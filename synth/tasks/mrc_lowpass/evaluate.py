@@ -1,6 +1,7 @@
-"""Closed-loop simulation of PI, CRC and MRC (seed 001 Sec. IV) on the shared harness.
+"""Closed-loop simulation of PI, CRC and MRC (C.-X. Li et al. (2015) [1]_ Sec. IV) on the
+shared harness.
 
-Mapping of seed 001 Fig. 2 onto :class:`synth.harness.PluginLoop` (plant-input injection)::
+Mapping of [1]_ Fig. 2 onto :class:`synth.harness.PluginLoop` (plant-input injection)::
 
     u_t = C e + u_rc,   u_rc = Q (P_ZPET e + z^-m u_t)
     E = [filter P_ZPET]                       (eq. 5, causal FIR of 2 n_u + 1 taps)
@@ -17,6 +18,12 @@ exactly (:meth:`PluginLoop.sensitivity`).  CRC is the same loop with ``beta = 0`
 between the plant input and the linear plant (Fig. 1), the ambient noise and the
 output impulse are output disturbances, the input impulse a plant-input disturbance.  References and
 noise come from :mod:`synth.harness.signals` (seven-harmonic triangles, ideal-band noise).
+
+References
+----------
+.. [1] C.-X. Li, G.-Y. Gu, M.-J. Yang, L.-M. Zhu, "High-speed tracking of a nanopositioning
+   stage using modified repetitive control", IEEE Transactions on Automation Science and
+   Engineering, 2015.
 """
 
 from __future__ import annotations
@@ -106,6 +113,17 @@ def merged_modes_at_zero(n_taps: int, n_q: int, m: int, period: int) -> int:
     ``1/(1 - beta z^-N)`` (``N``, zeros at 0 of multiplicity ``N``) against the single
     filter's ``max`` of the two; the modes left out are closed-loop poles at exactly 0.
 
+    Parameters
+    ----------
+    n_taps : int
+        Length of ``q_c``.
+    n_q : int
+        Its half length.
+    m : int
+        Phase lead of ``P_ZPET``.
+    period : int
+        ``N``, samples per period.
+
     Examples
     --------
     >>> merged_modes_at_zero(n_taps=3, n_q=1, m=3, period=100)  # 96 + 2 + 100 - 100
@@ -142,6 +160,12 @@ def evaluate(st, values: dict) -> tuple[dict, dict]:
       over the five periods before the impulse (0: never left);
     * ``recovery_peak_nm``: the largest per-period ``e_max`` after the impulse period (the
       "several large error peaks" of CRC in Fig. 12).
+
+    Parameters
+    ----------
+    st : Setup
+    values : dict
+        The design's values (``q_taps``, ``n_q``, ``fir``; ``a`` None: nothing simulated).
     """
     sp = st.spec
     ev = sp.evaluation
@@ -255,12 +279,19 @@ def _nonperiodic(arts, ev) -> dict:
 
 
 def _open_loop_width(model, hyst, scan_hz, input_amplitude, fs_hz) -> float:
-    """Open-loop loop width ``h/H`` of ``y`` against the input ``v`` (seed 001 Fig. 8).
+    """Open-loop loop width ``h/H`` of ``y`` against the input ``v`` (C.-X. Li et al. (2015)
+    [1]_ Fig. 8).
 
     The input is the seven-harmonic triangle of half-range ``input_amplitude``; ``h`` is the
     largest vertical distance between the rising and falling branches at equal ``v`` and
     ``H`` the output range, over the fifth period.  It includes the phase lag of eq. (22),
     not only the hysteresis operator.
+
+    References
+    ----------
+    .. [1] C.-X. Li, G.-Y. Gu, M.-J. Yang, L.-M. Zhu, "High-speed tracking of a
+       nanopositioning stage using modified repetitive control", IEEE Transactions on
+       Automation Science and Engineering, 2015.
     """
     period = int(round(fs_hz / scan_hz))
     v = triangle_from_harmonics(2 * input_amplitude, scan_hz, fs_hz, 5)

@@ -34,6 +34,19 @@ def family_limits(bound, omega, i: int, lam: float, omega_h: float):
     ``|q| <= B`` at ``omega`` is ``(1 - B^{1/i}) / (2 (1 - cos omega)) <= a <=
     (1 + B^{1/i}) / (2 (1 - cos omega))``; the last entry is ``|q(omega_h)| <= lam``.
 
+    Parameters
+    ----------
+    bound : array_like
+        ``B(omega) > 0`` on ``omega``.
+    omega : array_like
+        Grid (rad/sample, excluding 0).
+    i : int
+        Exponent of the family.
+    lam : float
+        Roll-off bound.
+    omega_h : float
+        Roll-off frequency (rad/sample).
+
     Examples
     --------
     >>> lo, hi = family_limits([1.0], [np.pi], 1, 0.0, np.pi)
@@ -60,13 +73,19 @@ def family_closed_form(bound, omega, i: int, lam: float, omega_h: float) -> dict
     omega : array_like
     i : int
     lam, omega_h : float
-        Roll-off: ``|q(omega_h)| <= lam`` (seed 001 eq. 21).
+        Roll-off: ``|q(omega_h)| <= lam`` (C.-X. Li et al. (2015) [1]_ eq. 21).
 
     Returns
     -------
     dict
         ``a`` (the interval's lower end), ``a_max`` (its upper end), ``feasible``,
         ``binding`` (``"rolloff"`` or the index of the binding grid point).
+
+    References
+    ----------
+    .. [1] C.-X. Li, G.-Y. Gu, M.-J. Yang, L.-M. Zhu, "High-speed tracking of a
+       nanopositioning stage using modified repetitive control", IEEE Transactions on
+       Automation Science and Engineering, 2015.
 
     Examples
     --------
@@ -118,6 +137,13 @@ class FamilyLP:
         """The process's problem for this grid (:func:`synth.solve.cache.cached`), with
         ``omega_h`` set.
 
+        Parameters
+        ----------
+        omega : array_like
+            Design grid (rad/sample, excluding 0).
+        omega_h : float
+            Roll-off frequency (rad/sample).
+
         Examples
         --------
         >>> w = np.linspace(0.1, 3.0, 5)
@@ -130,7 +156,21 @@ class FamilyLP:
         return lp
 
     def solve(self, bound, i: int, lam: float, *, solver: str, solver_options=None):
-        """Solve for exponent ``i``; returns ``(SolveResult, a or None)``."""
+        """Solve for exponent ``i``; returns ``(SolveResult, a or None)``.
+
+        Parameters
+        ----------
+        bound : array_like
+            ``B(omega) > 0`` on the grid.
+        i : int
+            Exponent of the family.
+        lam : float
+            Roll-off bound.
+        solver : str
+            CVXPY solver.
+        solver_options : dict, optional
+            Passed to :func:`synth.solve.solve`.
+        """
         self.r.value = np.asarray(bound, dtype=float) ** (1.0 / i)
         self.rl.value = lam ** (1.0 / i)
         res = solve(self.problem, solver=solver, solver_options=solver_options,
@@ -144,7 +184,8 @@ FAMILY_ROWS = 8
 
 
 class FamilyRowsLP:
-    """The per-``i`` LP ``min a`` of seed 001 eq. (21) over the binding rows only (DPP).
+    """The per-``i`` LP ``min a`` of C.-X. Li et al. (2015) [1]_ eq. (21) over the binding rows
+    only (DPP).
 
     Same optimum and status as :class:`FamilyLP`: of its rows
     ``|1 - 2 c a| <= r`` (``c = 1 - cos omega``, ``r = B^{1/i}``), i.e. ``lower_j <= a <=
@@ -157,6 +198,12 @@ class FamilyRowsLP:
     lower), min upper]``, fixed by the largest lower and the smallest upper limit alone, so
     the LP over a subset containing both has the same feasible set, optimum and status as
     the LP over every row (2 x 2048 + 2 for problems/mrc_lowpass.toml).
+
+    References
+    ----------
+    .. [1] C.-X. Li, G.-Y. Gu, M.-J. Yang, L.-M. Zhu, "High-speed tracking of a
+       nanopositioning stage using modified repetitive control", IEEE Transactions on
+       Automation Science and Engineering, 2015.
 
     Examples
     --------
@@ -182,13 +229,37 @@ class FamilyRowsLP:
 
     @classmethod
     def reused(cls, rows: int = FAMILY_ROWS) -> FamilyRowsLP:
-        """The process's problem with ``rows`` slots (:func:`synth.solve.cache.cached`)."""
+        """The process's problem with ``rows`` slots (:func:`synth.solve.cache.cached`).
+
+        Parameters
+        ----------
+        rows : int, default FAMILY_ROWS
+            Grid rows kept per side.
+        """
         return cached(("mrc_lowpass.FamilyRowsLP", int(rows)), lambda: cls(rows))
 
     def solve(self, bound, omega, i: int, lam: float, omega_h: float, *, solver: str,
               solver_options=None):
         """Solve for exponent ``i`` on the grid ``omega`` (rad/sample, excluding 0); returns
-        ``(SolveResult, a or None)`` as :meth:`FamilyLP.solve`."""
+        ``(SolveResult, a or None)`` as :meth:`FamilyLP.solve`.
+
+        Parameters
+        ----------
+        bound : array_like
+            ``B(omega) > 0`` on ``omega``.
+        omega : array_like
+            Grid (rad/sample, excluding 0).
+        i : int
+            Exponent of the family.
+        lam : float
+            Roll-off bound.
+        omega_h : float
+            Roll-off frequency (rad/sample).
+        solver : str
+            CVXPY solver.
+        solver_options : dict, optional
+            Passed to :func:`synth.solve.solve`.
+        """
         lower, upper = family_limits(bound, omega, i, lam, omega_h)  # grid, then roll-off
         k = min(self.rows, lower.size - 1)
         lo = np.argpartition(-lower[:-1], k - 1)[:k]  # the k largest lower limits

@@ -63,6 +63,19 @@ def taps_margin(half_taps, omega, upper, lower, *, omega_h: float, lam: float) -
     ``min(upper - q, q - lower, lam - |q(omega_h)|)`` on the grid (negative: one is violated
     by that much).  ``q(0) = 1`` holds by construction (:func:`~.slack.half_taps`).
 
+    Parameters
+    ----------
+    half_taps : array_like
+        ``[h_0, h_1 .. h_M]``.
+    omega : array_like
+        Grid (rad/sample).
+    upper, lower : array_like
+        Bounds on ``q`` at ``omega``.
+    omega_h : float
+        Roll-off frequency (rad/sample).
+    lam : float
+        Roll-off bound.
+
     Examples
     --------
     >>> w = np.array([np.pi / 2, np.pi])

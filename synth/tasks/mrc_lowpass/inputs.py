@@ -15,6 +15,10 @@ __all__ = ["validate", "sizes"]
 def validate(spec) -> None:
     """The triangles' highest odd harmonic ``(2 harmonics - 1) scan_hz`` below Nyquist.
 
+    Parameters
+    ----------
+    spec : MRCSpec
+
     Raises
     ------
     synth.ProblemError
@@ -31,7 +35,12 @@ def validate(spec) -> None:
 
 
 def sizes(spec) -> list[Size]:
-    """The design / verification grids by the family ``i = 1..i_max`` and the records."""
+    """The design / verification grids by the family ``i = 1..i_max`` and the records.
+
+    Parameters
+    ----------
+    spec : MRCSpec
+    """
     nv = 8 * spec.grid_points
     out = [Size("lowpass.grid_points", 8 * array_bytes(nv, spec.i_max + 2),
                 f"the verification grid ({nv} frequencies x {spec.i_max} filters)")]

@@ -1,11 +1,17 @@
 """The paper-vs-synth rows of the README's generated table for this task, as data.
 
-They cover seed 001 (Li, Gu, Yang, Zhu, IEEE T-ASE 2015): the q(z) cutoff and Table I.
+They cover C.-X. Li et al. (2015) [1]_ (docs/references.md): the q(z) cutoff and Table I.
 
 Each row of ``ROWS`` pairs a number the paper publishes with the same quantity from the
 shipped problem files' designs, and the tolerance the tests hold it to; :mod:`synth.report`
 reads them (:func:`synth.report.row_from_data` documents the keys).  Plain data: this module
 imports nothing of synth.
+
+References
+----------
+.. [1] C.-X. Li, G.-Y. Gu, M.-J. Yang, L.-M. Zhu, "High-speed tracking of a nanopositioning
+   stage using modified repetitive control", IEEE Transactions on Automation Science and
+   Engineering, 2015.
 """
 
 from __future__ import annotations

@@ -41,29 +41,18 @@ def plot(design, *, figsize=(11, 8), harmonics: int = 20, certificate: bool = Tr
     Notes
     -----
     The RC/MRC notches of |S| sit at the harmonics ``k fs / N`` of the scan
-    (seed 001 Fig. 7); the modified RC (``beta``) narrows them.
+    (C.-X. Li et al. (2015) [1]_ Fig. 7); the modified RC (``beta``) narrows them.
+
+    References
+    ----------
+    .. [1] C.-X. Li, G.-Y. Gu, M.-J. Yang, L.-M. Zhu, "High-speed tracking of a
+       nanopositioning stage using modified repetitive control", IEEE Transactions on
+       Automation Science and Engineering, 2015.
     """
     st = design.artifacts.get("setup") or setup(design.problem.spec)
     v = design.values
     fig, axes, cert_ax = task_figure(2, 2, certificate=certificate, figsize=figsize)
-    omega = np.linspace(0, np.pi, 2049)[1:]
-    f = st.hz(omega) / 1e3
-    resp = LoopResponses(st.spec.plant, st.controller, st.inverse, omega)
-    dp = st.uncertainty.magnitude(omega)
-    r = robust_bound(resp, dp)
-    ax = axes[0, 0]
-    ax.semilogy(f, resp.ls, label="|L_s| (eq. 12)")
-    ax.semilogy(f, r, label="robust bound R (eq. 18)")
-    if v.get("a") is not None:
-        qf, _ = q_of_values(v)
-        ax.semilogy(f, np.abs(qf(omega)) + 1e-6,
-                    label=f"q family i={v['i']} ({v['cutoff_hz'] / 1e3:.2f} kHz)")
-        fir = fir_of_values(v)
-        if fir is not None:
-            ax.semilogy(f, np.abs(fir[0](omega)) + 1e-6,
-                        label=f"FIR M={fir[1]} ({v['fir']['cutoff_hz'] / 1e3:.2f} kHz)")
-    ax.set(xlabel="kHz", ylabel="magnitude", title="bounds and low-pass filters", ylim=(1e-3, 1e2))
-    ax.legend(fontsize=8)
+    _bounds_panel(axes[0, 0], st, v)
     ax = axes[0, 1]
     rows = [row for row in v.get("per_order", []) if row["cutoff_hz"] is not None]
     ax.plot([row["i"] for row in rows], [row["cutoff_hz"] / 1e3 for row in rows], "o-")
@@ -94,3 +83,24 @@ def plot(design, *, figsize=(11, 8), harmonics: int = 20, certificate: bool = Tr
         certificate_panel(cert_ax, design)
     fig.tight_layout()
     return fig
+
+
+def _bounds_panel(ax, st, v):
+    """The first panel: ``|L_s|``, ``R`` and the designed filters (eq. 12, 18)."""
+    omega = np.linspace(0, np.pi, 2049)[1:]
+    f = st.hz(omega) / 1e3
+    resp = LoopResponses(st.spec.plant, st.controller, st.inverse, omega)
+    dp = st.uncertainty.magnitude(omega)
+    r = robust_bound(resp, dp)
+    ax.semilogy(f, resp.ls, label="|L_s| (eq. 12)")
+    ax.semilogy(f, r, label="robust bound R (eq. 18)")
+    if v.get("a") is not None:
+        qf, _ = q_of_values(v)
+        ax.semilogy(f, np.abs(qf(omega)) + 1e-6,
+                    label=f"q family i={v['i']} ({v['cutoff_hz'] / 1e3:.2f} kHz)")
+        fir = fir_of_values(v)
+        if fir is not None:
+            ax.semilogy(f, np.abs(fir[0](omega)) + 1e-6,
+                        label=f"FIR M={fir[1]} ({v['fir']['cutoff_hz'] / 1e3:.2f} kHz)")
+    ax.set(xlabel="kHz", ylabel="magnitude", title="bounds and low-pass filters", ylim=(1e-3, 1e2))
+    ax.legend(fontsize=8)

@@ -33,6 +33,13 @@ def subset_rows(n: int, k: int) -> np.ndarray:
     :data:`FIR_WINDOW` either side of the passband edge ``k`` (clipped; repeats kept, so the
     subset has one size for every ``k``).
 
+    Parameters
+    ----------
+    n : int
+        Rows of the full LP.
+    k : int
+        Passband size (grid points).
+
     Examples
     --------
     >>> subset_rows(40, 40).size == subset_rows(40, 3).size

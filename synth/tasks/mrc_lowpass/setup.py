@@ -55,6 +55,10 @@ def zpetc_model(plant):
     The one place of this task that asks for a model (:func:`synth.plant.design_model`): the
     plant's own, or for a measured-only plant (``kind = "frd"``) a rational fit of the data
     (``fit_info`` its order, delay and error; the design is then certified on the data).
+
+    Parameters
+    ----------
+    plant : synth.plant.Plant
     """
     return design_model(plant, needed_for=MODEL_NEEDED_FOR)
 
@@ -115,6 +119,13 @@ class Setup:
         return 2.0 * np.pi * self.spec.rolloff_hz / self.fs_hz
 
     def hz(self, omega):
+        """``omega`` in Hz.
+
+        Parameters
+        ----------
+        omega : array_like
+            Frequencies (rad/sample).
+        """
         return np.asarray(omega) * self.fs_hz / (2.0 * np.pi)
 
 

@@ -51,6 +51,11 @@ SLACK_TOL = 1e-6
 def decided_feasible(t) -> bool:
     """Whether a probe whose largest slack is ``t`` counts as feasible: ``t > SLACK_TOL``.
 
+    Parameters
+    ----------
+    t : float or None
+        ``t*`` (``None``: not solved, infeasible).
+
     Examples
     --------
     >>> decided_feasible(1e-3), decided_feasible(5e-7), decided_feasible(-1e-3)
@@ -65,6 +70,13 @@ def reduced_rows(omega, m_half: int) -> np.ndarray:
     ``q = h_0 + 2 sum_k h_k cos(k omega)`` with ``h_0 = 1 - 2 sum_k h_k`` is
     ``1 - 4 sum_k h_k sin^2(k omega / 2)``.
 
+    Parameters
+    ----------
+    omega : array_like
+        Frequencies (rad/sample).
+    m_half : int
+        ``M``.
+
     Examples
     --------
     >>> reduced_rows([np.pi], 2).round(12).tolist()
@@ -76,6 +88,11 @@ def reduced_rows(omega, m_half: int) -> np.ndarray:
 
 def half_taps(z) -> np.ndarray:
     """``[h_0, h_1 .. h_M]`` of the reduced taps ``z`` (``q(0) = 1``).
+
+    Parameters
+    ----------
+    z : array_like
+        ``(h_1 .. h_M)``.
 
     Examples
     --------
@@ -90,6 +107,13 @@ def merge_frequencies(omega, upper, lower):
     """One row per frequency: the grid's distinct ``omega``, the smallest ``upper`` and the
     largest ``lower`` of each (a family of measurements repeats every frequency once per
     member; equal rows with other bounds are implied by the tightest, so the LP is the same).
+
+    Parameters
+    ----------
+    omega : array_like
+        Frequencies (rad/sample), repeats allowed.
+    upper, lower : array_like
+        Bounds on ``q`` at ``omega``.
 
     Examples
     --------
@@ -120,6 +144,15 @@ def slack_program(rows, rolloff_row, size: int, m_half: int):
     constants or :class:`cvxpy.Parameter` s; the parameters ``upper``, ``lower`` (``size``)
     and ``rolloff_upper``, ``rolloff_lower`` are the normalised right-hand sides
     ``(u_j - 1)/||d_j||``, ``(l_j - 1)/||d_j||``.
+
+    Parameters
+    ----------
+    rows : ndarray or cvxpy.Parameter, shape (size, m_half)
+    rolloff_row : ndarray or cvxpy.Parameter, shape (m_half,)
+    size : int
+        Number of rows.
+    m_half : int
+        ``M``, the unknowns ``z``.
     """
     z = cp.Variable(m_half, name="z")
     t = cp.Variable(name="t")
@@ -137,7 +170,21 @@ def slack_program(rows, rolloff_row, size: int, m_half: int):
 
 def set_bounds(par: dict, norms, rolloff_norm: float, upper, lower, lam: float) -> None:
     """Set the normalised right-hand sides of :func:`slack_program` from the bounds on ``q``
-    (``lower <= q <= upper`` on the rows, ``|q(omega_h)| <= lam``)."""
+    (``lower <= q <= upper`` on the rows, ``|q(omega_h)| <= lam``).
+
+    Parameters
+    ----------
+    par : dict
+        The parameters of :func:`slack_program`.
+    norms : ndarray
+        ``||d_j||`` of the rows.
+    rolloff_norm : float
+        ``||d(omega_h)||``.
+    upper, lower : array_like
+        Bounds on ``q`` on the rows.
+    lam : float
+        Roll-off bound.
+    """
     par["upper"].value = (np.asarray(upper, dtype=float) - 1.0) / norms
     par["lower"].value = (np.asarray(lower, dtype=float) - 1.0) / norms
     par["rolloff_upper"].value = (lam - 1.0) / rolloff_norm
@@ -178,7 +225,17 @@ class SlackLP:
 
     @classmethod
     def reused(cls, omega, m_half: int, omega_h: float) -> SlackLP:
-        """The process's problem for this grid (:func:`synth.solve.cache.cached`)."""
+        """The process's problem for this grid (:func:`synth.solve.cache.cached`).
+
+        Parameters
+        ----------
+        omega : array_like
+            Distinct frequencies (rad/sample).
+        m_half : int
+            ``M``.
+        omega_h : float
+            Roll-off frequency (rad/sample).
+        """
         omega = np.asarray(omega, dtype=float)
         key = ("mrc_lowpass.SlackLP", omega.tobytes(), int(m_half), float(omega_h))
         return cached(key, lambda: cls(omega, m_half, omega_h))
@@ -187,6 +244,19 @@ class SlackLP:
               context: str):
         """``(SolveResult, t*, half taps)`` for ``lower <= q <= upper``, ``|q(omega_h)| <=
         lam`` (``t*`` and the taps ``None`` unless the solve succeeded).
+
+        Parameters
+        ----------
+        upper, lower : array_like
+            Bounds on ``q`` on the grid.
+        lam : float
+            Roll-off bound.
+        solver : str
+            CVXPY solver.
+        solver_options : dict, optional
+            Passed to :func:`synth.solve.solve`.
+        context : str
+            Names the solve in errors.
 
         Raises
         ------

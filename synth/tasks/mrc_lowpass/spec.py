@@ -1,4 +1,12 @@
-"""Problem-file sections of the ``mrc_lowpass`` task (seed 001) and their typed form."""
+"""Problem-file sections of the ``mrc_lowpass`` task (C.-X. Li et al. (2015) [1]_) and their
+typed form.
+
+References
+----------
+.. [1] C.-X. Li, G.-Y. Gu, M.-J. Yang, L.-M. Zhu, "High-speed tracking of a nanopositioning
+   stage using modified repetitive control", IEEE Transactions on Automation Science and
+   Engineering, 2015.
+"""
 
 from __future__ import annotations
 
@@ -21,7 +29,8 @@ class MRCSpec:
     Attributes
     ----------
     plant : synth.plant.Plant
-        Seed 001 eq. (22): discrete (``fs_hz`` set); read through the plant interface.
+        C.-X. Li et al. (2015) [1]_ eq. (22): discrete (``fs_hz`` set); read through the
+        plant interface.
     kp, ki : float
         PI gains, ``C(z) = kp + ki Ts/(z - 1)`` (Sec. III-C).
     r0, r_inf, unity_hz : float
@@ -59,6 +68,12 @@ class MRCSpec:
         point).  Default ``"model"`` when the plant has a model (a ``[plant.measured]``
         table then only adds the ``_measured`` checks), ``"measured"`` for a measured
         plant (``kind = "frd"`` / ``"records"``).
+
+    References
+    ----------
+    .. [1] C.-X. Li, G.-Y. Gu, M.-J. Yang, L.-M. Zhu, "High-speed tracking of a
+       nanopositioning stage using modified repetitive control", IEEE Transactions on
+       Automation Science and Engineering, 2015.
     """
 
     plant: Plant
@@ -129,7 +144,13 @@ def _parse_evaluation(r: Reader, fs_hz: float) -> dict:
 
 def parse_spec(r: Reader) -> MRCSpec:
     """Read the ``plant``, ``controller``, ``uncertainty``, ``lowpass``, ``fir``, ``mrc``
-    and optional ``evaluation`` sections (see ``problems/mrc_lowpass.toml``)."""
+    and optional ``evaluation`` sections (see ``problems/mrc_lowpass.toml``).
+
+    Parameters
+    ----------
+    r : synth.problem.reader.Reader
+        The problem table.
+    """
     plant = parse_plant(r.section("plant"))
     if plant.fs_hz is None:
         raise r.error("plant.kind", "expected a discrete-time plant (seed 001 eq. 22), "

@@ -87,34 +87,116 @@ class VFD(Task):
     EVALUATION_KEYS = ("evaluation",)
 
     def parse_spec(self, reader) -> VFDSpec:
+        """The problem file's sections as a :class:`VFDSpec` (:func:`.spec.parse_spec`).
+
+        Parameters
+        ----------
+        reader : synth.problem.reader.Reader
+            The problem table.
+        """
         return _spec.parse_spec(reader)
 
     def validate(self, spec: VFDSpec) -> None:
+        """Every scan rate slow enough for the schemes' delay lines (:func:`.inputs.validate`).
+
+        Parameters
+        ----------
+        spec : VFDSpec
+        """
         _inputs.validate(spec)
 
     def sizes(self, spec: VFDSpec):
+        """Memory estimates of the design and the records (:func:`.inputs.sizes`).
+
+        Parameters
+        ----------
+        spec : VFDSpec
+        """
         return _inputs.sizes(spec)
 
     def setup(self, spec: VFDSpec, **options) -> Setup:
+        """The :class:`Setup` of ``spec`` with ``options`` applied (:func:`.setup.setup`).
+
+        Parameters
+        ----------
+        spec : VFDSpec
+        **options
+            Each one of :data:`~synth.tasks.vfd.setup.OPTIONS`.
+        """
         return _setup.setup(spec, **check_options(self, options))
 
     def design(self, setup: Setup, *, method: str = "cvxpy", solver: str = "CLARABEL",
                solver_options: dict | None = None) -> Solution:
+        """The matrix ``G`` of ``F(z, d)`` (:func:`.design.design`).
+
+        Parameters
+        ----------
+        setup : Setup
+        method : {"cvxpy", "closed_form", "paper"}
+        solver : str
+            CVXPY solver (method ``"cvxpy"``).
+        solver_options : dict or None
+            Passed to :func:`synth.solve.solve`.
+        """
         return _design.design(setup, method=method, solver=solver,
                               solver_options=solver_options)
 
     def certificate(self, setup: Setup, values: dict):
+        """Eq. (21), (23) and the imposed bounds (:func:`.certify.certificate`).
+
+        Parameters
+        ----------
+        setup : Setup
+        values : dict
+            The design's values (``G``, ``n1``, the bounds it imposed).
+        """
         return _certify.certificate(setup, values)
 
     def evaluate(self, setup: Setup, values: dict) -> tuple[dict, dict]:
+        """The Table II sweep (:func:`.evaluate.evaluate`).
+
+        Parameters
+        ----------
+        setup : Setup
+        values : dict
+            The design's values (``G``).
+        """
         return _evaluate.evaluate(setup, values)
 
     def plot(self, design, **kwargs):
+        """The figure of a ``vfd`` design (:func:`.plot.plot`).
+
+        Parameters
+        ----------
+        design : synth.result.Design
+        **kwargs
+            ``scan_hz``, ``figsize``, ``harmonics``, ``certificate`` of :func:`.plot.plot`.
+        """
         return _plot.plot(design, **kwargs)
 
     def export_tables(self, setup: Setup, values: dict) -> tuple[dict, dict]:
+        """Coefficient tables and their notes (:func:`.export.export_tables`).
+
+        Parameters
+        ----------
+        setup : Setup
+        values : dict
+            The design's values (plain JSON types).
+        """
         return _export.export_tables(setup, values)
 
     def rc_chains(self, setup: Setup, values: dict, *, scan_hz: float | None = None,
                   n: int | None = None) -> dict:
+        """The RC paths of FDFRC, LIFRC and RC (:func:`.export.rc_chains`).
+
+        Parameters
+        ----------
+        setup : Setup
+        values : dict
+            The design's values (``G``).
+        scan_hz : float, optional
+            Scan frequency in Hz (default: the first ``[evaluation] scan_hz``).
+        n : int, optional
+            Unused (no gain schedule in this task).
+        """
         return _export.rc_chains(setup, values, scan_hz=scan_hz, n=n)

@@ -51,6 +51,20 @@ def fdfrc_small_gain(st: Setup, G, n1: int):
 
     :meth:`Setup.small_gain` (eq. 21, the closed-form special case of
     :func:`synth.harness.small_gain`) over every ``d`` at once.
+
+    Parameters
+    ----------
+    st : Setup
+    G : array_like, shape (L, K + 1)
+        The Farrow matrix of ``F(z, d)``.
+    n1 : int
+        Index of the first tap of ``F``.
+
+    Returns
+    -------
+    omega, d : ndarray
+        The verification grids (``omega`` in rad/sample).
+    small_gain, fabs : ndarray, shape (len(omega), len(d))
     """
     omv, dv = verification_grids(st.spec.filter)
     fabs = np.abs(vfd_response(G, n1, omv, dv))
@@ -63,6 +77,11 @@ def loop_factor_polynomial(st: Setup) -> np.ndarray:
     On the unit circle ``z^m C_i T = B_u(z) B_u(1/z)/beta^2 = z^-n_u B_u(z) B_f(z)/beta^2``
     (eq. 22, :meth:`synth.filters.zpetc.ZPETC.product_response`; ``B_f`` the flipped ``B_u``), so
     ``1 - kc z^m C_i T = z^-n_u (z^n_u - kc B_u B_f/beta^2)``.
+
+    Parameters
+    ----------
+    st : Setup
+        Its ``inverse`` (``C_i``) and ``kc``.
 
     Examples
     --------

@@ -45,6 +45,22 @@ def evaluate_scan(st: Setup, G, scan_hz: float, ev: dict, *, simulate_time: bool
                   omega_check=OMEGA_CHECK, schemes=FRACTIONAL_SCHEMES) -> dict:
     """One row of Table II for every scheme.
 
+    Parameters
+    ----------
+    st : Setup
+    G : ndarray
+        The designed Farrow matrix.
+    scan_hz : float
+        Scan frequency (Hz).
+    ev : dict
+        The ``[evaluation]`` section (``range_um``, ``periods``, ``steady_periods``).
+    simulate_time : bool, default True
+        Run the time simulation (else the errors are the prediction).
+    omega_check : array_like
+        Grid of ``small_gain_max`` (rad/sample).
+    schemes : sequence of str
+        Of :data:`~.schemes.FRACTIONAL_SCHEMES`.
+
     Returns
     -------
     dict

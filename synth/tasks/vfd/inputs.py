@@ -24,7 +24,21 @@ __all__ = ["validate", "sizes", "record_sizes"]
 
 def record_sizes(fs_hz: float, scan_hz, periods: int, *, prefix: str = "evaluation",
                  signals: int = 32) -> list[Size]:
-    """Simulated records: ``periods`` periods of the slowest scan, ``signals`` at once."""
+    """Simulated records: ``periods`` periods of the slowest scan, ``signals`` at once.
+
+    Parameters
+    ----------
+    fs_hz : float
+        Sampling rate (Hz).
+    scan_hz : sequence of float
+        Scan frequencies (Hz); empty: no records.
+    periods : int
+        Periods simulated per scan.
+    prefix : str, default "evaluation"
+        Section of the keys named.
+    signals : int, default 32
+        Records of that length held at once.
+    """
     if not scan_hz:
         return []
     n = fs_hz / min(scan_hz)
@@ -42,6 +56,10 @@ def validate(spec) -> None:
     A plant known only by its data gets its ``m`` from a fit, at design time (the check
     repeats when the loops are built).  Nyquist and the sample period are per-section checks
     of :func:`~synth.tasks.vfd.spec.parse_spec`.
+
+    Parameters
+    ----------
+    spec : VFDSpec
 
     Raises
     ------
@@ -72,7 +90,12 @@ def validate(spec) -> None:
 
 
 def sizes(spec) -> list[Size]:
-    """:class:`~synth.problem.guards.Size` estimates of a ``vfd`` problem."""
+    """:class:`~synth.problem.guards.Size` estimates of a ``vfd`` problem.
+
+    Parameters
+    ----------
+    spec : VFDSpec
+    """
     out = filter_sizes(spec.filter)
     ev = spec.evaluation
     if ev is not None:

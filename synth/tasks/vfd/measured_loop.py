@@ -23,6 +23,12 @@ __all__ = ["MeasuredLoop", "per_frequency"]
 def per_frequency(fa: np.ndarray, factor: np.ndarray) -> np.ndarray:
     """``fa * factor`` with ``factor`` (one value per frequency) along ``fa``'s first axis.
 
+    Parameters
+    ----------
+    fa : ndarray, shape (n, ...)
+        Values per frequency (first axis), e.g. ``|F|`` per ``d``.
+    factor : ndarray, shape (n,)
+
     Examples
     --------
     >>> per_frequency(np.ones((2, 3)), np.array([2.0, 3.0]))[:, 0].tolist()

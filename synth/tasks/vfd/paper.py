@@ -1,12 +1,18 @@
 """The paper-vs-synth rows of the README's generated table for this task, as data.
 
-They cover seed 000 (Li, Chen, Aphale, Zhu; docs/references.md): Fig. 6, Table II, and the
-wideband F(z,d) beyond it.
+They cover Li et al. [1]_ (docs/references.md): Fig. 6, Table II, and the wideband F(z,d)
+beyond it.
 
 Each row of ``ROWS`` pairs a number the paper publishes with the same quantity from the
 shipped problem files' designs, and the tolerance the tests hold it to; :mod:`synth.report`
 reads them (:func:`synth.report.row_from_data` documents the keys).  Plain data: this module
 imports nothing of synth.
+
+References
+----------
+.. [1] L. Li, Z. Chen, S. S. Aphale, L. Zhu, "Fractional repetitive control of
+   nanopositioning stages for high-speed scanning using low-pass FIR variable fractional
+   delay filter", IEEE/ASME Transactions on Mechatronics.
 """
 
 from __future__ import annotations

@@ -69,13 +69,34 @@ class SchemeFilter:
     d: float | None
 
     def response(self, omega) -> np.ndarray:
-        """``sum_n f_n e^{-j omega n}``, ``n = n1 ..`` (:func:`synth.lti.fir_response`)."""
+        """``sum_n f_n e^{-j omega n}``, ``n = n1 ..`` (:func:`synth.lti.fir_response`).
+
+        Parameters
+        ----------
+        omega : array_like
+            Frequencies (rad/sample).
+        """
         return fir_response(self.taps, omega, first_index=self.n1)
 
 
 def scheme_filter(scheme: str, n_period: float, *, q_taps, G=None, n1_vfd: int = -1,
                   lagrange_order: int = 3) -> SchemeFilter:
-    """The filter of ``scheme`` at ``N = n_period`` samples per period (Table I)."""
+    """The filter of ``scheme`` at ``N = n_period`` samples per period (Table I).
+
+    Parameters
+    ----------
+    scheme : {"RC", "LIFRC", "FDFRC"}
+    n_period : float
+        ``N = fs/f_d``, samples per period (fractional).
+    q_taps : array_like
+        Zero-phase low-pass ``q(z)``, odd length.
+    G : array_like, optional
+        The Farrow matrix (FDFRC only).
+    n1_vfd : int, default -1
+        First tap index of ``F(z, d)``.
+    lagrange_order : int, default 3
+        ``M`` of LIFRC's Lagrange filter.
+    """
     q = np.asarray(q_taps, dtype=float)
     nq = -(q.size - 1) // 2
     if scheme == "RC":
@@ -99,6 +120,12 @@ def delay_line_error(filt: SchemeFilter, m: int) -> str | None:
     The delay line ``z^-N~`` must hold the filter's ``-n1`` non-causal taps and the lead:
     ``N~ + n1 >= max(m, 1)`` (Li et al. Fig. 1, eq. 18).
 
+    Parameters
+    ----------
+    filt : SchemeFilter
+    m : int
+        Phase lead of ``z^m C_i``.
+
     Examples
     --------
     >>> f = scheme_filter("FDFRC", 7.5, q_taps=[0.25, 0.5, 0.25], G=np.zeros((6, 11)))
@@ -116,7 +143,16 @@ def delay_line_error(filt: SchemeFilter, m: int) -> str | None:
 
 
 def rc_stages(filt: SchemeFilter, inverse: ZPETC, kc: float) -> list[Stage]:
-    """The RC path ``L = kc z^m C_i F z^-N / (1 - F z^-N)`` as two harness stages."""
+    """The RC path ``L = kc z^m C_i F z^-N / (1 - F z^-N)`` as two harness stages.
+
+    Parameters
+    ----------
+    filt : SchemeFilter
+    inverse : synth.filters.zpetc.ZPETC
+        ``C_i`` with its lead ``m``.
+    kc : float
+        RC gain.
+    """
     d_loop = filt.delay + filt.n1
     d_out = d_loop - inverse.m
     msg = delay_line_error(filt, inverse.m)

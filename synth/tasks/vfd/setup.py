@@ -53,6 +53,12 @@ _FILTER_OPTIONS = ("max_gain", "small_gain_margin", "objective")
 def filter_spec_with(spec: VFDFilterSpec, **changes) -> VFDFilterSpec:
     """``spec`` with the given fields replaced (validated).
 
+    Parameters
+    ----------
+    spec : synth.filters.farrow.VFDFilterSpec
+    **changes
+        Fields to replace; ``max_gain``, ``small_gain_margin`` and ``objective`` are checked.
+
     Examples
     --------
     >>> fs = VFDFilterSpec(6, -1, 10, 100, 100, (0.32, 0.99), (1e4, 1.0, 2500.0),
@@ -199,13 +205,29 @@ class Setup:
                             ) -> MeasuredSmallGain:
         """Eq. (21) on data for a filter response ``F`` on ``ml.omega`` (default
         :attr:`measured`; shape ``(n,)`` or ``(n, ...)``): ``|F|`` times the measured loop
-        factor, nominal and worst (the checks need only :meth:`measured_worst`)."""
+        factor, nominal and worst (the checks need only :meth:`measured_worst`).
+
+        Parameters
+        ----------
+        filt_response : array_like, shape (n,) or (n, ...)
+            ``F`` on ``ml.omega``.
+        ml : MeasuredLoop, optional
+            Default :attr:`measured`.
+        """
         ml = self.measured if ml is None else ml
         fa = np.abs(np.asarray(filt_response))
         return MeasuredSmallGain(per_frequency(fa, ml.nominal), per_frequency(fa, ml.worst))
 
     def measured_worst(self, filt_response, ml: MeasuredLoop | None = None) -> np.ndarray:
-        """The ``worst`` of :meth:`measured_small_gain` alone: ``|F|`` times ``ml.worst``."""
+        """The ``worst`` of :meth:`measured_small_gain` alone: ``|F|`` times ``ml.worst``.
+
+        Parameters
+        ----------
+        filt_response : array_like, shape (n,) or (n, ...)
+            ``F`` on ``ml.omega``.
+        ml : MeasuredLoop, optional
+            Default :attr:`measured`.
+        """
         ml = self.measured if ml is None else ml
         return per_frequency(np.abs(np.asarray(filt_response)), ml.worst)
 
@@ -218,6 +240,13 @@ class Setup:
         certificate's ``small_gain_FDFRC_measured`` ask for the same ``G``: the arrays of the
         last ``(G, n1)`` asked for are kept (read-only), any other ``G`` (e.g. stored values
         re-certified) is computed afresh.
+
+        Parameters
+        ----------
+        G : array_like, shape (L, K + 1)
+            The Farrow matrix of ``F(z, d)``.
+        n1 : int
+            Index of the first tap of ``F``.
         """
         G = np.asarray(G, dtype=float)
         key = (G.shape, G.tobytes(), int(n1))
@@ -231,18 +260,42 @@ class Setup:
         return self._fdfrc_measured[1]
 
     def hz(self, omega):
+        """``omega`` in Hz.
+
+        Parameters
+        ----------
+        omega : array_like
+            Frequencies (rad/sample).
+        """
         return np.asarray(omega) * self.fs_hz / (2 * np.pi)
 
     def h0(self, omega) -> np.ndarray:
-        """``z^m C_i T = B_u B_f / beta^2`` on the unit circle (eq. 22), real in [0, 1]."""
+        """``z^m C_i T = B_u B_f / beta^2`` on the unit circle (eq. 22), real in [0, 1].
+
+        Parameters
+        ----------
+        omega : array_like
+            Frequencies (rad/sample).
+        """
         return self.inverse.product_response(omega)
 
     def loop_factor(self, omega) -> np.ndarray:
-        """``|1 - kc z^m C_i T|``: the part of eq. (21) that does not depend on ``F``."""
+        """``|1 - kc z^m C_i T|``: the part of eq. (21) that does not depend on ``F``.
+
+        Parameters
+        ----------
+        omega : array_like
+            Frequencies (rad/sample).
+        """
         return np.abs(1.0 - self.kc * self.h0(omega))
 
     def plugin_loop(self, filt: SchemeFilter | None) -> PluginLoop:
-        """The harness loop of one scheme (``None``: PI alone, the baseline loop)."""
+        """The harness loop of one scheme (``None``: PI alone, the baseline loop).
+
+        Parameters
+        ----------
+        filt : SchemeFilter or None
+        """
         if filt is None:
             return self.baseline
         return self.baseline.with_rc(rc_stages(filt, self.inverse, self.kc))
@@ -256,6 +309,12 @@ class Setup:
         they agree).  Factorised as ``|F|`` times :meth:`loop_factor`, which depends on
         neither ``d`` nor the period: the certificate evaluates it over every ``d`` of the
         verification grid at the cost of one FIR response per ``d``.
+
+        Parameters
+        ----------
+        filt : SchemeFilter
+        omega : array_like
+            Frequencies (rad/sample).
         """
         return np.abs(filt.response(omega)) * self.loop_factor(omega)
 

@@ -62,7 +62,13 @@ class VFDSpec:
 
 def parse_spec(r: Reader) -> VFDSpec:
     """Read the ``vfd`` sections: ``[plant]``, ``[controller]``, ``[rc]``, ``[filter]``,
-    ``[evaluation]`` (optional)."""
+    ``[evaluation]`` (optional).
+
+    Parameters
+    ----------
+    r : synth.problem.reader.Reader
+        The problem table.
+    """
     plant = parse_plant(r.section("plant"))
     c = r.section("controller")
     kp, ki = parse_pi(c)
