@@ -54,6 +54,15 @@ def rational_slope_bounds(num, den, omega, shift: int = 0) -> tuple[np.ndarray, 
     ``e_i num_i`` and ``e_i^2 num_i`` with the exponents ``e_i`` of ``z^k num``, so a
     centred filter's slope bound counts the taps' distance from ``n = -k``, not from 0.
 
+    Parameters
+    ----------
+    num, den : array_like
+        Numerator and denominator coefficients, descending powers of ``z``.
+    omega : array_like, shape (n,)
+        Increasing grid, rad/sample.
+    shift : int
+        The numerator's extra power ``k`` of ``z`` (``z^k num(z)``).
+
     Returns
     -------
     sup_abs, sup_slope : ndarray, shape (n - 1,)
@@ -88,6 +97,14 @@ def product_rise_bound(factors, omega) -> np.ndarray:
     """Per-interval bound of how far ``prod_i |N_i/D_i|(e^{j omega})`` can rise above the larger
     of its two end values: ``h/2`` times the slope bound of the product
     (``|(fg)'| <= |f'| sup|g| + sup|f| |g'|``, from :func:`rational_slope_bounds`).
+
+    Parameters
+    ----------
+    factors : sequence of (num, den)
+        The rational factors (descending powers of ``z``), or an object with
+        ``bounds(omega)``.
+    omega : array_like, shape (n,)
+        Increasing grid, rad/sample.
 
     Examples
     --------

@@ -33,7 +33,19 @@ FD_FTOL, FD_GTOL, FD_MAXITER = 1e-15, 1e-12, 200
 def fd_response(G, first_index: int, omega, d) -> np.ndarray:
     """``F(e^{j omega}, d) = sum_n sum_k G[n, k] d^k e^{-j omega n}``, ``n = first_index ..``,
     shape ``(len(omega), len(d))`` (Li et al. eq. 4; the same as
-    :func:`synth.filters.farrow.vfd_response`)."""
+    :func:`synth.filters.farrow.vfd_response`).
+
+    Parameters
+    ----------
+    G : array_like, shape (n_taps, K + 1)
+        Farrow coefficients, ``G[n, k]`` of ``d^k z^-n``.
+    first_index : int
+        The power ``n`` of ``z^-n`` of the first row of ``G``.
+    omega : array_like
+        Frequencies, rad/sample.
+    d : array_like
+        Fractional delays, samples.
+    """
     G = np.asarray(G, dtype=float)
     omega = np.atleast_1d(np.asarray(omega, dtype=float))
     d = np.atleast_1d(np.asarray(d, dtype=float))
@@ -84,6 +96,19 @@ def fd_rise_bounds(G, first_index: int, omega, d, factors=None):
       sup|F_d|``;
     * ``g``: :func:`rational_slope_bounds` and the product rule;
     * ``S_w = sup|F_w| sup g + sup|F| sup|g'|``, ``S_d = sup g sup|F_d|``.
+
+    Parameters
+    ----------
+    G : array_like, shape (n_taps, K + 1)
+        Farrow coefficients, ``G[n, k]`` of ``d^k z^-n``.
+    first_index : int
+        The power ``n`` of ``z^-n`` of the first row of ``G``.
+    omega : array_like
+        Increasing grid, rad/sample.
+    d : array_like
+        Increasing grid of the fractional delay, samples.
+    factors : sequence of (num, den), optional
+        The rational factors of ``g`` (descending powers of ``z``); none: ``g = 1``.
 
     Returns
     -------
@@ -194,7 +219,7 @@ def fd_continuum_check(name: str, G, first_index: int, *, bound: float, omega, d
     ----------
     name : str
     G : array_like, shape (n_taps, K + 1)
-        ``F(z, d) = sum_n sum_k G[n, k] d^k z^-n``, ``n = first_index ..`` (seed 000 eq. 4).
+        ``F(z, d) = sum_n sum_k G[n, k] d^k z^-n``, ``n = first_index ..`` (Li et al. [1]_ eq. 4).
     first_index : int
     bound : float
     omega : array_like
@@ -228,6 +253,12 @@ def fd_continuum_check(name: str, G, first_index: int, *, bound: float, omega, d
     ...                        d=np.linspace(0, 1, 9), fs_hz=1.0)
     >>> round(c.value, 12), c.proven
     (1.0, True)
+
+    References
+    ----------
+    .. [1] L. Li, Z. Chen, S. S. Aphale, L. Zhu, "Fractional repetitive control of
+       nanopositioning stages for high-speed scanning using low-pass FIR variable fractional
+       delay filter", IEEE/ASME Transactions on Mechatronics.
     """
     w = np.asarray(omega, dtype=float)
     dv = np.asarray(d, dtype=float)

@@ -2,8 +2,9 @@
 
 The s-domain companion of :mod:`synth.certify.continuum` (which works on the unit circle).
 A continuous-time small-gain quantity such as ``|w_G T-bar|`` or ``|Q - T-bar R| + |T-bar
-w_T R|`` (seed 003 eq. 21, 10, 14) is a sum of *terms*, each a product of moduli of rational
-functions of ``s`` at ``s = j omega`` (a delay factor ``|e^{-s tau}| = 1`` drops out).
+w_T R|`` (Eielsen et al. [1]_ eq. 21, 10, 14) is a sum of *terms*, each a product of moduli
+of rational functions of ``s`` at ``s = j omega`` (a delay factor ``|e^{-s tau}| = 1`` drops
+out).
 :func:`imaginary_axis_check` proves such a check over every ``omega >= 0``:
 
 * the band of the verification grid, cell by cell: on a cell ``[t_0, t_1]`` (centre ``c``,
@@ -28,6 +29,11 @@ check reports the refined worst value, the grid maximum and the bound between po
 :func:`synth.certify.continuum.continuum_check` does.  Polynomials are evaluated in the
 scaled variable ``x = s/omega_ref`` (conditioning); floating-point rounding is not bounded
 (as in :mod:`synth.certify.continuum`).
+
+References
+----------
+.. [1] A. A. Eielsen, J. T. Gravdahl, K. K. Leang, "Low-order continuous-time robust
+   repetitive control: application in nanopositioning".
 """
 
 from __future__ import annotations
@@ -105,6 +111,13 @@ def poly_disc_bounds(p, centres, radius) -> tuple[np.ndarray, np.ndarray, np.nda
 def terms_response(terms, s) -> np.ndarray:
     """``sum_t prod_(num, den) in t |num(s)/den(s)|`` at the points ``s`` (descending powers).
 
+    Parameters
+    ----------
+    terms : sequence of sequence of (num, den)
+        The terms, each a product of rational factors of ``s``.
+    s : array_like of complex
+        Points of the ``s`` plane (``j omega``, ``omega`` in rad/s).
+
     Examples
     --------
     >>> float(terms_response([[([1.0], [1.0, 1.0])], [([2.0], [1.0])]], np.array([0j]))[0])
@@ -177,6 +190,15 @@ def cell_upper_bounds(terms, t0, t1, direction: complex = 1j):
     ``f <= (f(t0) + f(t1))/2 + L (t1 - t0)/2`` with ``L`` a bound of ``|f'|`` on the cell
     (module docstring), and ``f <= sum_t prod sup|N|/inf|D|``; the smaller of the two.
     ``inf`` where a denominator may vanish on the cell.
+
+    Parameters
+    ----------
+    terms : sequence of sequence of (num, den)
+        The checked function, as in :func:`terms_response`.
+    t0, t1 : array_like
+        The cells' ends, ``t0 < t1``.
+    direction : complex
+        The line of the cells: ``s = direction * t`` (``1j``: the imaginary axis).
 
     Returns
     -------

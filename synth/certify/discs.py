@@ -123,12 +123,25 @@ class ZBlock:
     shift: int = 0
 
     def values(self, omega) -> np.ndarray:
+        """``H`` on a grid.
+
+        Parameters
+        ----------
+        omega : array_like
+            Frequencies, rad/sample.
+        """
         z = np.exp(1j * np.asarray(omega, dtype=float))
         return z ** self.shift * np.polyval(np.asarray(self.num, complex), z) \
             / np.polyval(np.asarray(self.den, complex), z)
 
     def cells(self, a, b) -> Disc:
-        """A disc per cell ``[a_k, b_k]`` containing ``H`` over the cell."""
+        """A disc per cell ``[a_k, b_k]`` containing ``H`` over the cell.
+
+        Parameters
+        ----------
+        a, b : array_like
+            The cells' ends, rad/sample.
+        """
         a, b = np.asarray(a, dtype=float), np.asarray(b, dtype=float)
         if a.size > 1 and np.array_equal(a[1:], b[:-1]):  # adjacent cells: each edge once
             _, slope = rational_slope_bounds(self.num, self.den, np.r_[a, b[-1:]],
@@ -149,6 +162,13 @@ class SBlock:
     scale: float = 1.0
 
     def values(self, omega) -> np.ndarray:
+        """``H`` on a grid.
+
+        Parameters
+        ----------
+        omega : array_like
+            Frequencies, rad/sample (``omega * scale`` in rad/s).
+        """
         s = 1j * np.asarray(omega, dtype=float) * self.scale
         return np.polyval(np.asarray(self.num, float), s) / np.polyval(
             np.asarray(self.den, float), s)
@@ -156,7 +176,13 @@ class SBlock:
     def cells(self, a, b) -> Disc:
         """A disc per cell ``[a_k, b_k]`` containing ``H``: on the disc of ``s`` around the
         cell's centre ``|H'| <= sup|N'|/inf|D| + sup|N| sup|D'|/inf|D|^2``, each from the
-        Taylor coefficients there (:func:`synth.certify.continuum_s.poly_disc_bounds`)."""
+        Taylor coefficients there (:func:`synth.certify.continuum_s.poly_disc_bounds`).
+
+        Parameters
+        ----------
+        a, b : array_like
+            The cells' ends, rad/sample.
+        """
         a, b = np.asarray(a, dtype=float), np.asarray(b, dtype=float)
         centre, r = 1j * self.scale * (a + b) / 2, self.scale * (b - a) / 2
         sup_n, sup_dn, _ = poly_disc_bounds(self.num, centre, r)
@@ -174,7 +200,21 @@ class SumBlock:
     parts: tuple
 
     def values(self, omega) -> np.ndarray:
+        """The sum of the parts' values on a grid.
+
+        Parameters
+        ----------
+        omega : array_like
+            Frequencies, rad/sample.
+        """
         return sum(p.values(omega) for p in self.parts)
 
     def cells(self, a, b) -> Disc:
+        """The sum of the parts' discs per cell ``[a_k, b_k]``.
+
+        Parameters
+        ----------
+        a, b : array_like
+            The cells' ends, rad/sample.
+        """
         return sum((p.cells(a, b) for p in self.parts[1:]), self.parts[0].cells(a, b))

@@ -21,15 +21,21 @@ Two kinds of enclosure, both first order in the width of a cell:
   plug-in loop's small gain in :mod:`synth.certify.slope_bounds`.  Its check is
   :func:`synth.certify.continuum.continuum_check` with ``upper_of``.
 * discs (:mod:`synth.certify.discs`) -- for a check that is not a *product of moduli* of
-  rational functions: seed 001's eq. (18) is ``|Delta_p|`` times the supremum of a Moebius
-  map over the unit circle, ``|centre| + radius``, built from ``P C``, ``G`` and ``q`` by
-  sums, products, quotients and conjugates.  Such a function is written once, with ordinary
-  operators, and evaluated two ways: on arrays (the grid values) and on
+  rational functions: C.-X. Li et al. (2015) [1]_ eq. (18) is ``|Delta_p|`` times the
+  supremum of a Moebius map over the unit circle, ``|centre| + radius``, built from ``P C``,
+  ``G`` and ``q`` by sums, products, quotients and conjugates.  Such a function is written
+  once, with ordinary operators, and evaluated two ways: on arrays (the grid values) and on
   :class:`~synth.certify.discs.Disc` s -- on each cell of the grid every rational block is
   enclosed in a disc and disc arithmetic encloses the function's value over the whole cell.
   A cell whose enclosure reaches the bound is split, a few times, so the enclosure tightens
   where the function comes close to the bound; :func:`enclosure_check` then passes only when
   every cell's enclosure is below it.
+
+References
+----------
+.. [1] C.-X. Li, G.-Y. Gu, M.-J. Yang, L.-M. Zhu, "High-speed tracking of a nanopositioning
+   stage using modified repetitive control", IEEE Transactions on Automation Science and
+   Engineering, 2015.
 """
 
 from __future__ import annotations
@@ -54,6 +60,11 @@ DISC_LEVELS, DISC_SPLIT, DISC_MAX_CELLS = 6, 8, 200_000
 
 def nan_to_inf(s) -> np.ndarray:
     """``s`` as floats with ``nan`` (an undefined bound: ``inf - inf``, ``0 * inf``) as ``inf``.
+
+    Parameters
+    ----------
+    s : array_like
+        Bounds.
 
     Examples
     --------
@@ -97,12 +108,29 @@ class Enclosure:
     # -- constructors ------------------------------------------------------------------------
     @classmethod
     def constant(cls, c, omega) -> Enclosure:
+        """The constant ``c``: slope 0.
+
+        Parameters
+        ----------
+        c : complex
+            The value.
+        omega : array_like
+            Increasing grid, rad/sample.
+        """
         w = np.asarray(omega, dtype=float)
         return cls(w, np.full(w.shape, complex(c)), np.zeros(max(w.size - 1, 0)))
 
     @classmethod
     def delay(cls, n: int, omega) -> Enclosure:
-        """``z^-n = e^{-j omega n}``: slope ``|n|``."""
+        """``z^-n = e^{-j omega n}``: slope ``|n|``.
+
+        Parameters
+        ----------
+        n : int
+            The delay, samples.
+        omega : array_like
+            Increasing grid, rad/sample.
+        """
         w = np.asarray(omega, dtype=float)
         return cls(w, np.exp(-1j * w * n), np.full(max(w.size - 1, 0), float(abs(n))))
 
@@ -117,6 +145,13 @@ class Enclosure:
         cancel -- used on the intervals whose ends the factors reproduce (to ``POLY_RTOL``
         = 1e-8, or to the rounding of evaluating the coefficients, ``16 n eps sum |b_k|``,
         when they cancel).
+
+        Parameters
+        ----------
+        b : array_like
+            Real coefficients, ascending powers of ``z^-1``.
+        omega : array_like
+            Increasing grid, rad/sample.
         """
         w = np.asarray(omega, dtype=float)
         b = np.atleast_1d(np.asarray(b, dtype=float))
@@ -142,14 +177,30 @@ class Enclosure:
 
     @classmethod
     def root_factor(cls, r, omega) -> Enclosure:
-        """``1 - r z^-1``: slope ``|r|``."""
+        """``1 - r z^-1``: slope ``|r|``.
+
+        Parameters
+        ----------
+        r : complex
+            The root.
+        omega : array_like
+            Increasing grid, rad/sample.
+        """
         w = np.asarray(omega, dtype=float)
         return cls(w, 1.0 - r * np.exp(-1j * w), np.full(max(w.size - 1, 0), float(abs(r))))
 
     @classmethod
     def rational(cls, b, a, omega) -> Enclosure:
         """``b(z^-1)/a(z^-1)`` (real, powers of ``z^-1``): the quotient of two
-        :meth:`polynomial` s; the values are those of ``b/a`` themselves."""
+        :meth:`polynomial` s; the values are those of ``b/a`` themselves.
+
+        Parameters
+        ----------
+        b, a : array_like
+            Numerator and denominator, ascending powers of ``z^-1``.
+        omega : array_like
+            Increasing grid, rad/sample.
+        """
         w = np.asarray(omega, dtype=float)
         b, a = np.atleast_1d(np.asarray(b, float)), np.atleast_1d(np.asarray(a, float))
         if a.size == 1:
@@ -217,7 +268,13 @@ class Enclosure:
         return self._lift(o) / self
 
     def delayed(self, n: int) -> Enclosure:
-        """``z^-n f``."""
+        """``z^-n f``.
+
+        Parameters
+        ----------
+        n : int
+            The delay, samples.
+        """
         return self * Enclosure.delay(n, self.omega)
 
 

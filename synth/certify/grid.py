@@ -26,6 +26,13 @@ DENSITY = 8
 def refine_count(n_design: int, factor: int = DENSITY) -> int:
     """Points of a grid ``factor`` x denser than an ``n_design``-point grid over the same span.
 
+    Parameters
+    ----------
+    n_design : int
+        Points of the design grid (``>= 2``).
+    factor : int
+        The density factor (``>= 1``).
+
     Examples
     --------
     >>> refine_count(101), refine_count(101, 4)
@@ -42,6 +49,15 @@ def verification_grid(n_design: int, *, factor: int = DENSITY, lo: float = 0.0,
                       hi: float = np.pi) -> np.ndarray:
     """Uniform grid on ``[lo, hi]`` (rad/sample), ``factor`` x denser than ``n_design`` points.
 
+    Parameters
+    ----------
+    n_design : int
+        Points of the design grid.
+    factor : int
+        The density factor.
+    lo, hi : float
+        The band's ends, rad/sample.
+
     Examples
     --------
     >>> w = verification_grid(101)
@@ -54,6 +70,15 @@ def verification_grid(n_design: int, *, factor: int = DENSITY, lo: float = 0.0,
 def verification_grid_log(lo: float, hi: float, n_design: int, *,
                           factor: int = DENSITY) -> np.ndarray:
     """Log-spaced grid on ``[lo, hi]`` (e.g. rad/s), ``factor`` x denser than ``n_design``.
+
+    Parameters
+    ----------
+    lo, hi : float
+        The band's ends, ``0 < lo < hi`` (e.g. rad/s).
+    n_design : int
+        Points of the design grid.
+    factor : int
+        The density factor.
 
     Examples
     --------

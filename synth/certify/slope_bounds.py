@@ -50,6 +50,13 @@ def state_space_slopes(A, B, C, omega) -> np.ndarray:
       ||R(z_e)|| < 1`` (``A`` balanced first: a diagonal similarity keeps the response);
     * zero-pole form: :func:`_zpk_slopes`.
 
+    Parameters
+    ----------
+    A, B, C : array_like
+        The discrete state space.
+    omega : array_like
+        Increasing grid, rad/sample.
+
     Returns
     -------
     ndarray, shape (n_out, n_in, len(omega) - 1)
@@ -209,6 +216,13 @@ def small_gain_enclosure(loop: PluginLoop, omega) -> Enclosure:
     :meth:`Enclosure.delayed`; ``Gamma = E Y_w - M U_w`` from the baseline loop's responses
     (values :meth:`PluginLoop.baseline_responses`, slopes :func:`state_space_slopes` of
     :meth:`PluginLoop.baseline_state_space`).
+
+    Parameters
+    ----------
+    loop : synth.harness.PluginLoop
+        The plug-in loop.
+    omega : array_like
+        Increasing grid, rad/sample.
 
     Examples
     --------

@@ -35,6 +35,11 @@ _SCHEDULE_TOL = 1e-12
 def c_identifier(name: str) -> str:
     """A C identifier from a design or scheme name: lower case, ``[a-z0-9_]``.
 
+    Parameters
+    ----------
+    name : str
+        The name (with at least one letter or digit).
+
     Examples
     --------
     >>> c_identifier("seed000 fractional-RC")
@@ -52,6 +57,13 @@ def c_identifier(name: str) -> str:
 
 def farrow_convolve(G, b) -> np.ndarray:
     """``B`` with ``sum_k B[:, k] d^k = conv(sum_k G[:, k] d^k, b)``: F(z,d) times a fixed FIR.
+
+    Parameters
+    ----------
+    G : array_like, shape (n_taps, K + 1)
+        Farrow coefficients, ``G[n, k]`` of ``d^k z^-n``.
+    b : array_like
+        The FIR's taps.
 
     Examples
     --------
@@ -140,6 +152,11 @@ class Packed:
 
 def pack(chain: RCChain) -> Packed:
     """The chain's stages as the flat tables of the C engine (checked against the stages).
+
+    Parameters
+    ----------
+    chain : RCChain
+        One scheme's RC path.
 
     Raises
     ------
@@ -252,7 +269,13 @@ class _Tables:
 
 
 def scheme_summaries(chains: Mapping[str, RCChain]) -> list[dict]:
-    """``[{scheme, scan_hz, n_tilde, d, m, inject}]`` of ``chains`` (the header's macros)."""
+    """``[{scheme, scan_hz, n_tilde, d, m, inject}]`` of ``chains`` (the header's macros).
+
+    Parameters
+    ----------
+    chains : mapping of str to RCChain
+        The exported chains.
+    """
     return [{"scheme": c.scheme, "scan_hz": c.scan_hz, "n_tilde": c.n_tilde, "d": c.d,
              "m": c.m, "inject": c.inject} for c in chains.values()]
 

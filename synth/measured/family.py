@@ -35,6 +35,11 @@ def _rate(fs_hz) -> str:
 def family_mismatch(members) -> tuple[int, str] | None:
     """``(k, message)`` for the first member unlike member 0 (shape or sampling), else ``None``.
 
+    Parameters
+    ----------
+    members : sequence of MeasuredResponse
+        The family's measurements.
+
     Examples
     --------
     >>> from synth.measured import MeasuredResponse
@@ -65,6 +70,11 @@ def nominal_member(members) -> tuple[int, str, list | None]:
     relative distance ``||H_k - Hbar|| / ||Hbar||`` (2-norm over the grid and the
     channels; ``distances`` lists it per member); on differing grids the first member
     (``distances = None``).
+
+    Parameters
+    ----------
+    members : sequence of MeasuredResponse
+        The family's measurements.
 
     Examples
     --------
@@ -97,7 +107,15 @@ def nominal_member(members) -> tuple[int, str, list | None]:
 
 def refuse_family(members, key: str) -> ProblemError:
     """The error for asking a family for its one ``measurement`` (a task that certifies
-    a single measurement would silently certify only the first member)."""
+    a single measurement would silently certify only the first member).
+
+    Parameters
+    ----------
+    members : sequence of MeasuredResponse
+        The family's measurements.
+    key : str
+        The problem-file key the error names.
+    """
     names = ", ".join(m.source for m in members)
     return ProblemError(f"a family of {len(members)} measurements ({names}) is designed and "
                         "certified member by member only by the tasks that iterate "
@@ -107,6 +125,11 @@ def refuse_family(members, key: str) -> ProblemError:
 
 def measurement_of(plant):
     """The plant's measured response, or ``None`` (also for objects without ``measurement``).
+
+    Parameters
+    ----------
+    plant : object
+        A plant (model, measurement, family, or anything else).
 
     Examples
     --------
@@ -126,6 +149,11 @@ def measurements_of(plant) -> tuple:
     operating points) is a :class:`synth.plant.ModelWithMeasurement` with more than one
     member, or a :class:`MeasuredFamily` (no model); a task that designs for a family iterates this
     tuple (one constraint and one certificate evaluation per member).
+
+    Parameters
+    ----------
+    plant : object
+        A plant (model, measurement, family, or anything else).
 
     Examples
     --------
@@ -246,7 +274,13 @@ file = "..." for this task
         return self._members[0].shape
 
     def frequency_response(self, omega) -> np.ndarray:
-        """The :attr:`nominal` member's ``H`` on its measured grid (refused on any other)."""
+        """The :attr:`nominal` member's ``H`` on its measured grid (refused on any other).
+
+        Parameters
+        ----------
+        omega : array_like
+            The nominal member's measured grid (rad/sample, or rad/s in continuous time).
+        """
         return self._members[self.nominal].frequency_response(omega)
 
     def __len__(self) -> int:

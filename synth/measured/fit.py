@@ -73,11 +73,20 @@ Cost
     coefficient by 9e-7 relative, the simulated tracking errors by <= 6e-5 relative;
     hopeless candidates' reported errors by up to 6e-2), and every selected order,
     delay and criterion on ``problems/data`` is unchanged but five, all on the whole band of
-    the noisy ``seed00[01]_measured.csv``, where the fits cannot follow the 0.35-sample
-    delay near Nyquist and the BIC is flat across orders 10-14 (seed 000, 1 or 3 std
-    radii: order 12 with delay 0 -> delay 1, a lower BIC, 8218 -> 8112 with 1 std; seed
-    001, 1 or 3 std: order 14, delay 0 -> order 10, delay 1, BIC 28565 -> 28662, 0.3 %).
-    Below ``0.9 fs/2`` (the band to fit such data in) every selection is unchanged.
+    the noisy ``seed00[01]_measured.csv``, where the fits cannot follow the 0.35-sample delay near
+    Nyquist and the BIC is flat across orders 10-14 (Li et al. [1]_, 1 or 3 std radii: order 12
+    with delay 0 -> delay 1, a lower BIC, 8218 -> 8112 with 1 std; C.-X. Li et al. (2015) [2]_, 1
+    or 3 std: order 14, delay 0 -> order 10, delay 1, BIC 28565 -> 28662, 0.3 %).  Below
+    ``0.9 fs/2`` (the band to fit such data in) every selection is unchanged.
+
+References
+----------
+.. [1] L. Li, Z. Chen, S. S. Aphale, L. Zhu, "Fractional repetitive control of nanopositioning
+   stages for high-speed scanning using low-pass FIR variable fractional delay filter",
+   IEEE/ASME Transactions on Mechatronics.
+.. [2] C.-X. Li, G.-Y. Gu, M.-J. Yang, L.-M. Zhu, "High-speed tracking of a nanopositioning
+   stage using modified repetitive control", IEEE Transactions on Automation Science and
+   Engineering, 2015.
 """
 
 from __future__ import annotations
@@ -156,6 +165,11 @@ def model_of_fit(fit: dict) -> DiscreteTF | ContinuousTF:
     """The model of a fit's :meth:`FittedModel.to_dict` (``design.values["model_fit"]``).
 
     ``num``/``den`` at ``fs_hz`` (``z^-delay`` is in ``den``), or in s for ``fs_hz = None``.
+
+    Parameters
+    ----------
+    fit : dict
+        ``FittedModel.to_dict()``.
 
     Raises
     ------

@@ -40,6 +40,11 @@ def is_mat73(data: bytes) -> bool:
     7.3, or one whose version field (bytes 124-127) has major version 2 --
     :func:`scipy.io.loadmat`'s own test, so every file it refuses as v7.3 is read here.
 
+    Parameters
+    ----------
+    data : bytes
+        The file's content.
+
     Examples
     --------
     >>> is_mat73(b"MATLAB 7.3 MAT-file".ljust(124) + bytes([0, 2]) + b"IM")

@@ -1,4 +1,4 @@
-"""Identification from records (seed 004 Sec. IV): ETFE, coherence, per-frequency inverse.
+"""Identification from records (Omidbeike et al. [1]_ Sec. IV): ETFE, coherence, inverse.
 
 The one identification module of synth: task ``fir_inverse`` forms its estimate here
 (:mod:`synth.tasks.fir_inverse.experiment` simulates the experiments on the stand-in, or
@@ -10,12 +10,17 @@ experiment records only; no function here sees a plant.
 * :func:`check_records` -- shapes and finiteness of the records of one experiment per
   input (``u`` of shape ``(m, n, m)``, ``y`` of shape ``(m, n, l)``).
 * :func:`etfe` -- the empirical transfer-function estimate (eq. 4-6) with
-  Welch sectioning and averaging (seed ref. [19]), as the H1 estimator
+  Welch sectioning and averaging (Omidbeike et al. [1]_ ref. [19]), as the H1 estimator
   ``G_ij = S_{u_j y_i} / S_{u_j u_j}`` (``scipy.signal.csd`` / ``welch``), and on request
   the magnitude-squared coherence ``|S_{u_j y_i}|^2 / (S_{u_j u_j} S_{y_i y_i})`` of
   experiment ``j`` (as :func:`scipy.signal.coherence`, without detrending).
 * :func:`inverse` -- the per-frequency inverse (eq. 7) with the condition
   number of ``G(k)``; above ``cond_max`` a Tikhonov-regularised inverse.
+
+References
+----------
+.. [1] M. Omidbeike, A. A. Eielsen, Y. K. Yong, A. J. Fleming, "Multivariable model-less
+   feedforward control of a monolithic nanopositioning stage with FIR filter inversion".
 """
 
 from __future__ import annotations
@@ -65,6 +70,13 @@ class Estimate:
 def check_records(u, y):
     """Validate experiment records (shapes, square plant, finiteness); return float arrays.
 
+    Parameters
+    ----------
+    u : array_like, shape (m, n, m)
+        Inputs of the ``m`` experiments, ``n`` samples each.
+    y : array_like, shape (m, n, l)
+        Outputs of the experiments.
+
     Raises
     ------
     ProblemError
@@ -95,7 +107,7 @@ def check_records(u, y):
 
 def etfe(u, y, *, fs_hz: float, frequency_samples: int = 4001, window: str = "hann",
          overlap: float = 0.5, coherence: bool = False) -> Estimate:
-    """Empirical transfer-function estimate with Welch averaging (seed 004 eq. 4-6).
+    """Empirical transfer-function estimate with Welch averaging (Omidbeike et al. [1]_ eq. 4-6).
 
     Parameters
     ----------
@@ -106,7 +118,7 @@ def etfe(u, y, *, fs_hz: float, frequency_samples: int = 4001, window: str = "ha
     fs_hz : float
     frequency_samples : int
         ``M``: the one-sided grid has ``M`` points from 0 to ``fs/2`` (segments
-        of ``2 (M - 1)`` samples; seed 004 Sec. III uses 4001).
+        of ``2 (M - 1)`` samples; Omidbeike et al. [1]_ Sec. III uses 4001).
     window : str
         Welch segment window.
     overlap : float
@@ -145,6 +157,11 @@ def etfe(u, y, *, fs_hz: float, frequency_samples: int = 4001, window: str = "ha
     >>> c = etfe(u, y, fs_hz=1000.0, frequency_samples=101, coherence=True).coherence
     >>> c.shape, bool(0.3 < c.mean() < 0.7)
     ((101, 1, 1), True)
+
+    References
+    ----------
+    .. [1] M. Omidbeike, A. A. Eielsen, Y. K. Yong, A. J. Fleming, "Multivariable model-less
+       feedforward control of a monolithic nanopositioning stage with FIR filter inversion".
     """
     u, y = check_records(u, y)
     _, n, m = u.shape
@@ -188,7 +205,7 @@ def _experiment(u, y, j, G, coh, *, fs_hz, window, nperseg, noverlap):
 
 
 def inverse(G, *, cond_max: float, frequency_hz=None):
-    """Per-frequency inverse ``H(k) = G(k)^-1`` (seed 004 eq. 7) with condition numbers.
+    """Per-frequency inverse ``H(k) = G(k)^-1`` (Omidbeike et al. [1]_ eq. 7) and condition numbers.
 
     Where ``cond(G(k)) > cond_max`` the Tikhonov-regularised inverse
     ``H = V diag(s / (s^2 + lam^2)) U^H`` with ``lam = s_max / cond_max`` is used
@@ -222,6 +239,11 @@ def inverse(G, *, cond_max: float, frequency_hz=None):
     >>> H, cond, reg = inverse(G, cond_max=1e3)
     >>> H[0].real.tolist(), cond.tolist(), reg.tolist()
     ([[0.5, 0.0], [0.0, 1.0]], [2.0], [False])
+
+    References
+    ----------
+    .. [1] M. Omidbeike, A. A. Eielsen, Y. K. Yong, A. J. Fleming, "Multivariable model-less
+       feedforward control of a monolithic nanopositioning stage with FIR filter inversion".
     """
     G = np.asarray(G, dtype=complex)
     if G.ndim != 3 or G.shape[1] != G.shape[2]:

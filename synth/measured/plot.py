@@ -6,10 +6,15 @@ beside it and the rational fit a design made of it (``design.values["model_fit"]
 :func:`synth.measured.fit.fit_model`), with the fit's relative error over its band.
 
 The frequency axis
-    Logarithmic for continuous-time data (seed 003's stage: decades of frequency) and for
-    discrete data on a log-spaced grid (the steps of ``log f`` vary less, relative to their
-    mean, than the steps of ``f``); linear otherwise (an analyser's uniform grid up to
-    Nyquist, ``problems/data``).  A log axis leaves out the points at 0 Hz.
+    Logarithmic for continuous-time data (the stage of Eielsen et al. [1]_: decades of
+    frequency) and for discrete data on a log-spaced grid (the steps of ``log f`` vary less,
+    relative to their mean, than the steps of ``f``); linear otherwise (an analyser's uniform
+    grid up to Nyquist, ``problems/data``).  A log axis leaves out the points at 0 Hz.
+
+References
+----------
+.. [1] A. A. Eielsen, J. T. Gravdahl, K. K. Leang, "Low-order continuous-time robust
+   repetitive control: application in nanopositioning".
 """
 
 from __future__ import annotations
@@ -32,6 +37,11 @@ def log_spaced(frequency_hz) -> bool:
     """Whether a grid is log-spaced: its positive points' ``log f`` steps vary less
     (relative spread ``ptp / mean``) than its ``f`` steps.
 
+    Parameters
+    ----------
+    frequency_hz : array_like
+        The grid, Hz.
+
     Examples
     --------
     >>> log_spaced(np.geomspace(1.0, 1e4, 50)), log_spaced(np.linspace(0.0, 25e3, 501))
@@ -51,6 +61,11 @@ def measured_plant(problem):
     ``problem.spec.plant`` when it is measured (:func:`synth.measured.family.measurements_of`), else
     the spec itself when it holds the measurements (fir_inverse: its ``plant`` is the
     stand-in, ``spec.measurements`` the data).
+
+    Parameters
+    ----------
+    problem : synth.problem.load.Problem
+        A loaded problem.
 
     Examples
     --------
@@ -73,7 +88,13 @@ def measured_plant(problem):
 
 def design_fit(design) -> dict | None:
     """The rational fit a design made of its data: ``values["model_fit"]``, else
-    ``evaluation["model_fit"]`` (continuous_rc's simulation model), else ``None``."""
+    ``evaluation["model_fit"]`` (continuous_rc's simulation model), else ``None``.
+
+    Parameters
+    ----------
+    design : synth.result.Design
+        A design (its ``values`` and ``evaluation``).
+    """
     return design.values.get("model_fit") or (design.evaluation or {}).get("model_fit")
 
 

@@ -3,10 +3,9 @@
 Formats (docs/design-notes.md, "Measured stages"):
 
 FRD (``kind = "frd"``)
-    * ``.csv`` -- optional ``#`` comment lines, then a header naming the columns:
-      ``f_hz`` and either ``re,im`` or ``mag_db,phase_deg`` (``H = 10^(mag_db/20)
-      e^{j phase_deg pi/180}``), optionally ``std`` **or** ``coherence``; then one row per
-      frequency.  SISO only.
+    * ``.csv`` -- optional ``#`` comment lines, then a header naming the columns: ``f_hz`` and
+      either ``re,im`` or ``mag_db,phase_deg`` (``H = 10^(mag_db/20) e^{j phase_deg pi/180}``),
+      optionally ``std`` **or** ``coherence``; then one row per frequency.  SISO only.
     * ``.npz`` -- arrays ``f_hz`` (n,), ``H`` (complex, (n,) or (n, out, in)), optional
       ``std`` (n,) or ``coherence`` (n,).
     * ``.mat`` (MATLAB v5/v7, :func:`scipy.io.loadmat`; v7.3 (HDF5) with the optional
@@ -363,6 +362,11 @@ def read_records(path, *, data: bytes | None = None, source: str | None = None):
     Returns ``u`` of shape ``(m, n, m)`` and ``y`` of shape ``(m, n, l)``; a SISO file
     (1-D ``u``, ``y`` or a CSV ``u,y``) gives ``(1, n, 1)`` arrays.
 
+    Parameters
+    ----------
+    path, data, source
+        As :func:`read_frd`.
+
     Examples
     --------
     >>> u, y = read_records("r.csv", data=b"u,y\\n1,0.5\\n-1,-0.5\\n0,0\\n")
@@ -412,6 +416,11 @@ def records_response(u, y, *, fs_hz: float, frequency_samples: int = 4001,
     Welch segments (optimistic for overlapping segments: they are not independent); for
     MIMO records the square root of the sum of the squared element radii (a bound on the
     spectral norm of an error whose elements lie in their discs).
+
+    Parameters
+    ----------
+    u, y, fs_hz, frequency_samples, window, overlap, sigmas, source, expected_shape
+        As :func:`~synth.measured.identify.etfe` (up to ``overlap``) and :func:`frd_from_arrays`.
 
     Examples
     --------

@@ -236,6 +236,11 @@ class MeasuredResponse:
     def frequency_response(self, omega) -> np.ndarray:
         """The measured ``H`` when ``omega`` is the measured grid :attr:`omega`.
 
+        Parameters
+        ----------
+        omega : array_like
+            The measured grid (rad/sample, or rad/s in continuous time).
+
         Raises
         ------
         ValueError

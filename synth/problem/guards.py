@@ -66,6 +66,13 @@ class Size:
 def array_bytes(*dims, itemsize: int = 16) -> float:
     """Bytes of an array of shape ``dims`` (complex128 by default), as a float (no overflow).
 
+    Parameters
+    ----------
+    *dims : int or float
+        The array's shape.
+    itemsize : int
+        Bytes per element.
+
     Examples
     --------
     >>> array_bytes(1000, 1000)
@@ -80,6 +87,11 @@ def array_bytes(*dims, itemsize: int = 16) -> float:
 def largest(dims: dict) -> str:
     """The key of the largest dimension (the one to name when their product is too large).
 
+    Parameters
+    ----------
+    dims : dict
+        ``{key: size}``.
+
     Examples
     --------
     >>> largest({"filter.s_omega": 101, "filter.s_d": 1_000_000_001})
@@ -90,6 +102,11 @@ def largest(dims: dict) -> str:
 
 def max_memory_gb(override: float | None = None) -> float:
     """The limit in GB: ``override``, else ``$SYNTH_MAX_MEMORY_GB``, else the default.
+
+    Parameters
+    ----------
+    override : float, optional
+        The limit in GB (e.g. ``--max-memory-gb``); ``None``: the environment's or the default.
 
     Raises
     ------

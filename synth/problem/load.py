@@ -106,7 +106,13 @@ def digest_of(raw: dict, files=()) -> str:
 
 
 def read_toml(path: str | Path) -> dict:
-    """Read a TOML file, turning syntax errors into :class:`ProblemError`."""
+    """Read a TOML file, turning syntax errors into :class:`ProblemError`.
+
+    Parameters
+    ----------
+    path : str or pathlib.Path
+        The file.
+    """
     p = Path(path)
     try:
         with open(p, "rb") as fh:

@@ -111,15 +111,34 @@ class Reader:
 
     # -- helpers ---------------------------------------------------------
     def key(self, name: str) -> str:
-        """Dotted path of ``name`` inside this table."""
+        """Dotted path of ``name`` inside this table.
+
+        Parameters
+        ----------
+        name : str
+            Key inside this table.
+        """
         return f"{self.path}.{name}" if self.path else name
 
     def error(self, name: str | None, message: str) -> ProblemError:
-        """A :class:`ProblemError` for key ``name`` (or this table when ``None``)."""
+        """A :class:`ProblemError` for key ``name`` (or this table when ``None``).
+
+        Parameters
+        ----------
+        name, message : str
+            The key inside this table (or ``None``) and the message.
+        """
         return ProblemError(message, source=self.source,
                             key=self.key(name) if name else (self.path or None))
 
     def has(self, name: str) -> bool:
+        """Whether key ``name`` is in this table (it is not marked as read).
+
+        Parameters
+        ----------
+        name : str
+            Key inside this table.
+        """
         return name in self.table
 
     def _get(self, name: str, default):
@@ -182,7 +201,17 @@ class Reader:
     def float(self, name: str, default=_MISSING, *, positive: bool = False,
               nonneg: bool = False, min: float | None = None, max: float | None = None,
               below: float | None = None) -> float:
-        """A finite real number (TOML integers are accepted)."""
+        """A finite real number (TOML integers are accepted).
+
+        Parameters
+        ----------
+        name, default
+            As in :meth:`value`.
+        positive, nonneg : bool
+            Require ``> 0``, ``>= 0``.
+        min, max, below : float, optional
+            Require ``>= min``, ``<= max``, ``< below``.
+        """
         self._note(name, "float", default, positive=positive, nonneg=nonneg, min=min, max=max,
                    below=below)
         v = self._get(name, default)
@@ -207,7 +236,15 @@ class Reader:
 
     def int(self, name: str, default=_MISSING, *, min: int | None = None,
             max: int | None = None) -> int:
-        """An integer."""
+        """An integer.
+
+        Parameters
+        ----------
+        name, default
+            As in :meth:`value`.
+        min, max : int, optional
+            Require ``>= min``, ``<= max``.
+        """
         self._note(name, "int", default, min=min, max=max)
         v = self._get(name, default)
         if v is default and default is not _MISSING:
@@ -221,6 +258,13 @@ class Reader:
         return int(v)
 
     def bool(self, name: str, default=_MISSING) -> bool:
+        """``true`` or ``false``.
+
+        Parameters
+        ----------
+        name, default
+            As in :meth:`value`.
+        """
         self._note(name, "bool", default)
         v = self._get(name, default)
         if v is default and default is not _MISSING:
@@ -230,6 +274,13 @@ class Reader:
         return v
 
     def str(self, name: str, default=_MISSING, *, choices=None) -> str:
+        """A string.
+
+        Parameters
+        ----------
+        name, default, choices
+            As in :meth:`value` (``choices`` checked here).
+        """
         self._note(name, "str", default, choices=choices)
         v = self._get(name, default)
         if v is default and default is not _MISSING:
@@ -244,7 +295,17 @@ class Reader:
     def floats(self, name: str, default=_MISSING, *, length: int | None = None,
                min_length: int = 1, positive: bool = False, nonneg: bool = False,
                increasing: bool = False) -> np.ndarray:
-        """A 1-D list of finite numbers as a float array."""
+        """A 1-D list of finite numbers as a float array.
+
+        Parameters
+        ----------
+        name, default
+            As in :meth:`value`.
+        length, min_length : int
+            Exact (``None``: any) and least number of values.
+        positive, nonneg, increasing : bool
+            Require ``> 0``, ``>= 0``, strictly increasing.
+        """
         self._note(name, "list[float]", default, length=length, positive=positive,
                    nonneg=nonneg, increasing=increasing)
         v = self._get(name, default)
@@ -271,7 +332,15 @@ class Reader:
         return arr
 
     def matrix(self, name: str, default=_MISSING, *, ragged: bool = False) -> list[np.ndarray]:
-        """A list of lists of numbers (rows may differ in length when ``ragged``)."""
+        """A list of lists of numbers (rows may differ in length when ``ragged``).
+
+        Parameters
+        ----------
+        name, default
+            As in :meth:`value`.
+        ragged : bool
+            Allow rows of different lengths.
+        """
         self._note(name, "list[list[float]]", default)
         v = self._get(name, default)
         if v is default and default is not _MISSING:
@@ -288,21 +357,39 @@ class Reader:
 
     # -- tables ----------------------------------------------------------
     def section(self, name: str) -> Reader:
-        """A required sub-table."""
+        """A required sub-table.
+
+        Parameters
+        ----------
+        name : str
+            Key inside this table.
+        """
         v = self._get(name, _MISSING)
         if not isinstance(v, dict):
             raise self.error(name, f"expected a table [{self.key(name)}], got {_typename(v)}")
         return self._sub(v, self.key(name))
 
     def optional_section(self, name: str) -> Reader | None:
-        """A sub-table, or ``None`` when absent."""
+        """A sub-table, or ``None`` when absent.
+
+        Parameters
+        ----------
+        name : str
+            Key inside this table.
+        """
         if name not in self.table:
             self._seen.add(name)
             return None
         return self.section(name)
 
     def sections(self, name: str, default=_MISSING) -> list[Reader]:
-        """An array of tables (``[[name]]``)."""
+        """An array of tables (``[[name]]``).
+
+        Parameters
+        ----------
+        name, default
+            Key inside this table; with any ``default`` an absent key gives ``[]``.
+        """
         v = self._get(name, default)
         if v is default and default is not _MISSING:
             return []

@@ -71,12 +71,12 @@ def parse_plant(r: Reader, *, fs_hz: float | None = None, continuous: bool = Fal
 
     Accepted model forms (``kind`` selects discrete or continuous time)::
 
-        # factored, as seeds 000 eq. (26) and 001 eq. (22) print it
+        # factored, as Li et al. eq. (26) and C.-X. Li et al. (2015) eq. (22) print it
         kind = "discrete"; fs_hz = 50e3; gain = -1.3906e-4; delay = 1
         num_factors = [[1, 2.1708, 2.196], ...]; den_factors = [[1, -0.2944, 0.2061], ...]
         # flat, descending powers of z
         kind = "discrete"; fs_hz = 50e3; num = [...]; den = [...]; delay = 0
-        # continuous, descending powers of s (seed 003 eq. 3)
+        # continuous, descending powers of s (Eielsen et al. eq. 3)
         kind = "continuous"; num = [2.17e6]; den = [1, 144, 1.96e7]
 
         # any of them with its measurement beside it (same forms as kind = "frd"/"records";
@@ -93,6 +93,11 @@ def parse_plant(r: Reader, *, fs_hz: float | None = None, continuous: bool = Fal
         kind = "frd"; fs_hz = 50e3; files = ["load_0g.csv", "load_5g.csv"]
 
     ``fs_hz`` may come from the caller (an enclosing table) instead of the plant table.
+
+    Parameters
+    ----------
+    r, fs_hz, continuous, shape
+        The plant table; the caller's defaults, as in :func:`parse_measurement`.
     """
     kind = r.str("kind", choices=("discrete", "continuous", *MEASURED_KINDS))
     if kind in MEASURED_KINDS:
@@ -427,7 +432,18 @@ def _frd_table(r: Reader, fs_hz, continuous: bool, sigmas: float, shape) -> Meas
 
 
 def parse_pi(r: Reader) -> tuple[float, float]:
-    """``kp``, ``ki`` of ``C(z) = kp + ki Ts/(z - 1)`` (seed 000 Table I, seed 001 Sec. III-C)."""
+    """``kp``, ``ki`` of ``C(z) = kp + ki Ts/(z - 1)`` (Li et al. [1]_ Table I, C.-X. Li et al.
+    (2015) [2]_ Sec. III-C).
+
+    References
+    ----------
+    .. [1] L. Li, Z. Chen, S. S. Aphale, L. Zhu, "Fractional repetitive control of
+       nanopositioning stages for high-speed scanning using low-pass FIR variable fractional
+       delay filter", IEEE/ASME Transactions on Mechatronics.
+    .. [2] C.-X. Li, G.-Y. Gu, M.-J. Yang, L.-M. Zhu, "High-speed tracking of a nanopositioning
+       stage using modified repetitive control", IEEE Transactions on Automation Science and
+       Engineering, 2015.
+    """
     kp = r.float("kp")
     ki = r.float("ki", nonneg=True)
     return kp, ki

@@ -99,6 +99,15 @@ def resolve(problem: cp.Problem, solver: str, solver_options: dict) -> bool:
     Returns False (having done nothing) when the problem is not such a re-solve: the caller
     then calls ``problem.solve``.  Errors are cvxpy's own (``unpack_results``).
 
+    Parameters
+    ----------
+    problem : cvxpy.Problem
+        A problem solved before, its parameters since changed.
+    solver : str
+        The cvxpy solver name (only ``"CLARABEL"`` is re-solved here).
+    solver_options : dict
+        Keyword options of the solve (any given: no re-solve).
+
     Examples
     --------
     >>> x, p = cp.Variable(2), cp.Parameter(2)

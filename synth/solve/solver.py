@@ -146,7 +146,13 @@ def _installed() -> tuple:
 
 
 def check_solver(solver: str) -> str:
-    """Normalise and validate a solver name against the installed solvers."""
+    """Normalise and validate a solver name against the installed solvers.
+
+    Parameters
+    ----------
+    solver : str
+        A cvxpy solver name, any case.
+    """
     if not isinstance(solver, str):
         raise TypeError("solver: expected a string such as 'CLARABEL', "
                         f"got {type(solver).__name__}")
