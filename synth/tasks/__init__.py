@@ -107,6 +107,11 @@ def _instance(name: str, where: Path | None) -> Task:
 def get_task(name: str) -> Task:
     """The task ``name`` (its :class:`~synth.tasks.contract.Task` instance), checked.
 
+    Parameters
+    ----------
+    name : str
+        The task's name (its package's).
+
     Examples
     --------
     >>> get_task("vfd")  # doctest: +ELLIPSIS

@@ -124,7 +124,13 @@ class Task:
 
     @classmethod
     def provides(cls, hook: str) -> bool:
-        """Whether the task defines ``hook`` itself rather than inheriting the default."""
+        """Whether the task defines ``hook`` itself rather than inheriting the default.
+
+        Parameters
+        ----------
+        hook : str
+            A hook's name (``"rc_chains"``, ``"validate"``, ...).
+        """
         return getattr(cls, hook) is not getattr(Task, hook)
 
     # -- reading the problem file -----------------------------------------------------------
@@ -269,6 +275,12 @@ class Task:
 def check_method(task: Task, method: str) -> str:
     """``method`` if ``task`` accepts it, else ``ValueError`` listing the accepted ones.
 
+    Parameters
+    ----------
+    task : Task
+    method : str
+        The requested method.
+
     Examples
     --------
     >>> from synth.tasks import get_task
@@ -285,6 +297,12 @@ def check_method(task: Task, method: str) -> str:
 
 def check_options(task: Task, options: Mapping[str, Any]) -> dict:
     """``options`` as a dict if every name is one of ``task.OPTIONS``, else ``TypeError``.
+
+    Parameters
+    ----------
+    task : Task
+    options : mapping of str to object
+        The requested keyword options.
 
     Examples
     --------
@@ -305,9 +323,10 @@ def check_options(task: Task, options: Mapping[str, Any]) -> dict:
 def baseline_loop(plant, controller, *, what: str = "PI baseline loop", key: str = "controller"):
     """The loop RC plugs into, and the :class:`~synth.result.Check` that it is stable.
 
-    Theorem 1 of seeds 000 and 001 (and the compose task's loops) assume the baseline
-    feedback loop stable before any RC is plugged in; this is checked before every
-    design, and the largest closed-loop pole modulus enters the certificate.
+    Theorem 1 of Li et al. [1]_ and of C.-X. Li et al. (2015) [2]_ (and the compose task's
+    loops) assume the baseline feedback loop stable before any RC is plugged in; this is
+    checked before every design, and the largest closed-loop pole modulus enters the
+    certificate.
 
     Parameters
     ----------
@@ -332,6 +351,15 @@ def baseline_loop(plant, controller, *, what: str = "PI baseline loop", key: str
     ------
     synth.ProblemError
         The plant is not strictly proper (key ``plant``), the baseline loop is unstable.
+
+    References
+    ----------
+    .. [1] L. Li, Z. Chen, S. S. Aphale, L. Zhu, "Fractional repetitive control of
+       nanopositioning stages for high-speed scanning using low-pass FIR variable fractional
+       delay filter", IEEE/ASME Transactions on Mechatronics.
+    .. [2] C.-X. Li, G.-Y. Gu, M.-J. Yang, L.-M. Zhu, "High-speed tracking of a nanopositioning
+       stage using modified repetitive control", IEEE Transactions on Automation Science and
+       Engineering, 2015.
 
     Examples
     --------

@@ -47,7 +47,30 @@ __all__ = ["assemble", "design_digest", "design_step", "export_tables", "failed_
 def assemble(task: Task, problem, *, method: str, solver: str | None, solution: Solution,
              seconds: float, certificate: Certificate, evaluation: dict | None = None,
              artifacts: dict | None = None, evaluated: bool = False) -> Design:
-    """The :class:`~synth.result.Design` of one run (the only place a Design is built)."""
+    """The :class:`~synth.result.Design` of one run (the only place a Design is built).
+
+    Parameters
+    ----------
+    task : synth.tasks.contract.Task
+    problem : synth.problem.Problem
+        The loaded problem.
+    method : str
+        The design method.
+    solver : str or None
+        Recorded for the methods of ``task.SOLVER_METHODS`` only.
+    solution : synth.tasks.contract.Solution
+        What ``task.design`` returned.
+    seconds : float
+        Design time (s).
+    certificate : synth.result.Certificate
+        The certificate of ``solution.values``.
+    evaluation : dict, optional
+        The evaluation step's results.
+    artifacts : dict, optional
+        Added to the solution's artifacts.
+    evaluated : bool
+        Whether the evaluation was asked for.
+    """
     return Design(task=task.NAME, method=method,
                   solver=solver if method in task.SOLVER_METHODS else None,
                   status=solution.status, objective=solution.objective, solve_seconds=seconds,
@@ -66,6 +89,19 @@ def failed_design(task: Task, problem, error: Exception, *, method: str, solver:
     suggests another solver: the record's ``status`` is ``solver_error``, its ``message``
     that text, with no designed values and an empty certificate (not passed).  What
     ``synth batch`` stores for such an item, so that every item has its JSON.
+
+    Parameters
+    ----------
+    task : synth.tasks.contract.Task
+    problem : synth.problem.Problem
+    error : Exception
+        The solver's error.
+    method : str
+        The design method.
+    solver : str
+        The solver that stopped.
+    seconds : float
+        Time until the failure (s).
     """
     solution = Solution(values={}, status="solver_error", message=str(error))
     return assemble(task, problem, method=method, solver=solver, solution=solution,
@@ -75,7 +111,22 @@ def failed_design(task: Task, problem, error: Exception, *, method: str, solver:
 def design_step(task: Task, setup, *, method: str, solver: str,
                 solver_options: dict | None,
                 clock: Callable[[], float] = time.perf_counter) -> Designed:
-    """Steps 3-4: ``task.design`` (timed) and ``task.certificate`` of its values."""
+    """Steps 3-4: ``task.design`` (timed) and ``task.certificate`` of its values.
+
+    Parameters
+    ----------
+    task : synth.tasks.contract.Task
+    setup
+        What ``task.setup`` returned.
+    method : str
+        The design method.
+    solver : str
+        The CVXPY solver.
+    solver_options : dict or None
+        See :meth:`~synth.tasks.contract.Task.design`.
+    clock : callable
+        The timer.
+    """
     t0 = clock()
     solution = task.design(setup, method=method, solver=solver, solver_options=solver_options)
     seconds = clock() - t0
@@ -90,6 +141,21 @@ def finish_step(task: Task, problem, setup, designed: Designed, *, method: str,
     """Steps 5-6: ``task.evaluate`` (when asked and the design succeeded) and :func:`assemble`.
 
     ``designed`` may come from another problem file of the same :func:`design_digest`.
+
+    Parameters
+    ----------
+    task : synth.tasks.contract.Task
+    problem : synth.problem.Problem
+    setup
+        What ``task.setup`` returned.
+    designed : synth.tasks.contract.Designed
+        Steps 3-4.
+    method : str
+        The design method.
+    solver : str
+        The CVXPY solver.
+    evaluate : bool
+        Run the evaluation (for a successful design).
     """
     solution = designed.solution
     evaluation, artifacts = {}, {}
@@ -177,6 +243,20 @@ def design_digest(task: Task, raw: Mapping, *, method: str, solver: str | None,
     (``"shared_design"`` in the JSON of the others).  ``None`` -- never shared -- when the
     task declares no ``EVALUATION_KEYS``.
 
+    Parameters
+    ----------
+    task : synth.tasks.contract.Task
+    raw : mapping
+        The raw problem table.
+    method : str
+        The design method.
+    solver : str or None
+        The CVXPY solver.
+    solver_options : dict, optional
+        The solver's options.
+    options : mapping
+        The task's keyword options.
+
     Examples
     --------
     >>> class T(Task):
@@ -208,7 +288,15 @@ def design_digest(task: Task, raw: Mapping, *, method: str, solver: str | None,
 
 
 def stored_setup(task: Task, problem, *, options: Mapping[str, Any] = ()):
-    """``task.setup`` of a loaded problem, for hooks on stored values (file named on error)."""
+    """``task.setup`` of a loaded problem, for hooks on stored values (file named on error).
+
+    Parameters
+    ----------
+    task : synth.tasks.contract.Task
+    problem : synth.problem.Problem
+    options : mapping
+        The task's keyword options.
+    """
     try:
         return task.setup(problem.spec, **check_options(task, dict(options)))
     except ProblemError as exc:
@@ -228,6 +316,16 @@ def recertify(task: Task, problem, values: dict, *, options: Mapping[str, Any] =
               ) -> Certificate:
     """The certificate of stored design ``values`` (plain JSON types), as ``synth check`` needs.
 
+    Parameters
+    ----------
+    task : synth.tasks.contract.Task
+    problem : synth.problem.Problem
+        The stored problem.
+    values : dict
+        The stored design values.
+    options : mapping
+        The task's keyword options.
+
     Raises
     ------
     synth.ProblemError
@@ -238,7 +336,13 @@ def recertify(task: Task, problem, values: dict, *, options: Mapping[str, Any] =
 
 
 def stored_problem(stored: Mapping):
-    """The :class:`~synth.problem.Problem` a stored design (``Design.to_dict()``) was made of."""
+    """The :class:`~synth.problem.Problem` a stored design (``Design.to_dict()``) was made of.
+
+    Parameters
+    ----------
+    stored : mapping
+        A stored design (``Design.to_dict()``).
+    """
     from ..problem import load_problem
 
     return load_problem(stored["problem"]["raw"], source=stored["problem"].get("source"))
@@ -246,6 +350,12 @@ def stored_problem(stored: Mapping):
 
 def export_tables(task: Task, stored: Mapping) -> tuple[dict, dict]:
     """``task.export_tables`` of a stored design (``Design.to_dict()``: ``synth export``).
+
+    Parameters
+    ----------
+    task : synth.tasks.contract.Task
+    stored : mapping
+        A stored design (``Design.to_dict()``).
 
     Raises
     ------
@@ -259,6 +369,16 @@ def export_tables(task: Task, stored: Mapping) -> tuple[dict, dict]:
 def rc_chains(task: Task, stored: Mapping, *, scan_hz: float | None = None,
               n: int | None = None) -> dict:
     """``task.rc_chains`` of a stored design, or a ValueError naming what is missing.
+
+    Parameters
+    ----------
+    task : synth.tasks.contract.Task
+    stored : mapping
+        A stored design (``Design.to_dict()``).
+    scan_hz : float, optional
+        The scan frequency (Hz); default the task's first.
+    n : int, optional
+        Build time-varying parts for a run of ``n`` samples.
 
     Raises
     ------
@@ -282,6 +402,16 @@ def validate(task: Task, spec, *, source: str, max_memory_gb: float | None = Non
     (``--no-evaluate`` included); a :class:`~synth.errors.ProblemError` they raise gets the
     file name ``source``; an estimate above the memory limit is one
     (:func:`synth.problem.guards.check_sizes`).
+
+    Parameters
+    ----------
+    task : synth.tasks.contract.Task
+    spec
+        What ``task.parse_spec`` returned.
+    source : str
+        The problem file's name (for the error messages).
+    max_memory_gb : float, optional
+        The limit of the size estimates (GB; default :func:`synth.problem.guards.max_memory_gb`).
     """
     from ..problem.guards import check_sizes
 

@@ -88,43 +88,120 @@ class Compose(Task):
     OPTIONS = MappingProxyType({})
 
     def parse_spec(self, reader) -> ComposeSpec:
-        """:func:`.spec.parse_spec`."""
+        """:func:`.spec.parse_spec`.
+
+        Parameters
+        ----------
+        reader : synth.problem.reader.Reader
+            The problem table.
+        """
         return _spec.parse_spec(reader)
 
     def validate(self, spec: ComposeSpec) -> None:
-        """:func:`.inputs.validate`."""
+        """:func:`.inputs.validate`.
+
+        Parameters
+        ----------
+        spec : ComposeSpec
+            The parsed problem.
+        """
         _inputs.validate(spec)
 
     def sizes(self, spec: ComposeSpec) -> list:
-        """:func:`.inputs.sizes`."""
+        """:func:`.inputs.sizes`.
+
+        Parameters
+        ----------
+        spec : ComposeSpec
+            The parsed problem.
+        """
         return _inputs.sizes(spec)
 
     def setup(self, spec: ComposeSpec, **options) -> Setup:
-        """:func:`.setup.setup` (the task has no options)."""
+        """:func:`.setup.setup` (the task has no options).
+
+        Parameters
+        ----------
+        spec : ComposeSpec
+            The parsed problem.
+        **options
+            None accepted (:attr:`OPTIONS` is empty).
+        """
         return _setup.setup(spec, **options)
 
     def design(self, setup: Setup, *, method: str, solver: str, solver_options: dict | None):
-        """:func:`.design.design`."""
+        """:func:`.design.design`.
+
+        Parameters
+        ----------
+        setup : Setup
+        method : {"cvxpy", "closed_form"}
+            See the class docstring.
+        solver : str
+            The CVXPY solver.
+        solver_options : dict or None
+            Passed to :func:`synth.solve.solve`.
+        """
         return _design.design(setup, method=method, solver=solver,
                               solver_options=solver_options)
 
     def certificate(self, setup: Setup, values: dict):
-        """:func:`.certify.certificate`."""
+        """:func:`.certify.certificate`.
+
+        Parameters
+        ----------
+        setup : Setup
+        values : dict
+            The designed values (plain JSON types are fine).
+        """
         return _certify.certificate(setup, values)
 
     def evaluate(self, setup: Setup, values: dict) -> tuple[dict, dict]:
-        """:func:`.evaluate.evaluate`."""
+        """:func:`.evaluate.evaluate`.
+
+        Parameters
+        ----------
+        setup : Setup
+        values : dict
+            The designed values.
+        """
         return _evaluate.evaluate(setup, values)
 
     def plot(self, design, **kwargs):
-        """:func:`.plot.plot`."""
+        """:func:`.plot.plot`.
+
+        Parameters
+        ----------
+        design : synth.result.Design
+            A ``compose`` design.
+        **kwargs
+            The keywords of :func:`.plot.plot`.
+        """
         return _plot.plot(design, **kwargs)
 
     def export_tables(self, setup: Setup, values: dict) -> tuple[dict, dict]:
-        """:func:`.export.export_tables`."""
+        """:func:`.export.export_tables`.
+
+        Parameters
+        ----------
+        setup : Setup
+        values : dict
+            The designed values (plain JSON types).
+        """
         return _export.export_tables(setup, values)
 
     def rc_chains(self, setup: Setup, values: dict, *, scan_hz: float | None = None,
                   n: int | None = None) -> dict:
-        """:func:`.export.rc_chains`."""
+        """:func:`.export.rc_chains`.
+
+        Parameters
+        ----------
+        setup : Setup
+        values : dict
+            The designed values (plain JSON types).
+        scan_hz : float, optional
+            The scan frequency (Hz); default the problem's first.
+        n : int, optional
+            Build MRC's ``beta`` schedule over ``n`` samples.
+        """
         return _export.rc_chains(setup, values, scan_hz=scan_hz, n=n)

@@ -1,15 +1,24 @@
 """The certificate of a composition: the small-gain condition of the combined loop.
 
 The small-gain function ``rho = |h - N_f Gamma|`` of a plug-in loop is the harness's
-:func:`synth.harness.small_gain` (its module docstring derives it; seed 000 eq. 21 and
-seed 001 eq. 12 are special cases).  Where F(z,d) multiplies both ``h`` and ``N_f`` (or
-``N_f`` alone with ``h = 0``), ``rho = |F(e^{j omega}, d)| g(omega)`` with ``g``
+:func:`synth.harness.small_gain` (its module docstring derives it; Li et al. [1]_ eq. 21
+and C.-X. Li et al. (2015) [2]_ eq. 12 are special cases).  Where F(z,d) multiplies both ``h``
+and ``N_f`` (or ``N_f`` alone with ``h = 0``), ``rho = |F(e^{j omega}, d)| g(omega)`` with ``g``
 independent of ``d`` and of the period (:func:`f_independent_factor`), which gives the
 check over every ``d`` in ``[0, 1]``.
 
 :func:`certificate` is the task's certificate hook
 (:meth:`synth.tasks.contract.Task.certificate`): :func:`checks` of every complete scheme at
 every scan frequency, after the baseline's.
+
+References
+----------
+.. [1] L. Li, Z. Chen, S. S. Aphale, L. Zhu, "Fractional repetitive control of
+   nanopositioning stages for high-speed scanning using low-pass FIR variable fractional
+   delay filter", IEEE/ASME Transactions on Mechatronics.
+.. [2] C.-X. Li, G.-Y. Gu, M.-J. Yang, L.-M. Zhu, "High-speed tracking of a nanopositioning
+   stage using modified repetitive control", IEEE Transactions on Automation Science and
+   Engineering, 2015.
 """
 
 from __future__ import annotations
@@ -41,9 +50,23 @@ class LoopFactor:
         self.loop = loop
 
     def values(self, omega) -> np.ndarray:
+        """``g`` on ``omega``.
+
+        Parameters
+        ----------
+        omega : ndarray
+            Frequencies (rad/sample).
+        """
         return small_gain(self.loop, omega)
 
     def bounds(self, omega):
+        """``(sup, slope)``: bounds of ``g`` and of its slope on every interval.
+
+        Parameters
+        ----------
+        omega : ndarray
+            The grid (rad/sample).
+        """
         e = small_gain_enclosure(self.loop, omega)
         return e.sup(), e.slope
 
@@ -65,7 +88,20 @@ def continuum_small_gain(name: str, loop, omega, fs_hz: float, description: str)
     """``rho = |h - N_f Gamma| < 1`` of ``loop`` over the whole band: the grid maximum (the
     sampled check's value, ``grid_value``), refined, and the between-points bound of
     :func:`synth.certify.slope_bounds.small_gain_enclosure` with interval splitting
-    (:func:`synth.certify.slope_bounds.bounded_continuum_check`)."""
+    (:func:`synth.certify.slope_bounds.bounded_continuum_check`).
+
+    Parameters
+    ----------
+    name : str
+        The check's name.
+    loop : synth.harness.PluginLoop
+    omega : ndarray
+        The verification grid on ``[0, pi]`` (rad/sample).
+    fs_hz : float
+        Sampling rate (Hz).
+    description : str
+        The check's description (``"; over the whole band"`` appended).
+    """
     c = bounded_continuum_check(
         name, lambda om: small_gain(loop, om),
         lambda om: small_gain_enclosure(loop, om).sup(), bound=1.0, omega=omega, fs_hz=fs_hz,
@@ -74,14 +110,32 @@ def continuum_small_gain(name: str, loop, omega, fs_hz: float, description: str)
 
 
 def f_independent_factor(baseline, scheme, learning):
-    """``g(omega)``: the small-gain function of the loop with F(z,d) replaced by 1."""
+    """``g(omega)``: the small-gain function of the loop with F(z,d) replaced by 1.
+
+    Parameters
+    ----------
+    baseline : synth.harness.PluginLoop
+        The PI loop.
+    scheme : SchemeSpec
+    learning : Learning
+        Its learning filter.
+    """
     loop = unit_f_loop(baseline, scheme, learning)
     return lambda omega: small_gain(loop, omega)
 
 
 def design_grid_points(certificate: dict, scheme, learning=None) -> int:
     """The densest design grid behind the scheme (points on ``[0, pi]``; a learning filter
-    fitted to a measurement counts its measured points)."""
+    fitted to a measurement counts its measured points).
+
+    Parameters
+    ----------
+    certificate : dict
+        The problem's ``[certificate]`` table.
+    scheme : SchemeSpec
+    learning : Learning, optional
+        Its learning filter (for the measured points of a fit to a measurement).
+    """
     n = [certificate["grid_points"]]
     if scheme.learning["kind"] == "fir_inverse":
         n.append(scheme.learning["frequency_samples"])
@@ -112,6 +166,14 @@ def measured_checks(comp, m, model_checks: list[Check]) -> list[Check]:
     :func:`synth.certify.measured_checks.small_gain_on_data` of the combined loop (and of its
     F = 1 loop for the check over every ``d``: ``rho = |F| g`` for every plant in the disc,
     so its worst case is ``|F|`` times ``g``'s) at the measured frequencies, 0 Hz dropped.
+
+    Parameters
+    ----------
+    comp : Composition
+    m : MeasuredResponse
+        The stage's measurement.
+    model_checks : list of Check
+        The composition's checks on the model (their descriptions are reused).
     """
     baseline = comp.parts["baseline"]
     fs = baseline.fs_hz
@@ -148,6 +210,14 @@ def checks(certificate: dict, comp, *, measured=None) -> list[Check]:
     (a family: each ``_measured`` check the worst member's,
     :func:`synth.certify.grid.merge_members`); their checks follow the model's
     (:func:`measured_checks`).
+
+    Parameters
+    ----------
+    certificate : dict
+        The problem's ``[certificate]`` table.
+    comp : Composition
+    measured : MeasuredResponse or sequence of them, optional
+        The stage's measurement(s).
     """
     baseline = comp.parts["baseline"]
     fs = baseline.fs_hz
@@ -201,6 +271,12 @@ def certificate(st, values: dict) -> Certificate:
 
     ``st`` is the task's :class:`~.setup.Setup`, ``values`` the designed values (plain JSON
     types when read back: the compositions are rebuilt by :func:`.loops.compositions`).
+
+    Parameters
+    ----------
+    st : Setup
+    values : dict
+        The designed values.
     """
     cs = [st.baseline_check]
     for per in compositions(st, values).values():

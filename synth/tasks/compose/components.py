@@ -2,27 +2,41 @@
 
 Four kinds of part, each interchangeable:
 
-* **learning filter** -- ``zpetc`` (seed 000 eq. 17-18 on the closed loop ``T`` with the
-  ``beta`` normalisation, seed 001 eq. 5 on the plant ``P`` with the ``B_u(1)^2`` one) or
-  ``fir_inverse`` (seed 004: an FIR fitted to the ETFE of a white-noise experiment on the
-  baseline closed loop -- ``T`` for reference injection, ``P = (y/d)/(u_t/d)`` from a
-  plant-input experiment for plant-input injection).  Either gives causal stages ``C_i``
-  and the phase lead ``m`` of ``z^m C_i``.
+* **learning filter** -- ``zpetc`` (Li et al. [1]_ eq. 17-18 on the closed loop ``T`` with
+  the ``beta`` normalisation, C.-X. Li et al. (2015) [2]_ eq. 5 on the plant ``P`` with the
+  ``B_u(1)^2`` one) or ``fir_inverse`` (Omidbeike et al. [4]_: an FIR fitted to the ETFE of a
+  white-noise experiment on the baseline closed loop -- ``T`` for reference injection,
+  ``P = (y/d)/(u_t/d)`` from a plant-input experiment for plant-input injection).  Either
+  gives causal stages ``C_i`` and the phase lead ``m`` of ``z^m C_i``.
 * **delay** (the fractional part of the period ``N = periods fs/f_d``) -- ``round``
   (``N~ = round(N)``), ``lagrange`` (eq. 24-25, ``N~ = floor(N) - floor((M-1)/2)``),
-  ``vfd`` (F(z,d) of the ``vfd`` task, ``N~ = floor(N)``), ``thiran`` (all-pass, seed 003
-  Sec. 4.2.2 / ref. 45).
-* **low-pass** -- ``none``, ``family`` (``(a z^-1 + b + a z)^i``, seed 001 eq. 10),
-  ``fir`` (zero-phase, mrc_lowpass's general FIR), ``butterworth`` (seed 003's ``Q(s)``,
-  digital by the bilinear transform with prewarping at its cutoff; with ``delay_offset =
-  "group_delay"`` the delay line is shortened by its DC group delay ``delta``, seed 003
-  Sec. 4.2.2's ``tau_p - delta``, and the delay part splits ``N - delta``).
+  ``vfd`` (F(z,d) of the ``vfd`` task, ``N~ = floor(N)``), ``thiran`` (all-pass, Eielsen
+  et al. [3]_ Sec. 4.2.2 / ref. 45).
+* **low-pass** -- ``none``, ``family`` (``(a z^-1 + b + a z)^i``, C.-X. Li et al. (2015)
+  [2]_ eq. 10), ``fir`` (zero-phase, mrc_lowpass's general FIR), ``butterworth`` (Eielsen
+  et al. [3]_'s ``Q(s)``, digital by the bilinear transform with prewarping at its cutoff;
+  with ``delay_offset = "group_delay"`` the delay line is shortened by its DC group delay
+  ``delta``, Eielsen et al. [3]_ Sec. 4.2.2's ``tau_p - delta``, and the delay part splits
+  ``N - delta``).
 * **internal model** -- ``rc`` and ``mrc``.
 
 The RC chain they form is described in :mod:`.loops`.  Every part that is designed (a
 learning filter identified and fitted, an F(z,d) solved) comes out of :func:`learning_filter`
 and :func:`delay_design` with the status of its solve; :func:`.loops.compose` only assembles
 stored parts, so a design and its JSON values give the same loop.
+
+References
+----------
+.. [1] L. Li, Z. Chen, S. S. Aphale, L. Zhu, "Fractional repetitive control of
+   nanopositioning stages for high-speed scanning using low-pass FIR variable fractional
+   delay filter", IEEE/ASME Transactions on Mechatronics.
+.. [2] C.-X. Li, G.-Y. Gu, M.-J. Yang, L.-M. Zhu, "High-speed tracking of a nanopositioning
+   stage using modified repetitive control", IEEE Transactions on Automation Science and
+   Engineering, 2015.
+.. [3] A. A. Eielsen, J. T. Gravdahl, K. K. Leang, "Low-order continuous-time robust
+   repetitive control: application in nanopositioning".
+.. [4] M. Omidbeike, A. A. Eielsen, Y. K. Yong, A. J. Fleming, "Multivariable model-less
+   feedforward control of a monolithic nanopositioning stage with FIR filter inversion".
 """
 
 from __future__ import annotations
@@ -45,7 +59,14 @@ __all__ = ["learning_filter", "delay_design"]
 
 
 def _identify(loop: PluginLoop, learn: dict, inverts: str):
-    """White-noise experiment on the baseline loop and its ETFE (seed 004 Sec. IV, eq. 4-6)."""
+    """White-noise experiment on the baseline loop and its ETFE (Omidbeike et al. [4]_ Sec. IV,
+    eq. 4-6).
+
+    References
+    ----------
+    .. [4] M. Omidbeike, A. A. Eielsen, Y. K. Yong, A. J. Fleming, "Multivariable model-less
+       feedforward control of a monolithic nanopositioning stage with FIR filter inversion".
+    """
     rng = np.random.default_rng(learn["seed"])
     n = learn["record_samples"]
     x = rng.standard_normal(n)
@@ -99,7 +120,7 @@ def learning_filter(st, scheme, *, method: str = "cvxpy", solver: str = "CLARABE
     """The learning filter of ``scheme`` and the status of its fit.
 
     ``st`` is the task's setup (``plant``, ``controller``, ``baseline``).  The ZPETC is a
-    closed form (status ``"optimal"``); the FIR fit is seed 004's least squares through
+    closed form (status ``"optimal"``); the FIR fit is Omidbeike et al. [4]_'s least squares through
     CVXPY (``method="cvxpy"``) or its QR / Cholesky closed form (``"closed_form"``) -- the
     ``fir_inverse`` task's functions.  A failed fit gives ``(None, status)``.  With
     ``learning.data = "measurement"`` the FIR is fitted to the loop closed on the stage's
@@ -107,6 +128,22 @@ def learning_filter(st, scheme, *, method: str = "cvxpy", solver: str = "CLARABE
     a family, one fit to every member's loop at once (:func:`measured_fit_data`; ``info``
     then lists the ``members``, their stacked ``fit_points`` and each member's
     ``member_residual_max``, ``etfe_points`` counting the distinct frequencies).
+
+    Parameters
+    ----------
+    st : Setup
+    scheme : SchemeSpec
+    method : {"cvxpy", "closed_form"}
+        How the FIR is fitted.
+    solver : str
+        The CVXPY solver.
+    solver_options : dict or None
+        Passed to :func:`synth.solve.solve`.
+
+    References
+    ----------
+    .. [4] M. Omidbeike, A. A. Eielsen, Y. K. Yong, A. J. Fleming, "Multivariable model-less
+       feedforward control of a monolithic nanopositioning stage with FIR filter inversion".
     """
     learn = scheme.learning
     inverts = "T" if scheme.inject == "reference" else "P"
@@ -153,10 +190,28 @@ def delay_design(st, scheme, learning: Learning, *, solver: str = "CLARABEL",
                  solver_options=None) -> tuple[np.ndarray | None, dict]:
     """F(z,d) of a ``vfd`` delay: ``(G, record)``, ``G`` None when the solve failed.
 
-    ``design = "wls"``: seed 000's eq. (16) by QR (the ``vfd`` task's closed form);
+    ``design = "wls"``: Li et al. [1]_ eq. (16) by QR (the ``vfd`` task's closed form);
     ``"combined"``: the redesign under the combined loop's small-gain condition
     (:func:`.fractional.design_combined` with the factor of :mod:`.certify`).  ``record``
     holds ``design`` and ``status`` (and the solve's statistics for ``"combined"``).
+
+    Parameters
+    ----------
+    st : Setup
+    scheme : SchemeSpec
+        A scheme whose delay is ``vfd``.
+    learning : Learning
+        Its learning filter (``"combined"``: it enters ``g``).
+    solver : str
+        The CVXPY solver.
+    solver_options : dict or None
+        Passed to :func:`synth.solve.solve`.
+
+    References
+    ----------
+    .. [1] L. Li, Z. Chen, S. S. Aphale, L. Zhu, "Fractional repetitive control of
+       nanopositioning stages for high-speed scanning using low-pass FIR variable fractional
+       delay filter", IEEE/ASME Transactions on Mechatronics.
     """
     v = scheme.vfd
     if v.design == "wls":

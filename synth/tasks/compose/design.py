@@ -76,6 +76,16 @@ def design(st: Setup, *, method: str = "cvxpy", solver: str = "CLARABEL",
            solver_options=None) -> Solution:
     """Identify the learning filters and design every F(z,d) of ``st.spec``.
 
+    Parameters
+    ----------
+    st : Setup
+    method : {"cvxpy", "closed_form"}
+        See :class:`~synth.tasks.compose.Compose`.
+    solver : str
+        The CVXPY solver.
+    solver_options : dict or None
+        Passed to :func:`synth.solve.solve`.
+
     Returns
     -------
     Solution

@@ -1,9 +1,9 @@
-"""Simulation and the exact periodic steady state of each composition (seed 000 eq. 27-28).
+"""Simulation and the exact periodic steady state of each composition (Li et al. [1]_ eq. 27-28).
 
-The reference is seed 000's triangle of ``range_um`` peak to peak, sampled
+The reference is Li et al. [1]_'s triangle of ``range_um`` peak to peak, sampled
 (``reference = "sampled"``, :func:`synth.harness.triangle`) or built from its odd harmonics
-below Nyquist (``"harmonics"``; the first ``harmonics`` of them when given -- seed 001 Sec.
-IV-B uses seven).  The steady-state error of the simulation over the last
+below Nyquist (``"harmonics"``; the first ``harmonics`` of them when given -- C.-X. Li et
+al. (2015) [2]_ Sec. IV-B uses seven).  The steady-state error of the simulation over the last
 ``steady_periods`` (:func:`synth.harness.tracking_errors`) is reported beside its
 prediction, the exact periodic steady state of the loop
 (:func:`synth.harness.steady_state.periodic_steady_state`: the reference over its whole sample
@@ -20,6 +20,15 @@ of the error they carry.
 :func:`evaluate` is the task's evaluation hook (:meth:`synth.tasks.contract.Task.evaluate`):
 :func:`evaluate_composition` of every complete scheme at every scan frequency, beside the
 PI loop's prediction.
+
+References
+----------
+.. [1] L. Li, Z. Chen, S. S. Aphale, L. Zhu, "Fractional repetitive control of
+   nanopositioning stages for high-speed scanning using low-pass FIR variable fractional
+   delay filter", IEEE/ASME Transactions on Mechatronics.
+.. [2] C.-X. Li, G.-Y. Gu, M.-J. Yang, L.-M. Zhu, "High-speed tracking of a nanopositioning
+   stage using modified repetitive control", IEEE Transactions on Automation Science and
+   Engineering, 2015.
 """
 
 from __future__ import annotations
@@ -34,7 +43,19 @@ __all__ = ["evaluate", "evaluate_composition", "predicted_steady_state", "refere
 
 
 def reference(ev: dict, scan_hz: float, fs_hz: float, periods: int) -> np.ndarray:
-    """The evaluation reference over ``periods`` periods."""
+    """The evaluation reference over ``periods`` periods.
+
+    Parameters
+    ----------
+    ev : dict
+        The ``[evaluation]`` table.
+    scan_hz : float
+        Scan frequency (Hz).
+    fs_hz : float
+        Sampling rate (Hz).
+    periods : int
+        Scan periods.
+    """
     if ev["reference"] == "sampled":
         return triangle(ev["range_um"], scan_hz, fs_hz, periods)
     return triangle_from_harmonics(ev["range_um"], scan_hz, fs_hz, periods,
@@ -57,6 +78,18 @@ def predicted_steady_state(loop, ev: dict, scan_hz: float, fs_hz: float, *,
     beat: with ``window`` (a slice of a record whose sample 0 is a period boundary, as the
     simulation's) the exact steady-state error on those very samples is given too
     (``window_e_rms_pct``, ``window_e_max_pct``) -- what a simulation converges to.
+
+    Parameters
+    ----------
+    loop : synth.harness.PluginLoop
+    ev : dict
+        The ``[evaluation]`` table.
+    scan_hz : float
+        Scan frequency (Hz).
+    fs_hz : float
+        Sampling rate (Hz).
+    window : slice, optional
+        Samples of a simulated record (its sample 0 a period boundary).
 
     Returns
     -------
@@ -105,7 +138,16 @@ def predicted_steady_state(loop, ev: dict, scan_hz: float, fs_hz: float, *,
 
 
 def evaluate_composition(comp, ev: dict, fs_hz: float) -> tuple[dict, np.ndarray]:
-    """Simulated steady-state errors and the exact prediction for one composition."""
+    """Simulated steady-state errors and the exact prediction for one composition.
+
+    Parameters
+    ----------
+    comp : Composition
+    ev : dict
+        The ``[evaluation]`` table.
+    fs_hz : float
+        Sampling rate (Hz).
+    """
     scan = comp.scan_hz
     r = reference(ev, scan, fs_hz, ev["periods"])
     res = simulate(comp.build(r.size), r)
@@ -122,6 +164,12 @@ def evaluate(st, values: dict) -> tuple[dict, dict]:
     """Simulate every scheme at every scan; the exact steady state beside it.
 
     ``st`` is the task's :class:`~.setup.Setup`, ``values`` the designed values.
+
+    Parameters
+    ----------
+    st : Setup
+    values : dict
+        The designed values.
 
     Returns
     -------

@@ -1,23 +1,31 @@
-"""F(z,d) of seed 000 (eq. 2-4) inside a combined loop: an adapter over the ``vfd`` task.
+"""F(z,d) of Li et al. [1]_ (eq. 2-4) inside a combined loop: an adapter over the ``vfd`` task.
 
 The specification, response, taps and designs of ``F(z, d) = sum_n sum_k g(n, k) d^k z^-n``
 are the ``vfd`` task's (:class:`~synth.tasks.vfd.spec.VFDFilterSpec`,
 :mod:`synth.tasks.vfd.wls`); this module adds what the combined loop needs:
 
-* the *combined-loop* constraint: the design of seed 000 eq. (6) toward
+* the *combined-loop* constraint: the design of Li et al. [1]_ eq. (6) toward
   ``A(omega) e^{-j omega d}`` subject to
 
   .. math::  |F(e^{j\\omega}, d)| \\, g(\\omega) \\le \\gamma \\quad \\forall\\, \\omega, d,
 
   where ``g(omega)`` is the F-independent part of the small-gain function of the loop the
-  filter is plugged into (for seed 000's loop ``g = |1 - k_c z^m L T|``, eq. 21; with the
-  FIR inverse of seed 004 as ``L`` it is ``~0.02`` instead of up to ``~0.9`` --
+  filter is plugged into (for Li et al. [1]_'s loop ``g = |1 - k_c z^m L T|``, eq. 21; with
+  the FIR inverse of Omidbeike et al. [4]_ as ``L`` it is ``~0.02`` instead of up to ``~0.9`` --
   :mod:`.certify`).  That is :func:`synth.tasks.vfd.wls.g_cvxpy` with the bound
   ``b(omega) = min(gamma / g(omega), max_gain)``, enforced on the verification grid (8x in
   omega, 4x in d) by its active set;
 * ``weight_exponent = p``, which multiplies the band weights by ``(omega_1 / max(omega,
   omega_1))^p`` (``omega_1 = pi/S_omega``), passed to the ``vfd`` task as one band per
   design-grid point (the weights are only ever evaluated on that grid, so this is exact).
+
+References
+----------
+.. [1] L. Li, Z. Chen, S. S. Aphale, L. Zhu, "Fractional repetitive control of
+   nanopositioning stages for high-speed scanning using low-pass FIR variable fractional
+   delay filter", IEEE/ASME Transactions on Mechatronics.
+.. [4] M. Omidbeike, A. A. Eielsen, Y. K. Yong, A. J. Fleming, "Multivariable model-less
+   feedforward control of a monolithic nanopositioning stage with FIR filter inversion".
 """
 
 from __future__ import annotations
@@ -50,7 +58,7 @@ class CombinedDelaySpec:
         Read by :func:`synth.tasks.vfd.spec.parse_filter` (``length, n1, K, s_omega, s_d,
         band_edges, weights, desired, objective, max_gain``).
     design : {"wls", "combined"}
-        ``"wls"``: seed 000 eq. (6)-(16) by QR (the ``vfd`` task's closed form);
+        ``"wls"``: Li et al. [1]_ eq. (6)-(16) by QR (the ``vfd`` task's closed form);
         ``"combined"``: the same objective with the combined loop's small-gain condition
         ``|F| g <= small_gain_bound`` as a constraint (a CVXPY problem).
     small_gain_bound : float
@@ -59,6 +67,12 @@ class CombinedDelaySpec:
         ``p`` of the weight ``(omega_1 / max(omega, omega_1))^p``: ``p = 4`` weights the
         fractional-delay error like the squared harmonic amplitudes of a triangle
         (``a_k ~ 1/k^2``), i.e. like its share of ``e_rms``.
+
+    References
+    ----------
+    .. [1] L. Li, Z. Chen, S. S. Aphale, L. Zhu, "Fractional repetitive control of
+       nanopositioning stages for high-speed scanning using low-pass FIR variable fractional
+       delay filter", IEEE/ASME Transactions on Mechatronics.
     """
 
     filter: VFDFilterSpec
@@ -69,6 +83,10 @@ class CombinedDelaySpec:
 
 def weighted_filter_spec(v: CombinedDelaySpec) -> VFDFilterSpec:
     """The ``vfd`` filter specification with ``weight_exponent`` applied (``v.filter`` if 0).
+
+    Parameters
+    ----------
+    v : CombinedDelaySpec
 
     Examples
     --------
@@ -91,12 +109,31 @@ def weighted_filter_spec(v: CombinedDelaySpec) -> VFDFilterSpec:
 
 
 def d_grid(s_d: int, factor: int = D_FACTOR) -> np.ndarray:
-    """``d`` of the verification grid, ``factor`` x denser than ``d_j = j/S_d``."""
+    """``d`` of the verification grid, ``factor`` x denser than ``d_j = j/S_d``.
+
+    Parameters
+    ----------
+    s_d : int
+        ``S_d``.
+    factor : int
+        Density relative to ``d_j = j/S_d``.
+    """
     return np.linspace(0.0, 1.0, factor * s_d + 1)
 
 
 def design_wls(v: CombinedDelaySpec) -> np.ndarray:
-    """``G`` of seed 000 eq. (6)-(16) (the ``vfd`` task's QR closed form)."""
+    """``G`` of Li et al. [1]_ eq. (6)-(16) (the ``vfd`` task's QR closed form).
+
+    Parameters
+    ----------
+    v : CombinedDelaySpec
+
+    References
+    ----------
+    .. [1] L. Li, Z. Chen, S. S. Aphale, L. Zhu, "Fractional repetitive control of
+       nanopositioning stages for high-speed scanning using low-pass FIR variable fractional
+       delay filter", IEEE/ASME Transactions on Mechatronics.
+    """
     return g_closed_form(weighted_filter_spec(v))
 
 

@@ -20,6 +20,10 @@ def validate(spec) -> None:
     * ``scheme[i].lowpass.cutoff_hz`` (a Butterworth ``q``) below ``fs / 2``;
     * ``digital.filter_cutoff_hz`` (``W_r = W_a``) below ``digital.fs_hz / 2``.
 
+    Parameters
+    ----------
+    spec : ComposeSpec
+
     Raises
     ------
     synth.ProblemError
@@ -39,7 +43,12 @@ def validate(spec) -> None:
 
 def sizes(spec) -> list[Size]:
     """Per scheme: ``F(z, d)``'s grids, the learning filter's records and fit; the
-    certificate's grid by scans and schemes; the simulated records."""
+    certificate's grid by scans and schemes; the simulated records.
+
+    Parameters
+    ----------
+    spec : ComposeSpec
+    """
     out = []
     n_scan, n_sch = len(spec.scan_hz), len(spec.schemes)
     for i, s in enumerate(spec.schemes):

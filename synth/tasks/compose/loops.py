@@ -57,7 +57,13 @@ class Learning:
     info: dict = field(default_factory=dict)
 
     def response(self, omega) -> np.ndarray:
-        """``C_i(e^{j omega})`` (without the lead)."""
+        """``C_i(e^{j omega})`` (without the lead).
+
+        Parameters
+        ----------
+        omega : array_like
+            Frequencies (rad/sample).
+        """
         h = np.ones(np.size(omega), dtype=complex)
         for s in self.stages:
             h = h * s.frequency_response(omega)
@@ -76,7 +82,13 @@ class Learning:
     @classmethod
     def from_values(cls, v: dict) -> Learning:
         """Inverse of :meth:`to_values` (from stored JSON): a stage stored with its factors
-        (``stage_factors``) is rebuilt from them, as the design computed it."""
+        (``stage_factors``) is rebuilt from them, as the design computed it.
+
+        Parameters
+        ----------
+        v : dict
+            The output of :meth:`to_values`.
+        """
         facs = v.get("stage_factors") or [None] * len(v["stages"])
         st = tuple(Stage.filter(b, a) if f is None else
                    Stage.from_factors("filter", *factors_from_values(f))
@@ -94,6 +106,12 @@ class Filter:
     label: str
 
     def cascade(self, other: Filter) -> Filter:
+        """The product of ``self`` and ``other`` (advances added).
+
+        Parameters
+        ----------
+        other : Filter
+        """
         return Filter(np.convolve(self.b, other.b), np.convolve(self.a, other.a),
                       self.advance + other.advance, f"{self.label}*{other.label}")
 
@@ -103,6 +121,16 @@ ONE = Filter(np.ones(1), np.ones(1), 0, "1")
 
 def delay_filter(scheme, period: float, G=None, n1: int = -1) -> tuple[int, float, Filter]:
     """``(N~, d, D)``: the integer delay, the fractional delay and its filter.
+
+    Parameters
+    ----------
+    scheme : SchemeSpec
+    period : float
+        ``N`` in samples.
+    G : ndarray, optional
+        Farrow matrix of F(z,d) (``vfd`` delays).
+    n1 : int
+        Index of the first tap of F(z,d).
 
     Examples
     --------
@@ -131,7 +159,14 @@ def delay_filter(scheme, period: float, G=None, n1: int = -1) -> tuple[int, floa
 
 
 def lowpass_filter(scheme, fs_hz: float) -> Filter:
-    """The low-pass of ``scheme`` as a causal filter with its advance."""
+    """The low-pass of ``scheme`` as a causal filter with its advance.
+
+    Parameters
+    ----------
+    scheme : SchemeSpec
+    fs_hz : float
+        Sampling rate (Hz).
+    """
     lp = scheme.lowpass
     kind = lp["kind"]
     if kind == "none":
@@ -150,6 +185,10 @@ def lowpass_filter(scheme, fs_hz: float) -> Filter:
 
 def dc_group_delay(fil: Filter) -> float:
     """``-d phase/d omega`` at DC of ``b/a`` in samples: ``sum n b_n/sum b_n - sum n a_n/sum a_n``.
+
+    Parameters
+    ----------
+    fil : Filter
 
     Examples
     --------
@@ -183,7 +222,13 @@ class Composition:
     vfd_design: dict | None = None
 
     def build(self, n: int | None = None) -> PluginLoop:
-        """The loop, with the MRC beta schedule over ``n`` samples when given."""
+        """The loop, with the MRC beta schedule over ``n`` samples when given.
+
+        Parameters
+        ----------
+        n : int, optional
+            Samples of the run.
+        """
         if n is None or self.scheme.internal_model["kind"] != "mrc":
             return self.loop
         return assemble(self, n)
@@ -231,7 +276,14 @@ def _make(defs, key="scheme"):
 
 
 def assemble(c: Composition, n: int | None = None) -> PluginLoop:
-    """The :class:`PluginLoop` of ``c`` (with the MRC beta schedule over ``n`` samples)."""
+    """The :class:`PluginLoop` of ``c`` (with the MRC beta schedule over ``n`` samples).
+
+    Parameters
+    ----------
+    c : Composition
+    n : int, optional
+        Samples of the run.
+    """
     sch = c.scheme
     im = sch.internal_model
     beta = im.get("beta", 0.0)
@@ -251,6 +303,14 @@ def unit_f_loop(baseline: PluginLoop, scheme, learning: Learning) -> PluginLoop:
     Its small-gain function is the F-independent factor ``g(omega)`` of the real one:
     ``|h - N_f Gamma| = |F| g`` because F multiplies both ``h`` and ``N_f`` (or ``h = 0``),
     and the period only adds a common phase.
+
+    Parameters
+    ----------
+    baseline : PluginLoop
+        The PI loop.
+    scheme : SchemeSpec
+    learning : Learning
+        Its learning filter.
     """
     lp = lowpass_filter(scheme, baseline.fs_hz)
     n_int = learning.m + lp.advance + 2
@@ -267,6 +327,19 @@ def compose(st, scheme, scan_hz: float, *, learning: Learning, G=None,
     ``st`` is the task's :class:`~.setup.Setup` (its ``baseline`` and ``fs_hz``); the parts
     are designed by :mod:`.components` or read back from stored values
     (:func:`compositions`), so a design and its JSON values give the same loop.
+
+    Parameters
+    ----------
+    st : Setup
+    scheme : SchemeSpec
+    scan_hz : float
+        Scan frequency (Hz).
+    learning : Learning
+        The scheme's learning filter.
+    G : ndarray, optional
+        Farrow matrix of F(z,d) (``vfd`` delays).
+    vfd_design : dict, optional
+        The F(z,d) design record, kept on the composition.
 
     Raises
     ------
@@ -293,7 +366,14 @@ def compose(st, scheme, scan_hz: float, *, learning: Learning, G=None,
 
 
 def is_complete(scheme, v: dict) -> bool:
-    """Whether stored scheme values ``v`` hold every designed part (no failed solve)."""
+    """Whether stored scheme values ``v`` hold every designed part (no failed solve).
+
+    Parameters
+    ----------
+    scheme : SchemeSpec
+    v : dict
+        The scheme's stored values.
+    """
     return v["learning"] is not None and (scheme.vfd is None or v["G"] is not None)
 
 
@@ -301,6 +381,12 @@ def compositions(st, values: dict) -> dict:
     """``{scheme: {scan_hz: Composition}}`` of stored ``values`` (plain JSON types).
 
     Schemes whose learning filter or F(z,d) failed (``None`` in ``values``) are left out.
+
+    Parameters
+    ----------
+    st : Setup
+    values : dict
+        The designed values.
     """
     out = {}
     for sch, v in zip(st.spec.schemes, values["schemes"], strict=True):

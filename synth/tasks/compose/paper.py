@@ -1,11 +1,21 @@
 """The paper-vs-synth rows of the README's generated table for this task, as data.
 
-They cover the combinations beyond the papers, against seed 000 Table II and seed 001.
+They cover the combinations beyond the papers, against Li et al. [1]_ Table II and
+C.-X. Li et al. (2015) [2]_.
 
 Each row of ``ROWS`` pairs a number the paper publishes with the same quantity from the
 shipped problem files' designs, and the tolerance the tests hold it to; :mod:`synth.report`
 reads them (:func:`synth.report.row_from_data` documents the keys).  Plain data: this module
 imports nothing of synth.
+
+References
+----------
+.. [1] L. Li, Z. Chen, S. S. Aphale, L. Zhu, "Fractional repetitive control of
+   nanopositioning stages for high-speed scanning using low-pass FIR variable fractional
+   delay filter", IEEE/ASME Transactions on Mechatronics.
+.. [2] C.-X. Li, G.-Y. Gu, M.-J. Yang, L.-M. Zhu, "High-speed tracking of a nanopositioning
+   stage using modified repetitive control", IEEE Transactions on Automation Science and
+   Engineering, 2015.
 """
 
 from __future__ import annotations

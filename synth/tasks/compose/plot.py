@@ -36,13 +36,22 @@ def plot(design, *, scan_hz: float | None = None, harmonics: int = 20,
     Returns
     -------
     matplotlib.figure.Figure
-        Axes 0: |S|; 1: small-gain function (seed 000 eq. 21 / seed 001 eq. 12);
-        then the tracking panel and the certificate panel when asked for.
+        Axes 0: |S|; 1: small-gain function (Li et al. [1]_ eq. 21 / C.-X. Li et al. (2015)
+        [2]_ eq. 12); then the tracking panel and the certificate panel when asked for.
 
     Notes
     -----
     The small-gain curve below the dashed line at 1 on the whole grid is the condition the
     certificate checks (on a denser grid); the notches of |S| should sit on the marks.
+
+    References
+    ----------
+    .. [1] L. Li, Z. Chen, S. S. Aphale, L. Zhu, "Fractional repetitive control of
+       nanopositioning stages for high-speed scanning using low-pass FIR variable fractional
+       delay filter", IEEE/ASME Transactions on Mechatronics.
+    .. [2] C.-X. Li, G.-Y. Gu, M.-J. Yang, L.-M. Zhu, "High-speed tracking of a nanopositioning
+       stage using modified repetitive control", IEEE Transactions on Automation Science and
+       Engineering, 2015.
     """
     import matplotlib.pyplot as plt
 

@@ -69,6 +69,10 @@ class Setup:
 def setup(spec: ComposeSpec) -> Setup:
     """The DSP's plant, the PI law and the baseline loop of ``spec``.
 
+    Parameters
+    ----------
+    spec : ComposeSpec
+
     Raises
     ------
     synth.ProblemError

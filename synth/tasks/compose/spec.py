@@ -5,7 +5,7 @@ A problem names a shared stage (``[plant]``, ``[controller]``, ``[scan]``) and o
 
     [[scheme]]
     name = "FIRinv+F(z,d)"
-    inject = "reference"                 # or "plant_input" (seed 001 Fig. 2)
+    inject = "reference"                 # or "plant_input" (C.-X. Li et al. (2015) Fig. 2)
     periods = 1                          # internal-model period = periods * fs/f_d
     [scheme.internal_model]  kind = "rc" (kc) | "mrc" (kc, beta, schedule_cycles)
     [scheme.delay]           kind = "round" | "lagrange" (order) | "vfd" (F(z,d)) | "thiran" (order)
@@ -17,13 +17,18 @@ A problem names a shared stage (``[plant]``, ``[controller]``, ``[scan]``) and o
 ``small_gain_bound`` and ``weight_exponent``, then the ``vfd`` task's filter keys
 (:func:`synth.tasks.vfd.spec.parse_filter`: ``length, n1, K, s_omega, s_d, band_edges,
 weights, desired``, ...); compose's former ``k``, desired ``one`` / ``cos2`` and zero
-weights are ProblemErrors naming the new key.  A continuous ``[plant]`` (seed 003 eq. 3)
-needs a ``[digital]`` table (``fs_hz``, ``filter_order``, ``filter_cutoff_hz``;
+weights are ProblemErrors naming the new key.  A continuous ``[plant]`` (Eielsen et al.
+[3]_ eq. 3) needs a ``[digital]`` table (``fs_hz``, ``filter_order``, ``filter_cutoff_hz``;
 :mod:`.digital`).
 
 The first scheme is the design; the others are evaluated beside it.  Every key is
 validated by :class:`synth.problem.reader.Reader`; a bad combination is a
 :class:`~synth.errors.ProblemError` naming the key.
+
+References
+----------
+.. [3] A. A. Eielsen, J. T. Gravdahl, K. K. Leang, "Low-order continuous-time robust
+   repetitive control: application in nanopositioning".
 """
 
 from __future__ import annotations
@@ -191,7 +196,14 @@ def _lowpass(lp: Reader, model: str) -> dict:
 
 
 def _fir_inverse(le: Reader, learn: dict) -> None:
-    """The ``fir_inverse`` keys of ``[scheme.learning]`` (seed 004's fit), into ``learn``."""
+    """The ``fir_inverse`` keys of ``[scheme.learning]`` (Omidbeike et al. [4]_'s fit), into
+    ``learn``.
+
+    References
+    ----------
+    .. [4] M. Omidbeike, A. A. Eielsen, Y. K. Yong, A. J. Fleming, "Multivariable model-less
+       feedforward control of a monolithic nanopositioning stage with FIR filter inversion".
+    """
     learn["taps"] = le.int("taps", 40, min=2)
     learn["delay"] = le.int("delay", learn["taps"] // 2, min=0)
     if learn["delay"] >= learn["taps"]:
@@ -206,7 +218,7 @@ def _fir_inverse(le: Reader, learn: dict) -> None:
     if learn["taps"] > learn["frequency_samples"]:
         raise le.error("taps", f"expected taps <= frequency_samples = "
                                f"{learn['frequency_samples']}, got {learn['taps']}")
-    # "experiment": seed 004's white-noise experiment on the model's loop; "measurement":
+    # "experiment": Omidbeike et al.'s white-noise experiment on the model's loop; "measurement":
     # the loop closed on the stage's measured response (a measured stage only; a family: every
     # member's loop at once, one fit to the stacked points)
     data = le.str("data", "experiment", choices=("experiment", "measurement"))
@@ -248,6 +260,11 @@ def _scheme(r: Reader, index: int) -> SchemeSpec:
 
 def parse_spec(r: Reader) -> ComposeSpec:
     """Read a ``compose`` problem (see the module docstring).
+
+    Parameters
+    ----------
+    r : synth.problem.reader.Reader
+        The problem table.
 
     Examples
     --------

@@ -36,6 +36,13 @@ def certificate(setup: Setup, values: dict) -> Certificate:
     ``<check>_measured`` (:func:`~.measured.measured_checks`), with
     ``damping_nyquist_measured`` in place of the pole check; a plant that is only measured
     has only those.
+
+    Parameters
+    ----------
+    setup : Setup
+        The problem's grids and measurements.
+    values : dict
+        The designed values.
     """
     spec = setup.spec
     checks = _model_checks(setup, values) if setup.has_model else []

@@ -37,7 +37,14 @@ __all__ = ["LawTuning", "closed_loop_poles", "closed_loop_stable", "controller_c
 
 
 def law_tf(law: str, kp: float, ki: float) -> ContinuousTF:
-    """``C(s) = k_i/s`` (``"I"``) or ``(k_p s + k_i)/s`` (``"PI"``), Sec. 3.2."""
+    """``C(s) = k_i/s`` (``"I"``) or ``(k_p s + k_i)/s`` (``"PI"``), Sec. 3.2.
+
+    Parameters
+    ----------
+    law : {"PI", "I"}
+    kp : float
+    ki : float
+    """
     if law == "I":
         return ContinuousTF([ki], [1.0, 0.0])
     if law == "PI":
@@ -49,6 +56,20 @@ def closed_loop_poles(plant, law, kp, ki, order, cutoff_rad_s) -> np.ndarray:
     """Poles of ``T-bar``: roots of ``den(L) + num(L)`` with ``L = C W_r G W_a``.
 
     Needs the plant's model (:func:`synth.plant.require_model`).
+
+    Parameters
+    ----------
+    plant : synth.plant.Plant
+        The continuous stage ``G(s)``.
+    law : {"PI", "I"}
+    kp : float
+        Proportional gain (unused by the I law).
+    ki : float
+        Integral gain.
+    order : int
+        Order of ``W_a = W_r`` (2: eq. 17; 1: eq. 18).
+    cutoff_rad_s : float
+        Their cutoff ``omega_c`` (rad/s).
     """
     model = require_model(plant, needed_for="the closed-loop poles of T-bar (the stability "
                                             "constraint of seed 003 eq. 20)")
@@ -94,7 +115,18 @@ def _stable_many(model, law, kp, kis, order, cutoffs) -> np.ndarray:
 
 
 def controller_chain(law, kp, ki, order, cutoff_rad_s, omega_rad_s) -> np.ndarray:
-    """``K = C W_r W_a`` on a grid (rad/s): the loop is ``L = K G``."""
+    """``K = C W_r W_a`` on a grid (rad/s): the loop is ``L = K G``.
+
+    Parameters
+    ----------
+    law : {"PI", "I"}
+    kp : float
+    ki : float
+    order : int
+    cutoff_rad_s : float
+    omega_rad_s : array_like
+        Frequencies (rad/s).
+    """
     wf = filter_tf(order, cutoff_rad_s).frequency_response(omega_rad_s)
     return law_tf(law, kp, ki).frequency_response(omega_rad_s) * wf * wf
 
@@ -117,9 +149,24 @@ def rhp_count(m: MeasuredResponse, law, kp, ki, order, cutoff_rad_s) -> float:
     an encirclement narrower than the largest gap is missed, and so is anything outside
     the measured band.
 
+    Parameters
+    ----------
+    m : MeasuredResponse
+        Continuous-time data of the stage (radii honoured when given).
+    law : {"PI", "I"}
+    kp : float
+    ki : float
+    order : int
+    cutoff_rad_s : float
+
+    References
+    ----------
+    .. [1] A. A. Eielsen, J. T. Gravdahl, K. K. Leang, "Low-order continuous-time robust
+       repetitive control: application in nanopositioning" (docs/references.md).
+
     Examples
     --------
-    Seed 003's model sampled on 1500 log points, at its Table 2 law: stable.
+    Eielsen et al. [1]_'s model sampled on 1500 log points, at its Table 2 law: stable.
 
     >>> from synth.measured import MeasuredResponse
     >>> g = ContinuousTF([2.17e6], [1.0, 144.0, 1.96e7])
@@ -147,6 +194,16 @@ def closed_loop_stable(plant, law, kp, ki, order, cutoff_rad_s) -> bool:
     (:func:`closed_loop_poles`).  A measured plant only: no closed-loop RHP pole counted by
     :func:`rhp_count` on all its measured points -- a winding count on samples, not a
     proof between them (docs/tasks/continuous_rc.md, "From measurements").
+
+    Parameters
+    ----------
+    plant : synth.plant.Plant
+        With a model, or measured only (``model`` is ``None``).
+    law : {"PI", "I"}
+    kp : float
+    ki : float
+    order : int
+    cutoff_rad_s : float
     """
     if getattr(plant, "model", None) is not None:
         return not np.max(closed_loop_poles(plant, law, kp, ki, order, cutoff_rad_s).real) >= 0
@@ -156,9 +213,26 @@ def closed_loop_stable(plant, law, kp, ki, order, cutoff_rad_s) -> bool:
 def loop_responses(plant, law, kp, ki, order, cutoff_rad_s, omega_rad_s):
     """``(T-bar, S-bar)`` on a grid (rad/s), eq. (8), from ``plant.frequency_response``.
 
+    Parameters
+    ----------
+    plant : synth.plant.Plant or MeasuredResponse
+        Anything with ``frequency_response`` (rad/s).
+    law : {"PI", "I"}
+    kp : float
+    ki : float
+    order : int
+    cutoff_rad_s : float
+    omega_rad_s : array_like
+        Frequencies (rad/s).
+
+    References
+    ----------
+    .. [1] A. A. Eielsen, J. T. Gravdahl, K. K. Leang, "Low-order continuous-time robust
+       repetitive control: application in nanopositioning" (docs/references.md).
+
     Examples
     --------
-    Seed 003 Table 1 / Table 2 (PI): ``T-bar`` has unity DC gain (integral action):
+    Eielsen et al. [1]_ Table 1 / Table 2 (PI): ``T-bar`` has unity DC gain (integral action):
 
     >>> import numpy as np
     >>> g = ContinuousTF([2.17e6], [1.0, 144.0, 1.96e7])
@@ -183,6 +257,17 @@ def jc_cost(plant, law, kp, ki, order, cutoff_rad_s, omega_rad_s) -> float:
     ``inf`` when the closed loop is unstable or a gain is not positive (the
     constraints of the arg min below eq. 20; :func:`closed_loop_stable`).  A measured
     plant's ``omega_rad_s`` is a subset of its measured grid.
+
+    Parameters
+    ----------
+    plant : synth.plant.Plant
+    law : {"PI", "I"}
+    kp : float
+    ki : float
+    order : int
+    cutoff_rad_s : float
+    omega_rad_s : ndarray
+        The grid of the L2 norm (rad/s).
     """
     return _JC(plant, law, kp, order, omega_rad_s)(ki, cutoff_rad_s)
 

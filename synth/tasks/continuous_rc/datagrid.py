@@ -25,6 +25,12 @@ _RTOL = 1e-12
 def in_band(m: MeasuredResponse, band_hz) -> MeasuredResponse:
     """The measured points with ``band_hz[0] <= f <= band_hz[1]`` (all of them when it covers).
 
+    Parameters
+    ----------
+    m : MeasuredResponse
+    band_hz : (float, float)
+        ``(lo, hi)`` in Hz.
+
     Examples
     --------
     >>> m = MeasuredResponse([1.0, 10.0, 100.0], [1.0, 0.5, 0.1])
@@ -50,6 +56,10 @@ def nominal_measurement(plant) -> MeasuredResponse:
     :attr:`~synth.measured.family.MeasuredFamily.nominal` member (the one nearest the
     family's mean response, the member :func:`synth.plant.design_model` fits).
 
+    Parameters
+    ----------
+    plant : synth.plant.Plant or MeasuredResponse or MeasuredFamily
+
     Examples
     --------
     >>> from synth.measured.family import MeasuredFamily
@@ -68,6 +78,12 @@ def on_grid(plant, omega_rad_s):
     (a data-only family's nominal member, :func:`nominal_measurement`).
 
     ``omega_rad_s`` must be a subset of the measured grid (rad/s).
+
+    Parameters
+    ----------
+    plant : synth.plant.Plant or MeasuredResponse or MeasuredFamily
+    omega_rad_s : array_like
+        Frequencies (rad/s).
 
     Raises
     ------
@@ -99,7 +115,14 @@ def on_grid(plant, omega_rad_s):
 
 def band_note(m: MeasuredResponse, band_hz=None) -> str:
     """``"on the measured points (lo-hi Hz, largest gap g Hz): nothing is claimed
-    between them"`` and, when the task's band is wider, what is left out."""
+    between them"`` and, when the task's band is wider, what is left out.
+
+    Parameters
+    ----------
+    m : MeasuredResponse
+    band_hz : (float, float), optional
+        The task's band (Hz).
+    """
     lo, hi = m.band_hz
     note = (f"on the {len(m)} measured points ({lo:g}-{hi:g} Hz, largest gap "
             f"{m.largest_gap_hz:.4g} Hz): nothing is claimed between them")

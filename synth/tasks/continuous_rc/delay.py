@@ -83,9 +83,29 @@ def optimal_delta(scan_hz, order, omega_Q_rad_s, *, linear_range_um=27.0, h=0.9,
     Starts from the DC group delay of ``Q`` and refines by Brent in
     ``[0.5, 1.5]`` times it (``delta in (0, tau_p)`` as the seed requires).
 
+    Parameters
+    ----------
+    scan_hz : float
+        Fundamental ``f_p`` (Hz).
+    order : int
+        Order ``n_r`` of ``Q``.
+    omega_Q_rad_s : float
+        Cutoff of ``Q`` (rad/s).
+    linear_range_um : float
+        ``2 lambda`` of the modified triangle (um).
+    h : float
+        ``lambda/alpha`` of the modified triangle.
+    points : int
+        Samples per period.
+
+    References
+    ----------
+    .. [1] A. A. Eielsen, J. T. Gravdahl, K. K. Leang, "Low-order continuous-time robust
+       repetitive control: application in nanopositioning" (docs/references.md).
+
     Examples
     --------
-    Seed 003 Table 4, 25 Hz: 3.07709e-4 s for the 6th-order Q at 2 pi 2000 rad/s:
+    Eielsen et al. [1]_ Table 4, 25 Hz: 3.07709e-4 s for the 6th-order Q at 2 pi 2000 rad/s:
 
     >>> d = optimal_delta(25.0, 6, 2 * np.pi * 2000)
     >>> abs(d / 3.07709e-4 - 1) < 0.015
@@ -112,6 +132,13 @@ def _optimal_delta(scan_hz, order, omega_Q_rad_s, linear_range_um, h, points) ->
 
 def bbd_clock_hz(total_delay_s, stages: int = 1024) -> float:
     """Clock of an ``N``-stage bucket-brigade device giving ``tau = N/(2 f_cp)`` (eq. 27).
+
+    Parameters
+    ----------
+    total_delay_s : float
+        The delay ``tau`` (s).
+    stages : int
+        ``N``.
 
     Examples
     --------

@@ -198,7 +198,15 @@ def _designed_on(setup: Setup, family: tuple) -> dict:
 def inaccurate_message(fit, solver: str) -> str:
     """The status message naming the ``optimal_inaccurate`` inner solves that shaped the fit
     (the chosen ``omega_T`` and its neighbours, :func:`.rcfit.shaping_points`); ``""``
-    when there were none."""
+    when there were none.
+
+    Parameters
+    ----------
+    fit : WTFit
+        The ``W_T`` fit (:func:`.rcfit.fit_wt`).
+    solver : str
+        The solver named in the advice.
+    """
     bad = fit.inaccurate_near_optimum_rad_s
     if not bad:
         return ""

@@ -238,6 +238,20 @@ def run_scan(loop: PluginLoop, scan_hz: float, linear_range_um: float, h: float,
     ``ME rel.`` is relative to the maximum of the reference and ``RMSE rel.`` to its
     rms (Sec. 5.4).
 
+    Parameters
+    ----------
+    loop : synth.harness.PluginLoop
+    scan_hz : float
+        Fundamental of the triangle (Hz).
+    linear_range_um : float
+        ``2 lambda`` of the modified triangle (um).
+    h : float
+        ``lambda/alpha``.
+    periods : int
+        Periods simulated.
+    window_periods : int
+        The last periods, over which the norms are taken.
+
     Returns
     -------
     dict

@@ -41,6 +41,12 @@ def evaluate(setup: Setup, values: dict) -> tuple[dict, dict]:
     that is only measured is simulated on a rational fit of its data, reported as
     ``evaluation["model_fit"]`` (its certificate stays on the measured points); one whose
     data cannot be fitted gets ``{"skipped": <why>}`` instead.
+
+    Parameters
+    ----------
+    setup : Setup
+    values : dict
+        The designed values.
     """
     spec = setup.spec
     ev = spec.evaluation
@@ -149,6 +155,18 @@ def scan_loop(setup: Setup, values: dict, f_p: float, linear_range_um: float, *,
     ``Gamma = R e^{-(tau_p - delta) s}/(1 - Q e^{-(tau_p - delta) s})`` (eq. 5) at
     ``[evaluation] fs_hz`` (:func:`.digital.digital_loop`), ``R`` at ``k_T`` (default: the
     designed one).  What :func:`evaluate` simulates and ``rc_chains`` exports.
+
+    Parameters
+    ----------
+    setup : Setup
+    values : dict
+        The designed values.
+    f_p : float
+        Scan frequency (Hz).
+    linear_range_um : float
+        Linear range of the modified triangle (um).
+    k_T : float, optional
+        Gain of ``R`` (default: the designed ``k_T``).
 
     Returns
     -------

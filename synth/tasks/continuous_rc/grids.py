@@ -36,6 +36,10 @@ def design_grid(spec: CRCSpec) -> np.ndarray:
     simulation's model is fitted to (:func:`synth.plant.design_model`) is the same one.
     The other members enter the fit on their own points (:func:`fit_grid`), so their
     grids may differ from it.
+
+    Parameters
+    ----------
+    spec : CRCSpec
     """
     lo, hi = spec.band_hz
     if spec.plant.model is None:
@@ -48,6 +52,18 @@ def rc_grid(spec: CRCSpec, k_i: float, omega_c_rad_s: float, omega_rad_s,
     """Responses of eq. (22) on ``omega_rad_s`` for the tuned law.
 
     A measured plant without a model: ``omega_rad_s`` is a subset of its measured grid.
+
+    Parameters
+    ----------
+    spec : CRCSpec
+    k_i : float
+        The law's integral gain.
+    omega_c_rad_s : float
+        The filters' cutoff (rad/s).
+    omega_rad_s : array_like
+        The grid (rad/s).
+    omega_Q_rad_s : float, optional
+        Cutoff of ``Q`` (rad/s); default ``2 pi q_cutoff_hz``.
     """
     t, s = loop_responses(on_grid(spec.plant, omega_rad_s), spec.law, spec.kp, k_i,
                           spec.filter_order, omega_c_rad_s, omega_rad_s)

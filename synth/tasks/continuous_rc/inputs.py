@@ -31,6 +31,10 @@ def validate(spec) -> None:
       harmonic below Nyquist: ``3 scan_hz < fs_hz / 2``;
     * ``duration_s`` holds the steady-state window plus one period of the slowest scan.
 
+    Parameters
+    ----------
+    spec : CRCSpec
+
     Raises
     ------
     synth.ProblemError
@@ -60,7 +64,12 @@ def validate(spec) -> None:
 
 def sizes(spec) -> list[Size]:
     """:class:`~synth.problem.guards.Size` estimates: the J_C grid, the design and verification
-    grids of eq. (22) by the k_T / omega_T grids, and the simulated records."""
+    grids of eq. (22) by the k_T / omega_T grids, and the simulated records.
+
+    Parameters
+    ----------
+    spec : CRCSpec
+    """
     g0, g1 = spec.tuning_grid
     out = [Size(largest({"tuning.grid": g0 * g1, "tuning.l2_points": spec.l2_points}),
                 array_bytes(g0, g1, spec.l2_points),

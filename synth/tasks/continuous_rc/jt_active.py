@@ -61,6 +61,21 @@ def active_points(q, a, b, k_range, size: int = ACTIVE_POINTS,
     envelope near the minimiser).  Only a guess: the caller checks it
     (:func:`solve_on_active_points`).
 
+    Parameters
+    ----------
+    q : ndarray
+        ``q_i`` of ``c_i(k) = |q_i - k a_i| + k b_i`` (complex), one per point.
+    a : ndarray
+        ``a_i`` (complex).
+    b : ndarray
+        ``b_i >= 0``.
+    k_range : (float, float)
+        Bounds of ``k``.
+    size : int
+        Points to choose.
+    probes : int
+        ``k`` probes per level.
+
     Examples
     --------
     Three points, the third never near the maximum:
@@ -105,6 +120,11 @@ def afresh(options) -> dict:
     was built with, so the result moves with whatever was solved before (by up to the
     solver's tolerance: a batch's designs depended on its order and worker count).
 
+    Parameters
+    ----------
+    options : dict or None
+        Solver options.
+
     Examples
     --------
     >>> afresh({"tol_gap_abs": 1e-9})
@@ -128,7 +148,17 @@ def _tight(solver: str, options):
 
 def restricted_problem(size: int, k_lo: float, k_hi: float):
     """``min t s.t. |q_i - k a_i| + k b_i <= t, k_lo <= k <= k_hi`` on ``size`` points
-    (DPP: ``q``, ``a``, ``b`` are parameters)."""
+    (DPP: ``q``, ``a``, ``b`` are parameters).
+
+    Parameters
+    ----------
+    size : int
+        Points.
+    k_lo : float
+        Lower bound of ``k``.
+    k_hi : float
+        Upper bound of ``k``.
+    """
     par = {name: cp.Parameter(size) for name in ("q_re", "q_im", "a_re", "a_im")}
     par["b"] = cp.Parameter(size, nonneg=True)
     k, t = cp.Variable(), cp.Variable()
@@ -147,6 +177,24 @@ def solve_on_active_points(q, a, b, k_range, *, solver, solver_options, context:
     solve the full one (module docstring), else ``None`` (fewer than ``2 size`` points, a
     status other than ``optimal`` at the tight gap and at the caller's tolerances, or a point
     outside the chosen ones is the worst after :data:`ROUNDS` solves).
+
+    Parameters
+    ----------
+    q : ndarray
+        ``q_i`` of ``c_i(k) = |q_i - k a_i| + k b_i`` on every point (complex).
+    a : ndarray
+        ``a_i`` (complex).
+    b : ndarray
+        ``b_i >= 0``.
+    k_range : (float, float)
+        Bounds of ``k``.
+    solver : str
+    solver_options : dict or None
+        The caller's, for the solve on every point.
+    context : str
+        Names the solve in messages.
+    size : int
+        Points of the restricted problem.
 
     Examples
     --------

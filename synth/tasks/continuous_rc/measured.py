@@ -1,4 +1,4 @@
-"""Seed 003's loop closed on a measured stage: grids, the Nyquist count, checks on data.
+"""Eielsen et al. [1]_'s loop closed on a measured stage: grids, the Nyquist count, data checks.
 
 A ``continuous_rc`` plant may be measured (``[plant] kind = "frd"``, continuous time) or a
 model with its measurement beside it (``[plant.measured]``).  What this module gives the
@@ -24,6 +24,11 @@ in both terms (``|T-bar w_T R|`` with ``w_T = |S-bar w_G|``, eq. 16); its report
 the sum of the two terms' maxima, ``|Q - c_T R| + |R| r_T + |R w_G| (|c_T| + r_T)
 (|1 - c_T| + r_T)`` -- an upper bound of the worst case (each term attains its own maximum,
 not necessarily at the same ``Delta``), so a pass is a proof at that point.
+
+References
+----------
+.. [1] A. A. Eielsen, J. T. Gravdahl, K. K. Leang, "Low-order continuous-time robust
+   repetitive control: application in nanopositioning" (docs/references.md).
 """
 
 from __future__ import annotations
@@ -44,7 +49,17 @@ __all__ = ["disc_rc_grid", "measured_checks", "t_bar_disc"]
 def t_bar_disc(spec, ki: float, omega_c_rad_s: float, m: MeasuredResponse):
     """``(c_T, r_T)``: ``T-bar`` on the measured points, the image of each point's disc (the
     module docstring; ``r_T = 0`` without radii, ``nan``/``inf`` where a disc reaches
-    ``G = -1/K``)."""
+    ``G = -1/K``).
+
+    Parameters
+    ----------
+    spec : CRCSpec
+    ki : float
+        The law's integral gain.
+    omega_c_rad_s : float
+        The filters' cutoff (rad/s).
+    m : MeasuredResponse
+    """
     w = m.omega
     t_hat, _ = loop_responses(m, spec.law, spec.kp, ki, spec.filter_order, omega_c_rad_s, w)
     if m.radius is None:
@@ -63,6 +78,18 @@ def disc_rc_grid(spec, ki: float, omega_c_rad_s: float, m: MeasuredResponse,
     r_T)(|1 - c_T| + r_T)``: the value of ``rc_robust_stability_measured`` (the disc term
     ``|R| r_T`` of eq. 10 moved into the second term).  A fit on it is one constraint per
     member and point, linear in ``k_T`` as on the model (:mod:`.rcfit`).
+
+    Parameters
+    ----------
+    spec : CRCSpec
+    ki : float
+        The law's integral gain.
+    omega_c_rad_s : float
+        The filters' cutoff (rad/s).
+    m : MeasuredResponse
+        A member's measurement.
+    omega_Q_rad_s : float
+        Cutoff of ``Q`` (rad/s).
     """
     c_t, r_t = t_bar_disc(spec, ki, omega_c_rad_s, m)
     w_g = np.abs(spec.uncertainty.response(m.omega))

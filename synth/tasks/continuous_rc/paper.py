@@ -1,11 +1,16 @@
 """The paper-vs-synth rows of the README's generated table for this task, as data.
 
-They cover seed 003 (Eielsen, Gravdahl, Leang): Tables 2-5.
+They cover Eielsen et al. [1]_: Tables 2-5.
 
 Each row of ``ROWS`` pairs a number the paper publishes with the same quantity from the
 shipped problem files' designs, and the tolerance the tests hold it to; :mod:`synth.report`
 reads them (:func:`synth.report.row_from_data` documents the keys).  Plain data: this module
 imports nothing of synth.
+
+References
+----------
+.. [1] A. A. Eielsen, J. T. Gravdahl, K. K. Leang, "Low-order continuous-time robust
+   repetitive control: application in nanopositioning" (docs/references.md).
 """
 
 from __future__ import annotations

@@ -35,6 +35,14 @@ __all__ = ["eq10_term", "eq14_terms", "eq21_terms", "loop_polynomials"]
 def loop_polynomials(spec, ki: float, omega_c_rad_s: float) -> tuple[np.ndarray, np.ndarray]:
     """``(L_n, L_d)`` of ``L = C W_r G W_a`` for ``spec``'s model and law.
 
+    Parameters
+    ----------
+    spec : CRCSpec
+    ki : float
+        The law's integral gain.
+    omega_c_rad_s : float
+        The filters' cutoff (rad/s).
+
     Examples
     --------
     >>> from synth.problem import load_problem
@@ -54,13 +62,31 @@ def loop_polynomials(spec, ki: float, omega_c_rad_s: float) -> tuple[np.ndarray,
 
 
 def eq21_terms(loop, w_g: ContinuousTF) -> list:
-    """``|w_G T-bar|`` (Eielsen et al. [1]_ eq. 21) as one term."""
+    """``|w_G T-bar|`` (Eielsen et al. [1]_ eq. 21) as one term.
+
+    Parameters
+    ----------
+    loop : (ndarray, ndarray)
+        ``(L_n, L_d)`` of :func:`loop_polynomials`.
+    w_g : ContinuousTF
+        ``w_G(s)``.
+    """
     ln, ld = loop
     return [[(w_g.num, w_g.den), (ln, np.polyadd(ld, ln))]]
 
 
 def eq10_term(loop, q: ContinuousTF, r: ContinuousTF) -> list:
-    """``|Q - T-bar R|`` (Eielsen et al. [1]_ eq. 10) as a list of factors (one term)."""
+    """``|Q - T-bar R|`` (Eielsen et al. [1]_ eq. 10) as a list of factors (one term).
+
+    Parameters
+    ----------
+    loop : (ndarray, ndarray)
+        ``(L_n, L_d)`` of :func:`loop_polynomials`.
+    q : ContinuousTF
+        ``Q(s)``.
+    r : ContinuousTF
+        ``R(s)``.
+    """
     ln, ld = loop
     p = np.polyadd(ld, ln)
     qn, qd, rn, rd = (np.asarray(x, dtype=float) for x in (q.num, q.den, r.num, r.den))
@@ -72,7 +98,19 @@ def eq10_term(loop, q: ContinuousTF, r: ContinuousTF) -> list:
 
 
 def eq14_terms(loop, q: ContinuousTF, r: ContinuousTF, w_g: ContinuousTF) -> list:
-    """``|Q - T-bar R| + |T-bar w_T R|``, ``w_T = |S-bar w_G|`` (Eielsen et al. [1]_ eq. 14, 16)."""
+    """``|Q - T-bar R| + |T-bar w_T R|``, ``w_T = |S-bar w_G|`` (Eielsen et al. [1]_ eq. 14, 16).
+
+    Parameters
+    ----------
+    loop : (ndarray, ndarray)
+        ``(L_n, L_d)`` of :func:`loop_polynomials`.
+    q : ContinuousTF
+        ``Q(s)``.
+    r : ContinuousTF
+        ``R(s)``.
+    w_g : ContinuousTF
+        ``w_G(s)``.
+    """
     ln, ld = loop
     p = np.polyadd(ld, ln)
     return [eq10_term(loop, q, r), [(ln, p), (ld, p), (w_g.num, w_g.den), (r.num, r.den)]]

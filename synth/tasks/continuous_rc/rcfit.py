@@ -46,6 +46,11 @@ def butter_monic_den(order: int, cutoff_rad_s: float) -> np.ndarray:
     Computed once per ``(order, cutoff)`` and process (the outer searches ask for the same
     cutoffs again and again); a fresh copy each call.
 
+    Parameters
+    ----------
+    order : int
+    cutoff_rad_s : float
+
     Examples
     --------
     >>> np.round(butter_monic_den(2, 1.0), 6).tolist()
@@ -62,6 +67,13 @@ def _butter_monic_den(order: int, cutoff_rad_s: float) -> np.ndarray:
 
 def r_tf(k_T: float, omega_T_rad_s: float, order: int, omega_Q_rad_s: float) -> ContinuousTF:
     """``R(s) = k_T (omega_Q/omega_T)^n D_T(s) / D_Q(s)`` (eq. 11), biproper.
+
+    Parameters
+    ----------
+    k_T : float
+    omega_T_rad_s : float
+    order : int
+    omega_Q_rad_s : float
 
     Examples
     --------
@@ -96,7 +108,12 @@ class RCGrid:
     @classmethod
     def stack(cls, grids) -> RCGrid:
         """The points of several grids as one (same ``Q`` order and cutoff): a fit on it has
-        a constraint for every point of every grid (a family's members)."""
+        a constraint for every point of every grid (a family's members).
+
+        Parameters
+        ----------
+        grids : sequence of RCGrid
+        """
         g0 = grids[0]
         return cls(*(np.concatenate([getattr(g, k) for g in grids])
                      for k in ("omega_rad_s", "T", "S", "w_G", "w_T", "Q")),
@@ -108,13 +125,24 @@ class RCGrid:
         return self.Q * np.polyval(d, 1j * self.omega_rad_s) / omega_T_rad_s ** self.order
 
     def terms(self, R) -> tuple[np.ndarray, np.ndarray]:
-        """``(|Q - T R|, |T w_T R|)``: eq. (10) and the robustness term of eq. (14)."""
+        """``(|Q - T R|, |T w_T R|)``: eq. (10) and the robustness term of eq. (14).
+
+        Parameters
+        ----------
+        R : ndarray
+        """
         return np.abs(self.Q - self.T * R), np.abs(self.T * self.w_T * R)
 
 
 def jt_terms(grid: RCGrid, omega_T_rad_s: float) -> tuple[np.ndarray, np.ndarray]:
     """``(a, b)`` with ``J_T(k) = max_i |Q_i - k a_i| + k b_i`` at one ``omega_T``:
-    ``a = T R/k_T`` and ``b = |T w_T R|/k_T`` (eq. 22)."""
+    ``a = T R/k_T`` and ``b = |T w_T R|/k_T`` (eq. 22).
+
+    Parameters
+    ----------
+    grid : RCGrid
+    omega_T_rad_s : float
+    """
     rh = grid.r_hat(omega_T_rad_s)
     return grid.T * rh, np.abs(grid.T * grid.w_T * rh)
 
@@ -127,7 +155,14 @@ def jt_values(q, a, b, k_T) -> np.ndarray:
 
 
 def jt_curve(grid: RCGrid, k_T, omega_T_rad_s) -> np.ndarray:
-    """``J_T`` (eq. 22) for an array of ``k_T`` at one ``omega_T``."""
+    """``J_T`` (eq. 22) for an array of ``k_T`` at one ``omega_T``.
+
+    Parameters
+    ----------
+    grid : RCGrid
+    k_T : array_like
+    omega_T_rad_s : float
+    """
     return jt_values(grid.Q, *jt_terms(grid, omega_T_rad_s), k_T)
 
 
@@ -136,6 +171,13 @@ def dense_scalar_kT(grid: RCGrid, omega_T_rad_s: float, k_range, *, points: int 
 
     ``J_T(., omega_T)`` is convex in ``k_T`` (a max of convex functions), so the
     bracket around the best grid point holds the minimiser.
+
+    Parameters
+    ----------
+    grid : RCGrid
+    omega_T_rad_s : float
+    k_range : (float, float)
+    points : int
 
     Returns
     -------
@@ -212,7 +254,16 @@ class _InnerSOCP:
 
 def inner_socp(grid: RCGrid, omega_T_rad_s: float, k_range, *, solver="CLARABEL",
                solver_options=None):
-    """The convex inner problem for one ``omega_T``: ``(k_T, J_T, SolveResult)``."""
+    """The convex inner problem for one ``omega_T``: ``(k_T, J_T, SolveResult)``.
+
+    Parameters
+    ----------
+    grid : RCGrid
+    omega_T_rad_s : float
+    k_range : (float, float)
+    solver : str
+    solver_options : dict or None
+    """
     sol = _InnerSOCP(grid, k_range, omega_T_rad_s)
     res, k, j = sol(omega_T_rad_s, solver=solver, solver_options=solver_options)
     return k, j, res
@@ -363,6 +414,12 @@ def rich_r_socp(grid: RCGrid, *, solver="CLARABEL", solver_options=None):
     ``n_r + 1`` real numerator coefficients: one SOCP.  The Butterworth ``W_T``
     family is the special case ``N = k_T (omega_Q/omega_T)^n D_T``, so its
     optimum is an upper bound on this one.
+
+    Parameters
+    ----------
+    grid : RCGrid
+    solver : str
+    solver_options : dict or None
 
     Returns
     -------

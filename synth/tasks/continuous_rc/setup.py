@@ -80,6 +80,11 @@ def simulation_model(plant):
     :func:`~.evaluate.evaluate` skips the simulation with the message.
     :func:`setup` calls it once (``Setup.simulation``); :func:`~.evaluate.evaluate` and
     :func:`~.evaluate.scan_loop` read that.
+
+    Parameters
+    ----------
+    plant : synth.plant.Plant
+        The continuous stage.
     """
     try:
         model, fit = design_model(plant, needed_for=SIMULATION_NEED)
@@ -90,6 +95,10 @@ def simulation_model(plant):
 
 def setup(spec: CRCSpec) -> Setup:
     """The grids of ``spec`` (the task has no options; bad input fails in ``parse_spec``).
+
+    Parameters
+    ----------
+    spec : CRCSpec
 
     Examples
     --------

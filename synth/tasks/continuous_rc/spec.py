@@ -59,7 +59,13 @@ class OpenLoopUncertainty:
     high_cap_hz: float
 
     def response(self, omega_rad_s) -> np.ndarray:
-        """``w_G(j omega)`` on a grid (rad/s)."""
+        """``w_G(j omega)`` on a grid (rad/s).
+
+        Parameters
+        ----------
+        omega_rad_s : array_like
+            Frequencies (rad/s).
+        """
         s = 1j * np.asarray(omega_rad_s, dtype=float)
         wl = 2 * np.pi * self.low_corner_hz
         wh = 2 * np.pi * self.high_corner_hz
@@ -197,6 +203,11 @@ def parse_spec(r: Reader) -> CRCSpec:
 
     Sections: ``[plant]`` (continuous), ``[uncertainty]``, ``[control_law]``,
     ``[tuning]``, ``[rc]``, ``[delay]``, optional ``[evaluation]``.
+
+    Parameters
+    ----------
+    r : synth.problem.reader.Reader
+        The problem table.
 
     Examples
     --------
