@@ -53,6 +53,11 @@ class ProblemError(ValueError):
 
         >>> str(ProblemError("unstable", key="controller").at("a.toml"))
         'a.toml: controller: unstable'
+
+        Parameters
+        ----------
+        source : str or None
+            The problem file's path.
         """
         if self.source or not source:
             return self

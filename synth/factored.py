@@ -1,7 +1,7 @@
 """Factored forms of rational systems: zeros, poles and gain, and what is computed from them.
 
 A high-rate loop is ill-conditioned as expanded polynomials: its poles crowd ``z = 1``
-(the seed 003 stage at 100 kHz has eight within 0.05 of it), so the coefficients of
+(the stage of Eielsen et al. [1]_ at 100 kHz has eight within 0.05 of it), so the coefficients of
 ``prod(z - p_i)`` lose the poles' digits, a polynomial evaluated near the cluster loses
 the response's, and the ZOH numerator found as a difference of two characteristic
 polynomials (:func:`scipy.signal.cont2discrete` through ``ss2tf``) loses everything but
@@ -17,6 +17,11 @@ factors instead:
 * :func:`zpk_response` evaluates ``k prod(x - z_i) / prod(x - p_i)`` factor by factor.
 
 Everything here is plain numpy/scipy.linalg: no polynomial of degree above two is formed.
+
+References
+----------
+.. [1] A. A. Eielsen, J. T. Gravdahl, K. K. Leang, "Low-order continuous-time robust repetitive
+   control: application in nanopositioning".
 """
 
 from __future__ import annotations
@@ -70,6 +75,11 @@ def sections(zeros, poles, gain) -> list[tuple[np.ndarray, np.ndarray]]:
     Each section has at most as many zeros as poles when the whole system does; poles are
     paired by decreasing modulus and the zeros nearest to them go with them.
 
+    Parameters
+    ----------
+    zeros, poles : array_like
+    gain : float
+
     Examples
     --------
     >>> secs = sections([-1.0], [0.5 + 0.5j, 0.5 - 0.5j, 0.2], 2.0)
@@ -96,8 +106,8 @@ def sections(zeros, poles, gain) -> list[tuple[np.ndarray, np.ndarray]]:
     if extra.size > 1:  # an improper remainder: on the first section
         out_n[0] = np.polymul(out_n[0], extra)
     # spread the gain so that every section has the same coefficient size |num|/|den|:
-    # a cascade whose first section carries all of it (1e21 for seed 003's stage through
-    # its filters) has states of every magnitude, and its pencil loses the zeros' digits
+    # a cascade whose first section carries all of it (1e21 for the stage of Eielsen et al.
+    # through its filters) has states of every magnitude, and its pencil loses the zeros' digits
     size = np.array([np.linalg.norm(n) / np.linalg.norm(d) for n, d in zip(out_n, dens,
                                                                           strict=True)])
     gain = float(gain)
@@ -126,6 +136,11 @@ def causal_sections(zeros, poles, gain) -> list[Factors]:
     section's coefficients ``|b|/|a|`` have the same size.  Run as a cascade, each section's
     rounding is that of a quadratic, where the expanded ``b/a`` of a high-rate inverse (its
     zeros crowding ``z = 1``) cancels 11 of its 16 digits at low frequencies.
+
+    Parameters
+    ----------
+    zeros, poles : array_like
+    gain : float
 
     Examples
     --------
@@ -198,6 +213,11 @@ def cascade_state_space(zeros, poles, gain):
 
     Works for continuous and discrete systems alike (the realisation is algebraic).
 
+    Parameters
+    ----------
+    zeros, poles : array_like
+    gain : float
+
     Examples
     --------
     >>> A, B, C, D = cascade_state_space([], [-1.0, -2.0], 2.0)
@@ -221,6 +241,12 @@ def cascade_state_space(zeros, poles, gain):
 def zpk_response(zeros, poles, gain, x) -> np.ndarray:
     """``gain prod(x - z_i) / prod(x - p_i)`` at the points ``x``, factor by factor.
 
+    Parameters
+    ----------
+    zeros, poles : array_like
+    gain : float
+    x : array_like
+
     Examples
     --------
     >>> complex(zpk_response([0.5], [0.25], 2.0, np.array([1.0]))[0])
@@ -242,6 +268,12 @@ def zpk_response(zeros, poles, gain, x) -> np.ndarray:
 def causal_response(zeros, poles, gain, zinv) -> np.ndarray:
     """``gain prod(1 - z_i zinv) / prod(1 - p_i zinv)`` at ``zinv = e^{-j omega}``, factor
     by factor (:func:`zpk_response` in powers of ``z^-1``: a causal filter's ``b(z^-1)/a(z^-1)``).
+
+    Parameters
+    ----------
+    zeros, poles : array_like
+    gain : float
+    zinv : array_like
 
     Examples
     --------
@@ -340,9 +372,20 @@ def zoh_zpk(zeros, poles, gain, ts: float) -> Factors:
     exponential), ``z = 1 + ts gamma``; the gain matches the sampled state space at a point
     of the unit circle away from every zero and pole.
 
+    Parameters
+    ----------
+    zeros, poles : array_like
+    gain : float
+    ts : float
+
+    References
+    ----------
+    .. [1] A. A. Eielsen, J. T. Gravdahl, K. K. Leang, "Low-order continuous-time robust repetitive
+       control: application in nanopositioning".
+
     Examples
     --------
-    Seed 003's plant (Table 1) at 100 kHz: one sampling zero, near -1.
+    The plant of Eielsen et al. [1]_ (Table 1) at 100 kHz: one sampling zero, near -1.
 
     >>> z, p, k = zoh_zpk([], [-72 + 4426.6j, -72 - 4426.6j], 2.17e6, 1e-5)
     >>> round(float(z[0].real), 6), bool(np.allclose(np.abs(p), np.exp(-72e-5)))
@@ -383,7 +426,12 @@ def zoh_zpk(zeros, poles, gain, ts: float) -> Factors:
 def closed_loop_poles(plant_zpk, controller_zpk) -> np.ndarray:
     """Poles of the unity-feedback loop ``P C/(1 + P C)`` from the cascade realisations of
     ``P`` and ``C`` (eigenvalues of the closed loop's ``A``), never from ``den_P den_C +
-    num_P num_C``."""
+    num_P num_C``.
+
+    Parameters
+    ----------
+    plant_zpk, controller_zpk : tuple
+    """
     ap, bp, cp, dp = cascade_state_space(*plant_zpk)
     ac, bc, cc, dc = cascade_state_space(*controller_zpk)
     # u = C(r - y), y = P u: with feedthrough, solve the algebraic loop

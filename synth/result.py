@@ -31,6 +31,12 @@ def to_jsonable(obj):
     Non-finite floats become ``None`` (JSON has no NaN); complex numbers become
     ``{"re": .., "im": ..}``.
 
+    Parameters
+    ----------
+    obj : object
+        A dict, list, tuple, numpy array or scalar, number, string, None, or an object with
+        ``to_dict()``.
+
     Examples
     --------
     >>> to_jsonable({"a": np.arange(3), "b": np.float64(np.inf), "c": (1, 2.5)})
@@ -146,6 +152,13 @@ class Check:
 
     @classmethod
     def from_dict(cls, d: dict) -> Check:
+        """The :class:`Check` of a :meth:`to_dict` form (a ``None`` value is infinite).
+
+        Parameters
+        ----------
+        d : dict
+            From :meth:`to_dict` (or its JSON).
+        """
         return cls(name=d["name"], value=d["value"] if d["value"] is not None else math.inf,
                    bound=d["bound"], worst_frequency_hz=d.get("worst_frequency_hz"),
                    grid_points=d["grid_points"], description=d.get("description", ""),
@@ -183,6 +196,13 @@ class Certificate:
 
     @classmethod
     def from_dict(cls, d: dict) -> Certificate:
+        """The :class:`Certificate` of a :meth:`to_dict` form.
+
+        Parameters
+        ----------
+        d : dict
+            From :meth:`to_dict` (or its JSON).
+        """
         return cls(tuple(Check.from_dict(c) for c in d.get("checks", [])))
 
 
@@ -254,7 +274,13 @@ class Design(Status):
         })
 
     def plot(self, **kwargs):
-        """Draw the task's figures; returns the matplotlib ``Figure``."""
+        """Draw the task's figures; returns the matplotlib ``Figure``.
+
+        Parameters
+        ----------
+        **kwargs
+            Passed to the task's ``plot(design, **kwargs)``.
+        """
         if self.plotter is None:
             raise ValueError(f"this Design of task {self.task!r} was built without its task's "
                              "plot function (plotter); build it through synth.synthesize")

@@ -9,7 +9,7 @@ implementation (Sec. 5.2, Fig. 5a).
 References
 ----------
 .. [1] A. A. Eielsen, J. T. Gravdahl, K. K. Leang, "Low-order continuous-time robust
-   repetitive control: application in nanopositioning" (docs/references.md, seed 003).
+   repetitive control: application in nanopositioning" (docs/references.md).
 """
 
 from __future__ import annotations

@@ -220,6 +220,10 @@ def filter_sizes(filt: VFDFilterSpec, prefix: str = "filter") -> list[Size]:
 def design_grid(spec: VFDFilterSpec) -> tuple[np.ndarray, np.ndarray]:
     """``omega_i = i pi / S_omega`` and ``d_j = j / S_d`` (Li et al. [1]_ eq. 6).
 
+    Parameters
+    ----------
+    spec : VFDFilterSpec
+
     Examples
     --------
     >>> fs = VFDFilterSpec(6, -1, 2, 4, 2, (0.5,), (1.0, 1.0), ("unity", "zero"))
@@ -232,6 +236,10 @@ def design_grid(spec: VFDFilterSpec) -> tuple[np.ndarray, np.ndarray]:
 
 def verification_grids(spec: VFDFilterSpec) -> tuple[np.ndarray, np.ndarray]:
     """8x denser in omega and 4x in d than :func:`design_grid` (same end points).
+
+    Parameters
+    ----------
+    spec : VFDFilterSpec
 
     Examples
     --------
@@ -249,6 +257,12 @@ def desired_magnitude(spec: VFDFilterSpec, omega) -> tuple[np.ndarray, np.ndarra
 
     A band is ``[edge_{b-1}, edge_b)`` in fractions of ``pi`` (the last one closed).
     ``"q"`` is ``|q(e^{j omega})| = cos^2(omega/2)`` of ``q(z) = 0.25 z^-1 + 0.5 + 0.25 z``.
+
+    Parameters
+    ----------
+    spec : VFDFilterSpec
+    omega : array_like
+        Frequencies (rad/sample).
 
     Examples
     --------
@@ -278,6 +292,10 @@ def desired_magnitude(spec: VFDFilterSpec, omega) -> tuple[np.ndarray, np.ndarra
 def wls_matrices(spec: VFDFilterSpec):
     """``R, I, P, Q, D`` of Li et al. [1]_ eq. (9-12), on :func:`design_grid`.
 
+    Parameters
+    ----------
+    spec : VFDFilterSpec
+
     Examples
     --------
     >>> fs = VFDFilterSpec(6, -1, 10, 100, 100, (0.32, 0.99), (1e4, 1.0, 2500.0),
@@ -300,6 +318,13 @@ def wls_matrices(spec: VFDFilterSpec):
 def vfd_taps(G, d: float) -> np.ndarray:
     """``f_n(d) = sum_k g(n, k) d^k``, ``n = N1..N2`` (Li et al. [1]_ eq. 3).
 
+    Parameters
+    ----------
+    G : array_like, shape (L, K + 1)
+        Coefficients ``g(n, k)``.
+    d : float
+        Fractional delay (samples).
+
     Examples
     --------
     >>> vfd_taps(np.array([[0.0, 1.0], [1.0, -1.0]]), 0.25).tolist()   # 0.25 z + 0.75
@@ -311,6 +336,17 @@ def vfd_taps(G, d: float) -> np.ndarray:
 
 def vfd_response(G, n1: int, omega, d) -> np.ndarray:
     """``F(e^{j omega}, d)`` on a grid, shape ``(len(omega), len(d))`` (Li et al. [1]_ eq. 4).
+
+    Parameters
+    ----------
+    G : array_like, shape (L, K + 1)
+        Coefficients ``g(n, k)``.
+    n1 : int
+        ``N1``, the power of ``z^-1`` of the first row of ``G``.
+    omega : array_like
+        Frequencies (rad/sample).
+    d : array_like
+        Fractional delays (samples).
 
     Examples
     --------
@@ -333,17 +369,36 @@ def _errors(G, spec: VFDFilterSpec) -> np.ndarray:
 
 
 def wls_error(G, spec: VFDFilterSpec) -> float:
-    """``E(G)`` of Li et al. [1]_ eq. (6), evaluated from ``F`` directly on the design grid."""
+    """``E(G)`` of Li et al. [1]_ eq. (6), evaluated from ``F`` directly on the design grid.
+
+    Parameters
+    ----------
+    G : array_like, shape (L, K + 1)
+        Coefficients ``g(n, k)``.
+    spec : VFDFilterSpec
+    """
     return float(np.sum(np.abs(_errors(G, spec)) ** 2))
 
 
 def minimax_error(G, spec: VFDFilterSpec) -> float:
-    """``max_{i,j} W^{1/2}(omega_i) |F(e^{j omega_i}, d_j) - H(omega_i, d_j)|``."""
+    """``max_{i,j} W^{1/2}(omega_i) |F(e^{j omega_i}, d_j) - H(omega_i, d_j)|``.
+
+    Parameters
+    ----------
+    G : array_like, shape (L, K + 1)
+        Coefficients ``g(n, k)``.
+    spec : VFDFilterSpec
+    """
     return float(np.max(np.abs(_errors(G, spec))))
 
 
 def g_paper(spec: VFDFilterSpec) -> np.ndarray:
-    """Eq. (16) exactly as printed: ``(P^T P + Q^T Q)^-1 (P^T R + Q^T I) D (D^T D)^-1``."""
+    """Eq. (16) exactly as printed: ``(P^T P + Q^T Q)^-1 (P^T R + Q^T I) D (D^T D)^-1``.
+
+    Parameters
+    ----------
+    spec : VFDFilterSpec
+    """
     R, I, P, Q, D = wls_matrices(spec)  # noqa: E741
     return np.linalg.inv(P.T @ P + Q.T @ Q) @ (P.T @ R + Q.T @ I) @ D @ np.linalg.inv(D.T @ D)
 
@@ -353,6 +408,10 @@ def reduced_wls(spec: VFDFilterSpec):
 
     The WLS problem after the QR factorisation ``D = Q_d R_d`` (``H = G R_d^T``):
     ``E = ||[P; Q] H - [R; I] Q_d||^2 + const``.
+
+    Parameters
+    ----------
+    spec : VFDFilterSpec
     """
     R, I, P, Q, D = wls_matrices(spec)  # noqa: E741
     qd, rd = np.linalg.qr(D)
@@ -365,6 +424,10 @@ def reduced_wls(spec: VFDFilterSpec):
 
 def g_closed_form(spec: VFDFilterSpec) -> np.ndarray:
     """The WLS optimum by QR of ``D`` and least squares (numerically sound form of eq. 16).
+
+    Parameters
+    ----------
+    spec : VFDFilterSpec
 
     Examples
     --------

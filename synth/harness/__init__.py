@@ -15,12 +15,19 @@ The loop and its simulation:
 * :mod:`~synth.harness.signals` -- triangles, modified triangle, noise, impulses.
 * :mod:`~synth.harness.metrics` -- steady-state ``e_max`` / ``e_rms`` and their
   frequency-domain prediction.
-* :mod:`~synth.harness.hysteresis` -- the Coleman-Hodgdon operator of seed 001.
+* :mod:`~synth.harness.hysteresis` -- the Coleman-Hodgdon operator of C.-X. Li et al.
+  (2015) [1]_.
 
 The gain schedule of an RC stage: :mod:`~synth.harness.schedule`.
 
 The checks of a certificate (grids, continuum proofs, measured-data checks) are
 :mod:`synth.certify`.
+
+References
+----------
+.. [1] C.-X. Li, G.-Y. Gu, M.-J. Yang, L.-M. Zhu, "High-speed tracking of a nanopositioning stage
+   using modified repetitive control", IEEE Transactions on Automation Science and Engineering,
+   2015.
 """
 
 from .hysteresis import ColemanHodgdon

@@ -1,7 +1,7 @@
 """Rate-independent Coleman-Hodgdon (Duhem) hysteresis, discretised for the simulation kernel.
 
-Seed 001 eq. (2)-(3) writes the piezo hysteresis ``w = H[v]`` as a linear gain
-plus a bounded term, ``w = K v + d(v)``, with ``d`` the solution of the
+C.-X. Li et al. (2015) [1]_ eq. (2)-(3) writes the piezo hysteresis ``w = H[v]`` as a
+linear gain plus a bounded term, ``w = K v + d(v)``, with ``d`` the solution of the
 Coleman-Hodgdon (Duhem) differential equation
 
 .. math::  \\dot w = \\alpha |\\dot v| (K v - w) + b \\dot v ,
@@ -25,6 +25,12 @@ Loop width (closed form, used by the tests): for a periodic input sweeping
 ``c = (b - K)/alpha``, output range ``2 (K A + c tanh x)`` and maximal vertical
 width (at the centre) ``2 |c| (1 - sech x)``.  For ``b < K`` (``c < 0``) the
 ascending branch lies below the descending one (counter-clockwise, as a piezo).
+
+References
+----------
+.. [1] C.-X. Li, G.-Y. Gu, M.-J. Yang, L.-M. Zhu, "High-speed tracking of a nanopositioning stage
+   using modified repetitive control", IEEE Transactions on Automation Science and Engineering,
+   2015.
 """
 
 from __future__ import annotations
@@ -40,7 +46,17 @@ __all__ = ["ColemanHodgdon", "coleman_hodgdon_step", "apply_hysteresis"]
 
 @njit(cache=True)
 def coleman_hodgdon_step(v, v_prev, d_prev, alpha, b, k):
-    """One exact step of the discretised operator; returns ``(w, d)``."""
+    """One exact step of the discretised operator; returns ``(w, d)``.
+
+    Parameters
+    ----------
+    v, v_prev : float
+        The input now and at the previous sample.
+    d_prev : float
+        The bounded term ``d`` at the previous sample.
+    alpha, b, k : float
+        The operator's ``alpha``, ``b`` and ``K`` (:class:`ColemanHodgdon`).
+    """
     dv = v - v_prev
     d = d_prev
     if dv != 0.0:
@@ -63,20 +79,26 @@ def _apply(v, v0, d0, alpha, b, k, out):
 
 @dataclass(frozen=True)
 class ColemanHodgdon:
-    """Coleman-Hodgdon hysteresis ``w = K v + d(v)`` (seed 001 eq. 2-3).
+    """Coleman-Hodgdon hysteresis ``w = K v + d(v)`` (C.-X. Li et al. (2015) [1]_ eq. 2-3).
 
     Parameters
     ----------
     alpha : float
         Rate of approach to the asymptotic branch, per unit of input (> 0).
     b : float
-        Slope of the branches just after a reversal (seed 001's ``b``).
+        Slope of the branches just after a reversal (the ``b`` of [1]_).
     k : float, default 1.0
         Linear gain ``K``.  Keep 1 when the plant model already carries the
-        actuator gain (seed 001 Fig. 1(c) writes ``P = K P_hat``, so an identified
+        actuator gain ([1]_ Fig. 1(c) writes ``P = K P_hat``, so an identified
         ``P`` driven by ``w`` sees unit gain).
     v0, w0 : float, default 0.0
         Initial input and output (``d(0) = w0 - K v0``).
+
+    References
+    ----------
+    .. [1] C.-X. Li, G.-Y. Gu, M.-J. Yang, L.-M. Zhu, "High-speed tracking of a nanopositioning
+       stage using modified repetitive control", IEEE Transactions on Automation Science and
+       Engineering, 2015.
 
     Examples
     --------
@@ -101,9 +123,9 @@ class ColemanHodgdon:
         if self.k <= 0:
             raise ValueError(f"ColemanHodgdon k: expected K > 0, got {self.k}")
 
-    # Default: x = alpha A = 2 and b = 0.7074 K give h/H = 12.5 % (seed 001 Fig. 8 shows
-    # 10-15 % open-loop hysteresis at 1 kHz).  From the closed form in the module docstring:
-    # ratio = gamma (1 - sech 2) / (1 - gamma tanh 2) with gamma = |c|/A = (K - b)/(2K).
+    # Default: x = alpha A = 2 and b = 0.7074 K give h/H = 12.5 % (C.-X. Li et al. (2015)
+    # Fig. 8 shows 10-15 % open-loop hysteresis at 1 kHz).  From the closed form in the module
+    # docstring: ratio = gamma (1 - sech 2) / (1 - gamma tanh 2) with gamma = |c|/A = (K - b)/(2K).
     _X_DEFAULT = 2.0
     _B_DEFAULT = 0.707422
 
@@ -133,7 +155,13 @@ class ColemanHodgdon:
         return (self.b - self.k) / self.alpha
 
     def width_ratio(self, input_amplitude: float) -> float:
-        """Analytic steady loop width / output range for an input of half-range ``A``."""
+        """Analytic steady loop width / output range for an input of half-range ``A``.
+
+        Parameters
+        ----------
+        input_amplitude : float
+            ``A``, half the peak-to-peak of the input.
+        """
         x = self.alpha * input_amplitude
         c = self.asymptote
         width = 2.0 * abs(c) * (1.0 - 1.0 / math.cosh(x))
@@ -141,12 +169,25 @@ class ColemanHodgdon:
         return width / out_range
 
     def apply(self, v) -> np.ndarray:
-        """Run the operator on an input sequence ``v`` (numba kernel)."""
+        """Run the operator on an input sequence ``v`` (numba kernel).
+
+        Parameters
+        ----------
+        v : array_like
+            1-D input sequence.
+        """
         return apply_hysteresis(self, v)
 
 
 def apply_hysteresis(h: ColemanHodgdon, v) -> np.ndarray:
     """``w = H[v]`` for a 1-D input array.
+
+    Parameters
+    ----------
+    h : ColemanHodgdon
+        The operator (its parameters and initial state).
+    v : array_like
+        1-D input sequence.
 
     Examples
     --------

@@ -1,7 +1,7 @@
 """Steady-state tracking metrics and their frequency-domain prediction.
 
-Seed 000 eq. (27)-(28) (also seed 001 Table I) define, over the last ten periods
-``(0, 10 T_r]`` of the steady state,
+Li et al. [1]_ eq. (27)-(28) (also C.-X. Li et al. (2015) [2]_ Table I) define, over the
+last ten periods ``(0, 10 T_r]`` of the steady state,
 
 .. math::
 
@@ -9,8 +9,8 @@ Seed 000 eq. (27)-(28) (also seed 001 Table I) define, over the last ten periods
     e_{rms} = \\frac{\\sqrt{\\tfrac{1}{10 T_r} \\sum (y_d - y_a)^2}}{\\max y_d - \\min y_d}
               \\times 100\\% ,
 
-where the rms is the root of the *mean* square over the window (the seed's
-typesetting puts the square root around ``1/(10 T_r)`` only).
+where the rms is the root of the *mean* square over the window (the typesetting of
+[1]_ puts the square root around ``1/(10 T_r)`` only).
 
 For a periodic reference ``r = sum_k |R_k| cos(w_k t + phi_k)`` the steady-state
 error of a stable LTI loop is ``e = sum_k |S(e^{j w_k})| |R_k| cos(...)``, so
@@ -22,6 +22,15 @@ must agree).
 
 The exact periodic steady state of a sampled periodic reference is in
 :mod:`synth.harness.steady_state`.
+
+References
+----------
+.. [1] L. Li, Z. Chen, S. S. Aphale, L. Zhu, "Fractional repetitive control of nanopositioning
+   stages for high-speed scanning using low-pass FIR variable fractional delay filter", IEEE/ASME
+   Transactions on Mechatronics.
+.. [2] C.-X. Li, G.-Y. Gu, M.-J. Yang, L.-M. Zhu, "High-speed tracking of a nanopositioning stage
+   using modified repetitive control", IEEE Transactions on Automation Science and Engineering,
+   2015.
 """
 
 from __future__ import annotations
@@ -44,8 +53,23 @@ __all__ = [
 def steady_state_window(n_total: int, period_samples: float, n_periods: float = 10) -> slice:
     """The last ``n_periods`` periods of a record of ``n_total`` samples.
 
-    ``period_samples`` may be fractional (seed 000: ``N = fs/f_d = 45.45``); the
+    ``period_samples`` may be fractional (Li et al. [1]_: ``N = fs/f_d = 45.45``); the
     window holds ``round(n_periods * period_samples)`` samples.
+
+    Parameters
+    ----------
+    n_total : int
+        Length of the record (samples).
+    period_samples : float
+        Samples per period, ``fs / f_d``.
+    n_periods : float, default 10
+        Periods in the window.
+
+    References
+    ----------
+    .. [1] L. Li, Z. Chen, S. S. Aphale, L. Zhu, "Fractional repetitive control of nanopositioning
+       stages for high-speed scanning using low-pass FIR variable fractional delay filter",
+       IEEE/ASME Transactions on Mechatronics.
 
     Examples
     --------
@@ -67,7 +91,7 @@ def steady_state_window(n_total: int, period_samples: float, n_periods: float = 
 
 @dataclass(frozen=True)
 class TrackingErrors:
-    """Steady-state errors (seed 000 eq. 27-28), absolute and in % of the range.
+    """Steady-state errors (Li et al. [1]_ eq. 27-28), absolute and in % of the range.
 
     Attributes
     ----------
@@ -78,6 +102,12 @@ class TrackingErrors:
     range_ : float
         ``max r - min r`` over the window (or the value given).
     window : slice
+
+    References
+    ----------
+    .. [1] L. Li, Z. Chen, S. S. Aphale, L. Zhu, "Fractional repetitive control of nanopositioning
+       stages for high-speed scanning using low-pass FIR variable fractional delay filter",
+       IEEE/ASME Transactions on Mechatronics.
     """
 
     e_max: float
@@ -95,7 +125,7 @@ class TrackingErrors:
 
 def tracking_errors(e, r, *, period_samples: float, n_periods: float = 10,
                     range_: float | None = None) -> TrackingErrors:
-    """``e_max`` and ``e_rms`` over the last ``n_periods`` periods (seed 000 eq. 27-28).
+    """``e_max`` and ``e_rms`` over the last ``n_periods`` periods (Li et al. [1]_ eq. 27-28).
 
     Parameters
     ----------
@@ -108,6 +138,12 @@ def tracking_errors(e, r, *, period_samples: float, n_periods: float = 10,
     n_periods : float, default 10
     range_ : float, optional
         Denominator of eq. 27-28; default ``max r - min r`` over the window.
+
+    References
+    ----------
+    .. [1] L. Li, Z. Chen, S. S. Aphale, L. Zhu, "Fractional repetitive control of nanopositioning
+       stages for high-speed scanning using low-pass FIR variable fractional delay filter",
+       IEEE/ASME Transactions on Mechatronics.
 
     Examples
     --------
@@ -139,6 +175,11 @@ def periodic_spectrum(r_period) -> tuple[np.ndarray, np.ndarray]:
     ``k = 0 .. N//2``) and complex ``c_k`` such that
     ``r(n) = Re sum_k c_k e^{j omega_k n}`` exactly.  ``|c_k|`` are the
     ``|R_k|`` of :func:`predicted_steady_state_rms`.
+
+    Parameters
+    ----------
+    r_period : array_like
+        Exactly one period, ``N >= 2`` samples.
 
     Examples
     --------

@@ -1,6 +1,7 @@
-"""The plug-in repetitive-control loop: the structure shared by seeds 000, 001 and 003.
+"""The plug-in repetitive-control loop: the structure shared by three of the papers.
 
-One block diagram covers the plug-in RC schemes of the seeds::
+One block diagram covers the plug-in RC schemes of Li et al. [1]_, C.-X. Li et al. (2015)
+[2]_ and Eielsen et al. [3]_::
 
             r_c = r + u_rc (reference injection)
     r ──┬──▶ controller K([r_c, y_m]) ──u──▶(+)──u_t──▶(+ d_in)──▶ H ──v──▶ P ──y──▶(+ d_out)─ y_out
@@ -11,28 +12,34 @@ One block diagram covers the plug-in RC schemes of the seeds::
 
 * ``P`` -- the plant, a discrete SISO state space with ``D == 0`` (strictly
   proper, so the loop has no algebraic loop).
-* ``K`` -- the controller, a discrete state space with two inputs
-  ``[r_c, y_m]`` and one output ``u``: ``u = K_r r_c + K_y y_m``.  For unity
-  feedback ``K_r = C``, ``K_y = -C``
-  (:func:`~synth.harness.statespace.unity_feedback`); the general form carries
-  seed 003's reference and feedback filters
-  (:func:`~synth.harness.statespace.two_degree_of_freedom`).
-* ``L`` -- the RC path, a series chain of :class:`~synth.harness.stages.Stage`
-  objects; ``E`` -- an optional chain in front of it acting on the error
-  (identity by default);
-  ``M`` -- an optional chain feeding the total plant input ``u_t`` back into the
-  RC input (disconnected by default).  ``M`` is what seed 001's MRC needs: its
-  sensitivity (seed 001 eq. 8, 13) is reproduced exactly by ``E = P_ZPET``,
-  ``M = z^-m``, ``L = Q`` with plant-input injection.
-* ``inject="reference"``: ``r_c = r + u_rc`` (seed 000, where ``C_i`` inverts
-  the closed loop); ``inject="plant_input"``: ``u_t = u + u_rc`` (seed 001,
-  where ``P_ZPET`` inverts the plant).
+* ``K`` -- the controller, a discrete state space with two inputs ``[r_c, y_m]`` and one
+  output ``u``: ``u = K_r r_c + K_y y_m``.  For unity feedback ``K_r = C``, ``K_y = -C``
+  (:func:`~synth.harness.statespace.unity_feedback`); the general form carries the
+  reference and feedback filters of [3]_ (:func:`~synth.harness.statespace.two_degree_of_freedom`).
+* ``L`` -- the RC path, a series chain of :class:`~synth.harness.stages.Stage` objects;
+  ``E`` -- an optional chain in front of it acting on the error (identity by default);
+  ``M`` -- an optional chain feeding the total plant input ``u_t`` back into the RC input
+  (disconnected by default).  ``M`` is what the MRC of [2]_ needs: its sensitivity ([2]_
+  eq. 8, 13) is reproduced exactly by ``E = P_ZPET``, ``M = z^-m``, ``L = Q`` with
+  plant-input injection.
+* ``inject="reference"``: ``r_c = r + u_rc`` ([1]_, where ``C_i`` inverts the closed loop);
+  ``inject="plant_input"``: ``u_t = u + u_rc`` ([2]_, where ``P_ZPET`` inverts the plant).
 * ``H`` -- an optional hysteresis operator (:mod:`synth.harness.hysteresis`);
   identity in every frequency-domain method (they describe the linear loop).
 
 Frequencies are ``omega`` in rad/sample (``[0, pi]``).  Long delays are never
 polynomials: a stage delay ``D`` is ``exp(-1j*omega*D)`` on a grid and a ring
 buffer in time (:mod:`synth.harness.simulate`).
+
+References
+----------
+.. [1] L. Li, Z. Chen, S. S. Aphale, L. Zhu, "Fractional repetitive control of nanopositioning
+   stages for high-speed scanning using low-pass FIR variable fractional delay filter", IEEE/ASME
+   Transactions on Mechatronics.
+.. [2] C.-X. Li, G.-Y. Gu, M.-J. Yang, L.-M. Zhu, "High-speed tracking of a nanopositioning stage
+   using modified repetitive control", IEEE Trans. Autom. Sci. Eng., 2015.
+.. [3] A. A. Eielsen, J. T. Gravdahl, K. K. Leang, "Low-order continuous-time robust repetitive
+   control: application in nanopositioning".
 """
 
 from __future__ import annotations
@@ -78,10 +85,18 @@ class PluginLoop:
     .. math::  S = \\frac{1 - P (K_r + K_y) - G L M}{1 - P K_y + G L (E P - M)} .
 
     Special cases: unity feedback (``K_r = C = -K_y``), reference injection,
-    ``E = 1``, ``M = 0``: ``S = 1/(1 + P C (1 + L))`` (seed 000 Fig. 1); plant-input
+    ``E = 1``, ``M = 0``: ``S = 1/(1 + P C (1 + L))`` (Li et al. [1]_ Fig. 1); plant-input
     injection, ``E = P_ZPET``, ``M = z^-m``, ``L = Q``:
-    ``S = (1 - z^-m Q)/(1 + P C + (P P_ZPET - z^-m) Q)`` (seed 001 eq. 8, 13).
+    ``S = (1 - z^-m Q)/(1 + P C + (P P_ZPET - z^-m) Q)`` (C.-X. Li et al. (2015) [2]_ eq. 8, 13).
     Without RC (``L = 0``): ``S_0 = (1 - P (K_r + K_y))/(1 - P K_y)``.
+
+    References
+    ----------
+    .. [1] L. Li, Z. Chen, S. S. Aphale, L. Zhu, "Fractional repetitive control of nanopositioning
+       stages for high-speed scanning using low-pass FIR variable fractional delay filter",
+       IEEE/ASME Transactions on Mechatronics.
+    .. [2] C.-X. Li, G.-Y. Gu, M.-J. Yang, L.-M. Zhu, "High-speed tracking of a nanopositioning
+       stage using modified repetitive control", IEEE Trans. Autom. Sci. Eng., 2015.
 
     Examples
     --------
@@ -289,7 +304,13 @@ class PluginLoop:
         return self.baseline_responses(omega)["S0"]
 
     def complementary(self, omega) -> np.ndarray:
-        """``T = y/r = 1 - S`` including RC (seed 001 eq. 13)."""
+        """``T = y/r = 1 - S`` including RC (C.-X. Li et al. (2015) [1]_ eq. 13).
+
+        References
+        ----------
+        .. [1] C.-X. Li, G.-Y. Gu, M.-J. Yang, L.-M. Zhu, "High-speed tracking of a nanopositioning
+           stage using modified repetitive control", IEEE Trans. Autom. Sci. Eng., 2015.
+        """
         return 1.0 - self.sensitivity(omega)
 
     def baseline_complementary(self, omega) -> np.ndarray:
@@ -386,18 +407,25 @@ class PluginLoop:
     def is_stable(self, *, include_rc: bool = False, tol: float = 1e-9) -> bool:
         """All closed-loop poles strictly inside the unit circle (``|z| < 1 - tol``).
 
-        ``include_rc=False`` checks the baseline loop (the assumption of seed 000
-        and seed 001 Theorem 1); ``include_rc=True`` the full loop at final gains
-        (:meth:`state_space`).
+        ``include_rc=False`` checks the baseline loop (the assumption of Theorem 1 of
+        Li et al. [1]_ and C.-X. Li et al. (2015) [2]_); ``include_rc=True`` the full loop at
+        final gains (:meth:`state_space`).
 
         Notes
         -----
-        With ``include_rc=True`` a pole on or outside the circle is ignored when
-        it is a *hidden* mode (PBH test: uncontrollable from ``[r, d_in, noise]``
-        or unobservable in ``[e, u_t]``).  Typical case: the controller's
-        integrator and an internal model with unit DC gain both integrate the
-        same error at plant-input injection, so one combination of the two sits
-        at ``z = 1`` for ever without being excited or seen.
+        With ``include_rc=True`` a pole on or outside the circle is ignored when it is a
+        *hidden* mode (PBH test: uncontrollable from ``[r, d_in, noise]`` or unobservable in
+        ``[e, u_t]``).  Typical case: the controller's integrator and an internal model with
+        unit DC gain both integrate the same error at plant-input injection, so one
+        combination of the two sits at ``z = 1`` for ever without being excited or seen.
+
+        References
+        ----------
+        .. [1] L. Li, Z. Chen, S. S. Aphale, L. Zhu, "Fractional repetitive control of
+           nanopositioning stages for high-speed scanning using low-pass FIR variable fractional
+           delay filter", IEEE/ASME Transactions on Mechatronics.
+        .. [2] C.-X. Li, G.-Y. Gu, M.-J. Yang, L.-M. Zhu, "High-speed tracking of a nanopositioning
+           stage using modified repetitive control", IEEE Trans. Autom. Sci. Eng., 2015.
         """
         if not include_rc or not self.has_rc:
             poles = self.baseline_poles()

@@ -33,11 +33,26 @@ def _positive(x, name) -> float:
 
 
 def n_samples(scan_hz: float, fs_hz: float, n_periods: float) -> int:
-    """``round(n_periods * fs_hz / scan_hz)`` (the period may be fractional, seed 000).
+    """``round(n_periods * fs_hz / scan_hz)`` (the period may be fractional, Li et al. [1]_).
+
+    Parameters
+    ----------
+    scan_hz : float
+        Fundamental (Hz), below ``fs_hz / 2``.
+    fs_hz : float
+        Sampling rate (Hz).
+    n_periods : float
+        Number of periods.
+
+    References
+    ----------
+    .. [1] L. Li, Z. Chen, S. S. Aphale, L. Zhu, "Fractional repetitive control of nanopositioning
+       stages for high-speed scanning using low-pass FIR variable fractional delay filter",
+       IEEE/ASME Transactions on Mechatronics.
 
     Examples
     --------
-    >>> n_samples(1100.0, 50e3, 10)   # N = 45.45 samples per period (seed 000 Table II)
+    >>> n_samples(1100.0, 50e3, 10)   # N = 45.45 samples per period (Li et al. Table II)
     455
     """
     scan_hz = _positive(scan_hz, "scan_hz")
@@ -60,11 +75,17 @@ def triangle(range_: float, scan_hz: float, fs_hz: float, n_periods: float) -> n
     Parameters
     ----------
     range_ : float
-        Peak-to-peak amplitude (seed 000: 2.5 um; the denominator of eq. 27-28).
+        Peak-to-peak amplitude (Li et al. [1]_: 2.5 um; the denominator of eq. 27-28).
     scan_hz, fs_hz : float
         Fundamental and sampling frequencies.
     n_periods : float
         Number of periods (the length is rounded to whole samples).
+
+    References
+    ----------
+    .. [1] L. Li, Z. Chen, S. S. Aphale, L. Zhu, "Fractional repetitive control of nanopositioning
+       stages for high-speed scanning using low-pass FIR variable fractional delay filter",
+       IEEE/ASME Transactions on Mechatronics.
 
     Examples
     --------
@@ -93,7 +114,13 @@ class Harmonics:
         return np.abs(self.amplitudes)
 
     def omega(self, scan_hz: float, fs_hz: float) -> np.ndarray:
-        """Harmonic frequencies in rad/sample."""
+        """Harmonic frequencies in rad/sample.
+
+        Parameters
+        ----------
+        scan_hz, fs_hz : float
+            Fundamental and sampling rate (Hz).
+        """
         return 2.0 * np.pi * self.orders * scan_hz / fs_hz
 
 
@@ -102,8 +129,8 @@ def triangle_harmonics(range_: float, n_odd: int, *, period_samples: int | None 
     """The first ``n_odd`` odd harmonics of a triangle of peak-to-peak ``range_``.
 
     Continuous time (default): ``a_k = (8 A / (pi^2 k^2)) (-1)^((k-1)/2)``,
-    ``A = range_/2``, ``k = 1, 3, 5, ...`` (seed 001 Sec. IV-B builds its triangles
-    from the first seven).
+    ``A = range_/2``, ``k = 1, 3, 5, ...`` (C.-X. Li et al. (2015) [1]_ Sec. IV-B builds its
+    triangles from the first seven).
 
     Sampled (``period_samples = N``, even): the harmonics of the *sampled*
     triangle :func:`triangle`, whose bin ``k`` collects the aliases ``k + m N``:
@@ -121,6 +148,12 @@ def triangle_harmonics(range_: float, n_odd: int, *, period_samples: int | None 
         Number of odd harmonics (fewer when ``period_samples`` caps them).
     period_samples : int, optional
         Even number of samples per period.
+
+    References
+    ----------
+    .. [1] C.-X. Li, G.-Y. Gu, M.-J. Yang, L.-M. Zhu, "High-speed tracking of a nanopositioning
+       stage using modified repetitive control", IEEE Transactions on Automation Science and
+       Engineering, 2015.
 
     Examples
     --------
@@ -154,10 +187,28 @@ def triangle_harmonics(range_: float, n_odd: int, *, period_samples: int | None 
 
 def triangle_from_harmonics(range_: float, scan_hz: float, fs_hz: float, n_periods: float,
                             n_odd: int = 7) -> np.ndarray:
-    """A triangle built from its first ``n_odd`` odd harmonics (seed 001 Sec. IV-B: seven).
+    """A triangle built from its first ``n_odd`` odd harmonics (C.-X. Li et al. (2015) [1]_
+    Sec. IV-B: seven).
 
     The truncated series keeps the amplitudes of the true triangle, so its
     peak-to-peak is a little below ``range_`` (0.9711 ``range_`` for seven harmonics).
+
+    Parameters
+    ----------
+    range_ : float
+        Peak-to-peak amplitude of the true triangle.
+    scan_hz, fs_hz : float
+        Fundamental and sampling rate (Hz).
+    n_periods : float
+        Number of periods.
+    n_odd : int, default 7
+        Number of odd harmonics.
+
+    References
+    ----------
+    .. [1] C.-X. Li, G.-Y. Gu, M.-J. Yang, L.-M. Zhu, "High-speed tracking of a nanopositioning
+       stage using modified repetitive control", IEEE Transactions on Automation Science and
+       Engineering, 2015.
 
     Examples
     --------
@@ -173,14 +224,14 @@ def triangle_from_harmonics(range_: float, scan_hz: float, fs_hz: float, n_perio
 
 def modified_triangle(range_: float, scan_hz: float, fs_hz: float, h: float = 0.9, *,
                       n_periods: float = 1) -> np.ndarray:
-    """Seed 003 Sec. 5.2's modified triangle: linear ramps, parabolic turn-arounds.
+    """The modified triangle of Eielsen et al. [1]_ Sec. 5.2: linear ramps, parabolic turn-arounds.
 
     Of a regular triangle with amplitude ``alpha = range_/2`` the fraction
     ``h = lambda/alpha`` is kept linear (``|r| <= h alpha``); near each extremum
     the signal is replaced by the second-order spline that joins the two ramps
     with continuous slope.  The spline spans the time the triangle spends above
-    ``h alpha``; its apex is ``alpha (1 + h) / 2``.  Seed 003 Fig. 17: ``alpha =
-    15 um``, ``h = 0.9`` gives a 27 um linear range and 14.25 um amplitude.
+    ``h alpha``; its apex is ``alpha (1 + h) / 2``.  Fig. 17 of [1]_: ``alpha = 15 um``,
+    ``h = 0.9`` gives a 27 um linear range and 14.25 um amplitude.
 
     Parameters
     ----------
@@ -191,6 +242,11 @@ def modified_triangle(range_: float, scan_hz: float, fs_hz: float, h: float = 0.
     h : float, default 0.9
         Linear fraction, ``0 < h <= 1`` (``h = 1``: the plain triangle).
     n_periods : float, default 1
+
+    References
+    ----------
+    .. [1] A. A. Eielsen, J. T. Gravdahl, K. K. Leang, "Low-order continuous-time robust repetitive
+       control: application in nanopositioning".
 
     Examples
     --------
@@ -221,8 +277,8 @@ def band_limited_noise(n: int, fs_hz: float, *, cutoff_hz: float = 800.0, rms: f
                        low_hz: float = 0.0, rng=None) -> np.ndarray:
     """Gaussian noise with a flat spectrum on ``[low_hz, cutoff_hz]`` and a given rms.
 
-    Seed 001 Sec. IV-C: the ambient noise lies in 0-800 Hz.  The band is cut by
-    zeroing FFT bins (an ideal band-pass), then the result is scaled to ``rms``.
+    C.-X. Li et al. (2015) [1]_ Sec. IV-C: the ambient noise lies in 0-800 Hz.  The band is
+    cut by zeroing FFT bins (an ideal band-pass), then the result is scaled to ``rms``.
 
     Parameters
     ----------
@@ -234,6 +290,12 @@ def band_limited_noise(n: int, fs_hz: float, *, cutoff_hz: float = 800.0, rms: f
     low_hz : float, default 0
     rng : numpy.random.Generator or int, optional
         Generator or seed (default: seed 0, so results are reproducible).
+
+    References
+    ----------
+    .. [1] C.-X. Li, G.-Y. Gu, M.-J. Yang, L.-M. Zhu, "High-speed tracking of a nanopositioning
+       stage using modified repetitive control", IEEE Transactions on Automation Science and
+       Engineering, 2015.
 
     Examples
     --------
@@ -265,6 +327,15 @@ def band_limited_noise(n: int, fs_hz: float, *, cutoff_hz: float = 800.0, rms: f
 def impulses(n: int, at, amplitude=1.0) -> np.ndarray:
     """A length-``n`` signal with impulses at the sample indices ``at``.
 
+    Parameters
+    ----------
+    n : int
+        Length (samples).
+    at : array_like of int
+        Sample indices in ``[0, n)`` (repeats add up).
+    amplitude : float or array_like, default 1.0
+        One amplitude, or one per index.
+
     Examples
     --------
     >>> impulses(5, [1, 3], 2.0).tolist()
@@ -283,8 +354,23 @@ def impulses(n: int, at, amplitude=1.0) -> np.ndarray:
 def schedule(n: int, knots, values) -> np.ndarray:
     """Piecewise-linear per-sample gain schedule through ``(knots[i], values[i])``.
 
-    Held constant before the first and after the last knot.  Seed 001 Sec. III-C:
-    ``beta = 0`` for 2.5 cycles, ramped to 0.9 by cycle 4.5, then constant.
+    Held constant before the first and after the last knot.  C.-X. Li et al. (2015) [1]_
+    Sec. III-C: ``beta = 0`` for 2.5 cycles, ramped to 0.9 by cycle 4.5, then constant.
+
+    Parameters
+    ----------
+    n : int
+        Length (samples).
+    knots : array_like
+        Sample positions, non-decreasing.
+    values : array_like
+        The gain at each knot.
+
+    References
+    ----------
+    .. [1] C.-X. Li, G.-Y. Gu, M.-J. Yang, L.-M. Zhu, "High-speed tracking of a nanopositioning
+       stage using modified repetitive control", IEEE Transactions on Automation Science and
+       Engineering, 2015.
 
     Examples
     --------

@@ -310,7 +310,8 @@ def simulate(loop: PluginLoop, r, *, d_in=None, d_out=None, noise=None,
         disturbance (added to ``y``), measurement noise (added to the measured
         output only).  Scalars are held constant; arrays must have ``len(r)``.
     hysteresis : ColemanHodgdon, optional
-        Operator between the plant input and the linear plant (seed 001 Fig. 1).
+        Operator between the plant input and the linear plant (C.-X. Li et al. (2015) [1]_
+        Fig. 1).
 
     Returns
     -------
@@ -320,6 +321,12 @@ def simulate(loop: PluginLoop, r, *, d_in=None, d_out=None, noise=None,
     ------
     ValueError
         Mismatched lengths, non-finite signals, a gain schedule of the wrong length.
+
+    References
+    ----------
+    .. [1] C.-X. Li, G.-Y. Gu, M.-J. Yang, L.-M. Zhu, "High-speed tracking of a nanopositioning
+       stage using modified repetitive control", IEEE Transactions on Automation Science and
+       Engineering, 2015.
 
     Examples
     --------
@@ -372,6 +379,13 @@ def filter_chain(stages, x) -> np.ndarray:
     Uses the closed-loop kernel itself (a plant with zero output and a
     controller with zero output), so it exercises exactly the ring buffers and
     gain schedules of :func:`simulate`.
+
+    Parameters
+    ----------
+    stages : Stage or sequence of Stage
+        The chain (at least one stage).
+    x : array_like
+        1-D input.
 
     Examples
     --------

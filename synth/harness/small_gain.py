@@ -14,14 +14,23 @@ and ``Gamma`` are stable, so by the small-gain theorem the loop is stable if
 .. math::  \\rho(\\omega) = |h(e^{j\\omega}) - N_f(e^{j\\omega}) \\Gamma(e^{j\\omega})| < 1
            \\quad \\forall \\omega .
 
-Special cases: seed 000 (reference injection, ``h = F z^-N~``, ``N_f = k_c z^m C_i h``,
-``Gamma = T``): ``rho = |F z^-N~ (1 - k_c z^m C_i T)|``, eq. (21); seed 001 CRC
-(plant-input, ``h = 0``, ``N_f = z^-(N-m) q``, ``Gamma = (P P_ZPET - z^-m)/(1 + P C)``):
-``rho = |q| |P P_ZPET - z^-m| / |1 + P C|``, eq. (12); seed 001 MRC:
-``rho = |beta - (1 - beta) z^m q Gamma|``.  Where F(z,d) multiplies both ``h`` and
-``N_f`` (or ``N_f`` alone with ``h = 0``), ``rho = |F(e^{j omega}, d)| g(omega)`` with ``g``
-independent of ``d`` and of the period, which gives the check over every ``d`` in
+Special cases: Li et al. [1]_ (reference injection, ``h = F z^-N~``, ``N_f = k_c z^m C_i h``,
+``Gamma = T``): ``rho = |F z^-N~ (1 - k_c z^m C_i T)|``, eq. (21); the CRC of
+C.-X. Li et al. (2015) [2]_ (plant-input, ``h = 0``, ``N_f = z^-(N-m) q``,
+``Gamma = (P P_ZPET - z^-m)/(1 + P C)``): ``rho = |q| |P P_ZPET - z^-m| / |1 + P C|``,
+eq. (12); their MRC: ``rho = |beta - (1 - beta) z^m q Gamma|``.  Where F(z,d) multiplies
+both ``h`` and ``N_f`` (or ``N_f`` alone with ``h = 0``), ``rho = |F(e^{j omega}, d)| g(omega)``
+with ``g`` independent of ``d`` and of the period, which gives the check over every ``d`` in
 ``[0, 1]``.
+
+References
+----------
+.. [1] L. Li, Z. Chen, S. S. Aphale, L. Zhu, "Fractional repetitive control of nanopositioning
+   stages for high-speed scanning using low-pass FIR variable fractional delay filter", IEEE/ASME
+   Transactions on Mechatronics.
+.. [2] C.-X. Li, G.-Y. Gu, M.-J. Yang, L.-M. Zhu, "High-speed tracking of a nanopositioning stage
+   using modified repetitive control", IEEE Transactions on Automation Science and Engineering,
+   2015.
 """
 
 from __future__ import annotations
@@ -102,10 +111,16 @@ def small_gain(loop: PluginLoop, omega) -> np.ndarray:
     ValueError
         ``loop`` is not a :class:`PluginLoop`, or its RC chain has more than one loop stage.
 
+    References
+    ----------
+    .. [1] L. Li, Z. Chen, S. S. Aphale, L. Zhu, "Fractional repetitive control of nanopositioning
+       stages for high-speed scanning using low-pass FIR variable fractional delay filter",
+       IEEE/ASME Transactions on Mechatronics.
+
     Examples
     --------
-    Seed 000's RC ``z^-N/(1 - z^-N)`` with ``q = 1`` and no learning filter on a toy loop:
-    ``rho = |z^-N (1 - T)| = |1 - T|``.
+    The RC ``z^-N/(1 - z^-N)`` of Li et al. [1]_ with ``q = 1`` and no learning filter on a
+    toy loop: ``rho = |z^-N (1 - T)| = |1 - T|``.
 
     >>> import numpy as np
     >>> from synth.harness import PluginLoop, Stage, pi_state_space

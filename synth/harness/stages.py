@@ -37,9 +37,10 @@ class Stage:
 
     * ``kind="filter"``: ``y(k) = g(k) * ([z^-D b(z)/a(z)] x)(k)`` (FIR when ``a = [1]``).
     * ``kind="loop"``: ``y(k) = x(k) + g(k) * ([z^-D b(z)/a(z)] y)(k)``, ``D >= 1``:
-      the internal model ``1/(1 - q z^-N)`` of RC (seed 000 Fig. 1), seed 001's
-      ``1/(1 - beta z^-N)`` with a time-varying ``beta`` (seed 001 Sec. III-C), and
-      seed 003's ``1/(1 - Q e^{-tau s})`` with an IIR ``Q`` (seed 003 eq. 6).
+      the internal model ``1/(1 - q z^-N)`` of RC (Li et al. [1]_ Fig. 1), the
+      ``1/(1 - beta z^-N)`` of C.-X. Li et al. (2015) [2]_ with a time-varying ``beta``
+      ([2]_ Sec. III-C), and the ``1/(1 - Q e^{-tau s})`` of Eielsen et al. [3]_ with an
+      IIR ``Q`` ([3]_ eq. 6).
 
     The gain multiplies the *output* of the filter ``z^-D b/a``, so a gain
     schedule never disturbs the filter's internal state.
@@ -57,9 +58,20 @@ class Stage:
         A scalar, or a per-sample schedule (its length must equal the
         simulated length).  Frequency responses use its final value.
 
+    References
+    ----------
+    .. [1] L. Li, Z. Chen, S. S. Aphale, L. Zhu, "Fractional repetitive control of nanopositioning
+       stages for high-speed scanning using low-pass FIR variable fractional delay filter",
+       IEEE/ASME Transactions on Mechatronics.
+    .. [2] C.-X. Li, G.-Y. Gu, M.-J. Yang, L.-M. Zhu, "High-speed tracking of a nanopositioning
+       stage using modified repetitive control", IEEE Transactions on Automation Science and
+       Engineering, 2015.
+    .. [3] A. A. Eielsen, J. T. Gravdahl, K. K. Leang, "Low-order continuous-time robust repetitive
+       control: application in nanopositioning".
+
     Examples
     --------
-    Seed 001's ``1/(1 - beta z^-N)`` with N = 100, beta = 0.9:
+    The ``1/(1 - beta z^-N)`` of [2]_ with N = 100, beta = 0.9:
 
     >>> import numpy as np
     >>> s = Stage("loop", delay=100, gain=0.9)
@@ -109,6 +121,18 @@ class Stage:
         (:func:`synth.factored.causal_response`), ``b``/``a`` are expanded for the time
         simulation and exports.  ``schedule`` is the stage's gain (or gain schedule).
 
+        Parameters
+        ----------
+        kind : {"filter", "loop"}
+        zeros, poles : array_like
+            ``z_i`` and ``p_i`` (complex, conjugate-closed).
+        gain : float
+            The factored form's ``gain``.
+        delay : int, default 0
+            ``D`` samples.
+        schedule : float or array_like, default 1.0
+            The stage's gain ``g(k)``, as ``gain`` of :class:`Stage`.
+
         Examples
         --------
         >>> import numpy as np
@@ -127,12 +151,32 @@ class Stage:
     # convenience constructors -------------------------------------------------------------
     @classmethod
     def filter(cls, b=(1.0,), a=(1.0,), *, delay: int = 0, gain=1.0) -> Stage:
-        """A ``"filter"`` stage (see class docstring)."""
+        """A ``"filter"`` stage (see class docstring).
+
+        Parameters
+        ----------
+        b, a : array_like, default (1.0,)
+            Numerator and denominator in powers of ``z^-1``.
+        delay : int, default 0
+            ``D`` samples.
+        gain : float or array_like, default 1.0
+            A scalar or a per-sample schedule.
+        """
         return cls("filter", b, a, delay=delay, gain=gain)
 
     @classmethod
     def loop(cls, b=(1.0,), a=(1.0,), *, delay: int, gain=1.0) -> Stage:
-        """A ``"loop"`` stage (see class docstring)."""
+        """A ``"loop"`` stage (see class docstring).
+
+        Parameters
+        ----------
+        b, a : array_like, default (1.0,)
+            Numerator and denominator in powers of ``z^-1``.
+        delay : int
+            ``D`` samples (>= 1).
+        gain : float or array_like, default 1.0
+            A scalar or a per-sample schedule.
+        """
         return cls("loop", b, a, delay=delay, gain=gain)
 
     # properties ---------------------------------------------------------------------------
@@ -186,7 +230,15 @@ class Stage:
             return 1.0 / (1.0 - h)
 
     def inverse_response(self, omega, *, gain: float | None = None) -> np.ndarray:
-        """``1 / frequency_response``, computed without dividing for a loop (``1 - h``)."""
+        """``1 / frequency_response``, computed without dividing for a loop (``1 - h``).
+
+        Parameters
+        ----------
+        omega : array_like
+            Frequencies (rad/sample).
+        gain : float, optional
+            Gain to use instead of :attr:`final_gain`.
+        """
         h = self._open(omega, gain)
         if self.kind == "loop":
             return 1.0 - h
@@ -198,6 +250,11 @@ class Stage:
 
         Intended for pole checks (:meth:`~synth.harness.plugin_loop.PluginLoop.poles`), not for
         simulation.
+
+        Parameters
+        ----------
+        gain : float, optional
+            Gain to use instead of :attr:`final_gain`.
         """
         g = self.final_gain if gain is None else float(gain)
         num = g * np.concatenate([np.zeros(self.delay), self.b])  # powers of z^-1
@@ -237,6 +294,12 @@ def _as_chain(stages, name: str) -> tuple[Stage, ...]:
 
 def chain_response(stages, omega) -> np.ndarray:
     """Product of the stages' frequency responses (1 for an empty chain).
+
+    Parameters
+    ----------
+    stages : Stage or sequence of Stage
+    omega : array_like
+        Frequencies (rad/sample).
 
     Examples
     --------

@@ -37,7 +37,7 @@ class StateSpace:
 
     Examples
     --------
-    >>> ss = StateSpace.from_tf([0.1, 0.02], [1.0, -1.0])   # seed 001's PI at 50 kHz
+    >>> ss = StateSpace.from_tf([0.1, 0.02], [1.0, -1.0])   # PI of C.-X. Li et al. (2015), 50 kHz
     >>> ss.shape
     (1, 1, 1)
     >>> round(float(ss.frequency_response([0.5])[0, 0, 0].real), 6)  # kp + ki Ts Re 1/(z-1)
@@ -83,7 +83,13 @@ class StateSpace:
 
     @classmethod
     def from_tf(cls, num, den) -> StateSpace:
-        """SISO realisation of ``num(z)/den(z)`` (descending powers of ``z``, causal)."""
+        """SISO realisation of ``num(z)/den(z)`` (descending powers of ``z``, causal).
+
+        Parameters
+        ----------
+        num, den : array_like
+            Coefficients in descending powers of ``z`` (``deg num <= deg den``).
+        """
         num = np.trim_zeros(np.atleast_1d(np.asarray(num, dtype=float)), "f")
         den = np.trim_zeros(np.atleast_1d(np.asarray(den, dtype=float)), "f")
         if den.size == 0:
@@ -116,6 +122,11 @@ class StateSpace:
         """``C (e^{j omega} I - A)^{-1} B + D`` on a grid, shape ``(len(omega), p, m)``.
 
         Infinite at a pole that lies exactly on the grid (e.g. an integrator at 0).
+
+        Parameters
+        ----------
+        omega : array_like
+            Frequencies (rad/sample).
         """
         omega = np.atleast_1d(np.asarray(omega, dtype=float))
         n, m, p = self.shape
@@ -206,7 +217,26 @@ def as_state_space(sys, *, name: str = "system") -> StateSpace:
 
 
 def pi_state_space(kp: float, ki: float, fs_hz: float) -> StateSpace:
-    """``C(z) = kp + ki Ts / (z - 1)`` (seed 000 Sec. II-B, seed 001 Sec. II-C).
+    """``C(z) = kp + ki Ts / (z - 1)`` (Li et al. [1]_ Sec. II-B, C.-X. Li et al. (2015) [2]_
+    Sec. II-C).
+
+    Parameters
+    ----------
+    kp : float
+        Proportional gain.
+    ki : float
+        Integral gain (1/s).
+    fs_hz : float
+        Sampling rate (Hz), ``Ts = 1/fs_hz``.
+
+    References
+    ----------
+    .. [1] L. Li, Z. Chen, S. S. Aphale, L. Zhu, "Fractional repetitive control of nanopositioning
+       stages for high-speed scanning using low-pass FIR variable fractional delay filter",
+       IEEE/ASME Transactions on Mechatronics.
+    .. [2] C.-X. Li, G.-Y. Gu, M.-J. Yang, L.-M. Zhu, "High-speed tracking of a nanopositioning
+       stage using modified repetitive control", IEEE Transactions on Automation Science and
+       Engineering, 2015.
 
     Examples
     --------
@@ -250,6 +280,11 @@ def _siso(sys, name) -> StateSpace:
 def unity_feedback(controller) -> StateSpace:
     """Two-input controller ``[r_c, y] -> C (r_c - y)`` from a SISO ``C``.
 
+    Parameters
+    ----------
+    controller : system
+        SISO ``C`` (any form :func:`as_state_space` reads).
+
     Examples
     --------
     >>> k = unity_feedback(pi_state_space(0.1, 6000.0, 50e3))
@@ -268,13 +303,18 @@ def two_degree_of_freedom(controller, *, reference_filter=None, feedback_filter=
     controller : system
         SISO ``C``.
     reference_filter, feedback_filter : system, optional
-        SISO ``F_r`` and ``F_y`` (identity when omitted) -- e.g. seed 003's
-        anti-aliasing/reconstruction filters in the feedback path.
+        SISO ``F_r`` and ``F_y`` (identity when omitted) -- e.g. the
+        anti-aliasing/reconstruction filters of Eielsen et al. [1]_ in the feedback path.
 
     Returns
     -------
     StateSpace
         Inputs ``[r_c, y]``, output ``u``.
+
+    References
+    ----------
+    .. [1] A. A. Eielsen, J. T. Gravdahl, K. K. Leang, "Low-order continuous-time robust repetitive
+       control: application in nanopositioning".
 
     Examples
     --------

@@ -1,7 +1,7 @@
 """The exact periodic steady state of a sampled periodic reference.
 
 A reference of fundamental ``f`` sampled at ``fs`` is periodic in samples only over
-``p`` samples, ``fs/f = p/q`` in lowest terms (:func:`sample_period`; seed 000 at
+``p`` samples, ``fs/f = p/q`` in lowest terms (:func:`sample_period`; Li et al. [1]_ at
 1100 Hz: ``N = 45.45 = 500/11``, ``q = 11`` scan periods in ``p = 500`` samples).  Over
 that period the steady-state error of a stable LTI loop is exactly
 
@@ -10,6 +10,12 @@ that period the steady-state error of a stable LTI loop is exactly
 
 which includes every alias of the sampled reference (no harmonic series, no folding, no
 truncation): :func:`periodic_steady_state`.
+
+References
+----------
+.. [1] L. Li, Z. Chen, S. S. Aphale, L. Zhu, "Fractional repetitive control of nanopositioning
+   stages for high-speed scanning using low-pass FIR variable fractional delay filter", IEEE/ASME
+   Transactions on Mechatronics.
 """
 
 from __future__ import annotations
@@ -79,7 +85,7 @@ def sample_period(fs_hz, scan_hz, *, max_samples: int = MAX_PERIOD_SAMPLES,
 
     Examples
     --------
-    >>> sample_period(50e3, 1100.0)      # seed 000: N = 45.45 = 500/11
+    >>> sample_period(50e3, 1100.0)      # Li et al.: N = 45.45 = 500/11
     (500, 11)
     >>> sample_period(50e3, 1587.3)
     (500000, 15873)
@@ -140,10 +146,16 @@ class SteadyState:
     e_max, e_rms : float
         ``max |e|`` and ``sqrt(mean e^2)`` over the period, in the units of the reference.
     e_max_pct, e_rms_pct : float
-        In percent of ``range_`` (seed 000 eq. 27-28).
+        In percent of ``range_`` (Li et al. [1]_ eq. 27-28).
     range_ : float
     samples, periods : int
         ``p`` and ``q`` of :func:`sample_period`.
+
+    References
+    ----------
+    .. [1] L. Li, Z. Chen, S. S. Aphale, L. Zhu, "Fractional repetitive control of nanopositioning
+       stages for high-speed scanning using low-pass FIR variable fractional delay filter",
+       IEEE/ASME Transactions on Mechatronics.
     """
 
     e: np.ndarray = field(repr=False)
@@ -198,9 +210,16 @@ def periodic_steady_state(sensitivity: Callable | np.ndarray, reference, *, fs_h
         ``reference`` not of ``p`` finite samples, ``sensitivity`` values of the wrong
         length, a non-positive range, and the errors of :func:`sample_period`.
 
+    References
+    ----------
+    .. [1] L. Li, Z. Chen, S. S. Aphale, L. Zhu, "Fractional repetitive control of nanopositioning
+       stages for high-speed scanning using low-pass FIR variable fractional delay filter",
+       IEEE/ASME Transactions on Mechatronics.
+
     Examples
     --------
-    Seed 000's 1100 Hz triangle of 2.5 um (``p = 500``, ``q = 11``) through ``S = 1/2``:
+    The 1100 Hz triangle of 2.5 um of Li et al. [1]_ (``p = 500``, ``q = 11``) through
+    ``S = 1/2``:
 
     >>> import numpy as np
     >>> from synth.harness.signals import triangle
@@ -222,6 +241,19 @@ def periodic_steady_states(sensitivities, reference, *, fs_hz, scan_hz,
     ``sensitivities`` is a callable ``S(omega)`` (one loop) or an array of shape
     ``(p//2 + 1,)`` or ``(m, p//2 + 1)`` (``m`` loops on the same DFT bins, e.g. the
     schemes of one scan rate): one FFT of the reference, one batched inverse FFT.
+
+    Parameters
+    ----------
+    sensitivities : callable or array_like
+        ``S(omega)`` (rad/sample), or its values on ``omega_k = 2 pi k / p``, one row per loop.
+    reference : array_like
+        The reference over one sample period (``p`` samples).
+    fs_hz, scan_hz : float, int or Fraction
+        Sampling rate and fundamental (Hz), as in :func:`sample_period`.
+    range_ : float, optional
+        Denominator of the percentages; default ``max r - min r``.
+    max_samples : int, optional
+        Passed to :func:`sample_period`.
 
     Examples
     --------
@@ -254,6 +286,19 @@ def periodic_rms(sensitivities, reference, *, fs_hz, scan_hz, range_: float | No
     ``k = 0 .. p-1``, the one-sided bins counted twice but DC and Nyquist): exact like the
     time-domain error, one FFT of the reference and no inverse FFT, for sweeps that need the
     rms only.
+
+    Parameters
+    ----------
+    sensitivities : callable or array_like
+        ``S(omega)`` (rad/sample), or its values on ``omega_k = 2 pi k / p``, one row per loop.
+    reference : array_like
+        The reference over one sample period (``p`` samples).
+    fs_hz, scan_hz : float, int or Fraction
+        Sampling rate and fundamental (Hz), as in :func:`sample_period`.
+    range_ : float, optional
+        Denominator of the percentages; default ``max r - min r``.
+    max_samples : int, optional
+        Passed to :func:`sample_period`.
 
     Returns
     -------

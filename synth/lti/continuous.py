@@ -15,9 +15,14 @@ from .polynomials import coefficients, expand_factors, normalise_factors, produc
 class ContinuousTF:
     """Continuous-time SISO transfer function ``num(s)/den(s)`` (descending powers of s).
 
+    References
+    ----------
+    .. [1] A. A. Eielsen, J. T. Gravdahl, K. K. Leang, "Low-order continuous-time robust repetitive
+       control: application in nanopositioning".
+
     Examples
     --------
-    Seed 003's plant (Table 1), ``G(s) = b0 / (s^2 + a1 s + a0)``:
+    The plant of Eielsen et al. [1]_ (Table 1), ``G(s) = b0 / (s^2 + a1 s + a0)``:
 
     >>> g = ContinuousTF([2.17e6], [1.0, 144.0, 1.96e7])
     >>> round(g.dcgain(), 4)
@@ -34,7 +39,15 @@ class ContinuousTF:
 
     @classmethod
     def from_zpk(cls, zeros, poles, gain) -> ContinuousTF:
-        """``gain prod(s - z_i) / prod(s - p_i)``, kept in factored form."""
+        """``gain prod(s - z_i) / prod(s - p_i)``, kept in factored form.
+
+        Parameters
+        ----------
+        zeros, poles : array_like
+            Roots (rad/s; complex, conjugate-closed).
+        gain : float
+            Real gain ``k``.
+        """
         f = normalise_factors(zeros, poles, gain)
         num, den = expand_factors(f)
         return cls(num, den, factors=f)
@@ -74,7 +87,13 @@ class ContinuousTF:
         return None
 
     def frequency_response(self, omega_rad_s) -> np.ndarray:
-        """Complex response at ``s = 1j*omega_rad_s``."""
+        """Complex response at ``s = 1j*omega_rad_s``.
+
+        Parameters
+        ----------
+        omega_rad_s : array_like
+            Frequencies (rad/s).
+        """
         s = 1j * np.asarray(omega_rad_s, dtype=float)
         if self.factors is not None:
             return factored.zpk_response(*self.factors, s)
@@ -96,9 +115,21 @@ class ContinuousTF:
         returns a factored :class:`DiscreteTF`; any other ``method`` of
         :func:`scipy.signal.cont2discrete` goes through the polynomials.
 
+        Parameters
+        ----------
+        fs_hz : float
+            Sampling rate (Hz).
+        method : str, default "zoh"
+            ``"zoh"``, or a method of :func:`scipy.signal.cont2discrete`.
+
+        References
+        ----------
+        .. [1] A. A. Eielsen, J. T. Gravdahl, K. K. Leang, "Low-order continuous-time robust
+           repetitive control: application in nanopositioning".
+
         Examples
         --------
-        Seed 003's plant (Table 1) at 100 kHz keeps its DC gain:
+        The plant of Eielsen et al. [1]_ (Table 1) at 100 kHz keeps its DC gain:
 
         >>> g = ContinuousTF([2.17e6], [1.0, 144.0, 1.96e7])
         >>> round(g.discretize(1e5).dcgain() / g.dcgain(), 12)
@@ -127,7 +158,12 @@ def butterworth(order: int, cutoff_rad_s: float, *, dc_gain: float = 1.0) -> Con
     cutoff_rad_s : float
         -3 dB frequency in rad/s.
     dc_gain : float, optional
-        Gain at s = 0 (seed 003 eq. 11: ``W_T`` has DC gain ``1/k_T``).
+        Gain at s = 0 (Eielsen et al. [1]_ eq. 11: ``W_T`` has DC gain ``1/k_T``).
+
+    References
+    ----------
+    .. [1] A. A. Eielsen, J. T. Gravdahl, K. K. Leang, "Low-order continuous-time robust repetitive
+       control: application in nanopositioning".
 
     Examples
     --------

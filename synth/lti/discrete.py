@@ -27,9 +27,16 @@ class DiscreteTF:
     fs_hz : float
         Sampling rate.
 
+    References
+    ----------
+    .. [1] C.-X. Li, G.-Y. Gu, M.-J. Yang, L.-M. Zhu, "High-speed tracking of a nanopositioning
+       stage using modified repetitive control", IEEE Transactions on Automation Science and
+       Engineering, 2015.
+
     Examples
     --------
-    Seed 001's PI, ``C(z) = Kp + Ki Ts / (z - 1)`` with Kp = 0.1, Ki = 6000 at 50 kHz:
+    The PI of C.-X. Li et al. (2015) [1]_, ``C(z) = Kp + Ki Ts / (z - 1)`` with Kp = 0.1,
+    Ki = 6000 at 50 kHz:
 
     >>> c = pi_controller(0.1, 6000.0, 50e3)
     >>> c.num, c.den
@@ -51,6 +58,15 @@ class DiscreteTF:
     def from_zpk(cls, zeros, poles, gain, fs_hz) -> DiscreteTF:
         """``gain prod(z - z_i) / prod(z - p_i)``, kept in factored form.
 
+        Parameters
+        ----------
+        zeros, poles : array_like
+            Roots in the ``z`` plane (complex, conjugate-closed).
+        gain : float
+            Real gain ``k``.
+        fs_hz : float
+            Sampling rate (Hz).
+
         Examples
         --------
         >>> h = DiscreteTF.from_zpk([-1.0], [0.5, 0.25], 2.0, 1e3)
@@ -69,7 +85,26 @@ class DiscreteTF:
 
     @classmethod
     def from_factors(cls, gain, num_factors, den_factors, fs_hz, delay: int = 0) -> DiscreteTF:
-        """Build ``gain * z^-delay * prod(num_factors) / prod(den_factors)`` (seed 000 eq. 26)."""
+        """Build ``gain * z^-delay * prod(num_factors) / prod(den_factors)`` (Li et al. [1]_
+        eq. 26).
+
+        Parameters
+        ----------
+        gain : float
+            Multiplies the product of the factors.
+        num_factors, den_factors : sequence of array_like
+            Polynomial factors, each in descending powers of ``z``.
+        fs_hz : float
+            Sampling rate (Hz).
+        delay : int, default 0
+            Samples of pure delay (poles at ``z = 0``).
+
+        References
+        ----------
+        .. [1] L. Li, Z. Chen, S. S. Aphale, L. Zhu, "Fractional repetitive control of
+           nanopositioning stages for high-speed scanning using low-pass FIR variable fractional
+           delay filter", IEEE/ASME Transactions on Mechatronics.
+        """
         zeros = [r for f in num_factors for r in factor_roots(f)]
         poles = [r for f in den_factors for r in factor_roots(f)] + [0.0] * int(delay)
         lead = np.prod([coefficients(f, "num")[0] for f in num_factors] or [1.0]) / \
@@ -112,7 +147,13 @@ class DiscreteTF:
         return None
 
     def frequency_response(self, omega) -> np.ndarray:
-        """Complex response at ``z = exp(1j*omega)``, ``omega`` in rad/sample."""
+        """Complex response at ``z = exp(1j*omega)``, ``omega`` in rad/sample.
+
+        Parameters
+        ----------
+        omega : array_like
+            Frequencies (rad/sample).
+        """
         z = np.exp(1j * np.asarray(omega, dtype=float))
         if self.factors is not None:
             return factored.zpk_response(*self.factors, z)
@@ -162,12 +203,38 @@ class DiscreteTF:
 
 
 def check_same_rate(a: DiscreteTF, b: DiscreteTF) -> None:
+    """Raise ``ValueError`` unless ``a`` and ``b`` have the same sampling rate.
+
+    Parameters
+    ----------
+    a, b : DiscreteTF
+    """
     if not np.isclose(a.fs_hz, b.fs_hz):
         raise ValueError(f"sampling rates differ: {a.fs_hz} Hz and {b.fs_hz} Hz")
 
 
 def pi_controller(kp: float, ki: float, fs_hz: float) -> DiscreteTF:
-    """``C(z) = kp + ki*Ts/(z - 1)`` (seed 000 Fig. 1 / Table I; seed 001 Sec. III-C)."""
+    """``C(z) = kp + ki*Ts/(z - 1)`` (Li et al. [1]_ Fig. 1 / Table I; C.-X. Li et al. (2015)
+    [2]_ Sec. III-C).
+
+    Parameters
+    ----------
+    kp : float
+        Proportional gain.
+    ki : float
+        Integral gain (1/s).
+    fs_hz : float
+        Sampling rate (Hz), ``Ts = 1/fs_hz``.
+
+    References
+    ----------
+    .. [1] L. Li, Z. Chen, S. S. Aphale, L. Zhu, "Fractional repetitive control of nanopositioning
+       stages for high-speed scanning using low-pass FIR variable fractional delay filter",
+       IEEE/ASME Transactions on Mechatronics.
+    .. [2] C.-X. Li, G.-Y. Gu, M.-J. Yang, L.-M. Zhu, "High-speed tracking of a nanopositioning
+       stage using modified repetitive control", IEEE Transactions on Automation Science and
+       Engineering, 2015.
+    """
     ts = 1.0 / fs_hz
     return DiscreteTF([kp, ki * ts - kp], [1.0, -1.0], fs_hz)
 

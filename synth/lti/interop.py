@@ -11,6 +11,13 @@ from .discrete import DiscreteTF
 def as_system(obj, *, fs_hz: float | None = None) -> DiscreteTF | ContinuousTF:
     """Accept a synth system or a python-control ``TransferFunction``.
 
+    Parameters
+    ----------
+    obj : DiscreteTF, ContinuousTF or control.TransferFunction
+        SISO; returned as is when already a synth system.
+    fs_hz : float, optional
+        Sampling rate (Hz) of a discrete ``TransferFunction`` with ``dt=True``.
+
     Examples
     --------
     >>> import control

@@ -13,6 +13,11 @@ from .polynomials import product_factors
 def feedback(plant: DiscreteTF, controller: DiscreteTF) -> DiscreteTF:
     """Closed loop ``T = P C / (1 + P C)`` of a unity-feedback loop.
 
+    Parameters
+    ----------
+    plant, controller : DiscreteTF
+        ``P`` and ``C``, at the same sampling rate.
+
     Examples
     --------
     >>> p = DiscreteTF([0.5], [1.0, 0.0], 1.0)
@@ -39,13 +44,31 @@ def require_stable_loop(plant: DiscreteTF, controller: DiscreteTF, *, what: str 
                         key: str | None = None):
     """Raise :class:`ProblemError` (naming ``key``) unless the unity-feedback loop is stable.
 
-    Theorem 1 of seeds 000 and 001 assumes a stable baseline loop before any
-    RC is plugged in; this is checked before every design.
+    Theorem 1 of Li et al. [1]_ and of C.-X. Li et al. (2015) [2]_ assumes a stable baseline
+    loop before any RC is plugged in; this is checked before every design.
+
+    Parameters
+    ----------
+    plant, controller : DiscreteTF
+        ``P`` and ``C`` of the unity-feedback loop.
+    what : str, default "baseline loop"
+        The loop's name in the message.
+    key : str, optional
+        The problem-file key the error names.
 
     Returns
     -------
     float
         The largest closed-loop pole modulus (< 1).
+
+    References
+    ----------
+    .. [1] L. Li, Z. Chen, S. S. Aphale, L. Zhu, "Fractional repetitive control of nanopositioning
+       stages for high-speed scanning using low-pass FIR variable fractional delay filter",
+       IEEE/ASME Transactions on Mechatronics.
+    .. [2] C.-X. Li, G.-Y. Gu, M.-J. Yang, L.-M. Zhu, "High-speed tracking of a nanopositioning
+       stage using modified repetitive control", IEEE Transactions on Automation Science and
+       Engineering, 2015.
     """
     t = feedback(plant, controller)
     rho = float(np.max(np.abs(t.poles())))

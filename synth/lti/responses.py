@@ -14,7 +14,20 @@ import numpy as np
 def delay_response(omega, n) -> np.ndarray:
     """Frequency response of a delay of ``n`` samples, ``exp(-1j*omega*n)``.
 
-    ``n`` may be fractional (the ideal fractional delay of seed 000 eq. 1).
+    ``n`` may be fractional (the ideal fractional delay of Li et al. [1]_ eq. 1).
+
+    Parameters
+    ----------
+    omega : array_like
+        Frequencies (rad/sample).
+    n : float
+        Delay (samples).
+
+    References
+    ----------
+    .. [1] L. Li, Z. Chen, S. S. Aphale, L. Zhu, "Fractional repetitive control of nanopositioning
+       stages for high-speed scanning using low-pass FIR variable fractional delay filter",
+       IEEE/ASME Transactions on Mechatronics.
 
     Examples
     --------
@@ -29,8 +42,8 @@ def fir_response(taps, omega, *, first_index: int = 0) -> np.ndarray:
     """Frequency response of FIR taps, ``H(w) = sum_k taps[..., k] e^{-j w (k + first_index)}``.
 
     The one FIR response of the toolkit: a causal filter (``first_index = 0``), a
-    non-causal one whose first tap multiplies ``z^-first_index`` (seed 000's ``F(z)``
-    with ``n = n1 ..``), a symmetric zero-phase filter (:func:`zero_phase_taps`,
+    non-causal one whose first tap multiplies ``z^-first_index`` (the ``F(z)`` of Li et al.
+    [1]_ with ``n = n1 ..``), a symmetric zero-phase filter (:func:`zero_phase_taps`,
     ``first_index = -M``), or a MIMO FIR (taps ``[out][in][k]``).  Computed as one
     matrix product of the ``(len(omega), n_taps)`` exponential matrix with the taps.
 
@@ -58,6 +71,12 @@ def fir_response(taps, omega, *, first_index: int = 0) -> np.ndarray:
     A symmetric FIR ``taps[k] = taps[2M - k]`` with ``first_index = -M`` has the real
     response ``h_M + 2 sum_{k>=1} h_{M+k} cos(k w)``; the imaginary part of the result is
     rounding only (~1e-16 times the taps' sum of moduli).
+
+    References
+    ----------
+    .. [1] L. Li, Z. Chen, S. S. Aphale, L. Zhu, "Fractional repetitive control of nanopositioning
+       stages for high-speed scanning using low-pass FIR variable fractional delay filter",
+       IEEE/ASME Transactions on Mechatronics.
 
     Examples
     --------
@@ -101,7 +120,7 @@ def zero_phase_taps(half_taps) -> np.ndarray:
     """Full symmetric taps ``[h_M, .., h_1, h_0, h_1, .., h_M]`` from ``[h_0, .., h_M]``.
 
     The half representation is the zero-phase filter
-    ``q(e^{jw}) = h_0 + 2 sum_{k=1}^{M} h_k cos(k w)`` (seed 001 eq. 10), i.e.
+    ``q(e^{jw}) = h_0 + 2 sum_{k=1}^{M} h_k cos(k w)`` (C.-X. Li et al. (2015) [1]_ eq. 10), i.e.
     ``fir_response(zero_phase_taps(h), omega, first_index=-M)`` with
     ``M = len(h) - 1``; that response is real (:func:`fir_response`, Notes).  The
     causal version ``z^-M q`` is the same taps with ``first_index = 0``.
@@ -116,9 +135,15 @@ def zero_phase_taps(half_taps) -> np.ndarray:
     ndarray
         ``2M + 1`` taps along the last axis.
 
+    References
+    ----------
+    .. [1] C.-X. Li, G.-Y. Gu, M.-J. Yang, L.-M. Zhu, "High-speed tracking of a nanopositioning
+       stage using modified repetitive control", IEEE Transactions on Automation Science and
+       Engineering, 2015.
+
     Examples
     --------
-    The low-pass ``(z^-1 + 2 + z)/4`` (seed 001 Sec. III-C), unity DC gain and a zero at
+    The low-pass ``(z^-1 + 2 + z)/4`` ([1]_ Sec. III-C), unity DC gain and a zero at
     Nyquist:
 
     >>> import numpy as np
