@@ -30,7 +30,7 @@ import numpy as np
 
 from ..tasks.runner import rc_chains
 from .c_engine import ENGINE_FILES
-from .rc_chain import _FILTER, RCChain, c_identifier, pack
+from .rc_chain import STAGE_FILTER, RCChain, c_identifier, pack
 
 __all__ = ["render_loop", "export_files"]
 
@@ -149,7 +149,7 @@ def _loop_source_head(chain: RCChain, p, lo: str, *, title: str) -> list[str]:
          f'#include "{lo}.h"', ""]
     c += ["/* Stages in the harness's order M (rc_feedback), E (rc_input), L (rc):"]
     for k, r in enumerate(p.stages):
-        kind = "filter" if r["kind"] == _FILTER else "loop"
+        kind = "filter" if r["kind"] == STAGE_FILTER else "loop"
         what = (f" *   {k}: {r['chain']}[{r['index']}] {kind}, D = {r['delay']}, "
                 f"{r['nb']} b taps{' (F(z,d))' if r['farrow'] >= 0 else ''}, {r['na']} a, gain "
                 + ("schedule" if r["sched"] >= 0 else repr(r["gain"])))
@@ -179,7 +179,7 @@ def _loop_descriptors(p, lo: str, up: str) -> list[str]:
     ns = len(p.stages)
     c = [f"static const synth_rc_stage {lo}_stages[{up}_STAGES] = {{"]
     for k, r in enumerate(p.stages):
-        c.append(f"    {{{'SYNTH_RC_FILTER' if r['kind'] == _FILTER else 'SYNTH_RC_LOOP'}, "
+        c.append(f"    {{{'SYNTH_RC_FILTER' if r['kind'] == STAGE_FILTER else 'SYNTH_RC_LOOP'}, "
                  f"{r['delay']}, {r['nb']}, {r['na']}, {r['b_off']}, {r['a_off']}, "
                  f"{r['buf_off']}, {r['buf_len']}, {r['vh_off']}, {r['farrow']}, {r['sched']}, "
                  f"{_num(r['gain'])}}}" + ("," if k + 1 < ns else ""))

@@ -24,7 +24,7 @@ __all__ = ["RCChain", "CHAINS", "Packed", "c_identifier", "farrow_convolve",
 
 #: The chains of a :class:`~synth.harness.PluginLoop`, in the order the harness runs them.
 CHAINS = ("rc_feedback", "rc_input", "rc")
-_FILTER, _LOOP = 0, 1
+STAGE_FILTER, STAGE_LOOP = 0, 1
 # A Farrow matrix must give the stage's b at the scheme's d to these tolerances (relative,
 # and absolute relative to the largest tap): it is the same polynomial evaluated two ways.
 _FARROW_RTOL, _FARROW_ATOL = 1e-10, 1e-13
@@ -202,7 +202,7 @@ class _Tables:
     def add(self, chain: RCChain, ch: str, i: int, s) -> None:
         """Stage ``ch[i]`` (a harness ``Stage``): its numerator, denominator, buffers, gain."""
         where = f"scheme {chain.scheme!r} stage {ch}[{i}]"
-        row = {"kind": _FILTER if s.kind == "filter" else _LOOP, "delay": s.delay,
+        row = {"kind": STAGE_FILTER if s.kind == "filter" else STAGE_LOOP, "delay": s.delay,
                "nb": s.b.size, "na": s.a.size, "chain": ch, "index": i,
                "note": chain.notes.get((ch, i), "")}
         fb = chain.farrow.get((ch, i))

@@ -99,7 +99,7 @@ def eq9_delay(p: int) -> int:
     return p // 2 if p % 2 == 0 else (p + 1) // 2
 
 
-def _weights(weight, m_grid: int) -> np.ndarray:
+def fit_weights(weight, m_grid: int) -> np.ndarray:
     w = np.ones(m_grid) if weight is None else np.asarray(weight, dtype=float)
     if w.shape != (m_grid,) or np.any(~np.isfinite(w)) or np.any(w < 0):
         raise ValueError(f"weight: expected {m_grid} finite non-negative values, "
@@ -199,7 +199,7 @@ def fit_elementwise(omega, H, p: int, q: int, *, weight=None, tap_energy: float 
     >>> np.round(f.taps[0, 0], 10).tolist() == [0.0, 0.0, 0.5, 0.25]
     True
     """
-    w = _weights(weight, len(omega))
+    w = fit_weights(weight, len(omega))
     R, C, rest = _compressed(omega, H, p, q, w, tap_energy)
     taps = linalg.solve_triangular(R, C, check_finite=False)
     n = H.shape[1]
@@ -238,7 +238,7 @@ def elementwise_objective(omega, H, taps, q, *, weight=None, tap_energy: float =
     ...                                                                           tap_energy=2.0)
     (0.0, 0.625)
     """
-    w = _weights(weight, len(omega))
+    w = fit_weights(weight, len(omega))
     E = fir_response(taps, omega) - H * np.exp(-1j * omega * q)[:, None, None]
     return float(np.sum(w[:, None, None] * np.abs(E) ** 2) + tap_energy * np.sum(taps**2))
 
@@ -275,7 +275,7 @@ def fit_elementwise_cvxpy(omega, H, p: int, q: int, *, weight=None, tap_energy: 
     >>> f.status, bool(np.allclose(f.taps[0, 0], [0.0, 0.0, 0.5, 0.25], atol=1e-6))
     ('optimal', True)
     """
-    w = _weights(weight, len(omega))
+    w = fit_weights(weight, len(omega))
     R, C, rest = _compressed(omega, H, p, q, w, 0.0)
     c0 = float(np.sum(rest**2))
     T = cp.Variable((p, C.shape[1]))

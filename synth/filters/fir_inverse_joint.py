@@ -33,7 +33,7 @@ from scipy import linalg
 
 from ..lti import fir_response
 from ..solve import solve
-from .fir_inverse import Fit, _weights
+from .fir_inverse import Fit, fit_weights
 
 __all__ = ["fit_joint", "fit_joint_cvxpy", "product_objective"]
 
@@ -129,7 +129,7 @@ def product_objective(omega, G, taps, q, *, weight=None) -> float:
     >>> round(product_objective(w, G, taps, 2), 12)
     0.0
     """
-    w = _weights(weight, len(omega))
+    w = fit_weights(weight, len(omega))
     n = G.shape[1]
     F = fir_response(taps, omega)
     E = G @ F - np.eye(n)[None] * np.exp(-1j * omega * q)[:, None, None]
@@ -173,7 +173,7 @@ def fit_joint(omega, G, p: int, q: int, *, weight=None, tap_energy: float = 0.0,
     >>> (np.round(f.taps[0, 0], 8) + 0.0).tolist()  # + 0.0: no -0
     [0.0, 1.0, -0.5, 0.0]
     """
-    w = _weights(weight, len(omega))
+    w = fit_weights(weight, len(omega))
     n = G.shape[1]
     gram, rhs = _joint_normal(omega, G, p, q, w)
     gram[np.diag_indices_from(gram)] += tap_energy
@@ -219,7 +219,7 @@ def fit_joint_cvxpy(omega, G, p: int, q: int, *, weight=None, tap_energy: float 
     >>> f.status, bool(np.allclose(f.taps[0, 0], [0.0, 1.0, -0.5, 0.0], atol=1e-6))
     ('optimal', True)
     """
-    w = _weights(weight, len(omega))
+    w = fit_weights(weight, len(omega))
     n = G.shape[1]
     gram, rhs = _joint_normal(omega, G, p, q, w)
     L = linalg.cholesky(gram, lower=True, check_finite=False)

@@ -46,8 +46,8 @@ from __future__ import annotations
 
 import numpy as np
 
-from .stages import _as_chain, _chain_state_space, chain_response
-from .statespace import StateSpace, _append, _series, as_state_space, unity_feedback
+from .stages import as_chain, chain_response, chain_state_space
+from .statespace import StateSpace, append_blocks, as_state_space, series, unity_feedback
 
 __all__ = ["PluginLoop"]
 
@@ -137,9 +137,9 @@ class PluginLoop:
             raise ValueError(f"inject: expected one of {self.INJECT}, got {inject!r}")
         self.plant = p
         self.controller = k
-        self.rc = _as_chain(rc, "rc")
-        self.rc_input = _as_chain(rc_input, "rc_input")
-        self.rc_feedback = None if rc_feedback is None else _as_chain(rc_feedback, "rc_feedback")
+        self.rc = as_chain(rc, "rc")
+        self.rc_input = as_chain(rc_input, "rc_input")
+        self.rc_feedback = None if rc_feedback is None else as_chain(rc_feedback, "rc_feedback")
         if self.rc_feedback is not None:
             if len(self.rc_feedback) == 0:
                 raise ValueError("rc_feedback: expected at least one Stage (None disconnects it); "
@@ -357,16 +357,16 @@ class PluginLoop:
         :meth:`sensitivity`.
         """
         p, k = self.plant, self.controller
-        lss = _chain_state_space(self.rc) if self.has_rc else StateSpace(
+        lss = chain_state_space(self.rc) if self.has_rc else StateSpace(
             np.zeros((0, 0)), np.zeros((0, 1)), np.zeros((1, 0)), [[0.0]])
-        ess = _chain_state_space(self.rc_input)
-        mss = (None if self.rc_feedback is None else _chain_state_space(self.rc_feedback))
+        ess = chain_state_space(self.rc_input)
+        mss = (None if self.rc_feedback is None else chain_state_space(self.rc_feedback))
         if mss is None:
             mss = StateSpace(np.zeros((0, 0)), np.zeros((0, 1)), np.zeros((1, 0)), [[0.0]])
-        em = _append(ess, mss)  # [e_m, u_t] -> [E e_m, M u_t]
+        em = append_blocks(ess, mss)  # [e_m, u_t] -> [E e_m, M u_t]
         em = StateSpace(em.A, em.B, em.C.sum(axis=0, keepdims=True),
                         em.D.sum(axis=0, keepdims=True))
-        rcb = _series(em, lss)  # RC block: [e_m, u_t] -> u_rc
+        rcb = series(em, lss)  # RC block: [e_m, u_t] -> u_rc
         if rcb.D[0, 1] != 0.0:
             raise ValueError("rc_feedback: the RC path has a direct feedthrough from u_t")
         rho = 1.0 if self.inject == "reference" else 0.0

@@ -28,7 +28,7 @@ from numba import njit
 
 from .hysteresis import ColemanHodgdon, coleman_hodgdon_step
 from .plugin_loop import PluginLoop
-from .stages import _as_chain
+from .stages import as_chain
 from .statespace import StateSpace
 
 __all__ = ["SimResult", "filter_chain", "simulate"]
@@ -394,7 +394,7 @@ def filter_chain(stages, x) -> np.ndarray:
     >>> filter_chain([Stage.filter(delay=2)], [1.0, 0.0, 0.0, 0.0]).tolist()
     [0.0, 0.0, 1.0, 0.0]
     """
-    chain = _as_chain(stages, "stages")
+    chain = as_chain(stages, "stages")
     if not chain:
         raise ValueError("stages: expected at least one Stage")
     zero_plant = StateSpace([[0.0]], [[0.0]], [[0.0]], [[0.0]])

@@ -15,7 +15,7 @@ from collections.abc import Sequence
 import numpy as np
 
 from ..factored import causal_response
-from .statespace import StateSpace, _series
+from .statespace import StateSpace, series
 
 __all__ = ["Stage", "chain_response"]
 
@@ -278,7 +278,8 @@ def _padd(p, q):
     return np.pad(p, (0, n - p.size)) + np.pad(q, (0, n - q.size))
 
 
-def _as_chain(stages, name: str) -> tuple[Stage, ...]:
+def as_chain(stages, name: str) -> tuple[Stage, ...]:
+    """``stages`` (None, one :class:`Stage` or a sequence) as a checked tuple, named ``name``."""
     if stages is None:
         return ()
     if isinstance(stages, Stage):
@@ -311,13 +312,14 @@ def chain_response(stages, omega) -> np.ndarray:
     """
     omega = np.atleast_1d(np.asarray(omega, dtype=float))
     h = np.ones(omega.shape, dtype=complex)
-    for s in _as_chain(stages, "stages"):
+    for s in as_chain(stages, "stages"):
         h = h * s.frequency_response(omega)
     return h
 
 
-def _chain_state_space(stages) -> StateSpace:
+def chain_state_space(stages) -> StateSpace:
+    """The state space of a chain: its stages in series (identity for none)."""
     out = StateSpace(np.zeros((0, 0)), np.zeros((0, 1)), np.zeros((1, 0)), [[1.0]])
     for s in stages:
-        out = _series(out, s.state_space())
+        out = series(out, s.state_space())
     return out

@@ -248,7 +248,7 @@ def pi_state_space(kp: float, ki: float, fs_hz: float) -> StateSpace:
     return StateSpace([[1.0]], [[1.0]], [[ki * ts]], [[kp]])
 
 
-def _series(first: StateSpace, second: StateSpace) -> StateSpace:
+def series(first: StateSpace, second: StateSpace) -> StateSpace:
     """``second ∘ first`` (SISO or conformable)."""
     n1, n2 = first.A.shape[0], second.A.shape[0]
     a = np.block([[first.A, np.zeros((n1, n2))], [second.B @ first.C, second.A]])
@@ -258,7 +258,7 @@ def _series(first: StateSpace, second: StateSpace) -> StateSpace:
     return StateSpace(a, b, c, d)
 
 
-def _append(s1: StateSpace, s2: StateSpace) -> StateSpace:
+def append_blocks(s1: StateSpace, s2: StateSpace) -> StateSpace:
     """Block-diagonal: inputs and outputs stacked."""
     n1, n2 = s1.A.shape[0], s2.A.shape[0]
     a = np.block([[s1.A, np.zeros((n1, n2))], [np.zeros((n2, n1)), s2.A]])
@@ -328,7 +328,7 @@ def two_degree_of_freedom(controller, *, reference_filter=None, feedback_filter=
     fr = _siso(reference_filter, "reference_filter") if reference_filter is not None else one
     fy = _siso(feedback_filter, "feedback_filter") if feedback_filter is not None else one
     neg = StateSpace(fy.A, fy.B, -fy.C, -fy.D)
-    both = _append(fr, neg)  # [r_c, y] -> [F_r r_c, -F_y y]
+    both = append_blocks(fr, neg)  # [r_c, y] -> [F_r r_c, -F_y y]
     summed = StateSpace(both.A, both.B, both.C.sum(axis=0, keepdims=True),
                         both.D.sum(axis=0, keepdims=True))
-    return _series(summed, c)
+    return series(summed, c)

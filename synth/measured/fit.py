@@ -98,7 +98,7 @@ import numpy as np
 
 from ..errors import ProblemError
 from ..lti import ContinuousTF, DiscreteTF
-from .vector_fit import _polynomials, _vf_best
+from .vector_fit import pole_residue_polynomials, vector_fit_best
 
 __all__ = ["FittedModel", "fit_model", "model_of_fit"]
 
@@ -397,7 +397,7 @@ def _search(x, omega, H, w, orders, structures, *, discrete, scale, fs_hz, given
         here = []
         for d, with_d in structures:
             F = H * x**d if discrete else H
-            vf = _vf_best(x, omega, F, w, n, raw.get((n - 2, d, with_d)), discrete=discrete,
+            vf = vector_fit_best(x, omega, F, w, n, raw.get((n - 2, d, with_d)), discrete=discrete,
                           with_d=with_d, scale=scale)
             raw[(n, d, with_d)] = vf
             poles, res, D, _ = vf
@@ -432,7 +432,7 @@ def _search(x, omega, H, w, orders, structures, *, discrete, scale, fs_hz, given
 
 
 def _to_model(poles, res, D, d, discrete, scale, fs_hz):
-    num, den = _polynomials(poles, res, D)
+    num, den = pole_residue_polynomials(poles, res, D)
     if discrete:
         # a leading numerator coefficient at rounding level is a feedthrough of zero
         lead = np.flatnonzero(np.abs(num) > 1e-12 * np.max(np.abs(num)))

@@ -1,7 +1,7 @@
 """Relaxed vector fitting: a stable real-coefficient pole-residue fit of sampled data.
 
 The numerics behind :func:`synth.measured.fit.fit_model` (which chooses the order, the delay
-and the weights, and turns the result into a model): :func:`_vf_best` fits
+and the weights, and turns the result into a model): :func:`vector_fit_best` fits
 ``D + sum_i r_i / (x - p_i)`` of order ``n`` to ``F`` at the points ``x`` (``exp(j omega)``
 in z, or ``j omega / scale`` in s) and returns ``(poles, residues, D, weighted error)``.
 
@@ -195,7 +195,7 @@ def _poles_residues(re, cx, c):
     return np.array(poles), np.array(res)
 
 
-def _polynomials(poles, res, d):
+def pole_residue_polynomials(poles, res, d):
     """``d + sum r/(x - p)`` as real ``(num, den)`` in descending powers of x."""
     den = np.real(np.poly(poles)) if poles.size else np.array([1.0])
     num = d * den.astype(complex)
@@ -268,7 +268,7 @@ def _warm_start(prev, x, omega, F, w, discrete, scale):
     return np.concatenate([poles, [a, np.conj(a)]])
 
 
-def _vf_best(x, omega, F, w, n, prev, *, discrete, with_d, scale):
+def vector_fit_best(x, omega, F, w, n, prev, *, discrete, with_d, scale):
     """The better of a cold (quantile) start and a warm start from order n - 2."""
     tries = [_vf(x, omega, F, w, n, discrete=discrete, with_d=with_d, scale=scale)]
     if prev is not None:
