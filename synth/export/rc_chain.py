@@ -24,7 +24,7 @@ __all__ = ["RCChain", "CHAINS", "Packed", "c_identifier", "farrow_convolve",
 
 #: The chains of a :class:`~synth.harness.PluginLoop`, in the order the harness runs them.
 CHAINS = ("rc_feedback", "rc_input", "rc")
-_FILTER, _LOOP = 0, 1
+STAGE_FILTER, STAGE_LOOP = 0, 1
 # A Farrow matrix must give the stage's b at the scheme's d to these tolerances (relative,
 # and absolute relative to the largest tap): it is the same polynomial evaluated two ways.
 _FARROW_RTOL, _FARROW_ATOL = 1e-10, 1e-13
@@ -34,6 +34,11 @@ _SCHEDULE_TOL = 1e-12
 
 def c_identifier(name: str) -> str:
     """A C identifier from a design or scheme name: lower case, ``[a-z0-9_]``.
+
+    Parameters
+    ----------
+    name : str
+        The name (with at least one letter or digit).
 
     Examples
     --------
@@ -52,6 +57,13 @@ def c_identifier(name: str) -> str:
 
 def farrow_convolve(G, b) -> np.ndarray:
     """``B`` with ``sum_k B[:, k] d^k = conv(sum_k G[:, k] d^k, b)``: F(z,d) times a fixed FIR.
+
+    Parameters
+    ----------
+    G : array_like, shape (n_taps, K + 1)
+        Farrow coefficients, ``G[n, k]`` of ``d^k z^-n``.
+    b : array_like
+        The FIR's taps.
 
     Examples
     --------
@@ -141,6 +153,11 @@ class Packed:
 def pack(chain: RCChain) -> Packed:
     """The chain's stages as the flat tables of the C engine (checked against the stages).
 
+    Parameters
+    ----------
+    chain : RCChain
+        One scheme's RC path.
+
     Raises
     ------
     ValueError
@@ -185,7 +202,7 @@ class _Tables:
     def add(self, chain: RCChain, ch: str, i: int, s) -> None:
         """Stage ``ch[i]`` (a harness ``Stage``): its numerator, denominator, buffers, gain."""
         where = f"scheme {chain.scheme!r} stage {ch}[{i}]"
-        row = {"kind": _FILTER if s.kind == "filter" else _LOOP, "delay": s.delay,
+        row = {"kind": STAGE_FILTER if s.kind == "filter" else STAGE_LOOP, "delay": s.delay,
                "nb": s.b.size, "na": s.a.size, "chain": ch, "index": i,
                "note": chain.notes.get((ch, i), "")}
         fb = chain.farrow.get((ch, i))
@@ -252,7 +269,13 @@ class _Tables:
 
 
 def scheme_summaries(chains: Mapping[str, RCChain]) -> list[dict]:
-    """``[{scheme, scan_hz, n_tilde, d, m, inject}]`` of ``chains`` (the header's macros)."""
+    """``[{scheme, scan_hz, n_tilde, d, m, inject}]`` of ``chains`` (the header's macros).
+
+    Parameters
+    ----------
+    chains : mapping of str to RCChain
+        The exported chains.
+    """
     return [{"scheme": c.scheme, "scan_hz": c.scan_hz, "n_tilde": c.n_tilde, "d": c.d,
              "m": c.m, "inject": c.inject} for c in chains.values()]
 

@@ -59,15 +59,15 @@ def evaluate_scan(st: Setup, G, scan_hz: float, ev: dict, *, simulate_time: bool
     G : ndarray
         The designed Farrow matrix.
     scan_hz : float
-        The scan rate (any rate below the loop's limits).
+        Scan frequency (Hz): any rate below the loop's limits.
     ev : dict
-        The ``[evaluation]`` table (``range_um``, ``periods``, ``steady_periods``).
-    simulate_time : bool
-        Simulate each scheme (else the simulated errors are the prediction and None).
-    omega_check : ndarray
-        The grid of ``small_gain_max`` (rad/sample).
-    schemes : tuple of str
-        The schemes evaluated.
+        The ``[evaluation]`` section (``range_um``, ``periods``, ``steady_periods``).
+    simulate_time : bool, default True
+        Run the time simulation (else the errors are the prediction).
+    omega_check : array_like
+        Grid of ``small_gain_max`` (rad/sample).
+    schemes : sequence of str
+        Of :data:`~.schemes.FRACTIONAL_SCHEMES`.
 
     Returns
     -------
