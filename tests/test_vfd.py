@@ -290,14 +290,12 @@ def test_bad_filter_tables(changes, match):
         load_problem(_raw(**changes))
 
 
-def test_scan_without_a_sample_period_is_a_problem_error():
-    # the exact steady state runs over the sample period p of fs/f = p/q (harness
-    # sample_period): a rate whose p exceeds 2**22 samples is refused when the file is read
+def test_scan_without_a_short_sample_period_loads():
+    # a rate whose fs/f has no sample period of at most 2**22 samples is a lab's scan rate,
+    # not an error: its steady state is the almost periodic one (tests/test_vfd_scan_rates.py)
     raw = copy.deepcopy(read_toml(PAPER))
     raw["evaluation"]["scan_hz"] = [1100.0, 1234.5678901]
-    with pytest.raises(ProblemError, match=r"evaluation\.scan_hz: 1234\.5678901 Hz has no "
-                                           r"sample period"):
-        load_problem(raw)
+    assert load_problem(raw).spec.evaluation["scan_hz"] == [1100.0, 1234.5678901]
 
 
 @pytest.mark.parametrize("scan, ok", [(6250.0, True), (6500.0, False)])
