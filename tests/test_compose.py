@@ -524,3 +524,16 @@ def test_acceptance_continuous_stage():
         r = row["schemes"][name]
         assert r["e_rms_pct"] == pytest.approx(r["predicted"]["window_e_rms_pct"], rel=1e-6)
         assert r["e_rms_pct"] < 0.1 * row["PI"]["predicted_e_rms_pct"], name
+
+
+def test_scan_rate_without_a_sample_period_needs_no_evaluation():
+    """compose's prediction is the exact periodic steady state: with an [evaluation], a scan
+    rate whose fs/f has no sample period of at most 2**22 samples is refused at load time,
+    naming scan.scan_hz (exit 2, not a traceback); without one the design loads."""
+    raw = synth.problem.read_toml(ROOT / "compose_mrc_fractional.toml")
+    raw["scan"]["scan_hz"] = [1234.5678901]
+    with pytest.raises(ProblemError, match=r"scan\.scan_hz: 1234\.5678901 Hz: the "
+                                           r"\[evaluation\] of compose needs a sample period"):
+        synth.load_problem(raw)
+    raw.pop("evaluation")
+    assert synth.load_problem(raw).spec.scan_hz == (1234.5678901,)
