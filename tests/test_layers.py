@@ -161,3 +161,21 @@ def test_architecture_names_every_subpackage():
               if not p.name.startswith("_") and p.name != "__main__.py"]
     missing = [n for n in names if f"`{n}`" not in text]
     assert not missing, missing
+
+
+@pytest.mark.parametrize("init", sorted(SYNTH.rglob("__init__.py")), ids=lambda p: str(
+    p.parent.relative_to(ROOT)))
+def test_no_submodule_shadows_a_name_its_package_exports(init):
+    """Importing ``pkg.x`` for the first time sets the attribute ``pkg.x`` to the module: a
+    package exporting a function ``x`` from elsewhere (``synth.harness.schedule`` from
+    ``signals`` while ``harness/schedule.py`` existed) loses it once anything imports the
+    submodule.  Safe only when ``__init__`` itself imports ``.x`` first (``from .simulate
+    import simulate``)."""
+    tree = ast.parse(init.read_text())
+    own = {n.module for n in tree.body if isinstance(n, ast.ImportFrom) and n.level == 1}
+    exported = {a.asname or a.name for n in tree.body if isinstance(n, ast.ImportFrom)
+                for a in n.names}
+    submodules = {p.stem for p in init.parent.glob("*.py")} | {
+        p.parent.name for p in init.parent.glob("*/__init__.py")}
+    clash = sorted(n for n in exported & submodules if n not in own)
+    assert not clash, clash

@@ -18,7 +18,7 @@ The loop and its simulation:
 * :mod:`~synth.harness.hysteresis` -- the Coleman-Hodgdon operator of C.-X. Li et al.
   (2015) [1]_.
 
-The gain schedule of an RC stage: :mod:`~synth.harness.schedule`.
+The gain schedule of an RC stage: :mod:`~synth.harness.gain_schedule`.
 
 The checks of a certificate (grids, continuum proofs, measured-data checks) are
 :mod:`synth.certify`.

@@ -38,7 +38,7 @@ from ...filters.lagrange import lagrange_taps
 from ...filters.lowpass import family_taps
 from ...filters.thiran import delay_split, thiran
 from ...harness import PluginLoop, Stage
-from ...harness.schedule import beta_schedule
+from ...harness.gain_schedule import beta_schedule
 from .fractional import vfd_taps
 
 __all__ = ["Learning", "Filter", "ONE", "Composition", "delay_filter", "lowpass_filter",

@@ -32,8 +32,8 @@ import numpy as np
 from scipy import signal
 
 from ...harness import ColemanHodgdon, PluginLoop, Stage, simulate
+from ...harness.gain_schedule import beta_schedule
 from ...harness.metrics import tracking_errors
-from ...harness.schedule import beta_schedule
 from ...harness.signals import band_limited_noise, triangle_from_harmonics
 
 __all__ = ["mrc_loop", "merged_modes_at_zero", "evaluate", "MRC_SCHEMES"]

@@ -12,7 +12,7 @@ from __future__ import annotations
 import numpy as np
 
 from ...export.rc_chain import RCChain
-from ...harness.schedule import beta_schedule
+from ...harness.gain_schedule import beta_schedule
 from .evaluate import mrc_loop
 from .setup import Setup
 
