@@ -314,7 +314,7 @@ def factors_from_values(v: dict) -> Factors:
     return roots(v["zeros"]), roots(v["poles"]), float(v["gain"])
 
 
-def _transmission_zeros(A, B, C, D) -> np.ndarray:
+def transmission_zeros(A, B, C, D) -> np.ndarray:
     """Finite eigenvalues of the Rosenbrock pencil ``[[A, B], [C, D]] - x [[I, 0], [0, 0]]``."""
     from scipy import linalg
 
@@ -409,7 +409,7 @@ def zoh_zpk(zeros, poles, gain, ts: float) -> Factors:
     phi = e[:n, n:]
     a_d = A @ phi        # (Ad - I)/ts
     b_d = phi @ B        # Bd/ts
-    gam = _transmission_zeros(a_d, b_d, C, D)
+    gam = transmission_zeros(a_d, b_d, C, D)
     zd = _clean(1.0 + ts * gam)
     pd = _clean(np.exp(poles * ts))
     # the gain: match C (gamma I - A_delta)^-1 B_delta + D at a clear point of the circle

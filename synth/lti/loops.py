@@ -71,11 +71,15 @@ def require_stable_loop(plant: DiscreteTF, controller: DiscreteTF, *, what: str 
        Engineering, 2015.
     """
     t = feedback(plant, controller)
-    rho = float(np.max(np.abs(t.poles())))
+    poles = t.poles()
+    rho = float(np.max(np.abs(poles)))
     if not rho < 1.0:
+        p = complex(poles[np.argmax(np.abs(poles))])
+        at = f"{p.real:.6g}" if p.imag == 0 else f"{p.real:.6g} {p.imag:+.6g}j"
         raise ProblemError(
-            f"the {what} is unstable: largest closed-loop pole modulus {rho:.6g} >= 1; "
-            "RC can only be plugged into a stable loop (seed 000/001 Theorem 1)", key=key
+            f"the {what} is unstable: largest closed-loop pole modulus {rho:.6g} >= 1 "
+            f"(pole at z = {at}); RC can only be plugged into a stable loop (seed 000/001 "
+            "Theorem 1)", key=key
         )
     return rho
 

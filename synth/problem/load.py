@@ -31,7 +31,7 @@ from typing import Any
 import numpy as np
 
 from ..errors import ProblemError
-from ..lti import ContinuousTF, as_system
+from ..lti import ContinuousTF, DiscreteTF, as_system
 from ..tasks import available_tasks, get_task
 from ..tasks.runner import validate
 from .reader import Reader
@@ -168,6 +168,19 @@ def _model_table(sys_) -> dict:
             "den": sys_.den.tolist()}
 
 
+def _from_scipy(obj):
+    """A scipy ``lti``/``dlti`` (tf, zpk or ss form) as a synth system; other objects as is."""
+    from scipy import signal
+
+    if not isinstance(obj, signal.lti | signal.dlti):
+        return obj
+    tf = obj.to_tf()
+    num, den = np.atleast_1d(np.squeeze(tf.num)), np.atleast_1d(np.squeeze(tf.den))
+    if isinstance(obj, signal.dlti):
+        return DiscreteTF(num, den, 1.0 / float(obj.dt))
+    return ContinuousTF(num, den)
+
+
 def _plants_to_tables(obj, path: str = "", source: str = "<dict>"):
     """Deep copy of a problem dict with every system value turned into a plant table.
 
@@ -175,8 +188,9 @@ def _plants_to_tables(obj, path: str = "", source: str = "<dict>"):
     TOML/JSON data:
 
     * a python-control ``TransferFunction`` or ``StateSpace`` (SISO; through
-      ``control.ss2tf``), a synth ``DiscreteTF`` / ``ContinuousTF`` -> the flat
-      ``num``/``den`` form;
+      ``control.ss2tf``), a scipy ``lti``/``dlti``, a synth ``DiscreteTF`` /
+      ``ContinuousTF`` -> the flat ``num``/``den`` form (a plant table, or a
+      ``[controller]`` of kind ``discrete``/``continuous``);
     * a python-control ``FrequencyResponseData`` or a synth ``MeasuredResponse`` -> an
       inline ``kind = "frd"`` table (``f_hz``, ``re``, ``im``; ``std`` = the radius);
     * a :class:`~synth.plant.ModelWithMeasurement` -> the model's table with the
@@ -202,6 +216,8 @@ def _plants_to_tables(obj, path: str = "", source: str = "<dict>"):
         import control
     except ImportError:  # pragma: no cover - control is a dependency
         control = None
+    if type(obj).__module__.startswith("scipy.signal"):
+        obj = _from_scipy(obj)
     try:
         if control is not None and isinstance(obj, control.FrequencyResponseData):
             return _frd_table(obj)

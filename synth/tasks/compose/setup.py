@@ -16,8 +16,9 @@ from dataclasses import dataclass
 
 from ...errors import ProblemError
 from ...harness import PluginLoop
-from ...lti import DiscreteTF, pi_controller
+from ...lti import DiscreteTF
 from ...plant import measurements_of
+from ...problem.controller import baseline_controller
 from ...result import Check
 from ..contract import baseline_loop
 from .digital import dsp_plant
@@ -93,8 +94,8 @@ def setup(spec: ComposeSpec) -> Setup:
     (50000.0, 'baseline_stability', True, ())
     """
     plant = dsp_plant(spec.plant, spec.digital)
-    ctrl = pi_controller(spec.kp, spec.ki, spec.fs_hz)
-    loop, check = baseline_loop(plant, ctrl)
+    ctrl, what = baseline_controller(spec.controller, spec.kp, spec.ki, spec.fs_hz)
+    loop, check = baseline_loop(plant, ctrl, what=what)
     # a continuous stage's measurement is of G(s), not of the sampled W_r G W_a the DSP sees
     members = measurements_of(spec.plant) if spec.digital is None else ()
     measurement = members[0] if len(members) == 1 else None

@@ -40,8 +40,9 @@ import numpy as np
 from ...filters.farrow import parse_filter
 from ...filters.fir_inverse import parse_window
 from ...harness.steady_state import sample_period
+from ...problem.controller import Controller, parse_controller
 from ...problem.reader import Reader
-from ...problem.sections import parse_pi, parse_plant
+from ...problem.sections import parse_plant
 from .digital import DigitalSpec
 from .fractional import CombinedDelaySpec
 
@@ -82,14 +83,15 @@ class ComposeSpec:
     """
 
     plant: object
-    kp: float
-    ki: float
+    kp: float | None
+    ki: float | None
     scan_hz: tuple
     schemes: tuple
     evaluation: dict
     certificate: dict
     fs_hz: float = field(default=0.0)
     digital: DigitalSpec | None = None
+    controller: Controller | None = None
 
 
 _RENAMED_DESIRED = {"one": "unity", "cos2": "q"}
@@ -294,8 +296,8 @@ def parse_spec(r: Reader) -> ComposeSpec:
     plant = parse_plant(r.section("plant"))
     digital = _digital(r, plant)
     fs = plant.fs_hz if digital is None else digital.fs_hz
-    kp, ki = parse_pi(c := r.section("controller"))
-    c.finish()
+    controller = parse_controller(r.section("controller"), fs)
+    kp, ki = controller.kp, controller.ki
     sc = r.section("scan")
     scans = sc.floats("scan_hz", positive=True)
     if np.any(scans >= fs / 2):
@@ -335,7 +337,7 @@ def parse_spec(r: Reader) -> ComposeSpec:
         ce.finish()
     return ComposeSpec(plant=plant, kp=kp, ki=ki, scan_hz=tuple(scans.tolist()),
                        schemes=schemes, evaluation=evaluation, certificate=certificate,
-                       fs_hz=float(fs), digital=digital)
+                       fs_hz=float(fs), digital=digital, controller=controller)
 
 
 def _digital(r: Reader, plant) -> DigitalSpec | None:

@@ -34,8 +34,9 @@ import numpy as np
 from ...errors import ProblemError
 from ...filters.zpetc import ZPETC, zpetc
 from ...harness import PluginLoop
-from ...lti import DiscreteTF, pi_controller
+from ...lti import DiscreteTF
 from ...plant import design_model, measurements_of
+from ...problem.controller import baseline_controller
 from ...result import Check
 from ..contract import baseline_loop
 from .bounds import MeasuredBounds, MultiplicativeUncertainty
@@ -144,9 +145,10 @@ def setup(spec: MRCSpec, *, fir: bool = True) -> Setup:
     synth.ProblemError
         The PI baseline loop is unstable, or the plant has no parametric model.
     """
-    ctrl = pi_controller(spec.kp, spec.ki, spec.fs_hz)
+    ctrl, what = baseline_controller(spec.controller, spec.kp, spec.ki, spec.fs_hz,
+                                     what="PI baseline loop of seed 001")
     model, model_fit = zpetc_model(spec.plant)
-    loop, check = baseline_loop(model, ctrl, what="PI baseline loop of seed 001")
+    loop, check = baseline_loop(model, ctrl, what=what)
     inv = zpetc(model, normalisation="dc")
     unc = MultiplicativeUncertainty(spec.r0, spec.r_inf, spec.unity_hz, spec.fs_hz)
     members = []

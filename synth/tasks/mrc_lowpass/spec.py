@@ -13,8 +13,9 @@ from __future__ import annotations
 from dataclasses import dataclass
 
 from ...plant import Plant, measurements_of
+from ...problem.controller import Controller, parse_controller
 from ...problem.reader import Reader
-from ...problem.sections import parse_pi, parse_plant
+from ...problem.sections import parse_plant
 
 __all__ = ["BOUNDS_FROM", "MRCSpec", "parse_spec"]
 
@@ -31,8 +32,9 @@ class MRCSpec:
     plant : synth.plant.Plant
         C.-X. Li et al. (2015) [1]_ eq. (22): discrete (``fs_hz`` set); read through the
         plant interface.
-    kp, ki : float
-        PI gains, ``C(z) = kp + ki Ts/(z - 1)`` (Sec. III-C).
+    kp, ki : float or None
+        PI gains, ``C(z) = kp + ki Ts/(z - 1)`` (Sec. III-C); None for another controller
+        (``controller``: :func:`synth.problem.controller.parse_controller`).
     r0, r_inf, unity_hz : float
         MultiplicativeUncertainty weight (see :class:`~.bounds.MultiplicativeUncertainty`).
     i_max : int
@@ -77,8 +79,8 @@ class MRCSpec:
     """
 
     plant: Plant
-    kp: float
-    ki: float
+    kp: float | None
+    ki: float | None
     r0: float
     r_inf: float
     unity_hz: float
@@ -96,6 +98,7 @@ class MRCSpec:
     schedule_cycles: tuple
     evaluation: dict | None
     bounds_from: str = "model"
+    controller: Controller | None = None
 
     @property
     def fs_hz(self) -> float:
@@ -155,9 +158,8 @@ def parse_spec(r: Reader) -> MRCSpec:
     if plant.fs_hz is None:
         raise r.error("plant.kind", "expected a discrete-time plant (seed 001 eq. 22), "
                                     "got a continuous one")
-    c = r.section("controller")
-    kp, ki = parse_pi(c)
-    c.finish()
+    controller = parse_controller(r.section("controller"), plant.fs_hz)
+    kp, ki = controller.kp, controller.ki
     u = r.section("uncertainty")
     r0 = u.float("r0", nonneg=True, below=1.0)
     r_inf = u.float("r_inf", min=1.0)
@@ -203,5 +205,5 @@ def parse_spec(r: Reader) -> MRCSpec:
                    fir_half_length=m_half, fir_max_gain=max_gain, fir_tol_hz=tol_hz,
                    fir_dominate_family=dominate,
                    beta=beta, schedule_cycles=(float(cyc[0]), float(cyc[1])), evaluation=ev,
-                   bounds_from=bounds_from)
+                   bounds_from=bounds_from, controller=controller)
 

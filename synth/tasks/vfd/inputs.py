@@ -71,11 +71,12 @@ def validate(spec) -> None:
     if ev is None or model is None:
         return
     from ...filters.zpetc import zpetc
-    from ...lti import feedback, pi_controller
+    from ...lti import feedback
+    from ...problem.controller import baseline_controller
     from .schemes import FRACTIONAL_SCHEMES, delay_line_error, scheme_filter
 
-    m = zpetc(feedback(model, pi_controller(spec.kp, spec.ki, spec.fs_hz)),
-              normalisation="beta").m
+    ctrl = baseline_controller(spec.controller, spec.kp, spec.ki, spec.fs_hz)[0]
+    m = zpetc(feedback(model, ctrl), normalisation="beta").m
     g = np.zeros((spec.filter.length, spec.filter.k + 1))
     for f in ev["scan_hz"]:
         for name in FRACTIONAL_SCHEMES[1:]:

@@ -26,8 +26,9 @@ from ...filters.farrow import OBJECTIVES, VFDFilterSpec, verification_grids, vfd
 from ...filters.zpetc import zpetc
 from ...harness.plugin_loop import PluginLoop
 from ...harness.stages import Stage
-from ...lti import feedback, pi_controller
+from ...lti import feedback
 from ...plant import design_model, measurements_of
+from ...problem.controller import baseline_controller
 from ..contract import baseline_loop
 from .measured_loop import MeasuredLoop, per_frequency
 from .schemes import SchemeFilter, rc_stages
@@ -153,10 +154,11 @@ class Setup:
         self.kc = spec.kc
         self.simulate = simulate
         self.scans = None if scans is None else tuple(float(f) for f in scans)
-        self.controller_tf = pi_controller(spec.kp, spec.ki, spec.fs_hz)
+        self.controller_tf, what = baseline_controller(spec.controller, spec.kp, spec.ki,
+                                                       spec.fs_hz)
         self.model, self.model_fit = self._design_model(spec.plant)
         model = self.model
-        self.baseline, self.baseline_check = baseline_loop(model, self.controller_tf)
+        self.baseline, self.baseline_check = baseline_loop(model, self.controller_tf, what=what)
         self.closed_loop = feedback(model, self.controller_tf)
         self.inverse = zpetc(self.closed_loop, normalisation="beta")
         self.members = tuple(self._measured_loop(m) for m in measurements_of(spec.plant))

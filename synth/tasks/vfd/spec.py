@@ -17,8 +17,9 @@ import numpy as np
 
 from ...filters.farrow import VFDFilterSpec, parse_filter
 from ...lti import DiscreteTF
+from ...problem.controller import Controller, parse_controller
 from ...problem.reader import Reader
-from ...problem.sections import parse_pi, parse_plant
+from ...problem.sections import parse_plant
 
 __all__ = ["VFDSpec", "parse_spec"]
 
@@ -31,8 +32,8 @@ class VFDSpec:
     ----------
     plant : DiscreteTF
         Li et al. [1]_ eq. (26) at ``fs_hz``.
-    kp, ki : float
-        PI ``C_f(z) = kp + ki Ts/(z - 1)`` (Table I: 0.1, 6000).
+    kp, ki : float or None
+        PI ``C_f(z) = kp + ki Ts/(z - 1)`` (Table I: 0.1, 6000); None for another controller.
     kc : float
         RC gain (Table I: 1; stability needs ``0 < kc < 2``, eq. 23).
     q_taps : ndarray
@@ -43,16 +44,19 @@ class VFDSpec:
     filter : synth.filters.farrow.VFDFilterSpec
     evaluation : dict or None
         ``scan_hz``, ``range_um``, ``periods``, ``steady_periods``, ``simulate``.
+    controller : synth.problem.controller.Controller or None
+        The baseline controller ``C_f`` (None: the PI of ``kp``, ``ki``).
     """
 
     plant: DiscreteTF
-    kp: float
-    ki: float
+    kp: float | None
+    ki: float | None
     kc: float
     q_taps: np.ndarray
     lagrange_order: int
     filter: VFDFilterSpec
     evaluation: dict | None
+    controller: Controller | None = None
 
     @property
     def fs_hz(self) -> float:
@@ -69,9 +73,8 @@ def parse_spec(r: Reader) -> VFDSpec:
         The problem table.
     """
     plant = parse_plant(r.section("plant"))
-    c = r.section("controller")
-    kp, ki = parse_pi(c)
-    c.finish()
+    controller = parse_controller(r.section("controller"), plant.fs_hz)
+    kp, ki = controller.kp, controller.ki
     rc = r.section("rc")
     kc = rc.float("kc")
     q = rc.floats("lowpass", [0.25, 0.5, 0.25])
@@ -99,4 +102,4 @@ def parse_spec(r: Reader) -> VFDSpec:
         if bad:
             raise ev.error("scan_hz", f"expected frequencies below Nyquist {nyq:g} Hz, got {bad}")
         ev.finish()
-    return VFDSpec(plant, kp, ki, kc, q, m_lag, filt, evaluation)
+    return VFDSpec(plant, kp, ki, kc, q, m_lag, filt, evaluation, controller)
