@@ -306,8 +306,8 @@ def _discretize(r: Reader, zpk, fs_hz: float):
         hz = np.prod(x - zz) / np.prod(x - pz)
         return zz, pz, float(np.abs(hs) / np.abs(hz) * np.sign((hs / hz).real or 1.0))
     c = 2.0 * fs_hz
-    if r.has("prewarp_hz"):
-        f = r.float("prewarp_hz", positive=True)
+    f = r.float("prewarp_hz", None, positive=True)
+    if f is not None:
         if not f < fs_hz / 2:
             raise r.error("prewarp_hz", f"expected a frequency below fs/2 = {fs_hz / 2:g} Hz, "
                                         f"got {f:g}")
