@@ -1,4 +1,5 @@
-"""Shared section parsers: the plant and PI-controller tables several tasks read.
+"""Shared section parsers: the plant tables several tasks read (the controller:
+:mod:`synth.problem.controller`).
 
 Each parser takes the :class:`~synth.problem.reader.Reader` of one section, returns the typed
 object, and calls :meth:`~synth.problem.reader.Reader.finish` where the section is complete.
@@ -12,8 +13,6 @@ Examples
 >>> r = Reader({"kind": "continuous", "num": [2.17e6], "den": [1, 144, 1.96e7]}, "<dict>")
 >>> type(parse_plant(r)).__name__
 'ContinuousTF'
->>> parse_pi(Reader({"kp": 0.1, "ki": 6000}, "<dict>", "controller"))
-(0.1, 6000.0)
 >>> m = parse_plant(Reader({"kind": "frd", "fs_hz": 1000.0, "f_hz": [0, 100],
 ...                         "re": [1.0, 0.5], "im": [0.0, -0.5]}, "<dict>", "plant"))
 >>> m.model is None, m.omega.round(4)
@@ -41,8 +40,7 @@ from ..measured.response import MeasuredResponse
 from ..plant import ModelWithMeasurement
 from .reader import Reader
 
-__all__ = ["MEASURED_KINDS", "parse_family", "parse_fit", "parse_measurement", "parse_pi",
-           "parse_plant"]
+__all__ = ["MEASURED_KINDS", "parse_family", "parse_fit", "parse_measurement", "parse_plant"]
 
 #: ``kind`` values of a measured plant table.
 MEASURED_KINDS = ("frd", "records")
@@ -429,21 +427,3 @@ def _frd_table(r: Reader, fs_hz, continuous: bool, sigmas: float, shape) -> Meas
                                names=(r.key("f_hz"), r.key("re"), r.key("std")))
     except ProblemError as exc:
         raise ProblemError(exc.detail, source=r.source) from None
-
-
-def parse_pi(r: Reader) -> tuple[float, float]:
-    """``kp``, ``ki`` of ``C(z) = kp + ki Ts/(z - 1)`` (Li et al. [1]_ Table I, C.-X. Li et al.
-    (2015) [2]_ Sec. III-C).
-
-    References
-    ----------
-    .. [1] L. Li, Z. Chen, S. S. Aphale, L. Zhu, "Fractional repetitive control of
-       nanopositioning stages for high-speed scanning using low-pass FIR variable fractional
-       delay filter", IEEE/ASME Transactions on Mechatronics.
-    .. [2] C.-X. Li, G.-Y. Gu, M.-J. Yang, L.-M. Zhu, "High-speed tracking of a nanopositioning
-       stage using modified repetitive control", IEEE Transactions on Automation Science and
-       Engineering, 2015.
-    """
-    kp = r.float("kp")
-    ki = r.float("ki", nonneg=True)
-    return kp, ki

@@ -16,8 +16,9 @@ import numpy as np
 from synth.certify.continuum import continuum_check
 from synth.certify.grid import verification_grid
 from synth.harness import Stage, periodic_steady_state, sample_period, small_gain, triangle
-from synth.lti import fir_response, pi_controller
-from synth.problem.sections import parse_pi, parse_plant
+from synth.lti import fir_response
+from synth.problem.controller import parse_controller
+from synth.problem.sections import parse_plant
 from synth.result import Certificate
 from synth.solve import solve
 from synth.tasks.contract import Solution, Task, baseline_loop
@@ -25,10 +26,9 @@ from synth.tasks.contract import Solution, Task, baseline_loop
 
 def parse_spec(r):
     plant = parse_plant(r.section("plant"))
-    kp, ki = parse_pi(c := r.section("controller"))
-    c.finish()
+    controller = parse_controller(r.section("controller"), plant.fs_hz)  # any LTI one
     d = r.section("design")
-    spec = {"plant": plant, "kp": kp, "ki": ki, "q": d.floats("lowpass"),
+    spec = {"plant": plant, "controller": controller, "q": d.floats("lowpass"),
             "grid_points": d.int("grid_points", min=2), "margin": d.float("margin", 0.05, min=0.0,
                                                                           below=1.0),
             "scan_hz": d.float("scan_hz", positive=True),
@@ -38,8 +38,7 @@ def parse_spec(r):
 
 
 def setup(spec):
-    loop, check = baseline_loop(spec["plant"], pi_controller(spec["kp"], spec["ki"],
-                                                             spec["plant"].fs_hz))
+    loop, check = baseline_loop(spec["plant"], spec["controller"].tf)
     return {"spec": spec, "loop": loop, "baseline": check}
 
 
@@ -80,7 +79,7 @@ def certificate(st, values):
     # rho = |q| |1 - kc T| with T = PC / (1 + PC): both factors rational in z, so the check
     # is proven between the grid points (synth.certify.continuum.continuum_check)
     p = st["spec"]["plant"]
-    c = pi_controller(st["spec"]["kp"], st["spec"]["ki"], p.fs_hz)
+    c = st["spec"]["controller"].tf
     pc_n, pc_d = np.polymul(p.num, c.num), np.polymul(p.den, c.den)
     one_minus_kt = (np.polyadd(pc_d, (1 - kc) * pc_n), np.polyadd(pc_d, pc_n))
     return Certificate((st["baseline"], continuum_check(
