@@ -20,12 +20,15 @@ PROBLEMS = Path(__file__).resolve().parent.parent / "problems"
 
 
 def first_problem(task: str) -> Path | None:
-    """The first ``problems/*.toml`` whose ``task`` key is ``task`` (None when there is none)."""
+    """The task's paper problem: the first ``problems/*.toml`` of that ``task`` whose ``name``
+    starts with ``seed`` (a paper's model), else the first of that task (None: none)."""
+    found = []
     for f in sorted(PROBLEMS.glob("*.toml")):
         with open(f, "rb") as fh:
-            if tomllib.load(fh).get("task") == task:
-                return f
-    return None
+            raw = tomllib.load(fh)
+        if raw.get("task") == task:
+            found.append((not str(raw.get("name", "")).startswith("seed"), f))
+    return min(found)[1] if found else None
 
 
 def task_methods(task: str, quick: bool = False) -> dict:

@@ -244,6 +244,11 @@ file = "..." for this task
         return None
 
     @property
+    def key(self) -> str:
+        """The problem-file key of the members (``plant.files``), for messages."""
+        return self._key
+
+    @property
     def measurement(self):
         """The one measurement (refused for a family: :attr:`measurements`)."""
         if len(self._members) > 1:

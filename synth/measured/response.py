@@ -173,6 +173,9 @@ class MeasuredResponse:
         :func:`synth.plant.design_model` fits to these data (a problem file's
         ``[plant.fit]`` table, :func:`synth.problem.sections.parse_fit`); default ``{}``: the fit's
         own defaults.  Not data: it takes no part in the validation.
+    loop : {"open", "closed"}
+        ``"closed"``: ``H`` is a measured closed loop ``T``, which a task turns into the
+        plant with its controller (:func:`synth.measured.closed_loop.open_loop_from_closed`).
 
     Raises
     ------
@@ -199,6 +202,7 @@ class MeasuredResponse:
     fs_hz: float | None = None
     source: str = "<data>"
     fit_options: dict = field(default_factory=dict)
+    loop: str = "open"
 
     def __post_init__(self):
         fs = None if self.fs_hz is None else float(self.fs_hz)
@@ -215,6 +219,9 @@ class MeasuredResponse:
         object.__setattr__(self, "radius", r)
         object.__setattr__(self, "fs_hz", fs)
         object.__setattr__(self, "fit_options", dict(self.fit_options))
+        if self.loop not in ("open", "closed"):
+            raise ProblemError(f"loop: expected 'open' or 'closed', got {self.loop!r}",
+                               source=self.source)
 
     # -- the plant interface -------------------------------------------------
     @property

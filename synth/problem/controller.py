@@ -54,7 +54,7 @@ from ..lti import DiscreteTF, pi_controller
 from .reader import Reader
 
 __all__ = ["CONTROLLER_KINDS", "DISCRETIZE", "Controller", "baseline_controller",
-           "parse_controller"]
+           "open_loop_plant", "parse_controller"]
 
 #: The forms of a ``[controller]`` table (``kind``; ``"pi"`` when absent).
 CONTROLLER_KINDS = ("pi", "tf", "zpk", "sos", "ss", "discrete", "continuous", "blocks")
@@ -110,6 +110,37 @@ def baseline_controller(controller: Controller | None, kp, ki, fs_hz: float,
         tf = controller.tf if controller is not None else pi_controller(kp, ki, fs_hz)
         return tf, what
     return controller.tf, f"baseline loop with the {controller.description}"
+
+
+def open_loop_plant(plant, controller: Controller):
+    """``plant`` with every closed-loop measurement (``loop = "closed"``) turned into the
+    plant's own response with the controller that ran
+    (:func:`synth.measured.closed_loop.open_loop_from_closed`); others unchanged.
+
+    Parameters
+    ----------
+    plant : Plant
+        A model, a measurement, a family, or a model with measurements.
+    controller : Controller
+        The parsed ``[controller]``: the loop the closed-loop data were measured in.
+    """
+    from ..measured.closed_loop import open_loop_from_closed
+    from ..measured.family import MeasuredFamily, measurements_of
+    from ..measured.response import MeasuredResponse
+    from ..plant import ModelWithMeasurement
+
+    members = measurements_of(plant)
+    if not any(m.loop == "closed" for m in members):
+        return plant
+    new = [open_loop_from_closed(m, controller.tf) if m.loop == "closed" else m
+           for m in members]
+    if isinstance(plant, MeasuredResponse):
+        return new[0]
+    if isinstance(plant, MeasuredFamily):
+        return MeasuredFamily(new, key=plant.key, fit_options=plant.fit_options)
+    if isinstance(plant, ModelWithMeasurement):
+        return ModelWithMeasurement(plant.model, new if len(new) > 1 else new[0])
+    return plant
 
 
 def parse_controller(r: Reader, fs_hz: float) -> Controller:

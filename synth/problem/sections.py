@@ -321,7 +321,8 @@ def parse_measurement(r: Reader, *, fs_hz: float | None = None, continuous: bool
         kind = "frd"; file = "stage.csv"; continuous = true
         # inline (how a python-control FrequencyResponseData is stored)
         kind = "frd"; fs_hz = 50e3; f_hz = [...]; re = [...]; im = [...]; std = [...]
-        # options: averages = N (with a coherence column), sigmas = 1.0 (radius = sigmas std)
+        # options: averages = N (with a coherence column), sigmas = 1.0 (radius = sigmas std),
+        # loop = "closed" (the data are T = PC/(1 + PC), measured with [controller] running)
         # input/output records (u, y), Welch ETFE with coherence radii
         kind = "records"; file = "records.npz"; fs_hz = 50e3
         frequency_samples = 4001; window = "hann"; overlap = 0.5
@@ -354,9 +355,10 @@ def parse_measurement(r: Reader, *, fs_hz: float | None = None, continuous: bool
                                "give the family as [plant.measured] files = [...] under a "
                                "model plant table")
     sigmas = r.float("sigmas", 1.0, positive=True)
-    if kind == "records":
-        return _records_table(r, fs_hz, continuous, sigmas, shape)
-    return _frd_table(r, fs_hz, continuous, sigmas, shape)
+    loop = r.str("loop", "open", choices=("open", "closed"))
+    read = _records_table if kind == "records" else _frd_table
+    m = read(r, fs_hz, continuous, sigmas, shape)
+    return m if loop == "open" else dataclasses.replace(m, loop=loop)
 
 
 def _records_table(r: Reader, fs_hz, continuous: bool, sigmas: float, shape

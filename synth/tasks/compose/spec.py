@@ -40,7 +40,7 @@ import numpy as np
 from ...filters.farrow import parse_filter
 from ...filters.fir_inverse import parse_window
 from ...harness.steady_state import sample_period
-from ...problem.controller import Controller, parse_controller
+from ...problem.controller import Controller, open_loop_plant, parse_controller
 from ...problem.reader import Reader
 from ...problem.sections import parse_plant
 from .digital import DigitalSpec
@@ -298,6 +298,7 @@ def parse_spec(r: Reader) -> ComposeSpec:
     fs = plant.fs_hz if digital is None else digital.fs_hz
     controller = parse_controller(r.section("controller"), fs)
     kp, ki = controller.kp, controller.ki
+    plant = open_loop_plant(plant, controller)  # a measured closed loop T -> P
     sc = r.section("scan")
     scans = sc.floats("scan_hz", positive=True)
     if np.any(scans >= fs / 2):

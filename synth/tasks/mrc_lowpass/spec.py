@@ -13,7 +13,7 @@ from __future__ import annotations
 from dataclasses import dataclass
 
 from ...plant import Plant, measurements_of
-from ...problem.controller import Controller, parse_controller
+from ...problem.controller import Controller, open_loop_plant, parse_controller
 from ...problem.reader import Reader
 from ...problem.sections import parse_plant
 
@@ -160,6 +160,7 @@ def parse_spec(r: Reader) -> MRCSpec:
                                     "got a continuous one")
     controller = parse_controller(r.section("controller"), plant.fs_hz)
     kp, ki = controller.kp, controller.ki
+    plant = open_loop_plant(plant, controller)  # a measured closed loop T -> P
     u = r.section("uncertainty")
     r0 = u.float("r0", nonneg=True, below=1.0)
     r_inf = u.float("r_inf", min=1.0)

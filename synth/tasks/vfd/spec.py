@@ -17,7 +17,7 @@ import numpy as np
 
 from ...filters.farrow import VFDFilterSpec, parse_filter
 from ...lti import DiscreteTF
-from ...problem.controller import Controller, parse_controller
+from ...problem.controller import Controller, open_loop_plant, parse_controller
 from ...problem.reader import Reader
 from ...problem.sections import parse_plant
 
@@ -75,6 +75,7 @@ def parse_spec(r: Reader) -> VFDSpec:
     plant = parse_plant(r.section("plant"))
     controller = parse_controller(r.section("controller"), plant.fs_hz)
     kp, ki = controller.kp, controller.ki
+    plant = open_loop_plant(plant, controller)  # a measured closed loop T -> P
     rc = r.section("rc")
     kc = rc.float("kc")
     q = rc.floats("lowpass", [0.25, 0.5, 0.25])
