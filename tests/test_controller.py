@@ -197,3 +197,31 @@ def test_bad_controller_tables(table, match):
         return
     with pytest.raises(ProblemError, match=match):
         _parse(table)
+
+
+@pytest.mark.parametrize("problem, options", [("mrc_lowpass.toml", {"fir": False}),
+                                              ("compose_mrc_fractional.toml", {})])
+def test_toml_and_python_forms_agree_in_every_task(problem, options):
+    """mrc_lowpass and compose read the same [controller]: the tf table and the
+    python-control object of Table I's PI give the same design values to 1e-12."""
+    def run(controller):
+        raw = copy.deepcopy(read_toml(ROOT / "problems" / problem))
+        raw["controller"] = controller
+        raw.pop("evaluation", None)
+        return synthesize(load_problem(raw), evaluate=False, **options)
+
+    a = run({"kind": "tf", "num": B, "den": A})
+    b = run(control.tf(B, A, 1 / FS))
+    assert a.status == b.status == "optimal"
+
+    def flat(v):
+        if isinstance(v, dict):  # timings aside
+            return [x for k in sorted(v) if "seconds" not in k for x in flat(v[k])]
+        if isinstance(v, list | tuple):
+            return [x for e in v for x in flat(e)]
+        return [float(v)] if isinstance(v, int | float) and not isinstance(v, bool) else []
+
+    np.testing.assert_allclose(flat(b.to_dict()["design"]), flat(a.to_dict()["design"]),
+                               rtol=1e-12, atol=1e-12)
+    for x, y in zip(a.certificate.checks, b.certificate.checks, strict=True):
+        assert y.value == pytest.approx(x.value, rel=1e-12, abs=1e-12), x.name
