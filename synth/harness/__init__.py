@@ -11,7 +11,9 @@ The loop and its simulation:
   plug-in loop, and :func:`~synth.harness.small_gain.rc_parts`, its RC chain's responses.
 * :mod:`~synth.harness.simulate` -- :func:`simulate`, a numba ring-buffer kernel.
 * :mod:`~synth.harness.steady_state` -- the periodic steady state of a linear loop
-  (:func:`periodic_steady_state`, :func:`periodic_rms`).
+  (:func:`periodic_steady_state`, :func:`periodic_rms`);
+  :mod:`~synth.harness.almost_periodic` -- that of a scan rate with no short sample period
+  (the triangle's harmonic series, its tail bounded).
 * :mod:`~synth.harness.signals` -- triangles, modified triangle, noise, impulses.
 * :mod:`~synth.harness.metrics` -- steady-state ``e_max`` / ``e_rms`` and their
   frequency-domain prediction.

@@ -7,6 +7,7 @@
 * :mod:`.identify` -- the Welch ETFE and coherence of records (shared with task
   ``fir_inverse``);
 * :mod:`.uncertainty` -- what a certificate may conclude on the disc around each point.
+* :mod:`.closed_loop` -- the plant recovered from a measured closed loop ``T``.
 
 Examples
 --------

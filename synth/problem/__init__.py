@@ -9,6 +9,9 @@ Modules
     :class:`~synth.problem.reader.Reader`: typed keys whose errors name the file and the key.
 :mod:`synth.problem.sections`
     The parsers of the sections tasks share (plant, PI controller, measured data).
+:mod:`synth.problem.controller`
+    The ``[controller]`` table in any LTI form (PI, tf, zpk, sos, ss, cascades; continuous
+    ones discretised), and the plant recovered from a measured closed loop.
 :mod:`synth.problem.guards`
     Memory estimates of a problem's arrays, checked before a run.
 """
