@@ -1,9 +1,12 @@
 """The ``synth`` command line: ``design``, ``batch``, ``check``, ``export``.
 
-Exit codes: 0 when every design is ``optimal`` and certified, 1 when any is
-not, 2 for bad input (a bad problem file, an unreadable design file), 130 for a batch
-stopped by Ctrl-C or SIGTERM (its workers stopped, its temporary files removed, a partial
-summary printed).
+Exit codes, a contract scripts branch on: 0 when every design is ``optimal`` and
+certified, 1 when any is not (or its status is another), 2 for bad input (a bad problem
+file, an unreadable design file, an output path that cannot be written -- checked before any
+design runs), 3 for an internal error (one line naming the command and the exception;
+``synth --debug`` or ``SYNTH_DEBUG=1`` adds the traceback), 130 for a batch stopped by
+Ctrl-C or SIGTERM (its workers stopped, its temporary files removed, a partial summary
+printed).
 
 ``batch`` runs its items in a process pool (``--workers``; spawned processes, each with
 ``--blas-threads`` BLAS threads, default 1, so workers do not fight over the cores) or on a
@@ -21,6 +24,8 @@ from __future__ import annotations
 import json
 import os
 import sys
+import tempfile
+import traceback
 from pathlib import Path
 
 import click
@@ -28,6 +33,7 @@ import click
 from .batch import (
     BLAS_THREADS_ENV,
     EXIT_BAD_INPUT,
+    EXIT_INTERNAL,
     EXIT_NOT_CERTIFIED,
     EXIT_OK,
     BatchInterrupted,
@@ -42,7 +48,10 @@ from .batch import (
 )
 from .errors import ProblemError, SynthesisError
 
-__all__ = ["main"]
+__all__ = ["DEBUG_ENV", "main"]
+
+#: Set to a non-empty value other than ``0``: an internal error prints its traceback.
+DEBUG_ENV = "SYNTH_DEBUG"
 
 
 def _set_memory_limit(ctx, param, value):
@@ -65,10 +74,69 @@ memory_option = click.option(
          "allocation.")
 
 
-@click.group(context_settings={"help_option_names": ["-h", "--help"]})
+class _Synth(click.Group):
+    """The command group: an exception no command handles is an internal error (exit 3, one
+    line), never a failed certificate; ``--debug`` or ``SYNTH_DEBUG`` shows its traceback."""
+
+    def parse_args(self, ctx, args):
+        ctx.meta["synth.argv"] = list(args)  # the command line, for the one-line report
+        return super().parse_args(ctx, args)
+
+    def invoke(self, ctx):
+        args = ctx.meta.get("synth.argv", [])
+        try:
+            return super().invoke(ctx)
+        except (click.exceptions.Exit, click.ClickException, click.Abort, SystemExit,
+                KeyboardInterrupt):
+            raise
+        except Exception as exc:  # noqa: BLE001 -- the contract's exit 3
+            debug = ctx.params.get("debug") or os.environ.get(DEBUG_ENV, "") not in ("", "0")
+            if debug:
+                traceback.print_exc()
+            hint = "" if debug else f" (synth --debug or {DEBUG_ENV}=1 shows the traceback)"
+            click.echo(f"internal error: synth {' '.join(args)}: {type(exc).__name__}: "
+                       f"{exc}{hint}", err=True)
+            ctx.exit(EXIT_INTERNAL)
+
+
+def _writable_file(path: str | None, option: str) -> None:
+    """Refuse (exit 2) an output file that cannot be written, before any design runs."""
+    if path is None:
+        return
+    p = Path(path)
+    if p.is_dir():
+        raise click.BadParameter(f"{path} is a directory, expected a file", param_hint=option)
+    try:
+        with tempfile.NamedTemporaryFile(dir=p.absolute().parent, prefix=".synth-probe-"):
+            pass
+    except OSError as exc:
+        raise click.BadParameter(f"{path}: cannot write there ({exc.strerror or exc})",
+                                 param_hint=option) from None
+
+
+def _writable_dir(path: str, option: str) -> None:
+    """Create the output directory ``path`` (or refuse it, exit 2) before any design runs."""
+    if Path(path).is_file():
+        raise click.BadParameter(f"{path}: expected a directory, got a file", param_hint=option)
+    try:
+        Path(path).mkdir(parents=True, exist_ok=True)
+        with tempfile.NamedTemporaryFile(dir=path, prefix=".synth-probe-"):
+            pass
+    except OSError as exc:
+        raise click.BadParameter(f"{path}: cannot write a directory there "
+                                 f"({exc.strerror or exc})", param_hint=option) from None
+
+
+@click.group(cls=_Synth, context_settings={"help_option_names": ["-h", "--help"]})
 @click.version_option(package_name="synth")
-def main():
-    """Design, certify and simulate repetitive-control filters."""
+@click.option("--debug", is_flag=True, envvar=DEBUG_ENV,
+              help="On an internal error (exit 3), print its traceback (also SYNTH_DEBUG=1).")
+def main(debug):
+    """Design, certify and simulate repetitive-control filters.
+
+    Exit codes: 0 optimal and certified, 1 not certified (or not optimal), 2 bad input
+    (including output paths that cannot be written), 3 internal error, 130 interrupted.
+    """
 
 
 @main.command()
@@ -88,6 +156,8 @@ def design(file, method, solver, as_json, plot_path, plot_data_path, no_evaluate
     """Design one problem FILE and print a summary (or its JSON)."""
     from .synthesize import synthesize
 
+    _writable_file(plot_path, "--plot")
+    _writable_file(plot_data_path, "--plot-data")
     try:
         problem, measured = file, None
         if plot_data_path:  # refused before the design when there is nothing to draw
@@ -210,6 +280,10 @@ def batch(paths, out_dir, workers, method, solver, plots, force, no_evaluate, bl
         files = find_problem_files(paths)
     except FileNotFoundError as exc:
         raise click.BadParameter(str(exc), param_hint="PATHS") from None
+    if not files:
+        raise click.BadParameter(f"no *.toml problem file under {', '.join(paths)}",
+                                 param_hint="PATHS")
+    _writable_dir(out_dir, "--out")
     progress = _BatchProgress(quiet)
     try:
         report = run_batch(files, out_dir, method=method, solver=solver, workers=workers,
@@ -291,6 +365,8 @@ def export(design_json, fmt, out_path, prefix, scheme, scan_hz):
     from .tasks import get_task
     from .tasks.runner import export_tables, rc_chains
 
+    if out_path is not None:
+        (_writable_dir if fmt == "c-loop" else _writable_file)(out_path, "--out")
     try:
         d = _read_design(design_json)
         task = get_task(d["task"])

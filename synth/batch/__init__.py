@@ -24,6 +24,7 @@ from .files import TMP_TAG_ENV, find_problem_files, remove_stale_temporaries, wr
 from .item import ItemKind
 from .report import (
     EXIT_BAD_INPUT,
+    EXIT_INTERNAL,
     EXIT_INTERRUPTED,
     EXIT_NOT_CERTIFIED,
     EXIT_OK,
@@ -35,7 +36,8 @@ from .report import (
 from .run import run_batch
 from .table import format_table, format_value, is_certified, summary_row
 
-__all__ = ["BLAS_THREADS_ENV", "BLAS_VARS", "EXIT_BAD_INPUT", "EXIT_INTERRUPTED",
+__all__ = ["BLAS_THREADS_ENV", "BLAS_VARS", "EXIT_BAD_INPUT", "EXIT_INTERNAL",
+           "EXIT_INTERRUPTED",
            "EXIT_NOT_CERTIFIED", "EXIT_OK", "TMP_TAG_ENV", "BatchInterrupted", "BatchReport",
            "ItemKind", "ItemResult", "Progress", "SchedulerError", "blas_environment",
            "find_problem_files", "format_table", "format_value", "is_certified",

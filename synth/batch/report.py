@@ -14,10 +14,13 @@ from typing import Protocol
 from .item import ItemKind
 from .table import format_table
 
-__all__ = ["EXIT_BAD_INPUT", "EXIT_INTERRUPTED", "EXIT_NOT_CERTIFIED", "EXIT_OK",
+__all__ = ["EXIT_BAD_INPUT", "EXIT_INTERNAL", "EXIT_INTERRUPTED", "EXIT_NOT_CERTIFIED", "EXIT_OK",
            "BatchInterrupted", "BatchReport", "ItemResult", "Progress"]
 
 EXIT_OK, EXIT_NOT_CERTIFIED, EXIT_BAD_INPUT = 0, 1, 2
+#: Exit status of an internal error (a bug, never "not certified"): ``synth --debug`` or
+#: ``SYNTH_DEBUG=1`` prints its traceback.
+EXIT_INTERNAL = 3
 #: Exit status of a batch stopped by Ctrl-C or SIGTERM (128 + SIGINT, the shell's convention).
 EXIT_INTERRUPTED = 130
 

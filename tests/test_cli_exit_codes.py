@@ -1,0 +1,91 @@
+"""The exit codes of ``synth`` as a contract: 0 certified, 1 not certified, 2 bad input
+(unusable output paths included, checked before any design runs), 3 internal error -- one
+line naming the command and the exception, the traceback only with ``--debug`` or
+``SYNTH_DEBUG=1``."""
+
+from __future__ import annotations
+
+from pathlib import Path
+
+import pytest
+from click.testing import CliRunner
+
+from synth.cli import main
+
+ROOT = Path(__file__).resolve().parents[1]
+TOY = ROOT / "problems" / "mrc_lowpass.toml"
+
+
+def _crash(*args, **kwargs):
+    raise RuntimeError("a bug")
+
+
+@pytest.fixture
+def crashing(monkeypatch):
+    """``synthesize`` raising what no command handles (an internal error)."""
+    import importlib
+
+    # the module, not the function synth.synthesize that the package re-exports
+    monkeypatch.setattr(importlib.import_module("synth.synthesize"), "synthesize", _crash)
+
+
+def test_internal_error_is_exit_3_in_one_line(crashing):
+    r = CliRunner().invoke(main, ["design", str(TOY)])
+    assert r.exit_code == 3, r.output
+    lines = r.output.strip().splitlines()
+    assert len(lines) == 1 and "Traceback" not in r.output
+    assert lines[0].startswith(f"internal error: synth design {TOY}: RuntimeError: a bug")
+    assert "--debug" in lines[0]
+
+
+@pytest.mark.parametrize("how", ["option", "env"])
+def test_debug_prints_the_traceback(crashing, how):
+    args, env = (["--debug"], {}) if how == "option" else ([], {"SYNTH_DEBUG": "1"})
+    r = CliRunner().invoke(main, [*args, "design", str(TOY)], env=env)
+    assert r.exit_code == 3
+    assert "Traceback (most recent call last)" in r.output and "RuntimeError: a bug" in r.output
+
+
+@pytest.mark.parametrize("args", [
+    ["design", str(TOY), "--plot", "/proc/x.png"],
+    ["design", str(TOY), "--plot-data", "/nonexistent-dir/x.png"],
+    ["design", str(TOY), "--plot", str(ROOT / "problems")],
+])
+def test_unusable_plot_path_is_bad_input_before_the_design(crashing, args):
+    """Exit 2 naming the option, and the design never runs (it would crash: exit 3)."""
+    r = CliRunner().invoke(main, args)
+    assert r.exit_code == 2, r.output
+    assert args[2] in r.output and "Traceback" not in r.output
+
+
+def test_unusable_batch_out_is_bad_input(tmp_path, crashing):
+    afile = tmp_path / "afile"
+    afile.write_text("x")
+    for out in (str(afile / "sub"), str(afile), "/proc/x"):
+        r = CliRunner().invoke(main, ["batch", str(TOY), "--out", out, "--quiet"])
+        assert r.exit_code == 2 and "--out" in r.output and "Traceback" not in r.output, out
+
+
+def test_batch_without_problem_files_is_bad_input(tmp_path):
+    """A folder with no *.toml: exit 2, and --out is not created."""
+    out = tmp_path / "designs"
+    r = CliRunner().invoke(main, ["batch", str(tmp_path), "--out", str(out), "--quiet"])
+    assert r.exit_code == 2 and "no *.toml problem file" in r.output
+    assert not out.exists()
+
+
+def test_unusable_export_out_is_bad_input(tmp_path):
+    design = tmp_path / "d.json"
+    design.write_text("{}")
+    for fmt, out in (("json", "/proc/fw.json"), ("c-loop", "/proc/fw")):
+        r = CliRunner().invoke(main, ["export", str(design), "--format", fmt, "--out", out])
+        assert r.exit_code == 2 and "--out" in r.output, (fmt, r.output)
+
+
+def test_help_states_the_exit_codes():
+    r = CliRunner().invoke(main, ["--help"])
+    assert r.exit_code == 0
+    text = " ".join(r.output.split())
+    for code in ("0 optimal and certified", "1 not certified", "2 bad input",
+                 "3 internal error"):
+        assert code in text
