@@ -21,7 +21,9 @@ from ._version import __version__
 __all__ = ["STATUSES", "Check", "Certificate", "Design", "Status", "to_jsonable"]
 
 #: The status vocabulary of every design.
-STATUSES = ("optimal", "optimal_inaccurate", "infeasible", "unbounded", "solver_error")
+#: ``solver_error``: a solver stopped without an answer; ``error``: the run crashed (a bug).
+STATUSES = ("optimal", "optimal_inaccurate", "infeasible", "unbounded", "solver_error",
+            "error")
 SUCCESS = ("optimal", "optimal_inaccurate")
 
 

@@ -89,3 +89,32 @@ def test_help_states_the_exit_codes():
     for code in ("0 optimal and certified", "1 not certified", "2 bad input",
                  "3 internal error"):
         assert code in text
+
+
+def test_a_crashing_batch_item_writes_its_json_and_the_batch_exits_3(tmp_path, monkeypatch):
+    """One item's run raises what nothing handles: its JSON says status "error" with the
+    exception, the other items are designed, the batch goes on and exits 3 (not 1)."""
+    import importlib
+    import json
+
+    runner = importlib.import_module("synth.tasks.runner")
+    real = runner.run
+
+    def run(task, problem, **kw):
+        if problem.name == "seed000_fractional_rc":
+            raise RuntimeError("a bug in a task")
+        return real(task, problem, **kw)
+
+    monkeypatch.setattr(runner, "run", run)
+    src = tmp_path / "p"
+    src.mkdir()
+    for f in ("fractional_rc.toml", "mrc_lowpass.toml"):
+        (src / f).write_text((ROOT / "problems" / f).read_text())
+    out = tmp_path / "out"
+    r = CliRunner().invoke(main, ["batch", str(src), "--out", str(out), "--quiet",
+                                  "--no-evaluate"])
+    assert r.exit_code == 3, r.output
+    bad = json.loads((out / "fractional_rc.json").read_text())
+    assert bad["status"] == "error" and "RuntimeError: a bug in a task" in bad["message"]
+    assert json.loads((out / "mrc_lowpass.json").read_text())["status"] == "optimal"
+    assert "Traceback" not in r.output

@@ -27,7 +27,8 @@ class ItemKind(enum.StrEnum):
     """What became of one problem file of a batch."""
 
     #: Designed (or given the design it shares) and its JSON written, certified or not
-    #: (a solver that stopped without an answer included: status ``solver_error``).
+    #: (a solver that stopped without an answer included: status ``solver_error``; a run
+    #: that crashed: status ``error``).
     DONE = "done"
     #: A stored result matched; nothing run, nothing written.
     CACHED = "cached"
@@ -104,7 +105,9 @@ def design_one(path, method: str, solver: str, plots: bool, evaluate: bool = Tru
     and the certificate: those of the item ``with``; ``lead``: this item's design will be
     shared, return it in ``designed``.  A solver that stops without an answer
     (:class:`~synth.errors.SynthesisError`) still gives the item's JSON:
-    :func:`~synth.tasks.runner.failed_design`, status ``solver_error`` (not certified).
+    :func:`~synth.tasks.runner.failed_design`, status ``solver_error`` (not certified); so
+    does any other exception of the run (a bug), with status ``error`` (the batch then exits
+    3, :attr:`~synth.batch.report.BatchReport.exit_code`).
 
     Parameters
     ----------
@@ -152,6 +155,10 @@ def design_one(path, method: str, solver: str, plots: bool, evaluate: bool = Tru
         designed = None
     except (ProblemError, ValueError, TypeError) as exc:
         return ItemOutput.failure(stem, str(exc), task=problem.task)
+    except Exception as exc:  # noqa: BLE001 -- a crash: the item's JSON says so, the batch goes on
+        design = failed_design(task, problem, exc, method=method, solver=solver,
+                               seconds=time.perf_counter() - t0, status="error")
+        designed = None
     d = design.to_dict()
     if shared is not None:
         d["shared_design"] = {"with": shared["with"], "digest": shared["digest"]}

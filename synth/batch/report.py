@@ -113,10 +113,12 @@ class BatchReport:
 
     @property
     def exit_code(self) -> int:
-        """130 if interrupted, else 2 if any bad input, else 0 if every design is optimal
-        and certified, else 1."""
+        """130 if interrupted, else 3 if an item crashed (status ``error``), else 2 if any bad
+        input, else 0 if every design is optimal and certified, else 1."""
         if self.interrupted:
             return EXIT_INTERRUPTED
+        if any(r.get("status") == "error" for r in self.rows):
+            return EXIT_INTERNAL
         if any(i.kind is ItemKind.BAD_INPUT for i in self.items):
             return EXIT_BAD_INPUT
         return EXIT_OK if all(r["ok"] for r in self.rows) else EXIT_NOT_CERTIFIED

@@ -81,7 +81,7 @@ def assemble(task: Task, problem, *, method: str, solver: str | None, solution: 
 
 
 def failed_design(task: Task, problem, error: Exception, *, method: str, solver: str,
-                  seconds: float) -> Design:
+                  seconds: float, status: str = "solver_error") -> Design:
     """The :class:`~synth.result.Design` of a run whose solver stopped without an answer.
 
     ``error`` is the :class:`~synth.errors.SynthesisError` of :func:`synth.solve.solve`,
@@ -102,8 +102,13 @@ def failed_design(task: Task, problem, error: Exception, *, method: str, solver:
         The solver that stopped.
     seconds : float
         Time until the failure (s).
+    status : str
+        ``"solver_error"``, or ``"error"`` for an internal error (the message then names the
+        exception's class).
     """
-    solution = Solution(values={}, status="solver_error", message=str(error))
+    message = str(error) if status == "solver_error" else \
+        f"internal error: {type(error).__name__}: {error}"
+    solution = Solution(values={}, status=status, message=message)
     return assemble(task, problem, method=method, solver=solver, solution=solution,
                     seconds=seconds, certificate=Certificate())
 
