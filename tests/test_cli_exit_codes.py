@@ -118,3 +118,40 @@ def test_a_crashing_batch_item_writes_its_json_and_the_batch_exits_3(tmp_path, m
     assert bad["status"] == "error" and "RuntimeError: a bug in a task" in bad["message"]
     assert json.loads((out / "mrc_lowpass.json").read_text())["status"] == "optimal"
     assert "Traceback" not in r.output
+
+
+@pytest.fixture(scope="module")
+def stored(tmp_path_factory):
+    """A stored certified design: mrc_lowpass (seed 001 eq. 21's q(z)) without its FIR."""
+    import json
+
+    from synth import synthesize
+
+    d = synthesize(TOY, evaluate=False, fir=False)
+    assert d.status == "optimal" and d.certificate.passed
+    f = tmp_path_factory.mktemp("stored") / "mrc_lowpass.json"
+    f.write_text(json.dumps(d.to_dict()))
+    return f
+
+
+def test_check_exit_codes(stored, tmp_path, monkeypatch):
+    """synth check: 0 for the certified design, 1 when its values no longer certify (the
+    cutoff pushed to Nyquist breaks eq. 12/18/21), 2 for a file that is not a design, 3 for
+    a crash."""
+    import importlib
+    import json
+
+    assert CliRunner().invoke(main, ["check", str(stored)]).exit_code == 0
+    d = json.loads(stored.read_text())
+    d["design"]["a"], d["design"]["i"] = 0.5, 1  # q = 0.5 z^-1 + 0 + 0.5 z: no low-pass
+    bad = tmp_path / "bad.json"
+    bad.write_text(json.dumps(d))
+    r = CliRunner().invoke(main, ["check", str(bad)])
+    assert r.exit_code == 1 and "certificate FAILED" in r.output, r.output
+    junk = tmp_path / "junk.json"
+    junk.write_text("{}")
+    assert CliRunner().invoke(main, ["check", str(junk)]).exit_code == 2
+    runner = importlib.import_module("synth.tasks.runner")
+    monkeypatch.setattr(runner, "recertify", _crash)
+    r = CliRunner().invoke(main, ["check", str(stored)])
+    assert r.exit_code == 3 and r.output.startswith("internal error: synth check")
