@@ -526,14 +526,24 @@ def test_acceptance_continuous_stage():
         assert r["e_rms_pct"] < 0.1 * row["PI"]["predicted_e_rms_pct"], name
 
 
-def test_scan_rate_without_a_sample_period_needs_no_evaluation():
-    """compose's prediction is the exact periodic steady state: with an [evaluation], a scan
-    rate whose fs/f has no sample period of at most 2**22 samples is refused at load time,
-    naming scan.scan_hz (exit 2, not a traceback); without one the design loads."""
+@pytest.mark.parametrize("reference", ["harmonics", "sampled"])
+def test_scan_rate_without_a_sample_period(reference):
+    """compose at 1171.9871 Hz (N = 42.6626, no sample period of at most 2**22 samples): the
+    prediction is the almost periodic steady state (series_steady_state: the reference's
+    harmonics at their folded frequencies, powers added) and agrees with the simulated
+    e_rms over 817 periods (ten beats of its nearly coinciding aliases) to 1e-3 for every
+    scheme; in-band and aliased parts add up."""
     raw = synth.problem.read_toml(ROOT / "compose_mrc_fractional.toml")
-    raw["scan"]["scan_hz"] = [1234.5678901]
-    with pytest.raises(ProblemError, match=r"scan\.scan_hz: 1234\.5678901 Hz: the "
-                                           r"\[evaluation\] of compose needs a sample period"):
-        synth.load_problem(raw)
-    raw.pop("evaluation")
-    assert synth.load_problem(raw).spec.scan_hz == (1234.5678901,)
+    raw["scan"]["scan_hz"] = [1171.9871]  # its slowest alias beat: 81.68 periods, ten of
+    raw["evaluation"].update(periods=1000, steady_periods=817, reference=reference)  # them
+    if reference == "sampled":
+        raw["evaluation"].pop("harmonics")
+    d = synth.synthesize(synth.load_problem(raw))
+    row = d.evaluation["scans"][0]
+    for name, r in row["schemes"].items():
+        pred = r["predicted"]
+        assert pred["steady_state"]["kind"] == "almost periodic" and pred["samples"] is None
+        assert r["e_rms_pct"] == pytest.approx(pred["e_rms_pct"], rel=1e-3), name
+        assert pred["in_band_pct"] ** 2 + pred["aliased_pct"] ** 2 == pytest.approx(
+            pred["e_rms_pct"] ** 2, rel=1e-12)
+        assert (pred["aliased_pct"] > 0) == (reference == "sampled")

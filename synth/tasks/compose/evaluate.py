@@ -16,6 +16,9 @@ others hold only *aliases*.  When ``fs/f_d`` is not an integer the aliases fall 
 the harmonics of the RC period, where ``1 - h`` is about 2, so no internal model of that
 period rejects them: the split ``in_band`` / ``aliased`` of the prediction shows how much
 of the error they carry.
+A rate with no sample period of at most
+:data:`~synth.harness.steady_state.MAX_PERIOD_SAMPLES` samples gets the almost periodic
+steady state (:func:`series_steady_state`).
 
 :func:`evaluate` is the task's evaluation hook (:meth:`synth.tasks.contract.Task.evaluate`):
 :func:`evaluate_composition` of every complete scheme at every scan frequency, beside the
@@ -36,6 +39,8 @@ from __future__ import annotations
 import numpy as np
 
 from ...harness import simulate, small_gain, tracking_errors, triangle, triangle_from_harmonics
+from ...harness.almost_periodic import folded_omega, triangle_series_rms
+from ...harness.signals import triangle_harmonics
 from ...harness.steady_state import periodic_steady_state, sample_period
 from .loops import compositions
 
@@ -102,7 +107,10 @@ def predicted_steady_state(loop, ev: dict, scan_hz: float, fs_hz: float, *,
         harmonic order on the bin, its frequency ``folded_hz``, ``aliased``, ``abs_S``,
         ``share_pct`` of ``e_rms**2``).
     """
-    p, q = sample_period(fs_hz, scan_hz)
+    try:
+        p, q = sample_period(fs_hz, scan_hz)
+    except ValueError:  # no short sample period: the almost periodic steady state
+        return series_steady_state(loop, ev, scan_hz, fs_hz)
     r = reference(ev, scan_hz, fs_hz, q)
     omega = 2 * np.pi * np.arange(p // 2 + 1) / p
     s = loop.sensitivity(omega)
@@ -135,6 +143,52 @@ def predicted_steady_state(loop, ev: dict, scan_hz: float, fs_hz: float, *,
         out["window_e_rms_pct"] = float(np.sqrt(np.mean(ew ** 2)) / rng * 100)
         out["window_e_max_pct"] = float(np.max(np.abs(ew)) / rng * 100)
     return out
+
+
+def series_steady_state(loop, ev: dict, scan_hz: float, fs_hz: float) -> dict:
+    """:func:`predicted_steady_state` at a rate with no short sample period: the reference's
+    odd harmonics through ``S`` at their folded frequencies, their powers added.
+
+    The sampled triangle's series is summed until its tail bound is within 1e-4
+    (:func:`synth.harness.almost_periodic.triangle_series_rms`); the ``"harmonics"``
+    reference has only its harmonics below Nyquist, so its series is exact.  A harmonic above
+    fs/2 is *aliased* (the split of the module docstring).  ``e_max_pct``, ``samples``,
+    ``periods`` and the window's values are None (an almost periodic error has no period to
+    take them over); ``steady_state`` records the series (``harmonics``, ``tail_bound_pct``).
+
+    Parameters
+    ----------
+    loop : synth.harness.PluginLoop
+    ev : dict
+        The ``[evaluation]`` table.
+    scan_hz, fs_hz : float
+        Scan frequency and sampling rate (Hz).
+    """
+    rng = ev["range_um"]
+    if ev["reference"] == "sampled":
+        res = triangle_series_rms(loop.sensitivity, rng, scan_hz=scan_hz, fs_hz=fs_hz)
+        h, bound = triangle_harmonics(rng, res.harmonics), float(res.tail_bound_pct[0])
+    else:
+        h, bound = triangle_harmonics(rng, _n_odd(ev, scan_hz, fs_hz)), 0.0
+    w = folded_omega(h.orders, scan_hz, fs_hz)
+    s = loop.sensitivity(w)
+    power = h.magnitudes ** 2 / 2 * np.abs(s) ** 2
+    alias = 2 * h.orders * scan_hz > fs_hz
+    p0 = h.magnitudes[alias] ** 2 / 2 * np.abs(loop.baseline_sensitivity(w[alias])) ** 2
+    total = power.sum()
+    top = np.argsort(power)[::-1][:6]
+    return {"e_rms_pct": float(np.sqrt(total) / rng * 100), "e_max_pct": None,
+            "in_band_pct": float(np.sqrt(power[~alias].sum()) / rng * 100),
+            "aliased_pct": float(np.sqrt(power[alias].sum()) / rng * 100),
+            "aliased_pi_pct": float(np.sqrt(p0.sum()) / rng * 100),
+            "samples": None, "periods": None,
+            "top": [{"k": int(h.orders[i]), "folded_hz": float(w[i] * fs_hz / (2 * np.pi)),
+                     "aliased": bool(alias[i]), "abs_S": float(np.abs(s[i])),
+                     "share_pct": float(100 * power[i] / total) if total > 0 else 0.0}
+                    for i in top],
+            "window_e_rms_pct": None, "window_e_max_pct": None,
+            "steady_state": {"kind": "almost periodic", "harmonics": int(h.orders.size),
+                             "tail_bound_pct": bound}}
 
 
 def evaluate_composition(comp, ev: dict, fs_hz: float) -> tuple[dict, np.ndarray]:

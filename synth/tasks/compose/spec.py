@@ -39,7 +39,6 @@ import numpy as np
 
 from ...filters.farrow import parse_filter
 from ...filters.fir_inverse import parse_window
-from ...harness.steady_state import sample_period
 from ...problem.controller import Controller, open_loop_plant, parse_controller
 from ...problem.reader import Reader
 from ...problem.sections import parse_plant
@@ -261,18 +260,6 @@ def _scheme(r: Reader, index: int) -> SchemeSpec:
                       delay=delay, lowpass=low, learning=learn, vfd=vfd, index=index)
 
 
-def _periodic_scans(sc, fs: float, scans) -> None:
-    """The evaluation's prediction is the exact periodic steady state: each scan rate needs a
-    sample period of at most ``MAX_PERIOD_SAMPLES`` samples (the vfd task evaluates any)."""
-    for f in scans.tolist():
-        try:
-            sample_period(fs, f)
-        except ValueError as exc:
-            raise sc.error("scan_hz", f"{f!r} Hz: the [evaluation] of compose needs a sample "
-                                      f"period of fs/f ({exc}); give the rate as fs/N with a "
-                                      "short N, or leave out [evaluation]") from None
-
-
 def parse_spec(r: Reader) -> ComposeSpec:
     """Read a ``compose`` problem (see the module docstring).
 
@@ -329,7 +316,6 @@ def parse_spec(r: Reader) -> ComposeSpec:
                                              f"{evaluation['periods']}, got "
                                              f"{evaluation['steady_periods']}")
         ev.finish()
-        _periodic_scans(sc, fs, scans)
     ce = r.optional_section("certificate")
     certificate = {"grid_points": 1025, "pole_check_max_states": 400}
     if ce is not None:
