@@ -26,7 +26,7 @@ true mean square exceeds the sum's by at most ``(sup|S| * rms(r_tail))^2``, and
 uniform grid of :data:`SUP_GRID` points of ``[0, pi]`` and at every harmonic summed: a grid
 supremum, not a proof between its points.  For a rational ``fs/f = p/q`` the harmonics beyond
 ``p/2`` fold back onto those summed and add coherently; their amplitudes are below
-``8 A / (pi^2 (p/2)^2)``, and ``p > 2 K >= 4095`` here.  :func:`triangle_series_rms` adds
+``8 A / (pi^2 (p/2)^2)``, and ``p > 2 K >= 8190`` here.  :func:`triangle_series_rms` adds
 harmonics (four times as many each pass) until the bound is below ``rtol`` of the result.
 """
 
