@@ -380,5 +380,16 @@ def test_generator_help_writes_nothing():
     assert [p.stat().st_mtime_ns for p in data] == before
     bad = subprocess.run([sys.executable, str(ROOT / "problems/data/make_data.py"), "--chek"],
                          capture_output=True, text=True)
-    assert bad.returncode == 2 and "unrecognized arguments: --chek" in bad.stderr
+    assert bad.returncode == 2 and "usage: make_data.py" in bad.stderr
+    assert [p.stat().st_mtime_ns for p in data] == before
+
+
+def test_generator_writes_only_with_write():
+    """make_data.py without --write or --check is a usage error (exit 2) naming both, and
+    writes nothing."""
+    data = sorted((ROOT / "problems" / "data").glob("*.csv"))
+    before = [p.stat().st_mtime_ns for p in data]
+    out = subprocess.run([sys.executable, str(ROOT / "problems/data/make_data.py")],
+                         capture_output=True, text=True)
+    assert out.returncode == 2 and "--check --write is required" in out.stderr, out.stderr
     assert [p.stat().st_mtime_ns for p in data] == before

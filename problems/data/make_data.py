@@ -1,14 +1,14 @@
 """Regenerate the measured-style data sets of problems/data/ from the seeds' models.
 
-Run from anywhere: ``python problems/data/make_data.py`` writes the files;
-``--check`` compares instead and exits 1 on a difference; ``--help`` says so and writes
-nothing.  The output is deterministic (fixed seeds, fixed number formatting): on one machine
-the script regenerates the same bytes every time.  On another machine the rounding of libm,
-of OpenBLAS's kernels and of the eigenvalue solve in ``np.roots`` may move the last printed
-digit (``seed000_measured.csv`` differs in the 11th significant digit), so ``--check``
-compares the parsed values, to :data:`RTOL` of each column's (each array's) largest
-magnitude plus one unit in the last printed digit; the text around them (comments, column
-names, keys, shapes, dtypes) must be equal.
+Run from anywhere: ``python problems/data/make_data.py --write`` writes the files;
+``--check`` compares instead and exits 1 on a difference; without either, or with
+``--help``, nothing is written.  The output is deterministic (fixed seeds, fixed number
+formatting): on one machine the script regenerates the same bytes every time.  On another
+machine the rounding of libm, of OpenBLAS's kernels and of the eigenvalue solve in
+``np.roots`` may move the last printed digit (``seed000_measured.csv`` differs in the 11th
+significant digit), so ``--check`` compares the parsed values, to :data:`RTOL` of each
+column's (each array's) largest magnitude plus one unit in the last printed digit; the text
+around them (comments, column names, keys, shapes, dtypes) must be equal.
 
 For each seed plant (the ``[plant]`` table of its problem file) two CSV files in the
 ``kind = "frd"`` format (:mod:`synth.measured.readers`):
@@ -489,10 +489,14 @@ def main(argv=None) -> int:
 
     ap = argparse.ArgumentParser(
         prog="make_data.py", description=__doc__.split("\n\n")[0].split("\n")[0],
-        epilog="Writes problems/data/ and tests/data/measured/ unless --check is given.")
-    ap.add_argument("--check", action="store_true",
-                    help="compare the regenerated data with the shipped files instead of "
-                         "writing them; exit 1 when one differs")
+        epilog="Give --write to (re)write problems/data/ and tests/data/measured/, or --check "
+               "to compare; without either nothing is written (exit 2).")
+    mode = ap.add_mutually_exclusive_group(required=True)
+    mode.add_argument("--check", action="store_true",
+                      help="compare the regenerated data with the shipped files instead of "
+                           "writing them; exit 1 when one differs")
+    mode.add_argument("--write", action="store_true",
+                      help="write the regenerated data over the shipped files")
     ap.add_argument("--rtol", type=float, default=RTOL,
                     help="relative tolerance of --check, of each column's largest magnitude "
                          "(default %(default)g)")
