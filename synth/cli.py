@@ -100,13 +100,15 @@ class _Synth(click.Group):
 
 
 def _writable_file(path: str | None, option: str) -> None:
-    """Refuse (exit 2) an output file that cannot be written, before any design runs."""
+    """Refuse (exit 2) an output file that cannot be written, before any design runs (its
+    directory is created, as the file's writer would)."""
     if path is None:
         return
     p = Path(path)
     if p.is_dir():
         raise click.BadParameter(f"{path} is a directory, expected a file", param_hint=option)
     try:
+        p.absolute().parent.mkdir(parents=True, exist_ok=True)
         with tempfile.NamedTemporaryFile(dir=p.absolute().parent, prefix=".synth-probe-"):
             pass
     except OSError as exc:

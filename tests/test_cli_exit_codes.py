@@ -48,11 +48,14 @@ def test_debug_prints_the_traceback(crashing, how):
 
 @pytest.mark.parametrize("args", [
     ["design", str(TOY), "--plot", "/proc/x.png"],
-    ["design", str(TOY), "--plot-data", "/nonexistent-dir/x.png"],
+    ["design", str(TOY), "--plot-data", "AFILE/x.png"],
     ["design", str(TOY), "--plot", str(ROOT / "problems")],
 ])
-def test_unusable_plot_path_is_bad_input_before_the_design(crashing, args):
+def test_unusable_plot_path_is_bad_input_before_the_design(crashing, args, tmp_path):
     """Exit 2 naming the option, and the design never runs (it would crash: exit 3)."""
+    afile = tmp_path / "afile"
+    afile.write_text("x")
+    args = [a.replace("AFILE", str(afile)) for a in args]
     r = CliRunner().invoke(main, args)
     assert r.exit_code == 2, r.output
     assert args[2] in r.output and "Traceback" not in r.output
@@ -77,7 +80,8 @@ def test_batch_without_problem_files_is_bad_input(tmp_path):
 def test_unusable_export_out_is_bad_input(tmp_path):
     design = tmp_path / "d.json"
     design.write_text("{}")
-    for fmt, out in (("json", "/proc/fw.json"), ("c-loop", "/proc/fw")):
+    for fmt, out in (("json", "/proc/fw.json"), ("c-loop", "/proc/fw"),
+                     ("json", str(design / "x.json"))):
         r = CliRunner().invoke(main, ["export", str(design), "--format", fmt, "--out", out])
         assert r.exit_code == 2 and "--out" in r.output, (fmt, r.output)
 

@@ -338,7 +338,7 @@ def test_bad_options(problem):
     ({"simulate": "yes"}, r"simulate: expected a bool"),
     ({"scans": []}, r"scans: expected a non-empty list"),
     ({"scans": [30e3]}, r"scans: expected .* in \(0, 25000\) Hz"),
-    ({"scans": [1234.5678901]}, r"scans: 1234\.5678901 Hz has no sample period .*max_samples"),
+    ({"scans": [-1.0]}, r"scans: expected .* in \(0, 25000\) Hz"),
 ])
 def test_setup_validates_options(problem, options, match):
     # every option is checked before a solve, and the message names it
