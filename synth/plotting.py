@@ -6,7 +6,8 @@ from __future__ import annotations
 import numpy as np
 
 __all__ = [
-    "NOT_EVALUATED", "certificate_panel", "mark_harmonics", "mark_not_evaluated", "task_figure",
+    "NOT_EVALUATED", "certificate_panel", "mark_harmonics", "mark_not_evaluated",
+    "not_evaluated_text", "task_figure",
 ]
 
 #: Text written in a panel whose data come from the evaluation when the design was not evaluated.
@@ -64,13 +65,34 @@ def mark_harmonics(ax, scan_hz: float, fs_hz: float, n: int = 10, *, unit_hz: fl
     return f
 
 
-def mark_not_evaluated(ax, text: str = NOT_EVALUATED):
-    """Write ``text`` in the middle of an empty panel.
+def not_evaluated_text(design) -> str:
+    """Why a design has no evaluation to draw: not asked (``evaluate=False``), the design did
+    not succeed, or the problem file has no ``[evaluation]``.
+
+    Parameters
+    ----------
+    design : synth.result.Design or None
+        None: :data:`NOT_EVALUATED`.
+    """
+    if design is None or not getattr(design, "evaluated", True):
+        return NOT_EVALUATED
+    if not getattr(design, "success", True):
+        return f"not evaluated: the design is {design.status}"
+    raw = getattr(getattr(design, "problem", None), "raw", None) or {}
+    if "evaluation" not in raw:
+        return "not evaluated: the problem file has no [evaluation]"
+    return "not evaluated: the evaluation gave nothing to draw here"
+
+
+def mark_not_evaluated(ax, text: str = NOT_EVALUATED, *, design=None):
+    """Write ``text`` -- or, given the ``design``, why it was not evaluated
+    (:func:`not_evaluated_text`) -- in the middle of an empty panel.
 
     Parameters
     ----------
     ax : matplotlib.axes.Axes
     text : str
+    design : synth.result.Design, optional
 
     Returns
     -------
@@ -86,16 +108,17 @@ def mark_not_evaluated(ax, text: str = NOT_EVALUATED):
     'not evaluated (evaluate=False)'
     >>> plt.close(fig)
     """
+    if design is not None:
+        text = not_evaluated_text(design)
     return ax.text(0.5, 0.5, text, transform=ax.transAxes, ha="center", va="center",
                    fontsize=10, color="0.3")
 
 
 def _label(check) -> str:
+    """A check's name and worst frequency (the bar's label adds its value and bound); its
+    ``where`` record -- a measured band, a family member's file -- would crowd the panel."""
     f = check.worst_frequency_hz
-    where = "" if f is None else f" @ {f:.4g} Hz"
-    extra = "".join(f", {k}={v:.3g}" if isinstance(v, float) else f", {k}={v}"
-                    for k, v in (check.where or {}).items())
-    return f"{check.name}{where}{extra}"
+    return check.name + ("" if f is None else f" @ {f:.4g} Hz")
 
 
 def _normalised(value: float, bound: float) -> float:

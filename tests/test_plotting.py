@@ -127,3 +127,33 @@ def test_vfd_plot_harmonics_certificate_row_and_notice():
     np.testing.assert_allclose(marks, 1100.0 * np.arange(1, 6))
     assert [t.get_text() for t in fig.axes[3].texts] == [NOT_EVALUATED]
     plt.close(fig)
+
+
+def test_labels_leave_out_the_where_record():
+    """A measured check's ``where`` (band, gap, member file) stays out of its label: name,
+    worst frequency, value and bound only."""
+    c = Check("small_gain_measured", 0.5, 1.0, 1000.0, 200,
+              where={"measured_band_lo_hz": 0.0, "member": "data/a_very_long_file_name.csv"})
+    fig, ax = plt.subplots()
+    labels = certificate_panel(ax, SimpleNamespace(certificate=Certificate([c])))
+    assert labels == ["small_gain_measured @ 1000 Hz: 0.5 <= 1"]
+    plt.close(fig)
+
+
+def test_not_evaluated_says_why():
+    """evaluate=False, a design that did not succeed, a problem without [evaluation]."""
+    from synth.plotting import NOT_EVALUATED, not_evaluated_text
+
+    def d(evaluated, status, raw):
+        return SimpleNamespace(evaluated=evaluated, status=status,
+                               success=status == "optimal", problem=SimpleNamespace(raw=raw))
+
+    assert not_evaluated_text(d(False, "optimal", {"evaluation": {}})) == NOT_EVALUATED
+    assert not_evaluated_text(d(True, "infeasible", {})) == \
+        "not evaluated: the design is infeasible"
+    assert not_evaluated_text(d(True, "optimal", {"task": "vfd"})) == \
+        "not evaluated: the problem file has no [evaluation]"
+    fig, ax = plt.subplots()
+    assert "no [evaluation]" in mark_not_evaluated(
+        ax, design=d(True, "optimal", {})).get_text()
+    plt.close(fig)

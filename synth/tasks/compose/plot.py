@@ -97,7 +97,7 @@ def _tracking_panel(ax, design):
     scans = (design.evaluation or {}).get("scans") or []
     ax.set(xlabel="scan frequency (Hz)", ylabel="e_rms (%)", title="simulated tracking error")
     if not scans:
-        mark_not_evaluated(ax)
+        mark_not_evaluated(ax, design=design)
         return
     f = [s["scan_hz"] for s in scans]
     for name in scans[0]["schemes"]:

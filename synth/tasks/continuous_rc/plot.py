@@ -105,7 +105,7 @@ def _tracking_panel(ax, design):
     ax.set(xlabel="scan frequency f_p (Hz)", ylabel="steady rmse (um)",
            title="simulated tracking error (Table 5)")
     if not rows:
-        mark_not_evaluated(ax)
+        mark_not_evaluated(ax, design=design)
         return
     f = [t["f_p_hz"] for t in rows]
     nan = float("nan")

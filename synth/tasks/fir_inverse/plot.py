@@ -59,7 +59,7 @@ def plot(design, *, harmonics: int = 10, certificate: bool = True):
     scan_hz = spec.evaluation.triangle_hz if spec.evaluation is not None else None
     _response_panels(axes, spec, est, v, taps, a.get("unwindowed_taps", taps), q,
                      scan_hz=scan_hz, harmonics=harmonics)
-    _tracking_panels(axes[n], spec, a.get("signals"))
+    _tracking_panels(axes[n], spec, a.get("signals"), design)
     if cert_ax is not None:
         certificate_panel(cert_ax, design)
     fig.suptitle(f"{design.problem.name}: {v['fit']} fit, p = {v['taps_count']}, q = {q}, "
@@ -111,7 +111,7 @@ def _response_panels(axes, spec, est, v, taps, unwindowed, q, *, scan_hz, harmon
     axes[0, 0].legend(fontsize=7)
 
 
-def _tracking_panels(row, spec, sig):
+def _tracking_panels(row, spec, sig, design=None):
     """The tracking panels of Fig. 6, one per input ("not evaluated" without ``sig``)."""
     n = len(spec.inputs)
     for j in range(n):
@@ -119,7 +119,7 @@ def _tracking_panels(row, spec, sig):
         name = spec.inputs[j]
         if sig is None:
             ax.set(xticks=[], yticks=[], title=f"tracking, {name}")
-            mark_not_evaluated(ax)
+            mark_not_evaluated(ax, design=design)
             continue
         s = sig[name]
         t_ms = 1e3 * sig["t_s"]

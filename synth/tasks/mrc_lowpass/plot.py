@@ -78,7 +78,7 @@ def plot(design, *, figsize=(11, 8), harmonics: int = 20, certificate: bool = Tr
     if spectra:
         ax.legend(fontsize=8)
     elif not design.evaluation:
-        mark_not_evaluated(ax)
+        mark_not_evaluated(ax, design=design)
     if cert_ax is not None:
         certificate_panel(cert_ax, design)
     fig.tight_layout()

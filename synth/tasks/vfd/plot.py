@@ -88,7 +88,7 @@ def plot(design, *, scan_hz: float = 1100.0, figsize=(11, 8), harmonics: int = 2
         ax[1, 1].set(xlabel="scan Hz", ylabel="e_rms (%)", title="Table II")
     else:
         ax[1, 1].set(title="Table II (simulated e_rms)")
-        mark_not_evaluated(ax[1, 1])
+        mark_not_evaluated(ax[1, 1], design=design)
     for a in ax.ravel():
         if a.lines:
             a.legend(fontsize=8)
