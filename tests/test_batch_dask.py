@@ -133,6 +133,16 @@ def test_unreachable_scheduler_is_bad_input(problems, env, tmp_path):
     assert list(out.iterdir()) == []
 
 
+@needs_dask
+def test_misspelled_scheduler_names_local(problems, env, tmp_path):
+    """``--scheduler lcoal`` (no scheme, not 'local'): exit 2, and the message says what an
+    address looks like and that 'local' starts a LocalCluster."""
+    r = _batch(problems, tmp_path / "o", env, "--scheduler", "lcoal",
+               "--scheduler-timeout", "1", timeout=120)
+    assert r.returncode == 2, r.stderr
+    assert "expected 'local' or an address such as tcp://host:8786" in r.stderr
+
+
 def test_scheduler_without_dask_says_how_to_install_it(problems, tmp_path, monkeypatch):
     monkeypatch.setitem(sys.modules, "dask", None)  # import dask: ImportError
     monkeypatch.setitem(sys.modules, "distributed", None)

@@ -159,3 +159,29 @@ def test_check_exit_codes(stored, tmp_path, monkeypatch):
     monkeypatch.setattr(runner, "recertify", _crash)
     r = CliRunner().invoke(main, ["check", str(stored)])
     assert r.exit_code == 3 and r.output.startswith("internal error: synth check")
+
+
+def test_readme_synopses_name_every_option():
+    """The README's command-line synopses name every option of every command (held equal
+    to the commands' own parameters, so --help and the README cannot drift apart)."""
+    readme = (ROOT / "README.md").read_text()
+    block = readme[readme.index("## Command line"):]
+    block = block[block.index("```") + 3:]
+    block = block[:block.index("```")]
+    for name, cmd in main.commands.items():
+        opts = {o for p in cmd.params for o in p.opts if o.startswith("--") and o != "--help"}
+        text_cmd = " ".join(_synopsis(block, name))
+        missing = sorted(o for o in opts if o not in text_cmd)
+        assert not missing, f"synth {name}: {missing} not in the README synopsis"
+    assert "--debug" in block
+
+
+def _synopsis(block: str, name: str) -> list[str]:
+    """The synopsis lines of ``synth <name>``: its lines and their indented continuations."""
+    out, inside = [], False
+    for line in block.splitlines():
+        if line.startswith("synth "):
+            inside = line.startswith(f"synth {name} ")
+        if inside:
+            out.append(line)
+    return out

@@ -244,7 +244,9 @@ class Dask(Inline):
             self._stack.close()
             where = "start a LocalCluster" if self.scheduler == "local" else \
                 f"reach the Dask scheduler at {self.scheduler}"
-            raise SchedulerError(f"cannot {where}: {type(exc).__name__}: {exc}") from None
+            hint = "" if self.scheduler == "local" or "://" in self.scheduler else \
+                " (expected 'local' or an address such as tcp://host:8786)"
+            raise SchedulerError(f"cannot {where}: {type(exc).__name__}: {exc}{hint}") from None
         self.completed = as_completed()
         workers = self.client.nthreads()  # {worker address: threads}
         if self.log is not None:
