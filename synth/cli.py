@@ -38,6 +38,7 @@ from .batch import (
     EXIT_OK,
     BatchInterrupted,
     SchedulerError,
+    design_warnings,
     find_problem_files,
     format_table,
     format_value,
@@ -52,6 +53,7 @@ __all__ = ["DEBUG_ENV", "main"]
 
 #: Set to a non-empty value other than ``0``: an internal error prints its traceback.
 DEBUG_ENV = "SYNTH_DEBUG"
+
 
 
 def _set_memory_limit(ctx, param, value):
@@ -220,6 +222,8 @@ def design(file, method, solver, as_json, plot_path, plot_data_path, no_evaluate
                        f"{c['grid_points']} points) {'ok' if c['passed'] else 'FAILED'}")
         if d["message"]:
             click.echo(f"  note: {d['message']}")
+        for line in design_warnings(d):
+            click.echo(f"  {line}")
     sys.exit(EXIT_OK if is_certified(d) else EXIT_NOT_CERTIFIED)
 
 

@@ -185,3 +185,23 @@ def _synopsis(block: str, name: str) -> list[str]:
         if inside:
             out.append(line)
     return out
+
+
+def test_design_warnings_thin_margins_and_poor_fits():
+    """The summary's warning lines: a passing check with a margin below 1e-3 (the 6e-6 of
+    the issue), and a fit of measured data with a relative error above 0.1 (1.21 here),
+    wherever the design stores it; nothing for a comfortable design."""
+    from synth.batch import design_warnings
+
+    d = {"certificate": {"checks": [
+        {"name": "baseline_stability", "margin": 6e-6, "passed": True},
+        {"name": "small_gain", "margin": 0.3, "passed": True},
+        {"name": "failed", "margin": -0.1, "passed": False}]},
+        "design": {"scheme": {"model_fit": {"fit_error": {"max": 1.21, "rms": 0.2,
+                                                          "worst_hz": 24000.0}}}}}
+    w = design_warnings(d)
+    assert len(w) == 2 and "baseline_stability passes with a margin of 6e-06" in w[0]
+    assert "relative error up to 1.21 (at 24000 Hz" in w[1]
+    d["certificate"]["checks"][0]["margin"] = 0.01
+    d["design"]["scheme"]["model_fit"]["fit_error"]["max"] = 0.09
+    assert design_warnings(d) == []

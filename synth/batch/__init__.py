@@ -34,11 +34,12 @@ from .report import (
     Progress,
 )
 from .run import run_batch
-from .table import format_table, format_value, is_certified, summary_row
+from .table import design_warnings, format_table, format_value, is_certified, summary_row
 
 __all__ = ["BLAS_THREADS_ENV", "BLAS_VARS", "EXIT_BAD_INPUT", "EXIT_INTERNAL",
            "EXIT_INTERRUPTED",
            "EXIT_NOT_CERTIFIED", "EXIT_OK", "TMP_TAG_ENV", "BatchInterrupted", "BatchReport",
            "ItemKind", "ItemResult", "Progress", "SchedulerError", "blas_environment",
            "find_problem_files", "format_table", "format_value", "is_certified",
-           "remove_stale_temporaries", "run_batch", "summary_row", "write_atomic"]
+           "remove_stale_temporaries", "run_batch", "summary_row", "write_atomic",
+           "design_warnings"]

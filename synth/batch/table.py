@@ -1,8 +1,10 @@
-"""The summary rows of designs and the table ``synth design`` and ``synth batch`` print."""
+"""The summary rows of designs, the table ``synth design`` and ``synth batch`` print, and the
+warning lines of a design (thin margins, poor fits of measured data)."""
 
 from __future__ import annotations
 
-__all__ = ["error_row", "format_table", "format_value", "is_certified", "summary_row"]
+__all__ = ["FIT_WARN", "MARGIN_WARN", "design_warnings", "error_row", "format_table",
+           "format_value", "is_certified", "summary_row"]
 
 
 def is_certified(d: dict) -> bool:
@@ -120,3 +122,46 @@ def format_table(rows: list[dict]) -> str:
     out = [line, sep] + ["  ".join(c.ljust(w) for c, w in zip(b, widths, strict=True))
                          for b in body]
     return "\n".join(x.rstrip() for x in out)
+
+
+#: ``synth design`` warns of a check whose margin (relative to its bound) is below this ...
+MARGIN_WARN = 1e-3
+#: ... and of a rational fit of measured data whose largest relative error is above this.
+FIT_WARN = 0.1
+
+
+def design_warnings(d: dict) -> list[str]:
+    """The warning lines of a stored design: thin margins and poor fits of measured data.
+
+    Parameters
+    ----------
+    d : dict
+        ``Design.to_dict()``.
+
+    Examples
+    --------
+    >>> design_warnings({"certificate": {"checks": [{"name": "baseline_stability",
+    ...     "margin": 6e-6, "passed": True}]}, "design": {}})
+    ['warning: baseline_stability passes with a margin of 6e-06 (below 0.001)']
+    """
+    out = [f"warning: {c['name']} passes with a margin of {c['margin']:.3g} (below "
+           f"{MARGIN_WARN:g})" for c in d.get("certificate", {}).get("checks", [])
+           if c.get("passed") and c.get("margin") is not None and c["margin"] < MARGIN_WARN]
+
+    def fits(v):
+        if isinstance(v, dict):
+            if isinstance(v.get("fit_error"), dict):
+                yield v
+            for x in v.values():
+                yield from fits(x)
+        elif isinstance(v, list):
+            for x in v:
+                yield from fits(x)
+
+    for f in fits(d.get("design", {})):
+        e = f["fit_error"]
+        if e.get("max") is not None and e["max"] > FIT_WARN:
+            out.append(f"warning: the design uses a rational fit of the measured plant with "
+                       f"relative error up to {e['max']:.3g} (at {e.get('worst_hz', 0):g} Hz, "
+                       f"rms {e.get('rms', float('nan')):.3g}): certify it on the data")
+    return out
