@@ -310,6 +310,34 @@ def batch(paths, out_dir, workers, method, solver, plots, force, no_evaluate, bl
     sys.exit(report.exit_code)
 
 
+def _stored_source(stored: dict, json_path: Path) -> str | None:
+    """The problem file a stored design names, found from anywhere: as written (relative to
+    the current directory), or relative to the JSON's directory and its parents (a batch's
+    ``--out`` beside ``problems/``), or beside the JSON; as written when none exists."""
+    src = stored.get("source")
+    if not src or src == "<dict>" or Path(src).is_file():
+        return src
+    here = json_path.absolute().parent
+    for base in (here, *list(here.parents)[:3]):
+        for cand in (base / src, base / Path(src).name):
+            if cand.is_file():
+                return str(cand)
+    return src
+
+
+def _same_data(stored: dict, problem, design_json: str) -> None:
+    """A data file whose content changed since the design was stored is bad input, named."""
+    old = {tuple(f[:2]): f[2] for f in stored.get("data_files", []) if len(f) == 3}
+    changed = [f"{key} = {path!r}" for key, path, sha in problem.data_files
+               if old.get((key, path)) not in (None, sha)]
+    if changed or (not old and stored.get("digest") and problem.data_files
+                   and stored["digest"] != problem.digest):
+        what = ", ".join(changed) if changed else "a data file"
+        raise ProblemError(f"{design_json}: {what} changed since the design was stored "
+                           "(its content digest differs): redesign, or check against the "
+                           "data it was made with", key="problem.data_files")
+
+
 def _read_design(path: str) -> dict:
     try:
         d = json.loads(Path(path).read_text())
@@ -332,7 +360,9 @@ def check(design_json):
 
     try:
         d = _read_design(design_json)
-        problem = load_problem(d["problem"]["raw"], source=d["problem"].get("source"))
+        problem = load_problem(d["problem"]["raw"],
+                               source=_stored_source(d["problem"], Path(design_json)))
+        _same_data(d["problem"], problem, design_json)
         cert = recertify(get_task(d["task"]), problem, d["design"])
     except click.ClickException as exc:
         click.echo(f"error: {exc.message}", err=True)

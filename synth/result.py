@@ -260,7 +260,8 @@ class Design(Status):
         return to_jsonable({
             "synth_version": __version__,
             "problem": {"name": p.name, "task": p.task, "source": p.source,
-                        "digest": p.digest, "raw": p.raw},
+                        "digest": p.digest, "raw": p.raw,
+                        "data_files": [list(f) for f in getattr(p, "data_files", ())]},
             "task": self.task,
             "method": self.method,
             "solver": self.solver,
