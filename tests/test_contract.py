@@ -214,3 +214,27 @@ def test_task_path_errors(tmp_path, monkeypatch):
     monkeypatch.setenv(TASK_PATH_VARIABLE, str(tmp_path))
     with pytest.raises(ValueError, match="task 'vfd' .* already defined in synth.tasks"):
         available_tasks()
+
+
+class _NoLayout(Task):
+    """A task class outside any task package: no layout module to find."""
+
+    NAME = "no_layout"
+
+
+def test_hooks_come_from_the_layout_or_say_where_they_belong():
+    """A shipped task's hooks are its layout modules' functions (vfd's class defines none);
+    a task without them provides no hook, and a required one names the module it needs."""
+    from synth.tasks.vfd import certify as vfd_certify
+
+    vfd = get_task("vfd")
+    assert "certificate" not in type(vfd).__dict__ and vfd.provides("certificate")
+    assert type(vfd)._layout("certificate") is vfd_certify.certificate
+    assert not get_task("fir_inverse").provides("rc_chains")
+    task = _NoLayout()
+    assert not any(task.provides(h) for h in Task.LAYOUT)
+    with pytest.raises(NotImplementedError, match=r"no setup hook: define .*\.setup\.setup"):
+        task.setup(None)
+    assert task.evaluate(None, {}) == ({}, {}) and task.sizes(None) == ()
+    with pytest.raises(ValueError, match="has no RC loop to export"):
+        task.rc_chains(None, {})

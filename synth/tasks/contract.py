@@ -14,6 +14,9 @@ Adding a task is described in docs/tasks/adding-a-task.md.
 
 from __future__ import annotations
 
+import functools
+import importlib
+import importlib.util
 from collections.abc import Iterable, Mapping
 from dataclasses import dataclass, field
 from types import MappingProxyType
@@ -115,23 +118,50 @@ class Task:
     OPTIONS: ClassVar[Mapping[str, str]] = MappingProxyType({})
     EVALUATION_KEYS: ClassVar[tuple[str, ...]] = ()
 
-    #: The hooks a task must define (the others have defaults).
+    #: The hooks a task must provide (the others have defaults).
     REQUIRED: ClassVar[tuple[str, ...]] = ("parse_spec", "setup", "design", "certificate",
                                            "plot", "export_tables")
+    #: Where each hook lives in the one layout of a task package (docs/tasks/adding-a-task.md):
+    #: ``hook -> (module, function)``; the base class's hook calls that function, so a task
+    #: class declares its capabilities only and overrides a hook only to do otherwise.
+    LAYOUT: ClassVar[Mapping[str, tuple[str, str]]] = MappingProxyType({
+        "parse_spec": ("spec", "parse_spec"), "validate": ("inputs", "validate"),
+        "sizes": ("inputs", "sizes"), "setup": ("setup", "setup"),
+        "design": ("design", "design"), "certificate": ("certify", "certificate"),
+        "evaluate": ("evaluate", "evaluate"), "plot": ("plot", "plot"),
+        "export_tables": ("export", "export_tables"), "rc_chains": ("export", "rc_chains")})
 
     def __repr__(self) -> str:
         return f"<task {self.NAME!r} ({type(self).__module__}.{type(self).__qualname__})>"
 
     @classmethod
     def provides(cls, hook: str) -> bool:
-        """Whether the task defines ``hook`` itself rather than inheriting the default.
+        """Whether the task provides ``hook`` -- a method of its own, or the function of its
+        package's layout module (:attr:`LAYOUT`) -- rather than the default.
 
         Parameters
         ----------
         hook : str
             A hook's name (``"rc_chains"``, ``"validate"``, ...).
         """
-        return getattr(cls, hook) is not getattr(Task, hook)
+        return getattr(cls, hook) is not getattr(Task, hook) or cls._layout(hook) is not None
+
+    @classmethod
+    def _layout(cls, hook: str):
+        """The function ``hook`` names in the task package's layout, or None."""
+        module, function = cls.LAYOUT[hook]
+        return _layout_function(cls.__module__, module, function)
+
+    def _call(self, hook: str, *args, **kwargs):
+        """``hook`` of the layout, or the error of a required hook the task does not have."""
+        fn = self._layout(hook)
+        if fn is None:
+            module, function = self.LAYOUT[hook]
+            raise NotImplementedError(f"task {self.NAME!r} has no {hook} hook: define "
+                                      f"{type(self).__module__}.{module}.{function} (the one "
+                                      "layout, docs/tasks/adding-a-task.md) or override "
+                                      f"Task.{hook}")
+        return fn(*args, **kwargs)
 
     # -- reading the problem file -----------------------------------------------------------
     def parse_spec(self, reader) -> Any:
@@ -144,7 +174,7 @@ class Task:
             The problem table (``task``, ``name`` and ``description`` already read); every
             section the task reads must be read through it, so unknown keys are reported.
         """
-        raise NotImplementedError(f"task {self.NAME!r} defines no parse_spec")
+        return self._call("parse_spec", reader)
 
     def validate(self, spec) -> None:
         """Whole-file cross-checks once every section is parsed (default: none).
@@ -159,6 +189,8 @@ class Task:
         synth.ProblemError
             Naming the key at fault.
         """
+        if self._layout("validate") is not None:
+            self._call("validate", spec)
 
     def sizes(self, spec) -> Iterable:
         """Resource estimates (:class:`synth.problem.guards.Size`) checked before a run
@@ -169,7 +201,7 @@ class Task:
         spec
             What :meth:`parse_spec` returned.
         """
-        return ()
+        return self._call("sizes", spec) if self._layout("sizes") is not None else ()
 
     # -- the flow ---------------------------------------------------------------------------
     def setup(self, spec, **options) -> Any:
@@ -182,7 +214,7 @@ class Task:
         **options
             Keyword options, each one of :attr:`OPTIONS`.
         """
-        raise NotImplementedError(f"task {self.NAME!r} defines no setup")
+        return self._call("setup", spec, **check_options(self, options))
 
     def design(self, setup, *, method: str, solver: str, solver_options: dict | None
                ) -> Solution:
@@ -199,7 +231,8 @@ class Task:
         solver_options : dict or None
             Passed to :func:`synth.solve.solve`.
         """
-        raise NotImplementedError(f"task {self.NAME!r} defines no design")
+        return self._call("design", setup, method=method, solver=solver,
+                          solver_options=solver_options)
 
     def certificate(self, setup, values: dict) -> Certificate:
         """The paper's conditions on the verification grids, for ``values``.
@@ -211,7 +244,7 @@ class Task:
         values : dict
             The designed values (plain JSON types when read back by ``synth check``).
         """
-        raise NotImplementedError(f"task {self.NAME!r} defines no certificate")
+        return self._call("certificate", setup, values)
 
     def evaluate(self, setup, values: dict) -> tuple[dict, dict]:
         """The simulations of a successful design: ``(evaluation, artifacts)`` (default none).
@@ -223,7 +256,7 @@ class Task:
         values : dict
             The designed values.
         """
-        return {}, {}
+        return self._call("evaluate", setup, values) if self._layout("evaluate") else ({}, {})
 
     # -- what a design offers afterwards ----------------------------------------------------
     def plot(self, design: Design, **kwargs):
@@ -236,7 +269,7 @@ class Task:
         **kwargs
             Task-specific plot options.
         """
-        raise NotImplementedError(f"task {self.NAME!r} defines no plot")
+        return self._call("plot", design, **kwargs)
 
     def export_tables(self, setup, values: dict) -> tuple[dict, dict]:
         """Coefficient tables ``{name: array}`` and metadata (``table_notes`` among them).
@@ -248,7 +281,7 @@ class Task:
         values : dict
             The designed values (plain JSON types).
         """
-        raise NotImplementedError(f"task {self.NAME!r} defines no export_tables")
+        return self._call("export_tables", setup, values)
 
     def rc_chains(self, setup, values: dict, *, scan_hz: float | None = None,
                   n: int | None = None) -> dict:
@@ -268,8 +301,25 @@ class Task:
         n : int, optional
             Build time-varying parts (MRC's ``beta`` ramp) for a run of ``n`` samples.
         """
-        raise ValueError(f"task {self.NAME!r} has no RC loop to export as C (no rc_chains); "
-                         "its coefficient tables are in --format c")
+        if self._layout("rc_chains") is None:
+            raise ValueError(f"task {self.NAME!r} has no RC loop to export as C (no "
+                             "rc_chains); its coefficient tables are in --format c")
+        return self._call("rc_chains", setup, values, scan_hz=scan_hz, n=n)
+
+
+@functools.cache
+def _layout_function(package: str, module: str, function: str):
+    """``package.module.function`` if that module exists (None otherwise: the hook's default).
+
+    An error raised while importing a module that exists is not hidden."""
+    name = f"{package}.{module}"
+    try:
+        spec = importlib.util.find_spec(name)
+    except ModuleNotFoundError:  # package itself not importable as such (a plain module)
+        return None
+    if spec is None:
+        return None
+    return getattr(importlib.import_module(name), function, None)
 
 
 def check_method(task: Task, method: str) -> str:

@@ -48,16 +48,8 @@ from __future__ import annotations
 from types import MappingProxyType
 
 from ...measured.identify import Estimate, IllConditionedWarning
-from ...result import Certificate
-from ..contract import Solution, Task
-from . import certify as _certify
-from . import design as _design
-from . import evaluate as _evaluate
-from . import export as _export
-from . import inputs as _inputs
-from . import plot as _plot
+from ..contract import Task
 from . import setup as _setup
-from . import spec as _spec
 from .setup import Setup
 from .spec import FIRSpec
 
@@ -94,91 +86,3 @@ class FIRInverse(Task):
     METHODS = ("cvxpy", "closed_form")
     OPTIONS = MappingProxyType(_setup.OPTIONS)
 
-    def parse_spec(self, reader) -> FIRSpec:
-        """The problem file's sections as a :class:`FIRSpec` (:func:`.spec.parse_spec`).
-
-        Parameters
-        ----------
-        reader : synth.problem.reader.Reader
-            The problem table.
-        """
-        return _spec.parse_spec(reader)
-
-    def sizes(self, spec: FIRSpec) -> list:
-        """Memory estimates of the fit and the records (:func:`.inputs.sizes`).
-
-        Parameters
-        ----------
-        spec : FIRSpec
-        """
-        return _inputs.sizes(spec)
-
-    def setup(self, spec: FIRSpec, **options) -> Setup:
-        """The options applied and the identification run (:func:`.setup.setup`).
-
-        Parameters
-        ----------
-        spec : FIRSpec
-        **options
-            Each one of :data:`~synth.tasks.fir_inverse.setup.OPTIONS`.
-        """
-        return _setup.setup(spec, **options)
-
-    def design(self, setup: Setup, *, method: str, solver: str, solver_options) -> Solution:
-        """The windowed FIR matrix (:func:`.design.design`).
-
-        Parameters
-        ----------
-        setup : Setup
-        method : {"cvxpy", "closed_form"}
-        solver : str
-            CVXPY solver (method ``"cvxpy"``).
-        solver_options : dict or None
-            Passed to :func:`synth.solve.solve`.
-        """
-        return _design.design(setup, method=method, solver=solver,
-                              solver_options=solver_options)
-
-    def certificate(self, setup: Setup, values: dict) -> Certificate:
-        """The product checks on the true plant and the data (:func:`.certify.certificate`).
-
-        Parameters
-        ----------
-        setup : Setup
-        values : dict
-            The design's values (``taps``, ``delay``).
-        """
-        return _certify.certificate(setup, values)
-
-    def evaluate(self, setup: Setup, values: dict) -> tuple[dict, dict]:
-        """Product metrics and triangle tracking (:func:`.evaluate.evaluate`).
-
-        Parameters
-        ----------
-        setup : Setup
-        values : dict
-            The design's values (``taps``, ``delay``).
-        """
-        return _evaluate.evaluate(setup, values)
-
-    def plot(self, design, **kwargs):
-        """The figure of a ``fir_inverse`` design (:func:`.plot.plot`).
-
-        Parameters
-        ----------
-        design : synth.result.Design
-        **kwargs
-            ``harmonics``, ``certificate`` of :func:`.plot.plot`.
-        """
-        return _plot.plot(design, **kwargs)
-
-    def export_tables(self, setup: Setup, values: dict) -> tuple[dict, dict]:
-        """The taps as coefficient tables (:func:`.export.export_tables`).
-
-        Parameters
-        ----------
-        setup : Setup
-        values : dict
-            The design's values (plain JSON types).
-        """
-        return _export.export_tables(setup, values)
