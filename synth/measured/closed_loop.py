@@ -7,9 +7,8 @@ the measured points is
 
 .. math::  P = \\frac{T}{C\\,(1 - T)} = \\frac{1}{C}\\Big(\\frac{1}{1 - T} - 1\\Big),
 
-a Moebius map of ``T``: an uncertainty disc ``|T - T_k| <= r_k`` maps exactly onto the disc
-of centre ``(conj(c)/(|c|^2 - r^2) - 1)/C`` and radius ``r/(|C| (|c|^2 - r^2))``,
-``c = 1 - T_k`` (the image of a disc under ``1/w`` that does not hold ``w = 0``).  Where the
+a Moebius map of ``T``: an uncertainty disc ``|T - T_k| <= r_k`` maps exactly onto a disc
+(:func:`synth.measured.uncertainty.mobius_disc`) as long as it does not hold ``T = 1``.  Where the
 disc reaches ``T = 1`` -- ``|1 - T_k| <= r_k``, within :data:`RECOVERY_TOL` -- or ``C`` has a
 pole (an integrator at 0 Hz, where ``T = 1``), ``P`` is unbounded or undetermined there: the
 point is dropped, and named in the recovered measurement's ``source`` so that every check on
@@ -22,6 +21,7 @@ import numpy as np
 
 from ..errors import ProblemError
 from .response import MeasuredResponse
+from .uncertainty import mobius_disc
 
 __all__ = ["RECOVERY_TOL", "open_loop_from_closed"]
 
@@ -82,9 +82,9 @@ def open_loop_from_closed(m: MeasuredResponse, controller, *,
         raise ProblemError(f"{where}: only {np.count_nonzero(ok)} of {t.size} points of the "
                            "closed loop give the plant (|1 - T| too small elsewhere)",
                            key="plant.loop")
-    denom = np.abs(one[ok]) ** 2 - r[ok] ** 2
-    p = (np.conj(one[ok]) / denom - 1.0) / c[ok]
-    rp = None if m.radius is None else r[ok] / (np.abs(c[ok]) * denom)
+    # P = T / (-C T + C): the disc's image under that Moebius map
+    p, rp = mobius_disc(t[ok], r[ok], 1.0, 0.0, -c[ok], c[ok])
+    rp = None if m.radius is None else rp
     return MeasuredResponse(m.frequency_hz[ok], p, rp, fs_hz=m.fs_hz,
                             source=_recovered_source(m, ok), fit_options=m.fit_options)
 
