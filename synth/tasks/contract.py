@@ -216,8 +216,8 @@ class Task:
         """
         return self._call("setup", spec, **check_options(self, options))
 
-    def design(self, setup, *, method: str, solver: str, solver_options: dict | None
-               ) -> Solution:
+    def design(self, setup, *, method: str = "cvxpy", solver: str = "CLARABEL",
+               solver_options: dict | None = None) -> Solution:
         """The designed values, their status and objective (a :class:`Solution`).
 
         Parameters
