@@ -19,12 +19,11 @@ import numpy as np
 
 from ..harness import PluginLoop
 
-__all__ = ["RCChain", "CHAINS", "Packed", "c_identifier", "farrow_convolve", 
-           "pack", "scheme_summaries"]
+__all__ = ["RCChain", "CHAINS", "c_identifier", "check_farrow", "check_schedule",
+           "farrow_convolve", "scheme_summaries"]
 
 #: The chains of a :class:`~synth.harness.PluginLoop`, in the order the harness runs them.
 CHAINS = ("rc_feedback", "rc_input", "rc")
-STAGE_FILTER, STAGE_LOOP = 0, 1
 # A Farrow matrix must give the stage's b at the scheme's d to these tolerances (relative,
 # and absolute relative to the largest tap): it is the same polynomial evaluated two ways.
 _FARROW_RTOL, _FARROW_ATOL = 1e-10, 1e-13
@@ -130,142 +129,55 @@ class RCChain:
         return out
 
 
-@dataclass
-class Packed:
-    """The flat tables of one chain (what ``<prefix>.c`` holds)."""
-
-    n_m: int
-    n_e: int
-    stages: list  # dicts: kind, delay, nb, na, b_off, a_off, buf_off, buf_len, vh_off, ...
-    coef: np.ndarray
-    farrow_g: np.ndarray
-    farrow: list  # dicts: g_off, rows, cols, tap_off
-    taps0: np.ndarray  # the Farrow stages' b at the chain's d, the harness's own numbers
-    knots: np.ndarray
-    knot_values: np.ndarray
-    schedules: list  # dicts: off, count
-    buf_len: int
-    vh_len: int
-    taps_len: int
-    k_end: int
-
-
-def pack(chain: RCChain) -> Packed:
-    """The chain's stages as the flat tables of the C engine (checked against the stages).
+def check_farrow(where: str, fb, s, d) -> np.ndarray:
+    """A Farrow numerator ``b(d) = B d^k`` as an array, checked to give stage ``s``'s ``b`` at
+    ``d``.
 
     Parameters
     ----------
-    chain : RCChain
-        One scheme's RC path.
-
-    Raises
-    ------
-    ValueError
-        An empty RC path ``L``; a Farrow matrix or gain schedule that does not reproduce the
-        harness stage it stands for (the message names the stage); a schedule without knots.
+    where : str
+        The stage's name, for errors.
+    fb : array_like, shape (n_taps, K + 1)
+        ``B``.
+    s : synth.harness.Stage
+    d : float or None
+        The scheme's fractional delay.
     """
-    stages = chain.stages()
-    if not chain.loop.has_rc:
-        raise ValueError(f"scheme {chain.scheme!r}: the loop has no RC path L to export")
-    loop = chain.loop
-    n_m = len(loop.rc_feedback or ())
-    n_e = len(loop.rc_input)
-    for key in list(chain.farrow) + list(chain.schedules):
-        if key not in {(c, i) for c, i, _ in stages}:
-            raise ValueError(f"scheme {chain.scheme!r}: farrow/schedules name stage {key}, "
-                             "which the loop does not have")
-    t = _Tables()
-    for ch, i, s in stages:
-        t.add(chain, ch, i, s)
-    if n_m and (stages[0][2].kind != "filter" or stages[0][2].delay < 1):
-        raise ValueError(f"scheme {chain.scheme!r} stage rc_feedback[0]: expected a filter "
-                         "with D >= 1")
-
-    def cat(parts):
-        return np.concatenate(parts) if parts else np.zeros(0)
-
-    return Packed(n_m=n_m, n_e=n_e, stages=t.rows, coef=cat(t.coef), farrow_g=cat(t.fg),
-                  farrow=t.fl, taps0=cat(t.t0), knots=cat(t.kn), knot_values=cat(t.kv),
-                  schedules=t.sl, buf_len=t.buf_pos, vh_len=t.vh_pos, taps_len=t.tap_pos,
-                  k_end=t.k_end)
+    B = np.atleast_2d(np.asarray(fb, dtype=float))
+    if d is None:
+        raise ValueError(f"{where}: a Farrow stage needs the scheme's d")
+    b_at_d = B @ (float(d) ** np.arange(B.shape[1]))
+    if B.shape[0] != s.b.size or not np.allclose(b_at_d, s.b, rtol=_FARROW_RTOL,
+                                                 atol=_FARROW_ATOL * np.max(np.abs(s.b))):
+        raise ValueError(f"{where}: farrow matrix B ({B.shape[0]} taps) does not give "
+                         f"the stage's numerator b ({s.b.size} taps) at d = {d}")
+    return B
 
 
-class _Tables:
-    """The flat tables of :func:`pack` as they grow, stage by stage, and their write positions."""
+def check_schedule(where: str, sc, s) -> tuple[np.ndarray, np.ndarray]:
+    """A gain schedule ``(knots, values)`` as arrays, checked to reproduce stage ``s``'s gain.
 
-    def __init__(self):
-        self.rows, self.coef, self.fg, self.fl = [], [], [], []
-        self.kn, self.kv, self.sl, self.t0 = [], [], [], []
-        self.c_pos = self.buf_pos = self.vh_pos = self.tap_pos = self.g_pos = self.k_pos = 0
-        self.k_end = 0
-
-    def add(self, chain: RCChain, ch: str, i: int, s) -> None:
-        """Stage ``ch[i]`` (a harness ``Stage``): its numerator, denominator, buffers, gain."""
-        where = f"scheme {chain.scheme!r} stage {ch}[{i}]"
-        row = {"kind": STAGE_FILTER if s.kind == "filter" else STAGE_LOOP, "delay": s.delay,
-               "nb": s.b.size, "na": s.a.size, "chain": ch, "index": i,
-               "note": chain.notes.get((ch, i), "")}
-        fb = chain.farrow.get((ch, i))
-        if fb is not None:
-            self._farrow(where, row, fb, s, chain.d)
-        else:
-            row.update(farrow=-1, b_off=self.c_pos)
-            self.coef.append(s.b)
-            self.c_pos += s.b.size
-        row["a_off"] = self.c_pos
-        self.coef.append(s.a)
-        self.c_pos += s.a.size
-        row.update(buf_off=self.buf_pos, buf_len=s.delay + s.b.size, vh_off=self.vh_pos)
-        self.buf_pos += s.delay + s.b.size
-        self.vh_pos += max(s.a.size - 1, 0)
-        sc = chain.schedules.get((ch, i))
-        if sc is not None:
-            self._schedule(where, row, sc, s)
-        elif s.is_scheduled:
-            raise ValueError(f"{where}: the gain is a per-sample schedule; the task must give "
-                             "its knots (RCChain.schedules)")
-        else:
-            row.update(sched=-1, gain=float(s.gain))
-        self.rows.append(row)
-
-    def _farrow(self, where: str, row: dict, fb, s, d) -> None:
-        """A Farrow numerator ``b(d) = B d^k``, checked to give the stage's ``b`` at ``d``."""
-        B = np.atleast_2d(np.asarray(fb, dtype=float))
-        if d is None:
-            raise ValueError(f"{where}: a Farrow stage needs the scheme's d")
-        b_at_d = B @ (float(d) ** np.arange(B.shape[1]))
-        if B.shape[0] != s.b.size or not np.allclose(b_at_d, s.b, rtol=_FARROW_RTOL,
-                                                     atol=_FARROW_ATOL * np.max(np.abs(s.b))):
-            raise ValueError(f"{where}: farrow matrix B ({B.shape[0]} taps) does not give "
-                             f"the stage's numerator b ({s.b.size} taps) at d = {d}")
-        row.update(farrow=len(self.fl), b_off=self.tap_pos)
-        self.fl.append({"g_off": self.g_pos, "rows": B.shape[0], "cols": B.shape[1],
-                        "tap_off": self.tap_pos})
-        self.fg.append(B.ravel())
-        self.t0.append(s.b)
-        self.g_pos += B.size
-        self.tap_pos += B.shape[0]
-
-    def _schedule(self, where: str, row: dict, sc, s) -> None:
-        """A gain schedule (knots, values), checked to reproduce the stage's gain."""
-        x, y = (np.asarray(v, dtype=float).ravel() for v in sc)
-        if x.size == 0 or x.shape != y.shape or np.any(np.diff(x) < 0):
-            raise ValueError(f"{where}: schedule: expected non-decreasing knots and as "
-                             f"many values, got {x.size} knots and {y.size} values")
-        if s.is_scheduled:
-            ref = np.interp(np.arange(s.gain.size, dtype=float), x, y)
-            if not np.allclose(ref, s.gain, rtol=0, atol=_SCHEDULE_TOL * max(1, np.abs(y).max())):
-                raise ValueError(f"{where}: schedule (knots {x.tolist()}, values "
-                                 f"{y.tolist()}) does not reproduce the stage's gain")
-        elif abs(y[-1] - s.gain) > _SCHEDULE_TOL * max(1.0, abs(s.gain)):
-            raise ValueError(f"{where}: schedule ends at {y[-1]}, the stage's gain is "
-                             f"{s.gain}")
-        row.update(sched=len(self.sl), gain=float(y[-1]))
-        self.sl.append({"off": self.k_pos, "count": x.size})
-        self.kn.append(x)
-        self.kv.append(y)
-        self.k_pos += x.size
-        self.k_end = max(self.k_end, int(np.ceil(x[-1])))
+    Parameters
+    ----------
+    where : str
+        The stage's name, for errors.
+    sc : tuple of array_like
+        Knots (sample indices, non-decreasing) and values.
+    s : synth.harness.Stage
+    """
+    x, y = (np.asarray(v, dtype=float).ravel() for v in sc)
+    if x.size == 0 or x.shape != y.shape or np.any(np.diff(x) < 0):
+        raise ValueError(f"{where}: schedule: expected non-decreasing knots and as "
+                         f"many values, got {x.size} knots and {y.size} values")
+    if s.is_scheduled:
+        ref = np.interp(np.arange(s.gain.size, dtype=float), x, y)
+        if not np.allclose(ref, s.gain, rtol=0, atol=_SCHEDULE_TOL * max(1, np.abs(y).max())):
+            raise ValueError(f"{where}: schedule (knots {x.tolist()}, values "
+                             f"{y.tolist()}) does not reproduce the stage's gain")
+    elif abs(y[-1] - s.gain) > _SCHEDULE_TOL * max(1.0, abs(s.gain)):
+        raise ValueError(f"{where}: schedule ends at {y[-1]}, the stage's gain is "
+                         f"{s.gain}")
+    return x, y
 
 
 def scheme_summaries(chains: Mapping[str, RCChain]) -> list[dict]:

@@ -1,0 +1,249 @@
+"""An exported RC loop as flat tables: its stages realised (:mod:`~synth.export.realise`) and
+packed the way the C engine (:mod:`~synth.export.c_engine`) and its emulation
+(:mod:`~synth.export.emulate`) read them.
+
+Per stage ``s`` of the chains ``M, E, L`` (the harness's order): a ring buffer of
+``D + n_b`` samples, ``n_b`` FIR taps (``coef``, or the work's ``taps`` for an ``F(z,d)``
+stage, re-evaluated when ``d`` is set), ``n_sec`` biquads ``b0 b1 b2 a1 a2`` (``sos``) with
+two states each, and a gain (constant, or a piecewise-linear schedule over the sample
+counter).  Every Farrow matrix and gain schedule is checked against the harness stage it
+stands for (:class:`synth.export.rc_chain.RCChain`).
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass, field
+
+import numpy as np
+
+from .rc_chain import RCChain, check_farrow, check_schedule
+from .realise import Realisation, merge_stages, mergeable, realise_stage
+
+__all__ = ["Program", "build_program", "STAGE_FILTER", "STAGE_LOOP"]
+
+STAGE_FILTER, STAGE_LOOP = 0, 1
+_INT = ("kind", "delay", "nb", "b_off", "farrow", "buf_off", "buf_len", "nsec", "sec_off",
+        "st_off", "sched")
+
+
+@dataclass
+class Program:
+    """The flat tables of one exported chain, in double precision.
+
+    Attributes
+    ----------
+    stages : dict of str to ndarray
+        Per-stage integers (``kind``, ``delay``, ``nb``, ``b_off``, ``farrow`` (-1 or the
+        Farrow block), ``buf_off``, ``buf_len``, ``nsec``, ``sec_off``, ``st_off``, ``sched``
+        (-1 or the schedule)) and ``gain`` (the constant, or final, gain).
+    coef, taps0, sos : ndarray
+        Fixed FIR taps; the Farrow stages' taps at the chain's ``d``; the sections, five
+        numbers each.
+    farrow : list of dict
+        ``g_off, rows, cols, tap_off`` of each Farrow block (``B`` row-major in ``farrow_g``).
+    farrow_g : ndarray
+    sched_off, sched_cnt, knots, knot_values : ndarray
+        The gain schedules (``numpy.interp`` on the sample counter, held outside the knots).
+    n_m, n_e, k_end, buf_len, st_len, taps_len : int
+    realisations : list of Realisation
+    names : list of str
+        ``chain[index]`` of each stage, for messages.
+    notes : list of str
+    """
+
+    stages: dict
+    coef: np.ndarray
+    taps0: np.ndarray
+    sos: np.ndarray
+    farrow: list
+    farrow_g: np.ndarray
+    sched_off: np.ndarray
+    sched_cnt: np.ndarray
+    knots: np.ndarray
+    knot_values: np.ndarray
+    n_m: int
+    n_e: int
+    k_end: int
+    buf_len: int
+    st_len: int
+    taps_len: int
+    realisations: list = field(default_factory=list)
+    names: list = field(default_factory=list)
+    notes: list = field(default_factory=list)
+
+    @property
+    def n_stages(self) -> int:
+        return int(self.stages["kind"].size)
+
+
+def build_program(chain: RCChain) -> Program:
+    """Realise and pack every stage of ``chain``.
+
+    Parameters
+    ----------
+    chain : RCChain
+        One scheme's RC path.
+
+    Raises
+    ------
+    ValueError
+        An empty RC path; a Farrow matrix or schedule that does not reproduce its stage; a
+        stage whose realisation does not reproduce it (each message names the stage).
+    """
+    if not chain.loop.has_rc:
+        raise ValueError(f"scheme {chain.scheme!r}: the loop has no RC path L to export")
+    stages = chain.stages()
+    known = {(c, i) for c, i, _ in stages}
+    for key in list(chain.farrow) + list(chain.schedules):
+        if key not in known:
+            raise ValueError(f"scheme {chain.scheme!r}: farrow/schedules name stage {key}, "
+                             "which the loop does not have")
+    n_m = len(chain.loop.rc_feedback or ())
+    if n_m and (stages[0][2].kind != "filter" or stages[0][2].delay < 1):
+        raise ValueError(f"scheme {chain.scheme!r} stage rc_feedback[0]: expected a filter "
+                         "with D >= 1")
+    groups = _groups(chain, stages, n_m)
+    cols = {k: [] for k in _INT + ("gain",)}
+    coef, taps0, sos, fg, farrow = [], [], [], [], []
+    s_off, s_cnt, kn, kv, reals, names, notes = [], [], [], [], [], [], []
+    pos = dict(coef=0, taps=0, buf=0, sec=0, st=0, g=0, k=0)
+    k_end = 0
+    for name, s, key, group in groups:
+        where = f"scheme {chain.scheme!r} stage {name}"
+        fb = None if key is None else chain.farrow[key]
+        r = realise_stage(s, variable=fb is not None, where=where,
+                          reference=None if len(group) == 1 else _product(group))
+        reals.append(r)
+        names.append(name)
+        notes.append(_notes(chain, name))
+        row = {"kind": STAGE_FILTER if s.kind == "filter" else STAGE_LOOP, "delay": s.delay,
+               "nb": r.fir.size, "buf_off": pos["buf"], "buf_len": s.delay + r.fir.size,
+               "nsec": r.n_sections, "sec_off": pos["sec"], "st_off": pos["st"]}
+        if fb is not None:
+            B = check_farrow(where, fb, s, chain.d)
+            row.update(farrow=len(farrow), b_off=pos["taps"])
+            farrow.append({"g_off": pos["g"], "rows": B.shape[0], "cols": B.shape[1],
+                           "tap_off": pos["taps"]})
+            fg.append(B.ravel())
+            taps0.append(r.fir)
+            pos["g"] += B.size
+            pos["taps"] += r.fir.size
+        else:
+            row.update(farrow=-1, b_off=pos["coef"])
+            coef.append(r.fir)
+            pos["coef"] += r.fir.size
+        sos.append(r.sos.ravel())
+        pos["buf"] += row["buf_len"]
+        pos["sec"] += 5 * r.n_sections
+        pos["st"] += 2 * r.n_sections
+        sc = _schedule_of(chain, name)
+        if sc is not None:
+            x, y = check_schedule(where, sc, s)
+            row.update(sched=len(s_off), gain=float(y[-1]))
+            s_off.append(pos["k"])
+            s_cnt.append(x.size)
+            kn.append(x)
+            kv.append(y)
+            pos["k"] += x.size
+            k_end = max(k_end, int(np.ceil(x[-1])))
+        elif s.is_scheduled:
+            raise ValueError(f"{where}: the gain is a per-sample schedule; the task must give "
+                             "its knots (RCChain.schedules)")
+        else:
+            row.update(sched=-1, gain=float(s.gain))
+        for k in cols:
+            cols[k].append(row[k])
+    cat = _cat
+    st = {k: np.asarray(v, dtype=np.int64) for k, v in cols.items() if k != "gain"}
+    st["gain"] = np.asarray(cols["gain"], dtype=float)
+    return Program(stages=st, coef=cat(coef), taps0=cat(taps0), sos=cat(sos), farrow=farrow,
+                   farrow_g=cat(fg), sched_off=np.asarray(s_off, np.int64),
+                   sched_cnt=np.asarray(s_cnt, np.int64), knots=cat(kn), knot_values=cat(kv),
+                   n_m=n_m, n_e=len(chain.loop.rc_input), k_end=k_end, buf_len=pos["buf"],
+                   st_len=pos["st"], taps_len=pos["taps"], realisations=reals, names=names,
+                   notes=notes)
+
+
+def _split(chain: RCChain, ch: str, i: int, s) -> list:
+    """``[(stage, farrow key or None)]``: a time-invariant filter whose numerator must stay an
+    FIR (``F(z,d)``, or longer than its denominator) as that FIR and its poles, so the poles
+    can join the neighbouring stages' cascade (:func:`_groups`)."""
+    key = (ch, i) if (ch, i) in chain.farrow else None
+    long_fir = s.b.size > s.a.size and s.factors is None
+    if (s.kind != "filter" or s.a.size == 1 or s.is_scheduled or not (key or long_fir)
+            or (ch == "rc_feedback" and i == 0)):
+        return [(s, key)]
+    from ..harness import Stage
+
+    fir = Stage.filter(s.b, delay=s.delay)
+    poles = Stage.from_factors("filter", [], np.roots(s.a), 1.0, schedule=s.gain)
+    return [(fir, key), (poles, None)]
+
+
+def _groups(chain: RCChain, stages, n_m: int) -> list:
+    """``[(name, stage, farrow key, [stages])]``: runs of adjacent :func:`mergeable` stages
+    of one chain with at least one IIR among them merged into one (:func:`merge_stages`);
+    the chain ``M``'s first stage (written by the plant input) stays alone."""
+    runs = []
+    for ch, i, s0 in stages:
+        for s, key in _split(chain, ch, i, s0):
+            ok = key is None and mergeable(s) and not (ch == "rc_feedback" and i == 0)
+            prev = runs[-1] if runs else None
+            if ok and prev is not None and prev["ch"] == ch and prev["ok"]:
+                prev["group"].append(s)
+                prev["last"] = i
+            else:
+                runs.append(dict(ch=ch, first=i, last=i, group=[s], ok=ok, key=key))
+    out = []
+    for r in runs:
+        ch, i, j, group = r["ch"], r["first"], r["last"], r["group"]
+        name = f"{ch}[{i}]" if i == j else f"{ch}[{i}..{j}]"
+        if len(group) > 1 and any(g.a.size > 1 for g in group):
+            out.append((name, merge_stages(group), None, group))
+        else:
+            out += [(name, g, r["key"], [g]) for g in group]
+    return out
+
+
+def _keys(name: str) -> list:
+    ch, rng = name[:-1].split("[")
+    a, _, b = rng.partition("..")
+    return [(ch, k) for k in range(int(a), int(b or a) + 1)]
+
+
+def _notes(chain: RCChain, name: str) -> str:
+    return "; ".join(n for n in (chain.notes.get(k, "") for k in _keys(name)) if n)
+
+
+def _schedule_of(chain: RCChain, name: str):
+    keys = [k for k in _keys(name) if k in chain.schedules]
+    return chain.schedules[keys[0]] if keys else None
+
+
+def _product(group):
+    def response(omega):
+        h = np.ones(np.shape(omega), complex)
+        for g in group:
+            h = h * g._open(omega, None)
+        return h
+    return response
+
+
+def _cat(parts) -> np.ndarray:
+    parts = [np.asarray(p, dtype=float).ravel() for p in parts]
+    return np.concatenate(parts) if parts else np.zeros(0)
+
+
+def realisation_table(program: Program) -> list[dict]:
+    """``[{stage, method, sections, taps, reason}]``: how each stage is realised (for the
+    export's report).
+
+    Parameters
+    ----------
+    program : Program
+    """
+    return [{"stage": n, "method": r.method, "sections": r.n_sections, "taps": int(r.fir.size),
+             "reason": r.reason} for n, r in zip(program.names, program.realisations)]
+
+
+__all__ += ["realisation_table", "Realisation"]
