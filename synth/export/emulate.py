@@ -44,7 +44,10 @@ def _float_kernel(si, gain, coef, taps, sos, s_off, s_cnt, knots, kv, kx, k_end,
                   buf_len, st_len, e, ut, inj, peaks, unit):
     """``si`` rows: kind, delay, nb, b_off, farrow, buf_off, buf_len, nsec, sec_off, st_off,
     sched.  ``inj = (stage, point)``: point -1 the FIR output, j >= 0 section j, -2 the
-    stage's output; stage -1: none.  ``peaks[stage, 2 + nsec_max]`` when its size > 0."""
+    stage's output; stage -1: none.  ``peaks[stage, point, 0]``: the largest sum of the
+    magnitudes of the terms rounded at a point (column 0 the FIR, 1 the gain, 2 + j section j),
+    ``peaks[stage, point, 1]``: the largest magnitude of its signal (column 0: the stage's
+    input and FIR output), recorded when ``peaks.size > 0``."""
     ns = si.shape[0]
     one = unit[0]
     zero = one - one
@@ -83,7 +86,8 @@ def _float_kernel(si, gain, coef, taps, sos, s_off, s_cnt, knots, kv, kx, k_end,
             if inj[0] == s and inj[1] == -1 and t == 0:
                 acc += one
             if track:
-                peaks[s, 0] = max(peaks[s, 0], mag)
+                peaks[s, 0, 0] = max(peaks[s, 0, 0], mag)
+                peaks[s, 0, 1] = max(peaks[s, 0, 1], abs(acc), abs(val))
             w = acc
             for j in range(nsec):
                 c = sec + 5 * j
@@ -95,7 +99,8 @@ def _float_kernel(si, gain, coef, taps, sos, s_off, s_cnt, knots, kv, kx, k_end,
                     mag = (abs(sos[c] * w) + abs(sos[c + 1] * w) + abs(sos[c + 2] * w)
                            + abs(sos[c + 3] * y) + abs(sos[c + 4] * y) + abs(st[q])
                            + abs(st[q + 1]))
-                    peaks[s, 2 + j] = max(peaks[s, 2 + j], mag)
+                    peaks[s, 2 + j, 0] = max(peaks[s, 2 + j, 0], mag)
+                    peaks[s, 2 + j, 1] = max(peaks[s, 2 + j, 1], abs(y))
                 st[q] = sos[c + 1] * w - sos[c + 3] * y + st[q + 1]
                 st[q + 1] = sos[c + 2] * w - sos[c + 4] * y
                 w = y
@@ -109,7 +114,8 @@ def _float_kernel(si, gain, coef, taps, sos, s_off, s_cnt, knots, kv, kx, k_end,
             if inj[0] == s and inj[1] == -2 and t == 0:
                 val += one
             if track:
-                peaks[s, 1] = max(peaks[s, 1], abs(val))
+                peaks[s, 1, 0] = max(peaks[s, 1, 0], abs(g * w))
+                peaks[s, 1, 1] = max(peaks[s, 1, 1], abs(val))
         if n_m > 0:
             buf[si[0, 5] + head[0]] = ut[t]
         for s in range(ns):
@@ -148,13 +154,14 @@ def run_float(program, e, u_t=None, *, dtype=np.float64, tables=None, inject=Non
         The plant input (needed by schemes with a chain ``M``; zeros otherwise).
     dtype : {numpy.float64, numpy.float32}
     tables : dict, optional
-        ``coef``, ``taps``, ``sos``, ``gain``, ``knot_values`` to use instead of the
+        ``coef``, ``taps``, ``sos``, ``gain``, ``knots``, ``knot_values`` to use instead of the
         program's (e.g. rounded to the target's format); cast to ``dtype``.
     inject : tuple of int, optional
         ``(stage, point)``: add 1 there at sample 0 (see the kernel's docstring).
     track : bool
-        Also return ``peaks[stage, point]``: the largest sum of magnitudes of the terms
-        rounded at each point (column 0 the FIR, 1 the stage output, 2 + j section j).
+        Also return ``peaks[stage, point, what]`` (see the kernel's docstring): per stage,
+        column 0 the FIR, 1 the gain and output, 2 + j section j; ``what`` 0 the largest sum
+        of the magnitudes rounded there, 1 the largest signal.
 
     Examples
     --------
@@ -172,16 +179,16 @@ def run_float(program, e, u_t=None, *, dtype=np.float64, tables=None, inject=Non
     e = np.ascontiguousarray(e, dtype=dtype)
     ut = np.zeros(e.size, dtype) if u_t is None else np.ascontiguousarray(u_t, dtype=dtype)
     t = dict(coef=program.coef, taps=program.taps0, sos=program.sos,
-             gain=program.stages["gain"], knot_values=program.knot_values)
+             gain=program.stages["gain"], knot_values=program.knot_values, knots=program.knots)
     t.update(tables or {})
     nsec_max = int(program.stages["nsec"].max(initial=0))
-    peaks = np.zeros((program.n_stages, 2 + nsec_max) if track else (0, 0), dtype)
+    peaks = np.zeros((program.n_stages, 2 + nsec_max, 2) if track else (0, 0, 0), dtype)
     kx = np.arange(program.k_end + 1, dtype=dtype)
     out = _float_kernel(_stage_rows(program), np.asarray(t["gain"], dtype),
                         _nonempty(t["coef"], dtype), _nonempty(t["taps"], dtype),
                         _nonempty(t["sos"], dtype), _nonempty(program.sched_off, np.int64),
                         _nonempty(program.sched_cnt, np.int64),
-                        _nonempty(program.knots, dtype), _nonempty(t["knot_values"], dtype),
+                        _nonempty(t["knots"], dtype), _nonempty(t["knot_values"], dtype),
                         kx, program.k_end, program.n_m, program.n_e, max(program.buf_len, 1),
                         program.st_len, e, ut,
                         np.asarray(inject if inject is not None else (-1, 0), np.int64), peaks,
@@ -226,8 +233,10 @@ def _tdiv(a, b):
 
 @njit(cache=True)
 def _fixed_kernel(si, q, gain, coef, taps, sos, s_off, s_cnt, knots, kv, k_end, n_m, n_e,
-                  buf_len, st_len, e, ut, lo, hi):
-    """``q`` rows: the FIR's, the sections' and the gain's fraction bits of each stage."""
+                  buf_len, st_len, e, ut, lo, hi, sat):
+    """``q`` rows: the FIR's, the sections' and the gain's fraction bits of each stage;
+    ``knots`` in 1/256 sample;
+    ``sat[stage]`` counts the samples at which a word of the stage saturated."""
     ns = si.shape[0]
     buf = np.zeros(buf_len, np.int64)
     st = np.zeros(max(st_len, 1), np.int64)
@@ -257,32 +266,41 @@ def _fixed_kernel(si, q, gain, coef, taps, sos, s_off, s_cnt, knots, kv, k_end, 
                 idx -= 1
                 if idx < 0:
                     idx += ln
-            w = _sat(_rs(acc, q[s, 0]), lo, hi)
+            w = _rs(acc, q[s, 0])
+            if w < lo or w > hi:
+                sat[s] += 1
+                w = _sat(w, lo, hi)
             for j in range(nsec):
                 c = sec + 5 * j
                 p = sto + 2 * j
-                y = _sat(_rs(sos[c] * w + st[p], q[s, 1]), lo, hi)
+                y = _rs(sos[c] * w + st[p], q[s, 1])
+                if y < lo or y > hi:
+                    sat[s] += 1
+                    y = _sat(y, lo, hi)
                 st[p] = sos[c + 1] * w - sos[c + 3] * y + st[p + 1]
                 st[p + 1] = sos[c + 2] * w - sos[c + 4] * y
                 w = y
             g = gain[s]
             if sch >= 0:
                 off, cnt = s_off[sch], s_cnt[sch]
-                if k <= knots[off]:
+                kk = k * 256  # knots in 1/256 sample
+                if kk <= knots[off]:
                     g = kv[off]
                 else:
                     g = kv[off + cnt - 1]
                     for jj in range(1, cnt):
-                        if k < knots[off + jj]:
+                        if kk < knots[off + jj]:
                             g = kv[off + jj - 1] + _tdiv(
-                                (kv[off + jj] - kv[off + jj - 1]) * (k - knots[off + jj - 1]),
+                                (kv[off + jj] - kv[off + jj - 1]) * (kk - knots[off + jj - 1]),
                                 knots[off + jj] - knots[off + jj - 1])
                             break
             gw = _rs(g * w, q[s, 2])
-            if kind == _FILTER:
-                val = _sat(gw, lo, hi)
-            else:
-                val = _sat(val + gw, lo, hi)
+            if kind != _FILTER:
+                gw = val + gw
+            if gw < lo or gw > hi:
+                sat[s] += 1
+            val = _sat(gw, lo, hi)
+            if kind != _FILTER:
                 buf[bo + h] = val
         if n_m > 0:
             buf[si[0, 5] + head[0]] = ut[t]
@@ -297,8 +315,9 @@ def _fixed_kernel(si, q, gain, coef, taps, sos, s_off, s_cnt, knots, kv, k_end, 
     return out
 
 
-def run_fixed(program, target, e_int, ut_int=None) -> np.ndarray:
-    """``u_rc`` (integers) of the fixed-point engine on integer inputs, bit-true.
+def run_fixed(program, target, e_int, ut_int=None):
+    """``u_rc`` (integers) of the fixed-point engine on integer inputs, bit-true, and the
+    number of saturated samples of each stage.
 
     Parameters
     ----------
@@ -314,12 +333,14 @@ def run_fixed(program, target, e_int, ut_int=None) -> np.ndarray:
                                                                               np.int64)
     t = target.tables
     lo, hi = target.fmt.word_range
-    return _fixed_kernel(_stage_rows(program), np.asarray(target.q, np.int64),
+    sat = np.zeros(program.n_stages, np.int64)
+    out = _fixed_kernel(_stage_rows(program), np.asarray(target.q, np.int64),
                          np.asarray(t["gain"], np.int64), _nonempty(t["coef"], np.int64),
                          _nonempty(t["taps"], np.int64), _nonempty(t["sos"], np.int64),
                          _nonempty(program.sched_off, np.int64),
                          _nonempty(program.sched_cnt, np.int64),
-                         _nonempty(np.round(program.knots), np.int64),
+                         _nonempty(t["knots"], np.int64),
                          _nonempty(t["knot_values"], np.int64), program.k_end, program.n_m,
                          program.n_e, max(program.buf_len, 1), program.st_len, e, ut,
-                         np.int64(lo), np.int64(hi))
+                         np.int64(lo), np.int64(hi), sat)
+    return out, sat

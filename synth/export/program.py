@@ -191,17 +191,17 @@ def _groups(chain: RCChain, stages, n_m: int) -> list:
             prev = runs[-1] if runs else None
             if ok and prev is not None and prev["ch"] == ch and prev["ok"]:
                 prev["group"].append(s)
-                prev["last"] = i
+                prev["index"].append(i)
             else:
-                runs.append(dict(ch=ch, first=i, last=i, group=[s], ok=ok, key=key))
+                runs.append(dict(ch=ch, index=[i], group=[s], ok=ok, key=key))
     out = []
     for r in runs:
-        ch, i, j, group = r["ch"], r["first"], r["last"], r["group"]
-        name = f"{ch}[{i}]" if i == j else f"{ch}[{i}..{j}]"
+        ch, idx, group = r["ch"], r["index"], r["group"]
         if len(group) > 1 and any(g.a.size > 1 for g in group):
+            name = f"{ch}[{idx[0]}]" if idx[0] == idx[-1] else f"{ch}[{idx[0]}..{idx[-1]}]"
             out.append((name, merge_stages(group), None, group))
         else:
-            out += [(name, g, r["key"], [g]) for g in group]
+            out += [(f"{ch}[{i}]", g, r["key"], [g]) for i, g in zip(idx, group)]
     return out
 
 
