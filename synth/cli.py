@@ -24,7 +24,6 @@ from __future__ import annotations
 import json
 import os
 import sys
-import tempfile
 import traceback
 from pathlib import Path
 
@@ -45,8 +44,11 @@ from .batch import (
     is_certified,
     run_batch,
     summary_row,
-    write_atomic,
 )
+from .cli_export import export, verify
+from .cli_io import read_design as _read_design
+from .cli_io import writable_dir as _writable_dir
+from .cli_io import writable_file as _writable_file
 from .errors import ProblemError, SynthesisError
 
 __all__ = ["DEBUG_ENV", "main"]
@@ -99,36 +101,6 @@ class _Synth(click.Group):
             click.echo(f"internal error: synth {' '.join(args)}: {type(exc).__name__}: "
                        f"{exc}{hint}", err=True)
             ctx.exit(EXIT_INTERNAL)
-
-
-def _writable_file(path: str | None, option: str) -> None:
-    """Refuse (exit 2) an output file that cannot be written, before any design runs (its
-    directory is created, as the file's writer would)."""
-    if path is None:
-        return
-    p = Path(path)
-    if p.is_dir():
-        raise click.BadParameter(f"{path} is a directory, expected a file", param_hint=option)
-    try:
-        p.absolute().parent.mkdir(parents=True, exist_ok=True)
-        with tempfile.NamedTemporaryFile(dir=p.absolute().parent, prefix=".synth-probe-"):
-            pass
-    except OSError as exc:
-        raise click.BadParameter(f"{path}: cannot write there ({exc.strerror or exc})",
-                                 param_hint=option) from None
-
-
-def _writable_dir(path: str, option: str) -> None:
-    """Create the output directory ``path`` (or refuse it, exit 2) before any design runs."""
-    if Path(path).is_file():
-        raise click.BadParameter(f"{path}: expected a directory, got a file", param_hint=option)
-    try:
-        Path(path).mkdir(parents=True, exist_ok=True)
-        with tempfile.NamedTemporaryFile(dir=path, prefix=".synth-probe-"):
-            pass
-    except OSError as exc:
-        raise click.BadParameter(f"{path}: cannot write a directory there "
-                                 f"({exc.strerror or exc})", param_hint=option) from None
 
 
 @click.group(cls=_Synth, context_settings={"help_option_names": ["-h", "--help"]})
@@ -338,17 +310,6 @@ def _same_data(stored: dict, problem, design_json: str) -> None:
                            "data it was made with", key="problem.data_files")
 
 
-def _read_design(path: str) -> dict:
-    try:
-        d = json.loads(Path(path).read_text())
-    except (OSError, json.JSONDecodeError) as exc:
-        raise click.ClickException(f"{path}: cannot read a design JSON: {exc}") from None
-    for key in ("task", "design", "problem"):
-        if key not in d:
-            raise click.ClickException(f"{path}: not a synth design (missing key {key!r})")
-    return d
-
-
 @main.command()
 @click.argument("design_json", type=click.Path(dir_okay=False))
 @memory_option
@@ -379,68 +340,8 @@ def check(design_json):
     sys.exit(EXIT_OK if cert.passed else EXIT_NOT_CERTIFIED)
 
 
-@main.command()
-@click.argument("design_json", type=click.Path(dir_okay=False))
-@click.option("--format", "fmt", type=click.Choice(["json", "csv", "c", "c-loop"]),
-              default="json", show_default=True,
-              help="c: a header of coefficient tables; c-loop: the RC loop as C (needs --out).")
-@click.option("--out", "out_path", type=click.Path(), default=None,
-              help="Write here (atomically) instead of stdout; a directory for c-loop.")
-@click.option("--prefix", default=None,
-              help="C identifier prefixed to every C symbol (default: from the design name).")
-@click.option("--scheme", default=None,
-              help="c-loop: the scheme to export (default: the task's first).")
-@click.option("--scan-hz", type=float, default=None,
-              help="Scan frequency of N~ and d (default: the first evaluation scan).")
-def export(design_json, fmt, out_path, prefix, scheme, scan_hz):
-    """Export the coefficient tables or the RC loop of DESIGN_JSON for a real-time target."""
-    from .errors import ProblemError
-    from .export.loop import export_files
-    from .export.rc_chain import c_identifier, scheme_summaries
-    from .export.tables import render
-    from .tasks import get_task
-    from .tasks.runner import export_tables, rc_chains
-
-    if out_path is not None:
-        (_writable_dir if fmt == "c-loop" else _writable_file)(out_path, "--out")
-    try:
-        d = _read_design(design_json)
-        task = get_task(d["task"])
-        if fmt == "c-loop":
-            if not out_path:
-                raise click.ClickException("--format c-loop writes several files: pass --out "
-                                           "DIR")
-            if Path(out_path).is_file():
-                raise click.ClickException(f"--out {out_path}: expected a directory for "
-                                           "c-loop, got a file")
-            files = export_files(task, d, scheme=scheme, scan_hz=scan_hz, prefix=prefix)
-        else:
-            tables, meta = export_tables(task, d)
-            schemes = None
-            if fmt != "csv" and task.provides("rc_chains"):
-                try:
-                    schemes = scheme_summaries(rc_chains(task, d, scan_hz=scan_hz))
-                except (ValueError, ProblemError):
-                    if scan_hz is not None:
-                        raise
-            title = f"{d['problem']['name']} ({d['task']})"
-            text = render(tables, meta, fmt, title=title, schemes=schemes,
-                          prefix=c_identifier(d["problem"]["name"]) if prefix is None
-                          else prefix)
-    except click.ClickException as exc:
-        click.echo(f"error: {exc.message}", err=True)
-        sys.exit(EXIT_BAD_INPUT)
-    except (ValueError, KeyError, ProblemError) as exc:
-        click.echo(f"error: {design_json}: {exc}", err=True)
-        sys.exit(EXIT_BAD_INPUT)
-    if fmt == "c-loop":
-        for name, body in files.items():
-            write_atomic(Path(out_path) / name, body)
-        click.echo(f"wrote {', '.join(sorted(files))} to {out_path}")
-    elif out_path:
-        write_atomic(Path(out_path), text + "\n")
-    else:
-        click.echo(text)
+main.add_command(export)
+main.add_command(verify)
 
 
 if __name__ == "__main__":  # pragma: no cover

@@ -174,7 +174,7 @@ def run_float(program, e, u_t=None, *, dtype=np.float64, tables=None, inject=Non
     ...                   fs_hz=50e3)
     >>> prog = build_program(RCChain("RC", loop, 1e3, 3, None, None))
     >>> run_float(prog, np.ones(7)).tolist()   # 0.5 z^-2 / (1 - z^-3) on a step
-    [0.0, 0.0, 0.5, 1.0, 1.0, 1.5, 2.0]
+    [0.0, 0.0, 0.5, 0.5, 0.5, 1.0, 1.0]
     """
     e = np.ascontiguousarray(e, dtype=dtype)
     ut = np.zeros(e.size, dtype) if u_t is None else np.ascontiguousarray(u_t, dtype=dtype)

@@ -74,7 +74,7 @@ def rounded_loop(chain, program: Program, rounded: dict, only: int | None = None
     chains = {"rc_feedback": [], "rc_input": [], "rc": []}
     exact = {"coef": program.coef, "taps": program.taps0, "sos": program.sos,
              "gain": program.stages["gain"], "knot_values": program.knot_values}
-    for s, (name, r) in enumerate(zip(program.names, program.realisations)):
+    for s, (name, r) in enumerate(zip(program.names, program.realisations, strict=False)):
         tab = rounded if only is None or only == s else exact
         fir, sos, gain = _stage_tables(program, tab, s)
         chains[name.split("[")[0]].append(_Rounded(r.kind, r, fir, sos, gain, r.delay))
@@ -122,7 +122,7 @@ def _impulse_norms(program: Program, n: int) -> dict:
     rounding point (and ``"input"``: at the error), over ``n`` samples, every scheduled gain
     held at its largest value."""
     held = program.knot_values.copy()
-    for s, c in zip(program.sched_off, program.sched_cnt):
+    for s, c in zip(program.sched_off, program.sched_cnt, strict=False):
         held[s:s + c] = np.max(np.abs(held[s:s + c]))
     zero = np.zeros(n)
     tab = {"knot_values": held}

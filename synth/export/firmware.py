@@ -20,7 +20,7 @@ import numpy as np
 from ..harness import simulate
 from ..harness.signals import triangle
 from ..tasks.runner import rc_chains
-from .fidelity import Fidelity, assess
+from .fidelity import TOLERANCE_CAP, Fidelity, assess
 from .host import compile_and_run, compiler
 from .loop import render_loop
 from .numeric import get_format
@@ -55,6 +55,12 @@ class LoopExport:
     scheme: str
     run: dict
     refused: str | None
+    scan_hz: float = 0.0
+    fs_hz: float = 0.0
+
+    @property
+    def samples_per_period(self) -> float:
+        return self.fs_hz / self.scan_hz
 
 
 def evaluation_run(task, design_dict: dict, scheme: str | None, scan_hz: float | None):
@@ -123,8 +129,9 @@ def report_lines(f: Fidelity, scheme: str, scan_hz: float) -> list[str]:
             f"the stored coefficients (worst at {c['omega']:.4g} rad/sample; largest section "
             f"pole {c['max_pole']:.6g}): {'passed' if c['passed'] else 'FAILED'}",
             f"  correction: worst deviation from the harness {f.deviation_rel:.3g} relative "
-            f"({f.deviation_abs:.3g} absolute), tolerance {f.tolerance_rel:.3g} relative: "
-            + ("passed" if f.deviation_abs <= f.tolerance_abs else "FAILED"),
+            f"({f.deviation_abs:.3g} absolute), tolerance {f.tolerance_rel:.3g} relative"
+            + (f" (above the cap {TOLERANCE_CAP:g}): FAILED" if f.tolerance_rel > TOLERANCE_CAP
+               else (": passed" if f.deviation_abs <= f.tolerance_abs else ": FAILED")),
             f"  (tolerance = stored coefficients' effect {f.coefficients_abs:.3g} + 8 sigma of "
             f"rounding noise {f.sigma_abs:.3g} + 2 x double vs harness {f.reference_abs:.3g})"]
 
@@ -185,4 +192,5 @@ def export_loop(task, design_dict: dict, *, scheme: str | None = None,
                             target=fid.target, report_lines=report_lines(fid, ch.scheme,
                                                                      ch.scan_hz),
                             uncertified=refused, cmsis=cmsis)
-    return LoopExport(files, fid, pre, ch.scheme, run, refused)
+    return LoopExport(files, fid, pre, ch.scheme, run, refused, float(ch.scan_hz),
+                      float(ch.loop.fs_hz))

@@ -47,9 +47,11 @@ def c_number(x, numeric: str) -> str:
     if not np.isfinite(x):
         raise ValueError(f"coefficient {x!r}: expected a finite number")
     if numeric == "float32":
-        s = np.format_float_scientific(np.float32(x), unique=True, trim="-")
-        m, _, e = s.partition("e")
-        s = (m if "." in m else m + ".0") + ("e" + e if e and int(e) != 0 else "")
+        f = np.float32(x)
+        if f == 0 or 1e-4 <= abs(f) < 1e7:
+            s = np.format_float_positional(f, unique=True, trim="0")
+        else:
+            s = np.format_float_scientific(f, unique=True, trim="0")
         return s + "f"
     return repr(x)
 
@@ -193,12 +195,12 @@ def _source_head(chain, p: Program, lo: str, *, title: str, warn) -> list[str]:
          f'#include "{lo}.h"', ""]
     c += ["/* Stages in the harness's order M (rc_feedback), E (rc_input), L (rc):"]
     st = p.stages
-    for k, (name, r) in enumerate(zip(p.names, p.realisations)):
+    for k, (name, r) in enumerate(zip(p.names, p.realisations, strict=False)):
         kind = "filter" if st["kind"][k] == STAGE_FILTER else "loop"
         c.append(_comment(f" *   {k}: {name} {kind}, D = {st['delay'][k]}, {r.method}: "
                           f"{st['nb'][k]} taps{' (F(z,d))' if st['farrow'][k] >= 0 else ''}, "
                           f"{r.n_sections} sections, gain "
-                          + ("schedule" if st["sched"][k] >= 0 else repr(st["gain"][k]))))
+                          + ("schedule" if st["sched"][k] >= 0 else repr(float(st["gain"][k])))))
         c.append(" *      " + _comment(r.reason))
         if p.notes[k]:
             c.append(" *      " + _comment(p.notes[k]))
@@ -222,7 +224,7 @@ def _tables(p: Program, target, lo: str, up: str) -> list[str]:
     c += ["/* gain schedules: knots (sample index) and values, numpy.interp semantics */"]
     if target.fmt.kind == "fixed":
         knots = t["knots"]
-        c += [f"/* (knots in 1/256 sample) */", f"static const long {lo}_knots["
+        c += ["/* (knots in 1/256 sample) */", f"static const long {lo}_knots["
               f"{max(knots.size, 1)}] = {{" + (", ".join(f"{int(k)}L" for k in knots) or "0L")
               + "};"]
     else:
@@ -251,7 +253,7 @@ def _descriptors(p: Program, target, lo: str, up: str) -> list[str]:
     c += [f"    {{{f['g_off']}, {f['rows']}, {f['cols']}, {f['tap_off']}}}"
           + ("," if j + 1 < len(fl) else "") for j, f in enumerate(fl)]
     c += ["};"]
-    sl = list(zip(p.sched_off.tolist(), p.sched_cnt.tolist())) or [(0, 0)]
+    sl = list(zip(p.sched_off.tolist(), p.sched_cnt.tolist(), strict=False)) or [(0, 0)]
     c += [f"static const synth_{s}_schedule {lo}_sched[{len(sl)}] = {{"]
     c += [f"    {{{o}, {n}}}" + ("," if j + 1 < len(sl) else "") for j, (o, n) in enumerate(sl)]
     return c + ["};"]

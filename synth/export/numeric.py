@@ -154,7 +154,7 @@ def quantise(program, fmt: Format, signal_peak: float = 1.0) -> Target:
     ...                   fs_hz=50e3)
     >>> t = quantise(build_program(RCChain("RC", loop, 1e3, 3, None, None)), FORMATS["q15"])
     >>> t.frac, t.tables["coef"][:2].tolist(), t.rounded["coef"][:2].tolist()
-    (14, [19661, 13107], [0.300003051757812, 0.20000457763671875])
+    (14, [19661, 13107], [0.3000030517578125, 0.1999969482421875])
     """
     src = {"coef": program.coef, "taps0": program.taps0, "sos": program.sos,
            "farrow_g": program.farrow_g, "knot_values": program.knot_values,

@@ -172,12 +172,12 @@ def _split(chain: RCChain, ch: str, i: int, s) -> list:
     long_fir = s.b.size > s.a.size and s.factors is None
     if (s.kind != "filter" or s.a.size == 1 or s.is_scheduled or not (key or long_fir)
             or (ch == "rc_feedback" and i == 0)):
-        return [(s, key)]
+        return [(s, key, "")]
     from ..harness import Stage
 
     fir = Stage.filter(s.b, delay=s.delay)
     poles = Stage.from_factors("filter", [], np.roots(s.a), 1.0, schedule=s.gain)
-    return [(fir, key), (poles, None)]
+    return [(fir, key, "fir"), (poles, None, "poles")]
 
 
 def _groups(chain: RCChain, stages, n_m: int) -> list:
@@ -186,14 +186,14 @@ def _groups(chain: RCChain, stages, n_m: int) -> list:
     the chain ``M``'s first stage (written by the plant input) stays alone."""
     runs = []
     for ch, i, s0 in stages:
-        for s, key in _split(chain, ch, i, s0):
+        for s, key, part in _split(chain, ch, i, s0):
             ok = key is None and mergeable(s) and not (ch == "rc_feedback" and i == 0)
             prev = runs[-1] if runs else None
             if ok and prev is not None and prev["ch"] == ch and prev["ok"]:
                 prev["group"].append(s)
                 prev["index"].append(i)
             else:
-                runs.append(dict(ch=ch, index=[i], group=[s], ok=ok, key=key))
+                runs.append(dict(ch=ch, index=[i], group=[s], ok=ok, key=key, part=part))
     out = []
     for r in runs:
         ch, idx, group = r["ch"], r["index"], r["group"]
@@ -201,12 +201,14 @@ def _groups(chain: RCChain, stages, n_m: int) -> list:
             name = f"{ch}[{idx[0]}]" if idx[0] == idx[-1] else f"{ch}[{idx[0]}..{idx[-1]}]"
             out.append((name, merge_stages(group), None, group))
         else:
-            out += [(f"{ch}[{i}]", g, r["key"], [g]) for i, g in zip(idx, group)]
+            part = f" ({r['part']})" if r["part"] and len(group) == 1 else ""
+            out += [(f"{ch}[{i}]{part}", g, r["key"], [g])
+                    for i, g in zip(idx, group, strict=True)]
     return out
 
 
 def _keys(name: str) -> list:
-    ch, rng = name[:-1].split("[")
+    ch, rng = name.split("]")[0].split("[")
     a, _, b = rng.partition("..")
     return [(ch, k) for k in range(int(a), int(b or a) + 1)]
 
@@ -243,7 +245,7 @@ def realisation_table(program: Program) -> list[dict]:
     program : Program
     """
     return [{"stage": n, "method": r.method, "sections": r.n_sections, "taps": int(r.fir.size),
-             "reason": r.reason} for n, r in zip(program.names, program.realisations)]
+             "reason": r.reason} for n, r in zip(program.names, program.realisations, strict=False)]
 
 
 __all__ += ["realisation_table", "Realisation"]

@@ -183,8 +183,8 @@ def merge_stages(stages):
     --------
     >>> from synth.harness import Stage
     >>> s = merge_stages([Stage.filter([1.0, -0.5], delay=2), Stage.filter([2.0], [1.0, -0.9])])
-    >>> s.delay, sorted(abs(s.factors[0])), abs(s.factors[1]), s.factors[2]
-    (2, [0.5], array([0.9]), 2.0)
+    >>> s.delay, abs(s.factors[0]).tolist(), abs(s.factors[1]).tolist(), s.factors[2]
+    (2, [0.5], [0.9], 2.0)
     """
     from ..harness import Stage
 
