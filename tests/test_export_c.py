@@ -3,9 +3,10 @@
 Part 1 -- ``synth export --format c``: every symbol prefixed, so two (and all shipped)
 designs' headers compile in one translation unit with ``-std=c99 -Wall -Wextra -pedantic
 -Werror``.  Part 2 -- ``synth export --format c-loop``: the generic engine plus each
-design's tables, compiled and fed the harness's own measured error ``e_m(k)`` (and plant
-input ``u_t(k)`` where the scheme has the chain ``M``) sample by sample; its correction
-must equal the harness's ``u_rc(k)`` over 20 periods.
+design's tables in a numeric format, compiled and fed the harness's own measured error
+``e_m(k)`` (and plant input ``u_t(k)`` where the scheme has the chain ``M``) sample by
+sample; its correction must equal the harness's ``u_rc(k)`` over 20 periods within the
+export's tolerance (synth.export.fidelity), and the C must equal its emulation bit for bit.
 
 The compile tests need a C compiler (``cc`` or ``gcc``) and are skipped, saying so, without
 one.
@@ -13,11 +14,9 @@ one.
 
 from __future__ import annotations
 
-import ctypes
 import json
 import shutil
 import subprocess
-import sys
 from pathlib import Path
 
 import numpy as np
@@ -25,11 +24,9 @@ import pytest
 from click.testing import CliRunner
 
 from synth.cli import main
-from synth.export.loop import export_files, render_loop
-from synth.export.rc_chain import c_identifier
+from synth.export.firmware import evaluation_run, export_loop
+from synth.export.host import compile_and_run
 from synth.export.tables import render
-from synth.harness import simulate
-from synth.harness.signals import triangle
 from synth.tasks import get_task
 from synth.tasks.runner import rc_chains
 
@@ -129,85 +126,8 @@ def test_export_prefix_option(designs, tmp_path):
 
 
 # --------------------------------------------------------------------------------------------
-# part 2-3: the C loop against the harness
+# part 2-3: the C loop against the harness, in every numeric format
 # --------------------------------------------------------------------------------------------
-
-#: Test driver: feeds e_m(k) and u_t(k) sample by sample; a timing loop for the report.
-DRIVER = r"""
-#include <time.h>
-#include "%(p)s.h"
-static %(p)s_state s;
-long run(const double *e, const double *u, double *out, long n)
-{
-    long k;
-    %(p)s_init(&s);
-    for (k = 0; k < n; ++k) {
-        out[k] = (double)%(p)s_step(&s, (synth_real)e[k]);
-        %(p)s_plant_input(&s, (synth_real)u[k]);
-    }
-    return n;
-}
-double ns_per_step(const double *e, long n, long reps)
-{
-    volatile synth_real sink = 0;
-    long k, j;
-    clock_t t0;
-    %(p)s_init(&s);
-    t0 = clock();
-    for (j = 0; j < reps; ++j)
-        for (k = 0; k < n; ++k) sink += %(p)s_step(&s, (synth_real)(e[k] * 1e-6));
-    (void)sink;
-    return 1e9 * (double)(clock() - t0) / CLOCKS_PER_SEC / ((double)n * (double)reps);
-}
-"""
-_P = ctypes.POINTER(ctypes.c_double)
-
-
-def build_loop(files: dict, where: Path, prefix: str, *flags: str):
-    """Write the exported files and the driver, compile them into a shared library."""
-    where.mkdir(parents=True, exist_ok=True)
-    for name, text in files.items():
-        (where / name).write_text(text)
-    (where / "driver.c").write_text(DRIVER % {"p": prefix})
-    so = where / "loop.so"
-    compile_c([where / "synth_rc.c", where / f"{prefix}.c", where / "driver.c"], so,
-              "-O2", "-shared", "-fPIC", *flags)
-    lib = ctypes.CDLL(str(so))
-    lib.run.restype = ctypes.c_long
-    lib.run.argtypes = [_P, _P, _P, ctypes.c_long]
-    lib.ns_per_step.restype = ctypes.c_double
-    lib.ns_per_step.argtypes = [_P, ctypes.c_long, ctypes.c_long]
-    return lib
-
-
-def run_c(lib, e, u) -> np.ndarray:
-    e, u = np.ascontiguousarray(e, float), np.ascontiguousarray(u, float)
-    out = np.zeros_like(e)
-    lib.run(e.ctypes.data_as(_P), u.ctypes.data_as(_P), out.ctypes.data_as(_P), e.size)
-    return out
-
-
-def simulate_strict(loop, r, noise):
-    """The harness's kernel run as plain Python: its own source, IEEE order, no fastmath."""
-    mod = sys.modules["synth.harness.simulate"]
-    kernel = mod._kernel
-    mod._kernel = kernel.py_func
-    try:
-        return simulate(loop, r, noise=noise)
-    finally:
-        mod._kernel = kernel
-
-
-def twenty_periods(task, d, name):
-    """The scheme's chain with its schedules over 20 periods, the reference and the noise."""
-    ch = rc_chains(task, d)[name]
-    fs = ch.loop.fs_hz
-    r = triangle(1.0, ch.scan_hz, fs, 20)
-    ch = rc_chains(task, d, n=r.size)[name]
-    # measurement noise excites every frequency of the RC path, not only the harmonics
-    noise = 1e-3 * np.random.default_rng(16).standard_normal(r.size)
-    return ch, r, noise
-
 
 def rel(a, b) -> float:
     """``max |a - b| / max |b|`` over the record."""
@@ -215,32 +135,22 @@ def rel(a, b) -> float:
 
 
 STEMS = [p.stem for p in PROBLEMS]
+#: The formats every shipped scheme is exported in here (q31 and q15 by emulation in
+#: tests/test_export_firmware.py, which also holds the C equal to it bit for bit).
+FLOATS = ("float64", "float32")
 
 
-@needs_cc
-@pytest.mark.parametrize("stem", STEMS)
-def test_c_loop_reproduces_the_harness(designs, tmp_path, stem, capsys):
-    """Every scheme of every shipped design: C double == harness over 20 periods.
-
-    Against the harness kernel in IEEE order (its own source run without numba's
-    fastmath) the C performs the same operations in the same order: 1e-9 relative is the
-    acceptance, the measured agreement is ~1e-15.  Against the numba build the bound is
-    1e-9 too, unless the harness disagrees with itself by more (its fastmath reassociation
-    against its IEEE-order source, on direct-form Butterworth stages): then 10x that spread,
-    since no implementation can agree with the harness better than the harness with itself.
-    The float build's deviation is reported, not asserted.
-    """
-    path, d = designs[stem]
-    task = get_task(d["task"])
+def export_or_skip(task, d, tmp_path, path):
+    """The task's chains, or the CLI's exit 2 for a design without RC loop / evaluation."""
     if not task.provides("rc_chains"):
         with pytest.raises(ValueError, match="has no RC loop to export as C"):
-            export_files(task, d)
+            rc_chains(task, d)
         r = CliRunner().invoke(main, ["export", str(path), "--format", "c-loop", "--out",
                                       str(tmp_path)])
         assert r.exit_code == 2 and "no RC loop" in r.output
-        return
+        return None
     try:
-        chains = rc_chains(task, d)
+        return rc_chains(task, d)
     except ValueError as exc:
         # a design without [evaluation] (some measured-stage files) names no scan rate (and,
         # for continuous_rc, no DSP rate): the exporter says which key is missing
@@ -248,96 +158,105 @@ def test_c_loop_reproduces_the_harness(designs, tmp_path, stem, capsys):
         r = CliRunner().invoke(main, ["export", str(path), "--format", "c-loop", "--out",
                                       str(tmp_path)])
         assert r.exit_code == 2 and ("scan_hz" in r.output or "evaluation" in r.output)
+        return None
+
+
+@needs_cc
+@pytest.mark.parametrize("stem", STEMS)
+def test_c_loop_reproduces_the_harness(designs, tmp_path, stem, capsys):
+    """Every scheme of every shipped design in float64 and float32: the compiled C equals its
+    emulation bit for bit (the same operations in the same order), and either its worst
+    deviation from the harness's correction over 20 periods is within the export's tolerance
+    (the stored coefficients' effect + 8 sigma of rounding noise + twice the double
+    realisation's distance to the harness) with the rounded-coefficient certificate passing,
+    or the export is refused naming the stage.  float64 always verifies."""
+    path, d = designs[stem]
+    task = get_task(d["task"])
+    chains = export_or_skip(task, d, tmp_path, path)
+    if chains is None:
         return
     lines = []
     for name in chains:
-        ch, r, noise = twenty_periods(task, d, name)
-        res = simulate(ch.loop, r, noise=noise)
-        strict = simulate_strict(ch.loop, r, noise)
-        prefix = c_identifier(f"{d['problem']['name']}_{name}")
-        files = render_loop(ch, prefix, title=d["problem"]["name"], fs_hz=ch.loop.fs_hz)
-        lib = build_loop(files, tmp_path / prefix, prefix)
-        rel_fast = rel(run_c(lib, res.e_measured, res.u), res.u_rc)
-        rel_strict = rel(run_c(lib, strict.e_measured, strict.u), strict.u_rc)
-        spread = rel(res.u_rc, strict.u_rc)
-        libf = build_loop(files, tmp_path / f"{prefix}_float", prefix, "-DSYNTH_FLOAT")
-        rel_float = rel(run_c(libf, res.e_measured, res.u), res.u_rc)
-        e = np.ascontiguousarray(res.e_measured)
-        reps = max(1, 200_000 // e.size)
-        ns = min(lib.ns_per_step(e.ctypes.data_as(_P), e.size, reps) for _ in range(3))
-        ns_f = min(libf.ns_per_step(e.ctypes.data_as(_P), e.size, reps) for _ in range(3))
-        lines.append(f"{stem:32s} {name:30s} {r.size:6d} samples  C vs harness "
-                     f"{rel_fast:.1e} (IEEE-order harness {rel_strict:.1e}, harness spread "
-                     f"{spread:.1e})  float {rel_float:.1e}  {ns:.0f} ns/step double, "
-                     f"{ns_f:.0f} float")
-        assert rel_strict <= 1e-9, (name, rel_strict)
-        assert rel_fast <= max(1e-9, 10 * spread), (name, rel_fast, spread)
+        for numeric in FLOATS:
+            x = export_loop(task, d, scheme=name, numeric=numeric)
+            f = x.fidelity
+            assert f.engine.startswith("the C compiled with")
+            assert f.deviation_abs == f.emulation_abs  # bit for bit
+            if x.refused is None:
+                assert f.certificate["passed"] and f.deviation_abs <= f.tolerance_abs
+            else:
+                assert " stage " in x.refused and numeric != "float64", x.refused
+            lines.append(f"{stem:28s} {name:30s} {numeric:8s} dev {f.deviation_rel:.1e} "
+                         f"tol {f.tolerance_rel:.1e} rho {f.certificate['rho_design']:.6f}->"
+                         f"{f.certificate['rho_rounded']:.6f} "
+                         + ("verified" if x.refused is None else "refused"))
     with capsys.disabled():
         print("\n" + "\n".join(lines))
 
 
-@needs_cc
-@pytest.mark.parametrize("mutation", ["delay+1", "sign of a", "tap index", "loop sign"])
-def test_a_mutated_generator_fails_the_comparison(designs, tmp_path, mutation):
-    """One delay, sign or index changed in the generated C: the comparison fails by far.
-
-    seed 000's FDFRC (the IIR C_i, F(z,d), a loop stage): a mutant's correction differs
-    from the harness's by more than 1e-3 relative, six orders above the 1e-9 acceptance.
-    """
+def _fdfrc(designs):
     _, d = designs["fractional_rc"]
     task = get_task(d["task"])
-    ch, r, noise = twenty_periods(task, d, "FDFRC")
-    res = simulate(ch.loop, r, noise=noise)
-    prefix = "fdfrc"
-    files = render_loop(ch, prefix, title="mutant", fs_hz=ch.loop.fs_hz)
-    lib = build_loop(files, tmp_path / "ok", prefix)
-    assert rel(run_c(lib, res.e_measured, res.u), res.u_rc) < 1e-9
-    engine, table = files["synth_rc.c"], files[f"{prefix}.c"]
+    ch, run = evaluation_run(task, d, "FDFRC", None)
+    return task, d, ch, run
+
+
+@needs_cc
+@pytest.mark.parametrize("mutation", ["delay+1", "sign of a1", "tap index", "loop sign"])
+def test_a_mutated_generator_fails_the_comparison(designs, mutation):
+    """One delay, sign or index changed in the generated C: the deviation from the harness
+    exceeds the export's tolerance by orders of magnitude.
+
+    seed 000's FDFRC (F(z,d), the learning filter's pole as a section, a loop stage) in
+    float32: the unmutated C deviates by ~7e-6 relative, within its ~4e-5; each mutant by
+    more than 1e-3.
+    """
+    task, d, ch, run = _fdfrc(designs)
+    x = export_loop(task, d, scheme="FDFRC", numeric="float32")
+    f = x.fidelity
+    assert x.refused is None and f.deviation_abs <= f.tolerance_abs
+    files = dict(x.files)
+    engine, table = files["synth_rc_f32.c"], files[f"{x.prefix}.c"]
     if mutation == "delay+1":  # the internal model's delay line one sample longer
-        stage = [ln for ln in table.splitlines() if ln.strip().startswith("{SYNTH_RC_LOOP")][0]
-        f = stage.split(", ")
-        f[1], f[7] = str(int(f[1]) + 1), str(int(f[7]) + 1)  # D and the buffer length
-        table = table.replace(stage, ", ".join(f))
+        stage = [ln for ln in table.splitlines() if ln.strip().startswith("{SYNTH_F32_LOOP")][0]
+        fld = stage.split(", ")
+        fld[1], fld[6] = str(int(fld[1]) + 1), str(int(fld[6]) + 1)  # D and the buffer length
+        table = table.replace(stage, ", ".join(fld))
     else:
-        old, new = {"sign of a": ("acc -= a[j] * vh[j - 1]", "acc += a[j] * vh[j - 1]"),
-                    "tap index": ("w->head[s] - st->delay - i0;",
-                                      "w->head[s] - st->delay - i0 - 1;"),
-                    "loop sign": ("val = out + gain * acc;", "val = out - gain * acc;")
-                    }[mutation]
+        old, new = {"sign of a1": ("q[0] = c[1] * x - c[3] * y + q[1];",
+                                   "q[0] = c[1] * x + c[3] * y + q[1];"),
+                    "tap index": ("idx = h - st->delay;", "idx = h - st->delay - 1;"),
+                    "loop sign": ("val = val + gain * x;", "val = val - gain * x;")}[mutation]
         assert engine.count(old) == 1
         engine = engine.replace(old, new)
-    bad = build_loop({**files, "synth_rc.c": engine, f"{prefix}.c": table}, tmp_path / "bad",
-                     prefix)
-    assert rel(run_c(bad, res.e_measured, res.u), res.u_rc) > 1e-3
+    out = compile_and_run({**files, "synth_rc_f32.c": engine, f"{x.prefix}.c": table},
+                          x.prefix, "float32", run["e"], run["u_t"])
+    dev = float(np.max(np.abs(out - run["u_rc"])))
+    assert dev > 100 * f.tolerance_abs and rel(out, run["u_rc"]) > 1e-3
 
 
 @needs_cc
 def test_run_time_d_moves_the_farrow_taps(designs, tmp_path):
-    """``set_d`` re-evaluates F(z,d): the C at d' equals the harness loop built at d'."""
+    """``set_d`` re-evaluates F(z,d): the C exported at d = 0.5 and set to 0.3 equals the
+    harness loop built at d = 0.3 (float64, to the export's tolerance at 0.3)."""
     _, d = designs["fractional_rc"]
     task = get_task(d["task"])
-    ch = rc_chains(task, d, scan_hz=1587.3015873015872)["FDFRC"]  # N = 31.5: d = 0.5
-    assert ch.n_tilde == 31 and ch.d == pytest.approx(0.5)
-    files = render_loop(ch, "fd", title="d", fs_hz=ch.loop.fs_hz)
-    assert "#define FD_D 0.5" in files["fd.h"] and "#define FD_HAS_FARROW 1" in files["fd.h"]
-    # 31.3 samples per period: same N~, d = 0.3 -- the harness loop at that period
-    ch3 = rc_chains(task, d, scan_hz=50e3 / 31.3)["FDFRC"]
-    assert ch3.n_tilde == 31 and ch3.d == pytest.approx(0.3)
-    r = triangle(1.0, ch3.scan_hz, ch3.loop.fs_hz, 20)
-    res = simulate(ch3.loop, r)
-    (tmp_path / "d.c").write_text(DRIVER.replace("%(p)s_init(&s);\n    for (k = 0; k < n;",
-                                                 "%(p)s_init(&s);\n    fd_set_d(&s, 0.3);\n"
-                                                 "    for (k = 0; k < n;", 1) % {"p": "fd"})
-    lib = build_loop(files, tmp_path, "fd")
-    ctypes_ok = run_c(lib, res.e_measured, res.u)
-    assert rel(ctypes_ok, res.u_rc) > 1e-3  # the driver without set_d: still d = 0.5
-    (tmp_path / "driver.c").write_text((tmp_path / "d.c").read_text())
-    compile_c([tmp_path / "synth_rc.c", tmp_path / "fd.c", tmp_path / "driver.c"],
-              tmp_path / "d.so", "-O2", "-shared", "-fPIC")
-    lib3 = ctypes.CDLL(str(tmp_path / "d.so"))
-    lib3.run.restype = ctypes.c_long
-    lib3.run.argtypes = [_P, _P, _P, ctypes.c_long]
-    assert rel(run_c(lib3, res.e_measured, res.u), res.u_rc) < 1e-9
+    x = export_loop(task, d, scheme="FDFRC", scan_hz=1587.3015873015872)  # N = 31.5
+    assert "#define SEED000_FRACTIONAL_RC_FDFRC_D 0.5" in x.files[f"{x.prefix}.h"]
+    x3 = export_loop(task, d, scheme="FDFRC", scan_hz=50e3 / 31.3)  # same N~, d = 0.3
+    run = x3.run
+    out_05 = compile_and_run(x.files, x.prefix, "float64", run["e"], run["u_t"])
+    assert rel(out_05, run["u_rc"]) > 1e-3  # still d = 0.5
+    files = dict(x.files)
+    c = files[f"{x.prefix}.c"]
+    load = ("    for (i = 0; i < SEED000_FRACTIONAL_RC_FDFRC_TAPS_LEN; ++i) s->taps[i] = "
+            "seed000_fractional_rc_fdfrc_taps0[i];\n")
+    assert c.count(load) == 1
+    # the driver's init, then set_d(0.3): what a firmware does when the scan rate changes
+    files[f"{x.prefix}.c"] = c.replace(load, load + "    (void)seed000_fractional_rc_fdfrc_"
+                                       "set_d(s, 0.3);\n")
+    out_03 = compile_and_run(files, x.prefix, "float64", run["e"], run["u_t"])
+    assert float(np.max(np.abs(out_03 - run["u_rc"]))) <= x3.fidelity.tolerance_abs
 
 
 def test_c_loop_cli_writes_the_four_files(designs, tmp_path):
@@ -346,11 +265,13 @@ def test_c_loop_cli_writes_the_four_files(designs, tmp_path):
     r = CliRunner().invoke(main, ["export", str(path), "--format", "c-loop", "--out", str(out),
                                   "--scheme", "MRC", "--prefix", "x_axis"])
     assert r.exit_code == 0, r.output
-    assert sorted(p.name for p in out.iterdir()) == ["synth_rc.c", "synth_rc.h", "x_axis.c",
-                                                     "x_axis.h"]
+    assert "export report (float64, scheme MRC" in r.output
+    assert sorted(p.name for p in out.iterdir()) == ["synth_rc_f64.c", "synth_rc_f64.h",
+                                                     "x_axis.c", "x_axis.h"]
     h = (out / "x_axis.h").read_text()
     assert "#define X_AXIS_USES_PLANT_INPUT 1" in h and "#define X_AXIS_HAS_SCHEDULE 1" in h
     assert "#define X_AXIS_INJECT_REFERENCE 0" in h and "#define X_AXIS_N_TILDE 1000" in h
+    assert '#define X_AXIS_NUMERIC "float64"' in h and "#define X_AXIS_CERTIFIED 1" in h
     for args, msg in [(["--scheme", "ILC"], "scheme: expected one of 'MRC', 'CRC'"),
                       ([], "--format c-loop writes several files: pass --out DIR")]:
         extra = [] if not args else ["--out", str(out)]
@@ -360,29 +281,36 @@ def test_c_loop_cli_writes_the_four_files(designs, tmp_path):
 
 
 @needs_cc
-def test_readme_interrupt_example_compiles(designs, tmp_path):
-    """The README's "To the target" example compiles against its own two commands' output."""
+def test_readme_to_the_target_path(designs, tmp_path):
+    """The README's "To the target" section, run: its export commands (on the session's
+    stored design), its verify, and its interrupt routine compiled against their output."""
     import re
 
     readme = (ROOT / "README.md").read_text()
     sec = readme[readme.index("## To the target"):]
     sec = sec[:sec.index("\n## ", 5)]
     path, _ = designs["mrc_lowpass"]
-    for cmd in re.findall(r"^synth (export .*)$", sec, re.M):
+    cmds = re.findall(r"^synth (export .*|verify .*)$", sec, re.M)
+    assert [c.split()[0] for c in cmds] == ["export", "export", "verify"]
+    for cmd in cmds:
         args = cmd.split()
-        args[1] = str(path)
-        args[args.index("--out") + 1] = str(tmp_path / args[args.index("--out") + 1])
+        if args[0] == "export":
+            args[1] = str(path)
+            args[args.index("--out") + 1] = str(tmp_path / args[args.index("--out") + 1])
+        else:
+            args[1] = str(tmp_path / args[1])
         r = CliRunner().invoke(main, args)
         assert r.exit_code == 0, r.output
-    (tmp_path / "fw" / "isr.c").write_text(re.findall(r"```c\n(.*?)```", sec, re.S)[0])
-    for flags in ((), ("-DSYNTH_FLOAT",)):
-        compile_c([tmp_path / "fw" / "isr.c"], tmp_path / "isr.o", "-c", *flags)
+    assert "verify x_axis (float32)" in r.output and "passed" in r.output
+    fw = tmp_path / "fw"
+    assert (fw / "x_axis_vectors.csv").is_file() and (fw / "synth_rc_f32.c").is_file()
+    (fw / "isr.c").write_text(re.findall(r"```c\n(.*?)```", sec, re.S)[0])
+    compile_c([fw / "isr.c"], tmp_path / "isr.o", "-c")
     # the tables and the loop of one prefix in one translation unit, both used
-    (tmp_path / "fw" / "tables.c").write_text(
+    (fw / "tables.c").write_text(
         '#include "x_axis_tables.h"\n#include "x_axis.h"\n'
         "int main(void) { x_axis_state s; x_axis_init(&s);\n"
-        "  return (int)(x_axis_step(&s, x_axis_q_taps[0]) * 0.0) + X_AXIS_N_TILDE - 1000\n"
-        "         + X_AXIS_M - 5 + (X_AXIS_FS_HZ == 50000.0 ? 0 : 1); }\n")
-    compile_c([tmp_path / "fw" / "tables.c", tmp_path / "fw" / "x_axis.c",
-               tmp_path / "fw" / "synth_rc.c"], tmp_path / "tables")
+        "  return (int)(x_axis_step(&s, (float)x_axis_q_taps[0]) * 0.0f) + X_AXIS_N_TILDE\n"
+        "         - 1000 + X_AXIS_M - 5 + (X_AXIS_FS_HZ == 50000.0 ? 0 : 1); }\n")
+    compile_c([fw / "tables.c", fw / "x_axis.c", fw / "synth_rc_f32.c"], tmp_path / "tables")
     assert subprocess.run([str(tmp_path / "tables")]).returncode == 0

@@ -27,7 +27,8 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from ..harness import Stage, small_gain
+from ..harness import Stage
+from ..harness.small_gain import rc_parts
 from .emulate import points, run_fixed, run_float
 from .numeric import Format, Target, quantise
 from .program import Program, build_program
@@ -102,18 +103,25 @@ def rounded_certificate(chain, program: Program, target: Target) -> dict:
         rounding alone raises ``rho`` most, its name).
     """
     w = CERT_GRID
-    rho0 = small_gain(chain.loop, w)
-    rho = small_gain(rounded_loop(chain, program, target.rounded), w)
+    b = chain.loop.baseline_responses(w)  # the baseline is not rounded: computed once
+    yw, uw = (b["T0"], b["U0"]) if chain.loop.inject == "reference" else (b["Pd"], b["Su"])
+
+    def rho(loop):
+        h, nf, e, m = rc_parts(loop, w)
+        return np.abs(h - nf * (e * yw - m * uw))
+
+    rho0 = rho(chain.loop)
+    rho_r = rho(rounded_loop(chain, program, target.rounded))
     sos = target.rounded["sos"].reshape(-1, 5)
     radii = [np.max(np.abs(np.roots([1.0, a1, a2]))) for _, _, _, a1, a2 in sos
              if (a1, a2) != (0.0, 0.0)]
-    worst = [float(np.max(small_gain(rounded_loop(chain, program, target.rounded, s), w)))
+    worst = [float(np.max(rho(rounded_loop(chain, program, target.rounded, s))))
              for s in range(program.n_stages)]
     max_pole = float(max(radii, default=0.0))
-    i = int(np.argmax(rho))
-    return {"rho_design": float(np.max(rho0)), "rho_rounded": float(rho[i]),
+    i = int(np.argmax(rho_r))
+    return {"rho_design": float(np.max(rho0)), "rho_rounded": float(rho_r[i]),
             "omega": float(w[i]), "max_pole": max_pole,
-            "passed": bool(rho[i] < 1.0 and max_pole < 1.0),
+            "passed": bool(rho_r[i] < 1.0 and max_pole < 1.0),
             "stage": program.names[int(np.argmax(worst))]}
 
 
@@ -208,6 +216,10 @@ class Fidelity:
         Fixed point: ``{stage: samples}`` that saturated.
     engine : str
         ``"C (cc)"`` or ``"emulation"``: what produced the deviation.
+    emulation_abs : float
+        The emulation's deviation (equal to ``deviation_abs`` when the C ran: bit-true).
+    program, target : Program, Target
+        The realised loop and its stored coefficients.
     """
 
     fmt: str
@@ -222,6 +234,9 @@ class Fidelity:
     bound_stage: str
     saturated: dict
     engine: str
+    emulation_abs: float = float("nan")
+    program: Program | None = None
+    target: Target | None = None
 
     @property
     def passed(self) -> bool:
@@ -301,11 +316,12 @@ def assess(chain, fmt: Format, e, u_t, u_rc, *, engine=None) -> Fidelity:
         The harness's error, plant input and correction over the evaluation's scan.
     engine : callable, optional
         ``(program, target, e, u_t) -> (u_rc, saturated)`` of the compiled C; default the
-        emulation.
+        emulation (which runs in any case: ``emulation_abs`` is its deviation, and the
+        saturation counts are its).
     """
     program, target, b = prepare(chain, fmt, e, u_t)
-    run = engine or emulate
-    out, sat = run(program, target, e, u_t)
+    emu, sat = emulate(program, target, e, u_t)
+    out = emu if engine is None else engine(program, target, e, u_t)[0]
     u_rc = np.asarray(u_rc, float)
     scale = float(np.max(np.abs(u_rc))) or 1.0
     ref = float(np.max(np.abs(run_float(program, e, u_t) - u_rc)))
@@ -316,4 +332,5 @@ def assess(chain, fmt: Format, e, u_t, u_rc, *, engine=None) -> Fidelity:
                  tol, tol / scale, ref, coef, b["sigma"], b["stage"], sat,
                  "emulation" if engine is None else "C")
     f.program, f.target = program, target
+    f.emulation_abs = float(np.max(np.abs(np.asarray(emu, float) - u_rc)))
     return f

@@ -103,13 +103,7 @@ def _host_engine(prefix: str, title: str, fs_hz: float, chain, cc: str):
         ins = (target.to_words(e), None if u_t is None else target.to_words(u_t)) if fixed \
             else (e, u_t)
         out = compile_and_run(files, prefix, target.fmt.name, *ins, cc=cc)
-        sat = {}
-        if fixed:  # saturation counts come from the (bit-true) emulation
-            from .fidelity import emulate
-
-            emu, sat = emulate(program, target, e, u_t)
-            out = target.from_words(out)
-        return out, sat
+        return (target.from_words(out) if fixed else out), {}
     return engine
 
 
