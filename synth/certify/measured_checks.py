@@ -8,6 +8,14 @@ disc (:func:`synth.measured.uncertainty.mobius_disc`) and the worst ``rho`` over
 Nothing is claimed between the measured points: a task makes the check from the values
 (:func:`synth.certify.grid.check_from_values`, over a family
 :func:`synth.certify.grid.merge_members`).
+
+A measured file may hold millions of points: :func:`small_gain_on_data` runs in chunks of
+frequencies, and a *points x grid* quantity (e.g. eq. (21) of seed 000 over the points and
+the delay grid ``d``) is reduced chunk by chunk to its worst value and where it lies
+(:func:`worst_over_chunks`, :class:`Worst`), then made a check
+(:func:`check_from_worst`, the same check as :func:`~synth.certify.grid.check_from_values`
+of the whole array).  The chunk size is :func:`synth.problem.guards.chunk_rows`; the memory
+guard counts one chunk (:func:`synth.problem.guards.measured_sizes`).
 """
 
 from __future__ import annotations
@@ -19,8 +27,14 @@ import numpy as np
 from ..harness.plugin_loop import PluginLoop
 from ..harness.small_gain import rc_parts
 from ..measured.uncertainty import mobius_disc
+from ..problem.guards import chunk_rows
+from ..result import Check
 
-__all__ = ["MeasuredSmallGain", "small_gain_on_data"]
+__all__ = ["MeasuredSmallGain", "small_gain_on_data", "Worst", "worst_over_chunks",
+           "check_from_worst", "POINT_TEMPORARIES"]
+
+#: Complex temporaries per point of :func:`small_gain_on_data` (the size of its chunks).
+POINT_TEMPORARIES = 24
 
 
 @dataclass(frozen=True)
@@ -94,6 +108,17 @@ def small_gain_on_data(loop: PluginLoop, omega, response, radius=None) -> Measur
     """
     omega = np.atleast_1d(np.asarray(omega, dtype=float))
     g = np.asarray(response, dtype=complex).reshape(omega.shape)
+    r = None if radius is None else np.asarray(radius, dtype=float).reshape(omega.shape)
+    nominal, worst = np.empty(omega.shape), np.empty(omega.shape)
+    rows = chunk_rows(16 * POINT_TEMPORARIES)
+    for a in range(0, max(omega.size, 1), rows):
+        s = slice(a, a + rows)
+        nominal[s], worst[s] = _rho(loop, omega[s], g[s], None if r is None else r[s])
+    return MeasuredSmallGain(nominal, worst)
+
+
+def _rho(loop: PluginLoop, omega, g, radius):
+    """``(nominal, worst)`` of :func:`small_gain_on_data` on one chunk of frequencies."""
     h, nf, e, m = rc_parts(loop, omega)
     kr, ky = loop.controller_response(omega)
     if not (np.all(np.isfinite(kr)) and np.all(np.isfinite(ky))):
@@ -106,9 +131,143 @@ def small_gain_on_data(loop: PluginLoop, omega, response, radius=None) -> Measur
     gamma, delta = -ky, np.ones(omega.shape, complex)
     nominal = np.abs(h - nf * (alpha * g + beta) / (gamma * g + delta))
     if radius is None:
-        return MeasuredSmallGain(nominal, nominal.copy())
-    centre, r_gamma = mobius_disc(g, np.asarray(radius, dtype=float).reshape(omega.shape),
-                                  alpha, beta, gamma, delta, strict=False)
+        return nominal, nominal
+    centre, r_gamma = mobius_disc(g, radius, alpha, beta, gamma, delta, strict=False)
     worst = np.where(np.isfinite(r_gamma), np.abs(h - nf * centre) + np.abs(nf) * r_gamma,
                      np.inf)
-    return MeasuredSmallGain(nominal, worst)
+    return nominal, worst
+
+
+@dataclass(frozen=True)
+class Worst:
+    """The worst value of a quantity on ``points x grid`` and where it lies.
+
+    As :func:`synth.certify.grid.check_from_values` finds it in the whole array: the
+    largest value and its first index in C order, or ``inf`` at the first non-finite value.
+
+    Attributes
+    ----------
+    value : float
+        The largest value (``inf`` when one is not finite).
+    index : tuple of int
+        Its index in the whole array.
+    shape : tuple of int
+        The whole array's shape.
+    maximum : float
+        ``np.max`` of the whole array (NaN when one value is NaN).
+    """
+
+    value: float
+    index: tuple
+    shape: tuple
+    maximum: float
+
+    @property
+    def size(self) -> int:
+        """The number of values reduced."""
+        return int(np.prod(self.shape))
+
+    def scaled(self, factor: float) -> Worst:
+        """The worst of the quantity times a constant ``factor > 0`` (same location).
+
+        Parameters
+        ----------
+        factor : float
+        """
+        return Worst(self.value * factor, self.index, self.shape, self.maximum * factor)
+
+
+def worst_over_chunks(values, n: int, *, row_bytes: float) -> Worst:
+    """The :class:`Worst` of a quantity on ``n`` frequencies, computed a chunk at a time.
+
+    Parameters
+    ----------
+    values : callable
+        ``values(s)``: the quantity on the frequencies of the slice ``s`` (its first axis);
+        every chunk the same shape beyond it.
+    n : int
+        The number of frequencies.
+    row_bytes : float
+        Bytes of one frequency's row of the largest array ``values`` forms (the chunks are
+        :func:`synth.problem.guards.chunk_rows` of it).
+
+    Returns
+    -------
+    Worst
+
+    Examples
+    --------
+    >>> v = np.array([[0.2, 0.9], [0.5, 0.9], [0.1, 0.3]])
+    >>> w = worst_over_chunks(lambda s: v[s], 3, row_bytes=1e12)   # one row per chunk
+    >>> w.value, w.index, w.shape
+    (0.9, (0, 1), (3, 2))
+    """
+    rows = chunk_rows(row_bytes)
+    best, first_bad, top, tail = None, None, -np.inf, ()
+    for a in range(0, max(int(n), 1), rows):
+        v = np.asarray(values(slice(a, min(a + rows, int(n)))), dtype=float)
+        tail = v.shape[1:]
+        if v.size == 0:
+            continue
+        m = float(np.max(v))
+        top = m if np.isnan(m) or m > top else top   # NaN stays (np.max's)
+        if first_bad is None:
+            bad = ~np.isfinite(v)
+            if bad.any():
+                i = np.unravel_index(int(np.flatnonzero(bad.ravel())[0]), v.shape)
+                first_bad = (a + int(i[0]),) + tuple(int(x) for x in i[1:])
+        k = int(np.argmax(v))
+        if best is None or v.ravel()[k] > best[0]:
+            i = np.unravel_index(k, v.shape)
+            best = (float(v.ravel()[k]), (a + int(i[0]),) + tuple(int(x) for x in i[1:]))
+    shape = (int(n),) + tuple(tail)
+    if best is None:
+        raise ValueError("values: expected at least one value, got none")
+    if first_bad is not None:
+        return Worst(np.inf, first_bad, shape, top)
+    return Worst(best[0], best[1], shape, top)
+
+
+def check_from_worst(name: str, worst: Worst, *, bound: float, frequency_hz,
+                     description: str = "", other_axes: dict | None = None) -> Check:
+    """The check :func:`synth.certify.grid.check_from_values` makes of the whole array whose
+    :class:`Worst` is ``worst``.
+
+    Parameters
+    ----------
+    name : str
+    worst : Worst
+    bound : float
+    frequency_hz : array_like, shape (n,)
+        Frequencies of the first axis, in Hz.
+    description : str
+    other_axes : dict, optional
+        ``{axis_name: coordinates}`` for the remaining axes, in order.
+
+    Raises
+    ------
+    ValueError
+        The shapes of ``worst``, ``frequency_hz`` and ``other_axes`` disagree.
+
+    Examples
+    --------
+    >>> v = np.array([[0.2, 0.9], [0.5, 0.1]])
+    >>> w = worst_over_chunks(lambda s: v[s], 2, row_bytes=1e12)
+    >>> c = check_from_worst("toy", w, bound=1.0, frequency_hz=[0.0, 10.0],
+    ...                      other_axes={"d": [0.0, 1.0]})
+    >>> round(c.margin, 12), c.worst_frequency_hz, c.where
+    (0.1, 0.0, {'d': 1.0})
+    """
+    f = np.asarray(frequency_hz, dtype=float)
+    if worst.shape[0] != f.size:
+        raise ValueError(f"values: first axis has {worst.shape[0]} points, frequency_hz has "
+                         f"{f.size}")
+    axes = dict(other_axes or {})
+    if len(axes) != len(worst.shape) - 1:
+        raise ValueError(f"other_axes: expected {len(worst.shape) - 1} axes for values of "
+                         f"shape {worst.shape}")
+    where = {axis: float(np.asarray(coords, dtype=float)[i])
+             for (axis, coords), i in zip(axes.items(), worst.index[1:], strict=True)}
+    return Check(name=name, value=worst.value, bound=float(bound),
+                 worst_frequency_hz=float(f[worst.index[0]]), grid_points=worst.size,
+                 description=description, where=where)

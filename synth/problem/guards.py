@@ -17,6 +17,17 @@ argument of :func:`synth.synthesize` / :func:`synth.problem.load_problem` or the
 ``--max-memory-gb`` option of ``synth design | batch | check``.  ``0`` (or ``inf``)
 disables the guard.
 
+Measured data
+-------------
+A plant's measured frequency responses are read when the problem is parsed; their number of
+points then fixes what a design forms from them.  :func:`measured_sizes` turns a task's
+per-point arrays into estimates: the arrays of one value per measured point (every member of a
+family at once), and each *points x grid* array (the points by the delay grid ``d`` of
+``F(z, d)``, by the taps of a fit, ...).  An evaluation over the points runs in chunks of
+frequencies (:func:`chunk_rows`, :data:`CHUNK_BYTES`; e.g.
+:func:`synth.certify.measured_checks.worst_over_chunks`), so a chunked points x grid array
+counts one chunk; one a design forms whole (a constraint per point and delay) counts whole.
+
 Examples
 --------
 >>> check_sizes([Size("filter.s_d", 101 * 1_000_000_001 * 8, "the F(z, d) grid")],
@@ -35,13 +46,19 @@ from dataclasses import dataclass
 
 from ..errors import ProblemError
 
-__all__ = ["DEFAULT_MAX_MEMORY_GB", "ENV", "Size", "check_sizes", "max_memory_gb",
-           "array_bytes", "largest"]
+__all__ = ["DEFAULT_MAX_MEMORY_GB", "ENV", "CHUNK_BYTES", "POINT_ARRAYS", "Size", "PointGrid",
+           "check_sizes", "max_memory_gb", "array_bytes", "largest", "chunk_rows",
+           "measured_points", "measured_sizes"]
 
 #: Default limit of one estimate, in GB (1e9 bytes).
 DEFAULT_MAX_MEMORY_GB = 4.0
 #: Environment variable overriding the default.
 ENV = "SYNTH_MAX_MEMORY_GB"
+#: Bytes of one array of a chunk of an evaluation over measured points (:func:`chunk_rows`).
+CHUNK_BYTES = 32e6
+#: Complex arrays of one value per measured point alive at once (the data, the loops closed
+#: on them, nominal and worst, and the temporaries of a chunk of their evaluation).
+POINT_ARRAYS = 12
 
 
 @dataclass(frozen=True)
@@ -154,3 +171,123 @@ def check_sizes(sizes: Iterable[Size], *, source: str | None = None,
             raise ProblemError(f"{s.what} needs {est} (estimate), above the limit of "
                                f"{limit:g} GB ({ENV} or --max-memory-gb to change it)",
                                source=source, key=s.key)
+
+
+def chunk_rows(row_bytes: float, *, budget: float | None = None) -> int:
+    """Frequencies per chunk: as many rows of ``row_bytes`` as fit in ``budget`` (at least 1).
+
+    Parameters
+    ----------
+    row_bytes : float
+        Bytes of one frequency's row of the largest array of the evaluation.
+    budget : float, optional
+        Bytes of one chunk of that array (default :data:`CHUNK_BYTES`, read at each call).
+
+    Examples
+    --------
+    >>> chunk_rows(161 * 16, budget=32e6)
+    12422
+    >>> chunk_rows(1e12, budget=32e6)
+    1
+    """
+    b = CHUNK_BYTES if budget is None else budget
+    if not math.isfinite(b):
+        return 2**62
+    return max(1, int(b // max(float(row_bytes), 1.0)))
+
+
+def measured_points(plant) -> tuple[int, ...]:
+    """The number of points of each measurement of ``plant`` (``()`` without one).
+
+    Parameters
+    ----------
+    plant : object
+        A parsed plant (model, measurement, family, model with its measurement).
+
+    Examples
+    --------
+    >>> from synth.measured import MeasuredResponse
+    >>> measured_points(MeasuredResponse([0.0, 10.0, 20.0], [1.0, 0.5, 0.2]))
+    (3,)
+    """
+    from ..measured.family import measurements_of
+
+    return tuple(len(m) for m in measurements_of(plant))
+
+
+@dataclass(frozen=True)
+class PointGrid:
+    """A *points x grid* array a design forms from measured points (:func:`measured_sizes`).
+
+    Attributes
+    ----------
+    what : str
+        The array, in words (e.g. ``"eq. (21) on data over the d grid"``).
+    columns : int
+        Values per measured point (the grid's size).
+    chunked : bool
+        Evaluated in chunks of frequencies (one chunk alive) or formed whole.
+    arrays : int
+        Arrays of that shape alive at once.
+    itemsize : int
+        Bytes per value (16: complex128).
+    key : str, optional
+        The key that sets ``columns``, named when it is the larger factor.
+    """
+
+    what: str
+    columns: int
+    chunked: bool = True
+    arrays: int = 4
+    itemsize: int = 16
+    key: str | None = None
+
+
+def measured_sizes(plant, grids=(), *, key: str = "plant.measured",
+                   point_arrays: int = POINT_ARRAYS) -> list[Size]:
+    """Estimates of the arrays formed from the measured points of ``plant``.
+
+    One estimate for the arrays of one value per point (``point_arrays`` complex arrays over
+    every member's points at once), then one per :class:`PointGrid`: ``arrays`` arrays of a
+    member's ``points x columns`` (its largest member), one chunk of :func:`chunk_rows`
+    rows for a chunked one.  The words name the array's shape and its file.
+
+    Parameters
+    ----------
+    plant : object
+        A parsed plant; without a measurement: no estimate.
+    grids : sequence of PointGrid
+    key : str
+        The problem-file key of the measured data, named when the points are the larger
+        factor.
+    point_arrays : int
+        Complex arrays of one value per point alive at once.
+
+    Examples
+    --------
+    >>> import numpy as np
+    >>> from synth.measured import MeasuredResponse
+    >>> m = MeasuredResponse(np.linspace(0.0, 100.0, 1000), np.ones(1000))
+    >>> [s.bytes for s in measured_sizes(m, [PointGrid("F(z, d)", 161, chunked=False)])]
+    [192000.0, 10304000.0]
+    """
+    n = measured_points(plant)
+    if not n:
+        return []
+    total, big = sum(n), max(n)
+    out = [Size(key, array_bytes(total, point_arrays),
+                f"the arrays of the measured points ({point_arrays} x {total} complex values, "
+                f"{_members(n)})")]
+    for g in grids:
+        rows = min(big, chunk_rows(g.columns * g.itemsize)) if g.chunked else big
+        k = key if g.key is None or big >= g.columns else g.key
+        shape = f"{rows} x {g.columns}" if rows == big else f"chunks of {rows} x {g.columns}"
+        out.append(Size(k, g.arrays * array_bytes(rows, g.columns, itemsize=g.itemsize),
+                        f"{g.what} ({g.arrays} arrays of {shape} "
+                        f"{'complex' if g.itemsize == 16 else 'real'} values: {big} measured "
+                        f"points x {g.columns})"))
+    return out
+
+
+def _members(n) -> str:
+    return f"{len(n)} measurements" if len(n) > 1 else "one measurement"

@@ -29,7 +29,7 @@ import numpy as np
 
 from ...certify.continuum_fd import fd_continuum_check
 from ...certify.grid import check_from_values, merge_members, refine_count
-from ...certify.measured_checks import small_gain_on_data
+from ...certify.measured_checks import check_from_worst, small_gain_on_data, worst_over_chunks
 from ...certify.slope_bounds import bounded_continuum_check, small_gain_enclosure
 from ...harness import small_gain
 from ...result import Certificate, Check
@@ -37,7 +37,10 @@ from .fractional import d_grid, vfd_response
 from .loops import compositions, unit_f_loop
 
 __all__ = ["certificate", "LoopFactor", "f_independent_factor", "checks",
-           "continuum_small_gain", "design_grid_points", "measured_checks"]
+           "continuum_small_gain", "design_grid_points", "measured_checks", "ALL_D_TEMPORARIES"]
+
+#: Complex arrays of ``F(e^jw, d)`` on a chunk of measured points alive at once.
+ALL_D_TEMPORARIES = 4
 
 
 class LoopFactor:
@@ -165,7 +168,9 @@ def measured_checks(comp, m, model_checks: list[Check]) -> list[Check]:
 
     :func:`synth.certify.measured_checks.small_gain_on_data` of the combined loop (and of its
     F = 1 loop for the check over every ``d``: ``rho = |F| g`` for every plant in the disc,
-    so its worst case is ``|F|`` times ``g``'s) at the measured frequencies, 0 Hz dropped.
+    so its worst case is ``|F|`` times ``g``'s) at the measured frequencies, 0 Hz dropped;
+    the points x ``d`` one reduced a chunk of frequencies at a time
+    (:func:`synth.certify.measured_checks.worst_over_chunks`).
 
     Parameters
     ----------
@@ -194,9 +199,11 @@ def measured_checks(comp, m, model_checks: list[Check]) -> list[Check]:
         g = small_gain_on_data(unit_f_loop(baseline, comp.scheme, comp.learning), w, g_hat,
                                r).worst
         dv = d_grid(v.s_d, 4)
-        f = np.abs(vfd_response(comp.G, v.n1, w, dv))
-        out.append(check_from_values(
-            f"small_gain_all_d[{tag}]_measured", f * g[:, None], bound=1.0,
+        worst = worst_over_chunks(  # points x d, a chunk of frequencies at a time
+            lambda s: np.abs(vfd_response(comp.G, v.n1, w[s], dv)) * g[s, None], w.size,
+            row_bytes=16 * ALL_D_TEMPORARIES * dv.size)
+        out.append(check_from_worst(
+            f"small_gain_all_d[{tag}]_measured", worst, bound=1.0,
             frequency_hz=_hz(w, fs), other_axes={"d": dv},
             description=desc[f"small_gain_all_d[{tag}]"] + note))
     return [dataclasses.replace(c, where={**c.where, **where}) for c in out]

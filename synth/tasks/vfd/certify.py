@@ -32,6 +32,7 @@ import numpy as np
 from ...certify.continuum import continuum_check
 from ...certify.continuum_fd import fd_continuum_check
 from ...certify.grid import check_from_values, merge_members
+from ...certify.measured_checks import Worst, check_from_worst
 from ...filters.farrow import verification_grids, vfd_response
 from ...filters.lagrange import lagrange_g, lagrange_taps
 from ...lti import fir_response
@@ -125,34 +126,36 @@ def _measured(name: str, values, ml, st: Setup, *, bound: float, description: st
               other_axes=None) -> Check:
     """``<name>_measured``: a check on the measured frequencies, the loop closed on the data
     (worst over each uncertainty disc), with the measured band and largest gap in ``where``."""
-    c = check_from_values(name + "_measured", values, bound=bound, frequency_hz=st.hz(ml.omega),
-                          description=f"{description}; {ml.note()}", other_axes=other_axes)
+    make = check_from_worst if isinstance(values, Worst) else check_from_values
+    c = make(name + "_measured", values, bound=bound, frequency_hz=st.hz(ml.omega),
+             description=f"{description}; {ml.note()}", other_axes=other_axes)
     return dataclasses.replace(c, where={**c.where, **ml.where()})
 
 
 def _measured_checks(st: Setup, sg, values: dict, ml) -> list[Check]:
     """The ``_measured`` twins of every eq. (21) check (they involve the plant through ``T``):
-    ``|F|`` times the loop factor closed on the data ``ml``, worst over each disc.  ``sg`` is
-    FDFRC's (:meth:`Setup.fdfrc_measured` of the design's ``G`` on ``ml``; None without a
-    ``G``)."""
+    ``|F|`` times the loop factor closed on the data ``ml``, worst over each disc, each
+    reduced to its worst a chunk of frequencies at a time (:meth:`Setup.measured_worst_over`).
+    ``sg`` is FDFRC's (:meth:`Setup.fdfrc_measured_worst` of the design's ``G`` on ``ml``;
+    None without a ``G``)."""
     spec = st.spec
-    w = ml.omega
     q = spec.q_taps
     nq = -(q.size - 1) // 2
     dv = verification_grids(spec.filter)[1]
     d_lag = 1.0 + dv
     taps = np.stack([np.convolve(a, q) for a in lagrange_taps(d_lag, spec.lagrange_order)])
+    lifrc = st.measured_worst_over(lambda w: fir_response(taps, w, first_index=nq), ml,
+                                   columns=taps.shape[0])
+    rc = st.measured_worst_over(lambda w: fir_response(q, w, first_index=nq), ml,
+                                columns=q.size)
     checks = []
     if sg is not None:
         checks.append(_measured("small_gain_FDFRC", sg, ml, st, bound=1.0,
                                 description="FDFRC: " + _EQ21, other_axes={"d": dv}))
-    checks.append(_measured(
-        "small_gain_LIFRC", st.measured_worst(fir_response(taps, w, first_index=nq), ml), ml,
-        st, bound=1.0,
-        description="LIFRC, d in [1, 2]: " + _EQ21, other_axes={"d": d_lag}))
-    checks.append(_measured("small_gain_RC",
-                            st.measured_worst(fir_response(q, w, first_index=nq), ml),
-                            ml, st, bound=1.0, description="RC: " + _EQ21))
+    checks.append(_measured("small_gain_LIFRC", lifrc, ml, st, bound=1.0,
+                            description="LIFRC, d in [1, 2]: " + _EQ21, other_axes={"d": d_lag}))
+    checks.append(_measured("small_gain_RC", rc, ml, st, bound=1.0,
+                            description="RC: " + _EQ21))
     if sg is not None and values.get("small_gain_margin") is not None:
         eps = float(values["small_gain_margin"])
         checks.append(_measured(
@@ -198,7 +201,7 @@ def certificate(st: Setup, values: dict) -> Certificate:
     checks.append(Check("kc_range", abs(st.kc - 1.0), 1.0, None, 1,
                         "0 < kc < 2, i.e. |kc - 1| < 1 (seed 000 eq. 23)"))
     fdfrc = ((None,) * len(st.members) if g is None
-             else st.fdfrc_measured(g_arr, n1))  # the design's arrays when it kept them
+             else st.fdfrc_measured_worst(g_arr, n1))  # the design's, when it kept them
     measured = [] if not st.members else merge_members(
         [_measured_checks(st, sg, values, ml) for sg, ml in zip(fdfrc, st.members, strict=True)],
         [ml.source for ml in st.members])

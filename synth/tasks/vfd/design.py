@@ -92,8 +92,8 @@ def _filter_values(st: Setup, G, fs: VFDFilterSpec) -> dict:
            "small_gain_max": float(sg.max()),
            "wls_error": wls_error(G, fs), "minimax_error": minimax_error(G, fs)}
     if st.members:  # the worst member's for a family (kept for the certificate)
-        out["small_gain_max_measured"] = max(float(sg.max())
-                                             for sg in st.fdfrc_measured(G, fs.n1))
+        out["small_gain_max_measured"] = max(w.maximum
+                                             for w in st.fdfrc_measured_worst(G, fs.n1))
     return out
 
 

@@ -21,7 +21,12 @@ from types import MappingProxyType
 
 import numpy as np
 
-from ...certify.measured_checks import MeasuredSmallGain, small_gain_on_data
+from ...certify.measured_checks import (
+    MeasuredSmallGain,
+    Worst,
+    small_gain_on_data,
+    worst_over_chunks,
+)
 from ...filters.farrow import OBJECTIVES, VFDFilterSpec, verification_grids, vfd_response
 from ...filters.zpetc import zpetc
 from ...harness.plugin_loop import PluginLoop
@@ -98,6 +103,16 @@ def _scans(scans, fs_hz: float):
     return f.tolist()
 
 
+#: Complex arrays of a filter's response on a chunk of measured points alive at once
+#: (the response, its modulus, the product by the loop factor, the filter's exponentials).
+FILTER_TEMPORARIES = 4
+
+
+def _chunk(ml: MeasuredLoop, s: slice) -> MeasuredLoop:
+    """The points ``s`` of ``ml`` (what :meth:`Setup.measured_worst` reads: ``worst``)."""
+    return dataclasses.replace(ml, omega=ml.omega[s], nominal=ml.nominal[s], worst=ml.worst[s])
+
+
 class Setup:
     """What every ``vfd`` step needs: the baseline PI loop, its ZPETC inverse, the scheme loops
     and the frequency functions of eq. (19-22); the ``setup`` of the task contract.
@@ -164,6 +179,7 @@ class Setup:
         self.members = tuple(self._measured_loop(m) for m in measurements_of(spec.plant))
         self.measured = self.members[0] if self.members else None
         self._fdfrc_measured = None  # (key, arrays) of fdfrc_measured
+        self._fdfrc_worst = None  # (key, Worst per member) of fdfrc_measured_worst
 
     @staticmethod
     def _design_model(plant):
@@ -253,6 +269,46 @@ class Setup:
                 a.flags.writeable = False
             self._fdfrc_measured = (key, out)
         return self._fdfrc_measured[1]
+
+    def fdfrc_measured_worst(self, G, n1: int) -> tuple[Worst, ...]:
+        """The :class:`~synth.certify.measured_checks.Worst` of each member's
+        :meth:`fdfrc_measured`, computed in chunks of frequencies (the points x ``d`` array
+        is never formed whole); the last ``(G, n1)``'s are kept, as there.
+
+        Parameters
+        ----------
+        G : array_like, shape (L, K + 1)
+            The Farrow matrix of ``F(z, d)``.
+        n1 : int
+            Index of the first tap of ``F``.
+        """
+        G = np.asarray(G, dtype=float)
+        key = (G.shape, G.tobytes(), int(n1))
+        if self._fdfrc_worst is None or self._fdfrc_worst[0] != key:
+            dv = verification_grids(self.spec.filter)[1]
+            out = tuple(self.measured_worst_over(
+                lambda w, G=G: vfd_response(G, n1, w, dv), ml, columns=dv.size)
+                for ml in self.members)
+            self._fdfrc_worst = (key, out)
+        return self._fdfrc_worst[1]
+
+    def measured_worst_over(self, response, ml: MeasuredLoop, *, columns: int = 1) -> Worst:
+        """The :class:`~synth.certify.measured_checks.Worst` of :meth:`measured_worst` of
+        the filter response ``response(omega)`` (shape ``(len(omega), columns)`` or
+        ``(len(omega),)``) on ``ml.omega``, a chunk of frequencies at a time.
+
+        Parameters
+        ----------
+        response : callable
+            ``omega -> F`` on those frequencies.
+        ml : MeasuredLoop
+        columns : int
+            Values per frequency (the chunks' size, :data:`FILTER_TEMPORARIES` complex
+            arrays of it).
+        """
+        return worst_over_chunks(
+            lambda s: self.measured_worst(response(ml.omega[s]), _chunk(ml, s)),
+            ml.omega.size, row_bytes=16 * FILTER_TEMPORARIES * max(columns, 1))
 
     def hz(self, omega):
         """``omega`` in Hz.
