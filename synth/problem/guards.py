@@ -202,7 +202,8 @@ def measured_points(plant) -> tuple[int, ...]:
     Parameters
     ----------
     plant : object
-        A parsed plant (model, measurement, family, model with its measurement).
+        A parsed plant (model, measurement, family, model with its measurement), or a
+        sequence of measurements.
 
     Examples
     --------
@@ -212,7 +213,8 @@ def measured_points(plant) -> tuple[int, ...]:
     """
     from ..measured.family import measurements_of
 
-    return tuple(len(m) for m in measurements_of(plant))
+    members = plant if isinstance(plant, tuple | list) else measurements_of(plant)
+    return tuple(len(m) for m in members)
 
 
 @dataclass(frozen=True)
@@ -255,7 +257,8 @@ def measured_sizes(plant, grids=(), *, key: str = "plant.measured",
     Parameters
     ----------
     plant : object
-        A parsed plant; without a measurement: no estimate.
+        A parsed plant, or a sequence of measurements (:func:`measured_points`); without a
+        measurement: no estimate.
     grids : sequence of PointGrid
     key : str
         The problem-file key of the measured data, named when the points are the larger
@@ -281,11 +284,11 @@ def measured_sizes(plant, grids=(), *, key: str = "plant.measured",
     for g in grids:
         rows = min(big, chunk_rows(g.columns * g.itemsize)) if g.chunked else big
         k = key if g.key is None or big >= g.columns else g.key
-        shape = f"{rows} x {g.columns}" if rows == big else f"chunks of {rows} x {g.columns}"
+        kind = "complex" if g.itemsize == 16 else "real"
+        chunks = "" if rows == big else f", chunks of the {big} measured points"
         out.append(Size(k, g.arrays * array_bytes(rows, g.columns, itemsize=g.itemsize),
-                        f"{g.what} ({g.arrays} arrays of {shape} "
-                        f"{'complex' if g.itemsize == 16 else 'real'} values: {big} measured "
-                        f"points x {g.columns})"))
+                        f"{g.what} ({g.arrays} arrays of {rows} x {g.columns} {kind} "
+                        f"values{chunks})"))
     return out
 
 

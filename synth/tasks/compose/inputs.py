@@ -9,7 +9,7 @@ from __future__ import annotations
 
 from ...errors import ProblemError
 from ...filters.farrow import filter_sizes
-from ...problem.guards import Size, array_bytes, largest
+from ...problem.guards import PointGrid, Size, array_bytes, largest, measured_sizes
 
 __all__ = ["validate", "sizes"]
 
@@ -42,8 +42,10 @@ def validate(spec) -> None:
 
 
 def sizes(spec) -> list[Size]:
-    """Per scheme: ``F(z, d)``'s grids, the learning filter's records and fit; the
-    certificate's grid by scans and schemes; the simulated records.
+    """Per scheme: ``F(z, d)``'s grids, the learning filter's records and fit; the arrays of
+    the measured points (and per scheme its points x ``d`` check, in chunks, and a learning
+    filter fitted to them); the certificate's grid by scans and schemes; the simulated
+    records.
 
     Parameters
     ----------
@@ -66,6 +68,17 @@ def sizes(spec) -> list[Size]:
                             array_bytes(m, le["taps"], 2),
                             f"the learning filter's fit ({m} frequencies x {le['taps']} "
                             "taps)"))
+    grids = []
+    for i, s in enumerate(spec.schemes):
+        if s.vfd is not None:  # small_gain_all_d_measured: points x d, in chunks
+            grids.append(PointGrid(f"scheme[{i}]'s eq. (21) on the measured points x the d "
+                                   "grid", 4 * s.vfd.filter.s_d + 1, arrays=4,
+                                   key=f"scheme[{i}].delay.s_d"))
+        if s.learning.get("data") == "measurement":  # one fit to every member's points
+            grids.append(PointGrid(f"scheme[{i}]'s learning filter fit on the measured "
+                                   "points", s.learning["taps"], chunked=False, arrays=4,
+                                   key=f"scheme[{i}].learning.taps"))
+    out += measured_sizes(spec.plant, grids)
     g = spec.certificate["grid_points"]
     out.append(Size("certificate.grid_points", 8 * array_bytes(g, n_scan, n_sch),
                     f"the certificate grid ({g} frequencies x {n_scan} scans x {n_sch} "

@@ -13,7 +13,7 @@ References
 from __future__ import annotations
 
 from ...errors import ProblemError
-from ...problem.guards import Size, array_bytes, largest
+from ...problem.guards import Size, array_bytes, largest, measured_sizes
 
 __all__ = ["validate", "sizes", "TRIANGLE_HARMONIC"]
 
@@ -64,7 +64,9 @@ def validate(spec) -> None:
 
 def sizes(spec) -> list[Size]:
     """:class:`~synth.problem.guards.Size` estimates: the J_C grid, the design and verification
-    grids of eq. (22) by the k_T / omega_T grids, and the simulated records.
+    grids of eq. (22) by the k_T / omega_T grids, the arrays of the measured points (J_C, the
+    winding count and the ``_measured`` checks evaluate one law at a time on them) and the
+    simulated records.
 
     Parameters
     ----------
@@ -82,6 +84,7 @@ def sizes(spec) -> list[Size]:
                     4 * array_bytes(nv, spec.k_T_grid + spec.omega_T_grid + sweeps),
                     f"the eq. (22) grids ({nv} verification frequencies x {spec.k_T_grid} "
                     f"k_T + {spec.omega_T_grid} omega_T + {sweeps} Q)"))
+    out += measured_sizes(spec.plant, point_arrays=16)  # J_C, rhp_count, the _measured checks
     ev = spec.evaluation
     if ev is not None:
         n = ev["duration_s"] * ev["fs_hz"]

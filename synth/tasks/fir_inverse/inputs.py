@@ -3,13 +3,14 @@ called by :func:`synth.problem.load_problem` once every section is parsed."""
 
 from __future__ import annotations
 
-from ...problem.guards import Size, array_bytes, largest
+from ...problem.guards import PointGrid, Size, array_bytes, largest, measured_sizes
 
 __all__ = ["sizes"]
 
 
 def sizes(spec) -> list[Size]:
-    """The ETFE grid, the fit's matrices, the experiment records and the evaluation.
+    """The ETFE grid, the fit's matrices, the arrays of the measured points (the fit of a
+    measured estimate, the ``_measured`` checks), the experiment records and the evaluation.
 
     Parameters
     ----------
@@ -25,6 +26,15 @@ def sizes(spec) -> list[Size]:
         n = idn.record_s * spec.fs_hz
         out.append(Size("identification.record_s", array_bytes(n, ch, 8, itemsize=8),
                         f"the experiment records ({n:.6g} samples x {ch} channels)"))
+    members = tuple(getattr(spec, "measurements", ()) or ())
+    if members:  # the fit (source = "measured") and the _measured checks on the points
+        grids = [PointGrid("the FIR's exponentials on the measured points", filt.taps,
+                           chunked=False, arrays=2, key="filter.taps")]
+        if idn.source == "measured":  # as the ETFE grid's fit, on the measured points
+            grids.append(PointGrid(f"the fit's matrices on the measured points ({ch} "
+                                   "channels x 2)", filt.taps * ch * 2, chunked=False,
+                                   arrays=1, key="filter.taps"))
+        out += measured_sizes(members, grids, point_arrays=4 * ch)
     n = spec.fs_hz / ev.triangle_hz
     out.append(Size(largest({"evaluation.periods": ev.periods, "evaluation.triangle_hz": n}),
                     array_bytes(n, ev.periods, ch, 16, itemsize=8),

@@ -7,7 +7,7 @@ The optional contract functions :func:`validate` and :func:`sizes`, called by
 from __future__ import annotations
 
 from ...errors import ProblemError
-from ...problem.guards import Size, array_bytes, largest
+from ...problem.guards import PointGrid, Size, array_bytes, largest, measured_sizes
 
 __all__ = ["validate", "sizes"]
 
@@ -35,7 +35,9 @@ def validate(spec) -> None:
 
 
 def sizes(spec) -> list[Size]:
-    """The design / verification grids by the family ``i = 1..i_max`` and the records.
+    """The design / verification grids by the family ``i = 1..i_max``, the arrays of the
+    measured points (:class:`~.bounds.MeasuredBounds`, and with ``bounds_from`` ``"measured"``
+    or ``"both"`` the LPs' rows on them) and the records.
 
     Parameters
     ----------
@@ -44,6 +46,13 @@ def sizes(spec) -> list[Size]:
     nv = 8 * spec.grid_points
     out = [Size("lowpass.grid_points", 8 * array_bytes(nv, spec.i_max + 2),
                 f"the verification grid ({nv} frequencies x {spec.i_max} filters)")]
+    grids = []
+    if spec.bounds_from != "model":  # a constraint per measured point in the LPs
+        grids.append(PointGrid("the design's constraints on the measured points (a row per "
+                               "point and coefficient)",
+                               max(spec.i_max + 2, spec.fir_half_length + 1), chunked=False,
+                               arrays=8, itemsize=8, key="lowpass.bounds_from"))
+    out += measured_sizes(spec.plant, grids, point_arrays=16)
     ev = spec.evaluation
     if ev is not None:
         n = spec.fs_hz / min(ev["scan_hz"])

@@ -16,10 +16,10 @@ from __future__ import annotations
 import numpy as np
 
 from ...errors import ProblemError
-from ...filters.farrow import filter_sizes
-from ...problem.guards import Size, array_bytes, largest
+from ...filters.farrow import filter_sizes, verification_grids
+from ...problem.guards import PointGrid, Size, array_bytes, largest, measured_sizes
 
-__all__ = ["validate", "sizes", "record_sizes"]
+__all__ = ["validate", "sizes", "record_sizes", "measured_point_sizes"]
 
 
 def record_sizes(fs_hz: float, scan_hz, periods: int, *, prefix: str = "evaluation",
@@ -90,6 +90,32 @@ def validate(spec) -> None:
                     f"{msg}; lower scan_hz", key="evaluation.scan_hz")
 
 
+def measured_point_sizes(spec) -> list[Size]:
+    """What a ``vfd`` design forms from the plant's measured points (none without them).
+
+    The loop closed on each member's data (:class:`~.measured_loop.MeasuredLoop`), eq. (21)
+    on data over the points x the verification ``d`` grid (FDFRC's ``F(e^jw, d)``, LIFRC's
+    Lagrange filters: a chunk of frequencies at a time,
+    :meth:`~.setup.Setup.measured_worst_over`) and, with ``small_gain_margin``, the design's
+    constraint per point and ``d`` (:func:`synth.filters.farrow_cvxpy.g_cvxpy`'s
+    ``extra_points``: formed whole, four real points x ``d`` arrays and their local maxima).
+
+    Parameters
+    ----------
+    spec : VFDSpec
+    """
+    from .setup import FILTER_TEMPORARIES
+
+    n_d = verification_grids(spec.filter)[1].size
+    grids = [PointGrid("eq. (21) on the measured points x the d grid", n_d,
+                       arrays=FILTER_TEMPORARIES, key="filter.s_d")]
+    if spec.filter.small_gain_margin is not None:
+        grids.append(PointGrid("the design's eq. (21) constraints on the measured points x "
+                               "the d grid", n_d, chunked=False, arrays=6, itemsize=8,
+                               key="filter.s_d"))
+    return measured_sizes(spec.plant, grids)
+
+
 def sizes(spec) -> list[Size]:
     """:class:`~synth.problem.guards.Size` estimates of a ``vfd`` problem.
 
@@ -97,7 +123,7 @@ def sizes(spec) -> list[Size]:
     ----------
     spec : VFDSpec
     """
-    out = filter_sizes(spec.filter)
+    out = filter_sizes(spec.filter) + measured_point_sizes(spec)
     ev = spec.evaluation
     if ev is not None:
         out += record_sizes(spec.fs_hz, ev["scan_hz"], ev["periods"])
