@@ -15,9 +15,17 @@ from __future__ import annotations
 
 import numpy as np
 
+from ...certify.grid import refine_count
 from ...errors import ProblemError
-from ...filters.farrow import filter_sizes, verification_grids
-from ...problem.guards import PointGrid, Size, array_bytes, largest, measured_sizes
+from ...filters.farrow import D_FACTOR, filter_sizes
+from ...problem.guards import (
+    PointGrid,
+    Size,
+    array_bytes,
+    largest,
+    measured_points,
+    measured_sizes,
+)
 
 __all__ = ["validate", "sizes", "record_sizes", "measured_point_sizes"]
 
@@ -106,7 +114,9 @@ def measured_point_sizes(spec) -> list[Size]:
     """
     from .setup import FILTER_TEMPORARIES
 
-    n_d = verification_grids(spec.filter)[1].size
+    if not measured_points(spec.plant):
+        return []
+    n_d = refine_count(spec.filter.s_d + 1, D_FACTOR)  # verification_grids' d, not formed
     grids = [PointGrid("eq. (21) on the measured points x the d grid", n_d,
                        arrays=FILTER_TEMPORARIES, key="filter.s_d")]
     if spec.filter.small_gain_margin is not None:
