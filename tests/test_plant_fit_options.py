@@ -105,8 +105,9 @@ def test_a_single_measurement_carries_its_fit_options():
     ({"delay": 0}, "plant.fit.delay", ">= 1 for a strictly proper fit"),
     ({"max_delay": -1}, "plant.fit.max_delay", ">= 0, got -1"),
     ({"band_hz": [20000.0, 100.0]}, "plant.fit.band_hz", "lo < hi, got \\[20000, 100\\]"),
-    ({"band_hz": [0.0, 30000.0]}, "plant.fit.band_hz",
-     "within the measured band 0 .. 25000 Hz of .*seed001_family_1.csv, got \\[0, 30000\\]"),
+    ({"band_hz": [30000.0, 40000.0]}, "plant.fit.band_hz",
+     "overlapping the measured band 0 .. 25000 Hz of .*seed001_family_1.csv, got "
+     "\\[30000, 40000\\]"),
     ({"band_hz": [100.0, 120.0], "order": 4}, "plant.fit.band_hz",
      "at least 5 measured points .* got 1"),
     ({"band_hz": [-1.0, 100.0]}, "plant.fit.band_hz", "non-negative"),

@@ -3,7 +3,8 @@
 * :mod:`.response` -- :class:`MeasuredResponse`, the plant interface
   (:mod:`synth.plant`) on measured data, known only at its measured frequencies;
 * :mod:`.readers` -- the data files of ``kind = "frd"`` (CSV, ``.npz``, ``.mat``) and
-  ``kind = "records"`` plant tables, and the radius convention;
+  ``kind = "records"`` plant tables, and the radius convention (:mod:`.csvfile` and
+  :mod:`.matfile` read the CSV and MATLAB files, :mod:`.hdf5mat` MATLAB v7.3);
 * :mod:`.identify` -- the Welch ETFE and coherence of records (shared with task
   ``fir_inverse``);
 * :mod:`.uncertainty` -- what a certificate may conclude on the disc around each point.

@@ -8,8 +8,9 @@ of :mod:`synth.measured.readers` treat both alike:
 
 * each variable is a dataset at the root with a ``MATLAB_class`` attribute; only the numeric
   classes are read (``double``, ``single``, the integer types, ``logical``); cells,
-  structs, strings, sparse and empty arrays are left out (a needed variable that is missing
-  gets the readers' "missing variable" error);
+  structs, strings, sparse and empty arrays are left out, their names given to the caller
+  (:mod:`synth.measured.matfile`: a wanted one is "not numeric", the others are ignored
+  with a note);
 * MATLAB stores arrays column-major: an ``m x n`` matrix is an ``(n, m)`` dataset, a
   ``n x out x in`` array an ``(in, out, n)`` one -- transposed back here (all axes
   reversed), so a column vector is ``(n, 1)`` as from :func:`scipy.io.loadmat`;
@@ -60,7 +61,7 @@ def is_mat73(data: bytes) -> bool:
     return version[1 if version[2:3] == b"I" else 0] == 2
 
 
-def read_mat73(source, data: bytes) -> dict[str, np.ndarray]:
+def read_mat73(source, data: bytes, *, skipped: list | None = None) -> dict[str, np.ndarray]:
     """The numeric variables of a MATLAB v7.3 file, in MATLAB's shape (module docstring).
 
     Parameters
@@ -69,6 +70,9 @@ def read_mat73(source, data: bytes) -> dict[str, np.ndarray]:
         The file, for messages.
     data : bytes
         The file's content.
+    skipped : list, optional
+        Receives the names of the variables left out (cells, structs, strings, sparse and
+        empty arrays), so that a reader can name them.
 
     Returns
     -------
@@ -108,17 +112,27 @@ def read_mat73(source, data: bytes) -> dict[str, np.ndarray]:
     out = {}
     with f:
         for name, obj in f.items():
-            if name.startswith("#") or not isinstance(obj, h5py.Dataset):
-                continue   # '#refs#', '#subsystem#'; structs are groups
+            if name.startswith("#"):
+                continue   # '#refs#', '#subsystem#'
+            if not isinstance(obj, h5py.Dataset):   # a struct is a group
+                _skip(skipped, name)
+                continue
             cls = obj.attrs.get("MATLAB_class", b"")
             cls = cls.decode() if isinstance(cls, bytes) else str(cls)
             if (cls not in _NUMERIC or "MATLAB_empty" in obj.attrs
                     or "MATLAB_sparse" in obj.attrs):
+                _skip(skipped, name)
                 continue
             arr = np.asarray(obj[()])
             if arr.dtype.names is not None:
                 if not {"real", "imag"} <= set(arr.dtype.names):
+                    _skip(skipped, name)
                     continue
                 arr = arr["real"] + 1j * arr["imag"]
             out[name] = arr.T
     return out
+
+
+def _skip(skipped: list | None, name: str) -> None:
+    if skipped is not None:
+        skipped.append(name)

@@ -32,7 +32,8 @@ import numpy as np
 
 from ..errors import ProblemError
 
-__all__ = ["Estimate", "IllConditionedWarning", "check_records", "etfe", "inverse"]
+__all__ = ["Estimate", "IllConditionedWarning", "check_records", "constant_input", "etfe",
+           "inverse"]
 
 
 class IllConditionedWarning(UserWarning):
@@ -105,6 +106,31 @@ def check_records(u, y):
     return u, y
 
 
+def constant_input(u) -> tuple[int, float] | None:
+    """The first experiment ``j`` whose exciting input ``u[j, :, j]`` is constant, and the
+    value: ``(j, value)``, or ``None`` when every input varies (or has one sample).
+
+    Constant to ``1e-12`` of its magnitude: such an input excites no frequency but 0 (its
+    Welch cross-spectra are rounding noise), so no estimate can be formed from it.
+
+    Parameters
+    ----------
+    u : array_like, shape (m, n, m)
+        The inputs of the experiments (:func:`check_records`).
+
+    Examples
+    --------
+    >>> constant_input(np.ones((1, 8, 1))), constant_input(np.arange(8.0)[None, :, None])
+    ((0, 1.0), None)
+    """
+    u = np.asarray(u, dtype=float)
+    for j in range(u.shape[0]):
+        col = u[j, :, j]
+        if col.size > 1 and np.ptp(col) <= 1e-12 * np.max(np.abs(col)):
+            return j, float(col[0])
+    return None
+
+
 def etfe(u, y, *, fs_hz: float, frequency_samples: int = 4001, window: str = "hann",
          overlap: float = 0.5, coherence: bool = False) -> Estimate:
     """Empirical transfer-function estimate with Welch averaging (Omidbeike et al. [1]_ eq. 4-6).
@@ -141,7 +167,8 @@ def etfe(u, y, *, fs_hz: float, frequency_samples: int = 4001, window: str = "ha
     Raises
     ------
     ProblemError
-        Non-finite data, inconsistent shapes, or records shorter than one segment.
+        Non-finite data, inconsistent shapes, a constant input (:func:`constant_input`), or
+        records shorter than one segment.
 
     Examples
     --------
@@ -166,6 +193,10 @@ def etfe(u, y, *, fs_hz: float, frequency_samples: int = 4001, window: str = "ha
     u, y = check_records(u, y)
     _, n, m = u.shape
     n_out = y.shape[2]
+    const = constant_input(u)
+    if const is not None:
+        raise ProblemError(f"measured data: input {const[0]} is constant in experiment "
+                           f"{const[0]} (value {const[1]:g}): it excites no frequency")
     nperseg = 2 * (frequency_samples - 1)
     if n < nperseg:
         raise ProblemError(f"measured data: records of {n} samples are shorter than one "

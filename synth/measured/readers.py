@@ -10,13 +10,18 @@ FRD (``kind = "frd"``)
       ``std`` (n,) or ``coherence`` (n,).
     * ``.mat`` (MATLAB v5/v7, :func:`scipy.io.loadmat`; v7.3 (HDF5) with the optional
       ``hdf5`` extra, :mod:`synth.measured.hdf5mat`) -- the ``.npz`` names, or
-      ``tfestimate``'s ``f`` and ``txy`` for ``f_hz`` and ``H``.
+      ``tfestimate``'s ``f`` and ``txy`` for ``f_hz`` and ``H``.  A ``.mat`` file's other
+      variables are ignored and named in ``MeasuredResponse.notes``, its ``fs`` (``Fs``,
+      ``fs_hz``) checked against the problem's (:mod:`synth.measured.matfile`); errors name
+      the variables as the file spells them.
 
 Records (``kind = "records"``)
     * ``.npz`` / ``.mat`` -- ``u`` and ``y`` as task ``fir_inverse`` reads them (``(m, n, m)``
       and ``(m, n, l)``, experiment ``j`` exciting input ``j``), or 1-D ``(n,)`` arrays for
       one SISO experiment;
     * ``.csv`` -- a header ``u,y`` and one row per sample (SISO).
+
+    A constant input is refused as such: it excites no frequency.
 
 The radius convention: ``std`` is the standard deviation of each component (real and
 imaginary part) of the complex estimate -- for small errors, the standard deviation of
@@ -41,8 +46,9 @@ from pathlib import Path
 import numpy as np
 
 from ..errors import ProblemError
-from .hdf5mat import is_mat73, read_mat73
-from .identify import check_records, etfe
+from .csvfile import finite_columns, read_csv
+from .identify import check_records, constant_input, etfe
+from .matfile import mat_variables, select_variables
 from .response import MeasuredResponse, check_measurement
 from .uncertainty import coherence_radius
 
@@ -51,7 +57,9 @@ __all__ = ["FRD_SUFFIXES", "RECORD_SUFFIXES", "frd_from_arrays", "read_frd", "re
 
 FRD_SUFFIXES = (".csv", ".npz", ".mat")
 RECORD_SUFFIXES = (".csv", ".npz", ".mat")
-_MAT_ALIASES = {"f": "f_hz", "txy": "H"}
+#: The variables of a ``.mat`` FRD file: synth's name -> the file's names (tfestimate's).
+_FRD_MAT = {"f_hz": ("f_hz", "f"), "H": ("H", "txy"), "std": ("std",),
+            "coherence": ("coherence",)}
 
 
 def _fail(source, message):
@@ -77,95 +85,12 @@ def _suffix(path, allowed) -> str:
     return suffix
 
 
-def _read_csv(source, data: bytes, allowed_sets) -> tuple[dict, callable]:
-    """Columns of a CSV file as float arrays, and the ``row(i)`` labeller (file lines)."""
-    try:
-        text = data.decode("utf-8-sig")
-    except UnicodeDecodeError as exc:
-        raise _fail(source, f"expected a UTF-8 text CSV file: {exc}") from None
-    lines = text.splitlines()
-    k = 0
-    while k < len(lines) and (not lines[k].strip() or lines[k].lstrip().startswith("#")):
-        k += 1
-    if k == len(lines):
-        raise _fail(source, "expected a header line naming the columns, got no data")
-    header = [h.strip() for h in lines[k].split(",")]
-    known = sorted({c for s in allowed_sets for c in s})
-    for h in header:
-        if h not in known:
-            raise _fail(source, f"line {k + 1}: unknown column {h!r} (known: "
-                                f"{', '.join(known)})")
-    if len(set(header)) != len(header):
-        raise _fail(source, f"line {k + 1}: repeated column names in {header}")
-    body, line_no = [], []
-    for j in range(k + 1, len(lines)):
-        line = lines[j].strip()
-        if line and not line.startswith("#"):
-            body.append(line)
-            line_no.append(j + 1)
-    arr = _csv_numbers(source, body, line_no, header)
-    cols = {h: arr[:, i] for i, h in enumerate(header)}
-    return cols, (lambda i: f"line {line_no[i]}" if i < len(line_no) else f"row {i}")
-
-
-def _csv_numbers(source, body, line_no, header) -> np.ndarray:
-    """The data lines ``body`` (file lines ``line_no``) as a ``(rows, columns)`` float array.
-
-    Every field is read by ``float`` (correctly rounded; it ignores the blanks around a
-    field).  Well-formed data are read in one pass over the joined lines; otherwise the pass
-    line by line names the first line with a wrong field count or a field that is not a
-    number.
-    """
-    n = len(header)
-    if body and all(line.count(",") == n - 1 for line in body):
-        try:
-            return np.array(list(map(float, ",".join(body).split(","))),
-                            dtype=float).reshape(len(body), n)
-        except ValueError:
-            pass  # the line-by-line pass below says where
-    rows = []
-    for line, no in zip(body, line_no, strict=True):
-        fields = [x.strip() for x in line.split(",")]
-        if len(fields) != n:
-            raise _fail(source, f"line {no}: expected {n} fields ({','.join(header)}), got "
-                                f"{len(fields)}")
-        vals = []
-        for name, x in zip(header, fields, strict=True):
-            try:
-                vals.append(float(x))
-            except ValueError:
-                raise _fail(source, f"{name}: line {no}: expected a number, got {x!r}") from None
-        rows.append(vals)
-    return np.array(rows, dtype=float).reshape(len(rows), n)
-
-
-def _finite(source, cols, names, row) -> None:
-    """Name the exact column and row of a non-finite value."""
-    for c in names:
-        bad = ~np.isfinite(cols[c])
-        if bad.any():
-            i = int(np.flatnonzero(bad)[0])
-            raise _fail(source, f"{c}: {row(i)}: expected finite values, got {cols[c][i]}")
-
-
 def _read_npz(source, data: bytes) -> dict:
     try:
         with np.load(io.BytesIO(data), allow_pickle=False) as z:
             return {k: np.asarray(z[k]) for k in z.files}
     except (OSError, ValueError, EOFError) as exc:
         raise _fail(source, f"expected an .npz archive (numpy.savez): {exc}") from None
-
-
-def _read_mat(source, data: bytes) -> dict:
-    from scipy import io as sio
-
-    if is_mat73(data):
-        return read_mat73(source, data)
-    try:
-        raw = sio.loadmat(io.BytesIO(data), squeeze_me=False)
-    except (ValueError, TypeError, OSError) as exc:
-        raise _fail(source, f"expected a MATLAB .mat file (v5/v7): {exc}") from None
-    return {k: np.asarray(v) for k, v in raw.items() if not k.startswith("__")}
 
 
 def _vector(source, name, arr) -> np.ndarray:
@@ -211,7 +136,7 @@ def _radius(source, H, std, coherence, *, averages, sigmas, std_name="std",
 def frd_from_arrays(f_hz, H, *, std=None, coherence=None, fs_hz: float | None,
                     averages: int | None = None, sigmas: float = 1.0, source: str = "<data>",
                     expected_shape=None, names=("f_hz", "H", "std"),
-                    row=lambda i: f"index {i}") -> MeasuredResponse:
+                    row=lambda i: f"index {i}", notes=()) -> MeasuredResponse:
     """A :class:`MeasuredResponse` from arrays, with the radius convention of the module.
 
     Parameters
@@ -232,6 +157,8 @@ def frd_from_arrays(f_hz, H, *, std=None, coherence=None, fs_hz: float | None,
         ``(out, in)`` the caller needs.
     names, row
         Column names and row labeller for the messages (:func:`check_measurement`).
+    notes : tuple of str, optional
+        The reader's notes (``MeasuredResponse.notes``).
 
     Examples
     --------
@@ -247,7 +174,7 @@ def frd_from_arrays(f_hz, H, *, std=None, coherence=None, fs_hz: float | None,
                      std_name=names[2], row=row)
     f, Hc, radius = check_measurement(f, Hc, radius, fs_hz=fs_hz, source=source,
                                       names=names, row=row)
-    return MeasuredResponse(f, Hc, radius, fs_hz=fs_hz, source=source)
+    return MeasuredResponse(f, Hc, radius, fs_hz=fs_hz, source=source, notes=tuple(notes))
 
 
 def read_frd(path, *, fs_hz: float | None, averages: int | None = None, sigmas: float = 1.0,
@@ -303,7 +230,7 @@ frequency fs/2 = 500 Hz of a measurement sampled at 1000 Hz
 
 def _csv_frd(src, raw, common) -> MeasuredResponse:
     """The response of a CSV file: ``f_hz`` and ``re,im`` or ``mag_db,phase_deg`` columns."""
-    cols, row = _read_csv(src, raw, [("f_hz", "re", "im", "mag_db", "phase_deg", "std",
+    cols, row = read_csv(src, raw, [("f_hz", "re", "im", "mag_db", "phase_deg", "std",
                                       "coherence")])
     if "f_hz" not in cols:
         raise _fail(src, "missing column 'f_hz' (the header must name f_hz and re,im or "
@@ -317,7 +244,7 @@ def _csv_frd(src, raw, common) -> MeasuredResponse:
             if c not in cols:
                 raise _fail(src, f"missing column {c!r} (polar data need mag_db and "
                                  "phase_deg)")
-        _finite(src, cols, ("mag_db", "phase_deg"), row)
+        finite_columns(src, cols, ("mag_db", "phase_deg"), row)
         H = 10 ** (cols["mag_db"] / 20) * np.exp(1j * np.deg2rad(cols["phase_deg"]))
         h_name = "mag_db/phase_deg"
     else:
@@ -325,7 +252,7 @@ def _csv_frd(src, raw, common) -> MeasuredResponse:
             if c not in cols:
                 raise _fail(src, f"missing column {c!r} (give re,im or "
                                  "mag_db,phase_deg)")
-        _finite(src, cols, ("re", "im"), row)
+        finite_columns(src, cols, ("re", "im"), row)
         H = cols["re"] + 1j * cols["im"]
         h_name = "re/im"
     return frd_from_arrays(cols["f_hz"], H, std=cols.get("std"),
@@ -334,54 +261,81 @@ def _csv_frd(src, raw, common) -> MeasuredResponse:
 
 
 def _array_frd(src, raw, suffix, common) -> MeasuredResponse:
-    """The response of an ``.npz`` or ``.mat`` file (``f_hz``, ``H``, ``std``, ``coherence``)."""
-    arrays = _read_npz(src, raw) if suffix == ".npz" else _read_mat(src, raw)
+    """The response of an ``.npz`` or ``.mat`` file (``f_hz``, ``H``, ``std``, ``coherence``;
+    a ``.mat`` file's other variables ignored with a note, its ``fs`` checked)."""
     if suffix == ".mat":
-        for alias, name in _MAT_ALIASES.items():
-            if name not in arrays and alias in arrays:
-                arrays[name] = arrays.pop(alias)
+        sel = select_variables(src, mat_variables(src, raw), _FRD_MAT, fs_hz=common["fs_hz"])
+        arrays, own, notes = sel.arrays, sel.names, sel.notes
+    else:
+        arrays, notes = _read_npz(src, raw), ()
+        own = {k: k for k in arrays}
     for name in ("f_hz", "H"):
         if name not in arrays:
             alias = " (or tfestimate's f, txy)" if suffix == ".mat" else ""
             raise _fail(src, f"missing array {name!r}{alias}: expected f_hz and H, got "
-                             f"{sorted(arrays) or 'none'}")
+                             f"{sorted(own.values()) or 'none'}")
     unknown = sorted(set(arrays) - {"f_hz", "H", "std", "coherence"})
     if unknown:
         raise _fail(src, f"unknown array {unknown[0]!r} (allowed: f_hz, H, std, coherence)")
-    f = _vector(src, "f_hz", arrays["f_hz"])
+    f = _vector(src, own["f_hz"], arrays["f_hz"])
     H = arrays["H"]
     if suffix == ".mat" and H.ndim == 2:
-        H = _vector(src, "H", H)
-    opt = {k: _vector(src, k, arrays[k]) for k in ("std", "coherence") if k in arrays}
-    return frd_from_arrays(f, H, std=opt.get("std"), coherence=opt.get("coherence"), **common)
+        H = _vector(src, own["H"], H)
+    opt = {k: _vector(src, own[k], arrays[k]) for k in ("std", "coherence") if k in arrays}
+    return frd_from_arrays(f, H, std=opt.get("std"), coherence=opt.get("coherence"),
+                           names=(own["f_hz"], own["H"], own.get("std", "std")), notes=notes,
+                           **common)
 
 
-def read_records(path, *, data: bytes | None = None, source: str | None = None):
+def read_records(path, *, data: bytes | None = None, source: str | None = None,
+                 fs_hz: float | None = None, notes: list | None = None):
     """Input/output records ``(u, y)`` in the layout of task ``fir_inverse``.
 
     Returns ``u`` of shape ``(m, n, m)`` and ``y`` of shape ``(m, n, l)``; a SISO file
-    (1-D ``u``, ``y`` or a CSV ``u,y``) gives ``(1, n, 1)`` arrays.
+    (1-D ``u``, ``y`` or a CSV ``u,y``) gives ``(1, n, 1)`` arrays.  A ``.mat`` file's
+    other variables are ignored (named in a note), its ``fs``/``Fs``/``fs_hz`` checked
+    against ``fs_hz`` (:mod:`synth.measured.matfile`).
 
     Parameters
     ----------
     path, data, source
         As :func:`read_frd`.
+    fs_hz : float, optional
+        The problem's sampling rate, which a ``.mat`` file's own must equal (``None``: not
+        checked, said in a note).
+    notes : list, optional
+        Receives the notes of the reader (ignored variables).
+
+    Raises
+    ------
+    ProblemError
+        As :func:`read_frd`, and for an input that is constant (it excites no frequency).
 
     Examples
     --------
     >>> u, y = read_records("r.csv", data=b"u,y\\n1,0.5\\n-1,-0.5\\n0,0\\n")
     >>> u.shape, y[0, :, 0].tolist()
     ((1, 3, 1), [0.5, -0.5, 0.0])
+    >>> read_records("r.csv", data=b"u,y\\n1,0.5\\n1,-0.5\\n1,0\\n")
+    Traceback (most recent call last):
+    ...
+    synth.errors.ProblemError: input 'u' of r.csv is constant (value 1): it excites no \
+frequency
     """
     src = source or str(path)
     suffix = _suffix(path, RECORD_SUFFIXES)
     raw = _data(path, data)
+    row = None
     if suffix == ".csv":
-        cols, row = _read_csv(src, raw, [("u", "y")])
-        arrays = cols
+        arrays, row = read_csv(src, raw, [("u", "y")])
+    elif suffix == ".npz":
+        arrays = _read_npz(src, raw)
     else:
-        arrays = _read_npz(src, raw) if suffix == ".npz" else _read_mat(src, raw)
-        row = None
+        sel = select_variables(src, mat_variables(src, raw), {"u": ("u",), "y": ("y",)},
+                               fs_hz=fs_hz)
+        arrays = sel.arrays
+        if notes is not None:
+            notes.extend(sel.notes)
     for name in ("u", "y"):
         if name not in arrays:
             raise _fail(src, f"missing {'column' if suffix == '.csv' else 'array'} {name!r}: "
@@ -402,9 +356,16 @@ def read_records(path, *, data: bytes | None = None, source: str | None = None):
                 raise _fail(src, f"{name}: {where}: expected finite values, got {arr[i]}")
         u, y = u[None, :, None], y[None, :, None]
     try:
-        return check_records(u, y)
+        u, y = check_records(u, y)
     except ProblemError as exc:
         raise _fail(src, exc.detail) from None
+    const = constant_input(u)
+    if const is not None:
+        j, v = const
+        where = "" if u.shape[0] == 1 else f" in experiment {j} (u[{j}, :, {j}])"
+        raise ProblemError(f"input 'u' of {src} is constant{where} (value {v:g}): it excites "
+                           "no frequency")
+    return u, y
 
 
 def records_response(u, y, *, fs_hz: float, frequency_samples: int = 4001,

@@ -176,6 +176,10 @@ class MeasuredResponse:
     loop : {"open", "closed"}
         ``"closed"``: ``H`` is a measured closed loop ``T``, which a task turns into the
         plant with its controller (:func:`synth.measured.closed_loop.open_loop_from_closed`).
+    notes : tuple of str, optional
+        What the reader of the data file ignored or left unchecked (variables of a ``.mat``
+        file synth does not read, :mod:`synth.measured.matfile`); the problem collects them
+        into the design JSON's ``problem.notes``.  Not data.
 
     Raises
     ------
@@ -203,6 +207,7 @@ class MeasuredResponse:
     source: str = "<data>"
     fit_options: dict = field(default_factory=dict)
     loop: str = "open"
+    notes: tuple = ()
 
     def __post_init__(self):
         fs = None if self.fs_hz is None else float(self.fs_hz)
@@ -219,6 +224,7 @@ class MeasuredResponse:
         object.__setattr__(self, "radius", r)
         object.__setattr__(self, "fs_hz", fs)
         object.__setattr__(self, "fit_options", dict(self.fit_options))
+        object.__setattr__(self, "notes", tuple(str(n) for n in self.notes))
         if self.loop not in ("open", "closed"):
             raise ProblemError(f"loop: expected 'open' or 'closed', got {self.loop!r}",
                                source=self.source)

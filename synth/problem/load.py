@@ -60,6 +60,9 @@ class Problem:
         read (:func:`digest_of`): identifies the problem content.
     data_files : tuple
         ``(key, path as written, sha256)`` of every data file the problem read.
+    notes : tuple of str
+        What loading accepted but says something about (a data file's ignored variables,
+        a ``band_hz`` clipped to the measured band): the design JSON's ``problem.notes``.
     """
 
     task: str
@@ -69,6 +72,7 @@ class Problem:
     source: str = "<dict>"
     digest: str = ""
     data_files: tuple = ()
+    notes: tuple = ()
 
     @property
     def stem(self) -> str:
@@ -287,10 +291,11 @@ def load_problem(problem, *, source: str | None = None, log: list | None = None,
         raise TypeError("problem: expected a path, a dict or a Problem, "
                         f"got {type(problem).__name__}")
     files: list = []
+    notes: list = []
     # data files are relative to the problem file; a dict re-loaded from a stored design
     # (synth check) names that file as its source
     base = Path(src).parent if Path(src).is_file() else Path(".")
-    r = Reader(raw, src, log=log, files=files, base_dir=base)
+    r = Reader(raw, src, log=log, files=files, notes=notes, base_dir=base)
     task = r.str("task", choices=available_tasks())
     name = r.str("name")
     r.str("description", "")
@@ -299,4 +304,5 @@ def load_problem(problem, *, source: str | None = None, log: list | None = None,
     r.finish()
     validate(mod, spec, source=src, max_memory_gb=max_memory_gb)
     return Problem(task=task, name=name, spec=spec, raw=raw, source=src,
-                   digest=digest_of(raw, files), data_files=tuple(files))
+                   digest=digest_of(raw, files), data_files=tuple(files),
+                   notes=tuple(dict.fromkeys(notes)))

@@ -42,13 +42,9 @@ def _typename(v) -> str:
         return "a boolean"
     if isinstance(v, int | float):
         return f"the number {v!r}"
-    if isinstance(v, str):
-        return f"the string {v!r}"
-    if isinstance(v, list):
-        return f"a list of length {len(v)}"
-    if isinstance(v, dict):
-        return "a table"
-    return type(v).__name__
+    if isinstance(v, str | list):
+        return f"the string {v!r}" if isinstance(v, str) else f"a list of length {len(v)}"
+    return "a table" if isinstance(v, dict) else type(v).__name__
 
 
 class Reader:
@@ -69,13 +65,16 @@ class Reader:
         Every data file read through :meth:`data_file` is appended as
         ``(key, path, sha256)``; shared with the sub-readers (like ``log``), so that
         :func:`synth.problem.load_problem` can fold the files' content into the digest.
+    notes : list, optional
+        Shared like ``files``: what the parsers accepted but say something about (a data
+        file's ignored variables, a clipped band), the problem's ``notes``.
     base_dir : str or pathlib.Path, optional
         Where relative data-file paths start: default the directory of ``source`` when
         it names a file, else the current directory.
     """
 
     def __init__(self, table: dict, source: str, path: str = "", log: list | None = None,
-                 *, files: list | None = None, base_dir=None):
+                 *, files: list | None = None, notes: list | None = None, base_dir=None):
         if not isinstance(table, dict):
             raise ProblemError(f"expected a table, got {_typename(table)}", source=source,
                                key=path or None)
@@ -85,12 +84,13 @@ class Reader:
         self._seen: set[str] = set()
         self.log = log
         self.files = [] if files is None else files
+        self.notes = [] if notes is None else notes
         if base_dir is None:
             base_dir = Path(source).parent if Path(source).is_file() else Path(".")
         self.base_dir = Path(base_dir)
 
     def _sub(self, table, path: str) -> Reader:
-        return Reader(table, self.source, path, self.log, files=self.files,
+        return Reader(table, self.source, path, self.log, files=self.files, notes=self.notes,
                       base_dir=self.base_dir)
 
     def _note(self, name: str, kind: str, default, **c) -> None:

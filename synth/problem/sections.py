@@ -154,7 +154,7 @@ def parse_family(rm: Reader, *, own: tuple = (), **common) -> tuple[MeasuredResp
     members = []
     for k, name in enumerate(files):
         sub = Reader({**shared, "file": name}, rm.source, rm.key(f"files[{k}]"), rm.log,
-                     files=rm.files, base_dir=rm.base_dir)
+                     files=rm.files, notes=rm.notes, base_dir=rm.base_dir)
         try:
             members.append(parse_measurement(sub, **common))
         except ProblemError as exc:
@@ -176,7 +176,8 @@ def parse_fit(rf: Reader, data: MeasuredResponse) -> dict:
         [plant.fit]
         order = 4; delay = 1          # pin what design.model_fit found: no search
         # or bound the search: max_order = 12; max_delay = 3; tol = 1e-3
-        band_hz = [0.0, 22500.0]      # fit only these measured points (e.g. below 0.9 fs/2)
+        band_hz = [0.0, 22500.0]      # fit only these measured points (e.g. below 0.9 fs/2;
+                                      # clipped to the measured band, with a note)
         weight = "relative"           # or "uniform" (default: 1/radius with radii, else 1/|H|)
         strictly_proper = true        # discrete data: delay >= 1 or no feedthrough
 
@@ -221,9 +222,14 @@ max_order (the highest order the selection tries), not both
         if not lo < hi:
             raise rf.error("band_hz", f"expected [lo, hi] with lo < hi, got [{lo:g}, {hi:g}]")
         f_lo, f_hi = data.band_hz
-        if lo < f_lo * (1 - 1e-12) or hi > f_hi * (1 + 1e-12):
-            raise rf.error("band_hz", f"expected a band within the measured band {f_lo:g} .. "
-                                      f"{f_hi:g} Hz of {data.source}, got [{lo:g}, {hi:g}]")
+        if hi < f_lo * (1 - 1e-12) or lo > f_hi * (1 + 1e-12):
+            raise rf.error("band_hz", f"expected a band overlapping the measured band {f_lo:g} "
+                                      f".. {f_hi:g} Hz of {data.source}, got [{lo:g}, {hi:g}]")
+        if lo < f_lo or hi > f_hi:  # the fit takes the points in the band: the same points
+            clip = (max(lo, f_lo), min(hi, f_hi))
+            rf.notes.append(f"{rf.key('band_hz')} [{lo:g}, {hi:g}] clipped to the measured "
+                            f"band [{clip[0]:g}, {clip[1]:g}] Hz of {data.source}")
+            lo, hi = clip
         opts["band_hz"] = (lo, hi)
     opts = {k: v for k, v in opts.items() if v is not None}
     lo, hi = opts.get("band_hz", data.band_hz)
@@ -358,6 +364,7 @@ def parse_measurement(r: Reader, *, fs_hz: float | None = None, continuous: bool
     loop = r.str("loop", "open", choices=("open", "closed"))
     read = _records_table if kind == "records" else _frd_table
     m = read(r, fs_hz, continuous, sigmas, shape)
+    r.notes.extend(m.notes)  # a data file's ignored variables: the problem's notes
     return m if loop == "open" else dataclasses.replace(m, loop=loop)
 
 
@@ -378,16 +385,17 @@ def _records_table(r: Reader, fs_hz, continuous: bool, sigmas: float, shape
     overlap = r.float("overlap", 0.5, min=0.0, below=1.0)
     path, data = r.data_file("file", suffixes=RECORD_SUFFIXES)
     r.finish()
+    notes: list = []
     try:
-        u, y = read_records(path, data=data)
+        u, y = read_records(path, data=data, fs_hz=fs, notes=notes)
         m = records_response(u, y, fs_hz=fs, frequency_samples=m_grid, window=window,
                              overlap=overlap, sigmas=sigmas, source=str(path),
                              expected_shape=shape)
     except ProblemError as exc:
         raise r.error("file", str(exc)) from None
-    if is_cont:
-        m = MeasuredResponse(m.frequency_hz, m.H, m.radius, fs_hz=None, source=m.source)
-    return m
+    fs_m = None if is_cont else m.fs_hz
+    return MeasuredResponse(m.frequency_hz, m.H, m.radius, fs_hz=fs_m, source=m.source,
+                            notes=tuple(notes))
 
 
 def _frd_table(r: Reader, fs_hz, continuous: bool, sigmas: float, shape) -> MeasuredResponse:

@@ -191,7 +191,7 @@ def load_records(r: Reader, plant: ModalPlant) -> tuple[np.ndarray, np.ndarray]:
     """
     path, data = r.data_file("data", suffixes=RECORD_SUFFIXES)
     try:
-        u, y = read_records(path, data=data)
+        u, y = read_records(path, data=data, fs_hz=plant.fs_hz, notes=r.notes)
     except ProblemError as exc:
         raise r.error("data", exc.detail) from None
     n_out, m = plant.shape
