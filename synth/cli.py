@@ -222,6 +222,8 @@ def design(file, method, solver, as_json, plot_path, plot_data_path, no_evaluate
                        f"{c['grid_points']} points) {'ok' if c['passed'] else 'FAILED'}")
         if d["message"]:
             click.echo(f"  note: {d['message']}")
+        for note in d["problem"].get("notes", []):  # ignored data-file variables, clipped bands
+            click.echo(f"  note: {note}")
         for line in design_warnings(d):
             click.echo(f"  {line}")
     sys.exit(EXIT_OK if is_certified(d) else EXIT_NOT_CERTIFIED)
