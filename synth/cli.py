@@ -277,8 +277,8 @@ class _BatchProgress:
               help="Run the items on the Dask cluster of this scheduler (tcp://host:8786), "
                    "or 'local': a LocalCluster of --workers processes. Needs synth[dask].")
 @click.option("--scheduler-timeout", default=30.0, show_default=True,
-              type=click.FloatRange(0, min_open=True),
-              help="Seconds to wait for the --scheduler to answer.")
+              type=click.FloatRange(0, 3600, min_open=True),
+              help="Seconds (at most an hour) to wait for the --scheduler to answer.")
 @click.option("--quiet", is_flag=True, help="No progress bar.")
 @memory_option
 def batch(paths, out_dir, workers, method, solver, plots, force, no_evaluate, blas_threads,

@@ -8,8 +8,9 @@ the new value.  The kinds:
     the key (or the array item) is deleted;
 ``retype``
     the value becomes one of another type (string, integer, float, boolean, list, table);
-``nan``, ``inf``, ``-inf``, ``negative``, ``zero``, ``huge``
-    a number becomes that (huge: ``10**9`` for an integer, ``1e12`` for a float);
+``nan``, ``inf``, ``-inf``, ``negative``, ``zero``, ``huge``, ``vast``
+    a number becomes that (huge: ``10**9`` for an integer, ``1e12`` for a float; vast: the
+    largest TOML integer ``2**63 - 1``, or ``1e300``);
 ``string``
     a string becomes one no key accepts as a name;
 ``unknown``
@@ -134,9 +135,11 @@ class Mutation:
 
 def _number_mutations(v):
     huge = 10**9 if isinstance(v, int) else 1e12
+    vast = 2**63 - 1 if isinstance(v, int) else 1e300
     neg = -abs(v) if v != 0 else (-1 if isinstance(v, int) else -1.0)
     return [("nan", float("nan")), ("inf", float("inf")), ("-inf", float("-inf")),
-            ("negative", neg), ("zero", 0 if isinstance(v, int) else 0.0), ("huge", huge)]
+            ("negative", neg), ("zero", 0 if isinstance(v, int) else 0.0), ("huge", huge),
+            ("vast", vast)]
 
 
 def _list_resizes(v):

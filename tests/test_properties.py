@@ -152,6 +152,9 @@ def test_design_mutated_problem(m, keep, workdir):
         res = CliRunner().invoke(main, ["design", str(f), "--no-evaluate", "--json"])
     if res.exception is not None and not isinstance(res.exception, SystemExit):
         raise AssertionError(f"{m}: a traceback") from res.exception
+    # exit 3 is an internal error: a bug, to be fixed where it arises
+    assert res.exit_code in (0, 1, 2) and "Traceback" not in res.output, (
+        f"{m}: exit {res.exit_code}: {res.output[-400:]!r}")
     err = res.stderr.strip()
     event(f"exit {res.exit_code}" + ("" if loads else " (load)"))
     if res.exit_code == 2:

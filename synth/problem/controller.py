@@ -319,6 +319,10 @@ def _discretize(r: Reader, zpk, fs_hz: float):
     """A continuous ``(zeros, poles, gain)`` mapped to the z plane by ``discretize``."""
     method = r.str("discretize", "tustin", choices=DISCRETIZE)
     z, p, k = np.asarray(zpk[0], complex), np.asarray(zpk[1], complex), float(zpk[2])
+    if z.size > p.size:  # improper: no causal discretisation (tustin/matched add no poles)
+        key = next((n for n in ("zeros", "num") if r.has(n)), None)
+        raise r.error(key, f"expected a proper continuous controller (at most as many zeros "
+                           f"as poles), got {z.size} zeros and {p.size} poles")
     ts = 1.0 / fs_hz
     if method == "zoh":
         if r.has("prewarp_hz"):

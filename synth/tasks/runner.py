@@ -31,6 +31,7 @@ from __future__ import annotations
 
 import hashlib
 import json
+import math
 import time
 from collections.abc import Callable, Mapping
 from typing import Any
@@ -388,8 +389,13 @@ def rc_chains(task: Task, stored: Mapping, *, scan_hz: float | None = None,
     Raises
     ------
     ValueError
-        The task designs no plug-in RC loop, or the design has no complete scheme.
+        The task designs no plug-in RC loop, the design has no complete scheme, or
+        ``scan_hz`` is not a positive finite frequency.
     """
+    if scan_hz is not None and not (isinstance(scan_hz, int | float)
+                                    and math.isfinite(scan_hz) and scan_hz > 0):
+        raise ValueError(f"scan_hz: expected a positive finite scan frequency in Hz, got "
+                         f"{scan_hz!r}")
     if not task.provides("rc_chains"):
         task.rc_chains(None, {})  # the default's message
     st = stored_setup(task, stored_problem(stored))

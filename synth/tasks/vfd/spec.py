@@ -81,7 +81,7 @@ def parse_spec(r: Reader) -> VFDSpec:
     q = rc.floats("lowpass", [0.25, 0.5, 0.25])
     if q.size % 2 == 0:
         raise rc.error("lowpass", f"expected an odd number of zero-phase taps, got {q.size}")
-    m_lag = rc.int("lagrange_order", 3, min=1)
+    m_lag = rc.int("lagrange_order", 3, min=1, max=64)  # M + 1 taps, O(M^2) to build
     rc.finish()
     filt = parse_filter(r.section("filter"))
     ev = r.optional_section("evaluation")
