@@ -52,6 +52,7 @@ import numpy as np
 from ..factored import transmission_zeros, zoh_zpk
 from ..lti import DiscreteTF, pi_controller
 from .reader import Reader
+from .sections import check_magnitude
 
 __all__ = ["CONTROLLER_KINDS", "DISCRETIZE", "Controller", "baseline_controller",
            "open_loop_plant", "parse_controller"]
@@ -178,8 +179,9 @@ def parse_controller(r: Reader, fs_hz: float) -> Controller:
     if kind == "pi":
         kp, ki = r.float("kp"), r.float("ki", nonneg=True)
         r.finish()
-        return Controller(pi_controller(kp, ki, fs_hz), "pi",
-                          f"PI controller (kp = {kp:g}, ki = {ki:g})", kp, ki)
+        pi = pi_controller(kp, ki, fs_hz)
+        check_magnitude(r, pi.zpk(), "the PI controller")
+        return Controller(pi, "pi", f"PI controller (kp = {kp:g}, ki = {ki:g})", kp, ki)
     if kind == "blocks":
         parts = [_block(b, fs_hz) for b in r.sections("blocks")]
         r.finish()
@@ -202,6 +204,7 @@ def _finish(r: Reader, kind: str, zpk, fs_hz: float, description: str) -> Contro
                             f"{zeros.size} zeros and {poles.size} poles")
     if not (np.isfinite(gain) and gain != 0):
         raise r.error(None, f"expected a finite non-zero gain, got {gain!r}")
+    check_magnitude(r, zpk, "the controller")
     return Controller(DiscreteTF.from_zpk(zeros, poles, gain, fs_hz), kind, description)
 
 

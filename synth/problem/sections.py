@@ -52,6 +52,7 @@ MAX_PLANT_DELAY = 1000
 MAX_FIT_ORDER = 40
 #: Largest ``plant.fit.max_delay``: every delay up to it is one more fit per order.
 MAX_FIT_DELAY = 20
+MAX_MAGNITUDE = 1e100  #: Largest gain or root magnitude of a model plant or a controller
 
 
 def parse_plant(r: Reader, *, fs_hz: float | None = None, continuous: bool = False,
@@ -292,7 +293,17 @@ def _parse_model(r: Reader, kind: str, fs_hz: float | None) -> DiscreteTF | Cont
         plant = DiscreteTF(num, den, fs)
     if plant.relative_degree < 0:
         raise r.error(None, f"improper plant: relative degree {plant.relative_degree} < 0")
+    check_magnitude(r, plant.zpk(), "the plant")
     return plant
+
+
+def check_magnitude(r: Reader, zpk, what: str) -> None:
+    """Refuse (naming ``r``'s table) a gain or root beyond :data:`MAX_MAGNITUDE`: the loops
+    built from it (``P C / (1 + P C)``) would overflow to inf and NaN."""
+    big = max(abs(float(zpk[2])), *(np.max(np.abs(a), initial=0.0) for a in zpk[:2]))
+    if not big <= MAX_MAGNITUDE:
+        raise r.error(None, f"expected {what}'s gain and roots within {MAX_MAGNITUDE:g} in "
+                            f"magnitude, got {big:g}: its loops would overflow")
 
 
 def _array(r: Reader, name: str) -> np.ndarray:
