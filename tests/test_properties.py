@@ -17,6 +17,7 @@ from __future__ import annotations
 import json
 import re
 import warnings
+from pathlib import Path
 
 import pytest
 from click.testing import CliRunner
@@ -42,6 +43,7 @@ from synth.result import STATUSES
 from synth.tasks import get_task
 from synth.tasks.runner import recertify
 
+RAW_DIR = Path(__file__).resolve().parents[1] / "problems"
 #: Examples of level (a) (load) and (b) (design): the module takes ~12 s on 2 idle cores
 #: (~60 s under a load of 5; level b reaches the design in about 15 of its examples).
 N_LOAD, N_DESIGN = 600, 24
@@ -171,3 +173,48 @@ def test_design_mutated_problem(m, keep, workdir):
     assert res.exit_code == (0 if ok else 1), f"{m}: exit {res.exit_code}, {d['status']}"
     if ok:
         recheck(d)
+
+
+#: Mutations that once ended in something other than a ProblemError naming a key (found by
+#: enumerating every mutation of every shipped problem): a Lagrange table of 10**9 orders
+#: built for minutes, numpy's "negative dimensions" for an improper controller, a closed
+#: loop overflowing to NaN.
+FOUND = [
+    Mutation("fractional_rc.toml", ("rc", "lagrange_order"), "huge", 10**9),
+    Mutation("rigid_body_fdfrc.toml", ("controller", "poles"), "resize", [0.0]),
+    Mutation("rigid_body_closed_loop.toml", ("controller", "poles", 0), "remove"),
+    Mutation("fractional_rc.toml", ("plant", "gain"), "vast", 1e300),
+    Mutation("fractional_rc.toml", ("plant", "den_factors", 0, 1), "vast", 1e300),
+    Mutation("fractional_rc_wideband.toml", ("controller", "kp"), "vast", 1e300),
+]
+
+
+@pytest.mark.parametrize("m", FOUND, ids=str)
+def test_found_mutations_name_their_key(m, workdir):
+    f = write(m, workdir)
+    log: list = []
+    with pytest.raises(ProblemError) as exc:
+        load_problem(f, log=log)
+    assert check_message(str(exc.value), m, str(f), log) == exc.value.key
+
+
+@pytest.mark.parametrize("args, match", [
+    (["batch", "PROBLEM", "--out", "OUT", "--scheduler", "tcp://127.0.0.1:1",
+      "--scheduler-timeout", "1e308", "--quiet"], "--scheduler-timeout"),
+    (["export", "DESIGN", "--scan-hz", "0", "--format", "c-loop", "--out", "OUT"],
+     "scan_hz: expected a positive finite"),
+    (["export", "DESIGN", "--scan-hz", "nan", "--format", "c-loop", "--out", "OUT"],
+     "scan_hz: expected a positive finite"),
+])
+def test_other_cli_inputs_are_bad_input(args, match, tmp_path):
+    """Huge or meaningless option values: exit 2 with the option named, no traceback (a
+    scheduler timeout of 1e308 s waited forever on a missing scheduler; a scan rate of 0
+    was exit 3)."""
+    design = tmp_path / "d.json"
+    design.write_text(json.dumps({"task": "mrc_lowpass", "design": {}, "problem": {}}))
+    problem = RAW_DIR / "mrc_lowpass.toml"
+    args = [{"PROBLEM": str(problem), "OUT": str(tmp_path / "out"), "DESIGN": str(design)}
+            .get(a, a) for a in args]
+    res = CliRunner().invoke(main, args)
+    assert res.exit_code == 2 and "Traceback" not in res.output, res.output
+    assert match in res.output
