@@ -180,7 +180,7 @@ def parse_controller(r: Reader, fs_hz: float) -> Controller:
         kp, ki = r.float("kp"), r.float("ki", nonneg=True)
         r.finish()
         pi = pi_controller(kp, ki, fs_hz)
-        check_magnitude(r, pi.zpk(), "the PI controller")
+        check_magnitude(r, pi.zpk(), "the PI controller's gain and roots")
         return Controller(pi, "pi", f"PI controller (kp = {kp:g}, ki = {ki:g})", kp, ki)
     if kind == "blocks":
         parts = [_block(b, fs_hz) for b in r.sections("blocks")]
@@ -204,7 +204,7 @@ def _finish(r: Reader, kind: str, zpk, fs_hz: float, description: str) -> Contro
                             f"{zeros.size} zeros and {poles.size} poles")
     if not (np.isfinite(gain) and gain != 0):
         raise r.error(None, f"expected a finite non-zero gain, got {gain!r}")
-    check_magnitude(r, zpk, "the controller")
+    check_magnitude(r, zpk, "the controller's gain and roots")
     return Controller(DiscreteTF.from_zpk(zeros, poles, gain, fs_hz), kind, description)
 
 

@@ -42,8 +42,7 @@ from .reader import Reader
 
 __all__ = ["MEASURED_KINDS", "parse_family", "parse_fit", "parse_measurement", "parse_plant"]
 
-#: ``kind`` values of a measured plant table.
-MEASURED_KINDS = ("frd", "records")
+MEASURED_KINDS = ("frd", "records")  #: ``kind`` values of a measured plant table
 #: Largest ``plant.delay`` in samples (20 ms at 50 kHz): the delay becomes zeros of the
 #: denominator, allocated while parsing -- before the resource guards (:mod:`synth.problem.guards`).
 MAX_PLANT_DELAY = 1000
@@ -272,6 +271,7 @@ def _parse_model(r: Reader, kind: str, fs_hz: float | None) -> DiscreteTF | Cont
         if len(np.trim_zeros(num, "f")) > len(np.trim_zeros(den, "f")):
             raise r.error("num", f"improper plant: num has degree {len(num) - 1} > den degree "
                                  f"{len(den) - 1}")
+        check_magnitude(r, (num, den, 1.0), "the plant's coefficients")
         return ContinuousTF(num, den)
     fs = r.float("fs_hz", positive=True) if fs_hz is None or r.has("fs_hz") else fs_hz
     delay = r.int("delay", 0, min=0, max=MAX_PLANT_DELAY)
@@ -293,7 +293,7 @@ def _parse_model(r: Reader, kind: str, fs_hz: float | None) -> DiscreteTF | Cont
         plant = DiscreteTF(num, den, fs)
     if plant.relative_degree < 0:
         raise r.error(None, f"improper plant: relative degree {plant.relative_degree} < 0")
-    check_magnitude(r, plant.zpk(), "the plant")
+    check_magnitude(r, plant.zpk(), "the plant's gain and roots")
     return plant
 
 
@@ -302,8 +302,8 @@ def check_magnitude(r: Reader, zpk, what: str) -> None:
     built from it (``P C / (1 + P C)``) would overflow to inf and NaN."""
     big = max(abs(float(zpk[2])), *(np.max(np.abs(a), initial=0.0) for a in zpk[:2]))
     if not big <= MAX_MAGNITUDE:
-        raise r.error(None, f"expected {what}'s gain and roots within {MAX_MAGNITUDE:g} in "
-                            f"magnitude, got {big:g}: its loops would overflow")
+        raise r.error(None, f"expected {what} within {MAX_MAGNITUDE:g} in magnitude, got "
+                            f"{big:g}: the loops built from it would overflow")
 
 
 def _array(r: Reader, name: str) -> np.ndarray:
