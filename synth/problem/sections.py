@@ -42,8 +42,7 @@ from .reader import Reader
 
 __all__ = ["MEASURED_KINDS", "parse_family", "parse_fit", "parse_measurement", "parse_plant"]
 
-#: ``kind`` values of a measured plant table.
-MEASURED_KINDS = ("frd", "records")
+MEASURED_KINDS = ("frd", "records")  #: ``kind`` values of a measured plant table
 #: Largest ``plant.delay`` in samples (20 ms at 50 kHz): the delay becomes zeros of the
 #: denominator, allocated while parsing -- before the resource guards (:mod:`synth.problem.guards`).
 MAX_PLANT_DELAY = 1000
@@ -52,6 +51,7 @@ MAX_PLANT_DELAY = 1000
 MAX_FIT_ORDER = 40
 #: Largest ``plant.fit.max_delay``: every delay up to it is one more fit per order.
 MAX_FIT_DELAY = 20
+MAX_MAGNITUDE = 1e100  #: Largest gain or root magnitude of a model plant or a controller
 
 
 def parse_plant(r: Reader, *, fs_hz: float | None = None, continuous: bool = False,
@@ -154,7 +154,7 @@ def parse_family(rm: Reader, *, own: tuple = (), **common) -> tuple[MeasuredResp
     members = []
     for k, name in enumerate(files):
         sub = Reader({**shared, "file": name}, rm.source, rm.key(f"files[{k}]"), rm.log,
-                     files=rm.files, base_dir=rm.base_dir)
+                     files=rm.files, notes=rm.notes, base_dir=rm.base_dir)
         try:
             members.append(parse_measurement(sub, **common))
         except ProblemError as exc:
@@ -176,7 +176,8 @@ def parse_fit(rf: Reader, data: MeasuredResponse) -> dict:
         [plant.fit]
         order = 4; delay = 1          # pin what design.model_fit found: no search
         # or bound the search: max_order = 12; max_delay = 3; tol = 1e-3
-        band_hz = [0.0, 22500.0]      # fit only these measured points (e.g. below 0.9 fs/2)
+        band_hz = [0.0, 22500.0]      # fit only these measured points (e.g. below 0.9 fs/2;
+                                      # clipped to the measured band, with a note)
         weight = "relative"           # or "uniform" (default: 1/radius with radii, else 1/|H|)
         strictly_proper = true        # discrete data: delay >= 1 or no feedthrough
 
@@ -221,9 +222,14 @@ max_order (the highest order the selection tries), not both
         if not lo < hi:
             raise rf.error("band_hz", f"expected [lo, hi] with lo < hi, got [{lo:g}, {hi:g}]")
         f_lo, f_hi = data.band_hz
-        if lo < f_lo * (1 - 1e-12) or hi > f_hi * (1 + 1e-12):
-            raise rf.error("band_hz", f"expected a band within the measured band {f_lo:g} .. "
-                                      f"{f_hi:g} Hz of {data.source}, got [{lo:g}, {hi:g}]")
+        if hi < f_lo * (1 - 1e-12) or lo > f_hi * (1 + 1e-12):
+            raise rf.error("band_hz", f"expected a band overlapping the measured band {f_lo:g} "
+                                      f".. {f_hi:g} Hz of {data.source}, got [{lo:g}, {hi:g}]")
+        if lo < f_lo or hi > f_hi:  # the fit takes the points in the band: the same points
+            clip = (max(lo, f_lo), min(hi, f_hi))
+            rf.notes.append(f"{rf.key('band_hz')} [{lo:g}, {hi:g}] clipped to the measured "
+                            f"band [{clip[0]:g}, {clip[1]:g}] Hz of {data.source}")
+            lo, hi = clip
         opts["band_hz"] = (lo, hi)
     opts = {k: v for k, v in opts.items() if v is not None}
     lo, hi = opts.get("band_hz", data.band_hz)
@@ -265,6 +271,7 @@ def _parse_model(r: Reader, kind: str, fs_hz: float | None) -> DiscreteTF | Cont
         if len(np.trim_zeros(num, "f")) > len(np.trim_zeros(den, "f")):
             raise r.error("num", f"improper plant: num has degree {len(num) - 1} > den degree "
                                  f"{len(den) - 1}")
+        check_magnitude(r, (num, den, 1.0), "the plant's coefficients")
         return ContinuousTF(num, den)
     fs = r.float("fs_hz", positive=True) if fs_hz is None or r.has("fs_hz") else fs_hz
     delay = r.int("delay", 0, min=0, max=MAX_PLANT_DELAY)
@@ -286,7 +293,17 @@ def _parse_model(r: Reader, kind: str, fs_hz: float | None) -> DiscreteTF | Cont
         plant = DiscreteTF(num, den, fs)
     if plant.relative_degree < 0:
         raise r.error(None, f"improper plant: relative degree {plant.relative_degree} < 0")
+    check_magnitude(r, plant.zpk(), "the plant's gain and roots")
     return plant
+
+
+def check_magnitude(r: Reader, zpk, what: str) -> None:
+    """Refuse (naming ``r``'s table) a gain or root beyond :data:`MAX_MAGNITUDE`: the loops
+    built from it (``P C / (1 + P C)``) would overflow to inf and NaN."""
+    big = max(abs(float(zpk[2])), *(np.max(np.abs(a), initial=0.0) for a in zpk[:2]))
+    if not big <= MAX_MAGNITUDE:
+        raise r.error(None, f"expected {what} within {MAX_MAGNITUDE:g} in magnitude, got "
+                            f"{big:g}: the loops built from it would overflow")
 
 
 def _array(r: Reader, name: str) -> np.ndarray:
@@ -358,6 +375,7 @@ def parse_measurement(r: Reader, *, fs_hz: float | None = None, continuous: bool
     loop = r.str("loop", "open", choices=("open", "closed"))
     read = _records_table if kind == "records" else _frd_table
     m = read(r, fs_hz, continuous, sigmas, shape)
+    r.notes.extend(m.notes)  # a data file's ignored variables: the problem's notes
     return m if loop == "open" else dataclasses.replace(m, loop=loop)
 
 
@@ -378,16 +396,17 @@ def _records_table(r: Reader, fs_hz, continuous: bool, sigmas: float, shape
     overlap = r.float("overlap", 0.5, min=0.0, below=1.0)
     path, data = r.data_file("file", suffixes=RECORD_SUFFIXES)
     r.finish()
+    notes: list = []
     try:
-        u, y = read_records(path, data=data)
+        u, y = read_records(path, data=data, fs_hz=fs, notes=notes)
         m = records_response(u, y, fs_hz=fs, frequency_samples=m_grid, window=window,
                              overlap=overlap, sigmas=sigmas, source=str(path),
                              expected_shape=shape)
     except ProblemError as exc:
         raise r.error("file", str(exc)) from None
-    if is_cont:
-        m = MeasuredResponse(m.frequency_hz, m.H, m.radius, fs_hz=None, source=m.source)
-    return m
+    fs_m = None if is_cont else m.fs_hz
+    return MeasuredResponse(m.frequency_hz, m.H, m.radius, fs_hz=fs_m, source=m.source,
+                            notes=tuple(notes))
 
 
 def _frd_table(r: Reader, fs_hz, continuous: bool, sigmas: float, shape) -> MeasuredResponse:
