@@ -194,6 +194,8 @@ def design(file, method, solver, as_json, plot_path, plot_data_path, no_evaluate
                        f"{c['grid_points']} points) {'ok' if c['passed'] else 'FAILED'}")
         if d["message"]:
             click.echo(f"  note: {d['message']}")
+        for note in d["problem"].get("notes", []):  # ignored data-file variables, clipped bands
+            click.echo(f"  note: {note}")
         for line in design_warnings(d):
             click.echo(f"  {line}")
     sys.exit(EXIT_OK if is_certified(d) else EXIT_NOT_CERTIFIED)
@@ -247,8 +249,8 @@ class _BatchProgress:
               help="Run the items on the Dask cluster of this scheduler (tcp://host:8786), "
                    "or 'local': a LocalCluster of --workers processes. Needs synth[dask].")
 @click.option("--scheduler-timeout", default=30.0, show_default=True,
-              type=click.FloatRange(0, min_open=True),
-              help="Seconds to wait for the --scheduler to answer.")
+              type=click.FloatRange(0, 3600, min_open=True),
+              help="Seconds (at most an hour) to wait for the --scheduler to answer.")
 @click.option("--quiet", is_flag=True, help="No progress bar.")
 @memory_option
 def batch(paths, out_dir, workers, method, solver, plots, force, no_evaluate, blas_threads,

@@ -52,6 +52,7 @@ import numpy as np
 from ..factored import transmission_zeros, zoh_zpk
 from ..lti import DiscreteTF, pi_controller
 from .reader import Reader
+from .sections import check_magnitude
 
 __all__ = ["CONTROLLER_KINDS", "DISCRETIZE", "Controller", "baseline_controller",
            "open_loop_plant", "parse_controller"]
@@ -178,8 +179,9 @@ def parse_controller(r: Reader, fs_hz: float) -> Controller:
     if kind == "pi":
         kp, ki = r.float("kp"), r.float("ki", nonneg=True)
         r.finish()
-        return Controller(pi_controller(kp, ki, fs_hz), "pi",
-                          f"PI controller (kp = {kp:g}, ki = {ki:g})", kp, ki)
+        pi = pi_controller(kp, ki, fs_hz)
+        check_magnitude(r, pi.zpk(), "the PI controller's gain and roots")
+        return Controller(pi, "pi", f"PI controller (kp = {kp:g}, ki = {ki:g})", kp, ki)
     if kind == "blocks":
         parts = [_block(b, fs_hz) for b in r.sections("blocks")]
         r.finish()
@@ -202,6 +204,7 @@ def _finish(r: Reader, kind: str, zpk, fs_hz: float, description: str) -> Contro
                             f"{zeros.size} zeros and {poles.size} poles")
     if not (np.isfinite(gain) and gain != 0):
         raise r.error(None, f"expected a finite non-zero gain, got {gain!r}")
+    check_magnitude(r, zpk, "the controller's gain and roots")
     return Controller(DiscreteTF.from_zpk(zeros, poles, gain, fs_hz), kind, description)
 
 
@@ -319,6 +322,10 @@ def _discretize(r: Reader, zpk, fs_hz: float):
     """A continuous ``(zeros, poles, gain)`` mapped to the z plane by ``discretize``."""
     method = r.str("discretize", "tustin", choices=DISCRETIZE)
     z, p, k = np.asarray(zpk[0], complex), np.asarray(zpk[1], complex), float(zpk[2])
+    if z.size > p.size:  # improper: no causal discretisation (tustin/matched add no poles)
+        key = next((n for n in ("zeros", "num") if r.has(n)), None)
+        raise r.error(key, f"expected a proper continuous controller (at most as many zeros "
+                           f"as poles), got {z.size} zeros and {p.size} poles")
     ts = 1.0 / fs_hz
     if method == "zoh":
         if r.has("prewarp_hz"):
