@@ -102,66 +102,81 @@ def build_program(chain: RCChain) -> Program:
     if n_m and (stages[0][2].kind != "filter" or stages[0][2].delay < 1):
         raise ValueError(f"scheme {chain.scheme!r} stage rc_feedback[0]: expected a filter "
                          "with D >= 1")
-    groups = _groups(chain, stages, n_m)
-    cols = {k: [] for k in _INT + ("gain",)}
-    coef, taps0, sos, fg, farrow = [], [], [], [], []
-    s_off, s_cnt, kn, kv, reals, names, notes = [], [], [], [], [], [], []
-    pos = dict(coef=0, taps=0, buf=0, sec=0, st=0, g=0, k=0)
-    k_end = 0
-    for name, s, key, group in groups:
+    t = _Tables()
+    for name, s, key, group in _groups(chain, stages, n_m):
+        t.add(chain, name, s, key, group)
+    cat = _cat
+    st = {k: np.asarray(v, dtype=np.int64) for k, v in t.cols.items() if k != "gain"}
+    st["gain"] = np.asarray(t.cols["gain"], dtype=float)
+    return Program(stages=st, coef=cat(t.coef), taps0=cat(t.taps0), sos=cat(t.sos),
+                   farrow=t.farrow, farrow_g=cat(t.fg), sched_off=np.asarray(t.s_off, np.int64),
+                   sched_cnt=np.asarray(t.s_cnt, np.int64), knots=cat(t.kn),
+                   knot_values=cat(t.kv), n_m=n_m, n_e=len(chain.loop.rc_input),
+                   k_end=t.k_end, buf_len=t.pos["buf"], st_len=t.pos["st"],
+                   taps_len=t.pos["taps"], realisations=t.reals, names=t.names, notes=t.notes)
+
+
+class _Tables:
+    """The flat tables of :func:`build_program` as they grow, stage by stage."""
+
+    def __init__(self):
+        self.cols = {k: [] for k in _INT + ("gain",)}
+        self.coef, self.taps0, self.sos, self.fg, self.farrow = [], [], [], [], []
+        self.s_off, self.s_cnt, self.kn, self.kv = [], [], [], []
+        self.reals, self.names, self.notes = [], [], []
+        self.pos = dict(coef=0, taps=0, buf=0, sec=0, st=0, g=0, k=0)
+        self.k_end = 0
+
+    def add(self, chain: RCChain, name: str, s, key, group) -> None:
+        """One program stage: realised, its taps, sections, buffer and gain appended."""
         where = f"scheme {chain.scheme!r} stage {name}"
         fb = None if key is None else chain.farrow[key]
         r = realise_stage(s, variable=fb is not None, where=where,
                           reference=None if len(group) == 1 else _product(group))
-        reals.append(r)
-        names.append(name)
-        notes.append(_notes(chain, name))
+        self.reals.append(r)
+        self.names.append(name)
+        self.notes.append(_notes(chain, name))
+        pos = self.pos
         row = {"kind": STAGE_FILTER if s.kind == "filter" else STAGE_LOOP, "delay": s.delay,
                "nb": r.fir.size, "buf_off": pos["buf"], "buf_len": s.delay + r.fir.size,
                "nsec": r.n_sections, "sec_off": pos["sec"], "st_off": pos["st"]}
         if fb is not None:
             B = check_farrow(where, fb, s, chain.d)
-            row.update(farrow=len(farrow), b_off=pos["taps"])
-            farrow.append({"g_off": pos["g"], "rows": B.shape[0], "cols": B.shape[1],
-                           "tap_off": pos["taps"]})
-            fg.append(B.ravel())
-            taps0.append(r.fir)
+            row.update(farrow=len(self.farrow), b_off=pos["taps"])
+            self.farrow.append({"g_off": pos["g"], "rows": B.shape[0], "cols": B.shape[1],
+                                "tap_off": pos["taps"]})
+            self.fg.append(B.ravel())
+            self.taps0.append(r.fir)
             pos["g"] += B.size
             pos["taps"] += r.fir.size
         else:
             row.update(farrow=-1, b_off=pos["coef"])
-            coef.append(r.fir)
+            self.coef.append(r.fir)
             pos["coef"] += r.fir.size
-        sos.append(r.sos.ravel())
+        self.sos.append(r.sos.ravel())
         pos["buf"] += row["buf_len"]
         pos["sec"] += 5 * r.n_sections
         pos["st"] += 2 * r.n_sections
+        self._gain(chain, name, s, where, row)
+        for k in self.cols:
+            self.cols[k].append(row[k])
+
+    def _gain(self, chain: RCChain, name: str, s, where: str, row: dict) -> None:
         sc = _schedule_of(chain, name)
         if sc is not None:
             x, y = check_schedule(where, sc, s)
-            row.update(sched=len(s_off), gain=float(y[-1]))
-            s_off.append(pos["k"])
-            s_cnt.append(x.size)
-            kn.append(x)
-            kv.append(y)
-            pos["k"] += x.size
-            k_end = max(k_end, int(np.ceil(x[-1])))
+            row.update(sched=len(self.s_off), gain=float(y[-1]))
+            self.s_off.append(self.pos["k"])
+            self.s_cnt.append(x.size)
+            self.kn.append(x)
+            self.kv.append(y)
+            self.pos["k"] += x.size
+            self.k_end = max(self.k_end, int(np.ceil(x[-1])))
         elif s.is_scheduled:
             raise ValueError(f"{where}: the gain is a per-sample schedule; the task must give "
                              "its knots (RCChain.schedules)")
         else:
             row.update(sched=-1, gain=float(s.gain))
-        for k in cols:
-            cols[k].append(row[k])
-    cat = _cat
-    st = {k: np.asarray(v, dtype=np.int64) for k, v in cols.items() if k != "gain"}
-    st["gain"] = np.asarray(cols["gain"], dtype=float)
-    return Program(stages=st, coef=cat(coef), taps0=cat(taps0), sos=cat(sos), farrow=farrow,
-                   farrow_g=cat(fg), sched_off=np.asarray(s_off, np.int64),
-                   sched_cnt=np.asarray(s_cnt, np.int64), knots=cat(kn), knot_values=cat(kv),
-                   n_m=n_m, n_e=len(chain.loop.rc_input), k_end=k_end, buf_len=pos["buf"],
-                   st_len=pos["st"], taps_len=pos["taps"], realisations=reals, names=names,
-                   notes=notes)
 
 
 def _split(chain: RCChain, ch: str, i: int, s) -> list:
