@@ -27,6 +27,7 @@ References
 from __future__ import annotations
 
 import numpy as np
+from scipy import linalg
 
 __all__ = ["Factors", "cascade_state_space", "causal_response", "causal_sections",
            "closed_loop_poles", "conjugate_closed", "factors_from_values",
@@ -316,8 +317,6 @@ def factors_from_values(v: dict) -> Factors:
 
 def transmission_zeros(A, B, C, D) -> np.ndarray:
     """Finite eigenvalues of the Rosenbrock pencil ``[[A, B], [C, D]] - x [[I, 0], [0, 0]]``."""
-    from scipy import linalg
-
     n = A.shape[0]
     m = np.block([[A, B], [C, D]])
     e = np.zeros_like(m)
@@ -391,8 +390,6 @@ def zoh_zpk(zeros, poles, gain, ts: float) -> Factors:
     >>> round(float(z[0].real), 6), bool(np.allclose(np.abs(p), np.exp(-72e-5)))
     (-0.99952, True)
     """
-    from scipy import linalg
-
     zeros = _clean(zeros)
     poles = _clean(poles)
     if zeros.size > poles.size:

@@ -16,7 +16,11 @@ References
 
 from __future__ import annotations
 
+from math import comb
+
 import numpy as np
+from scipy.ndimage import maximum_filter
+from scipy.optimize import minimize
 
 from ..result import Check
 from .continuum import factor_values, product_bounds
@@ -58,8 +62,6 @@ def _taylor_bounds(G, dv):
     interval of ``dv``, from their Taylor coefficients at the interval's midpoint:
     ``f_n(d_c + t) = sum_k c_k t^k``, ``|t| <= r = h/2``, so ``|f_n^{(i)}| <= sum_k
     k!/(k-i)! |c_k| r^(k-i)``.  Returns three arrays of shape ``(n_taps, len(dv) - 1)``."""
-    from math import comb
-
     kk = G.shape[1]
     dc = (dv[:-1] + dv[1:]) / 2
     r = np.diff(dv) / 2
@@ -153,9 +155,6 @@ def fd_rise_bounds(G, first_index: int, omega, d, factors=None):
 def _refine_2d(fun, w, dv, v, top: int = REFINE_PEAKS):
     """Local maximisation (L-BFGS-B) of ``fun(omega, d)`` around the ``top`` largest local
     maxima of ``v`` on the grid, each in the box of its grid neighbours."""
-    from scipy.ndimage import maximum_filter
-    from scipy.optimize import minimize
-
     peaks = np.flatnonzero((maximum_filter(v, size=3, mode="nearest") == v).ravel())
     peaks = peaks[np.argsort(v.ravel()[peaks])[::-1][:top]]
     i0, j0 = np.unravel_index(int(np.argmax(v)), v.shape)

@@ -41,6 +41,7 @@ from __future__ import annotations
 from math import factorial
 
 import numpy as np
+from scipy.optimize import minimize_scalar
 
 from ..result import Check
 from .splitting import refine_maximum, split_cells
@@ -260,8 +261,6 @@ def _local_max(point, cells, grid, values):
     (:func:`synth.certify.splitting.refine_maximum`) and in each of the highest cells whose bound
     is above the best value found (no other cell can hold a larger one).  ``point`` is the
     checked function at one ``t`` (:func:`_point_response`)."""
-    from scipy.optimize import minimize_scalar
-
     best_t, best_v = refine_maximum(lambda x: np.array([point(x[0])]), grid, values)
     for a, b, ub in cells:
         if ub <= best_v:

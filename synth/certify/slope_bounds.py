@@ -15,6 +15,7 @@ bound.  :func:`bounded_continuum_check` proves a check with such a bound
 from __future__ import annotations
 
 import numpy as np
+from scipy.linalg import eigvals, matrix_balance
 
 from ..factored import causal_response
 from ..harness.plugin_loop import PluginLoop
@@ -90,8 +91,6 @@ def _zpk_slopes(A, B, C, w) -> np.ndarray:
     values to 1e-4 (plus 1e-9 of the largest: far down the roll-off the solve itself is no
     more accurate).  Eigenvalues of the pencil beyond ``1e4 (1 + max |A|)`` are infinite
     zeros."""
-    from scipy.linalg import eigvals
-
     n = A.shape[0]
     out = np.full((C.shape[0], B.shape[1], w.size - 1), np.inf)
     z = np.exp(1j * w)
@@ -139,8 +138,6 @@ def _modal_slopes(A, B, C, w) -> np.ndarray:
 
 
 def _resolvent_slopes(A, B, C, w) -> np.ndarray:
-    from scipy.linalg import matrix_balance
-
     n = A.shape[0]
     A, (t, _) = matrix_balance(A, permute=False, separate=True)
     B, C = B / t[:, None], C * t[None, :]

@@ -16,6 +16,7 @@ from __future__ import annotations
 from collections.abc import Callable
 
 import numpy as np
+from scipy.optimize import minimize_scalar
 
 __all__ = ["REFINE_PEAKS", "REFINE_XATOL", "grid_bounds", "refine_maximum", "split_cells"]
 
@@ -57,8 +58,6 @@ def refine_maximum(fun, grid, values, top: int = REFINE_PEAKS) -> tuple[float, f
     >>> bool(abs(xb - np.pi / 2) < 1e-6), bool(np.sin(x).max() < vb <= 1.0)
     (True, True)
     """
-    from scipy.optimize import minimize_scalar
-
     w, v = grid, values
     order = np.argsort(v)[::-1]
     local = np.ones(v.size, bool)  # v[i] >= both neighbours (an end: its one neighbour)

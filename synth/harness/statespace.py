@@ -9,8 +9,9 @@ of a :class:`~synth.harness.plugin_loop.PluginLoop` (:func:`unity_feedback`,
 
 from __future__ import annotations
 
+import importlib
+import sys as _sys
 from dataclasses import dataclass
-from sys import modules as _loaded
 
 import numpy as np
 
@@ -150,6 +151,19 @@ class StateSpace:
         return out
 
 
+def _imported(name: str):
+    """The module ``name`` if it has been imported, else None (without importing it).
+
+    ``sys.modules`` holds a module from the moment its import starts: while another thread
+    still runs its body it is half initialised (``partially initialized module 'scipy.signal'
+    has no attribute 'dlti'``).  ``importlib.import_module`` of a module in ``sys.modules``
+    waits for that import to finish (the module's import lock) and then returns it whole.
+    """
+    if name not in _sys.modules:
+        return None
+    return importlib.import_module(name)
+
+
 def as_state_space(sys, *, name: str = "system") -> StateSpace:
     """Convert a discrete SISO/MIMO system description to :class:`StateSpace`.
 
@@ -177,7 +191,7 @@ def as_state_space(sys, *, name: str = "system") -> StateSpace:
         return sys
     # a python-control or scipy.signal object exists only once its module is imported:
     # look them up rather than import them (~0.8 s for scipy.signal)
-    control = _loaded.get("control")
+    control = _imported("control")
     if control is not None:
         if isinstance(sys, control.StateSpace):
             if not sys.isdtime(strict=True):
@@ -189,7 +203,7 @@ def as_state_space(sys, *, name: str = "system") -> StateSpace:
             if sys.ninputs != 1 or sys.noutputs != 1:
                 raise ValueError(f"{name}: expected a SISO transfer function")
             return StateSpace.from_tf(sys.num[0][0], sys.den[0][0])
-    signal = _loaded.get("scipy.signal")
+    signal = _imported("scipy.signal")
     if signal is not None:
         if isinstance(sys, signal.dlti):
             s = sys.to_ss()
