@@ -47,6 +47,7 @@ from .batch import (
     summary_row,
     write_atomic,
 )
+from .batch.progress import BarProgress
 from .errors import ProblemError, SynthesisError
 
 __all__ = ["DEBUG_ENV", "main"]
@@ -227,35 +228,6 @@ def design(file, method, solver, as_json, plot_path, plot_data_path, no_evaluate
     sys.exit(EXIT_OK if is_certified(d) else EXIT_NOT_CERTIFIED)
 
 
-class _BatchProgress:
-    """The progress of ``synth batch`` on stderr: a tqdm bar (not with ``--quiet``), the
-    error line of each bad item, the Dask scheduler's line."""
-
-    def __init__(self, quiet: bool):
-        self.quiet, self.bar = quiet, None
-
-    def start(self, total: int) -> None:
-        from tqdm import tqdm
-
-        self.bar = tqdm(total=total, desc="synth batch", unit="problem", file=sys.stderr,
-                        disable=self.quiet or not total)
-
-    def advance(self, item, report) -> None:
-        if item.message is not None:
-            click.echo(f"error: {item.message}", err=True)
-        counts = report.counts
-        self.bar.set_postfix_str(f"not certified {counts['not_certified']}, "
-                                 f"shared {counts['shared']}", refresh=False)
-        self.bar.update()
-
-    def message(self, text: str) -> None:
-        click.echo(text, err=True)
-
-    def close(self) -> None:
-        if self.bar is not None:
-            self.bar.close()
-
-
 @main.command()
 @click.argument("paths", nargs=-1, required=True, type=click.Path())
 @click.option("--out", "out_dir", required=True, type=click.Path(file_okay=False),
@@ -277,10 +249,12 @@ class _BatchProgress:
 @click.option("--scheduler-timeout", default=30.0, show_default=True,
               type=click.FloatRange(0, min_open=True),
               help="Seconds to wait for the --scheduler to answer.")
+@click.option("--threads-per-worker", default=1, show_default=True, type=click.IntRange(1, 64),
+              help="Threads of each worker process of --scheduler local.")
 @click.option("--quiet", is_flag=True, help="No progress bar.")
 @memory_option
 def batch(paths, out_dir, workers, method, solver, plots, force, no_evaluate, blas_threads,
-          scheduler, scheduler_timeout, quiet):
+          scheduler, scheduler_timeout, threads_per_worker, quiet):
     """Redesign every problem file found in PATHS; store results in --out."""
     try:
         files = find_problem_files(paths)
@@ -290,11 +264,12 @@ def batch(paths, out_dir, workers, method, solver, plots, force, no_evaluate, bl
         raise click.BadParameter(f"no *.toml problem file under {', '.join(paths)}",
                                  param_hint="PATHS")
     _writable_dir(out_dir, "--out")
-    progress = _BatchProgress(quiet)
+    progress = BarProgress(quiet)
     try:
         report = run_batch(files, out_dir, method=method, solver=solver, workers=workers,
                            blas_threads=blas_threads, scheduler=scheduler,
-                           scheduler_timeout=scheduler_timeout, plots=plots,
+                           scheduler_timeout=scheduler_timeout,
+                           threads_per_worker=threads_per_worker, plots=plots,
                            evaluate=not no_evaluate, force=force, progress=progress,
                            sigterm=True)
     except SchedulerError as exc:

@@ -13,6 +13,11 @@ item
 executors
     In this process, a pool of spawned processes with pinned BLAS threads
     (:func:`blas_environment`), a Dask cluster (the optional ``dask`` extra).
+warm
+    What a worker imports and compiles before its first item (:func:`~.warm.warm_imports`),
+    and the Dask worker plugin that runs it.
+progress
+    The progress bar of ``synth batch``.
 files
     :func:`find_problem_files`, :func:`write_atomic`, :func:`remove_stale_temporaries`.
 table

@@ -202,15 +202,23 @@ class Dask(Inline):
 
     The client loads each problem (so workers need synth, not the client's files), submits
     :func:`_dask_item`, and hands back the results as they complete.  ``local`` starts a
-    ``LocalCluster`` of ``workers`` single-threaded worker processes whose BLAS variables
-    are set before they start (``distributed.nanny.pre-spawn-environ``).  ``log`` receives
-    the line naming the scheduler and its workers once connected.
+    ``LocalCluster`` of ``workers`` worker processes of ``threads_per_worker`` threads whose
+    BLAS variables are set before they start (``distributed.nanny.pre-spawn-environ``).  Every
+    worker, of either, runs :func:`~synth.batch.warm.prepare_worker` before its first item
+    (the plugin :class:`~synth.batch.warm.WarmWorker`): the imports an item would do on first
+    use, done once, so no two threads of a worker race an import.  ``log`` receives the line
+    naming the scheduler and its workers once connected.
     """
 
     def __init__(self, scheduler: str, workers: int, blas_threads: int, timeout: float,
-                 log: Callable[[str], None] | None = None):
+                 log: Callable[[str], None] | None = None, threads_per_worker: int = 1):
+        if threads_per_worker != 1 and scheduler != "local":
+            raise SchedulerError(f"--threads-per-worker {threads_per_worker} applies to "
+                                 "--scheduler local only: the workers of a cluster have their "
+                                 "own (dask worker --nthreads N)")
         self.scheduler, self.workers = scheduler, workers
         self.blas_threads, self.timeout, self.log = blas_threads, timeout, log
+        self.threads_per_worker = threads_per_worker
         self._stack = contextlib.ExitStack()
 
     def _local_client(self, dask, Client, LocalCluster):
@@ -223,7 +231,7 @@ class Dask(Inline):
         self._stack.enter_context(dask.config.set({"distributed.nanny.pre-spawn-environ": env}))
         self._stack.enter_context(blas_environment(self.blas_threads))
         cluster = self._stack.enter_context(LocalCluster(
-            n_workers=self.workers, threads_per_worker=1, processes=True,
+            n_workers=self.workers, threads_per_worker=self.threads_per_worker, processes=True,
             dashboard_address=None))
         return self._stack.enter_context(Client(cluster))
 
@@ -247,6 +255,7 @@ class Dask(Inline):
             hint = "" if self.scheduler == "local" or "://" in self.scheduler else \
                 " (expected 'local' or an address such as tcp://host:8786)"
             raise SchedulerError(f"cannot {where}: {type(exc).__name__}: {exc}{hint}") from None
+        self._warm_workers()
         self.completed = as_completed()
         workers = self.client.nthreads()  # {worker address: threads}
         if self.log is not None:
@@ -254,6 +263,20 @@ class Dask(Inline):
                      f"{len(workers)} workers, {sum(workers.values())} threads"
                      + ("" if workers else ": the items wait for a worker to join"))
         return self
+
+    def _warm_workers(self) -> None:
+        """Register :class:`~synth.batch.warm.WarmWorker`: it runs on every worker now (this
+        call waits for them) and on each that joins later, before the worker's first task."""
+        from .warm import WarmWorker
+
+        try:
+            self.client.register_plugin(WarmWorker(self.blas_threads))
+        except Exception as exc:
+            self._stack.close()
+            raise SchedulerError(
+                f"the Dask workers of {self.client.scheduler.address} could not prepare for "
+                f"synth: {type(exc).__name__}: {exc} (each worker needs this synth version "
+                "and its dependencies: pip install 'synth[dask]')") from None
 
     def __exit__(self, *exc):
         return self._stack.__exit__(*exc)

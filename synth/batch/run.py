@@ -153,9 +153,9 @@ def _sigterm_stops(install: bool):
 
 def run_batch(paths, out, *, method: str = "cvxpy", solver: str = "CLARABEL",
               workers: int = 1, blas_threads: int = 1, scheduler: str | None = None,
-              scheduler_timeout: float = 30.0, plots: bool = False, evaluate: bool = True,
-              force: bool = False, progress: Progress | None = None,
-              sigterm: bool = False) -> BatchReport:
+              scheduler_timeout: float = 30.0, threads_per_worker: int = 1,
+              plots: bool = False, evaluate: bool = True, force: bool = False,
+              progress: Progress | None = None, sigterm: bool = False) -> BatchReport:
     """Design every problem file found in ``paths``; store one ``<stem>.json`` each in ``out``.
 
     What ``synth batch`` runs.  A problem whose stored result matches (content digest,
@@ -182,6 +182,9 @@ def run_batch(paths, out, *, method: str = "cvxpy", solver: str = "CLARABEL",
         ``LocalCluster`` (``"local"``); needs ``synth[dask]``.
     scheduler_timeout : float
         Seconds to wait for the scheduler to answer.
+    threads_per_worker : int
+        Threads of each worker process of ``scheduler="local"`` (a cluster's workers have
+        their own: another value is a :class:`~synth.batch.SchedulerError`).
     plots : bool
         Also write ``<stem>.png`` beside each JSON.
     evaluate : bool
@@ -227,7 +230,8 @@ def run_batch(paths, out, *, method: str = "cvxpy", solver: str = "CLARABEL",
     files, out, plan = _plan_batch(paths, out, method, solver, evaluate, force)
     report = BatchReport(files=files, items=list(plan.cached))
     progress = _started(progress, len(plan.todo))
-    executor = _executor(plan.todo, scheduler, workers, blas_threads, scheduler_timeout, progress)
+    executor = _executor(plan.todo, scheduler, workers, blas_threads, scheduler_timeout, progress,
+                         threads_per_worker)
     run = _Run(plan, out, (method, solver, plots, evaluate), progress, report)
     _execute_stoppable(run, executor, sigterm)
     return _finished(report, files, t_start)
@@ -250,10 +254,11 @@ def _started(progress: Progress | None, total: int):
 
 
 def _executor(todo: list[Path], scheduler: str | None, workers: int, blas_threads: int,
-              scheduler_timeout: float, progress):
+              scheduler_timeout: float, progress, threads_per_worker: int = 1):
     """The executor of the items to run: Dask with a scheduler, else inline or a pool."""
     if scheduler is not None and todo:
-        return Dask(scheduler, workers, blas_threads, scheduler_timeout, progress.message)
+        return Dask(scheduler, workers, blas_threads, scheduler_timeout, progress.message,
+                    threads_per_worker=threads_per_worker)
     if workers == 1 or len(todo) <= 1:
         return Inline()
     return Pool(workers, blas_threads)
