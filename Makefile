@@ -12,7 +12,7 @@ LATEST := .venv-latest
 # `LOCK_FLAGS='--upgrade-package numpy'`: that one (with what it needs); none: keep the pins.
 LOCK_FLAGS ?=
 
-.PHONY: demo test test-latest lock repro lint bench clean
+.PHONY: demo test test-latest lock repro lint bench clean dask-repeats
 
 # ruff, the pyproject check and pytest, with the tools of the venv whose bin/ is $(1)
 define run_tests
@@ -66,3 +66,8 @@ bench: $(STAMP)
 
 clean:
 	rm -rf $(VENV) $(LATEST) designs .pytest_cache
+
+# Every shipped problem on a LocalCluster of 2 workers x 2 threads, compared with the process
+# pool's JSON, 5 times (tests/test_batch_dask.py; ~2 min a repeat on 2 cores).
+dask-repeats: $(STAMP)
+	SYNTH_DASK_REPEATS=5 $(BIN)/python -m pytest -q tests/test_batch_dask.py -k repeated

@@ -7,16 +7,27 @@ address.  The JSON files must be byte-identical once the timing values are blank
 only these differ from run to run (wall and solver clocks), see :data:`TIMING`.  Then the
 resume semantics (``--scheduler local``: stored results skipped, the missing one redone) and
 an unreachable scheduler (exit 2, a clear error).
+
+Threads: a worker of several threads once raced a lazy import (``partially initialized module
+'scipy.signal' has no attribute 'dlti'`` on two shipped problems).  Held here: the half-imported
+module is waited for (a deterministic reproduction), a worker is prepared before its first item
+(synth.batch.warm), and every shipped problem on ``--threads-per-worker 2`` gives the pool's
+JSON (the session's ``killed_batch``; numbers to rtol 1e-12, clocks skipped).  The same
+comparison repeated 5 times is too slow for the default run (~2 min a repeat on 2 cores)::
+
+    make dask-repeats          # SYNTH_DASK_REPEATS=5 pytest tests/test_batch_dask.py -k repeated
 """
 
 from __future__ import annotations
 
 import importlib.util
 import json
+import math
 import os
 import re
 import subprocess
 import sys
+import textwrap
 from pathlib import Path
 
 import pytest
@@ -24,6 +35,7 @@ from click.testing import CliRunner
 
 from benchmarks.batch import scan_sweep, write_sweep
 from synth.cli import main
+from synth.repro.deviation import CLOCKS
 from synth.tasks import TASK_PATH_VARIABLE
 
 needs_dask = pytest.mark.skipif(
@@ -152,3 +164,198 @@ def test_scheduler_without_dask_says_how_to_install_it(problems, tmp_path, monke
     assert r.exit_code == 2
     assert "pip install 'synth[dask]'" in r.output
     assert list(out.iterdir()) == []
+
+
+# --------------------------------------------------------------------------------------------
+# threads: no races
+# --------------------------------------------------------------------------------------------
+
+#: A fresh interpreter: one thread imports scipy.signal and is held inside it (a meta-path
+#: finder blocks its first submodule), so ``sys.modules`` holds the half-initialised module;
+#: another thread converts a transfer function meanwhile, and the import is released 0.5 s
+#: later.  Before the fix the conversion failed at once with the AttributeError of the issue.
+HALF_IMPORTED = textwrap.dedent("""
+    import sys, threading
+    gate, entered = threading.Event(), threading.Event()
+    class Hold:
+        def find_spec(self, name, path=None, target=None):
+            if name.startswith("scipy.signal.") and threading.current_thread().name == "imp":
+                entered.set()
+                gate.wait(30)
+            return None
+    sys.meta_path.insert(0, Hold())
+    from synth.harness.statespace import as_state_space
+    imp = threading.Thread(target=lambda: __import__("scipy.signal"), name="imp")
+    imp.start()
+    assert entered.wait(30) and "scipy.signal" in sys.modules
+    result = {}
+    def convert():
+        try:
+            result["shape"] = as_state_space(([1.0], [1.0, -0.5])).shape
+        except Exception as exc:
+            result["error"] = repr(exc)
+    conv = threading.Thread(target=convert)
+    conv.start()
+    conv.join(0.5)
+    gate.set()
+    imp.join()
+    conv.join()
+    print(result)
+""")
+
+
+def test_half_imported_scipy_signal_is_waited_for():
+    r = subprocess.run([sys.executable, "-c", HALF_IMPORTED], capture_output=True, text=True,
+                       timeout=120, cwd=ROOT, check=True)
+    assert r.stdout.strip() == "{'shape': (1, 1, 1)}", r.stdout + r.stderr   # 1/(z - 0.5)
+
+
+#: One shipped problem per task, cheapest first (each < 3 s designed and evaluated).
+ONE_PER_TASK = ("fractional_rc", "mrc_lowpass", "continuous_rc_measured", "compose_measured",
+                "mimo_fir_inverse_measured")
+WARM_THEN_DESIGN = textwrap.dedent("""
+    import sys
+    from synth.batch.item import design_one
+    from synth.batch.warm import warm_imports, warm_kernels
+    from synth.harness.simulate import _kernel
+    warm_imports()
+    warm_kernels()
+    before = set(sys.modules)
+    kinds = [design_one(f"problems/{stem}.toml", "cvxpy", "CLARABEL", False).kind.value
+             for stem in sys.argv[1:]]
+    print(kinds, sorted(set(sys.modules) - before), len(_kernel.signatures))
+""")
+
+
+def test_warm_imports_leave_nothing_to_import_or_compile_for_an_item():
+    """After synth.batch.warm, designing and evaluating one problem of each task imports no
+    module and adds no signature to the simulation kernel (so no thread of a worker does)."""
+    r = subprocess.run([sys.executable, "-c", WARM_THEN_DESIGN, *ONE_PER_TASK],
+                       capture_output=True, text=True, timeout=300, cwd=ROOT, check=True)
+    assert r.stdout.strip() == f"{['done'] * len(ONE_PER_TASK)} [] 1", r.stdout + r.stderr
+
+
+def _worker_state():
+    import os
+    import sys
+
+    from synth.harness.simulate import _kernel
+    from synth.solve.cache import ENV
+
+    loaded = ("scipy.signal", "control", "cvxpy", "matplotlib.pyplot", "synth.tasks.vfd.design",
+              "synth.tasks.compose.evaluate", "synth.certify.continuum_fd")
+    return ([m for m in loaded if m not in sys.modules], len(_kernel.signatures),
+            os.environ.get(ENV))
+
+
+@needs_dask
+def test_local_workers_of_two_threads_are_prepared_before_their_first_item():
+    from synth.batch.executors import Dask
+
+    lines = []
+    with Dask("local", 1, 1, 30.0, lines.append, threads_per_worker=2) as ex:
+        states = ex.client.run(_worker_state)
+    assert lines and lines[0].endswith("1 workers, 2 threads")
+    # nothing missing, the kernel compiled, problem re-use off (two threads, one cache)
+    assert list(states.values()) == [([], 1, "0")]
+
+
+@needs_dask
+def test_threads_per_worker_of_a_remote_cluster_is_bad_input(tmp_path):
+    out = tmp_path / "o"
+    r = CliRunner().invoke(main, ["batch", str(ROOT / "problems" / "mrc_lowpass.toml"),
+                                  "--out", str(out), "--quiet", "--scheduler",
+                                  "tcp://127.0.0.1:9", "--threads-per-worker", "2"])
+    assert r.exit_code == 2, r.output
+    assert "--threads-per-worker 2 applies to --scheduler local only" in r.output
+    assert list(out.iterdir()) == []
+
+
+def _differences(a, b, path: str = "", rtol: float = 1e-12) -> list[str]:
+    """Where two design JSONs differ: numbers beyond ``rtol`` (1e-12: the same code on the same
+    data, only the threads differ), anything else not equal; the clocks
+    (synth.repro.deviation.CLOCKS) skipped."""
+    if isinstance(a, dict) and isinstance(b, dict):
+        out = [f"{path}/{k}: on one side only" for k in sorted(a.keys() ^ b.keys())]
+        for k in sorted((a.keys() & b.keys()) - CLOCKS):
+            out += _differences(a[k], b[k], f"{path}/{k}", rtol)
+        return out
+    if isinstance(a, list) and isinstance(b, list):
+        if len(a) != len(b):
+            return [f"{path}: length {len(a)} vs {len(b)}"]
+        return [d for i, (x, y) in enumerate(zip(a, b, strict=True))
+                for d in _differences(x, y, f"{path}[{i}]", rtol)]
+    if isinstance(a, int | float) and isinstance(b, int | float) \
+            and not isinstance(a, bool) and not isinstance(b, bool):
+        if math.isnan(a) and math.isnan(b):
+            return []
+        return [] if math.isclose(a, b, rel_tol=rtol, abs_tol=0.0) else [f"{path}: {a!r} vs {b!r}"]
+    return [] if a == b else [f"{path}: {str(a)[:60]!r} vs {str(b)[:60]!r}"]
+
+
+def _threaded_batch(out: Path) -> subprocess.CompletedProcess:
+    """Every shipped problem, evaluated, on a LocalCluster of 2 workers of 2 threads each (the
+    options of ``killed_batch`` otherwise)."""
+    return subprocess.run(SYNTH + ["batch", str(ROOT / "problems"), "--out", str(out), "--quiet",
+                                   "--workers", "2", "--scheduler", "local",
+                                   "--threads-per-worker", "2"],
+                          capture_output=True, text=True, timeout=1200, cwd=ROOT)
+
+
+#: One item designed alone in a fresh process: its JSON text.
+ALONE = ("import sys; from synth.batch.item import design_one; "
+         "print(design_one(sys.argv[1], 'cvxpy', 'CLARABEL', False).files[sys.argv[2]])")
+
+
+def _designed_alone(name: str) -> dict:
+    path = str(ROOT / "problems" / name.replace(".json", ".toml"))
+    r = subprocess.run([sys.executable, "-c", ALONE, path, name], capture_output=True,
+                       text=True, timeout=600, cwd=ROOT, check=True)
+    return json.loads(r.stdout)
+
+
+def _same_as_pool(killed_batch, out: Path, r: subprocess.CompletedProcess) -> dict:
+    """The threaded batch's JSON is the pool's to rtol 1e-12 -- or, for an item the pool
+    designed with a compiled problem re-used from an earlier item of its process (which one
+    depends on the order the items reached its workers; a re-used problem agrees with a fresh
+    one to 1e-9 only, tests/test_problem_cache.py, and a worst-case location moved by 7e-9
+    was seen), the item designed alone in a fresh process to 1e-12 and the pool's to 1e-7.
+    Threaded workers build every problem afresh (synth.batch.warm.prepare_worker).  Returns
+    the threaded JSON."""
+    assert r.returncode == killed_batch["rerun"].returncode, r.stderr
+    assert "2 workers, 4 threads" in r.stderr
+    pool = killed_batch["out"]
+    names = sorted(p.name for p in pool.glob("*.json"))
+    assert len(names) == len(list((ROOT / "problems").glob("*.toml")))
+    assert sorted(p.name for p in out.iterdir()) == names   # and no temporary file left
+    threaded = {n: json.loads((out / n).read_text()) for n in names}
+    assert not any(d["status"] == "error" for d in threaded.values())
+    for n in names:
+        ref = json.loads((pool / n).read_text())
+        if _differences(ref, threaded[n]):
+            assert not _differences(_designed_alone(n), threaded[n]), n
+            assert not _differences(ref, threaded[n], rtol=1e-7), n
+    return threaded
+
+
+@needs_dask
+def test_shipped_problems_on_two_threads_per_worker_match_the_pool(killed_batch, tmp_path):
+    out = tmp_path / "threads"
+    _same_as_pool(killed_batch, out, _threaded_batch(out))
+
+
+REPEATS = int(os.environ.get("SYNTH_DASK_REPEATS", "0") or 0)
+
+
+@needs_dask
+@pytest.mark.skipif(not REPEATS, reason="SYNTH_DASK_REPEATS=5 (make dask-repeats): ~2 min each")
+def test_shipped_problems_on_two_threads_per_worker_repeated(killed_batch, tmp_path):
+    """``make dask-repeats``: the comparison above ``SYNTH_DASK_REPEATS`` times, each on a
+    fresh cluster (a race shows in some runs only), and every run the first's to rtol 1e-12
+    (threaded workers build every problem afresh: no order dependence)."""
+    first = None
+    for repeat in range(REPEATS):
+        out = tmp_path / f"threads_{repeat}"
+        threaded = _same_as_pool(killed_batch, out, _threaded_batch(out))
+        first = threaded if first is None else first
+        assert not _differences(first, threaded), repeat

@@ -17,7 +17,7 @@ from concurrent.futures import FIRST_COMPLETED, Future, ProcessPoolExecutor, wai
 from pathlib import Path
 
 from ..errors import ProblemError
-from .item import ItemOutput, design_one
+from .item import ItemKind, ItemOutput, design_one
 
 __all__ = ["BLAS_THREADS_ENV", "BLAS_VARS", "Dask", "Inline", "Pool", "SchedulerError",
            "blas_environment"]
@@ -182,8 +182,11 @@ def _dask_item(blas_threads: int, *args, **kwargs) -> ItemOutput:
     BLAS threads.
 
     A worker's BLAS has loaded before the item arrives, so its thread count is limited at
-    run time (threadpoolctl, in the ``dask`` extra); 0, or no threadpoolctl: as it is.
+    run time (threadpoolctl, in the ``dask`` extra); 0, or no threadpoolctl: as it is.  A
+    problem the client could not load arrives as its outcome (:meth:`Dask.prepare`).
     """
+    if isinstance(args[0], ItemOutput):
+        return args[0]
     if blas_threads:
         try:
             from threadpoolctl import threadpool_limits
@@ -282,8 +285,9 @@ class Dask(Inline):
         return self._stack.__exit__(*exc)
 
     def prepare(self, path: Path):
-        """The loaded problem of ``path`` (the file is read here, not on the cluster), or its
-        name when it does not load (the item then reports the error).
+        """The loaded problem of ``path`` (the file and its data are read here, not on the
+        cluster), or, when it does not load, the item's outcome: bad input, with the message
+        of the other executors (the worker sends it back without reading anything).
 
         Parameters
         ----------
@@ -294,8 +298,8 @@ class Dask(Inline):
 
         try:
             return load_problem(path)
-        except ProblemError:
-            return str(path)  # the item reports it, as in the other executors
+        except ProblemError as exc:
+            return ItemOutput(ItemKind.BAD_INPUT, error=str(exc))
 
     def share(self, designed):
         """The design scattered to the cluster once, whatever the number of followers.
