@@ -235,29 +235,37 @@ def test_warm_imports_leave_nothing_to_import_or_compile_for_an_item():
     assert r.stdout.strip() == f"{['done'] * len(ONE_PER_TASK)} [] 1", r.stdout + r.stderr
 
 
-def _worker_state():
-    import os
-    import sys
+#: A LocalCluster of one worker of two threads, as ``synth batch --scheduler local
+#: --threads-per-worker 2`` starts it (in its own interpreter: a cluster already running holds
+#: the scheduler's default HTTP port, and dask's fallback warns), asked what its worker holds.
+PREPARED = textwrap.dedent("""
+    from synth.batch.executors import Dask
 
-    from synth.harness.simulate import _kernel
-    from synth.solve.cache import ENV
+    def state():
+        import os, sys
+        from synth.harness.simulate import _kernel
+        from synth.solve.cache import ENV
+        loaded = ("scipy.signal", "control", "cvxpy", "matplotlib.pyplot",
+                  "synth.tasks.vfd.design", "synth.tasks.compose.evaluate",
+                  "synth.certify.continuum_fd")
+        return ([m for m in loaded if m not in sys.modules], len(_kernel.signatures),
+                os.environ.get(ENV))
 
-    loaded = ("scipy.signal", "control", "cvxpy", "matplotlib.pyplot", "synth.tasks.vfd.design",
-              "synth.tasks.compose.evaluate", "synth.certify.continuum_fd")
-    return ([m for m in loaded if m not in sys.modules], len(_kernel.signatures),
-            os.environ.get(ENV))
+    if __name__ == "__main__":
+        lines = []
+        with Dask("local", 1, 1, 30.0, lines.append, threads_per_worker=2) as ex:
+            print(lines[0].split(", ", 1)[1], list(ex.client.run(state).values()))
+""")
 
 
 @needs_dask
-def test_local_workers_of_two_threads_are_prepared_before_their_first_item():
-    from synth.batch.executors import Dask
-
-    lines = []
-    with Dask("local", 1, 1, 30.0, lines.append, threads_per_worker=2) as ex:
-        states = ex.client.run(_worker_state)
-    assert lines and lines[0].endswith("1 workers, 2 threads")
+def test_local_workers_of_two_threads_are_prepared_before_their_first_item(tmp_path):
+    script = tmp_path / "prepared.py"
+    script.write_text(PREPARED)
+    r = subprocess.run([sys.executable, str(script)], capture_output=True, text=True,
+                       timeout=300, cwd=ROOT, check=True)
     # nothing missing, the kernel compiled, problem re-use off (two threads, one cache)
-    assert list(states.values()) == [([], 1, "0")]
+    assert r.stdout.strip() == "1 workers, 2 threads [([], 1, '0')]", r.stdout + r.stderr
 
 
 @needs_dask
