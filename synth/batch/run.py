@@ -172,9 +172,9 @@ def run_batch(paths, out, *, method: str = "cvxpy", solver: str = "CLARABEL",
         The output directory (created if missing).
     method, solver : str
         The design method and the cvxpy solver.
-    workers : int
+    workers, threads_per_worker : int
         Worker processes: a pool of spawned processes when > 1 (and more than one item to
-        run), or those of ``scheduler="local"``.
+        run), or those of ``scheduler="local"``, each of ``threads_per_worker`` threads.
     blas_threads : int
         BLAS / OpenMP threads of each worker process; 0 leaves the environment's setting.
     scheduler : str or None
@@ -182,9 +182,6 @@ def run_batch(paths, out, *, method: str = "cvxpy", solver: str = "CLARABEL",
         ``LocalCluster`` (``"local"``); needs ``synth[dask]``.
     scheduler_timeout : float
         Seconds to wait for the scheduler to answer.
-    threads_per_worker : int
-        Threads of each worker process of ``scheduler="local"`` (a cluster's workers have
-        their own: another value is a :class:`~synth.batch.SchedulerError`).
     plots : bool
         Also write ``<stem>.png`` beside each JSON.
     evaluate : bool
@@ -207,15 +204,14 @@ def run_batch(paths, out, *, method: str = "cvxpy", solver: str = "CLARABEL",
     FileNotFoundError
         A path that is neither a file nor a directory.
     SchedulerError
-        A ``scheduler`` that cannot be used (dask missing, address unreachable).
+        Dask missing, a scheduler unreachable, or threads_per_worker > 1 with a cluster's address.
     BatchInterrupted
         Ctrl-C (or SIGTERM with ``sigterm``): the workers stopped, the temporary files
         removed; its ``report`` holds the items finished.
 
     Examples
     --------
-    >>> import tempfile
-    >>> import synth
+    >>> import tempfile, synth
     >>> problem = Path(synth.__file__).parents[1] / "problems" / "mrc_lowpass.toml"
     >>> out = Path(tempfile.mkdtemp())
     >>> report = run_batch([problem], out, evaluate=False)
