@@ -153,9 +153,9 @@ def _sigterm_stops(install: bool):
 
 def run_batch(paths, out, *, method: str = "cvxpy", solver: str = "CLARABEL",
               workers: int = 1, blas_threads: int = 1, scheduler: str | None = None,
-              scheduler_timeout: float = 30.0, plots: bool = False, evaluate: bool = True,
-              force: bool = False, progress: Progress | None = None,
-              sigterm: bool = False) -> BatchReport:
+              scheduler_timeout: float = 30.0, threads_per_worker: int = 1,
+              plots: bool = False, evaluate: bool = True, force: bool = False,
+              progress: Progress | None = None, sigterm: bool = False) -> BatchReport:
     """Design every problem file found in ``paths``; store one ``<stem>.json`` each in ``out``.
 
     What ``synth batch`` runs.  A problem whose stored result matches (content digest,
@@ -172,9 +172,9 @@ def run_batch(paths, out, *, method: str = "cvxpy", solver: str = "CLARABEL",
         The output directory (created if missing).
     method, solver : str
         The design method and the cvxpy solver.
-    workers : int
+    workers, threads_per_worker : int
         Worker processes: a pool of spawned processes when > 1 (and more than one item to
-        run), or those of ``scheduler="local"``.
+        run), or those of ``scheduler="local"``, each of ``threads_per_worker`` threads.
     blas_threads : int
         BLAS / OpenMP threads of each worker process; 0 leaves the environment's setting.
     scheduler : str or None
@@ -204,15 +204,14 @@ def run_batch(paths, out, *, method: str = "cvxpy", solver: str = "CLARABEL",
     FileNotFoundError
         A path that is neither a file nor a directory.
     SchedulerError
-        A ``scheduler`` that cannot be used (dask missing, address unreachable).
+        Dask missing, a scheduler unreachable, or threads_per_worker > 1 with a cluster's address.
     BatchInterrupted
         Ctrl-C (or SIGTERM with ``sigterm``): the workers stopped, the temporary files
         removed; its ``report`` holds the items finished.
 
     Examples
     --------
-    >>> import tempfile
-    >>> import synth
+    >>> import tempfile, synth
     >>> problem = Path(synth.__file__).parents[1] / "problems" / "mrc_lowpass.toml"
     >>> out = Path(tempfile.mkdtemp())
     >>> report = run_batch([problem], out, evaluate=False)
@@ -227,7 +226,8 @@ def run_batch(paths, out, *, method: str = "cvxpy", solver: str = "CLARABEL",
     files, out, plan = _plan_batch(paths, out, method, solver, evaluate, force)
     report = BatchReport(files=files, items=list(plan.cached))
     progress = _started(progress, len(plan.todo))
-    executor = _executor(plan.todo, scheduler, workers, blas_threads, scheduler_timeout, progress)
+    executor = _executor(plan.todo, scheduler, workers, blas_threads, scheduler_timeout, progress,
+                         threads_per_worker)
     run = _Run(plan, out, (method, solver, plots, evaluate), progress, report)
     _execute_stoppable(run, executor, sigterm)
     return _finished(report, files, t_start)
@@ -250,10 +250,11 @@ def _started(progress: Progress | None, total: int):
 
 
 def _executor(todo: list[Path], scheduler: str | None, workers: int, blas_threads: int,
-              scheduler_timeout: float, progress):
+              scheduler_timeout: float, progress, threads_per_worker: int = 1):
     """The executor of the items to run: Dask with a scheduler, else inline or a pool."""
     if scheduler is not None and todo:
-        return Dask(scheduler, workers, blas_threads, scheduler_timeout, progress.message)
+        return Dask(scheduler, workers, blas_threads, scheduler_timeout, progress.message,
+                    threads_per_worker=threads_per_worker)
     if workers == 1 or len(todo) <= 1:
         return Inline()
     return Pool(workers, blas_threads)
