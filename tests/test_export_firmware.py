@@ -200,6 +200,14 @@ def test_bad_export_options_are_bad_input(designs, tmp_path, args, msg):
     assert r.exit_code == 2 and msg in r.output, r.output
 
 
+def test_a_scan_too_slow_for_the_delay_lines_is_bad_input(designs, tmp_path):
+    """--scan-hz 1e-300 would ask for a period of 5e304 samples: refused before any run."""
+    path, _, _ = _task(designs, "mrc_lowpass")
+    r = _export([str(path), "--format", "c-loop", "--scan-hz", "1e-300", "--out",
+                 str(tmp_path / "o")])
+    assert r.exit_code == 2 and "scan_hz: a scan of 1e-300 Hz" in r.output, r.output
+
+
 def test_verify_of_a_folder_without_vectors_is_bad_input(tmp_path):
     r = CliRunner().invoke(main, ["verify", str(tmp_path)])
     assert r.exit_code == 2 and "no *_vectors.csv" in r.output

@@ -26,12 +26,15 @@ from .loop import render_loop
 from .numeric import get_format
 from .rc_chain import c_identifier
 
-__all__ = ["LoopExport", "evaluation_run", "export_loop", "PERIODS", "NOISE"]
+__all__ = ["LoopExport", "evaluation_run", "export_loop", "PERIODS", "NOISE", "MAX_PERIOD"]
 
 #: Periods of the evaluation's scan the export is checked over.
 PERIODS = 20
 #: Measurement noise (standard deviation, seeded) of that run.
 NOISE = 1e-3
+#: The longest period (samples) an exported loop's delay lines are built for: 2^22, the
+#: longest exact period of the harness (synth.harness.almost_periodic).
+MAX_PERIOD = 2 ** 22
 
 
 @dataclass
@@ -79,7 +82,8 @@ def evaluation_run(task, design_dict: dict, scheme: str | None, scan_hz: float |
     Raises
     ------
     ValueError
-        An unknown scheme (the message lists the known ones).
+        An unknown scheme (the message lists the known ones); a scan whose period exceeds
+        :data:`MAX_PERIOD` samples.
     """
     chains = rc_chains(task, design_dict, scan_hz=scan_hz)
     name = next(iter(chains)) if scheme is None else scheme
@@ -87,6 +91,12 @@ def evaluation_run(task, design_dict: dict, scheme: str | None, scan_hz: float |
         raise ValueError(f"scheme: expected one of {', '.join(map(repr, chains))}, got "
                          f"{scheme!r}")
     ch = chains[name]
+    period = ch.loop.fs_hz / ch.scan_hz
+    if not period <= MAX_PERIOD:
+        raise ValueError(f"scan_hz: a scan of {ch.scan_hz:g} Hz at {ch.loop.fs_hz:g} Hz is a "
+                         f"period of {period:.4g} samples; the exported ring buffers hold at "
+                         f"most {MAX_PERIOD} (a scan of at least "
+                         f"{ch.loop.fs_hz / MAX_PERIOD:.3g} Hz)")
     r = triangle(1.0, ch.scan_hz, ch.loop.fs_hz, PERIODS)
     ch = rc_chains(task, design_dict, scan_hz=scan_hz, n=r.size)[name]
     noise = NOISE * np.random.default_rng(16).standard_normal(r.size)

@@ -1,12 +1,12 @@
-"""A scheme's RC path as the C exporter takes it from a task, checked and packed into tables.
+"""A scheme's RC path as the C exporter takes it from a task, and the checks of its parts.
 
 A task exposes its loops through an optional ``rc_chains(design_dict, *, scan_hz=None,
 n=None)`` returning ``{scheme: RCChain}`` (first entry: the default scheme); the chain is
 the very :class:`~synth.harness.PluginLoop` the task simulates, so the generated C
 (:mod:`synth.export.loop`) can be checked against :func:`~synth.harness.simulate` sample by
-sample (tests/test_export_c.py).  :func:`pack` lays the chain's stages out as the flat
-tables of the C engine (:mod:`synth.export.c_engine`), checking every Farrow matrix and gain
-schedule against the harness stage it stands for.
+sample (tests/test_export_c.py).  :func:`check_farrow` and :func:`check_schedule` hold every
+Farrow matrix and gain schedule to the harness stage it stands for, when
+:func:`synth.export.program.build_program` lays the chain out as the engine's tables.
 """
 
 from __future__ import annotations
