@@ -92,6 +92,12 @@ def _measured(tasks, quick: bool = False) -> dict:
     return model_vs_data(quick, tasks)
 
 
+def _export(quick: bool = False) -> dict:
+    from .export import export_formats
+
+    return export_formats(quick)
+
+
 def _crc_core(raw):
     """A redesign of the seed's method: the beyond-seed rich R and omega_Q sweep left out."""
     raw["rc"]["rich_R"] = False
@@ -248,6 +254,12 @@ def _build() -> dict[str, Case]:
         cases.append(Case("batch_vfd_onefile_sim", "batch", "vfd",
                           partial(_scans, 1, True, True), 1800,
                           "one file of all scans, each also simulated in time"))
+    from .export import DESIGNS
+
+    if any(d[1] in tasks for d in DESIGNS):
+        cases.append(Case("export_c_loop", "export", "-", _export, 1800,
+                          "the exported C loop per numeric format: ns per step compiled "
+                          "(-O2) and emulated, export_loop's wall time (seeds 001, 000, 003)"))
     return {c.name: c for c in cases}
 
 

@@ -46,6 +46,43 @@ def _error_rows(results, kind):
             if "error" in r and name.startswith(kind)]
 
 
+def _export_section(results: dict) -> list[str]:
+    """The exported C loop per numeric format: one row per design and format."""
+    out = []
+    for n, r in results.items():
+        if r.get("kind") != "export":
+            continue
+        out += ["", f"Exported C loop per numeric format ({n}: {r['steps']} steps of the "
+                    f"harness's e, min of {r['repeats']}; C: {r['compiler'] or 'none'}, -O2; "
+                    "ratios to float64 of this run)"]
+        rows = []
+        for label, d in r["designs"].items():
+            ratio = d["ratio_to_float64"]
+            for fmt, f in d["formats"].items():
+                c = f.get("c", {})
+                rows.append((label, fmt, "refused" if f["refused"] else "certified",
+                             f"{_f(f['deviation_rel'], '.2g')} / "
+                             f"{_f(f['tolerance_rel'], '.2g')}",
+                             _f(c.get("ns_per_step")),
+                             _f(ratio["c"].get(fmt, 1.0 if c else None)),
+                             _f(f["emulation"]["ns_per_step"]),
+                             _f(ratio["emulation"].get(fmt, 1.0)),
+                             _f(c.get("equals_emulation")), _f(f["export_s"])))
+        out.append(table(("design", "format", "export", "dev / tol (rel)", "C ns/step",
+                          "C / f64", "emu ns/step", "emu / f64", "C = emu", "export s"),
+                         rows))
+        for label, d in r["designs"].items():
+            out.append(f"  {label}: {d['problem']}, scheme {d['scheme']}, designed in "
+                       f"{d['design_s']:.3g} s")
+            for fmt, f in d["formats"].items():
+                if f["refused"]:
+                    out.append(f"    {fmt} refused: {f['refused']}")
+        if r.get("note"):
+            out.append(f"  note: {r['note']}")
+    out += [f"  {n}: {e}" for n, e in _error_rows(results, "export_")]
+    return out
+
+
 def format_report(run: dict) -> str:
     """The whole report: header, one table per group, the targets."""
     meta, results = run["meta"], run["cases"]
@@ -176,6 +213,7 @@ def format_report(run: dict) -> str:
                 seen.add(r["loop"])
                 out.append(f"  {r['loop']}")
     out += [f"  {n}: {e}" for n, e in _error_rows(results, "sim_")]
+    out += _export_section(results)
     base = results.get("baseline_imports")
     if base and "error" not in base:
         out += ["", f"Baseline: interpreter with every module imported: peak {_mib(base)} MiB, "
