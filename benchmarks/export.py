@@ -19,8 +19,9 @@ its result through JSON as ``synth batch`` stores it), then for each of ``float6
 * ``emulation`` -- the same steps through :mod:`synth.export.emulate` (numba), after a
   warm-up call.
 
-The ratios (``ratio_to_float64``: ns per step of each format over float64's; and
-``emulation_over_c``) are of numbers measured in the same process, back to back.  Without a
+The ratios (``ratio_to_float64``: ns per step of each format over float64's, compiled,
+emulated, and compiled from process CPU time, which waiting for a core does not inflate;
+and ``emulation_over_c``) are of numbers measured in the same process, back to back.  Without a
 C compiler the case says so and measures the emulation only.
 """
 
@@ -181,7 +182,8 @@ def _one_format(task, d: dict, scheme: str, numeric: str, cc, *, steps: int,
            "steps": steps, "run_samples": int(np.asarray(x.run["e"]).size)}
     io = _inputs(x, steps)
     emu_t, emu_out = _emulation(x, io, REPEATS)
-    out["emulation"] = {"timing": dict(emu_t), "ns_per_step": emu_t["min_s"] / steps * 1e9}
+    out["emulation"] = {"timing": dict(emu_t), "ns_per_step": emu_t["min_s"] / steps * 1e9,
+                        "ns_per_step_cpu": emu_t["min_cpu_s"] / steps * 1e9}
     words = np.asarray(emu_out)
     if f.target.fmt.kind == "float":
         out["finite_output"] = bool(np.all(np.isfinite(words)))
@@ -207,13 +209,13 @@ def design_dict(problem_file: str) -> dict:
     return json.loads(json.dumps(synthesize(PROBLEMS / problem_file, evaluate=False).to_dict()))
 
 
-def _ratios(formats: dict, key: str) -> dict:
-    """ns per step of each format over float64's, for ``key`` ``"c"`` or ``"emulation"``."""
-    base = formats.get("float64", {}).get(key, {}).get("ns_per_step")
+def _ratios(formats: dict, key: str, of: str = "ns_per_step") -> dict:
+    """``of`` (wall or CPU ns per step) of each format over float64's, for ``key`` ``"c"``
+    or ``"emulation"``."""
+    base = formats.get("float64", {}).get(key, {}).get(of)
     if not base:
         return {}
-    return {n: r[key]["ns_per_step"] / base for n, r in formats.items()
-            if n != "float64" and key in r}
+    return {n: r[key][of] / base for n, r in formats.items() if n != "float64" and key in r}
 
 
 def export_formats(quick: bool = False, designs=DESIGNS) -> dict:
@@ -249,6 +251,7 @@ def export_formats(quick: bool = False, designs=DESIGNS) -> dict:
             row["formats"][numeric] = _one_format(task, d, scheme, numeric, cc, steps=steps,
                                                   export_repeats=reps)
         row["ratio_to_float64"] = {"c": _ratios(row["formats"], "c"),
-                                   "emulation": _ratios(row["formats"], "emulation")}
+                                   "emulation": _ratios(row["formats"], "emulation"),
+                                   "c_cpu": _ratios(row["formats"], "c", "ns_per_step_cpu")}
         out["designs"][label] = row
     return out

@@ -64,12 +64,13 @@ def _export_section(results: dict) -> list[str]:
                              f"{_f(f['deviation_rel'], '.2g')} / "
                              f"{_f(f['tolerance_rel'], '.2g')}",
                              _f(c.get("ns_per_step")),
-                             _f(ratio["c"].get(fmt, 1.0 if c else None)),
+                             f"{_f(ratio['c'].get(fmt, 1.0 if c else None))} "
+                             f"({_f(ratio.get('c_cpu', {}).get(fmt, 1.0 if c else None))})",
                              _f(f["emulation"]["ns_per_step"]),
                              _f(ratio["emulation"].get(fmt, 1.0)),
                              _f(c.get("equals_emulation")), _f(f["export_s"])))
         out.append(table(("design", "format", "export", "dev / tol (rel)", "C ns/step",
-                          "C / f64", "emu ns/step", "emu / f64", "C = emu", "export s"),
+                          "C / f64 (cpu)", "emu ns/step", "emu / f64", "C = emu", "export s"),
                          rows))
         for label, d in r["designs"].items():
             out.append(f"  {label}: {d['problem']}, scheme {d['scheme']}, designed in "
