@@ -53,7 +53,8 @@ def _export_section(results: dict) -> list[str]:
         if r.get("kind") != "export":
             continue
         out += ["", f"Exported C loop per numeric format ({n}: {r['steps']} steps of the "
-                    f"harness's e, min of {r['repeats']}; C: {r['compiler'] or 'none'}, -O2; "
+                    f"harness's e, min of {r['repeats']}; C: "
+                    f"{(r['compiler'] + ' -O2') if r['compiler'] else 'none'}; "
                     "ratios to float64 of this run)"]
         rows = []
         for label, d in r["designs"].items():
