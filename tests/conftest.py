@@ -86,3 +86,18 @@ def killed_batch(tmp_path_factory):
     survivors = stored_designs(out)
     rerun = subprocess.run(args, capture_output=True, text=True, timeout=900)
     return {"out": out, "killed": killed, "survivors": survivors, "rerun": rerun}
+
+
+@pytest.fixture(autouse=True)
+def _memory_limit_restored(monkeypatch):
+    """``--max-memory-gb`` sets ``SYNTH_MAX_MEMORY_GB`` in the process (so that ``synth
+    batch``'s workers see it); a test that runs the CLI in-process must not leave its limit
+    to the tests after it: the variable is put back as it was."""
+    from synth.problem.guards import ENV
+
+    previous = os.environ.get(ENV)
+    monkeypatch.setenv(ENV, "0")  # recorded: undone to the value before the test
+    if previous is None:
+        monkeypatch.delenv(ENV)
+    else:
+        monkeypatch.setenv(ENV, previous)
