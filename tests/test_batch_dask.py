@@ -264,8 +264,8 @@ def test_local_workers_of_two_threads_are_prepared_before_their_first_item(tmp_p
     script.write_text(PREPARED)
     r = subprocess.run([sys.executable, str(script)], capture_output=True, text=True,
                        timeout=300, cwd=ROOT, check=True)
-    # nothing missing, the kernel compiled, problem re-use off (two threads, one cache)
-    assert r.stdout.strip() == "1 workers, 2 threads [([], 1, '0')]", r.stdout + r.stderr
+    # nothing missing, the kernel compiled, problem re-use left on (a cache per thread)
+    assert r.stdout.strip() == "1 workers, 2 threads [([], 1, None)]", r.stdout + r.stderr
 
 
 @needs_dask
@@ -310,26 +310,11 @@ def _threaded_batch(out: Path) -> subprocess.CompletedProcess:
                           capture_output=True, text=True, timeout=1200, cwd=ROOT)
 
 
-#: One item designed alone in a fresh process: its JSON text.
-ALONE = ("import sys; from synth.batch.item import design_one; "
-         "print(design_one(sys.argv[1], 'cvxpy', 'CLARABEL', False).files[sys.argv[2]])")
-
-
-def _designed_alone(name: str) -> dict:
-    path = str(ROOT / "problems" / name.replace(".json", ".toml"))
-    r = subprocess.run([sys.executable, "-c", ALONE, path, name], capture_output=True,
-                       text=True, timeout=600, cwd=ROOT, check=True)
-    return json.loads(r.stdout)
-
-
 def _same_as_pool(killed_batch, out: Path, r: subprocess.CompletedProcess) -> dict:
-    """The threaded batch's JSON is the pool's to rtol 1e-12 -- or, for an item the pool
-    designed with a compiled problem re-used from an earlier item of its process (which one
-    depends on the order the items reached its workers; a re-used problem agrees with a fresh
-    one to 1e-9 only, tests/test_problem_cache.py, and a worst-case location moved by 7e-9
-    was seen), the item designed alone in a fresh process to 1e-12 and the pool's to 1e-7.
-    Threaded workers build every problem afresh (synth.batch.warm.prepare_worker).  Returns
-    the threaded JSON."""
+    """The threaded batch's JSON is the pool's to rtol 1e-12, every item: an item's result
+    depends neither on the items run before it in its process or thread (each starts its
+    re-used compiled problems with fresh solvers, synth.solve.cache.begin_item) nor on the
+    threads beside it (a cache per thread).  Returns the threaded JSON."""
     assert r.returncode == killed_batch["rerun"].returncode, r.stderr
     assert "2 workers, 4 threads" in r.stderr
     pool = killed_batch["out"]
@@ -339,10 +324,7 @@ def _same_as_pool(killed_batch, out: Path, r: subprocess.CompletedProcess) -> di
     threaded = {n: json.loads((out / n).read_text()) for n in names}
     assert not any(d["status"] == "error" for d in threaded.values())
     for n in names:
-        ref = json.loads((pool / n).read_text())
-        if _differences(ref, threaded[n]):
-            assert not _differences(_designed_alone(n), threaded[n]), n
-            assert not _differences(ref, threaded[n], rtol=1e-7), n
+        assert not _differences(json.loads((pool / n).read_text()), threaded[n]), n
     return threaded
 
 
@@ -360,7 +342,7 @@ REPEATS = int(os.environ.get("SYNTH_DASK_REPEATS", "0") or 0)
 def test_shipped_problems_on_two_threads_per_worker_repeated(killed_batch, tmp_path):
     """``make dask-repeats``: the comparison above ``SYNTH_DASK_REPEATS`` times, each on a
     fresh cluster (a race shows in some runs only), and every run the first's to rtol 1e-12
-    (threaded workers build every problem afresh: no order dependence)."""
+    (no item depends on the order the items reach the threads)."""
     first = None
     for repeat in range(REPEATS):
         out = tmp_path / f"threads_{repeat}"

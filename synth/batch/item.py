@@ -107,7 +107,10 @@ def design_one(path, method: str, solver: str, plots: bool, evaluate: bool = Tru
     (:class:`~synth.errors.SynthesisError`) still gives the item's JSON:
     :func:`~synth.tasks.runner.failed_design`, status ``solver_error`` (not certified); so
     does any other exception of the run (a bug), with status ``error`` (the batch then exits
-    3, :attr:`~synth.batch.report.BatchReport.exit_code`).
+    3, :attr:`~synth.batch.report.BatchReport.exit_code`).  The compiled problems the
+    thread keeps (:mod:`synth.solve.cache`) start the item with fresh solvers
+    (:func:`~synth.solve.cache.begin_item`): the item's JSON is the one a fresh process
+    writes, whatever ran before it.
 
     Parameters
     ----------
@@ -133,10 +136,11 @@ def design_one(path, method: str, solver: str, plots: bool, evaluate: bool = Tru
 
     matplotlib.use("Agg")
     from ..problem import Problem, load_problem
-    from ..solve import check_solver
+    from ..solve import cache, check_solver
     from ..tasks import get_task
     from ..tasks.runner import failed_design, run
 
+    cache.begin_item()   # the item's result does not depend on the items before it
     stem = path.stem if isinstance(path, Problem) else Path(path).stem
     t0 = time.perf_counter()
     try:

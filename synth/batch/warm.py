@@ -14,7 +14,6 @@ from __future__ import annotations
 
 import asyncio
 import importlib
-import os
 import pkgutil
 import sys
 from functools import cache
@@ -112,21 +111,18 @@ def warm_kernels() -> None:
     hysteresis.apply(np.zeros(2))
 
 
-def prepare_worker(blas_threads: int = 0, threads: int = 1) -> list[str]:
-    """Ready this process to run batch items on ``threads`` threads; the modules imported.
+def prepare_worker(blas_threads: int = 0) -> list[str]:
+    """Ready this process to run batch items, on any number of threads; the modules imported.
 
-    With more than one thread, the re-use of compiled problems (:mod:`synth.solve.cache`,
-    one problem object per structure, its parameters set by each solve) is switched off for
-    the process (``SYNTH_PROBLEM_REUSE=0``): two threads would set the same problem's
-    parameters.  ``blas_threads`` > 0 limits the BLAS libraries of the process
-    (threadpoolctl, when installed); then :func:`warm_imports` and :func:`warm_kernels`.
+    The compiled problems an item re-uses (:mod:`synth.solve.cache`) are kept per thread,
+    so the threads of a worker never share one and nothing depends on their number.
+    ``blas_threads`` > 0 limits the BLAS libraries of the process (threadpoolctl, when
+    installed); then :func:`warm_imports` and :func:`warm_kernels`.
 
     Parameters
     ----------
     blas_threads : int
         BLAS threads of the process; 0 leaves them.
-    threads : int
-        The threads that will run items.
 
     Returns
     -------
@@ -138,10 +134,6 @@ def prepare_worker(blas_threads: int = 0, threads: int = 1) -> list[str]:
     >>> "scipy.signal" in prepare_worker()
     True
     """
-    if threads > 1:
-        from ..solve.cache import ENV
-
-        os.environ[ENV] = "0"
     if blas_threads:
         try:
             from threadpoolctl import threadpool_limits
@@ -178,7 +170,7 @@ def _plugin_class() -> type:
         async def setup(self, worker) -> None:
             # off the worker's event loop, so it keeps answering the scheduler; a worker
             # receives no task before its plugins are set up
-            await asyncio.to_thread(prepare_worker, self.blas_threads, worker.state.nthreads)
+            await asyncio.to_thread(prepare_worker, self.blas_threads)
 
     WarmWorker.__module__, WarmWorker.__qualname__ = __name__, "WarmWorker"
     return WarmWorker
