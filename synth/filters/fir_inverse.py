@@ -32,6 +32,7 @@ References
 
 from __future__ import annotations
 
+import threading
 from dataclasses import dataclass
 from typing import TYPE_CHECKING
 
@@ -122,27 +123,37 @@ def _stacked_basis(omega, p, weight):
 
 _QR_CACHE: dict = {}
 _QR_CACHE_BYTES = 200e6  # least recently used factorisations are dropped beyond this
+# every read and write of _QR_CACHE (the threads of a worker design at once); the
+# factorisation itself runs outside it
+_QR_LOCK = threading.Lock()
 
 
 def _qr(omega, p, weight, tap_energy):
     """Householder QR of the stacked basis (``mode="raw"``), cached per grid, ``p``, ``W``.
 
     The basis does not depend on ``H`` or ``q``, so designs that share the grid (another
-    window, another plant estimate) reuse the factorisation.
+    window, another plant estimate) reuse the factorisation.  Safe with several threads: two
+    that miss the same key at once both factorise (the same numbers), the last one stored.
     """
     key = (len(omega), hash(np.asarray(omega, dtype=float).tobytes()), p,
            hash(weight.tobytes()), float(tap_energy))
-    if key in _QR_CACHE:
-        _QR_CACHE[key] = _QR_CACHE.pop(key)  # most recently used last
-        return _QR_CACHE[key]
+    with _QR_LOCK:
+        hit = _QR_CACHE.pop(key, None)
+        if hit is not None:
+            _QR_CACHE[key] = hit  # most recently used last
+            return hit
     A = _stacked_basis(omega, p, weight)
     if tap_energy > 0:
         A = np.vstack([A, np.sqrt(tap_energy) * np.eye(p)])
     (qr, tau), r = linalg.qr(A, mode="raw", check_finite=False)
-    _QR_CACHE[key] = (qr, tau, np.triu(r[:p, :p]))
-    while len(_QR_CACHE) > 1 and sum(v[0].nbytes for v in _QR_CACHE.values()) > _QR_CACHE_BYTES:
-        _QR_CACHE.pop(next(iter(_QR_CACHE)))
-    return _QR_CACHE[key]
+    entry = (qr, tau, np.triu(r[:p, :p]))
+    with _QR_LOCK:
+        _QR_CACHE.pop(key, None)
+        _QR_CACHE[key] = entry
+        while (len(_QR_CACHE) > 1
+               and sum(v[0].nbytes for v in _QR_CACHE.values()) > _QR_CACHE_BYTES):
+            _QR_CACHE.pop(next(iter(_QR_CACHE)))
+    return entry
 
 
 def _apply_qt(qr, tau, B):

@@ -16,6 +16,7 @@ import importlib.util
 import os
 import pkgutil
 import sys
+import threading
 from functools import cache
 from pathlib import Path
 from types import ModuleType
@@ -63,21 +64,30 @@ def available_tasks() -> tuple[str, ...]:
     return tuple(sorted(_locations(_external_dirs())))
 
 
+#: Held while a task package outside synth is imported and while a task is instantiated:
+#: the module is in ``sys.modules`` from the moment its import starts (its own imports of
+#: submodules need it there), so without the lock a second thread would take the half
+#: initialised module (re-entrant: a task package's import may ask for a task).
+_LOCK = threading.RLock()
+
+
 def _import_external(name: str, directory: Path) -> ModuleType:
+    """The task package ``name`` of ``directory``, imported once (as ``synth_task_<name>``)."""
     qual = f"synth_task_{name}"
-    if qual in sys.modules:
-        return sys.modules[qual]
-    init = directory / name / "__init__.py"
-    spec = importlib.util.spec_from_file_location(
-        qual, init, submodule_search_locations=[str(directory / name)])
-    mod = importlib.util.module_from_spec(spec)
-    sys.modules[qual] = mod
-    try:
-        spec.loader.exec_module(mod)
-    except BaseException:
-        del sys.modules[qual]
-        raise
-    return mod
+    with _LOCK:
+        if qual in sys.modules:
+            return sys.modules[qual]
+        init = directory / name / "__init__.py"
+        spec = importlib.util.spec_from_file_location(
+            qual, init, submodule_search_locations=[str(directory / name)])
+        mod = importlib.util.module_from_spec(spec)
+        sys.modules[qual] = mod
+        try:
+            spec.loader.exec_module(mod)
+        except BaseException:
+            del sys.modules[qual]
+            raise
+        return mod
 
 
 def _task_class(mod: ModuleType, name: str) -> type[Task]:
@@ -97,11 +107,22 @@ def _task_class(mod: ModuleType, name: str) -> type[Task]:
     return cls
 
 
-@cache
+_INSTANCES: dict[tuple[str, Path | None], Task] = {}
+
+
 def _instance(name: str, where: Path | None) -> Task:
-    mod = (importlib.import_module(f"{__name__}.{name}") if where is None
-           else _import_external(name, where))
-    return _task_class(mod, name)()
+    """The one instance of the task ``name`` (found in ``where``, None: synth.tasks) of the
+    process, made under :data:`_LOCK` by the first thread to ask."""
+    key = (name, where)
+    task = _INSTANCES.get(key)
+    if task is not None:
+        return task
+    with _LOCK:
+        if key not in _INSTANCES:
+            mod = (importlib.import_module(f"{__name__}.{name}") if where is None
+                   else _import_external(name, where))
+            _INSTANCES[key] = _task_class(mod, name)()
+        return _INSTANCES[key]
 
 
 def get_task(name: str) -> Task:
