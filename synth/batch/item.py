@@ -107,10 +107,9 @@ def design_one(path, method: str, solver: str, plots: bool, evaluate: bool = Tru
     (:class:`~synth.errors.SynthesisError`) still gives the item's JSON:
     :func:`~synth.tasks.runner.failed_design`, status ``solver_error`` (not certified); so
     does any other exception of the run (a bug), with status ``error`` (the batch then exits
-    3, :attr:`~synth.batch.report.BatchReport.exit_code`).  The compiled problems the
-    thread keeps (:mod:`synth.solve.cache`) start the item with fresh solvers
-    (:func:`~synth.solve.cache.begin_item`): the item's JSON is the one a fresh process
-    writes, whatever ran before it.
+    3, :attr:`~synth.batch.report.BatchReport.exit_code`).  The item starts the thread's
+    re-used problems with fresh solvers (:func:`synth.solve.cache.begin_item`): its JSON is
+    a fresh process's, whatever ran before it.
 
     Parameters
     ----------
@@ -140,7 +139,7 @@ def design_one(path, method: str, solver: str, plots: bool, evaluate: bool = Tru
     from ..tasks import get_task
     from ..tasks.runner import failed_design, run
 
-    cache.begin_item()   # the item's result does not depend on the items before it
+    cache.begin_item()
     stem = path.stem if isinstance(path, Problem) else Path(path).stem
     t0 = time.perf_counter()
     try:

@@ -4,15 +4,80 @@
 comment lines and blank lines, then a header of known column names, then rows of numbers
 (every field read by ``float``).  Its errors name the file, the column and the line
 (counting from 1 with the header), as :func:`finite_columns` does for a non-finite value.
+
+Memory: the parse holds every line and every field as a Python string, then every number as
+a Python float, before the array is made -- far more than the file.  :func:`parse_estimate`
+counts the file's lines and fields in its bytes (``bytes.count``: no decoding, nothing
+allocated) and estimates the parse's peak from :data:`PARSE_BYTES_PER_FIELD` and
+:data:`PARSE_BYTES_PER_BYTE`; :func:`read_csv` refuses a file whose estimate is above the
+limit of the resource guards (:func:`synth.problem.guards.max_memory_gb`:
+``SYNTH_MAX_MEMORY_GB``, ``--max-memory-gb``) before parsing it, so that a file too large to
+read stops with a one-line error instead of exhausting the memory before the task's own
+size guards run.
 """
 
 from __future__ import annotations
+
+import math
 
 import numpy as np
 
 from ..errors import ProblemError
 
-__all__ = ["finite_columns", "read_csv"]
+__all__ = ["finite_columns", "parse_estimate", "read_csv", "PARSE_BYTES_PER_FIELD",
+           "PARSE_BYTES_PER_BYTE"]
+
+#: Peak bytes of the parse per field (a number; ``fields = commas + lines``) and per byte of
+#: the file, on top of the file's own bytes.  Measured (tracemalloc, 200 000-line files) at
+#: 182 bytes a field, 9.5 a byte of ``f_hz,re,im`` rows of 17-digit numbers (546 bytes a
+#: line); 162 a field of ``f_hz,re,im,std`` (647 a line); 160 a field, 24.6 a byte of
+#: ``u,y`` rows of ``%.3f`` numbers (320 a line); 97 a field of one-digit numbers (their
+#: strings are interned).  ``160 * fields + 2 * bytes`` is within 0.95-1.2 of the first
+#: three and above the last: an estimate, not a bound.
+PARSE_BYTES_PER_FIELD = 160
+PARSE_BYTES_PER_BYTE = 2
+
+
+def parse_estimate(data: bytes) -> tuple[int, float]:
+    """The lines of a CSV file's bytes and the estimated peak memory of parsing them (bytes).
+
+    Counts newlines and commas (:meth:`bytes.count`), parses nothing.
+
+    Parameters
+    ----------
+    data : bytes
+        The file's content.
+
+    Returns
+    -------
+    lines : int
+        Lines of the file (comments and the header included).
+    estimate : float
+        ``PARSE_BYTES_PER_FIELD * (commas + lines) + PARSE_BYTES_PER_BYTE * len(data)``.
+
+    Examples
+    --------
+    >>> parse_estimate(b"u,y\\n1,2\\n3,4\\n")
+    (3, 984.0)
+    """
+    lines = data.count(b"\n") + (1 if data and not data.endswith(b"\n") else 0)
+    fields = data.count(b",") + lines
+    return lines, float(PARSE_BYTES_PER_FIELD * fields + PARSE_BYTES_PER_BYTE * len(data))
+
+
+def _check_memory(source, data: bytes) -> None:
+    """Refuse, before parsing, a file whose parse would need more than the guards' limit."""
+    # synth.problem imports this module (its loader reads measured data): not at the top
+    from ..problem.guards import ENV, max_memory_gb
+
+    limit = max_memory_gb()
+    if limit == 0 or math.isinf(limit):
+        return
+    lines, estimate = parse_estimate(data)
+    if estimate > limit * 1e9:
+        raise _fail(source, f"{lines} lines ({len(data) / 1e6:.3g} MB): parsing them needs "
+                            f"about {estimate / 1e9:.3g} GB (estimate), above the limit of "
+                            f"{limit:g} GB ({ENV} or --max-memory-gb to change it)")
 
 
 def _fail(source, message):
@@ -21,6 +86,9 @@ def _fail(source, message):
 
 def read_csv(source, data: bytes, allowed_sets) -> tuple[dict, callable]:
     """Columns of a CSV file as float arrays, and the ``row(i)`` labeller (file lines).
+
+    A file whose parse would need more memory than the resource guards allow
+    (:func:`parse_estimate`, :func:`synth.problem.guards.max_memory_gb`) is refused first.
 
     Parameters
     ----------
@@ -37,6 +105,7 @@ def read_csv(source, data: bytes, allowed_sets) -> tuple[dict, callable]:
     >>> cols["y"].tolist(), row(1)
     ([2.0, 4.0], 'line 4')
     """
+    _check_memory(source, data)
     try:
         text = data.decode("utf-8-sig")
     except UnicodeDecodeError as exc:
