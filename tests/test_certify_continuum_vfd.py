@@ -82,3 +82,22 @@ def test_cell_bound_holds_on_a_dense_grid():
     # h^2/8 < 1e-5; the refined value lies within that of it
     assert c.grid_value <= c.value <= dense.max() + 1e-5
     assert dense.max() <= c.grid_value + c.bound_between_points
+
+
+def test_a_value_above_the_bound_is_not_subdivided(monkeypatch):
+    """``rc.kc = 1e300`` in fractional_rc.toml made every cell of the small-gain check split
+    to the cap at every level (43 s of `synth design`, > 120 s under load): a value attained
+    at a point already fails the check, so no subdivision is tried (4.5 s now)."""
+    from synth.certify import continuum_fd
+
+    def no_split(*args, **kwargs):
+        raise AssertionError("subdivided a check that a point already fails")
+
+    monkeypatch.setattr(continuum_fd, "_subdivide", no_split)
+    rng = np.random.default_rng(0)
+    G = 1e300 * rng.normal(size=(6, 4))
+    w, dv = np.linspace(0, np.pi, 65), np.linspace(0, 1, 17)
+    c = fd_continuum_check("x", G, -2, bound=1.0, omega=w, d=dv, fs_hz=1.0)
+    assert not c.passed and c.proven is False and c.value > 1e299
+    # the unsplit cell bounds still bound every value
+    assert c.grid_value <= c.value <= c.grid_value + c.bound_between_points

@@ -273,7 +273,11 @@ def fd_continuum_check(name: str, G, first_index: int, *, bound: float, omega, d
 
     grid_value = float(v.max())
     w_best, d_best, value = _refine_2d(fun, w, dv, v)
-    top = _subdivide(G, first_index, w, dv, factors, upper, bound)
+    # a value attained at a point already reaches the bound: no subdivision can prove the
+    # check (each cell bound is at least the values in it), and with a far too large
+    # ``rho`` (a gain of 1e300) every cell would be split to FD_MAX_CELLS at every level
+    top = (float(np.max(upper)) if value >= bound
+           else _subdivide(G, first_index, w, dv, factors, upper, bound))
     return Check(name=name, value=value, bound=float(bound),
                  worst_frequency_hz=float(w_best * fs_hz / (2 * np.pi)),
                  grid_points=int(v.size), description=description, where={d_name: d_best},
