@@ -168,8 +168,9 @@ def test_c_loop_reproduces_the_harness(designs, tmp_path, stem, capsys):
     emulation bit for bit (the same operations in the same order), and either its worst
     deviation from the harness's correction over 20 periods is within the export's tolerance
     (the stored coefficients' effect + 8 sigma of rounding noise + twice the double
-    realisation's distance to the harness) with the rounded-coefficient certificate passing,
-    or the export is refused naming the stage.  float64 always verifies."""
+    realisation's distance to the harness) with the rounded-coefficient certificate passing:
+    every shipped scheme verifies in float32 since the fixed numerators are paired with
+    their poles (the rigid-body learning filter's two poles at 0.9885)."""
     path, d = designs[stem]
     task = get_task(d["task"])
     chains = export_or_skip(task, d, tmp_path, path)
@@ -182,10 +183,10 @@ def test_c_loop_reproduces_the_harness(designs, tmp_path, stem, capsys):
             f = x.fidelity
             assert f.engine.startswith("the C compiled with")
             assert f.deviation_abs == f.emulation_abs  # bit for bit
-            if x.refused is None:
-                assert f.certificate["passed"] and f.deviation_abs <= f.tolerance_abs
-            else:
-                assert " stage " in x.refused and numeric != "float64", x.refused
+            # every shipped scheme verifies in both (docs/export-numerics.md); a refusal
+            # would name the stage
+            assert x.refused is None, x.refused
+            assert f.certificate["passed"] and f.deviation_abs <= f.tolerance_abs
             lines.append(f"{stem:28s} {name:30s} {numeric:8s} dev {f.deviation_rel:.1e} "
                          f"tol {f.tolerance_rel:.1e} rho {f.certificate['rho_design']:.6f}->"
                          f"{f.certificate['rho_rounded']:.6f} "

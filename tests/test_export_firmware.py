@@ -61,6 +61,21 @@ def test_seed_designs_verify_in_float32(designs, stem, scheme):
     assert abs(f.certificate["rho_rounded"] - f.certificate["rho_design"]) < 1e-4
 
 
+@pytest.mark.parametrize("scheme", ["FDFRC", "LIFRC", "RC"])
+def test_fixed_zeros_paired_with_poles_near_one(designs, scheme):
+    """The rigid-body stage's learning filter C_i (two poles at 0.9885 that its own ZPETC
+    numerator nearly cancels), given as F(z,d) (or fixed taps) times that numerator: the
+    zeros nearest the poles share their sections, and float32 stays below 1e-4 of the
+    correction -- as an FIR followed by all-pole sections it lost 1.3e-3 (FDFRC) and its
+    noise bound, 2.4e-2, was above the 1 % cap."""
+    _, d, task = _task(designs, "rigid_body_fdfrc")
+    x = export_loop(task, d, scheme=scheme, numeric="float32", use_compiler=False)
+    assert x.refused is None, x.refused
+    assert x.fidelity.deviation_rel < 1e-4
+    reasons = [r.reason for r in x.fidelity.program.realisations]
+    assert any("paired with them" in r and "0.98" in r for r in reasons), reasons
+
+
 @pytest.mark.parametrize("stem, scheme", Q31_SEEDS)
 def test_seed_designs_verify_in_q31(designs, stem, scheme):
     _, d, task = _task(designs, stem)

@@ -16,7 +16,7 @@ from dataclasses import dataclass, field
 
 import numpy as np
 
-from .rc_chain import RCChain, check_farrow, check_schedule
+from .rc_chain import FarrowProduct, RCChain, check_farrow, check_schedule, farrow_convolve
 from .realise import Realisation, merge_stages, mergeable, realise_stage
 
 __all__ = ["Program", "build_program", "STAGE_FILTER", "STAGE_LOOP"]
@@ -94,7 +94,7 @@ def build_program(chain: RCChain) -> Program:
         raise ValueError(f"scheme {chain.scheme!r}: the loop has no RC path L to export")
     stages = chain.stages()
     known = {(c, i) for c, i, _ in stages}
-    for key in list(chain.farrow) + list(chain.schedules):
+    for key in list(chain.farrow) + list(chain.schedules) + list(chain.products):
         if key not in known:
             raise ValueError(f"scheme {chain.scheme!r}: farrow/schedules name stage {key}, "
                              "which the loop does not have")
@@ -103,8 +103,8 @@ def build_program(chain: RCChain) -> Program:
         raise ValueError(f"scheme {chain.scheme!r} stage rc_feedback[0]: expected a filter "
                          "with D >= 1")
     t = _Tables()
-    for name, s, key, group in _groups(chain, stages, n_m):
-        t.add(chain, name, s, key, group)
+    for name, s, fb, group in _groups(chain, stages, n_m):
+        t.add(chain, name, s, fb, group)
     cat = _cat
     st = {k: np.asarray(v, dtype=np.int64) for k, v in t.cols.items() if k != "gain"}
     st["gain"] = np.asarray(t.cols["gain"], dtype=float)
@@ -127,12 +127,19 @@ class _Tables:
         self.pos = dict(coef=0, taps=0, buf=0, sec=0, st=0, g=0, k=0)
         self.k_end = 0
 
-    def add(self, chain: RCChain, name: str, s, key, group) -> None:
+    def add(self, chain: RCChain, name: str, s, fb, group) -> None:
         """One program stage: realised, its taps, sections, buffer and gain appended."""
         where = f"scheme {chain.scheme!r} stage {name}"
-        fb = None if key is None else chain.farrow[key]
+        factor = None
+        if isinstance(fb, _Pair):  # the taps and the fixed FIR of one stage
+            G = np.atleast_2d(np.asarray(fb.product.G, float))
+            d = float(chain.d) if fb.variable else 0.0
+            factor = (G @ (d ** np.arange(G.shape[1])), fb.product.b)
+            fb = fb if fb.variable else None
         r = realise_stage(s, variable=fb is not None, where=where,
-                          reference=None if len(group) == 1 else _product(group))
+                          reference=None if len(group) == 1 else _product(group), factor=factor)
+        if factor is not None and fb is not None:
+            fb = farrow_convolve(G, r.fir_factor)
         self.reals.append(r)
         self.names.append(name)
         self.notes.append(_notes(chain, name))
@@ -141,7 +148,12 @@ class _Tables:
                "nb": r.fir.size, "buf_off": pos["buf"], "buf_len": s.delay + r.fir.size,
                "nsec": r.n_sections, "sec_off": pos["sec"], "st_off": pos["st"]}
         if fb is not None:
-            B = check_farrow(where, fb, s, chain.d)
+            B = np.atleast_2d(np.asarray(fb, float))
+            if factor is None:
+                B = check_farrow(where, fb, s, chain.d)
+            elif not np.allclose(B @ (float(chain.d) ** np.arange(B.shape[1])), r.fir,
+                                 rtol=1e-12, atol=1e-15 * np.max(np.abs(r.fir))):
+                raise ValueError(f"{where}: the scaled Farrow matrix does not give the FIR")
             row.update(farrow=len(self.farrow), b_off=pos["taps"])
             self.farrow.append({"g_off": pos["g"], "rows": B.shape[0], "cols": B.shape[1],
                                 "tap_off": pos["taps"]})
@@ -179,36 +191,92 @@ class _Tables:
             row.update(sched=-1, gain=float(s.gain))
 
 
+#: A Farrow stage's fixed numerator is paired with its poles when one lies at least this
+#: close to the unit circle (away from it the sections gain nothing over one FIR).
+PAIR_RADIUS = 0.9
+
+
+def _mergeable_keys(chain: RCChain) -> list:
+    """The ``(chain, index)`` of the stages :func:`mergeable` holds for."""
+    return [(c, i) for c, i, s in chain.stages()
+            if mergeable(s, variable=(c, i) in chain.farrow)]
+
+
+@dataclass(frozen=True)
+class _Pair:
+    """A stage numerator ``conv(taps, b)`` to realise with ``b``'s zeros paired with the
+    stage's poles; ``variable``: the taps are ``F(z,d)`` (``product.G``)."""
+
+    product: FarrowProduct
+    variable: bool
+
+
+def _product_of(chain: RCChain, ch: str, i: int, s):
+    """The stage's numerator as a product (a :class:`FarrowProduct` of the chain, or its
+    ``products`` entry with the taps as a one-column matrix), checked; or None."""
+    where = f"scheme {chain.scheme!r} stage {ch}[{i}]"
+    fb = chain.farrow.get((ch, i))
+    if isinstance(fb, FarrowProduct):
+        check_farrow(where, fb, s, chain.d)
+        return _Pair(fb, True)
+    if (ch, i) in chain.products:
+        taps, b = (np.asarray(v, float) for v in chain.products[(ch, i)])
+        if not np.allclose(np.convolve(taps, b), s.b, rtol=1e-10,
+                           atol=1e-13 * np.max(np.abs(s.b))):
+            raise ValueError(f"{where}: products: conv(taps, b) is not the stage's numerator")
+        return _Pair(FarrowProduct(taps[:, None], b), False)
+    return None
+
+
 def _split(chain: RCChain, ch: str, i: int, s) -> list:
-    """``[(stage, farrow key or None)]``: a time-invariant filter whose numerator must stay an
-    FIR (``F(z,d)``, or longer than its denominator) as that FIR and its poles, so the poles
-    can join the neighbouring stages' cascade (:func:`_groups`)."""
-    key = (ch, i) if (ch, i) in chain.farrow else None
-    long_fir = s.b.size > s.a.size and s.factors is None
-    if (s.kind != "filter" or s.a.size == 1 or s.is_scheduled or not (key or long_fir)
-            or (ch == "rc_feedback" and i == 0)):
-        return [(s, key, "")]
+    """``[(stage, farrow or None, part)]``: a time-invariant filter whose numerator must stay
+    an FIR as that FIR and the rest, so the rest can join the neighbouring stages' cascade
+    (:func:`_groups`).  A numerator given as a product (``F(z,d)`` or fixed taps times a
+    fixed FIR: :class:`FarrowProduct`, ``RCChain.products``) over a pole near ``z = 1``
+    (:data:`PAIR_RADIUS`): followed by a mergeable stage, the taps and the fixed FIR's zeros
+    with the poles; alone, one stage whose realisation pairs them
+    (:func:`~synth.export.realise.realise_stage`'s ``factor``).  Another ``F(z,d)`` or long
+    numerator: the FIR and the poles."""
     from ..harness import Stage
 
+    fb = chain.farrow.get((ch, i))
+    alone = (s.kind != "filter" or s.a.size == 1 or s.is_scheduled
+             or (ch == "rc_feedback" and i == 0))
+    pair = _product_of(chain, ch, i, s)
+    if pair is not None and s.a.size > 1 and np.max(np.abs(np.roots(s.a))) >= PAIR_RADIUS:
+        if alone or (ch, i + 1) not in _mergeable_keys(chain):
+            return [(s, pair, "")]
+        G = np.atleast_2d(np.asarray(pair.product.G, float))
+        b = np.asarray(pair.product.b, float)
+        lead = int(np.argmax(b != 0))
+        d = float(chain.d) if pair.variable else 0.0
+        fir = Stage.filter(G @ (d ** np.arange(G.shape[1])), delay=s.delay)
+        rest = Stage.from_factors("filter", np.roots(b[lead:]), np.roots(s.a), float(b[lead]),
+                                  delay=lead, schedule=s.gain)
+        return [(fir, G if pair.variable else None, "taps"), (rest, None, "fixed")]
+    if isinstance(fb, FarrowProduct):
+        fb = fb.matrix  # no pole near z = 1: nothing to pair, F(z,d) times the FIR
+    if alone or not (fb is not None or (s.b.size > s.a.size and s.factors is None)):
+        return [(s, fb, "")]
     fir = Stage.filter(s.b, delay=s.delay)
     poles = Stage.from_factors("filter", [], np.roots(s.a), 1.0, schedule=s.gain)
-    return [(fir, key, "fir"), (poles, None, "poles")]
+    return [(fir, fb, "fir"), (poles, None, "poles")]
 
 
 def _groups(chain: RCChain, stages, n_m: int) -> list:
-    """``[(name, stage, farrow key, [stages])]``: runs of adjacent :func:`mergeable` stages
+    """``[(name, stage, farrow or None, [stages])]``: runs of adjacent :func:`mergeable` stages
     of one chain with at least one IIR among them merged into one (:func:`merge_stages`);
     the chain ``M``'s first stage (written by the plant input) stays alone."""
     runs = []
     for ch, i, s0 in stages:
-        for s, key, part in _split(chain, ch, i, s0):
-            ok = key is None and mergeable(s) and not (ch == "rc_feedback" and i == 0)
+        for s, fb, part in _split(chain, ch, i, s0):
+            ok = fb is None and mergeable(s) and not (ch == "rc_feedback" and i == 0)
             prev = runs[-1] if runs else None
             if ok and prev is not None and prev["ch"] == ch and prev["ok"]:
                 prev["group"].append(s)
                 prev["index"].append(i)
             else:
-                runs.append(dict(ch=ch, index=[i], group=[s], ok=ok, key=key, part=part))
+                runs.append(dict(ch=ch, index=[i], group=[s], ok=ok, fb=fb, part=part))
     out = []
     for r in runs:
         ch, idx, group = r["ch"], r["index"], r["group"]
@@ -217,7 +285,7 @@ def _groups(chain: RCChain, stages, n_m: int) -> list:
             out.append((name, merge_stages(group), None, group))
         else:
             part = f" ({r['part']})" if r["part"] and len(group) == 1 else ""
-            out += [(f"{ch}[{i}]{part}", g, r["key"], [g])
+            out += [(f"{ch}[{i}]{part}", g, r["fb"], [g])
                     for i, g in zip(idx, group, strict=True)]
     return out
 

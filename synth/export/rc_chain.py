@@ -19,8 +19,8 @@ import numpy as np
 
 from ..harness import PluginLoop
 
-__all__ = ["RCChain", "CHAINS", "c_identifier", "check_farrow", "check_schedule",
-           "farrow_convolve", "scheme_summaries"]
+__all__ = ["RCChain", "CHAINS", "FarrowProduct", "c_identifier", "check_farrow",
+           "check_schedule", "farrow_convolve", "scheme_summaries"]
 
 #: The chains of a :class:`~synth.harness.PluginLoop`, in the order the harness runs them.
 CHAINS = ("rc_feedback", "rc_input", "rc")
@@ -75,6 +75,27 @@ def farrow_convolve(G, b) -> np.ndarray:
 
 
 @dataclass(frozen=True)
+class FarrowProduct:
+    """A stage numerator ``b_n(d) = conv(sum_k G[:, k] d^k, b)``: F(z,d) times a fixed FIR
+    (the learning filter's ZPETC numerator, a low-pass's), kept apart so the exporter can
+    pair the fixed FIR's zeros with the stage's poles (:mod:`synth.export.realise`).
+
+    Attributes
+    ----------
+    G : ndarray, shape (n_taps, K + 1)
+    b : ndarray
+    """
+
+    G: np.ndarray
+    b: np.ndarray
+
+    @property
+    def matrix(self) -> np.ndarray:
+        """The product's Farrow matrix (:func:`farrow_convolve`)."""
+        return farrow_convolve(self.G, self.b)
+
+
+@dataclass(frozen=True)
 class RCChain:
     """One scheme's RC path at one scan frequency, as a task hands it to the exporter.
 
@@ -94,10 +115,15 @@ class RCChain:
         The phase lead of the learning filter.
     farrow : mapping
         ``{(chain, index): B}`` for stages whose numerator is ``b_n(d) = sum_k B[n][k] d^k``
-        (``chain`` one of :data:`CHAINS`); the C engine re-evaluates it when ``d`` is set.
+        (``chain`` one of :data:`CHAINS`), or a :class:`FarrowProduct`; the C engine
+        re-evaluates it when ``d`` is set.
     schedules : mapping
         ``{(chain, index): (knots, values)}``: the stage's gain is
         ``numpy.interp(k, knots, values)`` at sample ``k`` (held outside the knots).
+    products : mapping
+        ``{(chain, index): (taps, b)}`` for stages without ``F(z,d)`` whose numerator is
+        ``conv(taps, b)``, ``b`` a fixed FIR whose zeros the exporter may pair with the
+        stage's poles (as :class:`FarrowProduct` does for ``F(z,d)``).
     notes : mapping
         ``{(chain, index): text}``: what the stage is and the paper equation it implements.
     equation : str
@@ -112,6 +138,7 @@ class RCChain:
     m: int | None
     farrow: Mapping = field(default_factory=dict)
     schedules: Mapping = field(default_factory=dict)
+    products: Mapping = field(default_factory=dict)
     notes: Mapping = field(default_factory=dict)
     equation: str = ""
 
@@ -137,13 +164,14 @@ def check_farrow(where: str, fb, s, d) -> np.ndarray:
     ----------
     where : str
         The stage's name, for errors.
-    fb : array_like, shape (n_taps, K + 1)
+    fb : array_like, shape (n_taps, K + 1), or FarrowProduct
         ``B``.
     s : synth.harness.Stage
     d : float or None
         The scheme's fractional delay.
     """
-    B = np.atleast_2d(np.asarray(fb, dtype=float))
+    B = np.atleast_2d(np.asarray(fb.matrix if isinstance(fb, FarrowProduct) else fb,
+                                 dtype=float))
     if d is None:
         raise ValueError(f"{where}: a Farrow stage needs the scheme's d")
     b_at_d = B @ (float(d) ** np.arange(B.shape[1]))

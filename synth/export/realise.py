@@ -57,6 +57,10 @@ class Realisation:
     method : {"fir", "sos", "fir+sos"}
     reason : str
         Why this structure (one line, for the export's report).
+    fir_factor : ndarray or None
+        For a variable numerator given as ``F(z,d)`` times a fixed FIR: the fixed FIR the
+        variable taps are convolved with in :attr:`fir` (the sections' gain and the fixed
+        zeros no pole pairs with); a Farrow matrix is convolved with it.
     """
 
     kind: str
@@ -65,6 +69,7 @@ class Realisation:
     sos: np.ndarray
     method: str
     reason: str
+    fir_factor: np.ndarray | None = None
 
     @property
     def n_sections(self) -> int:
@@ -124,6 +129,19 @@ def _sections(zeros, poles, k: float) -> np.ndarray:
         return np.zeros((0, 5))
     sos = signal.zpk2sos(zeros, poles, k, pairing="nearest")
     return np.column_stack([sos[:, 0:3], sos[:, 4:6]]) / sos[:, 3:4]
+
+
+def _fold_fir(sos: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+    """``(fir, sections)``: the sections without poles (``a1 = a2 = 0``) multiplied into one
+    FIR, the others kept."""
+    fir = np.ones(1)
+    keep = []
+    for row in sos:
+        if row[3] == 0.0 and row[4] == 0.0:
+            fir = np.convolve(fir, np.trim_zeros(row[:3], "b"))
+        else:
+            keep.append(row)
+    return fir, np.asarray(keep, float).reshape(-1, 5)
 
 
 def _split_gain(sos: np.ndarray) -> tuple[float, np.ndarray]:
@@ -199,7 +217,7 @@ def merge_stages(stages):
 
 
 def realise_stage(stage, *, variable: bool = False, where: str = "stage",
-                  reference=None) -> Realisation:
+                  reference=None, factor=None) -> Realisation:
     """The structure that runs ``stage`` in the exported engine (see the module docstring).
 
     Parameters
@@ -213,6 +231,10 @@ def realise_stage(stage, *, variable: bool = False, where: str = "stage",
     reference : callable, optional
         ``omega -> response`` (without the gain) the realisation must reproduce; default the
         stage's own.
+    factor : tuple of array_like, optional
+        ``(taps, b_fixed)``: the numerator is ``conv(taps, b_fixed)`` with ``taps`` the
+        variable part (``F(z,d)`` at the chain's ``d``) and ``b_fixed`` fixed; the FIR runs
+        ``taps`` and the zeros of ``b_fixed`` are paired with the poles in sections.
 
     Raises
     ------
@@ -235,6 +257,19 @@ def realise_stage(stage, *, variable: bool = False, where: str = "stage",
     if a.size == 1:
         r = Realisation(stage.kind, stage.delay, b.copy(), np.zeros((0, 5)), "fir",
                         "no poles: a direct-form FIR on the ring buffer")
+    elif factor is not None:
+        taps, b_fixed = (np.asarray(v, float) for v in factor)
+        lead = int(np.argmax(b_fixed != 0))
+        zeros, poles = np.roots(b_fixed[lead:]), np.roots(a)
+        rest, sos = _fold_fir(_sections(zeros, poles, 1.0))
+        gain, sos = _split_gain(sos)
+        ff = gain * float(b_fixed[lead]) * np.concatenate([np.zeros(lead), rest])
+        r = Realisation(stage.kind, stage.delay, np.convolve(taps, ff), sos, "fir+sos",
+                        f"its numerator is F(z,d) times a fixed {b_fixed.size}-tap FIR, over "
+                        f"poles near z = 1 (max |p| = {np.max(np.abs(poles)):.6f}): the fixed "
+                        f"FIR's zeros nearest the {poles.size} poles paired with them in "
+                        f"{sos.shape[0]} sections (direct form II transposed), F(z,d) and the "
+                        "other zeros one FIR", fir_factor=ff)
     elif variable or (b.size > a.size and stage.factors is None):
         why = ("its numerator F(z,d) changes with d" if variable else
                f"its {b.size}-tap numerator is longer than its denominator")
@@ -245,12 +280,14 @@ def realise_stage(stage, *, variable: bool = False, where: str = "stage",
     else:
         zeros, poles, k, lead = _factors(stage)
         src = "its factors" if stage.factors is not None else "the roots of b and a"
-        gain, sos = _split_gain(_sections(zeros, poles, k))
-        fir = np.concatenate([np.zeros(lead), [gain]])
+        rest, sos = _fold_fir(_sections(zeros, poles, k))
+        gain, sos = _split_gain(sos)
+        fir = np.concatenate([np.zeros(lead), gain * rest])
         r = Realisation(stage.kind, stage.delay, fir, sos, "sos",
                         f"{len(np.atleast_1d(poles))} poles (max |p| = "
                         f"{np.max(np.abs(poles)):.6f}) paired with their nearest zeros from "
-                        f"{src} into {sos.shape[0]} sections, direct form II transposed")
+                        f"{src} into {sos.shape[0]} sections, direct form II transposed (the "
+                        f"zeros left without a pole: a {fir.size}-tap FIR in front)")
     _check(stage, r, where, reference)
     return r
 

@@ -20,7 +20,7 @@ import re
 
 import numpy as np
 
-from ...export.rc_chain import RCChain, farrow_convolve
+from ...export.rc_chain import FarrowProduct, RCChain
 from .loops import Learning, compose, is_complete
 
 __all__ = ["export_tables", "rc_chains"]
@@ -95,8 +95,8 @@ def _reference_chain(c, loop, h_note: str, learn: str):
     farrow = {}
     if c.G is not None:
         lp = c.parts["lowpass"]
-        farrow = {("rc", 0): farrow_convolve(c.G, lp.b),
-                  ("rc", n_l - 1): farrow_convolve(c.G, lp.b)}
+        farrow = {("rc", 0): FarrowProduct(c.G, lp.b),
+                  ("rc", n_l - 1): FarrowProduct(c.G, lp.b)}
     return notes, farrow, {}, eq
 
 
@@ -109,7 +109,7 @@ def _plant_input_chain(c, loop, h_note: str, learn: str):
         notes[("rc_input", j)] = f"E = C_i stage {j}: {learn}"
     notes[("rc_feedback", 0)] = f"M = z^-m, m = {c.learning.m} (seed 001 eq. 6)"
     if c.G is not None:
-        farrow[("rc", 0)] = farrow_convolve(c.G, c.parts["lowpass"].b)
+        farrow[("rc", 0)] = FarrowProduct(c.G, c.parts["lowpass"].b)
     if im["kind"] != "mrc":
         notes[("rc", 0)] = f"kc z^-(N~-m) {h_note}, kc = {im['kc']:g} (CRC)"
         eq = "L = kc z^-(N~-m) H (seed 001 Fig. 2 with beta = 0; compose loops)"

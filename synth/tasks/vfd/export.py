@@ -18,7 +18,7 @@ from __future__ import annotations
 
 import numpy as np
 
-from ...export.rc_chain import RCChain, farrow_convolve
+from ...export.rc_chain import FarrowProduct, RCChain
 from .schemes import scheme_filter
 from .setup import Setup
 
@@ -110,10 +110,11 @@ def rc_chains(st: Setup, values: dict, *, scan_hz: float | None = None,
                   "LIFRC": "F = L(z,d) q(z), Lagrange (seed 000 eq. 24-25)",
                   "RC": "F = q(z), the zero-phase low-pass"}[name]
         farrow = {} if name != "FDFRC" else {("rc", 0): G,
-                                             ("rc", 1): farrow_convolve(G, inv.b)}
+                                             ("rc", 1): FarrowProduct(G, inv.b)}
+        products = {} if name == "FDFRC" else {("rc", 1): (filt.taps, inv.b)}
         out[name] = RCChain(
             scheme=name, loop=st.plugin_loop(filt), scan_hz=scan, n_tilde=filt.delay,
-            d=filt.d, m=inv.m, farrow=farrow,
+            d=filt.d, m=inv.m, farrow=farrow, products=products,
             notes={("rc", 0): f"internal model 1/(1 - F z^-N~), {f_note} (seed 000 Fig. 1)",
                    ("rc", 1): f"kc z^m C_i F z^-N~: C_i the ZPETC of T (seed 000 eq. 17-18), "
                               f"kc = {st.kc:g}"},
