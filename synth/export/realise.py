@@ -16,7 +16,9 @@ per stage (the reasons are in docs/export-numerics.md):
 * ``fir+sos`` -- a long or variable numerator over a short denominator (the ``F(z,d)`` and
   learning-filter stages of Li et al.'s FDFRC, whose numerator is a 6-to-18-tap FIR):
   the numerator as an FIR (the roots of a long FIR are ill-conditioned, a Farrow numerator
-  has none that hold for every ``d``), followed by the poles as all-pole sections.
+  has none that hold for every ``d``), followed by the poles as all-pole sections; where the
+  task gives the numerator as taps times a fixed FIR (``factor``) and a pole lies near
+  ``z = 1``, the fixed FIR's zeros nearest the poles share their sections.
 
 Every realisation is checked against the stage it stands for: its response in double
 precision must equal the stage's to :data:`RESPONSE_RTOL` on a grid of 4097 frequencies, or
@@ -34,7 +36,10 @@ __all__ = ["Realisation", "realise_stage", "merge_stages", "mergeable", "sos_res
            "RESPONSE_RTOL"]
 
 #: A realisation's double-precision response must equal its stage's to this, relative to the
-#: stage's peak (the sections are the same zeros and poles, evaluated another way).
+#: stage's peak: the same zeros and poles evaluated another way, but the roots of an
+#: eighth-order polynomial with clustered roots (a Thiran-Butterworth product) move by about
+#: 3e-9 -- far below what float32 resolves, and the certificate is re-evaluated on the
+#: sections themselves.
 RESPONSE_RTOL = 1e-7
 _GRID = np.linspace(0.0, np.pi, 4097)
 
