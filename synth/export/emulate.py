@@ -26,6 +26,19 @@ _FILTER = 0
 
 
 @njit(cache=True)
+def _advance(buf, head, si, n_m, u_t):
+    """After a sample: the plant input into the chain M's ring buffer (what
+    ``plant_input`` writes), then every ring buffer's head one place on."""
+    if n_m > 0:
+        buf[si[0, 5] + head[0]] = u_t
+    for s in range(si.shape[0]):
+        hs = head[s] + 1
+        if hs == si[s, 6]:
+            hs = 0
+        head[s] = hs
+
+
+@njit(cache=True)
 def _gain_float(sched, off, cnt, knots, kv, gain, kx, k):
     if sched < 0:
         return gain
@@ -116,13 +129,7 @@ def _float_kernel(si, gain, coef, taps, sos, s_off, s_cnt, knots, kv, kx, k_end,
             if track:
                 peaks[s, 1, 0] = max(peaks[s, 1, 0], abs(g * w))
                 peaks[s, 1, 1] = max(peaks[s, 1, 1], abs(val))
-        if n_m > 0:
-            buf[si[0, 5] + head[0]] = ut[t]
-        for s in range(ns):
-            hs = head[s] + 1
-            if hs == si[s, 6]:
-                hs = 0
-            head[s] = hs
+        _advance(buf, head, si, n_m, ut[t])
         if k < k_end:
             k += 1
         out[t] = val
@@ -302,13 +309,7 @@ def _fixed_kernel(si, q, gain, coef, taps, sos, s_off, s_cnt, knots, kv, k_end, 
             val = _sat(gw, lo, hi)
             if kind != _FILTER:
                 buf[bo + h] = val
-        if n_m > 0:
-            buf[si[0, 5] + head[0]] = ut[t]
-        for s in range(ns):
-            hs = head[s] + 1
-            if hs == si[s, 6]:
-                hs = 0
-            head[s] = hs
+        _advance(buf, head, si, n_m, ut[t])
         if k < k_end:
             k += 1
         out[t] = val
