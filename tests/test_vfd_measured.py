@@ -123,7 +123,7 @@ def test_measured_small_gain_is_the_harness_on_data(paper_spec, paper_values):
 
 
 def test_certificate_from_stored_values_equals_the_one_after_the_design(paper_spec):
-    # Setup.fdfrc_measured keeps the design's FDFRC eq. (21) on data for the certificate;
+    # Setup.fdfrc_measured_worst keeps the design's FDFRC eq. (21) on data for the certificate;
     # a setup that never designed (synth check: values read back from JSON, a list G) must
     # give the same checks bit for bit, and the design's small_gain_max_measured is the
     # value of small_gain_FDFRC_measured (the same array; an invariant, tolerance 0).
@@ -136,9 +136,11 @@ def test_certificate_from_stored_values_equals_the_one_after_the_design(paper_sp
     fresh = _checks(vfd.certificate(vfd.setup(spec), stored))
     assert fresh == after_design
     assert after_design["small_gain_FDFRC_measured"].value == values["small_gain_max_measured"]
-    kept = st.fdfrc_measured(values["G"], values["n1"])[0]
-    other = 0.5 * np.asarray(values["G"])  # another G: computed, not the design's arrays
-    np.testing.assert_array_equal(st.fdfrc_measured(other, values["n1"])[0], 0.5 * kept)
+    kept = st.fdfrc_measured_worst(values["G"], values["n1"])
+    assert st.fdfrc_measured_worst(stored["G"], values["n1"]) is kept  # the same G: kept
+    other = 0.5 * np.asarray(values["G"])  # another G: computed, not the design's result
+    half = st.fdfrc_measured_worst(other, values["n1"])[0]
+    assert half.value == 0.5 * kept[0].value and half.index == kept[0].index
 
 # -- the unmodelled mode -----------------------------------------------------------------------
 

@@ -178,7 +178,6 @@ class Setup:
         self.inverse = zpetc(self.closed_loop, normalisation="beta")
         self.members = tuple(self._measured_loop(m) for m in measurements_of(spec.plant))
         self.measured = self.members[0] if self.members else None
-        self._fdfrc_measured = None  # (key, arrays) of fdfrc_measured
         self._fdfrc_worst = None  # (key, Worst per member) of fdfrc_measured_worst
 
     @staticmethod
@@ -242,38 +241,15 @@ class Setup:
         ml = self.measured if ml is None else ml
         return per_frequency(np.abs(np.asarray(filt_response)), ml.worst)
 
-    def fdfrc_measured(self, G, n1: int) -> tuple[np.ndarray, ...]:
-        """Eq. (21) on data for FDFRC over the verification ``d`` grid, one per member.
-
-        :meth:`measured_worst` of ``F(e^{j omega}, d)``
-        (:func:`synth.filters.farrow.vfd_response`) at each member's measured frequencies,
-        shape ``(len(ml.omega), len(d))``.  The design's ``small_gain_max_measured`` and the
-        certificate's ``small_gain_FDFRC_measured`` ask for the same ``G``: the arrays of the
-        last ``(G, n1)`` asked for are kept (read-only), any other ``G`` (e.g. stored values
-        re-certified) is computed afresh.
-
-        Parameters
-        ----------
-        G : array_like, shape (L, K + 1)
-            The Farrow matrix of ``F(z, d)``.
-        n1 : int
-            Index of the first tap of ``F``.
-        """
-        G = np.asarray(G, dtype=float)
-        key = (G.shape, G.tobytes(), int(n1))
-        if self._fdfrc_measured is None or self._fdfrc_measured[0] != key:
-            dv = verification_grids(self.spec.filter)[1]
-            out = tuple(self.measured_worst(vfd_response(G, n1, ml.omega, dv), ml)
-                        for ml in self.members)
-            for a in out:
-                a.flags.writeable = False
-            self._fdfrc_measured = (key, out)
-        return self._fdfrc_measured[1]
-
     def fdfrc_measured_worst(self, G, n1: int) -> tuple[Worst, ...]:
-        """The :class:`~synth.certify.measured_checks.Worst` of each member's
-        :meth:`fdfrc_measured`, computed in chunks of frequencies (the points x ``d`` array
-        is never formed whole); the last ``(G, n1)``'s are kept, as there.
+        """Eq. (21) on data for FDFRC over the verification ``d`` grid: the
+        :class:`~synth.certify.measured_checks.Worst` of each member's :meth:`measured_worst`
+        of ``F(e^{j omega}, d)`` (:func:`synth.filters.farrow.vfd_response`) at its measured
+        frequencies, computed in chunks of frequencies (the points x ``d`` array is never
+        formed whole).  The design's ``small_gain_max_measured`` and the certificate's
+        ``small_gain_FDFRC_measured`` ask for the same ``G``: the result of the last
+        ``(G, n1)`` asked for is kept, any other ``G`` (e.g. stored values re-certified) is
+        computed afresh.
 
         Parameters
         ----------
