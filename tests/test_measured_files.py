@@ -250,7 +250,7 @@ def test_a_clipped_band_reaches_the_problem_notes():
 
 # -- MATLAB v7.3 (HDF5): the same notes and names -----------------------------------------
 
-def test_mat73_extras_are_named_too(tmp_path):
+def test_mat73_extras_are_named_too(tmp_path, monkeypatch):
     pytest.importorskip("h5py")
     from test_measured_mat73 import write_mat73
 
@@ -260,6 +260,13 @@ def test_mat73_extras_are_named_too(tmp_path):
     m = read_frd(tmp_path / "v73.mat", fs_hz=FS, source="v73.mat")
     assert m.notes == ("v73.mat: ignored variable notes (not read by synth; it reads f, txy "
                        "and checks fs)",)
+    # should synth's v7.3 test and scipy's ever disagree, scipy's refusal of a v7.3 file
+    # sends it to the same reader
+    import synth.measured.matfile as matfile
+
+    monkeypatch.setattr(matfile, "is_mat73", lambda data: False)
+    assert read_frd(tmp_path / "v73.mat", fs_hz=FS, source="v73.mat").notes == m.notes
+    monkeypatch.undo()
     write_mat73(tmp_path / "bad.mat", {"f": f, "txy": _frd(f)[:-1]})
     with pytest.raises(ProblemError, match=r"bad\.mat: txy: expected 41 rows \(one per f\)"):
         read_frd(tmp_path / "bad.mat", fs_hz=FS, source="bad.mat")

@@ -77,16 +77,19 @@ def mat_variables(source, data: bytes) -> dict:
     """
     from scipy import io as sio
 
-    if is_mat73(data):
-        skipped: list = []
-        out = read_mat73(source, data, skipped=skipped)
-        return {**dict.fromkeys(skipped), **out}
-    try:
-        raw = sio.loadmat(io.BytesIO(data), squeeze_me=False)
-    except (ValueError, TypeError, OSError, NotImplementedError) as exc:
-        raise ProblemError(f"expected a MATLAB .mat file (v5/v7): {exc}",
-                           source=str(source)) from None
-    return {k: np.asarray(v) for k, v in raw.items() if not k.startswith("__")}
+    if not is_mat73(data):
+        try:
+            raw = sio.loadmat(io.BytesIO(data), squeeze_me=False)
+        except NotImplementedError:
+            raw = None  # scipy's "use an HDF reader": v7.3 by its own test, read below
+        except (ValueError, TypeError, OSError) as exc:
+            raise ProblemError(f"expected a MATLAB .mat file (v5/v7): {exc}",
+                               source=str(source)) from None
+        if raw is not None:
+            return {k: np.asarray(v) for k, v in raw.items() if not k.startswith("__")}
+    skipped: list = []
+    out = read_mat73(source, data, skipped=skipped)
+    return {**dict.fromkeys(skipped), **out}
 
 
 def _numeric(arr) -> bool:
