@@ -33,7 +33,7 @@ from .emulate import points, run_fixed, run_float
 from .numeric import Format, Target, quantise
 from .program import Program, build_program
 
-__all__ = ["Fidelity", "roundoff_noise", "rounded_certificate", "assess", "CERT_GRID",
+__all__ = ["Fidelity", "loop_peaks", "roundoff_noise", "rounded_certificate", "assess", "CERT_GRID",
            "NOISE_SIGMAS", "TOLERANCE_CAP"]
 
 #: Frequencies of the rounded-coefficient certificate (denser than any task's design grid).
@@ -99,8 +99,9 @@ def rounded_certificate(chain, program: Program, target: Target) -> dict:
     dict
         ``rho_design``, ``rho_rounded`` (worst values), ``omega`` (where the rounded one is
         worst, rad/sample), ``max_pole`` (largest rounded section pole radius),
-        ``passed`` (``rho_rounded < 1`` and every pole inside), ``stage`` (the stage whose
-        rounding alone raises ``rho`` most, its name).
+        ``passed`` (``rho_rounded < 1`` and every pole inside), ``stage`` (for a failed
+        certificate, the name of the stage whose rounding alone raises ``rho`` most; else
+        None).
     """
     w = CERT_GRID
     b = chain.loop.baseline_responses(w)  # the baseline is not rounded: computed once
@@ -115,14 +116,16 @@ def rounded_certificate(chain, program: Program, target: Target) -> dict:
     sos = target.rounded["sos"].reshape(-1, 5)
     radii = [np.max(np.abs(np.roots([1.0, a1, a2]))) for _, _, _, a1, a2 in sos
              if (a1, a2) != (0.0, 0.0)]
-    worst = [float(np.max(rho(rounded_loop(chain, program, target.rounded, s))))
-             for s in range(program.n_stages)]
     max_pole = float(max(radii, default=0.0))
     i = int(np.argmax(rho_r))
+    passed = bool(rho_r[i] < 1.0 and max_pole < 1.0)
+    stage = None
+    if not passed:  # the stage whose rounding alone raises rho most: what a refusal names
+        worst = [float(np.max(rho(rounded_loop(chain, program, target.rounded, s))))
+                 for s in range(program.n_stages)]
+        stage = program.names[int(np.argmax(worst))]
     return {"rho_design": float(np.max(rho0)), "rho_rounded": float(rho_r[i]),
-            "omega": float(w[i]), "max_pole": max_pole,
-            "passed": bool(rho_r[i] < 1.0 and max_pole < 1.0),
-            "stage": program.names[int(np.argmax(worst))]}
+            "omega": float(w[i]), "max_pole": max_pole, "passed": passed, "stage": stage}
 
 
 def _impulse_norms(program: Program, n: int) -> dict:
@@ -140,7 +143,23 @@ def _impulse_norms(program: Program, n: int) -> dict:
     return out
 
 
-def roundoff_noise(program: Program, target: Target, e, u_t=None) -> dict:
+def loop_peaks(program: Program, e, u_t=None):
+    """``(peaks, signal_peak)``: :func:`~synth.export.emulate.run_float`'s ``peaks`` on the
+    excitation, and the largest signal of the loop, the excitation included.
+
+    Parameters
+    ----------
+    program : Program
+    e, u_t : array_like
+        The excitation.
+    """
+    _, peaks = run_float(program, e, u_t, track=True)
+    top = float(max(np.max(peaks[:, :, 1]), np.max(np.abs(e)),
+                    0.0 if u_t is None else np.max(np.abs(u_t))))
+    return peaks, top
+
+
+def roundoff_noise(program: Program, target: Target, e, u_t=None, *, peaks=None) -> dict:
     """The standard deviation of ``u_rc``'s error from the format's arithmetic.
 
     The rounding-noise model of fixed- and floating-point filters (Jackson; Oppenheim and
@@ -158,16 +177,18 @@ def roundoff_noise(program: Program, target: Target, e, u_t=None) -> dict:
     target : Target
     e, u_t : array_like
         The excitation (the harness's error and plant input).
+    peaks : ndarray, optional
+        :func:`loop_peaks`'s on that excitation (computed when not given).
 
     Returns
     -------
     dict
-        ``sigma``, ``stage`` (the name of the stage contributing most) and ``signal_peak``
-        (the largest signal of the loop, the excitation included).
+        ``sigma`` and ``stage`` (the name of the stage contributing most).
     """
     fmt = target.fmt
     e = np.asarray(e, float)
-    _, peaks = run_float(program, e, u_t, track=True)
+    if peaks is None:
+        peaks = loop_peaks(program, e, u_t)[0]
     norms = _impulse_norms(program, e.size)
     nb = program.stages["nb"]
     u = fmt.unit_roundoff
@@ -180,9 +201,7 @@ def roundoff_noise(program: Program, target: Target, e, u_t=None) -> dict:
         per_stage[s] += g * g * var
     var_in = (u * np.max(np.abs(e))) ** 2 / 3.0 if fmt.kind == "float" else fixed_var
     sigma = float(np.sqrt(per_stage.sum() + norms["input"] ** 2 * var_in))
-    return {"sigma": sigma, "stage": program.names[int(np.argmax(per_stage))],
-            "signal_peak": float(max(np.max(peaks[:, :, 1]), np.max(np.abs(e)),
-                                     0.0 if u_t is None else np.max(np.abs(u_t))))}
+    return {"sigma": sigma, "stage": program.names[int(np.argmax(per_stage))]}
 
 
 #: The rounding noise allowed: this many standard deviations of :func:`roundoff_noise`.
@@ -264,16 +283,6 @@ class Fidelity:
                     "contributes most to the rounding")
         return None
 
-    def as_dict(self) -> dict:
-        return {"numeric": self.fmt, "certificate": self.certificate,
-                "deviation": {"abs": self.deviation_abs, "rel": self.deviation_rel},
-                "tolerance": {"abs": self.tolerance_abs, "rel": self.tolerance_rel},
-                "double_vs_harness_abs": self.reference_abs,
-                "coefficients_vs_harness_abs": self.coefficients_abs,
-                "noise_sigma_abs": self.sigma_abs, "bound_stage": self.bound_stage,
-                "saturated": self.saturated, "engine": self.engine,
-                "passed": self.passed, "refused": self.refusal()}
-
 
 def prepare(chain, fmt: Format, e, u_t=None):
     """``(program, target, noise)``: the chain realised, quantised to ``fmt`` for the
@@ -287,16 +296,12 @@ def prepare(chain, fmt: Format, e, u_t=None):
         The excitation.
     """
     program = build_program(chain)
-    peak = 1.0
-    if fmt.kind == "fixed":
-        _, peaks = run_float(program, e, u_t, track=True)
-        peak = float(max(np.max(peaks[:, :, 1]), np.max(np.abs(e)),
-                         0.0 if u_t is None else np.max(np.abs(u_t))))
-    target = quantise(program, fmt, signal_peak=peak)
-    return program, target, roundoff_noise(program, target, e, u_t)
+    peaks, top = loop_peaks(program, np.asarray(e, float), u_t)
+    target = quantise(program, fmt, signal_peak=top if fmt.kind == "fixed" else 1.0)
+    return program, target, roundoff_noise(program, target, e, u_t, peaks=peaks)
 
 
-def emulate(program: Program, target: Target, e, u_t=None):
+def _emulated(program: Program, target: Target, e, u_t=None):
     """``(u_rc, saturated)`` of the engine in ``target``'s format, by emulation."""
     if target.fmt.kind == "float":
         return run_float(program, e, u_t, dtype=target.fmt.dtype, tables=target.tables), {}
@@ -320,7 +325,7 @@ def assess(chain, fmt: Format, e, u_t, u_rc, *, engine=None) -> Fidelity:
         saturation counts are its).
     """
     program, target, b = prepare(chain, fmt, e, u_t)
-    emu, sat = emulate(program, target, e, u_t)
+    emu, sat = _emulated(program, target, e, u_t)
     out = emu if engine is None else engine(program, target, e, u_t)[0]
     u_rc = np.asarray(u_rc, float)
     scale = float(np.max(np.abs(u_rc))) or 1.0

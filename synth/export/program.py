@@ -17,7 +17,7 @@ from dataclasses import dataclass, field
 import numpy as np
 
 from .rc_chain import FarrowProduct, RCChain, check_farrow, check_schedule, farrow_convolve
-from .realise import Realisation, merge_stages, mergeable, realise_stage
+from .realise import merge_stages, mergeable, realise_stage
 
 __all__ = ["Program", "build_program", "STAGE_FILTER", "STAGE_LOOP"]
 
@@ -317,18 +317,3 @@ def _product(group):
 def _cat(parts) -> np.ndarray:
     parts = [np.asarray(p, dtype=float).ravel() for p in parts]
     return np.concatenate(parts) if parts else np.zeros(0)
-
-
-def realisation_table(program: Program) -> list[dict]:
-    """``[{stage, method, sections, taps, reason}]``: how each stage is realised (for the
-    export's report).
-
-    Parameters
-    ----------
-    program : Program
-    """
-    return [{"stage": n, "method": r.method, "sections": r.n_sections, "taps": int(r.fir.size),
-             "reason": r.reason} for n, r in zip(program.names, program.realisations, strict=False)]
-
-
-__all__ += ["realisation_table", "Realisation"]
