@@ -126,10 +126,9 @@ def _export_loop(d: dict, out_path: str, *, prefix, scheme, scan_hz, numeric, fo
                + (" (UNCERTIFIED: --force)" if x.refused else ""))
     code = EXIT_NOT_CERTIFIED if x.refused else EXIT_OK
     if do_verify:
-        for r in check_dir(out_path):
-            if r.prefix == x.prefix:
-                click.echo(_verify_line(r))
-                code = code if r.passed else EXIT_NOT_CERTIFIED
+        for r in check_dir(out_path, prefix=x.prefix):
+            click.echo(_verify_line(r))
+            code = code if r.passed else EXIT_NOT_CERTIFIED
     return code
 
 

@@ -98,13 +98,16 @@ class VerifyResult:
         return bool(self.deviation_abs <= self.tolerance_abs)
 
 
-def check_dir(directory, *, cc: str | None = None) -> list[VerifyResult]:
+def check_dir(directory, *, prefix: str | None = None,
+              cc: str | None = None) -> list[VerifyResult]:
     """Compile each exported loop of ``directory`` and check it against its vectors.
 
     Parameters
     ----------
     directory : path
         Holds ``<prefix>.h``, ``<prefix>.c``, the engine and ``<prefix>_vectors.csv``.
+    prefix : str, optional
+        Check this export only (default: every ``*_vectors.csv``).
     cc : str, optional
         The compiler (default the system's).
 
@@ -116,7 +119,8 @@ def check_dir(directory, *, cc: str | None = None) -> list[VerifyResult]:
         No compiler, or the code does not compile (the compiler's message).
     """
     directory = Path(directory)
-    found = sorted(directory.glob("*_vectors.csv"))
+    found = sorted(directory.glob("*_vectors.csv" if prefix is None else
+                                  f"{prefix}_vectors.csv"))
     if not found:
         raise ValueError(f"{directory}: no *_vectors.csv (export with --verify first)")
     results = []
